@@ -1,0 +1,1 @@
+"""Analyse: rank condition per role (eq. 9) and priority fallbacks (Section III-C)."""

@@ -1,0 +1,70 @@
+"""The priority fallback of performance-limit functions (Section III-C).
+
+One routine, used at compile time here and generated into C for run time
+(``templates/controller.c.jinja``, ``fallback``): for each exceeded limit in
+limit-priority order, try the role's task functions from the lowest priority
+upward; the first whose row can be replaced by the limit's row while keeping
+the rank condition (eq. 9) wins — cvxpy's ordered solver fallback, in shape.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Substitution:
+    """Limit ``limit`` took the row of the role's slot ``slot``."""
+    limit: int
+    slot: int
+
+
+@dataclass(frozen=True)
+class FallbackResult:
+    substitutions: tuple[Substitution, ...]
+    #: the first limit for which no function could make room, or None
+    failed_limit: int | None
+
+    @property
+    def ok(self) -> bool:
+        return self.failed_limit is None
+
+
+def first_acceptable(candidates: Sequence[int], accept: Callable[[int], bool]) -> int | None:
+    """The first candidate that ``accept`` takes, or None."""
+    for candidate in candidates:
+        if accept(candidate):
+            return candidate
+    return None
+
+
+def run_fallback(task_rows: np.ndarray, limit_rows: Sequence[np.ndarray],
+                 limits: Sequence[int], full_rank: Callable[[np.ndarray], bool]) -> FallbackResult:
+    """The seven-step exception procedure for the exceeded ``limits``.
+
+    ``task_rows`` holds the role's fTr rows in priority order (slot 0 is
+    priority 1); ``limit_rows[i]`` is the row of ``limits[i]``, and ``limits``
+    come in limit-priority order. Steps 4–6: substitute the limit's row for the
+    lowest-priority remaining function's; if the rank condition fails, try the
+    next-lowest."""
+    matrix = np.array(task_rows, dtype=float, copy=True)
+    displaced: set[int] = set()
+    done: list[Substitution] = []
+    for limit, row in zip(limits, limit_rows):
+        candidates = [slot for slot in range(len(matrix) - 1, -1, -1) if slot not in displaced]
+
+        def accept(slot: int) -> bool:
+            trial = matrix.copy()
+            trial[slot] = row
+            return full_rank(trial)
+
+        slot = first_acceptable(candidates, accept)
+        if slot is None:
+            return FallbackResult(tuple(done), limit)
+        matrix[slot] = row
+        displaced.add(slot)
+        done.append(Substitution(limit, slot))
+    return FallbackResult(tuple(done), None)

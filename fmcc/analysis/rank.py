@@ -1,0 +1,96 @@
+"""The rank condition of eq. 9, rank(M_n fTr⁺) = M, per role.
+
+M_n is diagonal and positive, so the condition is rank(fTr) = M with N = M
+functions. Where fTr does not depend on the configuration the rank is exact
+(SymPy rationals); otherwise it is the number of singular values above
+``rank_tolerance``·σ_max at the stated configuration. σ_min is reported
+either way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import sympy as sp
+
+from fmcc.derive import DerivedSystem
+from fmcc.model.ir import RoleIR
+
+
+@dataclass(frozen=True)
+class RankReport:
+    role: str
+    M: int
+    N: int
+    rank: int
+    exact: bool
+    sigma_min: float
+    q_r: tuple[float, ...]
+    rows: np.ndarray = field(repr=False)
+    #: functions whose rows add nothing to those of higher priority
+    dependent: tuple[str, ...]
+    #: with more functions than M: the lowest-priority ones that would be halted
+    halted: tuple[str, ...]
+
+    @property
+    def rank_ok(self) -> bool:
+        return self.N == self.M and self.rank == self.M
+
+
+def evaluate_kinematics(derived: DerivedSystem, q_r) -> dict[str, np.ndarray]:
+    """The kinematics function's outputs at ``q_r``, as NumPy arrays."""
+    out = derived.kinematics(np.asarray(q_r, dtype=float))
+    names = derived.kinematics.name_out()
+    return {n: np.array(v, dtype=float) for n, v in zip(names, out)}
+
+
+def numeric_rank(matrix: np.ndarray, tolerance: float) -> int:
+    if matrix.size == 0:
+        return 0
+    sigma = np.linalg.svd(matrix, compute_uv=False)
+    return int(np.sum(sigma > tolerance * max(sigma[0], 1e-300)))
+
+
+def sigma_min(matrix: np.ndarray) -> float:
+    if matrix.size == 0:
+        return 0.0
+    sigma = np.linalg.svd(matrix, compute_uv=False)
+    return float(sigma[-1]) if matrix.shape[0] >= matrix.shape[1] else 0.0
+
+
+def role_rows(derived: DerivedSystem, role: RoleIR, q_r) -> np.ndarray:
+    """The role's fTr rows at ``q_r``, in priority order (N×M)."""
+    T_F = evaluate_kinematics(derived, q_r)["T_F"].reshape(len(derived.ir.functions), derived.ir.M)
+    return T_F[list(role.functions), :]
+
+
+def check_rank(derived: DerivedSystem, role: RoleIR, q_r=None) -> RankReport:
+    """Decide eq. 9 for one role at ``q_r`` (default: the nominal configuration)."""
+    ir = derived.ir
+    q_r = tuple(ir.nominal_q_r if q_r is None else q_r)
+    rows = role_rows(derived, role, q_r)
+    exact = derived.fTr_exact(list(role.functions))
+    if exact is not None:
+        rank_of = lambda k: sp.Matrix(exact[:k, :]).rank()
+    else:
+        rank_of = lambda k: numeric_rank(rows[:k], ir.rank_tolerance)
+    names = [ir.functions[i].name for i in role.functions]
+    dependent, rank = [], 0
+    for k in range(1, len(names) + 1):
+        new_rank = rank_of(k)
+        if new_rank == rank:
+            dependent.append(names[k - 1])
+        rank = new_rank
+    halted = tuple(names[ir.M:]) if len(names) > ir.M else ()
+    return RankReport(role.name, ir.M, len(names), rank, exact is not None, sigma_min(rows),
+                      q_r, rows, tuple(dependent), halted)
+
+
+def full_rank_test(derived: DerivedSystem):
+    """The compile-time rank test for substituted matrices (square N = M)."""
+    tolerance = derived.ir.rank_tolerance
+
+    def full_rank(matrix: np.ndarray) -> bool:
+        return numeric_rank(matrix, tolerance) == matrix.shape[1] == matrix.shape[0]
+    return full_rank

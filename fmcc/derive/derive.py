@@ -1,0 +1,184 @@
+"""Symbolic derivation of the multilayer coordinate transformation (eq. 7).
+
+From the IR we build, with CasADi SX:
+
+* q_v = vTr q_r; x_a = FK(q_v); aTv = ∂x_a/∂q_v (eqs. 21–24);
+  aTr = aTv·vTr (used by eq. 14 and for forces by virtual work);
+* for every declared task function its position x_f = fTa x_a and its row of
+  fTr = fTa·aTv·vTr (eq. 7);
+* for every limit its variable and row: e_k (eq. 12), row k of vTr (eq. 13),
+  row k of aTr (eq. 14);
+* for the simulation plant, the environment torque on the real motors.
+
+Where the kinematics is linear the same products are also kept exact in SymPy
+(``fTr_exact``), so that the rank condition (eq. 9) is decided exactly.
+
+Every CasADi function that is generated into C is listed in
+``DerivedSystem.registry`` — the one place names, inputs and outputs live.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from fmcc.model.ir import SystemIR
+from fmcc.spec import expr
+
+
+@dataclass(frozen=True)
+class DerivedSystem:
+    """The IR with its derived symbolic and exact forms."""
+    ir: SystemIR
+    #: q_r → (x_F[F], T_F[F×M], x_L[L], T_L[L×M], aTr[M×M])
+    kinematics: ca.Function
+    #: (q_r, dq_r, t) → tau_env[M]: the plant's environment (simulation only)
+    environment: ca.Function | None
+    #: (q_r, dq_r, current, t) → (q_r, dq_r) one sample later (simulation only)
+    plant_step: ca.Function | None
+    #: t → ref[F]: scripted references over time (simulation only)
+    scenario: ca.Function | None
+    #: fTa rows of every task function (F×M), as floats
+    fTa: np.ndarray
+    #: aTr exact where the kinematics is linear, else None
+    aTr_exact: sp.ImmutableMatrix | None
+
+    @property
+    def registry(self) -> tuple[ca.Function, ...]:
+        """The CasADi functions generated into C, in a fixed order."""
+        return tuple(f for f in (self.kinematics, self.plant_step, self.scenario) if f is not None)
+
+    def fTr_exact(self, rows: list[int]) -> sp.ImmutableMatrix | None:
+        """fTr of the given task functions, exact, or None if it depends on q."""
+        if self.aTr_exact is None:
+            return None
+        return sp.ImmutableMatrix(self.ir.fTa_all[rows, :] * self.aTr_exact)
+
+    def limit_row_exact(self, limit_index: int) -> sp.ImmutableMatrix | None:
+        """A limit's row of fTr (1×M), exact, or None if it depends on q."""
+        limit = self.ir.limits[limit_index]
+        M = self.ir.M
+        if limit.kind == "motor_velocity":
+            return sp.ImmutableMatrix(1, M, lambda i, j: 1 if j == limit.target_index else 0)
+        if limit.kind == "virtual_position":
+            return sp.ImmutableMatrix(self.ir.vTr[limit.target_index, :])
+        if self.aTr_exact is None:
+            return None
+        return sp.ImmutableMatrix(self.aTr_exact[limit.target_index, :])
+
+
+def _arm_kinematics(ir: SystemIR, q_r: ca.SX):
+    """q_v, x_a and aTr as CasADi SX of the real motor angles."""
+    vTr = ca.DM(np.array(ir.vTr.tolist(), dtype=float))
+    q_v = ca.mtimes(vTr, q_r)
+    env = {name: q_v[i] for i, name in enumerate(ir.v_names)}
+    x_a = ca.vertcat(*[expr.to_casadi(node, env) for node in ir.fk])
+    aTv = ca.jacobian(x_a, q_v)            # eqs. 21–24
+    aTr = ca.mtimes(aTv, vTr)
+    return q_v, x_a, aTr
+
+
+def _exact_aTr(ir: SystemIR) -> sp.ImmutableMatrix | None:
+    """aTr = aTv·vTr exactly, when aTv does not depend on the configuration."""
+    symbols = [sp.Symbol(n) for n in ir.v_names]
+    env = dict(zip(ir.v_names, symbols))
+    x_a = sp.Matrix([expr.to_sympy(node, env) for node in ir.fk])
+    aTv = x_a.jacobian(symbols)
+    if aTv.free_symbols:
+        return None
+    return sp.ImmutableMatrix(aTv * ir.vTr)
+
+
+def _kinematics(ir: SystemIR, fTa: np.ndarray) -> ca.Function:
+    M = ir.M
+    q_r = ca.SX.sym("q_r", M)
+    q_v, x_a, aTr = _arm_kinematics(ir, q_r)
+    F = ca.DM(fTa) if fTa.size else ca.DM(0, M)
+    x_F = ca.mtimes(F, x_a)
+    T_F = ca.mtimes(F, aTr)                # eq. 7, one row per task function
+    x_L, T_L = [], []
+    for limit in ir.limits:
+        k = limit.target_index
+        if limit.kind == "motor_velocity":          # eq. 12
+            x_L.append(q_r[k])
+            row = ca.SX(1, M)
+            row[0, k] = 1
+            T_L.append(row)
+        elif limit.kind == "virtual_position":      # eq. 13
+            x_L.append(q_v[k])
+            T_L.append(ca.SX(ca.DM(np.array(ir.vTr[k, :].tolist(), dtype=float))))
+        else:                                       # eq. 14
+            x_L.append(x_a[k])
+            T_L.append(aTr[k, :])
+    x_L = ca.vertcat(*x_L) if x_L else ca.SX(0, 1)
+    T_L = ca.vertcat(*T_L) if T_L else ca.SX(0, M)
+    return ca.Function("kinematics", [q_r], [x_F, ca.densify(T_F), x_L, ca.densify(T_L),
+                                             ca.densify(aTr)],
+                       ["q_r"], ["x_F", "T_F", "x_L", "T_L", "aTr"], {"cse": True})
+
+
+def _environment(ir: SystemIR) -> ca.Function | None:
+    sim = ir.simulation
+    if sim is None:
+        return None
+    M = ir.M
+    q_r, dq_r, t = ca.SX.sym("q_r", M), ca.SX.sym("dq_r", M), ca.SX.sym("t")
+    _, x_a, aTr = _arm_kinematics(ir, q_r)
+    dx_a = ca.mtimes(aTr, dq_r)
+    f_a = ca.SX.zeros(M)
+    for spring in sim.springs:
+        c = ca.DM([float(v) for v in spring.mode])
+        s, ds = ca.dot(c, x_a), ca.dot(c, dx_a)
+        penetration = spring.rest - s
+        push = spring.stiffness * penetration - spring.damping * ds
+        if spring.one_sided:   # a contact only pushes, and only while touching
+            push = ca.if_else(penetration > 0, ca.fmax(push, 0), 0)
+        f_a += c * push
+    for k, node in sim.external_forces:
+        f_a[k] += expr.to_casadi(node, {"t": t})
+    tau_env = ca.mtimes(aTr.T, f_a)         # virtual work: tau = aTrᵀ f_a
+    return ca.Function("environment", [q_r, dq_r, t], [tau_env],
+                       ["q_r", "dq_r", "t"], ["tau_env"], {"cse": True})
+
+
+def _plant_step(ir: SystemIR, environment: ca.Function | None) -> ca.Function | None:
+    """One control sample of the plant, ``substeps`` semi-implicit Euler steps:
+    ``J q̈ = K_t I + τ_env − b q̇ − c tanh(q̇/ε)`` with the current held."""
+    sim = ir.simulation
+    if sim is None:
+        return None
+    M = ir.M
+    q, dq = ca.SX.sym("q_r", M), ca.SX.sym("dq_r", M)
+    current, t = ca.SX.sym("current", M), ca.SX.sym("t")
+    J, b, c = (ca.DM(list(v)) for v in (sim.plant_inertia, sim.plant_viscous, sim.plant_coulomb))
+    K_t = ca.DM([m.torque_constant for m in ir.motors])
+    h = ir.sample_time / sim.substeps
+    q_k, dq_k = q, dq
+    for i in range(sim.substeps):
+        tau_env = environment(q_k, dq_k, t + i * h)
+        ddq = (K_t * current + tau_env - b * dq_k - c * ca.tanh(dq_k / sim.coulomb_smoothing)) / J
+        dq_k = dq_k + h * ddq
+        q_k = q_k + h * dq_k
+    return ca.Function("plant_step", [q, dq, current, t], [q_k, dq_k],
+                       ["q_r", "dq_r", "current", "t"], ["q_next", "dq_next"], {"cse": True})
+
+
+def _scenario(ir: SystemIR) -> ca.Function | None:
+    sim = ir.simulation
+    if sim is None:
+        return None
+    t = ca.SX.sym("t")
+    refs = [expr.to_casadi(node, {"t": t}) if node is not None else ca.SX(f.reference)
+            for f, node in zip(ir.functions, sim.references)]
+    return ca.Function("scenario", [t], [ca.vertcat(*refs)], ["t"], ["ref"], {"cse": True})
+
+
+def derive(ir: SystemIR) -> DerivedSystem:
+    """Derive the CasADi functions and exact matrices of a resolved system."""
+    fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), ir.M)
+    environment = _environment(ir)
+    return DerivedSystem(ir, _kinematics(ir, fTa), environment, _plant_step(ir, environment),
+                         _scenario(ir), fTa, _exact_aTr(ir))

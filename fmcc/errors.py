@@ -1,0 +1,75 @@
+"""Error classes.
+
+Two families, kept apart on purpose (as Drake keeps DRAKE_DEMAND apart from
+input checks):
+
+* :class:`SpecError` — the user's input is wrong. It carries the spec path of
+  the offending node (a tuple such as ``("functions", 1, "mode")``) and, once
+  located, the file, line and column. The command line prints it as
+  ``FILE:LINE:COL: PATH: message`` and exits with 2.
+* :class:`VerificationError` — the spec is valid but a verification fails (a
+  priority fallback that finds no room, a harness that fails). Exit 1.
+
+Anything else is a bug in fmcc itself and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SpecPath = tuple[str | int, ...]
+
+
+def format_path(path: SpecPath) -> str:
+    """Render ``("functions", 1, "mode")`` as ``functions[1].mode``."""
+    text = ""
+    for part in path:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        else:
+            text += f".{part}" if text else str(part)
+    return text or "<root>"
+
+
+@dataclass(frozen=True)
+class Location:
+    """A position in a spec file; line and column are 1-based."""
+
+    file: str
+    line: int
+    column: int
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.column}"
+
+
+class SpecError(ValueError):
+    """An invalid spec: one message bound to one node of the spec.
+
+    ``column_offset`` moves the reported column right of the node's start, so
+    that an error inside an expression string points at the offending token.
+    """
+
+    def __init__(self, path: SpecPath, message: str, *, column_offset: int = 0,
+                 location: Location | None = None):
+        super().__init__(message)
+        self.path = tuple(path)
+        self.message = message
+        self.column_offset = column_offset
+        self.location = location
+
+    def __str__(self) -> str:
+        where = f"{self.location}: " if self.location else ""
+        return f"{where}{format_path(self.path)}: {self.message}"
+
+
+class SpecErrors(ValueError):
+    """Several independent mistakes found in one pass (pydantic reports all)."""
+
+    def __init__(self, errors: list[SpecError]):
+        super().__init__("\n".join(str(e) for e in errors))
+        self.errors = errors
+
+
+class VerificationError(RuntimeError):
+    """The spec is valid but a verification fails (exit code 1)."""

@@ -1,0 +1,1 @@
+"""Resolve: validated spec models → the frozen IR (:mod:`fmcc.model.ir`)."""

@@ -1,0 +1,176 @@
+"""The frozen intermediate representation of a function-based system.
+
+Coordinates are indexed per layer (paper 1, Fig. 4):
+
+====== ======================================= =========
+layer  what                                    size
+====== ======================================= =========
+r      real motors                             M
+v      virtual motors (sum/differential pairs) M
+a      arm coordinates (FK of v)               M
+f      function coordinates (per role)         N = M
+====== ======================================= =========
+
+Exact constants (vTr, the fTa rows of the modes) are SymPy rationals; the
+forward kinematics stays an expression AST so that each backend (CasADi for
+code generation, SymPy for exact analysis, the NumPy reference) builds its own
+form of it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+
+import sympy as sp
+
+from fmcc.errors import SpecPath
+from fmcc.spec.expr import Node
+
+#: Function kinds whose reference is the mode's position when the role starts.
+LATCHED_KINDS = frozenset({"rigid_coupling", "spring_coupling"})
+#: Function kinds whose controller uses the mode's force.
+FORCE_KINDS = frozenset({"spring_coupling", "grasping", "force"})
+
+
+@dataclass(frozen=True)
+class MotorIR:
+    name: str
+    index: int
+    inertia: float          # J_n
+    torque_constant: float  # K_tn
+    current_limit: float
+    viscous: float          # identified friction, removed by the RFOB
+    coulomb: float
+
+
+@dataclass(frozen=True)
+class FunctionIR:
+    """A task function: its kind, its mode (a row of fTa over the arm
+    coordinates, exact) and its controller's gains and default reference."""
+    name: str
+    index: int
+    kind: str
+    mode: tuple[Fraction, ...]
+    gains: tuple[tuple[str, float], ...]
+    reference: float
+    path: SpecPath
+
+    def gain(self, name: str) -> float:
+        return dict(self.gains)[name]
+
+    @property
+    def latched(self) -> bool:
+        return self.kind in LATCHED_KINDS
+
+
+@dataclass(frozen=True)
+class LimitIR:
+    """A performance-limit function (Section III-C, eqs. 12–14)."""
+    name: str
+    index: int
+    kind: str               # motor_velocity | virtual_position | arm_position
+    target: str
+    target_index: int       # index in layer r, v or a according to kind
+    lower: float
+    upper: float
+    priority: int
+    K_p: float              # 0 for velocity limits
+    K_v: float
+    tolerance: float
+    path: SpecPath
+
+
+@dataclass(frozen=True)
+class RoleIR:
+    """A system role: function indices ordered from priority 1 (highest)."""
+    name: str
+    index: int
+    functions: tuple[int, ...]
+    priorities: tuple[int, ...]
+    path: SpecPath
+
+
+@dataclass(frozen=True)
+class ObserversIR:
+    dob_enabled: bool
+    G_dis: float
+    G_f: float
+    G_v: float
+
+
+@dataclass(frozen=True)
+class SpringIR:
+    name: str
+    mode: tuple[Fraction, ...]
+    rest: float
+    stiffness: float
+    damping: float
+    one_sided: bool
+
+
+@dataclass(frozen=True)
+class CheckIR:
+    kind: str               # force | position
+    function: int
+    start: float
+    stop: float
+    tolerance: float
+
+
+@dataclass(frozen=True)
+class SimulationIR:
+    duration: float
+    substeps: int
+    initial_q_r: tuple[float, ...]
+    plant_inertia: tuple[float, ...]
+    plant_viscous: tuple[float, ...]
+    plant_coulomb: tuple[float, ...]
+    coulomb_smoothing: float
+    springs: tuple[SpringIR, ...]
+    external_forces: tuple[tuple[int, Node], ...]   # (arm coordinate, f(t))
+    references: tuple[Node | None, ...]             # per function, f(t)
+    role_schedule: tuple[tuple[float, int], ...]
+    checks: tuple[CheckIR, ...]
+    engaged_limits: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class SystemIR:
+    """A resolved function-based system (paper 1)."""
+    name: str
+    description: str
+    sample_time: float
+    motors: tuple[MotorIR, ...]
+    r_names: tuple[str, ...]
+    v_names: tuple[str, ...]
+    a_names: tuple[str, ...]
+    a_arms: tuple[str, ...]           # the arm each arm coordinate belongs to
+    #: vTr, M×M, exact (eqs. 25–28): real → virtual motors
+    vTr: sp.ImmutableMatrix
+    #: forward kinematics: one AST per arm coordinate, over ``v_names``
+    fk: tuple[Node, ...]
+    functions: tuple[FunctionIR, ...]
+    limits: tuple[LimitIR, ...]       # ordered by priority, 1 first
+    roles: tuple[RoleIR, ...]
+    observers: ObserversIR
+    pivot_tolerance: float
+    rank_tolerance: float
+    nominal_q_v: tuple[float, ...]
+    simulation: SimulationIR | None
+
+    @property
+    def M(self) -> int:
+        return len(self.r_names)
+
+    @property
+    def fTa_all(self) -> sp.ImmutableMatrix:
+        """The rows of fTa of every declared task function (F×M, exact)."""
+        return sp.ImmutableMatrix([[sp.Rational(c.numerator, c.denominator) for c in f.mode]
+                                   for f in self.functions])
+
+    @property
+    def nominal_q_r(self) -> tuple[float, ...]:
+        """The nominal configuration in real motor coordinates, vTr⁻¹ q_v."""
+        q = self.vTr.inv() * sp.Matrix(self.nominal_q_v)
+        return tuple(float(x) for x in q)

@@ -1,0 +1,246 @@
+"""The runtime step of DESIGN.md in NumPy, written from the IR.
+
+This is the oracle for the generated C: same state, same inputs, same
+outputs, computed independently (kinematics by walking the expression AST
+with dual numbers; the linear algebra in plain NumPy loops mirroring the
+documented pivot rule).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fmcc.analysis.fallback import first_acceptable
+from fmcc.model.discrete import filters
+from fmcc.model.ir import SystemIR
+from fmcc.reference.dual import value_and_jacobian
+
+# status bits (the same values are generated into the C header)
+STATUS_BITS = {
+    "NONFINITE_INPUT": 1,
+    "SINGULAR": 2,
+    "FORCE_SINGULAR": 4,
+    "SATURATED": 8,
+    "LIMIT_ACTIVE": 16,
+    "FALLBACK_FAILED": 32,
+}
+
+
+@dataclass
+class State:
+    """Mirror of the C state struct (see ``STATE_FIELDS``)."""
+    z_v: np.ndarray
+    w_dis: np.ndarray
+    w_reac: np.ndarray
+    latched: np.ndarray
+    limit_active: np.ndarray   # 0 inactive, +1 at the upper bound, −1 at the lower
+    role: int = 0
+    latch_pending: int = 1
+    initialized: int = 0
+
+    def copy(self) -> "State":
+        return State(self.z_v.copy(), self.w_dis.copy(), self.w_reac.copy(), self.latched.copy(),
+                     self.limit_active.copy(), self.role, self.latch_pending, self.initialized)
+
+
+@dataclass
+class Output:
+    current: np.ndarray
+    status: int
+    x_F: np.ndarray
+    dx_F: np.ndarray
+    f_F: np.ndarray
+    x_L: np.ndarray
+    accel_ref: np.ndarray
+    tau_dis: np.ndarray
+    displaced_by: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+
+
+def lu_solve(A: np.ndarray, b: np.ndarray, tolerance: float) -> np.ndarray | None:
+    """Gaussian elimination with partial pivoting; None when a pivot is
+    below ``tolerance`` × the largest |entry| of A (the run-time rank test)."""
+    A = np.array(A, dtype=float)
+    x = np.array(b, dtype=float)
+    n = len(x)
+    scale = np.max(np.abs(A)) if A.size else 0.0
+    if not scale > 0:
+        return None
+    threshold = tolerance * scale
+    for k in range(n):
+        p = k + int(np.argmax(np.abs(A[k:, k])))
+        if not abs(A[p, k]) > threshold:
+            return None
+        if p != k:
+            A[[k, p]] = A[[p, k]]
+            x[[k, p]] = x[[p, k]]
+        for i in range(k + 1, n):
+            factor = A[i, k] / A[k, k]
+            A[i, k:] -= factor * A[k, k:]
+            x[i] -= factor * x[k]
+    for k in range(n - 1, -1, -1):
+        x[k] = (x[k] - A[k, k + 1:] @ x[k + 1:]) / A[k, k]
+    return x
+
+
+class ReferenceController:
+    """The function-based controller of one system, step by step."""
+
+    def __init__(self, ir: SystemIR):
+        self.ir = ir
+        self.filters = filters(ir)
+        self.J_n = np.array([m.inertia for m in ir.motors])
+        self.K_tn = np.array([m.torque_constant for m in ir.motors])
+        self.I_max = np.array([m.current_limit for m in ir.motors])
+        self.viscous = np.array([m.viscous for m in ir.motors])
+        self.coulomb = np.array([m.coulomb for m in ir.motors])
+        self.vTr = np.array(ir.vTr.tolist(), dtype=float)
+        self.fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), ir.M)
+
+    def initial_state(self, role: int = 0) -> State:
+        M, F, L = self.ir.M, len(self.ir.functions), len(self.ir.limits)
+        return State(np.zeros(M), np.zeros(M), np.zeros(M), np.zeros(F), np.zeros(L, int), role)
+
+    @staticmethod
+    def set_role(state: State, role: int) -> None:
+        """Switch roles; rigid- and spring-coupling references latch on the next step."""
+        state.role = role
+        state.latch_pending = 1
+
+    def kinematics(self, q_r: np.ndarray):
+        """x_F, T_F (eq. 7), x_L, T_L (eqs. 12–14) and aTr at ``q_r``."""
+        ir = self.ir
+        q_v = self.vTr @ q_r
+        x_a, aTv = value_and_jacobian(ir.fk, ir.v_names, q_v)
+        aTr = aTv @ self.vTr
+        x_F, T_F = self.fTa @ x_a, self.fTa @ aTr
+        x_L, T_L = np.zeros(len(ir.limits)), np.zeros((len(ir.limits), ir.M))
+        for i, limit in enumerate(ir.limits):
+            k = limit.target_index
+            if limit.kind == "motor_velocity":
+                x_L[i], T_L[i, k] = q_r[k], 1.0
+            elif limit.kind == "virtual_position":
+                x_L[i], T_L[i] = q_v[k], self.vTr[k]
+            else:
+                x_L[i], T_L[i] = x_a[k], aTr[k]
+        return x_F, T_F, x_L, T_L, aTr
+
+    def function_command(self, f: int, x, dx, force, ref, latched) -> float:
+        """u_f of one task function (the laws of docs/design-choices.md)."""
+        function = self.ir.functions[f]
+        g = dict(function.gains)
+        kind = function.kind
+        if kind == "rigid_coupling":
+            return g["K_p"] * (latched - x) - g["K_v"] * dx
+        if kind == "spring_coupling":
+            return g["K_p"] * (latched - x) - g["K_v"] * dx + g["K_f"] * force
+        if kind == "position":
+            return g["K_p"] * (ref - x) - g["K_v"] * dx
+        if kind == "velocity":
+            return g["K_v"] * (ref - dx)
+        # grasping and force: the mode applies ``ref`` to the environment, which
+        # pushes back with f_f, so the force applied is −f_f
+        return g["K_f"] * (ref + force) - g["K_v"] * dx
+
+    def step(self, state: State, q_r: np.ndarray, ref: np.ndarray) -> Output:
+        """One sample; updates ``state`` in place and returns the outputs."""
+        ir, flt = self.ir, self.filters
+        M, F, L = ir.M, len(ir.functions), len(ir.limits)
+        role = ir.roles[state.role]
+        N = len(role.functions)
+        tol = ir.pivot_tolerance
+        displaced_by = -np.ones(N, int)
+        if not (np.all(np.isfinite(q_r)) and np.all(np.isfinite(ref))):
+            zero = np.zeros(M)
+            return Output(zero, STATUS_BITS["NONFINITE_INPUT"], np.zeros(F), np.zeros(F),
+                          np.zeros(F), np.zeros(L), zero, zero, displaced_by)
+        status = 0
+        if not state.initialized:
+            state.z_v = q_r.copy()
+            state.w_dis[:] = 0.0
+            state.w_reac[:] = 0.0
+            state.initialized = 1
+        # 1. pseudo-derivative
+        dq = flt.velocity.gain * (q_r - state.z_v)
+        # 2. DOB (eq. 10) and reaction-force observer
+        tau_dis = state.w_dis - flt.disturbance.gain * self.J_n * dq
+        tau_reac = (state.w_reac - flt.reaction.gain * self.J_n * dq
+                    - self.viscous * dq - self.coulomb * np.sign(dq))
+        tau_env = -tau_reac
+        # 3.–4. kinematics, velocities and forces in function coordinates
+        x_F, T_F, x_L, T_L, aTr = self.kinematics(q_r)
+        dx_F = T_F @ dq
+        dx_L = T_L @ dq
+        f_a = lu_solve(aTr.T, tau_env, tol)
+        if f_a is None:
+            f_a = np.zeros(M)
+            status |= STATUS_BITS["FORCE_SINGULAR"]
+        f_F = self.fTa @ f_a
+        if state.latch_pending:
+            state.latched = x_F.copy()
+            state.latch_pending = 0
+        # 6. task function controllers (in role order: slot i is priority i+1)
+        u = np.array([self.function_command(f, x_F[f], dx_F[f], f_F[f], ref[f], state.latched[f])
+                      for f in role.functions])
+        A = T_F[list(role.functions), :]
+        # 5. exceptions: detect, release, fall back
+        values = np.array([dx_L[i] if lim.kind == "motor_velocity" else x_L[i]
+                           for i, lim in enumerate(ir.limits)])
+        if np.any(state.limit_active):
+            nominal = lu_solve(A, u, tol)
+            for i, lim in enumerate(ir.limits):
+                side = state.limit_active[i]
+                if side and nominal is not None:
+                    pull = -side * (T_L[i] @ nominal)
+                    inside = values[i] <= lim.upper if side > 0 else values[i] >= lim.lower
+                    if pull > 0 and inside:
+                        state.limit_active[i] = 0
+        for i, lim in enumerate(ir.limits):
+            if not state.limit_active[i]:
+                if values[i] > lim.upper:
+                    state.limit_active[i] = 1
+                elif values[i] < lim.lower:
+                    state.limit_active[i] = -1
+        matrix, command = A.copy(), u.copy()
+        for i, lim in enumerate(ir.limits):
+            side = state.limit_active[i]
+            if not side:
+                continue
+            status |= STATUS_BITS["LIMIT_ACTIVE"]
+            bound = lim.upper if side > 0 else lim.lower
+            if lim.kind == "motor_velocity":
+                u_limit = lim.K_v * (bound - values[i])
+            else:
+                u_limit = lim.K_p * (bound - values[i]) - lim.K_v * dx_L[i]
+            candidates = [s for s in range(N - 1, -1, -1) if displaced_by[s] < 0]
+
+            def accept(slot, row=T_L[i]):
+                trial = matrix.copy()
+                trial[slot] = row
+                return lu_solve(trial, np.zeros(N), tol) is not None
+            slot = first_acceptable(candidates, accept)
+            if slot is None:
+                status |= STATUS_BITS["FALLBACK_FAILED"]
+                continue
+            matrix[slot], command[slot] = T_L[i], u_limit
+            displaced_by[slot] = i
+        # 7. accelerations, torque, current (eq. 8 with N = M)
+        accel = lu_solve(matrix, command, tol)
+        if accel is None:
+            accel = np.zeros(M)
+            status |= STATUS_BITS["SINGULAR"]
+        tau_ref = self.J_n * accel + (tau_dis if ir.observers.dob_enabled else 0.0)
+        current = tau_ref / self.K_tn
+        if np.any(np.abs(current) > self.I_max):
+            status |= STATUS_BITS["SATURATED"]
+        current = np.clip(current, -self.I_max, self.I_max)
+        # observers see the torque actually applied
+        tau_applied = self.K_tn * current
+        state.z_v = state.z_v + flt.velocity.a * (q_r - state.z_v)
+        state.w_dis = state.w_dis + flt.disturbance.a * (
+            tau_applied + flt.disturbance.gain * self.J_n * dq - state.w_dis)
+        state.w_reac = state.w_reac + flt.reaction.a * (
+            tau_applied + flt.reaction.gain * self.J_n * dq - state.w_reac)
+        return Output(current, status, x_F, dx_F, f_F, x_L, accel, tau_dis, displaced_by)

@@ -1,0 +1,308 @@
+"""The expression language of specs: a whitelisted parser and its backends.
+
+Spec strings such as ``"x_A - x_B"`` or ``"l1*cos(q1) + l2*cos(q1 + q2)"`` are
+parsed here by a small recursive-descent parser into an immutable AST. Nothing
+is ever passed to ``eval`` or ``sympify``. Grammar (``^`` binds tightest and is
+right-associative; unary minus binds looser than ``^``, so ``-x^2 = -(x^2)``)::
+
+    expr   := term (("+" | "-") term)*
+    term   := unary (("*" | "/") unary)*
+    unary  := ("+" | "-") unary | power
+    power  := atom ("^" unary)?
+    atom   := NUMBER | NAME | NAME "(" expr ("," expr)* ")" | "(" expr ")"
+
+Names must be declared by the spec (the caller passes the allowed set);
+functions and constants come from :data:`FUNCTIONS` and :data:`CONSTANTS`.
+An AST is turned into CasADi SX (:func:`to_casadi`), exact SymPy
+(:func:`to_sympy`, numbers kept as rationals from their decimal text), or
+evaluated over any number-like type (:func:`evaluate`), which the NumPy
+reference uses with dual numbers for exact derivatives.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Callable, Mapping
+
+from fmcc.errors import SpecError, SpecPath
+
+#: function name -> number of arguments
+FUNCTIONS: dict[str, int] = {
+    "sin": 1, "cos": 1, "tan": 1, "asin": 1, "acos": 1, "atan": 1, "atan2": 2,
+    "sinh": 1, "cosh": 1, "tanh": 1, "sqrt": 1, "exp": 1, "log": 1, "abs": 1,
+    "min": 2, "max": 2,
+}
+CONSTANTS: dict[str, float] = {"pi": math.pi}
+
+MAX_LENGTH = 2000
+MAX_DEPTH = 50
+
+
+@dataclass(frozen=True)
+class Number:
+    text: str
+
+    @property
+    def value(self) -> Fraction:
+        return Fraction(self.text)
+
+
+@dataclass(frozen=True)
+class Name:
+    name: str
+
+
+@dataclass(frozen=True)
+class Unary:
+    op: str
+    operand: "Node"
+
+
+@dataclass(frozen=True)
+class Binary:
+    op: str
+    left: "Node"
+    right: "Node"
+
+
+@dataclass(frozen=True)
+class Call:
+    function: str
+    args: tuple["Node", ...]
+
+
+Node = Number | Name | Unary | Binary | Call
+
+_TOKEN = re.compile(r"""
+    (?P<space>\s+)
+  | (?P<number>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)
+  | (?P<name>[A-Za-z_][A-Za-z_0-9]*)
+  | (?P<op>[-+*/^(),])
+""", re.VERBOSE)
+
+
+@dataclass(frozen=True)
+class _Token:
+    kind: str
+    text: str
+    column: int
+
+
+def _tokenize(text: str, path: SpecPath) -> list[_Token]:
+    tokens, pos = [], 0
+    while pos < len(text):
+        match = _TOKEN.match(text, pos)
+        if match is None:
+            raise SpecError(path, f"unexpected character {text[pos]!r} in expression "
+                            f"{text!r} (allowed: numbers, declared names, + - * / ^ "
+                            "parentheses and the functions " + ", ".join(FUNCTIONS) + ")",
+                            column_offset=pos)
+        if match.lastgroup != "space":
+            tokens.append(_Token(match.lastgroup, match.group(), pos))
+        pos = match.end()
+    tokens.append(_Token("end", "", len(text)))
+    return tokens
+
+
+class _Parser:
+    def __init__(self, text: str, names: frozenset[str], path: SpecPath):
+        self.text, self.names, self.path = text, names, path
+        self.tokens = _tokenize(text, path)
+        self.pos = 0
+        self.depth = 0
+
+    def error(self, token: _Token, message: str) -> SpecError:
+        return SpecError(self.path, f"{message} in expression {self.text!r}",
+                         column_offset=token.column)
+
+    def peek(self) -> _Token:
+        return self.tokens[self.pos]
+
+    def take(self) -> _Token:
+        token = self.tokens[self.pos]
+        self.pos += 1
+        return token
+
+    def expect(self, text: str) -> None:
+        token = self.take()
+        if token.text != text:
+            found = repr(token.text) if token.text else "the end"
+            raise self.error(token, f"expected {text!r} but found {found}")
+
+    def nested(self, token: _Token):
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise self.error(token, f"nesting deeper than {MAX_DEPTH} levels")
+
+    def parse(self) -> Node:
+        node = self.expr()
+        token = self.peek()
+        if token.kind != "end":
+            raise self.error(token, f"unexpected {token.text!r}")
+        return node
+
+    def expr(self) -> Node:
+        node = self.term()
+        while self.peek().text in ("+", "-"):
+            op = self.take().text
+            node = Binary(op, node, self.term())
+        return node
+
+    def term(self) -> Node:
+        node = self.unary()
+        while self.peek().text in ("*", "/"):
+            op = self.take().text
+            node = Binary(op, node, self.unary())
+        return node
+
+    def unary(self) -> Node:
+        token = self.peek()
+        if token.text in ("+", "-"):
+            self.take()
+            self.nested(token)
+            operand = self.unary()
+            self.depth -= 1
+            return operand if token.text == "+" else Unary("-", operand)
+        return self.power()
+
+    def power(self) -> Node:
+        base = self.atom()
+        if self.peek().text == "^":
+            token = self.take()
+            self.nested(token)
+            exponent = self.unary()
+            self.depth -= 1
+            return Binary("^", base, exponent)
+        return base
+
+    def atom(self) -> Node:
+        token = self.take()
+        if token.kind == "number":
+            return Number(token.text)
+        if token.kind == "name":
+            if self.peek().text == "(":
+                return self.call(token)
+            if token.text in self.names:
+                return Name(token.text)
+            if token.text in CONSTANTS:
+                return Number(repr(CONSTANTS[token.text]))
+            if token.text in FUNCTIONS:
+                raise self.error(token, f"function '{token.text}' needs arguments")
+            raise self.error(token, f"unknown name '{token.text}'" + _suggest(token.text, self.names))
+        if token.text == "(":
+            self.nested(token)
+            node = self.expr()
+            self.depth -= 1
+            self.expect(")")
+            return node
+        found = repr(token.text) if token.text else "the end"
+        raise self.error(token, f"expected a number, a name or '(' but found {found}")
+
+    def call(self, token: _Token) -> Node:
+        if token.text not in FUNCTIONS:
+            raise self.error(token, f"'{token.text}' is not an allowed function "
+                             "(allowed: " + ", ".join(FUNCTIONS) + ")")
+        self.take()  # "("
+        self.nested(token)
+        args = [self.expr()]
+        while self.peek().text == ",":
+            self.take()
+            args.append(self.expr())
+        self.depth -= 1
+        self.expect(")")
+        if len(args) != FUNCTIONS[token.text]:
+            raise self.error(token, f"'{token.text}' takes {FUNCTIONS[token.text]} "
+                             f"argument(s), got {len(args)}")
+        return Call(token.text, tuple(args))
+
+
+def _suggest(name: str, names: frozenset[str]) -> str:
+    import difflib
+    close = difflib.get_close_matches(name, sorted(names), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def parse(text: object, names: frozenset[str] | set[str], path: SpecPath) -> Node:
+    """Parse a spec expression; numbers may be given as YAML numbers."""
+    if isinstance(text, bool) or not isinstance(text, (str, int, float)):
+        raise SpecError(path, "expected an expression (a string or a number)")
+    if isinstance(text, (int, float)):
+        if not math.isfinite(text):
+            raise SpecError(path, "numbers must be finite")
+        return Number(repr(text) if isinstance(text, float) else str(text))
+    if len(text) > MAX_LENGTH:
+        raise SpecError(path, f"expression longer than {MAX_LENGTH} characters")
+    if not text.strip():
+        raise SpecError(path, "empty expression")
+    return _Parser(text, frozenset(names), path).parse()
+
+
+def names_in(node: Node) -> set[str]:
+    """The declared names an expression refers to."""
+    if isinstance(node, Name):
+        return {node.name}
+    if isinstance(node, Unary):
+        return names_in(node.operand)
+    if isinstance(node, Binary):
+        return names_in(node.left) | names_in(node.right)
+    if isinstance(node, Call):
+        return set().union(*(names_in(a) for a in node.args))
+    return set()
+
+
+def evaluate(node: Node, env: Mapping[str, object], ops: Mapping[str, Callable],
+             number: Callable[[Number], object]) -> object:
+    """Fold an AST with a backend: ``ops`` maps operators and function names
+    to callables, ``number`` turns a literal into the backend's number type."""
+    if isinstance(node, Number):
+        return number(node)
+    if isinstance(node, Name):
+        return env[node.name]
+    if isinstance(node, Unary):
+        return ops["neg"](evaluate(node.operand, env, ops, number))
+    if isinstance(node, Binary):
+        return ops[node.op](evaluate(node.left, env, ops, number),
+                            evaluate(node.right, env, ops, number))
+    return ops[node.function](*(evaluate(a, env, ops, number) for a in node.args))
+
+
+_ARITHMETIC: dict[str, Callable] = {
+    "+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b,
+    "/": lambda a, b: a / b, "^": lambda a, b: a ** b, "neg": lambda a: -a,
+}
+
+
+def casadi_ops():
+    import casadi as ca
+    table = dict(_ARITHMETIC)
+    table.update({name: getattr(ca, name) for name in
+                  ("sin", "cos", "tan", "asin", "acos", "atan", "atan2",
+                   "sinh", "cosh", "tanh", "sqrt", "exp", "log")})
+    table.update({"abs": ca.fabs, "min": ca.fmin, "max": ca.fmax})
+    return table
+
+
+def sympy_ops():
+    import sympy as sp
+    table = dict(_ARITHMETIC)
+    table.update({name: getattr(sp, name) for name in
+                  ("sin", "cos", "tan", "asin", "acos", "atan", "atan2",
+                   "sinh", "cosh", "tanh", "sqrt", "exp", "log")})
+    table.update({"abs": sp.Abs, "min": sp.Min, "max": sp.Max})
+    return table
+
+
+def to_casadi(node: Node, env: Mapping[str, object]):
+    """CasADi SX of an AST; ``env`` maps names to SX symbols or expressions."""
+    import casadi as ca
+    return evaluate(node, env, casadi_ops(), lambda n: ca.SX(float(n.value)))
+
+
+def to_sympy(node: Node, env: Mapping[str, object]):
+    """Exact SymPy of an AST (literals become rationals of their decimal text)."""
+    import sympy as sp
+    return evaluate(node, env, sympy_ops(),
+                    lambda n: sp.Rational(n.value.numerator, n.value.denominator))

@@ -1,0 +1,209 @@
+"""Load a spec: YAML file → located data → ``--set`` overrides → pydantic models.
+
+Every mistake comes back as a :class:`~fmcc.errors.SpecError` bound to the
+node it concerns, located through the document's marks; pydantic's ``loc``
+tuples are walked against the data to find that node.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import pydantic
+import yaml
+
+from fmcc.errors import Location, SpecError, SpecErrors, SpecPath
+from fmcc.spec.models import Spec
+from fmcc.spec.yamlload import LocatedDocument, read_yaml
+
+
+@dataclass(frozen=True)
+class LoadedSpec:
+    """The validated models and the document they came from (for locating
+    errors found in later stages)."""
+    spec: Spec
+    document: LocatedDocument
+
+    def locate(self, error: SpecError) -> SpecError:
+        return locate(error, self.document)
+
+
+def locate(error: SpecError, document: LocatedDocument) -> SpecError:
+    """Attach a location to ``error`` from the document's marks."""
+    if error.location is not None:
+        return error
+    where = document.locate(error.path)
+    style = document.scalar_styles.get(error.path)
+    quote = 1 if style in ("'", '"') else 0
+    if error.column_offset or quote:
+        where = Location(where.file, where.line, where.column + quote + error.column_offset)
+    return SpecError(error.path, error.message, location=where)
+
+
+def parse_override(text: str) -> tuple[SpecPath, object]:
+    """``observers.disturbance.enabled=false`` → (path, value).
+
+    The value is read as one YAML scalar (safely), so ``false``, ``3.5`` and
+    ``"x_A - x_B"`` mean what they would in the file. ``functions[1].reference``
+    and ``functions.1.reference`` both index a list."""
+    if "=" not in text:
+        raise SpecError((), f"--set expects PATH=VALUE, got {text!r}",
+                        location=Location("--set", 1, 1))
+    key, _, raw = text.partition("=")
+    path: list[str | int] = []
+    for part in key.replace("[", ".").replace("]", "").split("."):
+        if not part:
+            raise SpecError((), f"--set: malformed path {key!r}", location=Location("--set", 1, 1))
+        path.append(int(part) if part.isdigit() else part)
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError:
+        value = raw
+    if isinstance(value, (dict, list)) or (value is not None and not isinstance(value, (str, int, float, bool))):
+        raise SpecError(tuple(path), "--set takes a single value", location=Location("--set", 1, 1))
+    return tuple(path), value
+
+
+def apply_override(document: LocatedDocument, text: str) -> LocatedDocument:
+    """Return a document with one field replaced (or added) as ``--set`` says."""
+    path, value = parse_override(text)
+    import copy
+    data = copy.deepcopy(document.data)
+    node = data
+    for i, part in enumerate(path[:-1]):
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            if isinstance(node, dict) and isinstance(part, str):
+                node[part] = {}
+                node = node[part]
+                continue
+            raise SpecError(path[:i + 1], f"--set: no such field in the spec",
+                            location=Location(f"--set {text}", 1, 1)) from None
+    last = path[-1]
+    if isinstance(node, list) and isinstance(last, int) and last < len(node):
+        node[last] = value
+    elif isinstance(node, dict) and isinstance(last, str):
+        node[last] = value
+    else:
+        raise SpecError(path, "--set: no such field in the spec",
+                        location=Location(f"--set {text}", 1, 1))
+    marks = dict(document.marks)
+    for key in [k for k in marks if k[:len(path)] == path]:
+        del marks[key]
+    marks[path] = Location(f"--set {text}", 1, 1)
+    return LocatedDocument(document.file, data, marks, document.key_marks, {})
+
+
+def _walk_loc(data: object, loc: tuple) -> tuple[SpecPath, str | None]:
+    """Map a pydantic ``loc`` onto a path that exists in ``data``.
+
+    Union and discriminator members (``'grasping'``, ``'float'``) appear in
+    ``loc`` but not in the data; they are skipped. Returns the path and, if
+    the walk ended at a key the data lacks, that key."""
+    path: list[str | int] = []
+    node = data
+    for part in loc:
+        if isinstance(node, dict):
+            if part in node:
+                path.append(part)
+                node = node[part]
+            elif part == node.get("kind"):
+                continue
+            else:
+                return tuple(path), str(part)
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            path.append(part)
+            node = node[part]
+        else:
+            break
+    return tuple(path), None
+
+
+def _message(err: dict, missing_key: str | None, model_allowed: list[str]) -> str:
+    kind = err["type"]
+    if kind == "missing":
+        return f"missing required field '{missing_key}'"
+    if kind == "extra_forbidden":
+        hint = f" (allowed here: {', '.join(model_allowed)})" if model_allowed else ""
+        return f"unknown key '{err['loc'][-1]}'{hint}"
+    if kind == "union_tag_invalid":
+        ctx = err.get("ctx", {})
+        return f"unknown kind {ctx.get('tag')!r}; expected one of {ctx.get('expected_tags')}"
+    if kind == "literal_error" and err["loc"] and err["loc"][-1] == "fmcc":
+        return "unsupported spec version: expected 'fmcc: 1'"
+    return err["msg"][:1].lower() + err["msg"][1:]
+
+
+def _models_in(annotation) -> list[type[pydantic.BaseModel]]:
+    """The pydantic models an annotation can hold (through lists, dicts, unions)."""
+    from typing import get_args
+    if isinstance(annotation, type) and issubclass(annotation, pydantic.BaseModel):
+        return [annotation]
+    found = []
+    for arg in get_args(annotation):
+        found.extend(_models_in(arg))
+    return found
+
+
+def _allowed_keys(loc: tuple) -> list[str]:
+    """Field names of the model that owns the key at ``loc`` (for the hint)."""
+    models: list[type[pydantic.BaseModel]] = [Spec]
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        fields = [m.model_fields[part] for m in models if part in m.model_fields]
+        if fields:
+            models = [m for f in fields for m in _models_in(f.annotation)]
+            continue
+        tagged = [m for m in models
+                  if "kind" in m.model_fields and part in _literal_values(m.model_fields["kind"].annotation)]
+        if tagged:
+            models = tagged
+        # otherwise ``part`` is a dict key (a user's name): the value type stays
+    return sorted(models[0].model_fields) if len(models) == 1 else []
+
+
+def _literal_values(annotation) -> tuple:
+    from typing import get_args
+    return get_args(annotation)
+
+
+def validate(document: LocatedDocument) -> Spec:
+    """Validate located data into the :class:`Spec` model."""
+    try:
+        return Spec.model_validate(document.data)
+    except pydantic.ValidationError as exc:
+        errors: list[SpecError] = []
+        seen: set[SpecPath] = set()
+        for err in exc.errors(include_url=False):
+            path, missing = _walk_loc(document.data, err["loc"])
+            if err["type"] == "extra_forbidden":
+                where = document.locate(path, prefer_key=True)
+                allowed = _allowed_keys(err["loc"])
+            else:
+                where = None
+                allowed = []
+            key = path + ((missing,) if missing else ())
+            if key in seen:
+                continue
+            seen.add(key)
+            message = _message(err, missing, allowed)
+            # a missing field is reported at its parent mapping; an unknown key
+            # at the key itself
+            error_path = key if err["type"] == "extra_forbidden" else path
+            errors.append(locate(SpecError(error_path, message, location=where), document))
+        errors.sort(key=lambda e: (e.location.line, e.location.column) if e.location else (0, 0))
+        raise SpecErrors(errors) from None
+
+
+def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> LoadedSpec:
+    """Read, override and validate one spec file."""
+    document = read_yaml(path)
+    if not isinstance(document.data, dict):
+        raise SpecError((), "a spec is a mapping of fields (fmcc, name, motors, …)",
+                        location=document.locate(()))
+    for text in overrides:
+        document = apply_override(document, text)
+    return LoadedSpec(validate(document), document)

@@ -1,0 +1,283 @@
+"""Pydantic models of the spec format (version 1).
+
+Every model forbids unknown keys. These models check shapes, types and ranges;
+cross-references (a name used before it is declared, a mode over unknown
+coordinates) are checked when the spec is resolved into the IR
+(:mod:`fmcc.model.resolve`), where the same located errors are raised.
+
+Units are SI throughout: a "position" is in metres or radians according to
+the coordinate, an "inertia" in kg or kg·m², a force in N or N·m.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+
+Name = Annotated[str, StringConstraints(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=64)]
+Real = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+#: An expression string for :mod:`fmcc.spec.expr`, or a plain number.
+Expression = Annotated[Union[Real, Annotated[str, StringConstraints(min_length=1, max_length=2000)]],
+                       Field(union_mode="left_to_right")]
+Priority = Annotated[int, Field(ge=1, le=10_000)]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+
+
+# --- actuators -------------------------------------------------------------
+
+class FrictionModel(Strict):
+    """Identified friction, subtracted by the reaction-force observer."""
+    viscous: NonNegative = 0.0
+    coulomb: NonNegative = 0.0
+
+
+class Motor(Strict):
+    """A real motor (layer r). ``inertia`` is J_n, ``torque_constant`` K_tn."""
+    name: Name
+    inertia: Positive
+    torque_constant: Positive
+    current_limit: Positive
+    friction: FrictionModel = FrictionModel()
+
+
+class TwinDrive(Strict):
+    """Two real motors through a differential: virtual sum and differential
+    motors ``sum = R + L``, ``diff = R - L`` (H2, eq. 28)."""
+    name: Name
+    motors: tuple[Name, Name]
+    sum: Name
+    diff: Name
+
+
+class Arm(Strict):
+    """A robot or arm: named arm coordinates (layer a) as expressions of the
+    virtual motor coordinates (forward kinematics)."""
+    name: Name
+    coordinates: dict[Name, Expression] = Field(min_length=1)
+
+
+# --- functions ---------------------------------------------------------------
+
+class PositionGains(Strict):
+    K_p: Positive
+    K_v: Positive
+
+
+class SpringGains(Strict):
+    K_p: Positive
+    K_v: Positive
+    K_f: Positive
+
+
+class VelocityGains(Strict):
+    K_v: Positive
+
+
+class GraspGains(Strict):
+    K_f: Positive
+    K_v: Positive
+
+
+class ForceGains(Strict):
+    K_f: Positive
+    K_v: NonNegative = 0.0
+
+
+class FunctionBase(Strict):
+    name: Name
+    #: a linear combination of arm coordinates, e.g. ``"x_A - x_B"`` (a row of fTa)
+    mode: Expression
+    description: str = ""
+
+
+class RigidCoupling(FunctionBase):
+    """Holds its mode where it was when the role started (reference latched)."""
+    kind: Literal["rigid_coupling"]
+    gains: PositionGains
+
+
+class SpringCoupling(FunctionBase):
+    """A virtual spring-damper about the latched position, yielding to force."""
+    kind: Literal["spring_coupling"]
+    gains: SpringGains
+
+
+class PositionFunction(FunctionBase):
+    """Tracks a position reference (``reference``, in the mode's unit)."""
+    kind: Literal["position"]
+    gains: PositionGains
+    reference: Real = 0.0
+
+
+class VelocityFunction(FunctionBase):
+    """Holds a velocity (``reference``, per second)."""
+    kind: Literal["velocity"]
+    gains: VelocityGains
+    reference: Real = 0.0
+
+
+class GraspingFunction(FunctionBase):
+    """Squeezes with force ``reference`` along the mode, damped by K_v."""
+    kind: Literal["grasping"]
+    gains: GraspGains
+    reference: Real = 0.0
+
+
+class ForceFunction(FunctionBase):
+    """Applies force ``reference`` along the mode."""
+    kind: Literal["force"]
+    gains: ForceGains
+    reference: Real = 0.0
+
+
+Function = Annotated[
+    Union[RigidCoupling, SpringCoupling, PositionFunction, VelocityFunction,
+          GraspingFunction, ForceFunction],
+    Field(discriminator="kind"),
+]
+
+
+# --- performance limits --------------------------------------------------------
+
+class LimitGains(Strict):
+    K_p: Positive | None = None
+    K_v: Positive
+
+
+class Limit(Strict):
+    """A performance-limit function (Section III-C): on a real motor's velocity
+    (eq. 12), a virtual motor's position (eq. 13) or an arm coordinate's
+    position (eq. 14). ``priority`` orders limits among themselves; every limit
+    ranks above every task function. ``tolerance`` is how far past its bound
+    the closed-loop harness accepts the variable to go."""
+    name: Name
+    kind: Literal["motor_velocity", "virtual_position", "arm_position"]
+    target: Name
+    lower: Real
+    upper: Real
+    priority: Priority
+    gains: LimitGains
+    tolerance: NonNegative = 0.0
+
+
+class Role(Strict):
+    """A system role: its task functions and their priorities (1 highest)."""
+    name: Name
+    functions: dict[Name, Priority] = Field(min_length=1)
+
+
+# --- observers and numerics ------------------------------------------------
+
+class DisturbanceObserver(Strict):
+    enabled: bool = True
+    cutoff: Positive
+
+
+class CutoffOnly(Strict):
+    cutoff: Positive
+
+
+class Observers(Strict):
+    """Cutoffs in rad/s: DOB (G_dis), reaction-force observer (G_f) and the
+    pseudo-derivative that estimates velocity (G_v)."""
+    disturbance: DisturbanceObserver
+    reaction_force: CutoffOnly
+    velocity: CutoffOnly
+
+
+class Numerics(Strict):
+    """``pivot_tolerance``: a solve fails when a pivot is smaller than this
+    times the largest entry of its matrix; it is also the run-time rank test.
+    ``rank_tolerance``: relative singular-value threshold of the compile-time
+    SVD rank where fTr depends on the configuration."""
+    pivot_tolerance: Annotated[float, Field(gt=0, lt=1)] = 1e-9
+    rank_tolerance: Annotated[float, Field(gt=0, lt=1)] = 1e-8
+
+
+class Configuration(Strict):
+    """The nominal configuration, by virtual motor; unnamed ones are 0."""
+    nominal: dict[Name, Real] = {}
+
+
+# --- simulation scenario (harness and `fmcc simulate`) -------------------------
+
+class PlantMotor(Strict):
+    """The true motor: inertia off nominal, viscous and Coulomb friction."""
+    inertia: Positive
+    viscous: NonNegative = 0.0
+    coulomb: NonNegative = 0.0
+
+
+class Spring(Strict):
+    """A spring-damper on a linear combination of arm coordinates; with
+    ``one_sided`` it only pushes (a contact): force when ``mode < rest``."""
+    name: Name
+    mode: Expression
+    rest: Real
+    stiffness: Positive
+    damping: NonNegative = 0.0
+    one_sided: bool = True
+
+
+class ExternalForce(Strict):
+    """A force on an arm coordinate, as an expression of time ``t``."""
+    coordinate: Name
+    force: Expression
+
+
+class Plant(Strict):
+    motors: dict[Name, PlantMotor] = {}
+    springs: list[Spring] = []
+    external_forces: list[ExternalForce] = []
+    coulomb_smoothing: Positive = 1e-3
+
+
+class RoleSwitch(Strict):
+    at: NonNegative
+    role: Name
+
+
+class TrackingCheck(Strict):
+    """The harness checks that a function's force (``kind: force``) or
+    position (``kind: position``) stays within ``tolerance`` of its reference
+    from time ``start`` to ``stop``."""
+    kind: Literal["force", "position"]
+    function: Name
+    start: NonNegative
+    stop: NonNegative | None = None
+    tolerance: Positive
+
+
+class Simulation(Strict):
+    duration: Positive
+    substeps: Annotated[int, Field(ge=1, le=1000)] = 10
+    initial: dict[Name, Real] = {}
+    plant: Plant = Plant()
+    references: dict[Name, Expression] = {}
+    roles: list[RoleSwitch] = []
+    checks: list[TrackingCheck] = []
+    engaged_limits: list[Name] = []
+
+
+class Spec(Strict):
+    """A whole spec file."""
+    fmcc: Literal[1]
+    name: Name
+    description: str = ""
+    sample_time: Annotated[float, Field(gt=0, le=1.0)]
+    motors: list[Motor] = Field(min_length=1, max_length=512)
+    twin_drives: list[TwinDrive] = []
+    arms: list[Arm] = Field(min_length=1)
+    functions: list[Function] = Field(min_length=1)
+    limits: list[Limit] = []
+    roles: list[Role] = Field(min_length=1)
+    observers: Observers
+    numerics: Numerics = Numerics()
+    configuration: Configuration = Configuration()
+    simulation: Simulation | None = None

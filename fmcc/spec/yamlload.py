@@ -1,0 +1,178 @@
+"""Safe YAML reading into plain data plus a table of node positions.
+
+PyYAML's *composer* builds a node tree that keeps a mark (line, column) on
+every node without constructing any object; we walk that tree ourselves so
+that nothing in a spec can build a Python object. Limits guard against hostile
+input: file size, nesting depth, number of aliases and number of nodes after
+alias expansion (an "alias bomb" expands exponentially).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from fmcc.errors import Location, SpecError, SpecPath
+
+MAX_FILE_BYTES = 1_000_000
+MAX_DEPTH = 32
+MAX_ALIASES = 64
+MAX_NODES = 50_000
+
+_STANDARD_TAGS = {
+    "tag:yaml.org,2002:str", "tag:yaml.org,2002:int", "tag:yaml.org,2002:float",
+    "tag:yaml.org,2002:bool", "tag:yaml.org,2002:null",
+    "tag:yaml.org,2002:map", "tag:yaml.org,2002:seq",
+}
+
+
+@dataclass(frozen=True)
+class LocatedDocument:
+    """A spec's data (dicts, lists, scalars) and where each node came from.
+
+    ``marks`` maps a spec path to the location of that node; ``key_marks``
+    maps a mapping entry's path to the location of its key, which is where an
+    "unknown key" error belongs.
+    """
+
+    file: str
+    data: object
+    marks: dict[SpecPath, Location] = field(repr=False)
+    key_marks: dict[SpecPath, Location] = field(repr=False)
+    scalar_styles: dict[SpecPath, str | None] = field(repr=False, default_factory=dict)
+
+    def locate(self, path: SpecPath, *, prefer_key: bool = False) -> Location:
+        """The location of the deepest existing node along ``path``."""
+        path = tuple(path)
+        for cut in range(len(path), -1, -1):
+            prefix = path[:cut]
+            if prefer_key and cut == len(path) and prefix in self.key_marks:
+                return self.key_marks[prefix]
+            if prefix in self.marks:
+                return self.marks[prefix]
+        return Location(self.file, 1, 1)
+
+
+class _GuardedLoader(yaml.SafeLoader):
+    """SafeLoader whose composer counts aliases and nesting depth."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+        self._aliases = 0
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            self._aliases += 1
+            if self._aliases > MAX_ALIASES:
+                mark = self.peek_event().start_mark
+                raise _LimitError(mark, f"more than {MAX_ALIASES} YAML aliases")
+        self._depth += 1
+        if self._depth > MAX_DEPTH:
+            mark = self.peek_event().start_mark
+            raise _LimitError(mark, f"nesting deeper than {MAX_DEPTH} levels")
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+class _LimitError(Exception):
+    def __init__(self, mark, message):
+        super().__init__(message)
+        self.mark = mark
+        self.message = message
+
+
+def _location(file: str, mark) -> Location:
+    return Location(file, mark.line + 1, mark.column + 1)
+
+
+def read_yaml_text(text: str, file: str) -> LocatedDocument:
+    """Parse ``text`` (the contents of ``file``) into a located document."""
+    if len(text.encode("utf-8", errors="replace")) > MAX_FILE_BYTES:
+        raise SpecError((), f"file is larger than {MAX_FILE_BYTES} bytes",
+                        location=Location(file, 1, 1))
+    loader = _GuardedLoader(text)
+    try:
+        root = loader.get_single_node()
+    except _LimitError as exc:
+        raise SpecError((), exc.message, location=_location(file, exc.mark)) from None
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = _location(file, mark) if mark else Location(file, 1, 1)
+        problem = exc.problem or exc.context or "invalid YAML"
+        raise SpecError((), f"YAML syntax error: {problem}", location=where) from None
+    except yaml.YAMLError as exc:
+        raise SpecError((), f"YAML error: {exc}", location=Location(file, 1, 1)) from None
+    finally:
+        loader.dispose()
+    if root is None:
+        raise SpecError((), "the file is empty", location=Location(file, 1, 1))
+    marks: dict[SpecPath, Location] = {}
+    key_marks: dict[SpecPath, Location] = {}
+    styles: dict[SpecPath, str | None] = {}
+    counter = [0]
+    data = _convert(root, (), file, marks, key_marks, styles, counter)
+    return LocatedDocument(file, data, marks, key_marks, styles)
+
+
+def read_yaml(path: str | Path) -> LocatedDocument:
+    """Read and parse a spec file; errors are :class:`SpecError` with a location."""
+    path = Path(path)
+    name = str(path)
+    try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise SpecError((), f"file is larger than {MAX_FILE_BYTES} bytes",
+                            location=Location(name, 1, 1))
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise SpecError((), f"cannot read the file: {exc.strerror}",
+                        location=Location(name, 1, 1)) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SpecError((), f"the file is not UTF-8 ({exc.reason})",
+                        location=Location(name, 1, 1)) from None
+    return read_yaml_text(text, name)
+
+
+_scalar_constructor = yaml.SafeLoader("")
+
+
+def _convert(node, path, file, marks, key_marks, styles, counter):
+    counter[0] += 1
+    if counter[0] > MAX_NODES:
+        raise SpecError(path, f"more than {MAX_NODES} nodes after alias expansion",
+                        location=_location(file, node.start_mark))
+    marks[path] = _location(file, node.start_mark)
+    if node.tag not in _STANDARD_TAGS:
+        raise SpecError(path, f"YAML tag '{node.tag}' is not allowed: specs hold "
+                        "plain mappings, lists, numbers and strings",
+                        location=_location(file, node.start_mark))
+    if isinstance(node, yaml.MappingNode):
+        result: dict[str, object] = {}
+        for key_node, value_node in node.value:
+            if not isinstance(key_node, yaml.ScalarNode) or key_node.tag not in _STANDARD_TAGS:
+                raise SpecError(path, "mapping keys must be plain names",
+                                location=_location(file, key_node.start_mark))
+            key = str(_scalar_constructor.construct_object(key_node))
+            if key in result:
+                raise SpecError(path + (key,), f"duplicate key '{key}'",
+                                location=_location(file, key_node.start_mark))
+            key_marks[path + (key,)] = _location(file, key_node.start_mark)
+            result[key] = _convert(value_node, path + (key,), file, marks,
+                                   key_marks, styles, counter)
+        return result
+    if isinstance(node, yaml.SequenceNode):
+        return [_convert(item, path + (i,), file, marks, key_marks, styles, counter)
+                for i, item in enumerate(node.value)]
+    styles[path] = node.style
+    try:
+        return _scalar_constructor.construct_object(node)
+    except (yaml.YAMLError, ValueError) as exc:
+        raise SpecError(path, f"invalid scalar: {exc}",
+                        location=_location(file, node.start_mark)) from None
