@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fmcc.analysis.fallback import first_acceptable
+from fmcc.functions import LAWS
 from fmcc.model.discrete import filters
 from fmcc.model.ir import SystemIR
 from fmcc.reference.dual import value_and_jacobian
@@ -128,21 +129,9 @@ class ReferenceController:
         return x_F, T_F, x_L, T_L, aTr
 
     def function_command(self, f: int, x, dx, force, ref, latched) -> float:
-        """u_f of one task function (the laws of docs/design-choices.md)."""
+        """u_f of one task function (:data:`fmcc.functions.LAWS`)."""
         function = self.ir.functions[f]
-        g = dict(function.gains)
-        kind = function.kind
-        if kind == "rigid_coupling":
-            return g["K_p"] * (latched - x) - g["K_v"] * dx
-        if kind == "spring_coupling":
-            return g["K_p"] * (latched - x) - g["K_v"] * dx + g["K_f"] * force
-        if kind == "position":
-            return g["K_p"] * (ref - x) - g["K_v"] * dx
-        if kind == "velocity":
-            return g["K_v"] * (ref - dx)
-        # grasping and force: the mode applies ``ref`` to the environment, which
-        # pushes back with f_f, so the force applied is −f_f
-        return g["K_f"] * (ref + force) - g["K_v"] * dx
+        return LAWS[function.kind].command(dict(function.gains), x, dx, force, ref, latched)
 
     def step(self, state: State, q_r: np.ndarray, ref: np.ndarray) -> Output:
         """One sample; updates ``state`` in place and returns the outputs."""

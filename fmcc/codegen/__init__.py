@@ -1,0 +1,1 @@
+"""Generate: derived system → the C sources, harness and build files."""

@@ -1,0 +1,92 @@
+"""CasADi code generation for the configuration-dependent functions.
+
+CasADi's output is used as is, except for one repair made at the source:
+its functions take ``iw``, ``w`` and ``mem`` whether they use them or not,
+which ``-Wextra`` reports as unused parameters. :func:`silence_unused_parameters`
+adds ``(void)name;`` for exactly those, so the file compiles clean under
+``-std=c99 -Wall -Wextra -Werror -pedantic`` without loosening any flag.
+"""
+
+from __future__ import annotations
+
+import re
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+
+_DEFINITION = re.compile(
+    r"^(?P<head>(?:static\s+)?[A-Za-z_][\w \*]*?\b(?P<name>\w+)\((?P<params>[^)]*)\))\s*\{",
+    re.MULTILINE)
+
+
+def silence_unused_parameters(source: str) -> str:
+    """Insert ``(void)p;`` into each function body that never uses ``p``."""
+    out, pos = [], 0
+    for match in _DEFINITION.finditer(source):
+        body_start = match.end()
+        body_end = source.find("\n}", body_start)
+        if body_end < 0:
+            continue
+        body = source[body_start:body_end]
+        unused = []
+        for param in match.group("params").split(","):
+            param = param.strip()
+            if not param or param == "void":
+                continue
+            name = re.findall(r"\w+", param)[-1]
+            if not re.search(rf"\b{re.escape(name)}\b", body):
+                unused.append(name)
+        out.append(source[pos:body_start])
+        if unused:
+            out.append("".join(f"\n  (void){name};" for name in unused))
+        pos = body_start
+    out.append(source[pos:])
+    return "".join(out)
+
+
+@dataclass(frozen=True)
+class CasadiCall:
+    """What a caller needs to call one generated CasADi function without heap:
+    the symbol and the sizes of its work arrays (each at least 1)."""
+    symbol: str
+    sz_arg: int
+    sz_res: int
+    sz_iw: int
+    sz_w: int
+    int_type: str = "int"
+
+
+def call_info(function: ca.Function, prefix: str) -> CasadiCall:
+    """Symbol and work sizes of ``function`` once generated with ``prefix``."""
+    return CasadiCall(f"{prefix}{function.name()}", max(1, function.sz_arg()),
+                      max(1, function.sz_res()), max(1, function.sz_iw()), max(1, function.sz_w()))
+
+
+def generate_casadi(functions: list[ca.Function], basename: str, prefix: str,
+                    preamble: str) -> dict[str, str]:
+    """C source and header of ``functions``, named ``basename.c`` / ``.h``.
+
+    Exported symbols are ``prefix + function name``; CasADi's internal ones
+    get the same prefix through its ``prefix`` option."""
+    # exported symbols carry the system's prefix, so that several generated
+    # controllers link into one program
+    renamed = [ca.Function(prefix + f.name(), f.sx_in(), f.call(f.sx_in()),
+                           f.name_in(), f.name_out(), {"cse": True})
+               for f in functions]
+    # CasADi's own non-static helpers get a per-file prefix, so two generated
+    # files never define the same symbol
+    options = {"with_header": True, "casadi_int": "int", "casadi_real": "FMCC_REAL",
+               "prefix": basename + "_", "with_export": False}
+    with tempfile.TemporaryDirectory() as tmp:
+        generator = ca.CodeGenerator(f"{basename}.c", options)
+        for function in renamed:
+            generator.add(function)
+        generator.generate(tmp + "/")
+        c_text = Path(tmp, f"{basename}.c").read_text()
+        h_text = Path(tmp, f"{basename}.h").read_text()
+    banner = f"/* {preamble} */\n#ifndef FMCC_REAL\n#define FMCC_REAL double\n#endif\n"
+    c_text = banner + silence_unused_parameters(c_text)
+    h_text = banner + h_text
+    return {f"{basename}.c": c_text, f"{basename}.h": h_text}
