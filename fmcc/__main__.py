@@ -1,0 +1,5 @@
+import sys
+
+from fmcc.cli import main
+
+sys.exit(main())

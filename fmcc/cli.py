@@ -1,0 +1,146 @@
+"""The command line (DESIGN.md, "Interfaces"): it parses arguments and calls
+the pipeline's stages, nothing else.
+
+Exit codes: 0 ok; 1 the spec is valid but a verification fails; 2 invalid
+spec or usage, printed as ``FILE:LINE:COL: PATH: message`` without traceback
+(``--debug`` shows it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from fmcc.errors import SpecError, SpecErrors, VerificationError
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="fmcc", description="Function-mode controller compiler")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def spec_command(name, help_text):
+        p = sub.add_parser(name, help=help_text)
+        p.add_argument("spec")
+        p.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                       help="override one spec field for this run")
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
+        return p
+
+    check = spec_command("check", "validate, rank per role, fallback table")
+    check.add_argument("--json", action="store_true")
+    check.add_argument("--depth", type=int, default=2, help="largest set of simultaneous limits")
+    comp = spec_command("compile", "write the generated directory, all or nothing")
+    comp.add_argument("-o", "--output", required=True)
+    sim = spec_command("simulate", "closed-loop simulation with the NumPy reference")
+    sim.add_argument("--csv")
+    sim.add_argument("--plot")
+    sim.add_argument("--json", action="store_true")
+    bench = spec_command("bench", "time the generated step")
+    bench.add_argument("--json", action="store_true")
+    bench.add_argument("--steps", type=int, default=100_000)
+    schema = sub.add_parser("schema", help="JSON Schema of the spec format")
+    schema.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
+    return parser
+
+
+def _check(args) -> int:
+    from fmcc.analysis.report import check_report, check_text
+    from fmcc.pipeline import analyse
+    analysed = analyse(args.spec, args.set, depth=args.depth)
+    report = check_report(analysed)
+    print(json.dumps(report, indent=2) if args.json else check_text(report))
+    return 0 if all(e["rank_ok"] for e in report["fallbacks"]) else 1
+
+
+def _compile(args) -> int:
+    from fmcc.codegen.write import write_directory
+    from fmcc.pipeline import analyse, generate_files
+    files = generate_files(analyse(args.spec, args.set))
+    write_directory(files, args.output)
+    print(f"wrote {len(files)} files to {args.output}")
+    return 0
+
+
+def _simulate(args) -> int:
+    from fmcc.pipeline import analyse
+    from fmcc.reference.measure import measure, plot
+    from fmcc.reference.simulate import simulate
+    analysed = analyse(args.spec, args.set)
+    if analysed.ir.simulation is None:
+        raise SpecError(("simulation",), "the spec has no simulation section",
+                        location=analysed.loaded.document.locate(()))
+    trajectory = simulate(analysed.derived)
+    figures = measure(analysed.derived, trajectory)
+    if args.csv:
+        import numpy as np
+        names, table = trajectory.columns(analysed.ir)
+        np.savetxt(args.csv, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+    if args.plot:
+        plot(analysed.derived, trajectory, args.plot)
+    if args.json:
+        print(json.dumps(figures, indent=2))
+    else:
+        for limit in figures["limits"]:
+            print(f"limit {limit['name']}: engaged {limit['engaged']}, displaced "
+                  f"{limit['displaced'] or '-'}, worst excursion {limit['max_excursion']:.3g}")
+        for check in figures["checks"]:
+            print(f"{check['kind']} of {check['function']}: worst error {check['worst_error']:.4g} "
+                  f"(tolerance {check['tolerance']:g})")
+        for step in figures["steps"]:
+            print(f"role {step['name']} [{step['start']:g}, {step['stop']:g}] s: "
+                  f"grasp force error {step['grasp_force_error']}")
+    return 0 if all(c["passed"] for c in figures["checks"]) else 1
+
+
+def _bench(args) -> int:
+    from fmcc.verify.bench import bench
+    figures = bench(args.spec, args.set, args.steps)
+    if args.json:
+        print(json.dumps(figures, indent=2))
+    else:
+        for key, value in figures.items():
+            print(f"{key}: {value}")
+    return 0
+
+
+def _schema(args) -> int:
+    from fmcc.spec.models import Spec
+    print(json.dumps(Spec.model_json_schema(), indent=2))
+    return 0
+
+
+COMMANDS = {"check": _check, "compile": _compile, "simulate": _simulate, "bench": _bench,
+            "schema": _schema}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    try:
+        return COMMANDS[args.command](args)
+    except SpecErrors as exc:
+        if args.debug:
+            raise
+        for error in exc.errors:
+            print(str(error), file=sys.stderr)
+        return 2
+    except SpecError as exc:
+        if args.debug:
+            raise
+        print(str(exc), file=sys.stderr)
+        return 2
+    except VerificationError as exc:
+        if args.debug:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
