@@ -1,0 +1,117 @@
+"""The generated C: strict compilation, no heap, its harness, back-to-back
+agreement with the NumPy reference, determinism and the committed golden
+files."""
+
+from __future__ import annotations
+
+import difflib
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from fmcc.codegen.write import write_directory
+from fmcc.pipeline import analyse, generate_files
+from fmcc.verify.build import STRICT_FLAGS, run_harness
+from fmcc.verify.vectors import compare
+
+from conftest import ROOT, SPECS
+
+SPEC_NAMES = [p.stem for p in SPECS]
+
+
+@pytest.mark.parametrize("name", SPEC_NAMES)
+def test_every_c_file_compiles_clean_under_strict_flags(name, built):
+    _, directory = built(name)
+    sources = sorted(directory.glob("*.c"))
+    assert len(sources) >= 4, "controller, kinematics, plant and harness expected"
+    for source in sources:
+        result = subprocess.run(["gcc", *STRICT_FLAGS, "-c", str(source), "-o", "/dev/null"],
+                                capture_output=True, text=True, cwd=directory)
+        assert result.returncode == 0, f"{source.name}:\n{result.stderr}"
+        assert result.stderr == "", f"{source.name} warns:\n{result.stderr}"
+
+
+@pytest.mark.parametrize("name", SPEC_NAMES)
+def test_no_object_references_the_heap(name, built, tmp_path):
+    _, directory = built(name)
+    for source in sorted(directory.glob("fmcc_*.c")):
+        obj = tmp_path / (source.stem + ".o")
+        subprocess.run(["gcc", *STRICT_FLAGS, "-O2", "-c", str(source), "-o", str(obj)],
+                       check=True, cwd=directory)
+        symbols = subprocess.run(["nm", "-u", str(obj)], capture_output=True, text=True,
+                                 check=True).stdout.split()
+        heap = {"malloc", "calloc", "realloc", "free"} & set(symbols)
+        assert not heap, f"{obj.name} references {heap}"
+        # no mutable globals: no object in a writable data section (.data.rel.ro,
+        # where position-independent code puts const pointer tables, is read-only)
+        table = subprocess.run(["objdump", "-t", str(obj)], capture_output=True, text=True,
+                               check=True).stdout.splitlines()
+        writable = [line for line in table if " O " in line
+                    and line.split()[-3] in (".data", ".bss", ".data.rel", ".data.rel.local")]
+        assert not writable, f"{obj.name} has mutable globals: {writable}"
+
+
+@pytest.mark.parametrize("name", SPEC_NAMES)
+def test_harness_passes_in_closed_loop(name, built):
+    _, directory = built(name)
+    run = run_harness(directory)
+    assert run.returncode == 0, run.stdout
+    assert run.failed == 0 and run.passed >= 3, run.stdout
+    assert run.stdout.rstrip().splitlines()[-1] == f"{run.passed} passed, 0 failed"
+
+
+@pytest.mark.parametrize("name", SPEC_NAMES)
+def test_c_step_agrees_with_reference_on_random_states(name, built):
+    analysed, directory = built(name)
+    result = compare(directory, analysed.ir, count=1000, seed=7)
+    assert result.cases == 1000
+    assert result.max_relative_error <= 1e-9, result
+    assert result.status_mismatches == 0, result
+    assert result.displacement_mismatches == 0, result
+
+
+def test_back_to_back_comparison_detects_a_wrong_constant(built, tmp_path):
+    """The comparison is not vacuous: a 1e-7 change of the DOB gain shows."""
+    analysed, directory = built("two_robot_1d")
+    broken = tmp_path / "broken"
+    shutil.copytree(directory, broken)
+    source = broken / "fmcc_two_robot_1d.c"
+    text = source.read_text()
+    line = next(l for l in text.splitlines() if l.startswith("#define G_DIS "))
+    source.write_text(text.replace(line, line.replace("G_DIS ", "G_DIS 1.0000001 * ")))
+    subprocess.run(["make", "-s", "-C", str(broken), "harness"], check=True, capture_output=True)
+    result = compare(broken, analysed.ir, count=200, seed=7)
+    assert result.max_relative_error > 1e-9
+
+
+@pytest.mark.parametrize("name", SPEC_NAMES)
+def test_two_compiles_give_identical_bytes(name, tmp_path):
+    spec = ROOT / "specs" / f"{name}.yaml"
+    first, second = tmp_path / "a", tmp_path / "b"
+    write_directory(generate_files(analyse(spec)), first)
+    write_directory(generate_files(analyse(spec)), second)
+    names = sorted(p.name for p in first.iterdir())
+    assert names == sorted(p.name for p in second.iterdir())
+    for file in names:
+        assert (first / file).read_bytes() == (second / file).read_bytes(), file
+
+
+@pytest.mark.parametrize("name", SPEC_NAMES)
+def test_committed_generated_directory_is_a_fresh_compile(name, tmp_path, update_golden):
+    """generated/NAME equals a fresh compile; ``pytest --update-golden`` rewrites it."""
+    golden = ROOT / "generated" / name
+    files = generate_files(analyse(ROOT / "specs" / f"{name}.yaml"))
+    if update_golden:
+        write_directory(files, golden)
+        return
+    assert golden.is_dir(), f"{golden} missing: run pytest --update-golden"
+    committed = {p.name: p.read_text() for p in golden.iterdir() if p.is_file()}
+    assert sorted(committed) == sorted(files), "file list differs"
+    for file, text in files.items():
+        if committed[file] != text:
+            diff = "".join(difflib.unified_diff(committed[file].splitlines(True),
+                                                text.splitlines(True), f"committed/{file}",
+                                                f"fresh/{file}", n=2))
+            pytest.fail(f"{file} differs from a fresh compile (pytest --update-golden):\n{diff[:4000]}")
