@@ -1,0 +1,133 @@
+"""Fig. 1 of the paper end to end: check, fallback, closed loop in C and in
+the reference."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fmcc.pipeline import analyse
+from fmcc.reference.measure import measure
+from fmcc.reference.simulate import simulate
+
+from conftest import ROOT
+
+SPEC = ROOT / "specs" / "two_robot_1d.yaml"
+
+
+def fmcc(*args, check=False):
+    return subprocess.run([sys.executable, "-m", "fmcc", *map(str, args)], capture_output=True,
+                          text=True, timeout=300, check=check)
+
+
+def test_check_json_has_the_documented_keys():
+    result = fmcc("check", SPEC, "--json", check=True)
+    report = json.loads(result.stdout)
+    assert {"spec", "M", "N", "layers", "q", "roles", "limits", "fallbacks"} <= set(report)
+    assert report["M"] == report["N"] == 2
+    assert set(report["layers"]) == {"r", "v", "a", "f"}
+    role = report["roles"][0]
+    assert {"name", "rank", "rank_ok", "sigma_min", "functions"} <= set(role)
+    assert role["rank"] == 2 and role["rank_ok"] and role["exact"]
+    assert [(f["name"], f["priority"], f["row"]) for f in role["functions"]] == \
+        [("grasp", 1, [1.0, -1.0]), ("move", 2, [0.5, 0.5])]
+    limit = report["limits"][0]
+    assert (limit["kind"], limit["target"], limit["row"]) == ("arm_position", "x_B", [0.0, 1.0])
+
+
+def test_position_limit_on_B_halts_moving_and_keeps_grasping():
+    """Fig. 1(c): x_PL = x_B replaces the lowest-priority function (move)."""
+    report = json.loads(fmcc("check", SPEC, "--json", check=True).stdout)
+    (entry,) = report["fallbacks"]
+    assert entry["exceptions"] == ["B_position"]
+    assert entry["displaced"] == ["move"] and entry["kept"] == ["grasp"] and entry["rank_ok"]
+    text = fmcc("check", SPEC, check=True).stdout
+    assert "B_position halts 'move'; kept: grasp" in text
+
+
+def test_fallback_skips_a_candidate_that_breaks_the_rank():
+    """Step 6 of the procedure: a limit whose row duplicates the lowest-priority
+    function's cannot take its place, nor can one that would duplicate the
+    next; the first slot that keeps the rank wins."""
+    from fmcc.analysis.fallback import run_fallback
+    from fmcc.analysis.rank import numeric_rank
+    rows = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    full = lambda m: numeric_rank(m, 1e-9) == 3
+    # a limit on e_3 takes the lowest-priority slot at once
+    assert [s.slot for s in run_fallback(rows, [np.array([0, 0, 2.0])], [0], full).substitutions] == [2]
+    # e_1 + e_2 lies in the span of slots 0 and 1: slot 2 fails, slot 1 wins
+    assert [s.slot for s in run_fallback(rows, [np.array([1.0, 1.0, 0])], [0], full).substitutions] == [1]
+    # two limits where the second finds no room
+    result = run_fallback(rows, [np.array([1.0, 0, 0]), np.array([2.0, 0, 0])], [0, 1], full)
+    assert not result.ok and result.failed_limit == 1
+
+
+def test_set_switches_the_disturbance_observer_off():
+    analysed = analyse(SPEC, ["observers.disturbance.enabled=false"])
+    assert not analysed.ir.observers.dob_enabled
+    result = fmcc("check", SPEC, "--set", "observers.disturbance.enabled=maybe")
+    assert result.returncode == 2 and result.stderr.count("\n") == 1
+    assert "--set" in result.stderr and "enabled" in result.stderr
+
+
+@pytest.fixture(scope="module")
+def reference_run():
+    analysed = analyse(SPEC)
+    trajectory = simulate(analysed.derived)
+    return analysed, trajectory
+
+
+def test_reference_closed_loop_grasps_carries_and_respects_the_limit(reference_run):
+    analysed, trajectory = reference_run
+    figures = measure(analysed.derived, trajectory)
+    (limit,) = figures["limits"]
+    assert limit["engaged"] and limit["displaced"] == ["move"]
+    assert limit["max_excursion"] <= limit["tolerance"]
+    (check,) = figures["checks"]
+    assert check["passed"], check
+    assert figures["bad_steps"] == 0
+    # the load was carried before the limit: the centre moved by > 0.1 m
+    assert trajectory.x_F[:, 1].max() - trajectory.x_F[0, 1] > 0.1
+    # and the limit was released when the reference came back
+    assert trajectory.displaced_by[-1, 1] == -1
+
+
+def test_generated_harness_trajectory_matches_the_reference(reference_run, built, tmp_path):
+    analysed, trajectory = reference_run
+    _, directory = built("two_robot_1d")
+    csv = tmp_path / "run.csv"
+    subprocess.run([str(directory / "harness"), "--csv", str(csv)], check=True, capture_output=True)
+    table = np.genfromtxt(csv, delimiter=",", names=True)
+    M = analysed.ir.M
+    q_c = np.column_stack([table[f"q_{n}"] for n in analysed.ir.r_names])
+    assert q_c.shape == trajectory.q_r.shape
+    # same algorithm, same plant: agreement to the printed precision, 3.5 s of closed loop
+    assert np.max(np.abs(q_c - trajectory.q_r)) < 1e-8
+    assert np.array_equal(table["status"].astype(int), trajectory.status)
+    assert M == 2
+
+
+def test_simulate_command_writes_json_csv_and_plot(tmp_path):
+    csv, png = tmp_path / "run.csv", tmp_path / "run.png"
+    result = fmcc("simulate", SPEC, "--json", "--csv", csv, "--plot", png,
+                  "--set", "simulation.duration=0.5")
+    assert result.returncode in (0, 1), result.stderr
+    figures = json.loads(result.stdout)
+    assert "steps" in figures and figures["steps"][0]["name"] == "carry"
+    assert csv.read_text().startswith("t,role,status")
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_schema_is_json_schema():
+    schema = json.loads(fmcc("schema", check=True).stdout)
+    assert schema["title"] == "Spec" and "motors" in schema["properties"]
+
+
+def test_usage_errors_exit_2():
+    assert fmcc("check").returncode == 2
+    result = fmcc("check", ROOT / "specs" / "missing.yaml")
+    assert result.returncode == 2 and "cannot read" in result.stderr and "Traceback" not in result.stderr
