@@ -96,6 +96,12 @@ def apply_override(document: LocatedDocument, text: str) -> LocatedDocument:
     return LocatedDocument(document.file, data, marks, document.key_marks, {})
 
 
+def _node_at(data: object, path: SpecPath) -> object:
+    for part in path:
+        data = data[part]
+    return data
+
+
 def _walk_loc(data: object, loc: tuple) -> tuple[SpecPath, str | None]:
     """Map a pydantic ``loc`` onto a path that exists in ``data``.
 
@@ -133,7 +139,8 @@ def _message(err: dict, missing_key: str | None, model_allowed: list[str]) -> st
         return f"unknown kind {ctx.get('tag')!r}; expected one of {ctx.get('expected_tags')}"
     if kind == "literal_error" and err["loc"] and err["loc"][-1] == "fmcc":
         return "unsupported spec version: expected 'fmcc: 1'"
-    return err["msg"][:1].lower() + err["msg"][1:]
+    text = err["msg"].removeprefix("Value error, ")
+    return text[:1].lower() + text[1:]
 
 
 def _models_in(annotation) -> list[type[pydantic.BaseModel]]:
@@ -170,6 +177,28 @@ def _literal_values(annotation) -> tuple:
     return get_args(annotation)
 
 
+def _merge_misspellings(errors: list[SpecError]) -> list[SpecError]:
+    """A misspelt key shows up twice in pydantic's errors — an unknown key and
+    a missing field beside it; report it once, as the unknown key, with the
+    field it probably meant."""
+    import difflib
+    missing = {(e.path, e.message.split("'")[1]): e for e in errors
+               if e.message.startswith("missing required field")}
+    merged, dropped = [], set()
+    for error in errors:
+        if error.message.startswith("unknown key") and error.path:
+            parent, key = error.path[:-1], str(error.path[-1])
+            wanted = [name for (path, name) in missing if path == parent]
+            close = difflib.get_close_matches(key, wanted, n=1, cutoff=0.6)
+            if close:
+                dropped.add((parent, close[0]))
+                error = SpecError(error.path, f"unknown key '{key}' (did you mean "
+                                  f"'{close[0]}'?)", location=error.location)
+        merged.append(error)
+    return [e for e in merged if not (e.message.startswith("missing required field")
+                                      and (e.path, e.message.split("'")[1]) in dropped)]
+
+
 def validate(document: LocatedDocument) -> Spec:
     """Validate located data into the :class:`Spec` model."""
     try:
@@ -179,6 +208,10 @@ def validate(document: LocatedDocument) -> Spec:
         seen: set[SpecPath] = set()
         for err in exc.errors(include_url=False):
             path, missing = _walk_loc(document.data, err["loc"])
+            if err["type"] in ("union_tag_invalid", "union_tag_not_found") \
+                    and isinstance(_node_at(document.data, path), dict) \
+                    and "kind" in _node_at(document.data, path):
+                path = path + ("kind",)
             if err["type"] == "extra_forbidden":
                 where = document.locate(path, prefer_key=True)
                 allowed = _allowed_keys(err["loc"])
@@ -194,6 +227,7 @@ def validate(document: LocatedDocument) -> Spec:
             # at the key itself
             error_path = key if err["type"] == "extra_forbidden" else path
             errors.append(locate(SpecError(error_path, message, location=where), document))
+        errors = _merge_misspellings(errors)
         errors.sort(key=lambda e: (e.location.line, e.location.column) if e.location else (0, 0))
         raise SpecErrors(errors) from None
 

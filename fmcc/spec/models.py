@@ -13,16 +13,29 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StringConstraints
 
+
+def _not_a_bool(value):
+    """YAML reads ``true`` as a bool, which pydantic would take as 1.0, and
+    ``.nan`` as a float that every bound check lets through."""
+    import math
+    if isinstance(value, bool):
+        raise ValueError("expected a number, not a boolean")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError("expected a finite number")
+    return value
+
+
+NotBool = BeforeValidator(_not_a_bool)
 Name = Annotated[str, StringConstraints(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=64)]
-Real = Annotated[float, Field(allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Real = Annotated[float, NotBool, Field(allow_inf_nan=False)]
+Positive = Annotated[float, NotBool, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, NotBool, Field(ge=0, allow_inf_nan=False)]
 #: An expression string for :mod:`fmcc.spec.expr`, or a plain number.
 Expression = Annotated[Union[Real, Annotated[str, StringConstraints(min_length=1, max_length=2000)]],
                        Field(union_mode="left_to_right")]
-Priority = Annotated[int, Field(ge=1, le=10_000)]
+Priority = Annotated[int, NotBool, Field(ge=1, le=10_000)]
 
 
 class Strict(BaseModel):
@@ -196,8 +209,8 @@ class Numerics(Strict):
     times the largest entry of its matrix; it is also the run-time rank test.
     ``rank_tolerance``: relative singular-value threshold of the compile-time
     SVD rank where fTr depends on the configuration."""
-    pivot_tolerance: Annotated[float, Field(gt=0, lt=1)] = 1e-9
-    rank_tolerance: Annotated[float, Field(gt=0, lt=1)] = 1e-8
+    pivot_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-9
+    rank_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-8
 
 
 class Configuration(Strict):
@@ -256,7 +269,7 @@ class TrackingCheck(Strict):
 
 class Simulation(Strict):
     duration: Positive
-    substeps: Annotated[int, Field(ge=1, le=1000)] = 10
+    substeps: Annotated[int, NotBool, Field(ge=1, le=1000)] = 10
     initial: dict[Name, Real] = {}
     plant: Plant = Plant()
     references: dict[Name, Expression] = {}
@@ -267,10 +280,10 @@ class Simulation(Strict):
 
 class Spec(Strict):
     """A whole spec file."""
-    fmcc: Literal[1]
+    fmcc: Annotated[Literal[1], NotBool]
     name: Name
     description: str = ""
-    sample_time: Annotated[float, Field(gt=0, le=1.0)]
+    sample_time: Annotated[float, NotBool, Field(gt=0, le=1.0, allow_inf_nan=False)]
     motors: list[Motor] = Field(min_length=1, max_length=512)
     twin_drives: list[TwinDrive] = []
     arms: list[Arm] = Field(min_length=1)
