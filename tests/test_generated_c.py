@@ -115,3 +115,15 @@ def test_committed_generated_directory_is_a_fresh_compile(name, tmp_path, update
                                                 text.splitlines(True), f"committed/{file}",
                                                 f"fresh/{file}", n=2))
             pytest.fail(f"{file} differs from a fresh compile (pytest --update-golden):\n{diff[:4000]}")
+
+
+def test_cmake_builds_the_generated_directory(built, tmp_path):
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed")
+    _, directory = built("two_robot_1d")
+    build_dir = tmp_path / "build"
+    subprocess.run(["cmake", "-S", str(directory), "-B", str(build_dir), "-DCMAKE_BUILD_TYPE=Release",
+                    "-DCMAKE_C_FLAGS=" + " ".join(STRICT_FLAGS)], check=True, capture_output=True)
+    subprocess.run(["cmake", "--build", str(build_dir)], check=True, capture_output=True)
+    run = subprocess.run([str(build_dir / "fmcc_two_robot_1d_harness")], capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout.rstrip().endswith(" passed, 0 failed"), run.stdout
