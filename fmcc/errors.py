@@ -47,12 +47,15 @@ class SpecError(ValueError):
     """An invalid spec: one message bound to one node of the spec.
 
     ``column_offset`` moves the reported column right of the node's start, so
-    that an error inside an expression string points at the offending token.
+    that an error inside an expression string points at the offending token;
+    ``at_key`` locates the error at a mapping entry's key instead of its value
+    (an unknown name used as a key).
     """
 
     def __init__(self, path: SpecPath, message: str, *, column_offset: int = 0,
-                 location: Location | None = None):
+                 location: Location | None = None, at_key: bool = False):
         super().__init__(message)
+        self.at_key = at_key
         self.path = tuple(path)
         self.message = message
         self.column_offset = column_offset

@@ -47,14 +47,14 @@ def rank_error(report: RankReport, role_path) -> SpecError | None:
         halted = ", ".join(f"'{n}'" for n in report.halted)
         return SpecError(path + (report.halted[0],), f"role '{report.role}' has {report.N} "
                          f"functions for M = {report.M} motors: the lowest-priority {halted} "
-                         "would be halted (eq. 9); remove it from the role")
+                         "would be halted (eq. 9); remove it from the role", at_key=True)
     if report.rank < report.M:
         names = ", ".join(f"'{n}'" for n in report.dependent)
         how = "exactly" if report.exact else f"at q = {list(report.q_r)}"
         return SpecError(path + (report.dependent[0],),
                          f"role '{report.role}': fTr has rank {report.rank} < M = {report.M} "
                          f"({how}): the mode of {names} depends on higher-priority functions; "
-                         "add a function with an independent mode in its place")
+                         "add a function with an independent mode in its place", at_key=True)
     return None
 
 

@@ -121,7 +121,7 @@ def _limit_ir(limit, index, r_names, v_names, a_names) -> LimitIR:
              "arm_position": ("arm coordinate", a_names)}[limit.kind]
     what, names = layer
     if limit.target not in names:
-        raise SpecError(path + ("target",), f"unknown {what} '{limit.target}' for a "
+        raise SpecError(path + ("target",), f"unknown {what} '{limit.target}' for the "
                         f"{limit.kind} limit" + _did_you_mean(limit.target, names))
     if not limit.lower < limit.upper:
         raise SpecError(path + ("upper",), f"upper bound {limit.upper} must exceed lower bound {limit.lower}")
@@ -141,7 +141,7 @@ def _role_ir(role, index, function_index) -> RoleIR:
     for name, priority in role.functions.items():
         if name not in function_index:
             raise SpecError(path + (name,), f"unknown function '{name}'" +
-                            _did_you_mean(name, function_index))
+                            _did_you_mean(name, function_index), at_key=True)
         if priority in by_priority:
             raise SpecError(path + (name,), f"priority {priority} is given to both "
                             f"'{by_priority[priority]}' and '{name}'; priorities in a role "

@@ -33,8 +33,8 @@ def locate(error: SpecError, document: LocatedDocument) -> SpecError:
     """Attach a location to ``error`` from the document's marks."""
     if error.location is not None:
         return error
-    where = document.locate(error.path)
-    style = document.scalar_styles.get(error.path)
+    where = document.locate(error.path, prefer_key=error.at_key)
+    style = None if error.at_key else document.scalar_styles.get(error.path)
     quote = 1 if style in ("'", '"') else 0
     if error.column_offset or quote:
         where = Location(where.file, where.line, where.column + quote + error.column_offset)
