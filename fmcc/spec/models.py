@@ -28,6 +28,8 @@ def _not_a_bool(value):
 
 
 NotBool = BeforeValidator(_not_a_bool)
+#: a YAML true/false only (pydantic would read the string "off" as False)
+Flag = Annotated[bool, Field(strict=True)]
 Name = Annotated[str, StringConstraints(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=64)]
 Real = Annotated[float, NotBool, Field(allow_inf_nan=False)]
 Positive = Annotated[float, NotBool, Field(gt=0, allow_inf_nan=False)]
@@ -188,7 +190,7 @@ class Role(Strict):
 # --- observers and numerics ------------------------------------------------
 
 class DisturbanceObserver(Strict):
-    enabled: bool = True
+    enabled: Flag = True
     cutoff: Positive
 
 
@@ -235,7 +237,7 @@ class Spring(Strict):
     rest: Real
     stiffness: Positive
     damping: NonNegative = 0.0
-    one_sided: bool = True
+    one_sided: Flag = True
 
 
 class ExternalForce(Strict):
