@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 
 from fmcc.errors import SpecError, SpecErrors, VerificationError
 

@@ -7,7 +7,6 @@ templates dumb"). Output is deterministic: no dates, no absolute paths.
 
 from __future__ import annotations
 
-from itertools import combinations
 
 import jinja2
 

@@ -13,8 +13,9 @@ From the IR we build, with CasADi SX:
 Where the kinematics is linear the same products are also kept exact in SymPy
 (``fTr_exact``), so that the rank condition (eq. 9) is decided exactly.
 
-Every CasADi function that is generated into C is listed in
-``DerivedSystem.registry`` — the one place names, inputs and outputs live.
+Each CasADi function carries its own name, input and output names; code
+generation and the C callers read them from the function itself
+(:func:`fmcc.codegen.casadi_c.call_info`), so they are written once.
 """
 
 from __future__ import annotations
@@ -45,11 +46,6 @@ class DerivedSystem:
     fTa: np.ndarray
     #: aTr exact where the kinematics is linear, else None
     aTr_exact: sp.ImmutableMatrix | None
-
-    @property
-    def registry(self) -> tuple[ca.Function, ...]:
-        """The CasADi functions generated into C, in a fixed order."""
-        return tuple(f for f in (self.kinematics, self.plant_step, self.scenario) if f is not None)
 
     def fTr_exact(self, rows: list[int]) -> sp.ImmutableMatrix | None:
         """fTr of the given task functions, exact, or None if it depends on q."""

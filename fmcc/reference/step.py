@@ -8,7 +8,6 @@ documented pivot rule).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np

@@ -79,7 +79,7 @@ def apply_override(document: LocatedDocument, text: str) -> LocatedDocument:
                 node[part] = {}
                 node = node[part]
                 continue
-            raise SpecError(path[:i + 1], f"--set: no such field in the spec",
+            raise SpecError(path[:i + 1], "--set: no such field in the spec",
                             location=Location(f"--set {text}", 1, 1)) from None
     last = path[-1]
     if isinstance(node, list) and isinstance(last, int) and last < len(node):
