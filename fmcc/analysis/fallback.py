@@ -25,12 +25,17 @@ class Substitution:
 @dataclass(frozen=True)
 class FallbackResult:
     substitutions: tuple[Substitution, ...]
-    #: the first limit for which no function could make room, or None
-    failed_limit: int | None
+    #: the limits for which no function could make room (the others still apply)
+    failed_limits: tuple[int, ...]
 
     @property
     def ok(self) -> bool:
-        return self.failed_limit is None
+        return not self.failed_limits
+
+    @property
+    def failed_limit(self) -> int | None:
+        """The first limit that found no room, or None."""
+        return self.failed_limits[0] if self.failed_limits else None
 
 
 def first_acceptable(candidates: Sequence[int], accept: Callable[[int], bool]) -> int | None:
@@ -49,10 +54,12 @@ def run_fallback(task_rows: np.ndarray, limit_rows: Sequence[np.ndarray],
     priority 1); ``limit_rows[i]`` is the row of ``limits[i]``, and ``limits``
     come in limit-priority order. Steps 4–6: substitute the limit's row for the
     lowest-priority remaining function's; if the rank condition fails, try the
-    next-lowest."""
+    next-lowest. A limit that finds no room is recorded and skipped, so the
+    limits after it still apply (the run-time step does the same)."""
     matrix = np.array(task_rows, dtype=float, copy=True)
     displaced: set[int] = set()
     done: list[Substitution] = []
+    failed: list[int] = []
     for limit, row in zip(limits, limit_rows):
         candidates = [slot for slot in range(len(matrix) - 1, -1, -1) if slot not in displaced]
 
@@ -63,8 +70,9 @@ def run_fallback(task_rows: np.ndarray, limit_rows: Sequence[np.ndarray],
 
         slot = first_acceptable(candidates, accept)
         if slot is None:
-            return FallbackResult(tuple(done), limit)
+            failed.append(limit)
+            continue
         matrix[slot] = row
         displaced.add(slot)
         done.append(Substitution(limit, slot))
-    return FallbackResult(tuple(done), None)
+    return FallbackResult(tuple(done), tuple(failed))

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fmcc.analysis.fallback import first_acceptable
+from fmcc.analysis.fallback import run_fallback
 from fmcc.functions import LAWS
 from fmcc.model.discrete import filters
 from fmcc.model.ir import SystemIR
@@ -191,29 +191,29 @@ class ReferenceController:
                     state.limit_active[i] = 1
                 elif values[i] < lim.lower:
                     state.limit_active[i] = -1
-        matrix, command = A.copy(), u.copy()
-        for i, lim in enumerate(ir.limits):
-            side = state.limit_active[i]
-            if not side:
-                continue
-            status |= STATUS_BITS["LIMIT_ACTIVE"]
+        active = [i for i, lim in enumerate(ir.limits) if state.limit_active[i]]
+        limit_rows, limit_commands = [], {}
+        for i in active:
+            lim, side = ir.limits[i], state.limit_active[i]
             bound = lim.upper if side > 0 else lim.lower
             if lim.kind == "motor_velocity":
-                u_limit = lim.K_v * (bound - values[i])
+                limit_commands[i] = lim.K_v * (bound - values[i])
             else:
-                u_limit = lim.K_p * (bound - values[i]) - lim.K_v * dx_L[i]
-            candidates = [s for s in range(N - 1, -1, -1) if displaced_by[s] < 0]
-
-            def accept(slot, row=T_L[i]):
-                trial = matrix.copy()
-                trial[slot] = row
-                return lu_solve(trial, np.zeros(N), tol) is not None
-            slot = first_acceptable(candidates, accept)
-            if slot is None:
-                status |= STATUS_BITS["FALLBACK_FAILED"]
-                continue
-            matrix[slot], command[slot] = T_L[i], u_limit
-            displaced_by[slot] = i
+                limit_commands[i] = lim.K_p * (bound - values[i]) - lim.K_v * dx_L[i]
+            limit_rows.append(T_L[i])
+        if active:
+            status |= STATUS_BITS["LIMIT_ACTIVE"]
+        # the same ordered-candidates procedure as at compile time; its rank
+        # test is the LU pivot test of the solve
+        result = run_fallback(A, limit_rows, active,
+                              lambda trial: lu_solve(trial, np.zeros(N), tol) is not None)
+        if not result.ok:
+            status |= STATUS_BITS["FALLBACK_FAILED"]
+        matrix, command = A.copy(), u.copy()
+        for substitution in result.substitutions:
+            matrix[substitution.slot] = T_L[substitution.limit]
+            command[substitution.slot] = limit_commands[substitution.limit]
+            displaced_by[substitution.slot] = substitution.limit
         # 7. accelerations, torque, current (eq. 8 with N = M)
         accel = lu_solve(matrix, command, tol)
         if accel is None:
