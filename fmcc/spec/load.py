@@ -7,8 +7,11 @@ tuples are walked against the data to find that node.
 
 from __future__ import annotations
 
+import copy
+import difflib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import get_args
 
 import pydantic
 import yaml
@@ -68,7 +71,6 @@ def parse_override(text: str) -> tuple[SpecPath, object]:
 def apply_override(document: LocatedDocument, text: str) -> LocatedDocument:
     """Return a document with one field replaced (or added) as ``--set`` says."""
     path, value = parse_override(text)
-    import copy
     data = copy.deepcopy(document.data)
     node = data
     for i, part in enumerate(path[:-1]):
@@ -127,12 +129,14 @@ def _walk_loc(data: object, loc: tuple) -> tuple[SpecPath, str | None]:
     return tuple(path), None
 
 
-def _message(err: dict, missing_key: str | None, model_allowed: list[str]) -> str:
+def _message(err: dict, missing_key: str | None, allowed: list[str], meant: str | None) -> str:
     kind = err["type"]
     if kind == "missing":
         return f"missing required field '{missing_key}'"
     if kind == "extra_forbidden":
-        hint = f" (allowed here: {', '.join(model_allowed)})" if model_allowed else ""
+        if meant:
+            return f"unknown key '{err['loc'][-1]}' (did you mean '{meant}'?)"
+        hint = f" (allowed here: {', '.join(allowed)})" if allowed else ""
         return f"unknown key '{err['loc'][-1]}'{hint}"
     if kind == "union_tag_invalid":
         ctx = err.get("ctx", {})
@@ -145,7 +149,6 @@ def _message(err: dict, missing_key: str | None, model_allowed: list[str]) -> st
 
 def _models_in(annotation) -> list[type[pydantic.BaseModel]]:
     """The pydantic models an annotation can hold (through lists, dicts, unions)."""
-    from typing import get_args
     if isinstance(annotation, type) and issubclass(annotation, pydantic.BaseModel):
         return [annotation]
     found = []
@@ -165,38 +168,26 @@ def _allowed_keys(loc: tuple) -> list[str]:
             models = [m for f in fields for m in _models_in(f.annotation)]
             continue
         tagged = [m for m in models
-                  if "kind" in m.model_fields and part in _literal_values(m.model_fields["kind"].annotation)]
+                  if "kind" in m.model_fields and part in get_args(m.model_fields["kind"].annotation)]
         if tagged:
             models = tagged
         # otherwise ``part`` is a dict key (a user's name): the value type stays
     return sorted(models[0].model_fields) if len(models) == 1 else []
 
 
-def _literal_values(annotation) -> tuple:
-    from typing import get_args
-    return get_args(annotation)
-
-
-def _merge_misspellings(errors: list[SpecError]) -> list[SpecError]:
-    """A misspelt key shows up twice in pydantic's errors — an unknown key and
-    a missing field beside it; report it once, as the unknown key, with the
-    field it probably meant."""
-    import difflib
-    missing = {(e.path, e.message.split("'")[1]): e for e in errors
-               if e.message.startswith("missing required field")}
-    merged, dropped = [], set()
-    for error in errors:
-        if error.message.startswith("unknown key") and error.path:
-            parent, key = error.path[:-1], str(error.path[-1])
-            wanted = [name for (path, name) in missing if path == parent]
-            close = difflib.get_close_matches(key, wanted, n=1, cutoff=0.6)
+def _misspellings(found: list[tuple[dict, SpecPath, str | None]]) -> dict[SpecPath, str]:
+    """Unknown keys that are a missing field of the same mapping, misspelt:
+    pydantic reports such a key twice (unknown key, missing field); we report
+    it once, as the unknown key with the field it probably meant."""
+    missing = [(path, key) for err, path, key in found if err["type"] == "missing"]
+    meant = {}
+    for err, path, _ in found:
+        if err["type"] == "extra_forbidden" and path:
+            wanted = [key for parent, key in missing if parent == path[:-1]]
+            close = difflib.get_close_matches(str(path[-1]), wanted, n=1, cutoff=0.6)
             if close:
-                dropped.add((parent, close[0]))
-                error = SpecError(error.path, f"unknown key '{key}' (did you mean "
-                                  f"'{close[0]}'?)", location=error.location)
-        merged.append(error)
-    return [e for e in merged if not (e.message.startswith("missing required field")
-                                      and (e.path, e.message.split("'")[1]) in dropped)]
+                meant[path] = close[0]
+    return meant
 
 
 def validate(document: LocatedDocument) -> Spec:
@@ -204,31 +195,31 @@ def validate(document: LocatedDocument) -> Spec:
     try:
         return Spec.model_validate(document.data)
     except pydantic.ValidationError as exc:
-        errors: list[SpecError] = []
-        seen: set[SpecPath] = set()
+        found = []
         for err in exc.errors(include_url=False):
             path, missing = _walk_loc(document.data, err["loc"])
+            node = _node_at(document.data, path)
             if err["type"] in ("union_tag_invalid", "union_tag_not_found") \
-                    and isinstance(_node_at(document.data, path), dict) \
-                    and "kind" in _node_at(document.data, path):
+                    and isinstance(node, dict) and "kind" in node:
                 path = path + ("kind",)
-            if err["type"] == "extra_forbidden":
-                where = document.locate(path, prefer_key=True)
-                allowed = _allowed_keys(err["loc"])
-            else:
-                where = None
-                allowed = []
+            found.append((err, path, missing))
+        meant = _misspellings(found)
+        explained = {(path[:-1], field) for path, field in meant.items()}
+        errors: list[SpecError] = []
+        seen: set[SpecPath] = set()
+        for err, path, missing in found:
             key = path + ((missing,) if missing else ())
-            if key in seen:
+            if key in seen or (err["type"] == "missing" and (path, missing) in explained):
                 continue
             seen.add(key)
-            message = _message(err, missing, allowed)
-            # a missing field is reported at its parent mapping; an unknown key
-            # at the key itself
-            error_path = key if err["type"] == "extra_forbidden" else path
-            errors.append(locate(SpecError(error_path, message, location=where), document))
-        errors = _merge_misspellings(errors)
-        errors.sort(key=lambda e: (e.location.line, e.location.column) if e.location else (0, 0))
+            if err["type"] == "extra_forbidden":
+                # an unknown key is reported at the key itself
+                message = _message(err, missing, _allowed_keys(err["loc"]), meant.get(path))
+                errors.append(SpecError(path, message, location=document.locate(path, prefer_key=True)))
+            else:
+                # a missing field at its parent mapping, anything else at its node
+                errors.append(locate(SpecError(path, _message(err, missing, [], None)), document))
+        errors.sort(key=lambda e: (e.location.line, e.location.column))
         raise SpecErrors(errors) from None
 
 
