@@ -10,9 +10,9 @@ the rank condition (eq. 9) wins — cvxpy's ordered solver fallback, in shape.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Sequence, TypeVar
 
-import numpy as np
+Row = TypeVar("Row")
 
 
 @dataclass(frozen=True)
@@ -46,33 +46,33 @@ def first_acceptable(candidates: Sequence[int], accept: Callable[[int], bool]) -
     return None
 
 
-def run_fallback(task_rows: np.ndarray, limit_rows: Sequence[np.ndarray],
-                 limits: Sequence[int], full_rank: Callable[[np.ndarray], bool]) -> FallbackResult:
+def run_fallback(task_rows: Sequence[Row], limit_rows: Sequence[Row], limits: Sequence[int],
+                 full_rank: Callable[[list[Row]], bool]) -> FallbackResult:
     """The seven-step exception procedure for the exceeded ``limits``.
 
     ``task_rows`` holds the role's fTr rows in priority order (slot 0 is
     priority 1); ``limit_rows[i]`` is the row of ``limits[i]``, and ``limits``
-    come in limit-priority order. Steps 4–6: substitute the limit's row for the
-    lowest-priority remaining function's; if the rank condition fails, try the
-    next-lowest. A limit that finds no room is recorded and skipped, so the
-    limits after it still apply (the run-time step does the same)."""
-    matrix = np.array(task_rows, dtype=float, copy=True)
+    come in limit-priority order. Rows are opaque: NumPy arrays for a numeric
+    ``full_rank`` test, SymPy rows for an exact one. Steps 4–6: substitute the
+    limit's row for the lowest-priority remaining function's; if the rank
+    condition fails, try the next-lowest. A limit that finds no room is
+    recorded and skipped, so the limits after it still apply (the run-time
+    step does the same)."""
+    rows = list(task_rows)
     displaced: set[int] = set()
     done: list[Substitution] = []
     failed: list[int] = []
     for limit, row in zip(limits, limit_rows):
-        candidates = [slot for slot in range(len(matrix) - 1, -1, -1) if slot not in displaced]
+        candidates = [slot for slot in range(len(rows) - 1, -1, -1) if slot not in displaced]
 
         def accept(slot: int) -> bool:
-            trial = matrix.copy()
-            trial[slot] = row
-            return full_rank(trial)
+            return full_rank(rows[:slot] + [row] + rows[slot + 1:])
 
         slot = first_acceptable(candidates, accept)
         if slot is None:
             failed.append(limit)
             continue
-        matrix[slot] = row
+        rows[slot] = row
         displaced.add(slot)
         done.append(Substitution(limit, slot))
     return FallbackResult(tuple(done), tuple(failed))

@@ -30,25 +30,23 @@ class FallbackEntry:
     failed: str | None
 
 
-def _exact_test(derived: DerivedSystem, role, limits):
+def _exact_rows(derived: DerivedSystem, role, limits):
+    """The role's and the limits' rows as exact SymPy rows, or None."""
     rows = derived.fTr_exact(list(role.functions))
     limit_rows = [derived.limit_row_exact(i) for i in limits]
     if rows is None or any(r is None for r in limit_rows):
         return None
-    M = derived.ir.M
-
-    def full_rank(matrix: np.ndarray) -> bool:
-        # rows are rebuilt exactly: each float row equals one of the exact rows
-        exact = sp.Matrix([_exact_row(row, rows, limit_rows) for row in matrix])
-        return exact.shape == (M, M) and exact.rank() == M
-    return full_rank
+    return [rows[i, :] for i in range(rows.rows)], limit_rows
 
 
-def _exact_row(row: np.ndarray, rows, limit_rows):
-    for candidate in list(rows.tolist()) + [r.tolist()[0] for r in limit_rows]:
-        if np.array_equal(np.array(candidate, dtype=float), row):
-            return candidate
-    raise AssertionError("substituted row is not one of the exact rows")
+def _exact_full_rank(rows) -> bool:
+    matrix = sp.Matrix.vstack(*rows)
+    return matrix.rows == matrix.cols and matrix.rank() == matrix.cols
+
+
+def _numeric_full_rank(derived: DerivedSystem):
+    full_rank = full_rank_test(derived)
+    return lambda rows: full_rank(np.array(rows))
 
 
 def fallback_table(derived: DerivedSystem, depth: int = 2) -> list[FallbackEntry]:
@@ -57,15 +55,17 @@ def fallback_table(derived: DerivedSystem, depth: int = 2) -> list[FallbackEntry
     kin = evaluate_kinematics(derived, ir.nominal_q_r)
     T_F = kin["T_F"].reshape(len(ir.functions), ir.M)
     T_L = kin["T_L"].reshape(len(ir.limits), ir.M)
-    numeric = full_rank_test(derived)
+    numeric = _numeric_full_rank(derived)
     entries = []
     for role in ir.roles:
         task_rows = T_F[list(role.functions), :]
         for count in range(1, min(depth, len(ir.limits)) + 1):
             for limits in combinations(range(len(ir.limits)), count):
-                exact = _exact_test(derived, role, limits)
-                result = run_fallback(task_rows, [T_L[i] for i in limits], limits,
-                                      exact or numeric)
+                exact = _exact_rows(derived, role, limits)
+                if exact is not None:
+                    result = run_fallback(*exact, limits, _exact_full_rank)
+                else:
+                    result = run_fallback(list(task_rows), [T_L[i] for i in limits], limits, numeric)
                 displaced = tuple(ir.functions[role.functions[s.slot]].name
                                   for s in result.substitutions)
                 entries.append(FallbackEntry(

@@ -205,8 +205,8 @@ class ReferenceController:
             status |= STATUS_BITS["LIMIT_ACTIVE"]
         # the same ordered-candidates procedure as at compile time; its rank
         # test is the LU pivot test of the solve
-        result = run_fallback(A, limit_rows, active,
-                              lambda trial: lu_solve(trial, np.zeros(N), tol) is not None)
+        result = run_fallback(list(A), limit_rows, active,
+                              lambda rows: lu_solve(np.array(rows), np.zeros(N), tol) is not None)
         if not result.ok:
             status |= STATUS_BITS["FALLBACK_FAILED"]
         matrix, command = A.copy(), u.copy()
