@@ -37,20 +37,20 @@ def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
+#: the signals a law may use; each is an array argument of ``function_commands``
+_SIGNALS = ("x", "dx", "force", "ref", "latched")
+
+
 def _command_lines(derived: DerivedSystem) -> tuple[list[str], list[str]]:
-    """One C statement per task function: ``u[f] = <its law>;``."""
+    """One C statement per task function, ``u[f] = <its law>;``, and the
+    signal arguments no law uses (to be cast to void)."""
     lines, used = [], set()
     for f in derived.ir.functions:
-        signals = {"x": f"x[{f.index}]", "dx": f"dx[{f.index}]", "force": f"force[{f.index}]",
-                   "ref": f"ref[{f.index}]", "latched": f"latched[{f.index}]"}
         law = LAWS[f.kind]
-        for key in signals:
-            if "{" + key + "}" in law.c_template:
-                used.add(key)
+        signals = {name: f"{name}[{f.index}]" for name in _SIGNALS}
+        used |= {name for name in _SIGNALS if "{" + name + "}" in law.c_template}
         lines.append(f"u[{f.index}] = {law.c_expression(dict(f.gains), signals)};  /* {f.name}: {f.kind} */")
-    arg_names = {"x": "x", "dx": "dx", "force": "force", "ref": "ref", "latched": "latched"}
-    unused = [arg_names[k] for k in arg_names if k not in used]
-    return lines, unused
+    return lines, [name for name in _SIGNALS if name not in used]
 
 
 def expected_fallbacks(derived: DerivedSystem, table: list[FallbackEntry]) -> list[dict]:
