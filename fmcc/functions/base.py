@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+from fmcc.codegen.cfloat import c_number
+
 
 @dataclass(frozen=True)
 class FunctionLaw:
@@ -17,7 +19,6 @@ class FunctionLaw:
     c_template: str
 
     def c_expression(self, gains: dict[str, float], signals: dict[str, str]) -> str:
-        from fmcc.codegen.cfloat import c_number
         values = {k: c_number(v) for k, v in gains.items()}
         values.update(signals)
         return self.c_template.format(**values)
