@@ -17,6 +17,7 @@ import sympy as sp
 from fmcc.errors import SpecError, SpecPath
 from fmcc.model.ir import (CheckIR, FunctionIR, LimitIR, MotorIR, ObserversIR, RoleIR,
                            SimulationIR, SpringIR, SystemIR)
+from fmcc.model.flatten import FlatPair, FlatSystem, constants_of, flatten
 from fmcc.spec import expr
 from fmcc.spec.models import Spec
 
@@ -31,49 +32,42 @@ def _unique(items, path: SpecPath, what: str) -> dict[str, int]:
     return seen
 
 
-def _virtual_layer(spec: Spec) -> tuple[tuple[str, ...], sp.ImmutableMatrix]:
+def _virtual_layer(flat: FlatSystem) -> tuple[tuple[str, ...], sp.ImmutableMatrix]:
     """Virtual motor names and vTr (eqs. 25–28).
 
     A motor outside any twin drive is its own virtual motor (same name); a
-    twin drive ``(R, L)`` gives ``sum = R + L`` and ``diff = R − L`` (H2), placed
-    where its first motor is declared — unless ``virtual_order`` fixes the order.
+    twin drive ``(R, L)`` gives ``sum = R + L`` and ``diff = R − L`` (H2); the
+    order of the virtual motors is the flattened ``virtual_order`` (vSr, eq. 27).
     """
-    motors = _unique(spec.motors, ("motors",), "motor")
-    owner: dict[str, int] = {}
-    for i, pair in enumerate(spec.twin_drives):
-        for j, name in enumerate(pair.motors):
-            where = ("twin_drives", i, "motors", j)
+    motors = {motor.name: i for i, motor in enumerate(flat.motors)}   # unique (flatten)
+    owner: dict[str, FlatPair] = {}
+    rows: dict[str, dict[int, int]] = {}
+    for pair in flat.pairs:
+        for j, name in enumerate((pair.right, pair.left)):
+            where = pair.path + ("motors", j)
             if name not in motors:
                 raise SpecError(where, f"unknown motor '{name}'" + _did_you_mean(name, motors))
             if name in owner:
-                raise SpecError(where, f"motor '{name}' is already in twin drive "
-                                f"'{spec.twin_drives[owner[name]].name}'")
-            owner[name] = i
-        if pair.motors[0] == pair.motors[1]:
-            raise SpecError(("twin_drives", i, "motors"), "a twin drive needs two different motors")
+                raise SpecError(where, f"motor '{name}' is already in twin drive '{owner[name].name}'")
+            owner[name] = pair
+        if pair.right == pair.left:
+            raise SpecError(pair.path + ("motors",), "a twin drive needs two different motors")
         if pair.sum == pair.diff:
-            raise SpecError(("twin_drives", i, "diff"), "sum and diff need different names")
-    _unique(spec.twin_drives, ("twin_drives",), "twin drive")
-    rows: list[tuple[str, dict[int, int]]] = []
-    placed: set[int] = set()
+            raise SpecError(pair.path + ("diff",), "sum and diff need different names")
+        rows[pair.sum] = {motors[pair.right]: 1, motors[pair.left]: 1}
+        rows[pair.diff] = {motors[pair.right]: 1, motors[pair.left]: -1}
     for name, index in motors.items():
         if name not in owner:
-            rows.append((name, {index: 1}))
-        elif owner[name] not in placed:
-            pair = spec.twin_drives[owner[name]]
-            right, left = motors[pair.motors[0]], motors[pair.motors[1]]
-            rows.append((pair.sum, {right: 1, left: 1}))
-            rows.append((pair.diff, {right: 1, left: -1}))
-            placed.add(owner[name])
-    names = [name for name, _ in rows]
+            rows[name] = {index: 1}
+    names = list(flat.virtual_order)
     for i, name in enumerate(names):
         if name in names[:i]:
             raise SpecError(("twin_drives",), f"virtual motor name '{name}' is used twice "
                             "(a single motor keeps its own name as a virtual motor)")
     M = len(motors)
     vTr = sp.zeros(M, M)
-    for i, (_, entries) in enumerate(rows):
-        for j, value in entries.items():
+    for i, name in enumerate(names):
+        for j, value in rows[name].items():
             vTr[i, j] = value
     return tuple(names), sp.ImmutableMatrix(vTr)
 
@@ -84,9 +78,12 @@ def _did_you_mean(name: str, names) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-def linear_row(text, names: tuple[str, ...], path: SpecPath, what: str) -> tuple[Fraction, ...]:
-    """Coefficients of a linear combination such as ``"x_A - x_B"`` (exact)."""
-    node = expr.parse(text, set(names), path)
+def linear_row(text, names: tuple[str, ...], path: SpecPath, what: str,
+               inline: dict | None = None) -> tuple[Fraction, ...]:
+    """Coefficients of a linear combination such as ``"x_A - x_B"`` (exact);
+    ``inline`` maps constants and named modes to their ASTs."""
+    inline = inline or {}
+    node = expr.substitute(expr.parse(text, set(names) | set(inline), path), inline)
     symbols = {n: sp.Symbol(n) for n in names}
     value = sp.expand(expr.to_sympy(node, symbols))
     row = []
@@ -106,9 +103,9 @@ def linear_row(text, names: tuple[str, ...], path: SpecPath, what: str) -> tuple
     return tuple(row)
 
 
-def _function_ir(function, index: int, a_names) -> FunctionIR:
+def _function_ir(function, index: int, a_names, inline) -> FunctionIR:
     path = ("functions", index)
-    mode = linear_row(function.mode, a_names, path + ("mode",), "a mode")
+    mode = linear_row(function.mode, a_names, path + ("mode",), "a mode", inline)
     gains = tuple(sorted((k, float(v)) for k, v in function.gains.model_dump().items()))
     return FunctionIR(function.name, index, function.kind, mode, gains,
                       float(getattr(function, "reference", 0.0)), path)
@@ -225,32 +222,58 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
         tuple(schedule), tuple(checks), tuple(engaged))
 
 
+def _expand_limits(spec: Spec) -> list[tuple[object, SpecPath]]:
+    """Limits with ``targets`` become one limit per target, NAME_TARGET, with
+    consecutive priorities."""
+    expanded = []
+    for i, limit in enumerate(spec.limits):
+        path = ("limits", i)
+        if (limit.target is None) == (not limit.targets):
+            raise SpecError(path, "a limit needs either 'target' or 'targets'")
+        if limit.target is not None:
+            expanded.append((limit, path))
+            continue
+        for k, target in enumerate(limit.targets):
+            expanded.append((limit.model_copy(update={
+                "name": f"{limit.name}_{target}", "target": target, "targets": [],
+                "priority": limit.priority + k}), path))
+    return expanded
+
+
 def resolve(spec: Spec) -> SystemIR:
     """Resolve a validated spec into the frozen :class:`SystemIR`."""
-    r_names = tuple(m.name for m in spec.motors)
-    motors = tuple(MotorIR(m.name, i, m.inertia, m.torque_constant, m.current_limit,
-                           m.friction.viscous, m.friction.coulomb)
-                   for i, m in enumerate(spec.motors))
-    v_names, vTr = _virtual_layer(spec)
+    flat = flatten(spec)
+    if not flat.motors:
+        raise SpecError(("motors",), "the spec declares no motors (directly or in arm types)")
+    r_names = tuple(m.name for m in flat.motors)
+    motors = tuple(MotorIR(m.name, i, m.model.inertia, m.model.torque_constant,
+                           m.model.current_limit, m.model.friction.viscous, m.model.friction.coulomb)
+                   for i, m in enumerate(flat.motors))
+    v_names, vTr = _virtual_layer(flat)
     _unique(spec.arms, ("arms",), "arm")
     a_names, a_arms, fk = [], [], []
-    for i, arm in enumerate(spec.arms):
-        for name, text in arm.coordinates.items():
-            path = ("arms", i, "coordinates", name)
-            if name in a_names:
-                raise SpecError(path, f"arm coordinate '{name}' is declared twice")
-            a_names.append(name)
-            a_arms.append(arm.name)
-            fk.append(expr.parse(text, set(v_names), path))
+    for coordinate in flat.coordinates:
+        if coordinate.name in a_names:
+            raise SpecError(coordinate.path, f"arm coordinate '{coordinate.name}' is declared twice")
+        a_names.append(coordinate.name)
+        a_arms.append(coordinate.arm)
+        fk.append(coordinate.nodes[0])
     if len(a_names) != len(v_names):
         raise SpecError(("arms",), f"the arms declare {len(a_names)} arm coordinates for "
                         f"{len(v_names)} virtual motors; aTv must be square (eq. 21): pass "
                         "virtual motors the kinematics does not use through as coordinates")
     a_names = tuple(a_names)
+    inline = constants_of(spec)
     function_index = _unique(spec.functions, ("functions",), "function")
-    functions = tuple(_function_ir(f, i, a_names) for i, f in enumerate(spec.functions))
-    _unique(spec.limits, ("limits",), "limit")
-    limits = [_limit_ir(l, i, r_names, v_names, a_names) for i, l in enumerate(spec.limits)]
+    functions = tuple(_function_ir(f, i, a_names, inline) for i, f in enumerate(spec.functions))
+    expanded = _expand_limits(spec)
+    seen: dict[str, SpecPath] = {}
+    for limit, path in expanded:
+        if limit.name in seen:
+            raise SpecError(path + ("name",), f"duplicate limit name '{limit.name}'")
+        seen[limit.name] = path
+    limits = [replace(_limit_ir(l, i, r_names, v_names, a_names), path=path)
+              for i, (l, path) in enumerate(expanded)]
     priorities: dict[int, str] = {}
     for limit in limits:
         if limit.priority in priorities:
@@ -267,7 +290,8 @@ def resolve(spec: Spec) -> SystemIR:
     nominal = _named_values(spec.configuration.nominal, v_names,
                             ("configuration", "nominal"), "virtual motor")
     parts = {"r": r_names, "v": v_names, "a": a_names, "vTr": vTr, "motors": motors,
-             "functions": functions, "roles": roles, "limits": limits}
+             "functions": functions, "roles": roles, "limits": limits, "flat": flat,
+             "inline": inline}
     return SystemIR(spec.name, spec.description, spec.sample_time, motors, r_names, v_names,
                     a_names, tuple(a_arms), vTr, tuple(fk), functions, limits, roles, observers,
                     spec.numerics.pivot_tolerance, spec.numerics.rank_tolerance, nominal,

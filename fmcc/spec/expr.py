@@ -306,3 +306,21 @@ def to_sympy(node: Node, env: Mapping[str, object]):
     import sympy as sp
     return evaluate(node, env, sympy_ops(),
                     lambda n: sp.Rational(n.value.numerator, n.value.denominator))
+
+
+def substitute(node: Node, mapping: Mapping[str, Node]) -> Node:
+    """Replace names by ASTs (renaming a template's local names, inlining constants)."""
+    if isinstance(node, Name):
+        return mapping.get(node.name, node)
+    if isinstance(node, Unary):
+        return Unary(node.op, substitute(node.operand, mapping))
+    if isinstance(node, Binary):
+        return Binary(node.op, substitute(node.left, mapping), substitute(node.right, mapping))
+    if isinstance(node, Call):
+        return Call(node.function, tuple(substitute(a, mapping) for a in node.args))
+    return node
+
+
+def constant(value: float) -> Number:
+    """A literal for a constant value (round-trips exactly)."""
+    return Number(repr(float(value)))

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StringConstraints
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Discriminator, Field,
+                      StringConstraints, Tag)
 
 
 def _not_a_bool(value):
@@ -75,6 +76,48 @@ class Arm(Strict):
     virtual motor coordinates (forward kinematics)."""
     name: Name
     coordinates: dict[Name, Expression] = Field(min_length=1)
+
+
+Vector3 = Annotated[list[Expression], Field(min_length=3, max_length=3)]
+
+
+class Link(Strict):
+    """A point mass of the plant moved by an arm (simulation only): its
+    position as expressions of the arm's virtual motors. It makes the arm's
+    inertia depend on the configuration, and carries gravity."""
+    name: Name
+    mass: Positive
+    position: Vector3
+
+
+class ArmType(Strict):
+    """An arm declared once and instanced several times (``arms: [{name,
+    type, parameters}]``). Its motors, twin drives, virtual motors, arm
+    coordinates, points and links have local names; an instance named ``A``
+    turns ``R1`` into ``R1_A``. ``virtual_order`` fixes the order of its
+    virtual motors (the permutation vSr of eq. 27); ``parameters`` are the
+    per-instance constants its expressions may use."""
+    name: Name
+    parameters: list[Name] = []
+    motors: list[Motor] = Field(min_length=1)
+    twin_drives: list[TwinDrive] = []
+    virtual_order: list[Name] | None = None
+    coordinates: dict[Name, Expression] = Field(min_length=1)
+    points: dict[Name, Vector3] = {}
+    links: list[Link] = []
+
+
+class ArmInstance(Strict):
+    """One instance of an arm type."""
+    name: Name
+    type: Name
+    parameters: dict[Name, Real] = {}
+
+
+ArmEntry = Annotated[
+    Union[Annotated[Arm, Tag("plain")], Annotated[ArmInstance, Tag("instance")]],
+    Discriminator(lambda v: "instance" if isinstance(v, dict) and "type" in v else "plain"),
+]
 
 
 # --- functions ---------------------------------------------------------------
@@ -173,7 +216,10 @@ class Limit(Strict):
     the closed-loop harness accepts the variable to go."""
     name: Name
     kind: Literal["motor_velocity", "virtual_position", "arm_position"]
-    target: Name
+    #: one target, or ``targets``: one limit per target, named NAME_TARGET,
+    #: with consecutive priorities from ``priority``
+    target: Name | None = None
+    targets: list[Name] = []
     lower: Real
     upper: Real
     priority: Priority
@@ -246,10 +292,50 @@ class ExternalForce(Strict):
     force: Expression
 
 
+class PlantMotorDefaults(Strict):
+    """The true motor for motors not listed in ``motors``: nominal inertia
+    times ``inertia_factor``, and friction."""
+    inertia_factor: Positive = 1.0
+    viscous: NonNegative = 0.0
+    coulomb: NonNegative = 0.0
+
+
+class FreeBody(Strict):
+    """A free point mass (an object the arms hold): three more plant
+    coordinates, x, y, z, pulled down by gravity."""
+    name: Name
+    mass: Positive
+    initial: Annotated[list[Real], Field(min_length=3, max_length=3)]
+
+
+class Contact(Strict):
+    """A contact spring between an arm's point (``tip_A``) and a free body's
+    surface point ``body + radius·normal``. It acts while the point is pressed
+    into the surface (along ``normal``) and then holds in every direction, as
+    a sticking contact does."""
+    point: Name
+    body: Name
+    normal: Vector3
+    radius: NonNegative
+    stiffness: Positive
+    damping: NonNegative = 0.0
+
+
+class BodyForce(Strict):
+    """A force on a free body, three expressions of time ``t`` (x, y, z)."""
+    body: Name
+    force: Vector3
+
+
 class Plant(Strict):
     motors: dict[Name, PlantMotor] = {}
+    motor_defaults: PlantMotorDefaults = PlantMotorDefaults()
+    gravity: NonNegative = 0.0
     springs: list[Spring] = []
     external_forces: list[ExternalForce] = []
+    free_bodies: list[FreeBody] = []
+    contacts: list[Contact] = []
+    body_forces: list[BodyForce] = []
     coulomb_smoothing: Positive = 1e-3
 
 
@@ -286,9 +372,12 @@ class Spec(Strict):
     name: Name
     description: str = ""
     sample_time: Annotated[float, NotBool, Field(gt=0, le=1.0, allow_inf_nan=False)]
-    motors: list[Motor] = Field(min_length=1, max_length=512)
+    #: named numbers any expression may use
+    constants: dict[Name, Real] = {}
+    motors: list[Motor] = Field(default=[], max_length=512)
     twin_drives: list[TwinDrive] = []
-    arms: list[Arm] = Field(min_length=1)
+    arm_types: list[ArmType] = []
+    arms: list[ArmEntry] = Field(min_length=1)
     functions: list[Function] = Field(min_length=1)
     limits: list[Limit] = []
     roles: list[Role] = Field(min_length=1)
