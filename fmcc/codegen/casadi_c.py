@@ -72,9 +72,11 @@ def generate_casadi(functions: list[ca.Function], basename: str, prefix: str,
     get the same prefix through its ``prefix`` option."""
     # exported symbols carry the system's prefix, so that several generated
     # controllers link into one program
-    renamed = [ca.Function(prefix + f.name(), f.sx_in(), f.call(f.sx_in()),
-                           f.name_in(), f.name_out(), {"cse": True})
-               for f in functions]
+    renamed = []
+    for f in functions:
+        inputs = f.mx_in() if f.is_a("MXFunction") else f.sx_in()
+        renamed.append(ca.Function(prefix + f.name(), inputs, f.call(inputs),
+                                   f.name_in(), f.name_out(), {"cse": True}))
     # CasADi's own non-static helpers get a per-file prefix, so two generated
     # files never define the same symbol
     options = {"with_header": True, "casadi_int": "int", "casadi_real": "FMCC_REAL",

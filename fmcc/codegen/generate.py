@@ -120,7 +120,8 @@ def controller_context(derived: DerivedSystem, table: list[FallbackEntry]) -> di
         displaces_top = any(row["slots"][i] == 0 for row in expected for i in range(len(row["slots"])))
         context.update({
             "steps": int(round(sim.duration / ir.sample_time)),
-            "initial_q_r": [c_number(v) for v in sim.initial_q_r],
+            "initial_plant": [c_number(v) for v in sim.initial_plant],
+            "plant_size": sim.plant_size,
             "schedule": [(c_number(t), r) for t, r in sim.role_schedule],
             "limit_tolerance": [c_number(l.tolerance) for l in ir.limits],
             "limit_engaged": [int(l.index in sim.engaged_limits) for l in ir.limits],

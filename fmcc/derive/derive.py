@@ -8,7 +8,7 @@ From the IR we build, with CasADi SX:
   fTr = fTa·aTv·vTr (eq. 7);
 * for every limit its variable and row: e_k (eq. 12), row k of vTr (eq. 13),
   row k of aTr (eq. 14);
-* for the simulation plant, the environment torque on the real motors.
+* for the simulation plant, :mod:`fmcc.derive.plant`.
 
 Where the kinematics is linear the same products are also kept exact in SymPy
 (``fTr_exact``), so that the rank condition (eq. 9) is decided exactly.
@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from fmcc.derive.plant import plant_functions
 from fmcc.model.ir import SystemIR
 from fmcc.spec import expr
 
@@ -36,9 +37,8 @@ class DerivedSystem:
     ir: SystemIR
     #: q_r → (x_F[F], T_F[F×M], x_L[L], T_L[L×M], aTr[M×M])
     kinematics: ca.Function
-    #: (q_r, dq_r, t) → tau_env[M]: the plant's environment (simulation only)
-    environment: ca.Function | None
-    #: (q_r, dq_r, current, t) → (q_r, dq_r) one sample later (simulation only)
+    #: (P, dP, current, t) → (P, dP) one sample later (simulation only,
+    #: :mod:`fmcc.derive.plant`)
     plant_step: ca.Function | None
     #: t → ref[F]: scripted references over time (simulation only)
     scenario: ca.Function | None
@@ -116,52 +116,6 @@ def _kinematics(ir: SystemIR, fTa: np.ndarray) -> ca.Function:
                        ["q_r"], ["x_F", "T_F", "x_L", "T_L", "aTr"], {"cse": True})
 
 
-def _environment(ir: SystemIR) -> ca.Function | None:
-    sim = ir.simulation
-    if sim is None:
-        return None
-    M = ir.M
-    q_r, dq_r, t = ca.SX.sym("q_r", M), ca.SX.sym("dq_r", M), ca.SX.sym("t")
-    _, x_a, aTr = _arm_kinematics(ir, q_r)
-    dx_a = ca.mtimes(aTr, dq_r)
-    f_a = ca.SX.zeros(M)
-    for spring in sim.springs:
-        c = ca.DM([float(v) for v in spring.mode])
-        s, ds = ca.dot(c, x_a), ca.dot(c, dx_a)
-        penetration = spring.rest - s
-        push = spring.stiffness * penetration - spring.damping * ds
-        if spring.one_sided:   # a contact only pushes, and only while touching
-            push = ca.if_else(penetration > 0, ca.fmax(push, 0), 0)
-        f_a += c * push
-    for k, node in sim.external_forces:
-        f_a[k] += expr.to_casadi(node, {"t": t})
-    tau_env = ca.mtimes(aTr.T, f_a)         # virtual work: tau = aTrᵀ f_a
-    return ca.Function("environment", [q_r, dq_r, t], [tau_env],
-                       ["q_r", "dq_r", "t"], ["tau_env"], {"cse": True})
-
-
-def _plant_step(ir: SystemIR, environment: ca.Function | None) -> ca.Function | None:
-    """One control sample of the plant, ``substeps`` semi-implicit Euler steps:
-    ``J q̈ = K_t I + τ_env − b q̇ − c tanh(q̇/ε)`` with the current held."""
-    sim = ir.simulation
-    if sim is None:
-        return None
-    M = ir.M
-    q, dq = ca.SX.sym("q_r", M), ca.SX.sym("dq_r", M)
-    current, t = ca.SX.sym("current", M), ca.SX.sym("t")
-    J, b, c = (ca.DM(list(v)) for v in (sim.plant_inertia, sim.plant_viscous, sim.plant_coulomb))
-    K_t = ca.DM([m.torque_constant for m in ir.motors])
-    h = ir.sample_time / sim.substeps
-    q_k, dq_k = q, dq
-    for i in range(sim.substeps):
-        tau_env = environment(q_k, dq_k, t + i * h)
-        ddq = (K_t * current + tau_env - b * dq_k - c * ca.tanh(dq_k / sim.coulomb_smoothing)) / J
-        dq_k = dq_k + h * ddq
-        q_k = q_k + h * dq_k
-    return ca.Function("plant_step", [q, dq, current, t], [q_k, dq_k],
-                       ["q_r", "dq_r", "current", "t"], ["q_next", "dq_next"], {"cse": True})
-
-
 def _scenario(ir: SystemIR) -> ca.Function | None:
     sim = ir.simulation
     if sim is None:
@@ -175,6 +129,5 @@ def _scenario(ir: SystemIR) -> ca.Function | None:
 def derive(ir: SystemIR) -> DerivedSystem:
     """Derive the CasADi functions and exact matrices of a resolved system."""
     fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), ir.M)
-    environment = _environment(ir)
-    return DerivedSystem(ir, _kinematics(ir, fTa), environment, _plant_step(ir, environment),
-                         _scenario(ir), fTa, _exact_aTr(ir))
+    return DerivedSystem(ir, _kinematics(ir, fTa), plant_functions(ir), _scenario(ir), fTa,
+                         _exact_aTr(ir))

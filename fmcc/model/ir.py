@@ -119,6 +119,33 @@ class CheckIR:
 
 
 @dataclass(frozen=True)
+class LinkIR:
+    """A point mass moved by the arms: position (x, y, z) over ``v_names``."""
+    name: str
+    mass: float
+    position: tuple[Node, Node, Node]
+
+
+@dataclass(frozen=True)
+class BodyIR:
+    """A free point mass: plant coordinates M + 3i … M + 3i + 2."""
+    name: str
+    mass: float
+    initial: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class ContactIR:
+    """A sticking contact spring between an arm point and a body's surface."""
+    point: tuple[Node, Node, Node]     # over ``v_names``
+    body: int
+    normal: tuple[float, float, float]
+    radius: float
+    stiffness: float
+    damping: float
+
+
+@dataclass(frozen=True)
 class SimulationIR:
     duration: float
     substeps: int
@@ -133,6 +160,20 @@ class SimulationIR:
     role_schedule: tuple[tuple[float, int], ...]
     checks: tuple[CheckIR, ...]
     engaged_limits: tuple[int, ...]
+    gravity: float = 0.0
+    links: tuple[LinkIR, ...] = ()
+    bodies: tuple[BodyIR, ...] = ()
+    contacts: tuple[ContactIR, ...] = ()
+    body_forces: tuple[tuple[int, tuple[Node, Node, Node]], ...] = ()   # (body, f(t))
+
+    @property
+    def plant_size(self) -> int:
+        """Plant coordinates: the real motors, then x, y, z of each free body."""
+        return len(self.initial_q_r) + 3 * len(self.bodies)
+
+    @property
+    def initial_plant(self) -> tuple[float, ...]:
+        return self.initial_q_r + tuple(v for b in self.bodies for v in b.initial)
 
 
 @dataclass(frozen=True)

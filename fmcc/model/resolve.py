@@ -15,9 +15,9 @@ from fractions import Fraction
 import sympy as sp
 
 from fmcc.errors import SpecError, SpecPath
-from fmcc.model.ir import (CheckIR, FunctionIR, LimitIR, MotorIR, ObserversIR, RoleIR,
-                           SimulationIR, SpringIR, SystemIR)
-from fmcc.model.flatten import FlatPair, FlatSystem, constants_of, flatten
+from fmcc.model.ir import (BodyIR, CheckIR, ContactIR, FunctionIR, LimitIR, LinkIR, MotorIR,
+                           ObserversIR, RoleIR, SimulationIR, SpringIR, SystemIR)
+from fmcc.model.flatten import FlatPair, FlatSystem, constants_of, flatten, parse
 from fmcc.spec import expr
 from fmcc.spec.models import Spec
 
@@ -169,6 +169,7 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
         if name not in r_names:
             raise SpecError(("simulation", "plant", "motors", name), f"unknown motor '{name}'")
     plant = [sim.plant.motors.get(m.name) for m in motors]
+    defaults = sim.plant.motor_defaults
     springs = []
     for i, spring in enumerate(sim.plant.springs):
         mode = linear_row(spring.mode, a_names, ("simulation", "plant", "springs", i, "mode"),
@@ -180,7 +181,8 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
         path = ("simulation", "plant", "external_forces", i)
         if force.coordinate not in a_names:
             raise SpecError(path + ("coordinate",), f"unknown arm coordinate '{force.coordinate}'")
-        forces.append((a_names.index(force.coordinate), expr.parse(force.force, {"t"}, path + ("force",))))
+        forces.append((a_names.index(force.coordinate),
+                       parse(force.force, {"t"}, path + ("force",), ir_parts["inline"])))
     function_index = {f.name: f.index for f in functions}
     references: list = [None] * len(functions)
     for name, text in sim.references.items():
@@ -190,7 +192,7 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
         if functions[function_index[name]].latched:
             raise SpecError(path, f"'{name}' is a {functions[function_index[name]].kind} "
                             "function: its reference is latched when its role starts")
-        references[function_index[name]] = expr.parse(text, {"t"}, path)
+        references[function_index[name]] = parse(text, {"t"}, path, ir_parts["inline"])
     role_index = {r.name: r.index for r in roles}
     schedule = []
     for i, switch in enumerate(sim.roles):
@@ -213,13 +215,51 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
         if name not in limit_index:
             raise SpecError(("simulation", "engaged_limits", i), f"unknown limit '{name}'")
         engaged.append(limit_index[name])
+    bodies, contacts, body_forces = _bodies_ir(spec, ir_parts)
+    flat = ir_parts["flat"]
     return SimulationIR(
         sim.duration, sim.substeps, q_r0,
-        tuple(p.inertia if p else m.inertia for p, m in zip(plant, motors)),
-        tuple(p.viscous if p else 0.0 for p in plant),
-        tuple(p.coulomb if p else 0.0 for p in plant),
+        tuple(p.inertia if p else m.inertia * defaults.inertia_factor for p, m in zip(plant, motors)),
+        tuple(p.viscous if p else defaults.viscous for p in plant),
+        tuple(p.coulomb if p else defaults.coulomb for p in plant),
         sim.plant.coulomb_smoothing, tuple(springs), tuple(forces), tuple(references),
-        tuple(schedule), tuple(checks), tuple(engaged))
+        tuple(schedule), tuple(checks), tuple(engaged), sim.plant.gravity,
+        tuple(LinkIR(l.name, l.mass, l.position) for l in flat.links),
+        bodies, contacts, body_forces)
+
+
+def _bodies_ir(spec: Spec, parts: dict):
+    """Free bodies, contacts between arm points and bodies, forces on bodies."""
+    plant = spec.simulation.plant
+    base = ("simulation", "plant")
+    bodies = tuple(BodyIR(b.name, b.mass, tuple(b.initial)) for b in plant.free_bodies)
+    body_index = _unique(plant.free_bodies, base + ("free_bodies",), "free body")
+    points = {p.name: p for p in parts["flat"].points}
+    inline = parts["inline"]
+    contacts = []
+    for i, contact in enumerate(plant.contacts):
+        path = base + ("contacts", i)
+        if contact.point not in points:
+            raise SpecError(path + ("point",), f"unknown point '{contact.point}'"
+                            + _did_you_mean(contact.point, points))
+        if contact.body not in body_index:
+            raise SpecError(path + ("body",), f"unknown free body '{contact.body}'")
+        normal = [float(expr.to_sympy(parse(v, (), path + ("normal", k), inline), {}))
+                  for k, v in enumerate(contact.normal)]
+        length = sum(v * v for v in normal) ** 0.5
+        if length == 0:
+            raise SpecError(path + ("normal",), "the normal must not be zero")
+        contacts.append(ContactIR(points[contact.point].nodes, body_index[contact.body],
+                                  tuple(v / length for v in normal), contact.radius,
+                                  contact.stiffness, contact.damping))
+    forces = []
+    for i, force in enumerate(plant.body_forces):
+        path = base + ("body_forces", i)
+        if force.body not in body_index:
+            raise SpecError(path + ("body",), f"unknown free body '{force.body}'")
+        forces.append((body_index[force.body],
+                       tuple(parse(v, {"t"}, path + ("force", k), inline) for k, v in enumerate(force.force))))
+    return bodies, tuple(contacts), tuple(forces)
 
 
 def _expand_limits(spec: Spec) -> list[tuple[object, SpecPath]]:

@@ -1,11 +1,6 @@
-"""Closed-loop simulation: the reference controller against the spec's plant.
-
-The plant (what the harness in C also integrates): each real motor
-``J q̈ = K_tn I + τ_env − b q̇ − c tanh(q̇/ε)`` with its true inertia J and
-friction b, c (Coulomb smoothed over ε so the integrator sees a Lipschitz
-force), τ_env from the environment function (springs and external forces in
-arm coordinates, by virtual work). The current loop is ideal. Integration:
-semi-implicit Euler with ``substeps`` per control sample.
+"""Closed-loop simulation: the reference controller against the spec's plant
+(:mod:`fmcc.derive.plant`, the same CasADi function the C harness calls).
+The current loop is ideal; the controller measures the real motor angles.
 """
 
 from __future__ import annotations
@@ -24,6 +19,7 @@ class Trajectory:
     positions and forces, status and displacement of each role slot."""
     t: np.ndarray
     q_r: np.ndarray
+    bodies: np.ndarray         # x, y, z of each free body
     current: np.ndarray
     x_F: np.ndarray
     f_F: np.ndarray
@@ -50,10 +46,10 @@ class Plant:
     def __init__(self, derived: DerivedSystem):
         self.plant_step = derived.plant_step
 
-    def advance(self, q, dq, current, t):
+    def advance(self, P, dP, current, t):
         """Integrate one control sample with the current held (ZOH)."""
-        q_next, dq_next = self.plant_step(q, dq, current, t)
-        return np.array(q_next).ravel(), np.array(dq_next).ravel()
+        P_next, dP_next = self.plant_step(P, dP, current, t)
+        return np.array(P_next).ravel(), np.array(dP_next).ravel()
 
 
 def simulate(derived: DerivedSystem, overrides: dict | None = None) -> Trajectory:
@@ -67,7 +63,7 @@ def simulate(derived: DerivedSystem, overrides: dict | None = None) -> Trajector
     M, F, L = ir.M, len(ir.functions), len(ir.limits)
     N = max(len(r.functions) for r in ir.roles)
     state = controller.initial_state(sim.role_schedule[0][1])
-    q, dq = np.array(sim.initial_q_r), np.zeros(M)
+    P, dP = np.array(sim.initial_plant), np.zeros(sim.plant_size)
     rec = {k: [] for k in ("t", "q", "I", "x", "f", "ref", "xl", "status", "role", "disp")}
     schedule = list(sim.role_schedule[1:])
     for k in range(steps):
@@ -75,15 +71,18 @@ def simulate(derived: DerivedSystem, overrides: dict | None = None) -> Trajector
         if schedule and t >= schedule[0][0] - 1e-12:
             controller.set_role(state, schedule.pop(0)[1])
         ref = np.array(derived.scenario(t)).ravel()
+        q = P[:M]
         out = controller.step(state, q, ref)
         disp = -np.ones(N, int)
         disp[:len(out.displaced_by)] = out.displaced_by
-        for key, value in (("t", t), ("q", q.copy()), ("I", out.current), ("x", out.x_F),
+        for key, value in (("t", t), ("q", P.copy()), ("I", out.current), ("x", out.x_F),
                            ("f", out.f_F), ("ref", ref), ("xl", out.x_L), ("status", out.status),
                            ("role", state.role), ("disp", disp)):
             rec[key].append(value)
-        q, dq = plant.advance(q, dq, out.current, t)
+        P, dP = plant.advance(P, dP, out.current, t)
     arr = lambda key, width: np.array(rec[key], dtype=float).reshape(steps, width)
-    return Trajectory(np.array(rec["t"]), arr("q", M), arr("I", M), arr("x", F), arr("f", F),
+    plant_states = arr("q", sim.plant_size)
+    return Trajectory(np.array(rec["t"]), plant_states[:, :M], plant_states[:, M:],
+                      arr("I", M), arr("x", F), arr("f", F),
                       arr("ref", F), arr("xl", L), np.array(rec["status"], int),
                       np.array(rec["role"], int), np.array(rec["disp"], int).reshape(steps, N))

@@ -33,8 +33,10 @@ extern "C" {
 #endif
 
 /* Add prefix to internal symbols */
+#define casadi_copy CASADI_PREFIX(copy)
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_fmin CASADI_PREFIX(fmin)
 #define casadi_s0 CASADI_PREFIX(s0)
@@ -47,6 +49,17 @@ casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 #else
   return fmax(x, y);
 #endif
+}
+
+void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
+  casadi_int i;
+  if (y) {
+    if (x) {
+      for (i=0; i<n; ++i) *y++ = *x++;
+    } else {
+      for (i=0; i<n; ++i) *y++ = 0.;
+    }
+  }
 }
 
 casadi_real casadi_fmin(casadi_real x, casadi_real y) {
@@ -70,13 +83,12 @@ int fmcc_two_robot_1d_sim__casadi_real_size(void) { return (int) sizeof(casadi_r
 static const casadi_int casadi_s0[3] = {2, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 
-/* fmcc_two_robot_1d_plant_step:(q_r[2],dq_r[2],current[2],t)->(q_next[2],dq_next[2]) */
-static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* plant_substep:(i0[2],i1[2],i2[2],i3)->(o0[2],o1[2]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
   (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=arg[0]? arg[0][0] : 0;
   a01=1.0000000000000001e-05;
   a02=arg[1]? arg[1][0] : 0;
@@ -86,370 +98,191 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=1.0000000000000001e-01;
   a06=arg[0]? arg[0][1] : 0;
   a07=(a06-a00);
-  a07=(a05-a07);
-  a08=(a04<a07);
-  a09=2000.;
-  a07=(a09*a07);
-  a10=5.;
-  a11=arg[1]? arg[1][1] : 0;
-  a12=(a11-a02);
-  a12=(a10*a12);
-  a07=(a07-a12);
-  a07=casadi_fmax(a07,a04);
-  a12=(-a07);
-  a12=(a08?a12:0);
-  a12=(a03+a12);
-  a13=(2.*a02);
-  a12=(a12-a13);
-  a13=5.0000000000000000e-01;
-  a14=1.0000000000000000e-03;
-  a15=(a02/a14);
-  a15=tanh(a15);
-  a15=(a13*a15);
-  a12=(a12-a15);
-  a15=5.9999999999999998e-01;
-  a12=(a12/a15);
-  a12=(a01*a12);
-  a02=(a02+a12);
-  a12=(a01*a02);
-  a00=(a00+a12);
-  a12=arg[2]? arg[2][1] : 0;
-  a12=(2.*a12);
-  a08=(a08?a07:0);
-  a08=(a12+a08);
-  a07=3.;
-  a16=(a07*a11);
-  a08=(a08-a16);
-  a16=8.0000000000000004e-01;
-  a17=(a11/a14);
-  a17=tanh(a17);
-  a17=(a16*a17);
-  a08=(a08-a17);
-  a17=4.0000000000000002e-01;
-  a08=(a08/a17);
-  a08=(a01*a08);
-  a11=(a11+a08);
-  a08=(a01*a11);
-  a06=(a06+a08);
-  a08=(a06-a00);
-  a08=(a05-a08);
-  a18=(a04<a08);
-  a08=(a09*a08);
-  a19=(a11-a02);
-  a19=(a10*a19);
-  a08=(a08-a19);
+  a05=(a05-a07);
+  a07=(a04<a05);
+  a08=2000.;
+  a08=(a08*a05);
+  a05=5.;
+  a09=arg[1]? arg[1][1] : 0;
+  a10=(a09-a02);
+  a05=(a05*a10);
+  a08=(a08-a05);
   a08=casadi_fmax(a08,a04);
-  a19=(-a08);
-  a19=(a18?a19:0);
-  a19=(a03+a19);
-  a20=(2.*a02);
-  a19=(a19-a20);
-  a20=(a02/a14);
-  a20=tanh(a20);
-  a20=(a13*a20);
-  a19=(a19-a20);
-  a19=(a19/a15);
-  a19=(a01*a19);
-  a02=(a02+a19);
-  a19=(a01*a02);
-  a00=(a00+a19);
-  a18=(a18?a08:0);
-  a18=(a12+a18);
-  a08=(a07*a11);
-  a18=(a18-a08);
-  a08=(a11/a14);
-  a08=tanh(a08);
-  a08=(a16*a08);
-  a18=(a18-a08);
-  a18=(a18/a17);
-  a18=(a01*a18);
-  a11=(a11+a18);
-  a18=(a01*a11);
-  a06=(a06+a18);
-  a18=(a06-a00);
-  a18=(a05-a18);
-  a08=(a04<a18);
-  a18=(a09*a18);
-  a19=(a11-a02);
-  a19=(a10*a19);
-  a18=(a18-a19);
-  a18=casadi_fmax(a18,a04);
-  a19=(-a18);
-  a19=(a08?a19:0);
-  a19=(a03+a19);
-  a20=(2.*a02);
-  a19=(a19-a20);
-  a20=(a02/a14);
-  a20=tanh(a20);
-  a20=(a13*a20);
-  a19=(a19-a20);
-  a19=(a19/a15);
-  a19=(a01*a19);
-  a02=(a02+a19);
-  a19=(a01*a02);
-  a00=(a00+a19);
-  a08=(a08?a18:0);
-  a08=(a12+a08);
-  a18=(a07*a11);
-  a08=(a08-a18);
-  a18=(a11/a14);
-  a18=tanh(a18);
-  a18=(a16*a18);
-  a08=(a08-a18);
-  a08=(a08/a17);
-  a08=(a01*a08);
-  a11=(a11+a08);
-  a08=(a01*a11);
-  a06=(a06+a08);
-  a08=(a06-a00);
-  a08=(a05-a08);
-  a18=(a04<a08);
-  a08=(a09*a08);
-  a19=(a11-a02);
-  a19=(a10*a19);
-  a08=(a08-a19);
-  a08=casadi_fmax(a08,a04);
-  a19=(-a08);
-  a19=(a18?a19:0);
-  a19=(a03+a19);
-  a20=(2.*a02);
-  a19=(a19-a20);
-  a20=(a02/a14);
-  a20=tanh(a20);
-  a20=(a13*a20);
-  a19=(a19-a20);
-  a19=(a19/a15);
-  a19=(a01*a19);
-  a02=(a02+a19);
-  a19=(a01*a02);
-  a00=(a00+a19);
-  a18=(a18?a08:0);
-  a18=(a12+a18);
-  a08=(a07*a11);
-  a18=(a18-a08);
-  a08=(a11/a14);
-  a08=tanh(a08);
-  a08=(a16*a08);
-  a18=(a18-a08);
-  a18=(a18/a17);
-  a18=(a01*a18);
-  a11=(a11+a18);
-  a18=(a01*a11);
-  a06=(a06+a18);
-  a18=(a06-a00);
-  a18=(a05-a18);
-  a08=(a04<a18);
-  a18=(a09*a18);
-  a19=(a11-a02);
-  a19=(a10*a19);
-  a18=(a18-a19);
-  a18=casadi_fmax(a18,a04);
-  a19=(-a18);
-  a19=(a08?a19:0);
-  a19=(a03+a19);
-  a20=(2.*a02);
-  a19=(a19-a20);
-  a20=(a02/a14);
-  a20=tanh(a20);
-  a20=(a13*a20);
-  a19=(a19-a20);
-  a19=(a19/a15);
-  a19=(a01*a19);
-  a02=(a02+a19);
-  a19=(a01*a02);
-  a00=(a00+a19);
-  a08=(a08?a18:0);
-  a08=(a12+a08);
-  a18=(a07*a11);
-  a08=(a08-a18);
-  a18=(a11/a14);
-  a18=tanh(a18);
-  a18=(a16*a18);
-  a08=(a08-a18);
-  a08=(a08/a17);
-  a08=(a01*a08);
-  a11=(a11+a08);
-  a08=(a01*a11);
-  a06=(a06+a08);
-  a08=(a06-a00);
-  a08=(a05-a08);
-  a18=(a04<a08);
-  a08=(a09*a08);
-  a19=(a11-a02);
-  a19=(a10*a19);
-  a08=(a08-a19);
-  a08=casadi_fmax(a08,a04);
-  a19=(-a08);
-  a19=(a18?a19:0);
-  a19=(a03+a19);
-  a20=(2.*a02);
-  a19=(a19-a20);
-  a20=(a02/a14);
-  a20=tanh(a20);
-  a20=(a13*a20);
-  a19=(a19-a20);
-  a19=(a19/a15);
-  a19=(a01*a19);
-  a02=(a02+a19);
-  a19=(a01*a02);
-  a00=(a00+a19);
-  a18=(a18?a08:0);
-  a18=(a12+a18);
-  a08=(a07*a11);
-  a18=(a18-a08);
-  a08=(a11/a14);
-  a08=tanh(a08);
-  a08=(a16*a08);
-  a18=(a18-a08);
-  a18=(a18/a17);
-  a18=(a01*a18);
-  a11=(a11+a18);
-  a18=(a01*a11);
-  a06=(a06+a18);
-  a18=(a06-a00);
-  a18=(a05-a18);
-  a08=(a04<a18);
-  a18=(a09*a18);
-  a19=(a11-a02);
-  a19=(a10*a19);
-  a18=(a18-a19);
-  a18=casadi_fmax(a18,a04);
-  a19=(-a18);
-  a19=(a08?a19:0);
-  a19=(a03+a19);
-  a20=(2.*a02);
-  a19=(a19-a20);
-  a20=(a02/a14);
-  a20=tanh(a20);
-  a20=(a13*a20);
-  a19=(a19-a20);
-  a19=(a19/a15);
-  a19=(a01*a19);
-  a02=(a02+a19);
-  a19=(a01*a02);
-  a00=(a00+a19);
-  a08=(a08?a18:0);
-  a08=(a12+a08);
-  a18=(a07*a11);
-  a08=(a08-a18);
-  a18=(a11/a14);
-  a18=tanh(a18);
-  a18=(a16*a18);
-  a08=(a08-a18);
-  a08=(a08/a17);
-  a08=(a01*a08);
-  a11=(a11+a08);
-  a08=(a01*a11);
-  a06=(a06+a08);
-  a08=(a06-a00);
-  a08=(a05-a08);
-  a18=(a04<a08);
-  a08=(a09*a08);
-  a19=(a11-a02);
-  a19=(a10*a19);
-  a08=(a08-a19);
-  a08=casadi_fmax(a08,a04);
-  a19=(-a08);
-  a19=(a18?a19:0);
-  a19=(a03+a19);
-  a20=(2.*a02);
-  a19=(a19-a20);
-  a20=(a02/a14);
-  a20=tanh(a20);
-  a20=(a13*a20);
-  a19=(a19-a20);
-  a19=(a19/a15);
-  a19=(a01*a19);
-  a02=(a02+a19);
-  a19=(a01*a02);
-  a00=(a00+a19);
-  a18=(a18?a08:0);
-  a18=(a12+a18);
-  a08=(a07*a11);
-  a18=(a18-a08);
-  a08=(a11/a14);
-  a08=tanh(a08);
-  a08=(a16*a08);
-  a18=(a18-a08);
-  a18=(a18/a17);
-  a18=(a01*a18);
-  a11=(a11+a18);
-  a18=(a01*a11);
-  a06=(a06+a18);
-  a18=(a06-a00);
-  a18=(a05-a18);
-  a08=(a04<a18);
-  a18=(a09*a18);
-  a19=(a11-a02);
-  a19=(a10*a19);
-  a18=(a18-a19);
-  a18=casadi_fmax(a18,a04);
-  a19=(-a18);
-  a19=(a08?a19:0);
-  a19=(a03+a19);
-  a20=(2.*a02);
-  a19=(a19-a20);
-  a20=(a02/a14);
-  a20=tanh(a20);
-  a20=(a13*a20);
-  a19=(a19-a20);
-  a19=(a19/a15);
-  a19=(a01*a19);
-  a02=(a02+a19);
-  a19=(a01*a02);
-  a00=(a00+a19);
-  a08=(a08?a18:0);
-  a08=(a12+a08);
-  a18=(a07*a11);
-  a08=(a08-a18);
-  a18=(a11/a14);
-  a18=tanh(a18);
-  a18=(a16*a18);
-  a08=(a08-a18);
-  a08=(a08/a17);
-  a08=(a01*a08);
-  a11=(a11+a08);
-  a08=(a01*a11);
-  a06=(a06+a08);
-  a08=(a06-a00);
-  a05=(a05-a08);
-  a08=(a04<a05);
-  a09=(a09*a05);
-  a05=(a11-a02);
-  a10=(a10*a05);
-  a09=(a09-a10);
-  a09=casadi_fmax(a09,a04);
-  a04=(-a09);
-  a04=(a08?a04:0);
+  a04=(-a08);
+  a04=(a07?a04:0);
   a03=(a03+a04);
   a04=(2.*a02);
   a03=(a03-a04);
-  a04=(a02/a14);
-  a04=tanh(a04);
-  a13=(a13*a04);
-  a03=(a03-a13);
-  a03=(a03/a15);
+  a04=5.0000000000000000e-01;
+  a05=1.0000000000000000e-03;
+  a10=(a02/a05);
+  a10=tanh(a10);
+  a04=(a04*a10);
+  a03=(a03-a04);
+  a04=5.9999999999999998e-01;
+  a03=(a03/a04);
   a03=(a01*a03);
   a02=(a02+a03);
   a03=(a01*a02);
   a00=(a00+a03);
   if (res[0]!=0) res[0][0]=a00;
-  a08=(a08?a09:0);
-  a12=(a12+a08);
-  a07=(a07*a11);
-  a12=(a12-a07);
-  a14=(a11/a14);
-  a14=tanh(a14);
-  a16=(a16*a14);
-  a12=(a12-a16);
-  a12=(a12/a17);
-  a12=(a01*a12);
-  a11=(a11+a12);
-  a01=(a01*a11);
+  a00=arg[2]? arg[2][1] : 0;
+  a00=(2.*a00);
+  a07=(a07?a08:0);
+  a00=(a00+a07);
+  a07=3.;
+  a07=(a07*a09);
+  a00=(a00-a07);
+  a07=8.0000000000000004e-01;
+  a05=(a09/a05);
+  a05=tanh(a05);
+  a07=(a07*a05);
+  a00=(a00-a07);
+  a07=4.0000000000000002e-01;
+  a00=(a00/a07);
+  a00=(a01*a00);
+  a09=(a09+a00);
+  a01=(a01*a09);
   a06=(a06+a01);
   if (res[0]!=0) res[0][1]=a06;
   if (res[1]!=0) res[1][0]=a02;
-  if (res[1]!=0) res[1][1]=a11;
+  if (res[1]!=0) res[1][1]=a09;
+  return 0;
+}
+
+/* fmcc_two_robot_1d_plant_step:(P[2],dP[2],current[2],t)->(P_next[2],dP_next[2]) */
+static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)mem;
+  casadi_real **res1=res+2, *w0=w+11, *w1=w+13, *w2=w+15, w3, *w4=w+17, *w5=w+19, w6;
+  const casadi_real **arg1=arg+4;
+  /* #0: @0 = input[0][0] */
+  casadi_copy(arg[0], 2, w0);
+  /* #1: @1 = input[1][0] */
+  casadi_copy(arg[1], 2, w1);
+  /* #2: @2 = input[2][0] */
+  casadi_copy(arg[2], 2, w2);
+  /* #3: @3 = input[3][0] */
+  w3 = arg[3] ? arg[3][0] : 0;
+  /* #4: {@4, @5} = plant_substep(@0, @1, @2, @3) */
+  arg1[0]=w0;
+  arg1[1]=w1;
+  arg1[2]=w2;
+  arg1[3]=(&w3);
+  res1[0]=w4;
+  res1[1]=w5;
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #5: @6 = 1e-05 */
+  w6 = 1.0000000000000001e-05;
+  /* #6: @6 = (@6+@3) */
+  w6 += w3;
+  /* #7: {@0, @1} = plant_substep(@4, @5, @2, @6) */
+  arg1[0]=w4;
+  arg1[1]=w5;
+  arg1[2]=w2;
+  arg1[3]=(&w6);
+  res1[0]=w0;
+  res1[1]=w1;
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #8: @6 = 2e-05 */
+  w6 = 2.0000000000000002e-05;
+  /* #9: @6 = (@6+@3) */
+  w6 += w3;
+  /* #10: {@4, @5} = plant_substep(@0, @1, @2, @6) */
+  arg1[0]=w0;
+  arg1[1]=w1;
+  arg1[2]=w2;
+  arg1[3]=(&w6);
+  res1[0]=w4;
+  res1[1]=w5;
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #11: @6 = 3e-05 */
+  w6 = 3.0000000000000004e-05;
+  /* #12: @6 = (@6+@3) */
+  w6 += w3;
+  /* #13: {@0, @1} = plant_substep(@4, @5, @2, @6) */
+  arg1[0]=w4;
+  arg1[1]=w5;
+  arg1[2]=w2;
+  arg1[3]=(&w6);
+  res1[0]=w0;
+  res1[1]=w1;
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #14: @6 = 4e-05 */
+  w6 = 4.0000000000000003e-05;
+  /* #15: @6 = (@6+@3) */
+  w6 += w3;
+  /* #16: {@4, @5} = plant_substep(@0, @1, @2, @6) */
+  arg1[0]=w0;
+  arg1[1]=w1;
+  arg1[2]=w2;
+  arg1[3]=(&w6);
+  res1[0]=w4;
+  res1[1]=w5;
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #17: @6 = 5e-05 */
+  w6 = 5.0000000000000002e-05;
+  /* #18: @6 = (@6+@3) */
+  w6 += w3;
+  /* #19: {@0, @1} = plant_substep(@4, @5, @2, @6) */
+  arg1[0]=w4;
+  arg1[1]=w5;
+  arg1[2]=w2;
+  arg1[3]=(&w6);
+  res1[0]=w0;
+  res1[1]=w1;
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #20: @6 = 6e-05 */
+  w6 = 6.0000000000000008e-05;
+  /* #21: @6 = (@6+@3) */
+  w6 += w3;
+  /* #22: {@4, @5} = plant_substep(@0, @1, @2, @6) */
+  arg1[0]=w0;
+  arg1[1]=w1;
+  arg1[2]=w2;
+  arg1[3]=(&w6);
+  res1[0]=w4;
+  res1[1]=w5;
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #23: @6 = 7e-05 */
+  w6 = 7.0000000000000007e-05;
+  /* #24: @6 = (@6+@3) */
+  w6 += w3;
+  /* #25: {@0, @1} = plant_substep(@4, @5, @2, @6) */
+  arg1[0]=w4;
+  arg1[1]=w5;
+  arg1[2]=w2;
+  arg1[3]=(&w6);
+  res1[0]=w0;
+  res1[1]=w1;
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #26: @6 = 8e-05 */
+  w6 = 8.0000000000000007e-05;
+  /* #27: @6 = (@6+@3) */
+  w6 += w3;
+  /* #28: {@4, @5} = plant_substep(@0, @1, @2, @6) */
+  arg1[0]=w0;
+  arg1[1]=w1;
+  arg1[2]=w2;
+  arg1[3]=(&w6);
+  res1[0]=w4;
+  res1[1]=w5;
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #29: @6 = 9e-05 */
+  w6 = 9.0000000000000006e-05;
+  /* #30: @6 = (@6+@3) */
+  w6 += w3;
+  /* #31: {@0, @1} = plant_substep(@4, @5, @2, @6) */
+  arg1[0]=w4;
+  arg1[1]=w5;
+  arg1[2]=w2;
+  arg1[3]=(&w6);
+  res1[0]=w0;
+  res1[1]=w1;
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #32: output[0][0] = @0 */
+  casadi_copy(w0, 2, res[0]);
+  /* #33: output[1][0] = @1 */
+  casadi_copy(w1, 2, res[1]);
   return 0;
 }
 
@@ -483,8 +316,8 @@ casadi_real fmcc_two_robot_1d_plant_step_default_in(casadi_int i) {
 
 const char* fmcc_two_robot_1d_plant_step_name_in(casadi_int i) {
   switch (i) {
-    case 0: return "q_r";
-    case 1: return "dq_r";
+    case 0: return "P";
+    case 1: return "dP";
     case 2: return "current";
     case 3: return "t";
     default: return 0;
@@ -493,8 +326,8 @@ const char* fmcc_two_robot_1d_plant_step_name_in(casadi_int i) {
 
 const char* fmcc_two_robot_1d_plant_step_name_out(casadi_int i) {
   switch (i) {
-    case 0: return "q_next";
-    case 1: return "dq_next";
+    case 0: return "P_next";
+    case 1: return "dP_next";
     default: return 0;
   }
 }
@@ -518,23 +351,23 @@ const casadi_int* fmcc_two_robot_1d_plant_step_sparsity_out(casadi_int i) {
 }
 
 int fmcc_two_robot_1d_plant_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 4;
-  if (sz_res) *sz_res = 2;
+  if (sz_arg) *sz_arg = 8;
+  if (sz_res) *sz_res = 4;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_w) *sz_w = 21;
   return 0;
 }
 
 int fmcc_two_robot_1d_plant_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_arg) *sz_arg = 8*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 4*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_w) *sz_w = 21*sizeof(casadi_real);
   return 0;
 }
 
 /* fmcc_two_robot_1d_scenario:(t)->(ref[2]) */
-static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
   (void)mem;
@@ -563,7 +396,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 int fmcc_two_robot_1d_scenario(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f1(arg, res, iw, w, mem);
+  return casadi_f2(arg, res, iw, w, mem);
 }
 
 int fmcc_two_robot_1d_scenario_checkout(void) {

@@ -26,10 +26,11 @@ typedef FMCC_REAL real;
 #define L 1
 #define L_ALLOC 1
 #define N 2
+#define PLANT 2   /* plant coordinates: the real motors, then free bodies */
 #define STEPS 35000L
 #define SAMPLE_TIME 0.0001
 
-static const real initial_q_r[M] = { 0.0, 0.12 };
+static const real initial_plant[PLANT] = { 0.0, 0.12 };
 #define SWITCHES 1
 static const double switch_time[SWITCHES] = { 0.0 };
 static const int switch_role[SWITCHES] = { 0 };
@@ -60,10 +61,10 @@ static const char *const check_name[CHECKS] = { "force of grasp tracks its refer
 static void plant_step(const real *q, const real *dq, const real *current, real t,
                        real *q_next, real *dq_next)
 {
-    const real *arg[4];
-    real *res[2];
+    const real *arg[8];
+    real *res[4];
     int iw[1];
-    real w[21];
+    real w[23];
     arg[0] = q;
     arg[1] = dq;
     arg[2] = current;
@@ -116,7 +117,7 @@ static int run_closed_loop(FILE *csv)
     static fmcc_two_robot_1d_state state;
     fmcc_two_robot_1d_input input;
     fmcc_two_robot_1d_output out;
-    real q[M], dq[M], q_next[M], dq_next[M];
+    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
     long k, bad_steps = 0, fallback_mismatch = 0, fallback_checked = 0, top_displaced = 0;
     int i, next_switch = 1;
     char detail[256];
@@ -131,8 +132,8 @@ static int run_closed_loop(FILE *csv)
         excursion[i] = 0;
         engaged[i] = 0;
     }
-    for (i = 0; i < M; ++i) {
-        q[i] = initial_q_r[i];
+    for (i = 0; i < PLANT; ++i) {
+        q[i] = initial_plant[i];
         dq[i] = 0;
     }
     fmcc_two_robot_1d_init(&state, switch_role[0]);
@@ -221,7 +222,7 @@ static int run_closed_loop(FILE *csv)
             fprintf(csv, "\n");
         }
         plant_step(q, dq, out.current, time, q_next, dq_next);
-        for (i = 0; i < M; ++i) {
+        for (i = 0; i < PLANT; ++i) {
             q[i] = q_next[i];
             dq[i] = dq_next[i];
         }
@@ -339,11 +340,11 @@ static int run_bench(long count)
     static double times[100000];
     fmcc_two_robot_1d_input input;
     fmcc_two_robot_1d_output out;
-    real q[M], dq[M], q_next[M], dq_next[M];
+    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
     long k, n = count < 100000 ? count : 100000;
     int i;
-    for (i = 0; i < M; ++i) {
-        q[i] = initial_q_r[i];
+    for (i = 0; i < PLANT; ++i) {
+        q[i] = initial_plant[i];
         dq[i] = 0;
     }
     fmcc_two_robot_1d_init(&state, switch_role[0]);
@@ -359,7 +360,7 @@ static int run_bench(long count)
         fmcc_two_robot_1d_step(&state, &input, &out);
         times[k] = now_ns() - start;
         plant_step(q, dq, out.current, time, q_next, dq_next);
-        for (i = 0; i < M; ++i) {
+        for (i = 0; i < PLANT; ++i) {
             q[i] = q_next[i];
             dq[i] = dq_next[i];
         }

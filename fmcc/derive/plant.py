@@ -1,0 +1,130 @@
+"""The simulated plant of a spec's ``simulation`` section, as CasADi functions.
+
+Plant coordinates P: the M real motor angles, then x, y, z of each free body.
+Motors and the links they move (point masses on the arms) form a Lagrangian
+system::
+
+    M(q) q̈ + h(q, q̇) + g(q) = K_t I + τ_env − b q̇ − c tanh(q̇/ε)
+    M(q) = diag(J) + Σ_links m J_linkᵀ J_link         (configuration-dependent)
+    h    = Ṁ q̇ − ∂T/∂q,  T = ½ q̇ᵀ M q̇,  g = ∂V/∂q,  V = Σ m g z_link
+
+where J are the true rotor inertias, so the twin drives' differential couples
+the motors through the links. τ_env collects springs and forces on arm
+coordinates (by virtual work, aTrᵀ f_a) and contact springs on arm points
+(J_pointᵀ F). Free bodies obey m b̈ = F_contacts + F_ext − m g e_z.
+M(q) is solved block by block (the blocks are the groups of motors that share
+links, one per arm), so no dense symbolic inverse is built.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from fmcc.model.ir import SystemIR
+from fmcc.spec import expr
+
+
+def _blocks(sparsity: ca.Sparsity, n: int) -> list[list[int]]:
+    """Connected groups of coordinates of a symmetric sparsity pattern."""
+    parent = list(range(n))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+    for i, j in zip(*sparsity.get_triplet()):
+        parent[find(i)] = find(j)
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(find(i), []).append(i)
+    return sorted(groups.values())
+
+
+def _vector(nodes, env) -> ca.SX:
+    return ca.vertcat(*[expr.to_casadi(node, env) for node in nodes])
+
+
+def plant_functions(ir: SystemIR) -> ca.Function | None:
+    """``plant_step(P, dP, current, t) → (P_next, dP_next)``: one control
+    sample, ``substeps`` semi-implicit Euler steps with the current held."""
+    sim = ir.simulation
+    if sim is None:
+        return None
+    M, n = ir.M, sim.plant_size
+    P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
+    current, t = ca.SX.sym("current", M), ca.SX.sym("t")
+    q, dq = P[:M], dP[:M]
+    vTr = ca.DM(np.array(ir.vTr.tolist(), dtype=float))
+    q_v = ca.mtimes(vTr, q)
+    env = {name: q_v[i] for i, name in enumerate(ir.v_names)}
+    x_a = _vector(ir.fk, env)
+    aTr = ca.jacobian(x_a, q)
+    dx_a = ca.mtimes(aTr, dq)
+
+    # forces on arm coordinates: springs on modes and external forces
+    f_a = ca.SX.zeros(M)
+    for spring in sim.springs:
+        c = ca.DM([float(v) for v in spring.mode])
+        s, ds = ca.dot(c, x_a), ca.dot(c, dx_a)
+        penetration = spring.rest - s
+        push = spring.stiffness * penetration - spring.damping * ds
+        if spring.one_sided:   # a contact only pushes, and only while touching
+            push = ca.if_else(penetration > 0, ca.fmax(push, 0), 0)
+        f_a += c * push
+    for k, node in sim.external_forces:
+        f_a[k] += expr.to_casadi(node, {"t": t})
+    Q = ca.vertcat(ca.mtimes(aTr.T, f_a), ca.SX.zeros(n - M))
+
+    # contact springs between arm points and free bodies
+    body = lambda i, V: V[M + 3 * i:M + 3 * i + 3]
+    for contact in sim.contacts:
+        point = _vector(contact.point, env)
+        J_point = ca.jacobian(point, q)
+        d_point = ca.mtimes(J_point, dq)
+        normal = ca.DM(list(contact.normal))
+        anchor = body(contact.body, P) + contact.radius * normal
+        pressed = ca.dot(anchor - point, normal)       # > 0: pushed into the surface
+        force = contact.stiffness * (anchor - point) - contact.damping * (d_point - body(contact.body, dP))
+        force = ca.if_else(pressed > 0, force, ca.SX.zeros(3))
+        Q[:M] += ca.mtimes(J_point.T, force)
+        Q[M + 3 * contact.body:M + 3 * contact.body + 3] -= force
+    for b, nodes in sim.body_forces:
+        Q[M + 3 * b:M + 3 * b + 3] += _vector(nodes, {"t": t})
+
+    # motor and link dynamics
+    J = ca.DM(list(sim.plant_inertia))
+    mass = ca.diag(J)
+    potential = ca.SX(0)
+    for link in sim.links:
+        position = _vector(link.position, env)
+        J_link = ca.jacobian(position, q)
+        mass += link.mass * ca.mtimes(J_link.T, J_link)
+        potential += link.mass * sim.gravity * position[2]
+    kinetic = 0.5 * ca.dot(dq, ca.mtimes(mass, dq))
+    coriolis = ca.jtimes(ca.mtimes(mass, dq), q, dq) - ca.gradient(kinetic, q)
+    gravity = ca.gradient(potential, q) if sim.links else ca.SX.zeros(M)
+    K_t = ca.DM([m.torque_constant for m in ir.motors])
+    b, c = ca.DM(list(sim.plant_viscous)), ca.DM(list(sim.plant_coulomb))
+    rhs = (K_t * current + Q[:M] - b * dq - c * ca.tanh(dq / sim.coulomb_smoothing)
+           - coriolis - gravity)
+    ddq = ca.SX.zeros(M)
+    for group in _blocks(ca.sparsify(mass).sparsity(), M):
+        ddq[group] = ca.solve(mass[group, group], rhs[group])
+    acc = [ddq]
+    for i, free in enumerate(sim.bodies):
+        acc.append(Q[M + 3 * i:M + 3 * i + 3] / free.mass - ca.DM([0, 0, sim.gravity]))
+    ddP = ca.vertcat(*acc)
+    h = ir.sample_time / sim.substeps
+    dP_next = dP + h * ddP
+    substep = ca.Function("plant_substep", [P, dP, current, t], [P + h * dP_next, dP_next],
+                          {"cse": True})
+    # the substeps call one function in a loop instead of unrolling its expression
+    P0, dP0 = ca.MX.sym("P", n), ca.MX.sym("dP", n)
+    I0, t0 = ca.MX.sym("current", M), ca.MX.sym("t")
+    P_k, dP_k = P0, dP0
+    for i in range(sim.substeps):
+        P_k, dP_k = substep(P_k, dP_k, I0, t0 + i * h)
+    return ca.Function("plant_step", [P0, dP0, I0, t0], [P_k, dP_k],
+                       ["P", "dP", "current", "t"], ["P_next", "dP_next"])
