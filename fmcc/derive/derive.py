@@ -69,10 +69,12 @@ class DerivedSystem:
 def _arm_kinematics(ir: SystemIR, q_r: ca.SX):
     """q_v, x_a and aTr as CasADi SX of the real motor angles."""
     vTr = ca.DM(np.array(ir.vTr.tolist(), dtype=float))
+    v = ca.SX.sym("q_v", ir.M)
+    env = {name: v[i] for i, name in enumerate(ir.v_names)}
+    fk = ca.vertcat(*[expr.to_casadi(node, env) for node in ir.fk])
+    arm = ca.Function("arm", [v], [fk, ca.jacobian(fk, v)])   # FK and aTv (eqs. 21–24)
     q_v = ca.mtimes(vTr, q_r)
-    env = {name: q_v[i] for i, name in enumerate(ir.v_names)}
-    x_a = ca.vertcat(*[expr.to_casadi(node, env) for node in ir.fk])
-    aTv = ca.jacobian(x_a, q_v)            # eqs. 21–24
+    x_a, aTv = arm(q_v)
     aTr = ca.mtimes(aTv, vTr)
     return q_v, x_a, aTr
 

@@ -11,7 +11,10 @@ system::
 where J are the true rotor inertias, so the twin drives' differential couples
 the motors through the links. τ_env collects springs and forces on arm
 coordinates (by virtual work, aTrᵀ f_a) and contact springs on arm points
-(J_pointᵀ F). Free bodies obey m b̈ = F_contacts + F_ext − m g e_z.
+(J_pointᵀ F). Free bodies obey m b̈ = F_contacts + F_ext − m g e_z and, when
+they have an inertia, I ω̇ = Σ r × F with the rotation vector's rate taken as
+ω (small rotations, no gyroscopic term: enough for an object tilted by tens
+of degrees).
 M(q) is solved block by block (the blocks are the groups of motors that share
 links, one per arm), so no dense symbolic inverse is built.
 """
@@ -40,6 +43,16 @@ def _blocks(sparsity: ca.Sparsity, n: int) -> list[list[int]]:
     for i in range(n):
         groups.setdefault(find(i), []).append(i)
     return sorted(groups.values())
+
+
+def _rotation(r: ca.SX) -> ca.SX:
+    """Rotation matrix of a rotation vector (Rodrigues), smooth at r = 0."""
+    angle2 = ca.dot(r, r)
+    angle = ca.sqrt(angle2 + 1e-30)
+    K = ca.skew(r)
+    a = ca.if_else(angle2 > 1e-12, ca.sin(angle) / angle, 1 - angle2 / 6)
+    b = ca.if_else(angle2 > 1e-12, (1 - ca.cos(angle)) / angle2, 0.5 - angle2 / 24)
+    return ca.SX.eye(3) + a * K + b * ca.mtimes(K, K)
 
 
 def _vector(nodes, env) -> ca.SX:
@@ -78,20 +91,28 @@ def plant_functions(ir: SystemIR) -> ca.Function | None:
     Q = ca.vertcat(ca.mtimes(aTr.T, f_a), ca.SX.zeros(n - M))
 
     # contact springs between arm points and free bodies
-    body = lambda i, V: V[M + 3 * i:M + 3 * i + 3]
     for contact in sim.contacts:
         point = _vector(contact.point, env)
         J_point = ca.jacobian(point, q)
         d_point = ca.mtimes(J_point, dq)
-        normal = ca.DM(list(contact.normal))
-        anchor = body(contact.body, P) + contact.radius * normal
+        k = sim.body_offset(contact.body)
+        position, velocity = P[k:k + 3], dP[k:k + 3]
+        arm = contact.radius * ca.DM(list(contact.normal))   # body centre → surface point
+        if sim.bodies[contact.body].inertia is not None:
+            arm = ca.mtimes(_rotation(P[k + 3:k + 6]), arm)
+            velocity = velocity + ca.cross(dP[k + 3:k + 6], arm)
+        anchor = position + arm
+        normal = arm / contact.radius if contact.radius > 0 else ca.DM(list(contact.normal))
         pressed = ca.dot(anchor - point, normal)       # > 0: pushed into the surface
-        force = contact.stiffness * (anchor - point) - contact.damping * (d_point - body(contact.body, dP))
+        force = contact.stiffness * (anchor - point) - contact.damping * (d_point - velocity)
         force = ca.if_else(pressed > 0, force, ca.SX.zeros(3))
         Q[:M] += ca.mtimes(J_point.T, force)
-        Q[M + 3 * contact.body:M + 3 * contact.body + 3] -= force
+        Q[k:k + 3] -= force
+        if sim.bodies[contact.body].inertia is not None:
+            Q[k + 3:k + 6] -= ca.cross(arm, force)
     for b, nodes in sim.body_forces:
-        Q[M + 3 * b:M + 3 * b + 3] += _vector(nodes, {"t": t})
+        k = sim.body_offset(b)
+        Q[k:k + 3] += _vector(nodes, {"t": t})
 
     # motor and link dynamics
     J = ca.DM(list(sim.plant_inertia))
@@ -114,7 +135,10 @@ def plant_functions(ir: SystemIR) -> ca.Function | None:
         ddq[group] = ca.solve(mass[group, group], rhs[group])
     acc = [ddq]
     for i, free in enumerate(sim.bodies):
-        acc.append(Q[M + 3 * i:M + 3 * i + 3] / free.mass - ca.DM([0, 0, sim.gravity]))
+        k = sim.body_offset(i)
+        acc.append(Q[k:k + 3] / free.mass - ca.DM([0, 0, sim.gravity]))
+        if free.inertia is not None:   # small rotations: I ω̇ = torque, no gyroscopic term
+            acc.append(Q[k + 3:k + 6] / ca.DM(list(free.inertia)))
     ddP = ca.vertcat(*acc)
     h = ir.sample_time / sim.substeps
     dP_next = dP + h * ddP

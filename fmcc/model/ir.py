@@ -55,6 +55,7 @@ class FunctionIR:
     gains: tuple[tuple[str, float], ...]
     reference: float
     path: SpecPath
+    unit: str = ""
 
     def gain(self, name: str) -> float:
         return dict(self.gains)[name]
@@ -128,10 +129,16 @@ class LinkIR:
 
 @dataclass(frozen=True)
 class BodyIR:
-    """A free point mass: plant coordinates M + 3i … M + 3i + 2."""
+    """A free body: position x, y, z and, when it has an inertia, a rotation
+    vector (small rotations)."""
     name: str
     mass: float
     initial: tuple[float, float, float]
+    inertia: tuple[float, float, float] | None = None
+
+    @property
+    def size(self) -> int:
+        return 3 if self.inertia is None else 6
 
 
 @dataclass(frozen=True)
@@ -168,12 +175,17 @@ class SimulationIR:
 
     @property
     def plant_size(self) -> int:
-        """Plant coordinates: the real motors, then x, y, z of each free body."""
-        return len(self.initial_q_r) + 3 * len(self.bodies)
+        """Plant coordinates: the real motors, then each free body's."""
+        return len(self.initial_q_r) + sum(b.size for b in self.bodies)
+
+    def body_offset(self, index: int) -> int:
+        """Where free body ``index``'s coordinates start in the plant state."""
+        return len(self.initial_q_r) + sum(b.size for b in self.bodies[:index])
 
     @property
     def initial_plant(self) -> tuple[float, ...]:
-        return self.initial_q_r + tuple(v for b in self.bodies for v in b.initial)
+        return self.initial_q_r + tuple(v for b in self.bodies
+                                        for v in b.initial + (0.0,) * (b.size - 3))
 
 
 @dataclass(frozen=True)

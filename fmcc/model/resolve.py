@@ -103,12 +103,23 @@ def linear_row(text, names: tuple[str, ...], path: SpecPath, what: str,
     return tuple(row)
 
 
+def _row_expression(row: tuple[Fraction, ...], names: tuple[str, ...]) -> expr.Node:
+    """The AST Σ c_i·name_i of an exact row (for inlining named modes)."""
+    node = None
+    for c, name in zip(row, names):
+        if c:
+            term = expr.Binary("*", expr.Binary("/", expr.Number(str(c.numerator)),
+                                                expr.Number(str(c.denominator))), expr.Name(name))
+            node = term if node is None else expr.Binary("+", node, term)
+    return node
+
+
 def _function_ir(function, index: int, a_names, inline) -> FunctionIR:
     path = ("functions", index)
     mode = linear_row(function.mode, a_names, path + ("mode",), "a mode", inline)
     gains = tuple(sorted((k, float(v)) for k, v in function.gains.model_dump().items()))
     return FunctionIR(function.name, index, function.kind, mode, gains,
-                      float(getattr(function, "reference", 0.0)), path)
+                      float(getattr(function, "reference", 0.0)), path, function.unit)
 
 
 def _limit_ir(limit, index, r_names, v_names, a_names) -> LimitIR:
@@ -232,7 +243,8 @@ def _bodies_ir(spec: Spec, parts: dict):
     """Free bodies, contacts between arm points and bodies, forces on bodies."""
     plant = spec.simulation.plant
     base = ("simulation", "plant")
-    bodies = tuple(BodyIR(b.name, b.mass, tuple(b.initial)) for b in plant.free_bodies)
+    bodies = tuple(BodyIR(b.name, b.mass, tuple(b.initial), tuple(b.inertia) if b.inertia else None)
+                   for b in plant.free_bodies)
     body_index = _unique(plant.free_bodies, base + ("free_bodies",), "free body")
     points = {p.name: p for p in parts["flat"].points}
     inline = parts["inline"]
@@ -304,6 +316,12 @@ def resolve(spec: Spec) -> SystemIR:
                         "virtual motors the kinematics does not use through as coordinates")
     a_names = tuple(a_names)
     inline = constants_of(spec)
+    for name, text in spec.modes.items():
+        path = ("modes", name)
+        if name in inline or name in a_names:
+            raise SpecError(path, f"mode name '{name}' is already a constant or an arm coordinate")
+        row = linear_row(text, a_names, path, "a mode", inline)
+        inline[name] = _row_expression(row, a_names)
     function_index = _unique(spec.functions, ("functions",), "function")
     functions = tuple(_function_ir(f, i, a_names, inline) for i, f in enumerate(spec.functions))
     expanded = _expand_limits(spec)

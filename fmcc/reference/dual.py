@@ -99,6 +99,7 @@ DUAL_OPS = {
     "log": _chain(math.log, lambda v: 1 / v),
     "abs": _chain(abs, lambda v: math.copysign(1.0, v) if v else 0.0),
     "atan2": _atan2,
+    "step": lambda x: Dual(1.0 if x.value >= 0 else 0.0, np.zeros_like(x.grad)),
     "min": lambda a, b: _pick(a.value <= b.value, a, b),
     "max": lambda a, b: _pick(a.value >= b.value, a, b),
 }

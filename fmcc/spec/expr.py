@@ -11,6 +11,7 @@ right-associative; unary minus binds looser than ``^``, so ``-x^2 = -(x^2)``)::
     power  := atom ("^" unary)?
     atom   := NUMBER | NAME | NAME "(" expr ("," expr)* ")" | "(" expr ")"
 
+``step(x)`` is 1 for x ≥ 0 and 0 below (for scenarios in time).
 Names must be declared by the spec (the caller passes the allowed set);
 functions and constants come from :data:`FUNCTIONS` and :data:`CONSTANTS`.
 An AST is turned into CasADi SX (:func:`to_casadi`), exact SymPy
@@ -33,7 +34,7 @@ from fmcc.errors import SpecError, SpecPath
 FUNCTIONS: dict[str, int] = {
     "sin": 1, "cos": 1, "tan": 1, "asin": 1, "acos": 1, "atan": 1, "atan2": 2,
     "sinh": 1, "cosh": 1, "tanh": 1, "sqrt": 1, "exp": 1, "log": 1, "abs": 1,
-    "min": 2, "max": 2,
+    "min": 2, "max": 2, "step": 1,
 }
 CONSTANTS: dict[str, float] = {"pi": math.pi}
 
@@ -281,7 +282,8 @@ def casadi_ops():
     table.update({name: getattr(ca, name) for name in
                   ("sin", "cos", "tan", "asin", "acos", "atan", "atan2",
                    "sinh", "cosh", "tanh", "sqrt", "exp", "log")})
-    table.update({"abs": ca.fabs, "min": ca.fmin, "max": ca.fmax})
+    table.update({"abs": ca.fabs, "min": ca.fmin, "max": ca.fmax,
+                  "step": lambda x: ca.if_else(x >= 0, 1, 0)})
     return table
 
 
@@ -291,7 +293,8 @@ def sympy_ops():
     table.update({name: getattr(sp, name) for name in
                   ("sin", "cos", "tan", "asin", "acos", "atan", "atan2",
                    "sinh", "cosh", "tanh", "sqrt", "exp", "log")})
-    table.update({"abs": sp.Abs, "min": sp.Min, "max": sp.Max})
+    table.update({"abs": sp.Abs, "min": sp.Min, "max": sp.Max,
+                  "step": lambda x: sp.Heaviside(x, 1)})
     return table
 
 

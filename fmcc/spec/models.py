@@ -152,6 +152,9 @@ class FunctionBase(Strict):
     #: a linear combination of arm coordinates, e.g. ``"x_A - x_B"`` (a row of fTa)
     mode: Expression
     description: str = ""
+    #: the unit of the mode's position (m, rad, …); measurements compare
+    #: modes of one unit only
+    unit: str = ""
 
 
 class RigidCoupling(FunctionBase):
@@ -301,11 +304,13 @@ class PlantMotorDefaults(Strict):
 
 
 class FreeBody(Strict):
-    """A free point mass (an object the arms hold): three more plant
-    coordinates, x, y, z, pulled down by gravity."""
+    """A free body (an object the arms hold), pulled down by gravity: three
+    plant coordinates x, y, z, and with ``inertia`` (principal moments about
+    x, y, z) three more, a rotation vector, for small rotations."""
     name: Name
     mass: Positive
     initial: Annotated[list[Real], Field(min_length=3, max_length=3)]
+    inertia: Annotated[list[Positive], Field(min_length=3, max_length=3)] | None = None
 
 
 class Contact(Strict):
@@ -374,6 +379,9 @@ class Spec(Strict):
     sample_time: Annotated[float, NotBool, Field(gt=0, le=1.0, allow_inf_nan=False)]
     #: named numbers any expression may use
     constants: dict[Name, Real] = {}
+    #: named modes, linear combinations of arm coordinates (rows of fTa) that
+    #: functions may use, e.g. ``d1: d_A + d_B + d_C``
+    modes: dict[Name, Expression] = {}
     motors: list[Motor] = Field(default=[], max_length=512)
     twin_drives: list[TwinDrive] = []
     arm_types: list[ArmType] = []
