@@ -113,9 +113,16 @@ def _kinematics(ir: SystemIR, fTa: np.ndarray) -> ca.Function:
             T_L.append(aTr[k, :])
     x_L = ca.vertcat(*x_L) if x_L else ca.SX(0, 1)
     T_L = ca.vertcat(*T_L) if T_L else ca.SX(0, M)
+    # the links' gravity torque on the real motors, removed by the RFOB
+    potential = ca.SX(0)
+    if ir.observers.gravity > 0:
+        env = {name: q_v[i] for i, name in enumerate(ir.v_names)}
+        for link in ir.links:
+            potential += link.mass * ir.observers.gravity * expr.to_casadi(link.position[2], env)
+    tau_grav = ca.densify(ca.gradient(potential, q_r))
     return ca.Function("kinematics", [q_r], [x_F, ca.densify(T_F), x_L, ca.densify(T_L),
-                                             ca.densify(aTr)],
-                       ["q_r"], ["x_F", "T_F", "x_L", "T_L", "aTr"], {"cse": True})
+                                             ca.densify(aTr), tau_grav],
+                       ["q_r"], ["x_F", "T_F", "x_L", "T_L", "aTr", "tau_grav"], {"cse": True})
 
 
 def _scenario(ir: SystemIR) -> ca.Function | None:

@@ -118,14 +118,15 @@ def plant_functions(ir: SystemIR) -> ca.Function | None:
     J = ca.DM(list(sim.plant_inertia))
     mass = ca.diag(J)
     potential = ca.SX(0)
-    for link in sim.links:
+    for link in ir.links:
         position = _vector(link.position, env)
         J_link = ca.jacobian(position, q)
-        mass += link.mass * ca.mtimes(J_link.T, J_link)
-        potential += link.mass * sim.gravity * position[2]
+        link_mass = link.mass * sim.link_mass_factor
+        mass += link_mass * ca.mtimes(J_link.T, J_link)
+        potential += link_mass * sim.gravity * position[2]
     kinetic = 0.5 * ca.dot(dq, ca.mtimes(mass, dq))
     coriolis = ca.jtimes(ca.mtimes(mass, dq), q, dq) - ca.gradient(kinetic, q)
-    gravity = ca.gradient(potential, q) if sim.links else ca.SX.zeros(M)
+    gravity = ca.gradient(potential, q) if ir.links else ca.SX.zeros(M)
     K_t = ca.DM([m.torque_constant for m in ir.motors])
     b, c = ca.DM(list(sim.plant_viscous)), ca.DM(list(sim.plant_coulomb))
     rhs = (K_t * current + Q[:M] - b * dq - c * ca.tanh(dq / sim.coulomb_smoothing)

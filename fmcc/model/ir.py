@@ -98,6 +98,8 @@ class ObserversIR:
     G_dis: float
     G_f: float
     G_v: float
+    #: gravity the RFOB removes from the links' weight (0: none)
+    gravity: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -168,7 +170,7 @@ class SimulationIR:
     checks: tuple[CheckIR, ...]
     engaged_limits: tuple[int, ...]
     gravity: float = 0.0
-    links: tuple[LinkIR, ...] = ()
+    link_mass_factor: float = 1.0
     bodies: tuple[BodyIR, ...] = ()
     contacts: tuple[ContactIR, ...] = ()
     body_forces: tuple[tuple[int, tuple[Node, Node, Node]], ...] = ()   # (body, f(t))
@@ -211,6 +213,8 @@ class SystemIR:
     rank_tolerance: float
     nominal_q_v: tuple[float, ...]
     simulation: SimulationIR | None
+    #: identified link masses of the arm types (RFOB gravity, plant)
+    links: tuple[LinkIR, ...] = ()
 
     @property
     def M(self) -> int:

@@ -227,7 +227,6 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
             raise SpecError(("simulation", "engaged_limits", i), f"unknown limit '{name}'")
         engaged.append(limit_index[name])
     bodies, contacts, body_forces = _bodies_ir(spec, ir_parts)
-    flat = ir_parts["flat"]
     return SimulationIR(
         sim.duration, sim.substeps, q_r0,
         tuple(p.inertia if p else m.inertia * defaults.inertia_factor for p, m in zip(plant, motors)),
@@ -235,8 +234,7 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
         tuple(p.coulomb if p else defaults.coulomb for p in plant),
         sim.plant.coulomb_smoothing, tuple(springs), tuple(forces), tuple(references),
         tuple(schedule), tuple(checks), tuple(engaged), sim.plant.gravity,
-        tuple(LinkIR(l.name, l.mass, l.position) for l in flat.links),
-        bodies, contacts, body_forces)
+        sim.plant.link_mass_factor, bodies, contacts, body_forces)
 
 
 def _bodies_ir(spec: Spec, parts: dict):
@@ -344,7 +342,8 @@ def resolve(spec: Spec) -> SystemIR:
     _unique(spec.roles, ("roles",), "role")
     roles = tuple(_role_ir(r, i, function_index) for i, r in enumerate(spec.roles))
     observers = ObserversIR(spec.observers.disturbance.enabled, spec.observers.disturbance.cutoff,
-                            spec.observers.reaction_force.cutoff, spec.observers.velocity.cutoff)
+                            spec.observers.reaction_force.cutoff, spec.observers.velocity.cutoff,
+                            spec.observers.reaction_force.gravity)
     nominal = _named_values(spec.configuration.nominal, v_names,
                             ("configuration", "nominal"), "virtual motor")
     parts = {"r": r_names, "v": v_names, "a": a_names, "vTr": vTr, "motors": motors,
@@ -353,4 +352,5 @@ def resolve(spec: Spec) -> SystemIR:
     return SystemIR(spec.name, spec.description, spec.sample_time, motors, r_names, v_names,
                     a_names, tuple(a_arms), vTr, tuple(fk), functions, limits, roles, observers,
                     spec.numerics.pivot_tolerance, spec.numerics.rank_tolerance, nominal,
-                    _simulation_ir(spec, parts))
+                    _simulation_ir(spec, parts),
+                    tuple(LinkIR(l.name, l.mass, l.position) for l in flat.links))

@@ -127,6 +127,16 @@ class ReferenceController:
                 x_L[i], T_L[i] = x_a[k], aTr[k]
         return x_F, T_F, x_L, T_L, aTr
 
+    def gravity_torque(self, q_r: np.ndarray) -> np.ndarray:
+        """The links' gravity on the real motors, vTrᵀ ∂V/∂q_v, V = Σ m g z."""
+        ir = self.ir
+        if ir.observers.gravity <= 0 or not ir.links:
+            return np.zeros(ir.M)
+        z, dz = value_and_jacobian([link.position[2] for link in ir.links], ir.v_names,
+                                   self.vTr @ q_r)
+        masses = np.array([link.mass for link in ir.links])
+        return self.vTr.T @ (ir.observers.gravity * masses @ dz)
+
     def function_command(self, f: int, x, dx, force, ref, latched) -> float:
         """u_f of one task function (:data:`fmcc.functions.LAWS`)."""
         function = self.ir.functions[f]
@@ -155,7 +165,7 @@ class ReferenceController:
         # 2. DOB (eq. 10) and reaction-force observer
         tau_dis = state.w_dis - flt.disturbance.gain * self.J_n * dq
         tau_reac = (state.w_reac - flt.reaction.gain * self.J_n * dq
-                    - self.viscous * dq - self.coulomb * np.sign(dq))
+                    - self.viscous * dq - self.coulomb * np.sign(dq) - self.gravity_torque(q_r))
         tau_env = -tau_reac
         # 3.–4. kinematics, velocities and forces in function coordinates
         x_F, T_F, x_L, T_L, aTr = self.kinematics(q_r)

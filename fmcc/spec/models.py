@@ -82,9 +82,9 @@ Vector3 = Annotated[list[Expression], Field(min_length=3, max_length=3)]
 
 
 class Link(Strict):
-    """A point mass of the plant moved by an arm (simulation only): its
-    position as expressions of the arm's virtual motors. It makes the arm's
-    inertia depend on the configuration, and carries gravity."""
+    """A link's identified mass, as a point at its centre: its position as
+    expressions of the arm's virtual motors. The RFOB may remove its gravity;
+    the simulated plant moves it (configuration-dependent inertia, gravity)."""
     name: Name
     mass: Positive
     position: Vector3
@@ -247,11 +247,19 @@ class CutoffOnly(Strict):
     cutoff: Positive
 
 
+class ReactionForceObserver(Strict):
+    """The RFOB at cutoff G_f. With ``gravity`` > 0 it also removes the
+    gravity torque of the arm types' links (their identified masses), so that
+    only forces from outside reach the functions."""
+    cutoff: Positive
+    gravity: NonNegative = 0.0
+
+
 class Observers(Strict):
     """Cutoffs in rad/s: DOB (G_dis), reaction-force observer (G_f) and the
     pseudo-derivative that estimates velocity (G_v)."""
     disturbance: DisturbanceObserver
-    reaction_force: CutoffOnly
+    reaction_force: ReactionForceObserver
     velocity: CutoffOnly
 
 
@@ -341,6 +349,8 @@ class Plant(Strict):
     free_bodies: list[FreeBody] = []
     contacts: list[Contact] = []
     body_forces: list[BodyForce] = []
+    #: the true link masses are the identified ones times this factor
+    link_mass_factor: Positive = 1.0
     coulomb_smoothing: Positive = 1e-3
 
 

@@ -53,7 +53,7 @@ static const casadi_int casadi_s1[3] = {2, 2, 1};
 static const casadi_int casadi_s2[3] = {1, 1, 1};
 static const casadi_int casadi_s3[3] = {1, 2, 1};
 
-/* fmcc_two_robot_1d_kinematics:(q_r[2])->(x_F[2],T_F[2x2],x_L,T_L[1x2],aTr[2x2]) */
+/* fmcc_two_robot_1d_kinematics:(q_r[2])->(x_F[2],T_F[2x2],x_L,T_L[1x2],aTr[2x2],tau_grav[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -82,6 +82,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[4]!=0) res[4][1]=a1;
   if (res[4]!=0) res[4][2]=a1;
   if (res[4]!=0) res[4][3]=a0;
+  if (res[5]!=0) res[5][0]=a1;
+  if (res[5]!=0) res[5][1]=a1;
   return 0;
 }
 
@@ -105,7 +107,7 @@ void fmcc_two_robot_1d_kinematics_decref(void) {
 
 casadi_int fmcc_two_robot_1d_kinematics_n_in(void) { return 1;}
 
-casadi_int fmcc_two_robot_1d_kinematics_n_out(void) { return 5;}
+casadi_int fmcc_two_robot_1d_kinematics_n_out(void) { return 6;}
 
 casadi_real fmcc_two_robot_1d_kinematics_default_in(casadi_int i) {
   switch (i) {
@@ -127,6 +129,7 @@ const char* fmcc_two_robot_1d_kinematics_name_out(casadi_int i) {
     case 2: return "x_L";
     case 3: return "T_L";
     case 4: return "aTr";
+    case 5: return "tau_grav";
     default: return 0;
   }
 }
@@ -145,13 +148,14 @@ const casadi_int* fmcc_two_robot_1d_kinematics_sparsity_out(casadi_int i) {
     case 2: return casadi_s2;
     case 3: return casadi_s3;
     case 4: return casadi_s1;
+    case 5: return casadi_s0;
     default: return 0;
   }
 }
 
 int fmcc_two_robot_1d_kinematics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 5;
+  if (sz_res) *sz_res = 6;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
@@ -159,7 +163,7 @@ int fmcc_two_robot_1d_kinematics_work(casadi_int *sz_arg, casadi_int* sz_res, ca
 
 int fmcc_two_robot_1d_kinematics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 5*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 6*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

@@ -36,7 +36,7 @@ const casadi_int* fmcc_two_robot_1d_kinematics_sparsity_out(casadi_int i);
 int fmcc_two_robot_1d_kinematics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int fmcc_two_robot_1d_kinematics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define fmcc_two_robot_1d_kinematics_SZ_ARG 1
-#define fmcc_two_robot_1d_kinematics_SZ_RES 5
+#define fmcc_two_robot_1d_kinematics_SZ_RES 6
 #define fmcc_two_robot_1d_kinematics_SZ_IW 0
 #define fmcc_two_robot_1d_kinematics_SZ_W 0
 void fmcc_two_robot_1d_kinematics__casadi_version(int* major, int* minor, int* patch);
