@@ -18,6 +18,7 @@ from fmcc.derive import DerivedSystem
 from fmcc.functions import LAWS
 from fmcc.model.discrete import filters
 from fmcc.reference.step import STATUS_BITS
+from fmcc.reference.steps import latched_only_switch, plan_steps
 
 
 def template_environment() -> jinja2.Environment:
@@ -51,6 +52,17 @@ def _command_lines(derived: DerivedSystem) -> tuple[list[str], list[str]]:
         used |= {name for name in _SIGNALS if "{" + name + "}" in law.c_template}
         lines.append(f"u[{f.index}] = {law.c_expression(dict(f.gains), signals)};  /* {f.name}: {f.kind} */")
     return lines, [name for name in _SIGNALS if name not in used]
+
+
+def _step_context(plan, F: int) -> dict:
+    """One step's measured figures for the harness (fmcc/reference/steps.py)."""
+    roles_of = [0] * F
+    for code, functions in ((1, plan.spring), (2, plan.rigid), (3, plan.grasping)):
+        for f in functions:
+            roles_of[f] = code
+    return {"name": _c_string(plan.name), "window_start": c_number(plan.window_start),
+            "stop": c_number(plan.stop), "roles_of": roles_of,
+            "max_ratio": c_number(plan.max_ratio if plan.max_ratio is not None else -1.0)}
 
 
 def expected_fallbacks(derived: DerivedSystem, table: list[FallbackEntry]) -> list[dict]:
@@ -98,6 +110,7 @@ def controller_context(derived: DerivedSystem, table: list[FallbackEntry]) -> di
         "coulomb": [c_number(m.coulomb) for m in ir.motors],
         "fTa": [[c_number(v) for v in row] for row in derived.fTa.tolist()],
         "default_ref": [c_number(f.reference) for f in ir.functions],
+        "latch_compliance": [c_number(LAWS[f.kind].compliance(dict(f.gains))) for f in ir.functions],
         "role_functions": [list(r.functions) for r in ir.roles],
         "limit_is_velocity": [int(l.kind == "motor_velocity") for l in ir.limits],
         "limit_lower": [c_number(l.lower) for l in ir.limits],
@@ -123,6 +136,8 @@ def controller_context(derived: DerivedSystem, table: list[FallbackEntry]) -> di
             "initial_plant": [c_number(v) for v in sim.initial_plant],
             "plant_size": sim.plant_size,
             "schedule": [(c_number(t), r) for t, r in sim.role_schedule],
+            "switch_latched_only": [0] + [int(latched_only_switch(ir, a, b)) for (_, a), (_, b)
+                                          in zip(sim.role_schedule, sim.role_schedule[1:])],
             "limit_tolerance": [c_number(l.tolerance) for l in ir.limits],
             "limit_engaged": [int(l.index in sim.engaged_limits) for l in ir.limits],
             "expected": expected,
@@ -132,6 +147,7 @@ def controller_context(derived: DerivedSystem, table: list[FallbackEntry]) -> di
                         "tolerance": c_number(c.tolerance),
                         "name": _c_string(f"{c.kind} of {ir.functions[c.function].name} tracks its reference")}
                        for c in sim.checks],
+            "steps_measured": [_step_context(plan, len(ir.functions)) for plan in plan_steps(ir)],
             "plant": call_info(derived.plant_step, P + "_"),
             "scenario": call_info(derived.scenario, P + "_"),
         })

@@ -17,6 +17,9 @@ class FunctionLaw:
     equation: str
     command: Callable[..., float]
     c_template: str
+    #: for latched kinds: x_latched = x − compliance(gains)·f at the switch, so
+    #: that the command does not jump (0 for all but spring coupling)
+    compliance: Callable[[dict[str, float]], float] = lambda gains: 0.0
 
     def c_expression(self, gains: dict[str, float], signals: dict[str, str]) -> str:
         values = {k: c_number(v) for k, v in gains.items()}

@@ -174,6 +174,7 @@ class SimulationIR:
     bodies: tuple[BodyIR, ...] = ()
     contacts: tuple[ContactIR, ...] = ()
     body_forces: tuple[tuple[int, tuple[Node, Node, Node]], ...] = ()   # (body, f(t))
+    interference: tuple[tuple[int, float], ...] = ()   # (role, largest ratio accepted)
 
     @property
     def plant_size(self) -> int:

@@ -227,6 +227,11 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
             raise SpecError(("simulation", "engaged_limits", i), f"unknown limit '{name}'")
         engaged.append(limit_index[name])
     bodies, contacts, body_forces = _bodies_ir(spec, ir_parts)
+    interference = []
+    for name, bound in sim.interference.items():
+        if name not in role_index:
+            raise SpecError(("simulation", "interference", name), f"unknown role '{name}'", at_key=True)
+        interference.append((role_index[name], bound))
     return SimulationIR(
         sim.duration, sim.substeps, q_r0,
         tuple(p.inertia if p else m.inertia * defaults.inertia_factor for p, m in zip(plant, motors)),
@@ -234,7 +239,7 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
         tuple(p.coulomb if p else defaults.coulomb for p in plant),
         sim.plant.coulomb_smoothing, tuple(springs), tuple(forces), tuple(references),
         tuple(schedule), tuple(checks), tuple(engaged), sim.plant.gravity,
-        sim.plant.link_mass_factor, bodies, contacts, body_forces)
+        sim.plant.link_mass_factor, bodies, contacts, body_forces, tuple(interference))
 
 
 def _bodies_ir(spec: Spec, parts: dict):

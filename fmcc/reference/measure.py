@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from fmcc.reference.simulate import Trajectory
+from fmcc.reference.steps import latched_only_switch, plan_steps
 
 
 def measure(derived, trajectory: Trajectory) -> dict:
@@ -42,16 +43,29 @@ def measure(derived, trajectory: Trajectory) -> dict:
                        "passed": worst <= check.tolerance})
     result["checks"] = checks
     steps = []
-    bounds = [t for t, _ in sim.role_schedule] + [sim.duration]
-    for (start, role_index), stop in zip(sim.role_schedule, bounds[1:]):
-        role = ir.roles[role_index]
-        window = (tr.t >= start) & (tr.t < stop)
-        grasps = [f for f in role.functions if ir.functions[f].kind == "grasping"]
-        errors = [float(np.mean(np.abs(-tr.f_F[window, f] - tr.ref[window, f]))) for f in grasps]
-        steps.append({"name": role.name, "start": start, "stop": stop,
-                      "grasp_force_error": max(errors) if errors else None,
-                      "interference_ratio": None})
+    for plan in plan_steps(ir):
+        window = (tr.t >= plan.window_start) & (tr.t < plan.stop)
+        ptp = lambda f: float(np.ptp(tr.x_F[window, f])) if window.any() else 0.0
+        ratio = None
+        if plan.spring:
+            ratio = max((ptp(f) for f in plan.rigid), default=0.0) / max(max(ptp(f) for f in plan.spring), 1e-300)
+        errors = [float(np.mean(np.abs(-tr.f_F[window, f] - tr.ref[window, f]))) for f in plan.grasping]
+        steps.append({"name": plan.name, "start": plan.start, "stop": plan.stop,
+                      "interference_ratio": ratio,
+                      "rigid_motion": {ir.functions[f].name: ptp(f) for f in plan.rigid},
+                      "spring_motion": {ir.functions[f].name: ptp(f) for f in plan.spring},
+                      "grasp_force_error": max(errors) if errors else None})
     result["steps"] = steps
+    # bumpless switching: the largest jump of any current reference at each
+    # role switch, beside the largest jump between samples outside switches
+    jumps = np.max(np.abs(np.diff(tr.current, axis=0)), axis=1) if len(tr.t) > 1 else np.zeros(0)
+    switch = np.flatnonzero(np.diff(tr.role) != 0)
+    others = np.delete(jumps, switch)
+    result["largest_other_current_jump"] = float(others.max()) if others.size else 0.0
+    result["switches"] = [{"to": ir.roles[tr.role[k + 1]].name, "t": float(tr.t[k + 1]),
+                           "current_jump": float(jumps[k]),
+                           "latched_only": latched_only_switch(ir, int(tr.role[k]), int(tr.role[k + 1]))}
+                          for k in switch]
     return result
 
 

@@ -177,7 +177,8 @@ class ReferenceController:
             status |= STATUS_BITS["FORCE_SINGULAR"]
         f_F = self.fTa @ f_a
         if state.latch_pending:
-            state.latched = x_F.copy()
+            compliance = np.array([LAWS[f.kind].compliance(dict(f.gains)) for f in ir.functions])
+            state.latched = x_F - compliance * f_F
             state.latch_pending = 0
         # 6. task function controllers (in role order: slot i is priority i+1)
         u = np.array([self.function_command(f, x_F[f], dx_F[f], f_F[f], ref[f], state.latched[f])
@@ -192,8 +193,10 @@ class ReferenceController:
                 side = state.limit_active[i]
                 if side and nominal is not None:
                     pull = -side * (T_L[i] @ nominal)
+                    # a pull within rounding of zero is no pull
+                    noise = tol * float(np.abs(T_L[i]) @ np.abs(nominal))
                     inside = values[i] <= lim.upper if side > 0 else values[i] >= lim.lower
-                    if pull > 0 and inside:
+                    if pull > noise and inside:
                         state.limit_active[i] = 0
         for i, lim in enumerate(ir.limits):
             if not state.limit_active[i]:

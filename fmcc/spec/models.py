@@ -371,6 +371,8 @@ class TrackingCheck(Strict):
 
 
 class Simulation(Strict):
+    """The harness' scenario. ``interference`` bounds, per role, the
+    interference ratio the harness accepts (see docs/design-choices.md)."""
     duration: Positive
     substeps: Annotated[int, NotBool, Field(ge=1, le=1000)] = 10
     initial: dict[Name, Real] = {}
@@ -379,6 +381,7 @@ class Simulation(Strict):
     roles: list[RoleSwitch] = []
     checks: list[TrackingCheck] = []
     engaged_limits: list[Name] = []
+    interference: dict[Name, Positive] = {}
 
 
 class Spec(Strict):

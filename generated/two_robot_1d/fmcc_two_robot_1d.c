@@ -21,6 +21,9 @@ static const real fTa[2][2] = {
 
 static const real default_ref[2] = { 20.0, 0.06 };
 
+/* latched reference = x - compliance * f at a role switch (bumpless) */
+static const real latch_compliance[2] = { 0.0, 0.0 };
+
 /* role tables: the task functions of each role, priority 1 first */
 static const int role_functions[1][2] = {
     { 0, 1 },
@@ -291,7 +294,7 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
     }
     if (state->latch_pending) {
         for (i = 0; i < 2; ++i) {
-            state->latched[i] = out->x_F[i];
+            state->latched[i] = out->x_F[i] - latch_compliance[i] * out->f_F[i];
         }
         state->latch_pending = 0;
     }
@@ -326,17 +329,20 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
         if (any_active && solve_copy(A, u, nominal) == 0) {
             for (i = 0; i < 1; ++i) {
                 int side = state->limit_active[i];
-                real pull = 0;
+                real pull = 0, noise = 0;
                 int inside;
                 if (!side) {
                     continue;
                 }
                 for (j = 0; j < 2; ++j) {
                     pull += T_L[i + 1 * j] * nominal[j];
+                    noise += fabs(T_L[i + 1 * j] * nominal[j]);
                 }
                 pull = -side * pull;
+                /* a pull within rounding of zero is no pull */
+                noise *= PIVOT_TOLERANCE;
                 inside = side > 0 ? out->value_L[i] <= limit_upper[i] : out->value_L[i] >= limit_lower[i];
-                if (pull > 0 && inside) {
+                if (pull > noise && inside) {
                     state->limit_active[i] = 0;
                 }
             }

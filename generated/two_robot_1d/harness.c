@@ -34,6 +34,9 @@ static const real initial_plant[PLANT] = { 0.0, 0.12 };
 #define SWITCHES 1
 static const double switch_time[SWITCHES] = { 0.0 };
 static const int switch_role[SWITCHES] = { 0 };
+/* 1 where a switch changes only latched (rigid- and spring-coupling)
+ * functions: nothing may jump there */
+static const int switch_latched_only[SWITCHES] = { 0 };
 
 static const real limit_lower[L] = { -0.5 };
 static const real limit_upper[L] = { 0.25 };
@@ -47,6 +50,18 @@ static const int expected_role[EXPECTED] = { 0 };
 static const int expected_mask[EXPECTED] = { 1 };
 static const int expected_slot[EXPECTED][L_ALLOC] = {
     { 1 },
+};
+
+/* per step (one role switch to the next): what each function is to the
+ * measured figures (fmcc/reference/steps.py): 1 spring-coupled, 2 rigid-coupled
+ * of the same unit, 3 grasping, 0 not measured */
+#define SEGMENTS 1
+static const double segment_from[SEGMENTS] = { 0.1 };
+static const double segment_to[SEGMENTS] = { 3.5 };
+static const double segment_max_ratio[SEGMENTS] = { -1.0 };
+static const char *const segment_name[SEGMENTS] = { "carry" };
+static const int segment_role_of[SEGMENTS][F] = {
+    { 3, 0 },
 };
 
 #define CHECKS 1
@@ -115,6 +130,10 @@ static int all_finite(const fmcc_two_robot_1d_output *out)
 static int run_closed_loop(FILE *csv)
 {
     static fmcc_two_robot_1d_state state;
+    static real x_min[SEGMENTS][F], x_max[SEGMENTS][F], grasp_error[SEGMENTS][F];
+    static long samples[SEGMENTS];
+    real previous_current[M], switch_jump[SWITCHES], other_jump = 0;
+    int segment = 0, switched = 0;
     fmcc_two_robot_1d_input input;
     fmcc_two_robot_1d_output out;
     real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
@@ -136,6 +155,12 @@ static int run_closed_loop(FILE *csv)
         q[i] = initial_plant[i];
         dq[i] = 0;
     }
+    for (i = 0; i < M; ++i) {
+        previous_current[i] = 0;
+    }
+    for (i = 0; i < SWITCHES; ++i) {
+        switch_jump[i] = 0;
+    }
     fmcc_two_robot_1d_init(&state, switch_role[0]);
     fmcc_two_robot_1d_default_input(&input);
     if (csv) {
@@ -143,9 +168,12 @@ static int run_closed_loop(FILE *csv)
     }
     for (k = 0; k < STEPS; ++k) {
         real time = k * SAMPLE_TIME;
+        switched = 0;
         if (next_switch < SWITCHES && time >= switch_time[next_switch] - 1e-12) {
             fmcc_two_robot_1d_set_role(&state, switch_role[next_switch]);
+            segment = next_switch;
             ++next_switch;
+            switched = 1;
         }
         for (i = 0; i < M; ++i) {
             input.q_r[i] = q[i];
@@ -154,6 +182,35 @@ static int run_closed_loop(FILE *csv)
         fmcc_two_robot_1d_step(&state, &input, &out);
         if (!all_finite(&out) || (out.status & (FMCC_TWO_ROBOT_1D_SINGULAR | FMCC_TWO_ROBOT_1D_NONFINITE_INPUT))) {
             ++bad_steps;
+        }
+        if (k > 0) {
+            real jump = 0;
+            for (i = 0; i < M; ++i) {
+                real change = fabs(out.current[i] - previous_current[i]);
+                jump = change > jump ? change : jump;
+            }
+            if (switched) {
+                switch_jump[segment] = jump;
+            } else {
+                other_jump = jump > other_jump ? jump : other_jump;
+            }
+        }
+        for (i = 0; i < M; ++i) {
+            previous_current[i] = out.current[i];
+        }
+        if (time >= segment_from[segment] && time < segment_to[segment]) {
+            for (i = 0; i < F; ++i) {
+                if (samples[segment] == 0 || out.x_F[i] < x_min[segment][i]) {
+                    x_min[segment][i] = out.x_F[i];
+                }
+                if (samples[segment] == 0 || out.x_F[i] > x_max[segment][i]) {
+                    x_max[segment][i] = out.x_F[i];
+                }
+                if (segment_role_of[segment][i] == 3) {
+                    grasp_error[segment][i] += fabs(-out.f_F[i] - input.ref[i]);
+                }
+            }
+            ++samples[segment];
         }
         {
             int mask = 0;
@@ -246,6 +303,47 @@ static int run_closed_loop(FILE *csv)
     for (i = 0; i < CHECKS; ++i) {
         sprintf(detail, "worst error %.4g, tolerance %.4g", worst[i], check_tolerance[i]);
         report(&t, worst[i] <= check_tolerance[i], check_name[i], detail);
+    }
+    for (k = 0; k < SEGMENTS; ++k) {
+        real spring = 0, rigid = 0, grasp = -1;
+        char name[160];
+        for (i = 0; i < F; ++i) {
+            real motion = x_max[k][i] - x_min[k][i];
+            if (segment_role_of[k][i] == 1 && motion > spring) {
+                spring = motion;
+            } else if (segment_role_of[k][i] == 2 && motion > rigid) {
+                rigid = motion;
+            } else if (segment_role_of[k][i] == 3 && samples[k] > 0
+                       && grasp_error[k][i] / samples[k] > grasp) {
+                grasp = grasp_error[k][i] / samples[k];
+            }
+        }
+        printf("step %s: ", segment_name[k]);
+        if (spring > 0) {
+            printf("interference ratio %.4f", rigid / spring);
+        } else {
+            printf("interference ratio -");
+        }
+        if (grasp >= 0) {
+            printf(", grasp force error %.4g (mean)", grasp);
+        }
+        printf("\n");
+        if (segment_max_ratio[k] > 0) {
+            sprintf(name, "step %s: modes under rigid coupling stay still", segment_name[k]);
+            sprintf(detail, "interference ratio %.4f, bound %.4f", spring > 0 ? rigid / spring : 0.0,
+                    segment_max_ratio[k]);
+            report(&t, spring > 0 && rigid / spring <= segment_max_ratio[k], name, detail);
+        }
+    }
+    for (k = 1; k < SWITCHES; ++k) {
+        char name[160];
+        printf("switch to %s: largest current jump %.4g A (elsewhere at most %.4g A)\n",
+               fmcc_two_robot_1d_role_name(switch_role[k]), switch_jump[k], other_jump);
+        if (switch_latched_only[k]) {
+            sprintf(name, "switch to %s is bumpless", fmcc_two_robot_1d_role_name(switch_role[k]));
+            sprintf(detail, "current jump %.4g A, elsewhere at most %.4g A", switch_jump[k], other_jump);
+            report(&t, switch_jump[k] <= other_jump, name, detail);
+        }
     }
     printf("%d passed, %d failed\n", t.passed, t.failed);
     return t.failed == 0 ? 0 : 1;
