@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from fmcc.analysis.rank import RankReport, check_rank
+from fmcc.analysis.rank import RankReport, WorkspaceReport, check_rank, workspace_rank
 from fmcc.analysis.table import FallbackEntry, fallback_table
 from fmcc.derive import DerivedSystem, derive
 from fmcc.errors import SpecError, VerificationError
@@ -30,6 +30,7 @@ class Analysed:
     derived: DerivedSystem
     ranks: tuple[RankReport, ...]
     fallbacks: tuple[FallbackEntry, ...]
+    workspace: tuple[WorkspaceReport, ...]
 
     @property
     def ir(self):
@@ -71,7 +72,8 @@ def analyse(path: str | Path, overrides=(), depth: int = 2) -> Analysed:
                 raise error
     except SpecError as error:
         raise loaded.locate(error) from None
-    return Analysed(loaded, derived, ranks, tuple(fallback_table(derived, depth)))
+    return Analysed(loaded, derived, ranks, tuple(fallback_table(derived, depth)),
+                    tuple(workspace_rank(derived)))
 
 
 def require_fallbacks(analysed: Analysed) -> None:

@@ -46,7 +46,7 @@ def test_position_limit_on_B_halts_moving_and_keeps_grasping():
     assert entry["exceptions"] == ["B_position"]
     assert entry["displaced"] == ["move"] and entry["kept"] == ["grasp"] and entry["rank_ok"]
     text = fmcc("check", SPEC, check=True).stdout
-    assert "B_position halts 'move'; kept: grasp" in text
+    assert "B_position halts 'move'; keeps grasp" in text
 
 
 def test_fallback_skips_a_candidate_that_breaks_the_rank():

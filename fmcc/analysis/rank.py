@@ -94,3 +94,45 @@ def full_rank_test(derived: DerivedSystem):
     def full_rank(matrix: np.ndarray) -> bool:
         return numeric_rank(matrix, tolerance) == matrix.shape[1] == matrix.shape[0]
     return full_rank
+
+
+@dataclass(frozen=True)
+class WorkspaceReport:
+    """σ_min of a role's fTr over a sampling of the joints' ranges."""
+    role: str
+    samples: int
+    worst_sigma_min: float
+    worst_q_v: tuple[float, ...]
+
+
+def joint_box(derived: DerivedSystem) -> list[tuple[int, float, float]]:
+    """The sampled ranges: each virtual motor with a position limit, within it."""
+    return [(l.target_index, l.lower, l.upper) for l in derived.ir.limits
+            if l.kind == "virtual_position"]
+
+
+def sample_configurations(derived: DerivedSystem, samples: int, seed: int = 0) -> np.ndarray:
+    """Virtual motor configurations: the limited ones uniform in their ranges,
+    the others nominal; the nominal configuration is the first sample."""
+    ir = derived.ir
+    rng = np.random.default_rng(seed)
+    q_v = np.tile(np.array(ir.nominal_q_v, dtype=float), (samples, 1))
+    for k, lower, upper in joint_box(derived):
+        q_v[1:, k] = rng.uniform(lower, upper, samples - 1)
+    return q_v
+
+
+def workspace_rank(derived: DerivedSystem, samples: int = 256, seed: int = 0) -> list[WorkspaceReport]:
+    """The worst σ_min of every role over :func:`sample_configurations`."""
+    ir = derived.ir
+    vTr_inv = np.linalg.inv(np.array(ir.vTr.tolist(), dtype=float))
+    configurations = sample_configurations(derived, samples, seed)
+    rows_at = [evaluate_kinematics(derived, vTr_inv @ q_v)["T_F"].reshape(len(ir.functions), ir.M)
+               for q_v in configurations]
+    reports = []
+    for role in ir.roles:
+        sigmas = [sigma_min(T_F[list(role.functions), :]) for T_F in rows_at]
+        worst = int(np.argmin(sigmas))
+        reports.append(WorkspaceReport(role.name, samples, float(sigmas[worst]),
+                                       tuple(float(v) for v in configurations[worst])))
+    return reports

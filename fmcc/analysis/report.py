@@ -17,10 +17,12 @@ def check_report(analysed) -> dict:
     kin = evaluate_kinematics(analysed.derived, q_r)
     T_L = kin["T_L"].reshape(len(ir.limits), ir.M)
     roles = []
-    for report, role in zip(analysed.ranks, ir.roles):
+    for report, role, space in zip(analysed.ranks, ir.roles, analysed.workspace):
         roles.append({
             "name": role.name, "rank": report.rank, "rank_ok": report.rank_ok,
             "exact": report.exact, "sigma_min": _number(report.sigma_min),
+            "workspace": {"samples": space.samples, "worst_sigma_min": _number(space.worst_sigma_min),
+                          "worst_q_v": [_number(v) for v in space.worst_q_v]},
             "functions": [{"name": ir.functions[f].name, "kind": ir.functions[f].kind,
                            "priority": p, "row": [_number(v) for v in row]}
                           for f, p, row in zip(role.functions, role.priorities, report.rows)],
@@ -32,6 +34,7 @@ def check_report(analysed) -> dict:
         "layers": {"r": list(ir.r_names), "v": list(ir.v_names), "a": list(ir.a_names),
                    "f": [ir.functions[f].name for f in ir.roles[0].functions]},
         "q": [_number(v) for v in q_r],
+        "limited": [ir.v_names[l.target_index] for l in ir.limits if l.kind == "virtual_position"],
         "roles": roles,
         "limits": [{"name": l.name, "kind": l.kind, "target": l.target, "priority": l.priority,
                     "lower": l.lower, "upper": l.upper, "row": [_number(v) for v in T_L[l.index]]}
@@ -61,6 +64,12 @@ def check_text(report: dict) -> str:
         how = "exact" if role["exact"] else "SVD at q"
         lines.append(f"role {role['name']}: rank {role['rank']} of M = {report['M']} ({how}), "
                      f"sigma_min {role['sigma_min']:.4g}: {verdict}")
+        space = role["workspace"]
+        if space["samples"] > 1 and not role["exact"]:
+            where = ", ".join(f"{n}={v:.3g}" for n, v in zip(report["layers"]["v"], space["worst_q_v"])
+                              if n in report["limited"])
+            lines.append(f"  worst sigma_min over {space['samples']} samples of the limited joints' "
+                         f"ranges: {space['worst_sigma_min']:.4g} at {where}")
         for f in role["functions"]:
             lines.append(f"  {f['priority']:>3}  {f['name']:<16} {f['kind']:<16} fTr row {_row(f['row'])}")
     if report["limits"]:
@@ -74,8 +83,7 @@ def check_text(report: dict) -> str:
             exceptions = " + ".join(e["exceptions"])
             if e["rank_ok"]:
                 moves = ", ".join(f"{x} halts '{d}'" for x, d in zip(e["exceptions"], e["displaced"]))
-                kept = ", ".join(e["kept"])
-                lines.append(f"  {e['role']}: {exceptions}: {moves}; kept: {kept}")
+                lines.append(f"  {e['role']}: {exceptions}: {moves}; keeps {e['kept'][0]}")
             else:
                 lines.append(f"  {e['role']}: {exceptions}: NO FUNCTION CAN MAKE ROOM")
     return "\n".join(lines)

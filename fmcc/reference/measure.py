@@ -69,30 +69,58 @@ def measure(derived, trajectory: Trajectory) -> dict:
     return result
 
 
+def _mode_groups(ir) -> dict[str, list[tuple[str, int]]]:
+    """Modes grouped by the coordinate they are based on (d, θ, z …: an arm
+    coordinate's name without its arm suffix); one entry per distinct mode,
+    labelled with the functions that use it. Velocity functions are left out."""
+    groups: dict[str, dict[tuple, list[str]]] = {}
+    first: dict[tuple, int] = {}
+    arms = set(ir.a_arms)
+    for f in ir.functions:
+        if f.kind == "velocity":
+            continue
+        stems = sorted({name.rsplit("_", 1)[0] if name.rsplit("_", 1)[-1] in arms else name
+                        for name, c in zip(ir.a_names, f.mode) if c})
+        key = "+".join(stems)
+        groups.setdefault(key, {}).setdefault(f.mode, []).append(f.name)
+        first.setdefault(f.mode, f.index)
+    return {key: [(" / ".join(names), first[mode]) for mode, names in modes.items()]
+            for key, modes in groups.items()}
+
+
 def plot(derived, trajectory: Trajectory, path: str) -> None:
-    """Mode positions and forces over time, one panel each (like Figs. 11, 12)."""
+    """Mode positions (top) and the forces they apply (bottom), one column per
+    coordinate the modes are based on, over the scenario's steps — like the
+    paper's Figs. 11 (d) and 12 (z)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     ir, tr = derived.ir, trajectory
-    fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
-    for f in ir.functions:
-        top.plot(tr.t, tr.x_F[:, f.index], label=f.name)
-        bottom.plot(tr.t, -tr.f_F[:, f.index], label=f"{f.name} (applied)")
-    for limit in ir.limits:
-        if limit.kind != "motor_velocity":
-            top.plot(tr.t, tr.x_L[:, limit.index], "--", label=f"{limit.target} ({limit.name})")
-            top.axhline(limit.upper, color="grey", lw=0.5)
+    groups = _mode_groups(ir)
+    fig, axes = plt.subplots(2, len(groups), sharex=True, squeeze=False,
+                             figsize=(5 * len(groups), 6))
+    switches = [(t, ir.roles[r].name) for t, r in ir.simulation.role_schedule]
+    for column, (key, modes) in enumerate(groups.items()):
+        top, bottom = axes[0][column], axes[1][column]
+        for label, f in modes:
+            top.plot(tr.t, tr.x_F[:, f] - tr.x_F[0, f], label=label)
+            bottom.plot(tr.t, -tr.f_F[:, f], label=label)
+        for ax in (top, bottom):
+            for t, name in switches:
+                ax.axvline(t, color="grey", lw=0.5)
+            ax.grid(alpha=0.3)
+        for t, name in switches:
+            top.text(t, 1.0, f" {name}", transform=top.get_xaxis_transform(), fontsize=7, va="bottom")
+        top.set_title(f"based on {key}", pad=14)
+        top.set_ylabel("mode position − its initial value")
+        bottom.set_ylabel("force applied by the mode")
+        bottom.set_xlabel("t (s)")
+        top.legend(fontsize=7)
     active = np.any(tr.displaced_by >= 0, axis=1)
     if active.any():
-        top.fill_between(tr.t, 0, 1, where=active, transform=top.get_xaxis_transform(),
-                         color="red", alpha=0.1, label="limit active")
-    top.set_ylabel("mode position")
-    bottom.set_ylabel("mode force applied (N)")
-    bottom.set_xlabel("t (s)")
-    top.legend(fontsize=8)
-    bottom.legend(fontsize=8)
-    top.set_title(f"{ir.name}: closed loop (NumPy reference)")
+        axes[0][0].fill_between(tr.t, 0, 1, where=active, transform=axes[0][0].get_xaxis_transform(),
+                                color="red", alpha=0.1, label="limit active")
+    fig.suptitle(f"{ir.name}: closed loop (NumPy reference)")
     fig.tight_layout()
     fig.savefig(path, dpi=100, metadata={"Software": None})
     plt.close(fig)

@@ -155,17 +155,19 @@ class ReferenceController:
             return Output(zero, STATUS_BITS["NONFINITE_INPUT"], np.zeros(F), np.zeros(F),
                           np.zeros(F), np.zeros(L), zero, zero, displaced_by)
         status = 0
+        tau_grav = self.gravity_torque(q_r)
         if not state.initialized:
+            # at rest; the observers start from the identified gravity load
             state.z_v = q_r.copy()
-            state.w_dis[:] = 0.0
-            state.w_reac[:] = 0.0
+            state.w_dis = tau_grav.copy()
+            state.w_reac = tau_grav.copy()
             state.initialized = 1
         # 1. pseudo-derivative
         dq = flt.velocity.gain * (q_r - state.z_v)
         # 2. DOB (eq. 10) and reaction-force observer
         tau_dis = state.w_dis - flt.disturbance.gain * self.J_n * dq
         tau_reac = (state.w_reac - flt.reaction.gain * self.J_n * dq
-                    - self.viscous * dq - self.coulomb * np.sign(dq) - self.gravity_torque(q_r))
+                    - self.viscous * dq - self.coulomb * np.sign(dq) - tau_grav)
         tau_env = -tau_reac
         # 3.–4. kinematics, velocities and forces in function coordinates
         x_F, T_F, x_L, T_L, aTr = self.kinematics(q_r)

@@ -288,17 +288,17 @@ int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
         out->status = status;
         return status;
     }
+    /* 3. kinematics (CasADi matrices are column-major: T_F[f + F*j]) */
+    kinematics(input->q_r, out->x_F, T_F, x_L, T_L, aTr, tau_grav);
     if (!state->initialized) {
+        /* at rest; the observers start from the identified gravity load */
         for (i = 0; i < 18; ++i) {
             state->z_v[i] = input->q_r[i];
-            state->w_dis[i] = 0;
-            state->w_reac[i] = 0;
+            state->w_dis[i] = tau_grav[i];
+            state->w_reac[i] = tau_grav[i];
         }
         state->initialized = 1;
     }
-
-    /* 3. kinematics (CasADi matrices are column-major: T_F[f + F*j]) */
-    kinematics(input->q_r, out->x_F, T_F, x_L, T_L, aTr, tau_grav);
 
     /* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer,
      * less the identified friction and the links' gravity */
