@@ -1,0 +1,128 @@
+"""The paper's 18-DOF system (Sections IV–V): check, closed loop, the DOB's
+role in keeping the modes apart, and agreement of the C harness with the
+reference."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fmcc.pipeline import analyse
+from fmcc.reference.measure import measure
+from fmcc.reference.simulate import simulate
+
+from conftest import ROOT
+
+SPEC = ROOT / "specs" / "grasp18.yaml"
+
+#: Table I: function → priority, per step
+TABLE_I = {
+    "step1": {"grasp_compliant": 1, "d_mode2": 2, "d_mode3": 3, "yawing": 4, "pitching": 5,
+              "up_down": 6, "theta_mode3": 7, "theta_mode2": 8, "rolling": 9},
+    "step2": {"grasp": 1, "d_mode2": 2, "d_mode3": 3, "yawing": 4, "pitching": 5,
+              "up_down": 6, "theta_mode3": 7, "theta_mode2": 8, "rolling": 9},
+    "step3": {"grasp": 1, "d_mode2": 2, "d_mode3": 3, "yawing": 4, "pitching_compliant": 5,
+              "up_down": 6, "theta_mode3": 7, "theta_mode2": 8, "rolling": 9},
+    "step4": {"grasp": 1, "d_mode2": 2, "d_mode3": 3, "yawing": 4, "pitching": 5,
+              "up_down_compliant": 6, "theta_mode3": 7, "theta_mode2": 8, "rolling": 9},
+}
+KINDS = {"grasp_compliant": "spring_coupling", "grasp": "grasping", "pitching_compliant":
+         "spring_coupling", "up_down_compliant": "spring_coupling"}
+
+
+@pytest.fixture(scope="module")
+def report():
+    result = subprocess.run([sys.executable, "-m", "fmcc", "check", str(SPEC), "--json"],
+                            capture_output=True, text=True, check=True, timeout=300)
+    return json.loads(result.stdout)
+
+
+def test_check_has_four_full_rank_steps_with_table_I(report):
+    assert report["M"] == 18 and report["N"] == 18
+    assert [r["name"] for r in report["roles"]] == ["step1", "step2", "step3", "step4"]
+    for role in report["roles"]:
+        assert role["rank"] == 18 and role["rank_ok"]
+        assert role["sigma_min"] > 0.1
+        assert 0 < role["workspace"]["worst_sigma_min"] <= role["sigma_min"]
+        priorities = {f["name"]: f["priority"] for f in role["functions"]}
+        expected = dict(TABLE_I[role["name"]])
+        expected.update({f"sum{j}_{arm}": 10 + 3 * a + j - 1
+                         for a, arm in enumerate("ABC") for j in (1, 2, 3)})
+        assert priorities == expected
+        for f in role["functions"]:
+            assert f["kind"] == KINDS.get(f["name"], "velocity" if f["name"].startswith("sum")
+                                           else "rigid_coupling")
+
+
+def test_transformations_are_those_of_the_paper():
+    """vTr: H2 pairs reordered by vSr (eqs. 25–28); aTv: identity on the sum
+    motors (eq. 22); fTa rows of T_d, T_θ, T_z (eqs. 18–20)."""
+    ir = analyse(SPEC).ir
+    vTr = np.array(ir.vTr.tolist(), dtype=float)
+    block = np.zeros((6, 6))
+    for j in range(3):   # rows s1, s2, s3, q1, q2, q3 over R1, L1, R2, L2, R3, L3
+        block[j, 2 * j:2 * j + 2] = [1, 1]
+        block[3 + j, 2 * j:2 * j + 2] = [1, -1]
+    assert np.array_equal(vTr, np.kron(np.eye(3), block))
+    fTa = {f.name: np.array([float(c) for c in f.mode]) for f in ir.functions}
+    a = {n: i for i, n in enumerate(ir.a_names)}
+    row = lambda **c: np.array([c.get(n, 0.0) for n in ir.a_names])
+    assert np.array_equal(fTa["grasp"], row(d_A=1, d_B=1, d_C=1))
+    assert np.array_equal(fTa["d_mode2"], row(d_A=1, d_B=-1))
+    assert np.array_equal(fTa["theta_mode3"], row(theta_A=1, theta_C=-1))
+    assert np.array_equal(fTa["yawing"], row(z_A=-1, z_B=-1, z_C=2))
+    assert np.array_equal(fTa["sum2_B"], row(s2_B=1))
+    assert a["s1_A"] == 0 and a["d_A"] == 3   # arm order: sums, then d, θ, z (eq. 22)
+
+
+def test_limits_displace_physically_sensible_functions(report):
+    single = {e["exceptions"][0]: e["displaced"][0] for e in report["fallbacks"]
+              if len(e["exceptions"]) == 1 and e["role"] == "step2"}
+    assert single["yaw_q1_A"] == "rolling"          # yaw moves θ: the rolling mode gives way
+    assert single["shoulder_q2_B"] == "up_down"      # pitch joints move z
+    assert single["speed_R2_C"] == "sum2_C"          # a motor's speed: its sum motor's velocity
+    assert all(e["rank_ok"] for e in report["fallbacks"])
+    assert len(report["fallbacks"]) == 4 * (27 + 27 * 26 // 2)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    analysed = analyse(SPEC)
+    without = analyse(SPEC, ["observers.disturbance.enabled=false"])
+    return (measure(analysed.derived, simulate(analysed.derived)),
+            measure(without.derived, simulate(without.derived)))
+
+
+def test_modes_stay_independent_with_the_dob_and_not_without(runs):
+    with_dob, without_dob = runs
+    for step, other in zip(with_dob["steps"], without_dob["steps"]):
+        if step["interference_ratio"] is None:
+            continue
+        assert step["interference_ratio"] <= 0.02, step
+        assert other["interference_ratio"] > 3 * step["interference_ratio"], (step, other)
+
+
+def test_grasp_holds_and_switches_are_bumpless(runs):
+    figures, _ = runs
+    (check,) = figures["checks"]
+    assert check["passed"] and check["worst_error"] <= 2.0
+    for step in figures["steps"][2:]:
+        assert step["grasp_force_error"] < 0.2
+    latched = [s for s in figures["switches"] if s["latched_only"]]
+    assert len(latched) == 2
+    assert all(s["current_jump"] < 0.1 * figures["largest_other_current_jump"] for s in latched)
+    assert figures["bad_steps"] == 0
+
+
+def test_harness_matches_the_reference_in_closed_loop(built, tmp_path):
+    analysed, directory = built("grasp18")
+    trajectory = simulate(analysed.derived)
+    csv = tmp_path / "run.csv"
+    subprocess.run([str(directory / "harness"), "--csv", str(csv)], check=True, capture_output=True)
+    table = np.genfromtxt(csv, delimiter=",", names=True)
+    q_c = np.column_stack([table[f"q_{n}"] for n in analysed.ir.r_names])
+    assert np.max(np.abs(q_c - trajectory.q_r)) < 1e-7
