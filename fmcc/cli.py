@@ -88,9 +88,15 @@ def _simulate(args) -> int:
         for check in figures["checks"]:
             print(f"{check['kind']} of {check['function']}: worst error {check['worst_error']:.4g} "
                   f"(tolerance {check['tolerance']:g})")
+        number = lambda v, fmt: "-" if v is None else format(v, fmt)
         for step in figures["steps"]:
-            print(f"role {step['name']} [{step['start']:g}, {step['stop']:g}] s: "
-                  f"grasp force error {step['grasp_force_error']}")
+            print(f"step {step['name']} [{step['start']:g}, {step['stop']:g}] s: interference ratio "
+                  f"{number(step['interference_ratio'], '.4f')}, grasp force error "
+                  f"{number(step['grasp_force_error'], '.4g')} N (mean)")
+        for switch in figures["switches"]:
+            print(f"switch to {switch['to']} at {switch['t']:g} s: largest current jump "
+                  f"{switch['current_jump']:.4g} A (elsewhere at most "
+                  f"{figures['largest_other_current_jump']:.4g} A)")
     return 0 if all(c["passed"] for c in figures["checks"]) else 1
 
 
