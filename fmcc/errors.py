@@ -31,6 +31,13 @@ def format_path(path: SpecPath) -> str:
     return text or "<root>"
 
 
+def did_you_mean(name: str, names) -> str:
+    """`` (did you mean 'x_B'?)`` for the closest of ``names``, or ""."""
+    import difflib
+    close = difflib.get_close_matches(name, sorted(names), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
 @dataclass(frozen=True)
 class Location:
     """A position in a spec file; line and column are 1-based."""

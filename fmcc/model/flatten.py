@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from fmcc.errors import SpecError, SpecPath
+from fmcc.errors import SpecError, SpecPath, did_you_mean
 from fmcc.spec import expr
 from fmcc.spec.models import Arm, Motor, Spec, TwinDrive
 
@@ -97,7 +97,8 @@ def _section(motors: list[Motor], pairs: list[TwinDrive], rename, path: SpecPath
     for i, pair in enumerate(pairs):
         for j, name in enumerate(pair.motors):
             if name not in local_motors:
-                raise SpecError(path + ("twin_drives", i, "motors", j), f"unknown motor '{name}'")
+                raise SpecError(path + ("twin_drives", i, "motors", j), f"unknown motor '{name}'"
+                                + did_you_mean(name, local_motors))
         flat_pairs.append(FlatPair(rename(pair.name), rename(pair.motors[0]), rename(pair.motors[1]),
                                    rename(pair.sum), rename(pair.diff), path + ("twin_drives", i)))
     default = _default_order(local_motors, [(p.motors[0], p.motors[1], p.sum, p.diff) for p in pairs])

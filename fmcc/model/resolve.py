@@ -14,7 +14,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from fmcc.errors import SpecError, SpecPath
+from fmcc.errors import SpecError, SpecPath, did_you_mean
 from fmcc.model.ir import (BodyIR, CheckIR, ContactIR, FunctionIR, LimitIR, LinkIR, MotorIR,
                            ObserversIR, RoleIR, SimulationIR, SpringIR, SystemIR)
 from fmcc.model.flatten import FlatPair, FlatSystem, constants_of, flatten, parse
@@ -42,11 +42,13 @@ def _virtual_layer(flat: FlatSystem) -> tuple[tuple[str, ...], sp.ImmutableMatri
     motors = {motor.name: i for i, motor in enumerate(flat.motors)}   # unique (flatten)
     owner: dict[str, FlatPair] = {}
     rows: dict[str, dict[int, int]] = {}
+    names_seen: set[str] = set()
     for pair in flat.pairs:
+        if pair.name in names_seen:
+            raise SpecError(pair.path + ("name",), f"duplicate twin drive name '{pair.name}'")
+        names_seen.add(pair.name)
         for j, name in enumerate((pair.right, pair.left)):
-            where = pair.path + ("motors", j)
-            if name not in motors:
-                raise SpecError(where, f"unknown motor '{name}'" + _did_you_mean(name, motors))
+            where = pair.path + ("motors", j)   # the motor exists (flatten checked it)
             if name in owner:
                 raise SpecError(where, f"motor '{name}' is already in twin drive '{owner[name].name}'")
             owner[name] = pair
@@ -70,12 +72,6 @@ def _virtual_layer(flat: FlatSystem) -> tuple[tuple[str, ...], sp.ImmutableMatri
         for j, value in rows[name].items():
             vTr[i, j] = value
     return tuple(names), sp.ImmutableMatrix(vTr)
-
-
-def _did_you_mean(name: str, names) -> str:
-    import difflib
-    close = difflib.get_close_matches(name, sorted(names), n=1)
-    return f" (did you mean '{close[0]}'?)" if close else ""
 
 
 def linear_row(text, names: tuple[str, ...], path: SpecPath, what: str,
@@ -130,7 +126,7 @@ def _limit_ir(limit, index, r_names, v_names, a_names) -> LimitIR:
     what, names = layer
     if limit.target not in names:
         raise SpecError(path + ("target",), f"unknown {what} '{limit.target}' for the "
-                        f"{limit.kind} limit" + _did_you_mean(limit.target, names))
+                        f"{limit.kind} limit" + did_you_mean(limit.target, names))
     if not limit.lower < limit.upper:
         raise SpecError(path + ("upper",), f"upper bound {limit.upper} must exceed lower bound {limit.lower}")
     is_position = limit.kind != "motor_velocity"
@@ -149,7 +145,7 @@ def _role_ir(role, index, function_index) -> RoleIR:
     for name, priority in role.functions.items():
         if name not in function_index:
             raise SpecError(path + (name,), f"unknown function '{name}'" +
-                            _did_you_mean(name, function_index), at_key=True)
+                            did_you_mean(name, function_index), at_key=True)
         if priority in by_priority:
             raise SpecError(path + (name,), f"priority {priority} is given to both "
                             f"'{by_priority[priority]}' and '{name}'; priorities in a role "
@@ -164,7 +160,7 @@ def _named_values(values: dict[str, float], names: tuple[str, ...], path: SpecPa
                   what: str) -> tuple[float, ...]:
     for key in values:
         if key not in names:
-            raise SpecError(path + (key,), f"unknown {what} '{key}'" + _did_you_mean(key, names))
+            raise SpecError(path + (key,), f"unknown {what} '{key}'" + did_you_mean(key, names))
     return tuple(float(values.get(n, 0.0)) for n in names)
 
 
@@ -256,7 +252,7 @@ def _bodies_ir(spec: Spec, parts: dict):
         path = base + ("contacts", i)
         if contact.point not in points:
             raise SpecError(path + ("point",), f"unknown point '{contact.point}'"
-                            + _did_you_mean(contact.point, points))
+                            + did_you_mean(contact.point, points))
         if contact.body not in body_index:
             raise SpecError(path + ("body",), f"unknown free body '{contact.body}'")
         normal = [float(expr.to_sympy(parse(v, (), path + ("normal", k), inline), {}))

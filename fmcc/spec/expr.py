@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Callable, Mapping
 
-from fmcc.errors import SpecError, SpecPath
+from fmcc.errors import SpecError, SpecPath, did_you_mean
 
 #: function name -> number of arguments
 FUNCTIONS: dict[str, int] = {
@@ -192,7 +192,7 @@ class _Parser:
                 return Number(repr(CONSTANTS[token.text]))
             if token.text in FUNCTIONS:
                 raise self.error(token, f"function '{token.text}' needs arguments")
-            raise self.error(token, f"unknown name '{token.text}'" + _suggest(token.text, self.names))
+            raise self.error(token, f"unknown name '{token.text}'" + did_you_mean(token.text, self.names))
         if token.text == "(":
             self.nested(token)
             node = self.expr()
@@ -218,12 +218,6 @@ class _Parser:
             raise self.error(token, f"'{token.text}' takes {FUNCTIONS[token.text]} "
                              f"argument(s), got {len(args)}")
         return Call(token.text, tuple(args))
-
-
-def _suggest(name: str, names: frozenset[str]) -> str:
-    import difflib
-    close = difflib.get_close_matches(name, sorted(names), n=1)
-    return f" (did you mean '{close[0]}'?)" if close else ""
 
 
 def parse(text: object, names: frozenset[str] | set[str], path: SpecPath) -> Node:
