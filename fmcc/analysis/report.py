@@ -41,6 +41,7 @@ def check_report(analysed) -> dict:
                    for l in ir.limits],
         "fallbacks": [{"role": e.role, "exceptions": list(e.exceptions),
                        "displaced": list(e.displaced), "rank_ok": e.rank_ok, "exact": e.exact,
+                       "failed": e.failed,
                        "kept": [ir.functions[f].name for f in
                                 next(r for r in ir.roles if r.name == e.role).functions
                                 if ir.functions[f].name not in e.displaced]}
@@ -85,5 +86,5 @@ def check_text(report: dict) -> str:
                 moves = ", ".join(f"{x} halts '{d}'" for x, d in zip(e["exceptions"], e["displaced"]))
                 lines.append(f"  {e['role']}: {exceptions}: {moves}; keeps {e['kept'][0]}")
             else:
-                lines.append(f"  {e['role']}: {exceptions}: NO FUNCTION CAN MAKE ROOM")
+                lines.append(f"  {e['role']}: {exceptions}: no function can make room for {e['failed']}")
     return "\n".join(lines)
