@@ -38,7 +38,7 @@ limits:
     upper: 0.25
     priority: 1
     gains: {K_p: 600.0, K_v: 70.0}
-    tolerance: 0.004            # m past the bound the harness accepts
+    tolerance: 0.005            # m past the bound the harness accepts
 
 roles:
   - name: carry

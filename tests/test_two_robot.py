@@ -146,3 +146,13 @@ def test_a_limit_that_finds_no_room_is_rejected(tmp_path):
     assert result.stderr.strip() == ("error: role 'carry': no function can make room for limit "
                                      "'B_speed' (exceptions B_position, B_speed)")
     assert "Traceback" not in result.stderr
+
+
+def test_harness_drives_the_limit_into_its_bound(built):
+    """``harness --drives``: the moving function carries B into its limit
+    (Fig. 1(c)); the limit engages, displaces what the table says, and holds."""
+    from fmcc.verify.build import run_harness
+    _, directory = built("two_robot_1d")
+    run = run_harness(directory, "--drives")
+    assert run.returncode == 0 and run.failed == 0 and run.passed == 2, run.stdout
+    assert "PASS limit B_position driven into its bound: engaged in 1 of 1 roles" in run.stdout

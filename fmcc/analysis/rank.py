@@ -87,15 +87,6 @@ def check_rank(derived: DerivedSystem, role: RoleIR, q_r=None) -> RankReport:
                       q_r, rows, tuple(dependent), halted)
 
 
-def full_rank_test(derived: DerivedSystem):
-    """The compile-time rank test for substituted matrices (square N = M)."""
-    tolerance = derived.ir.rank_tolerance
-
-    def full_rank(matrix: np.ndarray) -> bool:
-        return numeric_rank(matrix, tolerance) == matrix.shape[1] == matrix.shape[0]
-    return full_rank
-
-
 @dataclass(frozen=True)
 class WorkspaceReport:
     """σ_min of a role's fTr over a sampling of the joints' ranges."""

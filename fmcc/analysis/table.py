@@ -14,7 +14,8 @@ import numpy as np
 import sympy as sp
 
 from fmcc.analysis.fallback import run_fallback
-from fmcc.analysis.rank import evaluate_kinematics, full_rank_test
+from fmcc.analysis.rank import evaluate_kinematics
+from fmcc.linalg import pivots_pass
 from fmcc.derive import DerivedSystem
 
 
@@ -45,8 +46,9 @@ def _exact_full_rank(rows) -> bool:
 
 
 def _numeric_full_rank(derived: DerivedSystem):
-    full_rank = full_rank_test(derived)
-    return lambda rows: full_rank(np.array(rows))
+    """The run-time test itself: LU pivots above ``fallback_tolerance``."""
+    tolerance = derived.ir.fallback_tolerance
+    return lambda rows: pivots_pass(np.array(rows), tolerance)
 
 
 def fallback_table(derived: DerivedSystem, depth: int = 2) -> list[FallbackEntry]:

@@ -216,6 +216,8 @@ class SystemIR:
     simulation: SimulationIR | None
     #: identified link masses of the arm types (RFOB gravity, plant)
     links: tuple[LinkIR, ...] = ()
+    #: the fallback's pivot test (Numerics.fallback_tolerance)
+    fallback_tolerance: float = 1e-3
 
     @property
     def M(self) -> int:

@@ -354,4 +354,5 @@ def resolve(spec: Spec) -> SystemIR:
                     a_names, tuple(a_arms), vTr, tuple(fk), functions, limits, roles, observers,
                     spec.numerics.pivot_tolerance, spec.numerics.rank_tolerance, nominal,
                     _simulation_ir(spec, parts),
-                    tuple(LinkIR(l.name, l.mass, l.position) for l in flat.links))
+                    tuple(LinkIR(l.name, l.mass, l.position) for l in flat.links),
+                    spec.numerics.fallback_tolerance)

@@ -14,6 +14,7 @@ import numpy as np
 
 from fmcc.analysis.fallback import run_fallback
 from fmcc.functions import LAWS
+from fmcc.linalg import lu_solve, pivots_pass
 from fmcc.model.discrete import filters
 from fmcc.model.ir import SystemIR
 from fmcc.reference.dual import value_and_jacobian
@@ -57,32 +58,6 @@ class Output:
     accel_ref: np.ndarray
     tau_dis: np.ndarray
     displaced_by: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
-
-
-def lu_solve(A: np.ndarray, b: np.ndarray, tolerance: float) -> np.ndarray | None:
-    """Gaussian elimination with partial pivoting; None when a pivot is
-    below ``tolerance`` × the largest |entry| of A (the run-time rank test)."""
-    A = np.array(A, dtype=float)
-    x = np.array(b, dtype=float)
-    n = len(x)
-    scale = np.max(np.abs(A)) if A.size else 0.0
-    if not scale > 0:
-        return None
-    threshold = tolerance * scale
-    for k in range(n):
-        p = k + int(np.argmax(np.abs(A[k:, k])))
-        if not abs(A[p, k]) > threshold:
-            return None
-        if p != k:
-            A[[k, p]] = A[[p, k]]
-            x[[k, p]] = x[[p, k]]
-        for i in range(k + 1, n):
-            factor = A[i, k] / A[k, k]
-            A[i, k:] -= factor * A[k, k:]
-            x[i] -= factor * x[k]
-    for k in range(n - 1, -1, -1):
-        x[k] = (x[k] - A[k, k + 1:] @ x[k + 1:]) / A[k, k]
-    return x
 
 
 class ReferenceController:
@@ -221,7 +196,7 @@ class ReferenceController:
         # the same ordered-candidates procedure as at compile time; its rank
         # test is the LU pivot test of the solve
         result = run_fallback(list(A), limit_rows, active,
-                              lambda rows: lu_solve(np.array(rows), np.zeros(N), tol) is not None)
+                              lambda rows: pivots_pass(np.array(rows), ir.fallback_tolerance))
         if not result.ok:
             status |= STATUS_BITS["FALLBACK_FAILED"]
         matrix, command = A.copy(), u.copy()

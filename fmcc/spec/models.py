@@ -269,6 +269,10 @@ class Numerics(Strict):
     ``rank_tolerance``: relative singular-value threshold of the compile-time
     SVD rank where fTr depends on the configuration."""
     pivot_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-9
+    #: a limit may take a function's place when every pivot of the
+    #: substituted matrix exceeds this times its largest |entry|: a
+    #: conditioning test, stricter than the solve's
+    fallback_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-3
     rank_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-8
 
 

@@ -5,7 +5,7 @@ LDLIBS = -lm
 CONTROLLER = fmcc_grasp18.c fmcc_grasp18_kinematics.c
 SIM = fmcc_grasp18_sim.c
 
-.PHONY: all test bench clean
+.PHONY: all test drives bench clean
 
 all: harness
 
@@ -14,6 +14,9 @@ harness: harness.c $(CONTROLLER) $(SIM) fmcc_grasp18.h fmcc_grasp18_kinematics.h
 
 test: harness
 	./harness
+
+drives: harness
+	./harness --drives
 
 bench: harness
 	./harness --bench 100000

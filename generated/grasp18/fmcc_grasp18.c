@@ -67,6 +67,7 @@ static const real limit_K_v[27] = { 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70
 #define G_REAC 14.943890361723138
 #define DOB_ENABLED 1
 #define PIVOT_TOLERANCE 1e-09
+#define FALLBACK_TOLERANCE 0.001
 
 static const char *const function_names[21] = { "grasp_compliant", "grasp", "d_mode2", "d_mode3", "rolling", "theta_mode2", "theta_mode3", "up_down", "up_down_compliant", "pitching", "pitching_compliant", "yawing", "sum1_A", "sum2_A", "sum3_A", "sum1_B", "sum2_B", "sum3_B", "sum1_C", "sum2_C", "sum3_C" };
 static const char *const role_names[4] = { "step1", "step2", "step3", "step4" };
@@ -74,9 +75,9 @@ static const char *const limit_names[27] = { "yaw_q1_A", "yaw_q1_B", "yaw_q1_C",
 
 /* Solve A x = b in place (A is n x n, row-major, overwritten; b becomes x) by
  * Gaussian elimination with partial pivoting. Returns -1 without dividing when
- * a pivot is at most PIVOT_TOLERANCE times the largest |entry| of A: this is
- * also the run-time rank test of the priority fallback. */
-static int lu_solve(int n, real *A, real *b)
+ * a pivot is at most tolerance times the largest |entry| of A. With
+ * FALLBACK_TOLERANCE this is the run-time rank test of the priority fallback. */
+static int lu_solve(int n, real *A, real *b, real tolerance)
 {
     real scale = 0;
     int i, j, k;
@@ -98,7 +99,7 @@ static int lu_solve(int n, real *A, real *b)
                 p = i;
             }
         }
-        if (!(best > PIVOT_TOLERANCE * scale)) {
+        if (!(best > tolerance * scale)) {
             return -1;
         }
         if (p != k) {
@@ -126,7 +127,7 @@ static int lu_solve(int n, real *A, real *b)
     return 0;
 }
 
-static int solve_copy(const real *A, const real *b, real *x)
+static int solve_copy(const real *A, const real *b, real *x, real tolerance)
 {
     real work[18 * 18];
     int i;
@@ -136,7 +137,7 @@ static int solve_copy(const real *A, const real *b, real *x)
     for (i = 0; i < 18; ++i) {
         x[i] = b[i];
     }
-    return lu_solve(18, work, x);
+    return lu_solve(18, work, x, tolerance);
 }
 
 static real sign_of(real v)
@@ -320,7 +321,7 @@ int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
     }
     /* f_a from aTr^T f_a = tau_env (virtual work); A holds aTr^T row-major,
      * which is aTr column-major as CasADi stores it */
-    if (solve_copy(aTr, tau_env, f_a) != 0) {
+    if (solve_copy(aTr, tau_env, f_a, PIVOT_TOLERANCE) != 0) {
         for (i = 0; i < 18; ++i) {
             f_a[i] = 0;
         }
@@ -366,7 +367,7 @@ int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
         }
         /* release rule: the task functions' own command pulls the limited
          * variable back inside, and it is within its bound */
-        if (any_active && solve_copy(A, u, nominal) == 0) {
+        if (any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0) {
             for (i = 0; i < 27; ++i) {
                 int side = state->limit_active[i];
                 real pull = 0, noise = 0;
@@ -429,7 +430,7 @@ int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
                 for (j = 0; j < 18; ++j) {
                     trial[slot * 18 + j] = T_L[i + 27 * j];
                 }
-                if (solve_copy(trial, zero, x_trial) == 0) {
+                if (solve_copy(trial, zero, x_trial, FALLBACK_TOLERANCE) == 0) {
                     break;
                 }
             }
@@ -446,7 +447,7 @@ int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
     }
 
     /* 7. accelerations (eq. 8 with N = M), torque and current references */
-    if (solve_copy(A, u, out->accel_ref) != 0) {
+    if (solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) != 0) {
         for (i = 0; i < 18; ++i) {
             out->accel_ref[i] = 0;
         }

@@ -5,7 +5,7 @@ LDLIBS = -lm
 CONTROLLER = fmcc_two_robot_1d.c fmcc_two_robot_1d_kinematics.c
 SIM = fmcc_two_robot_1d_sim.c
 
-.PHONY: all test bench clean
+.PHONY: all test drives bench clean
 
 all: harness
 
@@ -14,6 +14,9 @@ harness: harness.c $(CONTROLLER) $(SIM) fmcc_two_robot_1d.h fmcc_two_robot_1d_ki
 
 test: harness
 	./harness
+
+drives: harness
+	./harness --drives
 
 bench: harness
 	./harness --bench 100000

@@ -45,6 +45,7 @@ static const real limit_K_v[1] = { 70.0 };
 #define G_REAC 198.01326693244698
 #define DOB_ENABLED 1
 #define PIVOT_TOLERANCE 1e-09
+#define FALLBACK_TOLERANCE 0.001
 
 static const char *const function_names[2] = { "grasp", "move" };
 static const char *const role_names[1] = { "carry" };
@@ -52,9 +53,9 @@ static const char *const limit_names[1] = { "B_position" };
 
 /* Solve A x = b in place (A is n x n, row-major, overwritten; b becomes x) by
  * Gaussian elimination with partial pivoting. Returns -1 without dividing when
- * a pivot is at most PIVOT_TOLERANCE times the largest |entry| of A: this is
- * also the run-time rank test of the priority fallback. */
-static int lu_solve(int n, real *A, real *b)
+ * a pivot is at most tolerance times the largest |entry| of A. With
+ * FALLBACK_TOLERANCE this is the run-time rank test of the priority fallback. */
+static int lu_solve(int n, real *A, real *b, real tolerance)
 {
     real scale = 0;
     int i, j, k;
@@ -76,7 +77,7 @@ static int lu_solve(int n, real *A, real *b)
                 p = i;
             }
         }
-        if (!(best > PIVOT_TOLERANCE * scale)) {
+        if (!(best > tolerance * scale)) {
             return -1;
         }
         if (p != k) {
@@ -104,7 +105,7 @@ static int lu_solve(int n, real *A, real *b)
     return 0;
 }
 
-static int solve_copy(const real *A, const real *b, real *x)
+static int solve_copy(const real *A, const real *b, real *x, real tolerance)
 {
     real work[2 * 2];
     int i;
@@ -114,7 +115,7 @@ static int solve_copy(const real *A, const real *b, real *x)
     for (i = 0; i < 2; ++i) {
         x[i] = b[i];
     }
-    return lu_solve(2, work, x);
+    return lu_solve(2, work, x, tolerance);
 }
 
 static real sign_of(real v)
@@ -280,7 +281,7 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
     }
     /* f_a from aTr^T f_a = tau_env (virtual work); A holds aTr^T row-major,
      * which is aTr column-major as CasADi stores it */
-    if (solve_copy(aTr, tau_env, f_a) != 0) {
+    if (solve_copy(aTr, tau_env, f_a, PIVOT_TOLERANCE) != 0) {
         for (i = 0; i < 2; ++i) {
             f_a[i] = 0;
         }
@@ -326,7 +327,7 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
         }
         /* release rule: the task functions' own command pulls the limited
          * variable back inside, and it is within its bound */
-        if (any_active && solve_copy(A, u, nominal) == 0) {
+        if (any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0) {
             for (i = 0; i < 1; ++i) {
                 int side = state->limit_active[i];
                 real pull = 0, noise = 0;
@@ -389,7 +390,7 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
                 for (j = 0; j < 2; ++j) {
                     trial[slot * 2 + j] = T_L[i + 1 * j];
                 }
-                if (solve_copy(trial, zero, x_trial) == 0) {
+                if (solve_copy(trial, zero, x_trial, FALLBACK_TOLERANCE) == 0) {
                     break;
                 }
             }
@@ -406,7 +407,7 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
     }
 
     /* 7. accelerations (eq. 8 with N = M), torque and current references */
-    if (solve_copy(A, u, out->accel_ref) != 0) {
+    if (solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) != 0) {
         for (i = 0; i < 2; ++i) {
             out->accel_ref[i] = 0;
         }

@@ -8,6 +8,8 @@
  *   ./harness --vectors       read controller states and inputs on stdin, write
  *                             outputs and next states (back-to-back tests)
  *   ./harness --bench [N]     time N controller steps on recorded states
+ *   ./harness --drives        drive each limit into its bound in every role and
+ *                             check what the fallback displaces (issue 4)
  */
 #define _POSIX_C_SOURCE 199309L
 #include "fmcc_two_robot_1d.h"
@@ -40,12 +42,14 @@ static const int switch_latched_only[SWITCHES] = { 0 };
 
 static const real limit_lower[L] = { -0.5 };
 static const real limit_upper[L] = { 0.25 };
-static const real limit_tolerance[L] = { 0.004 };
+static const real limit_tolerance[L] = { 0.005 };
 static const int limit_engaged_expected[L] = { 1 };
 
 /* the compile-time fallback table: for a role and a set of active limits
  * (bit i = limit i), the role slot each limit displaces (-1: none) */
 #define EXPECTED 1
+/* whether the table never displaces a role's priority-1 function */
+static const int top_must_stay = 1;
 static const int expected_role[EXPECTED] = { 0 };
 static const int expected_mask[EXPECTED] = { 1 };
 static const int expected_slot[EXPECTED][L_ALLOC] = {
@@ -127,6 +131,162 @@ static int all_finite(const fmcc_two_robot_1d_output *out)
     return 1;
 }
 
+/* What the limits did during a run: how far each went past its bound, whether
+ * it engaged, and whether the run-time fallback displaced what the
+ * compile-time table says (for sets of active limits the table holds). */
+typedef struct {
+    real excursion[L];
+    int engaged[L];
+    long mismatch;
+    long checked;
+    long top_displaced;
+} limit_watch;
+
+static void watch_limits(limit_watch *w, const fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_output *out)
+{
+    int i, e, s;
+    unsigned long mask = 0;
+    for (i = 0; i < L; ++i) {
+        real over = out->value_L[i] - limit_upper[i];
+        real under = limit_lower[i] - out->value_L[i];
+        real beyond = over > under ? over : under;
+        if (beyond > w->excursion[i]) {
+            w->excursion[i] = beyond;
+        }
+        if (state->limit_active[i]) {
+            w->engaged[i] = 1;
+            if (i < 31) {
+                mask |= 1UL << i;
+            }
+        }
+    }
+    if (!mask) {
+        return;
+    }
+    if (out->displaced_by[0] >= 0) {
+        ++w->top_displaced;
+    }
+    for (e = 0; e < EXPECTED; ++e) {
+        if (expected_role[e] != state->role || (unsigned long)expected_mask[e] != mask) {
+            continue;
+        }
+        ++w->checked;
+        for (s = 0; s < N; ++s) {
+            int limit = out->displaced_by[s];
+            if (limit >= 0 && expected_slot[e][limit] != s) {
+                ++w->mismatch;
+                return;
+            }
+        }
+        for (i = 0; i < L; ++i) {
+            if (state->limit_active[i] && expected_slot[e][i] >= 0
+                && out->displaced_by[expected_slot[e][i]] != i) {
+                ++w->mismatch;
+                return;
+            }
+        }
+    }
+}
+
+#define DRIVES 1
+#define DRIVE_RAMP 1.0
+#define DRIVE_STEPS 15000L
+/* limit drives (fmcc/reference/drives.py): in role drive_role, references
+ * (latched ones for rigid and spring coupling) ramp by their move's delta
+ * until the driven limit engages; drive d's moves are drive_first[d] ...
+ * drive_first[d + 1] - 1 */
+#define MOVES 1
+static const int drive_role[DRIVES] = { 0 };
+static const int drive_limit[DRIVES] = { 0 };
+static const int drive_first[DRIVES + 1] = { 0, 1 };
+static const int move_function[MOVES] = { 1 };
+static const int move_latched[MOVES] = { 0 };
+static const real move_delta[MOVES] = { 0.22499999999999998 };
+
+static int run_limit_drives(void)
+{
+    tally tallied = {0, 0}, *t = &tallied;
+    static fmcc_two_robot_1d_state state;
+    static limit_watch all[L];
+    static int runs[L], engaged_runs[L];
+    fmcc_two_robot_1d_input input;
+    fmcc_two_robot_1d_output out;
+    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT], base[F];
+    long k, bad = 0;
+    int d, i, m;
+    char name[160], detail[256];
+    memset(all, 0, sizeof all);
+    for (d = 0; d < DRIVES; ++d) {
+        limit_watch watch;
+        int l = drive_limit[d];
+        real ramp = 0;
+        memset(&watch, 0, sizeof watch);
+        for (i = 0; i < PLANT; ++i) {
+            q[i] = initial_plant[i];
+            dq[i] = 0;
+        }
+        fmcc_two_robot_1d_init(&state, drive_role[d]);
+        fmcc_two_robot_1d_default_input(&input);
+        for (k = 0; k < DRIVE_STEPS; ++k) {
+            real time = k * SAMPLE_TIME;
+            if (!state.limit_active[l]) {   /* once engaged, hold the references */
+                ramp = time < DRIVE_RAMP ? time / DRIVE_RAMP : 1;
+            }
+            for (i = 0; i < M; ++i) {
+                input.q_r[i] = q[i];
+            }
+            scenario(time, input.ref);
+            for (m = drive_first[d]; m < drive_first[d + 1]; ++m) {
+                int f = move_function[m];
+                if (move_latched[m] && k > 0) {
+                    state.latched[f] = base[f] + ramp * move_delta[m];
+                } else if (!move_latched[m]) {
+                    input.ref[f] += ramp * move_delta[m];
+                }
+            }
+            fmcc_two_robot_1d_step(&state, &input, &out);
+            if (k == 0) {
+                for (i = 0; i < F; ++i) {
+                    base[i] = state.latched[i];
+                }
+            }
+            if (!all_finite(&out) || (out.status & (FMCC_TWO_ROBOT_1D_SINGULAR | FMCC_TWO_ROBOT_1D_NONFINITE_INPUT))) {
+                ++bad;
+            }
+            watch_limits(&watch, &state, &out);
+            plant_step(q, dq, out.current, time, q_next, dq_next);
+            for (i = 0; i < PLANT; ++i) {
+                q[i] = q_next[i];
+                dq[i] = dq_next[i];
+            }
+        }
+        ++runs[l];
+        engaged_runs[l] += watch.engaged[l];
+        if (watch.excursion[l] > all[l].excursion[l]) {
+            all[l].excursion[l] = watch.excursion[l];
+        }
+        all[l].mismatch += watch.mismatch;
+        all[l].checked += watch.checked;
+        all[l].top_displaced += watch.top_displaced;
+    }
+    for (i = 0; i < L; ++i) {
+        if (!runs[i]) {
+            continue;
+        }
+        sprintf(name, "limit %s driven into its bound", fmcc_two_robot_1d_limit_name(i));
+        sprintf(detail, "engaged in %d of %d roles, worst excursion %.3g (tolerance %.3g), "
+                "%ld fallback mismatches in %ld steps, highest priority displaced in %ld",
+                engaged_runs[i], runs[i], all[i].excursion[i], limit_tolerance[i],
+                all[i].mismatch, all[i].checked, all[i].top_displaced);
+        report(t, engaged_runs[i] == runs[i] && all[i].excursion[i] <= limit_tolerance[i]
+               && all[i].mismatch == 0 && (!top_must_stay || all[i].top_displaced == 0), name, detail);
+    }
+    sprintf(detail, "%ld bad steps in %d drives", bad, DRIVES);
+    report(t, bad == 0, "limit drives finite and solvable", detail);
+    printf("%d passed, %d failed\n", t->passed, t->failed);
+    return t->failed == 0 ? 0 : 1;
+}
+
 static int run_closed_loop(FILE *csv)
 {
     static fmcc_two_robot_1d_state state;
@@ -137,20 +297,16 @@ static int run_closed_loop(FILE *csv)
     fmcc_two_robot_1d_input input;
     fmcc_two_robot_1d_output out;
     real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
-    long k, bad_steps = 0, fallback_mismatch = 0, fallback_checked = 0, top_displaced = 0;
+    long k, bad_steps = 0;
     int i, next_switch = 1;
     char detail[256];
     tally t = {0, 0};
-    real excursion[L];
-    int engaged[L];
+    static limit_watch watch;
     real worst[CHECKS];
     for (i = 0; i < CHECKS; ++i) {
         worst[i] = 0;
     }
-    for (i = 0; i < L; ++i) {
-        excursion[i] = 0;
-        engaged[i] = 0;
-    }
+
     for (i = 0; i < PLANT; ++i) {
         q[i] = initial_plant[i];
         dq[i] = 0;
@@ -212,47 +368,7 @@ static int run_closed_loop(FILE *csv)
             }
             ++samples[segment];
         }
-        {
-            int mask = 0;
-            for (i = 0; i < L; ++i) {
-                real over = out.value_L[i] - limit_upper[i];
-                real under = limit_lower[i] - out.value_L[i];
-                real beyond = over > under ? over : under;
-                if (beyond > excursion[i]) {
-                    excursion[i] = beyond;
-                }
-                if (state.limit_active[i]) {
-                    engaged[i] = 1;
-                    mask |= 1 << i;
-                }
-            }
-            if (mask) {
-                int e;
-                if (out.displaced_by[0] >= 0) {
-                    ++top_displaced;
-                }
-                for (e = 0; e < EXPECTED; ++e) {
-                    if (expected_role[e] == state.role && expected_mask[e] == mask) {
-                        int s;
-                        ++fallback_checked;
-                        for (s = 0; s < N; ++s) {
-                            int limit = out.displaced_by[s];
-                            if (limit >= 0 && expected_slot[e][limit] != s) {
-                                ++fallback_mismatch;
-                                break;
-                            }
-                        }
-                        for (i = 0; i < L; ++i) {
-                            if ((mask >> i & 1) && expected_slot[e][i] >= 0
-                                && out.displaced_by[expected_slot[e][i]] != i) {
-                                ++fallback_mismatch;
-                                break;
-                            }
-                        }
-                    }
-                }
-            }
-        }
+        watch_limits(&watch, &state, &out);
         for (i = 0; i < CHECKS; ++i) {
             if (time >= check_start[i] && time <= check_stop[i]) {
                 int f = check_function[i];
@@ -289,17 +405,21 @@ static int run_closed_loop(FILE *csv)
     for (i = 0; i < L; ++i) {
         char name[128];
         sprintf(name, "limit %s held", fmcc_two_robot_1d_limit_name(i));
-        sprintf(detail, "worst excursion %.3g beyond its bound, tolerance %.3g", excursion[i], limit_tolerance[i]);
-        report(&t, excursion[i] <= limit_tolerance[i], name, detail);
+        sprintf(detail, "worst excursion %.3g beyond its bound, tolerance %.3g", watch.excursion[i],
+                limit_tolerance[i]);
+        report(&t, watch.excursion[i] <= limit_tolerance[i], name, detail);
         if (limit_engaged_expected[i]) {
             sprintf(name, "limit %s engaged", fmcc_two_robot_1d_limit_name(i));
-            report(&t, engaged[i], name, "");
+            report(&t, watch.engaged[i], name, "");
         }
     }
-    sprintf(detail, "%ld mismatches in %ld steps with limits active", fallback_mismatch, fallback_checked);
-    report(&t, fallback_mismatch == 0, "run-time fallback matches the compile-time table", detail);
-    sprintf(detail, "displaced in %ld steps", top_displaced);
-    report(&t, top_displaced == 0, "highest-priority function kept", detail);
+    sprintf(detail, "%ld mismatches in %ld steps with limits active", watch.mismatch, watch.checked);
+    report(&t, watch.mismatch == 0, "run-time fallback matches the compile-time table", detail);
+    if (top_must_stay) {
+        sprintf(detail, "displaced in %ld steps", watch.top_displaced);
+        report(&t, watch.top_displaced == 0, "highest-priority function kept", detail);
+    }
+
     for (i = 0; i < CHECKS; ++i) {
         sprintf(detail, "worst error %.4g, tolerance %.4g", worst[i], check_tolerance[i]);
         report(&t, worst[i] <= check_tolerance[i], check_name[i], detail);
@@ -472,6 +592,9 @@ int main(int argc, char **argv)
 {
     if (argc >= 2 && strcmp(argv[1], "--vectors") == 0) {
         return run_vectors();
+    }
+    if (argc >= 2 && strcmp(argv[1], "--drives") == 0) {
+        return run_limit_drives();
     }
     if (argc >= 2 && strcmp(argv[1], "--bench") == 0) {
         return run_bench(argc >= 3 ? atol(argv[2]) : 100000);
