@@ -24,16 +24,31 @@ def lu_solve(A: np.ndarray, b: np.ndarray, tolerance: float) -> np.ndarray | Non
         if p != k:
             A[[k, p]] = A[[p, k]]
             x[[k, p]] = x[[p, k]]
-        for i in range(k + 1, n):
-            factor = A[i, k] / A[k, k]
-            A[i, k:] -= factor * A[k, k:]
-            x[i] -= factor * x[k]
+        # the same operations as the C loop, row by row, done at once
+        factors = A[k + 1:, k] / A[k, k]
+        A[k + 1:, k:] -= np.outer(factors, A[k, k:])
+        x[k + 1:] -= factors * x[k]
     for k in range(n - 1, -1, -1):
         x[k] = (x[k] - A[k, k + 1:] @ x[k + 1:]) / A[k, k]
     return x
 
 
 def pivots_pass(A: np.ndarray, tolerance: float) -> bool:
-    """The fallback's rank test: every pivot above ``tolerance`` × max |entry|."""
-    A = np.asarray(A, dtype=float)
-    return A.shape[0] == A.shape[1] and lu_solve(A, np.zeros(A.shape[0]), tolerance) is not None
+    """The fallback's rank test: every pivot of the elimination in
+    :func:`lu_solve` above ``tolerance`` × max |entry| (no right-hand side)."""
+    A = np.array(A, dtype=float)
+    n = A.shape[0]
+    if A.shape != (n, n):
+        return False
+    scale = np.max(np.abs(A)) if A.size else 0.0
+    if not scale > 0:
+        return False
+    threshold = tolerance * scale
+    for k in range(n):
+        p = k + int(np.argmax(np.abs(A[k:, k])))
+        if not abs(A[p, k]) > threshold:
+            return False
+        if p != k:
+            A[[k, p]] = A[[p, k]]
+        A[k + 1:, k:] -= np.outer(A[k + 1:, k] / A[k, k], A[k, k:])
+    return True

@@ -42,6 +42,8 @@ def check_report(analysed) -> dict:
         "fallbacks": [{"role": e.role, "exceptions": list(e.exceptions),
                        "displaced": list(e.displaced), "rank_ok": e.rank_ok, "exact": e.exact,
                        "failed": e.failed,
+                       "alternatives": [{"displaced": list(answer), "q_v": [_number(v) for v in q_v]}
+                                        for answer, q_v in e.alternatives],
                        "kept": [ir.functions[f].name for f in
                                 next(r for r in ir.roles if r.name == e.role).functions
                                 if ir.functions[f].name not in e.displaced]}
@@ -85,6 +87,12 @@ def check_text(report: dict) -> str:
             if e["rank_ok"]:
                 moves = ", ".join(f"{x} halts '{d}'" for x, d in zip(e["exceptions"], e["displaced"]))
                 lines.append(f"  {e['role']}: {exceptions}: {moves}; keeps {e['kept'][0]}")
+                for alternative in e["alternatives"]:
+                    where = ", ".join(f"{n}={v:.3g}" for n, v in zip(report["layers"]["v"], alternative["q_v"])
+                                      if n in report["limited"])
+                    what = (f"halts {', '.join(repr(d) for d in alternative['displaced'])}"
+                            if alternative["displaced"] else "FINDS NO ROOM")
+                    lines.append(f"      elsewhere it {what}, e.g. at {where}")
             else:
                 lines.append(f"  {e['role']}: {exceptions}: no function can make room for {e['failed']}")
     return "\n".join(lines)

@@ -14,7 +14,7 @@ import numpy as np
 import sympy as sp
 
 from fmcc.analysis.fallback import run_fallback
-from fmcc.analysis.rank import evaluate_kinematics
+from fmcc.analysis.rank import evaluate_kinematics, sample_configurations
 from fmcc.linalg import pivots_pass
 from fmcc.derive import DerivedSystem
 
@@ -29,6 +29,9 @@ class FallbackEntry:
     exact: bool
     #: the limit for which no function could make room, if any
     failed: str | None
+    #: other answers found where the limit is reached across the sampled
+    #: workspace: (displaced functions, the virtual motor configuration)
+    alternatives: tuple[tuple[tuple[str, ...], tuple[float, ...]], ...] = ()
 
 
 def _exact_rows(derived: DerivedSystem, role, limits):
@@ -46,32 +49,77 @@ def _exact_full_rank(rows) -> bool:
 
 
 def _numeric_full_rank(derived: DerivedSystem):
-    """The run-time test itself: LU pivots above ``fallback_tolerance``."""
+    """The run-time test itself: LU pivots above ``fallback_tolerance``.
+    Pairs of limits retry the same matrices as single ones: remember them."""
     tolerance = derived.ir.fallback_tolerance
-    return lambda rows: pivots_pass(np.array(rows), tolerance)
+    known: dict[bytes, bool] = {}
+
+    def full_rank(rows) -> bool:
+        matrix = np.array(rows)
+        key = matrix.tobytes()
+        if key not in known:
+            known[key] = pivots_pass(matrix, tolerance)
+        return known[key]
+    return full_rank
 
 
-def fallback_table(derived: DerivedSystem, depth: int = 2) -> list[FallbackEntry]:
-    """Fallbacks for every role and every combination of up to ``depth`` limits."""
+#: sampled configurations per single limit where fTr depends on q
+WORKSPACE_SAMPLES = 8
+
+
+def _limit_configurations(derived: DerivedSystem, limit, samples: int) -> np.ndarray:
+    """Virtual motor configurations in the limited joints' box with this
+    limit's own coordinate at its bounds (alternately upper and lower)."""
+    configurations = sample_configurations(derived, samples + 1, seed=limit.index + 1)[1:]
+    if limit.kind == "virtual_position":
+        configurations[:, limit.target_index] = [limit.upper if i % 2 == 0 else limit.lower
+                                                 for i in range(samples)]
+    return configurations
+
+
+def fallback_table(derived: DerivedSystem, depth: int = 2,
+                   samples: int = WORKSPACE_SAMPLES) -> list[FallbackEntry]:
+    """Fallbacks for every role and every combination of up to ``depth``
+    limits, at the nominal configuration; for single limits also where the
+    limit is reached across the workspace (``alternatives``)."""
     ir = derived.ir
-    kin = evaluate_kinematics(derived, ir.nominal_q_r)
-    T_F = kin["T_F"].reshape(len(ir.functions), ir.M)
-    T_L = kin["T_L"].reshape(len(ir.limits), ir.M)
     numeric = _numeric_full_rank(derived)
+    vTr_inv = np.linalg.inv(np.array(ir.vTr.tolist(), dtype=float))
+
+    def rows_at(q_r):
+        kin = evaluate_kinematics(derived, q_r)
+        return (kin["T_F"].reshape(len(ir.functions), ir.M),
+                kin["T_L"].reshape(len(ir.limits), ir.M))
+
+    T_F, T_L = rows_at(ir.nominal_q_r)
+    sampled = {}
+    if derived.aTr_exact is None:
+        for limit in ir.limits:
+            configurations = _limit_configurations(derived, limit, samples)
+            sampled[limit.index] = [(tuple(q_v), rows_at(vTr_inv @ q_v)) for q_v in configurations]
     entries = []
     for role in ir.roles:
-        task_rows = T_F[list(role.functions), :]
+        functions = list(role.functions)
+        name_of = lambda result: tuple(ir.functions[functions[s.slot]].name for s in result.substitutions)
         for count in range(1, min(depth, len(ir.limits)) + 1):
             for limits in combinations(range(len(ir.limits)), count):
                 exact = _exact_rows(derived, role, limits)
                 if exact is not None:
                     result = run_fallback(*exact, limits, _exact_full_rank)
                 else:
-                    result = run_fallback(list(task_rows), [T_L[i] for i in limits], limits, numeric)
-                displaced = tuple(ir.functions[role.functions[s.slot]].name
-                                  for s in result.substitutions)
+                    result = run_fallback(list(T_F[functions, :]), [T_L[i] for i in limits], limits, numeric)
+                displaced = name_of(result)
+                alternatives = []
+                if exact is None and count == 1:
+                    seen = {displaced}
+                    for q_v, (F_rows, L_rows) in sampled.get(limits[0], []):
+                        other = run_fallback(list(F_rows[functions, :]), [L_rows[limits[0]]], limits, numeric)
+                        answer = name_of(other) if other.ok else ()
+                        if answer not in seen:
+                            seen.add(answer)
+                            alternatives.append((answer, q_v))
                 entries.append(FallbackEntry(
                     role.name, tuple(ir.limits[i].name for i in limits), displaced, result.ok,
                     exact is not None,
-                    None if result.ok else ir.limits[result.failed_limit].name))
+                    None if result.ok else ir.limits[result.failed_limit].name, tuple(alternatives)))
     return entries

@@ -78,7 +78,9 @@ def _step_context(plan, F: int) -> dict:
 
 
 def expected_fallbacks(derived: DerivedSystem, table: list[FallbackEntry]) -> list[dict]:
-    """The compile-time table as (role, limit mask, slot per limit) rows for the harness."""
+    """The compile-time table as (role, limit mask, slot per limit) rows for
+    the harness; a set of limits whose answer changes across the workspace
+    has one row per answer."""
     ir = derived.ir
     role_index = {r.name: r.index for r in ir.roles}
     limit_index = {l.name: l.index for l in ir.limits}
@@ -88,12 +90,14 @@ def expected_fallbacks(derived: DerivedSystem, table: list[FallbackEntry]) -> li
             continue
         role = ir.roles[role_index[entry.role]]
         names = [ir.functions[f].name for f in role.functions]
-        slots = [-1] * max(1, len(ir.limits))
-        mask = 0
-        for limit, function in zip(entry.exceptions, entry.displaced):
-            slots[limit_index[limit]] = names.index(function)
-            mask |= 1 << limit_index[limit]
-        rows.append({"role": role.index, "mask": mask, "slots": slots})
+        answers = [entry.displaced] + [answer for answer, _ in entry.alternatives if answer]
+        for displaced in answers:
+            slots = [-1] * max(1, len(ir.limits))
+            mask = 0
+            for limit, function in zip(entry.exceptions, displaced):
+                slots[limit_index[limit]] = names.index(function)
+                mask |= 1 << limit_index[limit]
+            rows.append({"role": role.index, "mask": mask, "slots": slots})
     return rows
 
 

@@ -144,7 +144,7 @@ typedef struct {
 
 static void watch_limits(limit_watch *w, const fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_output *out)
 {
-    int i, e, s;
+    int i, e, s, found, matched;
     unsigned long mask = 0;
     for (i = 0; i < L; ++i) {
         real over = out->value_L[i] - limit_upper[i];
@@ -166,25 +166,32 @@ static void watch_limits(limit_watch *w, const fmcc_two_robot_1d_state *state, c
     if (out->displaced_by[0] >= 0) {
         ++w->top_displaced;
     }
-    for (e = 0; e < EXPECTED; ++e) {
+    /* a set of limits may have several rows, one per answer found across
+     * the workspace: the run-time answer must be one of them */
+    found = matched = 0;
+    for (e = 0; e < EXPECTED && !matched; ++e) {
+        int same = 1;
         if (expected_role[e] != state->role || (unsigned long)expected_mask[e] != mask) {
             continue;
         }
-        ++w->checked;
+        found = 1;
         for (s = 0; s < N; ++s) {
             int limit = out->displaced_by[s];
             if (limit >= 0 && expected_slot[e][limit] != s) {
-                ++w->mismatch;
-                return;
+                same = 0;
             }
         }
         for (i = 0; i < L; ++i) {
             if (state->limit_active[i] && expected_slot[e][i] >= 0
                 && out->displaced_by[expected_slot[e][i]] != i) {
-                ++w->mismatch;
-                return;
+                same = 0;
             }
         }
+        matched = same;
+    }
+    if (found) {
+        ++w->checked;
+        w->mismatch += !matched;
     }
 }
 
