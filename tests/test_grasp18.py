@@ -126,3 +126,37 @@ def test_harness_matches_the_reference_in_closed_loop(built, tmp_path):
     table = np.genfromtxt(csv, delimiter=",", names=True)
     q_c = np.column_stack([table[f"q_{n}"] for n in analysed.ir.r_names])
     assert np.max(np.abs(q_c - trajectory.q_r)) < 1e-7
+
+
+def test_check_reports_where_the_fallback_answer_changes(report):
+    (entry,) = [e for e in report["fallbacks"]
+                if e["role"] == "step2" and e["exceptions"] == ["shoulder_q2_A"]]
+    assert entry["displaced"] == ["up_down"]
+    assert {tuple(a["displaced"]) for a in entry["alternatives"]} >= {("rolling",)}
+    assert all(len(a["q_v"]) == 18 for a in entry["alternatives"])
+
+
+def test_step_at_the_singular_set_stays_finite_and_says_so(built):
+    """With both links of arm A aligned (q3 = q2) aTv is singular: the C step
+    must return a status and finite, bounded currents, as the reference does."""
+    from fmcc.reference.step import STATUS_BITS
+    from fmcc.verify.vectors import _line, random_states
+    analysed, directory = built("grasp18")
+    ir = analysed.ir
+    vTr = np.array(ir.vTr.tolist(), dtype=float)
+    q2, q3 = ir.v_names.index("q2_A"), ir.v_names.index("q3_A")
+    cases = []
+    for state, q, ref in random_states(ir, 50, seed=3):
+        q_v = vTr @ q
+        q_v[q3] = q_v[q2]
+        cases.append((state, np.linalg.solve(vTr, q_v), ref))
+    lines = "".join(_line(*case) + "\n" for case in cases)
+    result = subprocess.run([str(directory / "harness"), "--vectors"], input=lines,
+                            capture_output=True, text=True, check=True)
+    singular = STATUS_BITS["SINGULAR"] | STATUS_BITS["FORCE_SINGULAR"]
+    limits = np.array([m.current_limit for m in ir.motors])
+    for line in result.stdout.splitlines():
+        fields = line.split()
+        status, current = int(fields[0]), np.array(fields[1:1 + ir.M], dtype=float)
+        assert status & singular, status
+        assert np.all(np.isfinite(current)) and np.all(np.abs(current) <= limits)
