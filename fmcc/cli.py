@@ -51,7 +51,9 @@ def _check(args) -> int:
     analysed = analyse(args.spec, args.set, depth=args.depth)
     report = check_report(analysed)
     print(json.dumps(report, indent=2) if args.json else check_text(report))
-    return 0 if all(e["rank_ok"] for e in report["fallbacks"]) else 1
+    fine = (all(e["rank_ok"] for e in report["fallbacks"])
+            and all(r["workspace"]["ok"] for r in report["roles"]))
+    return 0 if fine else 1
 
 
 def _compile(args) -> int:

@@ -48,6 +48,7 @@ def test_check_has_four_full_rank_steps_with_table_I(report):
         assert role["rank"] == 18 and role["rank_ok"]
         assert role["sigma_min"] > 0.1
         assert 0 < role["workspace"]["worst_sigma_min"] <= role["sigma_min"]
+        assert role["workspace"]["ok"] and role["workspace"]["threshold"] == 0.01
         priorities = {f["name"]: f["priority"] for f in role["functions"]}
         expected = dict(TABLE_I[role["name"]])
         expected.update({f"sum{j}_{arm}": 10 + 3 * a + j - 1
@@ -160,3 +161,13 @@ def test_step_at_the_singular_set_stays_finite_and_says_so(built):
         status, current = int(fields[0]), np.array(fields[1:1 + ir.M], dtype=float)
         assert status & singular, status
         assert np.all(np.isfinite(current)) and np.all(np.abs(current) <= limits)
+
+
+def test_limits_that_admit_the_singular_set_are_flagged():
+    """Widen the forearm's range so that q3 = q2 can be reached: the sampled
+    σ_min falls below the threshold and check fails (exit 1)."""
+    result = subprocess.run([sys.executable, "-m", "fmcc", "check", str(SPEC), "--json",
+                             "--set", "limits.2.upper=1.5"], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 1
+    roles = json.loads(result.stdout)["roles"]
+    assert all(not r["workspace"]["ok"] and r["workspace"]["worst_sigma_min"] < 0.01 for r in roles)

@@ -22,7 +22,9 @@ def check_report(analysed) -> dict:
             "name": role.name, "rank": report.rank, "rank_ok": report.rank_ok,
             "exact": report.exact, "sigma_min": _number(report.sigma_min),
             "workspace": {"samples": space.samples, "worst_sigma_min": _number(space.worst_sigma_min),
-                          "worst_q_v": [_number(v) for v in space.worst_q_v]},
+                          "worst_q_v": [_number(v) for v in space.worst_q_v],
+                          "threshold": ir.min_sigma,
+                          "ok": report.exact or space.worst_sigma_min >= ir.min_sigma},
             "functions": [{"name": ir.functions[f].name, "kind": ir.functions[f].kind,
                            "priority": p, "row": [_number(v) for v in row]}
                           for f, p, row in zip(role.functions, role.priorities, report.rows)],
@@ -71,8 +73,10 @@ def check_text(report: dict) -> str:
         if space["samples"] > 1 and not role["exact"]:
             where = ", ".join(f"{n}={v:.3g}" for n, v in zip(report["layers"]["v"], space["worst_q_v"])
                               if n in report["limited"])
+            verdict = "ok" if space["ok"] else "TOO CLOSE TO THE SINGULAR SET"
             lines.append(f"  worst sigma_min over {space['samples']} samples of the limited joints' "
-                         f"ranges: {space['worst_sigma_min']:.4g} at {where}")
+                         f"ranges: {space['worst_sigma_min']:.4g} (threshold {space['threshold']:g}, "
+                         f"{verdict}) at {where}")
         for f in role["functions"]:
             lines.append(f"  {f['priority']:>3}  {f['name']:<16} {f['kind']:<16} fTr row {_row(f['row'])}")
     if report["limits"]:

@@ -218,6 +218,8 @@ class SystemIR:
     links: tuple[LinkIR, ...] = ()
     #: the fallback's pivot test (Numerics.fallback_tolerance)
     fallback_tolerance: float = 1e-3
+    #: the σ_min fTr must keep over the limited joints' box (Numerics.min_sigma)
+    min_sigma: float = 1e-2
 
     @property
     def M(self) -> int:

@@ -355,4 +355,4 @@ def resolve(spec: Spec) -> SystemIR:
                     spec.numerics.pivot_tolerance, spec.numerics.rank_tolerance, nominal,
                     _simulation_ir(spec, parts),
                     tuple(LinkIR(l.name, l.mass, l.position) for l in flat.links),
-                    spec.numerics.fallback_tolerance)
+                    spec.numerics.fallback_tolerance, spec.numerics.min_sigma)

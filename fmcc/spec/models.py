@@ -274,6 +274,9 @@ class Numerics(Strict):
     #: conditioning test, stricter than the solve's
     fallback_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-3
     rank_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-8
+    #: the position limits must keep σ_min(fTr) above this over the limited
+    #: joints' box (``fmcc check`` samples it)
+    min_sigma: Annotated[float, NotBool, Field(gt=0)] = 1e-2
 
 
 class Configuration(Strict):
