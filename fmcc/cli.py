@@ -48,8 +48,12 @@ def _parser() -> argparse.ArgumentParser:
 def _check(args) -> int:
     from fmcc.analysis.report import check_report, check_text
     from fmcc.pipeline import analyse
+    from fmcc.analysis.singular import singular_set
     analysed = analyse(args.spec, args.set, depth=args.depth)
     report = check_report(analysed)
+    report["singular_set"] = [{"coordinates": list(b.coordinates), "motors": list(b.motors),
+                               "determinant": b.determinant, "factors": list(b.factors)}
+                              for b in singular_set(analysed.ir)]
     print(json.dumps(report, indent=2) if args.json else check_text(report))
     fine = (all(e["rank_ok"] for e in report["fallbacks"])
             and all(r["workspace"]["ok"] for r in report["roles"]))

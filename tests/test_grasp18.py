@@ -171,3 +171,11 @@ def test_limits_that_admit_the_singular_set_are_flagged():
     assert result.returncode == 1
     roles = json.loads(result.stdout)["roles"]
     assert all(not r["workspace"]["ok"] and r["workspace"]["worst_sigma_min"] < 0.01 for r in roles)
+
+
+def test_check_reports_the_singular_set(report):
+    """det J_i = 0 where the links align (q3 = q2) or the reach vanishes."""
+    blocks = report["singular_set"]
+    assert [b["coordinates"] for b in blocks] == [[f"d_{a}", f"theta_{a}", f"z_{a}"] for a in "ABC"]
+    for arm, block in zip("ABC", blocks):
+        assert set(block["factors"]) == {f"sin(q2_{arm} - q3_{arm})", f"cos(q2_{arm}) + cos(q3_{arm})"}

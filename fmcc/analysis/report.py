@@ -79,6 +79,12 @@ def check_text(report: dict) -> str:
                          f"{verdict}) at {where}")
         for f in role["functions"]:
             lines.append(f"  {f['priority']:>3}  {f['name']:<16} {f['kind']:<16} fTr row {_row(f['row'])}")
+    singular = report.get("singular_set", [])
+    if singular:
+        lines.append("singular set of fTr (where a block of aTv loses rank):")
+        for block in singular:
+            zeros = " or ".join(f"{f} = 0" for f in block["factors"]) or "not expanded (block too large)"
+            lines.append(f"  {', '.join(block['coordinates'])}: {zeros}")
     if report["limits"]:
         lines.append("performance limits (above every task function):")
         for l in report["limits"]:
