@@ -34,21 +34,8 @@ def lu_solve(A: np.ndarray, b: np.ndarray, tolerance: float) -> np.ndarray | Non
 
 
 def pivots_pass(A: np.ndarray, tolerance: float) -> bool:
-    """The fallback's rank test: every pivot of the elimination in
-    :func:`lu_solve` above ``tolerance`` × max |entry| (no right-hand side)."""
-    A = np.array(A, dtype=float)
-    n = A.shape[0]
-    if A.shape != (n, n):
-        return False
-    scale = np.max(np.abs(A)) if A.size else 0.0
-    if not scale > 0:
-        return False
-    threshold = tolerance * scale
-    for k in range(n):
-        p = k + int(np.argmax(np.abs(A[k:, k])))
-        if not abs(A[p, k]) > threshold:
-            return False
-        if p != k:
-            A[[k, p]] = A[[p, k]]
-        A[k + 1:, k:] -= np.outer(A[k + 1:, k] / A[k, k], A[k, k:])
-    return True
+    """The fallback's rank test: every pivot of :func:`lu_solve`'s
+    elimination above ``tolerance`` × max |entry|."""
+    A = np.asarray(A, dtype=float)
+    return A.ndim == 2 and A.shape[0] == A.shape[1] and \
+        lu_solve(A, np.zeros(A.shape[0]), tolerance) is not None
