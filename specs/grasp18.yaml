@@ -114,8 +114,12 @@ functions:                      # Table I; gains of Table II (K_p 600, K_v 70, K
   - {name: sum3_C, kind: velocity, mode: s3_C, unit: rad, gains: {K_v: 70.0}, reference: 1.0}
 
 limits:
-  # singular-point avoidance: position limits on every differential motor (eq. 13)
-  - {name: yaw, kind: virtual_position, targets: [q1_A, q1_B, q1_C], lower: -0.5, upper: 0.5, priority: 1, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.02}
+  # position limits on every differential motor (eq. 13). The yaw range is the
+  # bases' (±3.4°); with the tips on the object, 2.6 cm from the centre and
+  # 33 cm from the bases, a yaw beyond asin(0.026/0.33) = 0.079 rad is out of
+  # reach, so a wider limit could never engage in a grasp. The shoulder and
+  # forearm limits are the singular-point avoidance: they keep q3 − q2 ≤ −0.5
+  - {name: yaw, kind: virtual_position, targets: [q1_A, q1_B, q1_C], lower: -0.06, upper: 0.06, priority: 1, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.02}
   - {name: shoulder, kind: virtual_position, targets: [q2_A, q2_B, q2_C], lower: 0.6, upper: 1.5, priority: 4, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.02}
   - {name: forearm, kind: virtual_position, targets: [q3_A, q3_B, q3_C], lower: -1.3, upper: 0.1, priority: 7, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.02}
   # a velocity limit on every real motor (eq. 12)

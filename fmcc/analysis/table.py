@@ -63,63 +63,96 @@ def _numeric_full_rank(derived: DerivedSystem):
     return full_rank
 
 
-#: sampled configurations per single limit where fTr depends on q
-WORKSPACE_SAMPLES = 8
+#: sampled configurations per single limit, and per set of limits, where fTr
+#: depends on q
+WORKSPACE_SAMPLES = 16
+SET_SAMPLES = 4
 
 
-def _limit_configurations(derived: DerivedSystem, limit, samples: int) -> np.ndarray:
-    """Virtual motor configurations in the limited joints' box with this
-    limit's own coordinate at its bounds (alternately upper and lower)."""
-    configurations = sample_configurations(derived, samples + 1, seed=limit.index + 1)[1:]
-    if limit.kind == "virtual_position":
-        configurations[:, limit.target_index] = [limit.upper if i % 2 == 0 else limit.lower
-                                                 for i in range(samples)]
+#: the sampled configurations spread over the box, and ever closer to the
+#: nominal one: an answer may change within a thin band (at q1 = 0.001 rad a
+#: θ-mode row of grasp18 starts to depend on the reach), which only samples
+#: close to the nominal configuration find
+SAMPLE_SCALES = (1.0, 0.1, 0.01, 0.001)
+
+
+def _limit_configurations(derived: DerivedSystem, limits: tuple[int, ...], samples: int) -> np.ndarray:
+    """Virtual motor configurations in the limited joints' box, drawn within
+    each of ``SAMPLE_SCALES`` of it about the nominal configuration in turn,
+    with each position limit's own coordinate at its bounds (alternately
+    upper and lower, out of step between the limits of a set)."""
+    ir = derived.ir
+    seed = 1 + sum(i * len(ir.limits) ** n for n, i in enumerate(limits))
+    configurations = sample_configurations(derived, samples + 1, seed=seed)[1:]
+    nominal = np.array(ir.nominal_q_v, dtype=float)
+    scales = np.resize(np.array(SAMPLE_SCALES), samples)[:, None]
+    configurations = nominal + scales * (configurations - nominal)
+    for n, i in enumerate(limits):
+        limit = ir.limits[i]
+        if limit.kind == "virtual_position":
+            configurations[:, limit.target_index] = [limit.upper if (k >> n) % 2 == 0 else limit.lower
+                                                     for k in range(samples)]
     return configurations
 
 
-def fallback_table(derived: DerivedSystem, depth: int = 2,
-                   samples: int = WORKSPACE_SAMPLES) -> list[FallbackEntry]:
+def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSPACE_SAMPLES,
+                   set_samples: int = SET_SAMPLES) -> list[FallbackEntry]:
     """Fallbacks for every role and every combination of up to ``depth``
-    limits, at the nominal configuration; for single limits also where the
-    limit is reached across the workspace (``alternatives``)."""
+    limits, at the nominal configuration, and where the limits are reached
+    across the workspace (``alternatives``: the other answers found, each with
+    a configuration where it holds)."""
     ir = derived.ir
     numeric = _numeric_full_rank(derived)
     vTr_inv = np.linalg.inv(np.array(ir.vTr.tolist(), dtype=float))
+    rows: dict[tuple[float, ...], tuple[np.ndarray, np.ndarray]] = {}
 
-    def rows_at(q_r):
-        kin = evaluate_kinematics(derived, q_r)
-        return (kin["T_F"].reshape(len(ir.functions), ir.M),
-                kin["T_L"].reshape(len(ir.limits), ir.M))
+    def rows_at(q_v: tuple[float, ...]):
+        """T_F and T_L at a virtual motor configuration, evaluated once."""
+        if q_v not in rows:
+            kin = evaluate_kinematics(derived, vTr_inv @ np.array(q_v))
+            rows[q_v] = (kin["T_F"].reshape(len(ir.functions), ir.M),
+                         kin["T_L"].reshape(len(ir.limits), ir.M))
+        return rows[q_v]
 
-    T_F, T_L = rows_at(ir.nominal_q_r)
-    sampled = {}
-    if derived.aTr_exact is None:
-        for limit in ir.limits:
-            configurations = _limit_configurations(derived, limit, samples)
-            sampled[limit.index] = [(tuple(q_v), rows_at(vTr_inv @ q_v)) for q_v in configurations]
+    nominal = tuple(float(v) for v in ir.nominal_q_v)
     entries = []
     for role in ir.roles:
         functions = list(role.functions)
-        name_of = lambda result: tuple(ir.functions[functions[s.slot]].name for s in result.substitutions)
+
+        def answer_at(limits, q_v):
+            F_rows, L_rows = rows_at(q_v)
+            result = run_fallback(list(F_rows[functions, :]), [L_rows[i] for i in limits], limits, numeric)
+            return result, tuple(ir.functions[functions[s.slot]].name for s in result.substitutions)
+
         for count in range(1, min(depth, len(ir.limits)) + 1):
             for limits in combinations(range(len(ir.limits)), count):
                 exact = _exact_rows(derived, role, limits)
                 if exact is not None:
                     result = run_fallback(*exact, limits, _exact_full_rank)
+                    displaced = tuple(ir.functions[functions[s.slot]].name for s in result.substitutions)
                 else:
-                    result = run_fallback(list(T_F[functions, :]), [T_L[i] for i in limits], limits, numeric)
-                displaced = name_of(result)
+                    result, displaced = answer_at(limits, nominal)
                 alternatives = []
-                if exact is None and count == 1:
-                    seen = {displaced}
-                    for q_v, (F_rows, L_rows) in sampled.get(limits[0], []):
-                        other = run_fallback(list(F_rows[functions, :]), [L_rows[limits[0]]], limits, numeric)
-                        answer = name_of(other) if other.ok else ()
-                        if answer not in seen:
-                            seen.add(answer)
-                            alternatives.append((answer, q_v))
+                if exact is None and derived.aTr_exact is None:
+                    alternatives = _alternatives(derived, limits, displaced,
+                                                 samples if count == 1 else set_samples,
+                                                 lambda q_v: answer_at(limits, q_v))
                 entries.append(FallbackEntry(
                     role.name, tuple(ir.limits[i].name for i in limits), displaced, result.ok,
                     exact is not None,
                     None if result.ok else ir.limits[result.failed_limit].name, tuple(alternatives)))
     return entries
+
+
+def _alternatives(derived, limits, displaced, samples, answer_at):
+    """The answers other than ``displaced`` found at sampled configurations
+    where the limits are reached, each with the first configuration found."""
+    seen, found = {displaced}, []
+    for sample in _limit_configurations(derived, limits, samples):
+        q_v = tuple(float(v) for v in sample)
+        result, names = answer_at(q_v)
+        names = names if result.ok else ()
+        if names not in seen:
+            seen.add(names)
+            found.append((names, q_v))
+    return found

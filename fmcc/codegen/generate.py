@@ -18,7 +18,7 @@ from fmcc.derive import DerivedSystem
 from fmcc.functions import LAWS
 from fmcc.model.discrete import filters
 from fmcc.reference.step import STATUS_BITS
-from fmcc.reference.drives import DURATION, RAMP, plan_drives
+from fmcc.reference.drives import DURATION, MAX_RAMP, RAMP, drive_starts, plan_drives
 from fmcc.reference.steps import latched_only_switch, plan_steps
 
 
@@ -55,15 +55,17 @@ def _command_lines(derived: DerivedSystem) -> tuple[list[str], list[str]]:
     return lines, [name for name in _SIGNALS if name not in used]
 
 
-def _drive_context(drives) -> dict:
-    """The drives as flat arrays: drive d's moves are first[d] … first[d+1]-1."""
+def _drive_context(drives, starts) -> dict:
+    """The drives as flat arrays: drive d's moves are first[d] … first[d+1]-1;
+    a drive in role r starts at starts[r]."""
     first, moves = [0], []
     for drive in drives:
         moves.extend({"function": f, "latched": int(latched), "delta": c_number(delta)}
                      for f, latched, delta in drive.moves)
         first.append(len(moves))
     return {"count": len(drives), "role": [d.role for d in drives],
-            "limit": [d.limit for d in drives], "first": first, "moves": moves}
+            "limit": [d.limit for d in drives], "first": first, "moves": moves,
+            "start": [c_number(t) for t in starts]}
 
 
 def _step_context(plan, F: int) -> dict:
@@ -164,8 +166,8 @@ def controller_context(derived: DerivedSystem, table: list[FallbackEntry]) -> di
                         "tolerance": c_number(c.tolerance),
                         "name": _c_string(f"{c.kind} of {ir.functions[c.function].name} tracks its reference")}
                        for c in sim.checks],
-            "drives": _drive_context(plan_drives(derived, table)),
-            "drive_ramp": c_number(RAMP), "drive_steps": int(round(DURATION / ir.sample_time)),
+            "drives": _drive_context(plan_drives(derived, table), drive_starts(ir)),
+            "drive_ramp": c_number(RAMP), "drive_max_ramp": c_number(MAX_RAMP), "drive_steps": int(round(DURATION / ir.sample_time)),
             "steps_measured": [_step_context(plan, len(ir.functions)) for plan in plan_steps(ir)],
             "plant": call_info(derived.plant_step, P + "_"),
             "scenario": call_info(derived.scenario, P + "_"),

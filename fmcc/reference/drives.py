@@ -1,18 +1,27 @@
 """How the harness drives each performance limit into its bound (issue 4).
 
-For each role and each limit the harness moves the references of the role's
-functions so that the limited variable travels 1.5 times the distance to its
-nearer bound, ramped over ``RAMP`` seconds, and freezes them once the limit
-engages. The moves come from the linearisation at the nominal configuration:
+A drive runs in one role. It starts from the scenario's own state a little
+after the role first begins (``SETTLE``), so that a grasp already holds the
+object, and from there moves the references of the role's functions so that
+the limited variable heads for its nearer bound. The moves come from the
+linearisation at the nominal configuration and are ramped at a constant rate
+(the whole move in ``RAMP`` seconds), going on past it if need be, up to
+``MAX_RAMP`` times, until the limit engages; then they freeze.
 
-* a position limit, when no force-controlled function would have to move:
-  a joint-space move of that variable alone, dq_r = (row of the limited
-  variable)⁺·Δ, mapped to every function's reference, Δx_f = t_f·dq_r (the
-  latched reference of rigid and spring coupling, the caller's otherwise);
-* otherwise (a velocity limit, or a move a force function would resist): the
-  function the compile-time table says the limit displaces pushes alone, by
-  Δ/g with g = t_L·fTr⁻¹·e_slot — Fig. 1(c), where moving carries robot B
-  into its limit. For a velocity limit that function must be a velocity one.
+Which references move:
+
+* the function the compile-time table says the limit displaces pushes alone,
+  by Δ/g with g = t_L·fTr⁻¹·e_slot, Δ 1.5 times the distance to the bound
+  it reaches first, in the direction where no other position limit comes
+  first on the linearised path —
+  Fig. 1(c), where moving carries robot B into its limit, and the physical
+  story of every limit: the task that would carry the variable past its bound
+  is the one the limit halts. For a velocity limit that function must be a
+  velocity one;
+* otherwise (the displaced function is a force one, or of the wrong kind), a
+  position limit is driven by a joint-space move of its variable alone,
+  dq_r = (row of the limited variable)⁺·Δ, mapped to every function's
+  reference, Δx_f = t_f·dq_r, provided no force function would have to move.
 """
 
 from __future__ import annotations
@@ -24,10 +33,14 @@ import numpy as np
 from fmcc.analysis.rank import evaluate_kinematics
 from fmcc.analysis.table import FallbackEntry
 from fmcc.derive import DerivedSystem
+from fmcc.model.ir import SystemIR
 
-#: seconds over which the references move; seconds of a drive run
+#: seconds of the whole planned move; how far past it the ramp may go; the
+#: seconds of a drive; the most a drive waits for the role to settle
 RAMP = 1.0
-DURATION = 1.5
+MAX_RAMP = 4.0
+DURATION = 2.75
+SETTLE = 0.5
 #: a function whose move is below this is left alone
 NEGLIGIBLE = 1e-9
 
@@ -36,13 +49,53 @@ NEGLIGIBLE = 1e-9
 class Drive:
     role: int
     limit: int
-    #: (function, latched, delta): each reference's total move
+    #: (function, latched, delta): each reference's planned move
     moves: tuple[tuple[int, bool, float], ...]
+
+
+def drive_starts(ir: SystemIR) -> list[float]:
+    """When a drive in each role starts: ``SETTLE`` seconds (at most half the
+    segment) after the scenario first switches to that role, or 0 for a role
+    the scenario never reaches (the drive then starts in it from rest)."""
+    starts = [0.0] * len(ir.roles)
+    if ir.simulation is None:
+        return starts
+    schedule = list(ir.simulation.role_schedule)
+    ends = [t for t, _ in schedule[1:]] + [ir.simulation.duration]
+    seen = set()
+    for (at, role), end in zip(schedule, ends):
+        if role not in seen:
+            seen.add(role)
+            starts[role] = at + min(SETTLE, (end - at) / 2)
+    return starts
 
 
 def _bound_distance(limit, value: float) -> float:
     bound = limit.upper if limit.upper - value <= value - limit.lower else limit.lower
     return bound - value
+
+
+def _first_bound(ir, limit, rates, x_L) -> float | None:
+    """The distance to the bound the driven limit reaches first on the
+    linearised path x_L + s·rates, s > 0 or s < 0, taking the direction in
+    which it is the first position limit to reach a bound; None when it is
+    first in neither."""
+    best = None
+    for sign in (1.0, -1.0):
+        def reach(j):
+            rate = sign * rates[j]
+            if abs(rate) < NEGLIGIBLE:
+                return np.inf
+            bound = ir.limits[j].upper if rate > 0 else ir.limits[j].lower
+            return (bound - x_L[j]) / rate
+        own = reach(limit.index)
+        # a limit reached at the same time (a symmetric arm) does not come first
+        others = [reach(j.index) for j in ir.limits
+                  if j.kind != "motor_velocity" and j.index != limit.index]
+        first = min(others, default=np.inf) >= own * (1 - 1e-9)
+        if np.isfinite(own) and first and (best is None or own < best[0]):
+            best = (own, sign * rates[limit.index] * own)
+    return None if best is None else best[1]
 
 
 def plan_drives(derived: DerivedSystem, table: list[FallbackEntry]) -> list[Drive]:
@@ -57,24 +110,16 @@ def plan_drives(derived: DerivedSystem, table: list[FallbackEntry]) -> list[Driv
     for role in ir.roles:
         A = T_F[list(role.functions), :]
         for limit in ir.limits:
-            moves = None
-            if limit.kind != "motor_velocity":
-                distance = 1.5 * _bound_distance(limit, float(x_L[limit.index]))
-                row = T_L[limit.index]
-                dq = row * distance / float(row @ row)
-                dx = T_F @ dq
-                forces = [f for f in role.functions if ir.functions[f].kind in ("grasping", "force")]
-                if all(abs(dx[f]) < NEGLIGIBLE for f in forces):
-                    moves = tuple((f, ir.functions[f].latched, float(dx[f])) for f in role.functions
-                                  if ir.functions[f].kind != "velocity" and abs(dx[f]) >= NEGLIGIBLE)
-            if moves is None:
-                moves = _displaced_driver(ir, role, limit, A, T_L, x_L, displaced)
+            moves = _displaced_driver(ir, role, limit, A, T_L, x_L, displaced)
+            if moves is None and limit.kind != "motor_velocity":
+                moves = _joint_space_move(ir, role, limit, T_F, T_L, x_L)
             if moves:
                 drives.append(Drive(role.index, limit.index, moves))
     return drives
 
 
 def _displaced_driver(ir, role, limit, A, T_L, x_L, displaced):
+    """The displaced function pushes alone (Fig. 1(c))."""
     name = displaced.get((role.name, limit.name))
     if name is None:
         return None
@@ -84,8 +129,23 @@ def _displaced_driver(ir, role, limit, A, T_L, x_L, displaced):
     if function.kind in ("grasping", "force") or velocity != (function.kind == "velocity"):
         return None
     slot = list(role.functions).index(f)
-    g = float(T_L[limit.index] @ np.linalg.solve(A, np.eye(ir.M)[slot]))
+    rates = T_L @ np.linalg.solve(A, np.eye(ir.M)[slot])
+    g = float(rates[limit.index])
     if abs(g) < NEGLIGIBLE:
         return None
-    distance = 1.5 * (limit.upper if velocity else _bound_distance(limit, float(x_L[limit.index])))
-    return ((f, function.latched, distance / g),)
+    distance = limit.upper if velocity else _first_bound(ir, limit, rates, x_L)
+    if distance is None:
+        return None
+    return ((f, function.latched, 1.5 * distance / g),)
+
+
+def _joint_space_move(ir, role, limit, T_F, T_L, x_L):
+    """The limited variable moves alone, unless a force function would have to."""
+    distance = 1.5 * _bound_distance(limit, float(x_L[limit.index]))
+    row = T_L[limit.index]
+    dx = T_F @ (row * distance / float(row @ row))
+    forces = [f for f in role.functions if ir.functions[f].kind in ("grasping", "force")]
+    if any(abs(dx[f]) >= NEGLIGIBLE for f in forces):
+        return None
+    return tuple((f, ir.functions[f].latched, float(dx[f])) for f in role.functions
+                 if ir.functions[f].kind != "velocity" and abs(dx[f]) >= NEGLIGIBLE)

@@ -264,15 +264,15 @@ class Observers(Strict):
 
 
 class Numerics(Strict):
-    """``pivot_tolerance``: a solve fails when a pivot is smaller than this
-    times the largest entry of its matrix; it is also the run-time rank test.
+    """``pivot_tolerance``: a solve fails when a pivot of the row-equilibrated
+    matrix (each row scaled to a largest |entry| of 1) is at most this.
     ``rank_tolerance``: relative singular-value threshold of the compile-time
     SVD rank where fTr depends on the configuration."""
     pivot_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-9
     #: a limit may take a function's place when every pivot of the
-    #: substituted matrix exceeds this times its largest |entry|: a
-    #: conditioning test, stricter than the solve's
-    fallback_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-3
+    #: row-equilibrated substituted matrix exceeds this: a conditioning
+    #: test, stricter than the solve's (the run-time rank test)
+    fallback_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-2
     rank_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-8
     #: the position limits must keep σ_min(fTr) above this over the limited
     #: joints' box (``fmcc check`` samples it)

@@ -53,8 +53,8 @@ static const int role_functions[4][18] = {
 
 /* performance limits in priority order: 1 = velocity limit, 0 = position */
 static const int limit_is_velocity[27] = { 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1 };
-static const real limit_lower[27] = { -0.5, -0.5, -0.5, 0.6, 0.6, 0.6, -1.3, -1.3, -1.3, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0 };
-static const real limit_upper[27] = { 0.5, 0.5, 0.5, 1.5, 1.5, 1.5, 0.1, 0.1, 0.1, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0 };
+static const real limit_lower[27] = { -0.06, -0.06, -0.06, 0.6, 0.6, 0.6, -1.3, -1.3, -1.3, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0 };
+static const real limit_upper[27] = { 0.06, 0.06, 0.06, 1.5, 1.5, 1.5, 0.1, 0.1, 0.1, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0 };
 static const real limit_K_p[27] = { 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
 static const real limit_K_v[27] = { 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0 };
 
@@ -67,28 +67,34 @@ static const real limit_K_v[27] = { 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70
 #define G_REAC 14.943890361723138
 #define DOB_ENABLED 1
 #define PIVOT_TOLERANCE 1e-09
-#define FALLBACK_TOLERANCE 0.001
+#define FALLBACK_TOLERANCE 0.01
 
 static const char *const function_names[21] = { "grasp_compliant", "grasp", "d_mode2", "d_mode3", "rolling", "theta_mode2", "theta_mode3", "up_down", "up_down_compliant", "pitching", "pitching_compliant", "yawing", "sum1_A", "sum2_A", "sum3_A", "sum1_B", "sum2_B", "sum3_B", "sum1_C", "sum2_C", "sum3_C" };
 static const char *const role_names[4] = { "step1", "step2", "step3", "step4" };
 static const char *const limit_names[27] = { "yaw_q1_A", "yaw_q1_B", "yaw_q1_C", "shoulder_q2_A", "shoulder_q2_B", "shoulder_q2_C", "forearm_q3_A", "forearm_q3_B", "forearm_q3_C", "speed_R1_A", "speed_L1_A", "speed_R2_A", "speed_L2_A", "speed_R3_A", "speed_L3_A", "speed_R1_B", "speed_L1_B", "speed_R2_B", "speed_L2_B", "speed_R3_B", "speed_L3_B", "speed_R1_C", "speed_L1_C", "speed_R2_C", "speed_L2_C", "speed_R3_C", "speed_L3_C" };
 
 /* Solve A x = b in place (A is n x n, row-major, overwritten; b becomes x) by
- * Gaussian elimination with partial pivoting. Returns -1 without dividing when
- * a pivot is at most tolerance times the largest |entry| of A. With
- * FALLBACK_TOLERANCE this is the run-time rank test of the priority fallback. */
+ * Gaussian elimination with partial pivoting on the row-equilibrated system:
+ * each row of A and b is first divided by its largest |entry|, so that rows
+ * in different units weigh alike. Returns -1 without dividing when a pivot
+ * is at most tolerance (or a row of A is zero). With the fallback tolerance this
+ * is the run-time rank test of the priority fallback. */
 static int lu_solve(int n, real *A, real *b, real tolerance)
 {
-    real scale = 0;
     int i, j, k;
-    for (i = 0; i < n * n; ++i) {
-        real v = fabs(A[i]);
-        if (v > scale) {
-            scale = v;
+    for (i = 0; i < n; ++i) {
+        real scale = 0;
+        for (j = 0; j < n; ++j) {
+            real v = fabs(A[i * n + j]);
+            scale = v > scale ? v : scale;
         }
-    }
-    if (!(scale > 0)) {
-        return -1;
+        if (!(scale > 0)) {
+            return -1;
+        }
+        for (j = 0; j < n; ++j) {
+            A[i * n + j] /= scale;
+        }
+        b[i] /= scale;
     }
     for (k = 0; k < n; ++k) {
         int p = k;
@@ -99,7 +105,7 @@ static int lu_solve(int n, real *A, real *b, real tolerance)
                 p = i;
             }
         }
-        if (!(best > tolerance * scale)) {
+        if (!(best > tolerance)) {
             return -1;
         }
         if (p != k) {
@@ -178,6 +184,7 @@ void fmcc_grasp18_init(fmcc_grasp18_state *state, int role)
         state->limit_active[i] = 0;
     }
     state->role = (role >= 0 && role < 4) ? role : 0;
+    state->fallback_tolerance = FALLBACK_TOLERANCE;
     state->latch_pending = 1;
     state->initialized = 0;
 }
@@ -430,7 +437,7 @@ int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
                 for (j = 0; j < 18; ++j) {
                     trial[slot * 18 + j] = T_L[i + 27 * j];
                 }
-                if (solve_copy(trial, zero, x_trial, FALLBACK_TOLERANCE) == 0) {
+                if (solve_copy(trial, zero, x_trial, state->fallback_tolerance) == 0) {
                     break;
                 }
             }

@@ -97,6 +97,8 @@ typedef struct {
     FMCC_REAL latched[21];  /* references latched at the role switch */
     int limit_active[27];   /* 0 inactive, +1 upper bound, -1 lower bound */
     int role;
+    /* the fallback's rank test (numerics.fallback_tolerance); _init sets it */
+    FMCC_REAL fallback_tolerance;
     int latch_pending;
     int initialized;
 } fmcc_grasp18_state;

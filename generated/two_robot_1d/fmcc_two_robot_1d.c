@@ -45,28 +45,34 @@ static const real limit_K_v[1] = { 70.0 };
 #define G_REAC 198.01326693244698
 #define DOB_ENABLED 1
 #define PIVOT_TOLERANCE 1e-09
-#define FALLBACK_TOLERANCE 0.001
+#define FALLBACK_TOLERANCE 0.01
 
 static const char *const function_names[2] = { "grasp", "move" };
 static const char *const role_names[1] = { "carry" };
 static const char *const limit_names[1] = { "B_position" };
 
 /* Solve A x = b in place (A is n x n, row-major, overwritten; b becomes x) by
- * Gaussian elimination with partial pivoting. Returns -1 without dividing when
- * a pivot is at most tolerance times the largest |entry| of A. With
- * FALLBACK_TOLERANCE this is the run-time rank test of the priority fallback. */
+ * Gaussian elimination with partial pivoting on the row-equilibrated system:
+ * each row of A and b is first divided by its largest |entry|, so that rows
+ * in different units weigh alike. Returns -1 without dividing when a pivot
+ * is at most tolerance (or a row of A is zero). With the fallback tolerance this
+ * is the run-time rank test of the priority fallback. */
 static int lu_solve(int n, real *A, real *b, real tolerance)
 {
-    real scale = 0;
     int i, j, k;
-    for (i = 0; i < n * n; ++i) {
-        real v = fabs(A[i]);
-        if (v > scale) {
-            scale = v;
+    for (i = 0; i < n; ++i) {
+        real scale = 0;
+        for (j = 0; j < n; ++j) {
+            real v = fabs(A[i * n + j]);
+            scale = v > scale ? v : scale;
         }
-    }
-    if (!(scale > 0)) {
-        return -1;
+        if (!(scale > 0)) {
+            return -1;
+        }
+        for (j = 0; j < n; ++j) {
+            A[i * n + j] /= scale;
+        }
+        b[i] /= scale;
     }
     for (k = 0; k < n; ++k) {
         int p = k;
@@ -77,7 +83,7 @@ static int lu_solve(int n, real *A, real *b, real tolerance)
                 p = i;
             }
         }
-        if (!(best > tolerance * scale)) {
+        if (!(best > tolerance)) {
             return -1;
         }
         if (p != k) {
@@ -156,6 +162,7 @@ void fmcc_two_robot_1d_init(fmcc_two_robot_1d_state *state, int role)
         state->limit_active[i] = 0;
     }
     state->role = (role >= 0 && role < 1) ? role : 0;
+    state->fallback_tolerance = FALLBACK_TOLERANCE;
     state->latch_pending = 1;
     state->initialized = 0;
 }
@@ -390,7 +397,7 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
                 for (j = 0; j < 2; ++j) {
                     trial[slot * 2 + j] = T_L[i + 1 * j];
                 }
-                if (solve_copy(trial, zero, x_trial, FALLBACK_TOLERANCE) == 0) {
+                if (solve_copy(trial, zero, x_trial, state->fallback_tolerance) == 0) {
                     break;
                 }
             }

@@ -49,6 +49,8 @@ typedef struct {
     FMCC_REAL latched[2];  /* references latched at the role switch */
     int limit_active[1];   /* 0 inactive, +1 upper bound, -1 lower bound */
     int role;
+    /* the fallback's rank test (numerics.fallback_tolerance); _init sets it */
+    FMCC_REAL fallback_tolerance;
     int latch_pending;
     int initialized;
 } fmcc_two_robot_1d_state;

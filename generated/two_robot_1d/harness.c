@@ -3,13 +3,15 @@
  * Closed-loop harness of "two_robot_1d": the generated controller against the
  * spec's plant (true inertia, friction, environment), through its scenario.
  *
- *   ./harness                 run the scenario and its checks ("N passed, N failed")
- *   ./harness --csv FILE      also write the trajectory
+ *   ./harness                 run the scenario and its checks, then the limit
+ *                             drives ("N passed, N failed")
+ *   ./harness --scenario      the scenario and its checks only
+ *   ./harness --csv FILE      the scenario, writing its trajectory
  *   ./harness --vectors       read controller states and inputs on stdin, write
  *                             outputs and next states (back-to-back tests)
  *   ./harness --bench [N]     time N controller steps on recorded states
- *   ./harness --drives        drive each limit into its bound in every role and
- *                             check what the fallback displaces (issue 4)
+ *   ./harness --drives        only drive each limit into its bound in every role
+ *                             and check what the fallback displaces (issue 4)
  */
 #define _POSIX_C_SOURCE 199309L
 #include "fmcc_two_robot_1d.h"
@@ -133,16 +135,45 @@ static int all_finite(const fmcc_two_robot_1d_output *out)
 
 /* What the limits did during a run: how far each went past its bound, whether
  * it engaged, and whether the run-time fallback displaced what the
- * compile-time table says (for sets of active limits the table holds). */
+ * compile-time table says (for sets of active limits the table holds).
+ * An answer off the table that is marginal (see marginal_fallback) is
+ * counted apart. */
 typedef struct {
     real excursion[L];
     int engaged[L];
     long mismatch;
     long checked;
+    long marginal;
     long top_displaced;
 } limit_watch;
 
-static void watch_limits(limit_watch *w, const fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_output *out)
+/* Whether the fallback's answer for this step hangs on its rank test's
+ * threshold: the same step, from the same state, displaces other functions
+ * with the tolerance MARGIN times tighter or looser. The table's sampled
+ * answers cannot cover such thin bands of the workspace (docs/design-choices.md). */
+#define MARGIN 3.0
+static int marginal_fallback(const fmcc_two_robot_1d_state *before, const fmcc_two_robot_1d_input *input,
+                             const fmcc_two_robot_1d_output *out)
+{
+    static fmcc_two_robot_1d_state probe;
+    fmcc_two_robot_1d_output other;
+    int k, s;
+    for (k = 0; k < 2; ++k) {
+        probe = *before;
+        probe.fallback_tolerance = k == 0 ? before->fallback_tolerance * MARGIN
+                                          : before->fallback_tolerance / MARGIN;
+        fmcc_two_robot_1d_step(&probe, input, &other);
+        for (s = 0; s < N; ++s) {
+            if (other.displaced_by[s] != out->displaced_by[s]) {
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
+
+static void watch_limits(limit_watch *w, const fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_output *out,
+                         const fmcc_two_robot_1d_state *before, const fmcc_two_robot_1d_input *input)
 {
     int i, e, s, found, matched;
     unsigned long mask = 0;
@@ -191,17 +222,23 @@ static void watch_limits(limit_watch *w, const fmcc_two_robot_1d_state *state, c
     }
     if (found) {
         ++w->checked;
-        w->mismatch += !matched;
+        if (!matched && before && marginal_fallback(before, input, out)) {
+            ++w->marginal;
+        } else {
+            w->mismatch += !matched;
+        }
     }
 }
 
 #define DRIVES 1
 #define DRIVE_RAMP 1.0
-#define DRIVE_STEPS 15000L
+#define DRIVE_MAX_RAMP 4.0
+#define DRIVE_STEPS 27500L
 /* limit drives (fmcc/reference/drives.py): in role drive_role, references
- * (latched ones for rigid and spring coupling) ramp by their move's delta
- * until the driven limit engages; drive d's moves are drive_first[d] ...
- * drive_first[d + 1] - 1 */
+ * (latched ones for rigid and spring coupling) ramp by their move's delta per
+ * DRIVE_RAMP seconds until the driven limit engages; drive d's moves are
+ * drive_first[d] ... drive_first[d + 1] - 1. A drive in role r starts from
+ * the scenario's state at drive_start[r]. */
 #define MOVES 1
 static const int drive_role[DRIVES] = { 0 };
 static const int drive_limit[DRIVES] = { 0 };
@@ -209,11 +246,68 @@ static const int drive_first[DRIVES + 1] = { 0, 1 };
 static const int move_function[MOVES] = { 1 };
 static const int move_latched[MOVES] = { 0 };
 static const real move_delta[MOVES] = { 0.22499999999999998 };
+static const double drive_start[FMCC_TWO_ROBOT_1D_ROLES] = { 0.5 };
 
-static int run_limit_drives(void)
+/* the closed loop at the start of a drive */
+typedef struct {
+    fmcc_two_robot_1d_state state;
+    real q[PLANT], dq[PLANT];
+    long k;
+} drive_snapshot;
+
+/* Run the scenario (its references, forces and role switches) once, and keep
+ * its state at each role's drive start. */
+static void warm_starts(drive_snapshot *snap)
 {
-    tally tallied = {0, 0}, *t = &tallied;
     static fmcc_two_robot_1d_state state;
+    fmcc_two_robot_1d_input input;
+    fmcc_two_robot_1d_output out;
+    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
+    int taken[FMCC_TWO_ROBOT_1D_ROLES], i, r, left = FMCC_TWO_ROBOT_1D_ROLES, next_switch = 1;
+    long k;
+    for (i = 0; i < PLANT; ++i) {
+        q[i] = initial_plant[i];
+        dq[i] = 0;
+    }
+    for (r = 0; r < FMCC_TWO_ROBOT_1D_ROLES; ++r) {
+        taken[r] = 0;
+    }
+    fmcc_two_robot_1d_init(&state, switch_role[0]);
+    fmcc_two_robot_1d_default_input(&input);
+    for (k = 0; left > 0; ++k) {
+        real time = k * SAMPLE_TIME;
+        if (next_switch < SWITCHES && time >= switch_time[next_switch] - 1e-12) {
+            fmcc_two_robot_1d_set_role(&state, switch_role[next_switch]);
+            ++next_switch;
+        }
+        for (r = 0; r < FMCC_TWO_ROBOT_1D_ROLES; ++r) {
+            if (!taken[r] && time >= drive_start[r] - 1e-12) {
+                taken[r] = 1;
+                --left;
+                snap[r].state = state;
+                if (k == 0 || state.role != r) {   /* a role the scenario never reaches */
+                    fmcc_two_robot_1d_init(&snap[r].state, r);
+                }
+                memcpy(snap[r].q, q, sizeof q);
+                memcpy(snap[r].dq, dq, sizeof dq);
+                snap[r].k = k;
+            }
+        }
+        for (i = 0; i < M; ++i) {
+            input.q_r[i] = q[i];
+        }
+        scenario(time, input.ref);
+        fmcc_two_robot_1d_step(&state, &input, &out);
+        plant_step(q, dq, out.current, time, q_next, dq_next);
+        memcpy(q, q_next, sizeof q);
+        memcpy(dq, dq_next, sizeof dq);
+    }
+}
+
+static void run_limit_drives(tally *t)
+{
+    static fmcc_two_robot_1d_state state, before;
+    static drive_snapshot snap[FMCC_TWO_ROBOT_1D_ROLES];
     static limit_watch all[L];
     static int runs[L], engaged_runs[L];
     fmcc_two_robot_1d_input input;
@@ -223,21 +317,25 @@ static int run_limit_drives(void)
     int d, i, m;
     char name[160], detail[256];
     memset(all, 0, sizeof all);
+    warm_starts(snap);
     for (d = 0; d < DRIVES; ++d) {
         limit_watch watch;
         int l = drive_limit[d];
+        const drive_snapshot *from = &snap[drive_role[d]];
         real ramp = 0;
         memset(&watch, 0, sizeof watch);
-        for (i = 0; i < PLANT; ++i) {
-            q[i] = initial_plant[i];
-            dq[i] = 0;
+        state = from->state;
+        memcpy(q, from->q, sizeof q);
+        memcpy(dq, from->dq, sizeof dq);
+        for (i = 0; i < F; ++i) {
+            base[i] = state.latched[i];
         }
-        fmcc_two_robot_1d_init(&state, drive_role[d]);
         fmcc_two_robot_1d_default_input(&input);
-        for (k = 0; k < DRIVE_STEPS; ++k) {
+        for (k = from->k; k < from->k + DRIVE_STEPS; ++k) {
             real time = k * SAMPLE_TIME;
             if (!state.limit_active[l]) {   /* once engaged, hold the references */
-                ramp = time < DRIVE_RAMP ? time / DRIVE_RAMP : 1;
+                ramp = (k - from->k) * SAMPLE_TIME / DRIVE_RAMP;
+                ramp = ramp < DRIVE_MAX_RAMP ? ramp : DRIVE_MAX_RAMP;
             }
             for (i = 0; i < M; ++i) {
                 input.q_r[i] = q[i];
@@ -245,27 +343,21 @@ static int run_limit_drives(void)
             scenario(time, input.ref);
             for (m = drive_first[d]; m < drive_first[d + 1]; ++m) {
                 int f = move_function[m];
-                if (move_latched[m] && k > 0) {
+                if (move_latched[m]) {
                     state.latched[f] = base[f] + ramp * move_delta[m];
-                } else if (!move_latched[m]) {
+                } else {
                     input.ref[f] += ramp * move_delta[m];
                 }
             }
+            before = state;
             fmcc_two_robot_1d_step(&state, &input, &out);
-            if (k == 0) {
-                for (i = 0; i < F; ++i) {
-                    base[i] = state.latched[i];
-                }
-            }
             if (!all_finite(&out) || (out.status & (FMCC_TWO_ROBOT_1D_SINGULAR | FMCC_TWO_ROBOT_1D_NONFINITE_INPUT))) {
                 ++bad;
             }
-            watch_limits(&watch, &state, &out);
+            watch_limits(&watch, &state, &out, &before, &input);
             plant_step(q, dq, out.current, time, q_next, dq_next);
-            for (i = 0; i < PLANT; ++i) {
-                q[i] = q_next[i];
-                dq[i] = dq_next[i];
-            }
+            memcpy(q, q_next, sizeof q);
+            memcpy(dq, dq_next, sizeof dq);
         }
         ++runs[l];
         engaged_runs[l] += watch.engaged[l];
@@ -274,6 +366,7 @@ static int run_limit_drives(void)
         }
         all[l].mismatch += watch.mismatch;
         all[l].checked += watch.checked;
+        all[l].marginal += watch.marginal;
         all[l].top_displaced += watch.top_displaced;
     }
     for (i = 0; i < L; ++i) {
@@ -282,19 +375,18 @@ static int run_limit_drives(void)
         }
         sprintf(name, "limit %s driven into its bound", fmcc_two_robot_1d_limit_name(i));
         sprintf(detail, "engaged in %d of %d roles, worst excursion %.3g (tolerance %.3g), "
-                "%ld fallback mismatches in %ld steps, highest priority displaced in %ld",
+                "%ld fallback mismatches in %ld steps (and %ld marginal answers off the table), "
+                "highest priority displaced in %ld",
                 engaged_runs[i], runs[i], all[i].excursion[i], limit_tolerance[i],
-                all[i].mismatch, all[i].checked, all[i].top_displaced);
+                all[i].mismatch, all[i].checked, all[i].marginal, all[i].top_displaced);
         report(t, engaged_runs[i] == runs[i] && all[i].excursion[i] <= limit_tolerance[i]
                && all[i].mismatch == 0 && (!top_must_stay || all[i].top_displaced == 0), name, detail);
     }
     sprintf(detail, "%ld bad steps in %d drives", bad, DRIVES);
     report(t, bad == 0, "limit drives finite and solvable", detail);
-    printf("%d passed, %d failed\n", t->passed, t->failed);
-    return t->failed == 0 ? 0 : 1;
 }
 
-static int run_closed_loop(FILE *csv)
+static void run_closed_loop(FILE *csv, tally *t)
 {
     static fmcc_two_robot_1d_state state;
     static real x_min[SEGMENTS][F], x_max[SEGMENTS][F], grasp_error[SEGMENTS][F];
@@ -307,7 +399,6 @@ static int run_closed_loop(FILE *csv)
     long k, bad_steps = 0;
     int i, next_switch = 1;
     char detail[256];
-    tally t = {0, 0};
     static limit_watch watch;
     real worst[CHECKS];
     for (i = 0; i < CHECKS; ++i) {
@@ -375,7 +466,7 @@ static int run_closed_loop(FILE *csv)
             }
             ++samples[segment];
         }
-        watch_limits(&watch, &state, &out);
+        watch_limits(&watch, &state, &out, NULL, NULL);
         for (i = 0; i < CHECKS; ++i) {
             if (time >= check_start[i] && time <= check_stop[i]) {
                 int f = check_function[i];
@@ -408,28 +499,28 @@ static int run_closed_loop(FILE *csv)
         }
     }
     sprintf(detail, "%ld of %ld steps bad", bad_steps, (long)STEPS);
-    report(&t, bad_steps == 0, "outputs finite and solvable", detail);
+    report(t, bad_steps == 0, "outputs finite and solvable", detail);
     for (i = 0; i < L; ++i) {
         char name[128];
         sprintf(name, "limit %s held", fmcc_two_robot_1d_limit_name(i));
         sprintf(detail, "worst excursion %.3g beyond its bound, tolerance %.3g", watch.excursion[i],
                 limit_tolerance[i]);
-        report(&t, watch.excursion[i] <= limit_tolerance[i], name, detail);
+        report(t, watch.excursion[i] <= limit_tolerance[i], name, detail);
         if (limit_engaged_expected[i]) {
             sprintf(name, "limit %s engaged", fmcc_two_robot_1d_limit_name(i));
-            report(&t, watch.engaged[i], name, "");
+            report(t, watch.engaged[i], name, "");
         }
     }
     sprintf(detail, "%ld mismatches in %ld steps with limits active", watch.mismatch, watch.checked);
-    report(&t, watch.mismatch == 0, "run-time fallback matches the compile-time table", detail);
+    report(t, watch.mismatch == 0, "run-time fallback matches the compile-time table", detail);
     if (top_must_stay) {
         sprintf(detail, "displaced in %ld steps", watch.top_displaced);
-        report(&t, watch.top_displaced == 0, "highest-priority function kept", detail);
+        report(t, watch.top_displaced == 0, "highest-priority function kept", detail);
     }
 
     for (i = 0; i < CHECKS; ++i) {
         sprintf(detail, "worst error %.4g, tolerance %.4g", worst[i], check_tolerance[i]);
-        report(&t, worst[i] <= check_tolerance[i], check_name[i], detail);
+        report(t, worst[i] <= check_tolerance[i], check_name[i], detail);
     }
     for (k = 0; k < SEGMENTS; ++k) {
         real spring = 0, rigid = 0, grasp = -1;
@@ -459,7 +550,7 @@ static int run_closed_loop(FILE *csv)
             sprintf(name, "step %s: modes under rigid coupling stay still", segment_name[k]);
             sprintf(detail, "interference ratio %.4f, bound %.4f", spring > 0 ? rigid / spring : 0.0,
                     segment_max_ratio[k]);
-            report(&t, spring > 0 && rigid / spring <= segment_max_ratio[k], name, detail);
+            report(t, spring > 0 && rigid / spring <= segment_max_ratio[k], name, detail);
         }
     }
     for (k = 1; k < SWITCHES; ++k) {
@@ -469,11 +560,9 @@ static int run_closed_loop(FILE *csv)
         if (switch_latched_only[k]) {
             sprintf(name, "switch to %s is bumpless", fmcc_two_robot_1d_role_name(switch_role[k]));
             sprintf(detail, "current jump %.4g A, elsewhere at most %.4g A", switch_jump[k], other_jump);
-            report(&t, switch_jump[k] <= other_jump, name, detail);
+            report(t, switch_jump[k] <= other_jump, name, detail);
         }
     }
-    printf("%d passed, %d failed\n", t.passed, t.failed);
-    return t.failed == 0 ? 0 : 1;
 }
 
 /* One line in: role latch_pending initialized z_v[M] w_dis[M] w_reac[M]
@@ -507,6 +596,7 @@ static int run_vectors(void)
     fmcc_two_robot_1d_input input;
     fmcc_two_robot_1d_output out;
     int i;
+    fmcc_two_robot_1d_init(&state, 0);   /* the fields a line does not carry */
     while (scanf("%d %d %d", &state.role, &state.latch_pending, &state.initialized) == 3) {
         if (!read_reals(state.z_v, M) || !read_reals(state.w_dis, M) || !read_reals(state.w_reac, M)
             || !read_reals(state.latched, F)) {
@@ -595,27 +685,39 @@ static int run_bench(long count)
     return 0;
 }
 
+/* the closing line of every checking mode: "N passed, N failed" */
+static int summary(const tally *t)
+{
+    printf("%d passed, %d failed\n", t->passed, t->failed);
+    return t->failed == 0 ? 0 : 1;
+}
+
 int main(int argc, char **argv)
 {
+    tally t = {0, 0};
     if (argc >= 2 && strcmp(argv[1], "--vectors") == 0) {
         return run_vectors();
     }
     if (argc >= 2 && strcmp(argv[1], "--drives") == 0) {
-        return run_limit_drives();
+        run_limit_drives(&t);
+        return summary(&t);
     }
     if (argc >= 2 && strcmp(argv[1], "--bench") == 0) {
         return run_bench(argc >= 3 ? atol(argv[2]) : 100000);
     }
     if (argc >= 3 && strcmp(argv[1], "--csv") == 0) {
         FILE *csv = fopen(argv[2], "w");
-        int rc;
         if (!csv) {
             fprintf(stderr, "cannot write %s\n", argv[2]);
             return 2;
         }
-        rc = run_closed_loop(csv);
+        run_closed_loop(csv, &t);
         fclose(csv);
-        return rc;
+        return summary(&t);
     }
-    return run_closed_loop(NULL);
+    run_closed_loop(NULL, &t);
+    if (argc < 2 || strcmp(argv[1], "--scenario") != 0) {
+        run_limit_drives(&t);
+    }
+    return summary(&t);
 }
