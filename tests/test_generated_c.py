@@ -54,11 +54,16 @@ def test_no_object_references_the_heap(name, built, tmp_path):
 
 @pytest.mark.parametrize("name", SPEC_NAMES)
 def test_harness_passes_in_closed_loop(name, built):
-    _, directory = built(name)
+    """``make test``: the scenario's checks, then every limit driven into its
+    bound (issue 4) — each engaged, held within its tolerance, displacing
+    what the compile-time table names."""
+    analysed, directory = built(name)
     run = run_harness(directory)
     assert run.returncode == 0, run.stdout
     assert run.failed == 0 and run.passed >= 3, run.stdout
     assert run.stdout.rstrip().splitlines()[-1] == f"{run.passed} passed, 0 failed"
+    for limit in analysed.ir.limits:
+        assert f"PASS limit {limit.name} driven into its bound: engaged in " in run.stdout, limit.name
 
 
 @pytest.mark.parametrize("name", SPEC_NAMES)

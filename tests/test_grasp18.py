@@ -179,3 +179,44 @@ def test_check_reports_the_singular_set(report):
     assert [b["coordinates"] for b in blocks] == [[f"d_{a}", f"theta_{a}", f"z_{a}"] for a in "ABC"]
     for arm, block in zip("ABC", blocks):
         assert set(block["factors"]) == {f"sin(q2_{arm} - q3_{arm})", f"cos(q2_{arm}) + cos(q3_{arm})"}
+
+
+#: with the limits widened out of the way
+LIMITS_OFF = ("limits.0.lower=-10", "limits.0.upper=10", "limits.1.lower=-10", "limits.1.upper=10",
+              "limits.2.lower=-10", "limits.2.upper=10", "limits.3.lower=-1000", "limits.3.upper=1000")
+
+
+def test_closed_loop_into_the_singular_set_stays_finite_and_says_so(tmp_path):
+    """Issue 4: with the limits off, ``harness --singular`` moves the step-1
+    references to a configuration on the singular set of fTr. The closed loop
+    gets within 1e-3 of it (σ_min of fTr against 0.30 at the nominal pose);
+    all the way, and there, the currents stay finite and within their
+    limits, and the step flags what happens."""
+    from fmcc.analysis.rank import evaluate_kinematics
+    from fmcc.codegen.write import write_directory
+    from fmcc.pipeline import generate_files
+    from fmcc.reference.step import STATUS_BITS
+    from fmcc.verify.build import build
+    analysed = analyse(SPEC, LIMITS_OFF)
+    directory = tmp_path / "generated"
+    write_directory(generate_files(analysed), directory)
+    build(directory)
+    csv = tmp_path / "singular.csv"
+    run = subprocess.run([str(directory / "harness"), "--singular", str(csv)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout.strip().endswith("2 passed, 0 failed"), run.stdout
+    ir = analysed.ir
+    data = np.loadtxt(csv, delimiter=",")
+    status, q_r, current = data[:, 1].astype(int), data[:, 2:2 + ir.M], data[:, 2 + ir.M:]
+    limits = np.array([m.current_limit for m in ir.motors])
+    assert np.all(np.isfinite(current)) and np.all(np.abs(current) <= limits + 1e-12)
+    rows = list(ir.roles[0].functions)
+
+    def sigma(q):
+        T_F = evaluate_kinematics(analysed.derived, q)["T_F"].reshape(len(ir.functions), ir.M)
+        return np.linalg.svd(T_F[rows], compute_uv=False)[-1]
+    sigmas = np.array([sigma(q) for q in q_r[::5]])
+    closest = int(np.argmin(sigmas)) * 5
+    assert sigma(q_r[0]) > 0.1 and sigmas.min() < 1e-3, sigmas.min()
+    flags = STATUS_BITS["SINGULAR"] | STATUS_BITS["FORCE_SINGULAR"] | STATUS_BITS["SATURATED"]
+    assert status[closest] & flags, status[closest]

@@ -156,3 +156,24 @@ def test_harness_drives_the_limit_into_its_bound(built):
     run = run_harness(directory, "--drives")
     assert run.returncode == 0 and run.failed == 0 and run.passed == 2, run.stdout
     assert "PASS limit B_position driven into its bound: engaged in 1 of 1 roles" in run.stdout
+
+
+@pytest.mark.parametrize("overrides, failing", [
+    # a tolerance tighter than the drive's overshoot
+    (["limits.0.tolerance=0.0001"], "worst excursion"),
+    # a limit far out: the drive carries B 50 m, too fast to hold it there
+    (["limits.0.lower=-50.0", "limits.0.upper=50.0"], "worst excursion 0.37"),
+])
+def test_limit_drive_check_can_fail(tmp_path, overrides, failing):
+    """The drive's checks are not vacuous: a limit that is not held within its
+    tolerance fails ``harness --drives``."""
+    from fmcc.codegen.write import write_directory
+    from fmcc.pipeline import generate_files
+    from fmcc.verify.build import build, run_harness
+    directory = tmp_path / "generated"
+    write_directory(generate_files(analyse(ROOT / "specs" / "two_robot_1d.yaml", overrides)), directory)
+    build(directory)
+    run = run_harness(directory, "--drives")
+    assert run.returncode == 1 and run.failed >= 1, run.stdout
+    line = next(l for l in run.stdout.splitlines() if "B_position driven into its bound" in l)
+    assert line.startswith("FAIL") and failing in line, line

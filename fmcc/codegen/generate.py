@@ -18,7 +18,8 @@ from fmcc.derive import DerivedSystem
 from fmcc.functions import LAWS
 from fmcc.model.discrete import filters
 from fmcc.reference.step import STATUS_BITS
-from fmcc.reference.drives import DURATION, MAX_RAMP, RAMP, drive_starts, plan_drives
+from fmcc.reference.drives import (DURATION, MAX_RAMP, RAMP, drive_starts, plan_drives,
+                                   plan_singular_drive)
 from fmcc.reference.steps import latched_only_switch, plan_steps
 
 
@@ -66,6 +67,13 @@ def _drive_context(drives, starts) -> dict:
     return {"count": len(drives), "role": [d.role for d in drives],
             "limit": [d.limit for d in drives], "first": first, "moves": moves,
             "start": [c_number(t) for t in starts]}
+
+
+def _singular_context(drive) -> dict | None:
+    if drive is None:
+        return None
+    return {"role": drive.role, "moves": [{"function": f, "latched": int(latched), "delta": c_number(delta)}
+                                          for f, latched, delta in drive.moves]}
 
 
 def _step_context(plan, F: int) -> dict:
@@ -167,6 +175,7 @@ def controller_context(derived: DerivedSystem, table: list[FallbackEntry]) -> di
                         "name": _c_string(f"{c.kind} of {ir.functions[c.function].name} tracks its reference")}
                        for c in sim.checks],
             "drives": _drive_context(plan_drives(derived, table), drive_starts(ir)),
+            "singular": _singular_context(plan_singular_drive(derived)),
             "drive_ramp": c_number(RAMP), "drive_max_ramp": c_number(MAX_RAMP), "drive_steps": int(round(DURATION / ir.sample_time)),
             "steps_measured": [_step_context(plan, len(ir.functions)) for plan in plan_steps(ir)],
             "plant": call_info(derived.plant_step, P + "_"),

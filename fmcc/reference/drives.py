@@ -149,3 +149,49 @@ def _joint_space_move(ir, role, limit, T_F, T_L, x_L):
         return None
     return tuple((f, ir.functions[f].latched, float(dx[f])) for f in role.functions
                  if ir.functions[f].kind != "velocity" and abs(dx[f]) >= NEGLIGIBLE)
+
+
+#: how far from the nominal pose (rad, in each coordinate a position limit
+#: targets) the singular drive looks for the singular set; segments searched
+#: and points on each
+SINGULAR_REACH = 1.0
+SINGULAR_SEGMENTS = 16
+SEGMENT_POINTS = 40
+
+
+def plan_singular_drive(derived: DerivedSystem) -> Drive | None:
+    """A drive into the singular set of fTr, for a run with the limits off
+    (issue 4): in the first role with no force function, every position
+    function's reference moves to its value at the configuration where σ_min
+    of the role's fTr is smallest, found on segments from the nominal pose to
+    random configurations within ``SINGULAR_REACH`` of it. None where fTr is
+    constant (it has no singular set to drive into) or every role holds a
+    force function."""
+    ir = derived.ir
+    if derived.aTr_exact is not None:
+        return None
+    forces = ("grasping", "force")
+    role = next((r for r in ir.roles if all(ir.functions[f].kind not in forces for f in r.functions)), None)
+    targets = sorted({l.target_index for l in ir.limits if l.kind == "virtual_position"})
+    if role is None or not targets:
+        return None
+    vTr_inv = np.linalg.inv(np.array(ir.vTr.tolist(), dtype=float))
+    nominal = np.array(ir.nominal_q_v, dtype=float)
+    rng = np.random.default_rng(0)
+
+    def sigma_at(q_v):
+        T_F = evaluate_kinematics(derived, vTr_inv @ q_v)["T_F"].reshape(len(ir.functions), ir.M)
+        return float(np.linalg.svd(T_F[list(role.functions), :], compute_uv=False)[-1])
+
+    best = (np.inf, nominal)
+    for _ in range(SINGULAR_SEGMENTS):
+        far = nominal.copy()
+        far[targets] += rng.uniform(-SINGULAR_REACH, SINGULAR_REACH, len(targets))
+        for t in np.linspace(0, 1, SEGMENT_POINTS)[1:]:
+            q_v = nominal + t * (far - nominal)
+            best = min(best, (sigma_at(q_v), q_v), key=lambda b: b[0])
+    x_start = evaluate_kinematics(derived, ir.nominal_q_r)["x_F"].ravel()
+    x_end = evaluate_kinematics(derived, vTr_inv @ best[1])["x_F"].ravel()
+    moves = tuple((f, ir.functions[f].latched, float(x_end[f] - x_start[f])) for f in role.functions
+                  if ir.functions[f].kind != "velocity" and abs(x_end[f] - x_start[f]) >= NEGLIGIBLE)
+    return Drive(role.index, -1, moves) if moves else None
