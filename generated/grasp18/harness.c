@@ -12,6 +12,9 @@
  *   ./harness --bench [N]     time N controller steps on recorded states
  *   ./harness --drives        only drive each limit into its bound in every role
  *                             and check what the fallback displaces (issue 4)
+ *   ./harness --singular [FILE]  drive into the singular set of fTr (for a
+ *                             build with the limits widened out of the way),
+ *                             writing t, status, q_r[M], current[M] to FILE
  */
 #define _POSIX_C_SOURCE 199309L
 #include "fmcc_grasp18.h"
@@ -2295,6 +2298,136 @@ static int all_finite(const fmcc_grasp18_output *out)
     return 1;
 }
 
+#define DRIVES 99
+#define DRIVE_RAMP 1.0
+#define DRIVE_MAX_RAMP 4.0
+#define DRIVE_STEPS 5500L
+/* A drive in role r starts from the scenario's state at drive_start[r]. */
+static const double drive_start[FMCC_GRASP18_ROLES] = { 0.5, 2.0, 3.5, 5.0 };
+
+/* the closed loop at the start of a drive */
+typedef struct {
+    fmcc_grasp18_state state;
+    real q[PLANT], dq[PLANT];
+    long k;
+} drive_snapshot;
+
+/* Run the scenario (its references, forces and role switches) once, and keep
+ * its state at each role's drive start. */
+static void warm_starts(drive_snapshot *snap)
+{
+    static fmcc_grasp18_state state;
+    fmcc_grasp18_input input;
+    fmcc_grasp18_output out;
+    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
+    int taken[FMCC_GRASP18_ROLES], i, r, left = FMCC_GRASP18_ROLES, next_switch = 1;
+    long k;
+    for (i = 0; i < PLANT; ++i) {
+        q[i] = initial_plant[i];
+        dq[i] = 0;
+    }
+    for (r = 0; r < FMCC_GRASP18_ROLES; ++r) {
+        taken[r] = 0;
+    }
+    fmcc_grasp18_init(&state, switch_role[0]);
+    fmcc_grasp18_default_input(&input);
+    for (k = 0; left > 0; ++k) {
+        real time = k * SAMPLE_TIME;
+        if (next_switch < SWITCHES && time >= switch_time[next_switch] - 1e-12) {
+            fmcc_grasp18_set_role(&state, switch_role[next_switch]);
+            ++next_switch;
+        }
+        for (r = 0; r < FMCC_GRASP18_ROLES; ++r) {
+            if (!taken[r] && time >= drive_start[r] - 1e-12) {
+                taken[r] = 1;
+                --left;
+                snap[r].state = state;
+                if (k == 0 || state.role != r) {   /* a role the scenario never reaches */
+                    fmcc_grasp18_init(&snap[r].state, r);
+                }
+                memcpy(snap[r].q, q, sizeof q);
+                memcpy(snap[r].dq, dq, sizeof dq);
+                snap[r].k = k;
+            }
+        }
+        for (i = 0; i < M; ++i) {
+            input.q_r[i] = q[i];
+        }
+        scenario(time, input.ref);
+        fmcc_grasp18_step(&state, &input, &out);
+        plant_step(q, dq, out.current, time, q_next, dq_next);
+        memcpy(q, q_next, sizeof q);
+        memcpy(dq, dq_next, sizeof dq);
+    }
+}
+
+/* The singular drive (fmcc/reference/drives.py, plan_singular_drive): for a
+ * build with the limits off, the references of role SINGULAR_ROLE ramp over
+ * DRIVE_RAMP seconds to their values at a configuration on the singular set
+ * of fTr, then hold. The step must keep its outputs finite and bounded and
+ * say so in its status (it cannot solve, or its currents saturate). */
+#define SINGULAR_ROLE 0
+#define SINGULAR_MOVES 9
+static const int singular_function[SINGULAR_MOVES] = { 0, 2, 3, 11, 9, 7, 6, 5, 4 };
+static const int singular_latched[SINGULAR_MOVES] = { 1, 1, 1, 1, 1, 1, 1, 1, 1 };
+static const real singular_delta[SINGULAR_MOVES] = { 0.3044584990762461, 0.23529550802985338, 0.23873739490081103, -0.3433720520620439, -0.18354467590258733, -0.01135155302503621, 0.31763839171771713, -1.3873865946313413, 1.0756386976192924 };
+
+static void run_singular_drive(tally *t, FILE *csv)
+{
+    static drive_snapshot snap[FMCC_GRASP18_ROLES];
+    static fmcc_grasp18_state state;
+    fmcc_grasp18_input input;
+    fmcc_grasp18_output out;
+    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT], base[F];
+    long k, k0, bad = 0, flagged = 0;
+    int i, m;
+    char detail[160];
+    warm_starts(snap);
+    state = snap[SINGULAR_ROLE].state;
+    memcpy(q, snap[SINGULAR_ROLE].q, sizeof q);
+    memcpy(dq, snap[SINGULAR_ROLE].dq, sizeof dq);
+    k0 = snap[SINGULAR_ROLE].k;
+    for (i = 0; i < F; ++i) {
+        base[i] = state.latched[i];
+    }
+    fmcc_grasp18_default_input(&input);
+    for (k = k0; k < k0 + DRIVE_STEPS; ++k) {
+        real time = k * SAMPLE_TIME, ramp = (k - k0) * SAMPLE_TIME / DRIVE_RAMP;
+        ramp = ramp < 1 ? ramp : 1;
+        for (i = 0; i < M; ++i) {
+            input.q_r[i] = q[i];
+        }
+        scenario(time, input.ref);
+        for (m = 0; m < SINGULAR_MOVES; ++m) {
+            int f = singular_function[m];
+            if (singular_latched[m]) {
+                state.latched[f] = base[f] + ramp * singular_delta[m];
+            } else {
+                input.ref[f] += ramp * singular_delta[m];
+            }
+        }
+        fmcc_grasp18_step(&state, &input, &out);
+        if (csv) {
+            fprintf(csv, "%.9g,%d", time, out.status);
+            for (i = 0; i < M; ++i) {
+                fprintf(csv, ",%.12g", q[i]);
+            }
+            for (i = 0; i < M; ++i) {
+                fprintf(csv, ",%.12g", out.current[i]);
+            }
+            fprintf(csv, "\n");
+        }
+        bad += !all_finite(&out);
+        flagged += (out.status & (FMCC_GRASP18_SINGULAR | FMCC_GRASP18_FORCE_SINGULAR | FMCC_GRASP18_SATURATED)) != 0;
+        plant_step(q, dq, out.current, time, q_next, dq_next);
+        memcpy(q, q_next, sizeof q);
+        memcpy(dq, dq_next, sizeof dq);
+    }
+    sprintf(detail, "%ld of %ld steps with non-finite outputs", bad, DRIVE_STEPS);
+    report(t, bad == 0, "outputs finite on the way into the singular set", detail);
+    sprintf(detail, "%ld of %ld steps report SINGULAR, FORCE_SINGULAR or SATURATED", flagged, DRIVE_STEPS);
+    report(t, flagged > 0, "the step says so near the singular set", detail);
+}
 /* What the limits did during a run: how far each went past its bound, whether
  * it engaged, and whether the run-time fallback displaced what the
  * compile-time table says (for sets of active limits the table holds).
@@ -2392,10 +2525,6 @@ static void watch_limits(limit_watch *w, const fmcc_grasp18_state *state, const 
     }
 }
 
-#define DRIVES 99
-#define DRIVE_RAMP 1.0
-#define DRIVE_MAX_RAMP 4.0
-#define DRIVE_STEPS 5500L
 /* limit drives (fmcc/reference/drives.py): in role drive_role, references
  * (latched ones for rigid and spring coupling) ramp by their move's delta per
  * DRIVE_RAMP seconds until the driven limit engages; drive d's moves are
@@ -2408,64 +2537,6 @@ static const int drive_first[DRIVES + 1] = { 0, 1, 2, 3, 4, 5, 6, 12, 17, 21, 22
 static const int move_function[MOVES] = { 4, 4, 4, 7, 7, 7, 0, 2, 3, 11, 9, 7, 0, 2, 11, 9, 7, 0, 3, 11, 7, 12, 12, 13, 13, 14, 14, 15, 15, 16, 16, 17, 17, 18, 18, 19, 19, 20, 20, 4, 4, 4, 7, 7, 7, 12, 12, 13, 13, 14, 14, 15, 15, 16, 16, 17, 17, 18, 18, 19, 19, 20, 20, 4, 4, 4, 7, 7, 7, 12, 12, 13, 13, 14, 14, 15, 15, 16, 16, 17, 17, 18, 18, 19, 19, 20, 20, 4, 4, 4, 8, 8, 8, 12, 12, 13, 13, 14, 14, 15, 15, 16, 16, 17, 17, 18, 18, 19, 19, 20, 20 };
 static const int move_latched[MOVES] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0 };
 static const real move_delta[MOVES] = { 1.0051022978539803, 1.0051022978539803, 1.0051022978539803, -0.5490920475878727, -0.5490920475878729, -0.5490920475878729, 0.11555596891348757, 0.11555596891348757, 0.11555596891348757, 0.13525985379433586, -0.13525985379433586, -0.13525985379433586, 0.11555596891348757, -0.11555596891348757, 0.13525985379433586, 0.13525985379433586, -0.13525985379433586, 0.11555596891348757, -0.11555596891348757, -0.2705197075886717, -0.13525985379433586, 44.99999999999999, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 1.0051022978539803, 1.0051022978539803, 1.0051022978539803, -0.5490920475878727, -0.5490920475878729, -0.5490920475878729, 44.99999999999999, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 1.0051022978539803, 1.0051022978539803, 1.0051022978539803, -0.5490920475878727, -0.5490920475878729, -0.5490920475878729, 44.99999999999999, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 1.0051022978539803, 1.0051022978539803, 1.0051022978539803, -0.5490920475878727, -0.5490920475878729, -0.5490920475878729, 44.99999999999999, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0, 45.0 };
-static const double drive_start[FMCC_GRASP18_ROLES] = { 0.5, 2.0, 3.5, 5.0 };
-
-/* the closed loop at the start of a drive */
-typedef struct {
-    fmcc_grasp18_state state;
-    real q[PLANT], dq[PLANT];
-    long k;
-} drive_snapshot;
-
-/* Run the scenario (its references, forces and role switches) once, and keep
- * its state at each role's drive start. */
-static void warm_starts(drive_snapshot *snap)
-{
-    static fmcc_grasp18_state state;
-    fmcc_grasp18_input input;
-    fmcc_grasp18_output out;
-    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
-    int taken[FMCC_GRASP18_ROLES], i, r, left = FMCC_GRASP18_ROLES, next_switch = 1;
-    long k;
-    for (i = 0; i < PLANT; ++i) {
-        q[i] = initial_plant[i];
-        dq[i] = 0;
-    }
-    for (r = 0; r < FMCC_GRASP18_ROLES; ++r) {
-        taken[r] = 0;
-    }
-    fmcc_grasp18_init(&state, switch_role[0]);
-    fmcc_grasp18_default_input(&input);
-    for (k = 0; left > 0; ++k) {
-        real time = k * SAMPLE_TIME;
-        if (next_switch < SWITCHES && time >= switch_time[next_switch] - 1e-12) {
-            fmcc_grasp18_set_role(&state, switch_role[next_switch]);
-            ++next_switch;
-        }
-        for (r = 0; r < FMCC_GRASP18_ROLES; ++r) {
-            if (!taken[r] && time >= drive_start[r] - 1e-12) {
-                taken[r] = 1;
-                --left;
-                snap[r].state = state;
-                if (k == 0 || state.role != r) {   /* a role the scenario never reaches */
-                    fmcc_grasp18_init(&snap[r].state, r);
-                }
-                memcpy(snap[r].q, q, sizeof q);
-                memcpy(snap[r].dq, dq, sizeof dq);
-                snap[r].k = k;
-            }
-        }
-        for (i = 0; i < M; ++i) {
-            input.q_r[i] = q[i];
-        }
-        scenario(time, input.ref);
-        fmcc_grasp18_step(&state, &input, &out);
-        plant_step(q, dq, out.current, time, q_next, dq_next);
-        memcpy(q, q_next, sizeof q);
-        memcpy(dq, dq_next, sizeof dq);
-    }
-}
-
 static void run_limit_drives(tally *t)
 {
     static fmcc_grasp18_state state, before;
@@ -2862,6 +2933,18 @@ int main(int argc, char **argv)
     }
     if (argc >= 2 && strcmp(argv[1], "--drives") == 0) {
         run_limit_drives(&t);
+        return summary(&t);
+    }
+    if (argc >= 2 && strcmp(argv[1], "--singular") == 0) {
+        FILE *csv = argc >= 3 ? fopen(argv[2], "w") : NULL;
+        if (argc >= 3 && !csv) {
+            fprintf(stderr, "cannot write %s\n", argv[2]);
+            return 2;
+        }
+        run_singular_drive(&t, csv);
+        if (csv) {
+            fclose(csv);
+        }
         return summary(&t);
     }
     if (argc >= 2 && strcmp(argv[1], "--bench") == 0) {

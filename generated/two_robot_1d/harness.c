@@ -12,6 +12,9 @@
  *   ./harness --bench [N]     time N controller steps on recorded states
  *   ./harness --drives        only drive each limit into its bound in every role
  *                             and check what the fallback displaces (issue 4)
+ *   ./harness --singular [FILE]  drive into the singular set of fTr (for a
+ *                             build with the limits widened out of the way),
+ *                             writing t, status, q_r[M], current[M] to FILE
  */
 #define _POSIX_C_SOURCE 199309L
 #include "fmcc_two_robot_1d.h"
@@ -133,6 +136,69 @@ static int all_finite(const fmcc_two_robot_1d_output *out)
     return 1;
 }
 
+#define DRIVES 1
+#define DRIVE_RAMP 1.0
+#define DRIVE_MAX_RAMP 4.0
+#define DRIVE_STEPS 27500L
+/* A drive in role r starts from the scenario's state at drive_start[r]. */
+static const double drive_start[FMCC_TWO_ROBOT_1D_ROLES] = { 0.5 };
+
+/* the closed loop at the start of a drive */
+typedef struct {
+    fmcc_two_robot_1d_state state;
+    real q[PLANT], dq[PLANT];
+    long k;
+} drive_snapshot;
+
+/* Run the scenario (its references, forces and role switches) once, and keep
+ * its state at each role's drive start. */
+static void warm_starts(drive_snapshot *snap)
+{
+    static fmcc_two_robot_1d_state state;
+    fmcc_two_robot_1d_input input;
+    fmcc_two_robot_1d_output out;
+    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
+    int taken[FMCC_TWO_ROBOT_1D_ROLES], i, r, left = FMCC_TWO_ROBOT_1D_ROLES, next_switch = 1;
+    long k;
+    for (i = 0; i < PLANT; ++i) {
+        q[i] = initial_plant[i];
+        dq[i] = 0;
+    }
+    for (r = 0; r < FMCC_TWO_ROBOT_1D_ROLES; ++r) {
+        taken[r] = 0;
+    }
+    fmcc_two_robot_1d_init(&state, switch_role[0]);
+    fmcc_two_robot_1d_default_input(&input);
+    for (k = 0; left > 0; ++k) {
+        real time = k * SAMPLE_TIME;
+        if (next_switch < SWITCHES && time >= switch_time[next_switch] - 1e-12) {
+            fmcc_two_robot_1d_set_role(&state, switch_role[next_switch]);
+            ++next_switch;
+        }
+        for (r = 0; r < FMCC_TWO_ROBOT_1D_ROLES; ++r) {
+            if (!taken[r] && time >= drive_start[r] - 1e-12) {
+                taken[r] = 1;
+                --left;
+                snap[r].state = state;
+                if (k == 0 || state.role != r) {   /* a role the scenario never reaches */
+                    fmcc_two_robot_1d_init(&snap[r].state, r);
+                }
+                memcpy(snap[r].q, q, sizeof q);
+                memcpy(snap[r].dq, dq, sizeof dq);
+                snap[r].k = k;
+            }
+        }
+        for (i = 0; i < M; ++i) {
+            input.q_r[i] = q[i];
+        }
+        scenario(time, input.ref);
+        fmcc_two_robot_1d_step(&state, &input, &out);
+        plant_step(q, dq, out.current, time, q_next, dq_next);
+        memcpy(q, q_next, sizeof q);
+        memcpy(dq, dq_next, sizeof dq);
+    }
+}
+
 /* What the limits did during a run: how far each went past its bound, whether
  * it engaged, and whether the run-time fallback displaced what the
  * compile-time table says (for sets of active limits the table holds).
@@ -230,10 +296,6 @@ static void watch_limits(limit_watch *w, const fmcc_two_robot_1d_state *state, c
     }
 }
 
-#define DRIVES 1
-#define DRIVE_RAMP 1.0
-#define DRIVE_MAX_RAMP 4.0
-#define DRIVE_STEPS 27500L
 /* limit drives (fmcc/reference/drives.py): in role drive_role, references
  * (latched ones for rigid and spring coupling) ramp by their move's delta per
  * DRIVE_RAMP seconds until the driven limit engages; drive d's moves are
@@ -246,64 +308,6 @@ static const int drive_first[DRIVES + 1] = { 0, 1 };
 static const int move_function[MOVES] = { 1 };
 static const int move_latched[MOVES] = { 0 };
 static const real move_delta[MOVES] = { 0.22499999999999998 };
-static const double drive_start[FMCC_TWO_ROBOT_1D_ROLES] = { 0.5 };
-
-/* the closed loop at the start of a drive */
-typedef struct {
-    fmcc_two_robot_1d_state state;
-    real q[PLANT], dq[PLANT];
-    long k;
-} drive_snapshot;
-
-/* Run the scenario (its references, forces and role switches) once, and keep
- * its state at each role's drive start. */
-static void warm_starts(drive_snapshot *snap)
-{
-    static fmcc_two_robot_1d_state state;
-    fmcc_two_robot_1d_input input;
-    fmcc_two_robot_1d_output out;
-    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
-    int taken[FMCC_TWO_ROBOT_1D_ROLES], i, r, left = FMCC_TWO_ROBOT_1D_ROLES, next_switch = 1;
-    long k;
-    for (i = 0; i < PLANT; ++i) {
-        q[i] = initial_plant[i];
-        dq[i] = 0;
-    }
-    for (r = 0; r < FMCC_TWO_ROBOT_1D_ROLES; ++r) {
-        taken[r] = 0;
-    }
-    fmcc_two_robot_1d_init(&state, switch_role[0]);
-    fmcc_two_robot_1d_default_input(&input);
-    for (k = 0; left > 0; ++k) {
-        real time = k * SAMPLE_TIME;
-        if (next_switch < SWITCHES && time >= switch_time[next_switch] - 1e-12) {
-            fmcc_two_robot_1d_set_role(&state, switch_role[next_switch]);
-            ++next_switch;
-        }
-        for (r = 0; r < FMCC_TWO_ROBOT_1D_ROLES; ++r) {
-            if (!taken[r] && time >= drive_start[r] - 1e-12) {
-                taken[r] = 1;
-                --left;
-                snap[r].state = state;
-                if (k == 0 || state.role != r) {   /* a role the scenario never reaches */
-                    fmcc_two_robot_1d_init(&snap[r].state, r);
-                }
-                memcpy(snap[r].q, q, sizeof q);
-                memcpy(snap[r].dq, dq, sizeof dq);
-                snap[r].k = k;
-            }
-        }
-        for (i = 0; i < M; ++i) {
-            input.q_r[i] = q[i];
-        }
-        scenario(time, input.ref);
-        fmcc_two_robot_1d_step(&state, &input, &out);
-        plant_step(q, dq, out.current, time, q_next, dq_next);
-        memcpy(q, q_next, sizeof q);
-        memcpy(dq, dq_next, sizeof dq);
-    }
-}
-
 static void run_limit_drives(tally *t)
 {
     static fmcc_two_robot_1d_state state, before;
@@ -700,6 +704,9 @@ int main(int argc, char **argv)
     }
     if (argc >= 2 && strcmp(argv[1], "--drives") == 0) {
         run_limit_drives(&t);
+        return summary(&t);
+    }
+    if (argc >= 2 && strcmp(argv[1], "--singular") == 0) {
         return summary(&t);
     }
     if (argc >= 2 && strcmp(argv[1], "--bench") == 0) {
