@@ -38,6 +38,7 @@ CASES = [
     ("misspelt_required_key.yaml", 9, "did you mean 'sample_time'"),
     ("wrong_type_inertia.yaml", 12, "valid number"),
     ("wrong_type_inertia_list.yaml", 13, "valid number"),
+    ("quoted_number.yaml", 12, "not a string"),
     ("bool_inertia.yaml", 12, "not a boolean"),
     ("spec_version_true.yaml", 6, "not a boolean"),
     ("nan_sample_time.yaml", 9, "finite"),

@@ -18,11 +18,19 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, Discriminator, Fie
 
 
 def _not_a_bool(value):
-    """YAML reads ``true`` as a bool, which pydantic would take as 1.0, and
-    ``.nan`` as a float that every bound check lets through."""
+    """A number written as one: YAML reads ``true`` as a bool, which pydantic
+    would take as 1.0, ``.nan`` as a float that every bound check lets
+    through, and ``"0.5"`` as a string that pydantic would quietly convert
+    (a quoted number is usually a mistake worth a look)."""
     import math
     if isinstance(value, bool):
         raise ValueError("expected a number, not a boolean")
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            raise ValueError(f"expected a valid number, not the string {value[:40]!r}") from None
+        raise ValueError(f"expected a number, not a string: write {value[:40]} without quotes")
     if isinstance(value, float) and not math.isfinite(value):
         raise ValueError("expected a finite number")
     return value
