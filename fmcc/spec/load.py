@@ -19,13 +19,14 @@ import yaml
 from fmcc.errors import Location, SpecError, SpecErrors, SpecPath
 from fmcc.spec.models import Spec
 from fmcc.spec.yamlload import LocatedDocument, read_yaml
+from fmcc.varm.models import VarmSpec
 
 
 @dataclass(frozen=True)
 class LoadedSpec:
     """The validated models and the document they came from (for locating
     errors found in later stages)."""
-    spec: Spec
+    spec: Spec | VarmSpec
     document: LocatedDocument
 
     def locate(self, error: SpecError) -> SpecError:
@@ -157,9 +158,9 @@ def _models_in(annotation) -> list[type[pydantic.BaseModel]]:
     return found
 
 
-def _allowed_keys(loc: tuple) -> list[str]:
+def _allowed_keys(loc: tuple, model: type[pydantic.BaseModel]) -> list[str]:
     """Field names of the model that owns the key at ``loc`` (for the hint)."""
-    models: list[type[pydantic.BaseModel]] = [Spec]
+    models: list[type[pydantic.BaseModel]] = [model]
     for part in loc[:-1]:
         if isinstance(part, int):
             continue
@@ -190,10 +191,18 @@ def _misspellings(found: list[tuple[dict, SpecPath, str | None]]) -> dict[SpecPa
     return meant
 
 
-def validate(document: LocatedDocument) -> Spec:
-    """Validate located data into the :class:`Spec` model."""
+def spec_model(data: object) -> type[pydantic.BaseModel]:
+    """The model of the spec's scheme: a top-level ``scheme`` key selects the
+    virtual-arm scheme (its only allowed value is ``virtual_arms``); a spec
+    without one is function-based."""
+    return VarmSpec if isinstance(data, dict) and "scheme" in data else Spec
+
+
+def validate(document: LocatedDocument) -> Spec | VarmSpec:
+    """Validate located data into the model of its scheme (:func:`spec_model`)."""
+    model = spec_model(document.data)
     try:
-        return Spec.model_validate(document.data)
+        return model.model_validate(document.data)
     except pydantic.ValidationError as exc:
         found = []
         for err in exc.errors(include_url=False):
@@ -214,7 +223,7 @@ def validate(document: LocatedDocument) -> Spec:
             seen.add(key)
             if err["type"] == "extra_forbidden":
                 # an unknown key is reported at the key itself
-                message = _message(err, missing, _allowed_keys(err["loc"]), meant.get(path))
+                message = _message(err, missing, _allowed_keys(err["loc"], model), meant.get(path))
                 errors.append(SpecError(path, message, location=document.locate(path, prefer_key=True)))
             else:
                 # a missing field at its parent mapping, anything else at its node
