@@ -123,8 +123,19 @@ def _schema(args) -> int:
     return 0
 
 
-COMMANDS = {"check": _check, "compile": _compile, "simulate": _simulate, "bench": _bench,
-            "schema": _schema}
+def _by_scheme(command):
+    """Send a virtual-arm spec (top-level ``scheme`` key) to fmcc.varm.commands;
+    the function scheme's command runs unchanged otherwise."""
+    def run(args) -> int:
+        from fmcc.varm import commands
+        if commands.is_varm(args.spec, args.set):
+            return commands.COMMANDS[args.command](args)
+        return command(args)
+    return run
+
+
+COMMANDS = {"check": _by_scheme(_check), "compile": _by_scheme(_compile),
+            "simulate": _by_scheme(_simulate), "bench": _by_scheme(_bench), "schema": _schema}
 
 
 def main(argv: list[str] | None = None) -> int:

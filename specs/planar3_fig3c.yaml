@@ -20,7 +20,9 @@ virtual_arms:
 potential:
   kind: manipulability
   epsilon: 1.0
-lambda_dynamics: {g_max: 50.0, s0: 0.1, alpha: 1.0e-7, alpha_scaled_by_gprime: true}
+# lambda = g(0) = 100: the smallest of 75, 100, 150 that keeps links 2 and 3 apart
+# (lambda = 26 of Section 4.2 lets joint 3 pass -pi); docs/virtual-arms.md
+lambda_dynamics: {g_max: 200.0, s0: 0.0, alpha: 1.0e-7, alpha_scaled_by_gprime: true}
 initial:
   q: [2.967146, -2.792473, -1.091282]
 simulation:

@@ -19,12 +19,12 @@ virtual_arms:
     attach: {joint: 3}
     desired: [0.5, 0.5]
     W: [300.0, 300.0]
-    B: [10.0, 10.0, 10.0, 10.0, 10.0]
+    B: [3.0, 3.0, 3.0, 3.0, 3.0]
   - name: hand
     attach: {link: 5, fraction: 1.0}
     desired: [0.5, 0.5]
     W: [300.0, 300.0]
-    B: [10.0, 10.0, 10.0, 10.0, 10.0]
+    B: [3.0, 3.0, 3.0, 3.0, 3.0]
 potential:
   kind: none
   epsilon: 1.0

@@ -18,52 +18,52 @@ virtual_arms:
   - name: mid1
     attach: {link: 1, fraction: 0.5}
     desired: [0.108060461, 0.168294197]
-    W: [10.0, 10.0]
+    W: [300.0, 300.0]
     B: [1.0, 1.0, 1.0, 1.0, 1.0]
   - name: mid2
     attach: {link: 2, fraction: 0.5}
     desired: [0.230268363, 0.536087391]
-    W: [10.0, 10.0]
+    W: [300.0, 300.0]
     B: [1.0, 1.0, 1.0, 1.0, 1.0]
   - name: joint2
     attach: {joint: 2}
     desired: [0.216120922, 0.336588394]
-    W: [10.0, 10.0]
+    W: [300.0, 300.0]
     B: [1.0, 1.0, 1.0, 1.0, 1.0]
   - name: mid3
     attach: {link: 3, fraction: 0.5}
     desired: [0.161186436, 0.917445874]
-    W: [10.0, 10.0]
+    W: [300.0, 300.0]
     B: [1.0, 1.0, 1.0, 1.0, 1.0]
   - name: joint3
     attach: {joint: 3}
     desired: [0.244415803, 0.735586389]
-    W: [10.0, 10.0]
+    W: [300.0, 300.0]
     B: [1.0, 1.0, 1.0, 1.0, 1.0]
   - name: mid4
     attach: {link: 4, fraction: 0.5}
     desired: [-0.0822716547, 1.21899979]
-    W: [10.0, 10.0]
+    W: [300.0, 300.0]
     B: [1.0, 1.0, 1.0, 1.0, 1.0]
   - name: joint4
     attach: {joint: 4}
     desired: [0.0779570684, 1.09930536]
-    W: [10.0, 10.0]
+    W: [300.0, 300.0]
     B: [1.0, 1.0, 1.0, 1.0, 1.0]
   - name: mid5
     attach: {link: 5, fraction: 0.5}
     desired: [-0.440498877, 1.36691822]
-    W: [10.0, 10.0]
+    W: [300.0, 300.0]
     B: [1.0, 1.0, 1.0, 1.0, 1.0]
   - name: joint5
     attach: {joint: 5}
     desired: [-0.242500378, 1.33869422]
-    W: [10.0, 10.0]
+    W: [300.0, 300.0]
     B: [1.0, 1.0, 1.0, 1.0, 1.0]
   - name: hand
     attach: {link: 5, fraction: 1.0}
     desired: [1, 0.8]
-    W: [300.0, 300.0]
+    W: [3000.0, 3000.0]
     B: [10.0, 10.0, 10.0, 10.0, 10.0]
 potential:
   kind: none
@@ -72,6 +72,6 @@ lambda_dynamics: {g_max: 50.0, s0: 0.1, alpha: 1.0e-7, alpha_scaled_by_gprime: t
 initial:
   q: [1.0, 0.5, 0.5, 0.5, 0.5]
 simulation:
-  duration: 20.0
+  duration: 30.0
   step: 0.0005
   record_every: 100

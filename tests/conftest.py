@@ -1,4 +1,9 @@
-"""Shared fixtures: compiled and built generated directories, one per spec."""
+"""Shared fixtures: compiled and built generated directories, one per spec.
+
+SPECS holds every spec in specs/; FUNCTION_SPECS the function-based ones (no
+``scheme`` key) and VARM_SPECS the virtual-arm ones (``scheme: virtual_arms``).
+:func:`fresh_files` compiles either kind.
+"""
 
 from __future__ import annotations
 
@@ -8,10 +13,32 @@ import pytest
 
 from fmcc.codegen.write import write_directory
 from fmcc.pipeline import analyse, generate_files
+from fmcc.spec.yamlload import read_yaml
 from fmcc.verify.build import build
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
+VARM_SPECS = [p for p in SPECS if "scheme" in read_yaml(p).data]
+FUNCTION_SPECS = [p for p in SPECS if p not in VARM_SPECS]
+
+
+def is_varm(path: Path) -> bool:
+    return path in VARM_SPECS
+
+
+def fresh_analysis(path: Path):
+    if is_varm(path):
+        from fmcc.varm.pipeline import analyse as analyse_varm
+        return analyse_varm(path)
+    return analyse(path)
+
+
+def fresh_files(path: Path) -> dict[str, str]:
+    """A fresh compile of the spec at ``path``, whatever its scheme."""
+    if is_varm(path):
+        from fmcc.varm.pipeline import generate_files as generate_varm
+        return generate_varm(fresh_analysis(path))
+    return generate_files(analyse(path))
 
 
 def pytest_addoption(parser):
@@ -31,9 +58,10 @@ def built(tmp_path_factory):
 
     def get(name: str):
         if name not in cache:
-            analysed = analyse(ROOT / "specs" / f"{name}.yaml")
+            path = ROOT / "specs" / f"{name}.yaml"
+            analysed = fresh_analysis(path)
             directory = tmp_path_factory.mktemp(name) / "generated"
-            write_directory(generate_files(analysed), directory)
+            write_directory(fresh_files(path), directory)
             build(directory)
             cache[name] = (analysed, directory)
         return cache[name]

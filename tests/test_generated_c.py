@@ -11,13 +11,15 @@ import subprocess
 import pytest
 
 from fmcc.codegen.write import write_directory
-from fmcc.pipeline import analyse, generate_files
 from fmcc.verify.build import STRICT_FLAGS, run_harness
 from fmcc.verify.vectors import compare
 
-from conftest import ROOT, SPECS
+from conftest import FUNCTION_SPECS, ROOT, SPECS, fresh_files
 
 SPEC_NAMES = [p.stem for p in SPECS]
+#: the function scheme's back-to-back comparison (fmcc/verify/vectors.py);
+#: the virtual-arm scheme has its own in tests/test_virtual_arms.py
+FUNCTION_SPEC_NAMES = [p.stem for p in FUNCTION_SPECS]
 
 
 @pytest.mark.parametrize("name", SPEC_NAMES)
@@ -61,7 +63,7 @@ def test_harness_passes_in_closed_loop(name, built):
     assert run.stdout.rstrip().splitlines()[-1] == f"{run.passed} passed, 0 failed"
 
 
-@pytest.mark.parametrize("name", SPEC_NAMES)
+@pytest.mark.parametrize("name", FUNCTION_SPEC_NAMES)
 def test_c_step_agrees_with_reference_on_random_states(name, built):
     analysed, directory = built(name)
     result = compare(directory, analysed.ir, count=1000, seed=7)
@@ -89,8 +91,8 @@ def test_back_to_back_comparison_detects_a_wrong_constant(built, tmp_path):
 def test_two_compiles_give_identical_bytes(name, tmp_path):
     spec = ROOT / "specs" / f"{name}.yaml"
     first, second = tmp_path / "a", tmp_path / "b"
-    write_directory(generate_files(analyse(spec)), first)
-    write_directory(generate_files(analyse(spec)), second)
+    write_directory(fresh_files(spec), first)
+    write_directory(fresh_files(spec), second)
     names = sorted(p.name for p in first.iterdir())
     assert names == sorted(p.name for p in second.iterdir())
     for file in names:
@@ -101,7 +103,7 @@ def test_two_compiles_give_identical_bytes(name, tmp_path):
 def test_committed_generated_directory_is_a_fresh_compile(name, tmp_path, update_golden):
     """generated/NAME equals a fresh compile; ``pytest --update-golden`` rewrites it."""
     golden = ROOT / "generated" / name
-    files = generate_files(analyse(ROOT / "specs" / f"{name}.yaml"))
+    files = fresh_files(ROOT / "specs" / f"{name}.yaml")
     if update_golden:
         write_directory(files, golden)
         return

@@ -16,6 +16,7 @@ Joint i rotates every point distal to it, so ∂p/∂θ_i = R (p − o_i) for i 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,10 +60,10 @@ def jacobian_derivatives(p: Pose, link: int, distance: float) -> np.ndarray:
     """∂J/∂θ_k for every k (m × 2 × m): −(p − o_max(i,k)) for i, k ≤ link."""
     x = point(p, link, distance)
     m = len(p.phi)
+    first = np.arange(link + 1)
+    later = np.maximum.outer(first, first)  # later[k, i] = max(i, k)
     dJ = np.zeros((m, 2, m))
-    for k in range(link + 1):
-        for i in range(link + 1):
-            dJ[k, :, i] = -(x - p.joints[max(i, k)])
+    dJ[:link + 1, :, :link + 1] = -(x - p.joints[later]).transpose(0, 2, 1)
     return dJ
 
 
@@ -78,11 +79,11 @@ def dynamics_terms(system: VarmSystem, theta: np.ndarray, dtheta: np.ndarray):
         a = np.zeros(m)
         a[:j + 1] = 1.0
         M += link.mass * Jc.T @ Jc + link.inertia * np.outer(a, a)
-        for k in range(m):
-            dM[k] += link.mass * (dJc[k].T @ Jc + Jc.T @ dJc[k])
+        JtdJ = np.einsum("ai,kaj->kij", Jc, dJc)
+        dM += link.mass * (JtdJ + JtdJ.transpose(0, 2, 1))
     # h_i = Σ_jk (∂M_ij/∂θ_k − ½ ∂M_jk/∂θ_i) θ̇_j θ̇_k
     Mdot = np.tensordot(dtheta, dM, axes=1)
-    h = Mdot @ dtheta - 0.5 * np.array([dtheta @ dM[i] @ dtheta for i in range(m)])
+    h = Mdot @ dtheta - 0.5 * np.einsum("j,ijk,k->i", dtheta, dM, dtheta)
     return M, h, gravity(system, p)
 
 
@@ -126,6 +127,17 @@ def potential(system: VarmSystem, theta: np.ndarray) -> tuple[float, np.ndarray]
 
 def desired(system: VarmSystem, t: float) -> np.ndarray:
     """X_v^* at time t, one row per virtual arm (n × 2)."""
+    if system.desired_constant:
+        return _constant_desired(system).copy()
+    return _desired_at(system, t)
+
+
+@functools.lru_cache(maxsize=64)
+def _constant_desired(system: VarmSystem) -> np.ndarray:
+    return _desired_at(system, 0.0)
+
+
+def _desired_at(system: VarmSystem, t: float) -> np.ndarray:
     nodes = [node for arm in system.arms for node in arm.desired]
     values, _ = value_and_jacobian(nodes, ["t"], [t])
     return values.reshape(system.n, 2)

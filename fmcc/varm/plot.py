@@ -1,0 +1,50 @@
+"""Plots of a virtual-arm run: stick figures over time (Figs. 3 and 5) and
+the squared joint displacement and manipulability over time (Fig. 4)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fmcc.varm import reference as ref
+from fmcc.varm.ir import VarmSystem
+from fmcc.varm.simulate import Trajectory
+
+
+def _tip_arm(system: VarmSystem) -> int:
+    for a in system.arms:
+        if a.link == system.m - 1 and a.distance == system.links[-1].length:
+            return a.index
+    return system.n - 1
+
+
+def plot(system: VarmSystem, trajectory: Trajectory, path: str, figures: int = 12) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    m = system.m
+    theta = trajectory.theta(m)
+    fig, (arm_ax, disp_ax) = plt.subplots(1, 2, figsize=(11, 5))
+    picks = np.unique(np.linspace(0, len(theta) - 1, figures).round().astype(int))
+    for k, idx in enumerate(picks):
+        p = ref.pose(system, theta[idx])
+        chain = np.vstack([p.joints, ref.point(p, m - 1, system.links[-1].length)])
+        shade = 0.25 + 0.75 * k / max(1, len(picks) - 1)
+        arm_ax.plot(chain[:, 0], chain[:, 1], "-o", color=(0, 0, 0, shade), ms=2, lw=1)
+        arm_ax.plot(trajectory.points[idx, :, 0], trajectory.points[idx, :, 1], "x",
+                    color=(0.8, 0.1, 0.1, shade), ms=4)
+    goals = trajectory.desired[-1]
+    arm_ax.plot(goals[:, 0], goals[:, 1], "*", color="tab:blue", ms=10, label="desired X*")
+    arm_ax.set_aspect("equal")
+    arm_ax.set_title(f"{system.name}: stick figures, t = 0 … {trajectory.t[-1]:g} s")
+    arm_ax.legend(loc="best")
+    displacement = np.sum((theta - np.array(system.q0)) ** 2, axis=1)
+    tip = _tip_arm(system)
+    manip = [ref.manipulability(system, q, tip)[0] for q in theta]
+    disp_ax.plot(trajectory.t, displacement, label="|θ(0) − θ(t)|² (rad²)")
+    disp_ax.plot(trajectory.t, manip, label=f"√det(J Jᵀ) of '{system.arms[tip].name}' (m²)")
+    disp_ax.set_xlabel("t (s)")
+    disp_ax.set_title("squared joint displacement and manipulability (cf. Fig. 4)")
+    disp_ax.legend(loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
