@@ -24,7 +24,11 @@ def plot(system: VarmSystem, trajectory: Trajectory, path: str, figures: int = 1
     m = system.m
     theta = trajectory.theta(m)
     fig, (arm_ax, disp_ax) = plt.subplots(1, 2, figsize=(11, 5))
-    picks = np.unique(np.linspace(0, len(theta) - 1, figures).round().astype(int))
+    # postures evenly spaced along the path in joint space, not in time: the
+    # motion happens in the first second or two and the rest is settling
+    travelled = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(theta, axis=0), axis=1))])
+    marks = np.linspace(0.0, travelled[-1], figures)
+    picks = np.unique(np.searchsorted(travelled, marks).clip(0, len(theta) - 1))
     for k, idx in enumerate(picks):
         p = ref.pose(system, theta[idx])
         chain = np.vstack([p.joints, ref.point(p, m - 1, system.links[-1].length)])
@@ -35,7 +39,7 @@ def plot(system: VarmSystem, trajectory: Trajectory, path: str, figures: int = 1
     goals = trajectory.desired[-1]
     arm_ax.plot(goals[:, 0], goals[:, 1], "*", color="tab:blue", ms=10, label="desired X*")
     arm_ax.set_aspect("equal")
-    arm_ax.set_title(f"{system.name}: stick figures, t = 0 … {trajectory.t[-1]:g} s")
+    arm_ax.set_title(f"{system.name}: postures t = 0 … {trajectory.t[-1]:g} s (light → dark)")
     arm_ax.legend(loc="best")
     displacement = np.sum((theta - np.array(system.q0)) ** 2, axis=1)
     tip = _tip_arm(system)
