@@ -206,3 +206,82 @@ def test_simulate_json_and_plot(tmp_path):
     assert plot.stat().st_size > 10_000
     table = np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=1)
     assert table.shape[1] == 1 + 3 + 3 + 2
+
+
+def compile_and_build(spec_text: str, tmp_path, name: str):
+    """Write a spec, compile it, build its harness: (analysed, directory)."""
+    from fmcc.codegen.write import write_directory
+    from fmcc.varm.pipeline import analyse, generate_files
+    from fmcc.verify.build import build
+    spec = tmp_path / f"{name}.yaml"
+    spec.write_text(spec_text)
+    analysed = analyse(spec)
+    directory = tmp_path / name
+    write_directory(generate_files(analysed), directory)
+    build(directory)
+    return analysed, directory
+
+
+def test_expression_potential_equals_the_built_in_joint_displacement(tmp_path):
+    """kind: expression with ½|θ(0) − θ|² written out gives Q2's torques,
+    in the reference and in the generated C."""
+    text = (ROOT / "specs" / "planar3_fig3b.yaml").read_text()
+    q0 = [2.967146, -2.792473, -1.091282]
+    written = " + ".join(f"0.5*(q{k + 1} - ({v}))^2" for k, v in enumerate(q0))
+    text = text.replace("name: planar3_fig3b", "name: by_expression").replace(
+        "  kind: joint_displacement", f"  kind: expression\n  expression: \"{written}\"")
+    analysed, directory = compile_and_build(text, tmp_path, "by_expression")
+    from fmcc.varm.pipeline import analyse
+    built_in = analyse(ROOT / "specs" / "planar3_fig3b.yaml").system
+    system = analysed.system
+    rng = np.random.default_rng(2)
+    lines, expected = [], []
+    for _ in range(20):
+        theta, dtheta, s = rng.uniform(-3, 3, 3), rng.uniform(-1, 1, 3), rng.uniform(-1, 1)
+        xdes = rng.uniform(-1, 1, (1, 2))
+        a = ref.control(system, theta, dtheta, s, xdes)
+        b = ref.control(built_in, theta, dtheta, s, xdes)
+        assert np.allclose(a.tau, b.tau, rtol=1e-12, atol=1e-12) and np.isclose(a.sdot, b.sdot, rtol=1e-12)
+        lines.append(" ".join(repr(float(v)) for v in (*theta, *dtheta, s, *xdes.ravel())))
+        expected.append(b.tau)
+    run = subprocess.run([str(directory / "harness"), "--eval"], input="\n".join(lines) + "\n",
+                         capture_output=True, text=True, check=True)
+    out = np.array([[float(v) for v in line.split()] for line in run.stdout.splitlines()])
+    assert np.max(np.abs(out[:, :3] - np.array(expected)) / (1 + np.abs(expected))) <= 1e-9
+
+
+def test_a_desired_trajectory_is_followed_the_same_way_in_c_and_the_reference(tmp_path):
+    """X*(t) written as expressions of t: the harness (no H check: eq. 20 needs a
+    constant X*) and the NumPy RK4 agree along the first recorded samples."""
+    text = (ROOT / "specs" / "planar3_fig3a.yaml").read_text()
+    text = text.replace("name: planar3_fig3a", "name: moving_goal").replace(
+        "desired: [0.0, 1.5]", "desired: [\"0.5*cos(t)\", \"1.0 + 0.3*sin(2*t)\"]").replace(
+        "duration: 10.0", "duration: 0.5")
+    analysed, directory = compile_and_build(text, tmp_path, "moving_goal")
+    system = analysed.system
+    assert not system.desired_constant
+    csv = tmp_path / "moving.csv"
+    run = subprocess.run([str(directory / "harness"), "--csv", str(csv)], capture_output=True, text=True)
+    assert run.returncode == 0 and "H (eq. 11)" not in run.stdout, run.stdout
+    assert run.stdout.rstrip().endswith("2 passed, 0 failed")
+    table = np.loadtxt(csv, delimiter=",", skiprows=1)
+    state = initial_state(system)
+    for k in range(system.record_every * 10):
+        state = rk4_step(system, k * system.step, state, system.step)
+    assert np.isclose(table[10, 0], 10 * system.record_every * system.step)
+    assert np.max(np.abs(table[10, 1:-1] - state)) < 1e-9
+    assert np.allclose(ref.desired(system, 0.7), [[0.5 * np.cos(0.7), 1.0 + 0.3 * np.sin(1.4)]])
+
+
+def test_cmake_builds_a_virtual_arm_directory(built, tmp_path):
+    import shutil
+    from fmcc.verify.build import STRICT_FLAGS
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed")
+    _, directory = built("planar3_fig3a")
+    build_dir = tmp_path / "build"
+    subprocess.run(["cmake", "-S", str(directory), "-B", str(build_dir), "-DCMAKE_BUILD_TYPE=Release",
+                    "-DCMAKE_C_FLAGS=" + " ".join(STRICT_FLAGS)], check=True, capture_output=True)
+    subprocess.run(["cmake", "--build", str(build_dir)], check=True, capture_output=True)
+    run = subprocess.run([str(build_dir / "fmcc_planar3_fig3a_harness")], capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout.rstrip().endswith("4 passed, 0 failed"), run.stdout

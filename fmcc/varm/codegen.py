@@ -75,7 +75,7 @@ def varm_context(derived: DerivedVarm) -> dict:
         "step": c_number(system.step), "steps": int(round(system.duration / system.step)),
         "record_every": system.record_every, "settle_speed": c_number(system.settle_speed),
         "h_tolerance": c_number(H_TOLERANCE * max(1.0, abs(h0))),
-        "check_h": int(system.desired_constant),
+        "constant_goals": int(system.desired_constant),
         "initial": [c_number(v) for v in (*system.q0, *system.dq0, system.s0)],
         "checkpoints": checkpoints(derived),
     }

@@ -32,7 +32,8 @@ typedef FMCC_REAL real;
 #define H_TOLERANCE 8.15211798426198e-08
 #define SETTLE_SPEED 0.001
 #define CHECKPOINTS 4
-#define CHECK_H 1
+/* 1 when every X* is constant: only then does eq. 20 hold and the arm come to rest */
+#define CONSTANT_GOALS 1
 
 /* states from the NumPy reference (fmcc/varm/reference.py) and the torques
  * and ds/dt it computes there */
@@ -238,16 +239,19 @@ static int run(const char *csv_path)
         if (csv && ((k + 1) % RECORD_EVERY == 0 || k + 1 == STEPS)) write_row(csv, (k + 1) * STEP, x, H);
     }
     if (csv) fclose(csv);
-    check(ok, "M(theta) stays positive definite along the run");
+    for (i = 0; i < STATE; ++i) {
+        ok &= fabs(x[i]) <= 1e300; /* false for NaN and infinity */
+    }
+    check(ok, "M(theta) stays positive definite and the state finite along the run");
     for (i = 0; i < M; ++i) {
         if (fabs(x[M + i]) > speed) speed = fabs(x[M + i]);
     }
     printf("largest rise of H in one step: %.3g (tolerance %.3g); final |dtheta| %.3g\n",
            rise, H_TOLERANCE, speed);
-    if (CHECK_H) {
+    if (CONSTANT_GOALS) {
         check(rise <= H_TOLERANCE, "H (eq. 11) is non-increasing along the run");
+        check(speed <= SETTLE_SPEED, "the arm comes to rest (eq. 20: H decreases until dtheta = 0)");
     }
-    check(speed <= SETTLE_SPEED && speed == speed, "the arm comes to rest (eq. 20: H decreases until dtheta = 0)");
     printf("%d passed, %d failed\n", passed, failed);
     return failed ? 1 : 0;
 }
