@@ -28,6 +28,8 @@ from fmcc.varm.ir import VarmSystem
 
 @dataclass(frozen=True)
 class CaseReport:
+    """One configuration's case (Section 3.3); ``sigma_min`` is J_v's
+    (l·n)-th singular value."""
     configuration: str
     q: tuple[float, ...]
     rank: int
@@ -74,8 +76,10 @@ def classify(system: VarmSystem, theta, configuration: str) -> CaseReport:
         if _rank(J[trial], system.rank_tolerance, scale) - before < system.l:
             conflicts.append((system.arms[i].name, tuple(system.arms[k].name for k in kept)))
         kept.append(i)
-    return CaseReport(configuration, tuple(float(v) for v in theta), rank, rows,
-                      float(sv[-1]) if len(sv) >= min(J.shape) else 0.0, case, tuple(conflicts))
+    # the rows-th singular value of J_v: zero when there are more rows than joints
+    sigma_min = float(sv[rows - 1]) if rows <= len(sv) else 0.0
+    return CaseReport(configuration, tuple(float(v) for v in theta), rank, rows, sigma_min, case,
+                      tuple(conflicts))
 
 
 def desired_configuration(system: VarmSystem, iterations: int = 500) -> np.ndarray:

@@ -87,5 +87,13 @@ class VarmSystem:
     l: int = 2
 
     @property
+    def tip_arm(self) -> int | None:
+        """The virtual arm on the end-effector (link m at its full length), if any."""
+        for arm in self.arms:
+            if arm.link == self.m - 1 and arm.distance == self.links[-1].length:
+                return arm.index
+        return None
+
+    @property
     def desired_constant(self) -> bool:
         return all(a.desired_constant for a in self.arms)

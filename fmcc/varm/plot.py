@@ -10,13 +10,6 @@ from fmcc.varm.ir import VarmSystem
 from fmcc.varm.simulate import Trajectory
 
 
-def _tip_arm(system: VarmSystem) -> int:
-    for a in system.arms:
-        if a.link == system.m - 1 and a.distance == system.links[-1].length:
-            return a.index
-    return system.n - 1
-
-
 def plot(system: VarmSystem, trajectory: Trajectory, path: str, figures: int = 12) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -42,7 +35,7 @@ def plot(system: VarmSystem, trajectory: Trajectory, path: str, figures: int = 1
     arm_ax.set_title(f"{system.name}: postures t = 0 … {trajectory.t[-1]:g} s (light → dark)")
     arm_ax.legend(loc="best")
     displacement = np.sum((theta - np.array(system.q0)) ** 2, axis=1)
-    tip = _tip_arm(system)
+    tip = system.tip_arm if system.tip_arm is not None else system.n - 1
     manip = [ref.manipulability(system, q, tip)[0] for q in theta]
     disp_ax.plot(trajectory.t, displacement, label="|θ(0) − θ(t)|² (rad²)")
     disp_ax.plot(trajectory.t, manip, label=f"√det(J Jᵀ) of '{system.arms[tip].name}' (m²)")

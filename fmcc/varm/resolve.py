@@ -49,10 +49,9 @@ def _arm(spec: VarmSpec, i: int, links: tuple[LinkIR, ...], total_priority: floa
 
 
 def _tip_arm(arms: tuple[VirtualArmIR, ...], links: tuple[LinkIR, ...]) -> int | None:
-    for arm in arms:
-        if arm.link == len(links) - 1 and arm.distance == links[-1].length:
-            return arm.index
-    return None
+    """The arm on the end-effector (as :attr:`VarmSystem.tip_arm`, before the system exists)."""
+    return next((a.index for a in arms if a.link == len(links) - 1 and a.distance == links[-1].length),
+                None)
 
 
 def _potential(spec: VarmSpec, arms, links, q0) -> PotentialIR:
