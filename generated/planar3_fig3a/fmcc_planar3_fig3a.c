@@ -32,7 +32,7 @@ void fmcc_planar3_fig3a_subsystem_hand(const real theta[M], const real dtheta[M]
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[16];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;

@@ -32,7 +32,7 @@ void fmcc_planar3_fig3c_subsystem_hand(const real theta[M], const real dtheta[M]
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[32];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
@@ -48,7 +48,7 @@ static real potential(const real theta[M])
     const real *arg[1];
     real *res[1];
     int iw[1];
-    real w[11];
+    real w[1];
     real Q;
     arg[0] = theta;
     res[0] = &Q;

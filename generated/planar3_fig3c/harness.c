@@ -67,7 +67,7 @@ static void call_mass(const real theta[M], real mass[M * M])
     const real *arg[1];
     real *res[1];
     int iw[1];
-    real w[19];
+    real w[1];
     arg[0] = theta;
     res[0] = mass;
     fmcc_planar3_fig3c_mass(arg, res, iw, w, 0);
@@ -78,7 +78,7 @@ static void call_bias(const real theta[M], const real dtheta[M], real bias[M])
     const real *arg[2];
     real *res[1];
     int iw[1];
-    real w[75];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     res[0] = bias;
@@ -90,7 +90,7 @@ static real call_energy(const real theta[M], const real dtheta[M], real lambda, 
     const real *arg[4];
     real *res[1];
     int iw[1];
-    real w[25];
+    real w[1];
     real H;
     arg[0] = theta;
     arg[1] = dtheta;

@@ -32,7 +32,7 @@ void fmcc_planar5_fig5a_subsystem_joint3(const real theta[M], const real dtheta[
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[11];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
@@ -49,7 +49,7 @@ void fmcc_planar5_fig5a_subsystem_hand(const real theta[M], const real dtheta[M]
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[20];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;

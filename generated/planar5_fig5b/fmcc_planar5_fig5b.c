@@ -32,7 +32,7 @@ void fmcc_planar5_fig5b_subsystem_mid1(const real theta[M], const real dtheta[M]
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[7];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
@@ -49,7 +49,7 @@ void fmcc_planar5_fig5b_subsystem_mid2(const real theta[M], const real dtheta[M]
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[12];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
@@ -66,7 +66,7 @@ void fmcc_planar5_fig5b_subsystem_joint2(const real theta[M], const real dtheta[
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[7];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
@@ -83,7 +83,7 @@ void fmcc_planar5_fig5b_subsystem_mid3(const real theta[M], const real dtheta[M]
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[15];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
@@ -100,7 +100,7 @@ void fmcc_planar5_fig5b_subsystem_joint3(const real theta[M], const real dtheta[
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[11];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
@@ -117,7 +117,7 @@ void fmcc_planar5_fig5b_subsystem_mid4(const real theta[M], const real dtheta[M]
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[18];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
@@ -134,7 +134,7 @@ void fmcc_planar5_fig5b_subsystem_joint4(const real theta[M], const real dtheta[
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[14];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
@@ -151,7 +151,7 @@ void fmcc_planar5_fig5b_subsystem_mid5(const real theta[M], const real dtheta[M]
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[21];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
@@ -168,7 +168,7 @@ void fmcc_planar5_fig5b_subsystem_joint5(const real theta[M], const real dtheta[
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[17];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
@@ -185,7 +185,7 @@ void fmcc_planar5_fig5b_subsystem_hand(const real theta[M], const real dtheta[M]
     const real *arg[4];
     real *res[3];
     int iw[1];
-    real w[20];
+    real w[1];
     arg[0] = theta;
     arg[1] = dtheta;
     arg[2] = xdes;
