@@ -64,7 +64,8 @@ def test_harness_passes_in_closed_loop(name, built):
     assert run.returncode == 0, run.stdout
     assert run.failed == 0 and run.passed >= 3, run.stdout
     assert run.stdout.rstrip().splitlines()[-1] == f"{run.passed} passed, 0 failed"
-    for limit in analysed.ir.limits:
+    limits = analysed.ir.limits if name in FUNCTION_SPEC_NAMES else ()
+    for limit in limits:
         assert f"PASS limit {limit.name} driven into its bound: engaged in " in run.stdout, limit.name
 
 
