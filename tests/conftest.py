@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import shutil
 from pathlib import Path
 
 import pytest
@@ -12,6 +14,15 @@ from fmcc.verify.build import build
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
+
+
+def require_tool(name: str) -> None:
+    """Skip when ``name`` is not installed, but only outside CI: in CI (env CI
+    set, where .ci/run installs it) a missing tool fails the test loudly."""
+    if shutil.which(name) is None:
+        if os.environ.get("CI"):
+            pytest.fail(f"{name} is not installed, and CI must run this test (.ci/run installs it)")
+        pytest.skip(f"{name} is not installed (not in CI; .ci/run installs it)")
 
 
 def pytest_addoption(parser):

@@ -27,6 +27,7 @@ STATUS_BITS = {
     "SATURATED": 8,
     "LIMIT_ACTIVE": 16,
     "FALLBACK_FAILED": 32,
+    "NONFINITE_RESULT": 64,
 }
 
 
@@ -119,16 +120,34 @@ class ReferenceController:
 
     def step(self, state: State, q_r: np.ndarray, ref: np.ndarray) -> Output:
         """One sample; updates ``state`` in place and returns the outputs."""
+        N = len(self.ir.roles[state.role].functions)
+        displaced_by = -np.ones(N, int)
+        if not (np.all(np.isfinite(q_r)) and np.all(np.isfinite(ref))):
+            return self._nothing(STATUS_BITS["NONFINITE_INPUT"], N)
+        before = state.copy()
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = self._step(state, q_r, ref, displaced_by)
+        # a finite but extreme input can overflow on the way: as the C step,
+        # no current and the state as it was
+        values = (out.current, out.x_F, out.dx_F, out.f_F, out.x_L, out.accel_ref, out.tau_dis,
+                  state.z_v, state.w_dis, state.w_reac, state.latched)
+        if not all(np.all(np.isfinite(v)) for v in values):
+            state.__dict__.update(before.__dict__)
+            return self._nothing(STATUS_BITS["NONFINITE_RESULT"], N)
+        return out
+
+    def _nothing(self, status: int, N: int) -> Output:
+        """The outputs of a step that commands no current."""
+        M, F, L = self.ir.M, len(self.ir.functions), len(self.ir.limits)
+        zero = np.zeros(M)
+        return Output(zero, status, np.zeros(F), np.zeros(F), np.zeros(F), np.zeros(L), zero, zero,
+                      -np.ones(N, int))
+
+    def _step(self, state: State, q_r: np.ndarray, ref: np.ndarray, displaced_by) -> Output:
         ir, flt = self.ir, self.filters
         M, F, L = ir.M, len(ir.functions), len(ir.limits)
         role = ir.roles[state.role]
-        N = len(role.functions)
         tol = ir.pivot_tolerance
-        displaced_by = -np.ones(N, int)
-        if not (np.all(np.isfinite(q_r)) and np.all(np.isfinite(ref))):
-            zero = np.zeros(M)
-            return Output(zero, STATUS_BITS["NONFINITE_INPUT"], np.zeros(F), np.zeros(F),
-                          np.zeros(F), np.zeros(L), zero, zero, displaced_by)
         status = 0
         tau_grav = self.gravity_torque(q_r)
         if not state.initialized:

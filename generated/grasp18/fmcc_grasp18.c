@@ -218,6 +218,41 @@ const char *fmcc_grasp18_limit_name(int index)
     return (index >= 0 && index < 27) ? limit_names[index] : "";
 }
 
+static int all_finite(const real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(v[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* the outputs of a step that commands no current: all zero, no displacement */
+static int command_nothing(fmcc_grasp18_output *out, int status)
+{
+    int i;
+    for (i = 0; i < 18; ++i) {
+        out->displaced_by[i] = -1;
+    }
+    for (i = 0; i < 18; ++i) {
+        out->current[i] = 0;
+        out->accel_ref[i] = 0;
+        out->tau_dis[i] = 0;
+    }
+    for (i = 0; i < 21; ++i) {
+        out->x_F[i] = 0;
+        out->dx_F[i] = 0;
+        out->f_F[i] = 0;
+    }
+    for (i = 0; i < 27; ++i) {
+        out->value_L[i] = 0;
+    }
+    out->status = status;
+    return status;
+}
+
 /* u of every task function: the laws of fmcc/functions, one line each */
 static void function_commands(const real *x, const real *dx, const real *force,
                               const real *ref, const real *latched, real *u)
@@ -251,6 +286,7 @@ int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
     real T_F[21 * 18], x_L[27], T_L[27 * 18], aTr[18 * 18];
     real A[18 * 18], u[18], tau_applied;
     const int *functions;
+    fmcc_grasp18_state before;
     int status = 0;
     int i, j;
 
@@ -273,22 +309,9 @@ int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
     }
     if (status) {
         /* bad measurement: command no current and keep the state as it was */
-        for (i = 0; i < 18; ++i) {
-            out->current[i] = 0;
-            out->accel_ref[i] = 0;
-            out->tau_dis[i] = 0;
-        }
-        for (i = 0; i < 21; ++i) {
-            out->x_F[i] = 0;
-            out->dx_F[i] = 0;
-            out->f_F[i] = 0;
-        }
-        for (i = 0; i < 27; ++i) {
-            out->value_L[i] = 0;
-        }
-        out->status = status;
-        return status;
+        return command_nothing(out, status);
     }
+    before = *state;
     /* 3. kinematics (CasADi matrices are column-major: T_F[f + F*j]) */
     kinematics(input->q_r, out->x_F, T_F, x_L, T_L, aTr, tau_grav);
     if (!state->initialized) {
@@ -466,6 +489,18 @@ int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
         state->z_v[i] += A_VEL * (input->q_r[i] - state->z_v[i]);
         state->w_dis[i] += A_DIS * (tau_applied + G_DIS * J_n[i] * dq[i] - state->w_dis[i]);
         state->w_reac[i] += A_REAC * (tau_applied + G_REAC * J_n[i] * dq[i] - state->w_reac[i]);
+    }
+    /* 9. a finite but extreme measurement or reference (1e300) can overflow
+     * on the way: then, as for a non-finite one, no current and the state as
+     * it was, so one bad sample does not poison the observers */
+    if (!all_finite(out->current, 18) || !all_finite(out->accel_ref, 18)
+        || !all_finite(out->tau_dis, 18) || !all_finite(out->x_F, 21)
+        || !all_finite(out->dx_F, 21) || !all_finite(out->f_F, 21)
+        || !all_finite(out->value_L, 27) || !all_finite(state->z_v, 18)
+        || !all_finite(state->w_dis, 18) || !all_finite(state->w_reac, 18)
+        || !all_finite(state->latched, 21)) {
+        *state = before;
+        return command_nothing(out, FMCC_GRASP18_NONFINITE_RESULT);
     }
     out->status = status;
     return status;

@@ -196,6 +196,41 @@ const char *fmcc_two_robot_1d_limit_name(int index)
     return (index >= 0 && index < 1) ? limit_names[index] : "";
 }
 
+static int all_finite(const real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(v[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* the outputs of a step that commands no current: all zero, no displacement */
+static int command_nothing(fmcc_two_robot_1d_output *out, int status)
+{
+    int i;
+    for (i = 0; i < 2; ++i) {
+        out->displaced_by[i] = -1;
+    }
+    for (i = 0; i < 2; ++i) {
+        out->current[i] = 0;
+        out->accel_ref[i] = 0;
+        out->tau_dis[i] = 0;
+    }
+    for (i = 0; i < 2; ++i) {
+        out->x_F[i] = 0;
+        out->dx_F[i] = 0;
+        out->f_F[i] = 0;
+    }
+    for (i = 0; i < 1; ++i) {
+        out->value_L[i] = 0;
+    }
+    out->status = status;
+    return status;
+}
+
 /* u of every task function: the laws of fmcc/functions, one line each */
 static void function_commands(const real *x, const real *dx, const real *force,
                               const real *ref, const real *latched, real *u)
@@ -211,6 +246,7 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
     real T_F[2 * 2], x_L[1], T_L[1 * 2], aTr[2 * 2];
     real A[2 * 2], u[2], tau_applied;
     const int *functions;
+    fmcc_two_robot_1d_state before;
     int status = 0;
     int i, j;
 
@@ -233,22 +269,9 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
     }
     if (status) {
         /* bad measurement: command no current and keep the state as it was */
-        for (i = 0; i < 2; ++i) {
-            out->current[i] = 0;
-            out->accel_ref[i] = 0;
-            out->tau_dis[i] = 0;
-        }
-        for (i = 0; i < 2; ++i) {
-            out->x_F[i] = 0;
-            out->dx_F[i] = 0;
-            out->f_F[i] = 0;
-        }
-        for (i = 0; i < 1; ++i) {
-            out->value_L[i] = 0;
-        }
-        out->status = status;
-        return status;
+        return command_nothing(out, status);
     }
+    before = *state;
     /* 3. kinematics (CasADi matrices are column-major: T_F[f + F*j]) */
     kinematics(input->q_r, out->x_F, T_F, x_L, T_L, aTr, tau_grav);
     if (!state->initialized) {
@@ -426,6 +449,18 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
         state->z_v[i] += A_VEL * (input->q_r[i] - state->z_v[i]);
         state->w_dis[i] += A_DIS * (tau_applied + G_DIS * J_n[i] * dq[i] - state->w_dis[i]);
         state->w_reac[i] += A_REAC * (tau_applied + G_REAC * J_n[i] * dq[i] - state->w_reac[i]);
+    }
+    /* 9. a finite but extreme measurement or reference (1e300) can overflow
+     * on the way: then, as for a non-finite one, no current and the state as
+     * it was, so one bad sample does not poison the observers */
+    if (!all_finite(out->current, 2) || !all_finite(out->accel_ref, 2)
+        || !all_finite(out->tau_dis, 2) || !all_finite(out->x_F, 2)
+        || !all_finite(out->dx_F, 2) || !all_finite(out->f_F, 2)
+        || !all_finite(out->value_L, 1) || !all_finite(state->z_v, 2)
+        || !all_finite(state->w_dis, 2) || !all_finite(state->w_reac, 2)
+        || !all_finite(state->latched, 2)) {
+        *state = before;
+        return command_nothing(out, FMCC_TWO_ROBOT_1D_NONFINITE_RESULT);
     }
     out->status = status;
     return status;
