@@ -127,6 +127,12 @@ COMMANDS = {"check": _check, "compile": _compile, "simulate": _simulate, "bench"
             "schema": _schema}
 
 
+def _one_line(message: str) -> str:
+    """One error, one line: a spec's own line breaks and control characters
+    (in a key or a name it quotes) are printed escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     try:
@@ -139,12 +145,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         for error in exc.errors:
-            print(str(error), file=sys.stderr)
+            print(_one_line(str(error)), file=sys.stderr)
         return 2
     except SpecError as exc:
         if args.debug:
             raise
-        print(str(exc), file=sys.stderr)
+        print(_one_line(str(exc)), file=sys.stderr)
         return 2
     except VerificationError as exc:
         if args.debug:

@@ -90,14 +90,28 @@ def _location(file: str, mark) -> Location:
     return Location(file, mark.line + 1, mark.column + 1)
 
 
+def _offset_location(file: str, text: str, offset: int) -> Location:
+    """The line and column of character ``offset`` of ``text``."""
+    before = text[:offset]
+    return Location(file, before.count("\n") + 1, offset - (before.rfind("\n") + 1) + 1)
+
+
 def read_yaml_text(text: str, file: str) -> LocatedDocument:
     """Parse ``text`` (the contents of ``file``) into a located document."""
     if len(text.encode("utf-8", errors="replace")) > MAX_FILE_BYTES:
         raise SpecError((), f"file is larger than {MAX_FILE_BYTES} bytes",
                         location=Location(file, 1, 1))
-    loader = _GuardedLoader(text)
+    try:
+        # the reader checks every character when the loader is made
+        loader = _GuardedLoader(text)
+    except yaml.reader.ReaderError as exc:
+        raise SpecError((), f"character {exc.character:#06x} is not allowed in YAML",
+                        location=_offset_location(file, text, exc.position)) from None
     try:
         root = loader.get_single_node()
+    except yaml.reader.ReaderError as exc:
+        raise SpecError((), f"character {exc.character:#06x} is not allowed in YAML",
+                        location=_offset_location(file, text, exc.position)) from None
     except _LimitError as exc:
         raise SpecError((), exc.message, location=_location(file, exc.mark)) from None
     except yaml.MarkedYAMLError as exc:
