@@ -33,6 +33,7 @@ def _parser() -> argparse.ArgumentParser:
     check.add_argument("--depth", type=int, default=2, help="largest set of simultaneous limits")
     comp = spec_command("compile", "write the generated directory, all or nothing")
     comp.add_argument("-o", "--output", required=True)
+    comp.add_argument("--force", action="store_true", help="rebuild even when fmcc.hash matches")
     sim = spec_command("simulate", "closed-loop simulation with the NumPy reference")
     sim.add_argument("--csv")
     sim.add_argument("--plot")
@@ -40,6 +41,9 @@ def _parser() -> argparse.ArgumentParser:
     bench = spec_command("bench", "time the generated step")
     bench.add_argument("--json", action="store_true")
     bench.add_argument("--steps", type=int, default=100_000)
+    report = spec_command("report", "one self-contained HTML page: summary, fTr, ranks, "
+                          "fallbacks, simulation plots")
+    report.add_argument("-o", "--output", required=True, metavar="report.html")
     schema = sub.add_parser("schema", help="JSON Schema of the spec format")
     schema.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
     return parser
@@ -61,10 +65,19 @@ def _check(args) -> int:
 
 
 def _compile(args) -> int:
-    from fmcc.codegen.write import write_directory
+    from fmcc.codegen.fingerprint import fingerprint, up_to_date
+    from fmcc.codegen.write import OutputError, write_directory
     from fmcc.pipeline import analyse, generate_files
+    from fmcc.spec.load import load
+    if not args.force and up_to_date(args.output, fingerprint(load(args.spec, args.set).spec)):
+        print(f"{args.output} is up to date (fmcc.hash matches; --force rebuilds)")
+        return 0
     files = generate_files(analyse(args.spec, args.set))
-    write_directory(files, args.output)
+    try:
+        write_directory(files, args.output)
+    except OutputError as exc:
+        print(f"fmcc compile: error: {exc}", file=sys.stderr)
+        return 2
     print(f"wrote {len(files)} files to {args.output}")
     return 0
 
@@ -117,14 +130,32 @@ def _bench(args) -> int:
     return 0
 
 
+def _report(args) -> int:
+    from fmcc.pipeline import analyse
+    from pathlib import Path
+    from fmcc.report import write_report
+    if not Path(args.output).resolve().parent.is_dir():
+        # before the minutes of analysis and simulation
+        print(f"fmcc report: error: cannot write {args.output}: no such directory", file=sys.stderr)
+        return 2
+    analysed = analyse(args.spec, args.set)
+    try:
+        write_report(analysed, args.output)
+    except OSError as exc:
+        print(f"fmcc report: error: cannot write {args.output}: {exc.strerror}", file=sys.stderr)
+        return 2
+    print(f"wrote {args.output}")
+    return 0
+
+
 def _schema(args) -> int:
-    from fmcc.spec.models import Spec
-    print(json.dumps(Spec.model_json_schema(), indent=2))
+    from fmcc.spec.schema import json_schema
+    print(json.dumps(json_schema(), indent=2))
     return 0
 
 
 COMMANDS = {"check": _check, "compile": _compile, "simulate": _simulate, "bench": _bench,
-            "schema": _schema}
+            "report": _report, "schema": _schema}
 
 
 def _one_line(message: str) -> str:

@@ -87,5 +87,8 @@ def require_fallbacks(analysed: Analysed) -> None:
 
 def generate_files(analysed: Analysed) -> dict[str, str]:
     from fmcc.codegen.generate import generate
+    from fmcc.codegen.fingerprint import HASH_FILE, fingerprint
     require_fallbacks(analysed)
-    return generate(analysed.derived, list(analysed.fallbacks))
+    files = generate(analysed.derived, list(analysed.fallbacks))
+    files[HASH_FILE] = fingerprint(analysed.loaded.spec)
+    return files

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/fmcc-spec.schema.json
 # The 18-DOF cooperative grasping system of Tsuji, Ohnishi, Šabanović (IEEE TIE
 # 2007), Sections IV–V: three parallel-link manipulators A, B, C, 120° apart,
 # each with three twin-drive joints (six real motors), M = 18, grasping an

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/fmcc-spec.schema.json
 # Fig. 1 of Tsuji, Ohnishi, Šabanović (IEEE TIE 2007): robots A and B in 1-D
 # grasp a load and carry it. The grasping function (force control) works on
 # the mode x_A - x_B, the moving function (position control) on (x_A + x_B)/2.

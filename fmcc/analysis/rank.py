@@ -16,6 +16,7 @@ import sympy as sp
 
 from fmcc.derive import DerivedSystem
 from fmcc.model.ir import RoleIR
+from fmcc.progress import progress
 
 
 @dataclass(frozen=True)
@@ -119,7 +120,7 @@ def workspace_rank(derived: DerivedSystem, samples: int = 256, seed: int = 0) ->
     vTr_inv = np.linalg.inv(np.array(ir.vTr.tolist(), dtype=float))
     configurations = sample_configurations(derived, samples, seed)
     rows_at = [evaluate_kinematics(derived, vTr_inv @ q_v)["T_F"].reshape(len(ir.functions), ir.M)
-               for q_v in configurations]
+               for q_v in progress(configurations, "workspace sampling")]
     reports = []
     for role in ir.roles:
         sigmas = [sigma_min(T_F[list(role.functions), :]) for T_F in rows_at]

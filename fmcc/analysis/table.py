@@ -17,6 +17,7 @@ from fmcc.analysis.fallback import run_fallback
 from fmcc.analysis.rank import evaluate_kinematics, sample_configurations
 from fmcc.linalg import pivots_pass
 from fmcc.derive import DerivedSystem
+from fmcc.progress import progress
 
 
 @dataclass(frozen=True)
@@ -94,11 +95,11 @@ def fallback_table(derived: DerivedSystem, depth: int = 2,
     T_F, T_L = rows_at(ir.nominal_q_r)
     sampled = {}
     if derived.aTr_exact is None:
-        for limit in ir.limits:
+        for limit in progress(ir.limits, "sampling where each limit is reached"):
             configurations = _limit_configurations(derived, limit, samples)
             sampled[limit.index] = [(tuple(q_v), rows_at(vTr_inv @ q_v)) for q_v in configurations]
     entries = []
-    for role in ir.roles:
+    for role in progress(ir.roles, "fallback table"):
         functions = list(role.functions)
         name_of = lambda result: tuple(ir.functions[functions[s.slot]].name for s in result.substitutions)
         for count in range(1, min(depth, len(ir.limits)) + 1):
