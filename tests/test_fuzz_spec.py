@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import functools
 import io
 import math
 import os
@@ -164,7 +165,9 @@ yaml_data = st.recursive(scalars, lambda inner: st.lists(inner, max_size=4)
                                            inner, max_size=4), max_leaves=30)
 
 
+@functools.cache
 def spec_text(name: str) -> str:
+    """Read once: a strategy must not see the file change during a run."""
     return (ROOT / "specs" / f"{name}.yaml").read_text()
 
 
