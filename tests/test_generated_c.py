@@ -15,7 +15,7 @@ from fmcc.pipeline import analyse, generate_files
 from fmcc.verify.build import STRICT_FLAGS, run_harness
 from fmcc.verify.vectors import compare
 
-from conftest import ROOT, SPECS
+from conftest import ROOT, SPECS, require_tool
 
 SPEC_NAMES = [p.stem for p in SPECS]
 
@@ -117,8 +117,7 @@ def test_committed_generated_directory_is_a_fresh_compile(name, tmp_path, update
 
 
 def test_cmake_builds_the_generated_directory(built, tmp_path):
-    if shutil.which("cmake") is None:
-        pytest.skip("cmake is not installed")
+    require_tool("cmake")
     _, directory = built("two_robot_1d")
     build_dir = tmp_path / "build"
     subprocess.run(["cmake", "-S", str(directory), "-B", str(build_dir), "-DCMAKE_BUILD_TYPE=Release",
