@@ -228,3 +228,16 @@ def test_generated_cmakelists_works_through_add_subdirectory(built, tmp_path):
     assert app.returncode == 0 and app.stdout.startswith("status "), app.stdout
     # the harness is the controller project's own, not the parent's
     assert not list(build.rglob(f"{P}_harness"))
+
+
+def test_fingerprint_sees_every_field_of_an_arm_instance():
+    """grasp18's arms are instances of an arm type: their parameters count."""
+    import warnings
+    from fmcc.codegen.fingerprint import fingerprint
+    from fmcc.spec.load import load
+    spec = ROOT / "specs" / "grasp18.yaml"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        nominal = fingerprint(load(spec).spec)
+        turned = fingerprint(load(spec, ["arms[1].parameters.phi=2.1"]).spec)
+    assert nominal != turned and nominal == fingerprint(load(spec).spec)

@@ -23,7 +23,8 @@ def fingerprint(spec) -> str:
     """The text of ``fmcc.hash`` for the validated spec model ``spec``."""
     digest = hashlib.sha256()
     digest.update(f"fmcc {__version__}\n".encode())
-    digest.update(spec.model_dump_json().encode())
+    # by each value's own model (the arms list holds arm instances as well as arms)
+    digest.update(spec.model_dump_json(serialize_as_any=True).encode())
     templates = files("fmcc.templates")
     for template in sorted(t.name for t in templates.iterdir() if t.name.endswith(".jinja")):
         digest.update(template.encode() + b"\n" + templates.joinpath(template).read_bytes())

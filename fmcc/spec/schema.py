@@ -13,7 +13,5 @@ SCHEMA_COMMENT = "# yaml-language-server: $schema=../schema/fmcc-spec.schema.jso
 
 
 def json_schema() -> dict:
-    """The schema document: the models' schema with its dialect and title."""
-    schema = Spec.model_json_schema()
-    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
-            "title": "fmcc spec", **{k: v for k, v in schema.items() if k != "title"}}
+    """The schema document: the models' schema with its dialect named."""
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", **Spec.model_json_schema()}
