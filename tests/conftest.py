@@ -7,6 +7,8 @@ SPECS holds every spec in specs/; FUNCTION_SPECS the function-based ones (no
 
 from __future__ import annotations
 
+import os
+import shutil
 from pathlib import Path
 
 import pytest
@@ -39,6 +41,15 @@ def fresh_files(path: Path) -> dict[str, str]:
         from fmcc.varm.pipeline import generate_files as generate_varm
         return generate_varm(fresh_analysis(path))
     return generate_files(analyse(path))
+
+
+def require_tool(name: str) -> None:
+    """Skip when ``name`` is not installed, but only outside CI: in CI (env CI
+    set, where .ci/run installs it) a missing tool fails the test loudly."""
+    if shutil.which(name) is None:
+        if os.environ.get("CI"):
+            pytest.fail(f"{name} is not installed, and CI must run this test (.ci/run installs it)")
+        pytest.skip(f"{name} is not installed (not in CI; .ci/run installs it)")
 
 
 def pytest_addoption(parser):

@@ -17,6 +17,7 @@ from fmcc.analysis.fallback import run_fallback
 from fmcc.analysis.rank import evaluate_kinematics, sample_configurations
 from fmcc.linalg import pivots_pass
 from fmcc.derive import DerivedSystem
+from fmcc.progress import progress
 
 
 @dataclass(frozen=True)
@@ -116,7 +117,7 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
 
     nominal = tuple(float(v) for v in ir.nominal_q_v)
     entries = []
-    for role in ir.roles:
+    for role in progress(ir.roles, "fallback table"):
         functions = list(role.functions)
 
         def answer_at(limits, q_v):
