@@ -48,10 +48,18 @@ def test_committed_schema_is_what_fmcc_schema_prints():
 
 
 def test_schema_is_built_from_the_models():
+    """One of the two schemes; each definition is its model's, closed to
+    unknown keys, and only the virtual-arm one takes ``scheme``."""
+    from fmcc.varm.models import VarmSpec
     schema = json_schema()
     assert schema["$schema"].endswith("/draft/2020-12/schema")
-    assert set(schema["properties"]) == set(Spec.model_fields)
-    assert "fmcc" in schema["required"] and schema["additionalProperties"] is False
+    assert schema["oneOf"] == [{"$ref": "#/$defs/Spec"}, {"$ref": "#/$defs/VarmSpec"}]
+    for model in (Spec, VarmSpec):
+        definition = schema["$defs"][model.__name__]
+        assert set(definition["properties"]) == set(model.model_fields)
+        assert "fmcc" in definition["required"] and definition["additionalProperties"] is False
+    assert "scheme" in schema["$defs"]["VarmSpec"]["required"]
+    assert "scheme" not in schema["$defs"]["Spec"]["properties"]
 
 
 @pytest.mark.parametrize("spec", SPECS, ids=[p.stem for p in SPECS])
@@ -241,3 +249,17 @@ def test_fingerprint_sees_every_field_of_an_arm_instance():
         nominal = fingerprint(load(spec).spec)
         turned = fingerprint(load(spec, ["arms[1].parameters.phi=2.1"]).spec)
     assert nominal != turned and nominal == fingerprint(load(spec).spec)
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=[p.stem for p in SPECS])
+def test_every_example_spec_validates_against_the_committed_schema(spec):
+    """What an editor checks against the schema line: the spec as YAML data
+    is valid under the committed schema, and a misspelt key is not."""
+    import jsonschema
+    import yaml
+    schema = json.loads((ROOT / SCHEMA_FILE).read_text())
+    data = yaml.safe_load(spec.read_text())
+    jsonschema.validate(data, schema)
+    data["sample_tiem"] = 1.0
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(data, schema)
