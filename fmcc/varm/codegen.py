@@ -19,6 +19,7 @@ from fmcc.codegen.cfloat import c_number
 from fmcc.codegen.generate import prefix_of, template_environment
 from fmcc.varm import reference as ref
 from fmcc.varm.derive import DerivedVarm
+from fmcc.varm.mujoco_model import mjcf
 
 #: relative rise of H per integration step the harness accepts (RK4 rounding
 #: and truncation; measured rises are below 1e-10·H(0), docs/virtual-arms.md)
@@ -111,4 +112,7 @@ def generate(derived: DerivedVarm) -> dict[str, str]:
     render("varm_harness.c.jinja", "harness.c")
     render("varm_Makefile.jinja", "Makefile")
     render("CMakeLists.txt.jinja", "CMakeLists.txt")
+    render("varm_binding.py.jinja", f"{P}.py")
+    files[f"{derived.system.name}.xml"] = mjcf(
+        derived.system, context["preamble"].format(template="fmcc/varm/mujoco_model.py"))
     return dict(sorted(files.items()))

@@ -5,7 +5,7 @@ LDLIBS = -lm
 CONTROLLER = fmcc_planar5_fig5b.c fmcc_planar5_fig5b_kinematics.c
 SIM = fmcc_planar5_fig5b_sim.c
 
-.PHONY: all test trajectory bench clean
+.PHONY: all test trajectory bench lib clean
 
 all: harness
 
@@ -21,5 +21,11 @@ trajectory: harness
 bench: harness
 	./harness --bench 100000
 
+# the controller and X*(t) as a shared library, for fmcc_planar5_fig5b.py (ctypes)
+lib: libfmcc_planar5_fig5b.so
+
+libfmcc_planar5_fig5b.so: $(CONTROLLER) $(SIM) fmcc_planar5_fig5b.h fmcc_planar5_fig5b_kinematics.h fmcc_planar5_fig5b_sim.h
+	$(CC) $(CFLAGS) -fPIC -shared -o $@ $(CONTROLLER) $(SIM) $(LDLIBS)
+
 clean:
-	rm -f harness *.o trajectory.csv
+	rm -f harness libfmcc_planar5_fig5b.so *.o trajectory.csv
