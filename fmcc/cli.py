@@ -37,6 +37,9 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--csv")
     sim.add_argument("--plot")
     sim.add_argument("--json", action="store_true")
+    sim.add_argument("--plant", choices=("fmcc", "mujoco"), default="fmcc",
+                     help="mujoco: the generated C controller drives the generated MuJoCo model"
+                          " (virtual-arm specs)")
     bench = spec_command("bench", "time the generated step")
     bench.add_argument("--json", action="store_true")
     bench.add_argument("--steps", type=int, default=100_000)
@@ -73,6 +76,10 @@ def _simulate(args) -> int:
     from fmcc.pipeline import analyse
     from fmcc.reference.measure import measure, plot
     from fmcc.reference.simulate import simulate
+    if args.plant != "fmcc":
+        print(f"{args.spec}: --plant {args.plant} needs a virtual-arm spec (scheme: virtual_arms)",
+              file=sys.stderr)
+        return 2
     analysed = analyse(args.spec, args.set)
     if analysed.ir.simulation is None:
         raise SpecError(("simulation",), "the spec has no simulation section",

@@ -67,7 +67,27 @@ def figures(analysed, trajectory: Trajectory) -> dict:
     }
 
 
+def simulate_on_mujoco(args) -> int:
+    """``simulate --plant mujoco``: fmcc/varm/mujoco_loop.py."""
+    from fmcc.varm.mujoco_loop import compare_spec
+    result = compare_spec(args.spec, args.set)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"MuJoCo {result['mujoco_version']} ({result['integrator']}, step {result['timestep']} s):"
+              f" final q = {np.round(result['final_q'], 6).tolist()},"
+              f" end-effector {np.round(result['final_x'], 6).tolist()}")
+        for name, e in result["end_point_errors"].items():
+            print(f"  {name}: end-point error {e:.4g} m")
+        print(f"fmcc's simulator: final q = {np.round(result['fmcc_final_q'], 6).tolist()};"
+              f" largest |q difference| {result['q_difference']:.3g} rad,"
+              f" end points {result['x_difference']:.3g} m")
+    return 0
+
+
 def simulate_spec(args) -> int:
+    if getattr(args, "plant", "fmcc") == "mujoco":
+        return simulate_on_mujoco(args)
     analysed = analyse(args.spec, args.set)
     trajectory = simulate(analysed.system)
     result = figures(analysed, trajectory)
