@@ -137,3 +137,11 @@ def test_plant_mujoco_refuses_a_function_spec():
                           "--plant", "mujoco"], capture_output=True, text=True)
     assert run.returncode == 2
     assert len(run.stderr.strip().splitlines()) == 1 and "virtual-arm" in run.stderr
+
+
+def test_plant_mujoco_refuses_csv_and_plot(tmp_path):
+    csv = tmp_path / "t.csv"
+    run = subprocess.run([sys.executable, "-m", "fmcc", "simulate", str(ROOT / "specs" / "planar3_fig3a.yaml"),
+                          "--plant", "mujoco", "--csv", str(csv)], capture_output=True, text=True)
+    assert run.returncode == 2 and len(run.stderr.strip().splitlines()) == 1
+    assert not csv.exists()

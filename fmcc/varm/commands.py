@@ -69,6 +69,14 @@ def figures(analysed, trajectory: Trajectory) -> dict:
 
 def simulate_on_mujoco(args) -> int:
     """``simulate --plant mujoco``: fmcc/varm/mujoco_loop.py."""
+    import importlib.util
+    import sys
+    if importlib.util.find_spec("mujoco") is None:
+        print("--plant mujoco needs the mujoco package: pip install 'mujoco>=3.1'", file=sys.stderr)
+        return 2
+    if args.csv or args.plot:
+        print("--csv and --plot are for fmcc's own simulator, not --plant mujoco", file=sys.stderr)
+        return 2
     from fmcc.varm.mujoco_loop import compare_spec
     result = compare_spec(args.spec, args.set)
     if args.json:

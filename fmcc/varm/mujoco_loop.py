@@ -36,6 +36,7 @@ import numpy as np
 from fmcc.codegen.generate import prefix_of
 from fmcc.codegen.write import write_directory
 from fmcc.varm.ir import VarmSystem
+from fmcc.varm.simulate import end_points
 from fmcc.verify.build import STRICT_FLAGS, build
 
 
@@ -70,7 +71,7 @@ class MujocoRun:
 
 def run(system: VarmSystem, directory: str | Path, substeps: int = 1) -> MujocoRun:
     """The closed loop of the module docstring, for the spec's duration."""
-    import mujoco
+    import mujoco  # imported here: mujoco is in the test extra, not a dependency of fmcc
     directory = Path(directory)
     model = mujoco.MjModel.from_xml_path(str(directory / f"{system.name}.xml"))
     model.opt.timestep = system.step / substeps
@@ -117,7 +118,6 @@ def compare(system: VarmSystem, directory: str | Path, substeps: int = 1) -> dic
     fmcc_q = fmcc_state[:m]
     tip = system.tip_arm if system.tip_arm is not None else system.n - 1
     errors = np.linalg.norm(result.final_points - result.desired, axis=1)
-    from fmcc.varm.simulate import end_points
     fmcc_points = end_points(system, fmcc_q)
     return {
         "spec": system.name, "plant": "mujoco", "mujoco_version": mujoco.__version__,
