@@ -65,7 +65,7 @@ class Controller:
         self._res = (real_p * 1)()
         self._iw = (ctypes.c_int * 1)()
         self._w = (real * 1)()
-        self._arg[0] = ctypes.cast(ctypes.pointer(self._t), real_p)
+        self._arg[0] = ctypes.pointer(self._t)
         self._xdes_t = (real * (2 * N))()
         self._res[0] = ctypes.cast(self._xdes_t, real_p)
         self.init()
