@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from fmcc.derive.structure import connected_blocks
 from fmcc.model.ir import SystemIR
 from fmcc.spec import expr
 
@@ -29,28 +30,6 @@ class SingularBlock:
     factors: tuple[str, ...]          # the factors whose zeros are singular
 
 
-def _blocks(pattern: sp.Matrix) -> list[tuple[list[int], list[int]]]:
-    """Groups of rows and columns connected through nonzero entries."""
-    rows, cols = pattern.shape
-    parent = list(range(rows + cols))
-
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-    for i in range(rows):
-        for j in range(cols):
-            if pattern[i, j] != 0:
-                parent[find(i)] = find(rows + j)
-    groups: dict[int, tuple[list[int], list[int]]] = {}
-    for i in range(rows):
-        groups.setdefault(find(i), ([], []))[0].append(i)
-    for j in range(cols):
-        groups.setdefault(find(rows + j), ([], []))[1].append(j)
-    return sorted(groups.values())
-
-
 def singular_set(ir: SystemIR) -> list[SingularBlock]:
     symbols = [sp.Symbol(n) for n in ir.v_names]
     env = dict(zip(ir.v_names, symbols))
@@ -58,7 +37,8 @@ def singular_set(ir: SystemIR) -> list[SingularBlock]:
     aTv = x_a.jacobian(symbols)
     cache: dict[sp.Basic, tuple[sp.Basic, tuple[sp.Basic, ...]]] = {}
     blocks = []
-    for rows, cols in _blocks(aTv):
+    pattern = [[aTv[i, j] != 0 for j in range(aTv.cols)] for i in range(aTv.rows)]
+    for rows, cols in connected_blocks(pattern):
         block = aTv.extract(rows, cols)
         motors = tuple(ir.v_names[j] for j in cols)
         coordinates = tuple(ir.a_names[i] for i in rows)

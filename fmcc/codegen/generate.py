@@ -101,6 +101,45 @@ def expected_fallbacks(derived: DerivedSystem, table: list[FallbackEntry]) -> li
     return rows
 
 
+#: limit kinds in the order of the generated ``limit_kind`` codes
+_LIMIT_KINDS = ("motor_velocity", "virtual_position", "arm_position")
+
+
+def _sparse(rows) -> dict:
+    """Sparse rows as the C tables ``first``, ``col``, ``val``."""
+    first, col, val = [0], [], []
+    for row in rows:
+        col.extend(j for j, _ in row)
+        val.extend(c_number(float(v)) for _, v in row)
+        first.append(len(col))
+    # C forbids empty arrays
+    return {"first": first, "col": col or [0], "val": val or ["0.0"]}
+
+
+def _structure_context(derived: DerivedSystem, P: str) -> dict:
+    """The constant factors of eq. 7 and aTv's block layout for the template."""
+    s = derived.structure
+    fTa = [tuple((j, v) for j, v in enumerate(row) if v != 0) for row in derived.fTa.tolist()]
+    size = [len(b.rows) for b in s.blocks]
+    first = [sum(size[:k]) for k in range(len(size))]
+    value = [sum(n * n for n in size[:k]) for k in range(len(size))]
+    rows = [i for b in s.blocks for i in b.rows]
+    arm_block, arm_position = [0] * derived.ir.M, [0] * derived.ir.M
+    for k, b in enumerate(s.blocks):
+        for position, i in enumerate(b.rows):
+            arm_block[i], arm_position[i] = k, position
+    return {
+        "fTa_sparse": _sparse(fTa), "vTr_sparse": _sparse(s.vTr),
+        "vTr_inverse": _sparse(s.vTr_inverse), "vTr_inverse_T": _sparse(s.vTr_inverse_T),
+        "role_inverse": _sparse([row for inverse in s.role_inverses for row in inverse]),
+        "blocks": {"count": len(size), "max": max(size), "size": size, "first": first,
+                   "value": value, "entries": sum(n * n for n in size), "rows": rows,
+                   "cols": [j for b in s.blocks for j in b.cols],
+                   "arm_block": arm_block, "arm_position": arm_position},
+        "lean": call_info(derived.step_kinematics, P + "_"),
+    }
+
+
 def controller_context(derived: DerivedSystem, table: list[FallbackEntry]) -> dict:
     ir = derived.ir
     P = prefix_of(ir.name)
@@ -128,7 +167,8 @@ def controller_context(derived: DerivedSystem, table: list[FallbackEntry]) -> di
         "default_ref": [c_number(f.reference) for f in ir.functions],
         "latch_compliance": [c_number(LAWS[f.kind].compliance(dict(f.gains))) for f in ir.functions],
         "role_functions": [list(r.functions) for r in ir.roles],
-        "limit_is_velocity": [int(l.kind == "motor_velocity") for l in ir.limits],
+        "limit_kind": [_LIMIT_KINDS.index(l.kind) for l in ir.limits],
+        "limit_target": [l.target_index for l in ir.limits],
         "limit_lower": [c_number(l.lower) for l in ir.limits],
         "limit_upper": [c_number(l.upper) for l in ir.limits],
         "limit_K_p": [c_number(l.K_p) for l in ir.limits],
@@ -144,7 +184,10 @@ def controller_context(derived: DerivedSystem, table: list[FallbackEntry]) -> di
         "limit_names": [_c_string(l.name) for l in ir.limits],
         "command_lines": command_lines, "unused_command_args": unused,
         "kin": call_info(derived.kinematics, P + "_"),
+        "structured": derived.structure is not None,
     }
+    if derived.structure is not None:
+        context.update(_structure_context(derived, P))
     if sim is not None:
         expected = expected_fallbacks(derived, table)
         displaces_top = any(row["slots"][i] == 0 for row in expected for i in range(len(row["slots"])))
@@ -187,7 +230,8 @@ def generate(derived: DerivedSystem, table: list[FallbackEntry]) -> dict[str, st
 
     render("controller.h.jinja", f"{P}.h")
     render("controller.c.jinja", f"{P}.c")
-    files.update(generate_casadi([derived.kinematics], f"{P}_kinematics", P + "_",
+    kinematics = [derived.kinematics] + ([derived.step_kinematics] if derived.structure else [])
+    files.update(generate_casadi(kinematics, f"{P}_kinematics", P + "_",
                                  context["preamble"].format(template="CasADi codegen")))
     if ir.simulation is not None:
         files.update(generate_casadi([derived.plant_step, derived.scenario], f"{P}_sim", P + "_",

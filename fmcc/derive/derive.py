@@ -27,6 +27,7 @@ import numpy as np
 import sympy as sp
 
 from fmcc.derive.plant import plant_functions
+from fmcc.derive.structure import Structure, structure_of
 from fmcc.model.ir import SystemIR
 from fmcc.spec import expr
 
@@ -46,6 +47,11 @@ class DerivedSystem:
     fTa: np.ndarray
     #: aTr exact where the kinematics is linear, else None
     aTr_exact: sp.ImmutableMatrix | None
+    #: fTr = fTa·aTv·vTr in factors (eq. 7), or None: the step stays dense
+    structure: Structure | None = None
+    #: q_r → (x_F[F], x_L[L], blocks, tau_grav[M]): what the structured step
+    #: needs; ``blocks`` holds each aTv block row-major, one after the other
+    step_kinematics: ca.Function | None = None
 
     def fTr_exact(self, rows: list[int]) -> sp.ImmutableMatrix | None:
         """fTr of the given task functions, exact, or None if it depends on q."""
@@ -76,7 +82,7 @@ def _arm_kinematics(ir: SystemIR, q_r: ca.SX):
     q_v = ca.mtimes(vTr, q_r)
     x_a, aTv = arm(q_v)
     aTr = ca.mtimes(aTv, vTr)
-    return q_v, x_a, aTr
+    return q_v, x_a, aTv, aTr
 
 
 def _exact_aTr(ir: SystemIR) -> sp.ImmutableMatrix | None:
@@ -90,10 +96,22 @@ def _exact_aTr(ir: SystemIR) -> sp.ImmutableMatrix | None:
     return sp.ImmutableMatrix(aTv * ir.vTr)
 
 
-def _kinematics(ir: SystemIR, fTa: np.ndarray) -> ca.Function:
+def _pattern(aTv: ca.SX) -> list[list[bool]]:
+    """Structural nonzeros of aTv (CasADi's sparsity, no numbers involved)."""
+    sparsity = aTv.sparsity()
+    pattern = [[False] * aTv.size2() for _ in range(aTv.size1())]
+    for i, j in zip(*sparsity.get_triplet()):
+        pattern[i][j] = True
+    return pattern
+
+
+def _kinematics(ir: SystemIR, fTa: np.ndarray) -> tuple[ca.Function, ca.Function | None,
+                                                         Structure | None]:
+    """The dense kinematics (every matrix, for analysis and the dense step)
+    and, where eq. 7's structure holds, the structured step's."""
     M = ir.M
     q_r = ca.SX.sym("q_r", M)
-    q_v, x_a, aTr = _arm_kinematics(ir, q_r)
+    q_v, x_a, aTv, aTr = _arm_kinematics(ir, q_r)
     F = ca.DM(fTa) if fTa.size else ca.DM(0, M)
     x_F = ca.mtimes(F, x_a)
     T_F = ca.mtimes(F, aTr)                # eq. 7, one row per task function
@@ -120,9 +138,17 @@ def _kinematics(ir: SystemIR, fTa: np.ndarray) -> ca.Function:
         for link in ir.links:
             potential += link.mass * ir.observers.gravity * expr.to_casadi(link.position[2], env)
     tau_grav = ca.densify(ca.gradient(potential, q_r))
-    return ca.Function("kinematics", [q_r], [x_F, ca.densify(T_F), x_L, ca.densify(T_L),
-                                             ca.densify(aTr), tau_grav],
-                       ["q_r"], ["x_F", "T_F", "x_L", "T_L", "aTr", "tau_grav"], {"cse": True})
+    dense = ca.Function("kinematics", [q_r], [x_F, ca.densify(T_F), x_L, ca.densify(T_L),
+                                              ca.densify(aTr), tau_grav],
+                        ["q_r"], ["x_F", "T_F", "x_L", "T_L", "aTr", "tau_grav"], {"cse": True})
+    structure = structure_of(ir, _pattern(aTv))
+    if structure is None:
+        return dense, None, None
+    entries = [aTv[i, j] for b in structure.blocks for i in b.rows for j in b.cols]
+    blocks = ca.densify(ca.vertcat(*entries))
+    lean = ca.Function("step_kinematics", [q_r], [x_F, x_L, blocks, tau_grav],
+                       ["q_r"], ["x_F", "x_L", "blocks", "tau_grav"], {"cse": True})
+    return dense, lean, structure
 
 
 def _scenario(ir: SystemIR) -> ca.Function | None:
@@ -138,5 +164,6 @@ def _scenario(ir: SystemIR) -> ca.Function | None:
 def derive(ir: SystemIR) -> DerivedSystem:
     """Derive the CasADi functions and exact matrices of a resolved system."""
     fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), ir.M)
-    return DerivedSystem(ir, _kinematics(ir, fTa), plant_functions(ir), _scenario(ir), fTa,
-                         _exact_aTr(ir))
+    dense, lean, structure = _kinematics(ir, fTa)
+    return DerivedSystem(ir, dense, plant_functions(ir), _scenario(ir), fTa, _exact_aTr(ir),
+                         structure, lean)

@@ -3,6 +3,7 @@
 #include "fmcc_grasp18_kinematics.h"
 
 #include <math.h>
+#include <stddef.h>
 
 typedef FMCC_REAL real;
 
@@ -51,8 +52,11 @@ static const int role_functions[4][18] = {
     { 1, 2, 3, 11, 9, 8, 6, 5, 4, 12, 13, 14, 15, 16, 17, 18, 19, 20 },
 };
 
-/* performance limits in priority order: 1 = velocity limit, 0 = position */
-static const int limit_is_velocity[27] = { 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1 };
+/* performance limits in priority order; kind 0: velocity of real motor
+ * target (eq. 12), 1: position of virtual motor target (eq. 13), 2: position
+ * of arm coordinate target (eq. 14) */
+static const int limit_kind[27] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0 };
+static const int limit_target[27] = { 3, 9, 15, 4, 10, 16, 5, 11, 17, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
 static const real limit_lower[27] = { -0.5, -0.5, -0.5, 0.6, 0.6, 0.6, -1.3, -1.3, -1.3, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0 };
 static const real limit_upper[27] = { 0.5, 0.5, 0.5, 1.5, 1.5, 1.5, 0.1, 0.1, 0.1, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0 };
 static const real limit_K_p[27] = { 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
@@ -163,6 +167,21 @@ static void kinematics(const real *q_r, real *x_F, real *T_F, real *x_L, real *T
     fmcc_grasp18_kinematics(arg, res, iw, w, 0);
 }
 
+/* What the structured step needs: x_F, x_L, aTv's blocks, gravity (CasADi). */
+static void step_kinematics(const real *q_r, real *x_F, real *x_L, real *blocks, real *tau_grav)
+{
+    const real *arg[1];
+    real *res[4];
+    int iw[1];
+    real w[74];
+    arg[0] = q_r;
+    res[0] = x_F;
+    res[1] = x_L;
+    res[2] = blocks;
+    res[3] = tau_grav;
+    fmcc_grasp18_step_kinematics(arg, res, iw, w, 0);
+}
+
 void fmcc_grasp18_init(fmcc_grasp18_state *state, int role)
 {
     int i;
@@ -245,73 +264,468 @@ static void function_commands(const real *x, const real *dx, const real *force,
     u[20] = 70.0 * (ref[20] - dx[20]);  /* sum3_C: velocity */
 }
 
-int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out)
-{
-    real dq[18], tau_env[18], tau_grav[18], f_a[18], u_all[21];
-    real T_F[21 * 18], x_L[27], T_L[27 * 18], aTr[18 * 18];
-    real A[18 * 18], u[18], tau_applied;
-    const int *functions;
-    int status = 0;
-    int i, j;
+/* ---- the structure fTr = fTa aTv(q) vTr (eq. 7), fmcc/derive/structure.py ----
+ * Constant sparse matrices, row by row: row i holds entries first[i] ...
+ * first[i+1]-1 of col[] and val[]. C^-1 (the inverse of a role's rows of fTa)
+ * and vTr^-1 are exact at compile time; only aTv's blocks are factored here. */
+static const int fTa_s_first[22] = { 0, 3, 6, 8, 10, 13, 15, 17, 20, 23, 25, 27, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39 };
+static const int fTa_s_col[39] = { 3, 9, 15, 3, 9, 15, 3, 9, 3, 15, 4, 10, 16, 4, 10, 4, 16, 5, 11, 17, 5, 11, 17, 5, 11, 5, 11, 5, 11, 17, 0, 1, 2, 6, 7, 8, 12, 13, 14 };
+static const real fTa_s_val[39] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, -1.0, -1.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 };
 
-    for (i = 0; i < 18; ++i) {
-        out->displaced_by[i] = -1;
-    }
-    if (state->role < 0 || state->role >= 4) {
-        state->role = 0;
-    }
-    functions = role_functions[state->role];
-    for (i = 0; i < 18; ++i) {
-        if (!isfinite(input->q_r[i])) {
-            status |= FMCC_GRASP18_NONFINITE_INPUT;
+static const int vTr_s_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36 };
+static const int vTr_s_col[36] = { 0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 12, 13, 14, 15, 16, 17 };
+static const real vTr_s_val[36] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0 };
+
+static const int vTr_inv_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36 };
+static const int vTr_inv_col[36] = { 0, 3, 0, 3, 1, 4, 1, 4, 2, 5, 2, 5, 6, 9, 6, 9, 7, 10, 7, 10, 8, 11, 8, 11, 12, 15, 12, 15, 13, 16, 13, 16, 14, 17, 14, 17 };
+static const real vTr_inv_val[36] = { 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5 };
+
+static const int vTr_inv_T_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36 };
+static const int vTr_inv_T_col[36] = { 0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 12, 13, 14, 15, 16, 17 };
+static const real vTr_inv_T_val[36] = { 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, -0.5, 0.5, -0.5, 0.5, -0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, -0.5, 0.5, -0.5, 0.5, -0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, -0.5, 0.5, -0.5, 0.5, -0.5 };
+
+static const int role_inv_first[73] = { 0, 1, 2, 3, 6, 9, 12, 13, 14, 15, 18, 21, 24, 25, 26, 27, 30, 33, 35, 36, 37, 38, 41, 44, 47, 48, 49, 50, 53, 56, 59, 60, 61, 62, 65, 68, 70, 71, 72, 73, 76, 79, 82, 83, 84, 85, 88, 91, 94, 95, 96, 97, 100, 103, 105, 106, 107, 108, 111, 114, 117, 118, 119, 120, 123, 126, 129, 130, 131, 132, 135, 138, 140 };
+static const int role_inv_col[140] = { 9, 10, 11, 0, 1, 2, 6, 7, 8, 3, 4, 5, 12, 13, 14, 0, 1, 2, 6, 7, 8, 3, 4, 5, 15, 16, 17, 0, 1, 2, 6, 7, 8, 3, 5, 9, 10, 11, 0, 1, 2, 6, 7, 8, 3, 4, 5, 12, 13, 14, 0, 1, 2, 6, 7, 8, 3, 4, 5, 15, 16, 17, 0, 1, 2, 6, 7, 8, 3, 5, 9, 10, 11, 0, 1, 2, 6, 7, 8, 3, 4, 5, 12, 13, 14, 0, 1, 2, 6, 7, 8, 3, 4, 5, 15, 16, 17, 0, 1, 2, 6, 7, 8, 3, 5, 9, 10, 11, 0, 1, 2, 6, 7, 8, 3, 4, 5, 12, 13, 14, 0, 1, 2, 6, 7, 8, 3, 4, 5, 15, 16, 17, 0, 1, 2, 6, 7, 8, 3, 5 };
+static const real role_inv_val[140] = { 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.16666666666666666, 0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.16666666666666666, -0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.16666666666666666, 0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.16666666666666666, -0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.16666666666666666, 0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.16666666666666666, -0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.16666666666666666, 0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.16666666666666666, -0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333 };
+
+/* role r's C^-1 starts at row r * 18 of role_inv */
+
+/* aTv's square blocks: block b has size block_size[b], arm coordinates
+ * block_index[block_first[b] ...] (rows) and virtual motors block_motor[...]
+ * (columns); its entries, row-major, start at block_value[b] in the kinematics'
+ * "blocks" output */
+#define BLOCKS 12
+#define BLOCK_MAX 3
+static const int block_size[BLOCKS] = { 1, 1, 1, 3, 1, 1, 1, 3, 1, 1, 1, 3 };
+static const int block_first[BLOCKS] = { 0, 1, 2, 3, 6, 7, 8, 9, 12, 13, 14, 15 };
+static const int block_value[BLOCKS] = { 0, 1, 2, 3, 12, 13, 14, 15, 24, 25, 26, 27 };
+static const int block_index[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
+static const int block_motor[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
+/* the block and position of every arm coordinate */
+static const int arm_block[18] = { 0, 1, 2, 3, 3, 3, 4, 5, 6, 7, 7, 7, 8, 9, 10, 11, 11, 11 };
+static const int arm_position[18] = { 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2 };
+
+/* y = S x for a sparse S whose rows start at row0 */
+static void sparse_apply(const int *first, const int *col, const real *val, int row0, int rows,
+                         const real *x, real *y)
+{
+    int i, k;
+    for (i = 0; i < rows; ++i) {
+        real sum = 0;
+        for (k = first[row0 + i]; k < first[row0 + i + 1]; ++k) {
+            sum += val[k] * x[col[k]];
         }
+        y[i] = sum;
+    }
+}
+
+/* Solve aTv z = y (transposed = 0) or aTv^T z = y (transposed = 1) block by
+ * block: each block's own elimination with the pivot test of lu_solve. */
+static int solve_blocks(const real *blocks, const real *y, real *z, int transposed)
+{
+    int b, i, j;
+    for (b = 0; b < BLOCKS; ++b) {
+        real work[BLOCK_MAX * BLOCK_MAX], rhs[BLOCK_MAX];
+        const int n = block_size[b];
+        const int *in = transposed ? block_motor : block_index;
+        const int *out = transposed ? block_index : block_motor;
+        const real *J = blocks + block_value[b];
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < n; ++j) {
+                work[i * n + j] = transposed ? J[j * n + i] : J[i * n + j];
+            }
+            rhs[i] = y[in[block_first[b] + i]];
+        }
+        if (lu_solve(n, work, rhs, PIVOT_TOLERANCE) != 0) {
+            return -1;
+        }
+        for (i = 0; i < n; ++i) {
+            z[out[block_first[b] + i]] = rhs[i];
+        }
+    }
+    return 0;
+}
+
+/* x = fTr^-1 u for the role's unsubstituted rows: vTr^-1 aTv^-1 C^-1 u */
+static int structured_solve(int role, const real *blocks, const real *u, real *x)
+{
+    real y[18], z[18];
+    sparse_apply(role_inv_first, role_inv_col, role_inv_val, role * 18, 18, u, y);
+    if (solve_blocks(blocks, y, z, 0) != 0) {
+        return -1;
+    }
+    sparse_apply(vTr_inv_first, vTr_inv_col, vTr_inv_val, 0, 18, z, x);
+    return 0;
+}
+
+/* f_a from aTr^T f_a = tau (virtual work): aTv^T f_a = vTr^-T tau */
+static int structured_forces(const real *blocks, const real *tau, real *f_a)
+{
+    real g[18];
+    sparse_apply(vTr_inv_T_first, vTr_inv_T_col, vTr_inv_T_val, 0, 18, tau, g);
+    return solve_blocks(blocks, g, f_a, 1);
+}
+
+/* row k of aTr = aTv vTr: aTv's row k has nonzeros only in k's block */
+static void arm_row(const real *blocks, int k, real *row)
+{
+    const int b = arm_block[k], n = block_size[b];
+    const real *J = blocks + block_value[b] + arm_position[k] * n;
+    int c, j;
+    for (j = 0; j < 18; ++j) {
+        row[j] = 0;
+    }
+    for (c = 0; c < n; ++c) {
+        const int v = block_motor[block_first[b] + c];
+        for (j = vTr_s_first[v]; j < vTr_s_first[v + 1]; ++j) {
+            row[vTr_s_col[j]] += J[c] * vTr_s_val[j];
+        }
+    }
+}
+
+/* the role's rows of fTr = fTa aTr, dense row-major (for the fallback's test) */
+static void role_rows(const int *functions, const real *blocks, real *A)
+{
+    real row[18];
+    int i, j, k;
+    for (i = 0; i < 18; ++i) {
+        const int f = functions[i];
+        for (j = 0; j < 18; ++j) {
+            A[i * 18 + j] = 0;
+        }
+        for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
+            arm_row(blocks, fTa_s_col[k], row);
+            for (j = 0; j < 18; ++j) {
+                A[i * 18 + j] += fTa_s_val[k] * row[j];
+            }
+        }
+    }
+}
+
+static real dot(const real *a, const real *b)
+{
+    real sum = 0;
+    int j;
+    for (j = 0; j < 18; ++j) {
+        sum += a[j] * b[j];
+    }
+    return sum;
+}
+
+/* limit i's row of fTr (eqs. 12-14), dense: from the dense kinematics' T_L
+ * (column-major) or, structured, from its constant row or aTv's blocks */
+static void limit_row(int i, const real *T_L, const real *blocks, real *row)
+{
+    int j;
+    if (T_L) {
+        for (j = 0; j < 18; ++j) {
+            row[j] = T_L[i + 27 * j];
+        }
+        return;
+    }
+    if (limit_kind[i] == 2) {
+        arm_row(blocks, limit_target[i], row);
+        return;
+    }
+    for (j = 0; j < 18; ++j) {
+        row[j] = 0;
+    }
+    if (limit_kind[i] == 0) {
+        row[limit_target[i]] = 1;
+    } else {
+        for (j = vTr_s_first[limit_target[i]]; j < vTr_s_first[limit_target[i] + 1]; ++j) {
+            row[vTr_s_col[j]] = vTr_s_val[j];
+        }
+    }
+}
+
+/* Zero outputs for a rejected (non-finite) input; the state is kept. */
+static int reject_input(fmcc_grasp18_output *out, int status)
+{
+    int i;
+    for (i = 0; i < 18; ++i) {
+        out->current[i] = 0;
+        out->accel_ref[i] = 0;
+        out->tau_dis[i] = 0;
     }
     for (i = 0; i < 21; ++i) {
-        if (!isfinite(input->ref[i])) {
-            status |= FMCC_GRASP18_NONFINITE_INPUT;
-        }
+        out->x_F[i] = 0;
+        out->dx_F[i] = 0;
+        out->f_F[i] = 0;
     }
-    if (status) {
-        /* bad measurement: command no current and keep the state as it was */
-        for (i = 0; i < 18; ++i) {
-            out->current[i] = 0;
-            out->accel_ref[i] = 0;
-            out->tau_dis[i] = 0;
-        }
-        for (i = 0; i < 21; ++i) {
-            out->x_F[i] = 0;
-            out->dx_F[i] = 0;
-            out->f_F[i] = 0;
-        }
-        for (i = 0; i < 27; ++i) {
-            out->value_L[i] = 0;
-        }
-        out->status = status;
-        return status;
+    for (i = 0; i < 27; ++i) {
+        out->value_L[i] = 0;
     }
-    /* 3. kinematics (CasADi matrices are column-major: T_F[f + F*j]) */
-    kinematics(input->q_r, out->x_F, T_F, x_L, T_L, aTr, tau_grav);
+    out->status = status;
+    return status;
+}
+
+/* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer, less
+ * the identified friction and the links' gravity */
+static void estimate(fmcc_grasp18_state *state, const real *q_r, const real *tau_grav, real *dq,
+                     real *tau_dis, real *tau_env)
+{
+    int i;
     if (!state->initialized) {
         /* at rest; the observers start from the identified gravity load */
         for (i = 0; i < 18; ++i) {
-            state->z_v[i] = input->q_r[i];
+            state->z_v[i] = q_r[i];
             state->w_dis[i] = tau_grav[i];
             state->w_reac[i] = tau_grav[i];
         }
         state->initialized = 1;
     }
-
-    /* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer,
-     * less the identified friction and the links' gravity */
     for (i = 0; i < 18; ++i) {
         real tau_reac;
-        dq[i] = G_VEL * (input->q_r[i] - state->z_v[i]);
-        out->tau_dis[i] = state->w_dis[i] - G_DIS * J_n[i] * dq[i];
+        dq[i] = G_VEL * (q_r[i] - state->z_v[i]);
+        tau_dis[i] = state->w_dis[i] - G_DIS * J_n[i] * dq[i];
         tau_reac = state->w_reac[i] - G_REAC * J_n[i] * dq[i]
                    - friction_viscous[i] * dq[i] - friction_coulomb[i] * sign_of(dq[i]) - tau_grav[i];
         tau_env[i] = -tau_reac;
     }
+}
 
+/* 7.-8. torque and current references from out->accel_ref; the observers
+ * see the torque actually applied */
+static int apply_currents(fmcc_grasp18_state *state, const real *q_r, const real *dq,
+                          fmcc_grasp18_output *out)
+{
+    int i, status = 0;
+    for (i = 0; i < 18; ++i) {
+        real tau_ref = J_n[i] * out->accel_ref[i] + (DOB_ENABLED ? out->tau_dis[i] : 0);
+        real current = tau_ref / K_tn[i], tau_applied;
+        if (current > I_max[i] || current < -I_max[i]) {
+            status |= FMCC_GRASP18_SATURATED;
+            current = current > 0 ? I_max[i] : -I_max[i];
+        }
+        out->current[i] = current;
+        tau_applied = K_tn[i] * current;
+        state->z_v[i] += A_VEL * (q_r[i] - state->z_v[i]);
+        state->w_dis[i] += A_DIS * (tau_applied + G_DIS * J_n[i] * dq[i] - state->w_dis[i]);
+        state->w_reac[i] += A_REAC * (tau_applied + G_REAC * J_n[i] * dq[i] - state->w_reac[i]);
+    }
+    return status;
+}
+
+/* 5. exceptions: monitored values, release, detection. nominal is the task
+ * functions' own solution, or NULL when their matrix is singular. */
+static void release_and_detect(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L,
+                               const real *dq, const real *T_L, const real *blocks,
+                               const real *nominal)
+{
+    real row[18];
+    int i;
+    for (i = 0; i < 27; ++i) {
+        out->value_L[i] = limit_kind[i] == 0 ? dq[limit_target[i]] : x_L[i];
+    }
+    /* release rule: the task functions' own command pulls the limited
+     * variable back inside, and it is within its bound */
+    for (i = 0; nominal && i < 27; ++i) {
+        int side = state->limit_active[i], inside, j;
+        real pull, noise = 0;
+        if (!side) {
+            continue;
+        }
+        limit_row(i, T_L, blocks, row);
+        pull = -side * dot(row, nominal);
+        for (j = 0; j < 18; ++j) {
+            noise += fabs(row[j] * nominal[j]);
+        }
+        /* a pull within rounding of zero is no pull */
+        noise *= PIVOT_TOLERANCE;
+        inside = side > 0 ? out->value_L[i] <= limit_upper[i] : out->value_L[i] >= limit_lower[i];
+        if (pull > noise && inside) {
+            state->limit_active[i] = 0;
+        }
+    }
+    for (i = 0; i < 27; ++i) {
+        if (!state->limit_active[i]) {
+            if (out->value_L[i] > limit_upper[i]) {
+                state->limit_active[i] = 1;
+            } else if (out->value_L[i] < limit_lower[i]) {
+                state->limit_active[i] = -1;
+            }
+        }
+    }
+}
+
+/* The priority fallback (Section III-C): every active limit, in priority
+ * order, takes the row of the lowest-priority slot whose substitution passes
+ * the rank test (eq. 9): lu_solve's pivot test at FALLBACK_TOLERANCE, the
+ * test of fmcc/linalg.py pivots_pass. A (role rows, dense row-major) and u
+ * are substituted in place; slots[k] is the k-th substituted slot. */
+static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *dq, const real *T_L,
+                    const real *blocks, real *A, real *u, int *slots, int *count)
+{
+    real trial[18 * 18], row[18], zero[18];
+    int i, j, status = 0;
+    *count = 0;
+    for (i = 0; i < 27; ++i) {
+        int side = state->limit_active[i], slot, k;
+        real bound, u_limit;
+        if (!side) {
+            continue;
+        }
+        status |= FMCC_GRASP18_LIMIT_ACTIVE;
+        limit_row(i, T_L, blocks, row);
+        bound = side > 0 ? limit_upper[i] : limit_lower[i];
+        if (limit_kind[i] == 0) {
+            u_limit = limit_K_v[i] * (bound - out->value_L[i]);
+        } else {
+            u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * dot(row, dq);
+        }
+        /* ordered candidates, lowest priority first */
+        for (slot = 18 - 1; slot >= 0; --slot) {
+            if (out->displaced_by[slot] >= 0) {
+                continue;
+            }
+            for (k = 0; k < 18 * 18; ++k) {
+                trial[k] = A[k];
+            }
+            for (j = 0; j < 18; ++j) {
+                trial[slot * 18 + j] = row[j];
+                zero[j] = 0;
+            }
+            if (lu_solve(18, trial, zero, FALLBACK_TOLERANCE) == 0) {
+                break;
+            }
+        }
+        if (slot < 0) {
+            status |= FMCC_GRASP18_FALLBACK_FAILED;
+            continue;
+        }
+        for (j = 0; j < 18; ++j) {
+            A[slot * 18 + j] = row[j];
+        }
+        u[slot] = u_limit;
+        out->displaced_by[slot] = i;
+        slots[(*count)++] = slot;
+    }
+    return status;
+}
+
+/* Each substitution replaces one row: a rank-one change. Sherman-Morrison
+ * updates x from the unsubstituted solution instead of refactoring: for the
+ * k-th substituted slot s with row l, c = A_(k-1)^-1 e_s (the structured
+ * solve, then the earlier updates), d = l.c, x += c (u_s - l.x) / d.
+ * Returns -1 if a denominator is zero (the caller then solves densely). */
+static int rank_one_updates(int role, const real *blocks, const real *A, const real *u,
+                            const int *slots, int count, real *x)
+{
+    real c[18][18], d[18], e[18];
+    int k, m, j;
+    for (k = 0; k < count; ++k) {
+        const int s = slots[k];
+        const real *l = A + s * 18;
+        for (j = 0; j < 18; ++j) {
+            e[j] = j == s;
+        }
+        structured_solve(role, blocks, e, c[k]);
+        for (m = 0; m < k; ++m) {
+            /* (A_m)^-1 e_s = y - c_m (l_m.y) / d_m, as e_s has no entry at slot m */
+            real factor = dot(A + slots[m] * 18, c[k]) / d[m];
+            for (j = 0; j < 18; ++j) {
+                c[k][j] -= factor * c[m][j];
+            }
+        }
+        d[k] = dot(l, c[k]);
+        if (!(fabs(d[k]) > 0)) {
+            return -1;
+        }
+        {
+            real factor = (u[s] - dot(l, x)) / d[k];
+            for (j = 0; j < 18; ++j) {
+                x[j] += factor * c[k][j];
+            }
+        }
+    }
+    return 0;
+}
+
+/* The step with eq. 7's structure: CasADi's kinematics returns aTv's blocks
+ * only; velocities, forces and accelerations go through the constant sparse
+ * factors. */
+static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out)
+{
+    real dq[18], tau_env[18], tau_grav[18], f_a[18], u_all[21];
+    real x_L[27], blocks[36], dq_v[18], dx_a[18];
+    real u[18];
+    const int *functions = role_functions[state->role];
+    int status = 0, solved, i, b, j;
+
+    step_kinematics(input->q_r, out->x_F, x_L, blocks, tau_grav);
+    estimate(state, input->q_r, tau_grav, dq, out->tau_dis, tau_env);
+    /* 4. dx_F = fTa aTv vTr dq; f_F = fTa f_a with aTv^T f_a = vTr^-T tau_env */
+    sparse_apply(vTr_s_first, vTr_s_col, vTr_s_val, 0, 18, dq, dq_v);
+    for (b = 0; b < BLOCKS; ++b) {
+        const int n = block_size[b];
+        const real *J = blocks + block_value[b];
+        for (i = 0; i < n; ++i) {
+            real sum = 0;
+            for (j = 0; j < n; ++j) {
+                sum += J[i * n + j] * dq_v[block_motor[block_first[b] + j]];
+            }
+            dx_a[block_index[block_first[b] + i]] = sum;
+        }
+    }
+    sparse_apply(fTa_s_first, fTa_s_col, fTa_s_val, 0, 21, dx_a, out->dx_F);
+    if (structured_forces(blocks, tau_env, f_a) != 0) {
+        for (i = 0; i < 18; ++i) {
+            f_a[i] = 0;
+        }
+        status |= FMCC_GRASP18_FORCE_SINGULAR;
+    }
+    sparse_apply(fTa_s_first, fTa_s_col, fTa_s_val, 0, 21, f_a, out->f_F);
+    if (state->latch_pending) {
+        for (i = 0; i < 21; ++i) {
+            state->latched[i] = out->x_F[i] - latch_compliance[i] * out->f_F[i];
+        }
+        state->latch_pending = 0;
+    }
+    /* 6. task function controllers */
+    function_commands(out->x_F, out->dx_F, out->f_F, input->ref, state->latched, u_all);
+    for (i = 0; i < 18; ++i) {
+        u[i] = u_all[functions[i]];
+    }
+    /* 7. accelerations (eq. 8 with N = M) of the unsubstituted rows */
+    solved = structured_solve(state->role, blocks, u, out->accel_ref) == 0;
+    release_and_detect(state, out, x_L, dq, NULL, blocks, solved ? out->accel_ref : NULL);
+    for (i = 0; i < 27 && !state->limit_active[i]; ++i) {
+    }
+    if (i < 27) {
+        real A[18 * 18];
+        int slots[18], count;
+        role_rows(functions, blocks, A);
+        status |= fallback(state, out, dq, NULL, blocks, A, u, slots, &count);
+        if (count > 0 && (!solved || rank_one_updates(state->role, blocks, A, u, slots, count,
+                                                      out->accel_ref) != 0)) {
+            /* no unsubstituted solution to update: solve the substituted rows */
+            solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
+        }
+    }
+    if (!solved) {
+        for (i = 0; i < 18; ++i) {
+            out->accel_ref[i] = 0;
+        }
+        status |= FMCC_GRASP18_SINGULAR;
+    }
+    return status | apply_currents(state, input->q_r, dq, out);
+}
+
+/* The general step: every matrix dense from CasADi, a dense M x M
+ * elimination for forces and accelerations. Specs without eq. 7's structure
+ * use it; with FMCC_DENSE_VARIANT it is fmcc_grasp18_step_dense, for fmcc bench. */
+static int step_dense(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out)
+{
+    real dq[18], tau_env[18], tau_grav[18], f_a[18], u_all[21];
+    real T_F[21 * 18], x_L[27], T_L[27 * 18], aTr[18 * 18];
+    real A[18 * 18], u[18];
+    const int *functions = role_functions[state->role];
+    int status = 0, solved, i, j;
+
+    /* 3. kinematics (CasADi matrices are column-major: T_F[f + F*j]) */
+    kinematics(input->q_r, out->x_F, T_F, x_L, T_L, aTr, tau_grav);
+    estimate(state, input->q_r, tau_grav, dq, out->tau_dis, tau_env);
     /* 4. velocities and forces in function coordinates */
     for (i = 0; i < 21; ++i) {
         out->dx_F[i] = 0;
@@ -339,7 +753,6 @@ int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
         }
         state->latch_pending = 0;
     }
-
     /* 6. task function controllers; the role's rows of fTr */
     function_commands(out->x_F, out->dx_F, out->f_F, input->ref, state->latched, u_all);
     for (i = 0; i < 18; ++i) {
@@ -348,125 +761,65 @@ int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
             A[i * 18 + j] = T_F[functions[i] + 21 * j];
         }
     }
-
-    /* 5. exceptions: monitored values, release, detection, priority fallback */
     {
-        real trial[18 * 18], nominal[18], zero[18];
-        int any_active = 0;
+        real nominal[18];
+        int slots[18], count, any_active = 0;
         for (i = 0; i < 27; ++i) {
-            real v = 0;
-            if (limit_is_velocity[i]) {
-                for (j = 0; j < 18; ++j) {
-                    v += T_L[i + 27 * j] * dq[j];
-                }
-            } else {
-                v = x_L[i];
-            }
-            out->value_L[i] = v;
             any_active |= state->limit_active[i] != 0;
         }
-        /* release rule: the task functions' own command pulls the limited
-         * variable back inside, and it is within its bound */
-        if (any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0) {
-            for (i = 0; i < 27; ++i) {
-                int side = state->limit_active[i];
-                real pull = 0, noise = 0;
-                int inside;
-                if (!side) {
-                    continue;
-                }
-                for (j = 0; j < 18; ++j) {
-                    pull += T_L[i + 27 * j] * nominal[j];
-                    noise += fabs(T_L[i + 27 * j] * nominal[j]);
-                }
-                pull = -side * pull;
-                /* a pull within rounding of zero is no pull */
-                noise *= PIVOT_TOLERANCE;
-                inside = side > 0 ? out->value_L[i] <= limit_upper[i] : out->value_L[i] >= limit_lower[i];
-                if (pull > noise && inside) {
-                    state->limit_active[i] = 0;
-                }
-            }
-        }
-        for (i = 0; i < 27; ++i) {
-            if (!state->limit_active[i]) {
-                if (out->value_L[i] > limit_upper[i]) {
-                    state->limit_active[i] = 1;
-                } else if (out->value_L[i] < limit_lower[i]) {
-                    state->limit_active[i] = -1;
-                }
-            }
-        }
-        for (j = 0; j < 18; ++j) {
-            zero[j] = 0;
-        }
-        for (i = 0; i < 27; ++i) {
-            int side = state->limit_active[i];
-            real bound, u_limit, dv = 0;
-            int slot, k;
-            if (!side) {
-                continue;
-            }
-            status |= FMCC_GRASP18_LIMIT_ACTIVE;
-            bound = side > 0 ? limit_upper[i] : limit_lower[i];
-            for (j = 0; j < 18; ++j) {
-                dv += T_L[i + 27 * j] * dq[j];
-            }
-            if (limit_is_velocity[i]) {
-                u_limit = limit_K_v[i] * (bound - out->value_L[i]);
-            } else {
-                u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * dv;
-            }
-            /* ordered candidates, lowest priority first; the first slot whose
-             * substitution keeps the rank condition (eq. 9) wins */
-            for (slot = 18 - 1; slot >= 0; --slot) {
-                real x_trial[18];
-                if (out->displaced_by[slot] >= 0) {
-                    continue;
-                }
-                for (k = 0; k < 18 * 18; ++k) {
-                    trial[k] = A[k];
-                }
-                for (j = 0; j < 18; ++j) {
-                    trial[slot * 18 + j] = T_L[i + 27 * j];
-                }
-                if (solve_copy(trial, zero, x_trial, FALLBACK_TOLERANCE) == 0) {
-                    break;
-                }
-            }
-            if (slot < 0) {
-                status |= FMCC_GRASP18_FALLBACK_FAILED;
-                continue;
-            }
-            for (j = 0; j < 18; ++j) {
-                A[slot * 18 + j] = T_L[i + 27 * j];
-            }
-            u[slot] = u_limit;
-            out->displaced_by[slot] = i;
-        }
+        solved = any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0;
+        release_and_detect(state, out, x_L, dq, T_L, NULL, solved ? nominal : NULL);
+        status |= fallback(state, out, dq, T_L, NULL, A, u, slots, &count);
     }
-
-    /* 7. accelerations (eq. 8 with N = M), torque and current references */
-    if (solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) != 0) {
+    /* 7. accelerations (eq. 8 with N = M) */
+    solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
+    if (!solved) {
         for (i = 0; i < 18; ++i) {
             out->accel_ref[i] = 0;
         }
         status |= FMCC_GRASP18_SINGULAR;
     }
+    return status | apply_currents(state, input->q_r, dq, out);
+}
+
+/* Reject bad input, then one step (DESIGN.md, "The runtime step"). */
+static int step_checked(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out,
+                        int dense)
+{
+    int status = 0, i;
     for (i = 0; i < 18; ++i) {
-        real tau_ref = J_n[i] * out->accel_ref[i] + (DOB_ENABLED ? out->tau_dis[i] : 0);
-        real current = tau_ref / K_tn[i];
-        if (current > I_max[i] || current < -I_max[i]) {
-            status |= FMCC_GRASP18_SATURATED;
-            current = current > 0 ? I_max[i] : -I_max[i];
-        }
-        out->current[i] = current;
-        /* 8. observers see the torque actually applied */
-        tau_applied = K_tn[i] * current;
-        state->z_v[i] += A_VEL * (input->q_r[i] - state->z_v[i]);
-        state->w_dis[i] += A_DIS * (tau_applied + G_DIS * J_n[i] * dq[i] - state->w_dis[i]);
-        state->w_reac[i] += A_REAC * (tau_applied + G_REAC * J_n[i] * dq[i] - state->w_reac[i]);
+        out->displaced_by[i] = -1;
     }
+    if (state->role < 0 || state->role >= 4) {
+        state->role = 0;
+    }
+    for (i = 0; i < 18; ++i) {
+        if (!isfinite(input->q_r[i])) {
+            status |= FMCC_GRASP18_NONFINITE_INPUT;
+        }
+    }
+    for (i = 0; i < 21; ++i) {
+        if (!isfinite(input->ref[i])) {
+            status |= FMCC_GRASP18_NONFINITE_INPUT;
+        }
+    }
+    if (status) {
+        /* bad measurement: command no current and keep the state as it was */
+        return reject_input(out, status);
+    }
+    status = dense ? step_dense(state, input, out) : step_structured(state, input, out);
     out->status = status;
     return status;
 }
+
+int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out)
+{
+    return step_checked(state, input, out, 0);
+}
+
+#ifdef FMCC_DENSE_VARIANT
+int fmcc_grasp18_step_dense(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out)
+{
+    return step_checked(state, input, out, 1);
+}
+#endif

@@ -124,6 +124,10 @@ void fmcc_grasp18_init(fmcc_grasp18_state *state, int role);
 int fmcc_grasp18_set_role(fmcc_grasp18_state *state, int role);
 void fmcc_grasp18_default_input(fmcc_grasp18_input *input);
 int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *output);
+#ifdef FMCC_DENSE_VARIANT
+/* The same step with a dense M x M elimination every sample (fmcc bench). */
+int fmcc_grasp18_step_dense(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *output);
+#endif
 const char *fmcc_grasp18_function_name(int index);
 const char *fmcc_grasp18_limit_name(int index);
 const char *fmcc_grasp18_role_name(int index);

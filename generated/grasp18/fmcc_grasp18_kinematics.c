@@ -34,12 +34,14 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
+#define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_sq CASADI_PREFIX(sq)
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
@@ -59,6 +61,7 @@ static const casadi_int casadi_s2[3] = {21, 18, 1};
 static const casadi_int casadi_s3[3] = {27, 1, 1};
 static const casadi_int casadi_s4[3] = {27, 18, 1};
 static const casadi_int casadi_s5[3] = {18, 18, 1};
+static const casadi_int casadi_s6[3] = {36, 1, 1};
 
 /* fmcc_grasp18_kinematics:(q_r[18])->(x_F[21],T_F[21x18],x_L[27],T_L[27x18],aTr[18x18],tau_grav[18]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -1671,6 +1674,435 @@ int fmcc_grasp18_kinematics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_
 int fmcc_grasp18_kinematics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 6*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fmcc_grasp18_step_kinematics:(q_r[18])->(x_F[21],x_L[27],blocks[36],tau_grav[18]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw;
+  (void)w;
+  (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73;
+  a00=3.3000000000000002e-01;
+  a01=2.0000000000000001e-01;
+  a02=arg[0]? arg[0][2] : 0;
+  a03=arg[0]? arg[0][3] : 0;
+  a04=(a02-a03);
+  a05=cos(a04);
+  a06=(a01*a05);
+  a07=arg[0]? arg[0][4] : 0;
+  a08=arg[0]? arg[0][5] : 0;
+  a09=(a07-a08);
+  a10=cos(a09);
+  a11=(a01*a10);
+  a12=(a06+a11);
+  a13=arg[0]? arg[0][0] : 0;
+  a14=arg[0]? arg[0][1] : 0;
+  a15=(a13-a14);
+  a16=cos(a15);
+  a17=(a12*a16);
+  a18=(a00-a17);
+  a19=casadi_sq(a18);
+  a20=sin(a15);
+  a12=(a12*a20);
+  a21=casadi_sq(a12);
+  a22=(a19+a21);
+  a22=sqrt(a22);
+  a23=arg[0]? arg[0][8] : 0;
+  a24=arg[0]? arg[0][9] : 0;
+  a25=(a23-a24);
+  a26=cos(a25);
+  a27=(a01*a26);
+  a28=arg[0]? arg[0][10] : 0;
+  a29=arg[0]? arg[0][11] : 0;
+  a30=(a28-a29);
+  a31=cos(a30);
+  a32=(a01*a31);
+  a33=(a27+a32);
+  a34=arg[0]? arg[0][6] : 0;
+  a35=arg[0]? arg[0][7] : 0;
+  a36=(a34-a35);
+  a37=cos(a36);
+  a38=(a33*a37);
+  a39=(a00-a38);
+  a40=casadi_sq(a39);
+  a41=sin(a36);
+  a33=(a33*a41);
+  a42=casadi_sq(a33);
+  a43=(a40+a42);
+  a43=sqrt(a43);
+  a44=(a22+a43);
+  a45=arg[0]? arg[0][14] : 0;
+  a46=arg[0]? arg[0][15] : 0;
+  a47=(a45-a46);
+  a48=cos(a47);
+  a49=(a01*a48);
+  a50=arg[0]? arg[0][16] : 0;
+  a51=arg[0]? arg[0][17] : 0;
+  a52=(a50-a51);
+  a53=cos(a52);
+  a54=(a01*a53);
+  a55=(a49+a54);
+  a56=arg[0]? arg[0][12] : 0;
+  a57=arg[0]? arg[0][13] : 0;
+  a58=(a56-a57);
+  a59=cos(a58);
+  a60=(a55*a59);
+  a00=(a00-a60);
+  a61=casadi_sq(a00);
+  a62=sin(a58);
+  a55=(a55*a62);
+  a63=casadi_sq(a55);
+  a64=(a61+a63);
+  a64=sqrt(a64);
+  a44=(a44+a64);
+  if (res[0]!=0) res[0][0]=a44;
+  if (res[0]!=0) res[0][1]=a44;
+  a44=(a22-a43);
+  if (res[0]!=0) res[0][2]=a44;
+  a44=(a22-a64);
+  if (res[0]!=0) res[0][3]=a44;
+  a44=(-a12);
+  a44=atan2(a44,a18);
+  a65=(-a33);
+  a65=atan2(a65,a39);
+  a66=(a44+a65);
+  a67=(-a55);
+  a67=atan2(a67,a00);
+  a66=(a66+a67);
+  if (res[0]!=0) res[0][4]=a66;
+  a65=(a44-a65);
+  if (res[0]!=0) res[0][5]=a65;
+  a44=(a44-a67);
+  if (res[0]!=0) res[0][6]=a44;
+  a44=1.0000000000000001e-01;
+  a67=sin(a04);
+  a67=(a01*a67);
+  a65=(a44+a67);
+  a66=sin(a09);
+  a66=(a01*a66);
+  a65=(a65+a66);
+  a68=sin(a25);
+  a68=(a01*a68);
+  a69=(a44+a68);
+  a70=sin(a30);
+  a70=(a01*a70);
+  a69=(a69+a70);
+  a71=(a65+a69);
+  a72=sin(a47);
+  a72=(a01*a72);
+  a44=(a44+a72);
+  a73=sin(a52);
+  a01=(a01*a73);
+  a44=(a44+a01);
+  a73=(a71+a44);
+  if (res[0]!=0) res[0][7]=a73;
+  if (res[0]!=0) res[0][8]=a73;
+  a65=(a65-a69);
+  if (res[0]!=0) res[0][9]=a65;
+  if (res[0]!=0) res[0][10]=a65;
+  a44=(2.*a44);
+  a44=(a44-a71);
+  if (res[0]!=0) res[0][11]=a44;
+  a44=(a13+a14);
+  if (res[0]!=0) res[0][12]=a44;
+  a44=(a02+a03);
+  if (res[0]!=0) res[0][13]=a44;
+  a44=(a07+a08);
+  if (res[0]!=0) res[0][14]=a44;
+  a44=(a34+a35);
+  if (res[0]!=0) res[0][15]=a44;
+  a44=(a23+a24);
+  if (res[0]!=0) res[0][16]=a44;
+  a44=(a28+a29);
+  if (res[0]!=0) res[0][17]=a44;
+  a44=(a56+a57);
+  if (res[0]!=0) res[0][18]=a44;
+  a44=(a45+a46);
+  if (res[0]!=0) res[0][19]=a44;
+  a44=(a50+a51);
+  if (res[0]!=0) res[0][20]=a44;
+  if (res[1]!=0) res[1][0]=a15;
+  if (res[1]!=0) res[1][1]=a36;
+  if (res[1]!=0) res[1][2]=a58;
+  if (res[1]!=0) res[1][3]=a04;
+  if (res[1]!=0) res[1][4]=a25;
+  if (res[1]!=0) res[1][5]=a47;
+  if (res[1]!=0) res[1][6]=a09;
+  if (res[1]!=0) res[1][7]=a30;
+  if (res[1]!=0) res[1][8]=a52;
+  if (res[1]!=0) res[1][9]=a13;
+  if (res[1]!=0) res[1][10]=a14;
+  if (res[1]!=0) res[1][11]=a02;
+  if (res[1]!=0) res[1][12]=a03;
+  if (res[1]!=0) res[1][13]=a07;
+  if (res[1]!=0) res[1][14]=a08;
+  if (res[1]!=0) res[1][15]=a34;
+  if (res[1]!=0) res[1][16]=a35;
+  if (res[1]!=0) res[1][17]=a23;
+  if (res[1]!=0) res[1][18]=a24;
+  if (res[1]!=0) res[1][19]=a28;
+  if (res[1]!=0) res[1][20]=a29;
+  if (res[1]!=0) res[1][21]=a56;
+  if (res[1]!=0) res[1][22]=a57;
+  if (res[1]!=0) res[1][23]=a45;
+  if (res[1]!=0) res[1][24]=a46;
+  if (res[1]!=0) res[1][25]=a50;
+  if (res[1]!=0) res[1][26]=a51;
+  a51=1.;
+  if (res[2]!=0) res[2][0]=a51;
+  if (res[2]!=0) res[2][1]=a51;
+  if (res[2]!=0) res[2][2]=a51;
+  a50=(2.*a18);
+  a46=(a50*a12);
+  a45=(2.*a12);
+  a57=(a45*a17);
+  a46=(a46+a57);
+  a22=(2.*a22);
+  a46=(a46/a22);
+  if (res[2]!=0) res[2][3]=a46;
+  a46=(a16*a67);
+  a57=(a50*a46);
+  a67=(a20*a67);
+  a56=(a45*a67);
+  a57=(a57-a56);
+  a57=(a57/a22);
+  if (res[2]!=0) res[2][4]=a57;
+  a16=(a16*a66);
+  a50=(a50*a16);
+  a20=(a20*a66);
+  a45=(a45*a20);
+  a50=(a50-a45);
+  a50=(a50/a22);
+  if (res[2]!=0) res[2][5]=a50;
+  a21=(a21+a19);
+  a19=(a12/a21);
+  a12=(a19*a12);
+  a18=(a18/a21);
+  a17=(a18*a17);
+  a12=(a12-a17);
+  if (res[2]!=0) res[2][6]=a12;
+  a67=(a18*a67);
+  a46=(a19*a46);
+  a67=(a67+a46);
+  if (res[2]!=0) res[2][7]=a67;
+  a18=(a18*a20);
+  a19=(a19*a16);
+  a18=(a18+a19);
+  if (res[2]!=0) res[2][8]=a18;
+  a18=0.;
+  if (res[2]!=0) res[2][9]=a18;
+  if (res[2]!=0) res[2][10]=a06;
+  if (res[2]!=0) res[2][11]=a11;
+  if (res[2]!=0) res[2][12]=a51;
+  if (res[2]!=0) res[2][13]=a51;
+  if (res[2]!=0) res[2][14]=a51;
+  a11=(2.*a39);
+  a06=(a11*a33);
+  a19=(2.*a33);
+  a16=(a19*a38);
+  a06=(a06+a16);
+  a43=(2.*a43);
+  a06=(a06/a43);
+  if (res[2]!=0) res[2][15]=a06;
+  a06=(a37*a68);
+  a16=(a11*a06);
+  a68=(a41*a68);
+  a20=(a19*a68);
+  a16=(a16-a20);
+  a16=(a16/a43);
+  if (res[2]!=0) res[2][16]=a16;
+  a37=(a37*a70);
+  a11=(a11*a37);
+  a41=(a41*a70);
+  a19=(a19*a41);
+  a11=(a11-a19);
+  a11=(a11/a43);
+  if (res[2]!=0) res[2][17]=a11;
+  a42=(a42+a40);
+  a40=(a33/a42);
+  a33=(a40*a33);
+  a39=(a39/a42);
+  a38=(a39*a38);
+  a33=(a33-a38);
+  if (res[2]!=0) res[2][18]=a33;
+  a68=(a39*a68);
+  a06=(a40*a06);
+  a68=(a68+a06);
+  if (res[2]!=0) res[2][19]=a68;
+  a39=(a39*a41);
+  a40=(a40*a37);
+  a39=(a39+a40);
+  if (res[2]!=0) res[2][20]=a39;
+  if (res[2]!=0) res[2][21]=a18;
+  if (res[2]!=0) res[2][22]=a27;
+  if (res[2]!=0) res[2][23]=a32;
+  if (res[2]!=0) res[2][24]=a51;
+  if (res[2]!=0) res[2][25]=a51;
+  if (res[2]!=0) res[2][26]=a51;
+  a51=(2.*a00);
+  a32=(a51*a55);
+  a27=(2.*a55);
+  a39=(a27*a60);
+  a32=(a32+a39);
+  a64=(2.*a64);
+  a32=(a32/a64);
+  if (res[2]!=0) res[2][27]=a32;
+  a32=(a59*a72);
+  a39=(a51*a32);
+  a72=(a62*a72);
+  a40=(a27*a72);
+  a39=(a39-a40);
+  a39=(a39/a64);
+  if (res[2]!=0) res[2][28]=a39;
+  a59=(a59*a01);
+  a51=(a51*a59);
+  a62=(a62*a01);
+  a27=(a27*a62);
+  a51=(a51-a27);
+  a51=(a51/a64);
+  if (res[2]!=0) res[2][29]=a51;
+  a63=(a63+a61);
+  a61=(a55/a63);
+  a55=(a61*a55);
+  a00=(a00/a63);
+  a60=(a00*a60);
+  a55=(a55-a60);
+  if (res[2]!=0) res[2][30]=a55;
+  a72=(a00*a72);
+  a32=(a61*a32);
+  a72=(a72+a32);
+  if (res[2]!=0) res[2][31]=a72;
+  a00=(a00*a62);
+  a61=(a61*a59);
+  a00=(a00+a61);
+  if (res[2]!=0) res[2][32]=a00;
+  if (res[2]!=0) res[2][33]=a18;
+  if (res[2]!=0) res[2][34]=a49;
+  if (res[2]!=0) res[2][35]=a54;
+  if (res[3]!=0) res[3][0]=a18;
+  if (res[3]!=0) res[3][1]=a18;
+  a54=3.9240000000000008e-01;
+  a49=(a54*a05);
+  a00=2.9430000000000001e-01;
+  a05=(a00*a05);
+  a49=(a49+a05);
+  if (res[3]!=0) res[3][2]=a49;
+  a49=(-a49);
+  if (res[3]!=0) res[3][3]=a49;
+  a49=1.9620000000000004e-01;
+  a10=(a49*a10);
+  if (res[3]!=0) res[3][4]=a10;
+  a10=(-a10);
+  if (res[3]!=0) res[3][5]=a10;
+  if (res[3]!=0) res[3][6]=a18;
+  if (res[3]!=0) res[3][7]=a18;
+  a10=(a54*a26);
+  a26=(a00*a26);
+  a10=(a10+a26);
+  if (res[3]!=0) res[3][8]=a10;
+  a10=(-a10);
+  if (res[3]!=0) res[3][9]=a10;
+  a31=(a49*a31);
+  if (res[3]!=0) res[3][10]=a31;
+  a31=(-a31);
+  if (res[3]!=0) res[3][11]=a31;
+  if (res[3]!=0) res[3][12]=a18;
+  if (res[3]!=0) res[3][13]=a18;
+  a54=(a54*a48);
+  a00=(a00*a48);
+  a54=(a54+a00);
+  if (res[3]!=0) res[3][14]=a54;
+  a54=(-a54);
+  if (res[3]!=0) res[3][15]=a54;
+  a49=(a49*a53);
+  if (res[3]!=0) res[3][16]=a49;
+  a49=(-a49);
+  if (res[3]!=0) res[3][17]=a49;
+  return 0;
+}
+
+int fmcc_grasp18_step_kinematics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f1(arg, res, iw, w, mem);
+}
+
+int fmcc_grasp18_step_kinematics_checkout(void) {
+  return 0;
+}
+
+void fmcc_grasp18_step_kinematics_release(int mem) {
+  (void)mem;
+}
+
+void fmcc_grasp18_step_kinematics_incref(void) {
+}
+
+void fmcc_grasp18_step_kinematics_decref(void) {
+}
+
+casadi_int fmcc_grasp18_step_kinematics_n_in(void) { return 1;}
+
+casadi_int fmcc_grasp18_step_kinematics_n_out(void) { return 4;}
+
+casadi_real fmcc_grasp18_step_kinematics_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+const char* fmcc_grasp18_step_kinematics_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q_r";
+    default: return 0;
+  }
+}
+
+const char* fmcc_grasp18_step_kinematics_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "x_F";
+    case 1: return "x_L";
+    case 2: return "blocks";
+    case 3: return "tau_grav";
+    default: return 0;
+  }
+}
+
+const casadi_int* fmcc_grasp18_step_kinematics_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+const casadi_int* fmcc_grasp18_step_kinematics_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s3;
+    case 2: return casadi_s6;
+    case 3: return casadi_s0;
+    default: return 0;
+  }
+}
+
+int fmcc_grasp18_step_kinematics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 4;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+int fmcc_grasp18_step_kinematics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 4*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

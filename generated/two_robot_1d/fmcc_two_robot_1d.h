@@ -76,6 +76,10 @@ void fmcc_two_robot_1d_init(fmcc_two_robot_1d_state *state, int role);
 int fmcc_two_robot_1d_set_role(fmcc_two_robot_1d_state *state, int role);
 void fmcc_two_robot_1d_default_input(fmcc_two_robot_1d_input *input);
 int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_input *input, fmcc_two_robot_1d_output *output);
+#ifdef FMCC_DENSE_VARIANT
+/* The same step with a dense M x M elimination every sample (fmcc bench). */
+int fmcc_two_robot_1d_step_dense(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_input *input, fmcc_two_robot_1d_output *output);
+#endif
 const char *fmcc_two_robot_1d_function_name(int index);
 const char *fmcc_two_robot_1d_limit_name(int index);
 const char *fmcc_two_robot_1d_role_name(int index);

@@ -34,6 +34,7 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
+#define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -164,6 +165,109 @@ int fmcc_two_robot_1d_kinematics_work(casadi_int *sz_arg, casadi_int* sz_res, ca
 int fmcc_two_robot_1d_kinematics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 6*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fmcc_two_robot_1d_step_kinematics:(q_r[2])->(x_F[2],x_L,blocks[2],tau_grav[2]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw;
+  (void)w;
+  (void)mem;
+  casadi_real a0, a1, a2;
+  a0=arg[0]? arg[0][0] : 0;
+  a1=arg[0]? arg[0][1] : 0;
+  a2=(a0-a1);
+  if (res[0]!=0) res[0][0]=a2;
+  a2=5.0000000000000000e-01;
+  a0=(a2*a0);
+  a2=(a2*a1);
+  a0=(a0+a2);
+  if (res[0]!=0) res[0][1]=a0;
+  if (res[1]!=0) res[1][0]=a1;
+  a1=1.;
+  if (res[2]!=0) res[2][0]=a1;
+  if (res[2]!=0) res[2][1]=a1;
+  a1=0.;
+  if (res[3]!=0) res[3][0]=a1;
+  if (res[3]!=0) res[3][1]=a1;
+  return 0;
+}
+
+int fmcc_two_robot_1d_step_kinematics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f1(arg, res, iw, w, mem);
+}
+
+int fmcc_two_robot_1d_step_kinematics_checkout(void) {
+  return 0;
+}
+
+void fmcc_two_robot_1d_step_kinematics_release(int mem) {
+  (void)mem;
+}
+
+void fmcc_two_robot_1d_step_kinematics_incref(void) {
+}
+
+void fmcc_two_robot_1d_step_kinematics_decref(void) {
+}
+
+casadi_int fmcc_two_robot_1d_step_kinematics_n_in(void) { return 1;}
+
+casadi_int fmcc_two_robot_1d_step_kinematics_n_out(void) { return 4;}
+
+casadi_real fmcc_two_robot_1d_step_kinematics_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+const char* fmcc_two_robot_1d_step_kinematics_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q_r";
+    default: return 0;
+  }
+}
+
+const char* fmcc_two_robot_1d_step_kinematics_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "x_F";
+    case 1: return "x_L";
+    case 2: return "blocks";
+    case 3: return "tau_grav";
+    default: return 0;
+  }
+}
+
+const casadi_int* fmcc_two_robot_1d_step_kinematics_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+const casadi_int* fmcc_two_robot_1d_step_kinematics_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s2;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    default: return 0;
+  }
+}
+
+int fmcc_two_robot_1d_step_kinematics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 4;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+int fmcc_two_robot_1d_step_kinematics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 4*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

@@ -39,6 +39,24 @@ int fmcc_two_robot_1d_kinematics_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 #define fmcc_two_robot_1d_kinematics_SZ_RES 6
 #define fmcc_two_robot_1d_kinematics_SZ_IW 0
 #define fmcc_two_robot_1d_kinematics_SZ_W 0
+int fmcc_two_robot_1d_step_kinematics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fmcc_two_robot_1d_step_kinematics_checkout(void);
+void fmcc_two_robot_1d_step_kinematics_release(int mem);
+void fmcc_two_robot_1d_step_kinematics_incref(void);
+void fmcc_two_robot_1d_step_kinematics_decref(void);
+casadi_int fmcc_two_robot_1d_step_kinematics_n_in(void);
+casadi_int fmcc_two_robot_1d_step_kinematics_n_out(void);
+casadi_real fmcc_two_robot_1d_step_kinematics_default_in(casadi_int i);
+const char* fmcc_two_robot_1d_step_kinematics_name_in(casadi_int i);
+const char* fmcc_two_robot_1d_step_kinematics_name_out(casadi_int i);
+const casadi_int* fmcc_two_robot_1d_step_kinematics_sparsity_in(casadi_int i);
+const casadi_int* fmcc_two_robot_1d_step_kinematics_sparsity_out(casadi_int i);
+int fmcc_two_robot_1d_step_kinematics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fmcc_two_robot_1d_step_kinematics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fmcc_two_robot_1d_step_kinematics_SZ_ARG 1
+#define fmcc_two_robot_1d_step_kinematics_SZ_RES 4
+#define fmcc_two_robot_1d_step_kinematics_SZ_IW 0
+#define fmcc_two_robot_1d_step_kinematics_SZ_W 0
 void fmcc_two_robot_1d_kinematics__casadi_version(int* major, int* minor, int* patch);
 int fmcc_two_robot_1d_kinematics__casadi_int_size(void);
 int fmcc_two_robot_1d_kinematics__casadi_real_size(void);
