@@ -325,7 +325,8 @@ static int solve_blocks(const real *blocks, const real *y, real *z, int transpos
 {
     int b, i, j;
     for (b = 0; b < BLOCKS; ++b) {
-        real work[BLOCK_MAX * BLOCK_MAX], rhs[BLOCK_MAX];
+        /* initialised: gcc -O3 cannot see that the loops below fill them */
+        real work[BLOCK_MAX * BLOCK_MAX] = {0}, rhs[BLOCK_MAX] = {0};
         const int n = block_size[b];
         const int *in = transposed ? block_motor : block_index;
         const int *out = transposed ? block_index : block_motor;
@@ -549,16 +550,53 @@ static void release_and_detect(fmcc_grasp18_state *state, fmcc_grasp18_output *o
     }
 }
 
+/* Sherman-Morrison bookkeeping of the substitutions made so far: the k-th
+ * replaced slot slots[k] with the row now in A; c[k] = A_(k-1)^-1 e_slot and
+ * d[k] = row . c[k], its denominator. base is 0 when the unsubstituted
+ * structured solve failed (then nothing is updated). */
+typedef struct {
+    int role, base;
+    const real *blocks;
+    real c[18][18], d[18];
+} rank_one;
+
+/* c = A_count^-1 e_s: the structured solve of e_s, then each earlier update
+ * (A_m)^-1 y = y - c_m (l_m . y) / d_m (e_s has no entry at slot m). */
+static void inverse_column(const rank_one *r1, const real *A, const int *slots, int count, int s,
+                           real *c)
+{
+    real e[18];
+    int m, j;
+    for (j = 0; j < 18; ++j) {
+        e[j] = j == s;
+    }
+    structured_solve(r1->role, r1->blocks, e, c);
+    for (m = 0; m < count; ++m) {
+        real factor = dot(A + slots[m] * 18, c) / r1->d[m];
+        for (j = 0; j < 18; ++j) {
+            c[j] -= factor * r1->c[m][j];
+        }
+    }
+}
+
 /* The priority fallback (Section III-C): every active limit, in priority
  * order, takes the row of the lowest-priority slot whose substitution passes
  * the rank test (eq. 9): lu_solve's pivot test at FALLBACK_TOLERANCE, the
  * test of fmcc/linalg.py pivots_pass. A (role rows, dense row-major) and u
- * are substituted in place; slots[k] is the k-th substituted slot. */
+ * are substituted in place; slots[k] is the k-th substituted slot.
+ * Structured (r1 not NULL), each candidate's Sherman-Morrison denominator
+ * d = l . A^-1 e_slot comes first: a substitution replaces one row, so the
+ * trial is singular exactly when d = 0. A d within PIVOT_TOLERANCE of
+ * rounding (sum |l_j c_j|) is a trial singular to working precision, which
+ * the pivot test rejects too: it is skipped without an elimination. */
 static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *dq, const real *T_L,
-                    const real *blocks, real *A, real *u, int *slots, int *count)
+                    const real *blocks, real *A, real *u, int *slots, int *count,
+                    void *rank_one_state)
 {
     real trial[18 * 18], row[18], zero[18];
     int i, j, status = 0;
+    rank_one *r1 = (rank_one *)rank_one_state;
+    real c[18];
     *count = 0;
     for (i = 0; i < 27; ++i) {
         int side = state->limit_active[i], slot, k;
@@ -579,6 +617,17 @@ static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const r
             if (out->displaced_by[slot] >= 0) {
                 continue;
             }
+            if (r1 && r1->base) {
+                real d, noise = 0;
+                inverse_column(r1, A, slots, *count, slot, c);
+                d = dot(row, c);
+                for (j = 0; j < 18; ++j) {
+                    noise += fabs(row[j] * c[j]);
+                }
+                if (!(fabs(d) > PIVOT_TOLERANCE * noise)) {
+                    continue;
+                }
+            }
             for (k = 0; k < 18 * 18; ++k) {
                 trial[k] = A[k];
             }
@@ -594,6 +643,12 @@ static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const r
             status |= FMCC_GRASP18_FALLBACK_FAILED;
             continue;
         }
+        if (r1 && r1->base) {
+            for (j = 0; j < 18; ++j) {
+                r1->c[*count][j] = c[j];
+            }
+            r1->d[*count] = dot(row, c);
+        }
         for (j = 0; j < 18; ++j) {
             A[slot * 18 + j] = row[j];
         }
@@ -605,41 +660,20 @@ static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const r
 }
 
 /* Each substitution replaces one row: a rank-one change. Sherman-Morrison
- * updates x from the unsubstituted solution instead of refactoring: for the
- * k-th substituted slot s with row l, c = A_(k-1)^-1 e_s (the structured
- * solve, then the earlier updates), d = l.c, x += c (u_s - l.x) / d.
- * Returns -1 if a denominator is zero (the caller then solves densely). */
-static int rank_one_updates(int role, const real *blocks, const real *A, const real *u,
-                            const int *slots, int count, real *x)
+ * updates x, the unsubstituted solution, instead of refactoring: with the
+ * fallback's c and d of the k-th substitution (slot s, row l),
+ * x += c (u_s - l . x) / d. */
+static void rank_one_updates(const rank_one *r1, const real *A, const real *u, const int *slots,
+                             int count, real *x)
 {
-    real c[18][18], d[18], e[18];
-    int k, m, j;
+    int k, j;
     for (k = 0; k < count; ++k) {
         const int s = slots[k];
-        const real *l = A + s * 18;
+        real factor = (u[s] - dot(A + s * 18, x)) / r1->d[k];
         for (j = 0; j < 18; ++j) {
-            e[j] = j == s;
-        }
-        structured_solve(role, blocks, e, c[k]);
-        for (m = 0; m < k; ++m) {
-            /* (A_m)^-1 e_s = y - c_m (l_m.y) / d_m, as e_s has no entry at slot m */
-            real factor = dot(A + slots[m] * 18, c[k]) / d[m];
-            for (j = 0; j < 18; ++j) {
-                c[k][j] -= factor * c[m][j];
-            }
-        }
-        d[k] = dot(l, c[k]);
-        if (!(fabs(d[k]) > 0)) {
-            return -1;
-        }
-        {
-            real factor = (u[s] - dot(l, x)) / d[k];
-            for (j = 0; j < 18; ++j) {
-                x[j] += factor * c[k][j];
-            }
+            x[j] += factor * r1->c[k][j];
         }
     }
-    return 0;
 }
 
 /* The step with eq. 7's structure: CasADi's kinematics returns aTv's blocks
@@ -695,10 +729,15 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
     if (i < 27) {
         real A[18 * 18];
         int slots[18], count;
+        rank_one r1;
+        r1.role = state->role;
+        r1.base = solved;
+        r1.blocks = blocks;
         role_rows(functions, blocks, A);
-        status |= fallback(state, out, dq, NULL, blocks, A, u, slots, &count);
-        if (count > 0 && (!solved || rank_one_updates(state->role, blocks, A, u, slots, count,
-                                                      out->accel_ref) != 0)) {
+        status |= fallback(state, out, dq, NULL, blocks, A, u, slots, &count, &r1);
+        if (count > 0 && solved) {
+            rank_one_updates(&r1, A, u, slots, count, out->accel_ref);
+        } else if (count > 0) {
             /* no unsubstituted solution to update: solve the substituted rows */
             solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
         }
@@ -769,7 +808,7 @@ static int step_dense(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
         }
         solved = any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0;
         release_and_detect(state, out, x_L, dq, T_L, NULL, solved ? nominal : NULL);
-        status |= fallback(state, out, dq, T_L, NULL, A, u, slots, &count);
+        status |= fallback(state, out, dq, T_L, NULL, A, u, slots, &count, NULL);
     }
     /* 7. accelerations (eq. 8 with N = M) */
     solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;

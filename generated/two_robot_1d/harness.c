@@ -557,17 +557,34 @@ static int compare_doubles(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* Time the step on the closed-loop run's own states: record the inputs of
- * the scenario once, then replay them from the same states. */
+#define BENCH_MAX 100000L
+#define BENCH_RECORD 2000L
+static double bench_times[3][BENCH_MAX];
+
+static double percentile(double *times, long n, double p)
+{
+    if (n <= 0) {
+        return -1;
+    }
+    qsort(times, (size_t)n, sizeof times[0], compare_doubles);
+    return times[(long)(n * p) < n ? (long)(n * p) : n - 1];
+}
+
+/* Time the step on the closed-loop run's own states. Each sample the same
+ * state is stepped three ways, each on its own copy: with a performance
+ * limit forced active (limit 0, on the side the release rule keeps; counted
+ * only where it displaced a function), with the dense M x M elimination
+ * (FMCC_DENSE_VARIANT), and the nominal step that drives the plant. The
+ * first BENCH_RECORD inputs are printed for the NumPy reference's timing. */
 static int run_bench(long count)
 {
-    static fmcc_two_robot_1d_state state;
-    static double times[100000];
+    static fmcc_two_robot_1d_state state, copy;
     fmcc_two_robot_1d_input input;
     fmcc_two_robot_1d_output out;
     real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
-    long k, n = count < 100000 ? count : 100000;
-    int i;
+    long k, n = count < BENCH_MAX ? count : BENCH_MAX, n_pl = 0;
+    int i, side = 1;
+    double start;
     for (i = 0; i < PLANT; ++i) {
         q[i] = initial_plant[i];
         dq[i] = 0;
@@ -576,22 +593,58 @@ static int run_bench(long count)
     fmcc_two_robot_1d_default_input(&input);
     for (k = 0; k < n; ++k) {
         real time = (k % STEPS) * SAMPLE_TIME;
-        double start;
         for (i = 0; i < M; ++i) {
             input.q_r[i] = q[i];
         }
         scenario(time, input.ref);
+        if (k < BENCH_RECORD) {
+            printf("input");
+            for (i = 0; i < M; ++i) {
+                printf(" %.17g", input.q_r[i]);
+            }
+            for (i = 0; i < F; ++i) {
+                printf(" %.17g", input.ref[i]);
+            }
+            printf("\n");
+        }
+        copy = state;
+        copy.limit_active[0] = side;
+        start = now_ns();
+        fmcc_two_robot_1d_step(&copy, &input, &out);
+        bench_times[1][n_pl] = now_ns() - start;
+        for (i = 0; i < N && out.displaced_by[i] != 0; ++i) {
+        }
+        if (i < N) {
+            ++n_pl;
+        } else {
+            side = -side;   /* released: the task pulled it in; try the other side */
+        }
+#ifdef FMCC_DENSE_VARIANT
+        copy = state;
+        start = now_ns();
+        fmcc_two_robot_1d_step_dense(&copy, &input, &out);
+        bench_times[2][k] = now_ns() - start;
+#endif
         start = now_ns();
         fmcc_two_robot_1d_step(&state, &input, &out);
-        times[k] = now_ns() - start;
+        bench_times[0][k] = now_ns() - start;
         plant_step(q, dq, out.current, time, q_next, dq_next);
         for (i = 0; i < PLANT; ++i) {
             q[i] = q_next[i];
             dq[i] = dq_next[i];
         }
     }
-    qsort(times, (size_t)n, sizeof times[0], compare_doubles);
-    printf("steps %ld median_ns %.1f p999_ns %.1f\n", n, times[n / 2], times[(long)(n * 0.999)]);
+    printf("steps %ld median_ns %.1f p999_ns %.1f", n, percentile(bench_times[0], n, 0.5),
+           percentile(bench_times[0], n, 0.999));
+    printf(" pl_steps %ld pl_median_ns %.1f pl_p999_ns %.1f", n_pl,
+           percentile(bench_times[1], n_pl, 0.5), percentile(bench_times[1], n_pl, 0.999));
+#ifdef FMCC_DENSE_VARIANT
+    printf(" dense_median_ns %.1f dense_p999_ns %.1f", percentile(bench_times[2], n, 0.5),
+           percentile(bench_times[2], n, 0.999));
+#endif
+    printf("\n");
+    (void)side;
+    (void)copy;
     return 0;
 }
 

@@ -1,0 +1,37 @@
+"""Scaling benchmark: compile and step times of K copies of grasp18's cell.
+
+    python benchmarks/scale.py 1,2,5,10 [--steps N] [--json]
+
+Each K is one ``fmcc bench`` of the synthetic spec of fmcc/verify/scale.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+from fmcc.verify.scale import scale
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("counts", help="comma-separated K, e.g. 1,2,5,10")
+    parser.add_argument("--steps", type=int, default=100_000)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = scale([int(k) for k in args.counts.split(",")], Path(tmp), args.steps)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return
+    base = rows[0]["step_ns_median"]
+    print("K    M  compile_s  gcc_s  step_ns_median  step_ns_p999  t(K)/t(first)")
+    for r in rows:
+        print(f"{r['K']:<3} {r['M']:>4} {r['compile_s']:>9.2f} {r['gcc_s']:>6.2f} "
+              f"{r['step_ns_median']:>15.0f} {r['step_ns_p999']:>13.0f} {r['step_ns_median'] / base:>14.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,82 @@
+"""Issue 6: the structured step (eq. 7), its rank-one fallback and fmcc bench.
+
+Correctness only: no assertion on a time."""
+
+from __future__ import annotations
+
+import json
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from fmcc.cli import main
+from fmcc.derive.structure import exact_inverse
+from fmcc.pipeline import analyse
+from fmcc.verify.bench import deepest_stack
+from fmcc.verify.scale import scaled_spec, write_scaled_spec
+from fmcc.verify.vectors import compare
+
+from conftest import ROOT
+
+
+def test_grasp18_has_the_structure_of_eq_7():
+    derived = analyse(ROOT / "specs" / "grasp18.yaml").derived
+    s = derived.structure
+    assert s is not None
+    assert sorted(len(b.rows) for b in s.blocks) == [1] * 9 + [3] * 3
+    ir = derived.ir
+    fTa = [[Fraction(str(v)) for v in row] for row in ir.fTa_all.tolist()]
+    for role, inverse in zip(ir.roles, s.role_inverses):
+        C = [fTa[f] for f in role.functions]
+        # exact: C⁻¹ C = I in rationals, not to rounding
+        for i, row in enumerate(inverse):
+            product = [sum((v * C[j][k] for j, v in row), Fraction(0)) for k in range(ir.M)]
+            assert product == [Fraction(int(i == k)) for k in range(ir.M)]
+
+
+def test_exact_inverse_refuses_a_singular_matrix():
+    assert exact_inverse([[Fraction(1), Fraction(2)], [Fraction(2), Fraction(4)]]) is None
+    assert exact_inverse([[Fraction(2), Fraction(0)], [Fraction(0), Fraction(4)]]) == \
+        (((0, Fraction(1, 2)),), ((1, Fraction(1, 4)),))
+
+
+@pytest.mark.parametrize("name", ["grasp18", "two_robot_1d"])
+def test_structured_step_agrees_with_the_dense_reference_with_limits_active(name, built):
+    """Another seed than test_generated_c's: the structured C step, its
+    Sherman–Morrison updates and the denominator screen against the NumPy
+    reference (dense eliminations, the compile-time table's pivot test)."""
+    analysed, directory = built(name)
+    result = compare(directory, analysed.ir, count=600, seed=11)
+    assert result.max_relative_error <= 1e-9, result
+    assert result.status_mismatches == 0, result
+    assert result.displacement_mismatches == 0, result
+
+
+def test_deepest_stack_follows_the_worst_call_path():
+    graph = ('node: { title: "a" label: "a\\nf.c:1:1\\n100 bytes (static)" }\n'
+             'node: { title: "b" label: "b\\nf.c:2:1\\n10 bytes (static)" }\n'
+             'node: { title: "c" label: "c\\nf.c:3:1\\n50 bytes (static)" }\n'
+             'edge: { sourcename: "a" targetname: "b" label: "" }\n'
+             'edge: { sourcename: "a" targetname: "c" label: "" }\n'
+             'edge: { sourcename: "b" targetname: "c" label: "" }\n')
+    assert deepest_stack([graph], "a") == 160
+
+
+def test_bench_json_has_the_design_keys(capsys):
+    assert main(["bench", str(ROOT / "specs" / "two_robot_1d.yaml"), "--json", "--steps", "3000"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    for key in ("step_ns_median", "step_ns_p999", "step_pl_ns_median", "dense_lu_ns_median",
+                "numpy_ns_median", "compile_s", "gcc_s", "code_bytes", "state_bytes", "stack_bytes"):
+        assert isinstance(figures[key], (int, float)) and figures[key] > 0, key
+    assert figures["steps"] == 3000 and figures["pl_steps"] > 0
+
+
+def test_scaled_spec_copies_the_cell(tmp_path):
+    spec = scaled_spec(2)
+    assert len(spec["arms"]) == 6 and len(spec["functions"]) == 36
+    assert sorted(spec["roles"][0]["functions"].values()) == list(range(1, 37))
+    analysed = analyse(write_scaled_spec(2, tmp_path / "x2.yaml"))
+    assert analysed.ir.M == 36 and analysed.derived.structure is not None
+    assert all(r.rank_ok for r in analysed.ranks)
+    assert np.all([e.rank_ok for e in analysed.fallbacks])
