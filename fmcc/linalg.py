@@ -1,6 +1,6 @@
-"""Gaussian elimination with partial pivoting and a relative pivot test: the
-one definition that the NumPy reference, the compile-time fallback table and
-(as generated C) the run-time step share."""
+"""Gaussian elimination with partial pivoting and a relative pivot test, and
+the fallback's rank test: the definitions that the NumPy reference, the
+compile-time fallback table and (as generated C) the run-time step share."""
 
 from __future__ import annotations
 
@@ -33,9 +33,23 @@ def lu_solve(A: np.ndarray, b: np.ndarray, tolerance: float) -> np.ndarray | Non
     return x
 
 
-def pivots_pass(A: np.ndarray, tolerance: float) -> bool:
-    """The fallback's rank test: every pivot of :func:`lu_solve`'s
-    elimination above ``tolerance`` × max |entry|."""
+def substitution_passes(A: np.ndarray, slot: int, tolerance: float) -> bool:
+    """The fallback's rank test (eq. 9) for a matrix whose row ``slot`` was
+    just substituted: the sine of the angle between that row and the span of
+    the other rows exceeds ``tolerance``. The sine is 1 / (‖A_slot‖ ‖A⁻¹ e_slot‖),
+    since A⁻¹ e_slot is orthogonal to every other row and has A_slot · A⁻¹ e_slot
+    = 1. In the rank-one form the run-time step uses, with the matrix before
+    the substitution B, c = B⁻¹ e_slot and its Sherman–Morrison denominator
+    d = A_slot · c: A⁻¹ e_slot = c / d, so the test reads |d| > tolerance ‖A_slot‖ ‖c‖.
+    Invariant to the scale of each row (rows of fTr have different units)."""
     A = np.asarray(A, dtype=float)
-    return A.ndim == 2 and A.shape[0] == A.shape[1] and \
-        lu_solve(A, np.zeros(A.shape[0]), tolerance) is not None
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or not 0 <= slot < A.shape[0]:
+        return False
+    e = np.zeros(A.shape[0])
+    e[slot] = 1.0
+    # a zero threshold: only an exactly zero pivot stops the solve; a matrix
+    # singular to rounding gives a huge column and fails the test below
+    column = lu_solve(A, e, 0.0)
+    if column is None:
+        return False
+    return bool(tolerance * np.linalg.norm(A[slot]) * np.linalg.norm(column) < 1.0)

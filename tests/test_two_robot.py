@@ -56,7 +56,7 @@ def test_fallback_skips_a_candidate_that_breaks_the_rank():
     from fmcc.analysis.fallback import run_fallback
     from fmcc.analysis.rank import numeric_rank
     rows = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    full = lambda rows: numeric_rank(np.array(rows), 1e-9) == 3
+    full = lambda rows, slot: numeric_rank(np.array(rows), 1e-9) == 3
     # a limit on e_3 takes the lowest-priority slot at once
     assert [s.slot for s in run_fallback(list(rows), [np.array([0, 0, 2.0])], [0], full).substitutions] == [2]
     # e_1 + e_2 lies in the span of slots 0 and 1: slot 2 fails, slot 1 wins

@@ -15,7 +15,7 @@ import sympy as sp
 
 from fmcc.analysis.fallback import run_fallback
 from fmcc.analysis.rank import evaluate_kinematics, sample_configurations
-from fmcc.linalg import pivots_pass
+from fmcc.linalg import substitution_passes
 from fmcc.derive import DerivedSystem
 
 
@@ -43,22 +43,22 @@ def _exact_rows(derived: DerivedSystem, role, limits):
     return [rows[i, :] for i in range(rows.rows)], limit_rows
 
 
-def _exact_full_rank(rows) -> bool:
+def _exact_full_rank(rows, slot: int) -> bool:
     matrix = sp.Matrix.vstack(*rows)
     return matrix.rows == matrix.cols and matrix.rank() == matrix.cols
 
 
 def _numeric_full_rank(derived: DerivedSystem):
-    """The run-time test itself: LU pivots above ``fallback_tolerance``.
+    """The run-time test itself: :func:`fmcc.linalg.substitution_passes`.
     Pairs of limits retry the same matrices as single ones: remember them."""
     tolerance = derived.ir.fallback_tolerance
     known: dict[bytes, bool] = {}
 
-    def full_rank(rows) -> bool:
+    def full_rank(rows, slot: int) -> bool:
         matrix = np.array(rows)
-        key = matrix.tobytes()
+        key = matrix.tobytes() + bytes([slot])
         if key not in known:
-            known[key] = pivots_pass(matrix, tolerance)
+            known[key] = substitution_passes(matrix, slot, tolerance)
         return known[key]
     return full_rank
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from fmcc.analysis.fallback import run_fallback
 from fmcc.functions import LAWS
-from fmcc.linalg import lu_solve, pivots_pass
+from fmcc.linalg import lu_solve, substitution_passes
 from fmcc.model.discrete import filters
 from fmcc.model.ir import SystemIR
 from fmcc.reference.dual import value_and_jacobian
@@ -193,10 +193,10 @@ class ReferenceController:
             limit_rows.append(T_L[i])
         if active:
             status |= STATUS_BITS["LIMIT_ACTIVE"]
-        # the same ordered-candidates procedure as at compile time; its rank
-        # test is the LU pivot test of the solve
+        # the same ordered-candidates procedure and rank test as at compile time
         result = run_fallback(list(A), limit_rows, active,
-                              lambda rows: pivots_pass(np.array(rows), ir.fallback_tolerance))
+                              lambda rows, slot: substitution_passes(np.array(rows), slot,
+                                                                     ir.fallback_tolerance))
         if not result.ok:
             status |= STATUS_BITS["FALLBACK_FAILED"]
         matrix, command = A.copy(), u.copy()

@@ -551,19 +551,18 @@ static void release_and_detect(fmcc_grasp18_state *state, fmcc_grasp18_output *o
 }
 
 /* Sherman-Morrison bookkeeping of the substitutions made so far: the k-th
- * replaced slot slots[k] with the row now in A; c[k] = A_(k-1)^-1 e_slot and
- * d[k] = row . c[k], its denominator. base is 0 when the unsubstituted
- * structured solve failed (then nothing is updated). */
+ * replaced a row by l[k]; c[k] = A_(k-1)^-1 e_slot (A_(k-1): the rows before
+ * it) and d[k] = l[k] . c[k], its denominator. Used when the unsubstituted
+ * structured solve succeeded. */
 typedef struct {
-    int role, base;
+    int role;
     const real *blocks;
-    real c[18][18], d[18];
+    real l[18][18], c[18][18], d[18];
 } rank_one;
 
 /* c = A_count^-1 e_s: the structured solve of e_s, then each earlier update
  * (A_m)^-1 y = y - c_m (l_m . y) / d_m (e_s has no entry at slot m). */
-static void inverse_column(const rank_one *r1, const real *A, const int *slots, int count, int s,
-                           real *c)
+static void inverse_column(const rank_one *r1, int count, int s, real *c)
 {
     real e[18];
     int m, j;
@@ -572,34 +571,55 @@ static void inverse_column(const rank_one *r1, const real *A, const int *slots, 
     }
     structured_solve(r1->role, r1->blocks, e, c);
     for (m = 0; m < count; ++m) {
-        real factor = dot(A + slots[m] * 18, c) / r1->d[m];
+        real factor = dot(r1->l[m], c) / r1->d[m];
         for (j = 0; j < 18; ++j) {
             c[j] -= factor * r1->c[m][j];
         }
     }
 }
 
+/* The fallback's rank test (eq. 9), fmcc/linalg.py substitution_passes: the
+ * sine of the angle between the substituted row l and the span of the other
+ * rows exceeds FALLBACK_TOLERANCE. With the trial matrix T (dense; row slot
+ * is l) the sine is 1 / (|l| |T^-1 e_slot|). */
+static int dense_substitution_passes(const real *A, const real *row, int slot)
+{
+    real trial[18 * 18], column[18];
+    int k, j;
+    for (k = 0; k < 18 * 18; ++k) {
+        trial[k] = A[k];
+    }
+    for (j = 0; j < 18; ++j) {
+        trial[slot * 18 + j] = row[j];
+        column[j] = j == slot;
+    }
+    /* threshold 0: only an exactly zero pivot stops; a matrix singular to
+     * rounding gives a huge column, which fails the test */
+    if (lu_solve(18, trial, column, 0) != 0) {
+        return 0;
+    }
+    return FALLBACK_TOLERANCE * sqrt(dot(row, row)) * sqrt(dot(column, column)) < 1;
+}
+
 /* The priority fallback (Section III-C): every active limit, in priority
  * order, takes the row of the lowest-priority slot whose substitution passes
- * the rank test (eq. 9): lu_solve's pivot test at FALLBACK_TOLERANCE, the
- * test of fmcc/linalg.py pivots_pass. A (role rows, dense row-major) and u
- * are substituted in place; slots[k] is the k-th substituted slot.
- * Structured (r1 not NULL), each candidate's Sherman-Morrison denominator
- * d = l . A^-1 e_slot comes first: a substitution replaces one row, so the
- * trial is singular exactly when d = 0. A d within PIVOT_TOLERANCE of
- * rounding (sum |l_j c_j|) is a trial singular to working precision, which
- * the pivot test rejects too: it is skipped without an elimination. */
+ * the rank test; u is substituted in place, slots[k] is the k-th substituted
+ * slot. Dense (A not NULL: the role rows, row-major, substituted in place) the
+ * test factors each trial. Structured (A NULL, r1 not NULL) a substitution is
+ * a rank-one change: with c = A^-1 e_slot and the Sherman-Morrison
+ * denominator d = l . c, T^-1 e_slot = c / d, so the same test reads
+ * |d| > FALLBACK_TOLERANCE |l| |c|, one structured solve per candidate. */
 static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *dq, const real *T_L,
                     const real *blocks, real *A, real *u, int *slots, int *count,
                     void *rank_one_state)
 {
-    real trial[18 * 18], row[18], zero[18];
+    real row[18];
     int i, j, status = 0;
     rank_one *r1 = (rank_one *)rank_one_state;
-    real c[18];
+    real c[18], d = 0;
     *count = 0;
     for (i = 0; i < 27; ++i) {
-        int side = state->limit_active[i], slot, k;
+        int side = state->limit_active[i], slot;
         real bound, u_limit;
         if (!side) {
             continue;
@@ -617,25 +637,15 @@ static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const r
             if (out->displaced_by[slot] >= 0) {
                 continue;
             }
-            if (r1 && r1->base) {
-                real d, noise = 0;
-                inverse_column(r1, A, slots, *count, slot, c);
-                d = dot(row, c);
-                for (j = 0; j < 18; ++j) {
-                    noise += fabs(row[j] * c[j]);
+            if (A) {
+                if (dense_substitution_passes(A, row, slot)) {
+                    break;
                 }
-                if (!(fabs(d) > PIVOT_TOLERANCE * noise)) {
-                    continue;
-                }
+                continue;
             }
-            for (k = 0; k < 18 * 18; ++k) {
-                trial[k] = A[k];
-            }
-            for (j = 0; j < 18; ++j) {
-                trial[slot * 18 + j] = row[j];
-                zero[j] = 0;
-            }
-            if (lu_solve(18, trial, zero, FALLBACK_TOLERANCE) == 0) {
+            inverse_column(r1, *count, slot, c);
+            d = dot(row, c);
+            if (fabs(d) > FALLBACK_TOLERANCE * sqrt(dot(row, row)) * sqrt(dot(c, c))) {
                 break;
             }
         }
@@ -643,14 +653,17 @@ static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const r
             status |= FMCC_GRASP18_FALLBACK_FAILED;
             continue;
         }
-        if (r1 && r1->base) {
+        if (A) {
             for (j = 0; j < 18; ++j) {
+                A[slot * 18 + j] = row[j];
+            }
+        }
+        else {
+            for (j = 0; j < 18; ++j) {
+                r1->l[*count][j] = row[j];
                 r1->c[*count][j] = c[j];
             }
-            r1->d[*count] = dot(row, c);
-        }
-        for (j = 0; j < 18; ++j) {
-            A[slot * 18 + j] = row[j];
+            r1->d[*count] = d;
         }
         u[slot] = u_limit;
         out->displaced_by[slot] = i;
@@ -661,15 +674,13 @@ static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const r
 
 /* Each substitution replaces one row: a rank-one change. Sherman-Morrison
  * updates x, the unsubstituted solution, instead of refactoring: with the
- * fallback's c and d of the k-th substitution (slot s, row l),
+ * fallback's l, c and d of the k-th substitution (slot s),
  * x += c (u_s - l . x) / d. */
-static void rank_one_updates(const rank_one *r1, const real *A, const real *u, const int *slots,
-                             int count, real *x)
+static void rank_one_updates(const rank_one *r1, const real *u, const int *slots, int count, real *x)
 {
     int k, j;
     for (k = 0; k < count; ++k) {
-        const int s = slots[k];
-        real factor = (u[s] - dot(A + s * 18, x)) / r1->d[k];
+        real factor = (u[slots[k]] - dot(r1->l[k], x)) / r1->d[k];
         for (j = 0; j < 18; ++j) {
             x[j] += factor * r1->c[k][j];
         }
@@ -727,19 +738,22 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
     for (i = 0; i < 27 && !state->limit_active[i]; ++i) {
     }
     if (i < 27) {
-        real A[18 * 18];
         int slots[18], count;
         rank_one r1;
         r1.role = state->role;
-        r1.base = solved;
         r1.blocks = blocks;
-        role_rows(functions, blocks, A);
-        status |= fallback(state, out, dq, NULL, blocks, A, u, slots, &count, &r1);
-        if (count > 0 && solved) {
-            rank_one_updates(&r1, A, u, slots, count, out->accel_ref);
-        } else if (count > 0) {
-            /* no unsubstituted solution to update: solve the substituted rows */
-            solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
+        if (solved) {
+            status |= fallback(state, out, dq, NULL, blocks, NULL, u, slots, &count, &r1);
+            rank_one_updates(&r1, u, slots, count, out->accel_ref);
+        } else {
+            /* no unsubstituted solution to update (aTv singular here): the
+             * dense test and a dense solve of the substituted rows */
+            real A[18 * 18];
+            role_rows(functions, blocks, A);
+            status |= fallback(state, out, dq, NULL, blocks, A, u, slots, &count, NULL);
+            if (count > 0) {
+                solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
+            }
         }
     }
     if (!solved) {
