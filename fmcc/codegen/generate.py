@@ -8,6 +8,8 @@ templates dumb"). Output is deterministic: no dates, no absolute paths.
 from __future__ import annotations
 
 
+import math
+
 import jinja2
 
 from fmcc import __version__
@@ -15,6 +17,7 @@ from fmcc.analysis.table import FallbackEntry
 from fmcc.codegen.casadi_c import call_info, generate_casadi
 from fmcc.codegen.cfloat import c_number
 from fmcc.derive import DerivedSystem
+from fmcc.derive.structure import transpose
 from fmcc.functions import LAWS
 from fmcc.model.discrete import filters
 from fmcc.reference.step import STATUS_BITS
@@ -132,6 +135,9 @@ def _structure_context(derived: DerivedSystem, P: str) -> dict:
         "fTa_sparse": _sparse(fTa), "vTr_sparse": _sparse(s.vTr),
         "vTr_inverse": _sparse(s.vTr_inverse), "vTr_inverse_T": _sparse(s.vTr_inverse_T),
         "role_inverse": _sparse([row for inverse in s.role_inverses for row in inverse]),
+        "role_inverse_T": _sparse([row for inverse in s.role_inverses
+                                   for row in transpose(inverse, derived.ir.M)]),
+        "vTr_row_norm": [c_number(math.sqrt(sum(float(v) ** 2 for _, v in row))) for row in s.vTr],
         "blocks": {"count": len(size), "max": max(size), "size": size, "first": first,
                    "value": value, "entries": sum(n * n for n in size), "rows": rows,
                    "cols": [j for b in s.blocks for j in b.cols],

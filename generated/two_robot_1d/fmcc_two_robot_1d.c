@@ -248,6 +248,12 @@ static const int role_inv_first[3] = { 0, 2, 4 };
 static const int role_inv_col[4] = { 0, 1, 0, 1 };
 static const real role_inv_val[4] = { 0.5, 1.0, -0.5, 1.0 };
 
+static const int role_inv_T_first[3] = { 0, 2, 4 };
+static const int role_inv_T_col[4] = { 0, 1, 0, 1 };
+static const real role_inv_T_val[4] = { 0.5, -0.5, 1.0, 1.0 };
+
+/* |row c of vTr|, for the bound on fTr's row norms */
+static const real vTr_row_norm[2] = { 1.0, 1.0 };
 /* role r's C^-1 starts at row r * 2 of role_inv */
 
 /* aTv's square blocks: block b has size block_size[b], arm coordinates
@@ -279,52 +285,135 @@ static void sparse_apply(const int *first, const int *col, const real *val, int 
     }
 }
 
-/* Solve aTv z = y (transposed = 0) or aTv^T z = y (transposed = 1) block by
- * block: each block's own elimination with the pivot test of lu_solve. */
-static int solve_blocks(const real *blocks, const real *y, real *z, int transposed)
+/* aTv's blocks, factored once per step: P J = L U per block by partial
+ * pivoting with lu_solve's pivot test (a pivot at most PIVOT_TOLERANCE times
+ * the block's largest |entry| fails). lu holds L (unit diagonal, below) and
+ * U; perm[block_first[b] + i] is the block row at position i. */
+typedef struct {
+    real lu[2];
+    int perm[2];
+} factored_blocks;
+
+static int factor_blocks(const real *blocks, factored_blocks *fb)
+{
+    int b, i, j, k;
+    for (b = 0; b < BLOCKS; ++b) {
+        /* the clamp tells gcc's bounds analysis what the tables guarantee */
+        const int n = block_size[b] < BLOCK_MAX ? block_size[b] : BLOCK_MAX;
+        real *F = fb->lu + block_value[b], scale = 0;
+        int *p = fb->perm + block_first[b];
+        for (i = 0; i < n * n; ++i) {
+            F[i] = blocks[block_value[b] + i];
+            scale = fabs(F[i]) > scale ? fabs(F[i]) : scale;
+        }
+        for (i = 0; i < n; ++i) {
+            p[i] = i;
+        }
+        for (k = 0; k < n; ++k) {
+            int best_row = k;
+            real best = fabs(F[k * n + k]);
+            for (i = k + 1; i < n; ++i) {
+                if (fabs(F[i * n + k]) > best) {
+                    best = fabs(F[i * n + k]);
+                    best_row = i;
+                }
+            }
+            if (!(best > PIVOT_TOLERANCE * scale)) {
+                return -1;
+            }
+            if (best_row != k) {
+                int t = p[k];
+                p[k] = p[best_row];
+                p[best_row] = t;
+                for (j = 0; j < n; ++j) {
+                    real v = F[k * n + j];
+                    F[k * n + j] = F[best_row * n + j];
+                    F[best_row * n + j] = v;
+                }
+            }
+            for (i = k + 1; i < n; ++i) {
+                F[i * n + k] /= F[k * n + k];
+                for (j = k + 1; j < n; ++j) {
+                    F[i * n + j] -= F[i * n + k] * F[k * n + j];
+                }
+            }
+        }
+    }
+    return 0;
+}
+
+/* aTv z = y (y by arm coordinate, z by virtual motor): z = U^-1 L^-1 P y */
+static void solve_factored(const factored_blocks *fb, const real *y, real *z)
 {
     int b, i, j;
     for (b = 0; b < BLOCKS; ++b) {
-        /* initialised: gcc -O3 cannot see that the loops below fill them */
-        real work[BLOCK_MAX * BLOCK_MAX] = {0}, rhs[BLOCK_MAX] = {0};
-        const int n = block_size[b];
-        const int *in = transposed ? block_motor : block_index;
-        const int *out = transposed ? block_index : block_motor;
-        const real *J = blocks + block_value[b];
+        const int n = block_size[b] < BLOCK_MAX ? block_size[b] : BLOCK_MAX, first = block_first[b];
+        const real *F = fb->lu + block_value[b];
+        real t[BLOCK_MAX];
         for (i = 0; i < n; ++i) {
-            for (j = 0; j < n; ++j) {
-                work[i * n + j] = transposed ? J[j * n + i] : J[i * n + j];
+            t[i] = y[block_index[first + fb->perm[first + i]]];
+            for (j = 0; j < i; ++j) {
+                t[i] -= F[i * n + j] * t[j];
             }
-            rhs[i] = y[in[block_first[b] + i]];
         }
-        if (lu_solve(n, work, rhs, PIVOT_TOLERANCE) != 0) {
-            return -1;
-        }
-        for (i = 0; i < n; ++i) {
-            z[out[block_first[b] + i]] = rhs[i];
+        for (i = n - 1; i >= 0; --i) {
+            for (j = i + 1; j < n; ++j) {
+                t[i] -= F[i * n + j] * t[j];
+            }
+            t[i] /= F[i * n + i];
+            z[block_motor[first + i]] = t[i];
         }
     }
-    return 0;
+}
+
+/* aTv^T f = g (g by virtual motor, f by arm coordinate): J^T = U^T L^T P */
+static void solve_factored_T(const factored_blocks *fb, const real *g, real *f)
+{
+    int b, i, j;
+    for (b = 0; b < BLOCKS; ++b) {
+        const int n = block_size[b] < BLOCK_MAX ? block_size[b] : BLOCK_MAX, first = block_first[b];
+        const real *F = fb->lu + block_value[b];
+        real t[BLOCK_MAX];
+        for (i = 0; i < n; ++i) {
+            t[i] = g[block_motor[first + i]];
+            for (j = 0; j < i; ++j) {
+                t[i] -= F[j * n + i] * t[j];
+            }
+            t[i] /= F[i * n + i];
+        }
+        for (i = n - 1; i >= 0; --i) {
+            for (j = i + 1; j < n; ++j) {
+                t[i] -= F[j * n + i] * t[j];
+            }
+            f[block_index[first + fb->perm[first + i]]] = t[i];
+        }
+    }
 }
 
 /* x = fTr^-1 u for the role's unsubstituted rows: vTr^-1 aTv^-1 C^-1 u */
-static int structured_solve(int role, const real *blocks, const real *u, real *x)
+static void structured_solve(int role, const factored_blocks *fb, const real *u, real *x)
 {
     real y[2], z[2];
     sparse_apply(role_inv_first, role_inv_col, role_inv_val, role * 2, 2, u, y);
-    if (solve_blocks(blocks, y, z, 0) != 0) {
-        return -1;
-    }
+    solve_factored(fb, y, z);
     sparse_apply(vTr_inv_first, vTr_inv_col, vTr_inv_val, 0, 2, z, x);
-    return 0;
+}
+
+/* w = fTr^-T v for the role's unsubstituted rows: C^-T aTv^-T vTr^-T v */
+static void structured_solve_T(int role, const factored_blocks *fb, const real *v, real *w)
+{
+    real g[2], f[2];
+    sparse_apply(vTr_inv_T_first, vTr_inv_T_col, vTr_inv_T_val, 0, 2, v, g);
+    solve_factored_T(fb, g, f);
+    sparse_apply(role_inv_T_first, role_inv_T_col, role_inv_T_val, role * 2, 2, f, w);
 }
 
 /* f_a from aTr^T f_a = tau (virtual work): aTv^T f_a = vTr^-T tau */
-static int structured_forces(const real *blocks, const real *tau, real *f_a)
+static void structured_forces(const factored_blocks *fb, const real *tau, real *f_a)
 {
     real g[2];
     sparse_apply(vTr_inv_T_first, vTr_inv_T_col, vTr_inv_T_val, 0, 2, tau, g);
-    return solve_blocks(blocks, g, f_a, 1);
+    solve_factored_T(fb, g, f_a);
 }
 
 /* row k of aTr = aTv vTr: aTv's row k has nonzeros only in k's block */
@@ -511,13 +600,14 @@ static void release_and_detect(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d
 }
 
 /* Sherman-Morrison bookkeeping of the substitutions made so far: the k-th
- * replaced a row by l[k]; c[k] = A_(k-1)^-1 e_slot (A_(k-1): the rows before
- * it) and d[k] = l[k] . c[k], its denominator. Used when the unsubstituted
- * structured solve succeeded. */
+ * replaced a row by l[k]; with A_(k-1) the rows before it, c[k] =
+ * A_(k-1)^-1 e_slot, w[k] = A_(k-1)^-T l[k] and d[k] = l[k] . c[k], the
+ * denominator. Used when the unsubstituted structured solve succeeded. */
 typedef struct {
     int role;
     const real *blocks;
-    real l[2][2], c[2][2], d[2];
+    const factored_blocks *fb;
+    real l[2][2], c[2][2], w[2][2], d[2];
 } rank_one;
 
 /* c = A_count^-1 e_s: the structured solve of e_s, then each earlier update
@@ -529,13 +619,46 @@ static void inverse_column(const rank_one *r1, int count, int s, real *c)
     for (j = 0; j < 2; ++j) {
         e[j] = j == s;
     }
-    structured_solve(r1->role, r1->blocks, e, c);
+    structured_solve(r1->role, r1->fb, e, c);
     for (m = 0; m < count; ++m) {
         real factor = dot(r1->l[m], c) / r1->d[m];
         for (j = 0; j < 2; ++j) {
             c[j] -= factor * r1->c[m][j];
         }
     }
+}
+
+/* w = A_count^-T l, so that w[s] = l . A_count^-1 e_s is every slot's
+ * denominator at once: (A_m)^-T v = y - (w_m - e_slot_m) (c_m . v) / d_m. */
+static void denominators(const rank_one *r1, const int *slots, int count, const real *l, real *w)
+{
+    int m, j;
+    structured_solve_T(r1->role, r1->fb, l, w);
+    for (m = 0; m < count; ++m) {
+        real factor = dot(r1->c[m], l) / r1->d[m];
+        for (j = 0; j < 2; ++j) {
+            w[j] -= factor * (r1->w[m][j] - (j == slots[m]));
+        }
+    }
+}
+
+/* An upper bound of |row s| of the role's unsubstituted fTr = fTa aTv vTr,
+ * by the triangle inequality over fTa's and aTv's entries. */
+static real row_norm_bound(const rank_one *r1, int s)
+{
+    const int f = role_functions[r1->role][s];
+    real bound = 0;
+    int k, c;
+    for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
+        const int a = fTa_s_col[k], b = arm_block[a], n = block_size[b];
+        const real *J = r1->blocks + block_value[b] + arm_position[a] * n;
+        real arm = 0;
+        for (c = 0; c < n; ++c) {
+            arm += fabs(J[c]) * vTr_row_norm[block_motor[block_first[b] + c]];
+        }
+        bound += fabs(fTa_s_val[k]) * arm;
+    }
+    return bound;
 }
 
 /* The fallback's rank test (eq. 9), fmcc/linalg.py substitution_passes: the
@@ -576,7 +699,7 @@ static int fallback(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *ou
     real row[2];
     int i, j, status = 0;
     rank_one *r1 = (rank_one *)rank_one_state;
-    real c[2], d = 0;
+    real c[2], w[2], d = 0, row_norm = 0;
     *count = 0;
     for (i = 0; i < 1; ++i) {
         int side = state->limit_active[i], slot;
@@ -592,6 +715,10 @@ static int fallback(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *ou
         } else {
             u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * dot(row, dq);
         }
+        if (!A) {
+            denominators(r1, slots, *count, row, w);
+            row_norm = sqrt(dot(row, row));
+        }
         /* ordered candidates, lowest priority first */
         for (slot = 2 - 1; slot >= 0; --slot) {
             if (out->displaced_by[slot] >= 0) {
@@ -603,9 +730,14 @@ static int fallback(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *ou
                 }
                 continue;
             }
+            /* |c| >= 1 / |a_slot| (a_slot . c = 1): a denominator this small
+             * fails the test whatever c is, no solve needed */
+            if (!(fabs(w[slot]) * row_norm_bound(r1, slot) > FALLBACK_TOLERANCE * row_norm)) {
+                continue;
+            }
             inverse_column(r1, *count, slot, c);
             d = dot(row, c);
-            if (fabs(d) > FALLBACK_TOLERANCE * sqrt(dot(row, row)) * sqrt(dot(c, c))) {
+            if (fabs(d) > FALLBACK_TOLERANCE * row_norm * sqrt(dot(c, c))) {
                 break;
             }
         }
@@ -622,6 +754,7 @@ static int fallback(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *ou
             for (j = 0; j < 2; ++j) {
                 r1->l[*count][j] = row[j];
                 r1->c[*count][j] = c[j];
+                r1->w[*count][j] = w[j];
             }
             r1->d[*count] = d;
         }
@@ -655,10 +788,14 @@ static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
     real dq[2], tau_env[2], tau_grav[2], f_a[2], u_all[2];
     real x_L[1], blocks[2], dq_v[2], dx_a[2];
     real u[2];
+    factored_blocks fb;
     const int *functions = role_functions[state->role];
     int status = 0, solved, i, b, j;
 
     step_kinematics(input->q_r, out->x_F, x_L, blocks, tau_grav);
+    /* aTv singular (to PIVOT_TOLERANCE, block by block): neither forces nor
+     * the unsubstituted accelerations can be solved */
+    solved = factor_blocks(blocks, &fb) == 0;
     estimate(state, input->q_r, tau_grav, dq, out->tau_dis, tau_env);
     /* 4. dx_F = fTa aTv vTr dq; f_F = fTa f_a with aTv^T f_a = vTr^-T tau_env */
     sparse_apply(vTr_s_first, vTr_s_col, vTr_s_val, 0, 2, dq, dq_v);
@@ -674,7 +811,9 @@ static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
         }
     }
     sparse_apply(fTa_s_first, fTa_s_col, fTa_s_val, 0, 2, dx_a, out->dx_F);
-    if (structured_forces(blocks, tau_env, f_a) != 0) {
+    if (solved) {
+        structured_forces(&fb, tau_env, f_a);
+    } else {
         for (i = 0; i < 2; ++i) {
             f_a[i] = 0;
         }
@@ -693,7 +832,9 @@ static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
         u[i] = u_all[functions[i]];
     }
     /* 7. accelerations (eq. 8 with N = M) of the unsubstituted rows */
-    solved = structured_solve(state->role, blocks, u, out->accel_ref) == 0;
+    if (solved) {
+        structured_solve(state->role, &fb, u, out->accel_ref);
+    }
     release_and_detect(state, out, x_L, dq, NULL, blocks, solved ? out->accel_ref : NULL);
     for (i = 0; i < 1 && !state->limit_active[i]; ++i) {
     }
@@ -702,6 +843,7 @@ static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
         rank_one r1;
         r1.role = state->role;
         r1.blocks = blocks;
+        r1.fb = &fb;
         if (solved) {
             status |= fallback(state, out, dq, NULL, blocks, NULL, u, slots, &count, &r1);
             rank_one_updates(&r1, u, slots, count, out->accel_ref);
