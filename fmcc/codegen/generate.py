@@ -119,6 +119,21 @@ def _sparse(rows) -> dict:
     return {"first": first, "col": col or [0], "val": val or ["0.0"]}
 
 
+def _product(rows, x: str = "x", y: str = "y") -> list[str]:
+    """``y = S x`` for a constant sparse S as straight-line C, one statement
+    a row: the sparsity is known here, so the C has no index tables."""
+    lines = []
+    for i, row in enumerate(rows):
+        terms = []
+        for j, v in row:
+            v = float(v)
+            term = f"{x}[{j}]" if abs(v) == 1 else f"{c_number(abs(v))} * {x}[{j}]"
+            terms.append(("- " if v < 0 else "+ ") + term)
+        text = " ".join(terms) if terms else "0"
+        lines.append(f"{y}[{i}] = {text[2:] if text.startswith('+ ') else text};")
+    return lines
+
+
 def _structure_context(derived: DerivedSystem, P: str) -> dict:
     """The constant factors of eq. 7 and aTv's block layout for the template."""
     s = derived.structure
@@ -131,14 +146,16 @@ def _structure_context(derived: DerivedSystem, P: str) -> dict:
     for k, b in enumerate(s.blocks):
         for position, i in enumerate(b.rows):
             arm_block[i], arm_position[i] = k, position
+    M = derived.ir.M
     return {
         "fTa_sparse": _sparse(fTa), "vTr_sparse": _sparse(s.vTr),
-        "vTr_inverse": _sparse(s.vTr_inverse), "vTr_inverse_T": _sparse(s.vTr_inverse_T),
-        "role_inverse": _sparse([row for inverse in s.role_inverses for row in inverse]),
-        "role_inverse_T": _sparse([row for inverse in s.role_inverses
-                                   for row in transpose(inverse, derived.ir.M)]),
+        "products": {"vTr": _product(s.vTr), "vTr_inv": _product(s.vTr_inverse),
+                     "vTr_inv_T": _product(s.vTr_inverse_T), "fTa": _product(fTa)},
+        "role_products": {"role_inv": [_product(inverse) for inverse in s.role_inverses],
+                          "role_inv_T": [_product(transpose(inverse, M)) for inverse in s.role_inverses]},
         "vTr_row_norm": [c_number(math.sqrt(sum(float(v) ** 2 for _, v in row))) for row in s.vTr],
         "blocks": {"count": len(size), "max": max(size), "size": size, "first": first,
+                   "list": [{"size": n, "first": f, "value": v} for n, f, v in zip(size, first, value)],
                    "value": value, "entries": sum(n * n for n in size), "rows": rows,
                    "cols": [j for b in s.blocks for j in b.cols],
                    "arm_block": arm_block, "arm_position": arm_position},

@@ -276,25 +276,278 @@ static const int vTr_s_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 
 static const int vTr_s_col[36] = { 0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 12, 13, 14, 15, 16, 17 };
 static const real vTr_s_val[36] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0 };
 
-static const int vTr_inv_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36 };
-static const int vTr_inv_col[36] = { 0, 3, 0, 3, 1, 4, 1, 4, 2, 5, 2, 5, 6, 9, 6, 9, 7, 10, 7, 10, 8, 11, 8, 11, 12, 15, 12, 15, 13, 16, 13, 16, 14, 17, 14, 17 };
-static const real vTr_inv_val[36] = { 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5 };
-
-static const int vTr_inv_T_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36 };
-static const int vTr_inv_T_col[36] = { 0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 12, 13, 14, 15, 16, 17 };
-static const real vTr_inv_T_val[36] = { 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, -0.5, 0.5, -0.5, 0.5, -0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, -0.5, 0.5, -0.5, 0.5, -0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, -0.5, 0.5, -0.5, 0.5, -0.5 };
-
-static const int role_inv_first[73] = { 0, 1, 2, 3, 6, 9, 12, 13, 14, 15, 18, 21, 24, 25, 26, 27, 30, 33, 35, 36, 37, 38, 41, 44, 47, 48, 49, 50, 53, 56, 59, 60, 61, 62, 65, 68, 70, 71, 72, 73, 76, 79, 82, 83, 84, 85, 88, 91, 94, 95, 96, 97, 100, 103, 105, 106, 107, 108, 111, 114, 117, 118, 119, 120, 123, 126, 129, 130, 131, 132, 135, 138, 140 };
-static const int role_inv_col[140] = { 9, 10, 11, 0, 1, 2, 6, 7, 8, 3, 4, 5, 12, 13, 14, 0, 1, 2, 6, 7, 8, 3, 4, 5, 15, 16, 17, 0, 1, 2, 6, 7, 8, 3, 5, 9, 10, 11, 0, 1, 2, 6, 7, 8, 3, 4, 5, 12, 13, 14, 0, 1, 2, 6, 7, 8, 3, 4, 5, 15, 16, 17, 0, 1, 2, 6, 7, 8, 3, 5, 9, 10, 11, 0, 1, 2, 6, 7, 8, 3, 4, 5, 12, 13, 14, 0, 1, 2, 6, 7, 8, 3, 4, 5, 15, 16, 17, 0, 1, 2, 6, 7, 8, 3, 5, 9, 10, 11, 0, 1, 2, 6, 7, 8, 3, 4, 5, 12, 13, 14, 0, 1, 2, 6, 7, 8, 3, 4, 5, 15, 16, 17, 0, 1, 2, 6, 7, 8, 3, 5 };
-static const real role_inv_val[140] = { 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.16666666666666666, 0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.16666666666666666, -0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.16666666666666666, 0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.16666666666666666, -0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.16666666666666666, 0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.16666666666666666, -0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.16666666666666666, 0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.16666666666666666, -0.5, 0.3333333333333333, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333 };
-
-static const int role_inv_T_first[73] = { 0, 3, 6, 9, 12, 14, 17, 20, 23, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 38, 41, 44, 47, 49, 52, 55, 58, 61, 62, 63, 64, 65, 66, 67, 68, 69, 70, 73, 76, 79, 82, 84, 87, 90, 93, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105, 108, 111, 114, 117, 119, 122, 125, 128, 131, 132, 133, 134, 135, 136, 137, 138, 139, 140 };
-static const int role_inv_T_col[140] = { 3, 9, 15, 3, 9, 15, 3, 9, 15, 5, 11, 17, 5, 11, 5, 11, 17, 4, 10, 16, 4, 10, 16, 4, 10, 16, 0, 1, 2, 6, 7, 8, 12, 13, 14, 3, 9, 15, 3, 9, 15, 3, 9, 15, 5, 11, 17, 5, 11, 5, 11, 17, 4, 10, 16, 4, 10, 16, 4, 10, 16, 0, 1, 2, 6, 7, 8, 12, 13, 14, 3, 9, 15, 3, 9, 15, 3, 9, 15, 5, 11, 17, 5, 11, 5, 11, 17, 4, 10, 16, 4, 10, 16, 4, 10, 16, 0, 1, 2, 6, 7, 8, 12, 13, 14, 3, 9, 15, 3, 9, 15, 3, 9, 15, 5, 11, 17, 5, 11, 5, 11, 17, 4, 10, 16, 4, 10, 16, 4, 10, 16, 0, 1, 2, 6, 7, 8, 12, 13, 14 };
-static const real role_inv_T_val[140] = { 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.16666666666666666, -0.16666666666666666, 0.3333333333333333, 0.5, -0.5, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.16666666666666666, -0.16666666666666666, 0.3333333333333333, 0.5, -0.5, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.16666666666666666, -0.16666666666666666, 0.3333333333333333, 0.5, -0.5, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, -0.16666666666666666, -0.16666666666666666, 0.3333333333333333, 0.5, -0.5, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, -0.6666666666666666, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 0.3333333333333333, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 };
-
 /* |row c of vTr|, for the bound on fTr's row norms */
 static const real vTr_row_norm[18] = { 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951 };
-/* role r's C^-1 starts at row r * 18 of role_inv */
+
+/* y = S x for the constant factors, written out: vTr, vTr^-1, vTr^-T, fTa
+ * (every task function's row) and, per role, C^-1 and C^-T */
+static void apply_vTr(const real *x, real *y)
+{
+    y[0] = x[0] + x[1];
+    y[1] = x[2] + x[3];
+    y[2] = x[4] + x[5];
+    y[3] = x[0] - x[1];
+    y[4] = x[2] - x[3];
+    y[5] = x[4] - x[5];
+    y[6] = x[6] + x[7];
+    y[7] = x[8] + x[9];
+    y[8] = x[10] + x[11];
+    y[9] = x[6] - x[7];
+    y[10] = x[8] - x[9];
+    y[11] = x[10] - x[11];
+    y[12] = x[12] + x[13];
+    y[13] = x[14] + x[15];
+    y[14] = x[16] + x[17];
+    y[15] = x[12] - x[13];
+    y[16] = x[14] - x[15];
+    y[17] = x[16] - x[17];
+}
+
+static void apply_vTr_inv(const real *x, real *y)
+{
+    y[0] = 0.5 * x[0] + 0.5 * x[3];
+    y[1] = 0.5 * x[0] - 0.5 * x[3];
+    y[2] = 0.5 * x[1] + 0.5 * x[4];
+    y[3] = 0.5 * x[1] - 0.5 * x[4];
+    y[4] = 0.5 * x[2] + 0.5 * x[5];
+    y[5] = 0.5 * x[2] - 0.5 * x[5];
+    y[6] = 0.5 * x[6] + 0.5 * x[9];
+    y[7] = 0.5 * x[6] - 0.5 * x[9];
+    y[8] = 0.5 * x[7] + 0.5 * x[10];
+    y[9] = 0.5 * x[7] - 0.5 * x[10];
+    y[10] = 0.5 * x[8] + 0.5 * x[11];
+    y[11] = 0.5 * x[8] - 0.5 * x[11];
+    y[12] = 0.5 * x[12] + 0.5 * x[15];
+    y[13] = 0.5 * x[12] - 0.5 * x[15];
+    y[14] = 0.5 * x[13] + 0.5 * x[16];
+    y[15] = 0.5 * x[13] - 0.5 * x[16];
+    y[16] = 0.5 * x[14] + 0.5 * x[17];
+    y[17] = 0.5 * x[14] - 0.5 * x[17];
+}
+
+static void apply_vTr_inv_T(const real *x, real *y)
+{
+    y[0] = 0.5 * x[0] + 0.5 * x[1];
+    y[1] = 0.5 * x[2] + 0.5 * x[3];
+    y[2] = 0.5 * x[4] + 0.5 * x[5];
+    y[3] = 0.5 * x[0] - 0.5 * x[1];
+    y[4] = 0.5 * x[2] - 0.5 * x[3];
+    y[5] = 0.5 * x[4] - 0.5 * x[5];
+    y[6] = 0.5 * x[6] + 0.5 * x[7];
+    y[7] = 0.5 * x[8] + 0.5 * x[9];
+    y[8] = 0.5 * x[10] + 0.5 * x[11];
+    y[9] = 0.5 * x[6] - 0.5 * x[7];
+    y[10] = 0.5 * x[8] - 0.5 * x[9];
+    y[11] = 0.5 * x[10] - 0.5 * x[11];
+    y[12] = 0.5 * x[12] + 0.5 * x[13];
+    y[13] = 0.5 * x[14] + 0.5 * x[15];
+    y[14] = 0.5 * x[16] + 0.5 * x[17];
+    y[15] = 0.5 * x[12] - 0.5 * x[13];
+    y[16] = 0.5 * x[14] - 0.5 * x[15];
+    y[17] = 0.5 * x[16] - 0.5 * x[17];
+}
+
+static void apply_fTa(const real *x, real *y)
+{
+    y[0] = x[3] + x[9] + x[15];
+    y[1] = x[3] + x[9] + x[15];
+    y[2] = x[3] - x[9];
+    y[3] = x[3] - x[15];
+    y[4] = x[4] + x[10] + x[16];
+    y[5] = x[4] - x[10];
+    y[6] = x[4] - x[16];
+    y[7] = x[5] + x[11] + x[17];
+    y[8] = x[5] + x[11] + x[17];
+    y[9] = x[5] - x[11];
+    y[10] = x[5] - x[11];
+    y[11] = - x[5] - x[11] + 2.0 * x[17];
+    y[12] = x[0];
+    y[13] = x[1];
+    y[14] = x[2];
+    y[15] = x[6];
+    y[16] = x[7];
+    y[17] = x[8];
+    y[18] = x[12];
+    y[19] = x[13];
+    y[20] = x[14];
+}
+
+static void apply_role_inv(int role, const real *x, real *y)
+{
+    switch (role) {
+    case 0:
+        y[0] = x[9];
+        y[1] = x[10];
+        y[2] = x[11];
+        y[3] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] + 0.3333333333333333 * x[2];
+        y[4] = 0.3333333333333333 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
+        y[5] = - 0.16666666666666666 * x[3] + 0.5 * x[4] + 0.3333333333333333 * x[5];
+        y[6] = x[12];
+        y[7] = x[13];
+        y[8] = x[14];
+        y[9] = 0.3333333333333333 * x[0] - 0.6666666666666666 * x[1] + 0.3333333333333333 * x[2];
+        y[10] = 0.3333333333333333 * x[6] - 0.6666666666666666 * x[7] + 0.3333333333333333 * x[8];
+        y[11] = - 0.16666666666666666 * x[3] - 0.5 * x[4] + 0.3333333333333333 * x[5];
+        y[12] = x[15];
+        y[13] = x[16];
+        y[14] = x[17];
+        y[15] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] - 0.6666666666666666 * x[2];
+        y[16] = - 0.6666666666666666 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
+        y[17] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[5];
+        break;
+    case 1:
+        y[0] = x[9];
+        y[1] = x[10];
+        y[2] = x[11];
+        y[3] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] + 0.3333333333333333 * x[2];
+        y[4] = 0.3333333333333333 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
+        y[5] = - 0.16666666666666666 * x[3] + 0.5 * x[4] + 0.3333333333333333 * x[5];
+        y[6] = x[12];
+        y[7] = x[13];
+        y[8] = x[14];
+        y[9] = 0.3333333333333333 * x[0] - 0.6666666666666666 * x[1] + 0.3333333333333333 * x[2];
+        y[10] = 0.3333333333333333 * x[6] - 0.6666666666666666 * x[7] + 0.3333333333333333 * x[8];
+        y[11] = - 0.16666666666666666 * x[3] - 0.5 * x[4] + 0.3333333333333333 * x[5];
+        y[12] = x[15];
+        y[13] = x[16];
+        y[14] = x[17];
+        y[15] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] - 0.6666666666666666 * x[2];
+        y[16] = - 0.6666666666666666 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
+        y[17] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[5];
+        break;
+    case 2:
+        y[0] = x[9];
+        y[1] = x[10];
+        y[2] = x[11];
+        y[3] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] + 0.3333333333333333 * x[2];
+        y[4] = 0.3333333333333333 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
+        y[5] = - 0.16666666666666666 * x[3] + 0.5 * x[4] + 0.3333333333333333 * x[5];
+        y[6] = x[12];
+        y[7] = x[13];
+        y[8] = x[14];
+        y[9] = 0.3333333333333333 * x[0] - 0.6666666666666666 * x[1] + 0.3333333333333333 * x[2];
+        y[10] = 0.3333333333333333 * x[6] - 0.6666666666666666 * x[7] + 0.3333333333333333 * x[8];
+        y[11] = - 0.16666666666666666 * x[3] - 0.5 * x[4] + 0.3333333333333333 * x[5];
+        y[12] = x[15];
+        y[13] = x[16];
+        y[14] = x[17];
+        y[15] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] - 0.6666666666666666 * x[2];
+        y[16] = - 0.6666666666666666 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
+        y[17] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[5];
+        break;
+    case 3:
+        y[0] = x[9];
+        y[1] = x[10];
+        y[2] = x[11];
+        y[3] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] + 0.3333333333333333 * x[2];
+        y[4] = 0.3333333333333333 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
+        y[5] = - 0.16666666666666666 * x[3] + 0.5 * x[4] + 0.3333333333333333 * x[5];
+        y[6] = x[12];
+        y[7] = x[13];
+        y[8] = x[14];
+        y[9] = 0.3333333333333333 * x[0] - 0.6666666666666666 * x[1] + 0.3333333333333333 * x[2];
+        y[10] = 0.3333333333333333 * x[6] - 0.6666666666666666 * x[7] + 0.3333333333333333 * x[8];
+        y[11] = - 0.16666666666666666 * x[3] - 0.5 * x[4] + 0.3333333333333333 * x[5];
+        y[12] = x[15];
+        y[13] = x[16];
+        y[14] = x[17];
+        y[15] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] - 0.6666666666666666 * x[2];
+        y[16] = - 0.6666666666666666 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
+        y[17] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[5];
+        break;
+    default:
+        break;
+    }
+}
+
+static void apply_role_inv_T(int role, const real *x, real *y)
+{
+    switch (role) {
+    case 0:
+        y[0] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] + 0.3333333333333333 * x[15];
+        y[1] = 0.3333333333333333 * x[3] - 0.6666666666666666 * x[9] + 0.3333333333333333 * x[15];
+        y[2] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] - 0.6666666666666666 * x[15];
+        y[3] = - 0.16666666666666666 * x[5] - 0.16666666666666666 * x[11] + 0.3333333333333333 * x[17];
+        y[4] = 0.5 * x[5] - 0.5 * x[11];
+        y[5] = 0.3333333333333333 * x[5] + 0.3333333333333333 * x[11] + 0.3333333333333333 * x[17];
+        y[6] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] - 0.6666666666666666 * x[16];
+        y[7] = 0.3333333333333333 * x[4] - 0.6666666666666666 * x[10] + 0.3333333333333333 * x[16];
+        y[8] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] + 0.3333333333333333 * x[16];
+        y[9] = x[0];
+        y[10] = x[1];
+        y[11] = x[2];
+        y[12] = x[6];
+        y[13] = x[7];
+        y[14] = x[8];
+        y[15] = x[12];
+        y[16] = x[13];
+        y[17] = x[14];
+        break;
+    case 1:
+        y[0] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] + 0.3333333333333333 * x[15];
+        y[1] = 0.3333333333333333 * x[3] - 0.6666666666666666 * x[9] + 0.3333333333333333 * x[15];
+        y[2] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] - 0.6666666666666666 * x[15];
+        y[3] = - 0.16666666666666666 * x[5] - 0.16666666666666666 * x[11] + 0.3333333333333333 * x[17];
+        y[4] = 0.5 * x[5] - 0.5 * x[11];
+        y[5] = 0.3333333333333333 * x[5] + 0.3333333333333333 * x[11] + 0.3333333333333333 * x[17];
+        y[6] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] - 0.6666666666666666 * x[16];
+        y[7] = 0.3333333333333333 * x[4] - 0.6666666666666666 * x[10] + 0.3333333333333333 * x[16];
+        y[8] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] + 0.3333333333333333 * x[16];
+        y[9] = x[0];
+        y[10] = x[1];
+        y[11] = x[2];
+        y[12] = x[6];
+        y[13] = x[7];
+        y[14] = x[8];
+        y[15] = x[12];
+        y[16] = x[13];
+        y[17] = x[14];
+        break;
+    case 2:
+        y[0] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] + 0.3333333333333333 * x[15];
+        y[1] = 0.3333333333333333 * x[3] - 0.6666666666666666 * x[9] + 0.3333333333333333 * x[15];
+        y[2] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] - 0.6666666666666666 * x[15];
+        y[3] = - 0.16666666666666666 * x[5] - 0.16666666666666666 * x[11] + 0.3333333333333333 * x[17];
+        y[4] = 0.5 * x[5] - 0.5 * x[11];
+        y[5] = 0.3333333333333333 * x[5] + 0.3333333333333333 * x[11] + 0.3333333333333333 * x[17];
+        y[6] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] - 0.6666666666666666 * x[16];
+        y[7] = 0.3333333333333333 * x[4] - 0.6666666666666666 * x[10] + 0.3333333333333333 * x[16];
+        y[8] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] + 0.3333333333333333 * x[16];
+        y[9] = x[0];
+        y[10] = x[1];
+        y[11] = x[2];
+        y[12] = x[6];
+        y[13] = x[7];
+        y[14] = x[8];
+        y[15] = x[12];
+        y[16] = x[13];
+        y[17] = x[14];
+        break;
+    case 3:
+        y[0] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] + 0.3333333333333333 * x[15];
+        y[1] = 0.3333333333333333 * x[3] - 0.6666666666666666 * x[9] + 0.3333333333333333 * x[15];
+        y[2] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] - 0.6666666666666666 * x[15];
+        y[3] = - 0.16666666666666666 * x[5] - 0.16666666666666666 * x[11] + 0.3333333333333333 * x[17];
+        y[4] = 0.5 * x[5] - 0.5 * x[11];
+        y[5] = 0.3333333333333333 * x[5] + 0.3333333333333333 * x[11] + 0.3333333333333333 * x[17];
+        y[6] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] - 0.6666666666666666 * x[16];
+        y[7] = 0.3333333333333333 * x[4] - 0.6666666666666666 * x[10] + 0.3333333333333333 * x[16];
+        y[8] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] + 0.3333333333333333 * x[16];
+        y[9] = x[0];
+        y[10] = x[1];
+        y[11] = x[2];
+        y[12] = x[6];
+        y[13] = x[7];
+        y[14] = x[8];
+        y[15] = x[12];
+        y[16] = x[13];
+        y[17] = x[14];
+        break;
+    default:
+        break;
+    }
+}
+
 
 /* aTv's square blocks: block b has size block_size[b], arm coordinates
  * block_index[block_first[b] ...] (rows) and virtual motors block_motor[...]
@@ -311,20 +564,6 @@ static const int block_motor[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 1
 static const int arm_block[18] = { 0, 1, 2, 3, 3, 3, 4, 5, 6, 7, 7, 7, 8, 9, 10, 11, 11, 11 };
 static const int arm_position[18] = { 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2 };
 
-/* y = S x for a sparse S whose rows start at row0 */
-static void sparse_apply(const int *first, const int *col, const real *val, int row0, int rows,
-                         const real *x, real *y)
-{
-    int i, k;
-    for (i = 0; i < rows; ++i) {
-        real sum = 0;
-        for (k = first[row0 + i]; k < first[row0 + i + 1]; ++k) {
-            sum += val[k] * x[col[k]];
-        }
-        y[i] = sum;
-    }
-}
-
 /* aTv's blocks, factored once per step: P J = L U per block by partial
  * pivoting with lu_solve's pivot test (a pivot at most PIVOT_TOLERANCE times
  * the block's largest |entry| fails). lu holds L (unit diagonal, below) and
@@ -334,125 +573,208 @@ typedef struct {
     int perm[18];
 } factored_blocks;
 
-static int factor_blocks(const real *blocks, factored_blocks *fb)
+/* One n x n block J into F (P J = L U) and its row order p. The block
+ * helpers are called with a literal n per block and inline: gcc then unrolls
+ * the small loops (callgrind: about 20 % of the step). */
+static inline int factor_block(const real *J, real *F, int *p, int n)
 {
-    int b, i, j, k;
-    for (b = 0; b < BLOCKS; ++b) {
-        /* the clamp tells gcc's bounds analysis what the tables guarantee */
-        const int n = block_size[b] < BLOCK_MAX ? block_size[b] : BLOCK_MAX;
-        real *F = fb->lu + block_value[b], scale = 0;
-        int *p = fb->perm + block_first[b];
-        for (i = 0; i < n * n; ++i) {
-            F[i] = blocks[block_value[b] + i];
-            scale = fabs(F[i]) > scale ? fabs(F[i]) : scale;
+    real scale = 0;
+    int i, j, k;
+    for (i = 0; i < n * n; ++i) {
+        F[i] = J[i];
+        scale = fabs(F[i]) > scale ? fabs(F[i]) : scale;
+    }
+    for (i = 0; i < n; ++i) {
+        p[i] = i;
+    }
+    for (k = 0; k < n; ++k) {
+        int best_row = k;
+        real best = fabs(F[k * n + k]);
+        for (i = k + 1; i < n; ++i) {
+            if (fabs(F[i * n + k]) > best) {
+                best = fabs(F[i * n + k]);
+                best_row = i;
+            }
         }
-        for (i = 0; i < n; ++i) {
-            p[i] = i;
+        if (!(best > PIVOT_TOLERANCE * scale)) {
+            return -1;
         }
-        for (k = 0; k < n; ++k) {
-            int best_row = k;
-            real best = fabs(F[k * n + k]);
-            for (i = k + 1; i < n; ++i) {
-                if (fabs(F[i * n + k]) > best) {
-                    best = fabs(F[i * n + k]);
-                    best_row = i;
-                }
+        if (best_row != k) {
+            int t = p[k];
+            p[k] = p[best_row];
+            p[best_row] = t;
+            for (j = 0; j < n; ++j) {
+                real v = F[k * n + j];
+                F[k * n + j] = F[best_row * n + j];
+                F[best_row * n + j] = v;
             }
-            if (!(best > PIVOT_TOLERANCE * scale)) {
-                return -1;
-            }
-            if (best_row != k) {
-                int t = p[k];
-                p[k] = p[best_row];
-                p[best_row] = t;
-                for (j = 0; j < n; ++j) {
-                    real v = F[k * n + j];
-                    F[k * n + j] = F[best_row * n + j];
-                    F[best_row * n + j] = v;
-                }
-            }
-            for (i = k + 1; i < n; ++i) {
-                F[i * n + k] /= F[k * n + k];
-                for (j = k + 1; j < n; ++j) {
-                    F[i * n + j] -= F[i * n + k] * F[k * n + j];
-                }
+        }
+        for (i = k + 1; i < n; ++i) {
+            F[i * n + k] /= F[k * n + k];
+            for (j = k + 1; j < n; ++j) {
+                F[i * n + j] -= F[i * n + k] * F[k * n + j];
             }
         }
     }
     return 0;
 }
 
-/* aTv z = y (y by arm coordinate, z by virtual motor): z = U^-1 L^-1 P y */
-static void solve_factored(const factored_blocks *fb, const real *y, real *z)
+/* y = J x for one block (x by virtual motor, y by arm coordinate) */
+static inline void block_product(const real *J, int n, const int *rows, const int *cols,
+                                 const real *x, real *y)
 {
-    int b, i, j;
-    for (b = 0; b < BLOCKS; ++b) {
-        const int n = block_size[b] < BLOCK_MAX ? block_size[b] : BLOCK_MAX, first = block_first[b];
-        const real *F = fb->lu + block_value[b];
-        real t[BLOCK_MAX];
-        for (i = 0; i < n; ++i) {
-            t[i] = y[block_index[first + fb->perm[first + i]]];
-            for (j = 0; j < i; ++j) {
-                t[i] -= F[i * n + j] * t[j];
-            }
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        real sum = 0;
+        for (j = 0; j < n; ++j) {
+            sum += J[i * n + j] * x[cols[j]];
         }
-        for (i = n - 1; i >= 0; --i) {
-            for (j = i + 1; j < n; ++j) {
-                t[i] -= F[i * n + j] * t[j];
-            }
-            t[i] /= F[i * n + i];
-            z[block_motor[first + i]] = t[i];
-        }
+        y[rows[i]] = sum;
     }
 }
 
-/* aTv^T f = g (g by virtual motor, f by arm coordinate): J^T = U^T L^T P */
-static void solve_factored_T(const factored_blocks *fb, const real *g, real *f)
+/* J z = y for one factored block: z = U^-1 L^-1 P y (rows: the block's arm
+ * coordinates, cols: its virtual motors, as global indices) */
+static inline void solve_block(const real *F, const int *p, int n, const int *rows,
+                               const int *cols, const real *y, real *z)
 {
-    int b, i, j;
-    for (b = 0; b < BLOCKS; ++b) {
-        const int n = block_size[b] < BLOCK_MAX ? block_size[b] : BLOCK_MAX, first = block_first[b];
-        const real *F = fb->lu + block_value[b];
-        real t[BLOCK_MAX];
-        for (i = 0; i < n; ++i) {
-            t[i] = g[block_motor[first + i]];
-            for (j = 0; j < i; ++j) {
-                t[i] -= F[j * n + i] * t[j];
-            }
-            t[i] /= F[i * n + i];
-        }
-        for (i = n - 1; i >= 0; --i) {
-            for (j = i + 1; j < n; ++j) {
-                t[i] -= F[j * n + i] * t[j];
-            }
-            f[block_index[first + fb->perm[first + i]]] = t[i];
+    real t[BLOCK_MAX];
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        t[i] = y[rows[p[i]]];
+        for (j = 0; j < i; ++j) {
+            t[i] -= F[i * n + j] * t[j];
         }
     }
+    for (i = n - 1; i >= 0; --i) {
+        for (j = i + 1; j < n; ++j) {
+            t[i] -= F[i * n + j] * t[j];
+        }
+        t[i] /= F[i * n + i];
+        z[cols[i]] = t[i];
+    }
+}
+
+/* J^T f = g for one factored block: J^T = U^T L^T P */
+static inline void solve_block_T(const real *F, const int *p, int n, const int *rows,
+                                 const int *cols, const real *g, real *f)
+{
+    real t[BLOCK_MAX];
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        t[i] = g[cols[i]];
+        for (j = 0; j < i; ++j) {
+            t[i] -= F[j * n + i] * t[j];
+        }
+        t[i] /= F[i * n + i];
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (j = i + 1; j < n; ++j) {
+            t[i] -= F[j * n + i] * t[j];
+        }
+        f[rows[p[i]]] = t[i];
+    }
+}
+
+static int factor_blocks(const real *blocks, factored_blocks *fb)
+{
+    int failed = 0;
+    failed |= factor_block(blocks + 0, fb->lu + 0, fb->perm + 0, 1);
+    failed |= factor_block(blocks + 1, fb->lu + 1, fb->perm + 1, 1);
+    failed |= factor_block(blocks + 2, fb->lu + 2, fb->perm + 2, 1);
+    failed |= factor_block(blocks + 3, fb->lu + 3, fb->perm + 3, 3);
+    failed |= factor_block(blocks + 12, fb->lu + 12, fb->perm + 6, 1);
+    failed |= factor_block(blocks + 13, fb->lu + 13, fb->perm + 7, 1);
+    failed |= factor_block(blocks + 14, fb->lu + 14, fb->perm + 8, 1);
+    failed |= factor_block(blocks + 15, fb->lu + 15, fb->perm + 9, 3);
+    failed |= factor_block(blocks + 24, fb->lu + 24, fb->perm + 12, 1);
+    failed |= factor_block(blocks + 25, fb->lu + 25, fb->perm + 13, 1);
+    failed |= factor_block(blocks + 26, fb->lu + 26, fb->perm + 14, 1);
+    failed |= factor_block(blocks + 27, fb->lu + 27, fb->perm + 15, 3);
+    return failed ? -1 : 0;
+}
+
+/* aTv z = y (y by arm coordinate, z by virtual motor) */
+static void solve_factored(const factored_blocks *fb, const real *y, real *z)
+{
+    solve_block(fb->lu + 0, fb->perm + 0, 1,
+                block_index + 0, block_motor + 0, y, z);
+    solve_block(fb->lu + 1, fb->perm + 1, 1,
+                block_index + 1, block_motor + 1, y, z);
+    solve_block(fb->lu + 2, fb->perm + 2, 1,
+                block_index + 2, block_motor + 2, y, z);
+    solve_block(fb->lu + 3, fb->perm + 3, 3,
+                block_index + 3, block_motor + 3, y, z);
+    solve_block(fb->lu + 12, fb->perm + 6, 1,
+                block_index + 6, block_motor + 6, y, z);
+    solve_block(fb->lu + 13, fb->perm + 7, 1,
+                block_index + 7, block_motor + 7, y, z);
+    solve_block(fb->lu + 14, fb->perm + 8, 1,
+                block_index + 8, block_motor + 8, y, z);
+    solve_block(fb->lu + 15, fb->perm + 9, 3,
+                block_index + 9, block_motor + 9, y, z);
+    solve_block(fb->lu + 24, fb->perm + 12, 1,
+                block_index + 12, block_motor + 12, y, z);
+    solve_block(fb->lu + 25, fb->perm + 13, 1,
+                block_index + 13, block_motor + 13, y, z);
+    solve_block(fb->lu + 26, fb->perm + 14, 1,
+                block_index + 14, block_motor + 14, y, z);
+    solve_block(fb->lu + 27, fb->perm + 15, 3,
+                block_index + 15, block_motor + 15, y, z);
+}
+
+/* aTv^T f = g (g by virtual motor, f by arm coordinate) */
+static void solve_factored_T(const factored_blocks *fb, const real *g, real *f)
+{
+    solve_block_T(fb->lu + 0, fb->perm + 0, 1,
+                  block_index + 0, block_motor + 0, g, f);
+    solve_block_T(fb->lu + 1, fb->perm + 1, 1,
+                  block_index + 1, block_motor + 1, g, f);
+    solve_block_T(fb->lu + 2, fb->perm + 2, 1,
+                  block_index + 2, block_motor + 2, g, f);
+    solve_block_T(fb->lu + 3, fb->perm + 3, 3,
+                  block_index + 3, block_motor + 3, g, f);
+    solve_block_T(fb->lu + 12, fb->perm + 6, 1,
+                  block_index + 6, block_motor + 6, g, f);
+    solve_block_T(fb->lu + 13, fb->perm + 7, 1,
+                  block_index + 7, block_motor + 7, g, f);
+    solve_block_T(fb->lu + 14, fb->perm + 8, 1,
+                  block_index + 8, block_motor + 8, g, f);
+    solve_block_T(fb->lu + 15, fb->perm + 9, 3,
+                  block_index + 9, block_motor + 9, g, f);
+    solve_block_T(fb->lu + 24, fb->perm + 12, 1,
+                  block_index + 12, block_motor + 12, g, f);
+    solve_block_T(fb->lu + 25, fb->perm + 13, 1,
+                  block_index + 13, block_motor + 13, g, f);
+    solve_block_T(fb->lu + 26, fb->perm + 14, 1,
+                  block_index + 14, block_motor + 14, g, f);
+    solve_block_T(fb->lu + 27, fb->perm + 15, 3,
+                  block_index + 15, block_motor + 15, g, f);
 }
 
 /* x = fTr^-1 u for the role's unsubstituted rows: vTr^-1 aTv^-1 C^-1 u */
 static void structured_solve(int role, const factored_blocks *fb, const real *u, real *x)
 {
     real y[18], z[18];
-    sparse_apply(role_inv_first, role_inv_col, role_inv_val, role * 18, 18, u, y);
+    apply_role_inv(role, u, y);
     solve_factored(fb, y, z);
-    sparse_apply(vTr_inv_first, vTr_inv_col, vTr_inv_val, 0, 18, z, x);
+    apply_vTr_inv(z, x);
 }
 
 /* w = fTr^-T v for the role's unsubstituted rows: C^-T aTv^-T vTr^-T v */
 static void structured_solve_T(int role, const factored_blocks *fb, const real *v, real *w)
 {
     real g[18], f[18];
-    sparse_apply(vTr_inv_T_first, vTr_inv_T_col, vTr_inv_T_val, 0, 18, v, g);
+    apply_vTr_inv_T(v, g);
     solve_factored_T(fb, g, f);
-    sparse_apply(role_inv_T_first, role_inv_T_col, role_inv_T_val, role * 18, 18, f, w);
+    apply_role_inv_T(role, f, w);
 }
 
 /* f_a from aTr^T f_a = tau (virtual work): aTv^T f_a = vTr^-T tau */
 static void structured_forces(const factored_blocks *fb, const real *tau, real *f_a)
 {
     real g[18];
-    sparse_apply(vTr_inv_T_first, vTr_inv_T_col, vTr_inv_T_val, 0, 18, tau, g);
+    apply_vTr_inv_T(tau, g);
     solve_factored_T(fb, g, f_a);
 }
 
@@ -830,7 +1152,7 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
     real u[18];
     factored_blocks fb;
     const int *functions = role_functions[state->role];
-    int status = 0, solved, i, b, j;
+    int status = 0, solved, i;
 
     step_kinematics(input->q_r, out->x_F, x_L, blocks, tau_grav);
     /* aTv singular (to PIVOT_TOLERANCE, block by block): neither forces nor
@@ -838,19 +1160,32 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
     solved = factor_blocks(blocks, &fb) == 0;
     estimate(state, input->q_r, tau_grav, dq, out->tau_dis, tau_env);
     /* 4. dx_F = fTa aTv vTr dq; f_F = fTa f_a with aTv^T f_a = vTr^-T tau_env */
-    sparse_apply(vTr_s_first, vTr_s_col, vTr_s_val, 0, 18, dq, dq_v);
-    for (b = 0; b < BLOCKS; ++b) {
-        const int n = block_size[b];
-        const real *J = blocks + block_value[b];
-        for (i = 0; i < n; ++i) {
-            real sum = 0;
-            for (j = 0; j < n; ++j) {
-                sum += J[i * n + j] * dq_v[block_motor[block_first[b] + j]];
-            }
-            dx_a[block_index[block_first[b] + i]] = sum;
-        }
-    }
-    sparse_apply(fTa_s_first, fTa_s_col, fTa_s_val, 0, 21, dx_a, out->dx_F);
+    apply_vTr(dq, dq_v);
+    block_product(blocks + 0, 1, block_index + 0, block_motor + 0,
+                  dq_v, dx_a);
+    block_product(blocks + 1, 1, block_index + 1, block_motor + 1,
+                  dq_v, dx_a);
+    block_product(blocks + 2, 1, block_index + 2, block_motor + 2,
+                  dq_v, dx_a);
+    block_product(blocks + 3, 3, block_index + 3, block_motor + 3,
+                  dq_v, dx_a);
+    block_product(blocks + 12, 1, block_index + 6, block_motor + 6,
+                  dq_v, dx_a);
+    block_product(blocks + 13, 1, block_index + 7, block_motor + 7,
+                  dq_v, dx_a);
+    block_product(blocks + 14, 1, block_index + 8, block_motor + 8,
+                  dq_v, dx_a);
+    block_product(blocks + 15, 3, block_index + 9, block_motor + 9,
+                  dq_v, dx_a);
+    block_product(blocks + 24, 1, block_index + 12, block_motor + 12,
+                  dq_v, dx_a);
+    block_product(blocks + 25, 1, block_index + 13, block_motor + 13,
+                  dq_v, dx_a);
+    block_product(blocks + 26, 1, block_index + 14, block_motor + 14,
+                  dq_v, dx_a);
+    block_product(blocks + 27, 3, block_index + 15, block_motor + 15,
+                  dq_v, dx_a);
+    apply_fTa(dx_a, out->dx_F);
     if (solved) {
         structured_forces(&fb, tau_env, f_a);
     } else {
@@ -859,7 +1194,7 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
         }
         status |= FMCC_GRASP18_FORCE_SINGULAR;
     }
-    sparse_apply(fTa_s_first, fTa_s_col, fTa_s_val, 0, 21, f_a, out->f_F);
+    apply_fTa(f_a, out->f_F);
     if (state->latch_pending) {
         for (i = 0; i < 21; ++i) {
             state->latched[i] = out->x_F[i] - latch_compliance[i] * out->f_F[i];

@@ -236,25 +236,59 @@ static const int vTr_s_first[3] = { 0, 1, 2 };
 static const int vTr_s_col[2] = { 0, 1 };
 static const real vTr_s_val[2] = { 1.0, 1.0 };
 
-static const int vTr_inv_first[3] = { 0, 1, 2 };
-static const int vTr_inv_col[2] = { 0, 1 };
-static const real vTr_inv_val[2] = { 1.0, 1.0 };
-
-static const int vTr_inv_T_first[3] = { 0, 1, 2 };
-static const int vTr_inv_T_col[2] = { 0, 1 };
-static const real vTr_inv_T_val[2] = { 1.0, 1.0 };
-
-static const int role_inv_first[3] = { 0, 2, 4 };
-static const int role_inv_col[4] = { 0, 1, 0, 1 };
-static const real role_inv_val[4] = { 0.5, 1.0, -0.5, 1.0 };
-
-static const int role_inv_T_first[3] = { 0, 2, 4 };
-static const int role_inv_T_col[4] = { 0, 1, 0, 1 };
-static const real role_inv_T_val[4] = { 0.5, -0.5, 1.0, 1.0 };
-
 /* |row c of vTr|, for the bound on fTr's row norms */
 static const real vTr_row_norm[2] = { 1.0, 1.0 };
-/* role r's C^-1 starts at row r * 2 of role_inv */
+
+/* y = S x for the constant factors, written out: vTr, vTr^-1, vTr^-T, fTa
+ * (every task function's row) and, per role, C^-1 and C^-T */
+static void apply_vTr(const real *x, real *y)
+{
+    y[0] = x[0];
+    y[1] = x[1];
+}
+
+static void apply_vTr_inv(const real *x, real *y)
+{
+    y[0] = x[0];
+    y[1] = x[1];
+}
+
+static void apply_vTr_inv_T(const real *x, real *y)
+{
+    y[0] = x[0];
+    y[1] = x[1];
+}
+
+static void apply_fTa(const real *x, real *y)
+{
+    y[0] = x[0] - x[1];
+    y[1] = 0.5 * x[0] + 0.5 * x[1];
+}
+
+static void apply_role_inv(int role, const real *x, real *y)
+{
+    switch (role) {
+    case 0:
+        y[0] = 0.5 * x[0] + x[1];
+        y[1] = - 0.5 * x[0] + x[1];
+        break;
+    default:
+        break;
+    }
+}
+
+static void apply_role_inv_T(int role, const real *x, real *y)
+{
+    switch (role) {
+    case 0:
+        y[0] = 0.5 * x[0] - 0.5 * x[1];
+        y[1] = x[0] + x[1];
+        break;
+    default:
+        break;
+    }
+}
+
 
 /* aTv's square blocks: block b has size block_size[b], arm coordinates
  * block_index[block_first[b] ...] (rows) and virtual motors block_motor[...]
@@ -271,20 +305,6 @@ static const int block_motor[2] = { 0, 1 };
 static const int arm_block[2] = { 0, 1 };
 static const int arm_position[2] = { 0, 0 };
 
-/* y = S x for a sparse S whose rows start at row0 */
-static void sparse_apply(const int *first, const int *col, const real *val, int row0, int rows,
-                         const real *x, real *y)
-{
-    int i, k;
-    for (i = 0; i < rows; ++i) {
-        real sum = 0;
-        for (k = first[row0 + i]; k < first[row0 + i + 1]; ++k) {
-            sum += val[k] * x[col[k]];
-        }
-        y[i] = sum;
-    }
-}
-
 /* aTv's blocks, factored once per step: P J = L U per block by partial
  * pivoting with lu_solve's pivot test (a pivot at most PIVOT_TOLERANCE times
  * the block's largest |entry| fails). lu holds L (unit diagonal, below) and
@@ -294,125 +314,158 @@ typedef struct {
     int perm[2];
 } factored_blocks;
 
-static int factor_blocks(const real *blocks, factored_blocks *fb)
+/* One n x n block J into F (P J = L U) and its row order p. The block
+ * helpers are called with a literal n per block and inline: gcc then unrolls
+ * the small loops (callgrind: about 20 % of the step). */
+static inline int factor_block(const real *J, real *F, int *p, int n)
 {
-    int b, i, j, k;
-    for (b = 0; b < BLOCKS; ++b) {
-        /* the clamp tells gcc's bounds analysis what the tables guarantee */
-        const int n = block_size[b] < BLOCK_MAX ? block_size[b] : BLOCK_MAX;
-        real *F = fb->lu + block_value[b], scale = 0;
-        int *p = fb->perm + block_first[b];
-        for (i = 0; i < n * n; ++i) {
-            F[i] = blocks[block_value[b] + i];
-            scale = fabs(F[i]) > scale ? fabs(F[i]) : scale;
+    real scale = 0;
+    int i, j, k;
+    for (i = 0; i < n * n; ++i) {
+        F[i] = J[i];
+        scale = fabs(F[i]) > scale ? fabs(F[i]) : scale;
+    }
+    for (i = 0; i < n; ++i) {
+        p[i] = i;
+    }
+    for (k = 0; k < n; ++k) {
+        int best_row = k;
+        real best = fabs(F[k * n + k]);
+        for (i = k + 1; i < n; ++i) {
+            if (fabs(F[i * n + k]) > best) {
+                best = fabs(F[i * n + k]);
+                best_row = i;
+            }
         }
-        for (i = 0; i < n; ++i) {
-            p[i] = i;
+        if (!(best > PIVOT_TOLERANCE * scale)) {
+            return -1;
         }
-        for (k = 0; k < n; ++k) {
-            int best_row = k;
-            real best = fabs(F[k * n + k]);
-            for (i = k + 1; i < n; ++i) {
-                if (fabs(F[i * n + k]) > best) {
-                    best = fabs(F[i * n + k]);
-                    best_row = i;
-                }
+        if (best_row != k) {
+            int t = p[k];
+            p[k] = p[best_row];
+            p[best_row] = t;
+            for (j = 0; j < n; ++j) {
+                real v = F[k * n + j];
+                F[k * n + j] = F[best_row * n + j];
+                F[best_row * n + j] = v;
             }
-            if (!(best > PIVOT_TOLERANCE * scale)) {
-                return -1;
-            }
-            if (best_row != k) {
-                int t = p[k];
-                p[k] = p[best_row];
-                p[best_row] = t;
-                for (j = 0; j < n; ++j) {
-                    real v = F[k * n + j];
-                    F[k * n + j] = F[best_row * n + j];
-                    F[best_row * n + j] = v;
-                }
-            }
-            for (i = k + 1; i < n; ++i) {
-                F[i * n + k] /= F[k * n + k];
-                for (j = k + 1; j < n; ++j) {
-                    F[i * n + j] -= F[i * n + k] * F[k * n + j];
-                }
+        }
+        for (i = k + 1; i < n; ++i) {
+            F[i * n + k] /= F[k * n + k];
+            for (j = k + 1; j < n; ++j) {
+                F[i * n + j] -= F[i * n + k] * F[k * n + j];
             }
         }
     }
     return 0;
 }
 
-/* aTv z = y (y by arm coordinate, z by virtual motor): z = U^-1 L^-1 P y */
-static void solve_factored(const factored_blocks *fb, const real *y, real *z)
+/* y = J x for one block (x by virtual motor, y by arm coordinate) */
+static inline void block_product(const real *J, int n, const int *rows, const int *cols,
+                                 const real *x, real *y)
 {
-    int b, i, j;
-    for (b = 0; b < BLOCKS; ++b) {
-        const int n = block_size[b] < BLOCK_MAX ? block_size[b] : BLOCK_MAX, first = block_first[b];
-        const real *F = fb->lu + block_value[b];
-        real t[BLOCK_MAX];
-        for (i = 0; i < n; ++i) {
-            t[i] = y[block_index[first + fb->perm[first + i]]];
-            for (j = 0; j < i; ++j) {
-                t[i] -= F[i * n + j] * t[j];
-            }
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        real sum = 0;
+        for (j = 0; j < n; ++j) {
+            sum += J[i * n + j] * x[cols[j]];
         }
-        for (i = n - 1; i >= 0; --i) {
-            for (j = i + 1; j < n; ++j) {
-                t[i] -= F[i * n + j] * t[j];
-            }
-            t[i] /= F[i * n + i];
-            z[block_motor[first + i]] = t[i];
-        }
+        y[rows[i]] = sum;
     }
 }
 
-/* aTv^T f = g (g by virtual motor, f by arm coordinate): J^T = U^T L^T P */
-static void solve_factored_T(const factored_blocks *fb, const real *g, real *f)
+/* J z = y for one factored block: z = U^-1 L^-1 P y (rows: the block's arm
+ * coordinates, cols: its virtual motors, as global indices) */
+static inline void solve_block(const real *F, const int *p, int n, const int *rows,
+                               const int *cols, const real *y, real *z)
 {
-    int b, i, j;
-    for (b = 0; b < BLOCKS; ++b) {
-        const int n = block_size[b] < BLOCK_MAX ? block_size[b] : BLOCK_MAX, first = block_first[b];
-        const real *F = fb->lu + block_value[b];
-        real t[BLOCK_MAX];
-        for (i = 0; i < n; ++i) {
-            t[i] = g[block_motor[first + i]];
-            for (j = 0; j < i; ++j) {
-                t[i] -= F[j * n + i] * t[j];
-            }
-            t[i] /= F[i * n + i];
-        }
-        for (i = n - 1; i >= 0; --i) {
-            for (j = i + 1; j < n; ++j) {
-                t[i] -= F[j * n + i] * t[j];
-            }
-            f[block_index[first + fb->perm[first + i]]] = t[i];
+    real t[BLOCK_MAX];
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        t[i] = y[rows[p[i]]];
+        for (j = 0; j < i; ++j) {
+            t[i] -= F[i * n + j] * t[j];
         }
     }
+    for (i = n - 1; i >= 0; --i) {
+        for (j = i + 1; j < n; ++j) {
+            t[i] -= F[i * n + j] * t[j];
+        }
+        t[i] /= F[i * n + i];
+        z[cols[i]] = t[i];
+    }
+}
+
+/* J^T f = g for one factored block: J^T = U^T L^T P */
+static inline void solve_block_T(const real *F, const int *p, int n, const int *rows,
+                                 const int *cols, const real *g, real *f)
+{
+    real t[BLOCK_MAX];
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        t[i] = g[cols[i]];
+        for (j = 0; j < i; ++j) {
+            t[i] -= F[j * n + i] * t[j];
+        }
+        t[i] /= F[i * n + i];
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (j = i + 1; j < n; ++j) {
+            t[i] -= F[j * n + i] * t[j];
+        }
+        f[rows[p[i]]] = t[i];
+    }
+}
+
+static int factor_blocks(const real *blocks, factored_blocks *fb)
+{
+    int failed = 0;
+    failed |= factor_block(blocks + 0, fb->lu + 0, fb->perm + 0, 1);
+    failed |= factor_block(blocks + 1, fb->lu + 1, fb->perm + 1, 1);
+    return failed ? -1 : 0;
+}
+
+/* aTv z = y (y by arm coordinate, z by virtual motor) */
+static void solve_factored(const factored_blocks *fb, const real *y, real *z)
+{
+    solve_block(fb->lu + 0, fb->perm + 0, 1,
+                block_index + 0, block_motor + 0, y, z);
+    solve_block(fb->lu + 1, fb->perm + 1, 1,
+                block_index + 1, block_motor + 1, y, z);
+}
+
+/* aTv^T f = g (g by virtual motor, f by arm coordinate) */
+static void solve_factored_T(const factored_blocks *fb, const real *g, real *f)
+{
+    solve_block_T(fb->lu + 0, fb->perm + 0, 1,
+                  block_index + 0, block_motor + 0, g, f);
+    solve_block_T(fb->lu + 1, fb->perm + 1, 1,
+                  block_index + 1, block_motor + 1, g, f);
 }
 
 /* x = fTr^-1 u for the role's unsubstituted rows: vTr^-1 aTv^-1 C^-1 u */
 static void structured_solve(int role, const factored_blocks *fb, const real *u, real *x)
 {
     real y[2], z[2];
-    sparse_apply(role_inv_first, role_inv_col, role_inv_val, role * 2, 2, u, y);
+    apply_role_inv(role, u, y);
     solve_factored(fb, y, z);
-    sparse_apply(vTr_inv_first, vTr_inv_col, vTr_inv_val, 0, 2, z, x);
+    apply_vTr_inv(z, x);
 }
 
 /* w = fTr^-T v for the role's unsubstituted rows: C^-T aTv^-T vTr^-T v */
 static void structured_solve_T(int role, const factored_blocks *fb, const real *v, real *w)
 {
     real g[2], f[2];
-    sparse_apply(vTr_inv_T_first, vTr_inv_T_col, vTr_inv_T_val, 0, 2, v, g);
+    apply_vTr_inv_T(v, g);
     solve_factored_T(fb, g, f);
-    sparse_apply(role_inv_T_first, role_inv_T_col, role_inv_T_val, role * 2, 2, f, w);
+    apply_role_inv_T(role, f, w);
 }
 
 /* f_a from aTr^T f_a = tau (virtual work): aTv^T f_a = vTr^-T tau */
 static void structured_forces(const factored_blocks *fb, const real *tau, real *f_a)
 {
     real g[2];
-    sparse_apply(vTr_inv_T_first, vTr_inv_T_col, vTr_inv_T_val, 0, 2, tau, g);
+    apply_vTr_inv_T(tau, g);
     solve_factored_T(fb, g, f_a);
 }
 
@@ -790,7 +843,7 @@ static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
     real u[2];
     factored_blocks fb;
     const int *functions = role_functions[state->role];
-    int status = 0, solved, i, b, j;
+    int status = 0, solved, i;
 
     step_kinematics(input->q_r, out->x_F, x_L, blocks, tau_grav);
     /* aTv singular (to PIVOT_TOLERANCE, block by block): neither forces nor
@@ -798,19 +851,12 @@ static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
     solved = factor_blocks(blocks, &fb) == 0;
     estimate(state, input->q_r, tau_grav, dq, out->tau_dis, tau_env);
     /* 4. dx_F = fTa aTv vTr dq; f_F = fTa f_a with aTv^T f_a = vTr^-T tau_env */
-    sparse_apply(vTr_s_first, vTr_s_col, vTr_s_val, 0, 2, dq, dq_v);
-    for (b = 0; b < BLOCKS; ++b) {
-        const int n = block_size[b];
-        const real *J = blocks + block_value[b];
-        for (i = 0; i < n; ++i) {
-            real sum = 0;
-            for (j = 0; j < n; ++j) {
-                sum += J[i * n + j] * dq_v[block_motor[block_first[b] + j]];
-            }
-            dx_a[block_index[block_first[b] + i]] = sum;
-        }
-    }
-    sparse_apply(fTa_s_first, fTa_s_col, fTa_s_val, 0, 2, dx_a, out->dx_F);
+    apply_vTr(dq, dq_v);
+    block_product(blocks + 0, 1, block_index + 0, block_motor + 0,
+                  dq_v, dx_a);
+    block_product(blocks + 1, 1, block_index + 1, block_motor + 1,
+                  dq_v, dx_a);
+    apply_fTa(dx_a, out->dx_F);
     if (solved) {
         structured_forces(&fb, tau_env, f_a);
     } else {
@@ -819,7 +865,7 @@ static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
         }
         status |= FMCC_TWO_ROBOT_1D_FORCE_SINGULAR;
     }
-    sparse_apply(fTa_s_first, fTa_s_col, fTa_s_val, 0, 2, f_a, out->f_F);
+    apply_fTa(f_a, out->f_F);
     if (state->latch_pending) {
         for (i = 0; i < 2; ++i) {
             state->latched[i] = out->x_F[i] - latch_compliance[i] * out->f_F[i];
