@@ -3,16 +3,23 @@
     python benchmarks/scale.py 1,2,5,10 [--steps N] [--json]
 
 Each K is one ``fmcc bench`` of the synthetic spec of fmcc/verify/scale.py.
+BLAS runs single-threaded (unless OPENBLAS_NUM_THREADS is set): the compile's
+fallback table makes tens of thousands of small solves, which OpenBLAS's
+threads make about 8 times slower on this shared 2-core machine.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import tempfile
-from pathlib import Path
+import os
 
-from fmcc.verify.scale import scale
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402  (after the BLAS setting, before NumPy loads)
+import json  # noqa: E402
+import tempfile  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from fmcc.verify.scale import scale  # noqa: E402
 
 
 def main() -> None:

@@ -47,9 +47,12 @@ def substitution_passes(A: np.ndarray, slot: int, tolerance: float) -> bool:
         return False
     e = np.zeros(A.shape[0])
     e[slot] = 1.0
-    # a zero threshold: only an exactly zero pivot stops the solve; a matrix
-    # singular to rounding gives a huge column and fails the test below
-    column = lu_solve(A, e, 0.0)
-    if column is None:
+    # LAPACK's LU stops only at an exactly zero pivot (as the C's zero
+    # threshold); a matrix singular to rounding gives a huge column instead,
+    # which fails the test below
+    try:
+        column = np.linalg.solve(A, e)
+    except np.linalg.LinAlgError:
         return False
-    return bool(tolerance * np.linalg.norm(A[slot]) * np.linalg.norm(column) < 1.0)
+    return bool(np.all(np.isfinite(column))
+                and tolerance * np.linalg.norm(A[slot]) * np.linalg.norm(column) < 1.0)

@@ -80,3 +80,31 @@ def test_scaled_spec_copies_the_cell(tmp_path):
     assert analysed.ir.M == 36 and analysed.derived.structure is not None
     assert all(r.rank_ok for r in analysed.ranks)
     assert np.all([e.rank_ok for e in analysed.fallbacks])
+
+
+def test_substitution_test_is_the_rank_one_denominator_test():
+    """The compile-time test on the trial matrix T and the run-time form on
+    the matrix B before the substitution, |d| > tol |l| |B⁻¹ e_s| with the
+    Sherman–Morrison denominator d = l · B⁻¹ e_s, give the same answers,
+    on well-conditioned, nearly singular and exactly singular trials."""
+    from fmcc.linalg import substitution_passes
+    rng = np.random.default_rng(3)
+    answers = set()
+    for case in range(300):
+        B = rng.normal(size=(6, 6))
+        s = int(rng.integers(6))
+        others = np.delete(B, s, axis=0)
+        # a row in the others' span, tilted out of it by a chosen sine
+        inside = rng.normal(size=5) @ others
+        normal = np.linalg.solve(B, np.eye(6)[s])
+        normal /= np.linalg.norm(normal)
+        sine = [0.0, 1e-6, 5e-4, 2e-3, 0.3][case % 5]
+        l = inside / np.linalg.norm(inside) * np.sqrt(1 - sine ** 2) + sine * normal
+        T = B.copy()
+        T[s] = l
+        c = np.linalg.solve(B, np.eye(6)[s])
+        d = l @ c
+        rank_one = abs(d) > 1e-3 * np.linalg.norm(l) * np.linalg.norm(c)
+        assert substitution_passes(T, s, 1e-3) == rank_one, (case, sine)
+        answers.add(rank_one)
+    assert answers == {True, False}

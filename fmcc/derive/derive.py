@@ -87,6 +87,12 @@ def _arm_kinematics(ir: SystemIR, q_r: ca.SX):
 
 def _exact_aTr(ir: SystemIR) -> sp.ImmutableMatrix | None:
     """aTr = aTv·vTr exactly, when aTv does not depend on the configuration."""
+    # CasADi answers "does aTv depend on q" without SymPy's slow Jacobian
+    v = ca.SX.sym("q_v", ir.M)
+    env = {name: v[i] for i, name in enumerate(ir.v_names)}
+    fk = ca.vertcat(*[expr.to_casadi(node, env) for node in ir.fk])
+    if ca.depends_on(ca.jacobian(fk, v), v):
+        return None
     symbols = [sp.Symbol(n) for n in ir.v_names]
     env = dict(zip(ir.v_names, symbols))
     x_a = sp.Matrix([expr.to_sympy(node, env) for node in ir.fk])

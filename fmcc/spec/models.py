@@ -265,13 +265,13 @@ class Observers(Strict):
 
 class Numerics(Strict):
     """``pivot_tolerance``: a solve fails when a pivot is smaller than this
-    times the largest entry of its matrix; it is also the run-time rank test.
+    times the largest entry of its matrix (of its aTv block, structured).
     ``rank_tolerance``: relative singular-value threshold of the compile-time
     SVD rank where fTr depends on the configuration."""
     pivot_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-9
-    #: a limit may take a function's place when every pivot of the
-    #: substituted matrix exceeds this times its largest |entry|: a
-    #: conditioning test, stricter than the solve's
+    #: a limit may take a function's place when the sine of the angle
+    #: between its row and the span of the other rows exceeds this: a
+    #: conditioning test (docs/design-choices.md, "Linear algebra")
     fallback_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-3
     rank_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-8
     #: the position limits must keep σ_min(fTr) above this over the limited

@@ -73,8 +73,15 @@ def scaled_spec(K: int, cell: Path = CELL) -> dict:
     return spec
 
 
+class _NoAliases(yaml.SafeDumper):
+    """The copies share Python objects; the spec loader limits YAML aliases,
+    so every copy is written out in full."""
+    def ignore_aliases(self, data) -> bool:
+        return True
+
+
 def write_scaled_spec(K: int, path: Path) -> Path:
-    path.write_text(yaml.safe_dump(scaled_spec(K), sort_keys=False))
+    path.write_text(yaml.dump(scaled_spec(K), Dumper=_NoAliases, sort_keys=False))
     return path
 
 
