@@ -1,6 +1,6 @@
 """Scaling benchmark: compile and step times of K copies of grasp18's cell.
 
-    python benchmarks/scale.py 1,2,5,10 [--steps N] [--json]
+    python benchmarks/scale.py 1,2,5,10 [--steps N] [--json]   (--json: one object a line)
 
 Each K is one ``fmcc bench`` of the synthetic spec of fmcc/verify/scale.py.
 BLAS runs single-threaded (unless OPENBLAS_NUM_THREADS is set): the compile's
@@ -28,16 +28,18 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=100_000)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
+    base = None
+    if not args.json:
+        print("K    M  compile_s  gcc_s  step_ns_median  step_ns_p999  t(K)/t(first)", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
-        rows = scale([int(k) for k in args.counts.split(",")], Path(tmp), args.steps)
-    if args.json:
-        print(json.dumps(rows, indent=2))
-        return
-    base = rows[0]["step_ns_median"]
-    print("K    M  compile_s  gcc_s  step_ns_median  step_ns_p999  t(K)/t(first)")
-    for r in rows:
-        print(f"{r['K']:<3} {r['M']:>4} {r['compile_s']:>9.2f} {r['gcc_s']:>6.2f} "
-              f"{r['step_ns_median']:>15.0f} {r['step_ns_p999']:>13.0f} {r['step_ns_median'] / base:>14.2f}")
+        for r in scale([int(k) for k in args.counts.split(",")], Path(tmp), args.steps):
+            if args.json:
+                print(json.dumps(r), flush=True)    # one object a line, as each K ends
+                continue
+            base = base or r["step_ns_median"]
+            print(f"{r['K']:<3} {r['M']:>4} {r['compile_s']:>9.2f} {r['gcc_s']:>6.2f} "
+                  f"{r['step_ns_median']:>15.0f} {r['step_ns_p999']:>13.0f} "
+                  f"{r['step_ns_median'] / base:>14.2f}", flush=True)
 
 
 if __name__ == "__main__":

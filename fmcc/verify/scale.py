@@ -85,10 +85,8 @@ def write_scaled_spec(K: int, path: Path) -> Path:
     return path
 
 
-def scale(counts: list[int], directory: Path, steps: int = 100_000) -> list[dict]:
-    """``fmcc bench`` of each K-cell spec: compile time and step times."""
-    rows = []
+def scale(counts: list[int], directory: Path, steps: int = 100_000):
+    """``fmcc bench`` of each K-cell spec, one row (dict) at a time."""
     for K in counts:
         figures = bench(str(write_scaled_spec(K, directory / f"grasp18_x{K}.yaml")), (), steps)
-        rows.append({"K": K, **figures})
-    return rows
+        yield {"K": K, **figures}

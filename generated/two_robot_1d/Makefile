@@ -18,8 +18,12 @@ test: harness
 drives: harness
 	./harness --drives
 
-bench: harness
-	./harness --bench 100000
+# the bench also times the dense-LU variant of the step (FMCC_DENSE_VARIANT)
+harness_bench: harness.c $(CONTROLLER) $(SIM) fmcc_two_robot_1d.h fmcc_two_robot_1d_kinematics.h fmcc_two_robot_1d_sim.h
+	$(CC) $(CFLAGS) -DFMCC_DENSE_VARIANT -o $@ harness.c $(CONTROLLER) $(SIM) $(LDLIBS)
+
+bench: harness_bench
+	./harness_bench --bench 100000 | grep -v '^input '
 
 clean:
-	rm -f harness *.o
+	rm -f harness harness_bench *.o
