@@ -108,3 +108,25 @@ def test_substitution_test_is_the_rank_one_denominator_test():
         assert substitution_passes(T, s, 1e-3) == rank_one, (case, sine)
         answers.add(rank_one)
     assert answers == {True, False}
+
+
+def test_a_spec_without_the_structure_keeps_the_dense_path(tmp_path):
+    """The general path: with no structure (as for a spec whose aTv has a
+    non-square block) the generated step is the dense one, compiles clean
+    and agrees with the reference, limits and all."""
+    import dataclasses
+
+    from fmcc.codegen.generate import generate
+    from fmcc.codegen.write import write_directory
+    from fmcc.verify.build import build
+
+    analysed = analyse(ROOT / "specs" / "two_robot_1d.yaml")
+    dense = dataclasses.replace(analysed.derived, structure=None, step_kinematics=None)
+    files = generate(dense, list(analysed.fallbacks))
+    source = files["fmcc_two_robot_1d.c"]
+    assert "step_structured" not in source and "step_dense" in source
+    write_directory(files, tmp_path / "generated")
+    build(tmp_path / "generated")
+    result = compare(tmp_path / "generated", analysed.ir, count=300, seed=5)
+    assert result.max_relative_error <= 1e-9, result
+    assert result.status_mismatches == 0 and result.displacement_mismatches == 0, result
