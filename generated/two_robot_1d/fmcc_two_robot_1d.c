@@ -3,6 +3,7 @@
 #include "fmcc_two_robot_1d_kinematics.h"
 
 #include <math.h>
+#include <stddef.h>
 
 typedef FMCC_REAL real;
 
@@ -29,8 +30,11 @@ static const int role_functions[1][2] = {
     { 0, 1 },
 };
 
-/* performance limits in priority order: 1 = velocity limit, 0 = position */
-static const int limit_is_velocity[1] = { 0 };
+/* performance limits in priority order; kind 0: velocity of real motor
+ * target (eq. 12), 1: position of virtual motor target (eq. 13), 2: position
+ * of arm coordinate target (eq. 14) */
+static const int limit_kind[1] = { 2 };
+static const int limit_target[1] = { 1 };
 static const real limit_lower[1] = { -0.5 };
 static const real limit_upper[1] = { 0.25 };
 static const real limit_K_p[1] = { 600.0 };
@@ -45,34 +49,28 @@ static const real limit_K_v[1] = { 70.0 };
 #define G_REAC 198.01326693244698
 #define DOB_ENABLED 1
 #define PIVOT_TOLERANCE 1e-09
-#define FALLBACK_TOLERANCE 0.01
+#define FALLBACK_TOLERANCE 0.001
 
 static const char *const function_names[2] = { "grasp", "move" };
 static const char *const role_names[1] = { "carry" };
 static const char *const limit_names[1] = { "B_position" };
 
 /* Solve A x = b in place (A is n x n, row-major, overwritten; b becomes x) by
- * Gaussian elimination with partial pivoting on the row-equilibrated system:
- * each row of A and b is first divided by its largest |entry|, so that rows
- * in different units weigh alike. Returns -1 without dividing when a pivot
- * is at most tolerance (or a row of A is zero). With the fallback tolerance this
- * is the run-time rank test of the priority fallback. */
+ * Gaussian elimination with partial pivoting. Returns -1 without dividing when
+ * a pivot is at most tolerance times the largest |entry| of A. With
+ * FALLBACK_TOLERANCE this is the run-time rank test of the priority fallback. */
 static int lu_solve(int n, real *A, real *b, real tolerance)
 {
+    real scale = 0;
     int i, j, k;
-    for (i = 0; i < n; ++i) {
-        real scale = 0;
-        for (j = 0; j < n; ++j) {
-            real v = fabs(A[i * n + j]);
-            scale = v > scale ? v : scale;
+    for (i = 0; i < n * n; ++i) {
+        real v = fabs(A[i]);
+        if (v > scale) {
+            scale = v;
         }
-        if (!(scale > 0)) {
-            return -1;
-        }
-        for (j = 0; j < n; ++j) {
-            A[i * n + j] /= scale;
-        }
-        b[i] /= scale;
+    }
+    if (!(scale > 0)) {
+        return -1;
     }
     for (k = 0; k < n; ++k) {
         int p = k;
@@ -83,7 +81,7 @@ static int lu_solve(int n, real *A, real *b, real tolerance)
                 p = i;
             }
         }
-        if (!(best > tolerance)) {
+        if (!(best > tolerance * scale)) {
             return -1;
         }
         if (p != k) {
@@ -147,6 +145,21 @@ static void kinematics(const real *q_r, real *x_F, real *T_F, real *x_L, real *T
     fmcc_two_robot_1d_kinematics(arg, res, iw, w, 0);
 }
 
+/* What the structured step needs: x_F, x_L, aTv's blocks, gravity (CasADi). */
+static void step_kinematics(const real *q_r, real *x_F, real *x_L, real *blocks, real *tau_grav)
+{
+    const real *arg[1];
+    real *res[4];
+    int iw[1];
+    real w[3];
+    arg[0] = q_r;
+    res[0] = x_F;
+    res[1] = x_L;
+    res[2] = blocks;
+    res[3] = tau_grav;
+    fmcc_two_robot_1d_step_kinematics(arg, res, iw, w, 0);
+}
+
 void fmcc_two_robot_1d_init(fmcc_two_robot_1d_state *state, int role)
 {
     int i;
@@ -162,7 +175,6 @@ void fmcc_two_robot_1d_init(fmcc_two_robot_1d_state *state, int role)
         state->limit_active[i] = 0;
     }
     state->role = (role >= 0 && role < 1) ? role : 0;
-    state->fallback_tolerance = FALLBACK_TOLERANCE;
     state->latch_pending = 1;
     state->initialized = 0;
 }
@@ -203,24 +215,337 @@ const char *fmcc_two_robot_1d_limit_name(int index)
     return (index >= 0 && index < 1) ? limit_names[index] : "";
 }
 
-static int all_finite(const real *v, int n)
+/* u of every task function: the laws of fmcc/functions, one line each */
+static void function_commands(const real *x, const real *dx, const real *force,
+                              const real *ref, const real *latched, real *u)
 {
-    int i;
-    for (i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) {
-            return 0;
-        }
-    }
-    return 1;
+    u[0] = 4.0 * (ref[0] + force[0]) - 70.0 * dx[0];  /* grasp: grasping */
+    u[1] = 600.0 * (ref[1] - x[1]) - 70.0 * dx[1];  /* move: position */
+    (void)latched;
 }
 
-/* the outputs of a step that commands no current: all zero, no displacement */
-static int command_nothing(fmcc_two_robot_1d_output *out, int status)
+/* ---- the structure fTr = fTa aTv(q) vTr (eq. 7), fmcc/derive/structure.py ----
+ * Constant sparse matrices, row by row: row i holds entries first[i] ...
+ * first[i+1]-1 of col[] and val[]. C^-1 (the inverse of a role's rows of fTa)
+ * and vTr^-1 are exact at compile time; only aTv's blocks are factored here. */
+static const int fTa_s_first[3] = { 0, 2, 4 };
+static const int fTa_s_col[4] = { 0, 1, 0, 1 };
+static const real fTa_s_val[4] = { 1.0, -1.0, 0.5, 0.5 };
+
+static const int vTr_s_first[3] = { 0, 1, 2 };
+static const int vTr_s_col[2] = { 0, 1 };
+static const real vTr_s_val[2] = { 1.0, 1.0 };
+
+/* |row c of vTr|, for the bound on fTr's row norms */
+static const real vTr_row_norm[2] = { 1.0, 1.0 };
+
+/* y = S x for the constant factors, written out: vTr, vTr^-1, vTr^-T, fTa
+ * (every task function's row) and, per role, C^-1 and C^-T */
+static void apply_vTr(const real *x, real *y)
+{
+    y[0] = x[0];
+    y[1] = x[1];
+}
+
+static void apply_vTr_inv(const real *x, real *y)
+{
+    y[0] = x[0];
+    y[1] = x[1];
+}
+
+static void apply_vTr_inv_T(const real *x, real *y)
+{
+    y[0] = x[0];
+    y[1] = x[1];
+}
+
+static void apply_fTa(const real *x, real *y)
+{
+    y[0] = x[0] - x[1];
+    y[1] = 0.5 * x[0] + 0.5 * x[1];
+}
+
+static void apply_role_inv(int role, const real *x, real *y)
+{
+    switch (role) {
+    case 0:
+        y[0] = 0.5 * x[0] + x[1];
+        y[1] = - 0.5 * x[0] + x[1];
+        break;
+    default:
+        break;
+    }
+}
+
+static void apply_role_inv_T(int role, const real *x, real *y)
+{
+    switch (role) {
+    case 0:
+        y[0] = 0.5 * x[0] - 0.5 * x[1];
+        y[1] = x[0] + x[1];
+        break;
+    default:
+        break;
+    }
+}
+
+
+/* aTv's square blocks: block b has size block_size[b], arm coordinates
+ * block_index[block_first[b] ...] (rows) and virtual motors block_motor[...]
+ * (columns); its entries, row-major, start at block_value[b] in the kinematics'
+ * "blocks" output */
+#define BLOCKS 2
+#define BLOCK_MAX 1
+static const int block_size[BLOCKS] = { 1, 1 };
+static const int block_first[BLOCKS] = { 0, 1 };
+static const int block_value[BLOCKS] = { 0, 1 };
+static const int block_index[2] = { 0, 1 };
+static const int block_motor[2] = { 0, 1 };
+/* the block and position of every arm coordinate */
+static const int arm_block[2] = { 0, 1 };
+static const int arm_position[2] = { 0, 0 };
+
+/* aTv's blocks, factored once per step: P J = L U per block by partial
+ * pivoting with lu_solve's pivot test (a pivot at most PIVOT_TOLERANCE times
+ * the block's largest |entry| fails). lu holds L (unit diagonal, below) and
+ * U; perm[block_first[b] + i] is the block row at position i. */
+typedef struct {
+    real lu[2];
+    int perm[2];
+} factored_blocks;
+
+/* One n x n block J into F (P J = L U) and its row order p. The block
+ * helpers are called with a literal n per block and inline: gcc then unrolls
+ * the small loops (callgrind: about 20 % of the step). */
+static inline int factor_block(const real *J, real *F, int *p, int n)
+{
+    real scale = 0;
+    int i, j, k;
+    for (i = 0; i < n * n; ++i) {
+        F[i] = J[i];
+        scale = fabs(F[i]) > scale ? fabs(F[i]) : scale;
+    }
+    for (i = 0; i < n; ++i) {
+        p[i] = i;
+    }
+    for (k = 0; k < n; ++k) {
+        int best_row = k;
+        real best = fabs(F[k * n + k]);
+        for (i = k + 1; i < n; ++i) {
+            if (fabs(F[i * n + k]) > best) {
+                best = fabs(F[i * n + k]);
+                best_row = i;
+            }
+        }
+        if (!(best > PIVOT_TOLERANCE * scale)) {
+            return -1;
+        }
+        if (best_row != k) {
+            int t = p[k];
+            p[k] = p[best_row];
+            p[best_row] = t;
+            for (j = 0; j < n; ++j) {
+                real v = F[k * n + j];
+                F[k * n + j] = F[best_row * n + j];
+                F[best_row * n + j] = v;
+            }
+        }
+        for (i = k + 1; i < n; ++i) {
+            F[i * n + k] /= F[k * n + k];
+            for (j = k + 1; j < n; ++j) {
+                F[i * n + j] -= F[i * n + k] * F[k * n + j];
+            }
+        }
+    }
+    return 0;
+}
+
+/* y = J x for one block (x by virtual motor, y by arm coordinate) */
+static inline void block_product(const real *J, int n, const int *rows, const int *cols,
+                                 const real *x, real *y)
+{
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        real sum = 0;
+        for (j = 0; j < n; ++j) {
+            sum += J[i * n + j] * x[cols[j]];
+        }
+        y[rows[i]] = sum;
+    }
+}
+
+/* J z = y for one factored block: z = U^-1 L^-1 P y (rows: the block's arm
+ * coordinates, cols: its virtual motors, as global indices) */
+static inline void solve_block(const real *F, const int *p, int n, const int *rows,
+                               const int *cols, const real *y, real *z)
+{
+    real t[BLOCK_MAX];
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        t[i] = y[rows[p[i]]];
+        for (j = 0; j < i; ++j) {
+            t[i] -= F[i * n + j] * t[j];
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (j = i + 1; j < n; ++j) {
+            t[i] -= F[i * n + j] * t[j];
+        }
+        t[i] /= F[i * n + i];
+        z[cols[i]] = t[i];
+    }
+}
+
+/* J^T f = g for one factored block: J^T = U^T L^T P */
+static inline void solve_block_T(const real *F, const int *p, int n, const int *rows,
+                                 const int *cols, const real *g, real *f)
+{
+    real t[BLOCK_MAX];
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        t[i] = g[cols[i]];
+        for (j = 0; j < i; ++j) {
+            t[i] -= F[j * n + i] * t[j];
+        }
+        t[i] /= F[i * n + i];
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (j = i + 1; j < n; ++j) {
+            t[i] -= F[j * n + i] * t[j];
+        }
+        f[rows[p[i]]] = t[i];
+    }
+}
+
+static int factor_blocks(const real *blocks, factored_blocks *fb)
+{
+    int failed = 0;
+    failed |= factor_block(blocks + 0, fb->lu + 0, fb->perm + 0, 1);
+    failed |= factor_block(blocks + 1, fb->lu + 1, fb->perm + 1, 1);
+    return failed ? -1 : 0;
+}
+
+/* aTv z = y (y by arm coordinate, z by virtual motor) */
+static void solve_factored(const factored_blocks *fb, const real *y, real *z)
+{
+    solve_block(fb->lu + 0, fb->perm + 0, 1,
+                block_index + 0, block_motor + 0, y, z);
+    solve_block(fb->lu + 1, fb->perm + 1, 1,
+                block_index + 1, block_motor + 1, y, z);
+}
+
+/* aTv^T f = g (g by virtual motor, f by arm coordinate) */
+static void solve_factored_T(const factored_blocks *fb, const real *g, real *f)
+{
+    solve_block_T(fb->lu + 0, fb->perm + 0, 1,
+                  block_index + 0, block_motor + 0, g, f);
+    solve_block_T(fb->lu + 1, fb->perm + 1, 1,
+                  block_index + 1, block_motor + 1, g, f);
+}
+
+/* x = fTr^-1 u for the role's unsubstituted rows: vTr^-1 aTv^-1 C^-1 u */
+static void structured_solve(int role, const factored_blocks *fb, const real *u, real *x)
+{
+    real y[2], z[2];
+    apply_role_inv(role, u, y);
+    solve_factored(fb, y, z);
+    apply_vTr_inv(z, x);
+}
+
+/* w = fTr^-T v for the role's unsubstituted rows: C^-T aTv^-T vTr^-T v */
+static void structured_solve_T(int role, const factored_blocks *fb, const real *v, real *w)
+{
+    real g[2], f[2];
+    apply_vTr_inv_T(v, g);
+    solve_factored_T(fb, g, f);
+    apply_role_inv_T(role, f, w);
+}
+
+/* f_a from aTr^T f_a = tau (virtual work): aTv^T f_a = vTr^-T tau */
+static void structured_forces(const factored_blocks *fb, const real *tau, real *f_a)
+{
+    real g[2];
+    apply_vTr_inv_T(tau, g);
+    solve_factored_T(fb, g, f_a);
+}
+
+/* row k of aTr = aTv vTr: aTv's row k has nonzeros only in k's block */
+static void arm_row(const real *blocks, int k, real *row)
+{
+    const int b = arm_block[k], n = block_size[b];
+    const real *J = blocks + block_value[b] + arm_position[k] * n;
+    int c, j;
+    for (j = 0; j < 2; ++j) {
+        row[j] = 0;
+    }
+    for (c = 0; c < n; ++c) {
+        const int v = block_motor[block_first[b] + c];
+        for (j = vTr_s_first[v]; j < vTr_s_first[v + 1]; ++j) {
+            row[vTr_s_col[j]] += J[c] * vTr_s_val[j];
+        }
+    }
+}
+
+/* the role's rows of fTr = fTa aTr, dense row-major (for the fallback's test) */
+static void role_rows(const int *functions, const real *blocks, real *A)
+{
+    real row[2];
+    int i, j, k;
+    for (i = 0; i < 2; ++i) {
+        const int f = functions[i];
+        for (j = 0; j < 2; ++j) {
+            A[i * 2 + j] = 0;
+        }
+        for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
+            arm_row(blocks, fTa_s_col[k], row);
+            for (j = 0; j < 2; ++j) {
+                A[i * 2 + j] += fTa_s_val[k] * row[j];
+            }
+        }
+    }
+}
+
+static real dot(const real *a, const real *b)
+{
+    real sum = 0;
+    int j;
+    for (j = 0; j < 2; ++j) {
+        sum += a[j] * b[j];
+    }
+    return sum;
+}
+
+/* limit i's row of fTr (eqs. 12-14), dense: from the dense kinematics' T_L
+ * (column-major) or, structured, from its constant row or aTv's blocks */
+static void limit_row(int i, const real *T_L, const real *blocks, real *row)
+{
+    int j;
+    if (T_L) {
+        for (j = 0; j < 2; ++j) {
+            row[j] = T_L[i + 1 * j];
+        }
+        return;
+    }
+    if (limit_kind[i] == 2) {
+        arm_row(blocks, limit_target[i], row);
+        return;
+    }
+    for (j = 0; j < 2; ++j) {
+        row[j] = 0;
+    }
+    if (limit_kind[i] == 0) {
+        row[limit_target[i]] = 1;
+    } else {
+        for (j = vTr_s_first[limit_target[i]]; j < vTr_s_first[limit_target[i] + 1]; ++j) {
+            row[vTr_s_col[j]] = vTr_s_val[j];
+        }
+    }
+}
+
+/* Zero outputs for a rejected (non-finite) input; the state is kept. */
+static int reject_input(fmcc_two_robot_1d_output *out, int status)
 {
     int i;
-    for (i = 0; i < 2; ++i) {
-        out->displaced_by[i] = -1;
-    }
     for (i = 0; i < 2; ++i) {
         out->current[i] = 0;
         out->accel_ref[i] = 0;
@@ -238,70 +563,370 @@ static int command_nothing(fmcc_two_robot_1d_output *out, int status)
     return status;
 }
 
-/* u of every task function: the laws of fmcc/functions, one line each */
-static void function_commands(const real *x, const real *dx, const real *force,
-                              const real *ref, const real *latched, real *u)
+/* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer, less
+ * the identified friction and the links' gravity */
+static void estimate(fmcc_two_robot_1d_state *state, const real *q_r, const real *tau_grav, real *dq,
+                     real *tau_dis, real *tau_env)
 {
-    u[0] = 4.0 * (ref[0] + force[0]) - 70.0 * dx[0];  /* grasp: grasping */
-    u[1] = 600.0 * (ref[1] - x[1]) - 70.0 * dx[1];  /* move: position */
-    (void)latched;
-}
-
-int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_input *input, fmcc_two_robot_1d_output *out)
-{
-    real dq[2], tau_env[2], tau_grav[2], f_a[2], u_all[2];
-    real T_F[2 * 2], x_L[1], T_L[1 * 2], aTr[2 * 2];
-    real A[2 * 2], u[2], tau_applied;
-    const int *functions;
-    fmcc_two_robot_1d_state before;
-    int status = 0;
-    int i, j;
-
-    for (i = 0; i < 2; ++i) {
-        out->displaced_by[i] = -1;
-    }
-    if (state->role < 0 || state->role >= 1) {
-        state->role = 0;
-    }
-    functions = role_functions[state->role];
-    for (i = 0; i < 2; ++i) {
-        if (!isfinite(input->q_r[i])) {
-            status |= FMCC_TWO_ROBOT_1D_NONFINITE_INPUT;
-        }
-    }
-    for (i = 0; i < 2; ++i) {
-        if (!isfinite(input->ref[i])) {
-            status |= FMCC_TWO_ROBOT_1D_NONFINITE_INPUT;
-        }
-    }
-    if (status) {
-        /* bad measurement: command no current and keep the state as it was */
-        return command_nothing(out, status);
-    }
-    before = *state;
-    /* 3. kinematics (CasADi matrices are column-major: T_F[f + F*j]) */
-    kinematics(input->q_r, out->x_F, T_F, x_L, T_L, aTr, tau_grav);
+    int i;
     if (!state->initialized) {
         /* at rest; the observers start from the identified gravity load */
         for (i = 0; i < 2; ++i) {
-            state->z_v[i] = input->q_r[i];
+            state->z_v[i] = q_r[i];
             state->w_dis[i] = tau_grav[i];
             state->w_reac[i] = tau_grav[i];
         }
         state->initialized = 1;
     }
-
-    /* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer,
-     * less the identified friction and the links' gravity */
     for (i = 0; i < 2; ++i) {
         real tau_reac;
-        dq[i] = G_VEL * (input->q_r[i] - state->z_v[i]);
-        out->tau_dis[i] = state->w_dis[i] - G_DIS * J_n[i] * dq[i];
+        dq[i] = G_VEL * (q_r[i] - state->z_v[i]);
+        tau_dis[i] = state->w_dis[i] - G_DIS * J_n[i] * dq[i];
         tau_reac = state->w_reac[i] - G_REAC * J_n[i] * dq[i]
                    - friction_viscous[i] * dq[i] - friction_coulomb[i] * sign_of(dq[i]) - tau_grav[i];
         tau_env[i] = -tau_reac;
     }
+}
 
+/* 7.-8. torque and current references from out->accel_ref; the observers
+ * see the torque actually applied */
+static int apply_currents(fmcc_two_robot_1d_state *state, const real *q_r, const real *dq,
+                          fmcc_two_robot_1d_output *out)
+{
+    int i, status = 0;
+    for (i = 0; i < 2; ++i) {
+        real tau_ref = J_n[i] * out->accel_ref[i] + (DOB_ENABLED ? out->tau_dis[i] : 0);
+        real current = tau_ref / K_tn[i], tau_applied;
+        if (current > I_max[i] || current < -I_max[i]) {
+            status |= FMCC_TWO_ROBOT_1D_SATURATED;
+            current = current > 0 ? I_max[i] : -I_max[i];
+        }
+        out->current[i] = current;
+        tau_applied = K_tn[i] * current;
+        state->z_v[i] += A_VEL * (q_r[i] - state->z_v[i]);
+        state->w_dis[i] += A_DIS * (tau_applied + G_DIS * J_n[i] * dq[i] - state->w_dis[i]);
+        state->w_reac[i] += A_REAC * (tau_applied + G_REAC * J_n[i] * dq[i] - state->w_reac[i]);
+    }
+    return status;
+}
+
+/* 5. exceptions: monitored values, release, detection. nominal is the task
+ * functions' own solution, or NULL when their matrix is singular. */
+static void release_and_detect(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *out, const real *x_L,
+                               const real *dq, const real *T_L, const real *blocks,
+                               const real *nominal)
+{
+    real row[2];
+    int i;
+    for (i = 0; i < 1; ++i) {
+        out->value_L[i] = limit_kind[i] == 0 ? dq[limit_target[i]] : x_L[i];
+    }
+    /* release rule: the task functions' own command pulls the limited
+     * variable back inside, and it is within its bound */
+    for (i = 0; nominal && i < 1; ++i) {
+        int side = state->limit_active[i], inside, j;
+        real pull, noise = 0;
+        if (!side) {
+            continue;
+        }
+        limit_row(i, T_L, blocks, row);
+        pull = -side * dot(row, nominal);
+        for (j = 0; j < 2; ++j) {
+            noise += fabs(row[j] * nominal[j]);
+        }
+        /* a pull within rounding of zero is no pull */
+        noise *= PIVOT_TOLERANCE;
+        inside = side > 0 ? out->value_L[i] <= limit_upper[i] : out->value_L[i] >= limit_lower[i];
+        if (pull > noise && inside) {
+            state->limit_active[i] = 0;
+        }
+    }
+    for (i = 0; i < 1; ++i) {
+        if (!state->limit_active[i]) {
+            if (out->value_L[i] > limit_upper[i]) {
+                state->limit_active[i] = 1;
+            } else if (out->value_L[i] < limit_lower[i]) {
+                state->limit_active[i] = -1;
+            }
+        }
+    }
+}
+
+/* Sherman-Morrison bookkeeping of the substitutions made so far: the k-th
+ * replaced a row by l[k]; with A_(k-1) the rows before it, c[k] =
+ * A_(k-1)^-1 e_slot, w[k] = A_(k-1)^-T l[k] and d[k] = l[k] . c[k], the
+ * denominator. Used when the unsubstituted structured solve succeeded. */
+typedef struct {
+    int role;
+    const real *blocks;
+    const factored_blocks *fb;
+    real l[2][2], c[2][2], w[2][2], d[2];
+} rank_one;
+
+/* c = A_count^-1 e_s: the structured solve of e_s, then each earlier update
+ * (A_m)^-1 y = y - c_m (l_m . y) / d_m (e_s has no entry at slot m). */
+static void inverse_column(const rank_one *r1, int count, int s, real *c)
+{
+    real e[2];
+    int m, j;
+    for (j = 0; j < 2; ++j) {
+        e[j] = j == s;
+    }
+    structured_solve(r1->role, r1->fb, e, c);
+    for (m = 0; m < count; ++m) {
+        real factor = dot(r1->l[m], c) / r1->d[m];
+        for (j = 0; j < 2; ++j) {
+            c[j] -= factor * r1->c[m][j];
+        }
+    }
+}
+
+/* w = A_count^-T l, so that w[s] = l . A_count^-1 e_s is every slot's
+ * denominator at once: (A_m)^-T v = y - (w_m - e_slot_m) (c_m . v) / d_m. */
+static void denominators(const rank_one *r1, const int *slots, int count, const real *l, real *w)
+{
+    int m, j;
+    structured_solve_T(r1->role, r1->fb, l, w);
+    for (m = 0; m < count; ++m) {
+        real factor = dot(r1->c[m], l) / r1->d[m];
+        for (j = 0; j < 2; ++j) {
+            w[j] -= factor * (r1->w[m][j] - (j == slots[m]));
+        }
+    }
+}
+
+/* An upper bound of |row s| of the role's unsubstituted fTr = fTa aTv vTr,
+ * by the triangle inequality over fTa's and aTv's entries. */
+static real row_norm_bound(const rank_one *r1, int s)
+{
+    const int f = role_functions[r1->role][s];
+    real bound = 0;
+    int k, c;
+    for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
+        const int a = fTa_s_col[k], b = arm_block[a], n = block_size[b];
+        const real *J = r1->blocks + block_value[b] + arm_position[a] * n;
+        real arm = 0;
+        for (c = 0; c < n; ++c) {
+            arm += fabs(J[c]) * vTr_row_norm[block_motor[block_first[b] + c]];
+        }
+        bound += fabs(fTa_s_val[k]) * arm;
+    }
+    return bound;
+}
+
+/* The fallback's rank test (eq. 9), fmcc/linalg.py substitution_passes: the
+ * sine of the angle between the substituted row l and the span of the other
+ * rows exceeds FALLBACK_TOLERANCE. With the trial matrix T (dense; row slot
+ * is l) the sine is 1 / (|l| |T^-1 e_slot|). */
+static int dense_substitution_passes(const real *A, const real *row, int slot)
+{
+    real trial[2 * 2], column[2];
+    int k, j;
+    for (k = 0; k < 2 * 2; ++k) {
+        trial[k] = A[k];
+    }
+    for (j = 0; j < 2; ++j) {
+        trial[slot * 2 + j] = row[j];
+        column[j] = j == slot;
+    }
+    /* threshold 0: only an exactly zero pivot stops; a matrix singular to
+     * rounding gives a huge column, which fails the test */
+    if (lu_solve(2, trial, column, 0) != 0) {
+        return 0;
+    }
+    return FALLBACK_TOLERANCE * sqrt(dot(row, row)) * sqrt(dot(column, column)) < 1;
+}
+
+/* The priority fallback (Section III-C): every active limit, in priority
+ * order, takes the row of the lowest-priority slot whose substitution passes
+ * the rank test; u is substituted in place, slots[k] is the k-th substituted
+ * slot. Dense (A not NULL: the role rows, row-major, substituted in place) the
+ * test factors each trial. Structured (A NULL, r1 not NULL) a substitution is
+ * a rank-one change: with c = A^-1 e_slot and the Sherman-Morrison
+ * denominator d = l . c, T^-1 e_slot = c / d, so the same test reads
+ * |d| > FALLBACK_TOLERANCE |l| |c|, one structured solve per candidate. */
+static int fallback(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *out, const real *dq, const real *T_L,
+                    const real *blocks, real *A, real *u, int *slots, int *count,
+                    void *rank_one_state)
+{
+    real row[2];
+    int i, j, status = 0;
+    rank_one *r1 = (rank_one *)rank_one_state;
+    real c[2], w[2], d = 0, row_norm = 0;
+    *count = 0;
+    for (i = 0; i < 1; ++i) {
+        int side = state->limit_active[i], slot;
+        real bound, u_limit;
+        if (!side) {
+            continue;
+        }
+        status |= FMCC_TWO_ROBOT_1D_LIMIT_ACTIVE;
+        limit_row(i, T_L, blocks, row);
+        bound = side > 0 ? limit_upper[i] : limit_lower[i];
+        if (limit_kind[i] == 0) {
+            u_limit = limit_K_v[i] * (bound - out->value_L[i]);
+        } else {
+            u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * dot(row, dq);
+        }
+        if (!A) {
+            denominators(r1, slots, *count, row, w);
+            row_norm = sqrt(dot(row, row));
+        }
+        /* ordered candidates, lowest priority first */
+        for (slot = 2 - 1; slot >= 0; --slot) {
+            if (out->displaced_by[slot] >= 0) {
+                continue;
+            }
+            if (A) {
+                if (dense_substitution_passes(A, row, slot)) {
+                    break;
+                }
+                continue;
+            }
+            /* |c| >= 1 / |a_slot| (a_slot . c = 1): a denominator this small
+             * fails the test whatever c is, no solve needed */
+            if (!(fabs(w[slot]) * row_norm_bound(r1, slot) > FALLBACK_TOLERANCE * row_norm)) {
+                continue;
+            }
+            inverse_column(r1, *count, slot, c);
+            d = dot(row, c);
+            if (fabs(d) > FALLBACK_TOLERANCE * row_norm * sqrt(dot(c, c))) {
+                break;
+            }
+        }
+        if (slot < 0) {
+            status |= FMCC_TWO_ROBOT_1D_FALLBACK_FAILED;
+            continue;
+        }
+        if (A) {
+            for (j = 0; j < 2; ++j) {
+                A[slot * 2 + j] = row[j];
+            }
+        }
+        else {
+            for (j = 0; j < 2; ++j) {
+                r1->l[*count][j] = row[j];
+                r1->c[*count][j] = c[j];
+                r1->w[*count][j] = w[j];
+            }
+            r1->d[*count] = d;
+        }
+        u[slot] = u_limit;
+        out->displaced_by[slot] = i;
+        slots[(*count)++] = slot;
+    }
+    return status;
+}
+
+/* Each substitution replaces one row: a rank-one change. Sherman-Morrison
+ * updates x, the unsubstituted solution, instead of refactoring: with the
+ * fallback's l, c and d of the k-th substitution (slot s),
+ * x += c (u_s - l . x) / d. */
+static void rank_one_updates(const rank_one *r1, const real *u, const int *slots, int count, real *x)
+{
+    int k, j;
+    for (k = 0; k < count; ++k) {
+        real factor = (u[slots[k]] - dot(r1->l[k], x)) / r1->d[k];
+        for (j = 0; j < 2; ++j) {
+            x[j] += factor * r1->c[k][j];
+        }
+    }
+}
+
+/* The step with eq. 7's structure: CasADi's kinematics returns aTv's blocks
+ * only; velocities, forces and accelerations go through the constant sparse
+ * factors. */
+static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_input *input, fmcc_two_robot_1d_output *out)
+{
+    real dq[2], tau_env[2], tau_grav[2], f_a[2], u_all[2];
+    real x_L[1], blocks[2], dq_v[2], dx_a[2];
+    real u[2];
+    factored_blocks fb;
+    const int *functions = role_functions[state->role];
+    int status = 0, solved, i;
+
+    step_kinematics(input->q_r, out->x_F, x_L, blocks, tau_grav);
+    /* aTv singular (to PIVOT_TOLERANCE, block by block): neither forces nor
+     * the unsubstituted accelerations can be solved */
+    solved = factor_blocks(blocks, &fb) == 0;
+    estimate(state, input->q_r, tau_grav, dq, out->tau_dis, tau_env);
+    /* 4. dx_F = fTa aTv vTr dq; f_F = fTa f_a with aTv^T f_a = vTr^-T tau_env */
+    apply_vTr(dq, dq_v);
+    block_product(blocks + 0, 1, block_index + 0, block_motor + 0,
+                  dq_v, dx_a);
+    block_product(blocks + 1, 1, block_index + 1, block_motor + 1,
+                  dq_v, dx_a);
+    apply_fTa(dx_a, out->dx_F);
+    if (solved) {
+        structured_forces(&fb, tau_env, f_a);
+    } else {
+        for (i = 0; i < 2; ++i) {
+            f_a[i] = 0;
+        }
+        status |= FMCC_TWO_ROBOT_1D_FORCE_SINGULAR;
+    }
+    apply_fTa(f_a, out->f_F);
+    if (state->latch_pending) {
+        for (i = 0; i < 2; ++i) {
+            state->latched[i] = out->x_F[i] - latch_compliance[i] * out->f_F[i];
+        }
+        state->latch_pending = 0;
+    }
+    /* 6. task function controllers */
+    function_commands(out->x_F, out->dx_F, out->f_F, input->ref, state->latched, u_all);
+    for (i = 0; i < 2; ++i) {
+        u[i] = u_all[functions[i]];
+    }
+    /* 7. accelerations (eq. 8 with N = M) of the unsubstituted rows */
+    if (solved) {
+        structured_solve(state->role, &fb, u, out->accel_ref);
+    }
+    release_and_detect(state, out, x_L, dq, NULL, blocks, solved ? out->accel_ref : NULL);
+    for (i = 0; i < 1 && !state->limit_active[i]; ++i) {
+    }
+    if (i < 1) {
+        int slots[2], count;
+        rank_one r1;
+        r1.role = state->role;
+        r1.blocks = blocks;
+        r1.fb = &fb;
+        if (solved) {
+            status |= fallback(state, out, dq, NULL, blocks, NULL, u, slots, &count, &r1);
+            rank_one_updates(&r1, u, slots, count, out->accel_ref);
+        } else {
+            /* no unsubstituted solution to update (aTv singular here): the
+             * dense test and a dense solve of the substituted rows */
+            real A[2 * 2];
+            role_rows(functions, blocks, A);
+            status |= fallback(state, out, dq, NULL, blocks, A, u, slots, &count, NULL);
+            if (count > 0) {
+                solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
+            }
+        }
+    }
+    if (!solved) {
+        for (i = 0; i < 2; ++i) {
+            out->accel_ref[i] = 0;
+        }
+        status |= FMCC_TWO_ROBOT_1D_SINGULAR;
+    }
+    return status | apply_currents(state, input->q_r, dq, out);
+}
+
+/* The general step: every matrix dense from CasADi, a dense M x M
+ * elimination for forces and accelerations. Specs without eq. 7's structure
+ * use it; with FMCC_DENSE_VARIANT it is fmcc_two_robot_1d_step_dense, for fmcc bench. */
+static int step_dense(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_input *input, fmcc_two_robot_1d_output *out)
+{
+    real dq[2], tau_env[2], tau_grav[2], f_a[2], u_all[2];
+    real T_F[2 * 2], x_L[1], T_L[1 * 2], aTr[2 * 2];
+    real A[2 * 2], u[2];
+    const int *functions = role_functions[state->role];
+    int status = 0, solved, i, j;
+
+    /* 3. kinematics (CasADi matrices are column-major: T_F[f + F*j]) */
+    kinematics(input->q_r, out->x_F, T_F, x_L, T_L, aTr, tau_grav);
+    estimate(state, input->q_r, tau_grav, dq, out->tau_dis, tau_env);
     /* 4. velocities and forces in function coordinates */
     for (i = 0; i < 2; ++i) {
         out->dx_F[i] = 0;
@@ -329,7 +954,6 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
         }
         state->latch_pending = 0;
     }
-
     /* 6. task function controllers; the role's rows of fTr */
     function_commands(out->x_F, out->dx_F, out->f_F, input->ref, state->latched, u_all);
     for (i = 0; i < 2; ++i) {
@@ -338,137 +962,65 @@ int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
             A[i * 2 + j] = T_F[functions[i] + 2 * j];
         }
     }
-
-    /* 5. exceptions: monitored values, release, detection, priority fallback */
     {
-        real trial[2 * 2], nominal[2], zero[2];
-        int any_active = 0;
+        real nominal[2];
+        int slots[2], count, any_active = 0;
         for (i = 0; i < 1; ++i) {
-            real v = 0;
-            if (limit_is_velocity[i]) {
-                for (j = 0; j < 2; ++j) {
-                    v += T_L[i + 1 * j] * dq[j];
-                }
-            } else {
-                v = x_L[i];
-            }
-            out->value_L[i] = v;
             any_active |= state->limit_active[i] != 0;
         }
-        /* release rule: the task functions' own command pulls the limited
-         * variable back inside, and it is within its bound */
-        if (any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0) {
-            for (i = 0; i < 1; ++i) {
-                int side = state->limit_active[i];
-                real pull = 0, noise = 0;
-                int inside;
-                if (!side) {
-                    continue;
-                }
-                for (j = 0; j < 2; ++j) {
-                    pull += T_L[i + 1 * j] * nominal[j];
-                    noise += fabs(T_L[i + 1 * j] * nominal[j]);
-                }
-                pull = -side * pull;
-                /* a pull within rounding of zero is no pull */
-                noise *= PIVOT_TOLERANCE;
-                inside = side > 0 ? out->value_L[i] <= limit_upper[i] : out->value_L[i] >= limit_lower[i];
-                if (pull > noise && inside) {
-                    state->limit_active[i] = 0;
-                }
-            }
-        }
-        for (i = 0; i < 1; ++i) {
-            if (!state->limit_active[i]) {
-                if (out->value_L[i] > limit_upper[i]) {
-                    state->limit_active[i] = 1;
-                } else if (out->value_L[i] < limit_lower[i]) {
-                    state->limit_active[i] = -1;
-                }
-            }
-        }
-        for (j = 0; j < 2; ++j) {
-            zero[j] = 0;
-        }
-        for (i = 0; i < 1; ++i) {
-            int side = state->limit_active[i];
-            real bound, u_limit, dv = 0;
-            int slot, k;
-            if (!side) {
-                continue;
-            }
-            status |= FMCC_TWO_ROBOT_1D_LIMIT_ACTIVE;
-            bound = side > 0 ? limit_upper[i] : limit_lower[i];
-            for (j = 0; j < 2; ++j) {
-                dv += T_L[i + 1 * j] * dq[j];
-            }
-            if (limit_is_velocity[i]) {
-                u_limit = limit_K_v[i] * (bound - out->value_L[i]);
-            } else {
-                u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * dv;
-            }
-            /* ordered candidates, lowest priority first; the first slot whose
-             * substitution keeps the rank condition (eq. 9) wins */
-            for (slot = 2 - 1; slot >= 0; --slot) {
-                real x_trial[2];
-                if (out->displaced_by[slot] >= 0) {
-                    continue;
-                }
-                for (k = 0; k < 2 * 2; ++k) {
-                    trial[k] = A[k];
-                }
-                for (j = 0; j < 2; ++j) {
-                    trial[slot * 2 + j] = T_L[i + 1 * j];
-                }
-                if (solve_copy(trial, zero, x_trial, state->fallback_tolerance) == 0) {
-                    break;
-                }
-            }
-            if (slot < 0) {
-                status |= FMCC_TWO_ROBOT_1D_FALLBACK_FAILED;
-                continue;
-            }
-            for (j = 0; j < 2; ++j) {
-                A[slot * 2 + j] = T_L[i + 1 * j];
-            }
-            u[slot] = u_limit;
-            out->displaced_by[slot] = i;
-        }
+        solved = any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0;
+        release_and_detect(state, out, x_L, dq, T_L, NULL, solved ? nominal : NULL);
+        status |= fallback(state, out, dq, T_L, NULL, A, u, slots, &count, NULL);
     }
-
-    /* 7. accelerations (eq. 8 with N = M), torque and current references */
-    if (solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) != 0) {
+    /* 7. accelerations (eq. 8 with N = M) */
+    solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
+    if (!solved) {
         for (i = 0; i < 2; ++i) {
             out->accel_ref[i] = 0;
         }
         status |= FMCC_TWO_ROBOT_1D_SINGULAR;
     }
+    return status | apply_currents(state, input->q_r, dq, out);
+}
+
+/* Reject bad input, then one step (DESIGN.md, "The runtime step"). */
+static int step_checked(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_input *input, fmcc_two_robot_1d_output *out,
+                        int dense)
+{
+    int status = 0, i;
     for (i = 0; i < 2; ++i) {
-        real tau_ref = J_n[i] * out->accel_ref[i] + (DOB_ENABLED ? out->tau_dis[i] : 0);
-        real current = tau_ref / K_tn[i];
-        if (current > I_max[i] || current < -I_max[i]) {
-            status |= FMCC_TWO_ROBOT_1D_SATURATED;
-            current = current > 0 ? I_max[i] : -I_max[i];
+        out->displaced_by[i] = -1;
+    }
+    if (state->role < 0 || state->role >= 1) {
+        state->role = 0;
+    }
+    for (i = 0; i < 2; ++i) {
+        if (!isfinite(input->q_r[i])) {
+            status |= FMCC_TWO_ROBOT_1D_NONFINITE_INPUT;
         }
-        out->current[i] = current;
-        /* 8. observers see the torque actually applied */
-        tau_applied = K_tn[i] * current;
-        state->z_v[i] += A_VEL * (input->q_r[i] - state->z_v[i]);
-        state->w_dis[i] += A_DIS * (tau_applied + G_DIS * J_n[i] * dq[i] - state->w_dis[i]);
-        state->w_reac[i] += A_REAC * (tau_applied + G_REAC * J_n[i] * dq[i] - state->w_reac[i]);
     }
-    /* 9. a finite but extreme measurement or reference (1e300) can overflow
-     * on the way: then, as for a non-finite one, no current and the state as
-     * it was, so one bad sample does not poison the observers */
-    if (!all_finite(out->current, 2) || !all_finite(out->accel_ref, 2)
-        || !all_finite(out->tau_dis, 2) || !all_finite(out->x_F, 2)
-        || !all_finite(out->dx_F, 2) || !all_finite(out->f_F, 2)
-        || !all_finite(out->value_L, 1) || !all_finite(state->z_v, 2)
-        || !all_finite(state->w_dis, 2) || !all_finite(state->w_reac, 2)
-        || !all_finite(state->latched, 2)) {
-        *state = before;
-        return command_nothing(out, FMCC_TWO_ROBOT_1D_NONFINITE_RESULT);
+    for (i = 0; i < 2; ++i) {
+        if (!isfinite(input->ref[i])) {
+            status |= FMCC_TWO_ROBOT_1D_NONFINITE_INPUT;
+        }
     }
+    if (status) {
+        /* bad measurement: command no current and keep the state as it was */
+        return reject_input(out, status);
+    }
+    status = dense ? step_dense(state, input, out) : step_structured(state, input, out);
     out->status = status;
     return status;
 }
+
+int fmcc_two_robot_1d_step(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_input *input, fmcc_two_robot_1d_output *out)
+{
+    return step_checked(state, input, out, 0);
+}
+
+#ifdef FMCC_DENSE_VARIANT
+int fmcc_two_robot_1d_step_dense(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_input *input, fmcc_two_robot_1d_output *out)
+{
+    return step_checked(state, input, out, 1);
+}
+#endif
