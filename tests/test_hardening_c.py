@@ -23,9 +23,12 @@ from fmcc.codegen.generate import prefix_of
 from fmcc.verify.build import STRICT_FLAGS, run_harness
 from fmcc.verify.vectors import random_states, _line
 
-from conftest import SPECS, require_tool
+from conftest import FUNCTION_SPECS, SPECS, require_tool
 
 SPEC_NAMES = [p.stem for p in SPECS]
+#: the function scheme's step, with its --vectors mode; the virtual-arm
+#: controller is checked through its own harness (tests/test_virtual_arms.py)
+FUNCTION_SPEC_NAMES = [p.stem for p in FUNCTION_SPECS]
 SANITIZE = ("-O0", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
             "-fno-sanitize-recover=all")
 #: sequences x steps of the step fuzzer, per spec and build; FMCC_FUZZ_LONG=K
@@ -58,10 +61,13 @@ def test_harness_runs_clean_under_address_and_undefined_sanitizers(name, cc, bui
     assert "__asan_init" in symbols and "__ubsan_handle" in symbols, "not a sanitized build"
     env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:exitcode=99",
            "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1:exitcode=98", "PATH": "/usr/bin:/bin"}
-    run = subprocess.run([str(harness)], capture_output=True, text=True, timeout=300, env=env)
+    # the scenario only: the limit drives run the same step code ~100 times longer
+    run = subprocess.run([str(harness), "--scenario"], capture_output=True, text=True, timeout=300, env=env)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-4000:]
     assert "runtime error" not in run.stderr and "Sanitizer" not in run.stderr, run.stderr[-4000:]
     assert run.stdout.rstrip().splitlines()[-1].endswith(" passed, 0 failed")
+    if name not in FUNCTION_SPEC_NAMES:
+        return
     # the back-to-back mode exercises the step on states the scenario never reaches
     analysed, _ = built(name)
     lines = "\n".join(_line(*case) for case in random_states(analysed.ir, 200, seed=3)) + "\n"
@@ -76,7 +82,7 @@ def test_harness_is_valgrind_memcheck_clean(name, built):
     require_tool("valgrind")
     _, directory = built(name)
     run = subprocess.run(["valgrind", "--tool=memcheck", "--error-exitcode=1", "--leak-check=full",
-                          "--errors-for-leak-kinds=all", "-q", str(directory / "harness")],
+                          "--errors-for-leak-kinds=all", "-q", str(directory / "harness"), "--scenario"],
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-4000:]
     assert run.stderr.strip() == "", run.stderr[-4000:]
@@ -158,7 +164,10 @@ def test_cycle_finder_finds_cycles():
 def test_call_graph_has_no_cycle_and_no_indirect_call(name, built, tmp_path):
     _, directory = built(name)
     edges, stack = call_graph(directory, tmp_path)
-    step = prefix_of(built(name)[0].ir.name) + "_step"
+    analysed = built(name)[0]
+    # the entry point: the function scheme's step, the virtual-arm controller
+    step = (prefix_of(analysed.ir.name) + "_step" if name in FUNCTION_SPEC_NAMES
+            else prefix_of(analysed.system.name) + "_control")
     assert step in edges, f"{step} missing from the call graph: {sorted(edges)}"
     assert find_cycle(edges) is None, f"recursion: {' -> '.join(find_cycle(edges))}"
     callees = set().union(*edges.values())
@@ -355,7 +364,7 @@ def run_fuzz_driver(binary: Path, sequences: int, steps: int, seed: int = 1) -> 
 
 
 @pytest.mark.parametrize("real", ["double", "float"])
-@pytest.mark.parametrize("name", SPEC_NAMES)
+@pytest.mark.parametrize("name", FUNCTION_SPEC_NAMES)
 def test_step_fuzzing_never_gives_nonfinite_or_unbounded_outputs(name, real, built, tmp_path):
     """Random, extreme (1e300, DBL_MAX, denormals) and NaN/Inf measurements and
     references, over sequences of steps so that the state carries what a bad
@@ -392,7 +401,7 @@ def _vector_outputs(binary: Path, lines: str, count: int) -> np.ndarray:
     return np.array(rows)
 
 
-@pytest.mark.parametrize("name", SPEC_NAMES)
+@pytest.mark.parametrize("name", FUNCTION_SPEC_NAMES)
 def test_float_build_agrees_with_double_build_within_its_tolerance(name, built, tmp_path):
     """``-DFMCC_REAL=float``: on the back-to-back states, every step that takes
     the same decisions (status, displaced slots, active limits) as the double
@@ -422,5 +431,5 @@ def test_float_build_agrees_with_double_build_within_its_tolerance(name, built, 
     assert error.max() <= FLOAT_TOLERANCE, f"float build differs by {error.max():.3g}"
     # and it is a float build: it differs from the double one at float precision
     assert error.max() > 1e-6
-    run = subprocess.run([str(harness)], capture_output=True, text=True, timeout=600)
+    run = subprocess.run([str(harness), "--scenario"], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0 and run.stdout.rstrip().endswith(" passed, 0 failed"), run.stdout[-3000:]

@@ -124,7 +124,7 @@ def test_simulate_command_writes_json_csv_and_plot(tmp_path):
 
 def test_schema_is_json_schema():
     schema = json.loads(fmcc("schema", check=True).stdout)
-    assert schema["title"] == "Spec" and "motors" in schema["properties"]
+    assert schema["title"] == "fmcc spec" and "motors" in schema["$defs"]["Spec"]["properties"]
 
 
 def test_usage_errors_exit_2():
