@@ -20,10 +20,13 @@ virtual_arms:
 potential:
   kind: joint_displacement
   epsilon: 1.0
-lambda_dynamics: {g_max: 50.0, s0: 0.1, alpha: 1.0e-7, alpha_scaled_by_gprime: true}
+# lambda = g(s) falls from g(2) = 88.1 as the hand nears X* (eqs. 17-19, alpha constant), so
+# the pull of Q2 fades and the hand reaches X*. Fig. 3 draws these values, this copy lacks
+# them: chosen by benchmarks/fig3_lambda_search.py (docs/virtual-arms.md)
+lambda_dynamics: {g_max: 100.0, s0: 2.0, alpha: 0.5, alpha_scaled_by_gprime: false}
 initial:
   q: [2.967146, -2.792473, -1.091282]
 simulation:
-  duration: 10.0
+  duration: 40.0
   step: 0.001
   record_every: 20

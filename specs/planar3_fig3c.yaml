@@ -20,12 +20,13 @@ virtual_arms:
 potential:
   kind: manipulability
   epsilon: 1.0
-# lambda = g(0) = 100: the smallest of 75, 100, 150 that keeps links 2 and 3 apart
-# (lambda = 26 of Section 4.2 lets joint 3 pass -pi); docs/virtual-arms.md
-lambda_dynamics: {g_max: 200.0, s0: 0.0, alpha: 1.0e-7, alpha_scaled_by_gprime: true}
+# lambda = g(s) falls from g(2) = 176.2 as the hand nears X* (eqs. 17-19 as printed, alpha
+# constant), so the push of Q3 fades and the hand reaches X*. Fig. 3 draws these values, this
+# copy lacks them: chosen by benchmarks/fig3_lambda_search.py (docs/virtual-arms.md)
+lambda_dynamics: {g_max: 200.0, s0: 2.0, alpha: 1.5, alpha_scaled_by_gprime: false}
 initial:
   q: [2.967146, -2.792473, -1.091282]
 simulation:
-  duration: 15.0
+  duration: 40.0
   step: 0.001
   record_every: 20

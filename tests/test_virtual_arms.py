@@ -43,23 +43,24 @@ def test_H_is_non_increasing_along_the_trajectory(name, built, tmp_path):
     assert H[-1] < 0.5 * H[0], "the energy must actually fall"
 
 
-def test_redundant_case_every_end_point_converges(built, tmp_path):
-    """Fig. 3(a), Q1 (no potential force): the end point reaches X* (eq. 23)."""
-    analysed, table = trajectory(built, "planar3_fig3a", tmp_path)
+#: the redundant figure specs and the largest end-point error |X* − X(t_f)| (m)
+#: each must reach (measured with the harness: 2.7e-6, 4.8e-7, 1.1e-8, < 1e-9;
+#: docs/virtual-arms.md)
+REDUNDANT_TOLERANCE = {"planar3_fig3a": 1e-4, "planar3_fig3b": 1e-5, "planar3_fig3c": 1e-6,
+                       "planar5_fig5a": 1e-6}
+
+
+@pytest.mark.parametrize("name", sorted(REDUNDANT_TOLERANCE))
+def test_redundant_case_every_end_point_converges(name, built, tmp_path):
+    """Eq. 23: in the redundant case every virtual end point reaches its goal —
+    with Q1 (3a), with Q2 and Q3 once λ has decayed (3b, 3c: eqs. 17–19), and
+    with a virtual arm on joint 3 beside the hand (5a)."""
+    analysed, table = trajectory(built, name, tmp_path)
     system = analysed.system
     assert [c.case for c in analysed.cases] == ["redundant", "redundant"]
     final = end_points(system, table[-1, 1:1 + system.m])
-    goals = ref.desired(system, 0.0)
-    assert np.max(np.linalg.norm(final - goals, axis=1)) < 1e-4
-
-
-def test_redundant_case_with_a_virtual_arm_both_end_points_approach_the_goal(built, tmp_path):
-    """Fig. 5(a): the virtual end point on joint 3 and the hand both reach the goal."""
-    analysed, table = trajectory(built, "planar5_fig5a", tmp_path)
-    system = analysed.system
-    final = end_points(system, table[-1, 1:1 + system.m])
     errors = np.linalg.norm(final - ref.desired(system, 0.0), axis=1)
-    assert np.max(errors) < 1e-3, errors
+    assert np.max(errors) < REDUNDANT_TOLERANCE[name], errors
 
 
 def weighted_error(system, theta) -> float:

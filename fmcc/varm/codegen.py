@@ -80,7 +80,7 @@ def varm_context(derived: DerivedVarm, calls: dict[str, CasadiCall]) -> dict:
         "bias": calls[P + "_" + derived.bias.name()],
         "energy": calls[P + "_" + derived.energy.name()],
         "g_max": c_number(system.g_max), "s0": c_number(system.s0), "alpha": c_number(system.alpha),
-        "alpha_scaled": int(system.alpha_scaled_by_gprime), "sigma": system.potential.sign,
+        "alpha_scaled": int(system.alpha_scaled_by_gprime),
         "step": c_number(system.step), "steps": int(round(system.duration / system.step)),
         "record_every": system.record_every, "settle_speed": c_number(system.settle_speed),
         "h_tolerance": c_number(H_TOLERANCE * max(1.0, abs(h0))),

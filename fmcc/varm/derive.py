@@ -112,7 +112,7 @@ def derive(system: VarmSystem) -> DerivedVarm:
     for i, (arm, x) in enumerate(zip(system.arms, points)):
         e = xdes_all[2 * i:2 * i + 2] - x
         E = E + 0.5 * ca.dot(e, ca.DM(arm.W) * e)
-    H = 0.5 * ca.dot(dtheta, M @ dtheta) + E + sigma * n * lam * Q
+    H = 0.5 * ca.dot(dtheta, M @ dtheta) + E + n * lam * (system.potential.ceiling + sigma * Q)
     env = {"t": t}
     desired = ca.vertcat(*[expr.to_casadi(node, env) if expr.names_in(node) else
                            ca.SX(float(expr.evaluate(node, {}, expr.casadi_ops(),

@@ -44,10 +44,13 @@ class VirtualArmIR:
 @dataclass(frozen=True)
 class PotentialIR:
     """Q(θ) of eqs. 25–27. ``sign`` σ is +1 when Q is minimised and −1 when it
-    is maximised (the sign of ∂Q/∂θ in eq. 9 changed, Section 4.1)."""
+    is maximised (the sign of ∂Q/∂θ in eq. 9 changed, Section 4.1).
+    ``ceiling`` Q̄ bounds a maximised Q from above (0 when minimised): H holds
+    nλ(Q̄ + σQ) ≥ 0, so that eq. 19 unchanged (λ falls) keeps Ḣ ≤ 0."""
     kind: str
     epsilon: float
     sign: int
+    ceiling: float
     arm: int | None
     reference: tuple[float, ...]
     expression: Node | None

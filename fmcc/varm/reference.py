@@ -175,13 +175,14 @@ def control(system: VarmSystem, theta, dtheta, s: float, xdes: np.ndarray) -> Co
         tau_i.append(delta - sigma * lam * dQ - np.array(arm.B) * dtheta + arm.gravity_share * g)
     delta_norm = float(np.linalg.norm(np.sum(delta_i, axis=0)))
     alpha = system.alpha * gprime if system.alpha_scaled_by_gprime else system.alpha
-    sdot = -sigma * alpha * delta_norm / (Q * gprime)
+    sdot = -alpha * delta_norm / (Q * gprime)  # eq. 19 as printed, also when Q is maximised
     tau_i = np.array(tau_i)
     return ControlOutput(tau_i.sum(axis=0), tau_i, np.array(delta_i), sdot, Q, lam)
 
 
 def energy(system: VarmSystem, theta, dtheta, s: float, xdes: np.ndarray) -> float:
-    """H = V + E + σ n λ Q (eqs. 11–13; σ = −1 when Q is maximised)."""
+    """H = V + E + n λ (Q̄ + σ Q) (eqs. 11–13; σ = −1 and Q̄ ≥ Q when Q is
+    maximised, σ = 1 and Q̄ = 0 when minimised)."""
     M, _, _ = dynamics_terms(system, theta, dtheta)
     p = pose(system, theta)
     E = 0.0
@@ -190,7 +191,8 @@ def energy(system: VarmSystem, theta, dtheta, s: float, xdes: np.ndarray) -> flo
         E += 0.5 * float(e @ (np.array(arm.W) * e))
     Q, _ = potential(system, theta)
     lam, _ = lambda_of(system, s)
-    return 0.5 * float(dtheta @ M @ dtheta) + E + system.potential.sign * system.n * lam * Q
+    pot = system.potential
+    return 0.5 * float(dtheta @ M @ dtheta) + E + system.n * lam * (pot.ceiling + pot.sign * Q)
 
 
 def derivative(system: VarmSystem, t: float, state: np.ndarray) -> np.ndarray:

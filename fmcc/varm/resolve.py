@@ -82,7 +82,21 @@ def _potential(spec: VarmSpec, arms, links, q0) -> PotentialIR:
         raise SpecError(path + ("expression",), "'expression' applies to kind: expression only")
     reference = q0 if p.reference is None else _per_joint(p.reference, m, path + ("reference",), "reference")
     maximise = p.kind == "manipulability" if p.maximise is None else p.maximise
-    return PotentialIR(p.kind, p.epsilon, -1 if maximise else 1, arm, reference, node)
+    ceiling = 0.0
+    if maximise:
+        if p.kind != "manipulability":
+            raise SpecError(path + ("maximise",), "only the manipulability can be maximised "
+                            "(the energy H needs an upper bound of Q)")
+        ceiling = manipulability_ceiling(links, arms[arm]) + 2.0 * p.epsilon
+    return PotentialIR(p.kind, p.epsilon, -1 if maximise else 1, ceiling, arm, reference, node)
+
+
+def manipulability_ceiling(links: tuple[LinkIR, ...], arm: VirtualArmIR) -> float:
+    """An upper bound of √det(J Jᵀ) over all θ: det(J Jᵀ) ≤ (tr(J Jᵀ)/2)² and
+    tr(J Jᵀ) = Σ_i |X − o_i|² ≤ Σ_i r_i², r_i the length of the chain from
+    joint i to the arm's end point."""
+    reach = [sum(l.length for l in links[i:arm.link]) + arm.distance for i in range(arm.link + 1)]
+    return 0.5 * sum(r * r for r in reach)
 
 
 def resolve(spec: VarmSpec) -> VarmSystem:

@@ -8,13 +8,11 @@ typedef FMCC_REAL real;
 
 #define M 3
 #define N 1
-#define G_MAX 50.0
-#define S0 0.1
-#define ALPHA 1e-07
+#define G_MAX 100.0
+#define S0 2.0
+#define ALPHA 0.5
 /* 1: alpha is ALPHA * g'(s) (Section 4.2) */
-#define ALPHA_SCALED 1
-/* +1: Q is minimised; -1: maximised (the sign of dQ/dtheta changed) */
-#define SIGMA 1
+#define ALPHA_SCALED 0
 
 void fmcc_planar3_fig3b_init(fmcc_planar3_fig3b_state *state)
 {
@@ -77,5 +75,6 @@ void fmcc_planar3_fig3b_control(const fmcc_planar3_fig3b_state *state, const rea
         norm += delta[j] * delta[j];
     }
     alpha = ALPHA_SCALED ? ALPHA * gprime : ALPHA;
-    *sdot = -SIGMA * alpha * sqrt(norm) / (potential(theta) * gprime);
+    /* eq. 19 as printed: lambda falls also when Q is maximised (H uses Qbar - Q) */
+    *sdot = -alpha * sqrt(norm) / (potential(theta) * gprime);
 }

@@ -13,8 +13,6 @@ typedef FMCC_REAL real;
 #define ALPHA 1e-07
 /* 1: alpha is ALPHA * g'(s) (Section 4.2) */
 #define ALPHA_SCALED 1
-/* +1: Q is minimised; -1: maximised (the sign of dQ/dtheta changed) */
-#define SIGMA 1
 
 void fmcc_planar5_fig5a_init(fmcc_planar5_fig5a_state *state)
 {
@@ -99,5 +97,6 @@ void fmcc_planar5_fig5a_control(const fmcc_planar5_fig5a_state *state, const rea
         norm += delta[j] * delta[j];
     }
     alpha = ALPHA_SCALED ? ALPHA * gprime : ALPHA;
-    *sdot = -SIGMA * alpha * sqrt(norm) / (potential(theta) * gprime);
+    /* eq. 19 as printed: lambda falls also when Q is maximised (H uses Qbar - Q) */
+    *sdot = -alpha * sqrt(norm) / (potential(theta) * gprime);
 }
