@@ -20,16 +20,17 @@ from fmcc.varm import reference as ref
 from fmcc.varm.mujoco_loop import build_library, compare, compare_spec, load_binding
 
 from conftest import ROOT, VARM_SPECS
+from test_virtual_arms import REDUNDANT_TOLERANCE
 
 FIGURE_SPECS = [p.stem for p in VARM_SPECS if p.stem.startswith(("planar3_fig", "planar5_fig"))]
 
 #: final joint angles of the MuJoCo loop vs fmcc's simulator (rad), and the
 #: end points (m). The loop is sampled (τ held over each step, zero-order
 #: hold) while fmcc's simulator evaluates τ at every RK4 stage: an O(h)
-#: difference along the path. Measured worst: 5.9e-5 rad (Fig. 5(a)) and
+#: difference along the path. Measured worst: 2.4e-4 rad (Fig. 3(c)) and
 #: 2.1e-5 m (Fig. 5(c)); halving h halves it, four MuJoCo substeps per sample
-#: leave it unchanged (docs/mujoco.md). About 8× the worst measured.
-Q_TOLERANCE = 5e-4
+#: leave it unchanged (docs/mujoco.md). About 4× and 24× the worst measured.
+Q_TOLERANCE = 1e-3
 X_TOLERANCE = 5e-4
 
 
@@ -111,14 +112,17 @@ def test_mujoco_closed_loop_ends_where_fmcc_simulator_ends(name, loop):
     assert result["final_speed"] <= analysed.system.settle_speed, result
 
 
-def test_redundant_cases_reach_their_goals_on_mujoco(loop):
-    """Fig. 3(a): the hand; Fig. 5(a): the virtual end point on joint 3 and
-    the hand (eq. 23) — the same bounds as tests/test_virtual_arms.py."""
+@pytest.mark.parametrize("name", sorted(REDUNDANT_TOLERANCE))
+def test_redundant_cases_reach_their_goals_on_mujoco(name, loop):
+    """Eq. 23 on MuJoCo: every end point of 3(a), 3(b), 3(c) and 5(a) within
+    the bound of tests/test_virtual_arms.py."""
+    _, result = loop(name)
+    assert max(result["end_point_errors"].values()) <= REDUNDANT_TOLERANCE[name], result
+
+
+def test_fig3a_turns_joint_3_through_minus_pi_on_mujoco(loop):
+    """The overlap of links 2 and 3 in Fig. 3(a) happens on MuJoCo too."""
     _, fig3a = loop("planar3_fig3a")
-    assert fig3a["end_point_errors"]["hand"] <= 1e-4
-    _, fig5a = loop("planar5_fig5a")
-    assert max(fig5a["end_point_errors"].values()) <= 1e-3
-    # the joint-3 turn through -pi of Fig. 3(a) happens on MuJoCo too
     assert fig3a["final_q"][2] < -np.pi
 
 

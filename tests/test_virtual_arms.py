@@ -286,3 +286,34 @@ def test_cmake_builds_a_virtual_arm_directory(built, tmp_path):
     subprocess.run(["cmake", "--build", str(build_dir)], check=True, capture_output=True)
     run = subprocess.run([str(build_dir / "fmcc_planar3_fig3a_harness")], capture_output=True, text=True)
     assert run.returncode == 0 and run.stdout.rstrip().endswith("4 passed, 0 failed"), run.stdout
+
+
+@pytest.mark.parametrize("name", ["planar3_fig3c", "planar5_fig5a"])
+def test_manipulability_ceiling_bounds_the_manipulability(name, tmp_path):
+    """Q̄ of a maximised Q3 (H = V + E + nλ(Q̄ − Q)) lies above Q at every θ,
+    by at least ε, and within a factor 5 of the largest Q sampled (not vacuous)."""
+    from fmcc.varm.pipeline import analyse
+    from fmcc.varm.resolve import manipulability_ceiling
+    text = (ROOT / "specs" / f"{name}.yaml").read_text()
+    spec = tmp_path / f"{name}.yaml"
+    spec.write_text(text.replace("  kind: none", "  kind: manipulability"))
+    system = analyse(spec).system
+    pot = system.potential
+    assert pot.sign == -1
+    assert pot.ceiling == manipulability_ceiling(system.links, system.arms[pot.arm]) + 2 * pot.epsilon
+    rng = np.random.default_rng(5)
+    largest = max(ref.potential(system, rng.uniform(-np.pi, np.pi, system.m))[0] for _ in range(2000))
+    assert largest <= pot.ceiling - pot.epsilon
+    assert pot.ceiling < 5 * largest
+
+
+def test_only_the_manipulability_can_be_maximised(tmp_path):
+    """H needs an upper bound of a maximised Q: another kind is one located line, exit 2."""
+    text = (ROOT / "specs" / "planar3_fig3b.yaml").read_text()
+    spec = tmp_path / "broken.yaml"
+    spec.write_text(text.replace("  kind: joint_displacement", "  kind: joint_displacement\n  maximise: true"))
+    code, out, err = run_cli("check", str(spec))
+    assert code == 2 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "potential.maximise: only the manipulability" in lines[0], err
+    assert lines[0].startswith(f"{spec}:"), err
