@@ -43,23 +43,24 @@ def test_H_is_non_increasing_along_the_trajectory(name, built, tmp_path):
     assert H[-1] < 0.5 * H[0], "the energy must actually fall"
 
 
-def test_redundant_case_every_end_point_converges(built, tmp_path):
-    """Fig. 3(a), Q1 (no potential force): the end point reaches X* (eq. 23)."""
-    analysed, table = trajectory(built, "planar3_fig3a", tmp_path)
+#: the redundant figure specs and the largest end-point error |X* − X(t_f)| (m)
+#: each must reach (measured with the harness: 2.7e-6, 4.8e-7, 1.1e-8, < 1e-9;
+#: docs/virtual-arms.md)
+REDUNDANT_TOLERANCE = {"planar3_fig3a": 1e-4, "planar3_fig3b": 1e-5, "planar3_fig3c": 1e-6,
+                       "planar5_fig5a": 1e-6}
+
+
+@pytest.mark.parametrize("name", sorted(REDUNDANT_TOLERANCE))
+def test_redundant_case_every_end_point_converges(name, built, tmp_path):
+    """Eq. 23: in the redundant case every virtual end point reaches its goal —
+    with Q1 (3a), with Q2 and Q3 once λ has decayed (3b, 3c: eqs. 17–19), and
+    with a virtual arm on joint 3 beside the hand (5a)."""
+    analysed, table = trajectory(built, name, tmp_path)
     system = analysed.system
     assert [c.case for c in analysed.cases] == ["redundant", "redundant"]
     final = end_points(system, table[-1, 1:1 + system.m])
-    goals = ref.desired(system, 0.0)
-    assert np.max(np.linalg.norm(final - goals, axis=1)) < 1e-4
-
-
-def test_redundant_case_with_a_virtual_arm_both_end_points_approach_the_goal(built, tmp_path):
-    """Fig. 5(a): the virtual end point on joint 3 and the hand both reach the goal."""
-    analysed, table = trajectory(built, "planar5_fig5a", tmp_path)
-    system = analysed.system
-    final = end_points(system, table[-1, 1:1 + system.m])
     errors = np.linalg.norm(final - ref.desired(system, 0.0), axis=1)
-    assert np.max(errors) < 1e-3, errors
+    assert np.max(errors) < REDUNDANT_TOLERANCE[name], errors
 
 
 def weighted_error(system, theta) -> float:
@@ -285,3 +286,34 @@ def test_cmake_builds_a_virtual_arm_directory(built, tmp_path):
     subprocess.run(["cmake", "--build", str(build_dir)], check=True, capture_output=True)
     run = subprocess.run([str(build_dir / "fmcc_planar3_fig3a_harness")], capture_output=True, text=True)
     assert run.returncode == 0 and run.stdout.rstrip().endswith("4 passed, 0 failed"), run.stdout
+
+
+@pytest.mark.parametrize("name", ["planar3_fig3c", "planar5_fig5a"])
+def test_manipulability_ceiling_bounds_the_manipulability(name, tmp_path):
+    """Q̄ of a maximised Q3 (H = V + E + nλ(Q̄ − Q)) lies above Q at every θ,
+    by at least ε, and within a factor 5 of the largest Q sampled (not vacuous)."""
+    from fmcc.varm.pipeline import analyse
+    from fmcc.varm.resolve import manipulability_ceiling
+    text = (ROOT / "specs" / f"{name}.yaml").read_text()
+    spec = tmp_path / f"{name}.yaml"
+    spec.write_text(text.replace("  kind: none", "  kind: manipulability"))
+    system = analyse(spec).system
+    pot = system.potential
+    assert pot.sign == -1
+    assert pot.ceiling == manipulability_ceiling(system.links, system.arms[pot.arm]) + 2 * pot.epsilon
+    rng = np.random.default_rng(5)
+    largest = max(ref.potential(system, rng.uniform(-np.pi, np.pi, system.m))[0] for _ in range(2000))
+    assert largest <= pot.ceiling - pot.epsilon
+    assert pot.ceiling < 5 * largest
+
+
+def test_only_the_manipulability_can_be_maximised(tmp_path):
+    """H needs an upper bound of a maximised Q: another kind is one located line, exit 2."""
+    text = (ROOT / "specs" / "planar3_fig3b.yaml").read_text()
+    spec = tmp_path / "broken.yaml"
+    spec.write_text(text.replace("  kind: joint_displacement", "  kind: joint_displacement\n  maximise: true"))
+    code, out, err = run_cli("check", str(spec))
+    assert code == 2 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "potential.maximise: only the manipulability" in lines[0], err
+    assert lines[0].startswith(f"{spec}:"), err
