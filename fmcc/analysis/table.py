@@ -14,6 +14,7 @@ import numpy as np
 import sympy as sp
 
 from fmcc.analysis.fallback import run_fallback
+from fmcc.analysis.independent import combine, role_blocks, row_blocks
 from fmcc.analysis.rank import evaluate_kinematics, sample_configurations
 from fmcc.linalg import substitution_passes
 from fmcc.derive import DerivedSystem
@@ -97,11 +98,13 @@ def _limit_configurations(derived: DerivedSystem, limits: tuple[int, ...], sampl
 
 
 def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSPACE_SAMPLES,
-                   set_samples: int = SET_SAMPLES) -> list[FallbackEntry]:
+                   set_samples: int = SET_SAMPLES, decompose: bool = True) -> list[FallbackEntry]:
     """Fallbacks for every role and every combination of up to ``depth``
     limits, at the nominal configuration, and where the limits are reached
     across the workspace (``alternatives``: the other answers found, each with
-    a configuration where it holds)."""
+    a configuration where it holds). With ``decompose``, a set of limits in
+    different independent blocks (:mod:`fmcc.analysis.independent`) is
+    derived from its per-block subsets instead of run."""
     ir = derived.ir
     numeric = _numeric_full_rank(derived)
     vTr_inv = np.linalg.inv(np.array(ir.vTr.tolist(), dtype=float))
@@ -116,9 +119,14 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
         return rows[q_v]
 
     nominal = tuple(float(v) for v in ir.nominal_q_v)
+    blocks = row_blocks(derived) if decompose and len(ir.limits) > 1 else None
     entries = []
     for role in progress(ir.roles, "fallback table"):
         functions = list(role.functions)
+        of_limit = None if blocks is None else \
+            role_blocks(derived, role, blocks, rows_at(nominal)[0][functions, :])
+        #: per set of limits: (limit, displaced name) pairs, failed limits, alternatives
+        parts: dict[tuple[int, ...], tuple] = {}
 
         def answer_at(limits, q_v):
             F_rows, L_rows = rows_at(q_v)
@@ -128,20 +136,26 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
         for count in range(1, min(depth, len(ir.limits)) + 1):
             for limits in combinations(range(len(ir.limits)), count):
                 exact = _exact_rows(derived, role, limits)
-                if exact is not None:
-                    result = run_fallback(*exact, limits, _exact_full_rank)
-                    displaced = tuple(ir.functions[functions[s.slot]].name for s in result.substitutions)
+                if of_limit is not None and len({of_limit[i] for i in limits}) > 1:
+                    parts[limits] = combine(parts, limits, nominal, blocks[3], of_limit)
                 else:
-                    result, displaced = answer_at(limits, nominal)
-                alternatives = []
-                if exact is None and derived.aTr_exact is None:
-                    alternatives = _alternatives(derived, limits, displaced,
-                                                 samples if count == 1 else set_samples,
-                                                 lambda q_v: answer_at(limits, q_v))
+                    if exact is not None:
+                        result = run_fallback(*exact, limits, _exact_full_rank)
+                        displaced = tuple(ir.functions[functions[s.slot]].name for s in result.substitutions)
+                    else:
+                        result, displaced = answer_at(limits, nominal)
+                    alternatives = []
+                    if exact is None and derived.aTr_exact is None:
+                        alternatives = _alternatives(derived, limits, displaced,
+                                                     samples if count == 1 else set_samples,
+                                                     lambda q_v: answer_at(limits, q_v))
+                    parts[limits] = (tuple((s.limit, name) for s, name in zip(result.substitutions, displaced)),
+                                     result.failed_limits, tuple(alternatives))
+                substitutions, failed, alternatives = parts[limits]
                 entries.append(FallbackEntry(
-                    role.name, tuple(ir.limits[i].name for i in limits), displaced, result.ok,
-                    exact is not None,
-                    None if result.ok else ir.limits[result.failed_limit].name, tuple(alternatives)))
+                    role.name, tuple(ir.limits[i].name for i in limits),
+                    tuple(name for _, name in substitutions), not failed, exact is not None,
+                    ir.limits[failed[0]].name if failed else None, alternatives))
     return entries
 
 
