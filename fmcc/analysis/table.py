@@ -129,9 +129,20 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
         parts: dict[tuple[int, ...], tuple] = {}
 
         def answer_at(limits, q_v):
+            """The procedure on the role's matrix or, for limits of one
+            independent block, on the block's rows and motors alone (the
+            claim's steps (ii)–(iii): the other slots always fail, and the
+            test depends on the block only)."""
             F_rows, L_rows = rows_at(q_v)
-            result = run_fallback(list(F_rows[functions, :]), [L_rows[i] for i in limits], limits, numeric)
-            return result, tuple(ir.functions[functions[s.slot]].name for s in result.substitutions)
+            slots, motors = list(range(len(functions))), slice(None)
+            if of_limit is not None:
+                block = of_limit[limits[0]]
+                slots = [s for s, f in enumerate(functions) if blocks[0][f] == block]
+                motors = [j for j, b in enumerate(blocks[2]) if b == block]
+            own = [functions[s] for s in slots]
+            result = run_fallback(list(F_rows[own, :][:, motors]), [L_rows[i][motors] for i in limits],
+                                  limits, numeric)
+            return result, tuple(ir.functions[own[s.slot]].name for s in result.substitutions)
 
         for count in range(1, min(depth, len(ir.limits)) + 1):
             for limits in combinations(range(len(ir.limits)), count):

@@ -5,6 +5,7 @@ its functions take ``iw``, ``w`` and ``mem`` whether they use them or not,
 which ``-Wextra`` reports as unused parameters. :func:`silence_unused_parameters`
 adds ``(void)name;`` for exactly those, so the file compiles clean under
 ``-std=c99 -Wall -Wextra -Werror -pedantic`` without loosening any flag.
+And optionally one rewrite for gcc's sake, :func:`group_output_stores`.
 """
 
 from __future__ import annotations
@@ -46,6 +47,42 @@ def silence_unused_parameters(source: str) -> str:
     return "".join(out)
 
 
+_STORE = re.compile(r"^  if \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=[^;\n]*;)$")
+
+
+def group_output_stores(source: str) -> str:
+    """Put each run of CasADi's output stores to one result under one test.
+
+    CasADi writes every output entry as ``if (res[i]!=0) res[i][k]=a;``: a
+    branch per entry. The dense kinematics of 10 cells has 70,000 of them in
+    one function, and gcc spends minutes on that many basic blocks even at
+    -O0. A store to ``res[i][k]`` (a double) cannot change the pointer
+    ``res[i]``, so testing it once per run is the same program."""
+    out, run, index = [], [], None
+
+    def flush():
+        if len(run) > 1:
+            out.append(f"  if (res[{index}]!=0) {{")
+            out.extend("    " + store for store in run)
+            out.append("  }")
+        elif run:
+            out.append(f"  if (res[{index}]!=0) {run[0]}")
+        run.clear()
+    for line in source.split("\n"):
+        match = _STORE.match(line)
+        if match and match.group(1) != index:
+            flush()
+        if match:
+            index = match.group(1)
+            run.append(match.group(2))
+            continue
+        flush()
+        index = None
+        out.append(line)
+    flush()
+    return "\n".join(out)
+
+
 @dataclass(frozen=True)
 class CasadiCall:
     """What a caller needs to call one generated CasADi function without heap:
@@ -65,8 +102,9 @@ def call_info(function: ca.Function, prefix: str) -> CasadiCall:
 
 
 def generate_casadi(functions: list[ca.Function], basename: str, prefix: str,
-                    preamble: str) -> dict[str, str]:
-    """C source and header of ``functions``, named ``basename.c`` / ``.h``.
+                    preamble: str, group_stores: bool = False) -> dict[str, str]:
+    """C source and header of ``functions``, named ``basename.c`` / ``.h``;
+    ``group_stores``: with :func:`group_output_stores`.
 
     Exported symbols are ``prefix + function name``; CasADi's internal ones
     get the same prefix through its ``prefix`` option."""
@@ -89,6 +127,7 @@ def generate_casadi(functions: list[ca.Function], basename: str, prefix: str,
         c_text = Path(tmp, f"{basename}.c").read_text()
         h_text = Path(tmp, f"{basename}.h").read_text()
     banner = f"/* {preamble} */\n#ifndef FMCC_REAL\n#define FMCC_REAL double\n#endif\n"
-    c_text = banner + silence_unused_parameters(c_text)
+    c_text = silence_unused_parameters(c_text)
+    c_text = banner + (group_output_stores(c_text) if group_stores else c_text)
     h_text = banner + h_text
     return {f"{basename}.c": c_text, f"{basename}.h": h_text}

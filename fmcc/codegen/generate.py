@@ -265,11 +265,13 @@ def generate(derived: DerivedSystem, table: list[FallbackEntry]) -> dict[str, st
     render("controller.h.jinja", f"{P}.h")
     render("controller.c.jinja", f"{P}.c")
     kinematics = [derived.kinematics] + ([derived.step_kinematics] if derived.structure else [])
+    # one test per run of output stores: gcc takes minutes over the dense
+    # kinematics' 70,000 branches at M = 180 (fmcc/codegen/casadi_c.py)
     files.update(generate_casadi(kinematics, f"{P}_kinematics", P + "_",
-                                 context["preamble"].format(template="CasADi codegen")))
+                                 context["preamble"].format(template="CasADi codegen"), group_stores=True))
     if ir.simulation is not None:
         files.update(generate_casadi([derived.plant_step, derived.scenario], f"{P}_sim", P + "_",
-                                     context["preamble"].format(template="CasADi codegen")))
+                                     context["preamble"].format(template="CasADi codegen"), group_stores=True))
         render("harness.c.jinja", "harness.c")
         render("Makefile.jinja", "Makefile")
         render("CMakeLists.txt.jinja", "CMakeLists.txt")

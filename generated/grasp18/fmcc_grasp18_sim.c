@@ -5577,30 +5577,32 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a001=(a001*a093);
   a067=(a067+a001);
   if (res[0]!=0) res[0][23]=a067;
-  if (res[1]!=0) res[1][0]=a002;
-  if (res[1]!=0) res[1][1]=a084;
-  if (res[1]!=0) res[1][2]=a085;
-  if (res[1]!=0) res[1][3]=a086;
-  if (res[1]!=0) res[1][4]=a088;
-  if (res[1]!=0) res[1][5]=a089;
-  if (res[1]!=0) res[1][6]=a052;
-  if (res[1]!=0) res[1][7]=a136;
-  if (res[1]!=0) res[1][8]=a181;
-  if (res[1]!=0) res[1][9]=a032;
-  if (res[1]!=0) res[1][10]=a108;
-  if (res[1]!=0) res[1][11]=a009;
-  if (res[1]!=0) res[1][12]=a024;
-  if (res[1]!=0) res[1][13]=a061;
-  if (res[1]!=0) res[1][14]=a043;
-  if (res[1]!=0) res[1][15]=a006;
-  if (res[1]!=0) res[1][16]=a160;
-  if (res[1]!=0) res[1][17]=a111;
-  if (res[1]!=0) res[1][18]=a090;
-  if (res[1]!=0) res[1][19]=a092;
-  if (res[1]!=0) res[1][20]=a051;
-  if (res[1]!=0) res[1][21]=a095;
-  if (res[1]!=0) res[1][22]=a091;
-  if (res[1]!=0) res[1][23]=a093;
+  if (res[1]!=0) {
+    res[1][0]=a002;
+    res[1][1]=a084;
+    res[1][2]=a085;
+    res[1][3]=a086;
+    res[1][4]=a088;
+    res[1][5]=a089;
+    res[1][6]=a052;
+    res[1][7]=a136;
+    res[1][8]=a181;
+    res[1][9]=a032;
+    res[1][10]=a108;
+    res[1][11]=a009;
+    res[1][12]=a024;
+    res[1][13]=a061;
+    res[1][14]=a043;
+    res[1][15]=a006;
+    res[1][16]=a160;
+    res[1][17]=a111;
+    res[1][18]=a090;
+    res[1][19]=a092;
+    res[1][20]=a051;
+    res[1][21]=a095;
+    res[1][22]=a091;
+    res[1][23]=a093;
+  }
   return 0;
 }
 
@@ -5770,27 +5772,31 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
   a1=-13.;
-  if (res[0]!=0) res[0][1]=a1;
-  if (res[0]!=0) res[0][2]=a0;
-  if (res[0]!=0) res[0][3]=a0;
-  if (res[0]!=0) res[0][4]=a0;
-  if (res[0]!=0) res[0][5]=a0;
-  if (res[0]!=0) res[0][6]=a0;
-  if (res[0]!=0) res[0][7]=a0;
-  if (res[0]!=0) res[0][8]=a0;
-  if (res[0]!=0) res[0][9]=a0;
-  if (res[0]!=0) res[0][10]=a0;
-  if (res[0]!=0) res[0][11]=a0;
+  if (res[0]!=0) {
+    res[0][1]=a1;
+    res[0][2]=a0;
+    res[0][3]=a0;
+    res[0][4]=a0;
+    res[0][5]=a0;
+    res[0][6]=a0;
+    res[0][7]=a0;
+    res[0][8]=a0;
+    res[0][9]=a0;
+    res[0][10]=a0;
+    res[0][11]=a0;
+  }
   a0=1.;
-  if (res[0]!=0) res[0][12]=a0;
-  if (res[0]!=0) res[0][13]=a0;
-  if (res[0]!=0) res[0][14]=a0;
-  if (res[0]!=0) res[0][15]=a0;
-  if (res[0]!=0) res[0][16]=a0;
-  if (res[0]!=0) res[0][17]=a0;
-  if (res[0]!=0) res[0][18]=a0;
-  if (res[0]!=0) res[0][19]=a0;
-  if (res[0]!=0) res[0][20]=a0;
+  if (res[0]!=0) {
+    res[0][12]=a0;
+    res[0][13]=a0;
+    res[0][14]=a0;
+    res[0][15]=a0;
+    res[0][16]=a0;
+    res[0][17]=a0;
+    res[0][18]=a0;
+    res[0][19]=a0;
+    res[0][20]=a0;
+  }
   return 0;
 }
 

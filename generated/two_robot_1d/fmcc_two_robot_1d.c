@@ -49,7 +49,7 @@ static const real limit_K_v[1] = { 70.0 };
 #define G_REAC 198.01326693244698
 #define DOB_ENABLED 1
 #define PIVOT_TOLERANCE 1e-09
-#define FALLBACK_TOLERANCE 0.001
+#define FALLBACK_TOLERANCE 0.01
 
 static const char *const function_names[2] = { "grasp", "move" };
 static const char *const role_names[1] = { "carry" };
@@ -57,8 +57,7 @@ static const char *const limit_names[1] = { "B_position" };
 
 /* Solve A x = b in place (A is n x n, row-major, overwritten; b becomes x) by
  * Gaussian elimination with partial pivoting. Returns -1 without dividing when
- * a pivot is at most tolerance times the largest |entry| of A. With
- * FALLBACK_TOLERANCE this is the run-time rank test of the priority fallback. */
+ * a pivot is at most tolerance times the largest |entry| of A. */
 static int lu_solve(int n, real *A, real *b, real tolerance)
 {
     real scale = 0;
@@ -175,6 +174,7 @@ void fmcc_two_robot_1d_init(fmcc_two_robot_1d_state *state, int role)
         state->limit_active[i] = 0;
     }
     state->role = (role >= 0 && role < 1) ? role : 0;
+    state->fallback_tolerance = FALLBACK_TOLERANCE;
     state->latch_pending = 1;
     state->initialized = 0;
 }
@@ -542,10 +542,25 @@ static void limit_row(int i, const real *T_L, const real *blocks, real *row)
     }
 }
 
-/* Zero outputs for a rejected (non-finite) input; the state is kept. */
+static int all_finite(const real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(v[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* Zero outputs, no displacement, for a step that commands no current (a
+ * non-finite input, or a result that overflowed); the caller keeps the state. */
 static int reject_input(fmcc_two_robot_1d_output *out, int status)
 {
     int i;
+    for (i = 0; i < 2; ++i) {
+        out->displaced_by[i] = -1;
+    }
     for (i = 0; i < 2; ++i) {
         out->current[i] = 0;
         out->accel_ref[i] = 0;
@@ -716,9 +731,9 @@ static real row_norm_bound(const rank_one *r1, int s)
 
 /* The fallback's rank test (eq. 9), fmcc/linalg.py substitution_passes: the
  * sine of the angle between the substituted row l and the span of the other
- * rows exceeds FALLBACK_TOLERANCE. With the trial matrix T (dense; row slot
+ * rows exceeds the state's fallback_tolerance. With the trial matrix T (dense; row slot
  * is l) the sine is 1 / (|l| |T^-1 e_slot|). */
-static int dense_substitution_passes(const real *A, const real *row, int slot)
+static int dense_substitution_passes(const real *A, const real *row, int slot, real tolerance)
 {
     real trial[2 * 2], column[2];
     int k, j;
@@ -734,7 +749,7 @@ static int dense_substitution_passes(const real *A, const real *row, int slot)
     if (lu_solve(2, trial, column, 0) != 0) {
         return 0;
     }
-    return FALLBACK_TOLERANCE * sqrt(dot(row, row)) * sqrt(dot(column, column)) < 1;
+    return tolerance * sqrt(dot(row, row)) * sqrt(dot(column, column)) < 1;
 }
 
 /* The priority fallback (Section III-C): every active limit, in priority
@@ -744,7 +759,7 @@ static int dense_substitution_passes(const real *A, const real *row, int slot)
  * test factors each trial. Structured (A NULL, r1 not NULL) a substitution is
  * a rank-one change: with c = A^-1 e_slot and the Sherman-Morrison
  * denominator d = l . c, T^-1 e_slot = c / d, so the same test reads
- * |d| > FALLBACK_TOLERANCE |l| |c|, one structured solve per candidate. */
+ * |d| > fallback_tolerance |l| |c|, one structured solve per candidate. */
 static int fallback(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *out, const real *dq, const real *T_L,
                     const real *blocks, real *A, real *u, int *slots, int *count,
                     void *rank_one_state)
@@ -778,19 +793,19 @@ static int fallback(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *ou
                 continue;
             }
             if (A) {
-                if (dense_substitution_passes(A, row, slot)) {
+                if (dense_substitution_passes(A, row, slot, state->fallback_tolerance)) {
                     break;
                 }
                 continue;
             }
             /* |c| >= 1 / |a_slot| (a_slot . c = 1): a denominator this small
              * fails the test whatever c is, no solve needed */
-            if (!(fabs(w[slot]) * row_norm_bound(r1, slot) > FALLBACK_TOLERANCE * row_norm)) {
+            if (!(fabs(w[slot]) * row_norm_bound(r1, slot) > state->fallback_tolerance * row_norm)) {
                 continue;
             }
             inverse_column(r1, *count, slot, c);
             d = dot(row, c);
-            if (fabs(d) > FALLBACK_TOLERANCE * row_norm * sqrt(dot(c, c))) {
+            if (fabs(d) > state->fallback_tolerance * row_norm * sqrt(dot(c, c))) {
                 break;
             }
         }
@@ -987,6 +1002,7 @@ static int step_dense(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_in
 static int step_checked(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_input *input, fmcc_two_robot_1d_output *out,
                         int dense)
 {
+    fmcc_two_robot_1d_state before;
     int status = 0, i;
     for (i = 0; i < 2; ++i) {
         out->displaced_by[i] = -1;
@@ -1008,7 +1024,20 @@ static int step_checked(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_
         /* bad measurement: command no current and keep the state as it was */
         return reject_input(out, status);
     }
+    before = *state;
     status = dense ? step_dense(state, input, out) : step_structured(state, input, out);
+    /* a finite but extreme measurement or reference (1e300) can overflow on
+     * the way: then, as for a non-finite one, no current and the state as it
+     * was, so one bad sample does not poison the observers */
+    if (!all_finite(out->current, 2) || !all_finite(out->accel_ref, 2)
+        || !all_finite(out->tau_dis, 2) || !all_finite(out->x_F, 2)
+        || !all_finite(out->dx_F, 2) || !all_finite(out->f_F, 2)
+        || !all_finite(out->value_L, 1) || !all_finite(state->z_v, 2)
+        || !all_finite(state->w_dis, 2) || !all_finite(state->w_reac, 2)
+        || !all_finite(state->latched, 2)) {
+        *state = before;
+        return reject_input(out, FMCC_TWO_ROBOT_1D_NONFINITE_RESULT);
+    }
     out->status = status;
     return status;
 }

@@ -70,21 +70,31 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a0=(a0+a3);
   if (res[0]!=0) res[0][1]=a0;
   a0=1.;
-  if (res[1]!=0) res[1][0]=a0;
-  if (res[1]!=0) res[1][1]=a2;
+  if (res[1]!=0) {
+    res[1][0]=a0;
+    res[1][1]=a2;
+  }
   a3=-1.;
-  if (res[1]!=0) res[1][2]=a3;
-  if (res[1]!=0) res[1][3]=a2;
+  if (res[1]!=0) {
+    res[1][2]=a3;
+    res[1][3]=a2;
+  }
   if (res[2]!=0) res[2][0]=a1;
   a1=0.;
-  if (res[3]!=0) res[3][0]=a1;
-  if (res[3]!=0) res[3][1]=a0;
-  if (res[4]!=0) res[4][0]=a0;
-  if (res[4]!=0) res[4][1]=a1;
-  if (res[4]!=0) res[4][2]=a1;
-  if (res[4]!=0) res[4][3]=a0;
-  if (res[5]!=0) res[5][0]=a1;
-  if (res[5]!=0) res[5][1]=a1;
+  if (res[3]!=0) {
+    res[3][0]=a1;
+    res[3][1]=a0;
+  }
+  if (res[4]!=0) {
+    res[4][0]=a0;
+    res[4][1]=a1;
+    res[4][2]=a1;
+    res[4][3]=a0;
+  }
+  if (res[5]!=0) {
+    res[5][0]=a1;
+    res[5][1]=a1;
+  }
   return 0;
 }
 
@@ -187,11 +197,15 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][1]=a0;
   if (res[1]!=0) res[1][0]=a1;
   a1=1.;
-  if (res[2]!=0) res[2][0]=a1;
-  if (res[2]!=0) res[2][1]=a1;
+  if (res[2]!=0) {
+    res[2][0]=a1;
+    res[2][1]=a1;
+  }
   a1=0.;
-  if (res[3]!=0) res[3][0]=a1;
-  if (res[3]!=0) res[3][1]=a1;
+  if (res[3]!=0) {
+    res[3][0]=a1;
+    res[3][1]=a1;
+  }
   return 0;
 }
 

@@ -145,8 +145,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=(a01*a09);
   a06=(a06+a01);
   if (res[0]!=0) res[0][1]=a06;
-  if (res[1]!=0) res[1][0]=a02;
-  if (res[1]!=0) res[1][1]=a09;
+  if (res[1]!=0) {
+    res[1][0]=a02;
+    res[1][1]=a09;
+  }
   return 0;
 }
 
