@@ -2755,7 +2755,13 @@ static void run_closed_loop(FILE *csv, tally *t)
     fmcc_grasp18_init(&state, switch_role[0]);
     fmcc_grasp18_default_input(&input);
     if (csv) {
-        fprintf(csv, "t,role,status,q_R1_A,q_L1_A,q_R2_A,q_L2_A,q_R3_A,q_L3_A,q_R1_B,q_L1_B,q_R2_B,q_L2_B,q_R3_B,q_L3_B,q_R1_C,q_L1_C,q_R2_C,q_L2_C,q_R3_C,q_L3_C,I_R1_A,I_L1_A,I_R2_A,I_L2_A,I_R3_A,I_L3_A,I_R1_B,I_L1_B,I_R2_B,I_L2_B,I_R3_B,I_L3_B,I_R1_C,I_L1_C,I_R2_C,I_L2_C,I_R3_C,I_L3_C,x_grasp_compliant,x_grasp,x_d_mode2,x_d_mode3,x_rolling,x_theta_mode2,x_theta_mode3,x_up_down,x_up_down_compliant,x_pitching,x_pitching_compliant,x_yawing,x_sum1_A,x_sum2_A,x_sum3_A,x_sum1_B,x_sum2_B,x_sum3_B,x_sum1_C,x_sum2_C,x_sum3_C,f_grasp_compliant,f_grasp,f_d_mode2,f_d_mode3,f_rolling,f_theta_mode2,f_theta_mode3,f_up_down,f_up_down_compliant,f_pitching,f_pitching_compliant,f_yawing,f_sum1_A,f_sum2_A,f_sum3_A,f_sum1_B,f_sum2_B,f_sum3_B,f_sum1_C,f_sum2_C,f_sum3_C\n");
+        /* one string per column group: C99 compilers need support strings
+         * of 4095 characters only (-pedantic), and ten cells' header is 7,400 */
+        fputs("t,role,status", csv);
+        fputs(",q_R1_A,q_L1_A,q_R2_A,q_L2_A,q_R3_A,q_L3_A,q_R1_B,q_L1_B,q_R2_B,q_L2_B,q_R3_B,q_L3_B,q_R1_C,q_L1_C,q_R2_C,q_L2_C,q_R3_C,q_L3_C", csv);
+        fputs(",I_R1_A,I_L1_A,I_R2_A,I_L2_A,I_R3_A,I_L3_A,I_R1_B,I_L1_B,I_R2_B,I_L2_B,I_R3_B,I_L3_B,I_R1_C,I_L1_C,I_R2_C,I_L2_C,I_R3_C,I_L3_C", csv);
+        fputs(",x_grasp_compliant,x_grasp,x_d_mode2,x_d_mode3,x_rolling,x_theta_mode2,x_theta_mode3,x_up_down,x_up_down_compliant,x_pitching,x_pitching_compliant,x_yawing,x_sum1_A,x_sum2_A,x_sum3_A,x_sum1_B,x_sum2_B,x_sum3_B,x_sum1_C,x_sum2_C,x_sum3_C", csv);
+        fputs(",f_grasp_compliant,f_grasp,f_d_mode2,f_d_mode3,f_rolling,f_theta_mode2,f_theta_mode3,f_up_down,f_up_down_compliant,f_pitching,f_pitching_compliant,f_yawing,f_sum1_A,f_sum2_A,f_sum3_A,f_sum1_B,f_sum2_B,f_sum3_B,f_sum1_C,f_sum2_C,f_sum3_C\n", csv);
     }
     for (k = 0; k < STEPS; ++k) {
         real time = k * SAMPLE_TIME;
