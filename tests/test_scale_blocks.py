@@ -11,6 +11,7 @@ from fmcc.analysis.fallback import run_fallback
 from fmcc.analysis.independent import combine, role_blocks, row_blocks
 from fmcc.analysis.rank import evaluate_kinematics
 from fmcc.analysis.table import fallback_table
+from fmcc.codegen.casadi_c import group_output_stores
 from fmcc.linalg import substitution_passes
 from fmcc.pipeline import analyse
 from fmcc.verify.scale import write_scaled_spec
@@ -98,3 +99,18 @@ def test_combine_takes_one_answer_per_block_at_merged_configurations():
     substitutions, failed, alternatives = combine(parts, (0, 1), nominal, coordinates, of_limit)
     assert substitutions == ((0, "a"),) and failed == (1,)
     assert alternatives == (((), (1.0, 2.0, 0.0, 0.0)),)
+
+
+def test_output_stores_are_grouped_per_run_of_one_result():
+    source = "\n".join(["  a1=sin(a0);",
+                        "  if (res[1]!=0) res[1][0]=a1;",
+                        "  if (res[1]!=0) res[1][1]=a1;",
+                        "  if (res[2]!=0) res[2][0]=a0;",
+                        "  a2=(a1*a1);",
+                        "  if (res[1]!=0) res[1][2]=a2;"])
+    assert group_output_stores(source).split("\n") == [
+        "  a1=sin(a0);",
+        "  if (res[1]!=0) {", "    res[1][0]=a1;", "    res[1][1]=a1;", "  }",
+        "  if (res[2]!=0) res[2][0]=a0;",
+        "  a2=(a1*a1);",
+        "  if (res[1]!=0) res[1][2]=a2;"]
