@@ -36,11 +36,17 @@ class FallbackEntry:
     alternatives: tuple[tuple[tuple[str, ...], tuple[float, ...]], ...] = ()
 
 
-def _exact_rows(derived: DerivedSystem, role, limits):
-    """The role's and the limits' rows as exact SymPy rows, or None."""
+def _exact_rows(derived: DerivedSystem, role, limits, limit_rows_exact: dict):
+    """The role's and the limits' rows as exact SymPy rows, or None;
+    ``limit_rows_exact`` remembers each limit's row across roles and sets."""
+    for i in limits:
+        if i not in limit_rows_exact:
+            limit_rows_exact[i] = derived.limit_row_exact(i)
+    limit_rows = [limit_rows_exact[i] for i in limits]
+    if any(r is None for r in limit_rows):
+        return None
     rows = derived.fTr_exact(list(role.functions))
-    limit_rows = [derived.limit_row_exact(i) for i in limits]
-    if rows is None or any(r is None for r in limit_rows):
+    if rows is None:
         return None
     return [rows[i, :] for i in range(rows.rows)], limit_rows
 
@@ -121,6 +127,7 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
     nominal = tuple(float(v) for v in ir.nominal_q_v)
     blocks = row_blocks(derived) if decompose and len(ir.limits) > 1 else None
     entries = []
+    limit_rows_exact: dict = {}
     for role in progress(ir.roles, "fallback table"):
         functions = list(role.functions)
         of_limit = None if blocks is None else \
@@ -146,7 +153,7 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
 
         for count in range(1, min(depth, len(ir.limits)) + 1):
             for limits in combinations(range(len(ir.limits)), count):
-                exact = _exact_rows(derived, role, limits)
+                exact = _exact_rows(derived, role, limits, limit_rows_exact)
                 if of_limit is not None and len({of_limit[i] for i in limits}) > 1:
                     parts[limits] = combine(parts, limits, nominal, blocks[3], of_limit)
                 else:
