@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from fmcc.codegen.generate import prefix_of
-from fmcc.verify.build import STRICT_FLAGS, run_harness
+from fmcc.verify.build import STRICT_FLAGS
 from fmcc.verify.vectors import random_states, _line
 
 from conftest import FUNCTION_SPECS, SPECS, require_tool

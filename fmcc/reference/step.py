@@ -145,7 +145,7 @@ class ReferenceController:
 
     def _step(self, state: State, q_r: np.ndarray, ref: np.ndarray, displaced_by) -> Output:
         ir, flt = self.ir, self.filters
-        M, F, L = ir.M, len(ir.functions), len(ir.limits)
+        M = ir.M
         role = ir.roles[state.role]
         tol = ir.pivot_tolerance
         status = 0
