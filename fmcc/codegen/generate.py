@@ -59,13 +59,18 @@ def _command_lines(derived: DerivedSystem) -> tuple[list[str], list[str]]:
     return lines, [name for name in _SIGNALS if name not in used]
 
 
+def _moves_context(drive) -> list[dict]:
+    """A drive's moves, as the harness's arrays hold them."""
+    return [{"function": f, "latched": int(latched), "delta": c_number(delta)}
+            for f, latched, delta in drive.moves]
+
+
 def _drive_context(drives, starts) -> dict:
     """The drives as flat arrays: drive d's moves are first[d] … first[d+1]-1;
     a drive in role r starts at starts[r]."""
     first, moves = [0], []
     for drive in drives:
-        moves.extend({"function": f, "latched": int(latched), "delta": c_number(delta)}
-                     for f, latched, delta in drive.moves)
+        moves.extend(_moves_context(drive))
         first.append(len(moves))
     return {"count": len(drives), "role": [d.role for d in drives],
             "limit": [d.limit for d in drives], "first": first, "moves": moves,
@@ -75,8 +80,7 @@ def _drive_context(drives, starts) -> dict:
 def _singular_context(drive) -> dict | None:
     if drive is None:
         return None
-    return {"role": drive.role, "moves": [{"function": f, "latched": int(latched), "delta": c_number(delta)}
-                                          for f, latched, delta in drive.moves]}
+    return {"role": drive.role, "moves": _moves_context(drive)}
 
 
 def _step_context(plan, F: int) -> dict:

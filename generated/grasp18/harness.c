@@ -2364,6 +2364,15 @@ static void plant_step(const real *q, const real *dq, const real *current, real 
     fmcc_grasp18_plant_step(arg, res, iw, w, 0);
 }
 
+/* One sample of the plant in place: q and dq advance under current. */
+static void advance_plant(real *q, real *dq, const real *current, real t)
+{
+    real q_next[PLANT], dq_next[PLANT];
+    plant_step(q, dq, current, t, q_next, dq_next);
+    memcpy(q, q_next, sizeof q_next);
+    memcpy(dq, dq_next, sizeof dq_next);
+}
+
 static void scenario(real t, real *ref)
 {
     const real *arg[1];
@@ -2423,7 +2432,7 @@ static void warm_starts(drive_snapshot *snap)
     static fmcc_grasp18_state state;
     fmcc_grasp18_input input;
     fmcc_grasp18_output out;
-    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
+    real q[PLANT], dq[PLANT];
     int taken[FMCC_GRASP18_ROLES], i, r, left = FMCC_GRASP18_ROLES, next_switch = 1;
     long k;
     for (i = 0; i < PLANT; ++i) {
@@ -2459,12 +2468,37 @@ static void warm_starts(drive_snapshot *snap)
         }
         scenario(time, input.ref);
         fmcc_grasp18_step(&state, &input, &out);
-        plant_step(q, dq, out.current, time, q_next, dq_next);
-        memcpy(q, q_next, sizeof q);
-        memcpy(dq, dq_next, sizeof dq);
+        advance_plant(q, dq, out.current, time);
     }
 }
 
+/* Take up a drive at its snapshot; base[] gets the references latched there. */
+static void start_drive(const drive_snapshot *from, fmcc_grasp18_state *state, real *q, real *dq, real *base)
+{
+    int i;
+    *state = from->state;
+    memcpy(q, from->q, sizeof from->q);
+    memcpy(dq, from->dq, sizeof from->dq);
+    for (i = 0; i < F; ++i) {
+        base[i] = state->latched[i];
+    }
+}
+
+/* Moves first ... last - 1 at ramp: a latched reference (rigid and spring
+ * coupling) from its base, the caller's reference in ref by its delta. */
+static void apply_moves(int first, int last, const int *function, const int *latched,
+                        const real *delta, real ramp, const real *base, fmcc_grasp18_state *state, real *ref)
+{
+    int m;
+    for (m = first; m < last; ++m) {
+        int f = function[m];
+        if (latched[m]) {
+            state->latched[f] = base[f] + ramp * delta[m];
+        } else {
+            ref[f] += ramp * delta[m];
+        }
+    }
+}
 /* The singular drive (fmcc/reference/drives.py, plan_singular_drive): for a
  * build with the limits off, the references of role SINGULAR_ROLE ramp over
  * DRIVE_RAMP seconds to their values at a configuration on the singular set
@@ -2482,18 +2516,13 @@ static void run_singular_drive(tally *t, FILE *csv)
     static fmcc_grasp18_state state;
     fmcc_grasp18_input input;
     fmcc_grasp18_output out;
-    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT], base[F];
+    real q[PLANT], dq[PLANT], base[F];
     long k, k0, bad = 0, flagged = 0;
-    int i, m;
+    int i;
     char detail[160];
     warm_starts(snap);
-    state = snap[SINGULAR_ROLE].state;
-    memcpy(q, snap[SINGULAR_ROLE].q, sizeof q);
-    memcpy(dq, snap[SINGULAR_ROLE].dq, sizeof dq);
+    start_drive(&snap[SINGULAR_ROLE], &state, q, dq, base);
     k0 = snap[SINGULAR_ROLE].k;
-    for (i = 0; i < F; ++i) {
-        base[i] = state.latched[i];
-    }
     fmcc_grasp18_default_input(&input);
     for (k = k0; k < k0 + DRIVE_STEPS; ++k) {
         real time = k * SAMPLE_TIME, ramp = (k - k0) * SAMPLE_TIME / DRIVE_RAMP;
@@ -2502,14 +2531,8 @@ static void run_singular_drive(tally *t, FILE *csv)
             input.q_r[i] = q[i];
         }
         scenario(time, input.ref);
-        for (m = 0; m < SINGULAR_MOVES; ++m) {
-            int f = singular_function[m];
-            if (singular_latched[m]) {
-                state.latched[f] = base[f] + ramp * singular_delta[m];
-            } else {
-                input.ref[f] += ramp * singular_delta[m];
-            }
-        }
+        apply_moves(0, SINGULAR_MOVES, singular_function, singular_latched, singular_delta, ramp, base,
+                    &state, input.ref);
         fmcc_grasp18_step(&state, &input, &out);
         if (csv) {
             fprintf(csv, "%.9g,%d", time, out.status);
@@ -2523,9 +2546,7 @@ static void run_singular_drive(tally *t, FILE *csv)
         }
         bad += !all_finite(&out);
         flagged += (out.status & (FMCC_GRASP18_SINGULAR | FMCC_GRASP18_FORCE_SINGULAR | FMCC_GRASP18_SATURATED)) != 0;
-        plant_step(q, dq, out.current, time, q_next, dq_next);
-        memcpy(q, q_next, sizeof q);
-        memcpy(dq, dq_next, sizeof dq);
+        advance_plant(q, dq, out.current, time);
     }
     sprintf(detail, "%ld of %ld steps with non-finite outputs", bad, DRIVE_STEPS);
     report(t, bad == 0, "outputs finite on the way into the singular set", detail);
@@ -2649,9 +2670,9 @@ static void run_limit_drives(tally *t)
     static int runs[L], engaged_runs[L];
     fmcc_grasp18_input input;
     fmcc_grasp18_output out;
-    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT], base[F];
+    real q[PLANT], dq[PLANT], base[F];
     long k, bad = 0;
-    int d, i, m;
+    int d, i;
     char name[160], detail[256];
     memset(all, 0, sizeof all);
     warm_starts(snap);
@@ -2661,12 +2682,7 @@ static void run_limit_drives(tally *t)
         const drive_snapshot *from = &snap[drive_role[d]];
         real ramp = 0;
         memset(&watch, 0, sizeof watch);
-        state = from->state;
-        memcpy(q, from->q, sizeof q);
-        memcpy(dq, from->dq, sizeof dq);
-        for (i = 0; i < F; ++i) {
-            base[i] = state.latched[i];
-        }
+        start_drive(from, &state, q, dq, base);
         fmcc_grasp18_default_input(&input);
         for (k = from->k; k < from->k + DRIVE_STEPS; ++k) {
             real time = k * SAMPLE_TIME;
@@ -2678,23 +2694,15 @@ static void run_limit_drives(tally *t)
                 input.q_r[i] = q[i];
             }
             scenario(time, input.ref);
-            for (m = drive_first[d]; m < drive_first[d + 1]; ++m) {
-                int f = move_function[m];
-                if (move_latched[m]) {
-                    state.latched[f] = base[f] + ramp * move_delta[m];
-                } else {
-                    input.ref[f] += ramp * move_delta[m];
-                }
-            }
+            apply_moves(drive_first[d], drive_first[d + 1], move_function, move_latched, move_delta, ramp,
+                        base, &state, input.ref);
             before = state;
             fmcc_grasp18_step(&state, &input, &out);
             if (!all_finite(&out) || (out.status & (FMCC_GRASP18_SINGULAR | FMCC_GRASP18_NONFINITE_INPUT))) {
                 ++bad;
             }
             watch_limits(&watch, &state, &out, &before, &input);
-            plant_step(q, dq, out.current, time, q_next, dq_next);
-            memcpy(q, q_next, sizeof q);
-            memcpy(dq, dq_next, sizeof dq);
+            advance_plant(q, dq, out.current, time);
         }
         ++runs[l];
         engaged_runs[l] += watch.engaged[l];
@@ -2732,7 +2740,7 @@ static void run_closed_loop(FILE *csv, tally *t)
     int segment = 0, switched = 0;
     fmcc_grasp18_input input;
     fmcc_grasp18_output out;
-    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
+    real q[PLANT], dq[PLANT];
     long k, bad_steps = 0;
     int i, next_switch = 1;
     char detail[256];
@@ -2835,11 +2843,7 @@ static void run_closed_loop(FILE *csv, tally *t)
             }
             fprintf(csv, "\n");
         }
-        plant_step(q, dq, out.current, time, q_next, dq_next);
-        for (i = 0; i < PLANT; ++i) {
-            q[i] = q_next[i];
-            dq[i] = dq_next[i];
-        }
+        advance_plant(q, dq, out.current, time);
     }
     sprintf(detail, "%ld of %ld steps bad", bad_steps, (long)STEPS);
     report(t, bad_steps == 0, "outputs finite and solvable", detail);
@@ -3014,7 +3018,7 @@ static int run_bench(long count)
     static fmcc_grasp18_state state, copy;
     fmcc_grasp18_input input;
     fmcc_grasp18_output out;
-    real q[PLANT], dq[PLANT], q_next[PLANT], dq_next[PLANT];
+    real q[PLANT], dq[PLANT];
     long k, n = count < BENCH_MAX ? count : BENCH_MAX, n_pl = 0;
     int i, side = 1;
     double start;
@@ -3061,11 +3065,7 @@ static int run_bench(long count)
         start = now_ns();
         fmcc_grasp18_step(&state, &input, &out);
         bench_times[0][k] = now_ns() - start;
-        plant_step(q, dq, out.current, time, q_next, dq_next);
-        for (i = 0; i < PLANT; ++i) {
-            q[i] = q_next[i];
-            dq[i] = dq_next[i];
-        }
+        advance_plant(q, dq, out.current, time);
     }
     printf("steps %ld median_ns %.1f p999_ns %.1f", n, percentile(bench_times[0], n, 0.5),
            percentile(bench_times[0], n, 0.999));
