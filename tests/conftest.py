@@ -22,6 +22,9 @@ ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 VARM_SPECS = [p for p in SPECS if "scheme" in read_yaml(p).data]
 FUNCTION_SPECS = [p for p in SPECS if p not in VARM_SPECS]
+#: their names, for parametrised tests
+SPEC_NAMES = [p.stem for p in SPECS]
+FUNCTION_SPEC_NAMES = [p.stem for p in FUNCTION_SPECS]
 
 
 def is_varm(path: Path) -> bool:

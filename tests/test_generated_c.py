@@ -14,12 +14,10 @@ from fmcc.codegen.write import write_directory
 from fmcc.verify.build import STRICT_FLAGS, run_harness
 from fmcc.verify.vectors import compare
 
-from conftest import FUNCTION_SPECS, ROOT, SPECS, fresh_files, require_tool
-
-SPEC_NAMES = [p.stem for p in SPECS]
-#: the function scheme's back-to-back comparison (fmcc/verify/vectors.py);
-#: the virtual-arm scheme has its own in tests/test_virtual_arms.py
-FUNCTION_SPEC_NAMES = [p.stem for p in FUNCTION_SPECS]
+# the function scheme's back-to-back comparison (fmcc/verify/vectors.py) runs
+# on FUNCTION_SPEC_NAMES; the virtual-arm scheme has its own in
+# tests/test_virtual_arms.py
+from conftest import FUNCTION_SPEC_NAMES, ROOT, SPEC_NAMES, fresh_files, require_tool
 
 
 @pytest.mark.parametrize("name", SPEC_NAMES)

@@ -23,12 +23,10 @@ from fmcc.codegen.generate import prefix_of
 from fmcc.verify.build import STRICT_FLAGS
 from fmcc.verify.vectors import random_states, _line
 
-from conftest import FUNCTION_SPECS, SPECS, require_tool
-
-SPEC_NAMES = [p.stem for p in SPECS]
-#: the function scheme's step, with its --vectors mode; the virtual-arm
-#: controller is checked through its own harness (tests/test_virtual_arms.py)
-FUNCTION_SPEC_NAMES = [p.stem for p in FUNCTION_SPECS]
+# FUNCTION_SPEC_NAMES: the function scheme's step, with its --vectors mode;
+# the virtual-arm controller is checked through its own harness
+# (tests/test_virtual_arms.py)
+from conftest import FUNCTION_SPEC_NAMES, SPEC_NAMES, require_tool
 SANITIZE = ("-O0", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
             "-fno-sanitize-recover=all")
 #: sequences x steps of the step fuzzer, per spec and build; FMCC_FUZZ_LONG=K
