@@ -56,3 +56,38 @@ def substitution_passes(A: np.ndarray, slot: int, tolerance: float) -> bool:
         return False
     return bool(np.all(np.isfinite(column))
                 and tolerance * np.linalg.norm(A[slot]) * np.linalg.norm(column) < 1.0)
+
+
+#: the 1-norm condition number of B up to which :func:`first_substitution`
+#: trusts B⁻¹: c_s then carries a relative error of about 1e8 × 2.2e-16 =
+#: 2e-8, far below any useful tolerance; beyond it each trial is solved alone
+CONDITION_LIMIT = 1e8
+
+
+def first_substitution(B: np.ndarray, row: np.ndarray, candidates, tolerance: float) -> int | None:
+    """The first of ``candidates`` whose row of B can be replaced by ``row``
+    so that :func:`substitution_passes` holds, or None. All candidates at once
+    from B⁻¹, in the rank-one form (c_s = B⁻¹ e_s, d_s = row · c_s; passes iff
+    |d_s| > tolerance ‖row‖ ‖c_s‖), as the run-time step does; one inverse
+    instead of a solve per candidate. Where B is singular or its condition
+    number exceeds ``CONDITION_LIMIT``, each trial matrix is tested alone."""
+    B = np.asarray(B, dtype=float)
+    row = np.asarray(row, dtype=float)
+    if B.size == 0:
+        return None
+    try:
+        inverse = np.linalg.inv(B)
+    except np.linalg.LinAlgError:
+        inverse = None
+    # the 1-norm condition number, max column sum of |B| times that of |B⁻¹|
+    # (NaN in an overflowed inverse fails the comparison)
+    if inverse is not None and np.abs(B).sum(axis=0).max() * np.abs(inverse).sum(axis=0).max() < CONDITION_LIMIT:
+        d = row @ inverse
+        passes = np.abs(d) > tolerance * np.sqrt(row @ row) * np.sqrt(np.einsum("ij,ij->j", inverse, inverse))
+        return next((s for s in candidates if passes[s]), None)
+    for s in candidates:
+        trial = B.copy()
+        trial[s] = row
+        if substitution_passes(trial, s, tolerance):
+            return s
+    return None

@@ -110,6 +110,40 @@ def test_substitution_test_is_the_rank_one_denominator_test():
     assert answers == {True, False}
 
 
+def test_first_substitution_answers_as_the_trial_by_trial_test():
+    """All candidates at once from B⁻¹ (the compile-time table's and the
+    reference's form) chooses the slot that testing each trial matrix alone
+    chooses: on well-conditioned B, on B with two equal rows (singular, yet
+    replacing one of them restores the rank) and on B with a nearly
+    dependent row (beyond the condition limit: each trial is solved)."""
+    from fmcc.analysis.fallback import first_acceptable
+    from fmcc.linalg import first_substitution, substitution_passes
+    rng = np.random.default_rng(5)
+    chosen = set()
+    for case in range(300):
+        n = 6
+        B = rng.normal(size=(n, n))
+        kind = case % 3
+        if kind == 1:
+            B[4] = B[2]
+        elif kind == 2:
+            B[4] = B[2] + 1e-10 * rng.normal(size=n)
+        # a row mostly within the span of a few rows: some slots pass, some fail
+        row = rng.normal(size=3) @ B[rng.choice(n, 3, replace=False)] + 1e-3 * rng.normal(size=n)
+        candidates = [s for s in range(n - 1, -1, -1) if rng.random() > 0.2]
+        tolerance = [1e-2, 1e-3][case % 2]
+
+        def passes(s):
+            trial = B.copy()
+            trial[s] = row
+            return substitution_passes(trial, s, tolerance)
+        expected = first_acceptable(candidates, passes)
+        assert first_substitution(B, row, candidates, tolerance) == expected, case
+        chosen.add((kind, expected is None))
+    # every kind of B, with a slot found and with none
+    assert chosen == {(k, none) for k in range(3) for none in (False, True)}
+
+
 def test_a_spec_without_the_structure_keeps_the_dense_path(tmp_path):
     """The general path: with no structure (as for a spec whose aTv has a
     non-square block) the generated step is the dense one, compiles clean

@@ -47,29 +47,31 @@ def first_acceptable(candidates: Sequence[int], accept: Callable[[int], bool]) -
 
 
 def run_fallback(task_rows: Sequence[Row], limit_rows: Sequence[Row], limits: Sequence[int],
-                 full_rank: Callable[[list[Row], int], bool]) -> FallbackResult:
+                 full_rank: Callable[[list[Row], int], bool] | None = None,
+                 choose: Callable[[list[Row], Row, list[int]], int | None] | None = None) -> FallbackResult:
     """The seven-step exception procedure for the exceeded ``limits``.
 
     ``task_rows`` holds the role's fTr rows in priority order (slot 0 is
     priority 1); ``limit_rows[i]`` is the row of ``limits[i]``, and ``limits``
     come in limit-priority order. Rows are opaque: NumPy arrays for a numeric
-    ``full_rank`` test, SymPy rows for an exact one; ``full_rank(rows, slot)``
-    is told which row is the substituted one. Steps 4–6: substitute the
-    limit's row for the lowest-priority remaining function's; if the rank
-    condition fails, try the next-lowest. A limit that finds no room is
-    recorded and skipped, so the limits after it still apply (the run-time
-    step does the same)."""
+    test, SymPy rows for an exact one. Steps 4–6: substitute the limit's row
+    for the lowest-priority remaining function's; if the rank condition
+    fails, try the next-lowest. ``full_rank(rows, slot)`` tests one trial
+    (it is told which row is the substituted one); or ``choose(rows, row,
+    candidates)`` returns the first candidate slot that passes, testing them
+    all at once (:func:`fmcc.linalg.first_substitution`). A limit that finds
+    no room is recorded and skipped, so the limits after it still apply (the
+    run-time step does the same)."""
+    if choose is None:
+        def choose(rows, row, candidates):
+            return first_acceptable(candidates, lambda slot: full_rank(rows[:slot] + [row] + rows[slot + 1:], slot))
     rows = list(task_rows)
     displaced: set[int] = set()
     done: list[Substitution] = []
     failed: list[int] = []
     for limit, row in zip(limits, limit_rows):
         candidates = [slot for slot in range(len(rows) - 1, -1, -1) if slot not in displaced]
-
-        def accept(slot: int) -> bool:
-            return full_rank(rows[:slot] + [row] + rows[slot + 1:], slot)
-
-        slot = first_acceptable(candidates, accept)
+        slot = choose(rows, row, candidates)
         if slot is None:
             failed.append(limit)
             continue

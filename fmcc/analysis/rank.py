@@ -39,11 +39,12 @@ class RankReport:
         return self.N == self.M and self.rank == self.M
 
 
-def evaluate_kinematics(derived: DerivedSystem, q_r) -> dict[str, np.ndarray]:
-    """The kinematics function's outputs at ``q_r``, as NumPy arrays."""
+def evaluate_kinematics(derived: DerivedSystem, q_r, only: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    """The kinematics function's outputs at ``q_r`` (those named in ``only``,
+    or all), as NumPy arrays: the conversion costs more than the evaluation."""
     out = derived.kinematics(np.asarray(q_r, dtype=float))
     names = derived.kinematics.name_out()
-    return {n: np.array(v, dtype=float) for n, v in zip(names, out)}
+    return {n: np.array(v, dtype=float) for n, v in zip(names, out) if not only or n in only}
 
 
 def numeric_rank(matrix: np.ndarray, tolerance: float) -> int:

@@ -16,7 +16,7 @@ import sympy as sp
 from fmcc.analysis.fallback import run_fallback
 from fmcc.analysis.independent import combine, role_blocks, row_blocks
 from fmcc.analysis.rank import evaluate_kinematics, sample_configurations
-from fmcc.linalg import substitution_passes
+from fmcc.linalg import first_substitution
 from fmcc.derive import DerivedSystem
 from fmcc.progress import progress
 
@@ -56,19 +56,14 @@ def _exact_full_rank(rows, slot: int) -> bool:
     return matrix.rows == matrix.cols and matrix.rank() == matrix.cols
 
 
-def _numeric_full_rank(derived: DerivedSystem):
-    """The run-time test itself: :func:`fmcc.linalg.substitution_passes`.
-    Pairs of limits retry the same matrices as single ones: remember them."""
+def _numeric_choice(derived: DerivedSystem):
+    """The run-time test itself, every candidate at once:
+    :func:`fmcc.linalg.first_substitution`."""
     tolerance = derived.ir.fallback_tolerance
-    known: dict[bytes, bool] = {}
 
-    def full_rank(rows, slot: int) -> bool:
-        matrix = np.array(rows)
-        key = matrix.tobytes() + bytes([slot])
-        if key not in known:
-            known[key] = substitution_passes(matrix, slot, tolerance)
-        return known[key]
-    return full_rank
+    def choose(rows, row, candidates):
+        return first_substitution(np.array(rows), row, candidates, tolerance)
+    return choose
 
 
 #: sampled configurations per single limit, and per set of limits, where fTr
@@ -112,14 +107,14 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
     different independent blocks (:mod:`fmcc.analysis.independent`) is
     derived from its per-block subsets instead of run."""
     ir = derived.ir
-    numeric = _numeric_full_rank(derived)
+    numeric = _numeric_choice(derived)
     vTr_inv = np.linalg.inv(np.array(ir.vTr.tolist(), dtype=float))
     rows: dict[tuple[float, ...], tuple[np.ndarray, np.ndarray]] = {}
 
     def rows_at(q_v: tuple[float, ...]):
         """T_F and T_L at a virtual motor configuration, evaluated once."""
         if q_v not in rows:
-            kin = evaluate_kinematics(derived, vTr_inv @ np.array(q_v))
+            kin = evaluate_kinematics(derived, vTr_inv @ np.array(q_v), only=("T_F", "T_L"))
             rows[q_v] = (kin["T_F"].reshape(len(ir.functions), ir.M),
                          kin["T_L"].reshape(len(ir.limits), ir.M))
         return rows[q_v]
@@ -148,7 +143,7 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
                 motors = [j for j, b in enumerate(blocks[2]) if b == block]
             own = [functions[s] for s in slots]
             result = run_fallback(list(F_rows[own, :][:, motors]), [L_rows[i][motors] for i in limits],
-                                  limits, numeric)
+                                  limits, choose=numeric)
             return result, tuple(ir.functions[own[s.slot]].name for s in result.substitutions)
 
         for count in range(1, min(depth, len(ir.limits)) + 1):

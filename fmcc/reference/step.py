@@ -14,7 +14,7 @@ import numpy as np
 
 from fmcc.analysis.fallback import run_fallback
 from fmcc.functions import LAWS
-from fmcc.linalg import lu_solve, substitution_passes
+from fmcc.linalg import first_substitution, lu_solve
 from fmcc.model.discrete import filters
 from fmcc.model.ir import SystemIR
 from fmcc.reference.dual import value_and_jacobian
@@ -214,8 +214,8 @@ class ReferenceController:
             status |= STATUS_BITS["LIMIT_ACTIVE"]
         # the same ordered-candidates procedure and rank test as at compile time
         result = run_fallback(list(A), limit_rows, active,
-                              lambda rows, slot: substitution_passes(np.array(rows), slot,
-                                                                     ir.fallback_tolerance))
+                              choose=lambda rows, row, candidates: first_substitution(
+                                  np.array(rows), row, candidates, ir.fallback_tolerance))
         if not result.ok:
             status |= STATUS_BITS["FALLBACK_FAILED"]
         matrix, command = A.copy(), u.copy()
