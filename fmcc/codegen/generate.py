@@ -148,6 +148,19 @@ def _product(rows, x: str = "x", y: str = "y") -> list[str]:
     return lines
 
 
+def _by_role(products: list[list[str]]) -> list[dict]:
+    """One switch case per distinct product, with the roles that share it:
+    roles with the same task functions share C^-1 (grasp18's four do)."""
+    cases: list[dict] = []
+    for role, lines in enumerate(products):
+        case = next((c for c in cases if c["lines"] == lines), None)
+        if case is None:
+            cases.append({"roles": [role], "lines": lines})
+        else:
+            case["roles"].append(role)
+    return cases
+
+
 def _structure_context(derived: DerivedSystem, P: str) -> dict:
     """The constant factors of eq. 7 and aTv's block layout for the template."""
     s = derived.structure
@@ -165,11 +178,13 @@ def _structure_context(derived: DerivedSystem, P: str) -> dict:
         "fTa_sparse": _sparse(fTa), "vTr_sparse": _sparse(s.vTr),
         "products": {"vTr": _product(s.vTr), "vTr_inv": _product(s.vTr_inverse),
                      "vTr_inv_T": _product(s.vTr_inverse_T), "fTa": _product(fTa)},
-        "role_products": {"role_inv": [_product(inverse) for inverse in s.role_inverses],
-                          "role_inv_T": [_product(transpose(inverse, M)) for inverse in s.role_inverses]},
+        "role_products": {"role_inv": _by_role([_product(inverse) for inverse in s.role_inverses]),
+                          "role_inv_T": _by_role([_product(transpose(inverse, M))
+                                                  for inverse in s.role_inverses])},
         "vTr_row_norm": [c_number(math.sqrt(sum(float(v) ** 2 for _, v in row))) for row in s.vTr],
         "blocks": {"count": len(size), "max": max(size), "size": size, "first": first,
-                   "list": [{"size": n, "first": f, "value": v} for n, f, v in zip(size, first, value)],
+                   "by_size": [{"size": n, "ids": [k for k, m in enumerate(size) if m == n]}
+                               for n in sorted(set(size))],
                    "value": value, "entries": sum(n * n for n in size), "rows": rows,
                    "cols": [j for b in s.blocks for j in b.cols],
                    "arm_block": arm_block, "arm_position": arm_position},
@@ -189,7 +204,9 @@ def controller_context(derived: DerivedSystem, table: list[FallbackEntry]) -> di
                     "(template {template}). Do not edit.",
         "name": ir.name, "P": P, "PU": P.upper(), "GUARD": P.upper() + "_H",
         "M": ir.M, "F": len(ir.functions), "L": len(ir.limits), "L_alloc": max(1, len(ir.limits)),
-        "N": N, "R": len(ir.roles), "sample_time": c_number(ir.sample_time),
+        # at most one substitution per active limit and per slot: the rank-one
+        # arrays hold S rows
+        "N": N, "S": max(1, min(N, len(ir.limits))), "R": len(ir.roles), "sample_time": c_number(ir.sample_time),
         "r_names": ir.r_names, "v_names": ir.v_names, "a_names": ir.a_names,
         "status_bits": sorted(STATUS_BITS.items(), key=lambda kv: kv[1]),
         "functions": [{"index": f.index, "name": f.name, "upper": f.name.upper()} for f in ir.functions],

@@ -376,65 +376,8 @@ static void apply_role_inv(int role, const real *x, real *y)
 {
     switch (role) {
     case 0:
-        y[0] = x[9];
-        y[1] = x[10];
-        y[2] = x[11];
-        y[3] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] + 0.3333333333333333 * x[2];
-        y[4] = 0.3333333333333333 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
-        y[5] = - 0.16666666666666666 * x[3] + 0.5 * x[4] + 0.3333333333333333 * x[5];
-        y[6] = x[12];
-        y[7] = x[13];
-        y[8] = x[14];
-        y[9] = 0.3333333333333333 * x[0] - 0.6666666666666666 * x[1] + 0.3333333333333333 * x[2];
-        y[10] = 0.3333333333333333 * x[6] - 0.6666666666666666 * x[7] + 0.3333333333333333 * x[8];
-        y[11] = - 0.16666666666666666 * x[3] - 0.5 * x[4] + 0.3333333333333333 * x[5];
-        y[12] = x[15];
-        y[13] = x[16];
-        y[14] = x[17];
-        y[15] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] - 0.6666666666666666 * x[2];
-        y[16] = - 0.6666666666666666 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
-        y[17] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[5];
-        break;
     case 1:
-        y[0] = x[9];
-        y[1] = x[10];
-        y[2] = x[11];
-        y[3] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] + 0.3333333333333333 * x[2];
-        y[4] = 0.3333333333333333 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
-        y[5] = - 0.16666666666666666 * x[3] + 0.5 * x[4] + 0.3333333333333333 * x[5];
-        y[6] = x[12];
-        y[7] = x[13];
-        y[8] = x[14];
-        y[9] = 0.3333333333333333 * x[0] - 0.6666666666666666 * x[1] + 0.3333333333333333 * x[2];
-        y[10] = 0.3333333333333333 * x[6] - 0.6666666666666666 * x[7] + 0.3333333333333333 * x[8];
-        y[11] = - 0.16666666666666666 * x[3] - 0.5 * x[4] + 0.3333333333333333 * x[5];
-        y[12] = x[15];
-        y[13] = x[16];
-        y[14] = x[17];
-        y[15] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] - 0.6666666666666666 * x[2];
-        y[16] = - 0.6666666666666666 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
-        y[17] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[5];
-        break;
     case 2:
-        y[0] = x[9];
-        y[1] = x[10];
-        y[2] = x[11];
-        y[3] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] + 0.3333333333333333 * x[2];
-        y[4] = 0.3333333333333333 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
-        y[5] = - 0.16666666666666666 * x[3] + 0.5 * x[4] + 0.3333333333333333 * x[5];
-        y[6] = x[12];
-        y[7] = x[13];
-        y[8] = x[14];
-        y[9] = 0.3333333333333333 * x[0] - 0.6666666666666666 * x[1] + 0.3333333333333333 * x[2];
-        y[10] = 0.3333333333333333 * x[6] - 0.6666666666666666 * x[7] + 0.3333333333333333 * x[8];
-        y[11] = - 0.16666666666666666 * x[3] - 0.5 * x[4] + 0.3333333333333333 * x[5];
-        y[12] = x[15];
-        y[13] = x[16];
-        y[14] = x[17];
-        y[15] = 0.3333333333333333 * x[0] + 0.3333333333333333 * x[1] - 0.6666666666666666 * x[2];
-        y[16] = - 0.6666666666666666 * x[6] + 0.3333333333333333 * x[7] + 0.3333333333333333 * x[8];
-        y[17] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[5];
-        break;
     case 3:
         y[0] = x[9];
         y[1] = x[10];
@@ -464,65 +407,8 @@ static void apply_role_inv_T(int role, const real *x, real *y)
 {
     switch (role) {
     case 0:
-        y[0] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] + 0.3333333333333333 * x[15];
-        y[1] = 0.3333333333333333 * x[3] - 0.6666666666666666 * x[9] + 0.3333333333333333 * x[15];
-        y[2] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] - 0.6666666666666666 * x[15];
-        y[3] = - 0.16666666666666666 * x[5] - 0.16666666666666666 * x[11] + 0.3333333333333333 * x[17];
-        y[4] = 0.5 * x[5] - 0.5 * x[11];
-        y[5] = 0.3333333333333333 * x[5] + 0.3333333333333333 * x[11] + 0.3333333333333333 * x[17];
-        y[6] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] - 0.6666666666666666 * x[16];
-        y[7] = 0.3333333333333333 * x[4] - 0.6666666666666666 * x[10] + 0.3333333333333333 * x[16];
-        y[8] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] + 0.3333333333333333 * x[16];
-        y[9] = x[0];
-        y[10] = x[1];
-        y[11] = x[2];
-        y[12] = x[6];
-        y[13] = x[7];
-        y[14] = x[8];
-        y[15] = x[12];
-        y[16] = x[13];
-        y[17] = x[14];
-        break;
     case 1:
-        y[0] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] + 0.3333333333333333 * x[15];
-        y[1] = 0.3333333333333333 * x[3] - 0.6666666666666666 * x[9] + 0.3333333333333333 * x[15];
-        y[2] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] - 0.6666666666666666 * x[15];
-        y[3] = - 0.16666666666666666 * x[5] - 0.16666666666666666 * x[11] + 0.3333333333333333 * x[17];
-        y[4] = 0.5 * x[5] - 0.5 * x[11];
-        y[5] = 0.3333333333333333 * x[5] + 0.3333333333333333 * x[11] + 0.3333333333333333 * x[17];
-        y[6] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] - 0.6666666666666666 * x[16];
-        y[7] = 0.3333333333333333 * x[4] - 0.6666666666666666 * x[10] + 0.3333333333333333 * x[16];
-        y[8] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] + 0.3333333333333333 * x[16];
-        y[9] = x[0];
-        y[10] = x[1];
-        y[11] = x[2];
-        y[12] = x[6];
-        y[13] = x[7];
-        y[14] = x[8];
-        y[15] = x[12];
-        y[16] = x[13];
-        y[17] = x[14];
-        break;
     case 2:
-        y[0] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] + 0.3333333333333333 * x[15];
-        y[1] = 0.3333333333333333 * x[3] - 0.6666666666666666 * x[9] + 0.3333333333333333 * x[15];
-        y[2] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] - 0.6666666666666666 * x[15];
-        y[3] = - 0.16666666666666666 * x[5] - 0.16666666666666666 * x[11] + 0.3333333333333333 * x[17];
-        y[4] = 0.5 * x[5] - 0.5 * x[11];
-        y[5] = 0.3333333333333333 * x[5] + 0.3333333333333333 * x[11] + 0.3333333333333333 * x[17];
-        y[6] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] - 0.6666666666666666 * x[16];
-        y[7] = 0.3333333333333333 * x[4] - 0.6666666666666666 * x[10] + 0.3333333333333333 * x[16];
-        y[8] = 0.3333333333333333 * x[4] + 0.3333333333333333 * x[10] + 0.3333333333333333 * x[16];
-        y[9] = x[0];
-        y[10] = x[1];
-        y[11] = x[2];
-        y[12] = x[6];
-        y[13] = x[7];
-        y[14] = x[8];
-        y[15] = x[12];
-        y[16] = x[13];
-        y[17] = x[14];
-        break;
     case 3:
         y[0] = 0.3333333333333333 * x[3] + 0.3333333333333333 * x[9] + 0.3333333333333333 * x[15];
         y[1] = 0.3333333333333333 * x[3] - 0.6666666666666666 * x[9] + 0.3333333333333333 * x[15];
@@ -567,15 +453,17 @@ static const int arm_position[18] = { 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2, 0, 0, 
 /* aTv's blocks, factored once per step: P J = L U per block by partial
  * pivoting with lu_solve's pivot test (a pivot at most PIVOT_TOLERANCE times
  * the block's largest |entry| fails). lu holds L (unit diagonal, below) and
- * U; perm[block_first[b] + i] is the block row at position i. */
+ * U, with U's diagonal stored as its reciprocals: the two solves of every
+ * step then multiply where they would divide. perm[block_first[b] + i] is
+ * the block row at position i. */
 typedef struct {
     real lu[36];
     int perm[18];
 } factored_blocks;
 
 /* One n x n block J into F (P J = L U) and its row order p. The block
- * helpers are called with a literal n per block and inline: gcc then unrolls
- * the small loops (callgrind: about 20 % of the step). */
+ * helpers are called with a literal n (one loop per block size, below) and
+ * inline: gcc then unrolls the small loops (callgrind: about 20 % of the step). */
 static inline int factor_block(const real *J, real *F, int *p, int n)
 {
     real scale = 0;
@@ -609,8 +497,9 @@ static inline int factor_block(const real *J, real *F, int *p, int n)
                 F[best_row * n + j] = v;
             }
         }
+        F[k * n + k] = 1 / F[k * n + k];
         for (i = k + 1; i < n; ++i) {
-            F[i * n + k] /= F[k * n + k];
+            F[i * n + k] *= F[k * n + k];
             for (j = k + 1; j < n; ++j) {
                 F[i * n + j] -= F[i * n + k] * F[k * n + j];
             }
@@ -650,7 +539,7 @@ static inline void solve_block(const real *F, const int *p, int n, const int *ro
         for (j = i + 1; j < n; ++j) {
             t[i] -= F[i * n + j] * t[j];
         }
-        t[i] /= F[i * n + i];
+        t[i] *= F[i * n + i];
         z[cols[i]] = t[i];
     }
 }
@@ -666,7 +555,7 @@ static inline void solve_block_T(const real *F, const int *p, int n, const int *
         for (j = 0; j < i; ++j) {
             t[i] -= F[j * n + i] * t[j];
         }
-        t[i] /= F[i * n + i];
+        t[i] *= F[i * n + i];
     }
     for (i = n - 1; i >= 0; --i) {
         for (j = i + 1; j < n; ++j) {
@@ -676,80 +565,74 @@ static inline void solve_block_T(const real *F, const int *p, int n, const int *
     }
 }
 
+/* The blocks of each size: each loop below calls the block helpers with a
+ * literal n, so they inline and unroll, and the code does not grow with the
+ * number of blocks. */
+static const int blocks_of_size_1[9] = { 0, 1, 2, 4, 5, 6, 8, 9, 10 };
+static const int blocks_of_size_3[3] = { 3, 7, 11 };
+
 static int factor_blocks(const real *blocks, factored_blocks *fb)
 {
-    int failed = 0;
-    failed |= factor_block(blocks + 0, fb->lu + 0, fb->perm + 0, 1);
-    failed |= factor_block(blocks + 1, fb->lu + 1, fb->perm + 1, 1);
-    failed |= factor_block(blocks + 2, fb->lu + 2, fb->perm + 2, 1);
-    failed |= factor_block(blocks + 3, fb->lu + 3, fb->perm + 3, 3);
-    failed |= factor_block(blocks + 12, fb->lu + 12, fb->perm + 6, 1);
-    failed |= factor_block(blocks + 13, fb->lu + 13, fb->perm + 7, 1);
-    failed |= factor_block(blocks + 14, fb->lu + 14, fb->perm + 8, 1);
-    failed |= factor_block(blocks + 15, fb->lu + 15, fb->perm + 9, 3);
-    failed |= factor_block(blocks + 24, fb->lu + 24, fb->perm + 12, 1);
-    failed |= factor_block(blocks + 25, fb->lu + 25, fb->perm + 13, 1);
-    failed |= factor_block(blocks + 26, fb->lu + 26, fb->perm + 14, 1);
-    failed |= factor_block(blocks + 27, fb->lu + 27, fb->perm + 15, 3);
+    int failed = 0, k;
+    for (k = 0; k < 9; ++k) {
+        const int b = blocks_of_size_1[k];
+        failed |= factor_block(blocks + block_value[b], fb->lu + block_value[b], fb->perm + block_first[b],
+                               1);
+    }
+    for (k = 0; k < 3; ++k) {
+        const int b = blocks_of_size_3[k];
+        failed |= factor_block(blocks + block_value[b], fb->lu + block_value[b], fb->perm + block_first[b],
+                               3);
+    }
     return failed ? -1 : 0;
 }
 
 /* aTv z = y (y by arm coordinate, z by virtual motor) */
 static void solve_factored(const factored_blocks *fb, const real *y, real *z)
 {
-    solve_block(fb->lu + 0, fb->perm + 0, 1,
-                block_index + 0, block_motor + 0, y, z);
-    solve_block(fb->lu + 1, fb->perm + 1, 1,
-                block_index + 1, block_motor + 1, y, z);
-    solve_block(fb->lu + 2, fb->perm + 2, 1,
-                block_index + 2, block_motor + 2, y, z);
-    solve_block(fb->lu + 3, fb->perm + 3, 3,
-                block_index + 3, block_motor + 3, y, z);
-    solve_block(fb->lu + 12, fb->perm + 6, 1,
-                block_index + 6, block_motor + 6, y, z);
-    solve_block(fb->lu + 13, fb->perm + 7, 1,
-                block_index + 7, block_motor + 7, y, z);
-    solve_block(fb->lu + 14, fb->perm + 8, 1,
-                block_index + 8, block_motor + 8, y, z);
-    solve_block(fb->lu + 15, fb->perm + 9, 3,
-                block_index + 9, block_motor + 9, y, z);
-    solve_block(fb->lu + 24, fb->perm + 12, 1,
-                block_index + 12, block_motor + 12, y, z);
-    solve_block(fb->lu + 25, fb->perm + 13, 1,
-                block_index + 13, block_motor + 13, y, z);
-    solve_block(fb->lu + 26, fb->perm + 14, 1,
-                block_index + 14, block_motor + 14, y, z);
-    solve_block(fb->lu + 27, fb->perm + 15, 3,
-                block_index + 15, block_motor + 15, y, z);
+    int k;
+    for (k = 0; k < 9; ++k) {
+        const int b = blocks_of_size_1[k], first = block_first[b];
+        solve_block(fb->lu + block_value[b], fb->perm + first, 1, block_index + first,
+                    block_motor + first, y, z);
+    }
+    for (k = 0; k < 3; ++k) {
+        const int b = blocks_of_size_3[k], first = block_first[b];
+        solve_block(fb->lu + block_value[b], fb->perm + first, 3, block_index + first,
+                    block_motor + first, y, z);
+    }
 }
 
 /* aTv^T f = g (g by virtual motor, f by arm coordinate) */
 static void solve_factored_T(const factored_blocks *fb, const real *g, real *f)
 {
-    solve_block_T(fb->lu + 0, fb->perm + 0, 1,
-                  block_index + 0, block_motor + 0, g, f);
-    solve_block_T(fb->lu + 1, fb->perm + 1, 1,
-                  block_index + 1, block_motor + 1, g, f);
-    solve_block_T(fb->lu + 2, fb->perm + 2, 1,
-                  block_index + 2, block_motor + 2, g, f);
-    solve_block_T(fb->lu + 3, fb->perm + 3, 3,
-                  block_index + 3, block_motor + 3, g, f);
-    solve_block_T(fb->lu + 12, fb->perm + 6, 1,
-                  block_index + 6, block_motor + 6, g, f);
-    solve_block_T(fb->lu + 13, fb->perm + 7, 1,
-                  block_index + 7, block_motor + 7, g, f);
-    solve_block_T(fb->lu + 14, fb->perm + 8, 1,
-                  block_index + 8, block_motor + 8, g, f);
-    solve_block_T(fb->lu + 15, fb->perm + 9, 3,
-                  block_index + 9, block_motor + 9, g, f);
-    solve_block_T(fb->lu + 24, fb->perm + 12, 1,
-                  block_index + 12, block_motor + 12, g, f);
-    solve_block_T(fb->lu + 25, fb->perm + 13, 1,
-                  block_index + 13, block_motor + 13, g, f);
-    solve_block_T(fb->lu + 26, fb->perm + 14, 1,
-                  block_index + 14, block_motor + 14, g, f);
-    solve_block_T(fb->lu + 27, fb->perm + 15, 3,
-                  block_index + 15, block_motor + 15, g, f);
+    int k;
+    for (k = 0; k < 9; ++k) {
+        const int b = blocks_of_size_1[k], first = block_first[b];
+        solve_block_T(fb->lu + block_value[b], fb->perm + first, 1, block_index + first,
+                      block_motor + first, g, f);
+    }
+    for (k = 0; k < 3; ++k) {
+        const int b = blocks_of_size_3[k], first = block_first[b];
+        solve_block_T(fb->lu + block_value[b], fb->perm + first, 3, block_index + first,
+                      block_motor + first, g, f);
+    }
+}
+
+/* dx_a = aTv dq_v, block by block */
+static void apply_aTv(const real *blocks, const real *dq_v, real *dx_a)
+{
+    int k;
+    for (k = 0; k < 9; ++k) {
+        const int b = blocks_of_size_1[k], first = block_first[b];
+        block_product(blocks + block_value[b], 1, block_index + first, block_motor + first,
+                      dq_v, dx_a);
+    }
+    for (k = 0; k < 3; ++k) {
+        const int b = blocks_of_size_3[k], first = block_first[b];
+        block_product(blocks + block_value[b], 3, block_index + first, block_motor + first,
+                      dq_v, dx_a);
+    }
 }
 
 /* x = fTr^-1 u for the role's unsubstituted rows: vTr^-1 aTv^-1 C^-1 u */
@@ -851,15 +734,22 @@ static void limit_row(int i, const real *T_L, const real *blocks, real *row)
     }
 }
 
-static int all_finite(const real *v, int n)
+/* 0 when every entry is finite, NaN otherwise: v - v is 0 for a finite v and
+ * NaN for an infinite or NaN one. Two sums and no branch per entry, so gcc
+ * pairs them in one vector register; a branch per entry cost about 80 ns of
+ * grasp18's step. */
+static real nonfinite_sum(const real *v, int n)
 {
+    real a = 0, b = 0;
     int i;
-    for (i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) {
-            return 0;
-        }
+    for (i = 0; i + 1 < n; i += 2) {
+        a += v[i] - v[i];
+        b += v[i + 1] - v[i + 1];
     }
-    return 1;
+    if (n % 2) {
+        a += v[n - 1] - v[n - 1];
+    }
+    return a + b;
 }
 
 /* Zero outputs, no displacement, for a step that commands no current (a
@@ -979,7 +869,8 @@ static void release_and_detect(fmcc_grasp18_state *state, fmcc_grasp18_output *o
 /* Sherman-Morrison bookkeeping of the substitutions made so far: the k-th
  * replaced a row by l[k]; with A_(k-1) the rows before it, c[k] =
  * A_(k-1)^-1 e_slot, w[k] = A_(k-1)^-T l[k] and d[k] = l[k] . c[k], the
- * denominator. Used when the unsubstituted structured solve succeeded. */
+ * denominator. Used when the unsubstituted structured solve succeeded. A
+ * step makes at most one substitution per active limit and per slot: S rows. */
 typedef struct {
     int role;
     const real *blocks;
@@ -1108,8 +999,10 @@ static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const r
                 continue;
             }
             /* |c| >= 1 / |a_slot| (a_slot . c = 1): a denominator this small
-             * fails the test whatever c is, no solve needed */
-            if (!(fabs(w[slot]) * row_norm_bound(r1, slot) > state->fallback_tolerance * row_norm)) {
+             * fails the test whatever c is, no solve needed; a zero one (a
+             * slot the limit's row does not reach) needs not even the bound */
+            if (!(fabs(w[slot]) > 0)
+                || !(fabs(w[slot]) * row_norm_bound(r1, slot) > state->fallback_tolerance * row_norm)) {
                 continue;
             }
             inverse_column(r1, *count, slot, c);
@@ -1176,30 +1069,7 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
     estimate(state, input->q_r, tau_grav, dq, out->tau_dis, tau_env);
     /* 4. dx_F = fTa aTv vTr dq; f_F = fTa f_a with aTv^T f_a = vTr^-T tau_env */
     apply_vTr(dq, dq_v);
-    block_product(blocks + 0, 1, block_index + 0, block_motor + 0,
-                  dq_v, dx_a);
-    block_product(blocks + 1, 1, block_index + 1, block_motor + 1,
-                  dq_v, dx_a);
-    block_product(blocks + 2, 1, block_index + 2, block_motor + 2,
-                  dq_v, dx_a);
-    block_product(blocks + 3, 3, block_index + 3, block_motor + 3,
-                  dq_v, dx_a);
-    block_product(blocks + 12, 1, block_index + 6, block_motor + 6,
-                  dq_v, dx_a);
-    block_product(blocks + 13, 1, block_index + 7, block_motor + 7,
-                  dq_v, dx_a);
-    block_product(blocks + 14, 1, block_index + 8, block_motor + 8,
-                  dq_v, dx_a);
-    block_product(blocks + 15, 3, block_index + 9, block_motor + 9,
-                  dq_v, dx_a);
-    block_product(blocks + 24, 1, block_index + 12, block_motor + 12,
-                  dq_v, dx_a);
-    block_product(blocks + 25, 1, block_index + 13, block_motor + 13,
-                  dq_v, dx_a);
-    block_product(blocks + 26, 1, block_index + 14, block_motor + 14,
-                  dq_v, dx_a);
-    block_product(blocks + 27, 3, block_index + 15, block_motor + 15,
-                  dq_v, dx_a);
+    apply_aTv(blocks, dq_v, dx_a);
     apply_fTa(dx_a, out->dx_F);
     if (solved) {
         structured_forces(&fb, tau_env, f_a);
@@ -1339,15 +1209,8 @@ static int step_checked(fmcc_grasp18_state *state, const fmcc_grasp18_input *inp
     if (state->role < 0 || state->role >= 4) {
         state->role = 0;
     }
-    for (i = 0; i < 18; ++i) {
-        if (!isfinite(input->q_r[i])) {
-            status |= FMCC_GRASP18_NONFINITE_INPUT;
-        }
-    }
-    for (i = 0; i < 21; ++i) {
-        if (!isfinite(input->ref[i])) {
-            status |= FMCC_GRASP18_NONFINITE_INPUT;
-        }
+    if (nonfinite_sum(input->q_r, 18) + nonfinite_sum(input->ref, 21) != 0) {
+        status = FMCC_GRASP18_NONFINITE_INPUT;
     }
     if (status) {
         /* bad measurement: command no current and keep the state as it was */
@@ -1358,12 +1221,12 @@ static int step_checked(fmcc_grasp18_state *state, const fmcc_grasp18_input *inp
     /* a finite but extreme measurement or reference (1e300) can overflow on
      * the way: then, as for a non-finite one, no current and the state as it
      * was, so one bad sample does not poison the observers */
-    if (!all_finite(out->current, 18) || !all_finite(out->accel_ref, 18)
-        || !all_finite(out->tau_dis, 18) || !all_finite(out->x_F, 21)
-        || !all_finite(out->dx_F, 21) || !all_finite(out->f_F, 21)
-        || !all_finite(out->value_L, 27) || !all_finite(state->z_v, 18)
-        || !all_finite(state->w_dis, 18) || !all_finite(state->w_reac, 18)
-        || !all_finite(state->latched, 21)) {
+    if (nonfinite_sum(out->current, 18) + nonfinite_sum(out->accel_ref, 18)
+        + nonfinite_sum(out->tau_dis, 18) + nonfinite_sum(out->x_F, 21)
+        + nonfinite_sum(out->dx_F, 21) + nonfinite_sum(out->f_F, 21)
+        + nonfinite_sum(out->value_L, 27) + nonfinite_sum(state->z_v, 18)
+        + nonfinite_sum(state->w_dis, 18) + nonfinite_sum(state->w_reac, 18)
+        + nonfinite_sum(state->latched, 21) != 0) {
         *state = before;
         return reject_input(out, FMCC_GRASP18_NONFINITE_RESULT);
     }

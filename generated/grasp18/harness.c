@@ -3007,65 +3007,104 @@ static double percentile(double *times, long n, double p)
     return times[(long)(n * p) < n ? (long)(n * p) : n - 1];
 }
 
-/* Time the step on the closed-loop run's own states. Each sample the same
- * state is stepped three ways, each on its own copy: with a performance
- * limit forced active (limit 0, on the side the release rule keeps; counted
- * only where it displaced a function), with the dense M x M elimination
- * (FMCC_DENSE_VARIANT), and the nominal step that drives the plant. The
- * first BENCH_RECORD inputs are printed for the NumPy reference's timing. */
+/* Time the step on the closed-loop run's own states. The run goes in
+ * chunks of BENCH_CHUNK samples: first the closed loop itself, untimed,
+ * records every sample's state and input; then each variant is timed in its
+ * own pass over the recorded samples, every step on a copy of the recorded
+ * state: the nominal step, the step with a performance limit forced active
+ * (limit 0, on the side the release rule keeps; counted only where it
+ * displaced a function) and the dense M x M elimination
+ * (FMCC_DENSE_VARIANT). Own passes, so that neither the plant nor another
+ * variant evicts a variant's code and data between two of its samples: at
+ * K = 10 cells the dense variant's 0.3 MB of matrices doubled the nominal
+ * step's time when the three ran interleaved. The first BENCH_RECORD inputs
+ * are printed for the NumPy reference's timing. */
+#define BENCH_CHUNK 2048L
+static fmcc_grasp18_state bench_states[BENCH_CHUNK];
+static fmcc_grasp18_input bench_inputs[BENCH_CHUNK];
+
+static void print_input(const fmcc_grasp18_input *input)
+{
+    int i;
+    printf("input");
+    for (i = 0; i < M; ++i) {
+        printf(" %.17g", input->q_r[i]);
+    }
+    for (i = 0; i < F; ++i) {
+        printf(" %.17g", input->ref[i]);
+    }
+    printf("\n");
+}
+
+/* one timed step of the variant (0 nominal, 1 limit 0 forced to side, 2
+ * dense) on a copy of recorded sample j */
+static double time_step(int variant, long j, int side, fmcc_grasp18_output *out)
+{
+    static fmcc_grasp18_state copy;
+    double start;
+    copy = bench_states[j];
+    if (variant == 1) {
+        copy.limit_active[0] = side;
+    }
+    start = now_ns();
+#ifdef FMCC_DENSE_VARIANT
+    if (variant == 2) {
+        fmcc_grasp18_step_dense(&copy, &bench_inputs[j], out);
+        return now_ns() - start;
+    }
+#endif
+    fmcc_grasp18_step(&copy, &bench_inputs[j], out);
+    return now_ns() - start;
+}
+
 static int run_bench(long count)
 {
-    static fmcc_grasp18_state state, copy;
+    static fmcc_grasp18_state state;
     fmcc_grasp18_input input;
     fmcc_grasp18_output out;
     real q[PLANT], dq[PLANT];
-    long k, n = count < BENCH_MAX ? count : BENCH_MAX, n_pl = 0;
+    long k, j, chunk, n = count < BENCH_MAX ? count : BENCH_MAX, n_pl = 0;
     int i, side = 1;
-    double start;
     for (i = 0; i < PLANT; ++i) {
         q[i] = initial_plant[i];
         dq[i] = 0;
     }
     fmcc_grasp18_init(&state, switch_role[0]);
     fmcc_grasp18_default_input(&input);
-    for (k = 0; k < n; ++k) {
-        real time = (k % STEPS) * SAMPLE_TIME;
-        for (i = 0; i < M; ++i) {
-            input.q_r[i] = q[i];
-        }
-        scenario(time, input.ref);
-        if (k < BENCH_RECORD) {
-            printf("input");
+    for (k = 0; k < n; k += chunk) {
+        chunk = n - k < BENCH_CHUNK ? n - k : BENCH_CHUNK;
+        for (j = 0; j < chunk; ++j) {
+            real time = ((k + j) % STEPS) * SAMPLE_TIME;
             for (i = 0; i < M; ++i) {
-                printf(" %.17g", input.q_r[i]);
+                input.q_r[i] = q[i];
             }
-            for (i = 0; i < F; ++i) {
-                printf(" %.17g", input.ref[i]);
+            scenario(time, input.ref);
+            if (k + j < BENCH_RECORD) {
+                print_input(&input);
             }
-            printf("\n");
+            bench_states[j] = state;
+            bench_inputs[j] = input;
+            fmcc_grasp18_step(&state, &input, &out);
+            advance_plant(q, dq, out.current, time);
         }
-        copy = state;
-        copy.limit_active[0] = side;
-        start = now_ns();
-        fmcc_grasp18_step(&copy, &input, &out);
-        bench_times[1][n_pl] = now_ns() - start;
-        for (i = 0; i < N && out.displaced_by[i] != 0; ++i) {
+        for (j = 0; j < chunk; ++j) {
+            bench_times[0][k + j] = time_step(0, j, side, &out);
         }
-        if (i < N) {
-            ++n_pl;
-        } else {
-            side = -side;   /* released: the task pulled it in; try the other side */
+        for (j = 0; j < chunk; ++j) {
+            bench_times[1][n_pl] = time_step(1, j, side, &out);
+            for (i = 0; i < N && out.displaced_by[i] != 0; ++i) {
+            }
+            if (i < N) {
+                ++n_pl;
+            } else {
+                side = -side;   /* released: the task pulled it in; try the other side */
+            }
         }
 #ifdef FMCC_DENSE_VARIANT
-        copy = state;
-        start = now_ns();
-        fmcc_grasp18_step_dense(&copy, &input, &out);
-        bench_times[2][k] = now_ns() - start;
+        for (j = 0; j < chunk; ++j) {
+            bench_times[2][k + j] = time_step(2, j, side, &out);
+        }
 #endif
-        start = now_ns();
-        fmcc_grasp18_step(&state, &input, &out);
-        bench_times[0][k] = now_ns() - start;
-        advance_plant(q, dq, out.current, time);
     }
     printf("steps %ld median_ns %.1f p999_ns %.1f", n, percentile(bench_times[0], n, 0.5),
            percentile(bench_times[0], n, 0.999));
@@ -3076,8 +3115,6 @@ static int run_bench(long count)
            percentile(bench_times[2], n, 0.999));
 #endif
     printf("\n");
-    (void)side;
-    (void)copy;
     return 0;
 }
 

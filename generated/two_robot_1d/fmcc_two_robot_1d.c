@@ -308,15 +308,17 @@ static const int arm_position[2] = { 0, 0 };
 /* aTv's blocks, factored once per step: P J = L U per block by partial
  * pivoting with lu_solve's pivot test (a pivot at most PIVOT_TOLERANCE times
  * the block's largest |entry| fails). lu holds L (unit diagonal, below) and
- * U; perm[block_first[b] + i] is the block row at position i. */
+ * U, with U's diagonal stored as its reciprocals: the two solves of every
+ * step then multiply where they would divide. perm[block_first[b] + i] is
+ * the block row at position i. */
 typedef struct {
     real lu[2];
     int perm[2];
 } factored_blocks;
 
 /* One n x n block J into F (P J = L U) and its row order p. The block
- * helpers are called with a literal n per block and inline: gcc then unrolls
- * the small loops (callgrind: about 20 % of the step). */
+ * helpers are called with a literal n (one loop per block size, below) and
+ * inline: gcc then unrolls the small loops (callgrind: about 20 % of the step). */
 static inline int factor_block(const real *J, real *F, int *p, int n)
 {
     real scale = 0;
@@ -350,8 +352,9 @@ static inline int factor_block(const real *J, real *F, int *p, int n)
                 F[best_row * n + j] = v;
             }
         }
+        F[k * n + k] = 1 / F[k * n + k];
         for (i = k + 1; i < n; ++i) {
-            F[i * n + k] /= F[k * n + k];
+            F[i * n + k] *= F[k * n + k];
             for (j = k + 1; j < n; ++j) {
                 F[i * n + j] -= F[i * n + k] * F[k * n + j];
             }
@@ -391,7 +394,7 @@ static inline void solve_block(const real *F, const int *p, int n, const int *ro
         for (j = i + 1; j < n; ++j) {
             t[i] -= F[i * n + j] * t[j];
         }
-        t[i] /= F[i * n + i];
+        t[i] *= F[i * n + i];
         z[cols[i]] = t[i];
     }
 }
@@ -407,7 +410,7 @@ static inline void solve_block_T(const real *F, const int *p, int n, const int *
         for (j = 0; j < i; ++j) {
             t[i] -= F[j * n + i] * t[j];
         }
-        t[i] /= F[i * n + i];
+        t[i] *= F[i * n + i];
     }
     for (i = n - 1; i >= 0; --i) {
         for (j = i + 1; j < n; ++j) {
@@ -417,30 +420,53 @@ static inline void solve_block_T(const real *F, const int *p, int n, const int *
     }
 }
 
+/* The blocks of each size: each loop below calls the block helpers with a
+ * literal n, so they inline and unroll, and the code does not grow with the
+ * number of blocks. */
+static const int blocks_of_size_1[2] = { 0, 1 };
+
 static int factor_blocks(const real *blocks, factored_blocks *fb)
 {
-    int failed = 0;
-    failed |= factor_block(blocks + 0, fb->lu + 0, fb->perm + 0, 1);
-    failed |= factor_block(blocks + 1, fb->lu + 1, fb->perm + 1, 1);
+    int failed = 0, k;
+    for (k = 0; k < 2; ++k) {
+        const int b = blocks_of_size_1[k];
+        failed |= factor_block(blocks + block_value[b], fb->lu + block_value[b], fb->perm + block_first[b],
+                               1);
+    }
     return failed ? -1 : 0;
 }
 
 /* aTv z = y (y by arm coordinate, z by virtual motor) */
 static void solve_factored(const factored_blocks *fb, const real *y, real *z)
 {
-    solve_block(fb->lu + 0, fb->perm + 0, 1,
-                block_index + 0, block_motor + 0, y, z);
-    solve_block(fb->lu + 1, fb->perm + 1, 1,
-                block_index + 1, block_motor + 1, y, z);
+    int k;
+    for (k = 0; k < 2; ++k) {
+        const int b = blocks_of_size_1[k], first = block_first[b];
+        solve_block(fb->lu + block_value[b], fb->perm + first, 1, block_index + first,
+                    block_motor + first, y, z);
+    }
 }
 
 /* aTv^T f = g (g by virtual motor, f by arm coordinate) */
 static void solve_factored_T(const factored_blocks *fb, const real *g, real *f)
 {
-    solve_block_T(fb->lu + 0, fb->perm + 0, 1,
-                  block_index + 0, block_motor + 0, g, f);
-    solve_block_T(fb->lu + 1, fb->perm + 1, 1,
-                  block_index + 1, block_motor + 1, g, f);
+    int k;
+    for (k = 0; k < 2; ++k) {
+        const int b = blocks_of_size_1[k], first = block_first[b];
+        solve_block_T(fb->lu + block_value[b], fb->perm + first, 1, block_index + first,
+                      block_motor + first, g, f);
+    }
+}
+
+/* dx_a = aTv dq_v, block by block */
+static void apply_aTv(const real *blocks, const real *dq_v, real *dx_a)
+{
+    int k;
+    for (k = 0; k < 2; ++k) {
+        const int b = blocks_of_size_1[k], first = block_first[b];
+        block_product(blocks + block_value[b], 1, block_index + first, block_motor + first,
+                      dq_v, dx_a);
+    }
 }
 
 /* x = fTr^-1 u for the role's unsubstituted rows: vTr^-1 aTv^-1 C^-1 u */
@@ -542,15 +568,22 @@ static void limit_row(int i, const real *T_L, const real *blocks, real *row)
     }
 }
 
-static int all_finite(const real *v, int n)
+/* 0 when every entry is finite, NaN otherwise: v - v is 0 for a finite v and
+ * NaN for an infinite or NaN one. Two sums and no branch per entry, so gcc
+ * pairs them in one vector register; a branch per entry cost about 80 ns of
+ * grasp18's step. */
+static real nonfinite_sum(const real *v, int n)
 {
+    real a = 0, b = 0;
     int i;
-    for (i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) {
-            return 0;
-        }
+    for (i = 0; i + 1 < n; i += 2) {
+        a += v[i] - v[i];
+        b += v[i + 1] - v[i + 1];
     }
-    return 1;
+    if (n % 2) {
+        a += v[n - 1] - v[n - 1];
+    }
+    return a + b;
 }
 
 /* Zero outputs, no displacement, for a step that commands no current (a
@@ -670,12 +703,13 @@ static void release_and_detect(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d
 /* Sherman-Morrison bookkeeping of the substitutions made so far: the k-th
  * replaced a row by l[k]; with A_(k-1) the rows before it, c[k] =
  * A_(k-1)^-1 e_slot, w[k] = A_(k-1)^-T l[k] and d[k] = l[k] . c[k], the
- * denominator. Used when the unsubstituted structured solve succeeded. */
+ * denominator. Used when the unsubstituted structured solve succeeded. A
+ * step makes at most one substitution per active limit and per slot: S rows. */
 typedef struct {
     int role;
     const real *blocks;
     const factored_blocks *fb;
-    real l[2][2], c[2][2], w[2][2], d[2];
+    real l[1][2], c[1][2], w[1][2], d[1];
 } rank_one;
 
 /* c = A_count^-1 e_s: the structured solve of e_s, then each earlier update
@@ -799,8 +833,10 @@ static int fallback(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *ou
                 continue;
             }
             /* |c| >= 1 / |a_slot| (a_slot . c = 1): a denominator this small
-             * fails the test whatever c is, no solve needed */
-            if (!(fabs(w[slot]) * row_norm_bound(r1, slot) > state->fallback_tolerance * row_norm)) {
+             * fails the test whatever c is, no solve needed; a zero one (a
+             * slot the limit's row does not reach) needs not even the bound */
+            if (!(fabs(w[slot]) > 0)
+                || !(fabs(w[slot]) * row_norm_bound(r1, slot) > state->fallback_tolerance * row_norm)) {
                 continue;
             }
             inverse_column(r1, *count, slot, c);
@@ -867,10 +903,7 @@ static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
     estimate(state, input->q_r, tau_grav, dq, out->tau_dis, tau_env);
     /* 4. dx_F = fTa aTv vTr dq; f_F = fTa f_a with aTv^T f_a = vTr^-T tau_env */
     apply_vTr(dq, dq_v);
-    block_product(blocks + 0, 1, block_index + 0, block_motor + 0,
-                  dq_v, dx_a);
-    block_product(blocks + 1, 1, block_index + 1, block_motor + 1,
-                  dq_v, dx_a);
+    apply_aTv(blocks, dq_v, dx_a);
     apply_fTa(dx_a, out->dx_F);
     if (solved) {
         structured_forces(&fb, tau_env, f_a);
@@ -900,7 +933,7 @@ static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
     for (i = 0; i < 1 && !state->limit_active[i]; ++i) {
     }
     if (i < 1) {
-        int slots[2], count;
+        int slots[1], count;
         rank_one r1;
         r1.role = state->role;
         r1.blocks = blocks;
@@ -979,7 +1012,7 @@ static int step_dense(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_in
     }
     {
         real nominal[2];
-        int slots[2], count, any_active = 0;
+        int slots[1], count, any_active = 0;
         for (i = 0; i < 1; ++i) {
             any_active |= state->limit_active[i] != 0;
         }
@@ -1010,15 +1043,8 @@ static int step_checked(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_
     if (state->role < 0 || state->role >= 1) {
         state->role = 0;
     }
-    for (i = 0; i < 2; ++i) {
-        if (!isfinite(input->q_r[i])) {
-            status |= FMCC_TWO_ROBOT_1D_NONFINITE_INPUT;
-        }
-    }
-    for (i = 0; i < 2; ++i) {
-        if (!isfinite(input->ref[i])) {
-            status |= FMCC_TWO_ROBOT_1D_NONFINITE_INPUT;
-        }
+    if (nonfinite_sum(input->q_r, 2) + nonfinite_sum(input->ref, 2) != 0) {
+        status = FMCC_TWO_ROBOT_1D_NONFINITE_INPUT;
     }
     if (status) {
         /* bad measurement: command no current and keep the state as it was */
@@ -1029,12 +1055,12 @@ static int step_checked(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_
     /* a finite but extreme measurement or reference (1e300) can overflow on
      * the way: then, as for a non-finite one, no current and the state as it
      * was, so one bad sample does not poison the observers */
-    if (!all_finite(out->current, 2) || !all_finite(out->accel_ref, 2)
-        || !all_finite(out->tau_dis, 2) || !all_finite(out->x_F, 2)
-        || !all_finite(out->dx_F, 2) || !all_finite(out->f_F, 2)
-        || !all_finite(out->value_L, 1) || !all_finite(state->z_v, 2)
-        || !all_finite(state->w_dis, 2) || !all_finite(state->w_reac, 2)
-        || !all_finite(state->latched, 2)) {
+    if (nonfinite_sum(out->current, 2) + nonfinite_sum(out->accel_ref, 2)
+        + nonfinite_sum(out->tau_dis, 2) + nonfinite_sum(out->x_F, 2)
+        + nonfinite_sum(out->dx_F, 2) + nonfinite_sum(out->f_F, 2)
+        + nonfinite_sum(out->value_L, 1) + nonfinite_sum(state->z_v, 2)
+        + nonfinite_sum(state->w_dis, 2) + nonfinite_sum(state->w_reac, 2)
+        + nonfinite_sum(state->latched, 2) != 0) {
         *state = before;
         return reject_input(out, FMCC_TWO_ROBOT_1D_NONFINITE_RESULT);
     }
