@@ -1100,11 +1100,12 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
     }
     if (i < 27) {
         int slots[18], count;
-        rank_one r1;
-        r1.role = state->role;
-        r1.blocks = blocks;
-        r1.fb = &fb;
         if (solved) {
+            /* in this branch only, so that it shares the frame with A below */
+            rank_one r1;
+            r1.role = state->role;
+            r1.blocks = blocks;
+            r1.fb = &fb;
             status |= fallback(state, out, dq, NULL, blocks, NULL, u, slots, &count, &r1);
             rank_one_updates(&r1, u, slots, count, out->accel_ref);
         } else {
@@ -1114,7 +1115,11 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
             role_rows(functions, blocks, A);
             status |= fallback(state, out, dq, NULL, blocks, A, u, slots, &count, NULL);
             if (count > 0) {
-                solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
+                /* A is this branch's own: eliminate in place, no copy */
+                for (i = 0; i < 18; ++i) {
+                    out->accel_ref[i] = u[i];
+                }
+                solved = lu_solve(18, A, out->accel_ref, PIVOT_TOLERANCE) == 0;
             }
         }
     }

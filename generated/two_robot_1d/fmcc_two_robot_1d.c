@@ -934,11 +934,12 @@ static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
     }
     if (i < 1) {
         int slots[1], count;
-        rank_one r1;
-        r1.role = state->role;
-        r1.blocks = blocks;
-        r1.fb = &fb;
         if (solved) {
+            /* in this branch only, so that it shares the frame with A below */
+            rank_one r1;
+            r1.role = state->role;
+            r1.blocks = blocks;
+            r1.fb = &fb;
             status |= fallback(state, out, dq, NULL, blocks, NULL, u, slots, &count, &r1);
             rank_one_updates(&r1, u, slots, count, out->accel_ref);
         } else {
@@ -948,7 +949,11 @@ static int step_structured(fmcc_two_robot_1d_state *state, const fmcc_two_robot_
             role_rows(functions, blocks, A);
             status |= fallback(state, out, dq, NULL, blocks, A, u, slots, &count, NULL);
             if (count > 0) {
-                solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
+                /* A is this branch's own: eliminate in place, no copy */
+                for (i = 0; i < 2; ++i) {
+                    out->accel_ref[i] = u[i];
+                }
+                solved = lu_solve(2, A, out->accel_ref, PIVOT_TOLERANCE) == 0;
             }
         }
     }
