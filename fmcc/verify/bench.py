@@ -1,9 +1,11 @@
 """``fmcc bench``: the generated step's cost, measured in one run.
 
-The harness (``--bench``, built with ``FMCC_DENSE_VARIANT``) steps the
-closed loop and, at every sample, times the same state three ways: the
-nominal step, the step with a performance limit forced active, and the step
-that solves a dense M×M elimination. The NumPy reference is timed on the
+The harness (``--bench``, built with ``FMCC_DENSE_VARIANT``) runs the
+closed loop in chunks of samples, recording each sample's state and input,
+and times three variants on the recorded states, each in its own pass so
+that none evicts another's code and data between its samples: the nominal
+step, the step with a performance limit forced active, and the step that
+solves a dense M×M elimination. The NumPy reference is timed on the
 inputs the harness recorded, stepping its own state along. Besides times:
 fmcc's compile time and gcc's (the controller's two files at -O2), code size (``size``), the state struct's
 size and the deepest stack of the step (gcc ``-fcallgraph-info=su``: frame
