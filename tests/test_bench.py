@@ -70,6 +70,9 @@ def test_bench_json_has_the_design_keys(capsys):
                 "numpy_ns_median", "compile_s", "gcc_s", "code_bytes", "state_bytes", "stack_bytes"):
         assert isinstance(figures[key], (int, float)) and figures[key] > 0, key
     assert figures["steps"] == 3000 and figures["pl_steps"] > 0
+    # the noise loop is calibrated to the step's median (not folded away by gcc)
+    assert 0.5 * figures["step_ns_median"] <= figures["noise_ns_median"] <= 2 * figures["step_ns_median"]
+    assert figures["noise_ns_p999"] >= figures["noise_ns_median"]
 
 
 def test_scaled_spec_copies_the_cell(tmp_path):

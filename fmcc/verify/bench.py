@@ -126,6 +126,9 @@ def bench(spec: str, overrides=(), steps: int = 100_000) -> dict:
         "spec": ir.name, "M": ir.M, "structured": analysed.derived.structure is not None,
         "steps": int(figures["steps"]),
         "step_ns_median": step_ns, "step_ns_p999": figures["p999_ns"],
+        # a fixed busy loop as long as the step's median, timed as often: the
+        # machine's own tail in the same run
+        "noise_ns_median": figures["noise_median_ns"], "noise_ns_p999": figures["noise_p999_ns"],
         "step_pl_ns_median": pl_ns, "step_pl_ns_p999": _none_if_negative(figures.get("pl_p999_ns", -1.0)),
         "pl_steps": int(figures.get("pl_steps", 0)),
         "dense_lu_ns_median": dense_ns, "dense_lu_ns_p999": figures.get("dense_p999_ns"),

@@ -676,7 +676,7 @@ static int compare_doubles(const void *a, const void *b)
 
 #define BENCH_MAX 100000L
 #define BENCH_RECORD 2000L
-static double bench_times[3][BENCH_MAX];
+static double bench_times[4][BENCH_MAX];
 
 static double percentile(double *times, long n, double p)
 {
@@ -737,6 +737,38 @@ static double time_step(int variant, long j, int side, fmcc_two_robot_1d_output 
     return now_ns() - start;
 }
 
+/* The machine's own tail, measured in the same run: a chain of dependent
+ * multiply-adds, timed as often as the step and as long as its median. The
+ * loop's work never varies, so what its p99.9 adds to its median is what
+ * interruptions (timer ticks, the hypervisor) add to any code that long. */
+static volatile double busy_sink = 1;
+
+static double time_busy_loop(long iterations)
+{
+    /* x starts from the volatile, so that gcc cannot evaluate the loop */
+    double x = busy_sink, start = now_ns();
+    long i;
+    for (i = 0; i < iterations; ++i) {
+        x = x * 0.999999 + 1e-6;
+    }
+    busy_sink = x;
+    return now_ns() - start;
+}
+
+static void time_noise(long n, double median_ns)
+{
+    double per_iteration = 1e30;
+    long k, iterations;
+    for (k = 0; k < 20; ++k) {
+        double t = time_busy_loop(10000) / 10000;
+        per_iteration = t < per_iteration ? t : per_iteration;
+    }
+    iterations = (long)(median_ns / per_iteration);
+    for (k = 0; k < n; ++k) {
+        bench_times[3][k] = time_busy_loop(iterations);
+    }
+}
+
 static int run_bench(long count)
 {
     static fmcc_two_robot_1d_state state;
@@ -786,8 +818,11 @@ static int run_bench(long count)
         }
 #endif
     }
+    time_noise(n, percentile(bench_times[0], n, 0.5));
     printf("steps %ld median_ns %.1f p999_ns %.1f", n, percentile(bench_times[0], n, 0.5),
            percentile(bench_times[0], n, 0.999));
+    printf(" noise_median_ns %.1f noise_p999_ns %.1f", percentile(bench_times[3], n, 0.5),
+           percentile(bench_times[3], n, 0.999));
     printf(" pl_steps %ld pl_median_ns %.1f pl_p999_ns %.1f", n_pl,
            percentile(bench_times[1], n_pl, 0.5), percentile(bench_times[1], n_pl, 0.999));
 #ifdef FMCC_DENSE_VARIANT
