@@ -131,3 +131,51 @@ def test_cmake_builds_the_generated_directory(built, tmp_path):
     subprocess.run(["cmake", "--build", str(build_dir)], check=True, capture_output=True)
     run = subprocess.run([str(build_dir / "fmcc_two_robot_1d_harness")], capture_output=True, text=True)
     assert run.returncode == 0 and run.stdout.rstrip().endswith(" passed, 0 failed"), run.stdout
+
+
+def _spec_without_limits(tmp_path):
+    """two_robot_1d with no performance limits (and so none engaged)."""
+    import yaml
+    spec = yaml.safe_load((ROOT / "specs" / "two_robot_1d.yaml").read_text())
+    del spec["limits"]
+    spec["simulation"].pop("engaged_limits", None)
+    path = tmp_path / "no_limits.yaml"
+    path.write_text(yaml.safe_dump(spec, sort_keys=False))
+    return path
+
+
+@pytest.mark.parametrize("cc", ["gcc", "clang"])
+def test_a_spec_without_limits_compiles_clean_and_agrees_with_the_reference(cc, tmp_path):
+    """No limit, so no fallback: the tables and helpers only the fallback
+    uses are left out, the strict build (bench variant too) has no unused
+    definition, and the step agrees with the reference, structured and
+    dense."""
+    import dataclasses
+
+    from fmcc.codegen.generate import generate
+    from fmcc.pipeline import analyse
+    from fmcc.verify.build import build
+
+    require_tool(cc)
+    analysed = analyse(_spec_without_limits(tmp_path))
+    assert not analysed.ir.limits and analysed.derived.structure is not None
+    dense = dataclasses.replace(analysed.derived, structure=None, step_kinematics=None)
+    for label, derived in (("structured", analysed.derived), ("dense", dense)):
+        directory = tmp_path / label
+        write_directory(generate(derived, list(analysed.fallbacks)), directory)
+        build(directory, cc=cc, extra_flags=("-O2", "-DFMCC_DENSE_VARIANT"))
+        run = run_harness(directory)
+        assert run.returncode == 0 and run.passed > 0 and run.failed == 0, run.stdout[-2000:]
+        result = compare(directory, analysed.ir, count=200, seed=7)
+        assert result.max_relative_error <= 1e-9, (label, result)
+        assert result.status_mismatches == 0 and result.displacement_mismatches == 0, (label, result)
+
+
+def test_the_controller_refuses_fast_math(built, tmp_path):
+    """The non-finite checks rely on IEEE arithmetic: a -ffast-math build of
+    the controller stops at an #error that says why."""
+    _, directory = built("two_robot_1d")
+    for flag in ("-ffast-math", "-ffinite-math-only"):
+        result = subprocess.run(["gcc", "-std=c99", "-O2", flag, "-c", "fmcc_two_robot_1d.c",
+                                 "-o", str(tmp_path / "c.o")], cwd=directory, capture_output=True, text=True)
+        assert result.returncode != 0 and "without -ffast-math" in result.stderr, (flag, result.stderr)

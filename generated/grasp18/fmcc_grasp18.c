@@ -5,6 +5,12 @@
 #include <math.h>
 #include <stddef.h>
 
+/* the checks for non-finite inputs and results need IEEE arithmetic, which
+ * gcc's and clang's -ffast-math and -ffinite-math-only give up */
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "build the fmcc controller without -ffast-math and -ffinite-math-only"
+#endif
+
 typedef FMCC_REAL real;
 
 /* nominal motor data: J_n, K_tn, current limit, identified friction */
@@ -441,11 +447,11 @@ static void apply_role_inv_T(int role, const real *x, real *y)
  * "blocks" output */
 #define BLOCKS 12
 #define BLOCK_MAX 3
-static const int block_size[BLOCKS] = { 1, 1, 1, 3, 1, 1, 1, 3, 1, 1, 1, 3 };
 static const int block_first[BLOCKS] = { 0, 1, 2, 3, 6, 7, 8, 9, 12, 13, 14, 15 };
 static const int block_value[BLOCKS] = { 0, 1, 2, 3, 12, 13, 14, 15, 24, 25, 26, 27 };
 static const int block_index[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
 static const int block_motor[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
+static const int block_size[BLOCKS] = { 1, 1, 1, 3, 1, 1, 1, 3, 1, 1, 1, 3 };
 /* the block and position of every arm coordinate */
 static const int arm_block[18] = { 0, 1, 2, 3, 3, 3, 4, 5, 6, 7, 7, 7, 8, 9, 10, 11, 11, 11 };
 static const int arm_position[18] = { 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2 };

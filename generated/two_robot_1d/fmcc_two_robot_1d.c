@@ -5,6 +5,12 @@
 #include <math.h>
 #include <stddef.h>
 
+/* the checks for non-finite inputs and results need IEEE arithmetic, which
+ * gcc's and clang's -ffast-math and -ffinite-math-only give up */
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "build the fmcc controller without -ffast-math and -ffinite-math-only"
+#endif
+
 typedef FMCC_REAL real;
 
 /* nominal motor data: J_n, K_tn, current limit, identified friction */
@@ -296,11 +302,11 @@ static void apply_role_inv_T(int role, const real *x, real *y)
  * "blocks" output */
 #define BLOCKS 2
 #define BLOCK_MAX 1
-static const int block_size[BLOCKS] = { 1, 1 };
 static const int block_first[BLOCKS] = { 0, 1 };
 static const int block_value[BLOCKS] = { 0, 1 };
 static const int block_index[2] = { 0, 1 };
 static const int block_motor[2] = { 0, 1 };
+static const int block_size[BLOCKS] = { 1, 1 };
 /* the block and position of every arm coordinate */
 static const int arm_block[2] = { 0, 1 };
 static const int arm_position[2] = { 0, 0 };

@@ -757,13 +757,19 @@ static double time_busy_loop(long iterations)
 
 static void time_noise(long n, double median_ns)
 {
-    double per_iteration = 1e30;
+    double overhead = 1e30, per_iteration = 1e30;
     long k, iterations;
+    /* the step's median includes one timer read's overhead, and so does
+     * every timed loop: calibrate the loop's own work to the rest */
     for (k = 0; k < 20; ++k) {
-        double t = time_busy_loop(10000) / 10000;
+        double t = time_busy_loop(0);
+        overhead = t < overhead ? t : overhead;
+    }
+    for (k = 0; k < 20; ++k) {
+        double t = (time_busy_loop(10000) - overhead) / 10000;
         per_iteration = t < per_iteration ? t : per_iteration;
     }
-    iterations = (long)(median_ns / per_iteration);
+    iterations = median_ns > overhead ? (long)((median_ns - overhead) / per_iteration) : 0;
     for (k = 0; k < n; ++k) {
         bench_times[3][k] = time_busy_loop(iterations);
     }
