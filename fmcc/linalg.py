@@ -59,8 +59,9 @@ def substitution_passes(A: np.ndarray, slot: int, tolerance: float) -> bool:
 
 
 #: the 1-norm condition number of B up to which :func:`first_substitution`
-#: trusts B⁻¹: c_s then carries a relative error of about 1e8 × 2.2e-16 =
-#: 2e-8, far below any useful tolerance; beyond it each trial is solved alone
+#: trusts B⁻¹: c_s then carries a relative error of about cond × 2.2e-16,
+#: at most 2e-8; for a tiny tolerance the limit is lower still, so that the
+#: error stays below 1e-3 × tolerance. Beyond it each trial is solved alone
 CONDITION_LIMIT = 1e8
 
 
@@ -70,7 +71,8 @@ def first_substitution(B: np.ndarray, row: np.ndarray, candidates, tolerance: fl
     from B⁻¹, in the rank-one form (c_s = B⁻¹ e_s, d_s = row · c_s; passes iff
     |d_s| > tolerance ‖row‖ ‖c_s‖), as the run-time step does; one inverse
     instead of a solve per candidate. Where B is singular or its condition
-    number exceeds ``CONDITION_LIMIT``, each trial matrix is tested alone."""
+    number exceeds ``CONDITION_LIMIT`` (or less, for a tiny ``tolerance``),
+    each trial matrix is tested alone."""
     B = np.asarray(B, dtype=float)
     row = np.asarray(row, dtype=float)
     if B.size == 0:
@@ -81,7 +83,8 @@ def first_substitution(B: np.ndarray, row: np.ndarray, candidates, tolerance: fl
         inverse = None
     # the 1-norm condition number, max column sum of |B| times that of |B⁻¹|
     # (NaN in an overflowed inverse fails the comparison)
-    if inverse is not None and np.abs(B).sum(axis=0).max() * np.abs(inverse).sum(axis=0).max() < CONDITION_LIMIT:
+    limit = min(CONDITION_LIMIT, 1e-3 * tolerance / np.finfo(float).eps)
+    if inverse is not None and np.abs(B).sum(axis=0).max() * np.abs(inverse).sum(axis=0).max() < limit:
         d = row @ inverse
         passes = np.abs(d) > tolerance * np.sqrt(row @ row) * np.sqrt(np.einsum("ij,ij->j", inverse, inverse))
         return next((s for s in candidates if passes[s]), None)
