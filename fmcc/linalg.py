@@ -66,11 +66,11 @@ CONDITION_LIMIT = 1e8
 
 
 def first_substitution(B: np.ndarray, row: np.ndarray, candidates, tolerance: float) -> int | None:
-    """The first of ``candidates`` whose row of B can be replaced by ``row``
-    so that :func:`substitution_passes` holds, or None. All candidates at once
-    from B⁻¹, in the rank-one form (c_s = B⁻¹ e_s, d_s = row · c_s; passes iff
-    |d_s| > tolerance ‖row‖ ‖c_s‖), as the run-time step does; one inverse
-    instead of a solve per candidate. Where B is singular or its condition
+    """The first of ``candidates`` whose row of B (an array, or its rows) can
+    be replaced by ``row`` so that :func:`substitution_passes` holds, or None.
+    All candidates at once from B⁻¹, in the rank-one form (c_s = B⁻¹ e_s,
+    d_s = row · c_s; passes iff |d_s| > tolerance ‖row‖ ‖c_s‖), as the
+    run-time step does; one inverse instead of a solve per candidate. Where B is singular or its condition
     number exceeds ``CONDITION_LIMIT`` (or less, for a tiny ``tolerance``),
     each trial matrix is tested alone."""
     B = np.asarray(B, dtype=float)

@@ -8,6 +8,7 @@ exactly (SymPy); otherwise numerically at the nominal configuration.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from itertools import combinations
 
 import numpy as np
@@ -56,16 +57,6 @@ def _exact_full_rank(rows, slot: int) -> bool:
     return matrix.rows == matrix.cols and matrix.rank() == matrix.cols
 
 
-def _numeric_choice(derived: DerivedSystem):
-    """The run-time test itself, every candidate at once:
-    :func:`fmcc.linalg.first_substitution`."""
-    tolerance = derived.ir.fallback_tolerance
-
-    def choose(rows, row, candidates):
-        return first_substitution(np.array(rows), row, candidates, tolerance)
-    return choose
-
-
 #: sampled configurations per single limit, and per set of limits, where fTr
 #: depends on q
 WORKSPACE_SAMPLES = 16
@@ -107,7 +98,8 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
     different independent blocks (:mod:`fmcc.analysis.independent`) is
     derived from its per-block subsets instead of run."""
     ir = derived.ir
-    numeric = _numeric_choice(derived)
+    # the run-time test itself, every candidate at once
+    numeric = partial(first_substitution, tolerance=ir.fallback_tolerance)
     vTr_inv = np.linalg.inv(np.array(ir.vTr.tolist(), dtype=float))
     rows: dict[tuple[float, ...], tuple[np.ndarray, np.ndarray]] = {}
 

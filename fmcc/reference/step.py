@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from functools import partial
+
 import numpy as np
 
 from fmcc.analysis.fallback import run_fallback
@@ -214,8 +216,7 @@ class ReferenceController:
             status |= STATUS_BITS["LIMIT_ACTIVE"]
         # the same ordered-candidates procedure and rank test as at compile time
         result = run_fallback(list(A), limit_rows, active,
-                              choose=lambda rows, row, candidates: first_substitution(
-                                  np.array(rows), row, candidates, ir.fallback_tolerance))
+                              choose=partial(first_substitution, tolerance=ir.fallback_tolerance))
         if not result.ok:
             status |= STATUS_BITS["FALLBACK_FAILED"]
         matrix, command = A.copy(), u.copy()
