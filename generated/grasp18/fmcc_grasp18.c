@@ -581,14 +581,12 @@ static int factor_blocks(const real *blocks, factored_blocks *fb)
 {
     int failed = 0, k;
     for (k = 0; k < 9; ++k) {
-        const int b = blocks_of_size_1[k];
-        failed |= factor_block(blocks + block_value[b], fb->lu + block_value[b], fb->perm + block_first[b],
-                               1);
+        const int b = blocks_of_size_1[k], first = block_first[b];
+        failed |= factor_block(blocks + block_value[b], fb->lu + block_value[b], fb->perm + first, 1);
     }
     for (k = 0; k < 3; ++k) {
-        const int b = blocks_of_size_3[k];
-        failed |= factor_block(blocks + block_value[b], fb->lu + block_value[b], fb->perm + block_first[b],
-                               3);
+        const int b = blocks_of_size_3[k], first = block_first[b];
+        failed |= factor_block(blocks + block_value[b], fb->lu + block_value[b], fb->perm + first, 3);
     }
     return failed ? -1 : 0;
 }
@@ -599,13 +597,11 @@ static void solve_factored(const factored_blocks *fb, const real *y, real *z)
     int k;
     for (k = 0; k < 9; ++k) {
         const int b = blocks_of_size_1[k], first = block_first[b];
-        solve_block(fb->lu + block_value[b], fb->perm + first, 1, block_index + first,
-                    block_motor + first, y, z);
+        solve_block(fb->lu + block_value[b], fb->perm + first, 1, block_index + first, block_motor + first, y, z);
     }
     for (k = 0; k < 3; ++k) {
         const int b = blocks_of_size_3[k], first = block_first[b];
-        solve_block(fb->lu + block_value[b], fb->perm + first, 3, block_index + first,
-                    block_motor + first, y, z);
+        solve_block(fb->lu + block_value[b], fb->perm + first, 3, block_index + first, block_motor + first, y, z);
     }
 }
 
@@ -615,13 +611,11 @@ static void solve_factored_T(const factored_blocks *fb, const real *g, real *f)
     int k;
     for (k = 0; k < 9; ++k) {
         const int b = blocks_of_size_1[k], first = block_first[b];
-        solve_block_T(fb->lu + block_value[b], fb->perm + first, 1, block_index + first,
-                      block_motor + first, g, f);
+        solve_block_T(fb->lu + block_value[b], fb->perm + first, 1, block_index + first, block_motor + first, g, f);
     }
     for (k = 0; k < 3; ++k) {
         const int b = blocks_of_size_3[k], first = block_first[b];
-        solve_block_T(fb->lu + block_value[b], fb->perm + first, 3, block_index + first,
-                      block_motor + first, g, f);
+        solve_block_T(fb->lu + block_value[b], fb->perm + first, 3, block_index + first, block_motor + first, g, f);
     }
 }
 
@@ -631,13 +625,11 @@ static void apply_aTv(const real *blocks, const real *dq_v, real *dx_a)
     int k;
     for (k = 0; k < 9; ++k) {
         const int b = blocks_of_size_1[k], first = block_first[b];
-        block_product(blocks + block_value[b], 1, block_index + first, block_motor + first,
-                      dq_v, dx_a);
+        block_product(blocks + block_value[b], 1, block_index + first, block_motor + first, dq_v, dx_a);
     }
     for (k = 0; k < 3; ++k) {
         const int b = blocks_of_size_3[k], first = block_first[b];
-        block_product(blocks + block_value[b], 3, block_index + first, block_motor + first,
-                      dq_v, dx_a);
+        block_product(blocks + block_value[b], 3, block_index + first, block_motor + first, dq_v, dx_a);
     }
 }
 
