@@ -3103,6 +3103,7 @@ static int run_bench(long count)
     real q[PLANT], dq[PLANT];
     long k, j, chunk, n = count < BENCH_MAX ? count : BENCH_MAX, n_pl = 0;
     int i, side = 1;
+    double median_ns;
     for (i = 0; i < PLANT; ++i) {
         q[i] = initial_plant[i];
         dq[i] = 0;
@@ -3144,9 +3145,9 @@ static int run_bench(long count)
         }
 #endif
     }
-    time_noise(n, percentile(bench_times[0], n, 0.5));
-    printf("steps %ld median_ns %.1f p999_ns %.1f", n, percentile(bench_times[0], n, 0.5),
-           percentile(bench_times[0], n, 0.999));
+    median_ns = percentile(bench_times[0], n, 0.5);
+    time_noise(n, median_ns);
+    printf("steps %ld median_ns %.1f p999_ns %.1f", n, median_ns, percentile(bench_times[0], n, 0.999));
     printf(" noise_median_ns %.1f noise_p999_ns %.1f", percentile(bench_times[3], n, 0.5),
            percentile(bench_times[3], n, 0.999));
     printf(" pl_steps %ld pl_median_ns %.1f pl_p999_ns %.1f", n_pl,
