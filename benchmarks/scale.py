@@ -19,7 +19,7 @@ import json  # noqa: E402
 import tempfile  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from fmcc.verify.scale import scale  # noqa: E402
+from fmcc.schemes.function_modes.scale import scale  # noqa: E402
 
 
 def main() -> None:

@@ -13,6 +13,8 @@ import json
 import sys
 
 from fmcc.errors import SpecError, SpecErrors, VerificationError
+from fmcc.codegen.write import OutputError
+from fmcc.scheme import Refused
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -52,83 +54,64 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _load(args):
+    """Read the spec once; its scheme comes with it (fmcc.schemes)."""
+    from fmcc.spec.load import load
+    return load(args.spec, args.set)
+
+
 def _check(args) -> int:
-    from fmcc.analysis.report import check_report, check_text
-    from fmcc.pipeline import analyse
-    from fmcc.analysis.singular import singular_set
-    analysed = analyse(args.spec, args.set, depth=args.depth)
-    report = check_report(analysed)
-    report["singular_set"] = [{"coordinates": list(b.coordinates), "motors": list(b.motors),
-                               "determinant": b.determinant, "factors": list(b.factors)}
-                              for b in singular_set(analysed.ir)]
-    print(json.dumps(report, indent=2) if args.json else check_text(report))
-    fine = (all(e["rank_ok"] for e in report["fallbacks"])
-            and all(r["workspace"]["ok"] for r in report["roles"]))
-    return 0 if fine else 1
+    from fmcc.scheme import Options
+    loaded = _load(args)
+    scheme = loaded.scheme
+    report = scheme.check_report(scheme.analyse(loaded, Options(depth=args.depth)))
+    print(json.dumps(report, indent=2) if args.json else scheme.check_text(report))
+    return 0 if scheme.check_passed(report) else 1
 
 
 def _compile(args) -> int:
-    from fmcc.codegen.fingerprint import fingerprint, up_to_date
-    from fmcc.codegen.write import OutputError, write_directory
-    from fmcc.pipeline import analyse, generate_files
-    from fmcc.spec.load import load
-    if not args.force and up_to_date(args.output, fingerprint(load(args.spec, args.set).spec)):
+    from fmcc.codegen.fingerprint import HASH_FILE, fingerprint, up_to_date
+    from fmcc.codegen.write import write_directory
+    loaded = _load(args)
+    stamp = fingerprint(loaded.spec)
+    if not args.force and up_to_date(args.output, stamp):
         print(f"{args.output} is up to date (fmcc.hash matches; --force rebuilds)")
         return 0
-    files = generate_files(analyse(args.spec, args.set))
-    try:
-        write_directory(files, args.output)
-    except OutputError as exc:
-        print(f"fmcc compile: error: {exc}", file=sys.stderr)
-        return 2
+    files = loaded.scheme.generate(loaded.scheme.analyse(loaded))
+    files[HASH_FILE] = stamp
+    write_directory(files, args.output)
     print(f"wrote {len(files)} files to {args.output}")
     return 0
 
 
 def _simulate(args) -> int:
-    from fmcc.pipeline import analyse
-    from fmcc.reference.measure import measure, plot
-    from fmcc.reference.simulate import simulate
-    if args.plant != "fmcc":
-        print(f"{args.spec}: --plant {args.plant} needs a virtual-arm spec (scheme: virtual_arms)",
-              file=sys.stderr)
-        return 2
-    analysed = analyse(args.spec, args.set)
-    if analysed.ir.simulation is None:
-        raise SpecError(("simulation",), "the spec has no simulation section",
-                        location=analysed.loaded.document.locate(()))
-    trajectory = simulate(analysed.derived)
-    figures = measure(analysed.derived, trajectory)
+    loaded = _load(args)
+    scheme = loaded.scheme
+    if args.plant not in scheme.plants:
+        raise Refused(f"--plant {args.plant} does not apply to a {scheme.name} spec "
+                      f"(plants: {', '.join(scheme.plants)})")
+    if args.plant != "fmcc" and (args.csv or args.plot):
+        raise Refused("--csv and --plot are for fmcc's own plant, not --plant " + args.plant)
+    run = scheme.simulate(scheme.analyse(loaded), plant=args.plant)
     if args.csv:
         import numpy as np
-        names, table = trajectory.columns(analysed.ir)
-        np.savetxt(args.csv, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+        np.savetxt(args.csv, run.table, delimiter=",", header=",".join(run.columns), comments="",
+                   fmt="%.10g")
     if args.plot:
-        plot(analysed.derived, trajectory, args.plot)
-    if args.json:
-        print(json.dumps(figures, indent=2))
-    else:
-        for limit in figures["limits"]:
-            print(f"limit {limit['name']}: engaged {limit['engaged']}, displaced "
-                  f"{limit['displaced'] or '-'}, worst excursion {limit['max_excursion']:.3g}")
-        for check in figures["checks"]:
-            print(f"{check['kind']} of {check['function']}: worst error {check['worst_error']:.4g} "
-                  f"(tolerance {check['tolerance']:g})")
-        number = lambda v, fmt: "-" if v is None else format(v, fmt)
-        for step in figures["steps"]:
-            print(f"step {step['name']} [{step['start']:g}, {step['stop']:g}] s: interference ratio "
-                  f"{number(step['interference_ratio'], '.4f')}, grasp force error "
-                  f"{number(step['grasp_force_error'], '.4g')} N (mean)")
-        for switch in figures["switches"]:
-            print(f"switch to {switch['to']} at {switch['t']:g} s: largest current jump "
-                  f"{switch['current_jump']:.4g} A (elsewhere at most "
-                  f"{figures['largest_other_current_jump']:.4g} A)")
-    return 0 if all(c["passed"] for c in figures["checks"]) else 1
+        run.plot(args.plot)
+    print(json.dumps(run.figures, indent=2) if args.json else run.text)
+    return 0 if run.passed else 1
 
 
 def _bench(args) -> int:
-    from fmcc.verify.bench import bench
-    figures = bench(args.spec, args.set, args.steps)
+    import time
+    start = time.perf_counter()
+    loaded = _load(args)
+    scheme = loaded.scheme
+    analysed = scheme.analyse(loaded)
+    files = scheme.generate(analysed)
+    compile_s = time.perf_counter() - start
+    figures = {**scheme.bench(analysed, files, args.steps), "compile_s": compile_s}
     if args.json:
         print(json.dumps(figures, indent=2))
     else:
@@ -138,19 +121,20 @@ def _bench(args) -> int:
 
 
 def _report(args) -> int:
-    from fmcc.pipeline import analyse
     from pathlib import Path
-    from fmcc.report import write_report
+    from fmcc.report import page, write_report
     if not Path(args.output).resolve().parent.is_dir():
         # before the minutes of analysis and simulation
-        print(f"fmcc report: error: cannot write {args.output}: no such directory", file=sys.stderr)
-        return 2
-    analysed = analyse(args.spec, args.set)
+        raise Refused(f"cannot write {args.output}: no such directory")
+    loaded = _load(args)
+    scheme = loaded.scheme
+    analysed = scheme.analyse(loaded)
+    check = scheme.check_report(analysed)
+    text = page(check["spec"], loaded.document.file, scheme.report_sections(analysed, check))
     try:
-        write_report(analysed, args.output)
+        write_report(text, args.output)
     except OSError as exc:
-        print(f"fmcc report: error: cannot write {args.output}: {exc.strerror}", file=sys.stderr)
-        return 2
+        raise Refused(f"cannot write {args.output}: {exc.strerror}") from None
     print(f"wrote {args.output}")
     return 0
 
@@ -161,20 +145,8 @@ def _schema(args) -> int:
     return 0
 
 
-def _by_scheme(command):
-    """Send a virtual-arm spec (top-level ``scheme`` key) to fmcc.varm.commands;
-    the function scheme's command runs unchanged otherwise."""
-    def run(args) -> int:
-        from fmcc.varm import commands
-        if commands.is_varm(args.spec, args.set):
-            return commands.COMMANDS[args.command](args)
-        return command(args)
-    return run
-
-
-COMMANDS = {"check": _by_scheme(_check), "compile": _by_scheme(_compile),
-            "simulate": _by_scheme(_simulate), "bench": _by_scheme(_bench), "report": _report,
-            "schema": _schema}
+COMMANDS = {"check": _check, "compile": _compile, "simulate": _simulate, "bench": _bench,
+            "report": _report, "schema": _schema}
 
 
 def _one_line(message: str) -> str:
@@ -191,6 +163,22 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         return COMMANDS[args.command](args)
+    except BrokenPipeError:
+        # the reader went away (``fmcc check … | head``): stop quietly, and
+        # keep Python from reporting the pipe again when it flushes at exit
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except Refused as exc:
+        if args.debug:
+            raise
+        print(_one_line(f"fmcc {args.command}: error: {exc}"), file=sys.stderr)
+        return 2
+    except OutputError as exc:
+        if args.debug:
+            raise
+        print(_one_line(f"fmcc {args.command}: error: {exc}"), file=sys.stderr)
+        return 2
     except SpecErrors as exc:
         if args.debug:
             raise

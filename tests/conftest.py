@@ -13,10 +13,11 @@ from pathlib import Path
 
 import pytest
 
+from fmcc.build import build
 from fmcc.codegen.write import write_directory
-from fmcc.pipeline import analyse, generate_files
+from fmcc.scheme import compile_files
+from fmcc.spec.load import load
 from fmcc.spec.yamlload import read_yaml
-from fmcc.verify.build import build
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
@@ -32,18 +33,14 @@ def is_varm(path: Path) -> bool:
 
 
 def fresh_analysis(path: Path):
-    if is_varm(path):
-        from fmcc.varm.pipeline import analyse as analyse_varm
-        return analyse_varm(path)
-    return analyse(path)
+    """The analysed spec at ``path``, whatever its scheme (fmcc.schemes)."""
+    loaded = load(path)
+    return loaded.scheme.analyse(loaded)
 
 
 def fresh_files(path: Path) -> dict[str, str]:
     """A fresh compile of the spec at ``path``, whatever its scheme."""
-    if is_varm(path):
-        from fmcc.varm.pipeline import generate_files as generate_varm
-        return generate_varm(fresh_analysis(path))
-    return generate_files(analyse(path))
+    return compile_files(fresh_analysis(path))
 
 
 def require_tool(name: str) -> None:
@@ -75,7 +72,7 @@ def built(tmp_path_factory):
             path = ROOT / "specs" / f"{name}.yaml"
             analysed = fresh_analysis(path)
             directory = tmp_path_factory.mktemp(name) / "generated"
-            write_directory(fresh_files(path), directory)
+            write_directory(compile_files(analysed), directory)
             build(directory)
             cache[name] = (analysed, directory)
         return cache[name]

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from fmcc.cli import main
-from fmcc.derive.structure import exact_inverse
-from fmcc.pipeline import analyse
-from fmcc.verify.bench import deepest_stack
-from fmcc.verify.scale import scaled_spec, write_scaled_spec
-from fmcc.verify.vectors import compare
+from fmcc.schemes.function_modes.derive.structure import exact_inverse
+from fmcc.schemes.function_modes.pipeline import analyse
+from fmcc.bench import deepest_stack
+from fmcc.schemes.function_modes.scale import scaled_spec, write_scaled_spec
+from fmcc.schemes.function_modes.vectors import compare
 
 from conftest import ROOT
 
@@ -90,7 +90,7 @@ def test_substitution_test_is_the_rank_one_denominator_test():
     the matrix B before the substitution, |d| > tol |l| |B⁻¹ e_s| with the
     Sherman–Morrison denominator d = l · B⁻¹ e_s, give the same answers,
     on well-conditioned, nearly singular and exactly singular trials."""
-    from fmcc.linalg import substitution_passes
+    from fmcc.schemes.function_modes.linalg import substitution_passes
     rng = np.random.default_rng(3)
     answers = set()
     for case in range(300):
@@ -119,8 +119,8 @@ def test_first_substitution_answers_as_the_trial_by_trial_test():
     chooses: on well-conditioned B, on B with two equal rows (singular, yet
     replacing one of them restores the rank) and on B with a nearly
     dependent row (beyond the condition limit: each trial is solved)."""
-    from fmcc.analysis.fallback import first_acceptable
-    from fmcc.linalg import first_substitution, substitution_passes
+    from fmcc.schemes.function_modes.analysis.fallback import first_acceptable
+    from fmcc.schemes.function_modes.linalg import first_substitution, substitution_passes
     rng = np.random.default_rng(5)
     chosen = set()
     for case in range(300):
@@ -153,9 +153,9 @@ def test_a_spec_without_the_structure_keeps_the_dense_path(tmp_path):
     and agrees with the reference, limits and all."""
     import dataclasses
 
-    from fmcc.codegen.generate import generate
+    from fmcc.schemes.function_modes.generate import generate
     from fmcc.codegen.write import write_directory
-    from fmcc.verify.build import build
+    from fmcc.build import build
 
     analysed = analyse(ROOT / "specs" / "two_robot_1d.yaml")
     dense = dataclasses.replace(analysed.derived, structure=None, step_kinematics=None)

@@ -11,8 +11,8 @@ import subprocess
 import pytest
 
 from fmcc.codegen.write import write_directory
-from fmcc.verify.build import STRICT_FLAGS, run_harness
-from fmcc.verify.vectors import compare
+from fmcc.build import STRICT_FLAGS, run_harness
+from fmcc.schemes.function_modes.vectors import compare
 
 # the function scheme's back-to-back comparison (fmcc/verify/vectors.py) runs
 # on FUNCTION_SPEC_NAMES; the virtual-arm scheme has its own in
@@ -152,9 +152,9 @@ def test_a_spec_without_limits_compiles_clean_and_agrees_with_the_reference(cc, 
     dense."""
     import dataclasses
 
-    from fmcc.codegen.generate import generate
-    from fmcc.pipeline import analyse
-    from fmcc.verify.build import build
+    from fmcc.schemes.function_modes.generate import generate
+    from fmcc.schemes.function_modes.pipeline import analyse
+    from fmcc.build import build
 
     require_tool(cc)
     analysed = analyse(_spec_without_limits(tmp_path))

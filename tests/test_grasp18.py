@@ -11,9 +11,9 @@ import sys
 import numpy as np
 import pytest
 
-from fmcc.pipeline import analyse
-from fmcc.reference.measure import measure
-from fmcc.reference.simulate import simulate
+from fmcc.schemes.function_modes.pipeline import analyse
+from fmcc.schemes.function_modes.reference.measure import measure
+from fmcc.schemes.function_modes.reference.simulate import simulate
 
 from conftest import ROOT
 
@@ -140,8 +140,8 @@ def test_check_reports_where_the_fallback_answer_changes(report):
 def test_step_at_the_singular_set_stays_finite_and_says_so(built):
     """With both links of arm A aligned (q3 = q2) aTv is singular: the C step
     must return a status and finite, bounded currents, as the reference does."""
-    from fmcc.reference.step import STATUS_BITS
-    from fmcc.verify.vectors import _line, random_states
+    from fmcc.schemes.function_modes.constants import STATUS_BITS
+    from fmcc.schemes.function_modes.vectors import _line, random_states
     analysed, directory = built("grasp18")
     ir = analysed.ir
     vTr = np.array(ir.vTr.tolist(), dtype=float)
@@ -192,11 +192,11 @@ def test_closed_loop_into_the_singular_set_stays_finite_and_says_so(tmp_path):
     gets within 1e-3 of it (σ_min of fTr against 0.30 at the nominal pose);
     all the way, and there, the currents stay finite and within their
     limits, and the step flags what happens."""
-    from fmcc.analysis.rank import evaluate_kinematics
+    from fmcc.schemes.function_modes.analysis.rank import evaluate_kinematics
     from fmcc.codegen.write import write_directory
-    from fmcc.pipeline import generate_files
-    from fmcc.reference.step import STATUS_BITS
-    from fmcc.verify.build import build
+    from fmcc.schemes.function_modes.pipeline import generate_files
+    from fmcc.schemes.function_modes.constants import STATUS_BITS
+    from fmcc.build import build
     analysed = analyse(SPEC, LIMITS_OFF)
     directory = tmp_path / "generated"
     write_directory(generate_files(analysed), directory)

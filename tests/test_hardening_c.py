@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmcc.codegen.generate import prefix_of
-from fmcc.verify.build import STRICT_FLAGS
-from fmcc.verify.vectors import random_states, _line
+from fmcc.codegen.render import prefix_of
+from fmcc.build import STRICT_FLAGS
+from fmcc.schemes.function_modes.vectors import random_states, _line
 
 # FUNCTION_SPEC_NAMES: the function scheme's step, with its --vectors mode;
 # the virtual-arm controller is checked through its own harness

@@ -19,7 +19,7 @@ from fmcc.cli import main
 from fmcc.codegen.fingerprint import HASH_FILE
 from fmcc.codegen.write import OutputError, write_directory
 from fmcc.progress import progress
-from fmcc.spec.models import Spec
+from fmcc.schemes.function_modes.models import Spec
 from fmcc.spec.schema import SCHEMA_COMMENT, SCHEMA_FILE, json_schema
 
 from conftest import ROOT, SPECS, require_tool
@@ -50,7 +50,7 @@ def test_committed_schema_is_what_fmcc_schema_prints():
 def test_schema_is_built_from_the_models():
     """One of the two schemes; each definition is its model's, closed to
     unknown keys, and only the virtual-arm one takes ``scheme``."""
-    from fmcc.varm.models import VarmSpec
+    from fmcc.schemes.virtual_arms.models import VarmSpec
     schema = json_schema()
     assert schema["$schema"].endswith("/draft/2020-12/schema")
     assert schema["oneOf"] == [{"$ref": "#/$defs/Spec"}, {"$ref": "#/$defs/VarmSpec"}]
@@ -218,8 +218,8 @@ int main(void)
 
 def test_generated_cmakelists_works_through_add_subdirectory(built, tmp_path):
     require_tool("cmake")
-    from fmcc.codegen.generate import prefix_of
-    from fmcc.verify.build import STRICT_FLAGS
+    from fmcc.codegen.render import prefix_of
+    from fmcc.build import STRICT_FLAGS
     analysed, directory = built("two_robot_1d")
     P = prefix_of(analysed.ir.name)
     parent = tmp_path / "parent"

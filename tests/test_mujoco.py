@@ -16,8 +16,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from fmcc.varm import reference as ref
-from fmcc.varm.mujoco_loop import build_library, compare, compare_spec, load_binding
+from fmcc.schemes.virtual_arms import reference as ref
+from fmcc.schemes.virtual_arms.mujoco_loop import build_library, compare, compare_spec, load_binding
 
 from conftest import ROOT, VARM_SPECS
 from test_virtual_arms import REDUNDANT_TOLERANCE

@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from fmcc.errors import SpecError
-from fmcc.model.resolve import resolve
+from fmcc.schemes.function_modes.model.resolve import resolve
 from fmcc.spec.load import validate
 from fmcc.spec.yamlload import read_yaml_text
 

@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-from fmcc.pipeline import analyse
-from fmcc.reference.measure import measure
-from fmcc.reference.simulate import simulate
+from fmcc.schemes.function_modes.pipeline import analyse
+from fmcc.schemes.function_modes.reference.measure import measure
+from fmcc.schemes.function_modes.reference.simulate import simulate
 
 from conftest import ROOT
 
@@ -53,8 +53,8 @@ def test_fallback_skips_a_candidate_that_breaks_the_rank():
     """Step 6 of the procedure: a limit whose row duplicates the lowest-priority
     function's cannot take its place, nor can one that would duplicate the
     next; the first slot that keeps the rank wins."""
-    from fmcc.analysis.fallback import run_fallback
-    from fmcc.analysis.rank import numeric_rank
+    from fmcc.schemes.function_modes.analysis.fallback import run_fallback
+    from fmcc.schemes.function_modes.analysis.rank import numeric_rank
     rows = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     full = lambda rows, slot: numeric_rank(np.array(rows), 1e-9) == 3
     # a limit on e_3 takes the lowest-priority slot at once
@@ -151,7 +151,7 @@ def test_a_limit_that_finds_no_room_is_rejected(tmp_path):
 def test_harness_drives_the_limit_into_its_bound(built):
     """``harness --drives``: the moving function carries B into its limit
     (Fig. 1(c)); the limit engages, displaces what the table says, and holds."""
-    from fmcc.verify.build import run_harness
+    from fmcc.build import run_harness
     _, directory = built("two_robot_1d")
     run = run_harness(directory, "--drives")
     assert run.returncode == 0 and run.failed == 0 and run.passed == 2, run.stdout
@@ -168,8 +168,8 @@ def test_limit_drive_check_can_fail(tmp_path, overrides, failing):
     """The drive's checks are not vacuous: a limit that is not held within its
     tolerance fails ``harness --drives``."""
     from fmcc.codegen.write import write_directory
-    from fmcc.pipeline import generate_files
-    from fmcc.verify.build import build, run_harness
+    from fmcc.schemes.function_modes.pipeline import generate_files
+    from fmcc.build import build, run_harness
     directory = tmp_path / "generated"
     write_directory(generate_files(analyse(ROOT / "specs" / "two_robot_1d.yaml", overrides)), directory)
     build(directory)

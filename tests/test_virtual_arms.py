@@ -13,10 +13,10 @@ import subprocess
 import numpy as np
 import pytest
 
-from fmcc.varm import reference as ref
-from fmcc.varm.analysis import classify, stacked_jacobian
-from fmcc.varm.codegen import H_TOLERANCE
-from fmcc.varm.simulate import end_points, rk4_step, initial_state
+from fmcc.schemes.virtual_arms import reference as ref
+from fmcc.schemes.virtual_arms.analysis import classify, stacked_jacobian
+from fmcc.schemes.virtual_arms.pipeline import H_TOLERANCE
+from fmcc.schemes.virtual_arms.simulate import end_points, rk4_step, initial_state
 
 from conftest import ROOT, VARM_SPECS
 
@@ -212,8 +212,8 @@ def test_simulate_json_and_plot(tmp_path):
 def compile_and_build(spec_text: str, tmp_path, name: str):
     """Write a spec, compile it, build its harness: (analysed, directory)."""
     from fmcc.codegen.write import write_directory
-    from fmcc.varm.pipeline import analyse, generate_files
-    from fmcc.verify.build import build
+    from fmcc.schemes.virtual_arms.pipeline import analyse, generate_files
+    from fmcc.build import build
     spec = tmp_path / f"{name}.yaml"
     spec.write_text(spec_text)
     analysed = analyse(spec)
@@ -232,7 +232,7 @@ def test_expression_potential_equals_the_built_in_joint_displacement(tmp_path):
     text = text.replace("name: planar3_fig3b", "name: by_expression").replace(
         "  kind: joint_displacement", f"  kind: expression\n  expression: \"{written}\"")
     analysed, directory = compile_and_build(text, tmp_path, "by_expression")
-    from fmcc.varm.pipeline import analyse
+    from fmcc.schemes.virtual_arms.pipeline import analyse
     built_in = analyse(ROOT / "specs" / "planar3_fig3b.yaml").system
     system = analysed.system
     rng = np.random.default_rng(2)
@@ -276,7 +276,7 @@ def test_a_desired_trajectory_is_followed_the_same_way_in_c_and_the_reference(tm
 
 def test_cmake_builds_a_virtual_arm_directory(built, tmp_path):
     import shutil
-    from fmcc.verify.build import STRICT_FLAGS
+    from fmcc.build import STRICT_FLAGS
     if shutil.which("cmake") is None:
         pytest.skip("cmake is not installed")
     _, directory = built("planar3_fig3a")
@@ -292,8 +292,8 @@ def test_cmake_builds_a_virtual_arm_directory(built, tmp_path):
 def test_manipulability_ceiling_bounds_the_manipulability(name, tmp_path):
     """Q̄ of a maximised Q3 (H = V + E + nλ(Q̄ − Q)) lies above Q at every θ,
     by at least ε, and within a factor 5 of the largest Q sampled (not vacuous)."""
-    from fmcc.varm.pipeline import analyse
-    from fmcc.varm.resolve import manipulability_ceiling
+    from fmcc.schemes.virtual_arms.pipeline import analyse
+    from fmcc.schemes.virtual_arms.resolve import manipulability_ceiling
     text = (ROOT / "specs" / f"{name}.yaml").read_text()
     spec = tmp_path / f"{name}.yaml"
     spec.write_text(text.replace("  kind: none", "  kind: manipulability"))

@@ -17,17 +17,17 @@ import pydantic
 import yaml
 
 from fmcc.errors import Location, SpecError, SpecErrors, SpecPath
-from fmcc.spec.models import Spec
 from fmcc.spec.yamlload import LocatedDocument, read_yaml
-from fmcc.varm.models import VarmSpec
 
 
 @dataclass(frozen=True)
 class LoadedSpec:
-    """The validated models and the document they came from (for locating
-    errors found in later stages)."""
-    spec: Spec | VarmSpec
+    """The validated models, the document they came from (for locating
+    errors found in later stages) and the scheme that reads them
+    (:class:`fmcc.scheme.Scheme`)."""
+    spec: pydantic.BaseModel
     document: LocatedDocument
+    scheme: object
 
     def locate(self, error: SpecError) -> SpecError:
         return locate(error, self.document)
@@ -191,16 +191,8 @@ def _misspellings(found: list[tuple[dict, SpecPath, str | None]]) -> dict[SpecPa
     return meant
 
 
-def spec_model(data: object) -> type[pydantic.BaseModel]:
-    """The model of the spec's scheme: a top-level ``scheme`` key selects the
-    virtual-arm scheme (its only allowed value is ``virtual_arms``); a spec
-    without one is function-based."""
-    return VarmSpec if isinstance(data, dict) and "scheme" in data else Spec
-
-
-def validate(document: LocatedDocument) -> Spec | VarmSpec:
-    """Validate located data into the model of its scheme (:func:`spec_model`)."""
-    model = spec_model(document.data)
+def validate(document: LocatedDocument, model: type[pydantic.BaseModel]) -> pydantic.BaseModel:
+    """Validate located data into ``model``, every mistake located."""
     try:
         return model.model_validate(document.data)
     except pydantic.ValidationError as exc:
@@ -232,12 +224,21 @@ def validate(document: LocatedDocument) -> Spec | VarmSpec:
         raise SpecErrors(errors) from None
 
 
-def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> LoadedSpec:
-    """Read, override and validate one spec file."""
+def read_document(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> LocatedDocument:
+    """Read one spec file and apply the ``--set`` overrides to it."""
     document = read_yaml(path)
     if not isinstance(document.data, dict):
         raise SpecError((), "a spec is a mapping of fields (fmcc, name, motors, …)",
                         location=document.locate(()))
     for text in overrides:
         document = apply_override(document, text)
-    return LoadedSpec(validate(document), document)
+    return document
+
+
+def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> LoadedSpec:
+    """Read, override and validate one spec file against the model of the
+    scheme it names (:mod:`fmcc.schemes`): the file is read once, here."""
+    from fmcc.schemes import scheme_of
+    document = read_document(path, overrides)
+    scheme = scheme_of(document)
+    return LoadedSpec(validate(document, scheme.spec_model), document, scheme)

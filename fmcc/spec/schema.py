@@ -1,30 +1,27 @@
 """The JSON Schema of the spec format, built from the pydantic models, so
 that editors (yaml-language-server) validate and complete a spec; committed
 as ``schema/fmcc-spec.schema.json`` and named by every example spec's first
-line. A spec is one of the two schemes: the function-based one
-(:class:`fmcc.spec.models.Spec`) or the virtual-arm one
-(:class:`fmcc.varm.models.VarmSpec`, told apart by its ``scheme`` key, which
-the other forbids)."""
+line. A spec is of one of the registered schemes (:mod:`fmcc.schemes`),
+told apart by its ``scheme`` key."""
 
 from __future__ import annotations
 
 from pydantic.json_schema import models_json_schema
 
-from fmcc.spec.models import Spec
-from fmcc.varm.models import VarmSpec
+from fmcc.schemes import all_schemes
 
 SCHEMA_FILE = "schema/fmcc-spec.schema.json"
 #: the first line of every example spec (specs/ is beside schema/)
 SCHEMA_COMMENT = "# yaml-language-server: $schema=../schema/fmcc-spec.schema.json"
-#: the schemes, in the order of the schema's ``oneOf``
-SCHEMES = (Spec, VarmSpec)
 
 
 def json_schema() -> dict:
-    """The schema document: one of the schemes' models, with its dialect named."""
-    refs, definitions = models_json_schema([(model, "validation") for model in SCHEMES],
+    """The schema document: one of the schemes' models (in the registry's
+    order), with its dialect named."""
+    models = [scheme.spec_model for scheme in all_schemes()]
+    refs, definitions = models_json_schema([(model, "validation") for model in models],
                                            ref_template="#/$defs/{model}")
     return {"$schema": "https://json-schema.org/draft/2020-12/schema",
             "title": "fmcc spec",
-            "oneOf": [refs[(model, "validation")] for model in SCHEMES],
+            "oneOf": [refs[(model, "validation")] for model in models],
             **definitions}

@@ -1,0 +1,102 @@
+"""What a scheme provides (DESIGN.md, "Schemes").
+
+A scheme is one paper's way of turning a spec into a controller: the
+function-mode scheme of Tsuji, Ohnishi and Šabanović, the virtual-arm scheme
+of Tsuji, Nakayama and Ito. Each lives in its own folder under
+``fmcc/schemes/`` and exposes one :class:`Scheme` object named ``SCHEME`` in
+its ``scheme`` module; :mod:`fmcc.schemes` is the table that finds it by the
+spec's ``scheme:`` value. The command line is written once against this
+interface: it loads a spec once, picks its scheme once and calls these
+methods, which pass values forward only (load → analyse → generate → write).
+
+Nothing here imports a scheme.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any
+
+import pydantic
+
+from fmcc.spec.load import LoadedSpec
+
+
+class Refused(Exception):
+    """A command that does not apply to this spec (exit 2, one line): a
+    usage error, not a mistake in the spec."""
+
+
+@dataclass(frozen=True)
+class Options:
+    """Command-line choices a scheme's analysis may use."""
+    #: the largest set of simultaneous limits in the fallback table
+    depth: int = 2
+
+
+@dataclass
+class SimulationRun:
+    """One closed-loop run: the figures of ``simulate --json`` and how to
+    show them."""
+    figures: dict
+    passed: bool
+    text: str
+    #: CSV header names and rows (one per recorded sample)
+    columns: list[str] = field(default_factory=list)
+    table: Any = None
+    #: draws the run's plots into one PNG file
+    plot: Any = None
+
+
+class Scheme(ABC):
+    #: the spec's ``scheme:`` value (the function-mode scheme is also the
+    #: scheme of a spec that has no ``scheme`` key)
+    name: str
+    #: the pydantic model of a whole spec file
+    spec_model: type[pydantic.BaseModel]
+    #: the plants ``simulate --plant`` accepts
+    plants: tuple[str, ...] = ("fmcc",)
+
+    @abstractmethod
+    def analyse(self, loaded: LoadedSpec, options: Options = Options()) -> Any:
+        """resolve → derive → analyse; errors are located in the spec."""
+
+    @abstractmethod
+    def check_report(self, analysed) -> dict:
+        """The JSON of ``fmcc check --json`` (keys fixed by DESIGN.md)."""
+
+    @abstractmethod
+    def check_text(self, report: dict) -> str:
+        """The human-readable form of :meth:`check_report`."""
+
+    @abstractmethod
+    def check_passed(self, report: dict) -> bool:
+        """Whether ``fmcc check`` exits 0 (else 1)."""
+
+    @abstractmethod
+    def generate(self, analysed) -> dict[str, str]:
+        """Every file of the generated directory, by name (``fmcc.hash``
+        excepted: the command line adds it)."""
+
+    @abstractmethod
+    def simulate(self, analysed, plant: str = "fmcc") -> SimulationRun:
+        """The spec's scenario in closed loop (``fmcc simulate``)."""
+
+    @abstractmethod
+    def bench(self, analysed, files: dict[str, str], steps: int) -> dict:
+        """``fmcc bench``: times and sizes of the generated step."""
+
+    @abstractmethod
+    def report_sections(self, analysed, check: dict) -> list[str]:
+        """The HTML sections of ``fmcc report`` (analysis and simulation)."""
+
+
+def compile_files(analysed) -> dict[str, str]:
+    """The whole generated directory of an analysed spec: the scheme's files
+    and ``fmcc.hash``, the fingerprint of what they were compiled from."""
+    from fmcc.codegen.fingerprint import HASH_FILE, fingerprint
+    loaded = analysed.loaded
+    files = loaded.scheme.generate(analysed)
+    files[HASH_FILE] = fingerprint(loaded.spec)
+    return files

@@ -1,0 +1,61 @@
+"""The singular set of fTr, symbolically (issue 4).
+
+fTr = fTa·aTv·vTr with fTa and vTr constant and invertible for a full-rank
+role, so fTr is singular exactly where aTv is. aTv is block diagonal (one
+block per group of arm coordinates that share virtual motors); the singular
+set is where some block's determinant vanishes. Each block's determinant is
+computed once per shape, with its symbols renamed canonically, so the three
+identical arms of grasp18 cost one determinant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from fmcc.schemes.function_modes.derive.structure import connected_blocks
+from fmcc.schemes.function_modes.model.ir import SystemIR
+from fmcc.spec import expr
+
+#: blocks larger than this are not expanded symbolically
+MAX_BLOCK = 4
+
+
+@dataclass(frozen=True)
+class SingularBlock:
+    coordinates: tuple[str, ...]      # arm coordinates of the block
+    motors: tuple[str, ...]           # virtual motors of the block
+    determinant: str | None           # None: too large to expand
+    factors: tuple[str, ...]          # the factors whose zeros are singular
+
+
+def singular_set(ir: SystemIR) -> list[SingularBlock]:
+    symbols = [sp.Symbol(n) for n in ir.v_names]
+    env = dict(zip(ir.v_names, symbols))
+    x_a = sp.Matrix([expr.to_sympy(node, env) for node in ir.fk])
+    aTv = x_a.jacobian(symbols)
+    cache: dict[sp.Basic, tuple[sp.Basic, tuple[sp.Basic, ...]]] = {}
+    blocks = []
+    pattern = [[aTv[i, j] != 0 for j in range(aTv.cols)] for i in range(aTv.rows)]
+    for rows, cols in connected_blocks(pattern):
+        block = aTv.extract(rows, cols)
+        motors = tuple(ir.v_names[j] for j in cols)
+        coordinates = tuple(ir.a_names[i] for i in rows)
+        if not block.free_symbols:
+            continue    # a constant block: never singular if the rank is full
+        if len(rows) != len(cols) or len(rows) > MAX_BLOCK:
+            blocks.append(SingularBlock(coordinates, motors, None, ()))
+            continue
+        canonical = {s: sp.Symbol(f"_v{k}") for k, s in enumerate(symbols[j] for j in cols)}
+        key = sp.ImmutableMatrix(block.xreplace(canonical))
+        if key not in cache:
+            determinant = sp.factor(sp.simplify(key.det()))
+            numerator, _ = sp.fraction(sp.together(determinant))
+            factors = tuple(f for f in sp.Mul.make_args(sp.factor(numerator)) if f.free_symbols)
+            cache[key] = (determinant, factors)
+        determinant, factors = cache[key]
+        back = {v: k for k, v in canonical.items()}
+        blocks.append(SingularBlock(coordinates, motors, str(determinant.xreplace(back)),
+                                    tuple(str(f.xreplace(back)) for f in factors)))
+    return blocks

@@ -1,0 +1,178 @@
+"""The compile-time fallback table: every role × every set of up to ``depth``
+simultaneous limit activations, run through :func:`run_fallback`.
+
+Where fTr and the limit rows are constant the substituted matrices are tested
+exactly (SymPy); otherwise numerically at the nominal configuration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+from itertools import combinations
+
+import numpy as np
+import sympy as sp
+
+from fmcc.schemes.function_modes.analysis.fallback import run_fallback
+from fmcc.schemes.function_modes.analysis.independent import combine, role_blocks, row_blocks
+from fmcc.schemes.function_modes.analysis.rank import evaluate_kinematics, sample_configurations
+from fmcc.schemes.function_modes.linalg import first_substitution
+from fmcc.schemes.function_modes.derive import DerivedSystem
+from fmcc.progress import progress
+
+
+@dataclass(frozen=True)
+class FallbackEntry:
+    role: str
+    exceptions: tuple[str, ...]
+    #: displaced function per exception, in the order of ``exceptions``
+    displaced: tuple[str, ...]
+    rank_ok: bool
+    exact: bool
+    #: the limit for which no function could make room, if any
+    failed: str | None
+    #: other answers found where the limit is reached across the sampled
+    #: workspace: (displaced functions, the virtual motor configuration)
+    alternatives: tuple[tuple[tuple[str, ...], tuple[float, ...]], ...] = ()
+
+
+def _exact_rows(derived: DerivedSystem, role, limits, limit_rows_exact: dict):
+    """The role's and the limits' rows as exact SymPy rows, or None;
+    ``limit_rows_exact`` remembers each limit's row across roles and sets."""
+    for i in limits:
+        if i not in limit_rows_exact:
+            limit_rows_exact[i] = derived.limit_row_exact(i)
+    limit_rows = [limit_rows_exact[i] for i in limits]
+    if any(r is None for r in limit_rows):
+        return None
+    rows = derived.fTr_exact(list(role.functions))
+    if rows is None:
+        return None
+    return [rows[i, :] for i in range(rows.rows)], limit_rows
+
+
+def _exact_full_rank(rows, slot: int) -> bool:
+    matrix = sp.Matrix.vstack(*rows)
+    return matrix.rows == matrix.cols and matrix.rank() == matrix.cols
+
+
+#: sampled configurations per single limit, and per set of limits, where fTr
+#: depends on q
+WORKSPACE_SAMPLES = 16
+SET_SAMPLES = 8
+
+
+#: the sampled configurations spread over the box, and ever closer to the
+#: nominal one: an answer may change within a thin band (at q1 = 0.001 rad a
+#: θ-mode row of grasp18 starts to depend on the reach), which only samples
+#: close to the nominal configuration find
+SAMPLE_SCALES = (1.0, 0.1, 0.01, 0.001)
+
+
+def _limit_configurations(derived: DerivedSystem, limits: tuple[int, ...], samples: int) -> np.ndarray:
+    """Virtual motor configurations in the limited joints' box, drawn within
+    each of ``SAMPLE_SCALES`` of it about the nominal configuration in turn,
+    with each position limit's own coordinate at its bounds (alternately
+    upper and lower, out of step between the limits of a set)."""
+    ir = derived.ir
+    seed = 1 + sum(i * len(ir.limits) ** n for n, i in enumerate(limits))
+    configurations = sample_configurations(derived, samples + 1, seed=seed)[1:]
+    nominal = np.array(ir.nominal_q_v, dtype=float)
+    scales = np.resize(np.array(SAMPLE_SCALES), samples)[:, None]
+    configurations = nominal + scales * (configurations - nominal)
+    for n, i in enumerate(limits):
+        limit = ir.limits[i]
+        if limit.kind == "virtual_position":
+            configurations[:, limit.target_index] = [limit.upper if (k >> n) % 2 == 0 else limit.lower
+                                                     for k in range(samples)]
+    return configurations
+
+
+def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSPACE_SAMPLES,
+                   set_samples: int = SET_SAMPLES, decompose: bool = True) -> list[FallbackEntry]:
+    """Fallbacks for every role and every combination of up to ``depth``
+    limits, at the nominal configuration, and where the limits are reached
+    across the workspace (``alternatives``: the other answers found, each with
+    a configuration where it holds). With ``decompose``, a set of limits in
+    different independent blocks (:mod:`fmcc.schemes.function_modes.analysis.independent`) is
+    derived from its per-block subsets instead of run."""
+    ir = derived.ir
+    # the run-time test itself, every candidate at once
+    numeric = partial(first_substitution, tolerance=ir.fallback_tolerance)
+    vTr_inv = np.linalg.inv(np.array(ir.vTr.tolist(), dtype=float))
+    rows: dict[tuple[float, ...], tuple[np.ndarray, np.ndarray]] = {}
+
+    def rows_at(q_v: tuple[float, ...]):
+        """T_F and T_L at a virtual motor configuration, evaluated once."""
+        if q_v not in rows:
+            kin = evaluate_kinematics(derived, vTr_inv @ np.array(q_v), only=("T_F", "T_L"))
+            rows[q_v] = (kin["T_F"].reshape(len(ir.functions), ir.M),
+                         kin["T_L"].reshape(len(ir.limits), ir.M))
+        return rows[q_v]
+
+    nominal = tuple(float(v) for v in ir.nominal_q_v)
+    blocks = row_blocks(derived) if decompose and len(ir.limits) > 1 else None
+    entries = []
+    limit_rows_exact: dict = {}
+    for role in progress(ir.roles, "fallback table"):
+        functions = list(role.functions)
+        of_limit = None if blocks is None else \
+            role_blocks(derived, role, blocks, rows_at(nominal)[0][functions, :])
+        #: per set of limits: (limit, displaced name) pairs, failed limits, alternatives
+        parts: dict[tuple[int, ...], tuple] = {}
+
+        def answer_at(limits, q_v):
+            """The procedure on the role's matrix or, for limits of one
+            independent block, on the block's rows and motors alone (the
+            claim's steps (ii)–(iii): the other slots always fail, and the
+            test depends on the block only)."""
+            F_rows, L_rows = rows_at(q_v)
+            slots, motors = list(range(len(functions))), slice(None)
+            if of_limit is not None:
+                block = of_limit[limits[0]]
+                slots = [s for s, f in enumerate(functions) if blocks[0][f] == block]
+                motors = [j for j, b in enumerate(blocks[2]) if b == block]
+            own = [functions[s] for s in slots]
+            result = run_fallback(list(F_rows[own, :][:, motors]), [L_rows[i][motors] for i in limits],
+                                  limits, choose=numeric)
+            return result, tuple(ir.functions[own[s.slot]].name for s in result.substitutions)
+
+        for count in range(1, min(depth, len(ir.limits)) + 1):
+            for limits in combinations(range(len(ir.limits)), count):
+                exact = _exact_rows(derived, role, limits, limit_rows_exact)
+                if of_limit is not None and len({of_limit[i] for i in limits}) > 1:
+                    parts[limits] = combine(parts, limits, nominal, blocks[3], of_limit)
+                else:
+                    if exact is not None:
+                        result = run_fallback(*exact, limits, _exact_full_rank)
+                        displaced = tuple(ir.functions[functions[s.slot]].name for s in result.substitutions)
+                    else:
+                        result, displaced = answer_at(limits, nominal)
+                    alternatives = []
+                    if exact is None and derived.aTr_exact is None:
+                        alternatives = _alternatives(derived, limits, displaced,
+                                                     samples if count == 1 else set_samples,
+                                                     lambda q_v: answer_at(limits, q_v))
+                    parts[limits] = (tuple((s.limit, name) for s, name in zip(result.substitutions, displaced)),
+                                     result.failed_limits, tuple(alternatives))
+                substitutions, failed, alternatives = parts[limits]
+                entries.append(FallbackEntry(
+                    role.name, tuple(ir.limits[i].name for i in limits),
+                    tuple(name for _, name in substitutions), not failed, exact is not None,
+                    ir.limits[failed[0]].name if failed else None, alternatives))
+    return entries
+
+
+def _alternatives(derived, limits, displaced, samples, answer_at):
+    """The answers other than ``displaced`` found at sampled configurations
+    where the limits are reached, each with the first configuration found."""
+    seen, found = {displaced}, []
+    for sample in _limit_configurations(derived, limits, samples):
+        q_v = tuple(float(v) for v in sample)
+        result, names = answer_at(q_v)
+        names = names if result.ok else ()
+        if names not in seen:
+            seen.add(names)
+            found.append((names, q_v))
+    return found

@@ -1,0 +1,33 @@
+"""Codes that Python and the generated C share: one table, read by the
+reference controller, the analysis and the templates alike, so that a status
+bit or a limit kind cannot mean one thing in Python and another in C."""
+
+from __future__ import annotations
+
+#: status bits of a step (``fmcc_NAME.h`` defines the same values)
+STATUS_BITS = {
+    "NONFINITE_INPUT": 1,
+    "SINGULAR": 2,
+    "FORCE_SINGULAR": 4,
+    "SATURATED": 8,
+    "LIMIT_ACTIVE": 16,
+    "FALLBACK_FAILED": 32,
+    "NONFINITE_RESULT": 64,
+}
+
+#: performance-limit kinds in the order of the generated ``limit_kind`` codes
+#: (eqs. 12, 13, 14)
+LIMIT_KINDS = ("motor_velocity", "virtual_position", "arm_position")
+
+#: tracking-check kinds in the order of the harness's check codes
+CHECK_KINDS = ("force", "position")
+
+#: what a function is in a measured step (the harness's ``roles_of`` codes;
+#: 0: not measured)
+SEGMENT_KINDS = {"spring": 1, "rigid": 2, "grasping": 3}
+
+#: a limit drive of the harness (analysis/drives.py): seconds of the whole
+#: planned move; how far past it the ramp may go (times); seconds of a drive
+DRIVE_RAMP = 1.0
+DRIVE_MAX_RAMP = 4.0
+DRIVE_DURATION = 2.75

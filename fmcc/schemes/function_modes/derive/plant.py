@@ -1,0 +1,155 @@
+"""The simulated plant of a spec's ``simulation`` section, as CasADi functions.
+
+Plant coordinates P: the M real motor angles, then x, y, z of each free body.
+Motors and the links they move (point masses on the arms) form a Lagrangian
+system::
+
+    M(q) q̈ + h(q, q̇) + g(q) = K_t I + τ_env − b q̇ − c tanh(q̇/ε)
+    M(q) = diag(J) + Σ_links m J_linkᵀ J_link         (configuration-dependent)
+    h    = Ṁ q̇ − ∂T/∂q,  T = ½ q̇ᵀ M q̇,  g = ∂V/∂q,  V = Σ m g z_link
+
+where J are the true rotor inertias, so the twin drives' differential couples
+the motors through the links. τ_env collects springs and forces on arm
+coordinates (by virtual work, aTrᵀ f_a) and contact springs on arm points
+(J_pointᵀ F). Free bodies obey m b̈ = F_contacts + F_ext − m g e_z and, when
+they have an inertia, I ω̇ = Σ r × F with the rotation vector's rate taken as
+ω (small rotations, no gyroscopic term: enough for an object tilted by tens
+of degrees).
+M(q) is solved block by block (the blocks are the groups of motors that share
+links, one per arm), so no dense symbolic inverse is built.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from fmcc.schemes.function_modes.model.ir import SystemIR
+from fmcc.spec import expr
+
+
+def _blocks(sparsity: ca.Sparsity, n: int) -> list[list[int]]:
+    """Connected groups of coordinates of a symmetric sparsity pattern."""
+    parent = list(range(n))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+    for i, j in zip(*sparsity.get_triplet()):
+        parent[find(i)] = find(j)
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(find(i), []).append(i)
+    return sorted(groups.values())
+
+
+def _rotation(r: ca.SX) -> ca.SX:
+    """Rotation matrix of a rotation vector (Rodrigues), smooth at r = 0."""
+    angle2 = ca.dot(r, r)
+    angle = ca.sqrt(angle2 + 1e-30)
+    K = ca.skew(r)
+    a = ca.if_else(angle2 > 1e-12, ca.sin(angle) / angle, 1 - angle2 / 6)
+    b = ca.if_else(angle2 > 1e-12, (1 - ca.cos(angle)) / angle2, 0.5 - angle2 / 24)
+    return ca.SX.eye(3) + a * K + b * ca.mtimes(K, K)
+
+
+def _vector(nodes, env) -> ca.SX:
+    return ca.vertcat(*[expr.to_casadi(node, env) for node in nodes])
+
+
+def plant_functions(ir: SystemIR) -> ca.Function | None:
+    """``plant_step(P, dP, current, t) → (P_next, dP_next)``: one control
+    sample, ``substeps`` semi-implicit Euler steps with the current held."""
+    sim = ir.simulation
+    if sim is None:
+        return None
+    M, n = ir.M, sim.plant_size
+    P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
+    current, t = ca.SX.sym("current", M), ca.SX.sym("t")
+    q, dq = P[:M], dP[:M]
+    vTr = ca.DM(np.array(ir.vTr.tolist(), dtype=float))
+    q_v = ca.mtimes(vTr, q)
+    env = {name: q_v[i] for i, name in enumerate(ir.v_names)}
+    x_a = _vector(ir.fk, env)
+    aTr = ca.jacobian(x_a, q)
+    dx_a = ca.mtimes(aTr, dq)
+
+    # forces on arm coordinates: springs on modes and external forces
+    f_a = ca.SX.zeros(M)
+    for spring in sim.springs:
+        c = ca.DM([float(v) for v in spring.mode])
+        s, ds = ca.dot(c, x_a), ca.dot(c, dx_a)
+        penetration = spring.rest - s
+        push = spring.stiffness * penetration - spring.damping * ds
+        if spring.one_sided:   # a contact only pushes, and only while touching
+            push = ca.if_else(penetration > 0, ca.fmax(push, 0), 0)
+        f_a += c * push
+    for k, node in sim.external_forces:
+        f_a[k] += expr.to_casadi(node, {"t": t})
+    Q = ca.vertcat(ca.mtimes(aTr.T, f_a), ca.SX.zeros(n - M))
+
+    # contact springs between arm points and free bodies
+    for contact in sim.contacts:
+        point = _vector(contact.point, env)
+        J_point = ca.jacobian(point, q)
+        d_point = ca.mtimes(J_point, dq)
+        k = sim.body_offset(contact.body)
+        position, velocity = P[k:k + 3], dP[k:k + 3]
+        arm = contact.radius * ca.DM(list(contact.normal))   # body centre → surface point
+        if sim.bodies[contact.body].inertia is not None:
+            arm = ca.mtimes(_rotation(P[k + 3:k + 6]), arm)
+            velocity = velocity + ca.cross(dP[k + 3:k + 6], arm)
+        anchor = position + arm
+        normal = arm / contact.radius if contact.radius > 0 else ca.DM(list(contact.normal))
+        pressed = ca.dot(anchor - point, normal)       # > 0: pushed into the surface
+        force = contact.stiffness * (anchor - point) - contact.damping * (d_point - velocity)
+        force = ca.if_else(pressed > 0, force, ca.SX.zeros(3))
+        Q[:M] += ca.mtimes(J_point.T, force)
+        Q[k:k + 3] -= force
+        if sim.bodies[contact.body].inertia is not None:
+            Q[k + 3:k + 6] -= ca.cross(arm, force)
+    for b, nodes in sim.body_forces:
+        k = sim.body_offset(b)
+        Q[k:k + 3] += _vector(nodes, {"t": t})
+
+    # motor and link dynamics
+    J = ca.DM(list(sim.plant_inertia))
+    mass = ca.diag(J)
+    potential = ca.SX(0)
+    for link in ir.links:
+        position = _vector(link.position, env)
+        J_link = ca.jacobian(position, q)
+        link_mass = link.mass * sim.link_mass_factor
+        mass += link_mass * ca.mtimes(J_link.T, J_link)
+        potential += link_mass * sim.gravity * position[2]
+    kinetic = 0.5 * ca.dot(dq, ca.mtimes(mass, dq))
+    coriolis = ca.jtimes(ca.mtimes(mass, dq), q, dq) - ca.gradient(kinetic, q)
+    gravity = ca.gradient(potential, q) if ir.links else ca.SX.zeros(M)
+    K_t = ca.DM([m.torque_constant for m in ir.motors])
+    b, c = ca.DM(list(sim.plant_viscous)), ca.DM(list(sim.plant_coulomb))
+    rhs = (K_t * current + Q[:M] - b * dq - c * ca.tanh(dq / sim.coulomb_smoothing)
+           - coriolis - gravity)
+    ddq = ca.SX.zeros(M)
+    for group in _blocks(ca.sparsify(mass).sparsity(), M):
+        ddq[group] = ca.solve(mass[group, group], rhs[group])
+    acc = [ddq]
+    for i, free in enumerate(sim.bodies):
+        k = sim.body_offset(i)
+        acc.append(Q[k:k + 3] / free.mass - ca.DM([0, 0, sim.gravity]))
+        if free.inertia is not None:   # small rotations: I ω̇ = torque, no gyroscopic term
+            acc.append(Q[k + 3:k + 6] / ca.DM(list(free.inertia)))
+    ddP = ca.vertcat(*acc)
+    h = ir.sample_time / sim.substeps
+    dP_next = dP + h * ddP
+    substep = ca.Function("plant_substep", [P, dP, current, t], [P + h * dP_next, dP_next],
+                          {"cse": True})
+    # the substeps call one function in a loop instead of unrolling its expression
+    P0, dP0 = ca.MX.sym("P", n), ca.MX.sym("dP", n)
+    I0, t0 = ca.MX.sym("current", M), ca.MX.sym("t")
+    P_k, dP_k = P0, dP0
+    for i in range(sim.substeps):
+        P_k, dP_k = substep(P_k, dP_k, I0, t0 + i * h)
+    return ca.Function("plant_step", [P0, dP0, I0, t0], [P_k, dP_k],
+                       ["P", "dP", "current", "t"], ["P_next", "dP_next"])

@@ -1,0 +1,177 @@
+"""Flatten arm types and instances into one list of motors, twin drives,
+virtual motors and arm coordinates with global names.
+
+An arm type is declared once; each instance renames the type's local names
+``X`` to ``X_<instance>`` and inlines its parameters. Expressions are renamed
+on the AST (:func:`fmcc.spec.expr.substitute`), never as text. Constants of
+the spec are inlined everywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fmcc.errors import SpecError, SpecPath, did_you_mean
+from fmcc.spec import expr
+from fmcc.schemes.function_modes.models import Arm, Motor, Spec, TwinDrive
+
+
+@dataclass(frozen=True)
+class FlatMotor:
+    name: str
+    model: Motor
+    path: SpecPath
+
+
+@dataclass(frozen=True)
+class FlatPair:
+    """A twin drive with global names (sum = right + left, diff = right − left)."""
+    name: str
+    right: str
+    left: str
+    sum: str
+    diff: str
+    path: SpecPath
+
+
+@dataclass(frozen=True)
+class FlatExpression:
+    """A named expression (an arm coordinate, or one axis of a point or link)
+    over the global virtual motor names."""
+    name: str
+    arm: str
+    nodes: tuple[expr.Node, ...]
+    path: SpecPath
+
+
+@dataclass(frozen=True)
+class FlatLink:
+    name: str
+    mass: float
+    position: tuple[expr.Node, ...]
+    path: SpecPath
+
+
+@dataclass(frozen=True)
+class FlatSystem:
+    motors: tuple[FlatMotor, ...]
+    pairs: tuple[FlatPair, ...]
+    virtual_order: tuple[str, ...]
+    coordinates: tuple[FlatExpression, ...]
+    points: tuple[FlatExpression, ...]
+    links: tuple[FlatLink, ...]
+
+
+def constants_of(spec: Spec) -> dict[str, expr.Node]:
+    return {name: expr.constant(value) for name, value in spec.constants.items()}
+
+
+def parse(text, names, path, inline: dict[str, expr.Node]) -> expr.Node:
+    """Parse with ``names`` plus the inlined constants, then inline them."""
+    return expr.substitute(expr.parse(text, set(names) | set(inline), path), inline)
+
+
+def _default_order(motors: list[str], pairs: list[tuple[str, str, str, str]]) -> list[str]:
+    """A single motor is its own virtual motor; a pair gives its sum then its
+    diff, where its first motor is declared."""
+    owner = {}
+    for pair in pairs:
+        owner[pair[0]] = owner[pair[1]] = pair
+    order, placed = [], set()
+    for name in motors:
+        if name not in owner:
+            order.append(name)
+        elif owner[name] not in placed:
+            order.extend(owner[name][2:4])
+            placed.add(owner[name])
+    return order
+
+
+def _section(motors: list[Motor], pairs: list[TwinDrive], rename, path: SpecPath,
+             order: list[str] | None) -> tuple[list[FlatMotor], list[FlatPair], list[str], dict[str, str]]:
+    """Motors, pairs and virtual order of one section (top level or one instance);
+    returns also the map from local virtual names to global ones."""
+    flat_motors = [FlatMotor(rename(m.name), m, path + ("motors", i)) for i, m in enumerate(motors)]
+    local_motors = [m.name for m in motors]
+    flat_pairs = []
+    for i, pair in enumerate(pairs):
+        for j, name in enumerate(pair.motors):
+            if name not in local_motors:
+                raise SpecError(path + ("twin_drives", i, "motors", j), f"unknown motor '{name}'"
+                                + did_you_mean(name, local_motors))
+        flat_pairs.append(FlatPair(rename(pair.name), rename(pair.motors[0]), rename(pair.motors[1]),
+                                   rename(pair.sum), rename(pair.diff), path + ("twin_drives", i)))
+    default = _default_order(local_motors, [(p.motors[0], p.motors[1], p.sum, p.diff) for p in pairs])
+    if order is not None:
+        if sorted(order) != sorted(default):
+            raise SpecError(path + ("virtual_order",), "virtual_order must list each virtual "
+                            f"motor once: {', '.join(sorted(default))}")
+    else:
+        order = default
+    local_virtual = {name: rename(name) for name in default}
+    return flat_motors, flat_pairs, [rename(n) for n in order], local_virtual
+
+
+def flatten(spec: Spec) -> FlatSystem:
+    inline = constants_of(spec)
+    motors, pairs, order, _ = _section(spec.motors, spec.twin_drives, lambda n: n, (), None)
+    coordinates: list[FlatExpression] = []
+    points: list[FlatExpression] = []
+    links: list[FlatLink] = []
+    plain_arms: list[tuple[int, Arm]] = []
+    types = {t.name: (i, t) for i, t in enumerate(spec.arm_types)}
+    for i, arm in enumerate(spec.arms):
+        if isinstance(arm, Arm):
+            plain_arms.append((i, arm))
+            continue
+        if arm.type not in types:
+            raise SpecError(("arms", i, "type"), f"unknown arm type '{arm.type}'")
+        t_index, arm_type = types[arm.type]
+        base = ("arm_types", t_index)
+        for name in arm.parameters:
+            if name not in arm_type.parameters:
+                raise SpecError(("arms", i, "parameters", name), f"arm type '{arm_type.name}' "
+                                f"has no parameter '{name}'")
+        for name in arm_type.parameters:
+            if name not in arm.parameters:
+                raise SpecError(("arms", i, "parameters"), f"missing parameter '{name}'")
+        rename = lambda n, suffix=arm.name: f"{n}_{suffix}"
+        m, p, o, local_virtual = _section(arm_type.motors, arm_type.twin_drives, rename, base,
+                                          arm_type.virtual_order)
+        motors += m
+        pairs += p
+        order += o
+        mapping = dict(inline)
+        mapping.update({k: expr.Name(v) for k, v in local_virtual.items()})
+        mapping.update({k: expr.constant(v) for k, v in arm.parameters.items()})
+        names = set(local_virtual) | set(arm_type.parameters)
+
+        def parse_local(text, path):
+            return expr.substitute(expr.parse(text, names | set(inline), path), mapping)
+        for name, text in arm_type.coordinates.items():
+            path = base + ("coordinates", name)
+            coordinates.append(FlatExpression(rename(name), arm.name, (parse_local(text, path),), path))
+        for name, vector in arm_type.points.items():
+            path = base + ("points", name)
+            points.append(FlatExpression(rename(name), arm.name,
+                                         tuple(parse_local(v, path + (k,)) for k, v in enumerate(vector)), path))
+        for k, link in enumerate(arm_type.links):
+            path = base + ("links", k)
+            links.append(FlatLink(rename(link.name), link.mass,
+                                  tuple(parse_local(v, path + ("position", j))
+                                        for j, v in enumerate(link.position)), path))
+    seen: set[str] = set()
+    for motor in motors:
+        if motor.name in seen:
+            raise SpecError(motor.path + ("name",), f"duplicate motor name '{motor.name}'")
+        seen.add(motor.name)
+    virtual = set(order)
+    for i, arm in plain_arms:
+        for name, text in arm.coordinates.items():
+            path = ("arms", i, "coordinates", name)
+            coordinates.append(FlatExpression(name, arm.name, (parse(text, virtual, path, inline),), path))
+    # keep the arms' declared order for coordinates
+    arm_order = {arm.name: i for i, arm in enumerate(spec.arms)}
+    coordinates.sort(key=lambda c: arm_order[c.arm])
+    return FlatSystem(tuple(motors), tuple(pairs), tuple(order), tuple(coordinates),
+                      tuple(points), tuple(links))

@@ -1,0 +1,391 @@
+"""Pydantic models of the spec format (version 1).
+
+Every model forbids unknown keys. These models check shapes, types and ranges;
+cross-references (a name used before it is declared, a mode over unknown
+coordinates) are checked when the spec is resolved into the IR
+(:mod:`fmcc.schemes.function_modes.model.resolve`), where the same located errors are raised.
+
+Units are SI throughout: a "position" is in metres or radians according to
+the coordinate, an "inertia" in kg or kg·m², a force in N or N·m.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import Discriminator, Field, Tag
+
+from fmcc.spec.types import (Expression, Flag, Name, NonNegative, NotBool, Positive, Priority, Real,
+                             Strict)
+
+
+# --- actuators -------------------------------------------------------------
+
+class FrictionModel(Strict):
+    """Identified friction, subtracted by the reaction-force observer."""
+    viscous: NonNegative = 0.0
+    coulomb: NonNegative = 0.0
+
+
+class Motor(Strict):
+    """A real motor (layer r). ``inertia`` is J_n, ``torque_constant`` K_tn."""
+    name: Name
+    inertia: Positive
+    torque_constant: Positive
+    current_limit: Positive
+    friction: FrictionModel = FrictionModel()
+
+
+class TwinDrive(Strict):
+    """Two real motors through a differential: virtual sum and differential
+    motors ``sum = R + L``, ``diff = R - L`` (H2, eq. 28)."""
+    name: Name
+    motors: tuple[Name, Name]
+    sum: Name
+    diff: Name
+
+
+class Arm(Strict):
+    """A robot or arm: named arm coordinates (layer a) as expressions of the
+    virtual motor coordinates (forward kinematics)."""
+    name: Name
+    coordinates: dict[Name, Expression] = Field(min_length=1)
+
+
+Vector3 = Annotated[list[Expression], Field(min_length=3, max_length=3)]
+
+
+class Link(Strict):
+    """A link's identified mass, as a point at its centre: its position as
+    expressions of the arm's virtual motors. The RFOB may remove its gravity;
+    the simulated plant moves it (configuration-dependent inertia, gravity)."""
+    name: Name
+    mass: Positive
+    position: Vector3
+
+
+class ArmType(Strict):
+    """An arm declared once and instanced several times (``arms: [{name,
+    type, parameters}]``). Its motors, twin drives, virtual motors, arm
+    coordinates, points and links have local names; an instance named ``A``
+    turns ``R1`` into ``R1_A``. ``virtual_order`` fixes the order of its
+    virtual motors (the permutation vSr of eq. 27); ``parameters`` are the
+    per-instance constants its expressions may use."""
+    name: Name
+    parameters: list[Name] = []
+    motors: list[Motor] = Field(min_length=1)
+    twin_drives: list[TwinDrive] = []
+    virtual_order: list[Name] | None = None
+    coordinates: dict[Name, Expression] = Field(min_length=1)
+    points: dict[Name, Vector3] = {}
+    links: list[Link] = []
+
+
+class ArmInstance(Strict):
+    """One instance of an arm type."""
+    name: Name
+    type: Name
+    parameters: dict[Name, Real] = {}
+
+
+ArmEntry = Annotated[
+    Union[Annotated[Arm, Tag("plain")], Annotated[ArmInstance, Tag("instance")]],
+    Discriminator(lambda v: "instance" if isinstance(v, dict) and "type" in v else "plain"),
+]
+
+
+# --- functions ---------------------------------------------------------------
+
+class PositionGains(Strict):
+    K_p: Positive
+    K_v: Positive
+
+
+class SpringGains(Strict):
+    K_p: Positive
+    K_v: Positive
+    K_f: Positive
+
+
+class VelocityGains(Strict):
+    K_v: Positive
+
+
+class GraspGains(Strict):
+    K_f: Positive
+    K_v: Positive
+
+
+class ForceGains(Strict):
+    K_f: Positive
+    K_v: NonNegative = 0.0
+
+
+class FunctionBase(Strict):
+    name: Name
+    #: a linear combination of arm coordinates, e.g. ``"x_A - x_B"`` (a row of fTa)
+    mode: Expression
+    description: str = ""
+    #: the unit of the mode's position (m, rad, …); measurements compare
+    #: modes of one unit only
+    unit: str = ""
+
+
+class RigidCoupling(FunctionBase):
+    """Holds its mode where it was when the role started (reference latched)."""
+    kind: Literal["rigid_coupling"]
+    gains: PositionGains
+
+
+class SpringCoupling(FunctionBase):
+    """A virtual spring-damper about the latched position, yielding to force."""
+    kind: Literal["spring_coupling"]
+    gains: SpringGains
+
+
+class PositionFunction(FunctionBase):
+    """Tracks a position reference (``reference``, in the mode's unit)."""
+    kind: Literal["position"]
+    gains: PositionGains
+    reference: Real = 0.0
+
+
+class VelocityFunction(FunctionBase):
+    """Holds a velocity (``reference``, per second)."""
+    kind: Literal["velocity"]
+    gains: VelocityGains
+    reference: Real = 0.0
+
+
+class GraspingFunction(FunctionBase):
+    """Squeezes with force ``reference`` along the mode, damped by K_v."""
+    kind: Literal["grasping"]
+    gains: GraspGains
+    reference: Real = 0.0
+
+
+class ForceFunction(FunctionBase):
+    """Applies force ``reference`` along the mode."""
+    kind: Literal["force"]
+    gains: ForceGains
+    reference: Real = 0.0
+
+
+Function = Annotated[
+    Union[RigidCoupling, SpringCoupling, PositionFunction, VelocityFunction,
+          GraspingFunction, ForceFunction],
+    Field(discriminator="kind"),
+]
+
+
+# --- performance limits --------------------------------------------------------
+
+class LimitGains(Strict):
+    K_p: Positive | None = None
+    K_v: Positive
+
+
+class Limit(Strict):
+    """A performance-limit function (Section III-C): on a real motor's velocity
+    (eq. 12), a virtual motor's position (eq. 13) or an arm coordinate's
+    position (eq. 14). ``priority`` orders limits among themselves; every limit
+    ranks above every task function. ``tolerance`` is how far past its bound
+    the closed-loop harness accepts the variable to go."""
+    name: Name
+    kind: Literal["motor_velocity", "virtual_position", "arm_position"]
+    #: one target, or ``targets``: one limit per target, named NAME_TARGET,
+    #: with consecutive priorities from ``priority``
+    target: Name | None = None
+    targets: list[Name] = []
+    lower: Real
+    upper: Real
+    priority: Priority
+    gains: LimitGains
+    tolerance: NonNegative = 0.0
+
+
+class Role(Strict):
+    """A system role: its task functions and their priorities (1 highest)."""
+    name: Name
+    functions: dict[Name, Priority] = Field(min_length=1)
+
+
+# --- observers and numerics ------------------------------------------------
+
+class DisturbanceObserver(Strict):
+    enabled: Flag = True
+    cutoff: Positive
+
+
+class CutoffOnly(Strict):
+    cutoff: Positive
+
+
+class ReactionForceObserver(Strict):
+    """The RFOB at cutoff G_f. With ``gravity`` > 0 it also removes the
+    gravity torque of the arm types' links (their identified masses), so that
+    only forces from outside reach the functions."""
+    cutoff: Positive
+    gravity: NonNegative = 0.0
+
+
+class Observers(Strict):
+    """Cutoffs in rad/s: DOB (G_dis), reaction-force observer (G_f) and the
+    pseudo-derivative that estimates velocity (G_v)."""
+    disturbance: DisturbanceObserver
+    reaction_force: ReactionForceObserver
+    velocity: CutoffOnly
+
+
+class Numerics(Strict):
+    """``pivot_tolerance``: a solve fails when a pivot is smaller than this
+    times the largest entry of its matrix (of its aTv block, structured).
+    ``rank_tolerance``: relative singular-value threshold of the compile-time
+    SVD rank where fTr depends on the configuration."""
+    pivot_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-9
+    #: a limit may take a function's place when the sine of the angle
+    #: between its row and the span of the other rows exceeds this (0.57°):
+    #: a conditioning test (docs/design-choices.md, "Linear algebra")
+    fallback_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-2
+    rank_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-8
+    #: the position limits must keep σ_min(fTr) above this over the limited
+    #: joints' box (``fmcc check`` samples it)
+    min_sigma: Annotated[float, NotBool, Field(gt=0)] = 1e-2
+
+
+class Configuration(Strict):
+    """The nominal configuration, by virtual motor; unnamed ones are 0."""
+    nominal: dict[Name, Real] = {}
+
+
+# --- simulation scenario (harness and `fmcc simulate`) -------------------------
+
+class PlantMotor(Strict):
+    """The true motor: inertia off nominal, viscous and Coulomb friction."""
+    inertia: Positive
+    viscous: NonNegative = 0.0
+    coulomb: NonNegative = 0.0
+
+
+class Spring(Strict):
+    """A spring-damper on a linear combination of arm coordinates; with
+    ``one_sided`` it only pushes (a contact): force when ``mode < rest``."""
+    name: Name
+    mode: Expression
+    rest: Real
+    stiffness: Positive
+    damping: NonNegative = 0.0
+    one_sided: Flag = True
+
+
+class ExternalForce(Strict):
+    """A force on an arm coordinate, as an expression of time ``t``."""
+    coordinate: Name
+    force: Expression
+
+
+class PlantMotorDefaults(Strict):
+    """The true motor for motors not listed in ``motors``: nominal inertia
+    times ``inertia_factor``, and friction."""
+    inertia_factor: Positive = 1.0
+    viscous: NonNegative = 0.0
+    coulomb: NonNegative = 0.0
+
+
+class FreeBody(Strict):
+    """A free body (an object the arms hold), pulled down by gravity: three
+    plant coordinates x, y, z, and with ``inertia`` (principal moments about
+    x, y, z) three more, a rotation vector, for small rotations."""
+    name: Name
+    mass: Positive
+    initial: Annotated[list[Real], Field(min_length=3, max_length=3)]
+    inertia: Annotated[list[Positive], Field(min_length=3, max_length=3)] | None = None
+
+
+class Contact(Strict):
+    """A contact spring between an arm's point (``tip_A``) and a free body's
+    surface point ``body + radius·normal``. It acts while the point is pressed
+    into the surface (along ``normal``) and then holds in every direction, as
+    a sticking contact does."""
+    point: Name
+    body: Name
+    normal: Vector3
+    radius: NonNegative
+    stiffness: Positive
+    damping: NonNegative = 0.0
+
+
+class BodyForce(Strict):
+    """A force on a free body, three expressions of time ``t`` (x, y, z)."""
+    body: Name
+    force: Vector3
+
+
+class Plant(Strict):
+    motors: dict[Name, PlantMotor] = {}
+    motor_defaults: PlantMotorDefaults = PlantMotorDefaults()
+    gravity: NonNegative = 0.0
+    springs: list[Spring] = []
+    external_forces: list[ExternalForce] = []
+    free_bodies: list[FreeBody] = []
+    contacts: list[Contact] = []
+    body_forces: list[BodyForce] = []
+    #: the true link masses are the identified ones times this factor
+    link_mass_factor: Positive = 1.0
+    coulomb_smoothing: Positive = 1e-3
+
+
+class RoleSwitch(Strict):
+    at: NonNegative
+    role: Name
+
+
+class TrackingCheck(Strict):
+    """The harness checks that a function's force (``kind: force``) or
+    position (``kind: position``) stays within ``tolerance`` of its reference
+    from time ``start`` to ``stop``."""
+    kind: Literal["force", "position"]
+    function: Name
+    start: NonNegative
+    stop: NonNegative | None = None
+    tolerance: Positive
+
+
+class Simulation(Strict):
+    """The harness' scenario. ``interference`` bounds, per role, the
+    interference ratio the harness accepts (see docs/design-choices.md)."""
+    duration: Positive
+    substeps: Annotated[int, NotBool, Field(ge=1, le=1000)] = 10
+    initial: dict[Name, Real] = {}
+    plant: Plant = Plant()
+    references: dict[Name, Expression] = {}
+    roles: list[RoleSwitch] = []
+    checks: list[TrackingCheck] = []
+    engaged_limits: list[Name] = []
+    interference: dict[Name, Positive] = {}
+
+
+class Spec(Strict):
+    """A whole spec file."""
+    fmcc: Annotated[Literal[1], NotBool]
+    #: the scheme (:mod:`fmcc.schemes`); a spec without the key is of this one
+    scheme: Literal["function_modes"] = "function_modes"
+    name: Name
+    description: str = ""
+    sample_time: Annotated[float, NotBool, Field(gt=0, le=1.0, allow_inf_nan=False)]
+    #: named numbers any expression may use
+    constants: dict[Name, Real] = {}
+    #: named modes, linear combinations of arm coordinates (rows of fTa) that
+    #: functions may use, e.g. ``d1: d_A + d_B + d_C``
+    modes: dict[Name, Expression] = {}
+    motors: list[Motor] = Field(default=[], max_length=512)
+    twin_drives: list[TwinDrive] = []
+    arm_types: list[ArmType] = []
+    arms: list[ArmEntry] = Field(min_length=1)
+    functions: list[Function] = Field(min_length=1)
+    limits: list[Limit] = []
+    roles: list[Role] = Field(min_length=1)
+    observers: Observers
+    numerics: Numerics = Numerics()
+    configuration: Configuration = Configuration()
+    simulation: Simulation | None = None

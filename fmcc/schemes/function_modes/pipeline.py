@@ -1,0 +1,137 @@
+"""The function-mode scheme's chain, in order (DESIGN.md, "Pipeline"):
+
+1. load     — :func:`fmcc.spec.load.load`: YAML → located data → pydantic models
+2. resolve  — :func:`~fmcc.schemes.function_modes.model.resolve.resolve`: models → frozen IR
+3. derive   — :func:`~fmcc.schemes.function_modes.derive.derive`: IR → CasADi functions, exact matrices
+4. analyse  — rank condition per role (eq. 9), fallback table (Section III-C),
+   and, for a compile, the harness plan (:func:`plan_harness`)
+5. generate — :func:`~fmcc.schemes.function_modes.generate.generate`: → C sources and build files
+
+Each stage is a function from one immutable value to the next; values flow
+forward only. This module composes them and turns the analysis' findings
+into errors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fmcc.errors import SpecError, VerificationError
+from fmcc.schemes.function_modes.analysis.drives import (Drive, drive_starts, plan_drives,
+                                                         plan_singular_drive)
+from fmcc.schemes.function_modes.analysis.rank import (RankReport, WorkspaceReport, check_rank,
+                                                       evaluate_kinematics, workspace_rank)
+from fmcc.schemes.function_modes.analysis.steps import StepPlan, latched_only_switch, plan_steps
+from fmcc.schemes.function_modes.analysis.table import FallbackEntry, fallback_table
+from fmcc.schemes.function_modes.derive import DerivedSystem, derive
+from fmcc.schemes.function_modes.model.resolve import resolve
+from fmcc.spec.load import LoadedSpec, load
+
+
+@dataclass(frozen=True)
+class Analysed:
+    loaded: LoadedSpec
+    derived: DerivedSystem
+    #: the kinematics function's outputs at the nominal configuration,
+    #: evaluated once for every consumer
+    nominal: dict[str, np.ndarray]
+    ranks: tuple[RankReport, ...]
+    fallbacks: tuple[FallbackEntry, ...]
+    workspace: tuple[WorkspaceReport, ...]
+
+    @property
+    def ir(self):
+        return self.derived.ir
+
+
+@dataclass(frozen=True)
+class HarnessPlan:
+    """What the generated harness runs and expects, decided before codegen."""
+    #: each limit driven into its bound (analysis/drives.py), and when each
+    #: role's drive starts
+    drives: tuple[Drive, ...]
+    drive_starts: tuple[float, ...]
+    #: a drive into the singular set with the limits off, or None
+    singular: Drive | None
+    #: the figures measured per step of the scenario
+    steps: tuple[StepPlan, ...]
+    #: per role switch of the schedule (the first entry is the start): whether
+    #: only latched references change, so that the switch must be bumpless
+    switch_latched_only: tuple[bool, ...]
+
+
+def rank_error(report: RankReport, role_path) -> SpecError | None:
+    """The located error for a role that violates eq. 9, or None."""
+    path = role_path + ("functions",)
+    if report.N < report.M:
+        return SpecError(path, f"role '{report.role}' has {report.N} functions for M = {report.M} "
+                         f"motors: the rank condition (eq. 9) needs {report.M}; add "
+                         f"{report.M - report.N} function(s) with independent modes")
+    if report.N > report.M:
+        halted = ", ".join(f"'{n}'" for n in report.halted)
+        return SpecError(path + (report.halted[0],), f"role '{report.role}' has {report.N} "
+                         f"functions for M = {report.M} motors: the lowest-priority {halted} "
+                         "would be halted (eq. 9); remove it from the role", at_key=True)
+    if report.rank < report.M:
+        names = ", ".join(f"'{n}'" for n in report.dependent)
+        how = "exactly" if report.exact else f"at q = {list(report.q_r)}"
+        return SpecError(path + (report.dependent[0],),
+                         f"role '{report.role}': fTr has rank {report.rank} < M = {report.M} "
+                         f"({how}): the mode of {names} depends on higher-priority functions; "
+                         "add a function with an independent mode in its place", at_key=True)
+    return None
+
+
+def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
+    """Resolve, derive and analyse one loaded spec; errors are located."""
+    try:
+        ir = resolve(loaded.spec)
+        derived = derive(ir)
+        nominal = evaluate_kinematics(derived, ir.nominal_q_r)
+        ranks = tuple(check_rank(derived, role, nominal) for role in ir.roles)
+        for report, role in zip(ranks, ir.roles):
+            error = rank_error(report, role.path)
+            if error:
+                raise error
+    except SpecError as error:
+        raise loaded.locate(error) from None
+    return Analysed(loaded, derived, nominal, ranks, tuple(fallback_table(derived, depth)),
+                    tuple(workspace_rank(derived)))
+
+
+def analyse(path: str | Path, overrides=(), depth: int = 2) -> Analysed:
+    """Load, resolve, derive and analyse one spec file."""
+    return analyse_loaded(load(path, overrides), depth)
+
+
+def plan_harness(analysed: Analysed) -> HarnessPlan | None:
+    """The harness plan of a spec with a simulation section (else None)."""
+    ir, derived = analysed.ir, analysed.derived
+    if ir.simulation is None:
+        return None
+    schedule = ir.simulation.role_schedule
+    return HarnessPlan(
+        drives=tuple(plan_drives(derived, analysed.fallbacks, analysed.nominal)),
+        drive_starts=tuple(drive_starts(ir)),
+        singular=plan_singular_drive(derived, analysed.nominal),
+        steps=tuple(plan_steps(ir)),
+        switch_latched_only=(False,) + tuple(latched_only_switch(ir, a, b) for (_, a), (_, b)
+                                             in zip(schedule, schedule[1:])))
+
+
+def require_fallbacks(analysed: Analysed) -> None:
+    """Exit-1 failure when a limit finds no function to displace."""
+    failed = [e for e in analysed.fallbacks if not e.rank_ok]
+    if failed:
+        lines = [f"role '{e.role}': no function can make room for limit '{e.failed}' "
+                 f"(exceptions {', '.join(e.exceptions)})" for e in failed]
+        raise VerificationError("; ".join(lines))
+
+
+def generate_files(analysed) -> dict[str, str]:
+    """The generated directory's files, ``fmcc.hash`` included."""
+    from fmcc.scheme import compile_files
+    return compile_files(analysed)

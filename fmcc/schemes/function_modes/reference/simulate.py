@@ -1,0 +1,88 @@
+"""Closed-loop simulation: the reference controller against the spec's plant
+(:mod:`fmcc.schemes.function_modes.derive.plant`, the same CasADi function the C harness calls).
+The current loop is ideal; the controller measures the real motor angles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fmcc.schemes.function_modes.derive import DerivedSystem
+from fmcc.schemes.function_modes.reference.step import ReferenceController
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Per control sample: time, real motor positions, currents, function
+    positions and forces, status and displacement of each role slot."""
+    t: np.ndarray
+    q_r: np.ndarray
+    bodies: np.ndarray         # x, y, z of each free body
+    current: np.ndarray
+    x_F: np.ndarray
+    f_F: np.ndarray
+    ref: np.ndarray
+    x_L: np.ndarray
+    status: np.ndarray
+    role: np.ndarray
+    displaced_by: np.ndarray   # per sample, per role slot: limit index or −1
+
+    def columns(self, ir) -> tuple[list[str], np.ndarray]:
+        """A flat table for CSV output."""
+        names = (["t", "role", "status"] + [f"q_{n}" for n in ir.r_names]
+                 + [f"I_{n}" for n in ir.r_names] + [f"x_{f.name}" for f in ir.functions]
+                 + [f"f_{f.name}" for f in ir.functions] + [f"ref_{f.name}" for f in ir.functions]
+                 + [f"x_{l.name}" for l in ir.limits])
+        table = np.column_stack([self.t, self.role, self.status, self.q_r, self.current,
+                                 self.x_F, self.f_F, self.ref, self.x_L])
+        return names, table
+
+
+class Plant:
+    """The simulated robots of a spec's ``simulation.plant`` (``plant_step``)."""
+
+    def __init__(self, derived: DerivedSystem):
+        self.plant_step = derived.plant_step
+
+    def advance(self, P, dP, current, t):
+        """Integrate one control sample with the current held (ZOH)."""
+        P_next, dP_next = self.plant_step(P, dP, current, t)
+        return np.array(P_next).ravel(), np.array(dP_next).ravel()
+
+
+def simulate(derived: DerivedSystem, overrides: dict | None = None) -> Trajectory:
+    """Run the spec's scenario with the reference controller in the loop."""
+    ir, sim = derived.ir, derived.ir.simulation
+    if sim is None:
+        raise ValueError("the spec has no simulation section")
+    controller = ReferenceController(ir)
+    plant = Plant(derived)
+    steps = int(round(sim.duration / ir.sample_time))
+    M, F, L = ir.M, len(ir.functions), len(ir.limits)
+    N = max(len(r.functions) for r in ir.roles)
+    state = controller.initial_state(sim.role_schedule[0][1])
+    P, dP = np.array(sim.initial_plant), np.zeros(sim.plant_size)
+    rec = {k: [] for k in ("t", "q", "I", "x", "f", "ref", "xl", "status", "role", "disp")}
+    schedule = list(sim.role_schedule[1:])
+    for k in range(steps):
+        t = k * ir.sample_time
+        if schedule and t >= schedule[0][0] - 1e-12:
+            controller.set_role(state, schedule.pop(0)[1])
+        ref = np.array(derived.scenario(t)).ravel()
+        q = P[:M]
+        out = controller.step(state, q, ref)
+        disp = -np.ones(N, int)
+        disp[:len(out.displaced_by)] = out.displaced_by
+        for key, value in (("t", t), ("q", P.copy()), ("I", out.current), ("x", out.x_F),
+                           ("f", out.f_F), ("ref", ref), ("xl", out.x_L), ("status", out.status),
+                           ("role", state.role), ("disp", disp)):
+            rec[key].append(value)
+        P, dP = plant.advance(P, dP, out.current, t)
+    arr = lambda key, width: np.array(rec[key], dtype=float).reshape(steps, width)
+    plant_states = arr("q", sim.plant_size)
+    return Trajectory(np.array(rec["t"]), plant_states[:, :M], plant_states[:, M:],
+                      arr("I", M), arr("x", F), arr("f", F),
+                      arr("ref", F), arr("xl", L), np.array(rec["status"], int),
+                      np.array(rec["role"], int), np.array(rec["disp"], int).reshape(steps, N))

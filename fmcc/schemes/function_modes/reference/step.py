@@ -1,0 +1,233 @@
+"""The runtime step of DESIGN.md in NumPy, written from the IR.
+
+This is the oracle for the generated C: same state, same inputs, same
+outputs, computed independently (kinematics by walking the expression AST
+with dual numbers; the linear algebra in plain NumPy loops mirroring the
+documented pivot rule).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from functools import partial
+
+import numpy as np
+
+from fmcc.schemes.function_modes.analysis.fallback import run_fallback
+from fmcc.schemes.function_modes.functions import LAWS
+from fmcc.schemes.function_modes.linalg import first_substitution, lu_solve
+from fmcc.schemes.function_modes.model.discrete import filters
+from fmcc.schemes.function_modes.model.ir import SystemIR
+from fmcc.dual import value_and_jacobian
+from fmcc.schemes.function_modes.constants import STATUS_BITS
+
+@dataclass
+class State:
+    """Mirror of the C state struct (see ``STATE_FIELDS``)."""
+    z_v: np.ndarray
+    w_dis: np.ndarray
+    w_reac: np.ndarray
+    latched: np.ndarray
+    limit_active: np.ndarray   # 0 inactive, +1 at the upper bound, −1 at the lower
+    role: int = 0
+    latch_pending: int = 1
+    initialized: int = 0
+
+    def copy(self) -> "State":
+        return State(self.z_v.copy(), self.w_dis.copy(), self.w_reac.copy(), self.latched.copy(),
+                     self.limit_active.copy(), self.role, self.latch_pending, self.initialized)
+
+
+@dataclass
+class Output:
+    current: np.ndarray
+    status: int
+    x_F: np.ndarray
+    dx_F: np.ndarray
+    f_F: np.ndarray
+    x_L: np.ndarray
+    accel_ref: np.ndarray
+    tau_dis: np.ndarray
+    displaced_by: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+
+
+class ReferenceController:
+    """The function-based controller of one system, step by step."""
+
+    def __init__(self, ir: SystemIR):
+        self.ir = ir
+        self.filters = filters(ir)
+        self.J_n = np.array([m.inertia for m in ir.motors])
+        self.K_tn = np.array([m.torque_constant for m in ir.motors])
+        self.I_max = np.array([m.current_limit for m in ir.motors])
+        self.viscous = np.array([m.viscous for m in ir.motors])
+        self.coulomb = np.array([m.coulomb for m in ir.motors])
+        self.vTr = np.array(ir.vTr.tolist(), dtype=float)
+        self.fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), ir.M)
+
+    def initial_state(self, role: int = 0) -> State:
+        M, F, L = self.ir.M, len(self.ir.functions), len(self.ir.limits)
+        return State(np.zeros(M), np.zeros(M), np.zeros(M), np.zeros(F), np.zeros(L, int), role)
+
+    @staticmethod
+    def set_role(state: State, role: int) -> None:
+        """Switch roles; rigid- and spring-coupling references latch on the next step."""
+        state.role = role
+        state.latch_pending = 1
+
+    def kinematics(self, q_r: np.ndarray):
+        """x_F, T_F (eq. 7), x_L, T_L (eqs. 12–14) and aTr at ``q_r``."""
+        ir = self.ir
+        q_v = self.vTr @ q_r
+        x_a, aTv = value_and_jacobian(ir.fk, ir.v_names, q_v)
+        aTr = aTv @ self.vTr
+        x_F, T_F = self.fTa @ x_a, self.fTa @ aTr
+        x_L, T_L = np.zeros(len(ir.limits)), np.zeros((len(ir.limits), ir.M))
+        for i, limit in enumerate(ir.limits):
+            k = limit.target_index
+            if limit.kind == "motor_velocity":
+                x_L[i], T_L[i, k] = q_r[k], 1.0
+            elif limit.kind == "virtual_position":
+                x_L[i], T_L[i] = q_v[k], self.vTr[k]
+            else:
+                x_L[i], T_L[i] = x_a[k], aTr[k]
+        return x_F, T_F, x_L, T_L, aTr
+
+    def gravity_torque(self, q_r: np.ndarray) -> np.ndarray:
+        """The links' gravity on the real motors, vTrᵀ ∂V/∂q_v, V = Σ m g z."""
+        ir = self.ir
+        if ir.observers.gravity <= 0 or not ir.links:
+            return np.zeros(ir.M)
+        z, dz = value_and_jacobian([link.position[2] for link in ir.links], ir.v_names,
+                                   self.vTr @ q_r)
+        masses = np.array([link.mass for link in ir.links])
+        return self.vTr.T @ (ir.observers.gravity * masses @ dz)
+
+    def function_command(self, f: int, x, dx, force, ref, latched) -> float:
+        """u_f of one task function (:data:`fmcc.schemes.function_modes.functions.LAWS`)."""
+        function = self.ir.functions[f]
+        return LAWS[function.kind].command(dict(function.gains), x, dx, force, ref, latched)
+
+    def step(self, state: State, q_r: np.ndarray, ref: np.ndarray) -> Output:
+        """One sample; updates ``state`` in place and returns the outputs."""
+        N = len(self.ir.roles[state.role].functions)
+        displaced_by = -np.ones(N, int)
+        if not (np.all(np.isfinite(q_r)) and np.all(np.isfinite(ref))):
+            return self._nothing(STATUS_BITS["NONFINITE_INPUT"], N)
+        before = state.copy()
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = self._step(state, q_r, ref, displaced_by)
+        # a finite but extreme input can overflow on the way: as the C step,
+        # no current and the state as it was
+        values = (out.current, out.x_F, out.dx_F, out.f_F, out.x_L, out.accel_ref, out.tau_dis,
+                  state.z_v, state.w_dis, state.w_reac, state.latched)
+        if not all(np.all(np.isfinite(v)) for v in values):
+            state.__dict__.update(before.__dict__)
+            return self._nothing(STATUS_BITS["NONFINITE_RESULT"], N)
+        return out
+
+    def _nothing(self, status: int, N: int) -> Output:
+        """The outputs of a step that commands no current."""
+        M, F, L = self.ir.M, len(self.ir.functions), len(self.ir.limits)
+        zero = np.zeros(M)
+        return Output(zero, status, np.zeros(F), np.zeros(F), np.zeros(F), np.zeros(L), zero, zero,
+                      -np.ones(N, int))
+
+    def _step(self, state: State, q_r: np.ndarray, ref: np.ndarray, displaced_by) -> Output:
+        ir, flt = self.ir, self.filters
+        M = ir.M
+        role = ir.roles[state.role]
+        tol = ir.pivot_tolerance
+        status = 0
+        tau_grav = self.gravity_torque(q_r)
+        if not state.initialized:
+            # at rest; the observers start from the identified gravity load
+            state.z_v = q_r.copy()
+            state.w_dis = tau_grav.copy()
+            state.w_reac = tau_grav.copy()
+            state.initialized = 1
+        # 1. pseudo-derivative
+        dq = flt.velocity.gain * (q_r - state.z_v)
+        # 2. DOB (eq. 10) and reaction-force observer
+        tau_dis = state.w_dis - flt.disturbance.gain * self.J_n * dq
+        tau_reac = (state.w_reac - flt.reaction.gain * self.J_n * dq
+                    - self.viscous * dq - self.coulomb * np.sign(dq) - tau_grav)
+        tau_env = -tau_reac
+        # 3.–4. kinematics, velocities and forces in function coordinates
+        x_F, T_F, x_L, T_L, aTr = self.kinematics(q_r)
+        dx_F = T_F @ dq
+        dx_L = T_L @ dq
+        f_a = lu_solve(aTr.T, tau_env, tol)
+        if f_a is None:
+            f_a = np.zeros(M)
+            status |= STATUS_BITS["FORCE_SINGULAR"]
+        f_F = self.fTa @ f_a
+        if state.latch_pending:
+            compliance = np.array([LAWS[f.kind].compliance(dict(f.gains)) for f in ir.functions])
+            state.latched = x_F - compliance * f_F
+            state.latch_pending = 0
+        # 6. task function controllers (in role order: slot i is priority i+1)
+        u = np.array([self.function_command(f, x_F[f], dx_F[f], f_F[f], ref[f], state.latched[f])
+                      for f in role.functions])
+        A = T_F[list(role.functions), :]
+        # 5. exceptions: detect, release, fall back
+        values = np.array([dx_L[i] if lim.kind == "motor_velocity" else x_L[i]
+                           for i, lim in enumerate(ir.limits)])
+        if np.any(state.limit_active):
+            nominal = lu_solve(A, u, tol)
+            for i, lim in enumerate(ir.limits):
+                side = state.limit_active[i]
+                if side and nominal is not None:
+                    pull = -side * (T_L[i] @ nominal)
+                    # a pull within rounding of zero is no pull
+                    noise = tol * float(np.abs(T_L[i]) @ np.abs(nominal))
+                    inside = values[i] <= lim.upper if side > 0 else values[i] >= lim.lower
+                    if pull > noise and inside:
+                        state.limit_active[i] = 0
+        for i, lim in enumerate(ir.limits):
+            if not state.limit_active[i]:
+                if values[i] > lim.upper:
+                    state.limit_active[i] = 1
+                elif values[i] < lim.lower:
+                    state.limit_active[i] = -1
+        active = [i for i, lim in enumerate(ir.limits) if state.limit_active[i]]
+        limit_rows, limit_commands = [], {}
+        for i in active:
+            lim, side = ir.limits[i], state.limit_active[i]
+            bound = lim.upper if side > 0 else lim.lower
+            if lim.kind == "motor_velocity":
+                limit_commands[i] = lim.K_v * (bound - values[i])
+            else:
+                limit_commands[i] = lim.K_p * (bound - values[i]) - lim.K_v * dx_L[i]
+            limit_rows.append(T_L[i])
+        if active:
+            status |= STATUS_BITS["LIMIT_ACTIVE"]
+        # the same ordered-candidates procedure and rank test as at compile time
+        result = run_fallback(list(A), limit_rows, active,
+                              choose=partial(first_substitution, tolerance=ir.fallback_tolerance))
+        if not result.ok:
+            status |= STATUS_BITS["FALLBACK_FAILED"]
+        matrix, command = A.copy(), u.copy()
+        for substitution in result.substitutions:
+            matrix[substitution.slot] = T_L[substitution.limit]
+            command[substitution.slot] = limit_commands[substitution.limit]
+            displaced_by[substitution.slot] = substitution.limit
+        # 7. accelerations, torque, current (eq. 8 with N = M)
+        accel = lu_solve(matrix, command, tol)
+        if accel is None:
+            accel = np.zeros(M)
+            status |= STATUS_BITS["SINGULAR"]
+        tau_ref = self.J_n * accel + (tau_dis if ir.observers.dob_enabled else 0.0)
+        current = tau_ref / self.K_tn
+        if np.any(np.abs(current) > self.I_max):
+            status |= STATUS_BITS["SATURATED"]
+        current = np.clip(current, -self.I_max, self.I_max)
+        # observers see the torque actually applied
+        tau_applied = self.K_tn * current
+        state.z_v = state.z_v + flt.velocity.a * (q_r - state.z_v)
+        state.w_dis = state.w_dis + flt.disturbance.a * (
+            tau_applied + flt.disturbance.gain * self.J_n * dq - state.w_dis)
+        state.w_reac = state.w_reac + flt.reaction.a * (
+            tau_applied + flt.reaction.gain * self.J_n * dq - state.w_reac)
+        return Output(current, status, x_F, dx_F, f_F, x_L, accel, tau_dis, displaced_by)

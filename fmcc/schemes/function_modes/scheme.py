@@ -1,0 +1,64 @@
+"""The function-mode scheme (Tsuji, Ohnishi and Šabanović, IEEE TIE 2007)
+behind the interface of :mod:`fmcc.scheme`."""
+
+from __future__ import annotations
+
+from fmcc.scheme import Options, Refused, Scheme, SimulationRun
+from fmcc.schemes.function_modes.models import Spec
+
+
+class FunctionModes(Scheme):
+    name = "function_modes"
+    spec_model = Spec
+
+    def analyse(self, loaded, options: Options = Options()):
+        from fmcc.schemes.function_modes.pipeline import analyse_loaded
+        return analyse_loaded(loaded, depth=options.depth)
+
+    def check_report(self, analysed) -> dict:
+        from fmcc.schemes.function_modes.analysis.report import check_report
+        from fmcc.schemes.function_modes.analysis.singular import singular_set
+        report = check_report(analysed)
+        report["singular_set"] = [{"coordinates": list(b.coordinates), "motors": list(b.motors),
+                                   "determinant": b.determinant, "factors": list(b.factors)}
+                                  for b in singular_set(analysed.ir)]
+        return report
+
+    def check_text(self, report: dict) -> str:
+        from fmcc.schemes.function_modes.analysis.report import check_text
+        return check_text(report)
+
+    def check_passed(self, report: dict) -> bool:
+        return (all(e["rank_ok"] for e in report["fallbacks"])
+                and all(r["workspace"]["ok"] for r in report["roles"]))
+
+    def generate(self, analysed) -> dict[str, str]:
+        from fmcc.schemes.function_modes.generate import generate
+        from fmcc.schemes.function_modes.pipeline import plan_harness, require_fallbacks
+        require_fallbacks(analysed)
+        return generate(analysed, plan_harness(analysed))
+
+    def simulate(self, analysed, plant: str = "fmcc") -> SimulationRun:
+        from fmcc.schemes.function_modes.reference.measure import measure, plot, summary
+        from fmcc.schemes.function_modes.reference.simulate import simulate
+        if plant != "fmcc":
+            raise Refused(f"--plant {plant} is for virtual-arm specs (scheme: virtual_arms); "
+                          "this spec's plant is fmcc's own")
+        if analysed.ir.simulation is None:
+            raise Refused("the spec has no simulation section")
+        trajectory = simulate(analysed.derived)
+        figures = measure(analysed.derived, trajectory)
+        names, table = trajectory.columns(analysed.ir)
+        return SimulationRun(figures, all(c["passed"] for c in figures["checks"]), summary(figures),
+                             names, table, lambda path: plot(analysed.derived, trajectory, path))
+
+    def bench(self, analysed, files: dict[str, str], steps: int) -> dict:
+        from fmcc.schemes.function_modes.bench import bench
+        return bench(analysed, files, steps)
+
+    def report_sections(self, analysed, check: dict) -> list[str]:
+        from fmcc.schemes.function_modes.report_html import sections
+        return sections(analysed, check)
+
+
+SCHEME = FunctionModes()

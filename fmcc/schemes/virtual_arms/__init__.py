@@ -1,0 +1,1 @@
+"""The virtual-arm scheme: Tsuji, Nakayama and Ito, distributed control of redundant manipulators."""

@@ -1,0 +1,83 @@
+"""Render the generated directory of a virtual-arm system.
+
+Decisions are made here; the templates (``templates/*.jinja`` beside this module) loop over
+the lists prepared by :func:`varm_context`. The CasADi functions go through
+the shared helpers of :mod:`fmcc.codegen.casadi_c`: ``P_kinematics.c`` holds
+the subsystems and Q(θ) (what a controller needs), ``P_sim.c`` the arm's
+dynamics, H and the desired positions (what the harness needs).
+"""
+
+from __future__ import annotations
+
+import re
+
+from fmcc.codegen.casadi_c import CasadiCall, generate_casadi
+from fmcc.codegen.cfloat import c_number
+from fmcc.codegen.render import preamble_of, prefix_of, renderer
+from fmcc.schemes.virtual_arms.mujoco_model import mjcf
+
+
+_WORK = re.compile(r"int (?P<symbol>\w+)_work\(.*?\) \{\s*"
+                   r"if \(sz_arg\) \*sz_arg = (?P<arg>\d+);\s*if \(sz_res\) \*sz_res = (?P<res>\d+);\s*"
+                   r"if \(sz_iw\) \*sz_iw = (?P<iw>\d+);\s*if \(sz_w\) \*sz_w = (?P<w>\d+);", re.DOTALL)
+
+
+def emitted_calls(c_text: str) -> dict[str, CasadiCall]:
+    """Symbol → work sizes, read from the ``*_work`` functions of a generated
+    CasADi file: the sizes of the functions as emitted (rebuilt with
+    common-subexpression elimination by :func:`generate_casadi`), which need
+    not equal the sizes of the functions before the rebuild."""
+    return {m["symbol"]: CasadiCall(m["symbol"], *(max(1, int(m[k])) for k in ("arg", "res", "iw", "w")))
+            for m in _WORK.finditer(c_text)}
+
+
+def varm_context(derived, plan, calls: dict[str, CasadiCall]) -> dict:
+    """The templates' data: ``plan`` the harness plan (pipeline.plan_harness),
+    ``calls`` the emitted CasADi functions' sizes."""
+    system = derived.system
+    P = prefix_of(system.name)
+    return {
+        "preamble": preamble_of(system.name),
+        "name": system.name, "P": P, "PU": P.upper(), "GUARD": P.upper() + "_H",
+        "m": system.m, "n": system.n, "arm_names": [a.name for a in system.arms],
+        "arms": [{"index": a.index, "name": a.name, "call": calls[P + "_" + f.name()]}
+                 for a, f in zip(system.arms, derived.subsystems)],
+        "potential": calls[P + "_" + derived.potential.name()],
+        "desired": calls[P + "_" + derived.desired.name()],
+        "mass": calls[P + "_" + derived.mass.name()],
+        "bias": calls[P + "_" + derived.bias.name()],
+        "energy": calls[P + "_" + derived.energy.name()],
+        "g_max": c_number(system.g_max), "s0": c_number(system.s0), "alpha": c_number(system.alpha),
+        "alpha_scaled": int(system.alpha_scaled_by_gprime),
+        "step": c_number(system.step), "steps": int(round(system.duration / system.step)),
+        "record_every": system.record_every, "settle_speed": c_number(system.settle_speed),
+        "h_tolerance": c_number(plan.h_tolerance),
+        "constant_goals": int(system.desired_constant),
+        "initial": [c_number(v) for v in (*system.q0, *system.dq0, system.s0)],
+        "checkpoints": [{"state": [c_number(v) for v in c.state], "output": [c_number(v) for v in c.output]}
+                        for c in plan.checkpoints],
+    }
+
+
+def generate(derived, plan) -> dict[str, str]:
+    """All files of the generated directory, by name (``plan``: the harness
+    plan of pipeline.plan_harness)."""
+    P = prefix_of(derived.system.name)
+    casadi_banner = preamble_of(derived.system.name).format(template="CasADi codegen")
+    files: dict[str, str] = {}
+    files.update(generate_casadi([*derived.subsystems, derived.potential], f"{P}_kinematics", P + "_",
+                                 casadi_banner))
+    files.update(generate_casadi([derived.desired, derived.mass, derived.bias, derived.energy],
+                                 f"{P}_sim", P + "_", casadi_banner))
+    calls = {**emitted_calls(files[f"{P}_kinematics.c"]), **emitted_calls(files[f"{P}_sim.c"])}
+    context = varm_context(derived, plan, calls)
+    render = renderer(__package__, context, files)
+    render("controller.h.jinja", f"{P}.h")
+    render("controller.c.jinja", f"{P}.c")
+    render("harness.c.jinja", "harness.c")
+    render("Makefile.jinja", "Makefile")
+    render("CMakeLists.txt.jinja", "CMakeLists.txt")
+    render("binding.py.jinja", f"{P}.py")
+    files[f"{derived.system.name}.xml"] = mjcf(
+        derived.system, context["preamble"].format(template="fmcc/varm/mujoco_model.py"))
+    return dict(sorted(files.items()))

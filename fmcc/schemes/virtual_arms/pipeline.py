@@ -1,0 +1,98 @@
+"""The virtual-arm scheme's chain (DESIGN.md, "Pipeline"):
+
+1. load     — :func:`fmcc.spec.load.load` (the model picked by ``scheme``)
+2. resolve  — :func:`fmcc.schemes.virtual_arms.resolve.resolve`: models → frozen VarmSystem
+3. derive   — :func:`fmcc.schemes.virtual_arms.derive.derive`: CasADi functions
+4. analyse  — :func:`fmcc.schemes.virtual_arms.analysis.case_reports`: Section 3.3's cases
+   and, for a compile, the harness plan (:func:`plan_harness`)
+5. generate — :func:`fmcc.schemes.virtual_arms.codegen.generate`: C sources and build files
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fmcc.errors import SpecError
+from fmcc.schemes.virtual_arms import reference as ref
+from fmcc.spec.load import LoadedSpec, load
+from fmcc.schemes.virtual_arms.analysis import CaseReport, case_reports
+from fmcc.schemes.virtual_arms.derive import DerivedVarm, derive
+from fmcc.schemes.virtual_arms.ir import VarmSystem
+from fmcc.schemes.virtual_arms.resolve import resolve
+
+
+@dataclass(frozen=True)
+class AnalysedVarm:
+    loaded: LoadedSpec
+    derived: DerivedVarm
+    cases: tuple[CaseReport, CaseReport]
+
+    @property
+    def system(self) -> VarmSystem:
+        return self.derived.system
+
+
+def analyse_loaded(loaded: LoadedSpec) -> AnalysedVarm:
+    try:
+        system = resolve(loaded.spec)
+        derived = derive(system)
+    except SpecError as error:
+        raise loaded.locate(error) from None
+    return AnalysedVarm(loaded, derived, case_reports(system))
+
+
+def analyse(path: str | Path, overrides=()) -> AnalysedVarm:
+    return analyse_loaded(load(path, overrides))
+
+
+#: relative rise of H per integration step the harness accepts (RK4 rounding
+#: and truncation; measured rises are below 1e-10·H(0), docs/virtual-arms.md)
+H_TOLERANCE = 1e-9
+#: the recorded states at which the harness compares with the reference
+CHECKPOINT_COUNT = 4
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """A state (θ, θ̇, s) and what the reference controller computes there
+    (τ, ṡ)."""
+    state: tuple[float, ...]
+    output: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class VarmHarnessPlan:
+    """What the generated harness checks, decided before codegen."""
+    checkpoints: tuple[Checkpoint, ...]
+    #: the largest rise of H per integration step it accepts
+    h_tolerance: float
+
+
+def checkpoints(system: VarmSystem, count: int = CHECKPOINT_COUNT, seed: int = 5) -> tuple[Checkpoint, ...]:
+    """Seeded states around the initial one and what the reference computes there."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for _ in range(count):
+        theta = np.array(system.q0) + rng.uniform(-0.5, 0.5, system.m)
+        dtheta = rng.uniform(-1, 1, system.m)
+        s = system.s0 + rng.uniform(-0.5, 0.5)
+        out = ref.control(system, theta, dtheta, s, ref.desired(system, 0.0))
+        rows.append(Checkpoint(tuple(float(v) for v in (*theta, *dtheta, s)),
+                               tuple(float(v) for v in (*out.tau, out.sdot))))
+    return tuple(rows)
+
+
+def plan_harness(analysed: AnalysedVarm) -> VarmHarnessPlan:
+    system = analysed.system
+    h0 = ref.energy(system, np.array(system.q0), np.array(system.dq0), system.s0,
+                    ref.desired(system, 0.0))
+    return VarmHarnessPlan(checkpoints(system), H_TOLERANCE * max(1.0, abs(float(h0))))
+
+
+def generate_files(analysed) -> dict[str, str]:
+    """The generated directory's files, ``fmcc.hash`` included."""
+    from fmcc.scheme import compile_files
+    return compile_files(analysed)

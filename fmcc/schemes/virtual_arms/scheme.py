@@ -1,0 +1,119 @@
+"""The virtual-arm scheme (Tsuji, Nakayama and Ito) behind the interface
+of :mod:`fmcc.scheme`."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from fmcc.scheme import Options, Refused, Scheme, SimulationRun
+from fmcc.schemes.virtual_arms.models import VarmSpec
+
+
+def _round(values, digits: int = 6) -> list:
+    return np.round(values, digits).tolist()
+
+
+def _simulation_text(result: dict) -> str:
+    lines = [f"final q = {_round(result['final_q'])}, end-effector {_round(result['final_x'])}"]
+    lines += [f"  {name}: end-point error {e:.4g} m" for name, e in result["end_point_errors"].items()]
+    lines.append(f"H {result['H_initial']:.6g} -> {result['H_final']:.6g}, largest rise "
+                 f"{result['H_largest_rise']:.3g} (non-increasing: {result['H_nonincreasing']})")
+    return "\n".join(lines)
+
+
+def _mujoco_text(result: dict) -> str:
+    lines = [f"MuJoCo {result['mujoco_version']} ({result['integrator']}, step {result['timestep']} s):"
+             f" final q = {_round(result['final_q'])}, end-effector {_round(result['final_x'])}"]
+    lines += [f"  {name}: end-point error {e:.4g} m" for name, e in result["end_point_errors"].items()]
+    lines.append(f"fmcc's simulator: final q = {_round(result['fmcc_final_q'])};"
+                 f" largest |q difference| {result['q_difference']:.3g} rad,"
+                 f" end points {result['x_difference']:.3g} m")
+    return "\n".join(lines)
+
+
+class VirtualArms(Scheme):
+    name = "virtual_arms"
+    spec_model = VarmSpec
+    plants = ("fmcc", "mujoco")
+
+    def analyse(self, loaded, options: Options = Options()):
+        from fmcc.schemes.virtual_arms.pipeline import analyse_loaded
+        return analyse_loaded(loaded)
+
+    def check_report(self, analysed) -> dict:
+        from fmcc.schemes.virtual_arms.analysis import report_dict
+        return report_dict(analysed.system, analysed.cases)
+
+    def check_text(self, report: dict) -> str:
+        from fmcc.schemes.virtual_arms.analysis import report_text
+        return report_text(report)
+
+    def check_passed(self, report: dict) -> bool:
+        # every case of Section 3.3 is a valid design: the over-constrained
+        # and singular ones are reported, not refused
+        return True
+
+    def generate(self, analysed) -> dict[str, str]:
+        from fmcc.schemes.virtual_arms.codegen import generate
+        from fmcc.schemes.virtual_arms.pipeline import plan_harness
+        return generate(analysed.derived, plan_harness(analysed))
+
+    def simulate(self, analysed, plant: str = "fmcc") -> SimulationRun:
+        if plant == "mujoco":
+            return self._simulate_on_mujoco(analysed)
+        from fmcc.schemes.virtual_arms.simulate import figures, simulate
+        system = analysed.system
+        trajectory = simulate(system)
+        result = figures(analysed, trajectory)
+        m = system.m
+        names = (["t"] + [f"theta{k + 1}" for k in range(m)] + [f"dtheta{k + 1}" for k in range(m)]
+                 + ["s", "H"])
+        table = np.column_stack([trajectory.t, trajectory.state, trajectory.H])
+
+        def draw(path):
+            from fmcc.schemes.virtual_arms.plot import plot
+            plot(system, trajectory, path)
+        # H must fall where the goals stand still (eq. 20); moving goals feed energy in
+        passed = result["H_nonincreasing"] or not system.desired_constant
+        return SimulationRun(result, passed, _simulation_text(result), names, table, draw)
+
+    def _simulate_on_mujoco(self, analysed) -> SimulationRun:
+        """``simulate --plant mujoco``: the generated C against MuJoCo (mujoco_loop.py)."""
+        import importlib.util
+        if importlib.util.find_spec("mujoco") is None:
+            raise Refused("--plant mujoco needs the mujoco package: pip install 'mujoco>=3.1'")
+        from fmcc.schemes.virtual_arms.mujoco_loop import compare_analysed
+        result = compare_analysed(analysed)
+        return SimulationRun(result, True, _mujoco_text(result))
+
+    def bench(self, analysed, files: dict[str, str], steps: int) -> dict:
+        from fmcc.bench import run_bench
+        from fmcc.codegen.render import prefix_of
+        from fmcc.schemes.virtual_arms import reference as ref
+        system = analysed.system
+        P = prefix_of(system.name)
+        stdout, controller, build_s = run_bench(files, P, f"{P}_control", steps)
+        fields = stdout.split()
+        measured = dict(zip(fields[0::2], fields[1::2]))
+        theta, dtheta = np.array(system.q0), np.array(system.dq0)
+        xdes = ref.desired(system, 0.0)
+        samples = []
+        for _ in range(500):
+            t0 = time.perf_counter_ns()
+            ref.control(system, theta, dtheta, system.s0, xdes)
+            samples.append(time.perf_counter_ns() - t0)
+        step_ns = float(measured["median_ns"])
+        numpy_ns = float(np.median(samples))
+        return {"spec": system.name, "step_ns_median": step_ns, "step_ns_p999": float(measured["p999_ns"]),
+                "step_pl_ns_median": None, "dense_lu_ns_median": None,
+                "numpy_ns_median": numpy_ns, "numpy_over_step": numpy_ns / step_ns,
+                "build_s": build_s, "steps": int(measured["steps"]), **controller}
+
+    def report_sections(self, analysed, check: dict) -> list[str]:
+        from fmcc.schemes.virtual_arms.report_html import sections
+        return sections(analysed, check)
+
+
+SCHEME = VirtualArms()

@@ -1,0 +1,95 @@
+"""Closed-loop simulation of a virtual-arm system with the NumPy reference.
+
+Fixed-step classical Runge–Kutta (RK4) on the state (θ, θ̇, s) with the spec's
+step; the generated harness integrates the same way, so their trajectories
+agree to rounding. Every ``record_every`` steps a sample is kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fmcc.schemes.virtual_arms import reference as ref
+from fmcc.schemes.virtual_arms.ir import VarmSystem
+
+
+def rk4_step(system: VarmSystem, t: float, state: np.ndarray, h: float) -> np.ndarray:
+    k1 = ref.derivative(system, t, state)
+    k2 = ref.derivative(system, t + h / 2, state + h / 2 * k1)
+    k3 = ref.derivative(system, t + h / 2, state + h / 2 * k2)
+    k4 = ref.derivative(system, t + h, state + h * k3)
+    return state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Recorded samples: times, states (θ, θ̇, s), energy H, every virtual end
+    point (samples × n × 2) and its desired position."""
+    t: np.ndarray
+    state: np.ndarray
+    H: np.ndarray
+    points: np.ndarray
+    desired: np.ndarray
+
+    def theta(self, m: int) -> np.ndarray:
+        return self.state[:, :m]
+
+    def dtheta(self, m: int) -> np.ndarray:
+        return self.state[:, m:2 * m]
+
+
+def initial_state(system: VarmSystem) -> np.ndarray:
+    return np.concatenate([system.q0, system.dq0, [system.s0]])
+
+
+def end_points(system: VarmSystem, theta: np.ndarray) -> np.ndarray:
+    p = ref.pose(system, theta)
+    return np.array([ref.point(p, a.link, a.distance) for a in system.arms])
+
+
+def simulate(system: VarmSystem) -> Trajectory:
+    steps = int(round(system.duration / system.step))
+    state = initial_state(system)
+    t_rec, states, H, points, desired = [], [], [], [], []
+
+    def record(k: int, state: np.ndarray):
+        t = k * system.step
+        m = system.m
+        xdes = ref.desired(system, t)
+        t_rec.append(t)
+        states.append(state.copy())
+        H.append(ref.energy(system, state[:m], state[m:2 * m], state[2 * m], xdes))
+        points.append(end_points(system, state[:m]))
+        desired.append(xdes)
+
+    record(0, state)
+    for k in range(steps):
+        state = rk4_step(system, k * system.step, state, system.step)
+        if (k + 1) % system.record_every == 0 or k + 1 == steps:
+            record(k + 1, state)
+    return Trajectory(np.array(t_rec), np.array(states), np.array(H), np.array(points),
+                      np.array(desired))
+
+
+def figures(analysed, trajectory: Trajectory) -> dict:
+    """The run's measured figures (``fmcc simulate --json``)."""
+    system = analysed.system
+    m = system.m
+    theta = trajectory.theta(m)
+    error = np.linalg.norm(trajectory.points[-1] - trajectory.desired[-1], axis=1)
+    H_tol = 1e-9 * max(1.0, abs(float(trajectory.H[0])))
+    rise = float(np.max(np.diff(trajectory.H))) if len(trajectory.H) > 1 else 0.0
+    return {
+        "spec": system.name, "duration": system.duration, "step": system.step,
+        "final_q": theta[-1].tolist(), "final_x": trajectory.points[-1][-1].tolist(),
+        "final_points": {a.name: trajectory.points[-1][i].tolist() for i, a in enumerate(system.arms)},
+        "end_point_errors": {a.name: float(error[i]) for i, a in enumerate(system.arms)},
+        "final_speed": float(np.max(np.abs(trajectory.dtheta(m)[-1]))),
+        "H_initial": float(trajectory.H[0]), "H_final": float(trajectory.H[-1]),
+        "H_largest_rise": rise, "H_tolerance": H_tol,
+        "H_nonincreasing": bool(rise <= H_tol),
+        "joint_travel": (np.max(theta, axis=0) - np.min(theta, axis=0)).tolist(),
+        "cases": {c.configuration: c.case for c in analysed.cases},
+    }

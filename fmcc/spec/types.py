@@ -1,0 +1,44 @@
+"""Field types shared by every scheme's spec models: numbers written as
+numbers, names, expressions, and the base model that forbids unknown keys."""
+
+from __future__ import annotations
+
+from typing import Annotated, Union
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StringConstraints
+
+
+def _not_a_bool(value):
+    """A number written as one: YAML reads ``true`` as a bool, which pydantic
+    would take as 1.0, ``.nan`` as a float that every bound check lets
+    through, and ``"0.5"`` as a string that pydantic would quietly convert
+    (a quoted number is usually a mistake worth a look)."""
+    import math
+    if isinstance(value, bool):
+        raise ValueError("expected a number, not a boolean")
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            raise ValueError(f"expected a valid number, not the string {value[:40]!r}") from None
+        raise ValueError(f"expected a number, not a string: write {value[:40]} without quotes")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError("expected a finite number")
+    return value
+
+
+NotBool = BeforeValidator(_not_a_bool)
+#: a YAML true/false only (pydantic would read the string "off" as False)
+Flag = Annotated[bool, Field(strict=True)]
+Name = Annotated[str, StringConstraints(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=64)]
+Real = Annotated[float, NotBool, Field(allow_inf_nan=False)]
+Positive = Annotated[float, NotBool, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, NotBool, Field(ge=0, allow_inf_nan=False)]
+#: An expression string for :mod:`fmcc.spec.expr`, or a plain number.
+Expression = Annotated[Union[Real, Annotated[str, StringConstraints(min_length=1, max_length=2000)]],
+                       Field(union_mode="left_to_right")]
+Priority = Annotated[int, NotBool, Field(ge=1, le=10_000)]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)

@@ -1,2 +1,0 @@
-"""Verify: build a generated directory, run its harness, compare it with the
-NumPy reference back-to-back."""
