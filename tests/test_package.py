@@ -1,29 +1,86 @@
-"""A non-editable install ships the templates as package data."""
+"""A wheel built from a clean copy of the repository works on its own.
+
+The wheel is built from the files git tracks (what a clean clone has),
+installed into a fresh virtual environment that sees none of the checkout,
+and there it compiles, builds and passes ``make test`` for one spec of each
+scheme. (An earlier test installed with ``--target`` beside the editable
+install, which hid a package missing from the wheel.)
+
+The fresh environment borrows the third-party packages of the running one
+through a ``.pth`` line naming its site-packages; a directory named there
+does not have its own ``.pth`` files run, so the editable install of the
+checkout stays out of reach.
+"""
 
 from __future__ import annotations
 
-import os
+import shutil
 import subprocess
 import sys
+import sysconfig
+import zipfile
+from pathlib import Path
+
+import pytest
 
 from conftest import ROOT
 
 
-def test_non_editable_install_finds_templates(tmp_path):
-    target = tmp_path / "site"
-    build = subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation", "--quiet",
-         "--target", str(target), str(ROOT)], capture_output=True, text=True, timeout=600)
-    assert build.returncode == 0, build.stderr
-    assert (target / "fmcc" / "templates" / "controller.c.jinja").is_file()
-    # run from elsewhere so that the checkout is not importable
-    env = dict(os.environ, PYTHONPATH=str(target))
-    script = ("import fmcc, sys; from fmcc.cli import main; "
-              "assert fmcc.__file__.startswith(sys.argv[1]), fmcc.__file__; "
-              "sys.exit(main(['compile', sys.argv[2], '-o', sys.argv[3]]))")
-    out = tmp_path / "out"
-    run = subprocess.run([sys.executable, "-c", script, str(target),
-                          str(ROOT / "specs" / "two_robot_1d.yaml"), str(out)],
-                         capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
+def _clean_copy(destination: Path) -> Path:
+    """The tracked files of the checkout as they are now (committed or not)."""
+    listed = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True)
+    for name in listed.stdout.decode().split("\0"):
+        if name and (ROOT / name).is_file():
+            (destination / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, destination / name)
+    return destination
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """(python, fmcc) of a fresh venv holding only the wheel."""
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("needs the git checkout to know which files a clean clone has")
+    work = tmp_path_factory.mktemp("wheel")
+    source = _clean_copy(work / "source")
+    dist = work / "dist"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation",
+                    "-w", str(dist), str(source)], check=True, capture_output=True, timeout=600)
+    wheel = next(dist.glob("fmcc-*.whl"))
+    venv = work / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=300)
+    python = venv / "bin" / "python"
+    site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                               capture_output=True, text=True, check=True).stdout.strip())
+    (site / "borrowed.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--quiet", "--no-deps",
+                    str(wheel)], check=True, capture_output=True, timeout=600)
+    return python, venv / "bin" / "fmcc", wheel
+
+
+def test_the_wheel_holds_every_module_template_and_runtime_file(installed):
+    _, _, wheel = installed
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for path in (ROOT / "fmcc").rglob("*"):
+        if path.is_file() and path.suffix in (".py", ".jinja", ".c", ".h") and "__pycache__" not in path.parts:
+            assert path.relative_to(ROOT).as_posix() in names, f"{path} is not in the wheel"
+
+
+def test_the_installed_package_is_the_wheel_not_the_checkout(installed, tmp_path):
+    python, _, _ = installed
+    where = subprocess.run([str(python), "-c", "import fmcc; print(fmcc.__file__)"], cwd=tmp_path,
+                           capture_output=True, text=True, check=True).stdout.strip()
+    assert not where.startswith(str(ROOT)), where
+
+
+@pytest.mark.parametrize("spec", ["two_robot_1d", "planar3_fig3a"])
+def test_the_installed_wheel_compiles_and_passes_make_test(installed, tmp_path, spec):
+    _, fmcc, _ = installed
+    shutil.copy(ROOT / "specs" / f"{spec}.yaml", tmp_path / f"{spec}.yaml")
+    run = subprocess.run([str(fmcc), "compile", f"{spec}.yaml", "-o", "out"], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
-    assert (out / "fmcc_two_robot_1d.c").is_file() and (out / "Makefile").is_file()
+    test = subprocess.run(["make", "-s", "-C", "out", "test"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=600)
+    assert test.returncode == 0, test.stdout[-2000:] + test.stderr[-2000:]
+    assert test.stdout.rstrip().splitlines()[-1].endswith(" 0 failed")

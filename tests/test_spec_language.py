@@ -8,6 +8,7 @@ import yaml
 
 from fmcc.errors import SpecError
 from fmcc.schemes.function_modes.model.resolve import resolve
+from fmcc.schemes.function_modes.models import Spec
 from fmcc.spec.load import validate
 from fmcc.spec.yamlload import read_yaml_text
 
@@ -46,7 +47,7 @@ observers:
 
 
 def resolved(text: str):
-    return resolve(validate(read_yaml_text(text, "t.yaml")))
+    return resolve(validate(read_yaml_text(text, "t.yaml"), Spec))
 
 
 def test_instances_rename_and_order():

@@ -54,3 +54,9 @@ def renderer(package: str, context: dict, files_out: dict[str, str]) -> Callable
         text = context["preamble"].format(template=template)
         files_out[output] = env.get_template(template).render({**context, "preamble": text})
     return render
+
+
+def shared_runtime(names: list[str]) -> dict[str, str]:
+    """Fixed C files every scheme's output may hold (``fmcc/runtime``), by name."""
+    folder = files("fmcc") / "runtime"
+    return {name: (folder / name).read_text(encoding="utf-8") for name in names}

@@ -17,6 +17,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "fmcc_bench.h"
 #include "fmcc_planar3_fig3a.h"
 #include "fmcc_planar3_fig3a_sim.h"
 
@@ -29,7 +30,7 @@ typedef FMCC_REAL real;
 #define STEPS 10000
 #define RECORD_EVERY 20
 /* H may rise by at most this much per step (RK4's truncation and rounding) */
-#define H_TOLERANCE 2.864140399673019e-07
+#define H_TOLERANCE 2.8641404e-07
 #define SETTLE_SPEED 0.001
 #define CHECKPOINTS 4
 /* 1 when every X* is constant: only then does eq. 20 hold and the arm come to rest */
@@ -44,10 +45,10 @@ static const real checkpoint_state[CHECKPOINTS][STATE] = {
     { 2.7385976045301015, -2.412821826665078, -1.527067562687809, 0.35836306604272994, 0.7401770046550067, -0.5453629496781838, 0.49544823941412597 },
 };
 static const real checkpoint_output[CHECKPOINTS][M + 1] = {
-    { 284.67760721464555, 453.47304211051693, 2.6335092240460143, -3.8854798565020524e-05 },
-    { -68.03799624198345, 132.58508586924344, -54.39642830771175, -7.948374504420735e-06 },
-    { 200.72078446038793, 223.91306170442456, 10.606493961925858, -3.4393830360677835e-05 },
-    { 143.57865573278457, 72.94785568844348, -96.11097503954682, -2.8534798989795825e-05 },
+    { 284.6776072, 453.4730421, 2.633509224, -3.885479857e-05 },
+    { -68.03799624, 132.5850859, -54.39642831, -7.948374504e-06 },
+    { 200.7207845, 223.9130617, 10.60649396, -3.439383036e-05 },
+    { 143.5786557, 72.94785569, -96.11097504, -2.853479899e-05 },
 };
 static const real initial_state[STATE] = { 2.967146, -2.792473, -1.091282, 0.0, 0.0, 0.0, 0.1 };
 
@@ -281,43 +282,33 @@ static int run_eval(void)
     }
 }
 
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e9 + ts.tv_nsec;
-}
-
-static int compare_doubles(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Time the controller (all subsystems and their sum) on the run's states. */
 static int run_bench(long count)
 {
-    static double times[100000];
+    static double times[100000], noise[100000];
     real x[STATE], xdes[2 * N], tau[M], sdot;
     fmcc_planar3_fig3a_state state;
     long k, n = count < 100000 ? count : 100000;
     int i;
+    double median;
     for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
     for (k = 0; k < n; ++k) {
         double start;
         call_desired((k % STEPS) * STEP, xdes);
         state.s = x[2 * M];
-        start = now_ns();
+        start = fmcc_now_ns();
         fmcc_planar3_fig3a_control(&state, x, x + M, xdes, tau, &sdot);
-        times[k] = now_ns() - start;
+        times[k] = fmcc_now_ns() - start;
         if (k % STEPS == STEPS - 1) {
             for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
         } else {
             rk4_step((k % STEPS) * STEP, x);
         }
     }
-    qsort(times, (size_t)n, sizeof times[0], compare_doubles);
-    printf("steps %ld median_ns %.1f p999_ns %.1f\n", n, times[n / 2], times[(long)(n * 0.999)]);
+    median = fmcc_percentile(times, n, 0.5);
+    fmcc_time_noise(noise, n, median);
+    printf("steps %ld median_ns %.1f p999_ns %.1f noise_median_ns %.1f noise_p999_ns %.1f\n", n, median,
+           fmcc_percentile(times, n, 0.999), fmcc_percentile(noise, n, 0.5), fmcc_percentile(noise, n, 0.999));
     return 0;
 }
 

@@ -17,6 +17,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "fmcc_bench.h"
 #include "fmcc_planar3_fig3b.h"
 #include "fmcc_planar3_fig3b_sim.h"
 
@@ -29,7 +30,7 @@ typedef FMCC_REAL real;
 #define STEPS 40000
 #define RECORD_EVERY 20
 /* H may rise by at most this much per step (RK4's truncation and rounding) */
-#define H_TOLERANCE 3.4824478839114314e-07
+#define H_TOLERANCE 3.482447884e-07
 #define SETTLE_SPEED 0.001
 #define CHECKPOINTS 4
 /* 1 when every X* is constant: only then does eq. 20 hold and the arm come to rest */
@@ -44,10 +45,10 @@ static const real checkpoint_state[CHECKPOINTS][STATE] = {
     { 2.7385976045301015, -2.412821826665078, -1.527067562687809, 0.35836306604272994, 0.7401770046550067, -0.5453629496781838, 2.395448239414126 },
 };
 static const real checkpoint_output[CHECKPOINTS][M + 1] = {
-    { 258.11650314195435, 426.6560947056263, 1.2988865364532425, -15.788278620413486 },
-    { -26.098170505907007, 174.20371481378066, -100.43605270627455, -4.1709615453841185 },
-    { 165.46619305152598, 193.39657213171463, 20.144948023793372, -14.939906053135719 },
-    { 164.52464879190194, 38.1536020459741, -56.17211940875057, -15.622052576770765 },
+    { 258.1165031, 426.6560947, 1.298886536, -15.78827862 },
+    { -26.09817051, 174.2037148, -100.4360527, -4.170961545 },
+    { 165.4661931, 193.3965721, 20.14494802, -14.93990605 },
+    { 164.5246488, 38.15360205, -56.17211941, -15.62205258 },
 };
 static const real initial_state[STATE] = { 2.967146, -2.792473, -1.091282, 0.0, 0.0, 0.0, 2.0 };
 
@@ -281,43 +282,33 @@ static int run_eval(void)
     }
 }
 
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e9 + ts.tv_nsec;
-}
-
-static int compare_doubles(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Time the controller (all subsystems and their sum) on the run's states. */
 static int run_bench(long count)
 {
-    static double times[100000];
+    static double times[100000], noise[100000];
     real x[STATE], xdes[2 * N], tau[M], sdot;
     fmcc_planar3_fig3b_state state;
     long k, n = count < 100000 ? count : 100000;
     int i;
+    double median;
     for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
     for (k = 0; k < n; ++k) {
         double start;
         call_desired((k % STEPS) * STEP, xdes);
         state.s = x[2 * M];
-        start = now_ns();
+        start = fmcc_now_ns();
         fmcc_planar3_fig3b_control(&state, x, x + M, xdes, tau, &sdot);
-        times[k] = now_ns() - start;
+        times[k] = fmcc_now_ns() - start;
         if (k % STEPS == STEPS - 1) {
             for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
         } else {
             rk4_step((k % STEPS) * STEP, x);
         }
     }
-    qsort(times, (size_t)n, sizeof times[0], compare_doubles);
-    printf("steps %ld median_ns %.1f p999_ns %.1f\n", n, times[n / 2], times[(long)(n * 0.999)]);
+    median = fmcc_percentile(times, n, 0.5);
+    fmcc_time_noise(noise, n, median);
+    printf("steps %ld median_ns %.1f p999_ns %.1f noise_median_ns %.1f noise_p999_ns %.1f\n", n, median,
+           fmcc_percentile(times, n, 0.999), fmcc_percentile(noise, n, 0.5), fmcc_percentile(noise, n, 0.999));
     return 0;
 }
 

@@ -17,6 +17,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "fmcc_bench.h"
 #include "fmcc_planar3_fig3c.h"
 #include "fmcc_planar3_fig3c_sim.h"
 
@@ -29,7 +30,7 @@ typedef FMCC_REAL real;
 #define STEPS 40000
 #define RECORD_EVERY 20
 /* H may rise by at most this much per step (RK4's truncation and rounding) */
-#define H_TOLERANCE 1.3626695275001312e-06
+#define H_TOLERANCE 1.362669528e-06
 #define SETTLE_SPEED 0.001
 #define CHECKPOINTS 4
 /* 1 when every X* is constant: only then does eq. 20 hold and the arm come to rest */
@@ -44,10 +45,10 @@ static const real checkpoint_state[CHECKPOINTS][STATE] = {
     { 2.7385976045301015, -2.412821826665078, -1.527067562687809, 0.35836306604272994, 0.7401770046550067, -0.5453629496781838, 2.395448239414126 },
 };
 static const real checkpoint_output[CHECKPOINTS][M + 1] = {
-    { 284.6776072146457, 615.1284763996816, -1.201034351205244, -12.928462348448525 },
-    { -68.03799624198383, -30.093763045137592, -188.85948806003086, -5.241928233224534 },
-    { 200.72078446038793, 379.14125979467985, 19.044308560131526, -12.5973018108961 },
-    { 143.57865573278457, 204.48166105674176, -54.275263154586966, -13.847572432259918 },
+    { 284.6776072, 615.1284764, -1.201034351, -12.92846235 },
+    { -68.03799624, -30.09376305, -188.8594881, -5.241928233 },
+    { 200.7207845, 379.1412598, 19.04430856, -12.59730181 },
+    { 143.5786557, 204.4816611, -54.27526315, -13.84757243 },
 };
 static const real initial_state[STATE] = { 2.967146, -2.792473, -1.091282, 0.0, 0.0, 0.0, 2.0 };
 
@@ -281,43 +282,33 @@ static int run_eval(void)
     }
 }
 
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e9 + ts.tv_nsec;
-}
-
-static int compare_doubles(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Time the controller (all subsystems and their sum) on the run's states. */
 static int run_bench(long count)
 {
-    static double times[100000];
+    static double times[100000], noise[100000];
     real x[STATE], xdes[2 * N], tau[M], sdot;
     fmcc_planar3_fig3c_state state;
     long k, n = count < 100000 ? count : 100000;
     int i;
+    double median;
     for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
     for (k = 0; k < n; ++k) {
         double start;
         call_desired((k % STEPS) * STEP, xdes);
         state.s = x[2 * M];
-        start = now_ns();
+        start = fmcc_now_ns();
         fmcc_planar3_fig3c_control(&state, x, x + M, xdes, tau, &sdot);
-        times[k] = now_ns() - start;
+        times[k] = fmcc_now_ns() - start;
         if (k % STEPS == STEPS - 1) {
             for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
         } else {
             rk4_step((k % STEPS) * STEP, x);
         }
     }
-    qsort(times, (size_t)n, sizeof times[0], compare_doubles);
-    printf("steps %ld median_ns %.1f p999_ns %.1f\n", n, times[n / 2], times[(long)(n * 0.999)]);
+    median = fmcc_percentile(times, n, 0.5);
+    fmcc_time_noise(noise, n, median);
+    printf("steps %ld median_ns %.1f p999_ns %.1f noise_median_ns %.1f noise_p999_ns %.1f\n", n, median,
+           fmcc_percentile(times, n, 0.999), fmcc_percentile(noise, n, 0.5), fmcc_percentile(noise, n, 0.999));
     return 0;
 }
 

@@ -17,6 +17,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "fmcc_bench.h"
 #include "fmcc_planar5_fig5a.h"
 #include "fmcc_planar5_fig5a_sim.h"
 
@@ -29,7 +30,7 @@ typedef FMCC_REAL real;
 #define STEPS 40000
 #define RECORD_EVERY 100
 /* H may rise by at most this much per step (RK4's truncation and rounding) */
-#define H_TOLERANCE 3.8523993356099796e-07
+#define H_TOLERANCE 3.852399336e-07
 #define SETTLE_SPEED 0.001
 #define CHECKPOINTS 4
 /* 1 when every X* is constant: only then does eq. 20 hold and the arm come to rest */
@@ -44,10 +45,10 @@ static const real checkpoint_state[CHECKPOINTS][STATE] = {
     { 0.9366670521756527, 0.2032528361145648, 0.32494264457560607, 0.8062153310270436, 0.31645208740449016, -0.7019228329328884, 0.3970239806366216, -0.10291179847924758, 0.597878981926268, -0.5289670853876571, -0.0802153456817137 },
 };
 static const real checkpoint_output[CHECKPOINTS][M + 1] = {
-    { -470.75566139548283, -175.098700924131, 18.921320550458017, 59.94653385770334, 27.14839987882901, -5.081624857304326e-05 },
-    { -205.8264168221473, -92.71951616988088, 33.57412031046124, 121.65546661519498, 98.35439765728579, -2.759256673425666e-05 },
-    { -409.46419466722995, -181.30513315566606, 51.75000786096341, 142.8136746230962, 97.68587270815601, -4.761352778982535e-05 },
-    { -300.7313450977392, -143.6712208557036, 5.258068674350761, 92.7585223189047, 74.26176314512301, -3.5680570392757377e-05 },
+    { -470.7556614, -175.0987009, 18.92132055, 59.94653386, 27.14839988, -5.081624857e-05 },
+    { -205.8264168, -92.71951617, 33.57412031, 121.6554666, 98.35439766, -2.759256673e-05 },
+    { -409.4641947, -181.3051332, 51.75000786, 142.8136746, 97.68587271, -4.761352779e-05 },
+    { -300.7313451, -143.6712209, 5.258068674, 92.75852232, 74.26176315, -3.568057039e-05 },
 };
 static const real initial_state[STATE] = { 1.0, 0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1 };
 
@@ -281,43 +282,33 @@ static int run_eval(void)
     }
 }
 
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e9 + ts.tv_nsec;
-}
-
-static int compare_doubles(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Time the controller (all subsystems and their sum) on the run's states. */
 static int run_bench(long count)
 {
-    static double times[100000];
+    static double times[100000], noise[100000];
     real x[STATE], xdes[2 * N], tau[M], sdot;
     fmcc_planar5_fig5a_state state;
     long k, n = count < 100000 ? count : 100000;
     int i;
+    double median;
     for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
     for (k = 0; k < n; ++k) {
         double start;
         call_desired((k % STEPS) * STEP, xdes);
         state.s = x[2 * M];
-        start = now_ns();
+        start = fmcc_now_ns();
         fmcc_planar5_fig5a_control(&state, x, x + M, xdes, tau, &sdot);
-        times[k] = now_ns() - start;
+        times[k] = fmcc_now_ns() - start;
         if (k % STEPS == STEPS - 1) {
             for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
         } else {
             rk4_step((k % STEPS) * STEP, x);
         }
     }
-    qsort(times, (size_t)n, sizeof times[0], compare_doubles);
-    printf("steps %ld median_ns %.1f p999_ns %.1f\n", n, times[n / 2], times[(long)(n * 0.999)]);
+    median = fmcc_percentile(times, n, 0.5);
+    fmcc_time_noise(noise, n, median);
+    printf("steps %ld median_ns %.1f p999_ns %.1f noise_median_ns %.1f noise_p999_ns %.1f\n", n, median,
+           fmcc_percentile(times, n, 0.999), fmcc_percentile(noise, n, 0.5), fmcc_percentile(noise, n, 0.999));
     return 0;
 }
 

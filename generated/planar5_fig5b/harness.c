@@ -17,6 +17,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "fmcc_bench.h"
 #include "fmcc_planar5_fig5b.h"
 #include "fmcc_planar5_fig5b_sim.h"
 
@@ -29,7 +30,7 @@ typedef FMCC_REAL real;
 #define STEPS 60000
 #define RECORD_EVERY 100
 /* H may rise by at most this much per step (RK4's truncation and rounding) */
-#define H_TOLERANCE 4.82079146608249e-06
+#define H_TOLERANCE 4.820791466e-06
 #define SETTLE_SPEED 0.001
 #define CHECKPOINTS 4
 /* 1 when every X* is constant: only then does eq. 20 hold and the arm come to rest */
@@ -44,10 +45,10 @@ static const real checkpoint_state[CHECKPOINTS][STATE] = {
     { 0.9366670521756527, 0.2032528361145648, 0.32494264457560607, 0.8062153310270436, 0.31645208740449016, -0.7019228329328884, 0.3970239806366216, -0.10291179847924758, 0.597878981926268, -0.5289670853876571, -0.0802153456817137 },
 };
 static const real checkpoint_output[CHECKPOINTS][M + 1] = {
-    { -7387.996022618145, -4349.841429341789, -1818.1885110840858, -536.0706302966796, -170.72299559945816, -0.0008791894240938545 },
-    { -3069.6731202641004, -2183.396314169725, -781.629269127205, 769.059768180027, 1102.5653665099164, -0.0004074709370889415 },
-    { -6068.252373076022, -3612.812703582543, -1157.281708494449, 623.8974559615676, 613.8950099374907, -0.0007192151591044655 },
-    { -4365.671141239808, -2913.8828021782983, -1475.8153733157214, -225.05718475410802, 120.10134438436859, -0.0005464805639780002 },
+    { -7387.996023, -4349.841429, -1818.188511, -536.0706303, -170.7229956, -0.0008791894241 },
+    { -3069.67312, -2183.396314, -781.6292691, 769.0597682, 1102.565367, -0.0004074709371 },
+    { -6068.252373, -3612.812704, -1157.281708, 623.897456, 613.8950099, -0.0007192151591 },
+    { -4365.671141, -2913.882802, -1475.815373, -225.0571848, 120.1013444, -0.000546480564 },
 };
 static const real initial_state[STATE] = { 1.0, 0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1 };
 
@@ -281,43 +282,33 @@ static int run_eval(void)
     }
 }
 
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e9 + ts.tv_nsec;
-}
-
-static int compare_doubles(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Time the controller (all subsystems and their sum) on the run's states. */
 static int run_bench(long count)
 {
-    static double times[100000];
+    static double times[100000], noise[100000];
     real x[STATE], xdes[2 * N], tau[M], sdot;
     fmcc_planar5_fig5b_state state;
     long k, n = count < 100000 ? count : 100000;
     int i;
+    double median;
     for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
     for (k = 0; k < n; ++k) {
         double start;
         call_desired((k % STEPS) * STEP, xdes);
         state.s = x[2 * M];
-        start = now_ns();
+        start = fmcc_now_ns();
         fmcc_planar5_fig5b_control(&state, x, x + M, xdes, tau, &sdot);
-        times[k] = now_ns() - start;
+        times[k] = fmcc_now_ns() - start;
         if (k % STEPS == STEPS - 1) {
             for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
         } else {
             rk4_step((k % STEPS) * STEP, x);
         }
     }
-    qsort(times, (size_t)n, sizeof times[0], compare_doubles);
-    printf("steps %ld median_ns %.1f p999_ns %.1f\n", n, times[n / 2], times[(long)(n * 0.999)]);
+    median = fmcc_percentile(times, n, 0.5);
+    fmcc_time_noise(noise, n, median);
+    printf("steps %ld median_ns %.1f p999_ns %.1f noise_median_ns %.1f noise_p999_ns %.1f\n", n, median,
+           fmcc_percentile(times, n, 0.999), fmcc_percentile(noise, n, 0.5), fmcc_percentile(noise, n, 0.999));
     return 0;
 }
 

@@ -17,6 +17,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "fmcc_bench.h"
 #include "fmcc_planar5_fig5c.h"
 #include "fmcc_planar5_fig5c_sim.h"
 
@@ -29,7 +30,7 @@ typedef FMCC_REAL real;
 #define STEPS 60000
 #define RECORD_EVERY 100
 /* H may rise by at most this much per step (RK4's truncation and rounding) */
-#define H_TOLERANCE 6.115234410748369e-06
+#define H_TOLERANCE 6.115234411e-06
 #define SETTLE_SPEED 0.001
 #define CHECKPOINTS 4
 /* 1 when every X* is constant: only then does eq. 20 hold and the arm come to rest */
@@ -44,10 +45,10 @@ static const real checkpoint_state[CHECKPOINTS][STATE] = {
     { 0.9366670521756527, 0.2032528361145648, 0.32494264457560607, 0.8062153310270436, 0.31645208740449016, -0.7019228329328884, 0.3970239806366216, -0.10291179847924758, 0.597878981926268, -0.5289670853876571, -0.0802153456817137 },
 };
 static const real checkpoint_output[CHECKPOINTS][M + 1] = {
-    { -6208.857789263168, -2955.4024859741817, -836.6412182322922, -91.89265424250459, -94.50551981813572, -0.0006935900791944149 },
-    { -3315.122587372287, -1766.5788853174922, -20.84276278880543, 1234.4211064151286, 1180.8100011143383, -0.00041256849987317154 },
-    { -5594.2588798180395, -2990.5514336334313, -409.6918251877156, 1088.3245011553608, 697.73734849009, -0.0006467799290883178 },
-    { -5149.720479645148, -3176.3352291286774, -1372.021930004404, 20.699948088671817, 175.94046959626962, -0.0006214077555664249 },
+    { -6208.857789, -2955.402486, -836.6412182, -91.89265424, -94.50551982, -0.0006935900792 },
+    { -3315.122587, -1766.578885, -20.84276279, 1234.421106, 1180.810001, -0.0004125684999 },
+    { -5594.25888, -2990.551434, -409.6918252, 1088.324501, 697.7373485, -0.0006467799291 },
+    { -5149.72048, -3176.335229, -1372.02193, 20.69994809, 175.9404696, -0.0006214077556 },
 };
 static const real initial_state[STATE] = { 1.0, 0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1 };
 
@@ -281,43 +282,33 @@ static int run_eval(void)
     }
 }
 
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e9 + ts.tv_nsec;
-}
-
-static int compare_doubles(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Time the controller (all subsystems and their sum) on the run's states. */
 static int run_bench(long count)
 {
-    static double times[100000];
+    static double times[100000], noise[100000];
     real x[STATE], xdes[2 * N], tau[M], sdot;
     fmcc_planar5_fig5c_state state;
     long k, n = count < 100000 ? count : 100000;
     int i;
+    double median;
     for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
     for (k = 0; k < n; ++k) {
         double start;
         call_desired((k % STEPS) * STEP, xdes);
         state.s = x[2 * M];
-        start = now_ns();
+        start = fmcc_now_ns();
         fmcc_planar5_fig5c_control(&state, x, x + M, xdes, tau, &sdot);
-        times[k] = now_ns() - start;
+        times[k] = fmcc_now_ns() - start;
         if (k % STEPS == STEPS - 1) {
             for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
         } else {
             rk4_step((k % STEPS) * STEP, x);
         }
     }
-    qsort(times, (size_t)n, sizeof times[0], compare_doubles);
-    printf("steps %ld median_ns %.1f p999_ns %.1f\n", n, times[n / 2], times[(long)(n * 0.999)]);
+    median = fmcc_percentile(times, n, 0.5);
+    fmcc_time_noise(noise, n, median);
+    printf("steps %ld median_ns %.1f p999_ns %.1f noise_median_ns %.1f noise_p999_ns %.1f\n", n, median,
+           fmcc_percentile(times, n, 0.999), fmcc_percentile(noise, n, 0.5), fmcc_percentile(noise, n, 0.999));
     return 0;
 }
 

@@ -341,7 +341,7 @@ static const int drive_limit[DRIVES] = { 0 };
 static const int drive_first[DRIVES + 1] = { 0, 1 };
 static const int move_function[MOVES] = { 1 };
 static const int move_latched[MOVES] = { 0 };
-static const real move_delta[MOVES] = { 0.22499999999999998 };
+static const real move_delta[MOVES] = { 0.225 };
 static void run_limit_drives(tally *t)
 {
     static fmcc_two_robot_1d_state state, before;

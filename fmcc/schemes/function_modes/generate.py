@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 from fmcc.codegen.casadi_c import call_info, generate_casadi
-from fmcc.codegen.cfloat import c_number
+from fmcc.codegen.cfloat import c_number, c_stated
 from fmcc.codegen.render import c_string, prefix_of, preamble_of, renderer
 from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DRIVE_DURATION, DRIVE_MAX_RAMP,
                                                    DRIVE_RAMP, LIMIT_KINDS, SEGMENT_KINDS, STATUS_BITS)
@@ -37,8 +37,9 @@ def _command_lines(derived) -> tuple[list[str], list[str]]:
 
 
 def _moves_context(drive) -> list[dict]:
-    """A drive's moves, as the harness's arrays hold them."""
-    return [{"function": f, "latched": int(latched), "delta": c_number(delta)}
+    """A drive's moves, as the harness's arrays hold them (the moves are
+    computed with NumPy: embedded at a stated precision)."""
+    return [{"function": f, "latched": int(latched), "delta": c_stated(delta)}
             for f, latched, delta in drive.moves]
 
 

@@ -12,8 +12,8 @@ from __future__ import annotations
 import re
 
 from fmcc.codegen.casadi_c import CasadiCall, generate_casadi
-from fmcc.codegen.cfloat import c_number
-from fmcc.codegen.render import preamble_of, prefix_of, renderer
+from fmcc.codegen.cfloat import c_number, c_stated
+from fmcc.codegen.render import preamble_of, prefix_of, renderer, shared_runtime
 from fmcc.schemes.virtual_arms.mujoco_model import mjcf
 
 
@@ -51,10 +51,11 @@ def varm_context(derived, plan, calls: dict[str, CasadiCall]) -> dict:
         "alpha_scaled": int(system.alpha_scaled_by_gprime),
         "step": c_number(system.step), "steps": int(round(system.duration / system.step)),
         "record_every": system.record_every, "settle_speed": c_number(system.settle_speed),
-        "h_tolerance": c_number(plan.h_tolerance),
+        # computed by the NumPy reference: embedded at a stated precision
+        "h_tolerance": c_stated(plan.h_tolerance),
         "constant_goals": int(system.desired_constant),
         "initial": [c_number(v) for v in (*system.q0, *system.dq0, system.s0)],
-        "checkpoints": [{"state": [c_number(v) for v in c.state], "output": [c_number(v) for v in c.output]}
+        "checkpoints": [{"state": [c_number(v) for v in c.state], "output": [c_stated(v) for v in c.output]}
                         for c in plan.checkpoints],
     }
 
@@ -78,6 +79,7 @@ def generate(derived, plan) -> dict[str, str]:
     render("Makefile.jinja", "Makefile")
     render("CMakeLists.txt.jinja", "CMakeLists.txt")
     render("binding.py.jinja", f"{P}.py")
+    files.update(shared_runtime(["fmcc_bench.h"]))
     files[f"{derived.system.name}.xml"] = mjcf(
         derived.system, context["preamble"].format(template="fmcc/varm/mujoco_model.py"))
     return dict(sorted(files.items()))

@@ -107,6 +107,8 @@ class VirtualArms(Scheme):
         step_ns = float(measured["median_ns"])
         numpy_ns = float(np.median(samples))
         return {"spec": system.name, "step_ns_median": step_ns, "step_ns_p999": float(measured["p999_ns"]),
+                "noise_ns_median": float(measured["noise_median_ns"]),
+                "noise_ns_p999": float(measured["noise_p999_ns"]),
                 "step_pl_ns_median": None, "dense_lu_ns_median": None,
                 "numpy_ns_median": numpy_ns, "numpy_over_step": numpy_ns / step_ns,
                 "build_s": build_s, "steps": int(measured["steps"]), **controller}

@@ -47,9 +47,11 @@ def measure(derived, trajectory: Trajectory) -> dict:
         window = (tr.t >= plan.window_start) & (tr.t < plan.stop)
         ptp = lambda f: float(np.ptp(tr.x_F[window, f])) if window.any() else 0.0
         ratio = None
-        if plan.spring:
+        if plan.spring and window.any():
             ratio = max((ptp(f) for f in plan.rigid), default=0.0) / max(max(ptp(f) for f in plan.spring), 1e-300)
-        errors = [float(np.mean(np.abs(-tr.f_F[window, f] - tr.ref[window, f]))) for f in plan.grasping]
+        # a step the run ends before (a shortened --set simulation.duration) measures nothing
+        errors = [float(np.mean(np.abs(-tr.f_F[window, f] - tr.ref[window, f]))) for f in plan.grasping
+                  if window.any()]
         steps.append({"name": plan.name, "start": plan.start, "stop": plan.stop,
                       "interference_ratio": ratio,
                       "rigid_motion": {ir.functions[f].name: ptp(f) for f in plan.rigid},
