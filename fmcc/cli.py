@@ -88,8 +88,10 @@ def _simulate(args) -> int:
     loaded = _load(args)
     scheme = loaded.scheme
     if args.plant not in scheme.plants:
-        raise Refused(f"--plant {args.plant} does not apply to a {scheme.name} spec "
-                      f"(plants: {', '.join(scheme.plants)})")
+        from fmcc.schemes import all_schemes
+        others = [s.name for s in all_schemes() if args.plant in s.plants]
+        raise Refused(f"--plant {args.plant} does not apply to a {scheme.name} spec (its plants: "
+                      f"{', '.join(scheme.plants)}; {args.plant} is for {', '.join(others)} specs)")
     if args.plant != "fmcc" and (args.csv or args.plot):
         raise Refused("--csv and --plot are for fmcc's own plant, not --plant " + args.plant)
     run = scheme.simulate(scheme.analyse(loaded), plant=args.plant)

@@ -153,13 +153,15 @@ def test_a_spec_without_the_structure_keeps_the_dense_path(tmp_path):
     and agrees with the reference, limits and all."""
     import dataclasses
 
-    from fmcc.schemes.function_modes.generate import generate
-    from fmcc.codegen.write import write_directory
     from fmcc.build import build
+    from fmcc.codegen.write import write_directory
+    from fmcc.schemes.function_modes.generate import generate
+    from fmcc.schemes.function_modes.pipeline import plan_harness
 
     analysed = analyse(ROOT / "specs" / "two_robot_1d.yaml")
-    dense = dataclasses.replace(analysed.derived, structure=None, step_kinematics=None)
-    files = generate(dense, list(analysed.fallbacks))
+    dense = dataclasses.replace(analysed, derived=dataclasses.replace(
+        analysed.derived, structure=None, step_kinematics=None))
+    files = generate(dense, plan_harness(dense))
     source = files["fmcc_two_robot_1d.c"]
     assert "step_structured" not in source and "step_dense" in source
     write_directory(files, tmp_path / "generated")

@@ -152,17 +152,18 @@ def test_a_spec_without_limits_compiles_clean_and_agrees_with_the_reference(cc, 
     dense."""
     import dataclasses
 
-    from fmcc.schemes.function_modes.generate import generate
-    from fmcc.schemes.function_modes.pipeline import analyse
     from fmcc.build import build
+    from fmcc.schemes.function_modes.generate import generate
+    from fmcc.schemes.function_modes.pipeline import analyse, plan_harness
 
     require_tool(cc)
     analysed = analyse(_spec_without_limits(tmp_path))
     assert not analysed.ir.limits and analysed.derived.structure is not None
-    dense = dataclasses.replace(analysed.derived, structure=None, step_kinematics=None)
-    for label, derived in (("structured", analysed.derived), ("dense", dense)):
+    dense = dataclasses.replace(analysed, derived=dataclasses.replace(
+        analysed.derived, structure=None, step_kinematics=None))
+    for label, variant in (("structured", analysed), ("dense", dense)):
         directory = tmp_path / label
-        write_directory(generate(derived, list(analysed.fallbacks)), directory)
+        write_directory(generate(variant, plan_harness(variant)), directory)
         build(directory, cc=cc, extra_flags=("-O2", "-DFMCC_DENSE_VARIANT"))
         run = run_harness(directory)
         assert run.returncode == 0 and run.passed > 0 and run.failed == 0, run.stdout[-2000:]

@@ -49,7 +49,8 @@ def test_committed_schema_is_what_fmcc_schema_prints():
 
 def test_schema_is_built_from_the_models():
     """One of the two schemes; each definition is its model's, closed to
-    unknown keys, and only the virtual-arm one takes ``scheme``."""
+    unknown keys; the virtual-arm one requires ``scheme``, the function-mode
+    one takes it optionally, as ``function_modes`` only."""
     from fmcc.schemes.virtual_arms.models import VarmSpec
     schema = json_schema()
     assert schema["$schema"].endswith("/draft/2020-12/schema")
@@ -59,7 +60,8 @@ def test_schema_is_built_from_the_models():
         assert set(definition["properties"]) == set(model.model_fields)
         assert "fmcc" in definition["required"] and definition["additionalProperties"] is False
     assert "scheme" in schema["$defs"]["VarmSpec"]["required"]
-    assert "scheme" not in schema["$defs"]["Spec"]["properties"]
+    assert "scheme" not in schema["$defs"]["Spec"].get("required", [])
+    assert schema["$defs"]["Spec"]["properties"]["scheme"]["const"] == "function_modes"
 
 
 @pytest.mark.parametrize("spec", SPECS, ids=[p.stem for p in SPECS])

@@ -92,7 +92,10 @@ def check_text(report: dict) -> str:
             exceptions = " + ".join(e["exceptions"])
             if e["rank_ok"]:
                 moves = ", ".join(f"{x} halts '{d}'" for x, d in zip(e["exceptions"], e["displaced"]))
-                lines.append(f"  {e['role']}: {exceptions}: {moves}; keeps {e['kept'][0]}")
+                # every task function displaced: the limits alone hold the
+                # system (both robots at their bounds, docs/design-choices.md)
+                kept = f"keeps {', '.join(e['kept'])}" if e["kept"] else "keeps no task function"
+                lines.append(f"  {e['role']}: {exceptions}: {moves}; {kept}")
                 for alternative in e["alternatives"]:
                     where = ", ".join(f"{n}={v:.3g}" for n, v in zip(report["layers"]["v"], alternative["q_v"])
                                       if n in report["limited"])
