@@ -22,7 +22,7 @@ import yaml
 
 from fmcc.schemes.function_modes.bench import bench
 
-CELL = Path(__file__).resolve().parents[2] / "specs" / "grasp18.yaml"
+CELL = Path(__file__).resolve().parents[3] / "specs" / "grasp18.yaml"
 ARMS = ("A", "B", "C")
 
 
