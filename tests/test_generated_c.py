@@ -153,7 +153,7 @@ def test_a_spec_without_limits_compiles_clean_and_agrees_with_the_reference(cc, 
     import dataclasses
 
     from fmcc.schemes.function_modes.generate import generate
-    from fmcc.schemes.function_modes.pipeline import analyse
+    from fmcc.schemes.function_modes.pipeline import analyse, plan_harness
     from fmcc.build import build
 
     require_tool(cc)
@@ -162,7 +162,8 @@ def test_a_spec_without_limits_compiles_clean_and_agrees_with_the_reference(cc, 
     dense = dataclasses.replace(analysed.derived, structure=None, step_kinematics=None)
     for label, derived in (("structured", analysed.derived), ("dense", dense)):
         directory = tmp_path / label
-        write_directory(generate(derived, list(analysed.fallbacks)), directory)
+        variant = dataclasses.replace(analysed, derived=derived)
+        write_directory(generate(variant, plan_harness(variant)), directory)
         build(directory, cc=cc, extra_flags=("-O2", "-DFMCC_DENSE_VARIANT"))
         run = run_harness(directory)
         assert run.returncode == 0 and run.passed > 0 and run.failed == 0, run.stdout[-2000:]
