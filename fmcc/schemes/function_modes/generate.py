@@ -9,6 +9,7 @@ from __future__ import annotations
 
 
 import math
+from importlib.resources import files as package_files
 
 from fmcc.codegen.casadi_c import call_info, generate_casadi
 from fmcc.codegen.cfloat import c_number
@@ -166,6 +167,23 @@ def _structure_context(derived, P: str) -> dict:
     }
 
 
+def runtime_headers(derived) -> list[str]:
+    """The runtime files (``runtime/``) the controller of ``derived`` includes,
+    in include order: the finiteness check, the observers and the LU always,
+    the rank-one fallback with performance limits."""
+    headers = ["fmcc_real.h", "fmcc_finite.h", "fmcc_lu.h", "fmcc_observers.h"]
+    if derived.ir.limits:
+        headers.append("fmcc_rank_one.h")
+    return headers
+
+
+def runtime_files(derived) -> dict[str, str]:
+    """The runtime files the controller of ``derived`` includes, by name, as
+    their text: copied verbatim into the generated directory."""
+    folder = package_files(__package__) / "runtime"
+    return {name: (folder / name).read_text(encoding="utf-8") for name in runtime_headers(derived)}
+
+
 def controller_context(analysed, plan) -> dict:
     """The templates' data: ``analysed`` from the pipeline's analysis,
     ``plan`` its harness plan (None without a simulation section)."""
@@ -215,6 +233,9 @@ def controller_context(analysed, plan) -> dict:
         "command_lines": command_lines, "unused_command_args": unused,
         "kin": call_info(derived.kinematics, P + "_"),
         "structured": derived.structure is not None,
+        "runtime_headers": runtime_headers(derived),
+        "runtime_config": ([("FMCC_BLOCK_MAX", max(len(b.rows) for b in derived.structure.blocks))]
+                           if derived.structure is not None else []),
     }
     if derived.structure is not None:
         context.update(_structure_context(derived, P))
@@ -260,6 +281,7 @@ def generate(analysed, plan) -> dict[str, str]:
 
     render("controller.h.jinja", f"{P}.h")
     render("controller.c.jinja", f"{P}.c")
+    files.update(runtime_files(derived))
     kinematics = [derived.kinematics] + ([derived.step_kinematics] if derived.structure else [])
     # one test per run of output stores: gcc takes minutes over the dense
     # kinematics' 70,000 branches at M = 180 (fmcc/codegen/casadi_c.py)

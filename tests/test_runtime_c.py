@@ -1,0 +1,56 @@
+"""The C runtime on its own (fmcc/schemes/function_modes/runtime, docs/runtime.md):
+every header compiles clean alone under the strict flags with gcc and clang,
+and its unit tests in tests/runtime/ compile and pass (each prints
+``N passed, N failed`` and exits non-zero on a failure)."""
+
+from __future__ import annotations
+
+import subprocess
+from importlib.resources import files
+from pathlib import Path
+
+import pytest
+
+from fmcc.build import STRICT_FLAGS
+from conftest import ROOT, require_tool
+
+RUNTIME = Path(str(files("fmcc.schemes.function_modes") / "runtime"))
+HEADERS = sorted(p.name for p in RUNTIME.glob("*.h"))
+UNIT_TESTS = sorted(p.stem for p in (ROOT / "tests" / "runtime").glob("test_*.c"))
+
+
+def test_every_runtime_header_has_a_unit_test():
+    tested = {name.removeprefix("test_") for name in UNIT_TESTS}
+    # fmcc_real.h is the scalar type only
+    assert {h.removeprefix("fmcc_").removesuffix(".h") for h in HEADERS} - {"real"} == tested
+
+
+@pytest.mark.parametrize("cc", ["gcc", "clang"])
+@pytest.mark.parametrize("header", HEADERS)
+def test_runtime_header_compiles_alone(header, cc, tmp_path):
+    """Self-contained and warning-free: the header as a translation unit of
+    its own, and included by an otherwise empty one (clang flags an unused
+    static inline function only in the main file, so that one is gcc's)."""
+    require_tool(cc)
+    unit = tmp_path / "unit.c"
+    unit.write_text(f'#include "{header}"\ntypedef int translation_unit_not_empty;\n')
+    sources = [unit] + ([RUNTIME / header] if cc == "gcc" else [])
+    for source in sources:
+        for real in ("double", "float"):
+            result = subprocess.run([cc, *STRICT_FLAGS, "-O2", f"-DFMCC_REAL={real}", "-I", str(RUNTIME),
+                                     "-x", "c", "-c", str(source), "-o", "/dev/null"],
+                                    capture_output=True, text=True)
+            assert result.returncode == 0 and result.stderr == "", (source.name, real, result.stderr)
+
+
+@pytest.mark.parametrize("cc", ["gcc", "clang"])
+@pytest.mark.parametrize("test", UNIT_TESTS)
+def test_runtime_unit_test_passes(test, cc, tmp_path):
+    require_tool(cc)
+    binary = tmp_path / test
+    subprocess.run([cc, *STRICT_FLAGS, "-O2", "-I", str(RUNTIME), "-o", str(binary),
+                    str(ROOT / "tests" / "runtime" / f"{test}.c"), "-lm"], check=True,
+                   capture_output=True, text=True)
+    run = subprocess.run([str(binary)], capture_output=True, text=True, timeout=60)
+    last = run.stdout.rstrip().splitlines()[-1].split()
+    assert run.returncode == 0 and last[1:] == ["passed,", "0", "failed"] and int(last[0]) > 0, run.stdout
