@@ -61,16 +61,6 @@ static const int role_functions[4][18] = {
     { 1, 2, 3, 11, 9, 8, 6, 5, 4, 12, 13, 14, 15, 16, 17, 18, 19, 20 },
 };
 
-/* performance limits in priority order; kind 0: velocity of real motor
- * target (eq. 12), 1: position of virtual motor target (eq. 13), 2: position
- * of arm coordinate target (eq. 14) */
-static const int limit_kind[27] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0 };
-static const int limit_target[27] = { 3, 9, 15, 4, 10, 16, 5, 11, 17, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
-static const real limit_lower[27] = { -0.06, -0.06, -0.06, 0.6, 0.6, 0.6, -1.3, -1.3, -1.3, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0 };
-static const real limit_upper[27] = { 0.06, 0.06, 0.06, 1.5, 1.5, 1.5, 0.1, 0.1, 0.1, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0 };
-static const real limit_K_p[27] = { 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
-static const real limit_K_v[27] = { 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0 };
-
 /* discretised first-order stages: y += a (u - y), derivative gain a / T */
 #define A_VEL 0.1392920235749422
 #define G_VEL 278.5840471498844
@@ -116,21 +106,6 @@ static void kinematics(const real *q_r, real *x_F, real *T_F, real *x_L, real *T
     res[4] = aTr;
     res[5] = tau_grav;
     fmcc_grasp18_kinematics(arg, res, iw, w, 0);
-}
-
-/* What the structured step needs: x_F, x_L, aTv's blocks, gravity (CasADi). */
-static void step_kinematics(const real *q_r, real *x_F, real *x_L, real *blocks, real *tau_grav)
-{
-    const real *arg[1];
-    real *res[4];
-    int iw[1];
-    real w[74];
-    arg[0] = q_r;
-    res[0] = x_F;
-    res[1] = x_L;
-    res[2] = blocks;
-    res[3] = tau_grav;
-    fmcc_grasp18_step_kinematics(arg, res, iw, w, 0);
 }
 
 void fmcc_grasp18_init(fmcc_grasp18_state *state, int role)
@@ -216,20 +191,75 @@ static void function_commands(const real *x, const real *dx, const real *force,
     u[20] = 70.0 * (ref[20] - dx[20]);  /* sum3_C: velocity */
 }
 
+/* Zero outputs, no displacement, for a step that commands no current (a
+ * non-finite input, or a result that overflowed); the caller keeps the state. */
+static int reject_input(fmcc_grasp18_output *out, int status)
+{
+    int i;
+    for (i = 0; i < 18; ++i) {
+        out->displaced_by[i] = -1;
+    }
+    for (i = 0; i < 18; ++i) {
+        out->current[i] = 0;
+        out->accel_ref[i] = 0;
+        out->tau_dis[i] = 0;
+    }
+    for (i = 0; i < 21; ++i) {
+        out->x_F[i] = 0;
+        out->dx_F[i] = 0;
+        out->f_F[i] = 0;
+    }
+    for (i = 0; i < 27; ++i) {
+        out->value_L[i] = 0;
+    }
+    out->status = status;
+    return status;
+}
+
+/* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer, less
+ * the identified friction and the links' gravity */
+static void estimate(fmcc_grasp18_state *state, const real *q_r, const real *tau_grav, real *dq,
+                     real *tau_dis, real *tau_env)
+{
+    if (!state->initialized) {
+        /* at rest; the observers start from the identified gravity load */
+        fmcc_observers_start(18, q_r, tau_grav, state->z_v, state->w_dis, state->w_reac);
+        state->initialized = 1;
+    }
+    fmcc_observers_estimate(18, &gains, &motors, state->z_v, state->w_dis, state->w_reac, q_r, tau_grav,
+                            dq, tau_dis, tau_env);
+}
+
+/* 7.-8. torque and current references from out->accel_ref; the observers
+ * see the torque actually applied */
+static int apply_currents(fmcc_grasp18_state *state, const real *q_r, const real *dq,
+                          fmcc_grasp18_output *out)
+{
+    return fmcc_observers_apply(18, &gains, &motors, q_r, dq, out->accel_ref, out->tau_dis, out->current,
+                                state->z_v, state->w_dis, state->w_reac) ? FMCC_GRASP18_SATURATED : 0;
+}
+
+/* the parts generate.py chooses for this spec: eq. 7's structure or not,
+ * performance limits or not */
+/* What the structured step needs: x_F, x_L, aTv's blocks, gravity (CasADi). */
+static void step_kinematics(const real *q_r, real *x_F, real *x_L, real *blocks, real *tau_grav)
+{
+    const real *arg[1];
+    real *res[4];
+    int iw[1];
+    real w[74];
+    arg[0] = q_r;
+    res[0] = x_F;
+    res[1] = x_L;
+    res[2] = blocks;
+    res[3] = tau_grav;
+    fmcc_grasp18_step_kinematics(arg, res, iw, w, 0);
+}
+
 /* ---- the structure fTr = fTa aTv(q) vTr (eq. 7), fmcc/derive/structure.py ----
  * Constant sparse matrices, row by row: row i holds entries first[i] ...
  * first[i+1]-1 of col[] and val[]. C^-1 (the inverse of a role's rows of fTa)
  * and vTr^-1 are exact at compile time; only aTv's blocks are factored here. */
-static const int fTa_s_first[22] = { 0, 3, 6, 8, 10, 13, 15, 17, 20, 23, 25, 27, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39 };
-static const int fTa_s_col[39] = { 3, 9, 15, 3, 9, 15, 3, 9, 3, 15, 4, 10, 16, 4, 10, 4, 16, 5, 11, 17, 5, 11, 17, 5, 11, 5, 11, 5, 11, 17, 0, 1, 2, 6, 7, 8, 12, 13, 14 };
-static const real fTa_s_val[39] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, -1.0, -1.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 };
-
-static const int vTr_s_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36 };
-static const int vTr_s_col[36] = { 0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 12, 13, 14, 15, 16, 17 };
-static const real vTr_s_val[36] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0 };
-
-/* |row c of vTr|, for the bound on fTr's row norms */
-static const real vTr_row_norm[18] = { 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951 };
 
 /* y = S x for the constant factors, written out: vTr, vTr^-1, vTr^-T, fTa
  * (every task function's row) and, per role, C^-1 and C^-T */
@@ -397,10 +427,6 @@ static const int block_first[BLOCKS] = { 0, 1, 2, 3, 6, 7, 8, 9, 12, 13, 14, 15 
 static const int block_value[BLOCKS] = { 0, 1, 2, 3, 12, 13, 14, 15, 24, 25, 26, 27 };
 static const int block_index[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
 static const int block_motor[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
-static const int block_size[BLOCKS] = { 1, 1, 1, 3, 1, 1, 1, 3, 1, 1, 1, 3 };
-/* the block and position of every arm coordinate */
-static const int arm_block[18] = { 0, 1, 2, 3, 3, 3, 4, 5, 6, 7, 7, 7, 8, 9, 10, 11, 11, 11 };
-static const int arm_position[18] = { 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2 };
 
 /* aTv's blocks, factored once per step by fmcc_lu_factor (fmcc_lu.h): lu
  * holds every block's L and U, perm[block_first[b] + i] the block row at
@@ -483,14 +509,6 @@ static void structured_solve(int role, const factored_blocks *fb, const real *u,
     apply_vTr_inv(z, x);
 }
 
-/* w = fTr^-T v for the role's unsubstituted rows: C^-T aTv^-T vTr^-T v */
-static void structured_solve_T(int role, const factored_blocks *fb, const real *v, real *w)
-{
-    real g[18], f[18];
-    apply_vTr_inv_T(v, g);
-    solve_factored_T(fb, g, f);
-    apply_role_inv_T(role, f, w);
-}
 
 /* f_a from aTr^T f_a = tau (virtual work): aTv^T f_a = vTr^-T tau */
 static void structured_forces(const factored_blocks *fb, const real *tau, real *f_a)
@@ -500,301 +518,11 @@ static void structured_forces(const factored_blocks *fb, const real *tau, real *
     solve_factored_T(fb, g, f_a);
 }
 
-/* row k of aTr = aTv vTr: aTv's row k has nonzeros only in k's block */
-static void arm_row(const real *blocks, int k, real *row)
-{
-    const int b = arm_block[k], n = block_size[b];
-    const real *J = blocks + block_value[b] + arm_position[k] * n;
-    int c, j;
-    for (j = 0; j < 18; ++j) {
-        row[j] = 0;
-    }
-    for (c = 0; c < n; ++c) {
-        const int v = block_motor[block_first[b] + c];
-        for (j = vTr_s_first[v]; j < vTr_s_first[v + 1]; ++j) {
-            row[vTr_s_col[j]] += J[c] * vTr_s_val[j];
-        }
-    }
-}
-
-/* the role's rows of fTr = fTa aTr, dense row-major (for the fallback's test) */
-static void role_rows(const int *functions, const real *blocks, real *A)
-{
-    real row[18];
-    int i, j, k;
-    for (i = 0; i < 18; ++i) {
-        const int f = functions[i];
-        for (j = 0; j < 18; ++j) {
-            A[i * 18 + j] = 0;
-        }
-        for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
-            arm_row(blocks, fTa_s_col[k], row);
-            for (j = 0; j < 18; ++j) {
-                A[i * 18 + j] += fTa_s_val[k] * row[j];
-            }
-        }
-    }
-}
-
-/* limit i's row of fTr (eqs. 12-14), dense: from the dense kinematics' T_L
- * (column-major) or, structured, from its constant row or aTv's blocks */
-static void limit_row(int i, const real *T_L, const real *blocks, real *row)
-{
-    int j;
-    if (T_L) {
-        for (j = 0; j < 18; ++j) {
-            row[j] = T_L[i + 27 * j];
-        }
-        return;
-    }
-    if (limit_kind[i] == 2) {
-        arm_row(blocks, limit_target[i], row);
-        return;
-    }
-    for (j = 0; j < 18; ++j) {
-        row[j] = 0;
-    }
-    if (limit_kind[i] == 0) {
-        row[limit_target[i]] = 1;
-    } else {
-        for (j = vTr_s_first[limit_target[i]]; j < vTr_s_first[limit_target[i] + 1]; ++j) {
-            row[vTr_s_col[j]] = vTr_s_val[j];
-        }
-    }
-}
-
-/* Zero outputs, no displacement, for a step that commands no current (a
- * non-finite input, or a result that overflowed); the caller keeps the state. */
-static int reject_input(fmcc_grasp18_output *out, int status)
-{
-    int i;
-    for (i = 0; i < 18; ++i) {
-        out->displaced_by[i] = -1;
-    }
-    for (i = 0; i < 18; ++i) {
-        out->current[i] = 0;
-        out->accel_ref[i] = 0;
-        out->tau_dis[i] = 0;
-    }
-    for (i = 0; i < 21; ++i) {
-        out->x_F[i] = 0;
-        out->dx_F[i] = 0;
-        out->f_F[i] = 0;
-    }
-    for (i = 0; i < 27; ++i) {
-        out->value_L[i] = 0;
-    }
-    out->status = status;
-    return status;
-}
-
-/* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer, less
- * the identified friction and the links' gravity */
-static void estimate(fmcc_grasp18_state *state, const real *q_r, const real *tau_grav, real *dq,
-                     real *tau_dis, real *tau_env)
-{
-    if (!state->initialized) {
-        /* at rest; the observers start from the identified gravity load */
-        fmcc_observers_start(18, q_r, tau_grav, state->z_v, state->w_dis, state->w_reac);
-        state->initialized = 1;
-    }
-    fmcc_observers_estimate(18, &gains, &motors, state->z_v, state->w_dis, state->w_reac, q_r, tau_grav,
-                            dq, tau_dis, tau_env);
-}
-
-/* 7.-8. torque and current references from out->accel_ref; the observers
- * see the torque actually applied */
-static int apply_currents(fmcc_grasp18_state *state, const real *q_r, const real *dq,
-                          fmcc_grasp18_output *out)
-{
-    return fmcc_observers_apply(18, &gains, &motors, q_r, dq, out->accel_ref, out->tau_dis, out->current,
-                                state->z_v, state->w_dis, state->w_reac) ? FMCC_GRASP18_SATURATED : 0;
-}
-
-/* 5. exceptions: monitored values, release, detection. nominal is the task
- * functions' own solution, or NULL when their matrix is singular. */
-static void release_and_detect(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L,
-                               const real *dq, const real *T_L, const real *blocks,
-                               const real *nominal)
-{
-    real row[18];
-    int i;
-    for (i = 0; i < 27; ++i) {
-        out->value_L[i] = limit_kind[i] == 0 ? dq[limit_target[i]] : x_L[i];
-    }
-    /* release rule: the task functions' own command pulls the limited
-     * variable back inside, and it is within its bound */
-    for (i = 0; nominal && i < 27; ++i) {
-        int side = state->limit_active[i], inside, j;
-        real pull, noise = 0;
-        if (!side) {
-            continue;
-        }
-        limit_row(i, T_L, blocks, row);
-        pull = -side * fmcc_dot(row, nominal, 18);
-        for (j = 0; j < 18; ++j) {
-            noise += fabs(row[j] * nominal[j]);
-        }
-        /* a pull within rounding of zero is no pull */
-        noise *= PIVOT_TOLERANCE;
-        inside = side > 0 ? out->value_L[i] <= limit_upper[i] : out->value_L[i] >= limit_lower[i];
-        if (pull > noise && inside) {
-            state->limit_active[i] = 0;
-        }
-    }
-    for (i = 0; i < 27; ++i) {
-        if (!state->limit_active[i]) {
-            if (out->value_L[i] > limit_upper[i]) {
-                state->limit_active[i] = 1;
-            } else if (out->value_L[i] < limit_lower[i]) {
-                state->limit_active[i] = -1;
-            }
-        }
-    }
-}
-
-/* Sherman-Morrison bookkeeping of the substitutions made so far: the k-th
- * replaced a row by l[k]; with A_(k-1) the rows before it, c[k] =
- * A_(k-1)^-1 e_slot, w[k] = A_(k-1)^-T l[k] and d[k] = l[k] . c[k], the
- * denominator. Used when the unsubstituted structured solve succeeded. A
- * step makes at most one substitution per active limit and per slot: S rows. */
-typedef struct {
-    int role;
-    const real *blocks;
-    const factored_blocks *fb;
-    real l[18 * 18], c[18 * 18], w[18 * 18], d[18];
-} rank_one;
-
-/* c = A_count^-1 e_s: the structured solve of e_s, then each earlier
- * substitution's update (fmcc_rank_one.h) */
-static void inverse_column(const rank_one *r1, int count, int s, real *c)
-{
-    real e[18];
-    int j;
-    for (j = 0; j < 18; ++j) {
-        e[j] = j == s;
-    }
-    structured_solve(r1->role, r1->fb, e, c);
-    fmcc_rank_one_column(18, count, r1->l, r1->c, r1->d, c);
-}
-
-/* w = A_count^-T l, so that w[s] = l . A_count^-1 e_s is every slot's
- * denominator at once */
-static void denominators(const rank_one *r1, const int *slots, int count, const real *l, real *w)
-{
-    structured_solve_T(r1->role, r1->fb, l, w);
-    fmcc_rank_one_row(18, count, slots, r1->c, r1->w, r1->d, l, w);
-}
-
-/* An upper bound of |row s| of the role's unsubstituted fTr = fTa aTv vTr,
- * by the triangle inequality over fTa's and aTv's entries. */
-static real row_norm_bound(const rank_one *r1, int s)
-{
-    const int f = role_functions[r1->role][s];
-    real bound = 0;
-    int k, c;
-    for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
-        const int a = fTa_s_col[k], b = arm_block[a], n = block_size[b];
-        const real *J = r1->blocks + block_value[b] + arm_position[a] * n;
-        real arm = 0;
-        for (c = 0; c < n; ++c) {
-            arm += fabs(J[c]) * vTr_row_norm[block_motor[block_first[b] + c]];
-        }
-        bound += fabs(fTa_s_val[k]) * arm;
-    }
-    return bound;
-}
-
-/* The fallback's rank test (eq. 9) of A with row slot replaced by row,
- * dense (fmcc_rank_one.h) */
-static int dense_substitution_passes(const real *A, const real *row, int slot, real tolerance)
-{
-    real trial[18 * 18], column[18];
-    return fmcc_substitution_passes(18, A, row, slot, tolerance, trial, column);
-}
-
-/* The priority fallback (Section III-C): every active limit, in priority
- * order, takes the row of the lowest-priority slot whose substitution passes
- * the rank test; u is substituted in place, slots[k] is the k-th substituted
- * slot. Dense (A not NULL: the role rows, row-major, substituted in place) the
- * test factors each trial. Structured (A NULL, r1 not NULL) a substitution is
- * a rank-one change: with c = A^-1 e_slot and the Sherman-Morrison
- * denominator d = l . c, T^-1 e_slot = c / d, so the same test reads
- * |d| > fallback_tolerance |l| |c|, one structured solve per candidate. */
-static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *dq, const real *T_L,
-                    const real *blocks, real *A, real *u, int *slots, int *count,
-                    void *rank_one_state)
-{
-    real row[18];
-    int i, j, status = 0;
-    rank_one *r1 = (rank_one *)rank_one_state;
-    real c[18], w[18], d = 0, row_norm = 0;
-    *count = 0;
-    for (i = 0; i < 27; ++i) {
-        int side = state->limit_active[i], slot;
-        real bound, u_limit;
-        if (!side) {
-            continue;
-        }
-        status |= FMCC_GRASP18_LIMIT_ACTIVE;
-        limit_row(i, T_L, blocks, row);
-        bound = side > 0 ? limit_upper[i] : limit_lower[i];
-        if (limit_kind[i] == 0) {
-            u_limit = limit_K_v[i] * (bound - out->value_L[i]);
-        } else {
-            u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * fmcc_dot(row, dq, 18);
-        }
-        if (!A) {
-            denominators(r1, slots, *count, row, w);
-            row_norm = sqrt(fmcc_dot(row, row, 18));
-        }
-        /* ordered candidates, lowest priority first */
-        for (slot = 18 - 1; slot >= 0; --slot) {
-            if (out->displaced_by[slot] >= 0) {
-                continue;
-            }
-            if (A) {
-                if (dense_substitution_passes(A, row, slot, state->fallback_tolerance)) {
-                    break;
-                }
-                continue;
-            }
-            /* |c| >= 1 / |a_slot| (a_slot . c = 1): a denominator this small
-             * fails the test whatever c is, no solve needed; a zero one (a
-             * slot the limit's row does not reach) needs not even the bound */
-            if (!(fabs(w[slot]) > 0)
-                || !(fabs(w[slot]) * row_norm_bound(r1, slot) > state->fallback_tolerance * row_norm)) {
-                continue;
-            }
-            inverse_column(r1, *count, slot, c);
-            d = fmcc_dot(row, c, 18);
-            if (fabs(d) > state->fallback_tolerance * row_norm * sqrt(fmcc_dot(c, c, 18))) {
-                break;
-            }
-        }
-        if (slot < 0) {
-            status |= FMCC_GRASP18_FALLBACK_FAILED;
-            continue;
-        }
-        if (A) {
-            for (j = 0; j < 18; ++j) {
-                A[slot * 18 + j] = row[j];
-            }
-        }
-        else {
-            for (j = 0; j < 18; ++j) {
-                r1->l[*count * 18 + j] = row[j];
-                r1->c[*count * 18 + j] = c[j];
-                r1->w[*count * 18 + j] = w[j];
-            }
-            r1->d[*count] = d;
-        }
-        u[slot] = u_limit;
-        out->displaced_by[slot] = i;
-        slots[(*count)++] = slot;
-    }
-    return status;
-}
+/* 5. the exceptions of the structured step: controller_structured_limits.c.jinja,
+ * or none (controller_structured_no_limits.c.jinja) */
+static int exceptions_structured(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L,
+                                 const real *dq, const real *blocks, const factored_blocks *fb,
+                                 const int *functions, real *u, int *solved);
 
 /* The step with eq. 7's structure: CasADi's kinematics returns aTv's blocks
  * only; velocities, forces and accelerations go through the constant sparse
@@ -841,17 +569,364 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
     if (solved) {
         structured_solve(state->role, &fb, u, out->accel_ref);
     }
-    release_and_detect(state, out, x_L, dq, NULL, blocks, solved ? out->accel_ref : NULL);
+    status |= exceptions_structured(state, out, x_L, dq, blocks, &fb, functions, u, &solved);
+    if (!solved) {
+        for (i = 0; i < 18; ++i) {
+            out->accel_ref[i] = 0;
+        }
+        status |= FMCC_GRASP18_SINGULAR;
+    }
+    return status | apply_currents(state, input->q_r, dq, out);
+}
+
+/* performance limits in priority order; kind 0: velocity of real motor
+ * target (eq. 12), 1: position of virtual motor target (eq. 13), 2: position
+ * of arm coordinate target (eq. 14) */
+static const int limit_kind[27] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0 };
+static const int limit_target[27] = { 3, 9, 15, 4, 10, 16, 5, 11, 17, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
+static const real limit_lower[27] = { -0.06, -0.06, -0.06, 0.6, 0.6, 0.6, -1.3, -1.3, -1.3, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0 };
+static const real limit_upper[27] = { 0.06, 0.06, 0.06, 1.5, 1.5, 1.5, 0.1, 0.1, 0.1, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0 };
+static const real limit_K_p[27] = { 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+static const real limit_K_v[27] = { 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0 };
+
+/* What the variant part defines: limit rows that are not read from the dense
+ * kinematics' T_L, and the rank-one form of the fallback's test (the
+ * structured part; a dense controller reads every row from T_L and tests
+ * every substitution densely) */
+typedef struct rank_one rank_one;
+static void constant_limit_row(int i, const real *blocks, real *row);
+static void rank_one_begin(rank_one *r1, const int *slots, int count, const real *row);
+static int rank_one_passes(rank_one *r1, int count, int slot, const real *row, real tolerance);
+static void rank_one_keep(rank_one *r1, int count, const real *row);
+
+/* limit i's row of fTr (eqs. 12-14), dense: from the dense kinematics' T_L
+ * (column-major) or, structured, from its constant row or aTv's blocks */
+static void limit_row(int i, const real *T_L, const real *blocks, real *row)
+{
+    int j;
+    if (T_L) {
+        for (j = 0; j < 18; ++j) {
+            row[j] = T_L[i + 27 * j];
+        }
+        return;
+    }
+    constant_limit_row(i, blocks, row);
+}
+
+/* 5. exceptions: monitored values, release, detection. nominal is the task
+ * functions' own solution, or NULL when their matrix is singular. */
+static void release_and_detect(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L,
+                               const real *dq, const real *T_L, const real *blocks,
+                               const real *nominal)
+{
+    real row[18];
+    int i;
+    for (i = 0; i < 27; ++i) {
+        out->value_L[i] = limit_kind[i] == 0 ? dq[limit_target[i]] : x_L[i];
+    }
+    /* release rule: the task functions' own command pulls the limited
+     * variable back inside, and it is within its bound */
+    for (i = 0; nominal && i < 27; ++i) {
+        int side = state->limit_active[i], inside, j;
+        real pull, noise = 0;
+        if (!side) {
+            continue;
+        }
+        limit_row(i, T_L, blocks, row);
+        pull = -side * fmcc_dot(row, nominal, 18);
+        for (j = 0; j < 18; ++j) {
+            noise += fabs(row[j] * nominal[j]);
+        }
+        /* a pull within rounding of zero is no pull */
+        noise *= PIVOT_TOLERANCE;
+        inside = side > 0 ? out->value_L[i] <= limit_upper[i] : out->value_L[i] >= limit_lower[i];
+        if (pull > noise && inside) {
+            state->limit_active[i] = 0;
+        }
+    }
+    for (i = 0; i < 27; ++i) {
+        if (!state->limit_active[i]) {
+            if (out->value_L[i] > limit_upper[i]) {
+                state->limit_active[i] = 1;
+            } else if (out->value_L[i] < limit_lower[i]) {
+                state->limit_active[i] = -1;
+            }
+        }
+    }
+}
+
+/* The fallback's rank test (eq. 9) of A with row slot replaced by row,
+ * dense (fmcc_rank_one.h) */
+static int dense_substitution_passes(const real *A, const real *row, int slot, real tolerance)
+{
+    real trial[18 * 18], column[18];
+    return fmcc_substitution_passes(18, A, row, slot, tolerance, trial, column);
+}
+
+/* The priority fallback (Section III-C): every active limit, in priority
+ * order, takes the row of the lowest-priority slot whose substitution passes
+ * the rank test; u is substituted in place, slots[k] is the k-th substituted
+ * slot. Dense (A not NULL: the role rows, row-major, substituted in place) the
+ * test factors each trial. Structured (A NULL, r1 not NULL) a substitution is
+ * a rank-one change: with c = A^-1 e_slot and the Sherman-Morrison
+ * denominator d = l . c, T^-1 e_slot = c / d, so the same test reads
+ * |d| > fallback_tolerance |l| |c|, one structured solve per candidate. */
+static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *dq, const real *T_L,
+                    const real *blocks, real *A, real *u, int *slots, int *count, rank_one *r1)
+{
+    real row[18];
+    int i, j, status = 0;
+    *count = 0;
+    for (i = 0; i < 27; ++i) {
+        int side = state->limit_active[i], slot;
+        real bound, u_limit;
+        if (!side) {
+            continue;
+        }
+        status |= FMCC_GRASP18_LIMIT_ACTIVE;
+        limit_row(i, T_L, blocks, row);
+        bound = side > 0 ? limit_upper[i] : limit_lower[i];
+        if (limit_kind[i] == 0) {
+            u_limit = limit_K_v[i] * (bound - out->value_L[i]);
+        } else {
+            u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * fmcc_dot(row, dq, 18);
+        }
+        if (!A) {
+            rank_one_begin(r1, slots, *count, row);
+        }
+        /* ordered candidates, lowest priority first */
+        for (slot = 18 - 1; slot >= 0; --slot) {
+            if (out->displaced_by[slot] >= 0) {
+                continue;
+            }
+            if (A ? dense_substitution_passes(A, row, slot, state->fallback_tolerance)
+                  : rank_one_passes(r1, *count, slot, row, state->fallback_tolerance)) {
+                break;
+            }
+        }
+        if (slot < 0) {
+            status |= FMCC_GRASP18_FALLBACK_FAILED;
+            continue;
+        }
+        if (A) {
+            for (j = 0; j < 18; ++j) {
+                A[slot * 18 + j] = row[j];
+            }
+        } else {
+            rank_one_keep(r1, *count, row);
+        }
+        u[slot] = u_limit;
+        out->displaced_by[slot] = i;
+        slots[(*count)++] = slot;
+    }
+    return status;
+}
+
+/* 5. the exceptions of the dense step: release and detection with the task
+ * functions' own solution, then the fallback on the role rows A */
+static int exceptions_dense(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L, const real *dq,
+                            const real *T_L, real *A, real *u)
+{
+    real nominal[18];
+    int slots[18], count, any_active = 0, solved, i;
+    for (i = 0; i < 27; ++i) {
+        any_active |= state->limit_active[i] != 0;
+    }
+    solved = any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0;
+    release_and_detect(state, out, x_L, dq, T_L, NULL, solved ? nominal : NULL);
+    return fallback(state, out, dq, T_L, NULL, A, u, slots, &count, NULL);
+}
+
+/* the tables of the limits' rows and the fallback's bounds */
+static const int fTa_s_first[22] = { 0, 3, 6, 8, 10, 13, 15, 17, 20, 23, 25, 27, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39 };
+static const int fTa_s_col[39] = { 3, 9, 15, 3, 9, 15, 3, 9, 3, 15, 4, 10, 16, 4, 10, 4, 16, 5, 11, 17, 5, 11, 17, 5, 11, 5, 11, 5, 11, 17, 0, 1, 2, 6, 7, 8, 12, 13, 14 };
+static const real fTa_s_val[39] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, -1.0, -1.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 };
+
+static const int vTr_s_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36 };
+static const int vTr_s_col[36] = { 0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 12, 13, 14, 15, 16, 17 };
+static const real vTr_s_val[36] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0 };
+
+/* |row c of vTr|, for the bound on fTr's row norms */
+static const real vTr_row_norm[18] = { 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951 };
+static const int block_size[BLOCKS] = { 1, 1, 1, 3, 1, 1, 1, 3, 1, 1, 1, 3 };
+/* the block and position of every arm coordinate */
+static const int arm_block[18] = { 0, 1, 2, 3, 3, 3, 4, 5, 6, 7, 7, 7, 8, 9, 10, 11, 11, 11 };
+static const int arm_position[18] = { 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2 };
+
+/* w = fTr^-T v for the role's unsubstituted rows: C^-T aTv^-T vTr^-T v */
+static void structured_solve_T(int role, const factored_blocks *fb, const real *v, real *w)
+{
+    real g[18], f[18];
+    apply_vTr_inv_T(v, g);
+    solve_factored_T(fb, g, f);
+    apply_role_inv_T(role, f, w);
+}
+
+/* row k of aTr = aTv vTr: aTv's row k has nonzeros only in k's block */
+static void arm_row(const real *blocks, int k, real *row)
+{
+    const int b = arm_block[k], n = block_size[b];
+    const real *J = blocks + block_value[b] + arm_position[k] * n;
+    int c, j;
+    for (j = 0; j < 18; ++j) {
+        row[j] = 0;
+    }
+    for (c = 0; c < n; ++c) {
+        const int v = block_motor[block_first[b] + c];
+        for (j = vTr_s_first[v]; j < vTr_s_first[v + 1]; ++j) {
+            row[vTr_s_col[j]] += J[c] * vTr_s_val[j];
+        }
+    }
+}
+
+/* the role's rows of fTr = fTa aTr, dense row-major (for the fallback's test) */
+static void role_rows(const int *functions, const real *blocks, real *A)
+{
+    real row[18];
+    int i, j, k;
+    for (i = 0; i < 18; ++i) {
+        const int f = functions[i];
+        for (j = 0; j < 18; ++j) {
+            A[i * 18 + j] = 0;
+        }
+        for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
+            arm_row(blocks, fTa_s_col[k], row);
+            for (j = 0; j < 18; ++j) {
+                A[i * 18 + j] += fTa_s_val[k] * row[j];
+            }
+        }
+    }
+}
+
+/* limit i's row from its constant row (eqs. 12, 13) or aTv's blocks (eq. 14) */
+static void constant_limit_row(int i, const real *blocks, real *row)
+{
+    int j;
+    if (limit_kind[i] == 2) {
+        arm_row(blocks, limit_target[i], row);
+        return;
+    }
+    for (j = 0; j < 18; ++j) {
+        row[j] = 0;
+    }
+    if (limit_kind[i] == 0) {
+        row[limit_target[i]] = 1;
+    } else {
+        for (j = vTr_s_first[limit_target[i]]; j < vTr_s_first[limit_target[i] + 1]; ++j) {
+            row[vTr_s_col[j]] = vTr_s_val[j];
+        }
+    }
+}
+
+/* Sherman-Morrison bookkeeping of the substitutions made so far: the k-th
+ * replaced a row by l[k]; with A_(k-1) the rows before it, c[k] =
+ * A_(k-1)^-1 e_slot, w[k] = A_(k-1)^-T l[k] and d[k] = l[k] . c[k], the
+ * denominator. Used when the unsubstituted structured solve succeeded. A
+ * step makes at most one substitution per active limit and per slot: S rows. */
+struct rank_one {
+    int role;
+    const real *blocks;
+    const factored_blocks *fb;
+    real l[18 * 18], c[18 * 18], w[18 * 18], d[18];
+    /* the candidate under test: its c, w (every slot's denominator), d and |l| */
+    real c_new[18], w_new[18], d_new, row_norm;
+};
+
+/* c = A_count^-1 e_s: the structured solve of e_s, then each earlier
+ * substitution's update (fmcc_rank_one.h) */
+static void inverse_column(const rank_one *r1, int count, int s, real *c)
+{
+    real e[18];
+    int j;
+    for (j = 0; j < 18; ++j) {
+        e[j] = j == s;
+    }
+    structured_solve(r1->role, r1->fb, e, c);
+    fmcc_rank_one_column(18, count, r1->l, r1->c, r1->d, c);
+}
+
+/* w = A_count^-T l, so that w[s] = l . A_count^-1 e_s is every slot's
+ * denominator at once */
+static void denominators(const rank_one *r1, const int *slots, int count, const real *l, real *w)
+{
+    structured_solve_T(r1->role, r1->fb, l, w);
+    fmcc_rank_one_row(18, count, slots, r1->c, r1->w, r1->d, l, w);
+}
+
+/* An upper bound of |row s| of the role's unsubstituted fTr = fTa aTv vTr,
+ * by the triangle inequality over fTa's and aTv's entries. */
+static real row_norm_bound(const rank_one *r1, int s)
+{
+    const int f = role_functions[r1->role][s];
+    real bound = 0;
+    int k, c;
+    for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
+        const int a = fTa_s_col[k], b = arm_block[a], n = block_size[b];
+        const real *J = r1->blocks + block_value[b] + arm_position[a] * n;
+        real arm = 0;
+        for (c = 0; c < n; ++c) {
+            arm += fabs(J[c]) * vTr_row_norm[block_motor[block_first[b] + c]];
+        }
+        bound += fabs(fTa_s_val[k]) * arm;
+    }
+    return bound;
+}
+
+/* the fallback's candidates for limit row l: every slot's denominator at once */
+static void rank_one_begin(rank_one *r1, const int *slots, int count, const real *row)
+{
+    denominators(r1, slots, count, row, r1->w_new);
+    r1->row_norm = sqrt(fmcc_dot(row, row, 18));
+}
+
+/* The rank-one form of the test (eq. 9): with c = A^-1 e_slot and the
+ * Sherman-Morrison denominator d = l . c, T^-1 e_slot = c / d, so the
+ * dense test reads |d| > tolerance |l| |c|, one structured solve per
+ * candidate. |c| >= 1 / |a_slot| (a_slot . c = 1): a denominator this small
+ * fails the test whatever c is, no solve needed; a zero one (a slot the
+ * limit's row does not reach) needs not even the bound. */
+static int rank_one_passes(rank_one *r1, int count, int slot, const real *row, real tolerance)
+{
+    if (!(fabs(r1->w_new[slot]) > 0)
+        || !(fabs(r1->w_new[slot]) * row_norm_bound(r1, slot) > tolerance * r1->row_norm)) {
+        return 0;
+    }
+    inverse_column(r1, count, slot, r1->c_new);
+    r1->d_new = fmcc_dot(row, r1->c_new, 18);
+    return fabs(r1->d_new) > tolerance * r1->row_norm * sqrt(fmcc_dot(r1->c_new, r1->c_new, 18));
+}
+
+/* the candidate that passed becomes the count-th substitution */
+static void rank_one_keep(rank_one *r1, int count, const real *row)
+{
+    int j;
+    for (j = 0; j < 18; ++j) {
+        r1->l[count * 18 + j] = row[j];
+        r1->c[count * 18 + j] = r1->c_new[j];
+        r1->w[count * 18 + j] = r1->w_new[j];
+    }
+    r1->d[count] = r1->d_new;
+}
+
+/* 5. the exceptions of the structured step: release and detection with the
+ * unsubstituted solution, then the fallback, as rank-one updates of that
+ * solution (or, aTv singular, densely on the role rows) */
+static int exceptions_structured(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L,
+                                 const real *dq, const real *blocks, const factored_blocks *fb,
+                                 const int *functions, real *u, int *solved)
+{
+    int status = 0, i;
+    release_and_detect(state, out, x_L, dq, NULL, blocks, *solved ? out->accel_ref : NULL);
     for (i = 0; i < 27 && !state->limit_active[i]; ++i) {
     }
     if (i < 27) {
         int slots[18], count;
-        if (solved) {
+        if (*solved) {
             /* in this branch only, so that it shares the frame with A below */
             rank_one r1;
             r1.role = state->role;
             r1.blocks = blocks;
-            r1.fb = &fb;
+            r1.fb = fb;
             status |= fallback(state, out, dq, NULL, blocks, NULL, u, slots, &count, &r1);
             /* each substitution is a rank-one change of the unsubstituted
              * solution (Sherman-Morrison, fmcc_rank_one.h) */
@@ -867,17 +942,11 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
                 for (i = 0; i < 18; ++i) {
                     out->accel_ref[i] = u[i];
                 }
-                solved = fmcc_lu_solve(18, A, out->accel_ref, PIVOT_TOLERANCE) == 0;
+                *solved = fmcc_lu_solve(18, A, out->accel_ref, PIVOT_TOLERANCE) == 0;
             }
         }
     }
-    if (!solved) {
-        for (i = 0; i < 18; ++i) {
-            out->accel_ref[i] = 0;
-        }
-        status |= FMCC_GRASP18_SINGULAR;
-    }
-    return status | apply_currents(state, input->q_r, dq, out);
+    return status;
 }
 
 /* The general step: every matrix dense from CasADi, a dense M x M
@@ -929,16 +998,7 @@ static int step_dense(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
             A[i * 18 + j] = T_F[functions[i] + 21 * j];
         }
     }
-    {
-        real nominal[18];
-        int slots[18], count, any_active = 0;
-        for (i = 0; i < 27; ++i) {
-            any_active |= state->limit_active[i] != 0;
-        }
-        solved = any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0;
-        release_and_detect(state, out, x_L, dq, T_L, NULL, solved ? nominal : NULL);
-        status |= fallback(state, out, dq, T_L, NULL, A, u, slots, &count, NULL);
-    }
+    status |= exceptions_dense(state, out, x_L, dq, T_L, A, u);
     /* 7. accelerations (eq. 8 with N = M) */
     solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
     if (!solved) {
@@ -970,6 +1030,7 @@ static int step_checked(fmcc_grasp18_state *state, const fmcc_grasp18_input *inp
         return reject_input(out, status);
     }
     before = *state;
+    /* the nominal step is the structured one where eq. 7's structure exists */
     status = dense ? step_dense(state, input, out) : step_structured(state, input, out);
     /* a finite but extreme measurement or reference (1e300) can overflow on
      * the way: then, as for a non-finite one, no current and the state as it

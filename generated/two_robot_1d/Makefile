@@ -4,12 +4,14 @@ CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Werror -pedantic
 LDLIBS = -lm
 CONTROLLER = fmcc_two_robot_1d.c fmcc_two_robot_1d_kinematics.c
 SIM = fmcc_two_robot_1d_sim.c
+# the C runtime the controller includes (header only: nothing more to compile)
+RUNTIME = fmcc_real.h fmcc_finite.h fmcc_lu.h fmcc_observers.h fmcc_rank_one.h
 
 .PHONY: all test drives bench clean
 
 all: harness
 
-harness: harness.c $(CONTROLLER) $(SIM) fmcc_two_robot_1d.h fmcc_two_robot_1d_kinematics.h fmcc_two_robot_1d_sim.h
+harness: harness.c $(CONTROLLER) $(SIM) fmcc_two_robot_1d.h fmcc_two_robot_1d_kinematics.h fmcc_two_robot_1d_sim.h $(RUNTIME)
 	$(CC) $(CFLAGS) -o $@ harness.c $(CONTROLLER) $(SIM) $(LDLIBS)
 
 test: harness
@@ -19,7 +21,7 @@ drives: harness
 	./harness --drives
 
 # the bench also times the dense-LU variant of the step (FMCC_DENSE_VARIANT)
-harness_bench: harness.c $(CONTROLLER) $(SIM) fmcc_two_robot_1d.h fmcc_two_robot_1d_kinematics.h fmcc_two_robot_1d_sim.h
+harness_bench: harness.c $(CONTROLLER) $(SIM) fmcc_two_robot_1d.h fmcc_two_robot_1d_kinematics.h fmcc_two_robot_1d_sim.h $(RUNTIME)
 	$(CC) $(CFLAGS) -DFMCC_DENSE_VARIANT -o $@ harness.c $(CONTROLLER) $(SIM) $(LDLIBS)
 
 bench: harness_bench

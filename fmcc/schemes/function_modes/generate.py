@@ -136,6 +136,22 @@ def _by_role(products: list[list[str]]) -> list[dict]:
     return cases
 
 
+def controller_parts(derived) -> list[str]:
+    """The templates ``controller.c.jinja`` includes, in order: the variants
+    (eq. 7's structure or not, performance limits or not) are chosen here,
+    so that no function body of a template branches on them."""
+    structured, limits = derived.structure is not None, bool(derived.ir.limits)
+    parts = ["controller_structured.c.jinja"] if structured else []
+    if limits:
+        parts.append("controller_limits.c.jinja")
+        parts.append("controller_structured_limits.c.jinja" if structured else "controller_dense_limits.c.jinja")
+    else:
+        parts.append("controller_no_limits.c.jinja")
+        if structured:
+            parts.append("controller_structured_no_limits.c.jinja")
+    return parts
+
+
 def _structure_context(derived, P: str) -> dict:
     """The constant factors of eq. 7 and aTv's block layout for the template."""
     s = derived.structure
@@ -153,9 +169,11 @@ def _structure_context(derived, P: str) -> dict:
         "fTa_sparse": _sparse(fTa), "vTr_sparse": _sparse(s.vTr),
         "products": {"vTr": _product(s.vTr), "vTr_inv": _product(s.vTr_inverse),
                      "vTr_inv_T": _product(s.vTr_inverse_T), "fTa": _product(fTa)},
+        # C^-T serves only the fallback's transposed solve
         "role_products": {"role_inv": _by_role([_product(inverse) for inverse in s.role_inverses]),
-                          "role_inv_T": _by_role([_product(transpose(inverse, M))
-                                                  for inverse in s.role_inverses])},
+                          **({"role_inv_T": _by_role([_product(transpose(inverse, M))
+                                                      for inverse in s.role_inverses])}
+                             if derived.ir.limits else {})},
         "vTr_row_norm": [c_number(math.sqrt(sum(float(v) ** 2 for _, v in row))) for row in s.vTr],
         "blocks": {"count": len(size), "max": max(size), "size": size, "first": first,
                    "by_size": [{"size": n, "ids": [k for k, m in enumerate(size) if m == n]}
@@ -229,10 +247,13 @@ def controller_context(analysed, plan) -> dict:
         "fallback_tolerance": c_number(ir.fallback_tolerance),
         "function_names": [c_string(f.name) for f in ir.functions],
         "role_names": [c_string(r.name) for r in ir.roles],
-        "limit_names": [c_string(l.name) for l in ir.limits],
+        # C forbids empty arrays: a spec without limits has one empty name
+        "limit_names": [c_string(l.name) for l in ir.limits] or ['""'],
         "command_lines": command_lines, "unused_command_args": unused,
         "kin": call_info(derived.kinematics, P + "_"),
         "structured": derived.structure is not None,
+        "controller_parts": controller_parts(derived),
+        "nominal_step": "step_structured" if derived.structure is not None else "step_dense",
         "runtime_headers": runtime_headers(derived),
         "runtime_config": ([("FMCC_BLOCK_MAX", max(len(b.rows) for b in derived.structure.blocks))]
                            if derived.structure is not None else []),
