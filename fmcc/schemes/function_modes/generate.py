@@ -3,6 +3,17 @@
 Decisions are made here, in Python; the templates only loop over the lists
 prepared by :func:`controller_context` (STYLE.md: "keep decisions in Python,
 templates dumb"). Output is deterministic: no dates, no absolute paths.
+
+The fixed C — block and dense LU, the Sherman–Morrison substitutions and the
+rank test, the finiteness check, the observers — is a runtime of real headers
+in ``runtime/`` (docs/runtime.md), unit-tested on their own. They are header
+only: ``static inline`` functions taking sizes and pointers, which the
+controller calls with literal sizes so that gcc specialises them at -O2 at
+each call site, configured by the ``#define`` s of ``runtime_config`` and the
+controller's constant tables. :func:`runtime_headers` lists the ones a spec
+needs; :func:`generate` copies them verbatim into the generated directory.
+Where the structured and dense controllers, or those with and without limits,
+differ, :func:`controller_parts` chooses the template parts to include.
 """
 
 from __future__ import annotations
