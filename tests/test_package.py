@@ -1,4 +1,4 @@
-"""A non-editable install ships the templates as package data."""
+"""A non-editable install ships the templates and the C runtime as package data."""
 
 from __future__ import annotations
 
@@ -15,7 +15,9 @@ def test_non_editable_install_finds_templates(tmp_path):
         [sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation", "--quiet",
          "--target", str(target), str(ROOT)], capture_output=True, text=True, timeout=600)
     assert build.returncode == 0, build.stderr
-    assert (target / "fmcc" / "templates" / "controller.c.jinja").is_file()
+    scheme = target / "fmcc" / "schemes" / "function_modes"
+    assert (scheme / "templates" / "controller.c.jinja").is_file()
+    assert (scheme / "runtime" / "fmcc_lu.h").is_file()
     # run from elsewhere so that the checkout is not importable
     env = dict(os.environ, PYTHONPATH=str(target))
     script = ("import fmcc, sys; from fmcc.cli import main; "
@@ -27,3 +29,4 @@ def test_non_editable_install_finds_templates(tmp_path):
                          capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
     assert run.returncode == 0, run.stderr
     assert (out / "fmcc_two_robot_1d.c").is_file() and (out / "Makefile").is_file()
+    assert (out / "fmcc_lu.h").read_text() == (scheme / "runtime" / "fmcc_lu.h").read_text()
