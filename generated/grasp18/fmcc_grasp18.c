@@ -691,7 +691,10 @@ static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const r
         } else {
             u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * fmcc_dot(row, dq, 18);
         }
-        if (!A) {
+        /* count < S unless every slot is taken (S = N; S = L leaves none of
+         * the limits): the candidate's rank-one rows fit, and without a free
+         * slot there is no candidate */
+        if (!A && *count < 18) {
             rank_one_begin(r1, slots, *count, row);
         }
         /* ordered candidates, lowest priority first */
@@ -828,8 +831,9 @@ struct rank_one {
     const real *blocks;
     const factored_blocks *fb;
     real l[18 * 18], c[18 * 18], w[18 * 18], d[18];
-    /* the candidate under test: its c, w (every slot's denominator), d and |l| */
-    real c_new[18], w_new[18], d_new, row_norm;
+    /* |l| of the candidate under test; its c, w and d are computed in place,
+     * as row count of c, w and d, and kept by counting them */
+    real row_norm;
 };
 
 /* c = A_count^-1 e_s: the structured solve of e_s, then each earlier
@@ -875,7 +879,7 @@ static real row_norm_bound(const rank_one *r1, int s)
 /* the fallback's candidates for limit row l: every slot's denominator at once */
 static void rank_one_begin(rank_one *r1, const int *slots, int count, const real *row)
 {
-    denominators(r1, slots, count, row, r1->w_new);
+    denominators(r1, slots, count, row, r1->w + count * 18);
     r1->row_norm = sqrt(fmcc_dot(row, row, 18));
 }
 
@@ -887,25 +891,24 @@ static void rank_one_begin(rank_one *r1, const int *slots, int count, const real
  * limit's row does not reach) needs not even the bound. */
 static int rank_one_passes(rank_one *r1, int count, int slot, const real *row, real tolerance)
 {
-    if (!(fabs(r1->w_new[slot]) > 0)
-        || !(fabs(r1->w_new[slot]) * row_norm_bound(r1, slot) > tolerance * r1->row_norm)) {
+    const real *w = r1->w + count * 18;
+    real *c = r1->c + count * 18;
+    if (!(fabs(w[slot]) > 0) || !(fabs(w[slot]) * row_norm_bound(r1, slot) > tolerance * r1->row_norm)) {
         return 0;
     }
-    inverse_column(r1, count, slot, r1->c_new);
-    r1->d_new = fmcc_dot(row, r1->c_new, 18);
-    return fabs(r1->d_new) > tolerance * r1->row_norm * sqrt(fmcc_dot(r1->c_new, r1->c_new, 18));
+    inverse_column(r1, count, slot, c);
+    r1->d[count] = fmcc_dot(row, c, 18);
+    return fabs(r1->d[count]) > tolerance * r1->row_norm * sqrt(fmcc_dot(c, c, 18));
 }
 
-/* the candidate that passed becomes the count-th substitution */
+/* the candidate that passed (its c, w and d already in row count) becomes
+ * the count-th substitution */
 static void rank_one_keep(rank_one *r1, int count, const real *row)
 {
     int j;
     for (j = 0; j < 18; ++j) {
         r1->l[count * 18 + j] = row[j];
-        r1->c[count * 18 + j] = r1->c_new[j];
-        r1->w[count * 18 + j] = r1->w_new[j];
     }
-    r1->d[count] = r1->d_new;
 }
 
 /* 5. the exceptions of the structured step: release and detection with the

@@ -529,7 +529,10 @@ static int fallback(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *ou
         } else {
             u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * fmcc_dot(row, dq, 2);
         }
-        if (!A) {
+        /* count < S unless every slot is taken (S = N; S = L leaves none of
+         * the limits): the candidate's rank-one rows fit, and without a free
+         * slot there is no candidate */
+        if (!A && *count < 1) {
             rank_one_begin(r1, slots, *count, row);
         }
         /* ordered candidates, lowest priority first */
@@ -666,8 +669,9 @@ struct rank_one {
     const real *blocks;
     const factored_blocks *fb;
     real l[1 * 2], c[1 * 2], w[1 * 2], d[1];
-    /* the candidate under test: its c, w (every slot's denominator), d and |l| */
-    real c_new[2], w_new[2], d_new, row_norm;
+    /* |l| of the candidate under test; its c, w and d are computed in place,
+     * as row count of c, w and d, and kept by counting them */
+    real row_norm;
 };
 
 /* c = A_count^-1 e_s: the structured solve of e_s, then each earlier
@@ -713,7 +717,7 @@ static real row_norm_bound(const rank_one *r1, int s)
 /* the fallback's candidates for limit row l: every slot's denominator at once */
 static void rank_one_begin(rank_one *r1, const int *slots, int count, const real *row)
 {
-    denominators(r1, slots, count, row, r1->w_new);
+    denominators(r1, slots, count, row, r1->w + count * 2);
     r1->row_norm = sqrt(fmcc_dot(row, row, 2));
 }
 
@@ -725,25 +729,24 @@ static void rank_one_begin(rank_one *r1, const int *slots, int count, const real
  * limit's row does not reach) needs not even the bound. */
 static int rank_one_passes(rank_one *r1, int count, int slot, const real *row, real tolerance)
 {
-    if (!(fabs(r1->w_new[slot]) > 0)
-        || !(fabs(r1->w_new[slot]) * row_norm_bound(r1, slot) > tolerance * r1->row_norm)) {
+    const real *w = r1->w + count * 2;
+    real *c = r1->c + count * 2;
+    if (!(fabs(w[slot]) > 0) || !(fabs(w[slot]) * row_norm_bound(r1, slot) > tolerance * r1->row_norm)) {
         return 0;
     }
-    inverse_column(r1, count, slot, r1->c_new);
-    r1->d_new = fmcc_dot(row, r1->c_new, 2);
-    return fabs(r1->d_new) > tolerance * r1->row_norm * sqrt(fmcc_dot(r1->c_new, r1->c_new, 2));
+    inverse_column(r1, count, slot, c);
+    r1->d[count] = fmcc_dot(row, c, 2);
+    return fabs(r1->d[count]) > tolerance * r1->row_norm * sqrt(fmcc_dot(c, c, 2));
 }
 
-/* the candidate that passed becomes the count-th substitution */
+/* the candidate that passed (its c, w and d already in row count) becomes
+ * the count-th substitution */
 static void rank_one_keep(rank_one *r1, int count, const real *row)
 {
     int j;
     for (j = 0; j < 2; ++j) {
         r1->l[count * 2 + j] = row[j];
-        r1->c[count * 2 + j] = r1->c_new[j];
-        r1->w[count * 2 + j] = r1->w_new[j];
     }
-    r1->d[count] = r1->d_new;
 }
 
 /* 5. the exceptions of the structured step: release and detection with the
