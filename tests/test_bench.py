@@ -159,7 +159,9 @@ def test_a_spec_without_the_structure_keeps_the_dense_path(tmp_path):
 
     analysed = analyse(ROOT / "specs" / "two_robot_1d.yaml")
     dense = dataclasses.replace(analysed.derived, structure=None, step_kinematics=None)
-    files = generate(dense, list(analysed.fallbacks))
+    from fmcc.schemes.function_modes.pipeline import plan_harness
+    variant = dataclasses.replace(analysed, derived=dense)
+    files = generate(variant, plan_harness(variant))
     source = files["fmcc_two_robot_1d.c"]
     assert "step_structured" not in source and "step_dense" in source
     write_directory(files, tmp_path / "generated")
