@@ -384,7 +384,7 @@ def test_step_fuzzer_catches_a_step_that_lets_nan_through(built, tmp_path):
     shutil.copytree(directory, broken)
     source = broken / f"{prefix_of(analysed.ir.name)}.c"
     text = source.read_text()
-    check = re.compile(r"if \(nonfinite_sum\(input->q_r, \d+\) \+ nonfinite_sum\(input->ref, \d+\) != 0\) \{")
+    check = re.compile(r"if \(fmcc_nonfinite_sum\(input->q_r, \d+\) \+ fmcc_nonfinite_sum\(input->ref, \d+\) != 0\) \{")
     assert len(check.findall(text)) == 1
     source.write_text(check.sub("if (0) {", text))
     binary = build_fuzz_driver(analysed, broken, tmp_path, "gcc", ("-O1",))
