@@ -5,11 +5,13 @@
 #include <math.h>
 #include <stddef.h>
 
-/* the checks for non-finite inputs and results need IEEE arithmetic, which
- * gcc's and clang's -ffast-math and -ffinite-math-only give up */
-#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
-#error "build the fmcc controller without -ffast-math and -ffinite-math-only"
-#endif
+/* the fixed C runtime (docs/runtime.md), configured for this spec */
+#define FMCC_BLOCK_MAX 3
+#include "fmcc_real.h"
+#include "fmcc_finite.h"
+#include "fmcc_lu.h"
+#include "fmcc_observers.h"
+#include "fmcc_rank_one.h"
 
 typedef FMCC_REAL real;
 
@@ -19,6 +21,7 @@ static const real K_tn[18] = { 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0,
 static const real I_max[18] = { 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0 };
 static const real friction_viscous[18] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
 static const real friction_coulomb[18] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+static const fmcc_motor_data motors = { J_n, K_tn, I_max, friction_viscous, friction_coulomb };
 
 /* fTa: one row per task function (eqs. 1-4, 16-20) */
 static const real fTa[21][18] = {
@@ -58,16 +61,6 @@ static const int role_functions[4][18] = {
     { 1, 2, 3, 11, 9, 8, 6, 5, 4, 12, 13, 14, 15, 16, 17, 18, 19, 20 },
 };
 
-/* performance limits in priority order; kind 0: velocity of real motor
- * target (eq. 12), 1: position of virtual motor target (eq. 13), 2: position
- * of arm coordinate target (eq. 14) */
-static const int limit_kind[27] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0 };
-static const int limit_target[27] = { 3, 9, 15, 4, 10, 16, 5, 11, 17, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
-static const real limit_lower[27] = { -0.06, -0.06, -0.06, 0.6, 0.6, 0.6, -1.3, -1.3, -1.3, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0 };
-static const real limit_upper[27] = { 0.06, 0.06, 0.06, 1.5, 1.5, 1.5, 0.1, 0.1, 0.1, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0 };
-static const real limit_K_p[27] = { 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
-static const real limit_K_v[27] = { 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0 };
-
 /* discretised first-order stages: y += a (u - y), derivative gain a / T */
 #define A_VEL 0.1392920235749422
 #define G_VEL 278.5840471498844
@@ -76,65 +69,13 @@ static const real limit_K_v[27] = { 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70
 #define A_REAC 0.0074719451808615694
 #define G_REAC 14.943890361723138
 #define DOB_ENABLED 1
+static const fmcc_observer_gains gains = { A_VEL, G_VEL, A_DIS, G_DIS, A_REAC, G_REAC, DOB_ENABLED };
 #define PIVOT_TOLERANCE 1e-09
 #define FALLBACK_TOLERANCE 0.01
 
 static const char *const function_names[21] = { "grasp_compliant", "grasp", "d_mode2", "d_mode3", "rolling", "theta_mode2", "theta_mode3", "up_down", "up_down_compliant", "pitching", "pitching_compliant", "yawing", "sum1_A", "sum2_A", "sum3_A", "sum1_B", "sum2_B", "sum3_B", "sum1_C", "sum2_C", "sum3_C" };
 static const char *const role_names[4] = { "step1", "step2", "step3", "step4" };
 static const char *const limit_names[27] = { "yaw_q1_A", "yaw_q1_B", "yaw_q1_C", "shoulder_q2_A", "shoulder_q2_B", "shoulder_q2_C", "forearm_q3_A", "forearm_q3_B", "forearm_q3_C", "speed_R1_A", "speed_L1_A", "speed_R2_A", "speed_L2_A", "speed_R3_A", "speed_L3_A", "speed_R1_B", "speed_L1_B", "speed_R2_B", "speed_L2_B", "speed_R3_B", "speed_L3_B", "speed_R1_C", "speed_L1_C", "speed_R2_C", "speed_L2_C", "speed_R3_C", "speed_L3_C" };
-
-/* Solve A x = b in place (A is n x n, row-major, overwritten; b becomes x) by
- * Gaussian elimination with partial pivoting. Returns -1 without dividing when
- * a pivot is at most tolerance times the largest |entry| of A. */
-static int lu_solve(int n, real *A, real *b, real tolerance)
-{
-    real scale = 0;
-    int i, j, k;
-    for (i = 0; i < n * n; ++i) {
-        real v = fabs(A[i]);
-        if (v > scale) {
-            scale = v;
-        }
-    }
-    if (!(scale > 0)) {
-        return -1;
-    }
-    for (k = 0; k < n; ++k) {
-        int p = k;
-        real best = fabs(A[k * n + k]);
-        for (i = k + 1; i < n; ++i) {
-            if (fabs(A[i * n + k]) > best) {
-                best = fabs(A[i * n + k]);
-                p = i;
-            }
-        }
-        if (!(best > tolerance * scale)) {
-            return -1;
-        }
-        if (p != k) {
-            real t;
-            for (j = 0; j < n; ++j) {
-                t = A[k * n + j]; A[k * n + j] = A[p * n + j]; A[p * n + j] = t;
-            }
-            t = b[k]; b[k] = b[p]; b[p] = t;
-        }
-        for (i = k + 1; i < n; ++i) {
-            real factor = A[i * n + k] / A[k * n + k];
-            for (j = k; j < n; ++j) {
-                A[i * n + j] -= factor * A[k * n + j];
-            }
-            b[i] -= factor * b[k];
-        }
-    }
-    for (k = n - 1; k >= 0; --k) {
-        real sum = b[k];
-        for (j = k + 1; j < n; ++j) {
-            sum -= A[k * n + j] * b[j];
-        }
-        b[k] = sum / A[k * n + k];
-    }
-    return 0;
-}
 
 static int solve_copy(const real *A, const real *b, real *x, real tolerance)
 {
@@ -146,12 +87,7 @@ static int solve_copy(const real *A, const real *b, real *x, real tolerance)
     for (i = 0; i < 18; ++i) {
         x[i] = b[i];
     }
-    return lu_solve(18, work, x, tolerance);
-}
-
-static real sign_of(real v)
-{
-    return (v > 0) - (v < 0);
+    return fmcc_lu_solve(18, work, x, tolerance);
 }
 
 /* The configuration-dependent part, generated by CasADi (eq. 7, 12-14). */
@@ -170,21 +106,6 @@ static void kinematics(const real *q_r, real *x_F, real *T_F, real *x_L, real *T
     res[4] = aTr;
     res[5] = tau_grav;
     fmcc_grasp18_kinematics(arg, res, iw, w, 0);
-}
-
-/* What the structured step needs: x_F, x_L, aTv's blocks, gravity (CasADi). */
-static void step_kinematics(const real *q_r, real *x_F, real *x_L, real *blocks, real *tau_grav)
-{
-    const real *arg[1];
-    real *res[4];
-    int iw[1];
-    real w[74];
-    arg[0] = q_r;
-    res[0] = x_F;
-    res[1] = x_L;
-    res[2] = blocks;
-    res[3] = tau_grav;
-    fmcc_grasp18_step_kinematics(arg, res, iw, w, 0);
 }
 
 void fmcc_grasp18_init(fmcc_grasp18_state *state, int role)
@@ -270,20 +191,75 @@ static void function_commands(const real *x, const real *dx, const real *force,
     u[20] = 70.0 * (ref[20] - dx[20]);  /* sum3_C: velocity */
 }
 
+/* Zero outputs, no displacement, for a step that commands no current (a
+ * non-finite input, or a result that overflowed); the caller keeps the state. */
+static int reject_input(fmcc_grasp18_output *out, int status)
+{
+    int i;
+    for (i = 0; i < 18; ++i) {
+        out->displaced_by[i] = -1;
+    }
+    for (i = 0; i < 18; ++i) {
+        out->current[i] = 0;
+        out->accel_ref[i] = 0;
+        out->tau_dis[i] = 0;
+    }
+    for (i = 0; i < 21; ++i) {
+        out->x_F[i] = 0;
+        out->dx_F[i] = 0;
+        out->f_F[i] = 0;
+    }
+    for (i = 0; i < 27; ++i) {
+        out->value_L[i] = 0;
+    }
+    out->status = status;
+    return status;
+}
+
+/* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer, less
+ * the identified friction and the links' gravity */
+static void estimate(fmcc_grasp18_state *state, const real *q_r, const real *tau_grav, real *dq,
+                     real *tau_dis, real *tau_env)
+{
+    if (!state->initialized) {
+        /* at rest; the observers start from the identified gravity load */
+        fmcc_observers_start(18, q_r, tau_grav, state->z_v, state->w_dis, state->w_reac);
+        state->initialized = 1;
+    }
+    fmcc_observers_estimate(18, &gains, &motors, state->z_v, state->w_dis, state->w_reac, q_r, tau_grav,
+                            dq, tau_dis, tau_env);
+}
+
+/* 7.-8. torque and current references from out->accel_ref; the observers
+ * see the torque actually applied */
+static int apply_currents(fmcc_grasp18_state *state, const real *q_r, const real *dq,
+                          fmcc_grasp18_output *out)
+{
+    return fmcc_observers_apply(18, &gains, &motors, q_r, dq, out->accel_ref, out->tau_dis, out->current,
+                                state->z_v, state->w_dis, state->w_reac) ? FMCC_GRASP18_SATURATED : 0;
+}
+
+/* the parts generate.py chooses for this spec: eq. 7's structure or not,
+ * performance limits or not */
+/* What the structured step needs: x_F, x_L, aTv's blocks, gravity (CasADi). */
+static void step_kinematics(const real *q_r, real *x_F, real *x_L, real *blocks, real *tau_grav)
+{
+    const real *arg[1];
+    real *res[4];
+    int iw[1];
+    real w[74];
+    arg[0] = q_r;
+    res[0] = x_F;
+    res[1] = x_L;
+    res[2] = blocks;
+    res[3] = tau_grav;
+    fmcc_grasp18_step_kinematics(arg, res, iw, w, 0);
+}
+
 /* ---- the structure fTr = fTa aTv(q) vTr (eq. 7), fmcc/derive/structure.py ----
  * Constant sparse matrices, row by row: row i holds entries first[i] ...
  * first[i+1]-1 of col[] and val[]. C^-1 (the inverse of a role's rows of fTa)
  * and vTr^-1 are exact at compile time; only aTv's blocks are factored here. */
-static const int fTa_s_first[22] = { 0, 3, 6, 8, 10, 13, 15, 17, 20, 23, 25, 27, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39 };
-static const int fTa_s_col[39] = { 3, 9, 15, 3, 9, 15, 3, 9, 3, 15, 4, 10, 16, 4, 10, 4, 16, 5, 11, 17, 5, 11, 17, 5, 11, 5, 11, 5, 11, 17, 0, 1, 2, 6, 7, 8, 12, 13, 14 };
-static const real fTa_s_val[39] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, -1.0, -1.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 };
-
-static const int vTr_s_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36 };
-static const int vTr_s_col[36] = { 0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 12, 13, 14, 15, 16, 17 };
-static const real vTr_s_val[36] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0 };
-
-/* |row c of vTr|, for the bound on fTr's row norms */
-static const real vTr_row_norm[18] = { 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951 };
 
 /* y = S x for the constant factors, written out: vTr, vTr^-1, vTr^-T, fTa
  * (every task function's row) and, per role, C^-1 and C^-T */
@@ -451,125 +427,16 @@ static const int block_first[BLOCKS] = { 0, 1, 2, 3, 6, 7, 8, 9, 12, 13, 14, 15 
 static const int block_value[BLOCKS] = { 0, 1, 2, 3, 12, 13, 14, 15, 24, 25, 26, 27 };
 static const int block_index[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
 static const int block_motor[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
-static const int block_size[BLOCKS] = { 1, 1, 1, 3, 1, 1, 1, 3, 1, 1, 1, 3 };
-/* the block and position of every arm coordinate */
-static const int arm_block[18] = { 0, 1, 2, 3, 3, 3, 4, 5, 6, 7, 7, 7, 8, 9, 10, 11, 11, 11 };
-static const int arm_position[18] = { 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2 };
 
-/* aTv's blocks, factored once per step: P J = L U per block by partial
- * pivoting with lu_solve's pivot test (a pivot at most PIVOT_TOLERANCE times
- * the block's largest |entry| fails). lu holds L (unit diagonal, below) and
- * U, with U's diagonal stored as its reciprocals: the two solves of every
- * step then multiply where they would divide. perm[block_first[b] + i] is
- * the block row at position i. */
+/* aTv's blocks, factored once per step by fmcc_lu_factor (fmcc_lu.h): lu
+ * holds every block's L and U, perm[block_first[b] + i] the block row at
+ * position i. The runtime's block helpers are called with a literal n (one
+ * loop per block size, below) and inline: gcc then unrolls the small loops
+ * (callgrind: about 20 % of the step). */
 typedef struct {
     real lu[36];
     int perm[18];
 } factored_blocks;
-
-/* One n x n block J into F (P J = L U) and its row order p. The block
- * helpers are called with a literal n (one loop per block size, below) and
- * inline: gcc then unrolls the small loops (callgrind: about 20 % of the step). */
-static inline int factor_block(const real *J, real *F, int *p, int n)
-{
-    real scale = 0;
-    int i, j, k;
-    for (i = 0; i < n * n; ++i) {
-        F[i] = J[i];
-        scale = fabs(F[i]) > scale ? fabs(F[i]) : scale;
-    }
-    for (i = 0; i < n; ++i) {
-        p[i] = i;
-    }
-    for (k = 0; k < n; ++k) {
-        int best_row = k;
-        real best = fabs(F[k * n + k]);
-        for (i = k + 1; i < n; ++i) {
-            if (fabs(F[i * n + k]) > best) {
-                best = fabs(F[i * n + k]);
-                best_row = i;
-            }
-        }
-        if (!(best > PIVOT_TOLERANCE * scale)) {
-            return -1;
-        }
-        if (best_row != k) {
-            int t = p[k];
-            p[k] = p[best_row];
-            p[best_row] = t;
-            for (j = 0; j < n; ++j) {
-                real v = F[k * n + j];
-                F[k * n + j] = F[best_row * n + j];
-                F[best_row * n + j] = v;
-            }
-        }
-        F[k * n + k] = 1 / F[k * n + k];
-        for (i = k + 1; i < n; ++i) {
-            F[i * n + k] *= F[k * n + k];
-            for (j = k + 1; j < n; ++j) {
-                F[i * n + j] -= F[i * n + k] * F[k * n + j];
-            }
-        }
-    }
-    return 0;
-}
-
-/* y = J x for one block (x by virtual motor, y by arm coordinate) */
-static inline void block_product(const real *J, int n, const int *rows, const int *cols,
-                                 const real *x, real *y)
-{
-    int i, j;
-    for (i = 0; i < n; ++i) {
-        real sum = 0;
-        for (j = 0; j < n; ++j) {
-            sum += J[i * n + j] * x[cols[j]];
-        }
-        y[rows[i]] = sum;
-    }
-}
-
-/* J z = y for one factored block: z = U^-1 L^-1 P y (rows: the block's arm
- * coordinates, cols: its virtual motors, as global indices) */
-static inline void solve_block(const real *F, const int *p, int n, const int *rows,
-                               const int *cols, const real *y, real *z)
-{
-    real t[BLOCK_MAX];
-    int i, j;
-    for (i = 0; i < n; ++i) {
-        t[i] = y[rows[p[i]]];
-        for (j = 0; j < i; ++j) {
-            t[i] -= F[i * n + j] * t[j];
-        }
-    }
-    for (i = n - 1; i >= 0; --i) {
-        for (j = i + 1; j < n; ++j) {
-            t[i] -= F[i * n + j] * t[j];
-        }
-        t[i] *= F[i * n + i];
-        z[cols[i]] = t[i];
-    }
-}
-
-/* J^T f = g for one factored block: J^T = U^T L^T P */
-static inline void solve_block_T(const real *F, const int *p, int n, const int *rows,
-                                 const int *cols, const real *g, real *f)
-{
-    real t[BLOCK_MAX];
-    int i, j;
-    for (i = 0; i < n; ++i) {
-        t[i] = g[cols[i]];
-        for (j = 0; j < i; ++j) {
-            t[i] -= F[j * n + i] * t[j];
-        }
-        t[i] *= F[i * n + i];
-    }
-    for (i = n - 1; i >= 0; --i) {
-        for (j = i + 1; j < n; ++j) {
-            t[i] -= F[j * n + i] * t[j];
-        }
-        f[rows[p[i]]] = t[i];
-    }
-}
 
 /* The blocks of each size: each loop below calls the block helpers with a
  * literal n, so they inline and unroll, and the code does not grow with the
@@ -582,11 +449,11 @@ static int factor_blocks(const real *blocks, factored_blocks *fb)
     int failed = 0, k;
     for (k = 0; k < 9; ++k) {
         const int b = blocks_of_size_1[k], first = block_first[b];
-        failed |= factor_block(blocks + block_value[b], fb->lu + block_value[b], fb->perm + first, 1);
+        failed |= fmcc_lu_factor(blocks + block_value[b], fb->lu + block_value[b], fb->perm + first, 1, PIVOT_TOLERANCE);
     }
     for (k = 0; k < 3; ++k) {
         const int b = blocks_of_size_3[k], first = block_first[b];
-        failed |= factor_block(blocks + block_value[b], fb->lu + block_value[b], fb->perm + first, 3);
+        failed |= fmcc_lu_factor(blocks + block_value[b], fb->lu + block_value[b], fb->perm + first, 3, PIVOT_TOLERANCE);
     }
     return failed ? -1 : 0;
 }
@@ -597,11 +464,11 @@ static void solve_factored(const factored_blocks *fb, const real *y, real *z)
     int k;
     for (k = 0; k < 9; ++k) {
         const int b = blocks_of_size_1[k], first = block_first[b];
-        solve_block(fb->lu + block_value[b], fb->perm + first, 1, block_index + first, block_motor + first, y, z);
+        fmcc_lu_solve_factored(fb->lu + block_value[b], fb->perm + first, 1, block_index + first, block_motor + first, y, z);
     }
     for (k = 0; k < 3; ++k) {
         const int b = blocks_of_size_3[k], first = block_first[b];
-        solve_block(fb->lu + block_value[b], fb->perm + first, 3, block_index + first, block_motor + first, y, z);
+        fmcc_lu_solve_factored(fb->lu + block_value[b], fb->perm + first, 3, block_index + first, block_motor + first, y, z);
     }
 }
 
@@ -611,11 +478,11 @@ static void solve_factored_T(const factored_blocks *fb, const real *g, real *f)
     int k;
     for (k = 0; k < 9; ++k) {
         const int b = blocks_of_size_1[k], first = block_first[b];
-        solve_block_T(fb->lu + block_value[b], fb->perm + first, 1, block_index + first, block_motor + first, g, f);
+        fmcc_lu_solve_factored_T(fb->lu + block_value[b], fb->perm + first, 1, block_index + first, block_motor + first, g, f);
     }
     for (k = 0; k < 3; ++k) {
         const int b = blocks_of_size_3[k], first = block_first[b];
-        solve_block_T(fb->lu + block_value[b], fb->perm + first, 3, block_index + first, block_motor + first, g, f);
+        fmcc_lu_solve_factored_T(fb->lu + block_value[b], fb->perm + first, 3, block_index + first, block_motor + first, g, f);
     }
 }
 
@@ -625,11 +492,11 @@ static void apply_aTv(const real *blocks, const real *dq_v, real *dx_a)
     int k;
     for (k = 0; k < 9; ++k) {
         const int b = blocks_of_size_1[k], first = block_first[b];
-        block_product(blocks + block_value[b], 1, block_index + first, block_motor + first, dq_v, dx_a);
+        fmcc_block_product(blocks + block_value[b], 1, block_index + first, block_motor + first, dq_v, dx_a);
     }
     for (k = 0; k < 3; ++k) {
         const int b = blocks_of_size_3[k], first = block_first[b];
-        block_product(blocks + block_value[b], 3, block_index + first, block_motor + first, dq_v, dx_a);
+        fmcc_block_product(blocks + block_value[b], 3, block_index + first, block_motor + first, dq_v, dx_a);
     }
 }
 
@@ -642,14 +509,6 @@ static void structured_solve(int role, const factored_blocks *fb, const real *u,
     apply_vTr_inv(z, x);
 }
 
-/* w = fTr^-T v for the role's unsubstituted rows: C^-T aTv^-T vTr^-T v */
-static void structured_solve_T(int role, const factored_blocks *fb, const real *v, real *w)
-{
-    real g[18], f[18];
-    apply_vTr_inv_T(v, g);
-    solve_factored_T(fb, g, f);
-    apply_role_inv_T(role, f, w);
-}
 
 /* f_a from aTr^T f_a = tau (virtual work): aTv^T f_a = vTr^-T tau */
 static void structured_forces(const factored_blocks *fb, const real *tau, real *f_a)
@@ -659,394 +518,11 @@ static void structured_forces(const factored_blocks *fb, const real *tau, real *
     solve_factored_T(fb, g, f_a);
 }
 
-/* row k of aTr = aTv vTr: aTv's row k has nonzeros only in k's block */
-static void arm_row(const real *blocks, int k, real *row)
-{
-    const int b = arm_block[k], n = block_size[b];
-    const real *J = blocks + block_value[b] + arm_position[k] * n;
-    int c, j;
-    for (j = 0; j < 18; ++j) {
-        row[j] = 0;
-    }
-    for (c = 0; c < n; ++c) {
-        const int v = block_motor[block_first[b] + c];
-        for (j = vTr_s_first[v]; j < vTr_s_first[v + 1]; ++j) {
-            row[vTr_s_col[j]] += J[c] * vTr_s_val[j];
-        }
-    }
-}
-
-/* the role's rows of fTr = fTa aTr, dense row-major (for the fallback's test) */
-static void role_rows(const int *functions, const real *blocks, real *A)
-{
-    real row[18];
-    int i, j, k;
-    for (i = 0; i < 18; ++i) {
-        const int f = functions[i];
-        for (j = 0; j < 18; ++j) {
-            A[i * 18 + j] = 0;
-        }
-        for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
-            arm_row(blocks, fTa_s_col[k], row);
-            for (j = 0; j < 18; ++j) {
-                A[i * 18 + j] += fTa_s_val[k] * row[j];
-            }
-        }
-    }
-}
-
-static real dot(const real *a, const real *b)
-{
-    real sum = 0;
-    int j;
-    for (j = 0; j < 18; ++j) {
-        sum += a[j] * b[j];
-    }
-    return sum;
-}
-
-/* limit i's row of fTr (eqs. 12-14), dense: from the dense kinematics' T_L
- * (column-major) or, structured, from its constant row or aTv's blocks */
-static void limit_row(int i, const real *T_L, const real *blocks, real *row)
-{
-    int j;
-    if (T_L) {
-        for (j = 0; j < 18; ++j) {
-            row[j] = T_L[i + 27 * j];
-        }
-        return;
-    }
-    if (limit_kind[i] == 2) {
-        arm_row(blocks, limit_target[i], row);
-        return;
-    }
-    for (j = 0; j < 18; ++j) {
-        row[j] = 0;
-    }
-    if (limit_kind[i] == 0) {
-        row[limit_target[i]] = 1;
-    } else {
-        for (j = vTr_s_first[limit_target[i]]; j < vTr_s_first[limit_target[i] + 1]; ++j) {
-            row[vTr_s_col[j]] = vTr_s_val[j];
-        }
-    }
-}
-
-/* 0 when every entry is finite, NaN otherwise: v - v is 0 for a finite v and
- * NaN for an infinite or NaN one. Two sums and no branch per entry, so gcc
- * pairs them in one vector register; a branch per entry cost about 80 ns of
- * grasp18's step. */
-static real nonfinite_sum(const real *v, int n)
-{
-    real a = 0, b = 0;
-    int i;
-    for (i = 0; i + 1 < n; i += 2) {
-        a += v[i] - v[i];
-        b += v[i + 1] - v[i + 1];
-    }
-    if (n % 2) {
-        a += v[n - 1] - v[n - 1];
-    }
-    return a + b;
-}
-
-/* Zero outputs, no displacement, for a step that commands no current (a
- * non-finite input, or a result that overflowed); the caller keeps the state. */
-static int reject_input(fmcc_grasp18_output *out, int status)
-{
-    int i;
-    for (i = 0; i < 18; ++i) {
-        out->displaced_by[i] = -1;
-    }
-    for (i = 0; i < 18; ++i) {
-        out->current[i] = 0;
-        out->accel_ref[i] = 0;
-        out->tau_dis[i] = 0;
-    }
-    for (i = 0; i < 21; ++i) {
-        out->x_F[i] = 0;
-        out->dx_F[i] = 0;
-        out->f_F[i] = 0;
-    }
-    for (i = 0; i < 27; ++i) {
-        out->value_L[i] = 0;
-    }
-    out->status = status;
-    return status;
-}
-
-/* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer, less
- * the identified friction and the links' gravity */
-static void estimate(fmcc_grasp18_state *state, const real *q_r, const real *tau_grav, real *dq,
-                     real *tau_dis, real *tau_env)
-{
-    int i;
-    if (!state->initialized) {
-        /* at rest; the observers start from the identified gravity load */
-        for (i = 0; i < 18; ++i) {
-            state->z_v[i] = q_r[i];
-            state->w_dis[i] = tau_grav[i];
-            state->w_reac[i] = tau_grav[i];
-        }
-        state->initialized = 1;
-    }
-    for (i = 0; i < 18; ++i) {
-        real tau_reac;
-        dq[i] = G_VEL * (q_r[i] - state->z_v[i]);
-        tau_dis[i] = state->w_dis[i] - G_DIS * J_n[i] * dq[i];
-        tau_reac = state->w_reac[i] - G_REAC * J_n[i] * dq[i]
-                   - friction_viscous[i] * dq[i] - friction_coulomb[i] * sign_of(dq[i]) - tau_grav[i];
-        tau_env[i] = -tau_reac;
-    }
-}
-
-/* 7.-8. torque and current references from out->accel_ref; the observers
- * see the torque actually applied */
-static int apply_currents(fmcc_grasp18_state *state, const real *q_r, const real *dq,
-                          fmcc_grasp18_output *out)
-{
-    int i, status = 0;
-    for (i = 0; i < 18; ++i) {
-        real tau_ref = J_n[i] * out->accel_ref[i] + (DOB_ENABLED ? out->tau_dis[i] : 0);
-        real current = tau_ref / K_tn[i], tau_applied;
-        if (current > I_max[i] || current < -I_max[i]) {
-            status |= FMCC_GRASP18_SATURATED;
-            current = current > 0 ? I_max[i] : -I_max[i];
-        }
-        out->current[i] = current;
-        tau_applied = K_tn[i] * current;
-        state->z_v[i] += A_VEL * (q_r[i] - state->z_v[i]);
-        state->w_dis[i] += A_DIS * (tau_applied + G_DIS * J_n[i] * dq[i] - state->w_dis[i]);
-        state->w_reac[i] += A_REAC * (tau_applied + G_REAC * J_n[i] * dq[i] - state->w_reac[i]);
-    }
-    return status;
-}
-
-/* 5. exceptions: monitored values, release, detection. nominal is the task
- * functions' own solution, or NULL when their matrix is singular. */
-static void release_and_detect(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L,
-                               const real *dq, const real *T_L, const real *blocks,
-                               const real *nominal)
-{
-    real row[18];
-    int i;
-    for (i = 0; i < 27; ++i) {
-        out->value_L[i] = limit_kind[i] == 0 ? dq[limit_target[i]] : x_L[i];
-    }
-    /* release rule: the task functions' own command pulls the limited
-     * variable back inside, and it is within its bound */
-    for (i = 0; nominal && i < 27; ++i) {
-        int side = state->limit_active[i], inside, j;
-        real pull, noise = 0;
-        if (!side) {
-            continue;
-        }
-        limit_row(i, T_L, blocks, row);
-        pull = -side * dot(row, nominal);
-        for (j = 0; j < 18; ++j) {
-            noise += fabs(row[j] * nominal[j]);
-        }
-        /* a pull within rounding of zero is no pull */
-        noise *= PIVOT_TOLERANCE;
-        inside = side > 0 ? out->value_L[i] <= limit_upper[i] : out->value_L[i] >= limit_lower[i];
-        if (pull > noise && inside) {
-            state->limit_active[i] = 0;
-        }
-    }
-    for (i = 0; i < 27; ++i) {
-        if (!state->limit_active[i]) {
-            if (out->value_L[i] > limit_upper[i]) {
-                state->limit_active[i] = 1;
-            } else if (out->value_L[i] < limit_lower[i]) {
-                state->limit_active[i] = -1;
-            }
-        }
-    }
-}
-
-/* Sherman-Morrison bookkeeping of the substitutions made so far: the k-th
- * replaced a row by l[k]; with A_(k-1) the rows before it, c[k] =
- * A_(k-1)^-1 e_slot, w[k] = A_(k-1)^-T l[k] and d[k] = l[k] . c[k], the
- * denominator. Used when the unsubstituted structured solve succeeded. A
- * step makes at most one substitution per active limit and per slot: S rows. */
-typedef struct {
-    int role;
-    const real *blocks;
-    const factored_blocks *fb;
-    real l[18][18], c[18][18], w[18][18], d[18];
-} rank_one;
-
-/* c = A_count^-1 e_s: the structured solve of e_s, then each earlier update
- * (A_m)^-1 y = y - c_m (l_m . y) / d_m (e_s has no entry at slot m). */
-static void inverse_column(const rank_one *r1, int count, int s, real *c)
-{
-    real e[18];
-    int m, j;
-    for (j = 0; j < 18; ++j) {
-        e[j] = j == s;
-    }
-    structured_solve(r1->role, r1->fb, e, c);
-    for (m = 0; m < count; ++m) {
-        real factor = dot(r1->l[m], c) / r1->d[m];
-        for (j = 0; j < 18; ++j) {
-            c[j] -= factor * r1->c[m][j];
-        }
-    }
-}
-
-/* w = A_count^-T l, so that w[s] = l . A_count^-1 e_s is every slot's
- * denominator at once: (A_m)^-T v = y - (w_m - e_slot_m) (c_m . v) / d_m. */
-static void denominators(const rank_one *r1, const int *slots, int count, const real *l, real *w)
-{
-    int m, j;
-    structured_solve_T(r1->role, r1->fb, l, w);
-    for (m = 0; m < count; ++m) {
-        real factor = dot(r1->c[m], l) / r1->d[m];
-        for (j = 0; j < 18; ++j) {
-            w[j] -= factor * (r1->w[m][j] - (j == slots[m]));
-        }
-    }
-}
-
-/* An upper bound of |row s| of the role's unsubstituted fTr = fTa aTv vTr,
- * by the triangle inequality over fTa's and aTv's entries. */
-static real row_norm_bound(const rank_one *r1, int s)
-{
-    const int f = role_functions[r1->role][s];
-    real bound = 0;
-    int k, c;
-    for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
-        const int a = fTa_s_col[k], b = arm_block[a], n = block_size[b];
-        const real *J = r1->blocks + block_value[b] + arm_position[a] * n;
-        real arm = 0;
-        for (c = 0; c < n; ++c) {
-            arm += fabs(J[c]) * vTr_row_norm[block_motor[block_first[b] + c]];
-        }
-        bound += fabs(fTa_s_val[k]) * arm;
-    }
-    return bound;
-}
-
-/* The fallback's rank test (eq. 9), fmcc/linalg.py substitution_passes: the
- * sine of the angle between the substituted row l and the span of the other
- * rows exceeds the state's fallback_tolerance. With the trial matrix T (dense; row slot
- * is l) the sine is 1 / (|l| |T^-1 e_slot|). */
-static int dense_substitution_passes(const real *A, const real *row, int slot, real tolerance)
-{
-    real trial[18 * 18], column[18];
-    int k, j;
-    for (k = 0; k < 18 * 18; ++k) {
-        trial[k] = A[k];
-    }
-    for (j = 0; j < 18; ++j) {
-        trial[slot * 18 + j] = row[j];
-        column[j] = j == slot;
-    }
-    /* threshold 0: only an exactly zero pivot stops; a matrix singular to
-     * rounding gives a huge column, which fails the test */
-    if (lu_solve(18, trial, column, 0) != 0) {
-        return 0;
-    }
-    return tolerance * sqrt(dot(row, row)) * sqrt(dot(column, column)) < 1;
-}
-
-/* The priority fallback (Section III-C): every active limit, in priority
- * order, takes the row of the lowest-priority slot whose substitution passes
- * the rank test; u is substituted in place, slots[k] is the k-th substituted
- * slot. Dense (A not NULL: the role rows, row-major, substituted in place) the
- * test factors each trial. Structured (A NULL, r1 not NULL) a substitution is
- * a rank-one change: with c = A^-1 e_slot and the Sherman-Morrison
- * denominator d = l . c, T^-1 e_slot = c / d, so the same test reads
- * |d| > fallback_tolerance |l| |c|, one structured solve per candidate. */
-static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *dq, const real *T_L,
-                    const real *blocks, real *A, real *u, int *slots, int *count,
-                    void *rank_one_state)
-{
-    real row[18];
-    int i, j, status = 0;
-    rank_one *r1 = (rank_one *)rank_one_state;
-    real c[18], w[18], d = 0, row_norm = 0;
-    *count = 0;
-    for (i = 0; i < 27; ++i) {
-        int side = state->limit_active[i], slot;
-        real bound, u_limit;
-        if (!side) {
-            continue;
-        }
-        status |= FMCC_GRASP18_LIMIT_ACTIVE;
-        limit_row(i, T_L, blocks, row);
-        bound = side > 0 ? limit_upper[i] : limit_lower[i];
-        if (limit_kind[i] == 0) {
-            u_limit = limit_K_v[i] * (bound - out->value_L[i]);
-        } else {
-            u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * dot(row, dq);
-        }
-        if (!A) {
-            denominators(r1, slots, *count, row, w);
-            row_norm = sqrt(dot(row, row));
-        }
-        /* ordered candidates, lowest priority first */
-        for (slot = 18 - 1; slot >= 0; --slot) {
-            if (out->displaced_by[slot] >= 0) {
-                continue;
-            }
-            if (A) {
-                if (dense_substitution_passes(A, row, slot, state->fallback_tolerance)) {
-                    break;
-                }
-                continue;
-            }
-            /* |c| >= 1 / |a_slot| (a_slot . c = 1): a denominator this small
-             * fails the test whatever c is, no solve needed; a zero one (a
-             * slot the limit's row does not reach) needs not even the bound */
-            if (!(fabs(w[slot]) > 0)
-                || !(fabs(w[slot]) * row_norm_bound(r1, slot) > state->fallback_tolerance * row_norm)) {
-                continue;
-            }
-            inverse_column(r1, *count, slot, c);
-            d = dot(row, c);
-            if (fabs(d) > state->fallback_tolerance * row_norm * sqrt(dot(c, c))) {
-                break;
-            }
-        }
-        if (slot < 0) {
-            status |= FMCC_GRASP18_FALLBACK_FAILED;
-            continue;
-        }
-        if (A) {
-            for (j = 0; j < 18; ++j) {
-                A[slot * 18 + j] = row[j];
-            }
-        }
-        else {
-            for (j = 0; j < 18; ++j) {
-                r1->l[*count][j] = row[j];
-                r1->c[*count][j] = c[j];
-                r1->w[*count][j] = w[j];
-            }
-            r1->d[*count] = d;
-        }
-        u[slot] = u_limit;
-        out->displaced_by[slot] = i;
-        slots[(*count)++] = slot;
-    }
-    return status;
-}
-
-/* Each substitution replaces one row: a rank-one change. Sherman-Morrison
- * updates x, the unsubstituted solution, instead of refactoring: with the
- * fallback's l, c and d of the k-th substitution (slot s),
- * x += c (u_s - l . x) / d. */
-static void rank_one_updates(const rank_one *r1, const real *u, const int *slots, int count, real *x)
-{
-    int k, j;
-    for (k = 0; k < count; ++k) {
-        real factor = (u[slots[k]] - dot(r1->l[k], x)) / r1->d[k];
-        for (j = 0; j < 18; ++j) {
-            x[j] += factor * r1->c[k][j];
-        }
-    }
-}
+/* 5. the exceptions of the structured step: controller_structured_limits.c.jinja,
+ * or none (controller_structured_no_limits.c.jinja) */
+static int exceptions_structured(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L,
+                                 const real *dq, const real *blocks, const factored_blocks *fb,
+                                 const int *functions, real *u, int *solved);
 
 /* The step with eq. 7's structure: CasADi's kinematics returns aTv's blocks
  * only; velocities, forces and accelerations go through the constant sparse
@@ -1093,19 +569,371 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
     if (solved) {
         structured_solve(state->role, &fb, u, out->accel_ref);
     }
-    release_and_detect(state, out, x_L, dq, NULL, blocks, solved ? out->accel_ref : NULL);
+    status |= exceptions_structured(state, out, x_L, dq, blocks, &fb, functions, u, &solved);
+    if (!solved) {
+        for (i = 0; i < 18; ++i) {
+            out->accel_ref[i] = 0;
+        }
+        status |= FMCC_GRASP18_SINGULAR;
+    }
+    return status | apply_currents(state, input->q_r, dq, out);
+}
+
+/* performance limits in priority order; kind 0: velocity of real motor
+ * target (eq. 12), 1: position of virtual motor target (eq. 13), 2: position
+ * of arm coordinate target (eq. 14) */
+static const int limit_kind[27] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0 };
+static const int limit_target[27] = { 3, 9, 15, 4, 10, 16, 5, 11, 17, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
+static const real limit_lower[27] = { -0.06, -0.06, -0.06, 0.6, 0.6, 0.6, -1.3, -1.3, -1.3, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0, -15.0 };
+static const real limit_upper[27] = { 0.06, 0.06, 0.06, 1.5, 1.5, 1.5, 0.1, 0.1, 0.1, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0 };
+static const real limit_K_p[27] = { 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 600.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+static const real limit_K_v[27] = { 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0, 70.0 };
+
+/* What the variant part defines: limit rows that are not read from the dense
+ * kinematics' T_L, and the rank-one form of the fallback's test (the
+ * structured part; a dense controller reads every row from T_L and tests
+ * every substitution densely) */
+typedef struct rank_one rank_one;
+static void constant_limit_row(int i, const real *blocks, real *row);
+static void rank_one_begin(rank_one *r1, const int *slots, int count, const real *row);
+static int rank_one_passes(rank_one *r1, int count, int slot, const real *row, real tolerance);
+static void rank_one_keep(rank_one *r1, int count, const real *row);
+
+/* limit i's row of fTr (eqs. 12-14), dense: from the dense kinematics' T_L
+ * (column-major) or, structured, from its constant row or aTv's blocks */
+static void limit_row(int i, const real *T_L, const real *blocks, real *row)
+{
+    int j;
+    if (T_L) {
+        for (j = 0; j < 18; ++j) {
+            row[j] = T_L[i + 27 * j];
+        }
+        return;
+    }
+    constant_limit_row(i, blocks, row);
+}
+
+/* 5. exceptions: monitored values, release, detection. nominal is the task
+ * functions' own solution, or NULL when their matrix is singular. */
+static void release_and_detect(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L,
+                               const real *dq, const real *T_L, const real *blocks,
+                               const real *nominal)
+{
+    real row[18];
+    int i;
+    for (i = 0; i < 27; ++i) {
+        out->value_L[i] = limit_kind[i] == 0 ? dq[limit_target[i]] : x_L[i];
+    }
+    /* release rule: the task functions' own command pulls the limited
+     * variable back inside, and it is within its bound */
+    for (i = 0; nominal && i < 27; ++i) {
+        int side = state->limit_active[i], inside, j;
+        real pull, noise = 0;
+        if (!side) {
+            continue;
+        }
+        limit_row(i, T_L, blocks, row);
+        pull = -side * fmcc_dot(row, nominal, 18);
+        for (j = 0; j < 18; ++j) {
+            noise += fabs(row[j] * nominal[j]);
+        }
+        /* a pull within rounding of zero is no pull */
+        noise *= PIVOT_TOLERANCE;
+        inside = side > 0 ? out->value_L[i] <= limit_upper[i] : out->value_L[i] >= limit_lower[i];
+        if (pull > noise && inside) {
+            state->limit_active[i] = 0;
+        }
+    }
+    for (i = 0; i < 27; ++i) {
+        if (!state->limit_active[i]) {
+            if (out->value_L[i] > limit_upper[i]) {
+                state->limit_active[i] = 1;
+            } else if (out->value_L[i] < limit_lower[i]) {
+                state->limit_active[i] = -1;
+            }
+        }
+    }
+}
+
+/* The fallback's rank test (eq. 9) of A with row slot replaced by row,
+ * dense (fmcc_rank_one.h) */
+static int dense_substitution_passes(const real *A, const real *row, int slot, real tolerance)
+{
+    real trial[18 * 18], column[18];
+    return fmcc_substitution_passes(18, A, row, slot, tolerance, trial, column);
+}
+
+/* The priority fallback (Section III-C): every active limit, in priority
+ * order, takes the row of the lowest-priority slot whose substitution passes
+ * the rank test; u is substituted in place, slots[k] is the k-th substituted
+ * slot. Dense (A not NULL: the role rows, row-major, substituted in place) the
+ * test factors each trial. Structured (A NULL, r1 not NULL) a substitution is
+ * a rank-one change: with c = A^-1 e_slot and the Sherman-Morrison
+ * denominator d = l . c, T^-1 e_slot = c / d, so the same test reads
+ * |d| > fallback_tolerance |l| |c|, one structured solve per candidate. */
+static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *dq, const real *T_L,
+                    const real *blocks, real *A, real *u, int *slots, int *count, rank_one *r1)
+{
+    real row[18];
+    int i, j, status = 0;
+    *count = 0;
+    for (i = 0; i < 27; ++i) {
+        int side = state->limit_active[i], slot;
+        real bound, u_limit;
+        if (!side) {
+            continue;
+        }
+        status |= FMCC_GRASP18_LIMIT_ACTIVE;
+        limit_row(i, T_L, blocks, row);
+        bound = side > 0 ? limit_upper[i] : limit_lower[i];
+        if (limit_kind[i] == 0) {
+            u_limit = limit_K_v[i] * (bound - out->value_L[i]);
+        } else {
+            u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * fmcc_dot(row, dq, 18);
+        }
+        /* count < S unless every slot is taken (S = N; S = L leaves none of
+         * the limits): the candidate's rank-one rows fit, and without a free
+         * slot there is no candidate */
+        if (!A && *count < 18) {
+            rank_one_begin(r1, slots, *count, row);
+        }
+        /* ordered candidates, lowest priority first */
+        for (slot = 18 - 1; slot >= 0; --slot) {
+            if (out->displaced_by[slot] >= 0) {
+                continue;
+            }
+            if (A ? dense_substitution_passes(A, row, slot, state->fallback_tolerance)
+                  : rank_one_passes(r1, *count, slot, row, state->fallback_tolerance)) {
+                break;
+            }
+        }
+        if (slot < 0) {
+            status |= FMCC_GRASP18_FALLBACK_FAILED;
+            continue;
+        }
+        if (A) {
+            for (j = 0; j < 18; ++j) {
+                A[slot * 18 + j] = row[j];
+            }
+        } else {
+            rank_one_keep(r1, *count, row);
+        }
+        u[slot] = u_limit;
+        out->displaced_by[slot] = i;
+        slots[(*count)++] = slot;
+    }
+    return status;
+}
+
+/* 5. the exceptions of the dense step: release and detection with the task
+ * functions' own solution, then the fallback on the role rows A */
+static int exceptions_dense(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L, const real *dq,
+                            const real *T_L, real *A, real *u)
+{
+    real nominal[18];
+    int slots[18], count, any_active = 0, solved, i;
+    for (i = 0; i < 27; ++i) {
+        any_active |= state->limit_active[i] != 0;
+    }
+    solved = any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0;
+    release_and_detect(state, out, x_L, dq, T_L, NULL, solved ? nominal : NULL);
+    return fallback(state, out, dq, T_L, NULL, A, u, slots, &count, NULL);
+}
+
+/* the tables of the limits' rows and the fallback's bounds */
+static const int fTa_s_first[22] = { 0, 3, 6, 8, 10, 13, 15, 17, 20, 23, 25, 27, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39 };
+static const int fTa_s_col[39] = { 3, 9, 15, 3, 9, 15, 3, 9, 3, 15, 4, 10, 16, 4, 10, 4, 16, 5, 11, 17, 5, 11, 17, 5, 11, 5, 11, 5, 11, 17, 0, 1, 2, 6, 7, 8, 12, 13, 14 };
+static const real fTa_s_val[39] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, -1.0, -1.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 };
+
+static const int vTr_s_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36 };
+static const int vTr_s_col[36] = { 0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 12, 13, 14, 15, 16, 17 };
+static const real vTr_s_val[36] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0 };
+
+/* |row c of vTr|, for the bound on fTr's row norms */
+static const real vTr_row_norm[18] = { 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951, 1.4142135623730951 };
+static const int block_size[BLOCKS] = { 1, 1, 1, 3, 1, 1, 1, 3, 1, 1, 1, 3 };
+/* the block and position of every arm coordinate */
+static const int arm_block[18] = { 0, 1, 2, 3, 3, 3, 4, 5, 6, 7, 7, 7, 8, 9, 10, 11, 11, 11 };
+static const int arm_position[18] = { 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2 };
+
+/* w = fTr^-T v for the role's unsubstituted rows: C^-T aTv^-T vTr^-T v */
+static void structured_solve_T(int role, const factored_blocks *fb, const real *v, real *w)
+{
+    real g[18], f[18];
+    apply_vTr_inv_T(v, g);
+    solve_factored_T(fb, g, f);
+    apply_role_inv_T(role, f, w);
+}
+
+/* row k of aTr = aTv vTr: aTv's row k has nonzeros only in k's block */
+static void arm_row(const real *blocks, int k, real *row)
+{
+    const int b = arm_block[k], n = block_size[b];
+    const real *J = blocks + block_value[b] + arm_position[k] * n;
+    int c, j;
+    for (j = 0; j < 18; ++j) {
+        row[j] = 0;
+    }
+    for (c = 0; c < n; ++c) {
+        const int v = block_motor[block_first[b] + c];
+        for (j = vTr_s_first[v]; j < vTr_s_first[v + 1]; ++j) {
+            row[vTr_s_col[j]] += J[c] * vTr_s_val[j];
+        }
+    }
+}
+
+/* the role's rows of fTr = fTa aTr, dense row-major (for the fallback's test) */
+static void role_rows(const int *functions, const real *blocks, real *A)
+{
+    real row[18];
+    int i, j, k;
+    for (i = 0; i < 18; ++i) {
+        const int f = functions[i];
+        for (j = 0; j < 18; ++j) {
+            A[i * 18 + j] = 0;
+        }
+        for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
+            arm_row(blocks, fTa_s_col[k], row);
+            for (j = 0; j < 18; ++j) {
+                A[i * 18 + j] += fTa_s_val[k] * row[j];
+            }
+        }
+    }
+}
+
+/* limit i's row from its constant row (eqs. 12, 13) or aTv's blocks (eq. 14) */
+static void constant_limit_row(int i, const real *blocks, real *row)
+{
+    int j;
+    if (limit_kind[i] == 2) {
+        arm_row(blocks, limit_target[i], row);
+        return;
+    }
+    for (j = 0; j < 18; ++j) {
+        row[j] = 0;
+    }
+    if (limit_kind[i] == 0) {
+        row[limit_target[i]] = 1;
+    } else {
+        for (j = vTr_s_first[limit_target[i]]; j < vTr_s_first[limit_target[i] + 1]; ++j) {
+            row[vTr_s_col[j]] = vTr_s_val[j];
+        }
+    }
+}
+
+/* Sherman-Morrison bookkeeping of the substitutions made so far: the k-th
+ * replaced a row by l[k]; with A_(k-1) the rows before it, c[k] =
+ * A_(k-1)^-1 e_slot, w[k] = A_(k-1)^-T l[k] and d[k] = l[k] . c[k], the
+ * denominator. Used when the unsubstituted structured solve succeeded. A
+ * step makes at most one substitution per active limit and per slot: S rows. */
+struct rank_one {
+    int role;
+    const real *blocks;
+    const factored_blocks *fb;
+    real l[18 * 18], c[18 * 18], w[18 * 18], d[18];
+    /* |l| of the candidate under test; its c, w and d are computed in place,
+     * as row count of c, w and d, and kept by counting them */
+    real row_norm;
+};
+
+/* c = A_count^-1 e_s: the structured solve of e_s, then each earlier
+ * substitution's update (fmcc_rank_one.h) */
+static void inverse_column(const rank_one *r1, int count, int s, real *c)
+{
+    real e[18];
+    int j;
+    for (j = 0; j < 18; ++j) {
+        e[j] = j == s;
+    }
+    structured_solve(r1->role, r1->fb, e, c);
+    fmcc_rank_one_column(18, count, r1->l, r1->c, r1->d, c);
+}
+
+/* w = A_count^-T l, so that w[s] = l . A_count^-1 e_s is every slot's
+ * denominator at once */
+static void denominators(const rank_one *r1, const int *slots, int count, const real *l, real *w)
+{
+    structured_solve_T(r1->role, r1->fb, l, w);
+    fmcc_rank_one_row(18, count, slots, r1->c, r1->w, r1->d, l, w);
+}
+
+/* An upper bound of |row s| of the role's unsubstituted fTr = fTa aTv vTr,
+ * by the triangle inequality over fTa's and aTv's entries. */
+static real row_norm_bound(const rank_one *r1, int s)
+{
+    const int f = role_functions[r1->role][s];
+    real bound = 0;
+    int k, c;
+    for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
+        const int a = fTa_s_col[k], b = arm_block[a], n = block_size[b];
+        const real *J = r1->blocks + block_value[b] + arm_position[a] * n;
+        real arm = 0;
+        for (c = 0; c < n; ++c) {
+            arm += fabs(J[c]) * vTr_row_norm[block_motor[block_first[b] + c]];
+        }
+        bound += fabs(fTa_s_val[k]) * arm;
+    }
+    return bound;
+}
+
+/* the fallback's candidates for limit row l: every slot's denominator at once */
+static void rank_one_begin(rank_one *r1, const int *slots, int count, const real *row)
+{
+    denominators(r1, slots, count, row, r1->w + count * 18);
+    r1->row_norm = sqrt(fmcc_dot(row, row, 18));
+}
+
+/* The rank-one form of the test (eq. 9): with c = A^-1 e_slot and the
+ * Sherman-Morrison denominator d = l . c, T^-1 e_slot = c / d, so the
+ * dense test reads |d| > tolerance |l| |c|, one structured solve per
+ * candidate. |c| >= 1 / |a_slot| (a_slot . c = 1): a denominator this small
+ * fails the test whatever c is, no solve needed; a zero one (a slot the
+ * limit's row does not reach) needs not even the bound. */
+static int rank_one_passes(rank_one *r1, int count, int slot, const real *row, real tolerance)
+{
+    const real *w = r1->w + count * 18;
+    real *c = r1->c + count * 18;
+    if (!(fabs(w[slot]) > 0) || !(fabs(w[slot]) * row_norm_bound(r1, slot) > tolerance * r1->row_norm)) {
+        return 0;
+    }
+    inverse_column(r1, count, slot, c);
+    r1->d[count] = fmcc_dot(row, c, 18);
+    return fabs(r1->d[count]) > tolerance * r1->row_norm * sqrt(fmcc_dot(c, c, 18));
+}
+
+/* the candidate that passed (its c, w and d already in row count) becomes
+ * the count-th substitution */
+static void rank_one_keep(rank_one *r1, int count, const real *row)
+{
+    int j;
+    for (j = 0; j < 18; ++j) {
+        r1->l[count * 18 + j] = row[j];
+    }
+}
+
+/* 5. the exceptions of the structured step: release and detection with the
+ * unsubstituted solution, then the fallback, as rank-one updates of that
+ * solution (or, aTv singular, densely on the role rows) */
+static int exceptions_structured(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L,
+                                 const real *dq, const real *blocks, const factored_blocks *fb,
+                                 const int *functions, real *u, int *solved)
+{
+    int status = 0, i;
+    release_and_detect(state, out, x_L, dq, NULL, blocks, *solved ? out->accel_ref : NULL);
     for (i = 0; i < 27 && !state->limit_active[i]; ++i) {
     }
     if (i < 27) {
         int slots[18], count;
-        if (solved) {
+        if (*solved) {
             /* in this branch only, so that it shares the frame with A below */
             rank_one r1;
             r1.role = state->role;
             r1.blocks = blocks;
-            r1.fb = &fb;
+            r1.fb = fb;
             status |= fallback(state, out, dq, NULL, blocks, NULL, u, slots, &count, &r1);
-            rank_one_updates(&r1, u, slots, count, out->accel_ref);
+            /* each substitution is a rank-one change of the unsubstituted
+             * solution (Sherman-Morrison, fmcc_rank_one.h) */
+            fmcc_rank_one_solution(18, count, slots, r1.l, r1.c, r1.d, u, out->accel_ref);
         } else {
             /* no unsubstituted solution to update (aTv singular here): the
              * dense test and a dense solve of the substituted rows */
@@ -1117,17 +945,11 @@ static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *
                 for (i = 0; i < 18; ++i) {
                     out->accel_ref[i] = u[i];
                 }
-                solved = lu_solve(18, A, out->accel_ref, PIVOT_TOLERANCE) == 0;
+                *solved = fmcc_lu_solve(18, A, out->accel_ref, PIVOT_TOLERANCE) == 0;
             }
         }
     }
-    if (!solved) {
-        for (i = 0; i < 18; ++i) {
-            out->accel_ref[i] = 0;
-        }
-        status |= FMCC_GRASP18_SINGULAR;
-    }
-    return status | apply_currents(state, input->q_r, dq, out);
+    return status;
 }
 
 /* The general step: every matrix dense from CasADi, a dense M x M
@@ -1179,16 +1001,7 @@ static int step_dense(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
             A[i * 18 + j] = T_F[functions[i] + 21 * j];
         }
     }
-    {
-        real nominal[18];
-        int slots[18], count, any_active = 0;
-        for (i = 0; i < 27; ++i) {
-            any_active |= state->limit_active[i] != 0;
-        }
-        solved = any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0;
-        release_and_detect(state, out, x_L, dq, T_L, NULL, solved ? nominal : NULL);
-        status |= fallback(state, out, dq, T_L, NULL, A, u, slots, &count, NULL);
-    }
+    status |= exceptions_dense(state, out, x_L, dq, T_L, A, u);
     /* 7. accelerations (eq. 8 with N = M) */
     solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
     if (!solved) {
@@ -1212,7 +1025,7 @@ static int step_checked(fmcc_grasp18_state *state, const fmcc_grasp18_input *inp
     if (state->role < 0 || state->role >= 4) {
         state->role = 0;
     }
-    if (nonfinite_sum(input->q_r, 18) + nonfinite_sum(input->ref, 21) != 0) {
+    if (fmcc_nonfinite_sum(input->q_r, 18) + fmcc_nonfinite_sum(input->ref, 21) != 0) {
         status = FMCC_GRASP18_NONFINITE_INPUT;
     }
     if (status) {
@@ -1220,16 +1033,17 @@ static int step_checked(fmcc_grasp18_state *state, const fmcc_grasp18_input *inp
         return reject_input(out, status);
     }
     before = *state;
+    /* the nominal step is the structured one where eq. 7's structure exists */
     status = dense ? step_dense(state, input, out) : step_structured(state, input, out);
     /* a finite but extreme measurement or reference (1e300) can overflow on
      * the way: then, as for a non-finite one, no current and the state as it
      * was, so one bad sample does not poison the observers */
-    if (nonfinite_sum(out->current, 18) + nonfinite_sum(out->accel_ref, 18)
-        + nonfinite_sum(out->tau_dis, 18) + nonfinite_sum(out->x_F, 21)
-        + nonfinite_sum(out->dx_F, 21) + nonfinite_sum(out->f_F, 21)
-        + nonfinite_sum(out->value_L, 27) + nonfinite_sum(state->z_v, 18)
-        + nonfinite_sum(state->w_dis, 18) + nonfinite_sum(state->w_reac, 18)
-        + nonfinite_sum(state->latched, 21) != 0) {
+    if (fmcc_nonfinite_sum(out->current, 18) + fmcc_nonfinite_sum(out->accel_ref, 18)
+        + fmcc_nonfinite_sum(out->tau_dis, 18) + fmcc_nonfinite_sum(out->x_F, 21)
+        + fmcc_nonfinite_sum(out->dx_F, 21) + fmcc_nonfinite_sum(out->f_F, 21)
+        + fmcc_nonfinite_sum(out->value_L, 27) + fmcc_nonfinite_sum(state->z_v, 18)
+        + fmcc_nonfinite_sum(state->w_dis, 18) + fmcc_nonfinite_sum(state->w_reac, 18)
+        + fmcc_nonfinite_sum(state->latched, 21) != 0) {
         *state = before;
         return reject_input(out, FMCC_GRASP18_NONFINITE_RESULT);
     }

@@ -3,12 +3,24 @@
 Decisions are made here, in Python; the templates only loop over the lists
 prepared by :func:`controller_context` (STYLE.md: "keep decisions in Python,
 templates dumb"). Output is deterministic: no dates, no absolute paths.
+
+The fixed C — block and dense LU, the Sherman–Morrison substitutions and the
+rank test, the finiteness check, the observers — is a runtime of real headers
+in ``runtime/`` (docs/runtime.md), unit-tested on their own. They are header
+only: ``static inline`` functions taking sizes and pointers, which the
+controller calls with literal sizes so that gcc specialises them at -O2 at
+each call site, configured by the ``#define`` s of ``runtime_config`` and the
+controller's constant tables. :func:`runtime_headers` lists the ones a spec
+needs; :func:`generate` copies them verbatim into the generated directory.
+Where the structured and dense controllers, or those with and without limits,
+differ, :func:`controller_parts` chooses the template parts to include.
 """
 
 from __future__ import annotations
 
 
 import math
+from importlib.resources import files as package_files
 
 from fmcc.codegen.casadi_c import call_info, generate_casadi
 from fmcc.codegen.cfloat import c_number, c_stated
@@ -136,6 +148,22 @@ def _by_role(products: list[list[str]]) -> list[dict]:
     return cases
 
 
+def controller_parts(derived) -> list[str]:
+    """The templates ``controller.c.jinja`` includes, in order: the variants
+    (eq. 7's structure or not, performance limits or not) are chosen here,
+    so that no function body of a template branches on them."""
+    structured, limits = derived.structure is not None, bool(derived.ir.limits)
+    parts = ["controller_structured.c.jinja"] if structured else []
+    if limits:
+        parts.append("controller_limits.c.jinja")
+        parts.append("controller_structured_limits.c.jinja" if structured else "controller_dense_limits.c.jinja")
+    else:
+        parts.append("controller_no_limits.c.jinja")
+        if structured:
+            parts.append("controller_structured_no_limits.c.jinja")
+    return parts
+
+
 def _structure_context(derived, P: str) -> dict:
     """The constant factors of eq. 7 and aTv's block layout for the template."""
     s = derived.structure
@@ -153,9 +181,11 @@ def _structure_context(derived, P: str) -> dict:
         "fTa_sparse": _sparse(fTa), "vTr_sparse": _sparse(s.vTr),
         "products": {"vTr": _product(s.vTr), "vTr_inv": _product(s.vTr_inverse),
                      "vTr_inv_T": _product(s.vTr_inverse_T), "fTa": _product(fTa)},
+        # C^-T serves only the fallback's transposed solve
         "role_products": {"role_inv": _by_role([_product(inverse) for inverse in s.role_inverses]),
-                          "role_inv_T": _by_role([_product(transpose(inverse, M))
-                                                  for inverse in s.role_inverses])},
+                          **({"role_inv_T": _by_role([_product(transpose(inverse, M))
+                                                      for inverse in s.role_inverses])}
+                             if derived.ir.limits else {})},
         "vTr_row_norm": [c_number(math.sqrt(sum(float(v) ** 2 for _, v in row))) for row in s.vTr],
         "blocks": {"count": len(size), "max": max(size), "size": size, "first": first,
                    "by_size": [{"size": n, "ids": [k for k, m in enumerate(size) if m == n]}
@@ -165,6 +195,23 @@ def _structure_context(derived, P: str) -> dict:
                    "arm_block": arm_block, "arm_position": arm_position},
         "lean": call_info(derived.step_kinematics, P + "_"),
     }
+
+
+def runtime_headers(derived) -> list[str]:
+    """The runtime files (``runtime/``) the controller of ``derived`` includes,
+    in include order: the finiteness check, the observers and the LU always,
+    the rank-one fallback with performance limits."""
+    headers = ["fmcc_real.h", "fmcc_finite.h", "fmcc_lu.h", "fmcc_observers.h"]
+    if derived.ir.limits:
+        headers.append("fmcc_rank_one.h")
+    return headers
+
+
+def runtime_files(derived) -> dict[str, str]:
+    """The runtime files the controller of ``derived`` includes, by name, as
+    their text: copied verbatim into the generated directory."""
+    folder = package_files(__package__) / "runtime"
+    return {name: (folder / name).read_text(encoding="utf-8") for name in runtime_headers(derived)}
 
 
 def controller_context(analysed, plan) -> dict:
@@ -212,10 +259,16 @@ def controller_context(analysed, plan) -> dict:
         "fallback_tolerance": c_number(ir.fallback_tolerance),
         "function_names": [c_string(f.name) for f in ir.functions],
         "role_names": [c_string(r.name) for r in ir.roles],
-        "limit_names": [c_string(l.name) for l in ir.limits],
+        # C forbids empty arrays: a spec without limits has one empty name
+        "limit_names": [c_string(l.name) for l in ir.limits] or ['""'],
         "command_lines": command_lines, "unused_command_args": unused,
         "kin": call_info(derived.kinematics, P + "_"),
         "structured": derived.structure is not None,
+        "controller_parts": controller_parts(derived),
+        "nominal_step": "step_structured" if derived.structure is not None else "step_dense",
+        "runtime_headers": runtime_headers(derived),
+        "runtime_config": ([("FMCC_BLOCK_MAX", max(len(b.rows) for b in derived.structure.blocks))]
+                           if derived.structure is not None else []),
     }
     if derived.structure is not None:
         context.update(_structure_context(derived, P))
@@ -261,6 +314,7 @@ def generate(analysed, plan) -> dict[str, str]:
 
     render("controller.h.jinja", f"{P}.h")
     render("controller.c.jinja", f"{P}.c")
+    files.update(runtime_files(derived))
     kinematics = [derived.kinematics] + ([derived.step_kinematics] if derived.structure else [])
     # one test per run of output stores: gcc takes minutes over the dense
     # kinematics' 70,000 branches at M = 180 (fmcc/codegen/casadi_c.py)
