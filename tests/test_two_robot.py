@@ -177,3 +177,47 @@ def test_limit_drive_check_can_fail(tmp_path, overrides, failing):
     assert run.returncode == 1 and run.failed >= 1, run.stdout
     line = next(l for l in run.stdout.splitlines() if "B_position driven into its bound" in l)
     assert line.startswith("FAIL") and failing in line, line
+
+
+def _two_limit_spec(tmp_path):
+    """two_robot_1d with a position limit on A as well as on B: with both
+    robots at their bounds the pair displaces both task functions (issue 13,
+    item 4)."""
+    text = (ROOT / "specs" / "two_robot_1d.yaml").read_text()
+    marker = "    tolerance: 0.005            # m past the bound the harness accepts\n"
+    assert marker in text
+    text = text.replace(marker, marker + "  - {name: A_position, kind: arm_position, target: x_A, lower: -0.5, "
+                        "upper: 0.5, priority: 2, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.01}\n", 1)
+    path = tmp_path / "two_limits.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_a_pair_of_limits_may_displace_every_task_function(tmp_path):
+    """The pair leaves no task function: check reports it (no IndexError),
+    the generated C builds under the strict flags at every optimisation level
+    (gcc once warned 'c[0] is used uninitialized') and agrees with the
+    reference on states where both limits are active."""
+    from fmcc.build import build, run_harness
+    from fmcc.codegen.write import write_directory
+    from fmcc.schemes.function_modes.pipeline import generate_files
+    from fmcc.schemes.function_modes.vectors import compare
+    spec = _two_limit_spec(tmp_path)
+    text = fmcc("check", str(spec))
+    assert text.returncode == 0, text.stderr
+    assert "B_position + A_position: B_position halts 'move', A_position halts 'grasp'; keeps no task function" \
+        in text.stdout
+    report = json.loads(fmcc("check", str(spec), "--json").stdout)
+    pair = next(e for e in report["fallbacks"] if len(e["exceptions"]) == 2)
+    assert pair["rank_ok"] and pair["kept"] == [] and sorted(pair["displaced"]) == ["grasp", "move"]
+    analysed = analyse(spec)
+    directory = tmp_path / "generated"
+    write_directory(generate_files(analysed), directory)
+    for level in ("-O0", "-O1", "-O3", "-O2"):
+        (directory / "harness").unlink(missing_ok=True)   # make does not see CFLAGS change
+        build(directory, extra_flags=(level,))
+    run = run_harness(directory)
+    assert run.returncode == 0 and run.failed == 0 and run.passed > 0, run.stdout[-2000:]
+    result = compare(directory, analysed.ir, count=400, seed=11)
+    assert result.max_relative_error <= 1e-9, result
+    assert result.status_mismatches == 0 and result.displacement_mismatches == 0, result
