@@ -70,15 +70,15 @@ def _check(args) -> int:
 
 
 def _compile(args) -> int:
-    from fmcc.codegen.fingerprint import HASH_FILE, fingerprint, up_to_date
+    from fmcc.codegen.fingerprint import fingerprint, up_to_date
     from fmcc.codegen.write import write_directory
+    from fmcc.scheme import compile_files
     loaded = _load(args)
-    stamp = fingerprint(loaded.spec)
-    if not args.force and up_to_date(args.output, stamp):
-        print(f"{args.output} is up to date (fmcc.hash matches; --force rebuilds)")
+    if not args.force and up_to_date(args.output, fingerprint(loaded.spec)):
+        print(f"{args.output} is up to date (fmcc.hash and every file it lists match; "
+              "--force rebuilds)")
         return 0
-    files = loaded.scheme.generate(loaded.scheme.analyse(loaded))
-    files[HASH_FILE] = stamp
+    files = compile_files(loaded.scheme.analyse(loaded))
     write_directory(files, args.output)
     print(f"wrote {len(files)} files to {args.output}")
     return 0

@@ -94,9 +94,10 @@ class Scheme(ABC):
 
 def compile_files(analysed) -> dict[str, str]:
     """The whole generated directory of an analysed spec: the scheme's files
-    and ``fmcc.hash``, the fingerprint of what they were compiled from."""
-    from fmcc.codegen.fingerprint import HASH_FILE, fingerprint
+    and ``fmcc.hash``, the fingerprint of what they were compiled from and
+    the hash of each."""
+    from fmcc.codegen.fingerprint import HASH_FILE, fingerprint, hash_file
     loaded = analysed.loaded
     files = loaded.scheme.generate(analysed)
-    files[HASH_FILE] = fingerprint(loaded.spec)
+    files[HASH_FILE] = hash_file(fingerprint(loaded.spec), files)
     return files

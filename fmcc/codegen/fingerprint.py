@@ -1,10 +1,13 @@
 """Rebuild avoidance: the fingerprint of what a generated directory was
-compiled from, kept in it as ``fmcc.hash``.
+compiled from, and of what was written, kept in it as ``fmcc.hash``.
 
 The fingerprint is the SHA-256 of the fmcc version, the validated spec (the
 pydantic models after ``--set`` overrides, as canonical JSON: comments,
 formatting and key order of the YAML do not count) and every template and
-runtime C file of the package. A
+runtime C file of the package. Below it, ``fmcc.hash`` lists every generated
+file with the SHA-256 of its bytes, so that a deleted or edited file makes
+the directory out of date, and so that the writer knows which files in the
+directory are fmcc's (:mod:`fmcc.codegen.write` keeps the others). A
 change to fmcc's Python code that changes the output without a version bump
 is not seen: ``fmcc compile --force`` rebuilds regardless.
 """
@@ -12,6 +15,7 @@ is not seen: ``fmcc compile --force`` rebuilds regardless.
 from __future__ import annotations
 
 import hashlib
+import itertools
 from importlib.resources import files
 from pathlib import Path
 
@@ -21,15 +25,51 @@ HASH_FILE = "fmcc.hash"
 
 
 def fingerprint(spec) -> str:
-    """The text of ``fmcc.hash`` for the validated spec model ``spec``."""
+    """The head of ``fmcc.hash`` for the validated spec model ``spec``: what
+    the directory is compiled from (:func:`hash_file` adds the files)."""
     digest = hashlib.sha256()
     digest.update(f"fmcc {__version__}\n".encode())
     # by each value's own model (the arms list holds arm instances as well as arms)
     digest.update(spec.model_dump_json(serialize_as_any=True).encode())
     for name, data in _sources(files("fmcc")):
         digest.update(name.encode() + b"\n" + data)
-    return (f"# what this directory was generated from; fmcc compile skips it while this\n"
-            f"# matches (--force rebuilds)\nfmcc {__version__}\nsha256 {digest.hexdigest()}\n")
+    return (f"# what this directory was generated from, and the files generated; fmcc compile\n"
+            f"# skips it while both match (--force rebuilds)\n"
+            f"fmcc {__version__}\nsha256 {digest.hexdigest()}\n")
+
+
+def hash_file(stamp: str, files: dict[str, str]) -> str:
+    """The whole ``fmcc.hash``: the :func:`fingerprint` ``stamp`` and a line
+    ``file SHA256 NAME`` for each generated file, by name."""
+    return stamp + "".join(f"file {_sha256(text.encode('utf-8'))} {name}\n"
+                           for name, text in sorted(files.items()) if name != HASH_FILE)
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _listing(directory: Path) -> tuple[str, dict[str, str]] | None:
+    """(the fingerprint part, name → SHA-256) of ``directory``'s ``fmcc.hash``,
+    or None when it has none or it has no file list (an older fmcc's)."""
+    try:
+        lines = (directory / HASH_FILE).read_text(encoding="utf-8").splitlines(keepends=True)
+    except (OSError, UnicodeDecodeError):
+        return None
+    head = list(itertools.takewhile(lambda line: not line.startswith("file "), lines))
+    listed = {}
+    for line in lines[len(head):]:
+        parts = line.rstrip("\n").split(" ", 2)
+        if not line.startswith("file ") or len(parts) != 3:
+            return None
+        listed[parts[2]] = parts[1]
+    return ("".join(head), listed) if listed else None
+
+
+def listed_files(directory: str | Path) -> set[str] | None:
+    """The names ``directory``'s ``fmcc.hash`` lists as generated (None: no list)."""
+    listing = _listing(Path(directory))
+    return None if listing is None else set(listing[1])
 
 
 def _sources(folder, prefix: str = "") -> list[tuple[str, bytes]]:
@@ -47,8 +87,17 @@ _SOURCE_SUFFIXES = (".jinja", ".c", ".h")
 
 
 def up_to_date(directory: str | Path, expected: str) -> bool:
-    """Whether ``directory`` holds a compile with the fingerprint ``expected``."""
-    try:
-        return (Path(directory) / HASH_FILE).read_text(encoding="utf-8") == expected
-    except (OSError, UnicodeDecodeError):
+    """Whether ``directory`` holds a compile with the fingerprint ``expected``
+    whose every generated file is still there with the bytes written."""
+    directory = Path(directory)
+    listing = _listing(directory)
+    if listing is None or listing[0] != expected:
         return False
+    for name, digest in listing[1].items():
+        path = directory / name
+        try:
+            if path.is_symlink() or _sha256(path.read_bytes()) != digest:
+                return False
+        except OSError:
+            return False
+    return True
