@@ -71,9 +71,10 @@ def _check(args) -> int:
 
 def _compile(args) -> int:
     from fmcc.codegen.fingerprint import fingerprint, up_to_date
-    from fmcc.codegen.write import write_directory
+    from fmcc.codegen.write import recover, write_directory
     from fmcc.scheme import compile_files
     loaded = _load(args)
+    recover(args.output)   # what a killed compile left, before "up to date" looks
     if not args.force and up_to_date(args.output, fingerprint(loaded.spec)):
         print(f"{args.output} is up to date (fmcc.hash and every file it lists match; "
               "--force rebuilds)")
@@ -121,20 +122,15 @@ def _bench(args) -> int:
 
 
 def _report(args) -> int:
-    from pathlib import Path
+    from fmcc.codegen.write import check_file_target
     from fmcc.report import page, write_report
-    if not Path(args.output).resolve().parent.is_dir():
-        # before the minutes of analysis and simulation
-        raise Refused(f"cannot write {args.output}: no such directory")
+    check_file_target(args.output, [args.spec])   # before the minutes of analysis and simulation
     loaded = _load(args)
     scheme = loaded.scheme
     analysed = scheme.analyse(loaded)
     check = scheme.check_report(analysed)
     text = page(check["spec"], loaded.document.file, scheme.report_sections(analysed, check))
-    try:
-        write_report(text, args.output)
-    except OSError as exc:
-        raise Refused(f"cannot write {args.output}: {exc.strerror}") from None
+    write_report(text, args.output, args.spec)
     print(f"wrote {args.output}")
     return 0
 

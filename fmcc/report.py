@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import base64
 import html
-import os
 import tempfile
 from pathlib import Path
 
 from fmcc import __version__
+from fmcc.codegen.write import write_file
 
 _STYLE = """
 body { font-family: sans-serif; max-width: 75em; margin: 1em auto; padding: 0 1em; color: #222; }
@@ -73,17 +73,7 @@ def page(name: str, spec_file: str, sections: list[str]) -> str:
             + "\n".join(body + sections) + "\n</body></html>\n")
 
 
-def write_report(text: str, path: str | Path) -> None:
-    """Write the page atomically (a temporary file beside it, then a rename)."""
-    path = Path(path)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.resolve().parent)
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as out:
-            out.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)   # mkstemp makes it private
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+def write_report(text: str, path: str | Path, spec_file: str | Path | None = None) -> None:
+    """Write the page atomically, never over the spec, a directory, a FIFO or
+    a device (:func:`fmcc.codegen.write.write_file`)."""
+    write_file(text, path, not_over=[spec_file] if spec_file is not None else [])

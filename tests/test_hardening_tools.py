@@ -151,17 +151,17 @@ def test_a_failing_write_leaves_the_earlier_output_and_no_staging(tmp_path, monk
     out = tmp_path / "gen"
     write_directory({"a.c": "1", "b.c": "2", HASH_FILE: "old"}, out)
     before = snapshot(out)
-    import pathlib
-    real = pathlib.Path.write_text
+    import os
+    real = os.write
     calls = []
 
-    def failing(self, *args, **kwargs):
-        calls.append(self.name)
+    def failing(fd, data):
+        calls.append(fd)
         if len(calls) == 2:
             raise OSError(28, "No space left on device")
-        return real(self, *args, **kwargs)
-    monkeypatch.setattr(pathlib.Path, "write_text", failing)
-    with pytest.raises(OSError):
+        return real(fd, data)
+    monkeypatch.setattr(os, "write", failing)
+    with pytest.raises(OutputError, match="No space left on device"):
         write_directory({"a.c": "new", "b.c": "new", HASH_FILE: "x"}, out)
     monkeypatch.undo()
     assert snapshot(out) == before

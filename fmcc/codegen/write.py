@@ -1,26 +1,58 @@
-"""Writing a generated directory all or nothing.
+"""Writing generated output all or nothing, and never over what fmcc did not write.
 
-Files go into a temporary directory beside the target, which then replaces
-the target by renames; an error before that leaves an earlier output as it
-was, and never leaves a partial directory.
+:func:`write_directory` (``fmcc compile``) and :func:`write_file`
+(``fmcc report``) share one discipline (docs/hardening.md, "Output safety"):
 
-Only an fmcc output is ever replaced: the target must not exist, be empty, or
-hold ``fmcc.hash`` (or, from before that file, a Makefile fmcc generated), so
-that ``-o .`` or a typo cannot delete a user's directory.
+- **A lock.** The target ``NAME`` in ``PARENT`` has the lock file
+  ``PARENT/.fmcc-KEY.lock`` (``KEY``: 16 hex digits of the SHA-256 of
+  ``NAME``, so that every name fmcc makes stays short whatever the length of
+  ``NAME``). A writer takes an exclusive ``flock`` on it without waiting: a
+  second writer of the same target gets :class:`OutputError` ("another fmcc
+  command is writing ..."), exit 2. The lock file is removed when the writer
+  is done (a killed writer's lock file is taken over and removed by the next
+  one: a ``flock`` dies with its process).
+- **Staging beside the target.** Everything is written into
+  ``PARENT/.fmcc-KEY.new.XXXXXXXX`` and then swapped in with one atomic
+  rename: ``renameat2(RENAME_EXCHANGE)`` for a directory that exists
+  (Linux), ``renameat2(RENAME_NOREPLACE)`` for a new one, ``os.replace``
+  for a file. Where ``renameat2`` is missing (another OS, a file system
+  without it) a directory goes in by two renames, the old one first to
+  ``.fmcc-KEY.old.XXXXXXXX``.
+- **Recovery.** Whoever holds the lock next first restores a
+  ``.fmcc-KEY.old.*`` when the target is missing (a fallback swap killed
+  between its renames) and then deletes every other ``.fmcc-KEY.*``: with
+  the lock held, they are all left over from a writer that died.
+- **Only fmcc output is replaced.** A directory target must not exist, be
+  empty, or hold ``fmcc.hash`` (or, from before that file, a Makefile fmcc
+  generated); a file target must not exist or be a regular file, and never be
+  one of ``not_over`` (the spec). Files in an output directory that fmcc did
+  not write (not listed in its ``fmcc.hash``: ``make``'s objects, a user's
+  notes) are carried over into the new output as hard links; one whose name
+  the new output uses is refused, with its name.
+- **Permissions from the umask**, as any other program's files.
+- Every ``OSError`` becomes an :class:`OutputError` of one line.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import errno
+import fcntl
+import hashlib
 import os
+import secrets
 import shutil
+import stat
+import sys
 import tempfile
 from pathlib import Path
 
-from fmcc.codegen.fingerprint import HASH_FILE
+from fmcc.codegen.fingerprint import HASH_FILE, listed_files
 
 
 class OutputError(ValueError):
-    """The output directory cannot be written (usage error, exit 2)."""
+    """The output cannot be written (usage error, exit 2)."""
 
 
 def is_fmcc_output(directory: Path) -> bool:
@@ -34,34 +66,343 @@ def is_fmcc_output(directory: Path) -> bool:
         return False
 
 
-def write_directory(files: dict[str, str], target: str | Path) -> None:
-    target = Path(target).resolve()
-    if target.exists() and not target.is_dir():
+# ---------------------------------------------------------------- the slot of a target
+
+class _Slot:
+    """The names fmcc uses beside ``target``: its lock and its staging."""
+
+    def __init__(self, target: Path):
+        self.target = target
+        self.parent = target.parent
+        key = hashlib.sha256(os.fsencode(target.name)).hexdigest()[:16]
+        self.prefix = f".fmcc-{key}"
+        self.lock = self.parent / f"{self.prefix}.lock"
+
+    def leftovers(self) -> list[Path]:
+        """Staging and moved-aside outputs of this target (not the lock)."""
+        return sorted(self.parent / name for name in os.listdir(self.parent)
+                      if name.startswith(self.prefix + ".") and self.parent / name != self.lock)
+
+    def fresh(self, kind: str) -> Path:
+        """An unused name for ``kind`` (``old``, ``del``); unique under the lock."""
+        return self.parent / f"{self.prefix}.{kind}.{secrets.token_hex(4)}"
+
+
+@contextlib.contextmanager
+def _locked(target: Path):
+    """Hold the target's lock (or raise :class:`OutputError` at once), after
+    recovering from a writer that died; the lock file goes when done."""
+    slot = _Slot(target)
+    while True:
+        fd = os.open(slot.lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise OutputError(f"another fmcc command is writing {target} (it holds {slot.lock}); "
+                              "try again when it has finished") from None
+        try:
+            if os.stat(slot.lock).st_ino == os.fstat(fd).st_ino:
+                break
+        except FileNotFoundError:
+            pass
+        os.close(fd)   # its holder removed the file as we opened it: lock the new one
+    try:
+        _recover(slot)
+        yield slot
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(slot.lock)
+        os.close(fd)
+
+
+def _recover(slot: _Slot) -> None:
+    olds = [p for p in slot.leftovers() if p.name.startswith(slot.prefix + ".old.")]
+    if olds and not os.path.lexists(slot.target):
+        os.rename(max(olds, key=lambda p: p.lstat().st_mtime_ns), slot.target)
+    for leftover in slot.leftovers():
+        _remove(leftover)
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+
+
+def recover(target: str | Path) -> None:
+    """Finish what a killed writer of ``target`` left (the first step of every
+    write, and of ``fmcc compile`` before it decides "up to date"); nothing
+    when the parent does not exist or cannot be written. An ``OutputError``
+    for a target no write could make (below a file)."""
+    target = _target_of(target)
+    if not target.parent.is_dir():
+        return
+    try:
+        with _locked(target):
+            pass
+    except OSError as exc:
+        if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+            return   # nobody could have left staging there; writing will say why it cannot
+        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+
+
+# ---------------------------------------------------------------- atomic renames
+
+_RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
+_AT_FDCWD = -100
+
+
+class _Unsupported(Exception):
+    """renameat2 or its flag is not available here."""
+
+
+def _load_renameat2():
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        return getattr(ctypes.CDLL(None, use_errno=True), "renameat2")
+    except (OSError, AttributeError):
+        return None
+
+
+_libc_renameat2 = _load_renameat2()
+
+
+def _renameat2(source: Path, destination: Path, flags: int) -> None:
+    """``renameat2(2)``; :class:`_Unsupported` where the OS or file system lacks it."""
+    if _libc_renameat2 is None:
+        raise _Unsupported
+    if _libc_renameat2(_AT_FDCWD, os.fsencode(source), _AT_FDCWD, os.fsencode(destination),
+                       flags) == 0:
+        return
+    code = ctypes.get_errno()
+    if code in (errno.ENOSYS, errno.EINVAL, errno.EOPNOTSUPP, errno.ENOTSUP):
+        raise _Unsupported
+    raise OSError(code, os.strerror(code), str(source), None, str(destination))
+
+
+def _swap_in(staging: Path, slot: _Slot) -> None:
+    """Make ``staging`` the target in one step; the old output goes."""
+    target = slot.target
+    if not os.path.lexists(target):
+        try:
+            _renameat2(staging, target, _RENAME_NOREPLACE)
+        except _Unsupported:
+            os.rename(staging, target)
+        return
+    try:
+        _renameat2(staging, target, _RENAME_EXCHANGE)
+        _remove(staging)   # now the old output
+        return
+    except _Unsupported:
+        pass
+    old = slot.fresh("old")
+    os.rename(target, old)
+    try:
+        os.rename(staging, target)
+    except BaseException:
+        os.rename(old, target)
+        raise
+    with contextlib.suppress(OSError):   # done: what is left, the next writer removes
+        doomed = slot.fresh("del")   # a half-deleted .old must never be restored
+        os.rename(old, doomed)
+        _remove(doomed)
+
+
+# ---------------------------------------------------------------- writing
+
+def _umask() -> int:
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    umask = os.umask(0o022)   # not thread-safe, hence only where /proc lacks the line
+    os.umask(umask)
+    return umask
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+    os.fsync(fd)
+
+
+def _write_new(path: Path, data: bytes) -> None:
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o666)
+    try:
+        _write_all(fd, data)
+    finally:
+        os.close(fd)
+
+
+def _fsync_directory(path: Path) -> None:
+    with contextlib.suppress(OSError):
+        fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def _link_or_copy(source, destination) -> None:
+    try:
+        os.link(source, destination, follow_symlinks=False)
+    except OSError:
+        shutil.copy2(source, destination, follow_symlinks=False)
+
+
+def _carry_over(old: Path, names: list[str], staging: Path) -> None:
+    """A user's entries of the old output into the new one, as hard links."""
+    for name in names:
+        source = old / name
+        if source.is_dir() and not source.is_symlink():
+            shutil.copytree(source, staging / name, symlinks=True, copy_function=_link_or_copy)
+        else:
+            _link_or_copy(source, staging / name)
+
+
+def _not_a_directory(path: Path) -> Path | None:
+    """The first ancestor of ``path`` (itself included) that exists and is not a directory."""
+    for ancestor in reversed([path, *path.parents]):
+        if os.path.lexists(ancestor) and not ancestor.is_dir():
+            return ancestor
+        if not ancestor.exists():
+            return None
+    return None
+
+
+def _foreign_entries(target: Path, files: dict[str, str]) -> list[str]:
+    """The entries of an fmcc output ``target`` that fmcc did not write, after
+    refusing a target fmcc must not replace, or one whose foreign entries the
+    new output would overwrite."""
+    if not os.path.lexists(target):
+        return []
+    if not target.is_dir():
         raise OutputError(f"{target} exists and is not a directory")
-    if target.is_dir() and any(target.iterdir()) and not is_fmcc_output(target):
+    entries = sorted(os.listdir(target))
+    if not entries:
+        return []
+    if not is_fmcc_output(target):
         raise OutputError(f"refusing to replace {target}: it is neither empty nor an fmcc output "
                           f"directory (no {HASH_FILE})")
+    listed = listed_files(target)
+    if listed is None:   # an fmcc.hash from before the list: the new names are fmcc's
+        listed = set(files)
+    foreign = [name for name in entries if name not in listed and name != HASH_FILE]
+    in_the_way = [name for name in foreign if name in files]
+    if in_the_way:
+        raise OutputError(f"refusing to replace {target}: fmcc did not write "
+                          f"{', '.join(in_the_way)} (not in its {HASH_FILE}) and the new output has "
+                          "files of those names; move them away")
+    return foreign
+
+
+def _check_names(files: dict[str, str]) -> None:
     for name in files:
-        if "/" in name or "\\" in name or name.startswith(".") or not name:
+        if (not name or name.startswith(".") or "/" in name or "\\" in name
+                or not name.isprintable() or len(os.fsencode(name)) > 255):
             raise OutputError(f"refusing to write {name!r} outside the output directory")
-    parent = target.parent
-    parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=parent))
+
+
+def _target_of(path: str | Path) -> Path:
     try:
-        for name, text in files.items():
-            (staging / name).write_text(text, encoding="utf-8", newline="\n")
-        old = None
-        if target.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old.", dir=parent))
-            os.rename(target, old / "previous")
-        try:
-            os.rename(staging, target)
-        except BaseException:
-            if old is not None:
-                os.rename(old / "previous", target)
-            raise
-        if old is not None:
-            shutil.rmtree(old)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
+        target = Path(path).resolve()
+    except (OSError, RuntimeError) as exc:   # a loop of symbolic links
+        raise OutputError(f"cannot write {path}: {exc}") from None
+    if not target.name:
+        raise OutputError(f"cannot write {path}: not a name for an output")
+    blocked = _not_a_directory(target.parent)
+    if blocked is not None:
+        raise OutputError(f"cannot write {target}: {blocked} is not a directory")
+    return target
+
+
+def write_directory(files: dict[str, str], target: str | Path) -> None:
+    """Write ``files`` (name → text) as the directory ``target``, all or nothing."""
+    _check_names(files)
+    target = _target_of(target)
+    try:
+        _foreign_entries(target, files)   # refuse before creating anything
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with _locked(target) as slot:
+            foreign = _foreign_entries(target, files)
+            staging = Path(tempfile.mkdtemp(prefix=slot.prefix + ".new.", dir=slot.parent))
+            try:
+                os.chmod(staging, 0o777 & ~_umask())   # mkdtemp makes it private
+                for name, text in files.items():
+                    _write_new(staging / name, text.encode("utf-8"))
+                _carry_over(target, foreign, staging)
+                _fsync_directory(staging)
+                _swap_in(staging, slot)
+            except BaseException:
+                _remove(staging)
+                raise
+            _fsync_directory(slot.parent)
+    except OSError as exc:
+        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+
+
+def check_file_target(path: str | Path, not_over=()) -> Path:
+    """The resolved path :func:`write_file` would write, or :class:`OutputError`
+    if it must not: the parent is missing, or the path is one of ``not_over``
+    (the spec) or exists and is not a regular file (a directory, a FIFO, a
+    device; a symbolic link counts as what it points to)."""
+    target = _target_of(path)
+    if not target.parent.is_dir():
+        raise OutputError(f"cannot write {path}: no such directory")
+    if not os.access(target.parent, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write {path}: Permission denied")
+    try:
+        status = os.stat(target)
+    except FileNotFoundError:
+        return target
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(status.st_mode):
+        raise OutputError(f"refusing to write {path}: it exists and is not a regular file "
+                          f"({_kind(status.st_mode)})")
+    for protected in not_over:
+        with contextlib.suppress(OSError):
+            if os.path.samefile(target, protected):
+                raise OutputError(f"refusing to write {path}: it is the spec {protected}")
+    return target
+
+
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def write_file(text: str, path: str | Path, not_over=()) -> None:
+    """Write ``text`` as the file ``path`` atomically (a temporary file beside
+    it, then ``os.replace``), after :func:`check_file_target`."""
+    target = check_file_target(path, not_over)
+    try:
+        with _locked(target) as slot:
+            check_file_target(path, not_over)   # again, now that no fmcc can change it
+            fd, temporary = tempfile.mkstemp(prefix=slot.prefix + ".new.", dir=slot.parent)
+            try:
+                try:
+                    os.fchmod(fd, 0o666 & ~_umask())   # mkstemp makes it private
+                    _write_all(fd, text.encode("utf-8"))
+                finally:
+                    os.close(fd)
+                os.replace(temporary, target)
+            except BaseException:
+                with contextlib.suppress(OSError):
+                    os.unlink(temporary)
+                raise
+            _fsync_directory(slot.parent)
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
