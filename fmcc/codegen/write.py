@@ -125,10 +125,11 @@ def _recover(slot: _Slot) -> None:
 
 
 def _remove(path: Path) -> None:
+    """Delete what fmcc left; what cannot be deleted now, a later writer will."""
     if path.is_dir() and not path.is_symlink():
         shutil.rmtree(path, ignore_errors=True)
     else:
-        with contextlib.suppress(FileNotFoundError):
+        with contextlib.suppress(OSError):
             path.unlink()
 
 
