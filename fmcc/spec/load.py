@@ -9,15 +9,15 @@ from __future__ import annotations
 
 import copy
 import difflib
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import get_args
 
 import pydantic
-import yaml
 
 from fmcc.errors import Location, SpecError, SpecErrors, SpecPath
-from fmcc.spec.yamlload import LocatedDocument, read_yaml
+from fmcc.spec.yamlload import LocatedDocument, YAMLSyntaxError, read_yaml, read_yaml_text
 
 
 @dataclass(frozen=True)
@@ -45,25 +45,51 @@ def locate(error: SpecError, document: LocatedDocument) -> SpecError:
     return SpecError(error.path, error.message, location=where)
 
 
+#: one step of a ``--set`` path after its first name: ``[2]``, ``.2`` or ``.name``
+_PATH_STEP = re.compile(r"\[(?P<bracket>[0-9]+)\]|\.(?P<index>[0-9]+)(?![A-Za-z0-9_])"
+                        r"|\.(?P<name>[A-Za-z_][A-Za-z0-9_]*)")
+_PATH_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def _override_path(key: str) -> SpecPath:
+    """``functions[1].reference`` → ("functions", 1, "reference"); anything
+    else (an unclosed ``[``, an empty step) is refused at its column."""
+    def malformed(column: int) -> SpecError:
+        return SpecError((), f"--set: malformed path {key!r} at character {column + 1} "
+                         "(write NAME, NAME.NAME, NAME[INDEX] or NAME.INDEX)",
+                         location=Location("--set", 1, column + 1))
+    first = _PATH_NAME.match(key)
+    if first is None:
+        raise malformed(0)
+    path: list[str | int] = [first.group()]
+    pos = first.end()
+    while pos < len(key):
+        step = _PATH_STEP.match(key, pos)
+        if step is None:
+            raise malformed(pos)
+        path.append(step["name"] if step["name"] else int(step["bracket"] or step["index"]))
+        pos = step.end()
+    return tuple(path)
+
+
 def parse_override(text: str) -> tuple[SpecPath, object]:
     """``observers.disturbance.enabled=false`` → (path, value).
 
-    The value is read as one YAML scalar (safely), so ``false``, ``3.5`` and
-    ``"x_A - x_B"`` mean what they would in the file. ``functions[1].reference``
-    and ``functions.1.reference`` both index a list."""
+    The value is read as one YAML scalar by the spec's own reader (safely,
+    with its limits), so ``false``, ``3.5`` and ``"x_A - x_B"`` mean what they
+    would in the file; text that is not YAML is taken as a string.
+    ``functions[1].reference`` and ``functions.1.reference`` both index a list."""
     if "=" not in text:
         raise SpecError((), f"--set expects PATH=VALUE, got {text!r}",
                         location=Location("--set", 1, 1))
     key, _, raw = text.partition("=")
-    path: list[str | int] = []
-    for part in key.replace("[", ".").replace("]", "").split("."):
-        if not part:
-            raise SpecError((), f"--set: malformed path {key!r}", location=Location("--set", 1, 1))
-        path.append(int(part) if part.isdigit() else part)
+    path = _override_path(key)
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
-    except yaml.YAMLError:
+        value = read_yaml_text(raw, "--set", allow_empty=True).data if raw.strip() else ""
+    except YAMLSyntaxError:
         value = raw
+    except SpecError as error:
+        raise SpecError(path, f"--set: {error.message}", location=Location("--set", 1, 1)) from None
     if isinstance(value, (dict, list)) or (value is not None and not isinstance(value, (str, int, float, bool))):
         raise SpecError(tuple(path), "--set takes a single value", location=Location("--set", 1, 1))
     return tuple(path), value

@@ -12,16 +12,17 @@ def _not_a_bool(value):
     """A number written as one: YAML reads ``true`` as a bool, which pydantic
     would take as 1.0, ``.nan`` as a float that every bound check lets
     through, and ``"0.5"`` as a string that pydantic would quietly convert
-    (a quoted number is usually a mistake worth a look)."""
+    (a quoted number is usually a mistake worth a look). Only a string that
+    the spec's YAML reader would read as a number unquoted is said to be
+    quoted; ``inf`` or ``1_0.5`` are strings to YAML however they are written."""
     import math
+    from fmcc.spec.yamlload import is_yaml_number
     if isinstance(value, bool):
         raise ValueError("expected a number, not a boolean")
     if isinstance(value, str):
-        try:
-            float(value)
-        except ValueError:
-            raise ValueError(f"expected a valid number, not the string {value[:40]!r}") from None
-        raise ValueError(f"expected a number, not a string: write {value[:40]} without quotes")
+        if is_yaml_number(value.strip()):
+            raise ValueError(f"expected a number, not a string: write {value[:40]} without quotes")
+        raise ValueError(f"expected a valid number, not the string {value[:40]!r}")
     if isinstance(value, float) and not math.isfinite(value):
         raise ValueError("expected a finite number")
     return value

@@ -3,14 +3,22 @@
 PyYAML's *composer* builds a node tree that keeps a mark (line, column) on
 every node without constructing any object; we walk that tree ourselves so
 that nothing in a spec can build a Python object. Limits guard against hostile
-input: file size, nesting depth, number of aliases and number of nodes after
-alias expansion (an "alias bomb" expands exponentially).
+input: file size (counted while reading, as a device such as ``/dev/zero``
+reports a size of 0), nesting depth (also after alias expansion), number of
+aliases, aliases inside the node they name (a cycle) and number of nodes
+after alias expansion (an "alias bomb" expands exponentially).
+
+Plain scalars resolve as YAML 1.1 does (PyYAML's safe resolver), except that
+numbers YAML 1.2 reads as floats and YAML 1.1 as strings (``1e-4``, ``-.5``,
+``1.0e5``) are floats here too, as a reader of the file expects.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import re
 
 import yaml
 
@@ -55,8 +63,17 @@ class LocatedDocument:
         return Location(self.file, 1, 1)
 
 
+#: YAML 1.2 (core schema) floats that YAML 1.1 reads as strings: an exponent
+#: without a dot or without a sign (``1e-4``, ``1.0e5``), a sign before a
+#: leading dot (``-.5``). Checked after PyYAML's own resolvers, so it only
+#: adds floats.
+_YAML12_FLOAT = re.compile(r"^[-+]?(?:\.[0-9]+|[0-9]+\.[0-9]*|[0-9]+(?:\.[0-9]*)?[eE][-+]?[0-9]+"
+                           r"|\.[0-9]+[eE][-+]?[0-9]+)$")
+
+
 class _GuardedLoader(yaml.SafeLoader):
-    """SafeLoader whose composer counts aliases and nesting depth."""
+    """SafeLoader whose composer counts aliases and nesting depth, and whose
+    resolver reads YAML 1.2 floats as floats."""
 
     def __init__(self, stream):
         super().__init__(stream)
@@ -79,6 +96,22 @@ class _GuardedLoader(yaml.SafeLoader):
             self._depth -= 1
 
 
+_GuardedLoader.yaml_implicit_resolvers = {
+    first: list(resolvers) for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_GuardedLoader.add_implicit_resolver("tag:yaml.org,2002:float", _YAML12_FLOAT, list("-+.0123456789"))
+
+
+def is_yaml_number(text: str) -> bool:
+    """Whether a plain YAML scalar ``text`` would be read as a number here
+    (so that a string holding it must have been quoted)."""
+    tag = _scalar_constructor.resolve(yaml.ScalarNode, text, (True, False))
+    return tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
+
+
+class YAMLSyntaxError(SpecError):
+    """Text that is not YAML (a --set value may then be read as plain text)."""
+
+
 class _LimitError(Exception):
     def __init__(self, mark, message):
         super().__init__(message)
@@ -96,8 +129,9 @@ def _offset_location(file: str, text: str, offset: int) -> Location:
     return Location(file, before.count("\n") + 1, offset - (before.rfind("\n") + 1) + 1)
 
 
-def read_yaml_text(text: str, file: str) -> LocatedDocument:
-    """Parse ``text`` (the contents of ``file``) into a located document."""
+def read_yaml_text(text: str, file: str, *, allow_empty: bool = False) -> LocatedDocument:
+    """Parse ``text`` (the contents of ``file``) into a located document
+    (whose data is None for an empty text if ``allow_empty``)."""
     if len(text.encode("utf-8", errors="replace")) > MAX_FILE_BYTES:
         raise SpecError((), f"file is larger than {MAX_FILE_BYTES} bytes",
                         location=Location(file, 1, 1))
@@ -118,18 +152,20 @@ def read_yaml_text(text: str, file: str) -> LocatedDocument:
         mark = exc.problem_mark or exc.context_mark
         where = _location(file, mark) if mark else Location(file, 1, 1)
         problem = exc.problem or exc.context or "invalid YAML"
-        raise SpecError((), f"YAML syntax error: {problem}", location=where) from None
+        raise YAMLSyntaxError((), f"YAML syntax error: {problem}", location=where) from None
     except yaml.YAMLError as exc:
         raise SpecError((), f"YAML error: {exc}", location=Location(file, 1, 1)) from None
     finally:
         loader.dispose()
     if root is None:
+        if allow_empty:
+            return LocatedDocument(file, None, {}, {})
         raise SpecError((), "the file is empty", location=Location(file, 1, 1))
     marks: dict[SpecPath, Location] = {}
     key_marks: dict[SpecPath, Location] = {}
     styles: dict[SpecPath, str | None] = {}
     counter = [0]
-    data = _convert(root, (), file, marks, key_marks, styles, counter)
+    data = _convert(root, (), file, marks, key_marks, styles, counter, ())
     return LocatedDocument(file, data, marks, key_marks, styles)
 
 
@@ -138,11 +174,15 @@ def read_yaml(path: str | Path) -> LocatedDocument:
     path = Path(path)
     name = str(path)
     try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
+        if path.stat().st_size > MAX_FILE_BYTES:
             raise SpecError((), f"file is larger than {MAX_FILE_BYTES} bytes",
                             location=Location(name, 1, 1))
-        raw = path.read_bytes()
+        # st_size is 0 for a device or a pipe: the limit holds while reading
+        with path.open("rb") as stream:
+            raw = stream.read(MAX_FILE_BYTES + 1)
+        if len(raw) > MAX_FILE_BYTES:
+            raise SpecError((), f"file is larger than {MAX_FILE_BYTES} bytes",
+                            location=Location(name, 1, 1))
     except OSError as exc:
         raise SpecError((), f"cannot read the file: {exc.strerror}",
                         location=Location(name, 1, 1)) from None
@@ -154,13 +194,21 @@ def read_yaml(path: str | Path) -> LocatedDocument:
     return read_yaml_text(text, name)
 
 
-_scalar_constructor = yaml.SafeLoader("")
+_scalar_constructor = _GuardedLoader("")
 
 
-def _convert(node, path, file, marks, key_marks, styles, counter):
+def _convert(node, path, file, marks, key_marks, styles, counter, open_nodes):
+    """Plain data of ``node`` at ``path``; ``open_nodes`` are the collections
+    being converted around it (an alias to one of them is a cycle)."""
     counter[0] += 1
     if counter[0] > MAX_NODES:
         raise SpecError(path, f"more than {MAX_NODES} nodes after alias expansion",
+                        location=_location(file, node.start_mark))
+    if any(node is other for other in open_nodes):
+        raise SpecError(path, "a YAML alias refers to a node that contains it (a cycle)",
+                        location=_location(file, node.start_mark))
+    if len(open_nodes) >= MAX_DEPTH:
+        raise SpecError(path, f"nesting deeper than {MAX_DEPTH} levels after alias expansion",
                         location=_location(file, node.start_mark))
     marks[path] = _location(file, node.start_mark)
     if node.tag not in _STANDARD_TAGS:
@@ -179,10 +227,11 @@ def _convert(node, path, file, marks, key_marks, styles, counter):
                                 location=_location(file, key_node.start_mark))
             key_marks[path + (key,)] = _location(file, key_node.start_mark)
             result[key] = _convert(value_node, path + (key,), file, marks,
-                                   key_marks, styles, counter)
+                                   key_marks, styles, counter, open_nodes + (node,))
         return result
     if isinstance(node, yaml.SequenceNode):
-        return [_convert(item, path + (i,), file, marks, key_marks, styles, counter)
+        return [_convert(item, path + (i,), file, marks, key_marks, styles, counter,
+                         open_nodes + (node,))
                 for i, item in enumerate(node.value)]
     styles[path] = node.style
     try:
