@@ -30,6 +30,7 @@ CASES = [
     ("python_tag_object_apply.yaml", 8, "not allowed"),
     ("alias_bomb.yaml", 15, "aliases"),
     ("alias_bomb_small.yaml", 8, "nodes after alias expansion"),
+    ("recursive_alias.yaml", 9, "cycle"),
     # shapes, types and ranges (pydantic)
     ("spec_version_2.yaml", 6, "unsupported spec version"),
     ("unknown_key_top_level.yaml", 10, "unknown key 'author'"),
@@ -48,6 +49,7 @@ CASES = [
     ("invalid_name.yaml", 7, "pattern"),
     ("unknown_function_kind.yaml", 28, "unknown kind 'impedance'"),
     ("zero_priority_in_role.yaml", 45, "greater than or equal to 1"),
+    ("sample_time_too_small.yaml", 10, "greater than or equal to 0.000001"),
     # expressions
     ("undeclared_name_in_mode.yaml", 29, "unknown name 'x_C'"),
     ("python_code_in_mode.yaml", 29, "unexpected character"),
@@ -58,6 +60,8 @@ CASES = [
     ("nonlinear_mode_sin.yaml", 29, "linear combination"),
     ("constant_term_in_mode.yaml", 29, "constant term"),
     ("zero_mode.yaml", 29, "is zero"),
+    ("overflowing_constant_in_mode.yaml", 25, "1e308*10 overflows a double"),
+    ("overflowing_constant_squared.yaml", 19, "1e+300^2 overflows a double"),
     # cross-references (resolve)
     ("duplicate_function_name.yaml", 27, "duplicate function name 'grasp'"),
     ("duplicate_motor_name.yaml", 13, "duplicate motor name 'A'"),
@@ -67,6 +71,14 @@ CASES = [
     ("limit_lower_not_below_upper.yaml", 38, "must exceed lower bound"),
     ("position_limit_without_kp.yaml", 40, "needs gains K_p"),
     ("simulation_unknown_function_reference.yaml", 66, "unknown function 'mvoe'"),
+    ("case_colliding_function_names.yaml", 28, "differs from 'grasp' only in case"),
+    ("constant_named_pi.yaml", 10, "built-in constant pi"),
+    ("mode_named_t.yaml", 10, "'t' is the time"),
+    ("overflowing_limit_bounds.yaml", 38, "beyond ±1e+100"),
+    ("duration_too_many_samples.yaml", 57, "the generated harness counts at most"),
+    # the kinematics at the nominal configuration, at the arm coordinate
+    ("kinematics_nan_at_nominal.yaml", 18, "not finite at the nominal configuration"),
+    ("kinematics_infinite_derivative_at_nominal.yaml", 18, "dx_A/dA (aTv) is inf"),
     # the rank condition (eq. 9); reported at the role's entry for the function
     ("dependent_modes.yaml", 45, "depends on higher-priority"),
     ("too_few_functions_in_role.yaml", 45, "rank condition"),

@@ -135,3 +135,142 @@ def test_a_malformed_set_path_is_refused(text, column):
 ])
 def test_well_formed_set_paths(text, path):
     assert parse_override(text)[0] == path
+
+
+@pytest.mark.parametrize("old, new, path", [
+    ("sample_time:", "constants: {pi: 3.0}\nsample_time:", ("constants", "pi")),
+    ("sample_time:", "constants: {sin: 3.0}\nsample_time:", ("constants", "sin")),
+    ("sample_time:", "constants: {t: 3.0}\nsample_time:", ("constants", "t")),
+    ("{name: B, inertia", "{name: pi, inertia", ("motors", 1, "name")),
+    ("coordinates: {x_A: A}", "coordinates: {pi: A}", ("arms", 0, "coordinates", "pi")),
+])
+def test_a_declared_name_may_not_shadow_a_built_in(tmp_path, old, new, path):
+    spec, line = edited(tmp_path, TWO_ROBOT, old, new)
+    error = refused(_analyse, spec)
+    assert error.path == path and "not allowed" in error.message
+    assert error.location.line == line
+
+
+def test_an_arm_type_parameter_may_not_shadow_pi():
+    from test_spec_language import BASE, resolved
+    with pytest.raises(SpecError, match="built-in constant pi") as info:
+        resolved(BASE.replace("parameters: [offset]", "parameters: [pi]")
+                 .replace("offset + l", "pi + l").replace("{offset: ", "{pi: "))
+    assert info.value.path == ("arm_types", 0, "parameters", 0)
+
+
+def _analyse(path, overrides=()):
+    loaded = load(path, overrides)
+    return loaded.scheme.analyse(loaded)
+
+
+# --- item 6: names the header spells in capitals ----------------------------
+
+@pytest.mark.parametrize("old, new, path", [
+    ("  - name: move\n", "  - name: GRASP\n", ("functions", 1, "name")),
+    ("  - name: carry\n    functions: {grasp: 1, move: 2}",
+     "  - name: carry\n    functions: {grasp: 1, move: 2}\n  - name: Carry\n    functions: {grasp: 1, move: 2}",
+     ("roles", 1, "name")),
+    ("    tolerance: 0.005 ", "    tolerance: 0.005\n  - {name: b_POSITION, kind: motor_velocity, target: A, "
+     "lower: -1, upper: 1, priority: 2, gains: {K_v: 1.0}}\n#", ("limits", 1, "name")),
+])
+def test_names_that_differ_only_in_case_are_refused(tmp_path, old, new, path):
+    spec, _ = edited(tmp_path, TWO_ROBOT, old, new)
+    error = refused(_analyse, spec)
+    assert error.path == path and "only in case" in error.message
+
+
+def test_expanded_limit_names_that_differ_only_in_case_are_refused(tmp_path):
+    spec, _ = edited(tmp_path, TWO_ROBOT, "    tolerance: 0.005 ",
+                     "    tolerance: 0.005\n  - {name: b, kind: motor_velocity, targets: [A, B], "
+                     "lower: -1, upper: 1, priority: 2, gains: {K_v: 1.0}}\n"
+                     "  - {name: B, kind: motor_velocity, targets: [A], "
+                     "lower: -1, upper: 1, priority: 4, gains: {K_v: 1.0}}\n#")
+    error = refused(_analyse, spec)
+    assert "'B_A' differs from 'b_A' only in case" in error.message
+
+
+# --- item 7: sample counts and sample times C can hold ----------------------
+
+@pytest.mark.parametrize("override, path, words", [
+    ("sample_time=1.0e-300", ("sample_time",), "greater than or equal to 0.000001"),
+    ("sample_time=1.0e-320", ("sample_time",), "greater than or equal to 0.000001"),
+    ("simulation.duration=1.0e+308", ("simulation", "duration"), "counts at most"),
+    ("simulation.duration=1.0e+6", ("simulation", "duration"), "1e+10 samples"),
+])
+def test_the_sample_count_is_bounded(override, path, words):
+    error = refused(_analyse, TWO_ROBOT, [override])
+    assert error.path == path and words in error.message
+
+
+@pytest.mark.parametrize("override, path, words", [
+    ("simulation.step=1.0e-320", ("simulation", "step"), "greater than or equal to 0.000001"),
+    ("simulation.duration=1.0e+308", ("simulation", "duration"), "counts at most"),
+])
+def test_the_virtual_arm_step_count_is_bounded(override, path, words):
+    from fmcc.schemes.virtual_arms.resolve import resolve
+    error = refused(lambda: resolve_located(load(VARM, [override]), resolve))
+    assert error.path == path and words in error.message
+
+
+def resolve_located(loaded, resolve):
+    try:
+        return resolve(loaded.spec)
+    except SpecError as error:
+        raise loaded.locate(error) from None
+
+
+# --- item 8: constants that are not finite doubles --------------------------
+
+@pytest.mark.parametrize("text, words", [
+    ("1e308*10*x", "1e308*10 overflows"), ("x*1e999", "1e999 overflows"),
+    ("acos(2)*x", "acos(2) is undefined"), ("x/(1 - 1)^(-1)", "is undefined"),
+    ("exp(1000)*x", "exp(1000) overflows"), ("log(0) + x", "log(0) is undefined"),
+])
+def test_a_constant_part_must_be_a_finite_double(text, words):
+    with pytest.raises(SpecError, match="must be a finite number") as info:
+        expr.parse(text, {"x"}, ("e",))
+    assert words in info.value.message
+
+
+def test_inlined_constants_are_checked_after_inlining(tmp_path):
+    spec, line = edited(tmp_path, TWO_ROBOT, "sample_time:", "constants: {k: 1.0e+300}\nsample_time:")
+    for override, path in [("functions[1].mode=k*k*(x_A + x_B)", ("functions", 1, "mode")),
+                           ("simulation.references.move=k^2*t", ("simulation", "references", "move"))]:
+        error = refused(_analyse, spec, [override])
+        assert error.path == path and "overflows a double" in error.message
+
+
+def test_a_mode_coefficient_must_be_a_finite_double(tmp_path):
+    error = refused(_analyse, TWO_ROBOT, ["functions[1].mode=1e200*x_A*1e200 + x_B"])
+    assert error.path == ("functions", 1, "mode") and "coefficient of x_A" in error.message
+
+
+@pytest.mark.parametrize("side", ["lower", "upper"])
+def test_a_limit_bound_must_leave_the_drive_finite(side):
+    value = "-1.7e+308" if side == "lower" else "1.7e+308"
+    error = refused(_analyse, TWO_ROBOT, [f"limits[0].{side}={value}"])
+    assert error.path == ("limits", 0, side) and "beyond" in error.message
+
+
+def test_a_virtual_arm_desired_position_must_be_finite(tmp_path):
+    from fmcc.schemes.virtual_arms.resolve import resolve
+    error = refused(lambda: resolve_located(load(VARM, ["virtual_arms[0].desired[1]=1e308*10 + t"]),
+                                            resolve))
+    assert error.path == ("virtual_arms", 0, "desired", 1) and "overflows" in error.message
+
+
+# --- item 9: kinematics not finite at the nominal configuration -------------
+
+@pytest.mark.parametrize("fk, words", [
+    ("acos(A + 2)", "x_A is nan"), ("sqrt(A)", "dx_A/dA (aTv) is inf"), ("log(A)", "x_A is -inf"),
+])
+def test_kinematics_not_finite_at_the_nominal_configuration(tmp_path, fk, words):
+    spec, line = edited(tmp_path, TWO_ROBOT, "coordinates: {x_A: A}", f"coordinates: {{x_A: {fk}}}")
+    error = refused(_analyse, spec)
+    assert error.path == ("arms", 0, "coordinates", "x_A") and error.location.line == line
+    assert "not finite at the nominal configuration (A = 0, B = 0.1)" in error.message
+    assert words in error.message
+    # elsewhere it is defined: sqrt(A) at A = 0.5 passes the check
+    if fk == "sqrt(A)":
+        _analyse(spec, ["configuration.nominal.A=0.5", "simulation.initial.A=0.5"])

@@ -232,7 +232,101 @@ def parse(text: object, names: frozenset[str] | set[str], path: SpecPath) -> Nod
         raise SpecError(path, f"expression longer than {MAX_LENGTH} characters")
     if not text.strip():
         raise SpecError(path, "empty expression")
-    return _Parser(text, frozenset(names), path).parse()
+    node = _Parser(text, frozenset(names), path).parse()
+    check_constants(node, path)
+    return node
+
+
+def reserved_name(name: str) -> str | None:
+    """Why a spec may not declare ``name`` for use in expressions (it would
+    shadow a built-in constant or function), or None."""
+    if name in CONSTANTS:
+        return f"'{name}' is the built-in constant {name} = {CONSTANTS[name]!r} of expressions"
+    if name in FUNCTIONS:
+        return f"'{name}' is a built-in function of expressions"
+    return None
+
+
+_FLOAT_FUNCTIONS: dict[str, Callable] = {
+    "sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin, "acos": math.acos,
+    "atan": math.atan, "atan2": math.atan2, "sinh": math.sinh, "cosh": math.cosh,
+    "tanh": math.tanh, "sqrt": math.sqrt, "exp": math.exp, "log": math.log, "abs": abs,
+    "min": min, "max": max, "step": lambda x: 1.0 if x >= 0 else 0.0,
+}
+
+
+def _fold(node: Node, path: SpecPath) -> float | None:
+    """The float value of ``node`` if it holds no name (else None); a
+    constant part that is not a finite double is a :class:`SpecError`."""
+    if isinstance(node, Name):
+        return None
+    if isinstance(node, Number):
+        parts = [None]
+    elif isinstance(node, Unary):
+        parts = [_fold(node.operand, path)]
+    elif isinstance(node, Binary):
+        parts = [_fold(node.left, path), _fold(node.right, path)]
+    else:
+        parts = [_fold(a, path) for a in node.args]
+    if not isinstance(node, Number) and any(p is None for p in parts):
+        return None
+    try:
+        if isinstance(node, Number):
+            value = float(node.value)
+        elif isinstance(node, Unary):
+            value = -parts[0]
+        elif isinstance(node, Binary) and node.op == "^":
+            value = math.pow(*parts)
+        elif isinstance(node, Binary):
+            value = _ARITHMETIC[node.op](*parts)
+        else:
+            value = float(_FLOAT_FUNCTIONS[node.function](*parts))
+    except OverflowError:
+        value = math.inf
+    except (ValueError, ZeroDivisionError):
+        value = math.nan
+    if not math.isfinite(value):
+        why = "overflows a double" if value in (math.inf, -math.inf) else "is undefined"
+        raise SpecError(path, f"the constant {render(node)} {why}: every constant part of an "
+                        "expression must be a finite number")
+    return value
+
+
+def check_constants(node: Node, path: SpecPath) -> None:
+    """Refuse an expression whose constant parts (literals, inlined constants
+    and what they combine into, such as ``1e308*10`` or ``k^2``) are not
+    finite doubles, which C cannot be given."""
+    _fold(node, path)
+
+
+def inline(node: Node, mapping: Mapping[str, Node], path: SpecPath) -> Node:
+    """:func:`substitute`, then :func:`check_constants` on the result."""
+    node = substitute(node, mapping)
+    check_constants(node, path)
+    return node
+
+
+_PRECEDENCE = {"+": 1, "-": 1, "*": 2, "/": 2, "neg": 3, "^": 4}
+
+
+def render(node: Node) -> str:
+    """The text of an AST, with only the parentheses it needs."""
+    def text(n: Node, outer: int) -> str:
+        if isinstance(n, Number):
+            return n.text
+        if isinstance(n, Name):
+            return n.name
+        if isinstance(n, Call):
+            return f"{n.function}({', '.join(text(a, 0) for a in n.args)})"
+        if isinstance(n, Unary):
+            inner, body = _PRECEDENCE["neg"], "-" + text(n.operand, _PRECEDENCE["neg"])
+        else:
+            inner = _PRECEDENCE[n.op]
+            right = inner if n.op == "^" else inner + 1
+            left = inner + 1 if n.op == "^" else inner
+            body = f"{text(n.left, left)}{n.op if n.op in '*/^' else f' {n.op} '}{text(n.right, right)}"
+        return f"({body})" if inner < outer else body
+    return text(node, 0)
 
 
 def names_in(node: Node) -> set[str]:

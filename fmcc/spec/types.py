@@ -29,6 +29,26 @@ def _not_a_bool(value):
 
 
 NotBool = BeforeValidator(_not_a_bool)
+
+#: the shortest sample time (or integration step) a spec may ask for, 1 µs:
+#: far below any controller's period, and far above where a duration
+#: divided by it, or its reciprocal, stops being a number C can hold
+MIN_SAMPLE_TIME = 1e-6
+#: the most samples a scenario may run: the generated harnesses count steps
+#: in a C ``long`` (at least 2^31 − 1) and add the limit drives' steps to them
+MAX_SAMPLES = 10**9
+
+
+def sample_count(duration: float, sample_time: float, path) -> int:
+    """The number of samples of a scenario of ``duration`` (whose spec path
+    is ``path``), refused beyond :data:`MAX_SAMPLES`."""
+    from fmcc.errors import SpecError
+    count = duration / sample_time
+    if not count <= MAX_SAMPLES:
+        raise SpecError(path, f"a duration of {duration:g} s at {sample_time:g} s a sample is "
+                        f"{count:.3g} samples; the generated harness counts at most "
+                        f"{MAX_SAMPLES:.0e} (shorten the duration or lengthen the sample time)")
+    return int(round(count))
 #: a YAML true/false only (pydantic would read the string "off" as False)
 Flag = Annotated[bool, Field(strict=True)]
 Name = Annotated[str, StringConstraints(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=64)]
@@ -39,6 +59,8 @@ NonNegative = Annotated[float, NotBool, Field(ge=0, allow_inf_nan=False)]
 Expression = Annotated[Union[Real, Annotated[str, StringConstraints(min_length=1, max_length=2000)]],
                        Field(union_mode="left_to_right")]
 Priority = Annotated[int, NotBool, Field(ge=1, le=10_000)]
+#: a sample time or integration step in seconds (a model adds its upper bound)
+SampleTime = Annotated[float, NotBool, Field(ge=MIN_SAMPLE_TIME, allow_inf_nan=False)]
 
 
 class Strict(BaseModel):

@@ -16,7 +16,7 @@ from typing import Annotated, Literal, Union
 from pydantic import Discriminator, Field, Tag
 
 from fmcc.spec.types import (Expression, Flag, Name, NonNegative, NotBool, Positive, Priority, Real,
-                             Strict)
+                             SampleTime, Strict)
 
 
 # --- actuators -------------------------------------------------------------
@@ -372,7 +372,7 @@ class Spec(Strict):
     scheme: Literal["function_modes"] = "function_modes"
     name: Name
     description: str = ""
-    sample_time: Annotated[float, NotBool, Field(gt=0, le=1.0, allow_inf_nan=False)]
+    sample_time: Annotated[SampleTime, Field(le=1.0)]
     #: named numbers any expression may use
     constants: dict[Name, Real] = {}
     #: named modes, linear combinations of arm coordinates (rows of fTa) that

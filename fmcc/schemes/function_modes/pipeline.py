@@ -22,8 +22,9 @@ import numpy as np
 from fmcc.errors import SpecError, VerificationError
 from fmcc.schemes.function_modes.analysis.drives import (Drive, drive_starts, plan_drives,
                                                          plan_singular_drive)
-from fmcc.schemes.function_modes.analysis.rank import (RankReport, WorkspaceReport, check_rank,
-                                                       evaluate_kinematics, workspace_rank)
+from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, WorkspaceReport,
+                                                       check_rank, evaluate_kinematics,
+                                                       nonfinite_kinematics, workspace_rank)
 from fmcc.schemes.function_modes.analysis.steps import StepPlan, latched_only_switch, plan_steps
 from fmcc.schemes.function_modes.analysis.table import FallbackEntry, fallback_table
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
@@ -85,11 +86,26 @@ def rank_error(report: RankReport, role_path) -> SpecError | None:
     return None
 
 
+def nonfinite_error(finding: NonFinite, ir) -> SpecError:
+    """The located error for kinematics that is not finite at the nominal
+    configuration, at the arm coordinate's expression."""
+    name = ir.a_names[finding.coordinate]
+    at = ", ".join(f"{v} = {q:g}" for v, q in zip(ir.v_names, ir.nominal_q_v))
+    what = (f"{name} is {finding.value}" if finding.virtual is None else
+            f"d{name}/d{ir.v_names[finding.virtual]} (aTv) is {finding.value}")
+    return SpecError(ir.a_paths[finding.coordinate],
+                     f"the kinematics is not finite at the nominal configuration ({at}): {what}; "
+                     "choose configuration.nominal where it and its derivatives are defined")
+
+
 def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
     """Resolve, derive and analyse one loaded spec; errors are located."""
     try:
         ir = resolve(loaded.spec)
         derived = derive(ir)
+        finding = nonfinite_kinematics(ir)
+        if finding:
+            raise nonfinite_error(finding, ir)
         nominal = evaluate_kinematics(derived, ir.nominal_q_r)
         ranks = tuple(check_rank(derived, role, nominal) for role in ir.roles)
         for report, role in zip(ranks, ir.roles):

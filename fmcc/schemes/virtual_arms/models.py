@@ -17,7 +17,7 @@ from typing import Annotated, Literal
 from pydantic import Field, model_validator
 
 from fmcc.spec.types import (Expression, Flag, Name, NonNegative, NotBool, Positive, Real,
-                              Strict)
+                              SampleTime, Strict)
 
 Index = Annotated[int, NotBool, Field(ge=1, le=64)]
 
@@ -100,7 +100,7 @@ class Initial(Strict):
 class Simulation(Strict):
     """Fixed-step RK4 integration of the closed loop (eqs. 4, 8–10, 19)."""
     duration: Positive
-    step: Annotated[float, NotBool, Field(gt=0, le=0.1, allow_inf_nan=False)] = 1e-3
+    step: Annotated[SampleTime, Field(le=0.1)] = 1e-3
     #: every how many steps a sample is kept for the trajectory and plots
     record_every: Annotated[int, NotBool, Field(ge=1, le=100_000)] = 10
     #: convergence: |θ̇| and every virtual end point's speed below this at the end

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from fmcc.errors import SpecError, did_you_mean
 from fmcc.spec import expr
+from fmcc.spec.types import sample_count
 from fmcc.schemes.virtual_arms.ir import LinkIR, PotentialIR, VarmSystem, VirtualArmIR
 from fmcc.schemes.virtual_arms.models import VarmSpec
 
@@ -124,6 +125,7 @@ def resolve(spec: VarmSpec) -> VarmSystem:
     sim = spec.simulation
     if sim.step > sim.duration:
         raise SpecError(("simulation", "step"), "the step is longer than the duration")
+    sample_count(sim.duration, sim.step, ("simulation", "duration"))
     return VarmSystem(
         name=spec.name, description=spec.description, gravity=spec.gravity, links=links, arms=arms,
         potential=_potential(spec, arms, links, q0), g_max=lam.g_max, s0=lam.s0, alpha=lam.alpha,

@@ -15,8 +15,9 @@ import numpy as np
 import sympy as sp
 
 from fmcc.schemes.function_modes.derive import DerivedSystem
-from fmcc.schemes.function_modes.model.ir import RoleIR
+from fmcc.schemes.function_modes.model.ir import RoleIR, SystemIR
 from fmcc.progress import progress
+from fmcc.spec import expr
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,35 @@ def evaluate_kinematics(derived: DerivedSystem, q_r, only: tuple[str, ...] = ())
     out = derived.kinematics(np.asarray(q_r, dtype=float))
     names = derived.kinematics.name_out()
     return {n: np.array(v, dtype=float) for n, v in zip(names, out) if not only or n in only}
+
+
+@dataclass(frozen=True)
+class NonFinite:
+    """An arm coordinate whose value, or whose derivative by one virtual
+    motor (an entry of aTv), is not finite at the nominal configuration."""
+    coordinate: int
+    #: the virtual motor of the non-finite derivative, or None: the value
+    virtual: int | None
+    value: float
+
+
+def nonfinite_kinematics(ir: SystemIR) -> NonFinite | None:
+    """The first arm coordinate whose FK value or aTv row is not finite at
+    the nominal configuration (``acos`` outside its domain, ``sqrt`` at 0),
+    or None. The rank of a matrix with such entries means nothing."""
+    import casadi as ca
+    v = ca.SX.sym("q_v", ir.M)
+    env = {name: v[i] for i, name in enumerate(ir.v_names)}
+    fk = ca.vertcat(*[expr.to_casadi(node, env) for node in ir.fk])
+    arm = ca.Function("arm", [v], [ca.densify(fk), ca.densify(ca.jacobian(fk, v))])
+    x_a, aTv = (np.array(out, dtype=float) for out in arm(np.asarray(ir.nominal_q_v, dtype=float)))
+    for i in range(len(ir.fk)):
+        if not np.isfinite(x_a[i, 0]):
+            return NonFinite(i, None, float(x_a[i, 0]))
+        for j in range(ir.M):
+            if not np.isfinite(aTv[i, j]):
+                return NonFinite(i, j, float(aTv[i, j]))
+    return None
 
 
 def numeric_rank(matrix: np.ndarray, tolerance: float) -> int:

@@ -68,7 +68,7 @@ def constants_of(spec: Spec) -> dict[str, expr.Node]:
 
 def parse(text, names, path, inline: dict[str, expr.Node]) -> expr.Node:
     """Parse with ``names`` plus the inlined constants, then inline them."""
-    return expr.substitute(expr.parse(text, set(names) | set(inline), path), inline)
+    return expr.inline(expr.parse(text, set(names) | set(inline), path), inline, path)
 
 
 def _default_order(motors: list[str], pairs: list[tuple[str, str, str, str]]) -> list[str]:
@@ -147,7 +147,7 @@ def flatten(spec: Spec) -> FlatSystem:
         names = set(local_virtual) | set(arm_type.parameters)
 
         def parse_local(text, path):
-            return expr.substitute(expr.parse(text, names | set(inline), path), mapping)
+            return expr.inline(expr.parse(text, names | set(inline), path), mapping, path)
         for name, text in arm_type.coordinates.items():
             path = base + ("coordinates", name)
             coordinates.append(FlatExpression(rename(name), arm.name, (parse_local(text, path),), path))

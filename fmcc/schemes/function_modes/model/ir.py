@@ -220,6 +220,8 @@ class SystemIR:
     fallback_tolerance: float = 1e-2
     #: the σ_min fTr must keep over the limited joints' box (Numerics.min_sigma)
     min_sigma: float = 1e-2
+    #: the spec path of each arm coordinate's expression (for located errors)
+    a_paths: tuple[SpecPath, ...] = ()
 
     @property
     def M(self) -> int:

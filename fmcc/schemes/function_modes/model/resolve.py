@@ -9,6 +9,7 @@ priorities in a role, limits on unknown coordinates.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from fractions import Fraction
 
@@ -19,17 +20,75 @@ from fmcc.schemes.function_modes.model.ir import (BodyIR, CheckIR, ContactIR, Fu
                            ObserversIR, RoleIR, SimulationIR, SpringIR, SystemIR)
 from fmcc.schemes.function_modes.model.flatten import FlatPair, FlatSystem, constants_of, flatten, parse
 from fmcc.spec import expr
-from fmcc.schemes.function_modes.models import Spec
+from fmcc.spec.types import sample_count
+from fmcc.schemes.function_modes.models import Arm, Spec
+
+
+#: the kinds of name the generated header spells in capitals
+#: (``P_FUNCTION_GRASP``, ``P_ROLE_CARRY``, ``P_LIMIT_B_POSITION``)
+_MACRO_PREFIX = {"function": "FUNCTION", "role": "ROLE", "limit": "LIMIT"}
 
 
 def _unique(items, path: SpecPath, what: str) -> dict[str, int]:
-    """Map names to indices; a repeated name is an error at its second use."""
+    """Map names to indices; a repeated name is an error at its second use,
+    and so, for the names the header spells in capitals, is one that
+    differs from an earlier one only in case."""
     seen: dict[str, int] = {}
+    capitals: dict[str, str] = {}
     for i, item in enumerate(items):
         if item.name in seen:
             raise SpecError(path + (i, "name"), f"duplicate {what} name '{item.name}'")
+        _same_capitals(item.name, capitals, path + (i, "name"), what)
         seen[item.name] = i
     return seen
+
+
+def _same_capitals(name: str, capitals: dict[str, str], path: SpecPath, what: str) -> None:
+    """Refuse ``name`` if an earlier name in ``capitals`` (capitalised →
+    name) has the same capitals, where the header spells them so."""
+    if what not in _MACRO_PREFIX:
+        return
+    earlier = capitals.setdefault(name.upper(), name)
+    if earlier != name:
+        raise SpecError(path, f"{what} name '{name}' differs from '{earlier}' only in case: the "
+                        f"generated header would define {_MACRO_PREFIX[what]}_{name.upper()} "
+                        "for both; rename one")
+
+
+def _expression_name(name: str, path: SpecPath, what: str, *, in_time: bool = False,
+                     at_key: bool = False) -> None:
+    """Refuse a declared name that would shadow a built-in of expressions
+    (``pi``, ``sin``), or, for names inlined into expressions of time
+    (constants, named modes), the time ``t``."""
+    reason = expr.reserved_name(name)
+    if reason is None and in_time and name == "t":
+        reason = "'t' is the time in the scenario's expressions"
+    if reason:
+        raise SpecError(path, f"{what} name '{name}' is not allowed: {reason}", at_key=at_key)
+
+
+def _check_expression_names(spec: Spec) -> None:
+    """Every name a spec declares for use in expressions is refused where it
+    is declared if it would shadow a built-in (:func:`_expression_name`)."""
+    # (name, path, what, inlined into expressions of time, the name is a key)
+    declared = [(n, ("constants", n), "constant", True, True) for n in spec.constants]
+    declared += [(n, ("modes", n), "mode", True, True) for n in spec.modes]
+    sections = [((), spec.motors, spec.twin_drives)]
+    sections += [(("arm_types", i), t.motors, t.twin_drives) for i, t in enumerate(spec.arm_types)]
+    for base, motors, pairs in sections:
+        declared += [(m.name, base + ("motors", k, "name"), "motor", False, False)
+                     for k, m in enumerate(motors)]
+        declared += [(getattr(p, side), base + ("twin_drives", k, side), "virtual motor", False, False)
+                     for k, p in enumerate(pairs) for side in ("sum", "diff")]
+    for i, arm_type in enumerate(spec.arm_types):
+        declared += [(n, ("arm_types", i, "parameters", k), "parameter", False, False)
+                     for k, n in enumerate(arm_type.parameters)]
+    for i, arm in enumerate(spec.arms):
+        if isinstance(arm, Arm):
+            declared += [(n, ("arms", i, "coordinates", n), "arm coordinate", False, True)
+                         for n in arm.coordinates]
+    for name, path, what, in_time, at_key in declared:
+        _expression_name(name, path, what, in_time=in_time, at_key=at_key)
 
 
 def _virtual_layer(flat: FlatSystem) -> tuple[tuple[str, ...], sp.ImmutableMatrix]:
@@ -78,8 +137,7 @@ def linear_row(text, names: tuple[str, ...], path: SpecPath, what: str,
                inline: dict | None = None) -> tuple[Fraction, ...]:
     """Coefficients of a linear combination such as ``"x_A - x_B"`` (exact);
     ``inline`` maps constants and named modes to their ASTs."""
-    inline = inline or {}
-    node = expr.substitute(expr.parse(text, set(names) | set(inline), path), inline)
+    node = parse(text, names, path, inline or {})
     symbols = {n: sp.Symbol(n) for n in names}
     value = sp.expand(expr.to_sympy(node, symbols))
     row = []
@@ -90,6 +148,12 @@ def linear_row(text, names: tuple[str, ...], path: SpecPath, what: str,
                             f"{', …' if len(names) > 4 else ''} with constant coefficients; "
                             f"{text!r} is not")
         row.append(Fraction(int(coefficient.p), int(coefficient.q)))
+        try:
+            finite = math.isfinite(float(row[-1]))
+        except OverflowError:
+            finite = False
+        if not finite:
+            raise SpecError(path, f"the coefficient of {name} in {what} {text!r} overflows a double")
     rest = sp.simplify(value - sum(sp.Rational(c.numerator, c.denominator) * symbols[n]
                                    for c, n in zip(row, names)))
     if rest != 0:
@@ -118,6 +182,11 @@ def _function_ir(function, index: int, a_names, inline) -> FunctionIR:
                       float(getattr(function, "reference", 0.0)), path, function.unit)
 
 
+#: the largest bound a limit may have: the harness plans a move of about
+#: 1.5·(bound − value)/rate into it, which must stay a finite double
+MAX_BOUND = 1e100
+
+
 def _limit_ir(limit, index, r_names, v_names, a_names) -> LimitIR:
     path = ("limits", index)
     layer = {"motor_velocity": ("real motor", r_names),
@@ -127,6 +196,12 @@ def _limit_ir(limit, index, r_names, v_names, a_names) -> LimitIR:
     if limit.target not in names:
         raise SpecError(path + ("target",), f"unknown {what} '{limit.target}' for the "
                         f"{limit.kind} limit" + did_you_mean(limit.target, names))
+    for side in ("lower", "upper"):
+        bound = getattr(limit, side)
+        if abs(bound) > MAX_BOUND:
+            raise SpecError(path + (side,), f"bound {bound:g} is beyond ±{MAX_BOUND:g}: the "
+                            "harness's drive into the limit would overflow; for a side that "
+                            "needs no limit give a large finite bound such as 1e6")
     if not limit.lower < limit.upper:
         raise SpecError(path + ("upper",), f"upper bound {limit.upper} must exceed lower bound {limit.lower}")
     is_position = limit.kind != "motor_velocity"
@@ -168,6 +243,7 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
     sim = spec.simulation
     if sim is None:
         return None
+    sample_count(sim.duration, spec.sample_time, ("simulation", "duration"))
     r_names, v_names, a_names, vTr = (ir_parts[k] for k in ("r", "v", "a", "vTr"))
     motors, functions, roles, limits = (ir_parts[k] for k in ("motors", "functions", "roles", "limits"))
     q_v0 = _named_values(sim.initial, v_names, ("simulation", "initial"), "virtual motor")
@@ -293,6 +369,7 @@ def _expand_limits(spec: Spec) -> list[tuple[object, SpecPath]]:
 
 def resolve(spec: Spec) -> SystemIR:
     """Resolve a validated spec into the frozen :class:`SystemIR`."""
+    _check_expression_names(spec)
     flat = flatten(spec)
     if not flat.motors:
         raise SpecError(("motors",), "the spec declares no motors (directly or in arm types)")
@@ -325,9 +402,11 @@ def resolve(spec: Spec) -> SystemIR:
     functions = tuple(_function_ir(f, i, a_names, inline) for i, f in enumerate(spec.functions))
     expanded = _expand_limits(spec)
     seen: dict[str, SpecPath] = {}
+    capitals: dict[str, str] = {}
     for limit, path in expanded:
         if limit.name in seen:
             raise SpecError(path + ("name",), f"duplicate limit name '{limit.name}'")
+        _same_capitals(limit.name, capitals, path + ("name",), "limit")
         seen[limit.name] = path
     limits = [replace(_limit_ir(l, i, r_names, v_names, a_names), path=path)
               for i, (l, path) in enumerate(expanded)]
@@ -355,4 +434,5 @@ def resolve(spec: Spec) -> SystemIR:
                     spec.numerics.pivot_tolerance, spec.numerics.rank_tolerance, nominal,
                     _simulation_ir(spec, parts),
                     tuple(LinkIR(l.name, l.mass, l.position) for l in flat.links),
-                    spec.numerics.fallback_tolerance, spec.numerics.min_sigma)
+                    spec.numerics.fallback_tolerance, spec.numerics.min_sigma,
+                    tuple(c.path for c in flat.coordinates))
