@@ -67,8 +67,19 @@ def test_a_deep_set_value_is_refused():
 
 @pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="no /dev/zero")
 def test_a_device_is_read_with_a_hard_limit():
-    error = refused(read_yaml, "/dev/zero")
-    assert f"larger than {MAX_FILE_BYTES} bytes" in error.message
+    # in a child with 1 GB of address space: a reader without the limit
+    # fails there with a MemoryError instead of filling the machine's memory
+    import resource
+    import subprocess
+    import sys
+
+    def limit_memory():
+        resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
+    child = subprocess.run(
+        [sys.executable, "-c", "from fmcc.spec.yamlload import read_yaml\n"
+         "try:\n    read_yaml('/dev/zero')\nexcept ValueError as e:\n    print(e)"],
+        capture_output=True, text=True, timeout=60, preexec_fn=limit_memory)
+    assert f"larger than {MAX_FILE_BYTES} bytes" in child.stdout, child.stderr[-2000:]
 
 
 def test_a_pipe_is_read_with_a_hard_limit(tmp_path):
