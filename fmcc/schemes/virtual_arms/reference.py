@@ -5,7 +5,7 @@ kinematics are written out for the planar arm (Jacobian columns and their
 derivatives in closed form), the Coriolis term comes from the Christoffel
 symbols of M(θ), and an expression potential is differentiated with dual
 numbers (:mod:`fmcc.dual`). The generated C is compared with this
-module (tests/test_virtual_arms.py).
+module (tests/virtual_arms/test_virtual_arms.py).
 
 Planar geometry: φ_j = θ_1 + … + θ_j is link j's absolute angle, o_j its
 proximal joint, and a point at distance d along link j is p = o_j + d·e(φ_j).

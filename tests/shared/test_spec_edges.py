@@ -1,7 +1,7 @@
 """Edges of the spec language (issue 13, items 6–11): inputs that used to
 end in a traceback, a silent misreading, a wrong message or C that does not
 compile, and must be refused with one located error instead. In process
-(fast); the corpus in tests/invalid/ runs the same through the command line.
+(fast); the corpus in tests/function_modes/invalid/ runs the same through the command line.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from fmcc.spec import expr
 from fmcc.spec.load import apply_override, load, parse_override
 from fmcc.spec.yamlload import MAX_FILE_BYTES, read_yaml, read_yaml_text
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 TWO_ROBOT = ROOT / "specs" / "two_robot_1d.yaml"
 VARM = ROOT / "specs" / "planar3_fig3a.yaml"
 

@@ -8,7 +8,7 @@ function, read with ``ast``.
 * values only flow forward: a scheme's code generator imports neither its
   reference nor its analysis nor the pipeline that composes them.
 
-The same check from a shell: ``python tests/test_layering.py``.
+The same check from a shell: ``python tests/shared/test_layering.py``.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import ast
 import sys
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parent.parent / "fmcc"
+PACKAGE = Path(__file__).resolve().parents[2] / "fmcc"
 SCHEMES = sorted(p.name for p in (PACKAGE / "schemes").iterdir()
                  if p.is_dir() and (p / "__init__.py").exists())
 #: each scheme's code generator, and what it must not import (relative to the scheme)

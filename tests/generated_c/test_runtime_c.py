@@ -1,6 +1,6 @@
 """The C runtime on its own (fmcc/schemes/function_modes/runtime, docs/runtime.md):
 every header compiles clean alone under the strict flags with gcc and clang,
-and its unit tests in tests/runtime/ compile and pass (each prints
+and its unit tests in tests/generated_c/runtime/ compile and pass (each prints
 ``N passed, N failed`` and exits non-zero on a failure)."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from conftest import ROOT, require_tool
 
 RUNTIME = Path(str(files("fmcc.schemes.function_modes") / "runtime"))
 HEADERS = sorted(p.name for p in RUNTIME.glob("*.h"))
-UNIT_TESTS = sorted(p.stem for p in (ROOT / "tests" / "runtime").glob("test_*.c"))
+UNIT_TESTS = sorted(p.stem for p in (ROOT / "tests" / "generated_c" / "runtime").glob("test_*.c"))
 
 
 def test_every_runtime_header_has_a_unit_test():
@@ -49,7 +49,7 @@ def test_runtime_unit_test_passes(test, cc, tmp_path):
     require_tool(cc)
     binary = tmp_path / test
     subprocess.run([cc, *STRICT_FLAGS, "-O2", "-I", str(RUNTIME), "-o", str(binary),
-                    str(ROOT / "tests" / "runtime" / f"{test}.c"), "-lm"], check=True,
+                    str(ROOT / "tests" / "generated_c" / "runtime" / f"{test}.c"), "-lm"], check=True,
                    capture_output=True, text=True)
     run = subprocess.run([str(binary)], capture_output=True, text=True, timeout=60)
     last = run.stdout.rstrip().splitlines()[-1].split()

@@ -1,4 +1,4 @@
-"""A corpus of invalid specs: each file in tests/invalid/ is specs/two_robot_1d.yaml
+"""A corpus of invalid specs: each file in tests/function_modes/invalid/ is specs/two_robot_1d.yaml
 with exactly one mistake. ``fmcc check`` and ``fmcc compile`` must both reject
 it with exit code 2 and one located line on stderr,
 ``FILE:LINE:COL: PATH: message``, pointing at the line of the mistake, with no
@@ -16,11 +16,11 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 INVALID = HERE / "invalid"
-BASE = HERE.parent / "specs" / "two_robot_1d.yaml"
+BASE = HERE.parents[1] / "specs" / "two_robot_1d.yaml"
 
 ERROR_LINE = re.compile(r"^(?P<file>[^:]+):(?P<line>\d+):(?P<col>\d+): (?P<path>\S+): (?P<msg>.+)$")
 
-# (file in tests/invalid/, line of the mistake, a word the message must contain)
+# (file in tests/function_modes/invalid/, line of the mistake, a word the message must contain)
 CASES = [
     # YAML itself
     ("yaml_syntax_error.yaml", 17, "YAML syntax error"),
@@ -151,7 +151,7 @@ def test_invalid_spec_known_issue(name: str, line: int, keyword: str, tmp_path: 
 
 
 def test_corpus_is_complete() -> None:
-    """Every file in tests/invalid/ is in a table, and differs from the valid spec."""
+    """Every file in tests/function_modes/invalid/ is in a table, and differs from the valid spec."""
     listed = {c[0] for c in CASES} | {p.values[0] for p in KNOWN_ISSUES}
     present = {p.name for p in INVALID.glob("*.yaml")}
     assert present == listed

@@ -136,7 +136,7 @@ def test_usage_errors_exit_2():
 def test_a_limit_that_finds_no_room_is_rejected(tmp_path):
     """Two limits on the same row (e_B): with both active, no task function's
     place can take the second without losing the rank condition."""
-    spec = ROOT / "tests" / "specs" / "no_room.yaml"
+    spec = ROOT / "tests" / "function_modes" / "specs" / "no_room.yaml"
     check = fmcc("check", spec)
     assert check.returncode == 1
     assert "carry: B_position + B_speed: no function can make room for B_speed" in check.stdout

@@ -25,7 +25,7 @@ from fmcc.schemes.function_modes.vectors import random_states, _line
 
 # FUNCTION_SPEC_NAMES: the function scheme's step, with its --vectors mode;
 # the virtual-arm controller is checked through its own harness
-# (tests/test_virtual_arms.py)
+# (tests/virtual_arms/test_virtual_arms.py)
 from conftest import FUNCTION_SPEC_NAMES, SPEC_NAMES, require_tool
 SANITIZE = ("-O0", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
             "-fno-sanitize-recover=all")

@@ -3,7 +3,7 @@ virtual-arm figure spec, driven by the generated C controller through the
 generated ctypes binding, ends where fmcc's own simulator ends.
 
 fmcc's simulator here is the generated harness (``--csv``), whose RK4 run
-equals ``fmcc simulate``'s NumPy run within 1e-9 (tests/test_virtual_arms.py)
+equals ``fmcc simulate``'s NumPy run within 1e-9 (tests/virtual_arms/test_virtual_arms.py)
 and takes a fraction of a second instead of up to 150 s.
 """
 
@@ -115,7 +115,7 @@ def test_mujoco_closed_loop_ends_where_fmcc_simulator_ends(name, loop):
 @pytest.mark.parametrize("name", sorted(REDUNDANT_TOLERANCE))
 def test_redundant_cases_reach_their_goals_on_mujoco(name, loop):
     """Eq. 23 on MuJoCo: every end point of 3(a), 3(b), 3(c) and 5(a) within
-    the bound of tests/test_virtual_arms.py."""
+    the bound of tests/virtual_arms/test_virtual_arms.py."""
     _, result = loop(name)
     assert max(result["end_point_errors"].values()) <= REDUNDANT_TOLERANCE[name], result
 

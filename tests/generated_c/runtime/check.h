@@ -1,6 +1,6 @@
 /* A minimal check macro for the runtime's unit tests: each test program
  * ends with CHECK_SUMMARY(), which prints "N passed, N failed" and returns
- * non-zero when a check failed (tests/test_runtime_c.py runs them). */
+ * non-zero when a check failed (tests/generated_c/test_runtime_c.py runs them). */
 #ifndef CHECK_H
 #define CHECK_H
 

@@ -16,7 +16,7 @@ from fmcc.schemes.function_modes.vectors import compare
 
 # the function scheme's back-to-back comparison (fmcc/verify/vectors.py) runs
 # on FUNCTION_SPEC_NAMES; the virtual-arm scheme has its own in
-# tests/test_virtual_arms.py
+# tests/virtual_arms/test_virtual_arms.py
 from conftest import FUNCTION_SPEC_NAMES, ROOT, SPEC_NAMES, fresh_files, require_tool
 
 

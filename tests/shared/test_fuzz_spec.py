@@ -6,8 +6,8 @@ Every case must end with exit 0, 1 or 2, and with 2 print only located lines
 runs under an alarm), never a file outside ``-o``.
 
 The suite's run is derandomised and bounded (FUZZ_EXAMPLES per property).
-A long run: ``FMCC_FUZZ_LONG=20 pytest tests/test_fuzz_spec.py`` (20 times
-as many examples), or ``python tests/test_fuzz_spec.py 20``, which also
+A long run: ``FMCC_FUZZ_LONG=20 pytest tests/shared/test_fuzz_spec.py`` (20 times
+as many examples), or ``python tests/shared/test_fuzz_spec.py 20``, which also
 prints how many inputs were tried and how each ended.
 
 grasp18 takes ~5 s to analyse, so its mutants go through the loader and the
@@ -34,7 +34,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from conftest import ROOT  # noqa: E402
 
 from fmcc.cli import main  # noqa: E402
@@ -375,7 +375,7 @@ def test_tracebacks_never_reach_the_user_in_a_subprocess(tmp_path):
 
 
 if __name__ == "__main__":
-    # the long run: python tests/test_fuzz_spec.py [K]  (K times the suite's examples)
+    # the long run: python tests/shared/test_fuzz_spec.py [K]  (K times the suite's examples)
     factor = int(sys.argv[1]) if len(sys.argv) > 1 else 20
     os.environ["FMCC_FUZZ_LONG"] = str(factor)
     code = pytest.main(["-q", "-p", "no:cacheprovider", __file__, "-k", "ends_cleanly or located_errors"])
