@@ -20,6 +20,12 @@ import pytest
 from conftest import ROOT, SPEC_NAMES, VARM_SPECS
 
 FMCC = [sys.executable, "-m", "fmcc"]
+#: one spec of each scheme runs every command in the default tier; the other
+#: specs' bench and report (a C build at -O2, a simulation) are in the slow
+#: tier that CI runs too (pytest -m slow)
+FAST = {"two_robot_1d", "planar3_fig3a"}
+EVERY_SPEC_TIERED = [name if name in FAST else pytest.param(name, marks=pytest.mark.slow)
+                     for name in SPEC_NAMES]
 VARM_NAMES = {p.stem for p in VARM_SPECS}
 #: seconds of simulation for the contract (long enough for a few samples)
 SHORT = {"grasp18": 0.05, "two_robot_1d": 0.2}
@@ -96,7 +102,7 @@ def test_simulate_json_keys(name):
             has_keys(step, ["name", "interference_ratio", "grasp_force_error"])
 
 
-@pytest.mark.parametrize("name", SPEC_NAMES)
+@pytest.mark.parametrize("name", EVERY_SPEC_TIERED)
 def test_bench_json_keys(name):
     run = fmcc("bench", spec_of(name), "--json", "--steps", "2000")
     clean(run)
@@ -105,7 +111,7 @@ def test_bench_json_keys(name):
                                       "compile_s", "gcc_s"])
 
 
-@pytest.mark.parametrize("name", SPEC_NAMES)
+@pytest.mark.parametrize("name", EVERY_SPEC_TIERED)
 def test_report_writes_a_page(name, tmp_path):
     page = tmp_path / "report.html"
     run = fmcc("report", spec_of(name), *short(name), "-o", str(page))

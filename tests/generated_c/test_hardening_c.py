@@ -27,6 +27,9 @@ from fmcc.schemes.function_modes.vectors import random_states, _line
 # the virtual-arm controller is checked through its own harness
 # (tests/virtual_arms/test_virtual_arms.py)
 from conftest import FUNCTION_SPEC_NAMES, SPEC_NAMES, require_tool
+
+#: the slow tier (pytest -m slow; CI runs it after the default tier): sanitizers, valgrind and the fuzzers build and run every spec
+pytestmark = pytest.mark.slow
 SANITIZE = ("-O0", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
             "-fno-sanitize-recover=all")
 #: sequences x steps of the step fuzzer, per spec and build; FMCC_FUZZ_LONG=K

@@ -25,6 +25,9 @@ import pytest
 
 from conftest import ROOT
 
+#: the slow tier (pytest -m slow; CI runs it after the default tier): builds a wheel and a fresh environment
+pytestmark = pytest.mark.slow
+
 
 def _clean_copy(destination: Path) -> Path:
     """The tracked files of the checkout as they are now (committed or not)."""

@@ -22,6 +22,9 @@ from fmcc.schemes.virtual_arms.mujoco_loop import build_library, compare, compar
 from conftest import ROOT, VARM_SPECS
 from test_virtual_arms import REDUNDANT_TOLERANCE
 
+#: the slow tier (pytest -m slow; CI runs it after the default tier): MuJoCo closed loops of every virtual-arm spec
+pytestmark = pytest.mark.slow
+
 FIGURE_SPECS = [p.stem for p in VARM_SPECS if p.stem.startswith(("planar3_fig", "planar5_fig"))]
 
 #: final joint angles of the MuJoCo loop vs fmcc's simulator (rad), and the
