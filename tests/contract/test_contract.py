@@ -26,6 +26,11 @@ FMCC = [sys.executable, "-m", "fmcc"]
 FAST = {"two_robot_1d", "planar3_fig3a"}
 EVERY_SPEC_TIERED = [name if name in FAST else pytest.param(name, marks=pytest.mark.slow)
                      for name in SPEC_NAMES]
+#: check, compile and simulate run on every spec in the default tier but
+#: grasp18, whose analysis alone takes most of a minute (it is slow tier)
+HEAVY = {"grasp18"}
+ALL_BUT_HEAVY_TIERED = [pytest.param(name, marks=pytest.mark.slow) if name in HEAVY else name
+                        for name in SPEC_NAMES]
 VARM_NAMES = {p.stem for p in VARM_SPECS}
 #: seconds of simulation for the contract (long enough for a few samples)
 SHORT = {"grasp18": 0.05, "two_robot_1d": 0.2}
@@ -53,7 +58,7 @@ def has_keys(data: dict, keys: list[str]) -> None:
     assert not missing, f"missing keys {missing}"
 
 
-@pytest.mark.parametrize("name", SPEC_NAMES)
+@pytest.mark.parametrize("name", ALL_BUT_HEAVY_TIERED)
 def test_check_json_keys(name):
     run = fmcc("check", spec_of(name), "--json")
     clean(run, (0, 1))
@@ -78,7 +83,7 @@ def test_check_json_keys(name):
         has_keys(entry, ["role", "exceptions", "displaced", "rank_ok"])
 
 
-@pytest.mark.parametrize("name", SPEC_NAMES)
+@pytest.mark.parametrize("name", ALL_BUT_HEAVY_TIERED)
 def test_compile_then_up_to_date(name, tmp_path):
     out = tmp_path / "out"
     first = fmcc("compile", spec_of(name), "-o", str(out))
@@ -89,7 +94,7 @@ def test_compile_then_up_to_date(name, tmp_path):
     assert "up to date" in again.stdout
 
 
-@pytest.mark.parametrize("name", SPEC_NAMES)
+@pytest.mark.parametrize("name", ALL_BUT_HEAVY_TIERED)
 def test_simulate_json_keys(name):
     run = fmcc("simulate", spec_of(name), *short(name), "--json")
     clean(run, (0, 1))

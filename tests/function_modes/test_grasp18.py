@@ -98,6 +98,7 @@ def runs():
             measure(without.derived, simulate(without.derived)))
 
 
+@pytest.mark.slow   # NumPy closed loops of the 18-DOF system: minutes
 def test_modes_stay_independent_with_the_dob_and_not_without(runs):
     with_dob, without_dob = runs
     for step, other in zip(with_dob["steps"], without_dob["steps"]):
@@ -107,6 +108,7 @@ def test_modes_stay_independent_with_the_dob_and_not_without(runs):
         assert other["interference_ratio"] > 3 * step["interference_ratio"], (step, other)
 
 
+@pytest.mark.slow   # NumPy closed loops of the 18-DOF system: minutes
 def test_grasp_holds_and_switches_are_bumpless(runs):
     figures, _ = runs
     (check,) = figures["checks"]
@@ -119,6 +121,7 @@ def test_grasp_holds_and_switches_are_bumpless(runs):
     assert figures["bad_steps"] == 0
 
 
+@pytest.mark.slow   # NumPy closed loops of the 18-DOF system: minutes
 def test_harness_matches_the_reference_in_closed_loop(built, tmp_path):
     analysed, directory = built("grasp18")
     trajectory = simulate(analysed.derived)
