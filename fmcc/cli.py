@@ -167,12 +167,8 @@ def main(argv: list[str] | None = None) -> int:
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except Refused as exc:
-        if args.debug:
-            raise
-        print(_one_line(f"fmcc {args.command}: error: {exc}"), file=sys.stderr)
-        return 2
-    except OutputError as exc:
+    except (Refused, OutputError) as exc:
+        # usage, not the spec: a command that does not apply, an unwritable output
         if args.debug:
             raise
         print(_one_line(f"fmcc {args.command}: error: {exc}"), file=sys.stderr)
