@@ -39,10 +39,6 @@ SPEC_NAMES = [p.stem for p in SPECS]
 FUNCTION_SPEC_NAMES = [p.stem for p in FUNCTION_SPECS]
 
 
-def is_varm(path: Path) -> bool:
-    return path in VARM_SPECS
-
-
 def fresh_analysis(path: Path):
     """The analysed spec at ``path``, whatever its scheme (fmcc.schemes)."""
     loaded = load(path)

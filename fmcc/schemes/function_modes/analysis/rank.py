@@ -91,22 +91,12 @@ def sigma_min(matrix: np.ndarray) -> float:
     return float(sigma[-1]) if matrix.shape[0] >= matrix.shape[1] else 0.0
 
 
-def role_rows(derived: DerivedSystem, role: RoleIR, q_r) -> np.ndarray:
-    """The role's fTr rows at ``q_r``, in priority order (N×M)."""
-    T_F = evaluate_kinematics(derived, q_r)["T_F"].reshape(len(derived.ir.functions), derived.ir.M)
-    return T_F[list(role.functions), :]
-
-
-def check_rank(derived: DerivedSystem, role: RoleIR, kinematics: dict | None = None,
-               q_r=None) -> RankReport:
-    """Decide eq. 9 for one role at ``q_r`` (default: the nominal
-    configuration), whose kinematics outputs may be given (``kinematics``)."""
+def check_rank(derived: DerivedSystem, role: RoleIR, kinematics: dict) -> RankReport:
+    """Decide eq. 9 for one role at the nominal configuration, whose
+    kinematics outputs (:func:`evaluate_kinematics`) are ``kinematics``."""
     ir = derived.ir
-    q_r = tuple(ir.nominal_q_r if q_r is None else q_r)
-    if kinematics is None:
-        rows = role_rows(derived, role, q_r)
-    else:
-        rows = kinematics["T_F"].reshape(len(ir.functions), ir.M)[list(role.functions), :]
+    q_r = tuple(ir.nominal_q_r)
+    rows = kinematics["T_F"].reshape(len(ir.functions), ir.M)[list(role.functions), :]
     exact = derived.fTr_exact(list(role.functions))
     if exact is not None:
         rank_of = lambda k: sp.Matrix(exact[:k, :]).rank()
