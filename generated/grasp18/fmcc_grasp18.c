@@ -22,6 +22,9 @@ static const real I_max[18] = { 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0
 static const real friction_viscous[18] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
 static const real friction_coulomb[18] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
 static const fmcc_motor_data motors = { J_n, K_tn, I_max, friction_viscous, friction_coulomb };
+/* the plausibility bound: max_speed * sample_time per motor (0: none) */
+static const real max_jump[18] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+#define REJECTED_CAP 1000000
 
 /* fTa: one row per task function (eqs. 1-4, 16-20) */
 static const real fTa[21][18] = {
@@ -115,6 +118,7 @@ void fmcc_grasp18_init(fmcc_grasp18_state *state, int role)
         state->z_v[i] = 0;
         state->w_dis[i] = 0;
         state->w_reac[i] = 0;
+        state->q_last[i] = 0;
     }
     for (i = 0; i < 21; ++i) {
         state->latched[i] = 0;
@@ -126,6 +130,7 @@ void fmcc_grasp18_init(fmcc_grasp18_state *state, int role)
     state->fallback_tolerance = FALLBACK_TOLERANCE;
     state->latch_pending = 1;
     state->initialized = 0;
+    state->rejected = 0;
 }
 
 int fmcc_grasp18_set_role(fmcc_grasp18_state *state, int role)
@@ -1013,24 +1018,100 @@ static int step_dense(fmcc_grasp18_state *state, const fmcc_grasp18_input *input
     return status | apply_currents(state, input->q_r, dq, out);
 }
 
+/* A state no step can produce (the caller wrote into it, or memory was
+ * corrupted) is repaired before it is used: an index out of range or a
+ * non-finite filter must not reach the arithmetic (a role indexes a table;
+ * -limit_active[i] overflows at INT_MIN). Returns STATE_RESET or 0. */
+static int repair_state(fmcc_grasp18_state *state)
+{
+    int repaired = 0, i;
+    if (state->role < 0 || state->role >= 4) {
+        state->role = 0;
+        state->latch_pending = 1;
+        repaired = 1;
+    }
+    for (i = 0; i < 27; ++i) {
+        if (state->limit_active[i] < -1 || state->limit_active[i] > 1) {
+            state->limit_active[i] = 0;
+            repaired = 1;
+        }
+    }
+    if (state->latch_pending != 0 && state->latch_pending != 1) {
+        state->latch_pending = 1;
+        repaired = 1;
+    }
+    if (state->initialized != 0 && state->initialized != 1) {
+        state->initialized = 0;
+        repaired = 1;
+    }
+    if (state->rejected < 0 || state->rejected > REJECTED_CAP) {
+        state->rejected = 0;
+        repaired = 1;
+    }
+    if (!(state->fallback_tolerance > 0 && state->fallback_tolerance < 1)) {
+        state->fallback_tolerance = FALLBACK_TOLERANCE;
+        repaired = 1;
+    }
+    if (state->initialized
+        && fmcc_nonfinite_sum(state->z_v, 18) + fmcc_nonfinite_sum(state->w_dis, 18)
+           + fmcc_nonfinite_sum(state->w_reac, 18) + fmcc_nonfinite_sum(state->q_last, 18) != 0) {
+        state->initialized = 0;  /* the observers restart from this sample */
+        repaired = 1;
+    }
+    if (fmcc_nonfinite_sum(state->latched, 21) != 0) {
+        for (i = 0; i < 21; ++i) {
+            state->latched[i] = 0;
+        }
+        state->latch_pending = 1;
+        repaired = 1;
+    }
+    return repaired ? FMCC_GRASP18_STATE_RESET : 0;
+}
+
+/* A motor further from its last accepted position than it can move in the
+ * samples since (max_speed * sample_time each) measured something else: an
+ * encoder glitch, a dropped bit. After a run of rejections the allowance has
+ * grown by one sample's travel per sample, so a real move is accepted again. */
+static int implausible(const fmcc_grasp18_state *state, const real *q_r)
+{
+    real samples = (real)(state->rejected + 1);
+    int i;
+    if (!state->initialized) {
+        return 0;
+    }
+    for (i = 0; i < 18; ++i) {
+        if (max_jump[i] > 0 && fabs(q_r[i] - state->q_last[i]) > max_jump[i] * samples) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* a sample that commands no current; it counts toward the allowance */
+static int reject_sample(fmcc_grasp18_state *state, fmcc_grasp18_output *out, int status)
+{
+    if (state->rejected < REJECTED_CAP) {
+        ++state->rejected;
+    }
+    return reject_input(out, status);
+}
+
 /* Reject bad input, then one step (DESIGN.md, "The runtime step"). */
 static int step_checked(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out,
                         int dense)
 {
     fmcc_grasp18_state before;
-    int status = 0, i;
+    int status, repaired, i;
     for (i = 0; i < 18; ++i) {
         out->displaced_by[i] = -1;
     }
-    if (state->role < 0 || state->role >= 4) {
-        state->role = 0;
-    }
+    repaired = repair_state(state);
     if (fmcc_nonfinite_sum(input->q_r, 18) + fmcc_nonfinite_sum(input->ref, 21) != 0) {
-        status = FMCC_GRASP18_NONFINITE_INPUT;
-    }
-    if (status) {
         /* bad measurement: command no current and keep the state as it was */
-        return reject_input(out, status);
+        return reject_sample(state, out, repaired | FMCC_GRASP18_NONFINITE_INPUT);
+    }
+    if (implausible(state, input->q_r)) {
+        return reject_sample(state, out, repaired | FMCC_GRASP18_IMPLAUSIBLE_INPUT);
     }
     before = *state;
     /* the nominal step is the structured one where eq. 7's structure exists */
@@ -1045,8 +1126,13 @@ static int step_checked(fmcc_grasp18_state *state, const fmcc_grasp18_input *inp
         + fmcc_nonfinite_sum(state->w_dis, 18) + fmcc_nonfinite_sum(state->w_reac, 18)
         + fmcc_nonfinite_sum(state->latched, 21) != 0) {
         *state = before;
-        return reject_input(out, FMCC_GRASP18_NONFINITE_RESULT);
+        return reject_sample(state, out, repaired | FMCC_GRASP18_NONFINITE_RESULT);
     }
+    for (i = 0; i < 18; ++i) {
+        state->q_last[i] = input->q_r[i];
+    }
+    state->rejected = 0;
+    status |= repaired;
     out->status = status;
     return status;
 }

@@ -34,6 +34,8 @@
 #define FMCC_GRASP18_LIMIT_ACTIVE 16
 #define FMCC_GRASP18_FALLBACK_FAILED 32
 #define FMCC_GRASP18_NONFINITE_RESULT 64
+#define FMCC_GRASP18_STATE_RESET 128
+#define FMCC_GRASP18_IMPLAUSIBLE_INPUT 256
 
 /* task functions */
 #define FMCC_GRASP18_FUNCTION_GRASP_COMPLIANT 0
@@ -102,6 +104,10 @@ typedef struct {
     FMCC_REAL fallback_tolerance;
     int latch_pending;
     int initialized;
+    /* the sensor plausibility check (motors' max_speed): the last accepted
+     * measurement, and the samples rejected since */
+    FMCC_REAL q_last[18];
+    int rejected;
 } fmcc_grasp18_state;
 
 typedef struct {

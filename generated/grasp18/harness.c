@@ -2957,6 +2957,11 @@ static int run_vectors(void)
         if (!read_reals(input.q_r, M) || !read_reals(input.ref, F)) {
             return 2;
         }
+        /* a line carries no plausibility history: this sample is the last */
+        for (i = 0; i < M; ++i) {
+            state.q_last[i] = input.q_r[i];
+        }
+        state.rejected = 0;
         fmcc_grasp18_step(&state, &input, &out);
         printf("%d", out.status);
         write_reals(out.current, M);

@@ -22,6 +22,9 @@ static const real I_max[2] = { 25.0, 25.0 };
 static const real friction_viscous[2] = { 0.0, 0.0 };
 static const real friction_coulomb[2] = { 0.0, 0.0 };
 static const fmcc_motor_data motors = { J_n, K_tn, I_max, friction_viscous, friction_coulomb };
+/* the plausibility bound: max_speed * sample_time per motor (0: none) */
+static const real max_jump[2] = { 0.0, 0.0 };
+#define REJECTED_CAP 1000000
 
 /* fTa: one row per task function (eqs. 1-4, 16-20) */
 static const real fTa[2][2] = {
@@ -93,6 +96,7 @@ void fmcc_two_robot_1d_init(fmcc_two_robot_1d_state *state, int role)
         state->z_v[i] = 0;
         state->w_dis[i] = 0;
         state->w_reac[i] = 0;
+        state->q_last[i] = 0;
     }
     for (i = 0; i < 2; ++i) {
         state->latched[i] = 0;
@@ -104,6 +108,7 @@ void fmcc_two_robot_1d_init(fmcc_two_robot_1d_state *state, int role)
     state->fallback_tolerance = FALLBACK_TOLERANCE;
     state->latch_pending = 1;
     state->initialized = 0;
+    state->rejected = 0;
 }
 
 int fmcc_two_robot_1d_set_role(fmcc_two_robot_1d_state *state, int role)
@@ -851,24 +856,100 @@ static int step_dense(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_in
     return status | apply_currents(state, input->q_r, dq, out);
 }
 
+/* A state no step can produce (the caller wrote into it, or memory was
+ * corrupted) is repaired before it is used: an index out of range or a
+ * non-finite filter must not reach the arithmetic (a role indexes a table;
+ * -limit_active[i] overflows at INT_MIN). Returns STATE_RESET or 0. */
+static int repair_state(fmcc_two_robot_1d_state *state)
+{
+    int repaired = 0, i;
+    if (state->role < 0 || state->role >= 1) {
+        state->role = 0;
+        state->latch_pending = 1;
+        repaired = 1;
+    }
+    for (i = 0; i < 1; ++i) {
+        if (state->limit_active[i] < -1 || state->limit_active[i] > 1) {
+            state->limit_active[i] = 0;
+            repaired = 1;
+        }
+    }
+    if (state->latch_pending != 0 && state->latch_pending != 1) {
+        state->latch_pending = 1;
+        repaired = 1;
+    }
+    if (state->initialized != 0 && state->initialized != 1) {
+        state->initialized = 0;
+        repaired = 1;
+    }
+    if (state->rejected < 0 || state->rejected > REJECTED_CAP) {
+        state->rejected = 0;
+        repaired = 1;
+    }
+    if (!(state->fallback_tolerance > 0 && state->fallback_tolerance < 1)) {
+        state->fallback_tolerance = FALLBACK_TOLERANCE;
+        repaired = 1;
+    }
+    if (state->initialized
+        && fmcc_nonfinite_sum(state->z_v, 2) + fmcc_nonfinite_sum(state->w_dis, 2)
+           + fmcc_nonfinite_sum(state->w_reac, 2) + fmcc_nonfinite_sum(state->q_last, 2) != 0) {
+        state->initialized = 0;  /* the observers restart from this sample */
+        repaired = 1;
+    }
+    if (fmcc_nonfinite_sum(state->latched, 2) != 0) {
+        for (i = 0; i < 2; ++i) {
+            state->latched[i] = 0;
+        }
+        state->latch_pending = 1;
+        repaired = 1;
+    }
+    return repaired ? FMCC_TWO_ROBOT_1D_STATE_RESET : 0;
+}
+
+/* A motor further from its last accepted position than it can move in the
+ * samples since (max_speed * sample_time each) measured something else: an
+ * encoder glitch, a dropped bit. After a run of rejections the allowance has
+ * grown by one sample's travel per sample, so a real move is accepted again. */
+static int implausible(const fmcc_two_robot_1d_state *state, const real *q_r)
+{
+    real samples = (real)(state->rejected + 1);
+    int i;
+    if (!state->initialized) {
+        return 0;
+    }
+    for (i = 0; i < 2; ++i) {
+        if (max_jump[i] > 0 && fabs(q_r[i] - state->q_last[i]) > max_jump[i] * samples) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* a sample that commands no current; it counts toward the allowance */
+static int reject_sample(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *out, int status)
+{
+    if (state->rejected < REJECTED_CAP) {
+        ++state->rejected;
+    }
+    return reject_input(out, status);
+}
+
 /* Reject bad input, then one step (DESIGN.md, "The runtime step"). */
 static int step_checked(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_input *input, fmcc_two_robot_1d_output *out,
                         int dense)
 {
     fmcc_two_robot_1d_state before;
-    int status = 0, i;
+    int status, repaired, i;
     for (i = 0; i < 2; ++i) {
         out->displaced_by[i] = -1;
     }
-    if (state->role < 0 || state->role >= 1) {
-        state->role = 0;
-    }
+    repaired = repair_state(state);
     if (fmcc_nonfinite_sum(input->q_r, 2) + fmcc_nonfinite_sum(input->ref, 2) != 0) {
-        status = FMCC_TWO_ROBOT_1D_NONFINITE_INPUT;
-    }
-    if (status) {
         /* bad measurement: command no current and keep the state as it was */
-        return reject_input(out, status);
+        return reject_sample(state, out, repaired | FMCC_TWO_ROBOT_1D_NONFINITE_INPUT);
+    }
+    if (implausible(state, input->q_r)) {
+        return reject_sample(state, out, repaired | FMCC_TWO_ROBOT_1D_IMPLAUSIBLE_INPUT);
     }
     before = *state;
     /* the nominal step is the structured one where eq. 7's structure exists */
@@ -883,8 +964,13 @@ static int step_checked(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_
         + fmcc_nonfinite_sum(state->w_dis, 2) + fmcc_nonfinite_sum(state->w_reac, 2)
         + fmcc_nonfinite_sum(state->latched, 2) != 0) {
         *state = before;
-        return reject_input(out, FMCC_TWO_ROBOT_1D_NONFINITE_RESULT);
+        return reject_sample(state, out, repaired | FMCC_TWO_ROBOT_1D_NONFINITE_RESULT);
     }
+    for (i = 0; i < 2; ++i) {
+        state->q_last[i] = input->q_r[i];
+    }
+    state->rejected = 0;
+    status |= repaired;
     out->status = status;
     return status;
 }

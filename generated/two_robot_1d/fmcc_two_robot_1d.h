@@ -34,6 +34,8 @@
 #define FMCC_TWO_ROBOT_1D_LIMIT_ACTIVE 16
 #define FMCC_TWO_ROBOT_1D_FALLBACK_FAILED 32
 #define FMCC_TWO_ROBOT_1D_NONFINITE_RESULT 64
+#define FMCC_TWO_ROBOT_1D_STATE_RESET 128
+#define FMCC_TWO_ROBOT_1D_IMPLAUSIBLE_INPUT 256
 
 /* task functions */
 #define FMCC_TWO_ROBOT_1D_FUNCTION_GRASP 0
@@ -54,6 +56,10 @@ typedef struct {
     FMCC_REAL fallback_tolerance;
     int latch_pending;
     int initialized;
+    /* the sensor plausibility check (motors' max_speed): the last accepted
+     * measurement, and the samples rejected since */
+    FMCC_REAL q_last[2];
+    int rejected;
 } fmcc_two_robot_1d_state;
 
 typedef struct {

@@ -13,7 +13,17 @@ STATUS_BITS = {
     "LIMIT_ACTIVE": 16,
     "FALLBACK_FAILED": 32,
     "NONFINITE_RESULT": 64,
+    # the caller's state held a value no step can produce (a role out of
+    # range, a limit side not -1/0/+1, a non-finite filter); it was reset
+    "STATE_RESET": 128,
+    # a motor moved further since the last accepted sample than its
+    # max_speed allows: the sample is rejected as a non-finite one is
+    "IMPLAUSIBLE_INPUT": 256,
 }
+
+#: rejected samples counted toward the plausibility allowance, at most
+#: (the allowance max_speed * sample_time * (rejected + 1) is by then huge)
+REJECTED_CAP = 1000000
 
 #: performance-limit kinds in the order of the generated ``limit_kind`` codes
 #: (eqs. 12, 13, 14)

@@ -26,7 +26,8 @@ from fmcc.codegen.casadi_c import call_info, generate_casadi
 from fmcc.codegen.cfloat import c_number, c_stated
 from fmcc.codegen.render import c_string, prefix_of, preamble_of, renderer
 from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DRIVE_DURATION, DRIVE_MAX_RAMP,
-                                                   DRIVE_RAMP, LIMIT_KINDS, SEGMENT_KINDS, STATUS_BITS)
+                                                   DRIVE_RAMP, LIMIT_KINDS, REJECTED_CAP, SEGMENT_KINDS,
+                                                   STATUS_BITS)
 from fmcc.schemes.function_modes.derive.structure import transpose
 from fmcc.schemes.function_modes.functions import LAWS
 from fmcc.schemes.function_modes.model.discrete import filters
@@ -241,6 +242,9 @@ def controller_context(analysed, plan) -> dict:
         "I_max": [c_number(m.current_limit) for m in ir.motors],
         "viscous": [c_number(m.viscous) for m in ir.motors],
         "coulomb": [c_number(m.coulomb) for m in ir.motors],
+        # the plausibility bound per sample (0: none)
+        "max_jump": [c_number(m.max_speed * ir.sample_time) for m in ir.motors],
+        "plausibility": any(m.max_speed > 0 for m in ir.motors), "rejected_cap": REJECTED_CAP,
         "fTa": [[c_number(v) for v in row] for row in derived.fTa.tolist()],
         "default_ref": [c_number(f.reference) for f in ir.functions],
         "latch_compliance": [c_number(LAWS[f.kind].compliance(dict(f.gains))) for f in ir.functions],

@@ -34,6 +34,10 @@ class Motor(Strict):
     torque_constant: Positive
     current_limit: Positive
     friction: FrictionModel = FrictionModel()
+    #: the fastest the motor can move (rad/s or m/s); when given, the step
+    #: rejects a measurement further than max_speed * sample_time per sample
+    #: from the last accepted one (status IMPLAUSIBLE_INPUT, docs/hardening.md)
+    max_speed: Positive | None = None
 
 
 class TwinDrive(Strict):

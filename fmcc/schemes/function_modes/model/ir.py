@@ -42,6 +42,7 @@ class MotorIR:
     current_limit: float
     viscous: float          # identified friction, removed by the RFOB
     coulomb: float
+    max_speed: float = 0.0  # the sensor plausibility bound; 0: none
 
 
 @dataclass(frozen=True)

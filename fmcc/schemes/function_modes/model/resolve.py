@@ -375,7 +375,8 @@ def resolve(spec: Spec) -> SystemIR:
         raise SpecError(("motors",), "the spec declares no motors (directly or in arm types)")
     r_names = tuple(m.name for m in flat.motors)
     motors = tuple(MotorIR(m.name, i, m.model.inertia, m.model.torque_constant,
-                           m.model.current_limit, m.model.friction.viscous, m.model.friction.coulomb)
+                           m.model.current_limit, m.model.friction.viscous, m.model.friction.coulomb,
+                           m.model.max_speed or 0.0)
                    for i, m in enumerate(flat.motors))
     v_names, vTr = _virtual_layer(flat)
     _unique(spec.arms, ("arms",), "arm")

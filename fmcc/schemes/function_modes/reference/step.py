@@ -20,7 +20,7 @@ from fmcc.schemes.function_modes.linalg import first_substitution, lu_solve
 from fmcc.schemes.function_modes.model.discrete import filters
 from fmcc.schemes.function_modes.model.ir import SystemIR
 from fmcc.dual import value_and_jacobian
-from fmcc.schemes.function_modes.constants import STATUS_BITS
+from fmcc.schemes.function_modes.constants import REJECTED_CAP, STATUS_BITS
 
 @dataclass
 class State:
@@ -33,10 +33,15 @@ class State:
     role: int = 0
     latch_pending: int = 1
     initialized: int = 0
+    #: the plausibility check: the last accepted measurement (None before
+    #: the first) and the samples rejected since
+    q_last: np.ndarray | None = None
+    rejected: int = 0
 
     def copy(self) -> "State":
         return State(self.z_v.copy(), self.w_dis.copy(), self.w_reac.copy(), self.latched.copy(),
-                     self.limit_active.copy(), self.role, self.latch_pending, self.initialized)
+                     self.limit_active.copy(), self.role, self.latch_pending, self.initialized,
+                     None if self.q_last is None else self.q_last.copy(), self.rejected)
 
 
 @dataclass
@@ -65,6 +70,7 @@ class ReferenceController:
         self.coulomb = np.array([m.coulomb for m in ir.motors])
         self.vTr = np.array(ir.vTr.tolist(), dtype=float)
         self.fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), ir.M)
+        self.max_jump = np.array([m.max_speed * ir.sample_time for m in ir.motors])
 
     def initial_state(self, role: int = 0) -> State:
         M, F, L = self.ir.M, len(self.ir.functions), len(self.ir.limits)
@@ -111,10 +117,13 @@ class ReferenceController:
 
     def step(self, state: State, q_r: np.ndarray, ref: np.ndarray) -> Output:
         """One sample; updates ``state`` in place and returns the outputs."""
+        repaired = self._repair(state)
         N = len(self.ir.roles[state.role].functions)
         displaced_by = -np.ones(N, int)
         if not (np.all(np.isfinite(q_r)) and np.all(np.isfinite(ref))):
-            return self._nothing(STATUS_BITS["NONFINITE_INPUT"], N)
+            return self._reject(state, repaired | STATUS_BITS["NONFINITE_INPUT"], N)
+        if self._implausible(state, q_r):
+            return self._reject(state, repaired | STATUS_BITS["IMPLAUSIBLE_INPUT"], N)
         before = state.copy()
         with np.errstate(over="ignore", invalid="ignore"):
             out = self._step(state, q_r, ref, displaced_by)
@@ -124,8 +133,34 @@ class ReferenceController:
                   state.z_v, state.w_dis, state.w_reac, state.latched)
         if not all(np.all(np.isfinite(v)) for v in values):
             state.__dict__.update(before.__dict__)
-            return self._nothing(STATUS_BITS["NONFINITE_RESULT"], N)
+            return self._reject(state, repaired | STATUS_BITS["NONFINITE_RESULT"], N)
+        state.q_last, state.rejected = np.array(q_r, dtype=float), 0
+        out.status |= repaired
         return out
+
+    def _repair(self, state: State) -> int:
+        """As the C step's repair_state: a role out of range or a limit side
+        not −1/0/+1 is reset, and the step says so (STATE_RESET)."""
+        repaired = 0
+        if not 0 <= state.role < len(self.ir.roles):
+            state.role, state.latch_pending, repaired = 0, 1, STATUS_BITS["STATE_RESET"]
+        bad = np.abs(state.limit_active) > 1
+        if bad.any():
+            state.limit_active[bad] = 0
+            repaired = STATUS_BITS["STATE_RESET"]
+        return repaired
+
+    def _implausible(self, state: State, q_r: np.ndarray) -> bool:
+        """A motor further from its last accepted position than max_speed
+        allows over the samples since (the C step's implausible())."""
+        if not state.initialized or state.q_last is None:
+            return False
+        allowance = self.max_jump * (state.rejected + 1)
+        return bool(np.any((self.max_jump > 0) & (np.abs(q_r - state.q_last) > allowance)))
+
+    def _reject(self, state: State, status: int, N: int) -> Output:
+        state.rejected = min(state.rejected + 1, REJECTED_CAP)
+        return self._nothing(status, N)
 
     def _nothing(self, status: int, N: int) -> Output:
         """The outputs of a step that commands no current."""
