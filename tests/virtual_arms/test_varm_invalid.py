@@ -30,6 +30,13 @@ CASES = [
     ("  kind: none", "  kind: manipulabilty", "potential.kind", "input should be"),
     ("  epsilon: 1.0", "  epsilon: 1.0\n  colour: red", "potential.colour", "unknown key 'colour'"),
     ("gravity: 0.0", "gravity: true", "gravity", "not a boolean"),
+    # potentials outside their domain, or not positive, at the initial posture (q1 = 2.967)
+    ("  kind: none", "  kind: expression\n  expression: sqrt(q1 - 3.0)", "potential.expression",
+     "not defined at the initial posture"),
+    ("  kind: none", "  kind: expression\n  expression: acos(q2)", "potential.expression",
+     "outside its domain"),
+    ("  kind: none", "  kind: expression\n  expression: -5*q1*q1", "potential.expression",
+     "must be positive"),
 ]
 
 
@@ -39,7 +46,7 @@ def test_invalid_varm_spec_gives_one_located_line(old, new, path, word, tmp_path
     text = BASE.replace(old, new, 1)
     spec = tmp_path / "broken.yaml"
     spec.write_text(text)
-    line_of_change = text[:text.index(new)].count("\n") + 1 + (1 if new.startswith("  epsilon: 1.0\n") else 0)
+    line_of_change = text[:text.index(new)].count("\n") + 1 + (1 if new.startswith(("  epsilon: 1.0\n", "  kind: expression\n")) else 0)
     for command in (["check"], ["compile", "-o", str(tmp_path / "out")]):
         run = subprocess.run([sys.executable, "-m", "fmcc", *command, str(spec)],
                              capture_output=True, text=True)

@@ -35,9 +35,32 @@ class AnalysedVarm:
         return self.derived.system
 
 
+def check_potential(system: VarmSystem) -> None:
+    """Q(θ) > 0 with a finite ∂Q/∂θ at the initial posture (eq. 6): eq. 19
+    divides by Q and eq. 9 pushes along ∂Q/∂θ from the first sample, so a
+    potential outside its domain there (``sqrt(q1 - 3)`` at q1 < 3) or
+    non-positive is refused before anything runs, located at the potential."""
+    theta = np.array(system.q0)
+    path = ("potential", "expression") if system.potential.kind == "expression" else ("potential", "kind")
+    at = "[" + ", ".join(f"{v:.6g}" for v in theta) + "]"
+    try:
+        with np.errstate(all="raise"):
+            Q, grad = ref.potential(system, theta)
+    except (ValueError, ZeroDivisionError, OverflowError, FloatingPointError, np.linalg.LinAlgError) as error:
+        raise SpecError(path, f"the potential is not defined at the initial posture q = {at}: "
+                        f"a function is outside its domain there ({error})") from None
+    if not (np.isfinite(Q) and np.all(np.isfinite(grad))):
+        raise SpecError(path, f"the potential is not finite at the initial posture q = {at} "
+                        f"(Q = {Q:.6g}, dQ/dq = {np.array2string(np.asarray(grad), precision=6)})")
+    if system.potential.sign > 0 and Q <= 0:
+        raise SpecError(path, f"the potential Q = {Q:.6g} at the initial posture q = {at} must be "
+                        "positive (eq. 6; eq. 19 divides by Q): raise epsilon or change the expression")
+
+
 def analyse_loaded(loaded: LoadedSpec) -> AnalysedVarm:
     try:
         system = resolve(loaded.spec)
+        check_potential(system)
         derived = derive(system)
     except SpecError as error:
         raise loaded.locate(error) from None
