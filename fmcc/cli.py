@@ -14,6 +14,7 @@ import sys
 
 from fmcc.errors import SpecError, SpecErrors, VerificationError
 from fmcc.codegen.write import OutputError
+from fmcc.engine import EngineError
 from fmcc.scheme import Refused
 
 
@@ -36,7 +37,11 @@ def _parser() -> argparse.ArgumentParser:
     comp = spec_command("compile", "write the generated directory, all or nothing")
     comp.add_argument("-o", "--output", required=True)
     comp.add_argument("--force", action="store_true", help="rebuild even when fmcc.hash matches")
-    sim = spec_command("simulate", "closed-loop simulation with the NumPy reference")
+    sim = spec_command("simulate", "closed-loop simulation: the generated C (cached), or the NumPy reference")
+    sim.add_argument("--engine", choices=("c", "reference", "both"), default="c",
+                     help="c: the generated controller and plant, built once into the cache "
+                          "(FMCC_CACHE_DIR); reference: the NumPy reference; both: run both and "
+                          "compare every figure and the trajectory (exit 1 when they disagree)")
     sim.add_argument("--csv")
     sim.add_argument("--plot")
     sim.add_argument("--json", action="store_true")
@@ -95,13 +100,22 @@ def _simulate(args) -> int:
                       f"{', '.join(scheme.plants)}; {args.plant} is for {', '.join(others)} specs)")
     if args.plant != "fmcc" and (args.csv or args.plot):
         raise Refused("--csv and --plot are for fmcc's own plant, not --plant " + args.plant)
-    run = scheme.simulate(scheme.analyse(loaded), plant=args.plant)
+    if args.plant != "fmcc" and args.engine != "c":
+        raise Refused(f"--engine {args.engine} is for fmcc's own plant, not --plant {args.plant}")
+    engines = ("c", "reference") if args.engine == "both" else (args.engine,)
+    runs = [scheme.simulate(loaded, plant=args.plant, engine=engine) for engine in engines]
+    run = runs[0]
     if args.csv:
         import numpy as np
         np.savetxt(args.csv, run.table, delimiter=",", header=",".join(run.columns), comments="",
                    fmt="%.10g")
     if args.plot:
         run.plot(args.plot)
+    if args.engine == "both":
+        from fmcc.compare import compare_runs, comparison_text
+        result = compare_runs(*runs)
+        print(json.dumps(result, indent=2) if args.json else run.text + "\n" + comparison_text(result))
+        return 0 if result["agree"] and run.passed else 1
     print(json.dumps(run.figures, indent=2) if args.json else run.text)
     return 0 if run.passed else 1
 
@@ -172,6 +186,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print(_one_line(f"fmcc {args.command}: error: {exc}"), file=sys.stderr)
+        return 2
+    except EngineError as exc:
+        # the machine, not the spec: no C compiler, an unwritable cache; the
+        # compiler's own messages follow the first line
+        if args.debug:
+            raise
+        print(f"fmcc {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except SpecErrors as exc:
         if args.debug:

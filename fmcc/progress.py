@@ -1,38 +1,41 @@
-"""A progress bar for long sweeps (fallback enumeration, workspace sampling).
+"""Progress bars (tqdm) for long sweeps and simulations.
 
 Drawn on stderr only when stderr is a terminal, so pipes, logs, ``--json``
-output and the tests see nothing; at most ten redraws a second.
+output and the tests see nothing; at most ten redraws a second, and the bar
+is cleared when the work ends.
 """
 
 from __future__ import annotations
 
 import sys
-import time
-from collections.abc import Iterable, Iterator, Sized
+from collections.abc import Iterable, Iterator
 from typing import TypeVar
 
 T = TypeVar("T")
-WIDTH = 30
+FORMAT = "{desc} [{bar:30}] {n_fmt}/{total_fmt} {elapsed}<{remaining}"
+
+
+def _is_terminal(stream) -> bool:
+    return bool(getattr(stream, "isatty", lambda: False)())
 
 
 def progress(items: Iterable[T], label: str, stream=None) -> Iterator[T]:
     """Yield ``items``; meanwhile draw ``label [####    ] k/n`` on ``stream``
-    (default stderr) when it is a terminal."""
+    (default stderr) when it is a terminal (fallback enumeration, workspace
+    sampling)."""
+    from tqdm import tqdm
     stream = sys.stderr if stream is None else stream
-    if not getattr(stream, "isatty", lambda: False)():
+    if not _is_terminal(stream):
         yield from items
         return
-    items = list(items) if not isinstance(items, Sized) else items
-    total, last = len(items), 0.0
-    try:
-        for done, item in enumerate(items):
-            now = time.monotonic()
-            if now - last >= 0.1:
-                filled = WIDTH * done // max(total, 1)
-                stream.write(f"\r{label} [{'#' * filled}{' ' * (WIDTH - filled)}] {done}/{total}")
-                stream.flush()
-                last = now
-            yield item
-    finally:
-        stream.write("\r" + " " * (len(label) + WIDTH + 24) + "\r")
-        stream.flush()
+    yield from tqdm(items, desc=label, file=stream, leave=False, mininterval=0.1, bar_format=FORMAT,
+                    ascii=" #")
+
+
+def progress_bar(total: int, description: str, stream=None):
+    """A bar of ``total`` samples for a simulation (``.update(n)``,
+    ``.close()``), drawn only once the run has taken a second."""
+    from tqdm import tqdm
+    stream = sys.stderr if stream is None else stream
+    return tqdm(total=total, desc=description, file=stream, disable=not _is_terminal(stream), delay=1.0,
+                leave=False, mininterval=0.1, bar_format=FORMAT, ascii=" #")

@@ -80,8 +80,11 @@ class Scheme(ABC):
         excepted: the command line adds it)."""
 
     @abstractmethod
-    def simulate(self, analysed, plant: str = "fmcc") -> SimulationRun:
-        """The spec's scenario in closed loop (``fmcc simulate``)."""
+    def simulate(self, loaded: LoadedSpec, plant: str = "fmcc", engine: str = "c") -> SimulationRun:
+        """The spec's scenario in closed loop (``fmcc simulate``): ``engine``
+        ``c`` runs the generated C from the cache (:mod:`fmcc.engine`; a warm
+        run analyses no more than its figures need), ``reference`` the NumPy
+        reference."""
 
     @abstractmethod
     def bench(self, analysed, files: dict[str, str], steps: int) -> dict:

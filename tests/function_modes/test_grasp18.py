@@ -94,8 +94,8 @@ def test_limits_displace_physically_sensible_functions(report):
 def runs():
     analysed = analyse(SPEC)
     without = analyse(SPEC, ["observers.disturbance.enabled=false"])
-    return (measure(analysed.derived, simulate(analysed.derived)),
-            measure(without.derived, simulate(without.derived)))
+    return (measure(analysed.ir, simulate(analysed.derived)),
+            measure(without.ir, simulate(without.derived)))
 
 
 @pytest.mark.slow   # NumPy closed loops of the 18-DOF system: minutes

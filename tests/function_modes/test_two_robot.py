@@ -83,7 +83,7 @@ def reference_run():
 
 def test_reference_closed_loop_grasps_carries_and_respects_the_limit(reference_run):
     analysed, trajectory = reference_run
-    figures = measure(analysed.derived, trajectory)
+    figures = measure(analysed.ir, trajectory)
     (limit,) = figures["limits"]
     assert limit["engaged"] and limit["displaced"] == ["move"]
     assert limit["max_excursion"] <= limit["tolerance"]

@@ -24,7 +24,7 @@ from importlib.resources import files as package_files
 
 from fmcc.codegen.casadi_c import call_info, generate_casadi
 from fmcc.codegen.cfloat import c_number, c_stated
-from fmcc.codegen.render import c_string, prefix_of, preamble_of, renderer
+from fmcc.codegen.render import c_string, prefix_of, preamble_of, renderer, shared_runtime
 from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DRIVE_DURATION, DRIVE_MAX_RAMP,
                                                    DRIVE_RAMP, LIMIT_KINDS, REJECTED_CAP, SEGMENT_KINDS,
                                                    STATUS_BITS)
@@ -236,7 +236,7 @@ def controller_context(analysed, plan) -> dict:
         "status_bits": sorted(STATUS_BITS.items(), key=lambda kv: kv[1]),
         "functions": [{"index": f.index, "name": f.name, "upper": f.name.upper()} for f in ir.functions],
         "roles": [{"index": r.index, "upper": r.name.upper()} for r in ir.roles],
-        "limits": [{"index": l.index, "upper": l.name.upper()} for l in ir.limits],
+        "limits": [{"index": l.index, "name": l.name, "upper": l.name.upper()} for l in ir.limits],
         "J_n": [c_number(m.inertia) for m in ir.motors],
         "K_tn": [c_number(m.torque_constant) for m in ir.motors],
         "I_max": [c_number(m.current_limit) for m in ir.motors],
@@ -327,6 +327,7 @@ def generate(analysed, plan) -> dict[str, str]:
     if ir.simulation is not None:
         files.update(generate_casadi([derived.plant_step, derived.scenario], f"{P}_sim", P + "_",
                                      context["preamble"].format(template="CasADi codegen"), group_stores=True))
+        files.update(shared_runtime(["fmcc_trajectory.h"]))
         render("harness.c.jinja", "harness.c")
         render("Makefile.jinja", "Makefile")
         render("CMakeLists.txt.jinja", "CMakeLists.txt")

@@ -14,12 +14,11 @@ from __future__ import annotations
 from fmcc.report import Raw, e, png_of, table, verdict
 
 
-def _current_plot(derived, trajectory, path: str) -> None:
+def _current_plot(ir, trajectory, path: str) -> None:
     """Current references of the real motors against their limits."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    ir = derived.ir
     fig, ax = plt.subplots(figsize=(10, 3.5))
     for i, name in enumerate(ir.r_names):
         ax.plot(trajectory.t, trajectory.current[:, i], lw=0.8, label=name)
@@ -108,10 +107,12 @@ def sections(analysed, check: dict) -> list[str]:
     parts = _analysis_sections(analysed, check)
     if analysed.ir.simulation is None:
         return parts + ["<h2>Simulation</h2><p>The spec has no simulation section.</p>"]
+    from fmcc.scheme import compile_files
+    from fmcc.schemes.function_modes.c_engine import c_trajectory
     from fmcc.schemes.function_modes.reference.measure import measure, plot
-    from fmcc.schemes.function_modes.reference.simulate import simulate
-    trajectory = simulate(analysed.derived)
-    figures = measure(analysed.derived, trajectory)
-    plots = [png_of(lambda path: plot(analysed.derived, trajectory, path)),
-             png_of(lambda path: _current_plot(analysed.derived, trajectory, path))]
+    # the figures only: the generated C's run (fmcc simulate's engine)
+    trajectory = c_trajectory(analysed.loaded, analysed.ir, lambda: compile_files(analysed))
+    figures = measure(analysed.ir, trajectory)
+    plots = [png_of(lambda path: plot(analysed.ir, trajectory, path)),
+             png_of(lambda path: _current_plot(analysed.ir, trajectory, path))]
     return parts + _simulation_sections(analysed, figures, plots)

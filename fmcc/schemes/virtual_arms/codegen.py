@@ -79,7 +79,7 @@ def generate(derived, plan) -> dict[str, str]:
     render("Makefile.jinja", "Makefile")
     render("CMakeLists.txt.jinja", "CMakeLists.txt")
     render("binding.py.jinja", f"{P}.py")
-    files.update(shared_runtime(["fmcc_bench.h"]))
+    files.update(shared_runtime(["fmcc_bench.h", "fmcc_trajectory.h"]))
     files[f"{derived.system.name}.xml"] = mjcf(
         derived.system, context["preamble"].format(template="fmcc/varm/mujoco_model.py"))
     return dict(sorted(files.items()))

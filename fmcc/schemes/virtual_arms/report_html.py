@@ -9,8 +9,10 @@ from fmcc.report import png_of, table, verdict
 
 
 def sections(analysed, check: dict) -> list[str]:
+    from fmcc.scheme import compile_files
+    from fmcc.schemes.virtual_arms.c_engine import c_trajectory
     from fmcc.schemes.virtual_arms.plot import plot
-    from fmcc.schemes.virtual_arms.simulate import figures, simulate
+    from fmcc.schemes.virtual_arms.simulate import figures
     system = analysed.system
     parts = ["<h2>Spec</h2>", table(["field", "value"], [
         ["name", system.name], ["scheme", "virtual_arms"],
@@ -26,9 +28,10 @@ def sections(analysed, check: dict) -> list[str]:
                          "; ".join(f"{x['arm']} with {', '.join(x['with']) or 'itself'}"
                                    for x in c["conflicts"]) or "-"]
                         for c in check["configurations"]]))
-    trajectory = simulate(system)
+    # the figures only: the generated C's run (fmcc simulate's engine)
+    trajectory = c_trajectory(analysed.loaded, system, lambda: compile_files(analysed))
     result = figures(analysed, trajectory)
-    parts.append(f"<h2>Closed-loop simulation (NumPy reference), {result['duration']:g} s</h2>")
+    parts.append(f"<h2>Closed-loop simulation (generated C), {result['duration']:g} s</h2>")
     parts.append(table(["virtual arm", "final end point", "end-point error (m)"],
                        [[name, ", ".join(f"{v:.6g}" for v in result["final_points"][name]), float(error)]
                         for name, error in result["end_point_errors"].items()]))

@@ -60,12 +60,18 @@ class VirtualArms(Scheme):
         from fmcc.schemes.virtual_arms.pipeline import plan_harness
         return generate(analysed.derived, plan_harness(analysed))
 
-    def simulate(self, analysed, plant: str = "fmcc") -> SimulationRun:
+    def simulate(self, loaded, plant: str = "fmcc", engine: str = "c") -> SimulationRun:
+        analysed = self.analyse(loaded)
         if plant == "mujoco":
             return self._simulate_on_mujoco(analysed)
         from fmcc.schemes.virtual_arms.simulate import figures, simulate
         system = analysed.system
-        trajectory = simulate(system)
+        if engine == "reference":
+            trajectory = simulate(system, progress=True)
+        else:
+            from fmcc.scheme import compile_files
+            from fmcc.schemes.virtual_arms.c_engine import c_trajectory
+            trajectory = c_trajectory(loaded, system, lambda: compile_files(analysed))
         result = figures(analysed, trajectory)
         m = system.m
         names = (["t"] + [f"theta{k + 1}" for k in range(m)] + [f"dtheta{k + 1}" for k in range(m)]

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmcc.progress import progress_bar
 from fmcc.schemes.virtual_arms import reference as ref
 from fmcc.schemes.virtual_arms.ir import VarmSystem
 
@@ -49,8 +50,11 @@ def end_points(system: VarmSystem, theta: np.ndarray) -> np.ndarray:
     return np.array([ref.point(p, a.link, a.distance) for a in system.arms])
 
 
-def simulate(system: VarmSystem) -> Trajectory:
+def simulate(system: VarmSystem, progress: bool = False) -> Trajectory:
+    """RK4 with the reference controller (``progress``: a bar on a
+    terminal's stderr, :mod:`fmcc.progress`)."""
     steps = int(round(system.duration / system.step))
+    bar = progress_bar(steps, f"{system.name} (NumPy reference)") if progress else None
     state = initial_state(system)
     t_rec, states, H, points, desired = [], [], [], [], []
 
@@ -66,9 +70,13 @@ def simulate(system: VarmSystem) -> Trajectory:
 
     record(0, state)
     for k in range(steps):
+        if bar is not None and k % 200 == 0:
+            bar.update(min(200, steps - k))
         state = rk4_step(system, k * system.step, state, system.step)
         if (k + 1) % system.record_every == 0 or k + 1 == steps:
             record(k + 1, state)
+    if bar is not None:
+        bar.close()
     return Trajectory(np.array(t_rec), np.array(states), np.array(H), np.array(points),
                       np.array(desired))
 

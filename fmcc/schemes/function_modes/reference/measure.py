@@ -8,9 +8,10 @@ from fmcc.schemes.function_modes.reference.simulate import Trajectory
 from fmcc.schemes.function_modes.analysis.steps import latched_only_switch, plan_steps
 
 
-def measure(derived, trajectory: Trajectory) -> dict:
-    """Limit excursions, fallbacks seen, tracking errors and per-role figures."""
-    ir, sim = derived.ir, derived.ir.simulation
+def measure(ir, trajectory: Trajectory) -> dict:
+    """Limit excursions, fallbacks seen, tracking errors and per-role figures
+    of a trajectory of the spec ``ir`` (from either engine)."""
+    sim = ir.simulation
     tr = trajectory
     result: dict = {"spec": ir.name, "duration": sim.duration, "samples": int(len(tr.t)),
                     "bad_steps": int(np.sum((tr.status & 3) != 0))}
@@ -90,14 +91,14 @@ def _mode_groups(ir) -> dict[str, list[tuple[str, int]]]:
             for key, modes in groups.items()}
 
 
-def plot(derived, trajectory: Trajectory, path: str) -> None:
+def plot(ir, trajectory: Trajectory, path: str, engine: str = "generated C") -> None:
     """Mode positions (top) and the forces they apply (bottom), one column per
     coordinate the modes are based on, over the scenario's steps — like the
     paper's Figs. 11 (d) and 12 (z)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    ir, tr = derived.ir, trajectory
+    tr = trajectory
     groups = _mode_groups(ir)
     fig, axes = plt.subplots(2, len(groups), sharex=True, squeeze=False,
                              figsize=(5 * len(groups), 6))
@@ -122,7 +123,7 @@ def plot(derived, trajectory: Trajectory, path: str) -> None:
     if active.any():
         axes[0][0].fill_between(tr.t, 0, 1, where=active, transform=axes[0][0].get_xaxis_transform(),
                                 color="red", alpha=0.1, label="limit active")
-    fig.suptitle(f"{ir.name}: closed loop (NumPy reference)")
+    fig.suptitle(f"{ir.name}: closed loop ({engine})")
     fig.tight_layout()
     fig.savefig(path, dpi=100, metadata={"Software": None})
     plt.close(fig)

@@ -9,6 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmcc.progress import progress_bar
+
 from fmcc.schemes.function_modes.derive import DerivedSystem
 from fmcc.schemes.function_modes.reference.step import ReferenceController
 
@@ -52,8 +54,9 @@ class Plant:
         return np.array(P_next).ravel(), np.array(dP_next).ravel()
 
 
-def simulate(derived: DerivedSystem, overrides: dict | None = None) -> Trajectory:
-    """Run the spec's scenario with the reference controller in the loop."""
+def simulate(derived: DerivedSystem, overrides: dict | None = None, progress: bool = False) -> Trajectory:
+    """Run the spec's scenario with the reference controller in the loop
+    (``progress``: a bar on a terminal's stderr, :mod:`fmcc.progress`)."""
     ir, sim = derived.ir, derived.ir.simulation
     if sim is None:
         raise ValueError("the spec has no simulation section")
@@ -66,8 +69,11 @@ def simulate(derived: DerivedSystem, overrides: dict | None = None) -> Trajector
     P, dP = np.array(sim.initial_plant), np.zeros(sim.plant_size)
     rec = {k: [] for k in ("t", "q", "I", "x", "f", "ref", "xl", "status", "role", "disp")}
     schedule = list(sim.role_schedule[1:])
+    bar = progress_bar(steps, f"{ir.name} (NumPy reference)") if progress else None
     for k in range(steps):
         t = k * ir.sample_time
+        if bar is not None and k % 500 == 0:
+            bar.update(min(500, steps - k))
         if schedule and t >= schedule[0][0] - 1e-12:
             controller.set_role(state, schedule.pop(0)[1])
         ref = np.array(derived.scenario(t)).ravel()
@@ -80,6 +86,8 @@ def simulate(derived: DerivedSystem, overrides: dict | None = None) -> Trajector
                            ("role", state.role), ("disp", disp)):
             rec[key].append(value)
         P, dP = plant.advance(P, dP, out.current, t)
+    if bar is not None:
+        bar.close()
     arr = lambda key, width: np.array(rec[key], dtype=float).reshape(steps, width)
     plant_states = arr("q", sim.plant_size)
     return Trajectory(np.array(rec["t"]), plant_states[:, :M], plant_states[:, M:],
