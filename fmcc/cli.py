@@ -12,10 +12,7 @@ import argparse
 import json
 import sys
 
-from fmcc.errors import SpecError, SpecErrors, VerificationError
-from fmcc.codegen.write import OutputError
-from fmcc.engine import EngineError
-from fmcc.scheme import Refused
+from fmcc.errors import EngineError, OutputError, Refused, SpecError, SpecErrors, VerificationError
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -91,6 +88,14 @@ def _compile(args) -> int:
 
 
 def _simulate(args) -> int:
+    run = None
+    if args.engine == "c" and args.plant == "fmcc":
+        # a warm cache runs without reading the spec (fmcc.engine: the key
+        # is the file's bytes and the overrides)
+        from fmcc.engine import run_cached
+        run = run_cached(args.spec, args.set)
+    if run is not None:
+        return _print_run(args, [run])
     loaded = _load(args)
     scheme = loaded.scheme
     if args.plant not in scheme.plants:
@@ -103,7 +108,12 @@ def _simulate(args) -> int:
     if args.plant != "fmcc" and args.engine != "c":
         raise Refused(f"--engine {args.engine} is for fmcc's own plant, not --plant {args.plant}")
     engines = ("c", "reference") if args.engine == "both" else (args.engine,)
-    runs = [scheme.simulate(loaded, plant=args.plant, engine=engine) for engine in engines]
+    return _print_run(args, [scheme.simulate(loaded, plant=args.plant, engine=engine) for engine in engines])
+
+
+def _print_run(args, runs) -> int:
+    """What ``simulate`` prints and writes of its run (the first) or, for
+    ``--engine both``, the comparison of the two."""
     run = runs[0]
     if args.csv:
         import numpy as np
@@ -111,7 +121,7 @@ def _simulate(args) -> int:
                    fmt="%.10g")
     if args.plot:
         run.plot(args.plot)
-    if args.engine == "both":
+    if len(runs) == 2:
         from fmcc.compare import compare_runs, comparison_text
         result = compare_runs(*runs)
         print(json.dumps(result, indent=2) if args.json else run.text + "\n" + comparison_text(result))

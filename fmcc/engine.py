@@ -2,13 +2,16 @@
 built once, run to write a trajectory file (:mod:`fmcc.trajectory`).
 
 The cache is ``$FMCC_CACHE_DIR``, else ``$XDG_CACHE_HOME/fmcc``, else
-``~/.cache/fmcc``. An entry is a generated directory with its built harness,
-named by the spec and a key: the SHA-256 of the spec's fingerprint (fmcc's
-version, the validated spec after ``--set``, every template and runtime file:
-:mod:`fmcc.codegen.fingerprint`), of fmcc's Python sources (a development
-change that alters the output gets its own entry) and of the compiler and
-flags. So a ``--set`` that changes the generated code gets its own entry, and
-a warm run needs no analysis: the key comes from the validated spec alone.
+``~/.cache/fmcc``. An entry is a generated directory with its built harness
+and what the figures need (``fmcc.figures``: the scheme's figure plan,
+pickled), named by the spec file and a key: the SHA-256 of the spec file's
+bytes, the ``--set`` overrides, every file of the installed fmcc package
+(its version, Python sources, templates and runtime C: a change to fmcc that
+changes the output gets a new entry, even without a version bump) and the
+compiler and flags. So an override gets its own entry, and a warm run reads
+neither the YAML nor the IR's exact matrices: it runs the harness and
+measures its trajectory, in about a second. (A spec that names other files
+must add their bytes to the key.)
 
 An entry is built in a private staging directory and renamed into place in
 one step, so that concurrent runs never see half an entry: the first rename
@@ -19,31 +22,47 @@ by a killed run is removed by the next run once it is an hour old.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import os
+import pickle
 import shutil
 import subprocess
 import tempfile
 import time
+from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
+from fmcc import __version__
 from fmcc.build import STRICT_FLAGS
-from fmcc.codegen.fingerprint import fingerprint
+from fmcc.errors import EngineError
 from fmcc.progress import progress_bar
 from fmcc.trajectory import TrajectoryFile, read_trajectory
 
 #: the C compiler and optimisation of cached harnesses
 CC = "gcc"
 OPTIMISATION = ("-O2",)
-#: a file an entry holds once its harness is built (the last thing written)
-BUILT = "fmcc.built"
+#: the figure plan of an entry, written last: an entry without it is not one
+FIGURES = "fmcc.figures"
 #: staging older than this (s) belongs to a run that died
 STALE_STAGING_S = 3600.0
 
 
-class EngineError(RuntimeError):
-    """The harness could not be built or run (not a spec error)."""
+@dataclass(frozen=True)
+class FigurePlan:
+    """What measures a trajectory of an entry's harness: ``measure`` names a
+    function ``module:name`` called as ``measure(plan, recorded)`` and
+    returning the :class:`fmcc.scheme.SimulationRun`; ``plan`` is its data;
+    ``samples`` the rows the run writes (for the progress bar)."""
+    measure: str
+    plan: Any
+    samples: int
+    description: str
+
+    def run(self, recorded: TrajectoryFile):
+        module, name = self.measure.split(":")
+        return getattr(importlib.import_module(module), name)(self.plan, recorded)
 
 
 def cache_root() -> Path:
@@ -54,25 +73,44 @@ def cache_root() -> Path:
     return Path.home() / ".cache" / "fmcc"
 
 
-def _python_sources() -> bytes:
-    digest = hashlib.sha256()
-    root = files("fmcc")
-    for path in sorted(Path(str(root)).rglob("*.py")):
-        digest.update(str(path.relative_to(Path(str(root)))).encode() + b"\n" + path.read_bytes())
+def _package_digest() -> bytes:
+    digest = hashlib.sha256(f"fmcc {__version__}\n".encode())
+    root = Path(str(files("fmcc")))
+    for path in sorted(root.rglob("*")):
+        if path.is_file() and "__pycache__" not in path.parts:
+            digest.update(str(path.relative_to(root)).encode() + b"\n" + path.read_bytes())
     return digest.digest()
 
 
-def cache_key(spec) -> str:
-    """The key of the cache entry of a validated spec (see the module docstring)."""
+def cache_key(spec_path: str | Path, overrides=()) -> str:
+    """The key of the cache entry of a spec file with its overrides."""
     digest = hashlib.sha256()
-    digest.update(fingerprint(spec).encode())
-    digest.update(_python_sources())
+    digest.update(Path(spec_path).read_bytes())
+    for override in overrides:
+        digest.update(b"\0set " + override.encode())
+    digest.update(_package_digest())
     digest.update(" ".join((CC, *STRICT_FLAGS, *OPTIMISATION)).encode())
     return digest.hexdigest()
 
 
-def entry_path(spec) -> Path:
-    return cache_root() / f"{spec.name}-{cache_key(spec)[:24]}"
+def entry_path(spec_path: str | Path, overrides=()) -> Path:
+    return cache_root() / f"{Path(spec_path).stem[:64]}-{cache_key(spec_path, overrides)[:24]}"
+
+
+def _entry(entry: Path) -> tuple[Path, FigurePlan] | None:
+    try:
+        plan = pickle.loads((entry / FIGURES).read_bytes())
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+        return None
+    return (entry / "harness", plan) if isinstance(plan, FigurePlan) else None
+
+
+def cached_entry(spec_path: str | Path, overrides=()) -> tuple[Path, FigurePlan] | None:
+    """The harness and figure plan of a built entry, or None (a miss)."""
+    try:
+        return _entry(entry_path(spec_path, overrides))
+    except OSError:
+        return None
 
 
 def _remove_stale_staging(root: Path) -> None:
@@ -85,14 +123,16 @@ def _remove_stale_staging(root: Path) -> None:
             pass
 
 
-def cached_harness(loaded, compile_files: Callable[[], dict[str, str]]) -> tuple[Path, bool]:
-    """The built harness of ``loaded``'s spec and whether it was in the cache
-    already; ``compile_files`` (analysis and codegen, seconds to a minute) is
-    called only on a miss."""
-    entry = entry_path(loaded.spec)
-    if (entry / BUILT).is_file():
-        return entry / "harness", True
-    generated = compile_files()
+def cached_harness(spec_path: str | Path, overrides,
+                   compile_entry: Callable[[], tuple[dict[str, str], FigurePlan]]) -> tuple[Path, FigurePlan]:
+    """The built harness of a spec and its figure plan, from the cache;
+    ``compile_entry`` (analysis and codegen, seconds to a minute: the
+    generated files and the plan) is called only on a miss."""
+    entry = entry_path(spec_path, overrides)
+    found = _entry(entry)
+    if found:
+        return found
+    generated, plan = compile_entry()
     root = entry.parent
     try:
         root.mkdir(parents=True, exist_ok=True)
@@ -104,20 +144,40 @@ def cached_harness(loaded, compile_files: Callable[[], dict[str, str]]) -> tuple
         for name, text in generated.items():
             (staging / name).write_text(text, encoding="utf-8")
         flags = " ".join(STRICT_FLAGS + OPTIMISATION)
-        make = subprocess.run(["make", "-s", "-C", str(staging), "harness", f"CC={CC}", f"CFLAGS={flags}"],
-                              capture_output=True, text=True)
+        try:
+            make = subprocess.run(["make", "-s", "-C", str(staging), "harness", f"CC={CC}", f"CFLAGS={flags}"],
+                                  capture_output=True, text=True)
+        except FileNotFoundError:
+            raise EngineError("the C engine needs make and gcc on PATH (or --engine reference)") from None
         if make.returncode != 0:
-            raise EngineError(f"building the generated harness failed:\n{make.stderr[-4000:]}")
-        (staging / BUILT).write_text("built\n", encoding="utf-8")
+            raise EngineError(f"building the generated harness failed (gcc and make on PATH? or "
+                              f"--engine reference):\n{make.stderr[-4000:]}")
+        (staging / FIGURES).write_bytes(pickle.dumps(plan))
         try:
             os.rename(staging, entry)
         except OSError:
             # another run renamed its entry first (ENOTEMPTY, EEXIST): take that one
-            if not (entry / BUILT).is_file():
+            if _entry(entry) is None:
                 raise
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    return entry / "harness", False
+    return entry / "harness", plan
+
+
+def run_cached(spec_path: str | Path, overrides=(),
+               compile_entry: Callable[[], tuple[dict[str, str], FigurePlan]] | None = None):
+    """The :class:`~fmcc.scheme.SimulationRun` of the spec's generated C:
+    None on a miss when ``compile_entry`` is None (the caller then loads the
+    spec and calls again with it)."""
+    if compile_entry is None:
+        found = cached_entry(spec_path, overrides)
+        if found is None:
+            return None
+        harness, plan = found
+    else:
+        harness, plan = cached_harness(spec_path, overrides, compile_entry)
+    recorded, _ = run_trajectory(harness, plan.samples, plan.description)
+    return plan.run(recorded)
 
 
 def run_trajectory(harness: Path, samples: int, description: str,
@@ -135,6 +195,11 @@ def run_trajectory(harness: Path, samples: int, description: str,
             process = subprocess.Popen([str(harness), "--trajectory", str(path)], stdout=stdout,
                                        stderr=stderr)
             try:
+                if bar.disable:   # no terminal: nothing to draw, no polling
+                    try:
+                        process.wait(timeout=timeout)
+                    except subprocess.TimeoutExpired:
+                        raise EngineError(f"the generated harness {harness} ran longer than {timeout} s") from None
                 while process.poll() is None:
                     if time.monotonic() - start > timeout:
                         process.kill()

@@ -83,3 +83,17 @@ class SpecErrors(ValueError):
 
 class VerificationError(RuntimeError):
     """The spec is valid but a verification fails (exit code 1)."""
+
+
+class Refused(Exception):
+    """A command that does not apply to this spec (exit 2, one line): a
+    usage error, not a mistake in the spec."""
+
+
+class OutputError(ValueError):
+    """The output cannot be written (usage error, exit 2)."""
+
+
+class EngineError(RuntimeError):
+    """``fmcc simulate``'s C engine could not build or run the harness (no
+    compiler, an unwritable cache: the machine, not the spec; exit 2)."""

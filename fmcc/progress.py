@@ -35,7 +35,22 @@ def progress(items: Iterable[T], label: str, stream=None) -> Iterator[T]:
 def progress_bar(total: int, description: str, stream=None):
     """A bar of ``total`` samples for a simulation (``.update(n)``,
     ``.close()``), drawn only once the run has taken a second."""
-    from tqdm import tqdm
     stream = sys.stderr if stream is None else stream
+    if not _is_terminal(stream):
+        return _NoBar()
+    from tqdm import tqdm
     return tqdm(total=total, desc=description, file=stream, disable=not _is_terminal(stream), delay=1.0,
                 leave=False, mininterval=0.1, bar_format=FORMAT, ascii=" #")
+
+
+class _NoBar:
+    """What :func:`progress_bar` returns off a terminal: nothing drawn, and
+    tqdm not even imported (a warm ``fmcc simulate`` counts its imports)."""
+    disable = True
+    n = 0
+
+    def update(self, n: int = 1) -> None:
+        self.n += n
+
+    def close(self) -> None:
+        pass

@@ -20,12 +20,8 @@ from typing import Any
 
 import pydantic
 
+from fmcc.errors import Refused  # noqa: F401  (the schemes raise it from here)
 from fmcc.spec.load import LoadedSpec
-
-
-class Refused(Exception):
-    """A command that does not apply to this spec (exit 2, one line): a
-    usage error, not a mistake in the spec."""
 
 
 @dataclass(frozen=True)

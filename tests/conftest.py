@@ -64,6 +64,20 @@ def pytest_addoption(parser):
                      help="rewrite generated/ from a fresh compile instead of comparing")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def simulation_cache(tmp_path_factory):
+    """``fmcc simulate``'s cache (fmcc.engine) in a directory of the run's
+    own, one per worker: the tests neither use nor fill the user's cache."""
+    path = tmp_path_factory.mktemp("fmcc-cache")
+    previous = os.environ.get("FMCC_CACHE_DIR")
+    os.environ["FMCC_CACHE_DIR"] = str(path)
+    yield path
+    if previous is None:
+        os.environ.pop("FMCC_CACHE_DIR", None)
+    else:
+        os.environ["FMCC_CACHE_DIR"] = previous
+
+
 @pytest.fixture(scope="session")
 def update_golden(request) -> bool:
     return request.config.getoption("--update-golden")

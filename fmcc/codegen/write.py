@@ -48,11 +48,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from fmcc.errors import OutputError  # noqa: F401  (raised here, caught by the CLI)
 from fmcc.codegen.fingerprint import HASH_FILE, listed_files
-
-
-class OutputError(ValueError):
-    """The output cannot be written (usage error, exit 2)."""
 
 
 def is_fmcc_output(directory: Path) -> bool:

@@ -28,6 +28,10 @@ class LoadedSpec:
     spec: pydantic.BaseModel
     document: LocatedDocument
     scheme: object
+    #: the file and the ``--set`` overrides it was read with (the key of
+    #: ``fmcc simulate``'s cache, :mod:`fmcc.engine`)
+    path: Path | None = None
+    overrides: tuple[str, ...] = ()
 
     def locate(self, error: SpecError) -> SpecError:
         return locate(error, self.document)
@@ -267,4 +271,4 @@ def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Loade
     from fmcc.schemes import scheme_of
     document = read_document(path, overrides)
     scheme = scheme_of(document)
-    return LoadedSpec(validate(document, scheme.spec_model), document, scheme)
+    return LoadedSpec(validate(document, scheme.spec_model), document, scheme, Path(path), tuple(overrides))

@@ -11,7 +11,7 @@ RUNTIME = fmcc_real.h fmcc_finite.h fmcc_lu.h fmcc_observers.h fmcc_rank_one.h
 
 all: harness
 
-harness: harness.c $(CONTROLLER) $(SIM) fmcc_grasp18.h fmcc_grasp18_kinematics.h fmcc_grasp18_sim.h $(RUNTIME)
+harness: harness.c $(CONTROLLER) $(SIM) fmcc_grasp18.h fmcc_grasp18_kinematics.h fmcc_grasp18_sim.h $(RUNTIME) fmcc_trajectory.h
 	$(CC) $(CFLAGS) -o $@ harness.c $(CONTROLLER) $(SIM) $(LDLIBS)
 
 test: harness
@@ -21,7 +21,7 @@ drives: harness
 	./harness --drives
 
 # the bench also times the dense-LU variant of the step (FMCC_DENSE_VARIANT)
-harness_bench: harness.c $(CONTROLLER) $(SIM) fmcc_grasp18.h fmcc_grasp18_kinematics.h fmcc_grasp18_sim.h $(RUNTIME)
+harness_bench: harness.c $(CONTROLLER) $(SIM) fmcc_grasp18.h fmcc_grasp18_kinematics.h fmcc_grasp18_sim.h $(RUNTIME) fmcc_trajectory.h
 	$(CC) $(CFLAGS) -DFMCC_DENSE_VARIANT -o $@ harness.c $(CONTROLLER) $(SIM) $(LDLIBS)
 
 bench: harness_bench

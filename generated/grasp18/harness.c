@@ -6,7 +6,8 @@
  *   ./harness                 run the scenario and its checks, then the limit
  *                             drives ("N passed, N failed")
  *   ./harness --scenario      the scenario and its checks only
- *   ./harness --csv FILE      the scenario, writing its trajectory
+ *   ./harness --trajectory FILE  the scenario, writing its trajectory for
+ *                             fmcc simulate (fmcc_trajectory.h, version 1)
  *   ./harness --vectors       read controller states and inputs on stdin, write
  *                             outputs and next states (back-to-back tests)
  *   ./harness --bench [N]     time N controller steps on recorded states
@@ -19,6 +20,7 @@
 #define _POSIX_C_SOURCE 199309L
 #include "fmcc_grasp18.h"
 #include "fmcc_grasp18_sim.h"
+#include "fmcc_trajectory.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -38,6 +40,162 @@ typedef FMCC_REAL real;
 #define SAMPLE_TIME 0.0005
 
 static const real initial_plant[PLANT] = { 0.0, 0.0, 0.5, -0.5, -0.3535, 0.3535, 0.0, 0.0, 0.5, -0.5, -0.3535, 0.3535, 0.0, 0.0, 0.5, -0.5, -0.3535, 0.3535, 0.0, 0.0, 0.138, 0.0, 0.0, 0.0 };
+/* the trajectory's columns: t, role, status, plant coordinates, currents,
+ * function positions, forces and references, limit values, displacements */
+#define COLUMNS (3 + PLANT + M + 3 * F + L + N)
+static const char *const trajectory_columns[COLUMNS] = {
+    "t", "role", "status",
+    "plant:0",
+    "plant:1",
+    "plant:2",
+    "plant:3",
+    "plant:4",
+    "plant:5",
+    "plant:6",
+    "plant:7",
+    "plant:8",
+    "plant:9",
+    "plant:10",
+    "plant:11",
+    "plant:12",
+    "plant:13",
+    "plant:14",
+    "plant:15",
+    "plant:16",
+    "plant:17",
+    "plant:18",
+    "plant:19",
+    "plant:20",
+    "plant:21",
+    "plant:22",
+    "plant:23",
+    "current:R1_A",
+    "current:L1_A",
+    "current:R2_A",
+    "current:L2_A",
+    "current:R3_A",
+    "current:L3_A",
+    "current:R1_B",
+    "current:L1_B",
+    "current:R2_B",
+    "current:L2_B",
+    "current:R3_B",
+    "current:L3_B",
+    "current:R1_C",
+    "current:L1_C",
+    "current:R2_C",
+    "current:L2_C",
+    "current:R3_C",
+    "current:L3_C",
+    "x:grasp_compliant",
+    "x:grasp",
+    "x:d_mode2",
+    "x:d_mode3",
+    "x:rolling",
+    "x:theta_mode2",
+    "x:theta_mode3",
+    "x:up_down",
+    "x:up_down_compliant",
+    "x:pitching",
+    "x:pitching_compliant",
+    "x:yawing",
+    "x:sum1_A",
+    "x:sum2_A",
+    "x:sum3_A",
+    "x:sum1_B",
+    "x:sum2_B",
+    "x:sum3_B",
+    "x:sum1_C",
+    "x:sum2_C",
+    "x:sum3_C",
+    "f:grasp_compliant",
+    "f:grasp",
+    "f:d_mode2",
+    "f:d_mode3",
+    "f:rolling",
+    "f:theta_mode2",
+    "f:theta_mode3",
+    "f:up_down",
+    "f:up_down_compliant",
+    "f:pitching",
+    "f:pitching_compliant",
+    "f:yawing",
+    "f:sum1_A",
+    "f:sum2_A",
+    "f:sum3_A",
+    "f:sum1_B",
+    "f:sum2_B",
+    "f:sum3_B",
+    "f:sum1_C",
+    "f:sum2_C",
+    "f:sum3_C",
+    "ref:grasp_compliant",
+    "ref:grasp",
+    "ref:d_mode2",
+    "ref:d_mode3",
+    "ref:rolling",
+    "ref:theta_mode2",
+    "ref:theta_mode3",
+    "ref:up_down",
+    "ref:up_down_compliant",
+    "ref:pitching",
+    "ref:pitching_compliant",
+    "ref:yawing",
+    "ref:sum1_A",
+    "ref:sum2_A",
+    "ref:sum3_A",
+    "ref:sum1_B",
+    "ref:sum2_B",
+    "ref:sum3_B",
+    "ref:sum1_C",
+    "ref:sum2_C",
+    "ref:sum3_C",
+    "limit:yaw_q1_A",
+    "limit:yaw_q1_B",
+    "limit:yaw_q1_C",
+    "limit:shoulder_q2_A",
+    "limit:shoulder_q2_B",
+    "limit:shoulder_q2_C",
+    "limit:forearm_q3_A",
+    "limit:forearm_q3_B",
+    "limit:forearm_q3_C",
+    "limit:speed_R1_A",
+    "limit:speed_L1_A",
+    "limit:speed_R2_A",
+    "limit:speed_L2_A",
+    "limit:speed_R3_A",
+    "limit:speed_L3_A",
+    "limit:speed_R1_B",
+    "limit:speed_L1_B",
+    "limit:speed_R2_B",
+    "limit:speed_L2_B",
+    "limit:speed_R3_B",
+    "limit:speed_L3_B",
+    "limit:speed_R1_C",
+    "limit:speed_L1_C",
+    "limit:speed_R2_C",
+    "limit:speed_L2_C",
+    "limit:speed_R3_C",
+    "limit:speed_L3_C",
+    "slot:0",
+    "slot:1",
+    "slot:2",
+    "slot:3",
+    "slot:4",
+    "slot:5",
+    "slot:6",
+    "slot:7",
+    "slot:8",
+    "slot:9",
+    "slot:10",
+    "slot:11",
+    "slot:12",
+    "slot:13",
+    "slot:14",
+    "slot:15",
+    "slot:16",
+    "slot:17",
+};
 #define SWITCHES 4
 static const double switch_time[SWITCHES] = { 0.0, 1.5, 3.0, 4.5 };
 static const int switch_role[SWITCHES] = { 0, 1, 2, 3 };
@@ -2731,7 +2889,7 @@ static void run_limit_drives(tally *t)
     report(t, bad == 0, "limit drives finite and solvable", detail);
 }
 
-static void run_closed_loop(FILE *csv, tally *t)
+static void run_closed_loop(FILE *trajectory, tally *t)
 {
     static fmcc_grasp18_state state;
     static real x_min[SEGMENTS][F], x_max[SEGMENTS][F], grasp_error[SEGMENTS][F];
@@ -2762,15 +2920,6 @@ static void run_closed_loop(FILE *csv, tally *t)
     }
     fmcc_grasp18_init(&state, switch_role[0]);
     fmcc_grasp18_default_input(&input);
-    if (csv) {
-        /* one string per column group: C99 compilers need support strings
-         * of 4095 characters only (-pedantic), and ten cells' header is 7,400 */
-        fputs("t,role,status", csv);
-        fputs(",q_R1_A,q_L1_A,q_R2_A,q_L2_A,q_R3_A,q_L3_A,q_R1_B,q_L1_B,q_R2_B,q_L2_B,q_R3_B,q_L3_B,q_R1_C,q_L1_C,q_R2_C,q_L2_C,q_R3_C,q_L3_C", csv);
-        fputs(",I_R1_A,I_L1_A,I_R2_A,I_L2_A,I_R3_A,I_L3_A,I_R1_B,I_L1_B,I_R2_B,I_L2_B,I_R3_B,I_L3_B,I_R1_C,I_L1_C,I_R2_C,I_L2_C,I_R3_C,I_L3_C", csv);
-        fputs(",x_grasp_compliant,x_grasp,x_d_mode2,x_d_mode3,x_rolling,x_theta_mode2,x_theta_mode3,x_up_down,x_up_down_compliant,x_pitching,x_pitching_compliant,x_yawing,x_sum1_A,x_sum2_A,x_sum3_A,x_sum1_B,x_sum2_B,x_sum3_B,x_sum1_C,x_sum2_C,x_sum3_C", csv);
-        fputs(",f_grasp_compliant,f_grasp,f_d_mode2,f_d_mode3,f_rolling,f_theta_mode2,f_theta_mode3,f_up_down,f_up_down_compliant,f_pitching,f_pitching_compliant,f_yawing,f_sum1_A,f_sum2_A,f_sum3_A,f_sum1_B,f_sum2_B,f_sum3_B,f_sum1_C,f_sum2_C,f_sum3_C\n", csv);
-    }
     for (k = 0; k < STEPS; ++k) {
         real time = k * SAMPLE_TIME;
         switched = 0;
@@ -2827,21 +2976,34 @@ static void run_closed_loop(FILE *csv, tally *t)
                 }
             }
         }
-        if (csv) {
-            fprintf(csv, "%.9g,%d,%d", time, state.role, out.status);
-            for (i = 0; i < M; ++i) {
-                fprintf(csv, ",%.12g", q[i]);
+        if (trajectory) {
+            double row[COLUMNS];
+            int c = 0;
+            row[c++] = time;
+            row[c++] = state.role;
+            row[c++] = out.status;
+            for (i = 0; i < PLANT; ++i) {
+                row[c++] = q[i];
             }
             for (i = 0; i < M; ++i) {
-                fprintf(csv, ",%.12g", out.current[i]);
+                row[c++] = out.current[i];
             }
             for (i = 0; i < F; ++i) {
-                fprintf(csv, ",%.12g", out.x_F[i]);
+                row[c++] = out.x_F[i];
             }
             for (i = 0; i < F; ++i) {
-                fprintf(csv, ",%.12g", out.f_F[i]);
+                row[c++] = out.f_F[i];
             }
-            fprintf(csv, "\n");
+            for (i = 0; i < F; ++i) {
+                row[c++] = input.ref[i];
+            }
+            for (i = 0; i < L; ++i) {
+                row[c++] = out.value_L[i];
+            }
+            for (i = 0; i < N; ++i) {
+                row[c++] = out.displaced_by[i];
+            }
+            fmcc_trajectory_row(trajectory, row, c);
         }
         advance_plant(q, dq, out.current, time);
     }
@@ -3197,14 +3359,17 @@ int main(int argc, char **argv)
     if (argc >= 2 && strcmp(argv[1], "--bench") == 0) {
         return run_bench(argc >= 3 ? atol(argv[2]) : 100000);
     }
-    if (argc >= 3 && strcmp(argv[1], "--csv") == 0) {
-        FILE *csv = fopen(argv[2], "w");
-        if (!csv) {
+    if (argc >= 3 && strcmp(argv[1], "--trajectory") == 0) {
+        FILE *trajectory = fmcc_trajectory_open(argv[2], "function_modes", trajectory_columns, COLUMNS);
+        if (!trajectory) {
             fprintf(stderr, "cannot write %s\n", argv[2]);
             return 2;
         }
-        run_closed_loop(csv, &t);
-        fclose(csv);
+        run_closed_loop(trajectory, &t);
+        if (fmcc_trajectory_close(trajectory) != 0) {
+            fprintf(stderr, "cannot write %s\n", argv[2]);
+            return 2;
+        }
         return summary(&t);
     }
     run_closed_loop(NULL, &t);

@@ -9,7 +9,7 @@ SIM = fmcc_planar3_fig3c_sim.c
 
 all: harness
 
-harness: harness.c fmcc_bench.h $(CONTROLLER) $(SIM) fmcc_planar3_fig3c.h fmcc_planar3_fig3c_kinematics.h fmcc_planar3_fig3c_sim.h
+harness: harness.c fmcc_bench.h fmcc_trajectory.h $(CONTROLLER) $(SIM) fmcc_planar3_fig3c.h fmcc_planar3_fig3c_kinematics.h fmcc_planar3_fig3c_sim.h
 	$(CC) $(CFLAGS) -o $@ harness.c $(CONTROLLER) $(SIM) $(LDLIBS)
 
 test: harness

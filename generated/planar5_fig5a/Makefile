@@ -9,7 +9,7 @@ SIM = fmcc_planar5_fig5a_sim.c
 
 all: harness
 
-harness: harness.c fmcc_bench.h $(CONTROLLER) $(SIM) fmcc_planar5_fig5a.h fmcc_planar5_fig5a_kinematics.h fmcc_planar5_fig5a_sim.h
+harness: harness.c fmcc_bench.h fmcc_trajectory.h $(CONTROLLER) $(SIM) fmcc_planar5_fig5a.h fmcc_planar5_fig5a_kinematics.h fmcc_planar5_fig5a_sim.h
 	$(CC) $(CFLAGS) -o $@ harness.c $(CONTROLLER) $(SIM) $(LDLIBS)
 
 test: harness

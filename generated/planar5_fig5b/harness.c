@@ -6,6 +6,8 @@
  *
  *   ./harness                 run the closed loop and its checks ("N passed, N failed")
  *   ./harness --csv FILE      also write the trajectory (every 100 steps)
+ *   ./harness --trajectory FILE  the same samples for fmcc simulate, with the
+ *                             goals X_v^*(t) (fmcc_trajectory.h, version 1)
  *   ./harness --eval          read states "theta dtheta s xdes" on stdin, write
  *                             "tau sdot ddtheta H" per line (for back-to-back tests)
  *   ./harness --bench [N]     time N calls of the controller on the run's states
@@ -18,6 +20,7 @@
 #include <time.h>
 
 #include "fmcc_bench.h"
+#include "fmcc_trajectory.h"
 #include "fmcc_planar5_fig5b.h"
 #include "fmcc_planar5_fig5b_sim.h"
 
@@ -188,18 +191,57 @@ static void check(int ok, const char *what)
     if (ok) ++passed; else ++failed;
 }
 
-static void write_row(FILE *csv, real t, const real x[STATE], real H)
+/* the trajectory's columns: t, theta, dtheta, s, H, each goal X_v^*(t) */
+#define COLUMNS (2 + STATE + 2 * N)
+static const char *const trajectory_columns[COLUMNS] = {
+    "t",
+    "theta:1",
+    "theta:2",
+    "theta:3",
+    "theta:4",
+    "theta:5",
+    "dtheta:1",
+    "dtheta:2",
+    "dtheta:3",
+    "dtheta:4",
+    "dtheta:5",
+    "s", "H",
+    "desired:mid1.x", "desired:mid1.y",
+    "desired:mid2.x", "desired:mid2.y",
+    "desired:joint2.x", "desired:joint2.y",
+    "desired:mid3.x", "desired:mid3.y",
+    "desired:joint3.x", "desired:joint3.y",
+    "desired:mid4.x", "desired:mid4.y",
+    "desired:joint4.x", "desired:joint4.y",
+    "desired:mid5.x", "desired:mid5.y",
+    "desired:joint5.x", "desired:joint5.y",
+    "desired:hand.x", "desired:hand.y",
+};
+
+static void write_row(FILE *csv, FILE *trajectory, real t, const real x[STATE], real H)
 {
     int i;
-    fprintf(csv, "%.17g", t);
-    for (i = 0; i < STATE; ++i) fprintf(csv, ",%.17g", x[i]);
-    fprintf(csv, ",%.17g\n", H);
+    if (csv) {
+        fprintf(csv, "%.17g", t);
+        for (i = 0; i < STATE; ++i) fprintf(csv, ",%.17g", x[i]);
+        fprintf(csv, ",%.17g\n", H);
+    }
+    if (trajectory) {
+        double row[COLUMNS];
+        real xdes[2 * N];
+        call_desired(t, xdes);
+        row[0] = t;
+        for (i = 0; i < STATE; ++i) row[1 + i] = x[i];
+        row[1 + STATE] = H;
+        for (i = 0; i < 2 * N; ++i) row[2 + STATE + i] = xdes[i];
+        fmcc_trajectory_row(trajectory, row, COLUMNS);
+    }
 }
 
-static int run(const char *csv_path)
+static int run(const char *csv_path, const char *trajectory_path)
 {
     real x[STATE], H, H_prev, rise = 0, speed = 0;
-    FILE *csv = NULL;
+    FILE *csv = NULL, *trajectory = NULL;
     long k;
     int i, c, ok = 1;
     double worst = 0;
@@ -214,6 +256,13 @@ static int run(const char *csv_path)
         for (i = 0; i < M; ++i) fprintf(csv, ",theta%d", i + 1);
         for (i = 0; i < M; ++i) fprintf(csv, ",dtheta%d", i + 1);
         fprintf(csv, ",s,H\n");
+    }
+    if (trajectory_path) {
+        trajectory = fmcc_trajectory_open(trajectory_path, "virtual_arms", trajectory_columns, COLUMNS);
+        if (!trajectory) {
+            fprintf(stderr, "cannot write %s\n", trajectory_path);
+            return 2;
+        }
     }
     /* the controller agrees with the reference at the recorded states */
     for (c = 0; c < CHECKPOINTS; ++c) {
@@ -231,15 +280,19 @@ static int run(const char *csv_path)
     printf("largest relative difference from the reference: %.3g\n", worst);
     check(worst <= 1e-9, "tau and ds/dt agree with the reference at its states (1e-9)");
     H_prev = energy_at(0, x);
-    if (csv) write_row(csv, 0, x, H_prev);
+    write_row(csv, trajectory, 0, x, H_prev);
     for (k = 0; k < STEPS; ++k) {
         ok &= rk4_step(k * STEP, x);
         H = energy_at((k + 1) * STEP, x);
         if (H - H_prev > rise) rise = H - H_prev;
         H_prev = H;
-        if (csv && ((k + 1) % RECORD_EVERY == 0 || k + 1 == STEPS)) write_row(csv, (k + 1) * STEP, x, H);
+        if ((k + 1) % RECORD_EVERY == 0 || k + 1 == STEPS) write_row(csv, trajectory, (k + 1) * STEP, x, H);
     }
     if (csv) fclose(csv);
+    if (trajectory && fmcc_trajectory_close(trajectory) != 0) {
+        fprintf(stderr, "cannot write %s\n", trajectory_path);
+        return 2;
+    }
     for (i = 0; i < STATE; ++i) {
         ok &= fabs(x[i]) <= 1e300; /* false for NaN and infinity */
     }
@@ -321,7 +374,10 @@ int main(int argc, char **argv)
         return run_bench(argc >= 3 ? atol(argv[2]) : 100000);
     }
     if (argc >= 3 && strcmp(argv[1], "--csv") == 0) {
-        return run(argv[2]);
+        return run(argv[2], NULL);
     }
-    return run(NULL);
+    if (argc >= 3 && strcmp(argv[1], "--trajectory") == 0) {
+        return run(NULL, argv[2]);
+    }
+    return run(NULL, NULL);
 }

@@ -6,7 +6,8 @@
  *   ./harness                 run the scenario and its checks, then the limit
  *                             drives ("N passed, N failed")
  *   ./harness --scenario      the scenario and its checks only
- *   ./harness --csv FILE      the scenario, writing its trajectory
+ *   ./harness --trajectory FILE  the scenario, writing its trajectory for
+ *                             fmcc simulate (fmcc_trajectory.h, version 1)
  *   ./harness --vectors       read controller states and inputs on stdin, write
  *                             outputs and next states (back-to-back tests)
  *   ./harness --bench [N]     time N controller steps on recorded states
@@ -19,6 +20,7 @@
 #define _POSIX_C_SOURCE 199309L
 #include "fmcc_two_robot_1d.h"
 #include "fmcc_two_robot_1d_sim.h"
+#include "fmcc_trajectory.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -38,6 +40,25 @@ typedef FMCC_REAL real;
 #define SAMPLE_TIME 0.0001
 
 static const real initial_plant[PLANT] = { 0.0, 0.12 };
+/* the trajectory's columns: t, role, status, plant coordinates, currents,
+ * function positions, forces and references, limit values, displacements */
+#define COLUMNS (3 + PLANT + M + 3 * F + L + N)
+static const char *const trajectory_columns[COLUMNS] = {
+    "t", "role", "status",
+    "plant:0",
+    "plant:1",
+    "current:A",
+    "current:B",
+    "x:grasp",
+    "x:move",
+    "f:grasp",
+    "f:move",
+    "ref:grasp",
+    "ref:move",
+    "limit:B_position",
+    "slot:0",
+    "slot:1",
+};
 #define SWITCHES 1
 static const double switch_time[SWITCHES] = { 0.0 };
 static const int switch_role[SWITCHES] = { 0 };
@@ -411,7 +432,7 @@ static void run_limit_drives(tally *t)
     report(t, bad == 0, "limit drives finite and solvable", detail);
 }
 
-static void run_closed_loop(FILE *csv, tally *t)
+static void run_closed_loop(FILE *trajectory, tally *t)
 {
     static fmcc_two_robot_1d_state state;
     static real x_min[SEGMENTS][F], x_max[SEGMENTS][F], grasp_error[SEGMENTS][F];
@@ -442,15 +463,6 @@ static void run_closed_loop(FILE *csv, tally *t)
     }
     fmcc_two_robot_1d_init(&state, switch_role[0]);
     fmcc_two_robot_1d_default_input(&input);
-    if (csv) {
-        /* one string per column group: C99 compilers need support strings
-         * of 4095 characters only (-pedantic), and ten cells' header is 7,400 */
-        fputs("t,role,status", csv);
-        fputs(",q_A,q_B", csv);
-        fputs(",I_A,I_B", csv);
-        fputs(",x_grasp,x_move", csv);
-        fputs(",f_grasp,f_move\n", csv);
-    }
     for (k = 0; k < STEPS; ++k) {
         real time = k * SAMPLE_TIME;
         switched = 0;
@@ -507,21 +519,34 @@ static void run_closed_loop(FILE *csv, tally *t)
                 }
             }
         }
-        if (csv) {
-            fprintf(csv, "%.9g,%d,%d", time, state.role, out.status);
-            for (i = 0; i < M; ++i) {
-                fprintf(csv, ",%.12g", q[i]);
+        if (trajectory) {
+            double row[COLUMNS];
+            int c = 0;
+            row[c++] = time;
+            row[c++] = state.role;
+            row[c++] = out.status;
+            for (i = 0; i < PLANT; ++i) {
+                row[c++] = q[i];
             }
             for (i = 0; i < M; ++i) {
-                fprintf(csv, ",%.12g", out.current[i]);
+                row[c++] = out.current[i];
             }
             for (i = 0; i < F; ++i) {
-                fprintf(csv, ",%.12g", out.x_F[i]);
+                row[c++] = out.x_F[i];
             }
             for (i = 0; i < F; ++i) {
-                fprintf(csv, ",%.12g", out.f_F[i]);
+                row[c++] = out.f_F[i];
             }
-            fprintf(csv, "\n");
+            for (i = 0; i < F; ++i) {
+                row[c++] = input.ref[i];
+            }
+            for (i = 0; i < L; ++i) {
+                row[c++] = out.value_L[i];
+            }
+            for (i = 0; i < N; ++i) {
+                row[c++] = out.displaced_by[i];
+            }
+            fmcc_trajectory_row(trajectory, row, c);
         }
         advance_plant(q, dq, out.current, time);
     }
@@ -868,14 +893,17 @@ int main(int argc, char **argv)
     if (argc >= 2 && strcmp(argv[1], "--bench") == 0) {
         return run_bench(argc >= 3 ? atol(argv[2]) : 100000);
     }
-    if (argc >= 3 && strcmp(argv[1], "--csv") == 0) {
-        FILE *csv = fopen(argv[2], "w");
-        if (!csv) {
+    if (argc >= 3 && strcmp(argv[1], "--trajectory") == 0) {
+        FILE *trajectory = fmcc_trajectory_open(argv[2], "function_modes", trajectory_columns, COLUMNS);
+        if (!trajectory) {
             fprintf(stderr, "cannot write %s\n", argv[2]);
             return 2;
         }
-        run_closed_loop(csv, &t);
-        fclose(csv);
+        run_closed_loop(trajectory, &t);
+        if (fmcc_trajectory_close(trajectory) != 0) {
+            fprintf(stderr, "cannot write %s\n", argv[2]);
+            return 2;
+        }
         return summary(&t);
     }
     run_closed_loop(NULL, &t);

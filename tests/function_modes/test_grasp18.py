@@ -11,9 +11,9 @@ import sys
 import numpy as np
 import pytest
 
+from fmcc.schemes.function_modes.c_engine import c_trajectory
 from fmcc.schemes.function_modes.pipeline import analyse
 from fmcc.schemes.function_modes.reference.measure import measure
-from fmcc.schemes.function_modes.reference.simulate import simulate
 
 from conftest import ROOT
 
@@ -90,15 +90,19 @@ def test_limits_displace_physically_sensible_functions(report):
     assert len(report["fallbacks"]) == 4 * (27 + 27 * 26 // 2)
 
 
+def _c_figures(overrides=()):
+    analysed = analyse(SPEC, list(overrides))
+    trajectory = c_trajectory(analysed.loaded, lambda: analysed)
+    return measure(analysed.ir, trajectory)
+
+
 @pytest.fixture(scope="module")
 def runs():
-    analysed = analyse(SPEC)
-    without = analyse(SPEC, ["observers.disturbance.enabled=false"])
-    return (measure(analysed.ir, simulate(analysed.derived)),
-            measure(without.ir, simulate(without.derived)))
+    """The four steps in closed loop, run by the generated C, with the DOB and without."""
+    return _c_figures(), _c_figures(["observers.disturbance.enabled=false"])
 
 
-@pytest.mark.slow   # NumPy closed loops of the 18-DOF system: minutes
+@pytest.mark.slow   # two compiles of the 18-DOF system (analysis and gcc): a minute each
 def test_modes_stay_independent_with_the_dob_and_not_without(runs):
     with_dob, without_dob = runs
     for step, other in zip(with_dob["steps"], without_dob["steps"]):
@@ -108,7 +112,7 @@ def test_modes_stay_independent_with_the_dob_and_not_without(runs):
         assert other["interference_ratio"] > 3 * step["interference_ratio"], (step, other)
 
 
-@pytest.mark.slow   # NumPy closed loops of the 18-DOF system: minutes
+@pytest.mark.slow   # two compiles of the 18-DOF system (analysis and gcc): a minute each
 def test_grasp_holds_and_switches_are_bumpless(runs):
     figures, _ = runs
     (check,) = figures["checks"]
@@ -119,17 +123,6 @@ def test_grasp_holds_and_switches_are_bumpless(runs):
     assert len(latched) == 2
     assert all(s["current_jump"] < 0.1 * figures["largest_other_current_jump"] for s in latched)
     assert figures["bad_steps"] == 0
-
-
-@pytest.mark.slow   # NumPy closed loops of the 18-DOF system: minutes
-def test_harness_matches_the_reference_in_closed_loop(built, tmp_path):
-    analysed, directory = built("grasp18")
-    trajectory = simulate(analysed.derived)
-    csv = tmp_path / "run.csv"
-    subprocess.run([str(directory / "harness"), "--csv", str(csv)], check=True, capture_output=True)
-    table = np.genfromtxt(csv, delimiter=",", names=True)
-    q_c = np.column_stack([table[f"q_{n}"] for n in analysed.ir.r_names])
-    assert np.max(np.abs(q_c - trajectory.q_r)) < 1e-7
 
 
 def test_check_reports_where_the_fallback_answer_changes(report):

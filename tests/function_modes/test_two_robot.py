@@ -10,6 +10,7 @@ import sys
 import numpy as np
 import pytest
 
+from fmcc.schemes.function_modes.c_engine import c_trajectory
 from fmcc.schemes.function_modes.pipeline import analyse
 from fmcc.schemes.function_modes.reference.measure import measure
 from fmcc.schemes.function_modes.reference.simulate import simulate
@@ -75,14 +76,15 @@ def test_set_switches_the_disturbance_observer_off():
 
 
 @pytest.fixture(scope="module")
-def reference_run():
+def c_run():
+    """The closed loop run by the generated C (fmcc simulate's engine)."""
     analysed = analyse(SPEC)
-    trajectory = simulate(analysed.derived)
+    trajectory = c_trajectory(analysed.loaded, lambda: analysed)
     return analysed, trajectory
 
 
-def test_reference_closed_loop_grasps_carries_and_respects_the_limit(reference_run):
-    analysed, trajectory = reference_run
+def test_closed_loop_grasps_carries_and_respects_the_limit(c_run):
+    analysed, trajectory = c_run
     figures = measure(analysed.ir, trajectory)
     (limit,) = figures["limits"]
     assert limit["engaged"] and limit["displaced"] == ["move"]
@@ -96,18 +98,15 @@ def test_reference_closed_loop_grasps_carries_and_respects_the_limit(reference_r
     assert trajectory.displaced_by[-1, 1] == -1
 
 
-def test_generated_harness_trajectory_matches_the_reference(reference_run, built, tmp_path):
-    analysed, trajectory = reference_run
-    _, directory = built("two_robot_1d")
-    csv = tmp_path / "run.csv"
-    subprocess.run([str(directory / "harness"), "--csv", str(csv)], check=True, capture_output=True)
-    table = np.genfromtxt(csv, delimiter=",", names=True)
-    M = analysed.ir.M
-    q_c = np.column_stack([table[f"q_{n}"] for n in analysed.ir.r_names])
-    assert q_c.shape == trajectory.q_r.shape
-    # same algorithm, same plant: agreement to the printed precision, 3.5 s of closed loop
-    assert np.max(np.abs(q_c - trajectory.q_r)) < 1e-8
-    assert np.array_equal(table["status"].astype(int), trajectory.status)
+@pytest.mark.slow   # the NumPy closed loop: a minute
+def test_generated_harness_trajectory_matches_the_reference(c_run):
+    analysed, trajectory = c_run
+    reference = simulate(analysed.derived)
+    assert trajectory.q_r.shape == reference.q_r.shape
+    # same algorithm, same plant: agreement to rounding over 3.5 s of closed loop
+    assert np.max(np.abs(trajectory.q_r - reference.q_r)) < 1e-9
+    assert np.array_equal(trajectory.status, reference.status)
+    assert np.array_equal(trajectory.displaced_by, reference.displaced_by)
     assert M == 2
 
 

@@ -1,17 +1,18 @@
 """The function-mode scheme's closed loop run by the generated C
 (:mod:`fmcc.engine`): the harness's trajectory file as a
-:class:`~fmcc.schemes.function_modes.reference.simulate.Trajectory`, the same
+:class:`~fmcc.schemes.function_modes.trajectory.Trajectory`, the same
 record the NumPy reference makes, so that one :func:`measure` gives the
 figures of either engine."""
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Callable
 
 import numpy as np
 
-from fmcc.engine import cached_harness, run_trajectory
-from fmcc.schemes.function_modes.reference.simulate import Trajectory
+from fmcc.engine import FigurePlan, cached_harness, run_trajectory
+from fmcc.schemes.function_modes.trajectory import Trajectory
 from fmcc.trajectory import TrajectoryFile, TrajectoryFileError
 
 
@@ -30,10 +31,34 @@ def trajectory_of(ir, recorded: TrajectoryFile) -> Trajectory:
                       as_int(recorded.column("role")), as_int(recorded.group("slot:")))
 
 
-def c_trajectory(loaded, ir, compile_files: Callable[[], dict[str, str]]) -> Trajectory:
+def figure_view(ir):
+    """The IR without its exact matrices (vTr): what the figures, the CSV
+    and the plot read, pickled into the cache entry (a warm run loads
+    neither the spec nor SymPy)."""
+    return dataclasses.replace(ir, vTr=None)
+
+
+def figure_plan(ir) -> FigurePlan:
+    return FigurePlan(f"{__name__}:run_of", figure_view(ir),
+                      int(round(ir.simulation.duration / ir.sample_time)), f"{ir.name} (generated C)")
+
+
+def run_of(ir, recorded: TrajectoryFile):
+    """The :class:`~fmcc.scheme.SimulationRun` of a C run's trajectory."""
+    from fmcc.schemes.function_modes.reference.measure import simulation_run
+    return simulation_run(ir, trajectory_of(ir, recorded), "generated C")
+
+
+def c_trajectory(loaded, analyse: Callable[[], object]) -> Trajectory:
     """The scenario run by the generated controller against the generated
-    plant, from the cache (compiled and built on a miss)."""
-    harness, _ = cached_harness(loaded, compile_files)
-    samples = int(round(ir.simulation.duration / ir.sample_time))
-    recorded, _ = run_trajectory(harness, samples, f"{ir.name} (generated C)")
-    return trajectory_of(ir, recorded)
+    plant, from the cache (compiled and built on a miss, from the analysis
+    ``analyse()`` returns)."""
+    harness, plan = cached_harness(loaded.path, loaded.overrides, lambda: entry_of(analyse()))
+    recorded, _ = run_trajectory(harness, plan.samples, plan.description)
+    return trajectory_of(plan.plan, recorded)
+
+
+def entry_of(analysed):
+    """The cache entry of an analysed spec: its generated files and figure plan."""
+    from fmcc.scheme import compile_files
+    return compile_files(analysed), figure_plan(analysed.ir)

@@ -98,15 +98,6 @@ def nonfinite_error(finding: NonFinite, ir) -> SpecError:
                      "choose configuration.nominal where it and its derivatives are defined")
 
 
-def resolve_loaded(loaded: LoadedSpec):
-    """The frozen IR of a loaded spec (no derivation, no analysis); errors
-    are located."""
-    try:
-        return resolve(loaded.spec)
-    except SpecError as error:
-        raise loaded.locate(error) from None
-
-
 def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
     """Resolve, derive and analyse one loaded spec; errors are located."""
     try:

@@ -107,11 +107,10 @@ def sections(analysed, check: dict) -> list[str]:
     parts = _analysis_sections(analysed, check)
     if analysed.ir.simulation is None:
         return parts + ["<h2>Simulation</h2><p>The spec has no simulation section.</p>"]
-    from fmcc.scheme import compile_files
     from fmcc.schemes.function_modes.c_engine import c_trajectory
     from fmcc.schemes.function_modes.reference.measure import measure, plot
     # the figures only: the generated C's run (fmcc simulate's engine)
-    trajectory = c_trajectory(analysed.loaded, analysed.ir, lambda: compile_files(analysed))
+    trajectory = c_trajectory(analysed.loaded, lambda: analysed)
     figures = measure(analysed.ir, trajectory)
     plots = [png_of(lambda path: plot(analysed.ir, trajectory, path)),
              png_of(lambda path: _current_plot(analysed.ir, trajectory, path))]

@@ -39,29 +39,19 @@ class FunctionModes(Scheme):
         return generate(analysed, plan_harness(analysed))
 
     def simulate(self, loaded, plant: str = "fmcc", engine: str = "c") -> SimulationRun:
-        from fmcc.schemes.function_modes.reference.measure import measure, plot, summary
         if plant != "fmcc":
             raise Refused(f"--plant {plant} is for virtual-arm specs (scheme: virtual_arms); "
                           "this spec's plant is fmcc's own")
         if loaded.spec.simulation is None:
             raise Refused("the spec has no simulation section")
         if engine == "reference":
+            from fmcc.schemes.function_modes.reference.measure import simulation_run
             from fmcc.schemes.function_modes.reference.simulate import simulate
             analysed = self.analyse(loaded)
-            ir, trajectory = analysed.ir, simulate(analysed.derived, progress=True)
-            label = "NumPy reference"
-        else:
-            from fmcc.scheme import compile_files
-            from fmcc.schemes.function_modes.c_engine import c_trajectory
-            from fmcc.schemes.function_modes.pipeline import resolve_loaded
-            # a warm cache needs the IR only (for the figures), not the analysis
-            ir = resolve_loaded(loaded)
-            trajectory = c_trajectory(loaded, ir, lambda: compile_files(self.analyse(loaded)))
-            label = "generated C"
-        figures = measure(ir, trajectory)
-        names, table = trajectory.columns(ir)
-        return SimulationRun(figures, all(c["passed"] for c in figures["checks"]), summary(figures),
-                             names, table, lambda path: plot(ir, trajectory, path, label))
+            return simulation_run(analysed.ir, simulate(analysed.derived, progress=True), "NumPy reference")
+        from fmcc.engine import run_cached
+        from fmcc.schemes.function_modes.c_engine import entry_of
+        return run_cached(loaded.path, loaded.overrides, lambda: entry_of(self.analyse(loaded)))
 
     def bench(self, analysed, files: dict[str, str], steps: int) -> dict:
         from fmcc.schemes.function_modes.bench import bench

@@ -5,11 +5,11 @@ reference records, so that one :func:`figures` measures either engine."""
 
 from __future__ import annotations
 
-from typing import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
-from fmcc.engine import cached_harness, run_trajectory
+from fmcc.engine import FigurePlan, cached_harness, run_trajectory
 from fmcc.schemes.virtual_arms.ir import VarmSystem
 from fmcc.schemes.virtual_arms.simulate import Trajectory, end_points
 from fmcc.trajectory import TrajectoryFile, TrajectoryFileError
@@ -31,8 +31,35 @@ def trajectory_of(system: VarmSystem, recorded: TrajectoryFile) -> Trajectory:
                       desired.reshape(-1, n, 2))
 
 
-def c_trajectory(loaded, system: VarmSystem, compile_files: Callable[[], dict[str, str]]) -> Trajectory:
-    harness, _ = cached_harness(loaded, compile_files)
-    steps = int(round(system.duration / system.step))
-    recorded, _ = run_trajectory(harness, steps // system.record_every + 1, f"{system.name} (generated C)")
-    return trajectory_of(system, recorded)
+@dataclass(frozen=True)
+class VarmFigurePlan:
+    """What the figures of a run read: the system (kinematics, goals) and
+    the cases of Section 3.3 found by the analysis."""
+    system: VarmSystem
+    cases: tuple
+
+
+def figure_plan(analysed) -> FigurePlan:
+    system = analysed.system
+    samples = int(round(system.duration / system.step)) // system.record_every + 1
+    return FigurePlan(f"{__name__}:run_of", VarmFigurePlan(system, tuple(analysed.cases)), samples,
+                      f"{system.name} (generated C)")
+
+
+def run_of(plan: VarmFigurePlan, recorded: TrajectoryFile):
+    from fmcc.schemes.virtual_arms.simulate import simulation_run
+    return simulation_run(plan.system, plan.cases, trajectory_of(plan.system, recorded))
+
+
+def entry_of(analysed):
+    """The cache entry of an analysed spec: its generated files and figure plan."""
+    from fmcc.scheme import compile_files
+    return compile_files(analysed), figure_plan(analysed)
+
+
+def c_trajectory(analysed) -> Trajectory:
+    """The run of the generated C for an analysed spec, from the cache."""
+    loaded = analysed.loaded
+    harness, plan = cached_harness(loaded.path, loaded.overrides, lambda: entry_of(analysed))
+    recorded, _ = run_trajectory(harness, plan.samples, plan.description)
+    return trajectory_of(plan.plan.system, recorded)

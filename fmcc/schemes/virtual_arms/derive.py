@@ -19,7 +19,7 @@ import casadi as ca
 
 from fmcc.spec import expr
 from fmcc.schemes.virtual_arms.ir import VarmSystem
-from fmcc.schemes.virtual_arms.resolve import joint_names
+from fmcc.schemes.virtual_arms.ir import joint_names
 
 #: inputs and outputs of every subsystem function (one per virtual arm)
 SUBSYSTEM_IO = (("theta", "dtheta", "xdes", "lambda"), ("tau", "delta", "x"))

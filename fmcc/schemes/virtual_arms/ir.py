@@ -100,3 +100,8 @@ class VarmSystem:
     @property
     def desired_constant(self) -> bool:
         return all(a.desired_constant for a in self.arms)
+
+
+def joint_names(m: int) -> tuple[str, ...]:
+    """q1 … qm: the names an expression potential may use."""
+    return tuple(f"q{k + 1}" for k in range(m))

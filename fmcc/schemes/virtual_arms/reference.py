@@ -23,7 +23,7 @@ import numpy as np
 
 from fmcc.dual import value_and_jacobian
 from fmcc.schemes.virtual_arms.ir import VarmSystem
-from fmcc.schemes.virtual_arms.resolve import joint_names
+from fmcc.schemes.virtual_arms.ir import joint_names
 
 _R = np.array([[0.0, -1.0], [1.0, 0.0]])
 

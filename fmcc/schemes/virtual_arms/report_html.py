@@ -9,7 +9,6 @@ from fmcc.report import png_of, table, verdict
 
 
 def sections(analysed, check: dict) -> list[str]:
-    from fmcc.scheme import compile_files
     from fmcc.schemes.virtual_arms.c_engine import c_trajectory
     from fmcc.schemes.virtual_arms.plot import plot
     from fmcc.schemes.virtual_arms.simulate import figures
@@ -29,8 +28,8 @@ def sections(analysed, check: dict) -> list[str]:
                                    for x in c["conflicts"]) or "-"]
                         for c in check["configurations"]]))
     # the figures only: the generated C's run (fmcc simulate's engine)
-    trajectory = c_trajectory(analysed.loaded, system, lambda: compile_files(analysed))
-    result = figures(analysed, trajectory)
+    trajectory = c_trajectory(analysed)
+    result = figures(system, analysed.cases, trajectory)
     parts.append(f"<h2>Closed-loop simulation (generated C), {result['duration']:g} s</h2>")
     parts.append(table(["virtual arm", "final end point", "end-point error (m)"],
                        [[name, ", ".join(f"{v:.6g}" for v in result["final_points"][name]), float(error)]

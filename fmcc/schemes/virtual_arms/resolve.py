@@ -10,13 +10,8 @@ from __future__ import annotations
 from fmcc.errors import SpecError, did_you_mean
 from fmcc.spec import expr
 from fmcc.spec.types import sample_count
-from fmcc.schemes.virtual_arms.ir import LinkIR, PotentialIR, VarmSystem, VirtualArmIR
+from fmcc.schemes.virtual_arms.ir import LinkIR, PotentialIR, VarmSystem, VirtualArmIR, joint_names
 from fmcc.schemes.virtual_arms.models import VarmSpec
-
-
-def joint_names(m: int) -> tuple[str, ...]:
-    """q1 … qm: the names an expression potential may use."""
-    return tuple(f"q{k + 1}" for k in range(m))
 
 
 def _per_joint(values, m: int, path, what: str) -> tuple[float, ...]:

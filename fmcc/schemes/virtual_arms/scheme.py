@@ -15,14 +15,6 @@ def _round(values, digits: int = 6) -> list:
     return np.round(values, digits).tolist()
 
 
-def _simulation_text(result: dict) -> str:
-    lines = [f"final q = {_round(result['final_q'])}, end-effector {_round(result['final_x'])}"]
-    lines += [f"  {name}: end-point error {e:.4g} m" for name, e in result["end_point_errors"].items()]
-    lines.append(f"H {result['H_initial']:.6g} -> {result['H_final']:.6g}, largest rise "
-                 f"{result['H_largest_rise']:.3g} (non-increasing: {result['H_nonincreasing']})")
-    return "\n".join(lines)
-
-
 def _mujoco_text(result: dict) -> str:
     lines = [f"MuJoCo {result['mujoco_version']} ({result['integrator']}, step {result['timestep']} s):"
              f" final q = {_round(result['final_q'])}, end-effector {_round(result['final_x'])}"]
@@ -61,29 +53,15 @@ class VirtualArms(Scheme):
         return generate(analysed.derived, plan_harness(analysed))
 
     def simulate(self, loaded, plant: str = "fmcc", engine: str = "c") -> SimulationRun:
+        if plant == "fmcc" and engine == "c":
+            from fmcc.engine import run_cached
+            from fmcc.schemes.virtual_arms.c_engine import entry_of
+            return run_cached(loaded.path, loaded.overrides, lambda: entry_of(self.analyse(loaded)))
         analysed = self.analyse(loaded)
         if plant == "mujoco":
             return self._simulate_on_mujoco(analysed)
-        from fmcc.schemes.virtual_arms.simulate import figures, simulate
-        system = analysed.system
-        if engine == "reference":
-            trajectory = simulate(system, progress=True)
-        else:
-            from fmcc.scheme import compile_files
-            from fmcc.schemes.virtual_arms.c_engine import c_trajectory
-            trajectory = c_trajectory(loaded, system, lambda: compile_files(analysed))
-        result = figures(analysed, trajectory)
-        m = system.m
-        names = (["t"] + [f"theta{k + 1}" for k in range(m)] + [f"dtheta{k + 1}" for k in range(m)]
-                 + ["s", "H"])
-        table = np.column_stack([trajectory.t, trajectory.state, trajectory.H])
-
-        def draw(path):
-            from fmcc.schemes.virtual_arms.plot import plot
-            plot(system, trajectory, path)
-        # H must fall where the goals stand still (eq. 20); moving goals feed energy in
-        passed = result["H_nonincreasing"] or not system.desired_constant
-        return SimulationRun(result, passed, _simulation_text(result), names, table, draw)
+        from fmcc.schemes.virtual_arms.simulate import simulate, simulation_run
+        return simulation_run(analysed.system, analysed.cases, simulate(analysed.system, progress=True))
 
     def _simulate_on_mujoco(self, analysed) -> SimulationRun:
         """``simulate --plant mujoco``: the generated C against MuJoCo (mujoco_loop.py)."""

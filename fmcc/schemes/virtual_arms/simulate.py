@@ -81,9 +81,9 @@ def simulate(system: VarmSystem, progress: bool = False) -> Trajectory:
                       np.array(desired))
 
 
-def figures(analysed, trajectory: Trajectory) -> dict:
-    """The run's measured figures (``fmcc simulate --json``)."""
-    system = analysed.system
+def figures(system: VarmSystem, cases, trajectory: Trajectory) -> dict:
+    """The run's measured figures (``fmcc simulate --json``), of either
+    engine's trajectory; ``cases`` are the analysis's (Section 3.3)."""
     m = system.m
     theta = trajectory.theta(m)
     error = np.linalg.norm(trajectory.points[-1] - trajectory.desired[-1], axis=1)
@@ -99,5 +99,34 @@ def figures(analysed, trajectory: Trajectory) -> dict:
         "H_largest_rise": rise, "H_tolerance": H_tol,
         "H_nonincreasing": bool(rise <= H_tol),
         "joint_travel": (np.max(theta, axis=0) - np.min(theta, axis=0)).tolist(),
-        "cases": {c.configuration: c.case for c in analysed.cases},
+        "cases": {c.configuration: c.case for c in cases},
     }
+
+
+def _round(values, digits: int = 6) -> list:
+    return np.round(values, digits).tolist()
+
+
+def simulation_text(result: dict) -> str:
+    lines = [f"final q = {_round(result['final_q'])}, end-effector {_round(result['final_x'])}"]
+    lines += [f"  {name}: end-point error {e:.4g} m" for name, e in result["end_point_errors"].items()]
+    lines.append(f"H {result['H_initial']:.6g} -> {result['H_final']:.6g}, largest rise "
+                 f"{result['H_largest_rise']:.3g} (non-increasing: {result['H_nonincreasing']})")
+    return "\n".join(lines)
+
+
+def simulation_run(system: VarmSystem, cases, trajectory: Trajectory):
+    """The :class:`~fmcc.scheme.SimulationRun` of either engine's trajectory."""
+    from fmcc.scheme import SimulationRun
+    result = figures(system, cases, trajectory)
+    m = system.m
+    names = (["t"] + [f"theta{k + 1}" for k in range(m)] + [f"dtheta{k + 1}" for k in range(m)]
+             + ["s", "H"])
+    table = np.column_stack([trajectory.t, trajectory.state, trajectory.H])
+
+    def draw(path):
+        from fmcc.schemes.virtual_arms.plot import plot
+        plot(system, trajectory, path)
+    # H must fall where the goals stand still (eq. 20); moving goals feed energy in
+    passed = result["H_nonincreasing"] or not system.desired_constant
+    return SimulationRun(result, passed, simulation_text(result), names, table, draw)

@@ -13,8 +13,10 @@ the next), shared by ``fmcc simulate`` and the generated harness.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from fmcc.schemes.function_modes.model.ir import SystemIR
+if TYPE_CHECKING:
+    from fmcc.schemes.function_modes.model.ir import SystemIR
 
 #: seconds after a role switch that the figures leave out (the switch transient)
 SETTLE = 0.1

@@ -21,11 +21,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
-
-import sympy as sp
+from typing import TYPE_CHECKING
 
 from fmcc.errors import SpecPath
 from fmcc.spec.expr import Node
+
+if TYPE_CHECKING:
+    import sympy as sp
 
 #: Function kinds whose reference is the mode's position when the role starts.
 LATCHED_KINDS = frozenset({"rigid_coupling", "spring_coupling"})
@@ -231,11 +233,13 @@ class SystemIR:
     @property
     def fTa_all(self) -> sp.ImmutableMatrix:
         """The rows of fTa of every declared task function (F×M, exact)."""
+        import sympy as sp  # here, not at import: fmcc simulate's warm run loads no SymPy
         return sp.ImmutableMatrix([[sp.Rational(c.numerator, c.denominator) for c in f.mode]
                                    for f in self.functions])
 
     @property
     def nominal_q_r(self) -> tuple[float, ...]:
         """The nominal configuration in real motor coordinates, vTr⁻¹ q_v."""
+        import sympy as sp
         q = self.vTr.inv() * sp.Matrix(self.nominal_q_v)
         return tuple(float(x) for x in q)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fmcc.schemes.function_modes.reference.simulate import Trajectory
+from fmcc.schemes.function_modes.trajectory import Trajectory
 from fmcc.schemes.function_modes.analysis.steps import latched_only_switch, plan_steps
 
 
@@ -150,3 +150,14 @@ def summary(figures: dict) -> str:
                      f"{switch['current_jump']:.4g} A (elsewhere at most "
                      f"{figures['largest_other_current_jump']:.4g} A)")
     return "\n".join(lines)
+
+
+def simulation_run(ir, trajectory: Trajectory, engine: str):
+    """The :class:`~fmcc.scheme.SimulationRun` of either engine's trajectory:
+    figures, verdict, text, CSV table and plot. ``ir`` may be the
+    figure view of the cache (``c_engine.figure_view``)."""
+    from fmcc.scheme import SimulationRun
+    figures = measure(ir, trajectory)
+    names, table = trajectory.columns(ir)
+    return SimulationRun(figures, all(c["passed"] for c in figures["checks"]), summary(figures),
+                         names, table, lambda path: plot(ir, trajectory, path, engine))

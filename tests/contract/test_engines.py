@@ -1,0 +1,128 @@
+"""``fmcc simulate``'s engines (issue 14): the generated C from the cache by
+default, the NumPy reference on request, and ``--engine both`` agreeing on
+every example spec; the cache's keys, reuse and concurrency; the trajectory
+file's format."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmcc.trajectory import TrajectoryFileError, read_trajectory
+
+from conftest import ROOT, SPEC_NAMES
+
+TWO_ROBOT = ROOT / "specs" / "two_robot_1d.yaml"
+
+
+def fmcc(*args, cache: Path, **kwargs) -> subprocess.CompletedProcess:
+    env = {**os.environ, "FMCC_CACHE_DIR": str(cache)}
+    return subprocess.run([sys.executable, "-m", "fmcc", *map(str, args)], capture_output=True, text=True,
+                          env=env, **kwargs)
+
+
+def _entries(cache: Path) -> list[Path]:
+    return sorted(p for p in cache.iterdir() if not p.name.startswith("."))
+
+
+@pytest.mark.slow   # the NumPy reference: up to minutes per spec
+@pytest.mark.parametrize("name", SPEC_NAMES)
+def test_both_engines_agree_on_every_figure_and_the_trajectory(name, tmp_path):
+    run = fmcc("simulate", ROOT / "specs" / f"{name}.yaml", "--engine", "both", "--json", cache=tmp_path)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    result = json.loads(run.stdout)
+    assert result["agree"]
+    numeric = [r for r in result["figures"] + result["trajectory"] if r["difference"] is not None]
+    assert numeric and all(r["difference"] <= r["tolerance"] for r in numeric)
+    # the comparison is not vacuous: the runs are long and the figures many
+    assert len(result["trajectory"]) >= 9 and len(result["figures"]) >= 10
+
+
+def test_a_warm_cache_reuses_the_build_and_a_set_gets_its_own_entry(tmp_path):
+    first = fmcc("simulate", TWO_ROBOT, "--json", cache=tmp_path)
+    assert first.returncode == 0, first.stderr
+    (entry,) = _entries(tmp_path)
+    built = (entry / "harness").stat().st_mtime_ns
+    second = fmcc("simulate", TWO_ROBOT, "--json", cache=tmp_path)
+    assert second.stdout == first.stdout
+    assert _entries(tmp_path) == [entry] and (entry / "harness").stat().st_mtime_ns == built
+    changed = fmcc("simulate", TWO_ROBOT, "--json", "--set", "functions[1].gains.K_p=400", cache=tmp_path)
+    assert changed.returncode == 0, changed.stderr
+    assert len(_entries(tmp_path)) == 2 and changed.stdout != first.stdout
+
+
+def test_concurrent_runs_on_a_cold_cache_build_one_entry_and_agree(tmp_path):
+    env = {**os.environ, "FMCC_CACHE_DIR": str(tmp_path)}
+    runs = [subprocess.Popen([sys.executable, "-m", "fmcc", "simulate", str(TWO_ROBOT), "--json"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+            for _ in range(3)]
+    outputs = [run.communicate(timeout=600) for run in runs]
+    assert all(run.returncode == 0 for run in runs), [err for _, err in outputs]
+    assert len({out for out, _ in outputs}) == 1
+    assert len(_entries(tmp_path)) == 1
+    assert not list(tmp_path.glob(".staging-*")), "a losing run left its staging behind"
+
+
+def test_the_c_engine_gives_the_reference_s_figures_for_two_robot_1d(tmp_path):
+    """The figures of the C run against those the reference gave when this
+    test was written (docs/engines.md): the engines agree to 1e-6, the
+    values here to their printed digits."""
+    run = fmcc("simulate", TWO_ROBOT, "--json", cache=tmp_path)
+    figures = json.loads(run.stdout)
+    (limit,) = figures["limits"]
+    assert limit["engaged"] and limit["displaced"] == ["move"]
+    assert limit["max_excursion"] == pytest.approx(0.00228, abs=1e-5)
+    (check,) = figures["checks"]
+    assert check["worst_error"] == pytest.approx(1.207, abs=1e-3)
+    assert figures["samples"] == 35000
+
+
+def test_csv_and_plot_come_from_the_c_run(tmp_path):
+    csv, plot = tmp_path / "run.csv", tmp_path / "run.png"
+    run = fmcc("simulate", TWO_ROBOT, "--csv", csv, "--plot", plot, cache=tmp_path / "cache")
+    assert run.returncode == 0, run.stderr
+    table = np.genfromtxt(csv, delimiter=",", names=True)
+    assert len(table) == 35000 and "q_A" in table.dtype.names
+    assert plot.stat().st_size > 10_000
+
+
+def test_a_missing_compiler_is_one_line_exit_2(tmp_path):
+    env = {"PATH": str(tmp_path / "empty"), "FMCC_CACHE_DIR": str(tmp_path / "cache"), "HOME": str(tmp_path)}
+    run = subprocess.run([sys.executable, "-m", "fmcc", "simulate", str(TWO_ROBOT)], capture_output=True,
+                         text=True, env=env)
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert "--engine reference" in run.stderr.splitlines()[0]
+
+
+# ------------------------------------------------------------- file format
+
+def _write(path: Path, header: str, values: np.ndarray) -> Path:
+    path.write_bytes(header.encode() + values.astype("<f8").tobytes())
+    return path
+
+
+def test_the_trajectory_format_reads_back_and_refuses_what_it_does_not_know(tmp_path):
+    values = np.arange(6.0).reshape(2, 3)
+    good = _write(tmp_path / "good", "fmcc-trajectory 1\nscheme x\nbyteorder little\ncolumns 3 t a:1 a:2\n"
+                  "data\n", values)
+    recorded = read_trajectory(good)
+    assert recorded.scheme == "x" and np.array_equal(recorded.data, values)
+    assert np.array_equal(recorded.group("a:"), values[:, 1:])
+    newer = _write(tmp_path / "newer", "fmcc-trajectory 2\nscheme x\nbyteorder little\ncolumns 3 t a b\n"
+                   "data\n", values)
+    with pytest.raises(TrajectoryFileError, match="version 2"):
+        read_trajectory(newer)
+    truncated = tmp_path / "truncated"
+    truncated.write_bytes(good.read_bytes()[:-4])
+    with pytest.raises(TrajectoryFileError, match="truncated"):
+        read_trajectory(truncated)
+    big = tmp_path / "big"
+    big.write_bytes(b"fmcc-trajectory 1\nscheme x\nbyteorder big\ncolumns 3 t a b\ndata\n"
+                    + values.astype(">f8").tobytes())
+    assert np.array_equal(read_trajectory(big).data, values)
