@@ -8,8 +8,10 @@ generated harness's run against the NumPy reference's ``simulate``.
     python benchmarks/simulate_engines.py --json
 
 Each wall time is one run (the reference takes minutes); the C loop is the
-median of five. The cache is a fresh temporary directory, so a user's cache
-is neither used nor touched.
+median of five (the harness's run and the reading of its trajectory). The
+warm run's time less the C loop's is Python's start, its imports and the
+figures. The cache is a fresh temporary directory, so a user's cache is
+neither used nor touched.
 """
 
 from __future__ import annotations
@@ -37,12 +39,13 @@ def _loops(spec: Path, env: dict) -> tuple[float, float]:
     """(C loop s, NumPy loop s) in this process: the harness run alone, and
     the reference simulation alone (analysis excluded from both)."""
     os.environ["FMCC_CACHE_DIR"] = env["FMCC_CACHE_DIR"]
+    import importlib
     from fmcc.engine import cached_harness, run_trajectory
-    from fmcc.scheme import compile_files
     from fmcc.spec.load import load
     loaded = load(spec)
     analysed = loaded.scheme.analyse(loaded)
-    harness, _ = cached_harness(loaded, lambda: compile_files(analysed))
+    entry_of = importlib.import_module(f"fmcc.schemes.{loaded.scheme.name}.c_engine").entry_of
+    harness, _ = cached_harness(loaded.path, loaded.overrides, lambda: entry_of(analysed))
     c_times = []
     for _ in range(5):
         start = time.perf_counter()
@@ -68,16 +71,16 @@ def main(argv: list[str]) -> int:
             env = {**os.environ, "FMCC_CACHE_DIR": cache}
             cold = _wall(["simulate", str(spec), "--json"], env)
             warm = min(_wall(["simulate", str(spec), "--json"], env) for _ in range(3))
-            start_only = min(_wall(["schema"], env) for _ in range(3))
             reference = _wall(["simulate", str(spec), "--json", "--engine", "reference"], env)
             c_loop, numpy_loop = _loops(spec, env)
         row = {"spec": spec.stem, "warm_s": warm, "cold_s": cold, "reference_s": reference,
-               "reference_over_warm": reference / warm, "process_start_s": start_only,
-               "c_loop_s": c_loop, "numpy_loop_s": numpy_loop, "loop_speedup": numpy_loop / c_loop}
+               "reference_over_warm": reference / warm,
+               "c_loop_s": c_loop, "start_imports_figures_s": warm - c_loop, "numpy_loop_s": numpy_loop,
+               "loop_speedup": numpy_loop / c_loop}
         rows.append(row)
         if not as_json:
             print(f"{row['spec']:16s} warm {warm:6.2f} s  cold {cold:6.1f} s  reference {reference:7.1f} s"
-                  f"  ratio {row['reference_over_warm']:6.1f}  | start {start_only:4.2f} s  loop C "
+                  f"  ratio {row['reference_over_warm']:6.1f}  | start+imports+figures {warm - c_loop:4.2f} s  loop C "
                   f"{c_loop * 1e3:7.1f} ms  NumPy {numpy_loop:6.1f} s  speed-up {row['loop_speedup']:7.0f}x",
                   flush=True)
     if as_json:

@@ -18,8 +18,11 @@ SPECS holds every spec in specs/; FUNCTION_SPECS the function-based ones (no
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -50,6 +53,17 @@ def fresh_files(path: Path) -> dict[str, str]:
     return compile_files(fresh_analysis(path))
 
 
+def run_in_process(*args) -> subprocess.CompletedProcess:
+    """``fmcc ARGS`` through :func:`fmcc.cli.main` in this process, its output
+    captured: the same code as the command (the contract tests run it as a
+    subprocess), without a Python start and fmcc's imports per case."""
+    from fmcc.cli import main
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main([str(a) for a in args])
+    return subprocess.CompletedProcess(["fmcc", *map(str, args)], code, out.getvalue(), err.getvalue())
+
+
 def require_tool(name: str) -> None:
     """Skip when ``name`` is not installed, but only outside CI: in CI (env CI
     set, where .ci/run installs it) a missing tool fails the test loudly."""
@@ -67,8 +81,12 @@ def pytest_addoption(parser):
 @pytest.fixture(scope="session", autouse=True)
 def simulation_cache(tmp_path_factory):
     """``fmcc simulate``'s cache (fmcc.engine) in a directory of the run's
-    own, one per worker: the tests neither use nor fill the user's cache."""
-    path = tmp_path_factory.mktemp("fmcc-cache")
+    own, shared by the xdist workers (the cache is safe under concurrent
+    writers, and a spec's entry is then built once per run): the tests
+    neither use nor fill the user's cache."""
+    base = tmp_path_factory.getbasetemp()
+    path = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "fmcc-cache"
+    path.mkdir(exist_ok=True)
     previous = os.environ.get("FMCC_CACHE_DIR")
     os.environ["FMCC_CACHE_DIR"] = str(path)
     yield path

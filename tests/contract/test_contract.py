@@ -2,9 +2,8 @@
 subprocess of the installed ``fmcc``, never a traceback, the documented exit
 code and the documented JSON keys (DESIGN.md, "Interfaces others rely on").
 
-Simulations are shortened with ``--set simulation.duration=…`` (the contract
-is the interface, not the figures; the figures have their own tests), bench
-runs few steps.
+``simulate`` and ``report`` run the whole scenario (the C engine, from the
+run's shared cache: conftest.simulation_cache); bench runs few steps.
 """
 
 from __future__ import annotations
@@ -32,8 +31,6 @@ HEAVY = {"grasp18"}
 ALL_BUT_HEAVY_TIERED = [pytest.param(name, marks=pytest.mark.slow) if name in HEAVY else name
                         for name in SPEC_NAMES]
 VARM_NAMES = {p.stem for p in VARM_SPECS}
-#: seconds of simulation for the contract (long enough for a few samples)
-SHORT = {"grasp18": 0.05, "two_robot_1d": 0.2}
 
 
 def fmcc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
@@ -42,10 +39,6 @@ def fmcc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
 
 def spec_of(name: str) -> str:
     return str(ROOT / "specs" / f"{name}.yaml")
-
-
-def short(name: str) -> list[str]:
-    return ["--set", f"simulation.duration={SHORT.get(name, 0.05)}"]
 
 
 def clean(run: subprocess.CompletedProcess, codes=(0,)) -> None:
@@ -96,7 +89,9 @@ def test_compile_then_up_to_date(name, tmp_path):
 
 @pytest.mark.parametrize("name", ALL_BUT_HEAVY_TIERED)
 def test_simulate_json_keys(name):
-    run = fmcc("simulate", spec_of(name), *short(name), "--json")
+    # the whole scenario: the C engine runs it in a second, from the run's
+    # shared cache (conftest.simulation_cache)
+    run = fmcc("simulate", spec_of(name), "--json")
     clean(run, (0, 1))
     figures = json.loads(run.stdout)
     if name in VARM_NAMES:
@@ -119,7 +114,7 @@ def test_bench_json_keys(name):
 @pytest.mark.parametrize("name", EVERY_SPEC_TIERED)
 def test_report_writes_a_page(name, tmp_path):
     page = tmp_path / "report.html"
-    run = fmcc("report", spec_of(name), *short(name), "-o", str(page))
+    run = fmcc("report", spec_of(name), "-o", str(page))
     clean(run)
     text = page.read_text(encoding="utf-8")
     assert text.startswith("<!DOCTYPE html>") and f"fmcc report: {name}" in text

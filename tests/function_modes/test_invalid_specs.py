@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import run_in_process
+
 HERE = Path(__file__).resolve().parent
 INVALID = HERE / "invalid"
 BASE = HERE.parents[1] / "specs" / "two_robot_1d.yaml"
@@ -129,10 +131,11 @@ def check_case(name: str, line: int, keyword: str, tmp_path: Path) -> None:
     assert spec.is_file(), spec
 
     out = tmp_path / "out"
-    # the two commands are independent: run them side by side
-    check, compile_ = start_fmcc("check", spec), start_fmcc("compile", spec, "-o", out)
-    assert_rejected(finish(check), spec, line, keyword)
-    result = finish(compile_)
+    # a spec that would run a command is run as a subprocess, whose output
+    # (an os.system's too) is captured whole
+    run = run_fmcc if name == "python_tag_object_apply.yaml" else run_in_process
+    assert_rejected(run("check", spec), spec, line, keyword)
+    result = run("compile", spec, "-o", out)
     assert_rejected(result, spec, line, keyword)
     assert not out.exists(), "a failed compile left an output directory"
     assert list(tmp_path.iterdir()) == [], "a failed compile left files behind"

@@ -112,8 +112,7 @@ def test_generated_harness_trajectory_matches_the_reference(c_run):
 
 def test_simulate_command_writes_json_csv_and_plot(tmp_path):
     csv, png = tmp_path / "run.csv", tmp_path / "run.png"
-    result = fmcc("simulate", SPEC, "--json", "--csv", csv, "--plot", png,
-                  "--set", "simulation.duration=0.5")
+    result = fmcc("simulate", SPEC, "--json", "--csv", csv, "--plot", png)
     assert result.returncode in (0, 1), result.stderr
     figures = json.loads(result.stdout)
     assert "steps" in figures and figures["steps"][0]["name"] == "carry"

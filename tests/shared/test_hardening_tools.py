@@ -74,7 +74,7 @@ def test_every_example_spec_names_the_schema_on_its_first_line(spec):
 
 def test_report_is_one_self_contained_page_with_its_plots(tmp_path):
     page = tmp_path / "report.html"
-    code, out, err = run(["report", str(TWO_ROBOT), "--set", "simulation.duration=0.5", "-o", str(page)])
+    code, out, err = run(["report", str(TWO_ROBOT), "-o", str(page)])
     assert code == 0, err
     assert [p.name for p in tmp_path.iterdir()] == ["report.html"]
     text = page.read_text()
@@ -109,6 +109,25 @@ def test_progress_bar_draws_only_on_a_terminal():
     assert "sweep [" in terminal.getvalue() and "0/5" in terminal.getvalue()
     assert terminal.getvalue().endswith("\r")
     assert list(progress(iter(range(5)), "sweep", pipe)) == list(range(5))
+    assert pipe.getvalue() == ""
+
+
+def test_a_simulation_s_bar_waits_a_second_and_never_draws_into_a_pipe():
+    from fmcc.progress import progress_bar
+    terminal, pipe = _Terminal(), io.StringIO()
+    quick = progress_bar(100, "run", terminal)
+    quick.update(100)
+    quick.close()
+    assert terminal.getvalue() == ""          # done within the second: nothing drawn
+    slow = progress_bar(100, "run", terminal)
+    slow.start_t -= 2.0                       # as if the run had taken two seconds
+    slow.update(50)
+    slow.refresh()
+    slow.close()
+    assert "run [" in terminal.getvalue() and "50/100" in terminal.getvalue()
+    silent = progress_bar(100, "run", pipe)
+    silent.update(100)
+    silent.close()
     assert pipe.getvalue() == ""
 
 

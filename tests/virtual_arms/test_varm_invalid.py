@@ -4,12 +4,10 @@
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, run_in_process
 
 BASE = (ROOT / "specs" / "planar3_fig3a.yaml").read_text()
 ERROR_LINE = re.compile(r"^(?P<file>[^:]+):(?P<line>\d+):(?P<col>\d+): (?P<path>\S+): (?P<msg>.+)$")
@@ -48,8 +46,7 @@ def test_invalid_varm_spec_gives_one_located_line(old, new, path, word, tmp_path
     spec.write_text(text)
     line_of_change = text[:text.index(new)].count("\n") + 1 + (1 if new.startswith(("  epsilon: 1.0\n", "  kind: expression\n")) else 0)
     for command in (["check"], ["compile", "-o", str(tmp_path / "out")]):
-        run = subprocess.run([sys.executable, "-m", "fmcc", *command, str(spec)],
-                             capture_output=True, text=True)
+        run = run_in_process(*command, spec)
         assert run.returncode == 2, run.stderr
         assert "Traceback" not in run.stderr
         lines = run.stderr.strip().splitlines()

@@ -197,9 +197,9 @@ def test_check_names_the_arm_on_the_base_as_singular(tmp_path):
 
 
 def test_simulate_json_and_plot(tmp_path):
-    """A short run of the NumPy reference from the command line."""
+    """The whole run of the generated C from the command line (the run's cache)."""
     plot = tmp_path / "run.png"
-    code, figures, err = run_cli("simulate", "specs/planar3_fig3a.yaml", "--set", "simulation.duration=0.2",
+    code, figures, err = run_cli("simulate", "specs/planar3_fig3a.yaml",
                                  "--json", "--plot", str(plot), "--csv", str(tmp_path / "run.csv"))
     assert code == 0, err
     assert len(figures["final_q"]) == 3 and len(figures["final_x"]) == 2
