@@ -102,14 +102,27 @@ def update_golden(request) -> bool:
 
 
 @pytest.fixture(scope="session")
-def built(tmp_path_factory):
+def analysed_spec():
+    """spec name → the analysed example spec, computed once per worker (the
+    analysis of grasp18 takes a good part of a minute); for tests that only
+    read it."""
+    cache: dict[str, object] = {}
+
+    def get(name: str):
+        if name not in cache:
+            cache[name] = fresh_analysis(ROOT / "specs" / f"{name}.yaml")
+        return cache[name]
+    return get
+
+
+@pytest.fixture(scope="session")
+def built(tmp_path_factory, analysed_spec):
     """spec name → (analysed spec, built generated directory)."""
     cache: dict[str, tuple] = {}
 
     def get(name: str):
         if name not in cache:
-            path = ROOT / "specs" / f"{name}.yaml"
-            analysed = fresh_analysis(path)
+            analysed = analysed_spec(name)
             directory = tmp_path_factory.mktemp(name) / "generated"
             write_directory(compile_files(analysed), directory)
             build(directory)

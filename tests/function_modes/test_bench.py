@@ -20,8 +20,8 @@ from fmcc.schemes.function_modes.vectors import compare
 from conftest import ROOT
 
 
-def test_grasp18_has_the_structure_of_eq_7():
-    derived = analyse(ROOT / "specs" / "grasp18.yaml").derived
+def test_grasp18_has_the_structure_of_eq_7(analysed_spec):
+    derived = analysed_spec("grasp18").derived
     s = derived.structure
     assert s is not None
     assert sorted(len(b.rows) for b in s.blocks) == [1] * 9 + [3] * 3

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -15,7 +14,7 @@ from fmcc.schemes.function_modes.c_engine import c_trajectory
 from fmcc.schemes.function_modes.pipeline import analyse
 from fmcc.schemes.function_modes.reference.measure import measure
 
-from conftest import ROOT
+from conftest import ROOT, run_in_process
 
 SPEC = ROOT / "specs" / "grasp18.yaml"
 
@@ -35,10 +34,11 @@ KINDS = {"grasp_compliant": "spring_coupling", "grasp": "grasping", "pitching_co
 
 
 @pytest.fixture(scope="module")
-def report():
-    result = subprocess.run([sys.executable, "-m", "fmcc", "check", str(SPEC), "--json"],
-                            capture_output=True, text=True, check=True, timeout=300)
-    return json.loads(result.stdout)
+def report(analysed_spec):
+    """``check --json`` of the worker's analysis (the contract tests run the
+    command itself), through JSON as the command prints it."""
+    analysed = analysed_spec("grasp18")
+    return json.loads(json.dumps(analysed.loaded.scheme.check_report(analysed)))
 
 
 def test_check_has_four_full_rank_steps_with_table_I(report):
@@ -59,10 +59,10 @@ def test_check_has_four_full_rank_steps_with_table_I(report):
                                            else "rigid_coupling")
 
 
-def test_transformations_are_those_of_the_paper():
+def test_transformations_are_those_of_the_paper(analysed_spec):
     """vTr: H2 pairs reordered by vSr (eqs. 25–28); aTv: identity on the sum
     motors (eq. 22); fTa rows of T_d, T_θ, T_z (eqs. 18–20)."""
-    ir = analyse(SPEC).ir
+    ir = analysed_spec("grasp18").ir
     vTr = np.array(ir.vTr.tolist(), dtype=float)
     block = np.zeros((6, 6))
     for j in range(3):   # rows s1, s2, s3, q1, q2, q3 over R1, L1, R2, L2, R3, L3
@@ -162,8 +162,7 @@ def test_step_at_the_singular_set_stays_finite_and_says_so(built):
 def test_limits_that_admit_the_singular_set_are_flagged():
     """Widen the forearm's range so that q3 = q2 can be reached: the sampled
     σ_min falls below the threshold and check fails (exit 1)."""
-    result = subprocess.run([sys.executable, "-m", "fmcc", "check", str(SPEC), "--json",
-                             "--set", "limits.2.upper=1.5"], capture_output=True, text=True, timeout=300)
+    result = run_in_process("check", SPEC, "--json", "--set", "limits.2.upper=1.5")
     assert result.returncode == 1
     roles = json.loads(result.stdout)["roles"]
     assert all(not r["workspace"]["ok"] and r["workspace"]["worst_sigma_min"] < 0.01 for r in roles)

@@ -54,8 +54,8 @@ def test_two_cells_are_two_blocks_of_three_limits(two_cells):
 
 
 @pytest.mark.parametrize("spec", ["grasp18", "two_robot_1d"])
-def test_one_block_specs_are_not_decomposed(spec):
-    derived = analyse(ROOT / "specs" / f"{spec}.yaml").derived
+def test_one_block_specs_are_not_decomposed(spec, analysed_spec):
+    derived = analysed_spec(spec).derived
     blocks = row_blocks(derived)
     assert all(role_blocks(derived, role, blocks, _nominal_rows(derived, role)) is None
                for role in derived.ir.roles)

@@ -11,6 +11,7 @@ import subprocess
 import pytest
 
 from fmcc.codegen.write import write_directory
+from fmcc.scheme import compile_files
 from fmcc.build import STRICT_FLAGS, run_harness
 from fmcc.schemes.function_modes.vectors import compare
 
@@ -92,10 +93,12 @@ def test_back_to_back_comparison_detects_a_wrong_constant(built, tmp_path):
 
 
 @pytest.mark.parametrize("name", SPEC_NAMES)
-def test_two_compiles_give_identical_bytes(name, tmp_path):
+def test_two_compiles_give_identical_bytes(name, tmp_path, analysed_spec):
+    """Two analyses and compiles of one spec (the worker's own, and a fresh
+    one) write the same bytes."""
     spec = ROOT / "specs" / f"{name}.yaml"
     first, second = tmp_path / "a", tmp_path / "b"
-    write_directory(fresh_files(spec), first)
+    write_directory(compile_files(analysed_spec(name)), first)
     write_directory(fresh_files(spec), second)
     names = sorted(p.name for p in first.iterdir())
     assert names == sorted(p.name for p in second.iterdir())
@@ -104,10 +107,11 @@ def test_two_compiles_give_identical_bytes(name, tmp_path):
 
 
 @pytest.mark.parametrize("name", SPEC_NAMES)
-def test_committed_generated_directory_is_a_fresh_compile(name, tmp_path, update_golden):
-    """generated/NAME equals a fresh compile; ``pytest --update-golden`` rewrites it."""
+def test_committed_generated_directory_is_a_fresh_compile(name, tmp_path, update_golden, analysed_spec):
+    """generated/NAME equals a fresh compile (of this run's analysis);
+    ``pytest --update-golden`` rewrites it."""
     golden = ROOT / "generated" / name
-    files = fresh_files(ROOT / "specs" / f"{name}.yaml")
+    files = compile_files(analysed_spec(name))
     if update_golden:
         write_directory(files, golden)
         return
