@@ -21,11 +21,13 @@ by a killed run is removed by the next run once it is an hour old.
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import importlib
 import os
 import pickle
 import shutil
+import stat
 import subprocess
 import tempfile
 import time
@@ -82,10 +84,25 @@ def _package_digest() -> bytes:
     return digest.digest()
 
 
+def _spec_bytes(spec_path: str | Path) -> bytes:
+    """The spec file's bytes, for its key: a regular file of at most the
+    loader's size (OSError otherwise, which is a miss: the loader then
+    reports the file, ``/dev/zero`` included)."""
+    from fmcc.spec.yamlload import MAX_FILE_BYTES
+    # O_NONBLOCK: opening a FIFO must not wait for a writer
+    with open(os.open(spec_path, os.O_RDONLY | os.O_NONBLOCK), "rb") as file:
+        if not stat.S_ISREG(os.fstat(file.fileno()).st_mode):
+            raise OSError(f"{spec_path} is not a regular file")
+        data = file.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        raise OSError(f"{spec_path} is larger than a spec may be")
+    return data
+
+
 def cache_key(spec_path: str | Path, overrides=()) -> str:
     """The key of the cache entry of a spec file with its overrides."""
     digest = hashlib.sha256()
-    digest.update(Path(spec_path).read_bytes())
+    digest.update(_spec_bytes(spec_path))
     for override in overrides:
         digest.update(b"\0set " + override.encode())
     digest.update(_package_digest())
@@ -128,7 +145,13 @@ def cached_harness(spec_path: str | Path, overrides,
     """The built harness of a spec and its figure plan, from the cache;
     ``compile_entry`` (analysis and codegen, seconds to a minute: the
     generated files and the plan) is called only on a miss."""
-    entry = entry_path(spec_path, overrides)
+    try:
+        entry = entry_path(spec_path, overrides)
+    except OSError:
+        # not a regular file (a pipe, <(...)): no key, built for this run only
+        scratch = tempfile.mkdtemp(prefix="fmcc-run-")
+        atexit.register(shutil.rmtree, scratch, ignore_errors=True)
+        entry = Path(scratch) / "entry"
     found = _entry(entry)
     if found:
         return found

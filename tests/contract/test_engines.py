@@ -126,3 +126,14 @@ def test_the_trajectory_format_reads_back_and_refuses_what_it_does_not_know(tmp_
     big.write_bytes(b"fmcc-trajectory 1\nscheme x\nbyteorder big\ncolumns 3 t a b\ndata\n"
                     + values.astype(">f8").tobytes())
     assert np.array_equal(read_trajectory(big).data, values)
+
+
+def test_a_spec_that_is_not_a_regular_file_is_read_once_and_not_cached(tmp_path):
+    """/dev/zero is the loader's one located error, not a read without end;
+    a spec on a pipe simulates, built for that run only."""
+    zero = fmcc("simulate", "/dev/zero", cache=tmp_path, timeout=60)
+    assert zero.returncode == 2 and zero.stderr.startswith("/dev/zero:1:1:"), zero.stderr
+    piped = fmcc("simulate", "/dev/stdin", "--json", cache=tmp_path, input=TWO_ROBOT.read_text(), timeout=300)
+    assert piped.returncode == 0, piped.stderr
+    assert json.loads(piped.stdout)["samples"] == 35000
+    assert not tmp_path.exists() or _entries(tmp_path) == []
