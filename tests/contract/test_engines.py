@@ -42,6 +42,12 @@ def test_both_engines_agree_on_every_figure_and_the_trajectory(name, tmp_path):
     assert numeric and all(r["difference"] <= r["tolerance"] for r in numeric)
     # the comparison is not vacuous: the runs are long and the figures many
     assert len(result["trajectory"]) >= 9 and len(result["figures"]) >= 10
+    if os.environ.get("FMCC_AGREEMENT_LOG"):   # the figures of docs/engines.md
+        closest = {kind: max((r for r in result[kind] if r["difference"] is not None),
+                             key=lambda r: r["difference"] / r["tolerance"]) for kind in ("figures", "trajectory")}
+        with open(os.environ["FMCC_AGREEMENT_LOG"], "a") as log:
+            log.write(json.dumps({"spec": name, "counts": [len(result["figures"]), len(result["trajectory"])],
+                                  **closest}) + "\n")
 
 
 def test_a_warm_cache_reuses_the_build_and_a_set_gets_its_own_entry(tmp_path):
