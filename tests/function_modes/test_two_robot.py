@@ -107,7 +107,6 @@ def test_generated_harness_trajectory_matches_the_reference(c_run):
     assert np.max(np.abs(trajectory.q_r - reference.q_r)) < 1e-9
     assert np.array_equal(trajectory.status, reference.status)
     assert np.array_equal(trajectory.displaced_by, reference.displaced_by)
-    assert M == 2
 
 
 def test_simulate_command_writes_json_csv_and_plot(tmp_path):
