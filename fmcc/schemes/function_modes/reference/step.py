@@ -51,7 +51,7 @@ class Output:
     x_F: np.ndarray
     dx_F: np.ndarray
     f_F: np.ndarray
-    x_L: np.ndarray
+    x_L: np.ndarray            # each limit's monitored value (the C step's value_L)
     accel_ref: np.ndarray
     tau_dis: np.ndarray
     displaced_by: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
@@ -265,4 +265,6 @@ class ReferenceController:
             tau_applied + flt.disturbance.gain * self.J_n * dq - state.w_dis)
         state.w_reac = state.w_reac + flt.reaction.a * (
             tau_applied + flt.reaction.gain * self.J_n * dq - state.w_reac)
-        return Output(current, status, x_F, dx_F, f_F, x_L, accel, tau_dis, displaced_by)
+        # the limits' monitored values, as the C step's value_L: a motor
+        # velocity limit's is the velocity, the others' the limited position
+        return Output(current, status, x_F, dx_F, f_F, values, accel, tau_dis, displaced_by)
