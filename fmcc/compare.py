@@ -80,7 +80,6 @@ def compare_runs(c_run, reference_run) -> dict:
 
 
 def comparison_text(result: dict) -> str:
-    worst = lambda rows: [r for r in rows if not r["agree"]] or []  # noqa: E731
     lines = [f"engines agree: {result['agree']}"]
     for kind, key in (("figures", "figure"), ("trajectory", "column")):
         numeric = [r for r in result[kind] if r["difference"] is not None]
@@ -88,6 +87,6 @@ def comparison_text(result: dict) -> str:
             top = max(numeric, key=lambda r: r["difference"] / r["tolerance"])
             lines.append(f"  {kind}: {len(result[kind])} compared; closest to its tolerance "
                          f"{top[key]}: difference {top['difference']:.3g}, tolerance {top['tolerance']:.3g}")
-        for row in worst(result[kind]):
+        for row in (r for r in result[kind] if not r["agree"]):
             lines.append(f"  DISAGREE {row[key]}: difference {row['difference']}, tolerance {row['tolerance']}")
     return "\n".join(lines)

@@ -187,6 +187,15 @@ def cached_harness(spec_path: str | Path, overrides,
     return entry / "harness", plan
 
 
+def recorded_run(spec_path: str | Path, overrides,
+                 compile_entry: Callable[[], tuple[dict[str, str], FigurePlan]]) -> tuple[FigurePlan, TrajectoryFile]:
+    """The figure plan and the trajectory of the spec's generated C, from
+    the cache (built on a miss)."""
+    harness, plan = cached_harness(spec_path, overrides, compile_entry)
+    recorded, _ = run_trajectory(harness, plan.samples, plan.description)
+    return plan, recorded
+
+
 def run_cached(spec_path: str | Path, overrides=(),
                compile_entry: Callable[[], tuple[dict[str, str], FigurePlan]] | None = None):
     """The :class:`~fmcc.scheme.SimulationRun` of the spec's generated C:
@@ -197,9 +206,9 @@ def run_cached(spec_path: str | Path, overrides=(),
         if found is None:
             return None
         harness, plan = found
+        recorded, _ = run_trajectory(harness, plan.samples, plan.description)
     else:
-        harness, plan = cached_harness(spec_path, overrides, compile_entry)
-    recorded, _ = run_trajectory(harness, plan.samples, plan.description)
+        plan, recorded = recorded_run(spec_path, overrides, compile_entry)
     return plan.run(recorded)
 
 

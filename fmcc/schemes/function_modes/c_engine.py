@@ -11,7 +11,7 @@ from typing import Callable
 
 import numpy as np
 
-from fmcc.engine import FigurePlan, cached_harness, run_trajectory
+from fmcc.engine import FigurePlan, recorded_run
 from fmcc.schemes.function_modes.trajectory import Trajectory
 from fmcc.trajectory import TrajectoryFile, TrajectoryFileError
 
@@ -53,8 +53,7 @@ def c_trajectory(loaded, analyse: Callable[[], object]) -> Trajectory:
     """The scenario run by the generated controller against the generated
     plant, from the cache (compiled and built on a miss, from the analysis
     ``analyse()`` returns)."""
-    harness, plan = cached_harness(loaded.path, loaded.overrides, lambda: entry_of(analyse()))
-    recorded, _ = run_trajectory(harness, plan.samples, plan.description)
+    plan, recorded = recorded_run(loaded.path, loaded.overrides, lambda: entry_of(analyse()))
     return trajectory_of(plan.plan, recorded)
 
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fmcc.engine import FigurePlan, cached_harness, run_trajectory
+from fmcc.engine import FigurePlan, recorded_run
 from fmcc.schemes.virtual_arms.ir import VarmSystem
 from fmcc.schemes.virtual_arms.simulate import Trajectory, end_points
 from fmcc.trajectory import TrajectoryFile, TrajectoryFileError
@@ -60,6 +60,5 @@ def entry_of(analysed):
 def c_trajectory(analysed) -> Trajectory:
     """The run of the generated C for an analysed spec, from the cache."""
     loaded = analysed.loaded
-    harness, plan = cached_harness(loaded.path, loaded.overrides, lambda: entry_of(analysed))
-    recorded, _ = run_trajectory(harness, plan.samples, plan.description)
+    plan, recorded = recorded_run(loaded.path, loaded.overrides, lambda: entry_of(analysed))
     return trajectory_of(plan.plan.system, recorded)
