@@ -1,0 +1,139 @@
+"""Per-mode discrete-time stability and margins (issue 15; docs/stability.md).
+
+The paper's method decouples the system into function modes, one per row of
+fTr; with the DOB doing its work (nominal inertia) each mode is a double
+integrator x'' = a. This module builds, for one mode, the closed loop exactly
+as the generated C computes it at ``sample_time``:
+
+* the plant: x'' = a − (k/m) x under a zero-order hold of a over one sample
+  (k: a contact stiffness on the mode, 0 in free space; m: the mode's
+  effective inertia, the diagonal entry of fTr⁻ᵀ J_n fTr⁻¹ at the nominal
+  configuration);
+* the pseudo-derivative z[k+1] = z + a_v (x − z), ẋ̂ = g_v (x − z);
+* the DOB, in acceleration units: d̂ = w − g_d ẋ̂, w[k+1] = w + a_d (a + g_d ẋ̂ − w),
+  fed back (a = u + d̂) when enabled;
+* the reaction-force observer r[k+1] = r + a_f (a + g_f ẋ̂ − r), the mode's
+  environment force f̂ = m (g_f ẋ̂ − r);
+* the law u = −k_x x − k_v ẋ̂ + k_f f̂ (the references and latched positions
+  are constants and leave the loop unchanged): its coefficients per kind are
+  those of :mod:`fmcc.schemes.function_modes.functions`.
+
+python-control does the analysis: the closed loop's poles and damping, and
+the margins of the loop broken at the function controller's output u (the
+acceleration reference; the DOB and the observers stay in the loop on the
+plant's side), L = −u_law/u_injected. The bandwidth is the gain crossover
+of L. Force-controlled kinds are analysed twice, in
+free space and against ``numerics.contact_stiffness``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: per kind: (k_x, k_v, k_f) from the gains (the laws of fmcc/functions)
+LINEAR_LAWS = {
+    "position": lambda g: (g["K_p"], g["K_v"], 0.0),
+    "rigid_coupling": lambda g: (g["K_p"], g["K_v"], 0.0),
+    "spring_coupling": lambda g: (g["K_p"], g["K_v"], g["K_f"]),
+    "velocity": lambda g: (0.0, g["K_v"], 0.0),
+    "grasping": lambda g: (0.0, g["K_v"], g["K_f"]),
+    "force": lambda g: (0.0, g["K_v"], g["K_f"]),
+}
+#: a pole this close to z = 1 is the free position of a mode whose law does
+#: not control it (velocity, force in free space): marginal by design
+FREE_POLE = 1e-7
+
+
+@dataclass(frozen=True)
+class ModeLoop:
+    """What the closed loop of one mode depends on."""
+    sample_time: float
+    k_x: float
+    k_v: float
+    k_f: float
+    inertia: float        # m, the mode's effective inertia
+    stiffness: float      # k, 0 in free space
+    a_v: float
+    g_v: float
+    a_d: float
+    g_d: float
+    a_f: float
+    g_f: float
+    dob: bool
+
+    def open_loop(self):
+        """(A, B, C, D) from the function controller's output u, injected, to
+        the u the law computes; the state is (x, v, z, w, r): the plant, the
+        pseudo-derivative, the DOB and the reaction-force observer. The DOB
+        sits on the plant's side of the break: the loop is the function
+        mode's, around the DOB-compensated motor (the paper's view)."""
+        T, s = self.sample_time, self.stiffness / self.inertia
+        # every signal as a row over (x, v, z, w, r, u)
+        x, v, z, w, r, u = np.eye(6)
+        dq = self.g_v * (x - z)
+        d_hat = w - self.g_d * dq
+        a = u + (d_hat if self.dob else 0.0)
+        f_hat = self.inertia * (self.g_f * dq - r)
+        law = -self.k_x * x - self.k_v * dq + self.k_f * f_hat
+        # the plant x'' = a - s x, exact under the hold of a
+        if s == 0:
+            x_next = x + T * v + T * T / 2 * a
+            v_next = v + T * a
+        else:
+            root = math.sqrt(s)
+            c, sn = math.cos(root * T), math.sin(root * T)
+            x_next = c * x + sn / root * v + (1 - c) / s * a
+            v_next = -root * sn * x + c * v + sn / root * a
+        z_next = z + self.a_v * (x - z)
+        w_next = w + self.a_d * (a + self.g_d * dq - w)
+        r_next = r + self.a_f * (a + self.g_f * dq - r)
+        rows = np.array([x_next, v_next, z_next, w_next, r_next])
+        return rows[:, :5], rows[:, 5:], law[None, :5], law[None, 5:]
+
+    def closed_loop(self) -> np.ndarray:
+        """The state matrix of the mode in closed loop (u = the law's u)."""
+        A, B, C, D = self.open_loop()
+        return A + B @ C / (1 - D[0, 0])
+
+
+@dataclass(frozen=True)
+class Stability:
+    stable: bool
+    poles: tuple[complex, ...]
+    damping: float            # the least damping ratio of the closed loop's poles
+    bandwidth_hz: float | None
+    gain_margin_db: float | None
+    phase_margin_deg: float | None
+
+    def as_dict(self) -> dict:
+        rounded = lambda v: None if v is None or not math.isfinite(v) else float(f"{v:.6g}")  # noqa: E731
+        return {"stable": self.stable,
+                "poles": [[float(f"{p.real:.9g}"), float(f"{p.imag:.9g}")] for p in self.poles],
+                "damping": rounded(self.damping), "bandwidth_hz": rounded(self.bandwidth_hz),
+                "gain_margin_db": rounded(self.gain_margin_db),
+                "phase_margin_deg": rounded(self.phase_margin_deg)}
+
+
+def analyse_loop(loop: ModeLoop) -> Stability:
+    import control
+    T = loop.sample_time
+    poles = np.linalg.eigvals(loop.closed_loop())
+    free = loop.k_x == 0 and loop.stiffness == 0
+    near_one = np.abs(poles - 1) < FREE_POLE
+    allowed = 1 if free else 0
+    rest = poles[~near_one] if free and near_one.sum() <= allowed else poles
+    stable = bool(np.all(np.abs(rest) < 1)) and (near_one.sum() <= allowed or not free)
+    closed = control.ss(loop.closed_loop(), np.zeros((len(poles), 1)), np.zeros((1, len(poles))),
+                        np.zeros((1, 1)), T)
+    _, zetas, _ = control.damp(closed, doprint=False)
+    considered = [z for p, z in zip(poles, zetas) if abs(p - 1) >= FREE_POLE and np.isfinite(z)]
+    damping = float(min(considered)) if considered else float("nan")
+    L = -control.ss(*loop.open_loop(), T)
+    gm, pm, _, _, wgc, _ = control.stability_margins(L)
+    gm_db = 20 * math.log10(gm) if gm and math.isfinite(gm) and gm > 0 else None
+    return Stability(stable, tuple(complex(p) for p in sorted(poles, key=lambda p: (-abs(p), p.imag))),
+                     damping, wgc / (2 * math.pi) if wgc and math.isfinite(wgc) else None, gm_db,
+                     float(pm) if pm is not None and math.isfinite(pm) else None)
