@@ -255,6 +255,14 @@ class Numerics(Strict):
     #: the position limits must keep σ_min(fTr) above this over the limited
     #: joints' box (``fmcc check`` samples it)
     min_sigma: Annotated[float, NotBool, Field(gt=0)] = 1e-2
+    #: every mode's loop at the sample time must keep these margins (fmcc
+    #: check, docs/stability.md): 6 dB and 30 degrees, the classical bounds
+    min_gain_margin_db: Annotated[float, NotBool, Field(ge=0, le=60)] = 6.0
+    min_phase_margin_deg: Annotated[float, NotBool, Field(ge=0, le=90)] = 30.0
+    #: the stiffness (N/m or N m/rad of the mode) a force-controlled mode is
+    #: analysed against besides free space: a stiff contact, the force loop's
+    #: demanding case; set it to your environment's
+    contact_stiffness: Annotated[float, NotBool, Field(gt=0, le=1e9)] = 1e4
 
 
 class Configuration(Strict):

@@ -137,3 +137,138 @@ def analyse_loop(loop: ModeLoop) -> Stability:
     return Stability(stable, tuple(complex(p) for p in sorted(poles, key=lambda p: (-abs(p), p.imag))),
                      damping, wgc / (2 * math.pi) if wgc and math.isfinite(wgc) else None, gm_db,
                      float(pm) if pm is not None and math.isfinite(pm) else None)
+
+
+# ------------------------------------------------------------------ a spec
+
+#: the thresholds (numerics.min_gain_margin_db, numerics.min_phase_margin_deg)
+#: default to the classical robustness bounds: a loop that tolerates half or
+#: twice its gain (6 dB) and 30 degrees of unmodelled lag (about a third of a
+#: sample at a 10 Hz crossover at 1 kHz)
+
+
+@dataclass(frozen=True)
+class ModeReport:
+    """The stability of one function of one role, or of one limit's hold
+    controller (role None), in each situation it is analysed in."""
+    role: str | None
+    name: str
+    kind: str
+    #: spec path of the gains (for located messages)
+    gains_path: tuple
+    gains: dict
+    inertia: float
+    situations: dict[str, Stability]
+    ok: bool
+
+    @property
+    def worst(self) -> Stability:
+        """The least favourable situation: unstable first, then the smallest margins."""
+        def badness(s: Stability):
+            return (s.stable, s.phase_margin_deg if s.phase_margin_deg is not None else 1e9,
+                    s.gain_margin_db if s.gain_margin_db is not None else 1e9)
+        return min(self.situations.values(), key=badness)
+
+
+def mode_inertias(rows: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Each mode's effective inertia: the diagonal of fTr⁻ᵀ J_n fTr⁻¹ (the
+    force on a mode per unit of its acceleration, the others held)."""
+    inverse = np.linalg.inv(rows)
+    return np.diag(inverse.T @ np.diag(J) @ inverse).copy()
+
+
+def _loop(ir, flt, T, k_x, k_v, k_f, inertia, stiffness) -> ModeLoop:
+    return ModeLoop(T, k_x, k_v, k_f, inertia, stiffness, flt.velocity.a, flt.velocity.gain,
+                    flt.disturbance.a, flt.disturbance.gain, flt.reaction.a, flt.reaction.gain,
+                    ir.observers.dob_enabled)
+
+
+def situations_of(ir, k_x, k_v, k_f, inertia, sample_time=None) -> dict[str, Stability]:
+    """Free space always; against the contact stiffness too where the law
+    feeds force back (k_f ≠ 0)."""
+    from fmcc.schemes.function_modes.model.discrete import Filters, Stage
+    T = ir.sample_time if sample_time is None else sample_time
+    o = ir.observers
+    flt = Filters(Stage.of(o.G_v, T), Stage.of(o.G_dis, T), Stage.of(o.G_f, T))
+    result = {"free": analyse_loop(_loop(ir, flt, T, k_x, k_v, k_f, inertia, 0.0))}
+    if k_f:
+        result["contact"] = analyse_loop(_loop(ir, flt, T, k_x, k_v, k_f, inertia, ir.contact_stiffness))
+    return result
+
+
+def meets(situations: dict[str, Stability], ir) -> bool:
+    return all(s.stable and (s.gain_margin_db is None or s.gain_margin_db >= ir.min_gain_margin_db)
+               and (s.phase_margin_deg is None or s.phase_margin_deg >= ir.min_phase_margin_deg)
+               for s in situations.values())
+
+
+def mode_reports(ir, ranks, nominal) -> tuple[ModeReport, ...]:
+    """Every function of every role, and every limit's hold controller, at
+    the spec's sample time (docs/stability.md)."""
+    J = np.array([m.inertia for m in ir.motors])
+    reports = []
+    for role, rank in zip(ir.roles, ranks):
+        rows = np.asarray(rank.rows, dtype=float)
+        try:
+            inertias = mode_inertias(rows, J) if rows.shape[0] == rows.shape[1] else None
+        except np.linalg.LinAlgError:
+            inertias = None
+        for slot, f in enumerate(role.functions):
+            function = ir.functions[f]
+            gains = dict(function.gains)
+            k = LINEAR_LAWS[function.kind](gains)
+            row = rows[slot]
+            m = float(inertias[slot]) if inertias is not None else 1.0 / float(row @ (row / J))
+            found = situations_of(ir, *k, m)
+            reports.append(ModeReport(role.name, function.name, function.kind, function.path + ("gains",),
+                                      gains, m, found, meets(found, ir)))
+    T_L = nominal["T_L"].reshape(len(ir.limits), ir.M)
+    for limit in ir.limits:
+        row = T_L[limit.index]
+        m = 1.0 / float(row @ (row / J)) if np.any(row) else 1.0
+        found = situations_of(ir, limit.K_p, limit.K_v, 0.0, m)
+        reports.append(ModeReport(None, limit.name, limit.kind, limit.path + ("gains",),
+                                  {"K_p": limit.K_p, "K_v": limit.K_v}, m, found, meets(found, ir)))
+    return tuple(reports)
+
+
+def largest_passing(ir, report: ModeReport, gain: str) -> float | None:
+    """The largest value of one gain (the others as given) at which the mode
+    is stable with the required margins, searched below the given value;
+    None when no positive value passes."""
+    gains = dict(report.gains)
+    law = LINEAR_LAWS.get(report.kind, lambda g: (g["K_p"], g["K_v"], 0.0))
+
+    def passes(value: float) -> bool:
+        trial = {**gains, gain: value}
+        return meets(situations_of(ir, *law(trial), report.inertia), ir)
+    high = gains[gain]
+    low = high
+    for _ in range(60):
+        low /= 2
+        if passes(low):
+            break
+    else:
+        return None
+    for _ in range(40):
+        middle = (low + high) / 2
+        low, high = (middle, high) if passes(middle) else (low, middle)
+    return low
+
+
+def largest_sample_time(ir, report: ModeReport) -> float | None:
+    """The largest sample time at which the mode passes, below the spec's."""
+    law = LINEAR_LAWS.get(report.kind, lambda g: (g["K_p"], g["K_v"], 0.0))
+    k = law(report.gains)
+    passes = lambda T: meets(situations_of(ir, *k, report.inertia, sample_time=T), ir)  # noqa: E731
+    high, low = ir.sample_time, ir.sample_time
+    for _ in range(40):
+        low /= 2
+        if passes(low):
+            break
+    else:
+        return None
+    for _ in range(40):
+        middle = (low + high) / 2
+        low, high = (middle, high) if passes(middle) else (low, middle)
+    return low

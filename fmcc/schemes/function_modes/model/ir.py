@@ -225,6 +225,10 @@ class SystemIR:
     min_sigma: float = 1e-2
     #: the spec path of each arm coordinate's expression (for located errors)
     a_paths: tuple[SpecPath, ...] = ()
+    #: the per-mode analysis (analysis/stability.py; Numerics)
+    min_gain_margin_db: float = 6.0
+    min_phase_margin_deg: float = 30.0
+    contact_stiffness: float = 1e4
 
     @property
     def M(self) -> int:
