@@ -28,6 +28,8 @@ free space and against ``numerics.contact_stiffness``.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -117,26 +119,87 @@ class Stability:
                 "phase_margin_deg": rounded(self.phase_margin_deg)}
 
 
-def analyse_loop(loop: ModeLoop) -> Stability:
+def _spectral_radius(A: np.ndarray) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def upper_gain_margin(loop: ModeLoop, limit: float = 1e3) -> float | None:
+    """The smallest factor g > 1 on the loop (u = g × the law's u) at which
+    the closed loop loses stability, found on the eigenvalues by bisection
+    (exact, unlike a frequency-response reading where a loop with
+    integrators has several phase crossovers); None when even ``limit``
+    keeps it stable."""
+    A, B, C, D = loop.open_loop()
+    free = loop.k_x == 0 and loop.stiffness == 0
+
+    def stable(g: float) -> bool:
+        poles = np.linalg.eigvals(A + g * B @ C)
+        if free:
+            poles = poles[np.abs(poles - 1) >= FREE_POLE] if np.sum(np.abs(poles - 1) < FREE_POLE) <= 1 else poles
+        return bool(np.all(np.abs(poles) < 1))
+    if not stable(1.0):
+        return 1.0
+    if stable(limit):
+        return None
+    low, high = 1.0, limit
+    for _ in range(60):
+        middle = math.sqrt(low * high)
+        low, high = (middle, high) if stable(middle) else (low, middle)
+    return high
+
+
+def phase_margin(loop: ModeLoop, points: int = 600) -> tuple[float | None, float | None]:
+    """(the smallest phase margin over every gain crossover of L, in
+    degrees; the highest crossover frequency, Hz) from python-control's
+    frequency response of L = −u_law/u_injected up to the Nyquist frequency;
+    (None, None) when |L| never crosses 1."""
     import control
     T = loop.sample_time
-    poles = np.linalg.eigvals(loop.closed_loop())
+    L = -control.ss(*loop.open_loop(), T)
+    omega = np.logspace(-2, math.log10(math.pi / T * 0.999), points)
+    response = control.frequency_response(L, omega)
+    H = np.asarray(response.complex).ravel()
+    magnitude = np.abs(H)
+    crossings = np.flatnonzero((magnitude[:-1] - 1) * (magnitude[1:] - 1) < 0)
+    if not crossings.size:
+        return None, None
+    margins = []
+    for k in crossings:
+        # interpolate the crossing in log-magnitude
+        t = math.log(magnitude[k]) / (math.log(magnitude[k]) - math.log(magnitude[k + 1]))
+        phase = np.angle(H[k]) + t * (np.angle(H[k + 1] / H[k]))
+        margins.append((math.degrees(phase) + 360.0) % 360.0 - 180.0)
+    return float(min(margins)), float(omega[crossings[-1]] / (2 * math.pi))
+
+
+def analyse_loop(loop: ModeLoop) -> Stability:
+    """Poles, damping, margins and bandwidth of one mode's loop. The mode's
+    inertia enters only through force feedback and contact: without them it
+    is set to 1, so that the many identical loops of a spec (every rigid
+    coupling with the same gains) are analysed once."""
+    if loop.k_f == 0 and loop.stiffness == 0:
+        loop = dataclasses.replace(loop, inertia=1.0)
+    return _analyse_loop(loop)
+
+
+@functools.lru_cache(maxsize=4096)
+def _analyse_loop(loop: ModeLoop) -> Stability:
+    import control
+    T = loop.sample_time
+    A_cl = loop.closed_loop()
+    poles = np.linalg.eigvals(A_cl)
     free = loop.k_x == 0 and loop.stiffness == 0
     near_one = np.abs(poles - 1) < FREE_POLE
-    allowed = 1 if free else 0
-    rest = poles[~near_one] if free and near_one.sum() <= allowed else poles
-    stable = bool(np.all(np.abs(rest) < 1)) and (near_one.sum() <= allowed or not free)
-    closed = control.ss(loop.closed_loop(), np.zeros((len(poles), 1)), np.zeros((1, len(poles))),
-                        np.zeros((1, 1)), T)
+    considered = poles[~near_one] if free and near_one.sum() <= 1 else poles
+    stable = bool(np.all(np.abs(considered) < 1))
+    closed = control.ss(A_cl, np.zeros((len(poles), 1)), np.zeros((1, len(poles))), np.zeros((1, 1)), T)
     _, zetas, _ = control.damp(closed, doprint=False)
-    considered = [z for p, z in zip(poles, zetas) if abs(p - 1) >= FREE_POLE and np.isfinite(z)]
-    damping = float(min(considered)) if considered else float("nan")
-    L = -control.ss(*loop.open_loop(), T)
-    gm, pm, _, _, wgc, _ = control.stability_margins(L)
-    gm_db = 20 * math.log10(gm) if gm and math.isfinite(gm) and gm > 0 else None
+    zetas = [z for p, z in zip(poles, zetas) if not (free and abs(p - 1) < FREE_POLE) and np.isfinite(z)]
+    g = upper_gain_margin(loop) if stable else 1.0
+    pm, crossover = phase_margin(loop)
     return Stability(stable, tuple(complex(p) for p in sorted(poles, key=lambda p: (-abs(p), p.imag))),
-                     damping, wgc / (2 * math.pi) if wgc and math.isfinite(wgc) else None, gm_db,
-                     float(pm) if pm is not None and math.isfinite(pm) else None)
+                     float(min(zetas)) if zetas else float("nan"), crossover,
+                     None if g is None else 20 * math.log10(g), pm)
 
 
 # ------------------------------------------------------------------ a spec
