@@ -68,6 +68,8 @@ def _check(args) -> int:
     scheme = loaded.scheme
     report = scheme.check_report(scheme.analyse(loaded, Options(depth=args.depth)))
     print(json.dumps(report, indent=2) if args.json else scheme.check_text(report))
+    for line in scheme.check_failures(report):
+        print(line, file=sys.stderr)
     return 0 if scheme.check_passed(report) else 1
 
 

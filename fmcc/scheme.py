@@ -70,10 +70,17 @@ class Scheme(ABC):
     def check_passed(self, report: dict) -> bool:
         """Whether ``fmcc check`` exits 0 (else 1)."""
 
+    def check_failures(self, report: dict) -> list[str]:
+        """The located lines (``FILE:LINE:COL: PATH: message``) ``fmcc
+        check`` prints on stderr for what fails, at the spec's field to change."""
+        return []
+
     @abstractmethod
-    def generate(self, analysed) -> dict[str, str]:
+    def generate(self, analysed, verify: bool = True) -> dict[str, str]:
         """Every file of the generated directory, by name (``fmcc.hash``
-        excepted: the command line adds it)."""
+        excepted: the command line adds it). ``verify``: refuse (exit 1) a
+        controller the analysis finds would not work; off only for
+        simulation, which shows what it does."""
 
     @abstractmethod
     def simulate(self, loaded: LoadedSpec, plant: str = "fmcc", engine: str = "c") -> SimulationRun:
@@ -91,12 +98,12 @@ class Scheme(ABC):
         """The HTML sections of ``fmcc report`` (analysis and simulation)."""
 
 
-def compile_files(analysed) -> dict[str, str]:
+def compile_files(analysed, verify: bool = True) -> dict[str, str]:
     """The whole generated directory of an analysed spec: the scheme's files
     and ``fmcc.hash``, the fingerprint of what they were compiled from and
     the hash of each."""
     from fmcc.codegen.fingerprint import HASH_FILE, fingerprint, hash_file
     loaded = analysed.loaded
-    files = loaded.scheme.generate(analysed)
+    files = loaded.scheme.generate(analysed, verify)
     files[HASH_FILE] = hash_file(fingerprint(loaded.spec), files)
     return files

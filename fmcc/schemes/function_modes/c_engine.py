@@ -58,6 +58,12 @@ def c_trajectory(loaded, analyse: Callable[[], object]) -> Trajectory:
 
 
 def entry_of(analysed):
-    """The cache entry of an analysed spec: its generated files and figure plan."""
+    """The cache entry of an analysed spec: its generated files and figure
+    plan. A spec whose modes fail the stability analysis is simulated all
+    the same (to see what it does), with the analysis' lines as a warning."""
+    import sys
     from fmcc.scheme import compile_files
-    return compile_files(analysed), figure_plan(analysed.ir)
+    from fmcc.schemes.function_modes.pipeline import located_stability_errors
+    for line in located_stability_errors(analysed):
+        print(f"warning: {line}", file=sys.stderr)
+    return compile_files(analysed, verify=False), figure_plan(analysed.ir)

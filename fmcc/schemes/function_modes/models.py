@@ -256,13 +256,15 @@ class Numerics(Strict):
     #: joints' box (``fmcc check`` samples it)
     min_sigma: Annotated[float, NotBool, Field(gt=0)] = 1e-2
     #: every mode's loop at the sample time must keep these margins (fmcc
-    #: check, docs/stability.md): 6 dB and 30 degrees, the classical bounds
+    #: check, docs/stability.md): 6 dB (the loop tolerates twice its gain) and
+    #: 30 degrees (unmodelled lag: a sample and a half of delay at a crossover
+    #: of a tenth of the Nyquist frequency), the classical bounds
     min_gain_margin_db: Annotated[float, NotBool, Field(ge=0, le=60)] = 6.0
     min_phase_margin_deg: Annotated[float, NotBool, Field(ge=0, le=90)] = 30.0
-    #: the stiffness (N/m or N m/rad of the mode) a force-controlled mode is
-    #: analysed against besides free space: a stiff contact, the force loop's
-    #: demanding case; set it to your environment's
-    contact_stiffness: Annotated[float, NotBool, Field(gt=0, le=1e9)] = 1e4
+    #: the contact stiffness (N/m or N m/rad of the mode) every
+    #: force-controlled mode is analysed against besides free space; unset,
+    #: each mode's own from the simulated plant's springs and contacts
+    contact_stiffness: Annotated[float, NotBool, Field(gt=0, le=1e9)] | None = None
 
 
 class Configuration(Strict):

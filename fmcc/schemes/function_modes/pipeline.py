@@ -25,9 +25,11 @@ from fmcc.schemes.function_modes.analysis.drives import (Drive, drive_starts, pl
 from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, WorkspaceReport,
                                                        check_rank, evaluate_kinematics,
                                                        nonfinite_kinematics, workspace_rank)
+from fmcc.schemes.function_modes.analysis.stability import ModeReport, mode_reports, stability_errors
 from fmcc.schemes.function_modes.analysis.steps import StepPlan, latched_only_switch, plan_steps
 from fmcc.schemes.function_modes.analysis.table import FallbackEntry, fallback_table
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
+from fmcc.schemes.function_modes.derive.plant import environment_stiffness
 from fmcc.schemes.function_modes.model.resolve import resolve
 from fmcc.spec.load import LoadedSpec, load
 
@@ -42,6 +44,8 @@ class Analysed:
     ranks: tuple[RankReport, ...]
     fallbacks: tuple[FallbackEntry, ...]
     workspace: tuple[WorkspaceReport, ...]
+    #: every mode's discrete-time loop at the sample time (analysis/stability.py)
+    stability: tuple[ModeReport, ...]
 
     @property
     def ir(self):
@@ -114,8 +118,9 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
                 raise error
     except SpecError as error:
         raise loaded.locate(error) from None
+    stability = mode_reports(ir, ranks, nominal, environment_stiffness(ir, ir.nominal_q_r))
     return Analysed(loaded, derived, nominal, ranks, tuple(fallback_table(derived, depth)),
-                    tuple(workspace_rank(derived)))
+                    tuple(workspace_rank(derived)), stability)
 
 
 def analyse(path: str | Path, overrides=(), depth: int = 2) -> Analysed:
@@ -145,6 +150,20 @@ def require_fallbacks(analysed: Analysed) -> None:
         lines = [f"role '{e.role}': no function can make room for limit '{e.failed}' "
                  f"(exceptions {', '.join(e.exceptions)})" for e in failed]
         raise VerificationError("; ".join(lines))
+
+
+def located_stability_errors(analysed) -> list[str]:
+    """The located lines of every mode whose loop fails at the sample time."""
+    return [str(analysed.loaded.locate(e)) for e in stability_errors(analysed.ir, analysed.stability)]
+
+
+def require_stability(analysed: Analysed) -> None:
+    """Exit-1 failure when a mode's loop is unstable or short of the margins
+    at the sample time (docs/stability.md): a controller that would not work
+    is not generated."""
+    lines = located_stability_errors(analysed)
+    if lines:
+        raise VerificationError("\n".join(lines))
 
 
 def generate_files(analysed) -> dict[str, str]:

@@ -30,12 +30,19 @@ class FunctionModes(Scheme):
 
     def check_passed(self, report: dict) -> bool:
         return (all(e["rank_ok"] for e in report["fallbacks"])
-                and all(r["workspace"]["ok"] for r in report["roles"]))
+                and all(r["workspace"]["ok"] for r in report["roles"])
+                and not report["stability"]["errors"])
 
-    def generate(self, analysed) -> dict[str, str]:
+    def check_failures(self, report: dict) -> list[str]:
+        return list(report["stability"]["errors"])
+
+    def generate(self, analysed, verify: bool = True) -> dict[str, str]:
         from fmcc.schemes.function_modes.generate import generate
-        from fmcc.schemes.function_modes.pipeline import plan_harness, require_fallbacks
+        from fmcc.schemes.function_modes.pipeline import (plan_harness, require_fallbacks,
+                                                          require_stability)
         require_fallbacks(analysed)
+        if verify:
+            require_stability(analysed)
         return generate(analysed, plan_harness(analysed))
 
     def simulate(self, loaded, plant: str = "fmcc", engine: str = "c") -> SimulationRun:

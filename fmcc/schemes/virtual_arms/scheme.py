@@ -47,7 +47,7 @@ class VirtualArms(Scheme):
         # and singular ones are reported, not refused
         return True
 
-    def generate(self, analysed) -> dict[str, str]:
+    def generate(self, analysed, verify: bool = True) -> dict[str, str]:
         from fmcc.schemes.virtual_arms.codegen import generate
         from fmcc.schemes.virtual_arms.pipeline import plan_harness
         return generate(analysed.derived, plan_harness(analysed))

@@ -7,9 +7,36 @@ def _number(value: float) -> float:
     return 0.0 if abs(value) < 1e-15 else round(value, 12)
 
 
+def _stability(report) -> dict:
+    """A mode's entry: its least favourable situation's figures, flat (the
+    keys of the issue's JSON), and every situation's."""
+    situation, worst = report.worst
+    return {"ok": report.ok, "situation": situation, **worst.as_dict(),
+            "inertia": _number(report.inertia),
+            "contact_stiffness": None if report.stiffness is None else _number(report.stiffness),
+            "situations": {name: s.as_dict() for name, s in report.situations.items()}}
+
+
+def _sampling(analysed) -> dict:
+    """The sample time, the Nyquist frequency, the filters' cutoffs against
+    it, the thresholds, and the located lines of every failing mode."""
+    import math
+    from fmcc.schemes.function_modes.analysis.stability import stability_errors
+    ir, o = analysed.ir, analysed.ir.observers
+    nyquist = 0.5 / ir.sample_time
+    cutoffs = {"velocity": o.G_v, "disturbance": o.G_dis, "reaction_force": o.G_f}
+    return {"sample_time": ir.sample_time, "nyquist_hz": _number(nyquist),
+            "cutoffs_hz": {k: _number(v / (2 * math.pi)) for k, v in cutoffs.items()},
+            "above_nyquist": [k for k, v in cutoffs.items() if v / (2 * math.pi) > nyquist],
+            "min_gain_margin_db": ir.min_gain_margin_db,
+            "min_phase_margin_deg": ir.min_phase_margin_deg,
+            "errors": [str(analysed.loaded.locate(e)) for e in stability_errors(ir, analysed.stability)]}
+
+
 def check_report(analysed) -> dict:
     """The machine-readable check result (keys fixed by DESIGN.md)."""
     ir = analysed.ir
+    modes = {(r.role, r.name): _stability(r) for r in analysed.stability}
     q_r = ir.nominal_q_r
     T_L = analysed.nominal["T_L"].reshape(len(ir.limits), ir.M)
     roles = []
@@ -22,7 +49,8 @@ def check_report(analysed) -> dict:
                           "threshold": ir.min_sigma,
                           "ok": report.exact or space.worst_sigma_min >= ir.min_sigma},
             "functions": [{"name": ir.functions[f].name, "kind": ir.functions[f].kind,
-                           "priority": p, "row": [_number(v) for v in row]}
+                           "priority": p, "row": [_number(v) for v in row],
+                           "stability": modes[role.name, ir.functions[f].name]}
                           for f, p, row in zip(role.functions, role.priorities, report.rows)],
         })
     return {
@@ -35,7 +63,8 @@ def check_report(analysed) -> dict:
         "limited": [ir.v_names[l.target_index] for l in ir.limits if l.kind == "virtual_position"],
         "roles": roles,
         "limits": [{"name": l.name, "kind": l.kind, "target": l.target, "priority": l.priority,
-                    "lower": l.lower, "upper": l.upper, "row": [_number(v) for v in T_L[l.index]]}
+                    "lower": l.lower, "upper": l.upper, "row": [_number(v) for v in T_L[l.index]],
+                    "stability": modes[None, l.name]}
                    for l in ir.limits],
         "fallbacks": [{"role": e.role, "exceptions": list(e.exceptions),
                        "displaced": list(e.displaced), "rank_ok": e.rank_ok, "exact": e.exact,
@@ -46,11 +75,44 @@ def check_report(analysed) -> dict:
                                 next(r for r in ir.roles if r.name == e.role).functions
                                 if ir.functions[f].name not in e.displaced]}
                       for e in analysed.fallbacks],
+        "stability": _sampling(analysed),
     }
 
 
 def _row(values) -> str:
     return "[" + ", ".join(f"{v:g}" for v in values) + "]"
+
+
+def _figure(value, unit: str) -> str:
+    return "-" if value is None else f"{value:.3g}{unit}"
+
+
+def _mode_line(name: str, kind: str, s: dict) -> str:
+    verdict = "ok" if s["ok"] else ("UNSTABLE" if not s["stable"] else "SHORT OF MARGINS")
+    where = "" if s["situation"] == "free" else f" (contact {s['contact_stiffness']:.3g})"
+    return (f"    {name:<18} {kind:<16} {_figure(s['bandwidth_hz'], ' Hz'):>10} "
+            f"{_figure(s['gain_margin_db'], ' dB'):>9} {_figure(s['phase_margin_deg'], ' deg'):>9} "
+            f"{_figure(s['damping'], ''):>6}  {verdict}{where}")
+
+
+def stability_text(report: dict) -> list[str]:
+    """The per-mode table: bandwidth, margins, least damping, verdict."""
+    sampling = report["stability"]
+    cutoffs = ", ".join(f"{k} {v:.4g} Hz" for k, v in sampling["cutoffs_hz"].items())
+    above = (f"; above Nyquist: {', '.join(sampling['above_nyquist'])}" if sampling["above_nyquist"]
+             else "")
+    lines = [f"mode loops at sample_time {sampling['sample_time']:g} s (Nyquist "
+             f"{sampling['nyquist_hz']:.4g} Hz; cutoffs {cutoffs}{above}; required "
+             f"{sampling['min_gain_margin_db']:g} dB, {sampling['min_phase_margin_deg']:g} deg):",
+             f"    {'function':<18} {'kind':<16} {'bandwidth':>10} {'gain m.':>9} {'phase m.':>9} "
+             f"{'zeta':>6}  verdict (least favourable situation)"]
+    for role in report["roles"]:
+        lines.append(f"  role {role['name']}:")
+        lines += [_mode_line(f["name"], f["kind"], f["stability"]) for f in role["functions"]]
+    if report["limits"]:
+        lines.append("  limits' hold controllers:")
+        lines += [_mode_line(l["name"], l["kind"], l["stability"]) for l in report["limits"]]
+    return lines
 
 
 def check_text(report: dict) -> str:
@@ -104,4 +166,5 @@ def check_text(report: dict) -> str:
                     lines.append(f"      elsewhere it {what}, e.g. at {where}")
             else:
                 lines.append(f"  {e['role']}: {exceptions}: no function can make room for {e['failed']}")
+    lines += stability_text(report)
     return "\n".join(lines)

@@ -65,6 +65,9 @@ class ModeLoop:
     a_f: float
     g_f: float
     dob: bool
+    #: what the mode's reference sets (the bandwidth's output): "position"
+    #: x, "velocity" ẋ̂, or "force" the contact force k x
+    output: str = "position"
 
     def open_loop(self):
         """(A, B, C, D) from the function controller's output u, injected, to
@@ -100,6 +103,16 @@ class ModeLoop:
         A, B, C, D = self.open_loop()
         return A + B @ C / (1 - D[0, 0])
 
+    def output_row(self) -> np.ndarray:
+        """The row over the state (x, v, z, w, r) of what the reference sets.
+        A reference enters the law as a constant times it, added to u, so
+        the reference's closed loop is the injected u's, to this output."""
+        if self.output == "velocity":
+            return self.g_v * np.array([1.0, 0, -1.0, 0, 0])
+        if self.output == "force":
+            return np.array([self.stiffness, 0, 0, 0, 0])
+        return np.array([1.0, 0, 0, 0, 0])
+
 
 @dataclass(frozen=True)
 class Stability:
@@ -109,6 +122,8 @@ class Stability:
     bandwidth_hz: float | None
     gain_margin_db: float | None
     phase_margin_deg: float | None
+    #: the gain crossover of the broken loop (the highest, Hz)
+    crossover_hz: float | None = None
 
     def as_dict(self) -> dict:
         rounded = lambda v: None if v is None or not math.isfinite(v) else float(f"{v:.6g}")  # noqa: E731
@@ -116,7 +131,8 @@ class Stability:
                 "poles": [[float(f"{p.real:.9g}"), float(f"{p.imag:.9g}")] for p in self.poles],
                 "damping": rounded(self.damping), "bandwidth_hz": rounded(self.bandwidth_hz),
                 "gain_margin_db": rounded(self.gain_margin_db),
-                "phase_margin_deg": rounded(self.phase_margin_deg)}
+                "phase_margin_deg": rounded(self.phase_margin_deg),
+                "crossover_hz": rounded(self.crossover_hz)}
 
 
 def _spectral_radius(A: np.ndarray) -> float:
@@ -148,6 +164,11 @@ def upper_gain_margin(loop: ModeLoop, limit: float = 1e3) -> float | None:
     return high
 
 
+def _grid(T: float, points: int = 600) -> np.ndarray:
+    """Log-spaced frequencies (rad/s) from 0.01 rad/s to just below Nyquist."""
+    return np.logspace(-2, math.log10(math.pi / T * 0.999), points)
+
+
 def phase_margin(loop: ModeLoop, points: int = 600) -> tuple[float | None, float | None]:
     """(the smallest phase margin over every gain crossover of L, in
     degrees; the highest crossover frequency, Hz) from python-control's
@@ -156,9 +177,8 @@ def phase_margin(loop: ModeLoop, points: int = 600) -> tuple[float | None, float
     import control
     T = loop.sample_time
     L = -control.ss(*loop.open_loop(), T)
-    omega = np.logspace(-2, math.log10(math.pi / T * 0.999), points)
-    response = control.frequency_response(L, omega)
-    H = np.asarray(response.complex).ravel()
+    omega = _grid(T, points)
+    H = np.asarray(control.frequency_response(L, omega).complex).ravel()
     magnitude = np.abs(H)
     crossings = np.flatnonzero((magnitude[:-1] - 1) * (magnitude[1:] - 1) < 0)
     if not crossings.size:
@@ -170,6 +190,35 @@ def phase_margin(loop: ModeLoop, points: int = 600) -> tuple[float | None, float
         phase = np.angle(H[k]) + t * (np.angle(H[k + 1] / H[k]))
         margins.append((math.degrees(phase) + 360.0) % 360.0 - 180.0)
     return float(min(margins)), float(omega[crossings[-1]] / (2 * math.pi))
+
+
+def bandwidth(loop: ModeLoop, points: int = 600) -> float | None:
+    """The closed loop's −3 dB bandwidth from the mode's reference to what
+    it sets (:meth:`ModeLoop.output_row`), Hz: the first frequency where
+    |H| falls below 1/√2 of its low-frequency value; None where the
+    reference sets nothing (a force in free space) or |H| stays up to
+    Nyquist."""
+    import control
+    if loop.output == "force" and loop.stiffness == 0:
+        return None
+    T = loop.sample_time
+    A, B, _, D = loop.open_loop()
+    closed = control.ss(loop.closed_loop(), B / (1 - D[0, 0]), loop.output_row()[None, :],
+                        np.zeros((1, 1)), T)
+    omega = _grid(T, points)
+    magnitude = np.abs(np.asarray(control.frequency_response(closed, omega).complex).ravel())
+    if not magnitude[0] > 0:
+        return None
+    below = np.flatnonzero(magnitude < magnitude[0] / math.sqrt(2))
+    if not below.size:
+        return None
+    k = int(below[0])
+    if k == 0:
+        return float(omega[0] / (2 * math.pi))
+    # interpolate in log-log between the grid points around the crossing
+    level = math.log(magnitude[0] / math.sqrt(2))
+    t = (math.log(magnitude[k - 1]) - level) / (math.log(magnitude[k - 1]) - math.log(magnitude[k]))
+    return float(math.exp(math.log(omega[k - 1]) + t * math.log(omega[k] / omega[k - 1])) / (2 * math.pi))
 
 
 def analyse_loop(loop: ModeLoop) -> Stability:
@@ -193,21 +242,32 @@ def _analyse_loop(loop: ModeLoop) -> Stability:
     considered = poles[~near_one] if free and near_one.sum() <= 1 else poles
     stable = bool(np.all(np.abs(considered) < 1))
     closed = control.ss(A_cl, np.zeros((len(poles), 1)), np.zeros((1, len(poles))), np.zeros((1, 1)), T)
-    _, zetas, _ = control.damp(closed, doprint=False)
+    with np.errstate(divide="ignore", invalid="ignore"):   # a pole at z = 0 has no damping ratio
+        _, zetas, _ = control.damp(closed, doprint=False)
     zetas = [z for p, z in zip(poles, zetas) if not (free and abs(p - 1) < FREE_POLE) and np.isfinite(z)]
     g = upper_gain_margin(loop) if stable else 1.0
     pm, crossover = phase_margin(loop)
     return Stability(stable, tuple(complex(p) for p in sorted(poles, key=lambda p: (-abs(p), p.imag))),
-                     float(min(zetas)) if zetas else float("nan"), crossover,
-                     None if g is None else 20 * math.log10(g), pm)
+                     float(min(zetas)) if zetas else float("nan"),
+                     bandwidth(loop) if stable else None,
+                     None if g is None else 20 * math.log10(g), pm, crossover)
 
 
 # ------------------------------------------------------------------ a spec
 
-#: the thresholds (numerics.min_gain_margin_db, numerics.min_phase_margin_deg)
-#: default to the classical robustness bounds: a loop that tolerates half or
-#: twice its gain (6 dB) and 30 degrees of unmodelled lag (about a third of a
-#: sample at a 10 Hz crossover at 1 kHz)
+#: what a kind's reference sets (the bandwidth's output)
+OUTPUTS = {"position": "position", "rigid_coupling": "position", "spring_coupling": "position",
+           "velocity": "velocity", "grasping": "force", "force": "force",
+           "virtual_position": "position", "arm_position": "position",
+           "motor_velocity": "velocity"}
+
+
+def _law(kind: str, gains: dict) -> tuple[float, float, float]:
+    """(k_x, k_v, k_f) of a function's law, or of a limit's hold controller
+    (u = K_p (bound − x) − K_v ẋ, K_p = 0 for a velocity limit)."""
+    if kind in LINEAR_LAWS:
+        return LINEAR_LAWS[kind](gains)
+    return gains.get("K_p", 0.0), gains["K_v"], 0.0
 
 
 @dataclass(frozen=True)
@@ -221,16 +281,32 @@ class ModeReport:
     gains_path: tuple
     gains: dict
     inertia: float
+    #: the contact stiffness the mode is analysed against (N/m or N m/rad
+    #: of the mode), None where the law feeds no force back or none is known
+    stiffness: float | None
     situations: dict[str, Stability]
-    ok: bool
+    #: the situations short of stability or of the margins
+    failing: tuple[str, ...]
 
     @property
-    def worst(self) -> Stability:
-        """The least favourable situation: unstable first, then the smallest margins."""
-        def badness(s: Stability):
+    def ok(self) -> bool:
+        return not self.failing
+
+    @property
+    def worst(self) -> tuple[str, Stability]:
+        """The situation to show: the least favourable failing one (unstable
+        first, then the smallest phase and gain margins); when all pass, the
+        contact where the mode is force controlled (its force bandwidth),
+        else free space."""
+        def badness(name):
+            s = self.situations[name]
             return (s.stable, s.phase_margin_deg if s.phase_margin_deg is not None else 1e9,
                     s.gain_margin_db if s.gain_margin_db is not None else 1e9)
-        return min(self.situations.values(), key=badness)
+        if self.failing:
+            name = min(self.failing, key=badness)
+        else:
+            name = "contact" if "contact" in self.situations else "free"
+        return name, self.situations[name]
 
 
 def mode_inertias(rows: np.ndarray, J: np.ndarray) -> np.ndarray:
@@ -240,98 +316,161 @@ def mode_inertias(rows: np.ndarray, J: np.ndarray) -> np.ndarray:
     return np.diag(inverse.T @ np.diag(J) @ inverse).copy()
 
 
-def _loop(ir, flt, T, k_x, k_v, k_f, inertia, stiffness) -> ModeLoop:
-    return ModeLoop(T, k_x, k_v, k_f, inertia, stiffness, flt.velocity.a, flt.velocity.gain,
-                    flt.disturbance.a, flt.disturbance.gain, flt.reaction.a, flt.reaction.gain,
-                    ir.observers.dob_enabled)
+def mode_stiffnesses(rows: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Each mode's contact stiffness: the diagonal of fTr⁻ᵀ K fTr⁻¹, K the
+    plant's environment stiffness in motor space (derive/plant.py)."""
+    inverse = np.linalg.inv(rows)
+    return np.diag(inverse.T @ K @ inverse).copy()
 
 
-def situations_of(ir, k_x, k_v, k_f, inertia, sample_time=None) -> dict[str, Stability]:
-    """Free space always; against the contact stiffness too where the law
-    feeds force back (k_f ≠ 0)."""
-    from fmcc.schemes.function_modes.model.discrete import Filters, Stage
-    T = ir.sample_time if sample_time is None else sample_time
+def _loop(ir, T, kind, law, inertia, stiffness) -> ModeLoop:
+    from fmcc.schemes.function_modes.model.discrete import Stage
     o = ir.observers
-    flt = Filters(Stage.of(o.G_v, T), Stage.of(o.G_dis, T), Stage.of(o.G_f, T))
-    result = {"free": analyse_loop(_loop(ir, flt, T, k_x, k_v, k_f, inertia, 0.0))}
-    if k_f:
-        result["contact"] = analyse_loop(_loop(ir, flt, T, k_x, k_v, k_f, inertia, ir.contact_stiffness))
+    v, d, f = Stage.of(o.G_v, T), Stage.of(o.G_dis, T), Stage.of(o.G_f, T)
+    return ModeLoop(T, *law, inertia, stiffness, v.a, v.gain, d.a, d.gain, f.a, f.gain,
+                    o.dob_enabled, OUTPUTS[kind])
+
+
+def situations_of(ir, kind, gains, inertia, stiffness, sample_time=None) -> dict[str, Stability]:
+    """Free space always; in contact too where the law feeds force back
+    (k_f ≠ 0) and a contact stiffness is known."""
+    T = ir.sample_time if sample_time is None else sample_time
+    law = _law(kind, gains)
+    result = {"free": analyse_loop(_loop(ir, T, kind, law, inertia, 0.0))}
+    if law[2] and stiffness:
+        result["contact"] = analyse_loop(_loop(ir, T, kind, law, inertia, stiffness))
     return result
 
 
+def failing(situations: dict[str, Stability], ir) -> tuple[str, ...]:
+    """The situations whose loop is unstable or short of the required margins."""
+    return tuple(name for name, s in situations.items() if not (
+        s.stable and (s.gain_margin_db is None or s.gain_margin_db >= ir.min_gain_margin_db)
+        and (s.phase_margin_deg is None or s.phase_margin_deg >= ir.min_phase_margin_deg)))
+
+
 def meets(situations: dict[str, Stability], ir) -> bool:
-    return all(s.stable and (s.gain_margin_db is None or s.gain_margin_db >= ir.min_gain_margin_db)
-               and (s.phase_margin_deg is None or s.phase_margin_deg >= ir.min_phase_margin_deg)
-               for s in situations.values())
+    return not failing(situations, ir)
 
 
-def mode_reports(ir, ranks, nominal) -> tuple[ModeReport, ...]:
+def mode_reports(ir, ranks, nominal, environment: np.ndarray | None) -> tuple[ModeReport, ...]:
     """Every function of every role, and every limit's hold controller, at
-    the spec's sample time (docs/stability.md)."""
+    the spec's sample time (docs/stability.md). ``environment``: the plant's
+    stiffness in motor space, or None; ``numerics.contact_stiffness``
+    overrides its projection on every force-controlled mode."""
     J = np.array([m.inertia for m in ir.motors])
     reports = []
     for role, rank in zip(ir.roles, ranks):
         rows = np.asarray(rank.rows, dtype=float)
         try:
-            inertias = mode_inertias(rows, J) if rows.shape[0] == rows.shape[1] else None
-        except np.linalg.LinAlgError:
-            inertias = None
+            inertias = mode_inertias(rows, J)
+            stiffnesses = None if environment is None else mode_stiffnesses(rows, environment)
+        except np.linalg.LinAlgError:    # a singular role fails eq. 9 before this
+            inertias, stiffnesses = None, None
         for slot, f in enumerate(role.functions):
             function = ir.functions[f]
             gains = dict(function.gains)
-            k = LINEAR_LAWS[function.kind](gains)
             row = rows[slot]
             m = float(inertias[slot]) if inertias is not None else 1.0 / float(row @ (row / J))
-            found = situations_of(ir, *k, m)
+            k = _contact(ir, function.kind, gains, stiffnesses, slot)
+            found = situations_of(ir, function.kind, gains, m, k)
             reports.append(ModeReport(role.name, function.name, function.kind, function.path + ("gains",),
-                                      gains, m, found, meets(found, ir)))
+                                      gains, m, k, found, failing(found, ir)))
     T_L = nominal["T_L"].reshape(len(ir.limits), ir.M)
     for limit in ir.limits:
         row = T_L[limit.index]
         m = 1.0 / float(row @ (row / J)) if np.any(row) else 1.0
-        found = situations_of(ir, limit.K_p, limit.K_v, 0.0, m)
+        gains = {"K_p": limit.K_p, "K_v": limit.K_v} if limit.K_p else {"K_v": limit.K_v}
+        found = situations_of(ir, limit.kind, gains, m, None)
         reports.append(ModeReport(None, limit.name, limit.kind, limit.path + ("gains",),
-                                  {"K_p": limit.K_p, "K_v": limit.K_v}, m, found, meets(found, ir)))
+                                  gains, m, None, found, failing(found, ir)))
     return tuple(reports)
 
 
-def largest_passing(ir, report: ModeReport, gain: str) -> float | None:
-    """The largest value of one gain (the others as given) at which the mode
-    is stable with the required margins, searched below the given value;
-    None when no positive value passes."""
-    gains = dict(report.gains)
-    law = LINEAR_LAWS.get(report.kind, lambda g: (g["K_p"], g["K_v"], 0.0))
+def _contact(ir, kind, gains, stiffnesses, slot) -> float | None:
+    if not _law(kind, gains)[2]:
+        return None
+    if ir.contact_stiffness is not None:
+        return ir.contact_stiffness
+    if stiffnesses is None or not stiffnesses[slot] > 0:
+        return None
+    return float(stiffnesses[slot])
 
-    def passes(value: float) -> bool:
-        trial = {**gains, gain: value}
-        return meets(situations_of(ir, *law(trial), report.inertia), ir)
-    high = gains[gain]
+
+def _bisect(passes, high: float, steps: int = 30) -> float | None:
+    """The largest value in (0, high] at which ``passes`` holds, assuming it
+    holds below some value and fails above (halving first, then bisection
+    in log scale); None when no value down to high·2⁻⁴⁰ passes."""
     low = high
-    for _ in range(60):
+    for _ in range(40):
         low /= 2
         if passes(low):
             break
     else:
         return None
-    for _ in range(40):
-        middle = (low + high) / 2
+    for _ in range(steps):
+        middle = math.sqrt(low * high)
         low, high = (middle, high) if passes(middle) else (low, middle)
     return low
+
+
+def largest_passing(ir, report: ModeReport, gain: str) -> float | None:
+    """The largest value of one gain (the others as given), below the given
+    one, at which the mode is stable with the required margins."""
+    return _bisect(lambda value: meets(situations_of(ir, report.kind, {**report.gains, gain: value},
+                                                     report.inertia, report.stiffness), ir),
+                   report.gains[gain])
 
 
 def largest_sample_time(ir, report: ModeReport) -> float | None:
-    """The largest sample time at which the mode passes, below the spec's."""
-    law = LINEAR_LAWS.get(report.kind, lambda g: (g["K_p"], g["K_v"], 0.0))
-    k = law(report.gains)
-    passes = lambda T: meets(situations_of(ir, *k, report.inertia, sample_time=T), ir)  # noqa: E731
-    high, low = ir.sample_time, ir.sample_time
-    for _ in range(40):
-        low /= 2
-        if passes(low):
-            break
-    else:
-        return None
-    for _ in range(40):
-        middle = (low + high) / 2
-        low, high = (middle, high) if passes(middle) else (low, middle)
-    return low
+    """The largest sample time, below the spec's, at which the mode passes."""
+    return _bisect(lambda T: meets(situations_of(ir, report.kind, report.gains, report.inertia,
+                                                 report.stiffness, sample_time=T), ir),
+                   ir.sample_time)
+
+
+def _shortfall(ir, situation: str, s: Stability, report: ModeReport) -> str:
+    where = "in free space" if situation == "free" else \
+        f"in contact (stiffness {report.stiffness:.4g} on the mode)"
+    if not s.stable:
+        return f"is unstable {where} (|z| = {abs(s.poles[0]):.6g})"
+    if s.gain_margin_db is not None and s.gain_margin_db < ir.min_gain_margin_db:
+        return (f"has a gain margin of {s.gain_margin_db:.3g} dB {where}, below "
+                f"numerics.min_gain_margin_db = {ir.min_gain_margin_db:g}")
+    return (f"has a phase margin of {s.phase_margin_deg:.3g} deg {where}, below "
+            f"numerics.min_phase_margin_deg = {ir.min_phase_margin_deg:g}")
+
+
+def stability_errors(ir, reports: tuple[ModeReport, ...]) -> list:
+    """One located error per function or limit whose loop fails (its worst
+    role), at the gain whose lowering restores the margins with the least
+    change, saying the largest value that passes and the largest sample
+    time that would keep the given gains."""
+    from fmcc.errors import SpecError
+    errors, seen = [], set()
+    failing = sorted((r for r in reports if not r.ok), key=lambda r: (r.worst[1].stable,
+                     r.worst[1].phase_margin_deg or 0.0))
+    for report in failing:
+        if (report.role is None, report.name) in seen:
+            continue
+        seen.add((report.role is None, report.name))
+        situation, worst = report.worst
+        what = (f"the hold controller of limit '{report.name}'" if report.role is None else
+                f"the mode of '{report.name}' ({report.kind}) in role '{report.role}'")
+        message = f"{what} {_shortfall(ir, situation, worst, report)} at sample_time {ir.sample_time:g} s"
+        candidates = [(value / report.gains[gain], gain, value) for gain in sorted(report.gains)
+                      if report.gains[gain] > 0
+                      for value in [largest_passing(ir, report, gain)] if value is not None]
+        T_max = largest_sample_time(ir, report)
+        faster = f"sample_time ≤ {T_max:.3g} s" if T_max else None
+        if candidates:
+            _, gain, value = max(candidates)
+            path = report.gains_path + (gain,)
+            message += (f"; the largest {gain} that keeps the margins is {value:.4g} "
+                        f"(given {report.gains[gain]:g})" + (f", or {faster}" if faster else ""))
+        else:
+            path = report.gains_path
+            message += ("; no smaller gain passes: " + (faster if faster else
+                        "raise the observers' cutoffs or the sample rate"))
+        errors.append(SpecError(path, message))
+    return errors

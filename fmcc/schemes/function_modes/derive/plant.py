@@ -153,3 +153,31 @@ def plant_functions(ir: SystemIR) -> ca.Function | None:
         P_k, dP_k = substep(P_k, dP_k, I0, t0 + i * h)
     return ca.Function("plant_step", [P0, dP0, I0, t0], [P_k, dP_k],
                        ["P", "dP", "current", "t"], ["P_next", "dP_next"])
+
+
+def environment_stiffness(ir: SystemIR, q_r) -> np.ndarray | None:
+    """The plant's environment stiffness in motor space at ``q_r``: K with
+    δτ_env = −K δq, from every spring on arm coordinates (cᵀaTr, its
+    stiffness) and every contact spring on an arm point (J_pointᵀ J_point,
+    the contact's stiffness), each as if touching, the free bodies held
+    where they are (the stiff case for a force loop: a held body does not
+    give way). None without a simulated plant. The per-mode analysis
+    (analysis/stability.py) projects it on each mode."""
+    sim = ir.simulation
+    if sim is None:
+        return None
+    M = ir.M
+    q = ca.SX.sym("q", M)
+    vTr = ca.DM(np.array(ir.vTr.tolist(), dtype=float))
+    q_v = ca.mtimes(vTr, q)
+    env = {name: q_v[i] for i, name in enumerate(ir.v_names)}
+    x_a = _vector(ir.fk, env)
+    K = ca.SX.zeros(M, M)
+    for spring in sim.springs:
+        gradient = ca.jacobian(ca.dot(ca.DM([float(v) for v in spring.mode]), x_a), q)
+        K += spring.stiffness * ca.mtimes(gradient.T, gradient)
+    for contact in sim.contacts:
+        J_point = ca.jacobian(_vector(contact.point, env), q)
+        K += contact.stiffness * ca.mtimes(J_point.T, J_point)
+    stiffness = ca.Function("environment_stiffness", [q], [K])
+    return np.array(stiffness(np.asarray(q_r, dtype=float)), dtype=float)

@@ -228,7 +228,7 @@ class SystemIR:
     #: the per-mode analysis (analysis/stability.py; Numerics)
     min_gain_margin_db: float = 6.0
     min_phase_margin_deg: float = 30.0
-    contact_stiffness: float = 1e4
+    contact_stiffness: float | None = None
 
     @property
     def M(self) -> int:
