@@ -146,13 +146,9 @@ def upper_gain_margin(loop: ModeLoop, limit: float = 1e3) -> float | None:
     integrators has several phase crossovers); None when even ``limit``
     keeps it stable."""
     A, B, C, D = loop.open_loop()
-    free = loop.k_x == 0 and loop.stiffness == 0
 
     def stable(g: float) -> bool:
-        poles = np.linalg.eigvals(A + g * B @ C)
-        if free:
-            poles = poles[np.abs(poles - 1) >= FREE_POLE] if np.sum(np.abs(poles - 1) < FREE_POLE) <= 1 else poles
-        return bool(np.all(np.abs(poles) < 1))
+        return _stable_poles(loop, np.linalg.eigvals(A + g * B @ C))
     if not stable(1.0):
         return 1.0
     if stable(limit):
@@ -231,6 +227,20 @@ def analyse_loop(loop: ModeLoop) -> Stability:
     return _analyse_loop(loop)
 
 
+def _stable_poles(loop: ModeLoop, poles: np.ndarray) -> bool:
+    """All poles inside the unit circle, but for the one free position at
+    z = 1 of a mode whose law does not control its position."""
+    free = loop.k_x == 0 and loop.stiffness == 0
+    near_one = np.abs(poles - 1) < FREE_POLE
+    considered = poles[~near_one] if free and near_one.sum() <= 1 else poles
+    return bool(np.all(np.abs(considered) < 1))
+
+
+def is_stable(loop: ModeLoop) -> bool:
+    """The closed loop's stability alone (no margins): its eigenvalues."""
+    return _stable_poles(loop, np.linalg.eigvals(loop.closed_loop()))
+
+
 @functools.lru_cache(maxsize=4096)
 def _analyse_loop(loop: ModeLoop) -> Stability:
     import control
@@ -238,9 +248,7 @@ def _analyse_loop(loop: ModeLoop) -> Stability:
     A_cl = loop.closed_loop()
     poles = np.linalg.eigvals(A_cl)
     free = loop.k_x == 0 and loop.stiffness == 0
-    near_one = np.abs(poles - 1) < FREE_POLE
-    considered = poles[~near_one] if free and near_one.sum() <= 1 else poles
-    stable = bool(np.all(np.abs(considered) < 1))
+    stable = _stable_poles(loop, poles)
     closed = control.ss(A_cl, np.zeros((len(poles), 1)), np.zeros((1, len(poles))), np.zeros((1, 1)), T)
     with np.errstate(divide="ignore", invalid="ignore"):   # a pole at z = 0 has no damping ratio
         _, zetas, _ = control.damp(closed, doprint=False)
@@ -474,3 +482,31 @@ def stability_errors(ir, reports: tuple[ModeReport, ...]) -> list:
                         "raise the observers' cutoffs or the sample rate"))
         errors.append(SpecError(path, message))
     return errors
+
+
+def stability_boundary(ir, reports: tuple[ModeReport, ...], limit: float = 1.0) -> float | None:
+    """The sample time at which the first mode loses stability (margins
+    aside): doubling from the spec's until one is unstable, then bisection;
+    None when all stay stable up to ``limit`` seconds. The sweep test
+    (tests/function_modes/test_stability_sweep.py) simulates either side."""
+    loops = {(r.kind, tuple(sorted(r.gains.items())), r.inertia, r.stiffness) for r in reports}
+
+    def stable(T: float) -> bool:
+        for kind, gains, m, k in loops:
+            law = _law(kind, dict(gains))
+            situations = (0.0, k) if law[2] and k else (0.0,)
+            if not all(is_stable(_loop(ir, T, kind, law, m, s)) for s in situations):
+                return False
+        return True
+    low = ir.sample_time
+    if not stable(low):
+        return None
+    high = low
+    while stable(high):
+        low, high = high, 2 * high
+        if high > limit:
+            return None
+    for _ in range(40):
+        middle = math.sqrt(low * high)
+        low, high = (middle, high) if stable(middle) else (low, middle)
+    return high
