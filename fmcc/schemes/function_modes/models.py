@@ -125,6 +125,37 @@ class ForceGains(Strict):
     K_v: NonNegative = 0.0
 
 
+class Bandwidth(Strict):
+    """Gains by the closed loop a function should have (docs/stability.md,
+    "Gains from bandwidth"): its −3 dB bandwidth from the reference, in Hz,
+    and the damping ratio of its second-order loop; for force kinds the
+    force loop in contact (the mode's contact stiffness from the plant or
+    ``numerics.contact_stiffness``)."""
+    bandwidth_hz: Positive
+    damping: Positive
+
+
+class SpringBandwidth(Bandwidth):
+    """A spring coupling's position loop by bandwidth; its compliance K_f/K_p
+    through K_f, given."""
+    K_f: Positive
+
+
+class VelocityBandwidth(Strict):
+    """A velocity loop by bandwidth: first order, K_v = 2π·bandwidth_hz."""
+    bandwidth_hz: Positive
+
+
+def _gains_or_bandwidth(gains: type, bandwidth: type):
+    """Either form of a function's gains, told apart by ``bandwidth_hz``, so
+    that a mistake is reported against the form the spec meant."""
+    return Annotated[
+        Union[Annotated[gains, Tag("gains")], Annotated[bandwidth, Tag("bandwidth")]],
+        Discriminator(lambda v: "bandwidth" if isinstance(v, dict) and "bandwidth_hz" in v
+                      or isinstance(v, (Bandwidth, VelocityBandwidth)) else "gains"),
+    ]
+
+
 class FunctionBase(Strict):
     name: Name
     #: a linear combination of arm coordinates, e.g. ``"x_A - x_B"`` (a row of fTa)
@@ -138,40 +169,40 @@ class FunctionBase(Strict):
 class RigidCoupling(FunctionBase):
     """Holds its mode where it was when the role started (reference latched)."""
     kind: Literal["rigid_coupling"]
-    gains: PositionGains
+    gains: _gains_or_bandwidth(PositionGains, Bandwidth)
 
 
 class SpringCoupling(FunctionBase):
     """A virtual spring-damper about the latched position, yielding to force."""
     kind: Literal["spring_coupling"]
-    gains: SpringGains
+    gains: _gains_or_bandwidth(SpringGains, SpringBandwidth)
 
 
 class PositionFunction(FunctionBase):
     """Tracks a position reference (``reference``, in the mode's unit)."""
     kind: Literal["position"]
-    gains: PositionGains
+    gains: _gains_or_bandwidth(PositionGains, Bandwidth)
     reference: Real = 0.0
 
 
 class VelocityFunction(FunctionBase):
     """Holds a velocity (``reference``, per second)."""
     kind: Literal["velocity"]
-    gains: VelocityGains
+    gains: _gains_or_bandwidth(VelocityGains, VelocityBandwidth)
     reference: Real = 0.0
 
 
 class GraspingFunction(FunctionBase):
     """Squeezes with force ``reference`` along the mode, damped by K_v."""
     kind: Literal["grasping"]
-    gains: GraspGains
+    gains: _gains_or_bandwidth(GraspGains, Bandwidth)
     reference: Real = 0.0
 
 
 class ForceFunction(FunctionBase):
     """Applies force ``reference`` along the mode."""
     kind: Literal["force"]
-    gains: ForceGains
+    gains: _gains_or_bandwidth(ForceGains, Bandwidth)
     reference: Real = 0.0
 
 

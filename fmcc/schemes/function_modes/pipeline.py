@@ -14,6 +14,7 @@ into errors.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,7 +26,8 @@ from fmcc.schemes.function_modes.analysis.drives import (Drive, drive_starts, pl
 from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, WorkspaceReport,
                                                        check_rank, evaluate_kinematics,
                                                        nonfinite_kinematics, workspace_rank)
-from fmcc.schemes.function_modes.analysis.stability import ModeReport, mode_reports, stability_errors
+from fmcc.schemes.function_modes.analysis.stability import (ModeReport, mode_reports, stability_errors,
+                                                            with_force_gains)
 from fmcc.schemes.function_modes.analysis.steps import StepPlan, latched_only_switch, plan_steps
 from fmcc.schemes.function_modes.analysis.table import FallbackEntry, fallback_table
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
@@ -116,9 +118,14 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
             error = rank_error(report, role.path)
             if error:
                 raise error
+        # force kinds given by bandwidth take their gains from the mode's
+        # inertia and contact stiffness, known only now
+        environment = environment_stiffness(ir, ir.nominal_q_r)
+        ir = with_force_gains(ir, ranks, environment)
+        derived = dataclasses.replace(derived, ir=ir)
     except SpecError as error:
         raise loaded.locate(error) from None
-    stability = mode_reports(ir, ranks, nominal, environment_stiffness(ir, ir.nominal_q_r))
+    stability = mode_reports(ir, ranks, nominal, environment)
     return Analysed(loaded, derived, nominal, ranks, tuple(fallback_table(derived, depth)),
                     tuple(workspace_rank(derived)), stability)
 

@@ -50,6 +50,9 @@ def check_report(analysed) -> dict:
                           "ok": report.exact or space.worst_sigma_min >= ir.min_sigma},
             "functions": [{"name": ir.functions[f].name, "kind": ir.functions[f].kind,
                            "priority": p, "row": [_number(v) for v in row],
+                           "gains": {k: _number(v) for k, v in ir.functions[f].gains},
+                           "bandwidth": None if ir.functions[f].bandwidth is None
+                           else dict(ir.functions[f].bandwidth),
                            "stability": modes[role.name, ir.functions[f].name]}
                           for f, p, row in zip(role.functions, role.priorities, report.rows)],
         })
@@ -112,6 +115,13 @@ def stability_text(report: dict) -> list[str]:
     if report["limits"]:
         lines.append("  limits' hold controllers:")
         lines += [_mode_line(l["name"], l["kind"], l["stability"]) for l in report["limits"]]
+    by_bandwidth = {f["name"]: f for role in report["roles"] for f in role["functions"] if f["bandwidth"]}
+    if by_bandwidth:
+        lines.append("  gains computed from bandwidth:")
+        for name, f in by_bandwidth.items():
+            asked = ", ".join(f"{k} {v:g}" for k, v in f["bandwidth"].items())
+            gains = ", ".join(f"{k} = {v:.6g}" for k, v in f["gains"].items())
+            lines.append(f"    {name:<18} {asked}: {gains}")
     return lines
 
 

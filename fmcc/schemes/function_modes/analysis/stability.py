@@ -510,3 +510,39 @@ def stability_boundary(ir, reports: tuple[ModeReport, ...], limit: float = 1.0) 
         middle = math.sqrt(low * high)
         low, high = (middle, high) if stable(middle) else (low, middle)
     return high
+
+
+def with_force_gains(ir, ranks, environment: np.ndarray | None):
+    """The IR with the gains of every force kind given by bandwidth, from its
+    mode's inertia and contact stiffness in the first role that runs it
+    (:func:`~fmcc.schemes.function_modes.model.resolve.force_gains_from_bandwidth`);
+    a located error where the stiffness is unknown or the bandwidth too low."""
+    from fmcc.errors import SpecError
+    from fmcc.schemes.function_modes.model.resolve import force_gains_from_bandwidth, natural_frequency
+    pending = [f for f in ir.functions if f.bandwidth is not None and not f.gains]
+    if not pending:
+        return ir
+    J = np.array([m.inertia for m in ir.motors])
+    functions = list(ir.functions)
+    for function in pending:
+        path = function.path + ("gains", "bandwidth_hz")
+        role, rank = next((role, rank) for role, rank in zip(ir.roles, ranks) if function.index in role.functions)
+        rows = np.asarray(rank.rows, dtype=float)
+        slot = role.functions.index(function.index)
+        m = float(mode_inertias(rows, J)[slot])
+        k = ir.contact_stiffness if ir.contact_stiffness is not None else (
+            None if environment is None else float(mode_stiffnesses(rows, environment)[slot]))
+        if not k or not k > 0:
+            raise SpecError(path, f"a force loop's bandwidth needs the contact stiffness on the mode of "
+                                  f"'{function.name}': none of the plant's springs or contacts acts on it; "
+                                  "set numerics.contact_stiffness, or give K_f and K_v")
+        given = dict(function.bandwidth)
+        gains = force_gains_from_bandwidth(given, m, k)
+        if gains is None:
+            lowest = math.sqrt(k / m) / natural_frequency(1.0, given["damping"])
+            raise SpecError(path, f"{given['bandwidth_hz']:g} Hz is below what the contact alone gives the "
+                                  f"mode of '{function.name}' in role '{role.name}' (stiffness {k:.4g}, "
+                                  f"inertia {m:.4g}): a force loop by bandwidth needs more than "
+                                  f"{lowest:.3g} Hz at damping {given['damping']:g}")
+        functions[function.index] = dataclasses.replace(function, gains=tuple(sorted(gains.items())))
+    return dataclasses.replace(ir, functions=tuple(functions))

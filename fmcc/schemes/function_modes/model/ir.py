@@ -59,6 +59,9 @@ class FunctionIR:
     reference: float
     path: SpecPath
     unit: str = ""
+    #: the gains as given by bandwidth (``bandwidth_hz``, ``damping``, …),
+    #: or None: given as K_p, K_v, K_f (docs/stability.md)
+    bandwidth: tuple[tuple[str, float], ...] | None = None
 
     def gain(self, name: str) -> float:
         return dict(self.gains)[name]
