@@ -155,8 +155,12 @@ class _Parser:
     def term(self) -> Node:
         node = self.unary()
         while self.peek().text in ("*", "/"):
-            op = self.take().text
-            node = Binary(op, node, self.unary())
+            token = self.take()
+            after = self.peek()
+            if token.text == "*" and after.text == "*" and after.column == token.column + 1:
+                raise self.error(token, "'**' is not an operator here: the power is '^' "
+                                 "(write x^2 for x squared)")
+            node = Binary(token.text, node, self.unary())
         return node
 
     def unary(self) -> Node:

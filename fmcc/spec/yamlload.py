@@ -197,6 +197,29 @@ def read_yaml(path: str | Path) -> LocatedDocument:
 _scalar_constructor = _GuardedLoader("")
 
 
+def _split_expression(node, path, file) -> None:
+    """Refuse a flow collection (``{…}``, ``[…]``) in which an unquoted
+    expression was cut at its commas: a plain scalar with unbalanced
+    parentheses, such as ``min(max(t - 0.5`` of ``{move: min(max(t - 0.5, 0), 1)}``,
+    can only be the piece of one (the pieces would otherwise come back as
+    odd keys, ``duplicate key '0)'``)."""
+    if isinstance(node, yaml.MappingNode):
+        entries = [(key, key) for key, _ in node.value] + [(key, value) for key, value in node.value]
+        entries.sort(key=lambda entry: entry[1].start_mark.index)
+    else:
+        entries = [(None, item) for item in node.value]
+    for i, (key, scalar) in enumerate(entries):
+        if not isinstance(scalar, yaml.ScalarNode) or scalar.style is not None \
+                or scalar.value.count("(") == scalar.value.count(")"):
+            continue
+        where = path + ((str(key.value),) if key is not None else (i,))
+        brackets = "{…}" if isinstance(node, yaml.MappingNode) else "[…]"
+        raise SpecError(where, f"'{scalar.value}' is a piece of an unquoted expression cut at a "
+                        f"comma: inside {brackets} a comma separates entries; quote the "
+                        "expression (\"min(max(t, 0), 1)\") or write the entry on a line of its own",
+                        location=_location(file, scalar.start_mark))
+
+
 def _convert(node, path, file, marks, key_marks, styles, counter, open_nodes):
     """Plain data of ``node`` at ``path``; ``open_nodes`` are the collections
     being converted around it (an alias to one of them is a cycle)."""
@@ -215,6 +238,8 @@ def _convert(node, path, file, marks, key_marks, styles, counter, open_nodes):
         raise SpecError(path, f"YAML tag '{node.tag}' is not allowed: specs hold "
                         "plain mappings, lists, numbers and strings",
                         location=_location(file, node.start_mark))
+    if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) and node.flow_style:
+        _split_expression(node, path, file)
     if isinstance(node, yaml.MappingNode):
         result: dict[str, object] = {}
         for key_node, value_node in node.value:

@@ -33,6 +33,7 @@ CASES = [
     ("alias_bomb.yaml", 15, "aliases"),
     ("alias_bomb_small.yaml", 8, "nodes after alias expansion"),
     ("recursive_alias.yaml", 9, "cycle"),
+    ("unquoted_expression_in_flow_mapping.yaml", 66, "quote the expression"),
     # shapes, types and ranges (pydantic)
     ("spec_version_2.yaml", 6, "unsupported spec version"),
     ("unknown_key_top_level.yaml", 10, "unknown key 'author'"),
@@ -64,6 +65,7 @@ CASES = [
     ("zero_mode.yaml", 29, "is zero"),
     ("overflowing_constant_in_mode.yaml", 25, "1e308*10 overflows a double"),
     ("overflowing_constant_squared.yaml", 19, "1e+300^2 overflows a double"),
+    ("python_power_in_mode.yaml", 30, "the power is '^'"),
     # cross-references (resolve)
     ("duplicate_function_name.yaml", 27, "duplicate function name 'grasp'"),
     ("duplicate_motor_name.yaml", 13, "duplicate motor name 'A'"),

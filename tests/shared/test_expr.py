@@ -45,6 +45,8 @@ def test_casadi_backend_matches_sympy():
     ("atan2(x_A)", 0, "takes 2 argument"),
     ("2 x_A", 2, "unexpected 'x_A'"),
     ("((x_A)", 6, "expected ')'"),
+    ("x_A ** 2", 4, "the power is '^'"),          # Python's power: point at '^'
+    ("x_A * *2", 6, "expected a number"),         # two '*' apart: not a power
 ])
 def test_rejects_with_column(text, column, words):
     with pytest.raises(SpecError) as info:

@@ -18,6 +18,9 @@ def test_marks_every_node():
     ("a: !custom 3\n", "tag", 1),
     ("a: [1\n", "syntax", 2),
     ("a: 1\na: 2\n", "duplicate key", 2),
+    # an unquoted expression in {…} or […] is cut at its commas: quote it
+    ("r: {move: 0.1*min(max(t - 0.5, 0), 1), m: min(max(t, 0), 1)}\n", "quote the expression", 1),
+    ("r:\n  desired: [0.0, max(t,\n      1)]\n", "quote the expression", 2),
     ("a: &x [1]\n" + "".join(f"b{i}: *x\n" for i in range(100)), "aliases", 66),
     ("a: " + "[" * 40 + "]" * 40 + "\n", "nesting", 1),
 ])
@@ -41,3 +44,8 @@ def test_huge_file_is_refused(tmp_path):
     path.write_text("a: " + "x" * (MAX_FILE_BYTES + 10) + "\n")
     with pytest.raises(SpecError, match="larger than"):
         read_yaml(path)
+
+
+def test_quoted_expressions_and_balanced_pieces_in_flow_collections_are_kept():
+    doc = read_yaml_text('r: {move: "min(max(t - 0.5, 0), 1)", k: sin(t), l: [1, cos(t)]}\n', "f.yaml")
+    assert doc.data == {"r": {"move": "min(max(t - 0.5, 0), 1)", "k": "sin(t)", "l": [1, "cos(t)"]}}
