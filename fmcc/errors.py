@@ -81,6 +81,33 @@ class SpecErrors(ValueError):
         self.errors = errors
 
 
+class Collector:
+    """Gathers the errors of independent checks, so that one run reports
+    every mistake of a spec rather than the first (pydantic does the same
+    for the shapes and types). A check whose input an earlier failed check
+    would have produced is not run: call :meth:`raise_any` before it."""
+
+    def __init__(self) -> None:
+        self.errors: list[SpecError] = []
+
+    def attempt(self, check, *args, **kwargs):
+        """``check(*args, **kwargs)``, or None when it raised (the error is kept)."""
+        try:
+            return check(*args, **kwargs)
+        except SpecErrors as errors:
+            self.errors.extend(errors.errors)
+        except SpecError as error:
+            self.errors.append(error)
+        return None
+
+    def raise_any(self) -> None:
+        """Raise what was gathered: one error as itself, several as :class:`SpecErrors`."""
+        if len(self.errors) == 1:
+            raise self.errors[0]
+        if self.errors:
+            raise SpecErrors(list(self.errors))
+
+
 class VerificationError(RuntimeError):
     """The spec is valid but a verification fails (exit code 1)."""
 

@@ -33,7 +33,12 @@ class LoadedSpec:
     path: Path | None = None
     overrides: tuple[str, ...] = ()
 
-    def locate(self, error: SpecError) -> SpecError:
+    def locate(self, error: SpecError | SpecErrors) -> SpecError | SpecErrors:
+        """``error`` located; several errors each located, in file order."""
+        if isinstance(error, SpecErrors):
+            located = [locate(e, self.document) for e in error.errors]
+            located.sort(key=lambda e: (e.location.line, e.location.column))
+            return SpecErrors(located)
         return locate(error, self.document)
 
 

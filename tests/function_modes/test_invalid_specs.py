@@ -2,7 +2,8 @@
 with exactly one mistake. ``fmcc check`` and ``fmcc compile`` must both reject
 it with exit code 2 and one located line on stderr,
 ``FILE:LINE:COL: PATH: message``, pointing at the line of the mistake, with no
-traceback and (for compile) no output directory left behind.
+traceback and (for compile) no output directory left behind. The files of
+``SEVERAL`` hold several independent mistakes, and each gets its own line.
 """
 
 from __future__ import annotations
@@ -74,7 +75,7 @@ CASES = [
     ("limit_unknown_coordinate.yaml", 36, "unknown arm coordinate 'x_C'"),
     ("limit_lower_not_below_upper.yaml", 38, "must exceed lower bound"),
     ("position_limit_without_kp.yaml", 40, "needs gains K_p"),
-    ("simulation_unknown_function_reference.yaml", 66, "unknown function 'mvoe'"),
+    ("simulation_unknown_function_reference.yaml", 66, "unknown function 'mvoe' (did you mean 'move'?)"),
     ("case_colliding_function_names.yaml", 28, "differs from 'grasp' only in case"),
     ("constant_named_pi.yaml", 10, "built-in constant pi"),
     ("mode_named_t.yaml", 10, "'t' is the time"),
@@ -86,6 +87,18 @@ CASES = [
     # the rank condition (eq. 9); reported at the role's entry for the function
     ("dependent_modes.yaml", 45, "depends on higher-priority"),
     ("too_few_functions_in_role.yaml", 45, "rank condition"),
+]
+
+# Several independent mistakes in one file: every one on its own located
+# line, in file order, and nothing else. A mistake of a later stage that
+# uses what an earlier one rejects is not reported (the misspelt reference
+# 'mvoe' of several_cross_reference_mistakes.yaml waits for the functions,
+# fmcc/schemes/function_modes/model/resolve.py).
+SEVERAL = [
+    ("several_shape_mistakes.yaml", [(13, "greater than 0"), (26, "unknown key 'K_i'")]),
+    ("several_cross_reference_mistakes.yaml", [(30, "unknown name 'x_C'"), (39, "must exceed lower bound"),
+                                               (46, "unknown function 'carry'"),
+                                               (54, "unknown virtual motor 'C'")]),
 ]
 
 # Mistakes the package does not report as this contract asks (yet). Strict:
@@ -116,16 +129,32 @@ def run_fmcc(*args: str | Path) -> subprocess.CompletedProcess:
 
 
 def assert_rejected(result: subprocess.CompletedProcess, spec: Path, line: int, keyword: str) -> None:
+    assert_rejected_all(result, spec, [(line, keyword)])
+
+
+def assert_rejected_all(result: subprocess.CompletedProcess, spec: Path,
+                        expected: list[tuple[int, str]]) -> None:
+    """Exit 2 and exactly one located line per (line, keyword), in order."""
     context = f"exit {result.returncode}\nstderr:\n{result.stderr}\nstdout:\n{result.stdout}"
     assert "Traceback" not in result.stderr, context
     assert result.returncode == 2, context
     lines = result.stderr.splitlines()
-    assert len(lines) == 1 and lines[0].strip(), f"expected one line on stderr\n{context}"
-    match = ERROR_LINE.match(lines[0])
-    assert match, f"not FILE:LINE:COL: PATH: message\n{context}"
-    assert match["file"] == str(spec), context
-    assert int(match["line"]) == line, context
-    assert keyword in match["msg"], f"expected {keyword!r} in the message\n{context}"
+    assert len(lines) == len(expected) and all(l.strip() for l in lines), \
+        f"expected {len(expected)} line(s) on stderr\n{context}"
+    for text, (line, keyword) in zip(lines, expected):
+        match = ERROR_LINE.match(text)
+        assert match, f"not FILE:LINE:COL: PATH: message\n{context}"
+        assert match["file"] == str(spec), context
+        assert int(match["line"]) == line, context
+        assert keyword in match["msg"], f"expected {keyword!r} in the message\n{context}"
+
+
+@pytest.mark.parametrize("name, expected", SEVERAL, ids=[c[0] for c in SEVERAL])
+def test_every_independent_mistake_is_reported(name: str, expected, tmp_path: Path) -> None:
+    spec = INVALID / name
+    assert_rejected_all(run_in_process("check", spec), spec, expected)
+    assert_rejected_all(run_in_process("compile", spec, "-o", tmp_path / "out"), spec, expected)
+    assert list(tmp_path.iterdir()) == [], "a failed compile left files behind"
 
 
 def check_case(name: str, line: int, keyword: str, tmp_path: Path) -> None:
@@ -157,7 +186,7 @@ def test_invalid_spec_known_issue(name: str, line: int, keyword: str, tmp_path: 
 
 def test_corpus_is_complete() -> None:
     """Every file in tests/function_modes/invalid/ is in a table, and differs from the valid spec."""
-    listed = {c[0] for c in CASES} | {p.values[0] for p in KNOWN_ISSUES}
+    listed = {c[0] for c in CASES} | {p.values[0] for p in KNOWN_ISSUES} | {c[0] for c in SEVERAL}
     present = {p.name for p in INVALID.glob("*.yaml")}
     assert present == listed
     assert len(CASES) >= 20

@@ -57,3 +57,28 @@ def test_invalid_varm_spec_gives_one_located_line(old, new, path, word, tmp_path
         assert word in match["msg"], lines[0]
         assert int(match["line"]) == line_of_change, lines[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_every_independent_mistake_gets_its_own_line(tmp_path):
+    """Mistakes of the resolve stage in different fields (an attachment, B,
+    the initial posture) are all reported, in file order, each located."""
+    changes = [("    attach: {link: 3, fraction: 1.0}", "    attach: {link: 4, fraction: 1.0}",
+                "virtual_arms[0].attach.link", "does not exist"),
+               ("    B: [120.0, 160.0, 7.0]", "    B: [120.0, 160.0]", "virtual_arms[0].B",
+                "one entry per joint"),
+               ("  q: [2.967146, -2.792473, -1.091282]", "  q: [2.967146, -2.792473]", "initial.q",
+                "one entry per joint")]
+    text = BASE
+    for old, new, _, _ in changes:
+        assert old in text
+        text = text.replace(old, new, 1)
+    spec = tmp_path / "broken.yaml"
+    spec.write_text(text)
+    run = run_in_process("check", spec)
+    assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == len(changes), run.stderr
+    for line, (_, new, path, word) in zip(lines, changes):
+        match = ERROR_LINE.match(line)
+        assert match and match["path"].rstrip(":") == path and word in match["msg"], line
+        assert int(match["line"]) == text[:text.index(new)].count("\n") + 1, line

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fmcc.errors import SpecError, VerificationError
+from fmcc.errors import Collector, SpecError, SpecErrors, VerificationError
 from fmcc.schemes.function_modes.analysis.drives import (Drive, drive_starts, plan_drives,
                                                          plan_singular_drive)
 from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, WorkspaceReport,
@@ -108,11 +108,13 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
             raise nonfinite_error(finding, ir)
         nominal = evaluate_kinematics(derived, ir.nominal_q_r)
         ranks = tuple(check_rank(derived, role, nominal) for role in ir.roles)
+        found = Collector()
         for report, role in zip(ranks, ir.roles):
             error = rank_error(report, role.path)
             if error:
-                raise error
-    except SpecError as error:
+                found.errors.append(error)   # every role's, in one run
+        found.raise_any()
+    except (SpecError, SpecErrors) as error:
         raise loaded.locate(error) from None
     return Analysed(loaded, derived, nominal, ranks, tuple(fallback_table(derived, depth)),
                     tuple(workspace_rank(derived)))

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fmcc.errors import SpecError
+from fmcc.errors import SpecError, SpecErrors
 from fmcc.schemes.virtual_arms import reference as ref
 from fmcc.spec.load import LoadedSpec, load
 from fmcc.schemes.virtual_arms.analysis import CaseReport, case_reports
@@ -62,7 +62,7 @@ def analyse_loaded(loaded: LoadedSpec) -> AnalysedVarm:
         system = resolve(loaded.spec)
         check_potential(system)
         derived = derive(system)
-    except SpecError as error:
+    except (SpecError, SpecErrors) as error:
         raise loaded.locate(error) from None
     return AnalysedVarm(loaded, derived, case_reports(system))
 

@@ -2,12 +2,16 @@
 
 Checks that need more than one field: sizes per joint, attachments that name
 an existing joint or link, the manipulability arm, expression names. Each
-mistake is a :class:`~fmcc.errors.SpecError` at the node it concerns.
+mistake is a :class:`~fmcc.errors.SpecError` at the node it concerns; the
+independent ones (every link, every virtual arm, the initial posture, the
+simulation step) are all reported (:class:`~fmcc.errors.Collector`); the
+potential, which names an arm and reads the initial posture, is checked once
+those are clean.
 """
 
 from __future__ import annotations
 
-from fmcc.errors import SpecError, did_you_mean
+from fmcc.errors import Collector, SpecError, did_you_mean
 from fmcc.spec import expr
 from fmcc.spec.types import sample_count
 from fmcc.schemes.virtual_arms.ir import LinkIR, PotentialIR, VarmSystem, VirtualArmIR, joint_names
@@ -25,22 +29,27 @@ def _arm(spec: VarmSpec, i: int, links: tuple[LinkIR, ...], total_priority: floa
     path = ("virtual_arms", i)
     m = len(links)
     place = arm.attach
+    found = Collector()
+    link, distance = 0, 0.0
     if place.joint is not None:
         if place.joint > m:
-            raise SpecError(path + ("attach", "joint"), f"joint {place.joint} does not exist: "
-                            f"the arm has joints 1 … {m}")
-        link, distance = place.joint - 1, 0.0
+            found.errors.append(SpecError(path + ("attach", "joint"), f"joint {place.joint} does not "
+                                          f"exist: the arm has joints 1 … {m}"))
+        link = place.joint - 1
+    elif place.link > m:
+        found.errors.append(SpecError(path + ("attach", "link"), f"link {place.link} does not exist: "
+                                      f"the arm has links 1 … {m}"))
     else:
-        if place.link > m:
-            raise SpecError(path + ("attach", "link"), f"link {place.link} does not exist: "
-                            f"the arm has links 1 … {m}")
         link, distance = place.link - 1, place.fraction * links[place.link - 1].length
-    desired = tuple(expr.parse(text, {"t"}, path + ("desired", k)) for k, text in enumerate(arm.desired))
+    desired = tuple(found.attempt(expr.parse, text, {"t"}, path + ("desired", k))
+                    for k, text in enumerate(arm.desired))
+    B = found.attempt(_per_joint, arm.B, m, path + ("B",), "B")
+    found.raise_any()
     w = arm.priority
     return VirtualArmIR(
         index=i, name=arm.name, link=link, distance=distance, desired=desired,
         desired_constant=all(not expr.names_in(node) for node in desired),
-        W=tuple(w * v for v in arm.W), B=tuple(w * v for v in _per_joint(arm.B, m, path + ("B",), "B")),
+        W=tuple(w * v for v in arm.W), B=tuple(w * v for v in B),
         priority=w, gravity_share=w / total_priority, path=path)
 
 
@@ -98,29 +107,33 @@ def manipulability_ceiling(links: tuple[LinkIR, ...], arm: VirtualArmIR) -> floa
 def resolve(spec: VarmSpec) -> VarmSystem:
     links = tuple(LinkIR(l.name, l.length, l.mass, l.center_of_mass, l.inertia) for l in spec.links)
     m = len(links)
+    found = Collector()
     seen: dict[str, int] = {}
     for i, link in enumerate(spec.links):
         if link.name in seen:
-            raise SpecError(("links", i, "name"), f"duplicate link name '{link.name}'")
-        seen[link.name] = i
+            found.errors.append(SpecError(("links", i, "name"), f"duplicate link name '{link.name}'"))
+        seen.setdefault(link.name, i)
         if link.center_of_mass > link.length:
-            raise SpecError(("links", i, "center_of_mass"),
-                            f"centre of mass {link.center_of_mass} lies beyond the link's length {link.length}")
+            found.errors.append(SpecError(("links", i, "center_of_mass"), f"centre of mass "
+                                          f"{link.center_of_mass} lies beyond the link's length {link.length}"))
     names: set[str] = set()
     for i, arm in enumerate(spec.virtual_arms):
         if arm.name in names:
-            raise SpecError(("virtual_arms", i, "name"), f"duplicate virtual arm name '{arm.name}'")
+            found.errors.append(SpecError(("virtual_arms", i, "name"),
+                                          f"duplicate virtual arm name '{arm.name}'"))
         names.add(arm.name)
     total = sum(a.priority for a in spec.virtual_arms)
-    arms = tuple(_arm(spec, i, links, total) for i in range(len(spec.virtual_arms)))
-    q0 = _per_joint(spec.initial.q, m, ("initial", "q"), "initial.q")
-    dq0 = (0.0,) * m if spec.initial.dq is None else _per_joint(spec.initial.dq, m, ("initial", "dq"),
-                                                                "initial.dq")
+    arms = tuple(found.attempt(_arm, spec, i, links, total) for i in range(len(spec.virtual_arms)))
+    q0 = found.attempt(_per_joint, spec.initial.q, m, ("initial", "q"), "initial.q")
+    dq0 = (0.0,) * m if spec.initial.dq is None else found.attempt(
+        _per_joint, spec.initial.dq, m, ("initial", "dq"), "initial.dq")
     lam = spec.lambda_dynamics
     sim = spec.simulation
     if sim.step > sim.duration:
-        raise SpecError(("simulation", "step"), "the step is longer than the duration")
-    sample_count(sim.duration, sim.step, ("simulation", "duration"))
+        found.errors.append(SpecError(("simulation", "step"), "the step is longer than the duration"))
+    else:
+        found.attempt(sample_count, sim.duration, sim.step, ("simulation", "duration"))
+    found.raise_any()   # the potential names an arm and reads q0
     return VarmSystem(
         name=spec.name, description=spec.description, gravity=spec.gravity, links=links, arms=arms,
         potential=_potential(spec, arms, links, q0), g_max=lam.g_max, s0=lam.s0, alpha=lam.alpha,

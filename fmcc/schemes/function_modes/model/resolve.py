@@ -5,6 +5,18 @@ the node at fault: names used before they are declared, duplicate names,
 modes that are not linear combinations of arm coordinates, a square aTv
 (eq. 21 needs as many arm coordinates as virtual motors), duplicate
 priorities in a role, limits on unknown coordinates.
+
+Independent mistakes are all reported (:class:`~fmcc.errors.Collector`, as
+:class:`~fmcc.errors.SpecErrors`), in three tiers, each run only when the
+one before it found nothing, because its checks use what that one builds:
+
+1. the names of expressions, the motors, twin drives and arm coordinates
+   (the layers every expression refers to);
+2. the named modes, then every function, limit and role and the nominal
+   configuration, each on its own (a mode that fails would make the
+   functions that use it fail again, so functions wait for the modes, and
+   the roles wait for the function names to be unique);
+3. the simulation section, item by item (it names functions, roles, limits).
 """
 
 from __future__ import annotations
@@ -15,7 +27,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from fmcc.errors import SpecError, SpecPath, did_you_mean
+from fmcc.errors import Collector, SpecError, SpecPath, did_you_mean
 from fmcc.schemes.function_modes.model.ir import (BodyIR, CheckIR, ContactIR, FunctionIR, LimitIR, LinkIR, MotorIR,
                            ObserversIR, RoleIR, SimulationIR, SpringIR, SystemIR)
 from fmcc.schemes.function_modes.model.flatten import FlatPair, FlatSystem, constants_of, flatten, parse
@@ -87,8 +99,10 @@ def _check_expression_names(spec: Spec) -> None:
         if isinstance(arm, Arm):
             declared += [(n, ("arms", i, "coordinates", n), "arm coordinate", False, True)
                          for n in arm.coordinates]
+    found = Collector()
     for name, path, what, in_time, at_key in declared:
-        _expression_name(name, path, what, in_time=in_time, at_key=at_key)
+        found.attempt(_expression_name, name, path, what, in_time=in_time, at_key=at_key)
+    found.raise_any()
 
 
 def _virtual_layer(flat: FlatSystem) -> tuple[tuple[str, ...], sp.ImmutableMatrix]:
@@ -233,77 +247,96 @@ def _role_ir(role, index, function_index) -> RoleIR:
 
 def _named_values(values: dict[str, float], names: tuple[str, ...], path: SpecPath,
                   what: str) -> tuple[float, ...]:
+    found = Collector()
     for key in values:
         if key not in names:
-            raise SpecError(path + (key,), f"unknown {what} '{key}'" + did_you_mean(key, names))
+            found.errors.append(SpecError(path + (key,), f"unknown {what} '{key}'"
+                                          + did_you_mean(key, names)))
+    found.raise_any()
     return tuple(float(values.get(n, 0.0)) for n in names)
 
 
 def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
+    """The simulation section; every item's mistake is reported (tier 3)."""
     sim = spec.simulation
     if sim is None:
         return None
-    sample_count(sim.duration, spec.sample_time, ("simulation", "duration"))
+    found = Collector()
+    found.attempt(sample_count, sim.duration, spec.sample_time, ("simulation", "duration"))
     r_names, v_names, a_names, vTr = (ir_parts[k] for k in ("r", "v", "a", "vTr"))
     motors, functions, roles, limits = (ir_parts[k] for k in ("motors", "functions", "roles", "limits"))
-    q_v0 = _named_values(sim.initial, v_names, ("simulation", "initial"), "virtual motor")
-    q_r0 = tuple(float(x) for x in vTr.inv() * sp.Matrix(q_v0))
+    q_v0 = found.attempt(_named_values, sim.initial, v_names, ("simulation", "initial"), "virtual motor")
     for name in sim.plant.motors:
         if name not in r_names:
-            raise SpecError(("simulation", "plant", "motors", name), f"unknown motor '{name}'")
+            found.errors.append(SpecError(("simulation", "plant", "motors", name), f"unknown motor "
+                                          f"'{name}'" + did_you_mean(name, r_names), at_key=True))
     plant = [sim.plant.motors.get(m.name) for m in motors]
     defaults = sim.plant.motor_defaults
     springs = []
     for i, spring in enumerate(sim.plant.springs):
-        mode = linear_row(spring.mode, a_names, ("simulation", "plant", "springs", i, "mode"),
-                          "a spring's mode")
+        mode = found.attempt(linear_row, spring.mode, a_names,
+                             ("simulation", "plant", "springs", i, "mode"), "a spring's mode")
         springs.append(SpringIR(spring.name, mode, spring.rest, spring.stiffness,
                                 spring.damping, spring.one_sided))
     forces = []
     for i, force in enumerate(sim.plant.external_forces):
         path = ("simulation", "plant", "external_forces", i)
         if force.coordinate not in a_names:
-            raise SpecError(path + ("coordinate",), f"unknown arm coordinate '{force.coordinate}'")
+            found.errors.append(SpecError(path + ("coordinate",), f"unknown arm coordinate "
+                                          f"'{force.coordinate}'" + did_you_mean(force.coordinate, a_names)))
+            continue
         forces.append((a_names.index(force.coordinate),
-                       parse(force.force, {"t"}, path + ("force",), ir_parts["inline"])))
+                       found.attempt(parse, force.force, {"t"}, path + ("force",), ir_parts["inline"])))
     function_index = {f.name: f.index for f in functions}
     references: list = [None] * len(functions)
     for name, text in sim.references.items():
         path = ("simulation", "references", name)
         if name not in function_index:
-            raise SpecError(path, f"unknown function '{name}'")
-        if functions[function_index[name]].latched:
-            raise SpecError(path, f"'{name}' is a {functions[function_index[name]].kind} "
-                            "function: its reference is latched when its role starts")
-        references[function_index[name]] = parse(text, {"t"}, path, ir_parts["inline"])
+            found.errors.append(SpecError(path, f"unknown function '{name}'"
+                                          + did_you_mean(name, function_index), at_key=True))
+        elif functions[function_index[name]].latched:
+            found.errors.append(SpecError(path, f"'{name}' is a {functions[function_index[name]].kind} "
+                                          "function: its reference is latched when its role starts"))
+        else:
+            references[function_index[name]] = found.attempt(parse, text, {"t"}, path, ir_parts["inline"])
     role_index = {r.name: r.index for r in roles}
     schedule = []
     for i, switch in enumerate(sim.roles):
         if switch.role not in role_index:
-            raise SpecError(("simulation", "roles", i, "role"), f"unknown role '{switch.role}'")
-        if schedule and switch.at <= schedule[-1][0]:
-            raise SpecError(("simulation", "roles", i, "at"), "role switches must be in time order")
-        schedule.append((switch.at, role_index[switch.role]))
+            found.errors.append(SpecError(("simulation", "roles", i, "role"), f"unknown role "
+                                          f"'{switch.role}'" + did_you_mean(switch.role, role_index)))
+        if i and switch.at <= sim.roles[i - 1].at:
+            found.errors.append(SpecError(("simulation", "roles", i, "at"),
+                                          "role switches must be in time order"))
+        schedule.append((switch.at, role_index.get(switch.role, 0)))
     if not schedule or schedule[0][0] > 0:
         schedule.insert(0, (0.0, 0))
     checks = []
     for i, check in enumerate(sim.checks):
         if check.function not in function_index:
-            raise SpecError(("simulation", "checks", i, "function"), f"unknown function '{check.function}'")
+            found.errors.append(SpecError(("simulation", "checks", i, "function"), f"unknown function "
+                                          f"'{check.function}'" + did_you_mean(check.function, function_index)))
+            continue
         stop = sim.duration if check.stop is None else check.stop
         checks.append(CheckIR(check.kind, function_index[check.function], check.start, stop, check.tolerance))
     limit_index = {l.name: l.index for l in limits}
     engaged = []
     for i, name in enumerate(sim.engaged_limits):
         if name not in limit_index:
-            raise SpecError(("simulation", "engaged_limits", i), f"unknown limit '{name}'")
+            found.errors.append(SpecError(("simulation", "engaged_limits", i), f"unknown limit '{name}'"
+                                          + did_you_mean(name, limit_index)))
+            continue
         engaged.append(limit_index[name])
-    bodies, contacts, body_forces = _bodies_ir(spec, ir_parts)
+    bodies, contacts, body_forces = found.attempt(_bodies_ir, spec, ir_parts) or ((), (), ())
     interference = []
     for name, bound in sim.interference.items():
         if name not in role_index:
-            raise SpecError(("simulation", "interference", name), f"unknown role '{name}'", at_key=True)
+            found.errors.append(SpecError(("simulation", "interference", name), f"unknown role '{name}'"
+                                          + did_you_mean(name, role_index), at_key=True))
+            continue
         interference.append((role_index[name], bound))
+    found.raise_any()
+    q_r0 = tuple(float(x) for x in vTr.inv() * sp.Matrix(q_v0))
     return SimulationIR(
         sim.duration, sim.substeps, q_r0,
         tuple(p.inertia if p else m.inertia * defaults.inertia_factor for p, m in zip(plant, motors)),
@@ -369,6 +402,7 @@ def _expand_limits(spec: Spec) -> list[tuple[object, SpecPath]]:
 
 def resolve(spec: Spec) -> SystemIR:
     """Resolve a validated spec into the frozen :class:`SystemIR`."""
+    # tier 1 (the module's docstring): what every expression refers to
     _check_expression_names(spec)
     flat = flatten(spec)
     if not flat.motors:
@@ -392,41 +426,53 @@ def resolve(spec: Spec) -> SystemIR:
                         f"{len(v_names)} virtual motors; aTv must be square (eq. 21): pass "
                         "virtual motors the kinematics does not use through as coordinates")
     a_names = tuple(a_names)
+    # tier 2 (the module's docstring): each item on its own
+    found = Collector()
     inline = constants_of(spec)
     for name, text in spec.modes.items():
         path = ("modes", name)
         if name in inline or name in a_names:
-            raise SpecError(path, f"mode name '{name}' is already a constant or an arm coordinate")
-        row = linear_row(text, a_names, path, "a mode", inline)
-        inline[name] = _row_expression(row, a_names)
-    function_index = _unique(spec.functions, ("functions",), "function")
-    functions = tuple(_function_ir(f, i, a_names, inline) for i, f in enumerate(spec.functions))
-    expanded = _expand_limits(spec)
+            found.errors.append(SpecError(path, f"mode name '{name}' is already a constant or an "
+                                          "arm coordinate"))
+            continue
+        row = found.attempt(linear_row, text, a_names, path, "a mode", inline)
+        if row is not None:
+            inline[name] = _row_expression(row, a_names)
+    found.raise_any()   # a function whose mode uses a failed one would fail again
+    function_index = found.attempt(_unique, spec.functions, ("functions",), "function")
+    functions = tuple(found.attempt(_function_ir, f, i, a_names, inline) for i, f in enumerate(spec.functions))
+    expanded = found.attempt(_expand_limits, spec) or []
     seen: dict[str, SpecPath] = {}
     capitals: dict[str, str] = {}
     for limit, path in expanded:
         if limit.name in seen:
-            raise SpecError(path + ("name",), f"duplicate limit name '{limit.name}'")
-        _same_capitals(limit.name, capitals, path + ("name",), "limit")
+            found.errors.append(SpecError(path + ("name",), f"duplicate limit name '{limit.name}'"))
+            continue
+        found.attempt(_same_capitals, limit.name, capitals, path + ("name",), "limit")
         seen[limit.name] = path
-    limits = [replace(_limit_ir(l, i, r_names, v_names, a_names), path=path)
-              for i, (l, path) in enumerate(expanded)]
+    limits = [found.attempt(_limit_ir, l, i, r_names, v_names, a_names) for i, (l, _) in enumerate(expanded)]
+    limits = [replace(limit, path=path) for limit, (_, path) in zip(limits, expanded) if limit is not None]
     priorities: dict[int, str] = {}
     for limit in limits:
         if limit.priority in priorities:
-            raise SpecError(limit.path + ("priority",), f"limits '{priorities[limit.priority]}' "
-                            f"and '{limit.name}' have the same priority {limit.priority}")
-        priorities[limit.priority] = limit.name
+            found.errors.append(SpecError(limit.path + ("priority",), f"limits "
+                                          f"'{priorities[limit.priority]}' and '{limit.name}' have "
+                                          f"the same priority {limit.priority}"))
+        priorities.setdefault(limit.priority, limit.name)
     # from here on a limit's index is its place in priority order
     limits = tuple(replace(limit, index=i) for i, limit in
                    enumerate(sorted(limits, key=lambda l: l.priority)))
-    _unique(spec.roles, ("roles",), "role")
-    roles = tuple(_role_ir(r, i, function_index) for i, r in enumerate(spec.roles))
+    found.attempt(_unique, spec.roles, ("roles",), "role")
+    # a function's name used twice (often a misspelt other one) would make
+    # the roles' entries for it fail again: the roles wait for the names
+    roles = () if function_index is None else tuple(
+        found.attempt(_role_ir, r, i, function_index) for i, r in enumerate(spec.roles))
     observers = ObserversIR(spec.observers.disturbance.enabled, spec.observers.disturbance.cutoff,
                             spec.observers.reaction_force.cutoff, spec.observers.velocity.cutoff,
                             spec.observers.reaction_force.gravity)
-    nominal = _named_values(spec.configuration.nominal, v_names,
+    nominal = found.attempt(_named_values, spec.configuration.nominal, v_names,
                             ("configuration", "nominal"), "virtual motor")
+    found.raise_any()   # tier 3 names what tier 2 built
     parts = {"r": r_names, "v": v_names, "a": a_names, "vTr": vTr, "motors": motors,
              "functions": functions, "roles": roles, "limits": limits, "flat": flat,
              "inline": inline}
