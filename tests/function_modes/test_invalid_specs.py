@@ -87,6 +87,9 @@ CASES = [
     # the rank condition (eq. 9); reported at the role's entry for the function
     ("dependent_modes.yaml", 45, "depends on higher-priority"),
     ("too_few_functions_in_role.yaml", 45, "rank condition"),
+    # fTr singular at the nominal configuration whatever the functions: said there
+    ("nominal_on_singular_set.yaml", 54, "configuration.nominal (A = 0, B = 0.1) lies on the singular "
+     "set of fTr: the factor (10*B - 1)**2 of det(aTv) over x_B is 0 there"),
 ]
 
 # Several independent mistakes in one file: every one on its own located

@@ -25,6 +25,7 @@ from fmcc.schemes.function_modes.analysis.drives import (Drive, drive_starts, pl
 from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, WorkspaceReport,
                                                        check_rank, evaluate_kinematics,
                                                        nonfinite_kinematics, workspace_rank)
+from fmcc.schemes.function_modes.analysis.singular import SingularAt, singular_at_nominal
 from fmcc.schemes.function_modes.analysis.steps import StepPlan, latched_only_switch, plan_steps
 from fmcc.schemes.function_modes.analysis.table import FallbackEntry, fallback_table
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
@@ -86,6 +87,42 @@ def rank_error(report: RankReport, role_path) -> SpecError | None:
     return None
 
 
+def singular_nominal_error(reports: list[RankReport], ir, found: list[SingularAt]) -> SpecError:
+    """The located error for a nominal configuration on the singular set of
+    aTv: fTr = fTa·aTv·vTr then loses rank whatever the functions are."""
+    at = ", ".join(f"{v} = {q:g}" for v, q in zip(ir.v_names, ir.nominal_q_v))
+    where = "; ".join(f"the factor {s.factor} of det(aTv) over {', '.join(s.block.coordinates)} "
+                      f"is {s.value:.3g} there" if s.factor else
+                      f"the block of aTv over {', '.join(s.block.coordinates)} loses rank there"
+                      for s in found)
+    roles = ", ".join(f"'{r.role}' (rank {r.rank} < M = {r.M})" for r in reports)
+    return SpecError(("configuration", "nominal"),
+                     f"configuration.nominal ({at}) lies on the singular set of fTr: {where}, so "
+                     f"fTr of role{'s' if len(reports) > 1 else ''} {roles} is singular whatever "
+                     "the functions; choose a nominal "
+                     "configuration off the singular set")
+
+
+def rank_errors(ranks: tuple[RankReport, ...], ir, nominal: dict) -> list[SpecError]:
+    """Every role's eq. 9 error; where the nominal configuration lies on the
+    singular set, one error at ``configuration.nominal`` for the roles that
+    fail because of it instead of one blaming each role's functions."""
+    errors, on_singular, found = [], [], None
+    for report, role in zip(ranks, ir.roles):
+        if report.N == report.M and report.rank < report.M and not report.exact:
+            if found is None:
+                found = singular_at_nominal(ir, nominal["aTr"])
+            if found:
+                on_singular.append(report)
+                continue
+        error = rank_error(report, role.path)
+        if error:
+            errors.append(error)
+    if on_singular:
+        errors.append(singular_nominal_error(on_singular, ir, found))
+    return errors
+
+
 def nonfinite_error(finding: NonFinite, ir) -> SpecError:
     """The located error for kinematics that is not finite at the nominal
     configuration, at the arm coordinate's expression."""
@@ -109,10 +146,7 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
         nominal = evaluate_kinematics(derived, ir.nominal_q_r)
         ranks = tuple(check_rank(derived, role, nominal) for role in ir.roles)
         found = Collector()
-        for report, role in zip(ranks, ir.roles):
-            error = rank_error(report, role.path)
-            if error:
-                found.errors.append(error)   # every role's, in one run
+        found.errors.extend(rank_errors(ranks, ir, nominal))
         found.raise_any()
     except (SpecError, SpecErrors) as error:
         raise loaded.locate(error) from None

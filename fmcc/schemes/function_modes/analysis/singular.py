@@ -10,10 +10,12 @@ identical arms of grasp18 cost one determinant.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import numpy as np
 import sympy as sp
 
+from fmcc.schemes.function_modes.analysis.rank import numeric_rank
 from fmcc.schemes.function_modes.derive.structure import connected_blocks
 from fmcc.schemes.function_modes.model.ir import SystemIR
 from fmcc.spec import expr
@@ -28,6 +30,8 @@ class SingularBlock:
     motors: tuple[str, ...]           # virtual motors of the block
     determinant: str | None           # None: too large to expand
     factors: tuple[str, ...]          # the factors whose zeros are singular
+    #: the same factors as SymPy expressions of the virtual motors
+    expressions: tuple[sp.Basic, ...] = field(default=(), compare=False, repr=False)
 
 
 def singular_set(ir: SystemIR) -> list[SingularBlock]:
@@ -56,6 +60,40 @@ def singular_set(ir: SystemIR) -> list[SingularBlock]:
             cache[key] = (determinant, factors)
         determinant, factors = cache[key]
         back = {v: k for k, v in canonical.items()}
+        expressions = tuple(f.xreplace(back) for f in factors)
         blocks.append(SingularBlock(coordinates, motors, str(determinant.xreplace(back)),
-                                    tuple(str(f.xreplace(back)) for f in factors)))
+                                    tuple(str(f) for f in expressions), expressions))
     return blocks
+
+
+@dataclass(frozen=True)
+class SingularAt:
+    """A block of aTv that loses rank at a configuration, and the factor of
+    its determinant nearest zero there (None: the block is not expanded)."""
+    block: SingularBlock
+    factor: str | None
+    value: float
+
+
+def singular_at_nominal(ir: SystemIR, aTr: np.ndarray) -> list[SingularAt]:
+    """The blocks of aTv that lose rank at the nominal configuration.
+
+    aTv = aTr·vTr⁻¹ there is judged with the rank test of eq. 9 (numeric,
+    ``rank_tolerance``); the factor named is the one of least magnitude at
+    ``ir.nominal_q_v``."""
+    aTv = np.asarray(aTr, dtype=float).reshape(ir.M, ir.M) @ np.linalg.inv(
+        np.array(ir.vTr.tolist(), dtype=float))
+    at = {sp.Symbol(n): sp.Float(q) for n, q in zip(ir.v_names, ir.nominal_q_v)}
+    found = []
+    for block in singular_set(ir):
+        rows = [ir.a_names.index(c) for c in block.coordinates]
+        cols = [ir.v_names.index(v) for v in block.motors]
+        if numeric_rank(aTv[np.ix_(rows, cols)], ir.rank_tolerance) == min(len(rows), len(cols)):
+            continue
+        values = [abs(complex(sp.N(f.xreplace(at)))) for f in block.expressions]
+        if values:
+            k = int(np.argmin(values))
+            found.append(SingularAt(block, block.factors[k], values[k]))
+        else:
+            found.append(SingularAt(block, None, 0.0))
+    return found
