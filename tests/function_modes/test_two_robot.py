@@ -50,6 +50,15 @@ def test_position_limit_on_B_halts_moving_and_keeps_grasping():
     assert "B_position halts 'move'; keeps grasp" in text
 
 
+def test_check_text_lists_every_kept_function():
+    """The text names every function the fallback keeps, as --json does."""
+    spec = ROOT / "tests" / "function_modes" / "specs" / "planar_grasp_tilt.yaml"
+    (entry,) = json.loads(fmcc("check", spec, "--json", check=True).stdout)["fallbacks"]
+    assert entry["displaced"] == ["move_x"] and entry["kept"] == ["grasp", "tilt", "move_y"]
+    text = fmcc("check", spec, check=True).stdout
+    assert "carry: B_position: B_position halts 'move_x'; keeps grasp, tilt, move_y\n" in text + "\n"
+
+
 def test_fallback_skips_a_candidate_that_breaks_the_rank():
     """Step 6 of the procedure: a limit whose row duplicates the lowest-priority
     function's cannot take its place, nor can one that would duplicate the
