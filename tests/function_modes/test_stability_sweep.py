@@ -1,9 +1,14 @@
 """The per-mode analysis predicts the simulation (issue 15; docs/stability.md).
 
-Each sweep crosses the stability boundary the analysis computes (the sample
-time, or one gain, at which the first mode loses stability), and runs the
-generated C closed loop on either side. The analysis' verdict (every mode
-stable) must agree with whether the simulation diverges.
+Each sweep crosses the boundaries the analysis computes: where the first
+mode falls short of the required margins (``fmcc check`` exits 1 from
+there), and where the first mode loses stability. It runs the generated C
+closed loop at points on each side. The verdicts must agree with the
+simulation: where check passes, the closed loop stays bounded; where check
+finds a mode unstable, it diverges. Between the two, in the margin band,
+either may happen: the margins are there for what the per-mode model leaves
+out (grasp18's true inertia couples its modes below the DOB's 30 rad/s), and
+the table shows which.
 
 The plant is integrated finely for these runs, at 0.1 ms whatever the
 sample time (``simulation.substeps``): semi-implicit Euler with n substeps
@@ -35,14 +40,17 @@ def analysed(spec: str, overrides: list[str]):
     return analyse(ROOT / "specs" / spec, overrides)
 
 
-def predicted_stable(result) -> bool:
-    """``fmcc check``'s verdict on stability alone (margins aside): every
-    situation of every mode in the JSON is stable."""
+def verdict(result) -> str:
+    """``fmcc check``'s verdict from its JSON: "ok" (every mode stable with
+    the margins: exit 0), "short" (stable, some mode short of the margins:
+    exit 1) or "unstable" (some mode unstable: exit 1)."""
     from fmcc.schemes.function_modes.analysis.report import check_report
     report = check_report(result)
     modes = [f["stability"] for role in report["roles"] for f in role["functions"]]
     modes += [l["stability"] for l in report["limits"]]
-    return all(s["stable"] for mode in modes for s in mode["situations"].values())
+    if not all(s["stable"] for mode in modes for s in mode["situations"].values()):
+        return "unstable"
+    return "ok" if all(mode["ok"] for mode in modes) else "short"
 
 
 def diverges(result) -> tuple[bool, float]:
@@ -61,15 +69,19 @@ def diverges(result) -> tuple[bool, float]:
 def sample_time_point(spec: str, T: float, extra=()) -> tuple:
     overrides = [f"sample_time={T!r}", f"simulation.substeps={max(1, round(T / PLANT_STEP))}", *extra]
     result = analysed(spec, overrides)
-    return (predicted_stable(result), *diverges(result))
+    return (verdict(result), *diverges(result))
 
 
-def boundary(spec: str, extra=()) -> float:
+def boundaries(spec: str, extra=()) -> tuple[float, float]:
+    """(the sample time from which check refuses, the one from which a mode
+    is unstable)."""
     from fmcc.schemes.function_modes.analysis.stability import stability_boundary
     result = analysed(spec, list(extra))
-    found = stability_boundary(result.ir, result.stability)
-    assert found is not None, f"{spec}: no mode loses stability below 1 s"
-    return found
+    margins = stability_boundary(result.ir, result.stability, margins=True)
+    unstable = stability_boundary(result.ir, result.stability)
+    assert margins is not None and unstable is not None, f"{spec}: no boundary below 1 s"
+    assert margins <= unstable
+    return margins, unstable
 
 
 def gain_boundary(spec: str, function: int, gain: str, T: float) -> float:
@@ -93,32 +105,40 @@ def gain_boundary(spec: str, function: int, gain: str, T: float) -> float:
     return high
 
 
-def sweep(spec: str, factors, extra=()) -> list[tuple]:
-    """Rows (sample time, predicted stable, diverged, saturated share)."""
-    T_star = boundary(spec, extra)
-    return [(f * T_star, *sample_time_point(spec, f * T_star, extra)) for f in factors]
+def sweep(spec: str, points, extra=()) -> list[tuple]:
+    """Rows (sample time, verdict, diverged, saturated share) at ``points``:
+    pairs (boundary, factor), boundary 0 the margins', 1 stability's."""
+    found = boundaries(spec, extra)
+    return [(f * found[b], *sample_time_point(spec, f * found[b], extra)) for b, f in points]
 
 
 def _assert_agrees(rows, what: str) -> None:
-    for value, stable, diverged, share in rows:
-        assert stable != diverged, (f"{what} {value:.4g}: check says {'stable' if stable else 'unstable'}, "
-                                    f"the simulation {'diverges' if diverged else 'does not'} "
-                                    f"(saturated {share:.0%} of the last half)")
-    assert {stable for _, stable, _, _ in rows} == {True, False}, "the sweep must cross the boundary"
+    for value, said, diverged, share in rows:
+        if said == "short":
+            continue   # the margin band: either outcome is consistent
+        assert (said == "unstable") == diverged, (
+            f"{what} {value:.4g}: check says {said}, the simulation "
+            f"{'diverges' if diverged else 'does not'} (saturated {share:.0%} of the last half)")
+    assert {"ok", "unstable"} <= {said for _, said, _, _ in rows}, "the sweep must cross the boundaries"
+
+
+#: below the margins' boundary, in the margin band, beyond stability's
+POINTS = ((0, 0.8), (1, 0.9), (1, 1.4))
 
 
 @pytest.mark.slow
 def test_two_robot_sample_time_sweep_agrees_with_the_simulation():
-    _assert_agrees(sweep("two_robot_1d.yaml", (0.6, 1.4)), "sample_time")
+    _assert_agrees(sweep("two_robot_1d.yaml", POINTS), "sample_time")
 
 
 @pytest.mark.slow
 def test_two_robot_gain_sweep_agrees_with_the_simulation():
     T = 0.005
     K_star = gain_boundary("two_robot_1d.yaml", 1, "K_p", T)
+    given = dict(analysed("two_robot_1d.yaml", []).ir.functions[1].gains)["K_p"]
+    assert given < K_star
     rows = []
-    for f in (0.5, 2.0):
-        K = f * K_star
+    for K in (given, 1.5 * K_star):
         # the limit's hold controller keeps its own gains (it holds the same
         # mode): only the task function's K_p crosses
         rows.append((K, *sample_time_point("two_robot_1d.yaml", T, [f"functions[1].gains.K_p={K!r}"])))
@@ -127,13 +147,16 @@ def test_two_robot_gain_sweep_agrees_with_the_simulation():
 
 @pytest.mark.slow
 def test_grasp18_sample_time_sweep_agrees_with_the_simulation():
-    _assert_agrees(sweep("grasp18.yaml", (0.7, 1.4)), "sample_time")
+    _assert_agrees(sweep("grasp18.yaml", POINTS), "sample_time")
 
 
 if __name__ == "__main__":
-    for spec, factors in (("two_robot_1d.yaml", (0.6, 0.9, 1.1, 1.25, 1.6)), ("grasp18.yaml", (0.7, 1.4))):
-        print(f"{spec}: sample time → check's verdict → simulation")
-        for T, stable, diverged, share in sweep(spec, factors):
-            print(f"  {T * 1e3:8.3f} ms  {'stable' if stable else 'UNSTABLE':<9} "
-                  f"{'DIVERGES' if diverged else 'bounded':<9} (saturated {share:.0%} of the last half)")
+    table = ((0, 0.5), (0, 0.8), (0, 1.2), (1, 0.9), (1, 1.1), (1, 1.4))
+    for spec in sys.argv[1:] or ("two_robot_1d.yaml", "grasp18.yaml"):
+        margins, unstable = boundaries(spec)
+        print(f"{spec}: check refuses from {margins * 1e3:.3f} ms, a mode is unstable from "
+              f"{unstable * 1e3:.3f} ms\n  sample time → check's verdict → simulation")
+        for T, said, diverged, share in sweep(spec, table):
+            print(f"  {T * 1e3:8.3f} ms  {said:<9} {'DIVERGES' if diverged else 'bounded':<9} "
+                  f"(saturated {share:.0%} of the last half)")
         sys.stdout.flush()

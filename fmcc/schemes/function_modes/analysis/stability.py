@@ -484,31 +484,37 @@ def stability_errors(ir, reports: tuple[ModeReport, ...]) -> list:
     return errors
 
 
-def stability_boundary(ir, reports: tuple[ModeReport, ...], limit: float = 1.0) -> float | None:
-    """The sample time at which the first mode loses stability (margins
-    aside): doubling from the spec's until one is unstable, then bisection;
-    None when all stay stable up to ``limit`` seconds. The sweep test
+def stability_boundary(ir, reports: tuple[ModeReport, ...], margins: bool = False,
+                       limit: float = 1.0) -> float | None:
+    """The sample time at which the first mode loses stability (or, with
+    ``margins``, falls short of the required margins): doubling from the
+    spec's until one does, then bisection; None when none does up to
+    ``limit`` seconds, or the spec's already does. The sweep test
     (tests/function_modes/test_stability_sweep.py) simulates either side."""
     loops = {(r.kind, tuple(sorted(r.gains.items())), r.inertia, r.stiffness) for r in reports}
 
-    def stable(T: float) -> bool:
+    def holds(T: float) -> bool:
         for kind, gains, m, k in loops:
+            if margins:
+                if not meets(situations_of(ir, kind, dict(gains), m, k, sample_time=T), ir):
+                    return False
+                continue
             law = _law(kind, dict(gains))
             situations = (0.0, k) if law[2] and k else (0.0,)
             if not all(is_stable(_loop(ir, T, kind, law, m, s)) for s in situations):
                 return False
         return True
     low = ir.sample_time
-    if not stable(low):
+    if not holds(low):
         return None
     high = low
-    while stable(high):
+    while holds(high):
         low, high = high, 2 * high
         if high > limit:
             return None
-    for _ in range(40):
+    for _ in range(40 if not margins else 20):
         middle = math.sqrt(low * high)
-        low, high = (middle, high) if stable(middle) else (low, middle)
+        low, high = (middle, high) if holds(middle) else (low, middle)
     return high
 
 
