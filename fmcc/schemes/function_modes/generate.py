@@ -255,6 +255,7 @@ def controller_context(analysed, plan) -> dict:
         "limit_upper": [c_number(l.upper) for l in ir.limits],
         "limit_K_p": [c_number(l.K_p) for l in ir.limits],
         "limit_K_v": [c_number(l.K_v) for l in ir.limits],
+        "limit_band": [c_number(l.release_band) for l in ir.limits],
         "a_vel": c_number(flt.velocity.a), "g_vel": c_number(flt.velocity.gain),
         "a_dis": c_number(flt.disturbance.a), "g_dis": c_number(flt.disturbance.gain),
         "a_reac": c_number(flt.reaction.a), "g_reac": c_number(flt.reaction.gain),

@@ -255,6 +255,13 @@ class Numerics(Strict):
     #: the position limits must keep σ_min(fTr) above this over the limited
     #: joints' box (``fmcc check`` samples it)
     min_sigma: Annotated[float, NotBool, Field(gt=0)] = 1e-2
+    #: a limit's release band, as a fraction of its bounds' width (upper −
+    #: lower): an active limit releases when the task pulls its variable
+    #: inward and the variable is at most this far outside its bound; a
+    #: released variable outside its bound re-engages beyond the band, or
+    #: when neither the task pulls it nor it moves inward (docs/design-choices.md,
+    #: "Performance limits")
+    release_band: Annotated[float, NotBool, Field(ge=0, lt=0.5)] = 1e-3
 
 
 class Configuration(Strict):

@@ -83,6 +83,9 @@ class LimitIR:
     K_v: float
     tolerance: float
     path: SpecPath
+    #: how far outside a bound release is allowed and re-engagement waits,
+    #: in the limit's units (Numerics.release_band times upper − lower)
+    release_band: float = 0.0
 
 
 @dataclass(frozen=True)

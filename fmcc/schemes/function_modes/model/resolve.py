@@ -187,7 +187,7 @@ def _function_ir(function, index: int, a_names, inline) -> FunctionIR:
 MAX_BOUND = 1e100
 
 
-def _limit_ir(limit, index, r_names, v_names, a_names) -> LimitIR:
+def _limit_ir(limit, index, r_names, v_names, a_names, release_band: float) -> LimitIR:
     path = ("limits", index)
     layer = {"motor_velocity": ("real motor", r_names),
              "virtual_position": ("virtual motor", v_names),
@@ -211,7 +211,8 @@ def _limit_ir(limit, index, r_names, v_names, a_names) -> LimitIR:
         raise SpecError(path + ("gains", "K_p"), "a velocity limit takes only K_v")
     return LimitIR(limit.name, index, limit.kind, limit.target, names.index(limit.target),
                    limit.lower, limit.upper, limit.priority,
-                   float(limit.gains.K_p or 0.0), limit.gains.K_v, limit.tolerance, path)
+                   float(limit.gains.K_p or 0.0), limit.gains.K_v, limit.tolerance, path,
+                   release_band * (limit.upper - limit.lower))
 
 
 def _role_ir(role, index, function_index) -> RoleIR:
@@ -409,7 +410,7 @@ def resolve(spec: Spec) -> SystemIR:
             raise SpecError(path + ("name",), f"duplicate limit name '{limit.name}'")
         _same_capitals(limit.name, capitals, path + ("name",), "limit")
         seen[limit.name] = path
-    limits = [replace(_limit_ir(l, i, r_names, v_names, a_names), path=path)
+    limits = [replace(_limit_ir(l, i, r_names, v_names, a_names, spec.numerics.release_band), path=path)
               for i, (l, path) in enumerate(expanded)]
     priorities: dict[int, str] = {}
     for limit in limits:

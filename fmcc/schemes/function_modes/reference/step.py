@@ -57,6 +57,54 @@ class Output:
     displaced_by: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
 
+def hold_command(lim, side: int, value: float, rate: float) -> float:
+    """The hold controller of a limit at the bound of side (+1 upper, -1
+    lower): u = K_v (bound − v) for a velocity limit, u = K_p (bound − x) −
+    K_v ẋ for a position limit (rate: ẋ)."""
+    bound = lim.upper if side > 0 else lim.lower
+    if lim.kind == "motor_velocity":
+        return lim.K_v * (bound - value)
+    return lim.K_p * (bound - value) - lim.K_v * rate
+
+
+def release_and_detect(limits, limit_active: np.ndarray, values: np.ndarray, dx_L: np.ndarray,
+                       T_L: np.ndarray, nominal: np.ndarray | None, tol: float) -> None:
+    """The release and detection rule of the C step's release_and_detect(),
+    on limit_active in place (docs/design-choices.md, "Performance limits").
+    On side s (+1 upper, −1 lower) the task *pulls in* a limit's variable when
+    the task functions' own solution accelerates it inward, by more than
+    rounding and harder than the hold would where the hold pulls inward (so
+    not while the hold still brakes an outward motion); a position limit's
+    variable *moves in* when its velocity points inward. Active, a limit
+    releases when pulled in and at most its release band h outside the bound.
+    Inactive and outside a bound, it engages beyond bound + h, or when neither
+    pulled in nor moving in: within the band a released variable that moves
+    back in stays released, the hysteresis against re-engaging."""
+    def pulled_in(i: int, side: int) -> bool:
+        if nominal is None:
+            return False
+        noise = float(np.abs(T_L[i]) @ np.abs(nominal))
+        hold = -side * hold_command(limits[i], side, values[i], dx_L[i])
+        return -side * float(T_L[i] @ nominal) - max(hold, 0.0) > noise * tol
+
+    def excess(i: int, side: int) -> float:
+        """How far the value is outside the bound of side (< 0: inside)."""
+        lim = limits[i]
+        return values[i] - lim.upper if side > 0 else lim.lower - values[i]
+
+    for i, lim in enumerate(limits):
+        side = int(limit_active[i])
+        if side and pulled_in(i, side) and excess(i, side) <= lim.release_band:
+            limit_active[i] = 0
+    for i, lim in enumerate(limits):
+        side = 1 if values[i] > lim.upper else -1 if values[i] < lim.lower else 0
+        if limit_active[i] or not side:
+            continue
+        moving_in = lim.kind != "motor_velocity" and -side * dx_L[i] > 0
+        if excess(i, side) > lim.release_band or not (pulled_in(i, side) or moving_in):
+            limit_active[i] = side
+
+
 class ReferenceController:
     """The function-based controller of one system, step by step."""
 
@@ -209,32 +257,15 @@ class ReferenceController:
         # 5. exceptions: detect, release, fall back
         values = np.array([dx_L[i] if lim.kind == "motor_velocity" else x_L[i]
                            for i, lim in enumerate(ir.limits)])
-        if np.any(state.limit_active):
-            nominal = lu_solve(A, u, tol)
-            for i, lim in enumerate(ir.limits):
-                side = state.limit_active[i]
-                if side and nominal is not None:
-                    pull = -side * (T_L[i] @ nominal)
-                    # a pull within rounding of zero is no pull
-                    noise = tol * float(np.abs(T_L[i]) @ np.abs(nominal))
-                    inside = values[i] <= lim.upper if side > 0 else values[i] >= lim.lower
-                    if pull > noise and inside:
-                        state.limit_active[i] = 0
-        for i, lim in enumerate(ir.limits):
-            if not state.limit_active[i]:
-                if values[i] > lim.upper:
-                    state.limit_active[i] = 1
-                elif values[i] < lim.lower:
-                    state.limit_active[i] = -1
+        # the task functions' own solution, needed where a limit is active or
+        # a value is outside its bound (the C dense step's condition)
+        outside = [v > lim.upper or v < lim.lower for v, lim in zip(values, ir.limits)]
+        nominal = lu_solve(A, u, tol) if np.any(state.limit_active) or any(outside) else None
+        release_and_detect(ir.limits, state.limit_active, values, dx_L, T_L, nominal, tol)
         active = [i for i, lim in enumerate(ir.limits) if state.limit_active[i]]
         limit_rows, limit_commands = [], {}
         for i in active:
-            lim, side = ir.limits[i], state.limit_active[i]
-            bound = lim.upper if side > 0 else lim.lower
-            if lim.kind == "motor_velocity":
-                limit_commands[i] = lim.K_v * (bound - values[i])
-            else:
-                limit_commands[i] = lim.K_p * (bound - values[i]) - lim.K_v * dx_L[i]
+            limit_commands[i] = hold_command(ir.limits[i], state.limit_active[i], values[i], dx_L[i])
             limit_rows.append(T_L[i])
         if active:
             status |= STATUS_BITS["LIMIT_ACTIVE"]
