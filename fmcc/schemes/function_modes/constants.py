@@ -41,3 +41,11 @@ SEGMENT_KINDS = {"spring": 1, "rigid": 2, "grasping": 3}
 DRIVE_RAMP = 1.0
 DRIVE_MAX_RAMP = 4.0
 DRIVE_DURATION = 2.75
+
+#: the harness's release check (docs/design-choices.md, "Performance
+#: limits"): a position function displaced by a limit must track again
+#: within RELEASE_TIME_CONSTANTS time constants of its slowest closed-loop
+#: pole after the cause is gone, to within RELEASE_SHARE of the largest error
+#: it had while displaced (plus the lag of its PD law at its reference's speed)
+RELEASE_TIME_CONSTANTS = 10.0
+RELEASE_SHARE = 0.05

@@ -26,8 +26,9 @@ from fmcc.codegen.casadi_c import call_info, generate_casadi
 from fmcc.codegen.cfloat import c_number, c_stated
 from fmcc.codegen.render import c_string, prefix_of, preamble_of, renderer, shared_runtime
 from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DRIVE_DURATION, DRIVE_MAX_RAMP,
-                                                   DRIVE_RAMP, LIMIT_KINDS, REJECTED_CAP, SEGMENT_KINDS,
-                                                   STATUS_BITS)
+                                                   DRIVE_RAMP, LIMIT_KINDS, REJECTED_CAP,
+                                                   RELEASE_SHARE, RELEASE_TIME_CONSTANTS,
+                                                   SEGMENT_KINDS, STATUS_BITS)
 from fmcc.schemes.function_modes.derive.structure import transpose
 from fmcc.schemes.function_modes.functions import LAWS
 from fmcc.schemes.function_modes.model.discrete import filters
@@ -295,6 +296,8 @@ def controller_context(analysed, plan) -> dict:
                         "tolerance": c_number(c.tolerance),
                         "name": c_string(f"{c.kind} of {ir.functions[c.function].name} tracks its reference")}
                        for c in sim.checks],
+            "release_checks": _release_checks(ir),
+            "release_share": c_number(RELEASE_SHARE),
             "drives": _drive_context(plan.drives, plan.drive_starts),
             "singular": _singular_context(plan.singular),
             "drive_ramp": c_number(DRIVE_RAMP), "drive_max_ramp": c_number(DRIVE_MAX_RAMP),
@@ -304,6 +307,33 @@ def controller_context(analysed, plan) -> dict:
             "scenario": call_info(derived.scenario, P + "_"),
         })
     return context
+
+
+def _slowest_pole(K_p: float, K_v: float) -> float:
+    """The decay rate (1/s) of the slowest pole of a PD mode's loop
+    s² + K_v s + K_p (a double integrator once the DOB has done its work)."""
+    discriminant = K_v * K_v - 4 * K_p
+    return (K_v - math.sqrt(discriminant)) / 2 if discriminant >= 0 else K_v / 2
+
+
+def _release_checks(ir) -> list[dict]:
+    """The harness's release check, one per position function a limit can
+    displace: its time (RELEASE_TIME_CONSTANTS time constants of its slowest
+    pole), the lag K_v/K_p of its law u = K_p (x_ref − x) − K_v ẋ per unit of
+    reference speed, and the per-sample decay of that allowance after the
+    reference stops (its error decays so, at the slowest pole)."""
+    if not ir.limits:
+        return []
+    checks = []
+    for f in ir.functions:
+        if f.kind != "position":
+            continue
+        slowest = _slowest_pole(f.gain("K_p"), f.gain("K_v"))
+        checks.append({"function": f.index, "name": c_string(f.name),
+                       "within": c_number(RELEASE_TIME_CONSTANTS / slowest),
+                       "lag": c_number(f.gain("K_v") / f.gain("K_p")),
+                       "decay": c_number(math.exp(-slowest * ir.sample_time))})
+    return checks
 
 
 def generate(analysed, plan) -> dict[str, str]:
