@@ -431,6 +431,9 @@ static const real limit_lower[1] = { -0.5 };
 static const real limit_upper[1] = { 0.25 };
 static const real limit_K_p[1] = { 600.0 };
 static const real limit_K_v[1] = { 70.0 };
+/* the release band: how far outside its bound a limit may release, and a
+ * released variable may go before it re-engages (numerics.release_band) */
+static const real limit_band[1] = { 0.00075 };
 
 /* What the variant part defines: limit rows that are not read from the dense
  * kinematics' T_L, and the rank-one form of the fallback's test (the
@@ -456,44 +459,94 @@ static void limit_row(int i, const real *T_L, const real *blocks, real *row)
     constant_limit_row(i, blocks, row);
 }
 
-/* 5. exceptions: monitored values, release, detection. nominal is the task
- * functions' own solution, or NULL when their matrix is singular. */
-static void release_and_detect(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *out, const real *x_L,
-                               const real *dq, const real *T_L, const real *blocks,
-                               const real *nominal)
+/* 5. exceptions: the monitored values. Returns whether the release and
+ * detection rule needs the task functions' own solution: some limit is
+ * active, or some value is outside its bound. */
+static int limit_values(const fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *out, const real *x_L, const real *dq)
+{
+    int i, needed = 0;
+    for (i = 0; i < 1; ++i) {
+        out->value_L[i] = limit_kind[i] == 0 ? dq[limit_target[i]] : x_L[i];
+        needed |= state->limit_active[i] != 0 || out->value_L[i] > limit_upper[i]
+                  || out->value_L[i] < limit_lower[i];
+    }
+    return needed;
+}
+
+/* The hold controller of limit i at the bound of side: u = K_v (bound - v)
+ * for a velocity limit, u = K_p (bound - x) - K_v x' for a position limit
+ * (row: its row of fTr, for x' = row . dq) */
+static real hold_command(const fmcc_two_robot_1d_output *out, int i, int side, const real *row, const real *dq)
+{
+    real bound = side > 0 ? limit_upper[i] : limit_lower[i];
+    if (limit_kind[i] == 0) {
+        return limit_K_v[i] * (bound - out->value_L[i]);
+    }
+    return limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * fmcc_dot(row, dq, 2);
+}
+
+/* Whether the task functions' own solution (NULL: none) accelerates limit
+ * i's variable inward from the bound of side, and harder than the hold would
+ * (where the hold pulls inward): then the task brings the variable back on
+ * its own. While the variable still moves outward the hold brakes it harder
+ * than the task, which only tracks its reference, so this is false at an
+ * engagement. The margin is rounding: a pull within it of zero is no pull. */
+static int pulled_in(const fmcc_two_robot_1d_output *out, int i, int side, const real *row, const real *dq,
+                     const real *nominal)
+{
+    real noise = 0, hold;
+    int j;
+    if (!nominal) {
+        return 0;
+    }
+    for (j = 0; j < 2; ++j) {
+        noise += fabs(row[j] * nominal[j]);
+    }
+    hold = -side * hold_command(out, i, side, row, dq);
+    return -side * fmcc_dot(row, nominal, 2) - (hold > 0 ? hold : 0) > noise * PIVOT_TOLERANCE;
+}
+
+/* how far limit i's value is outside the bound of side (< 0: inside) */
+static real excess(const fmcc_two_robot_1d_output *out, int i, int side)
+{
+    return side > 0 ? out->value_L[i] - limit_upper[i] : limit_lower[i] - out->value_L[i];
+}
+
+/* 5. exceptions: release and detection (docs/design-choices.md,
+ * "Performance limits"), after limit_values(). An active limit releases when
+ * the task pulls its variable inward (pulled_in) and the variable is at most
+ * its release band outside the bound: the hold approaches its bound from
+ * outside and parks a hair outside it, so "inside" alone may never come. An
+ * inactive limit outside a bound engages beyond the band, or when the task
+ * does not pull its variable inward and it does not move inward (a position
+ * limit's velocity): within the band a released variable that moves back in
+ * stays released, the hysteresis that keeps a release from re-engaging.
+ * nominal is the task functions' own solution, or NULL when their matrix is
+ * singular. */
+static void release_and_detect(fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_output *out, const real *dq,
+                               const real *T_L, const real *blocks, const real *nominal)
 {
     real row[2];
     int i;
     for (i = 0; i < 1; ++i) {
-        out->value_L[i] = limit_kind[i] == 0 ? dq[limit_target[i]] : x_L[i];
-    }
-    /* release rule: the task functions' own command pulls the limited
-     * variable back inside, and it is within its bound */
-    for (i = 0; nominal && i < 1; ++i) {
-        int side = state->limit_active[i], inside, j;
-        real pull, noise = 0;
-        if (!side) {
-            continue;
-        }
-        limit_row(i, T_L, blocks, row);
-        pull = -side * fmcc_dot(row, nominal, 2);
-        for (j = 0; j < 2; ++j) {
-            noise += fabs(row[j] * nominal[j]);
-        }
-        /* a pull within rounding of zero is no pull */
-        noise *= PIVOT_TOLERANCE;
-        inside = side > 0 ? out->value_L[i] <= limit_upper[i] : out->value_L[i] >= limit_lower[i];
-        if (pull > noise && inside) {
-            state->limit_active[i] = 0;
+        int side = state->limit_active[i];
+        if (side) {
+            limit_row(i, T_L, blocks, row);
+            if (pulled_in(out, i, side, row, dq, nominal) && excess(out, i, side) <= limit_band[i]) {
+                state->limit_active[i] = 0;
+            }
         }
     }
     for (i = 0; i < 1; ++i) {
-        if (!state->limit_active[i]) {
-            if (out->value_L[i] > limit_upper[i]) {
-                state->limit_active[i] = 1;
-            } else if (out->value_L[i] < limit_lower[i]) {
-                state->limit_active[i] = -1;
-            }
+        int side = out->value_L[i] > limit_upper[i] ? 1 : out->value_L[i] < limit_lower[i] ? -1 : 0;
+        int moving_in;
+        if (state->limit_active[i] || !side) {
+            continue;
+        }
+        limit_row(i, T_L, blocks, row);
+        moving_in = limit_kind[i] != 0 && -side * fmcc_dot(row, dq, 2) > 0;
+        if (excess(out, i, side) > limit_band[i] || !(pulled_in(out, i, side, row, dq, nominal) || moving_in)) {
+            state->limit_active[i] = side;
         }
     }
 }
@@ -522,18 +575,13 @@ static int fallback(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_output *ou
     *count = 0;
     for (i = 0; i < 1; ++i) {
         int side = state->limit_active[i], slot;
-        real bound, u_limit;
+        real u_limit;
         if (!side) {
             continue;
         }
         status |= FMCC_TWO_ROBOT_1D_LIMIT_ACTIVE;
         limit_row(i, T_L, blocks, row);
-        bound = side > 0 ? limit_upper[i] : limit_lower[i];
-        if (limit_kind[i] == 0) {
-            u_limit = limit_K_v[i] * (bound - out->value_L[i]);
-        } else {
-            u_limit = limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * fmcc_dot(row, dq, 2);
-        }
+        u_limit = hold_command(out, i, side, row, dq);
         /* count < S unless every slot is taken (S = N; S = L leaves none of
          * the limits): the candidate's rank-one rows fit, and without a free
          * slot there is no candidate */
@@ -574,12 +622,10 @@ static int exceptions_dense(fmcc_two_robot_1d_state *state, fmcc_two_robot_1d_ou
                             const real *T_L, real *A, real *u)
 {
     real nominal[2];
-    int slots[1], count, any_active = 0, solved, i;
-    for (i = 0; i < 1; ++i) {
-        any_active |= state->limit_active[i] != 0;
-    }
-    solved = any_active && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0;
-    release_and_detect(state, out, x_L, dq, T_L, NULL, solved ? nominal : NULL);
+    int slots[1], count, solved;
+    /* solved only where the rule needs it: no solve more in the common case */
+    solved = limit_values(state, out, x_L, dq) && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0;
+    release_and_detect(state, out, dq, T_L, NULL, solved ? nominal : NULL);
     return fallback(state, out, dq, T_L, NULL, A, u, slots, &count, NULL);
 }
 
@@ -762,7 +808,8 @@ static int exceptions_structured(fmcc_two_robot_1d_state *state, fmcc_two_robot_
                                  const int *functions, real *u, int *solved)
 {
     int status = 0, i;
-    release_and_detect(state, out, x_L, dq, NULL, blocks, *solved ? out->accel_ref : NULL);
+    limit_values(state, out, x_L, dq);
+    release_and_detect(state, out, dq, NULL, blocks, *solved ? out->accel_ref : NULL);
     for (i = 0; i < 1 && !state->limit_active[i]; ++i) {
     }
     if (i < 1) {

@@ -166,6 +166,110 @@ static int all_finite(const fmcc_two_robot_1d_output *out)
     return 1;
 }
 
+/* The release check (docs/design-choices.md, "Performance limits"): a
+ * position function that a limit displaces tracks again once the limit's
+ * cause is gone. The cause is gone when its reference has come back past the
+ * function's position (ref - x changes sign from the sign it had when the
+ * displacement began; at that instant the error is zero, so the check looks
+ * at what follows). Tracking is: not displaced, and the error within
+ * RELEASE_SHARE of the largest it had while displaced, plus its PD law's lag
+ * release_lag * |reference speed|, the speed held at its peak and decaying
+ * after at release_decay per sample, as the error of a PD loop at its slowest
+ * pole does when the reference stops. Every sample from release_within seconds
+ * after the cause went is to be tracking, until a new displacement by a
+ * reference that pushes outward again (ref - x of the first sign). */
+#define RELEASES 1
+#define RELEASE_SHARE 0.05
+static const int release_function[RELEASES] = { 1 };
+static const double release_within[RELEASES] = { 1.0 };
+static const double release_lag[RELEASES] = { 0.11666666666666667 };
+static const double release_decay[RELEASES] = { 0.9990004998 };
+static const char *const release_name[RELEASES] = { "move" };
+/* the function in each role slot */
+static const int role_function[FMCC_TWO_ROBOT_1D_ROLES][N] = {
+    { 0, 1 },
+};
+
+typedef struct {
+    int push;           /* sign of ref - x as its displacement began; 0: none */
+    real worst_error;   /* the largest |ref - x| while displaced */
+    real previous_ref;
+    real speed;         /* |reference speed|, held at its peak and decaying */
+    double gone;        /* when the cause went; -1: not gone */
+    double last_bad;    /* the last sample since then that was not tracking */
+    double longest;     /* the longest time from a cause gone to its last_bad */
+    int causes;         /* causes gone */
+} release_watch;
+
+/* the end of an episode: how long after its cause went it last did not track */
+static void close_release(release_watch *w)
+{
+    if (w->gone >= 0 && w->last_bad - w->gone > w->longest) {
+        w->longest = w->last_bad - w->gone;
+    }
+    w->gone = -1;
+    w->push = 0;
+}
+
+static void watch_release(release_watch *w, int c, const fmcc_two_robot_1d_state *state, const fmcc_two_robot_1d_output *out,
+                          const fmcc_two_robot_1d_input *input, double time, long k)
+{
+    int f = release_function[c], displaced = 0, s;
+    real error = input->ref[f] - out->x_F[f];
+    real rate = k > 0 ? fabs(input->ref[f] - w->previous_ref) / SAMPLE_TIME : 0;
+    w->previous_ref = input->ref[f];
+    w->speed = rate > w->speed * release_decay[c] ? rate : w->speed * release_decay[c];
+    for (s = 0; s < N; ++s) {
+        displaced |= role_function[state->role][s] == f && out->displaced_by[s] >= 0;
+    }
+    if (w->gone >= 0 && displaced && w->push * error > 0) {
+        close_release(w);   /* displaced anew, by a reference pushing outward again */
+    }
+    if (!w->push) {
+        if (!displaced || error == 0) {
+            return;
+        }
+        w->push = error > 0 ? 1 : -1;
+        w->worst_error = 0;
+    }
+    if (displaced && fabs(error) > w->worst_error) {
+        w->worst_error = fabs(error);
+    }
+    if (w->gone < 0 && w->push * error < 0) {
+        w->gone = w->last_bad = time;
+        ++w->causes;
+    }
+    if (w->gone >= 0
+        && (displaced || fabs(error) > RELEASE_SHARE * w->worst_error + release_lag[c] * w->speed)) {
+        w->last_bad = time;
+    }
+}
+
+static void report_releases(tally *t, release_watch *watch, double end)
+{
+    char name[160], detail[256];
+    int c;
+    for (c = 0; c < RELEASES; ++c) {
+        release_watch *w = &watch[c];
+        int open = w->gone >= 0, at_end = open && w->last_bad >= end - 1.5 * SAMPLE_TIME;
+        double gone = w->gone;
+        close_release(w);
+        sprintf(name, "%s tracks again after its limit's cause is gone", release_name[c]);
+        if (!w->causes) {
+            printf("%s: no displacement whose cause went\n", name);
+            continue;
+        }
+        if (at_end) {
+            sprintf(detail, "still not tracking at the end, %.4g s after its cause went at %.4g s "
+                    "(allowed %.4g s)", end - gone, gone, release_within[c]);
+        } else {
+            sprintf(detail, "tracking %.4g s after its cause went (allowed %.4g s), %d time(s)",
+                    w->longest, release_within[c], w->causes);
+        }
+        report(t, !at_end && w->longest <= release_within[c], name, detail);
+    }
+}
+
 #define DRIVES 1
 #define DRIVE_RAMP 1.0
 #define DRIVE_MAX_RAMP 4.0
@@ -446,6 +550,7 @@ static void run_closed_loop(FILE *trajectory, tally *t)
     int i, next_switch = 1;
     char detail[256];
     static limit_watch watch;
+    static release_watch releases[RELEASES];
     real worst[CHECKS];
     for (i = 0; i < CHECKS; ++i) {
         worst[i] = 0;
@@ -460,6 +565,9 @@ static void run_closed_loop(FILE *trajectory, tally *t)
     }
     for (i = 0; i < SWITCHES; ++i) {
         switch_jump[i] = 0;
+    }
+    for (i = 0; i < RELEASES; ++i) {
+        releases[i].gone = -1;
     }
     fmcc_two_robot_1d_init(&state, switch_role[0]);
     fmcc_two_robot_1d_default_input(&input);
@@ -510,6 +618,9 @@ static void run_closed_loop(FILE *trajectory, tally *t)
             ++samples[segment];
         }
         watch_limits(&watch, &state, &out, NULL, NULL);
+        for (i = 0; i < RELEASES; ++i) {
+            watch_release(&releases[i], i, &state, &out, &input, time, k);
+        }
         for (i = 0; i < CHECKS; ++i) {
             if (time >= check_start[i] && time <= check_stop[i]) {
                 int f = check_function[i];
@@ -570,6 +681,7 @@ static void run_closed_loop(FILE *trajectory, tally *t)
         report(t, watch.top_displaced == 0, "highest-priority function kept", detail);
     }
 
+    report_releases(t, releases, STEPS * SAMPLE_TIME);
     for (i = 0; i < CHECKS; ++i) {
         sprintf(detail, "worst error %.4g, tolerance %.4g", worst[i], check_tolerance[i]);
         report(t, worst[i] <= check_tolerance[i], check_name[i], detail);

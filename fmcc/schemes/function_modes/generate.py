@@ -332,7 +332,8 @@ def _release_checks(ir) -> list[dict]:
         checks.append({"function": f.index, "name": c_string(f.name),
                        "within": c_number(RELEASE_TIME_CONSTANTS / slowest),
                        "lag": c_number(f.gain("K_v") / f.gain("K_p")),
-                       "decay": c_number(math.exp(-slowest * ir.sample_time))})
+                       # libm's exp: stated, so that the golden is the same on any machine
+                       "decay": c_stated(math.exp(-slowest * ir.sample_time))})
     return checks
 
 
