@@ -85,7 +85,9 @@ def test_the_c_engine_gives_the_reference_s_figures_for_two_robot_1d(tmp_path):
     assert limit["engaged"] and limit["displaced"] == ["move"]
     assert limit["max_excursion"] == pytest.approx(0.00228, abs=1e-5)
     (check,) = figures["checks"]
-    assert check["worst_error"] == pytest.approx(1.207, abs=1e-3)
+    # 1.207 before issue 15's release rule, at the release's 3.6 A step (2.607 s);
+    # the limit now releases at 2.488 s without one, and the worst is the engagement's
+    assert check["worst_error"] == pytest.approx(1.176, abs=1e-3)
     assert figures["samples"] == 35000
 
 
