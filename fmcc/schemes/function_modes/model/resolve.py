@@ -242,7 +242,7 @@ def _function_ir(function, index: int, a_names, inline) -> FunctionIR:
 MAX_BOUND = 1e100
 
 
-def _limit_ir(limit, index, r_names, v_names, a_names) -> LimitIR:
+def _limit_ir(limit, index, r_names, v_names, a_names, release_band: float) -> LimitIR:
     path = ("limits", index)
     layer = {"motor_velocity": ("real motor", r_names),
              "virtual_position": ("virtual motor", v_names),
@@ -266,7 +266,8 @@ def _limit_ir(limit, index, r_names, v_names, a_names) -> LimitIR:
         raise SpecError(path + ("gains", "K_p"), "a velocity limit takes only K_v")
     return LimitIR(limit.name, index, limit.kind, limit.target, names.index(limit.target),
                    limit.lower, limit.upper, limit.priority,
-                   float(limit.gains.K_p or 0.0), limit.gains.K_v, limit.tolerance, path)
+                   float(limit.gains.K_p or 0.0), limit.gains.K_v, limit.tolerance, path,
+                   release_band * (limit.upper - limit.lower))
 
 
 def _role_ir(role, index, function_index) -> RoleIR:
@@ -491,8 +492,13 @@ def resolve(spec: Spec) -> SystemIR:
             continue
         found.attempt(_same_capitals, limit.name, capitals, path + ("name",), "limit")
         seen[limit.name] = path
+<<<<<<< HEAD
     limits = [found.attempt(_limit_ir, l, i, r_names, v_names, a_names) for i, (l, _) in enumerate(expanded)]
     limits = [replace(limit, path=path) for limit, (_, path) in zip(limits, expanded) if limit is not None]
+=======
+    limits = [replace(_limit_ir(l, i, r_names, v_names, a_names, spec.numerics.release_band), path=path)
+              for i, (l, path) in enumerate(expanded)]
+>>>>>>> i15-release
     priorities: dict[int, str] = {}
     for limit in limits:
         if limit.priority in priorities:
