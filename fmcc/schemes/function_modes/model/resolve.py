@@ -492,13 +492,9 @@ def resolve(spec: Spec) -> SystemIR:
             continue
         found.attempt(_same_capitals, limit.name, capitals, path + ("name",), "limit")
         seen[limit.name] = path
-<<<<<<< HEAD
-    limits = [found.attempt(_limit_ir, l, i, r_names, v_names, a_names) for i, (l, _) in enumerate(expanded)]
+    limits = [found.attempt(_limit_ir, l, i, r_names, v_names, a_names, spec.numerics.release_band)
+              for i, (l, _) in enumerate(expanded)]
     limits = [replace(limit, path=path) for limit, (_, path) in zip(limits, expanded) if limit is not None]
-=======
-    limits = [replace(_limit_ir(l, i, r_names, v_names, a_names, spec.numerics.release_band), path=path)
-              for i, (l, path) in enumerate(expanded)]
->>>>>>> i15-release
     priorities: dict[int, str] = {}
     for limit in limits:
         if limit.priority in priorities:
