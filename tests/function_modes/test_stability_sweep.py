@@ -147,7 +147,9 @@ def test_two_robot_gain_sweep_agrees_with_the_simulation():
 
 @pytest.mark.slow
 def test_grasp18_sample_time_sweep_agrees_with_the_simulation():
-    _assert_agrees(sweep("grasp18.yaml", POINTS), "sample_time")
+    # two points: each compiles and builds grasp18 (the band's point is in
+    # the script's table)
+    _assert_agrees(sweep("grasp18.yaml", ((0, 0.8), (1, 1.4))), "sample_time")
 
 
 if __name__ == "__main__":
