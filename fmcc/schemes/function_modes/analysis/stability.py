@@ -18,12 +18,15 @@ as the generated C computes it at ``sample_time``:
   are constants and leave the loop unchanged): its coefficients per kind are
   those of :mod:`fmcc.schemes.function_modes.functions`.
 
-python-control does the analysis: the closed loop's poles and damping, and
-the margins of the loop broken at the function controller's output u (the
-acceleration reference; the DOB and the observers stay in the loop on the
-plant's side), L = −u_law/u_injected. The bandwidth is the gain crossover
-of L. Force-controlled kinds are analysed twice, in
-free space and against ``numerics.contact_stiffness``.
+python-control does the analysis: the closed loop's poles and damping, the
+frequency responses of the loop broken at the function controller's output u
+(the acceleration reference; the DOB and the observers stay in the loop on
+the plant's side), L = −u_law/u_injected, for the phase margin, and of the
+closed loop from the reference, for the −3 dB bandwidth. The upper gain
+margin is found on the closed loop's eigenvalues. Force-controlled kinds are
+analysed twice, in free space and against the mode's contact stiffness (the
+plant's springs and contacts, derive/plant.py, or
+``numerics.contact_stiffness``).
 """
 
 from __future__ import annotations
@@ -133,10 +136,6 @@ class Stability:
                 "gain_margin_db": rounded(self.gain_margin_db),
                 "phase_margin_deg": rounded(self.phase_margin_deg),
                 "crossover_hz": rounded(self.crossover_hz)}
-
-
-def _spectral_radius(A: np.ndarray) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
 def upper_gain_margin(loop: ModeLoop, limit: float = 1e3) -> float | None:
@@ -523,6 +522,7 @@ def with_force_gains(ir, ranks, environment: np.ndarray | None):
     mode's inertia and contact stiffness in the first role that runs it
     (:func:`~fmcc.schemes.function_modes.model.resolve.force_gains_from_bandwidth`);
     a located error where the stiffness is unknown or the bandwidth too low."""
+    from fmcc.codegen.cfloat import STATED_DIGITS
     from fmcc.errors import SpecError
     from fmcc.schemes.function_modes.model.resolve import force_gains_from_bandwidth, natural_frequency
     pending = [f for f in ir.functions if f.bandwidth is not None and not f.gains]
@@ -550,5 +550,9 @@ def with_force_gains(ir, ranks, environment: np.ndarray | None):
                                   f"mode of '{function.name}' in role '{role.name}' (stiffness {k:.4g}, "
                                   f"inertia {m:.4g}): a force loop by bandwidth needs more than "
                                   f"{lowest:.3g} Hz at damping {given['damping']:g}")
-        functions[function.index] = dataclasses.replace(function, gains=tuple(sorted(gains.items())))
+        # m and k come from NumPy's inverse, whose last bits vary with the
+        # BLAS: the gains, which the generated C embeds, keep STATED_DIGITS
+        # (docs/reproducibility.md)
+        stated = {name: float(f"{value:.{STATED_DIGITS}g}") for name, value in gains.items()}
+        functions[function.index] = dataclasses.replace(function, gains=tuple(sorted(stated.items())))
     return dataclasses.replace(ir, functions=tuple(functions))
