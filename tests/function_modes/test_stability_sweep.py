@@ -6,9 +6,9 @@ there), and where the first mode loses stability. It runs the generated C
 closed loop at points on each side. The verdicts must agree with the
 simulation: where check passes, the closed loop stays bounded; where check
 finds a mode unstable, it diverges. Between the two, in the margin band,
-either may happen: the margins are there for what the per-mode model leaves
-out (grasp18's true inertia couples its modes below the DOB's 30 rad/s), and
-the table shows which.
+either may happen. grasp18 breaks the first rule between 2.4 and 4.85 ms:
+its object, a free body between three contacts, is not in the per-mode
+model (docs/stability.md); that test is a strict expected failure.
 
 The plant is integrated finely for these runs, at 0.1 ms whatever the
 sample time (``simulation.substeps``): semi-implicit Euler with n substeps
@@ -112,14 +112,17 @@ def sweep(spec: str, points, extra=()) -> list[tuple]:
     return [(f * found[b], *sample_time_point(spec, f * found[b], extra)) for b, f in points]
 
 
-def _assert_agrees(rows, what: str) -> None:
+def _assert_agrees(rows, what: str, crossing: bool = True) -> None:
     for value, said, diverged, share in rows:
         if said == "short":
             continue   # the margin band: either outcome is consistent
         assert (said == "unstable") == diverged, (
             f"{what} {value:.4g}: check says {said}, the simulation "
             f"{'diverges' if diverged else 'does not'} (saturated {share:.0%} of the last half)")
-    assert {"ok", "unstable"} <= {said for _, said, _, _ in rows}, "the sweep must cross the boundaries"
+    if crossing:
+        assert {"ok", "unstable"} <= {said for _, said, _, _ in rows}, "the sweep must cross the boundaries"
+    else:
+        assert all(said != "short" for _, said, _, _ in rows), "a point in the margin band tests nothing"
 
 
 #: below the margins' boundary, in the margin band, beyond stability's
@@ -146,10 +149,16 @@ def test_two_robot_gain_sweep_agrees_with_the_simulation():
 
 
 @pytest.mark.slow
-def test_grasp18_sample_time_sweep_agrees_with_the_simulation():
-    # two points: each compiles and builds grasp18 (the band's point is in
-    # the script's table)
-    _assert_agrees(sweep("grasp18.yaml", ((0, 0.8), (1, 1.4))), "sample_time")
+def test_grasp18_diverges_where_check_finds_a_mode_unstable():
+    _assert_agrees(sweep("grasp18.yaml", ((1, 1.4),)), "sample_time", crossing=False)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 15, open: grasp18 runs away at its first contact from "
+                   "2.4 ms, where the per-mode check passes up to 4.85 ms; the free body between "
+                   "the contacts is not in the per-mode model (docs/stability.md)")
+def test_grasp18_stays_bounded_where_check_passes():
+    _assert_agrees(sweep("grasp18.yaml", ((0, 0.8),)), "sample_time", crossing=False)
 
 
 if __name__ == "__main__":

@@ -452,9 +452,11 @@ def stability_errors(ir, reports: tuple[ModeReport, ...]) -> list:
     """One located error per function or limit whose loop fails (its worst
     role), at the gain whose lowering restores the margins with the least
     change, saying the largest value that passes and the largest sample
-    time that would keep the given gains."""
+    time that would keep the given gains. The limits one spec entry expands
+    to (``targets:`` lists) that fail alike share one line."""
     from fmcc.errors import SpecError
-    errors, seen = [], set()
+    found: dict[tuple, list[str]] = {}   # (path, what, the rest) → the names
+    seen = set()
     failing = sorted((r for r in reports if not r.ok), key=lambda r: (r.worst[1].stable,
                      r.worst[1].phase_margin_deg or 0.0))
     for report in failing:
@@ -462,9 +464,9 @@ def stability_errors(ir, reports: tuple[ModeReport, ...]) -> list:
             continue
         seen.add((report.role is None, report.name))
         situation, worst = report.worst
-        what = (f"the hold controller of limit '{report.name}'" if report.role is None else
+        what = ("limit" if report.role is None else
                 f"the mode of '{report.name}' ({report.kind}) in role '{report.role}'")
-        message = f"{what} {_shortfall(ir, situation, worst, report)} at sample_time {ir.sample_time:g} s"
+        rest = f"{_shortfall(ir, situation, worst, report)} at sample_time {ir.sample_time:g} s"
         candidates = [(value / report.gains[gain], gain, value) for gain in sorted(report.gains)
                       if report.gains[gain] > 0
                       for value in [largest_passing(ir, report, gain)] if value is not None]
@@ -473,13 +475,24 @@ def stability_errors(ir, reports: tuple[ModeReport, ...]) -> list:
         if candidates:
             _, gain, value = max(candidates)
             path = report.gains_path + (gain,)
-            message += (f"; the largest {gain} that keeps the margins is {value:.4g} "
-                        f"(given {report.gains[gain]:g})" + (f", or {faster}" if faster else ""))
+            rest += (f"; the largest {gain} that keeps the margins is {value:.4g} "
+                     f"(given {report.gains[gain]:g})" + (f", or {faster}" if faster else ""))
         else:
             path = report.gains_path
-            message += ("; no smaller gain passes: " + (faster if faster else
-                        "raise the observers' cutoffs or the sample rate"))
-        errors.append(SpecError(path, message))
+            rest += ("; no smaller gain passes: " + (faster if faster else
+                     "raise the observers' cutoffs or the sample rate"))
+        found.setdefault((path, what, rest), []).append(report.name)
+    errors = []
+    for (path, what, rest), names in found.items():
+        if what == "limit":
+            quoted = ", ".join(f"'{n}'" for n in names)
+            if len(names) == 1:
+                what = f"the hold controller of limit {quoted}"
+            else:
+                what = f"the hold controllers of limits {quoted}"
+                verb, _, tail = rest.partition(" ")
+                rest = {"is": "are", "has": "have"}.get(verb, verb) + " " + tail
+        errors.append(SpecError(path, f"{what} {rest}"))
     return errors
 
 
