@@ -110,6 +110,7 @@ def value_and_jacobian(nodes, names, point) -> tuple[np.ndarray, np.ndarray]:
     n = len(names)
     env = {name: Dual(point[i], np.eye(n)[i]) for i, name in enumerate(names)}
     number = lambda node: Dual(float(node.value), np.zeros(n))
-    results = [expr.evaluate(node, env, DUAL_OPS, number) for node in nodes]
+    memo: dict = {}   # subtrees the ASTs share are evaluated once
+    results = [expr.evaluate(node, env, DUAL_OPS, number, memo) for node in nodes]
     return (np.array([r.value for r in results]),
             np.array([r.grad for r in results]).reshape(len(nodes), n))

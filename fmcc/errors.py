@@ -56,17 +56,23 @@ class SpecError(ValueError):
     ``column_offset`` moves the reported column right of the node's start, so
     that an error inside an expression string points at the offending token;
     ``at_key`` locates the error at a mapping entry's key instead of its value
-    (an unknown name used as a key).
+    (an unknown name used as a key). ``source`` is a place in another file
+    the spec refers to (a URDF): with ``source_first`` the error is located
+    there and the message names the spec's node too (the mistake is in that
+    file), else the other way round (the spec asked for what the file lacks).
     """
 
     def __init__(self, path: SpecPath, message: str, *, column_offset: int = 0,
-                 location: Location | None = None, at_key: bool = False):
+                 location: Location | None = None, at_key: bool = False,
+                 source: Location | None = None, source_first: bool = True):
         super().__init__(message)
         self.at_key = at_key
         self.path = tuple(path)
         self.message = message
         self.column_offset = column_offset
         self.location = location
+        self.source = source
+        self.source_first = source_first
 
     def __str__(self) -> str:
         where = f"{self.location}: " if self.location else ""

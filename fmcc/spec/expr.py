@@ -259,19 +259,29 @@ _FLOAT_FUNCTIONS: dict[str, Callable] = {
 }
 
 
-def _fold(node: Node, path: SpecPath) -> float | None:
+def _fold(node: Node, path: SpecPath, memo: dict | None = None) -> float | None:
     """The float value of ``node`` if it holds no name (else None); a
-    constant part that is not a finite double is a :class:`SpecError`."""
+    constant part that is not a finite double is a :class:`SpecError`.
+    A shared subtree is folded once (``memo``, as in :func:`evaluate`)."""
+    memo = {} if memo is None else memo
+    if id(node) in memo:
+        return memo[id(node)][1]
+    value = _fold_once(node, path, memo)
+    memo[id(node)] = (node, value)
+    return value
+
+
+def _fold_once(node: Node, path: SpecPath, memo: dict) -> float | None:
     if isinstance(node, Name):
         return None
     if isinstance(node, Number):
         parts = [None]
     elif isinstance(node, Unary):
-        parts = [_fold(node.operand, path)]
+        parts = [_fold(node.operand, path, memo)]
     elif isinstance(node, Binary):
-        parts = [_fold(node.left, path), _fold(node.right, path)]
+        parts = [_fold(node.left, path, memo), _fold(node.right, path, memo)]
     else:
-        parts = [_fold(a, path) for a in node.args]
+        parts = [_fold(a, path, memo) for a in node.args]
     if not isinstance(node, Number) and any(p is None for p in parts):
         return None
     try:
@@ -334,32 +344,57 @@ def render(node: Node) -> str:
 
 
 def names_in(node: Node) -> set[str]:
-    """The declared names an expression refers to."""
-    if isinstance(node, Name):
-        return {node.name}
-    if isinstance(node, Unary):
-        return names_in(node.operand)
-    if isinstance(node, Binary):
-        return names_in(node.left) | names_in(node.right)
-    if isinstance(node, Call):
-        return set().union(*(names_in(a) for a in node.args))
-    return set()
+    """The declared names an expression refers to (a shared subtree is visited once)."""
+    found: set[str] = set()
+    seen: dict[int, Node] = {}
+
+    def walk(n: Node) -> None:
+        if id(n) in seen:
+            return
+        seen[id(n)] = n
+        if isinstance(n, Name):
+            found.add(n.name)
+        elif isinstance(n, Unary):
+            walk(n.operand)
+        elif isinstance(n, Binary):
+            walk(n.left)
+            walk(n.right)
+        elif isinstance(n, Call):
+            for a in n.args:
+                walk(a)
+    walk(node)
+    return found
 
 
 def evaluate(node: Node, env: Mapping[str, object], ops: Mapping[str, Callable],
-             number: Callable[[Number], object]) -> object:
+             number: Callable[[Number], object], memo: dict | None = None) -> object:
     """Fold an AST with a backend: ``ops`` maps operators and function names
-    to callables, ``number`` turns a literal into the backend's number type."""
-    if isinstance(node, Number):
-        return number(node)
-    if isinstance(node, Name):
-        return env[node.name]
-    if isinstance(node, Unary):
-        return ops["neg"](evaluate(node.operand, env, ops, number))
-    if isinstance(node, Binary):
-        return ops[node.op](evaluate(node.left, env, ops, number),
-                            evaluate(node.right, env, ops, number))
-    return ops[node.function](*(evaluate(a, env, ops, number) for a in node.args))
+    to callables, ``number`` turns a literal into the backend's number type.
+
+    A subtree shared by several parents (the forward kinematics of a URDF
+    chain is a DAG, :mod:`fmcc.robots.kinematics`) is folded once: ``memo``
+    maps ``id(node)`` to its value; pass one dict to several calls over the
+    same ASTs to share it between them."""
+    memo = {} if memo is None else memo
+
+    def fold(n: Node):
+        key = id(n)
+        if key in memo:
+            return memo[key][1]
+        if isinstance(n, Number):
+            value = number(n)
+        elif isinstance(n, Name):
+            value = env[n.name]
+        elif isinstance(n, Unary):
+            value = ops["neg"](fold(n.operand))
+        elif isinstance(n, Binary):
+            value = ops[n.op](fold(n.left), fold(n.right))
+        else:
+            value = ops[n.function](*(fold(a) for a in n.args))
+        # the node is kept beside its value so that its id stays its own
+        memo[key] = (n, value)
+        return value
+    return fold(node)
 
 
 _ARITHMETIC: dict[str, Callable] = {
@@ -390,30 +425,42 @@ def sympy_ops():
     return table
 
 
-def to_casadi(node: Node, env: Mapping[str, object]):
-    """CasADi SX of an AST; ``env`` maps names to SX symbols or expressions."""
+def to_casadi(node: Node, env: Mapping[str, object], memo: dict | None = None):
+    """CasADi SX of an AST; ``env`` maps names to SX symbols or expressions
+    (``memo``: share the conversion of common subtrees, :func:`evaluate`)."""
     import casadi as ca
-    return evaluate(node, env, casadi_ops(), lambda n: ca.SX(float(n.value)))
+    return evaluate(node, env, casadi_ops(), lambda n: ca.SX(float(n.value)), memo)
 
 
-def to_sympy(node: Node, env: Mapping[str, object]):
+def to_sympy(node: Node, env: Mapping[str, object], memo: dict | None = None):
     """Exact SymPy of an AST (literals become rationals of their decimal text)."""
     import sympy as sp
     return evaluate(node, env, sympy_ops(),
-                    lambda n: sp.Rational(n.value.numerator, n.value.denominator))
+                    lambda n: sp.Rational(n.value.numerator, n.value.denominator), memo)
 
 
 def substitute(node: Node, mapping: Mapping[str, Node]) -> Node:
-    """Replace names by ASTs (renaming a template's local names, inlining constants)."""
-    if isinstance(node, Name):
-        return mapping.get(node.name, node)
-    if isinstance(node, Unary):
-        return Unary(node.op, substitute(node.operand, mapping))
-    if isinstance(node, Binary):
-        return Binary(node.op, substitute(node.left, mapping), substitute(node.right, mapping))
-    if isinstance(node, Call):
-        return Call(node.function, tuple(substitute(a, mapping) for a in node.args))
-    return node
+    """Replace names by ASTs (renaming a template's local names, inlining
+    constants). A shared subtree is rewritten once and stays shared."""
+    memo: dict[int, tuple[Node, Node]] = {}
+
+    def walk(n: Node) -> Node:
+        key = id(n)
+        if key in memo:
+            return memo[key][1]
+        if isinstance(n, Name):
+            out = mapping.get(n.name, n)
+        elif isinstance(n, Unary):
+            out = Unary(n.op, walk(n.operand))
+        elif isinstance(n, Binary):
+            out = Binary(n.op, walk(n.left), walk(n.right))
+        elif isinstance(n, Call):
+            out = Call(n.function, tuple(walk(a) for a in n.args))
+        else:
+            out = n
+        memo[key] = (n, out)
+        return out
+    return walk(node)
 
 
 def constant(value: float) -> Number:

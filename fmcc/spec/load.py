@@ -51,6 +51,12 @@ def locate(error: SpecError, document: LocatedDocument) -> SpecError:
     quote = 1 if style in ("'", '"') else 0
     if error.column_offset or quote:
         where = Location(where.file, where.line, where.column + quote + error.column_offset)
+    if error.source is not None:
+        # one line, located in the file at fault, naming the other place too
+        if error.source_first:
+            return SpecError(error.path, f"{error.message} (the spec's field is at {where})",
+                             location=error.source)
+        return SpecError(error.path, f"{error.message} (in {error.source})", location=where)
     return SpecError(error.path, error.message, location=where)
 
 

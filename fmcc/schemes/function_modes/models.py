@@ -27,9 +27,10 @@ class FrictionModel(Strict):
     coulomb: NonNegative = 0.0
 
 
-class Motor(Strict):
-    """A real motor (layer r). ``inertia`` is J_n, ``torque_constant`` K_tn."""
-    name: Name
+class MotorData(Strict):
+    """A real motor's data: ``inertia`` is J_n, ``torque_constant`` K_tn.
+    A URDF arm gives it to every joint (``urdf.motor``: URDF has no rotor
+    inertia nor torque constant)."""
     inertia: Positive
     torque_constant: Positive
     current_limit: Positive
@@ -38,6 +39,11 @@ class Motor(Strict):
     #: rejects a measurement further than max_speed * sample_time per sample
     #: from the last accepted one (status IMPLAUSIBLE_INPUT, docs/hardening.md)
     max_speed: Positive | None = None
+
+
+class Motor(MotorData):
+    """A real motor (layer r)."""
+    name: Name
 
 
 class TwinDrive(Strict):
@@ -49,14 +55,48 @@ class TwinDrive(Strict):
     diff: Name
 
 
+Vector3 = Annotated[list[Expression], Field(min_length=3, max_length=3)]
+
+
+class Pose(Strict):
+    """A rigid placement: a translation ``xyz`` (m) and URDF's fixed-axis
+    ``rpy`` (rad, R = Rz(yaw)·Ry(pitch)·Rx(roll)); expressions of the
+    constants and of the arm type's parameters."""
+    xyz: Vector3 = [0.0, 0.0, 0.0]
+    rpy: Vector3 = [0.0, 0.0, 0.0]
+
+
+class TipFrame(Pose):
+    """A frame fixed in a URDF link, offset from the link's own frame."""
+    link: str = Field(min_length=1)
+
+
+class Urdf(Strict):
+    """An arm described by URDF (docs/robots.md): the chain from link
+    ``base`` to link ``tip`` (or a frame fixed in a link) of the URDF at
+    ``file`` (a path relative to the spec, or ``package://NAME/PATH``),
+    placed in the world by ``placement``. Its movable joints are the arm's
+    motors, named after them; its coordinates may use the joint variables
+    and the tip's pose: tip_x, tip_y, tip_z (m, world frame) and tip_roll,
+    tip_pitch, tip_yaw, the ZYX Euler angles of the tip's orientation seen
+    from ``orientation_reference`` (rpy, world frame; singular where
+    tip_pitch = ±π/2)."""
+    file: str = Field(min_length=1)
+    base: str = Field(min_length=1)
+    tip: Annotated[str, Field(min_length=1)] | TipFrame
+    placement: Pose = Pose()
+    orientation_reference: Vector3 = [0.0, 0.0, 0.0]
+    motor: MotorData
+
+
 class Arm(Strict):
     """A robot or arm: named arm coordinates (layer a) as expressions of the
-    virtual motor coordinates (forward kinematics)."""
+    virtual motor coordinates (forward kinematics). With ``urdf`` its motors
+    come from the URDF chain (declared at the top level under the joints'
+    names) and its coordinates may use the tip's pose (:class:`Urdf`)."""
     name: Name
     coordinates: dict[Name, Expression] = Field(min_length=1)
-
-
-Vector3 = Annotated[list[Expression], Field(min_length=3, max_length=3)]
+    urdf: Urdf | None = None
 
 
 class Link(Strict):
@@ -77,7 +117,10 @@ class ArmType(Strict):
     per-instance constants its expressions may use."""
     name: Name
     parameters: list[Name] = []
-    motors: list[Motor] = Field(min_length=1)
+    #: with ``urdf``, the joints' motors come from it (a motor listed here
+    #: under a joint's name replaces that joint's); otherwise at least one
+    motors: list[Motor] = []
+    urdf: Urdf | None = None
     twin_drives: list[TwinDrive] = []
     virtual_order: list[Name] | None = None
     coordinates: dict[Name, Expression] = Field(min_length=1)

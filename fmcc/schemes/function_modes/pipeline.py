@@ -144,7 +144,7 @@ def nonfinite_error(finding: NonFinite, ir) -> SpecError:
 def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
     """Resolve, derive and analyse one loaded spec; errors are located."""
     try:
-        ir = resolve(loaded.spec)
+        ir = resolve(loaded.spec, loaded.path.parent if loaded.path else None)
         derived = derive(ir)
         finding = nonfinite_kinematics(ir)
         if finding:

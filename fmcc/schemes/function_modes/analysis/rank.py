@@ -65,7 +65,8 @@ def nonfinite_kinematics(ir: SystemIR) -> NonFinite | None:
     import casadi as ca
     v = ca.SX.sym("q_v", ir.M)
     env = {name: v[i] for i, name in enumerate(ir.v_names)}
-    fk = ca.vertcat(*[expr.to_casadi(node, env) for node in ir.fk])
+    memo: dict = {}   # shared subtrees converted once (a URDF arm's FK is a DAG)
+    fk = ca.vertcat(*[expr.to_casadi(node, env, memo) for node in ir.fk])
     arm = ca.Function("arm", [v], [ca.densify(fk), ca.densify(ca.jacobian(fk, v))])
     x_a, aTv = (np.array(out, dtype=float) for out in arm(np.asarray(ir.nominal_q_v, dtype=float)))
     for i in range(len(ir.fk)):

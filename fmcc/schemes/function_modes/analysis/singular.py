@@ -10,6 +10,7 @@ identical arms of grasp18 cost one determinant.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,10 +35,57 @@ class SingularBlock:
     expressions: tuple[sp.Basic, ...] = field(default=(), compare=False, repr=False)
 
 
+def _large_blocks(ir: SystemIR) -> list[SingularBlock] | None:
+    """The blocks of aTv by CasADi's structural pattern when one of them is
+    larger than :data:`MAX_BLOCK` (a URDF arm's 7×7), else None. SymPy's
+    Jacobian of a 7-joint chain takes tens of seconds and its determinant is
+    not expanded anyway, so such a system is partitioned without SymPy and
+    its large blocks are reported unexpanded; CasADi's pattern may keep an
+    entry SymPy would simplify to zero, so a block here can be coarser than
+    SymPy's, never finer."""
+    import casadi as ca
+    v = ca.SX.sym("q_v", ir.M)
+    env = {name: v[i] for i, name in enumerate(ir.v_names)}
+    memo: dict = {}
+    fk = ca.vertcat(*[expr.to_casadi(node, env, memo) for node in ir.fk])
+    aTv = ca.jacobian(fk, v)
+    pattern = [[False] * ir.M for _ in range(ir.M)]
+    for i, j in zip(*aTv.sparsity().get_triplet()):
+        pattern[i][j] = True
+    blocks = connected_blocks(pattern)
+    if all(len(rows) <= MAX_BLOCK and len(cols) <= MAX_BLOCK for rows, cols in blocks):
+        return None
+    found = []
+    for rows, cols in blocks:
+        coordinates = tuple(ir.a_names[i] for i in rows)
+        motors = tuple(ir.v_names[j] for j in cols)
+        block = ca.vertcat(*[aTv[i, j] for i in rows for j in cols])
+        if not ca.depends_on(block, v):
+            continue    # a constant block: never singular if the rank is full
+        if len(rows) != len(cols) or len(rows) > MAX_BLOCK:
+            found.append(SingularBlock(coordinates, motors, None, ()))
+            continue
+        found.extend(_expanded(ir, rows, cols))
+    return found
+
+
+def _expanded(ir: SystemIR, rows: list[int], cols: list[int]) -> list[SingularBlock]:
+    """The singular set of the aTv block (rows, cols) in SymPy alone."""
+    sub = dataclasses.replace(ir, fk=tuple(ir.fk[i] for i in rows),
+                              a_names=tuple(ir.a_names[i] for i in rows))
+    return [b for b in _sympy_singular_set(sub) if set(b.motors) <= {ir.v_names[j] for j in cols}]
+
+
 def singular_set(ir: SystemIR) -> list[SingularBlock]:
+    large = _large_blocks(ir)
+    return _sympy_singular_set(ir) if large is None else large
+
+
+def _sympy_singular_set(ir: SystemIR) -> list[SingularBlock]:
     symbols = [sp.Symbol(n) for n in ir.v_names]
     env = dict(zip(ir.v_names, symbols))
-    x_a = sp.Matrix([expr.to_sympy(node, env) for node in ir.fk])
+    memo: dict = {}   # shared subtrees converted once (a URDF arm's FK is a DAG)
+    x_a = sp.Matrix([expr.to_sympy(node, env, memo) for node in ir.fk])
     aTv = x_a.jacobian(symbols)
     cache: dict[sp.Basic, tuple[sp.Basic, tuple[sp.Basic, ...]]] = {}
     blocks = []

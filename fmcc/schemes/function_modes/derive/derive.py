@@ -77,7 +77,8 @@ def _arm_kinematics(ir: SystemIR, q_r: ca.SX):
     vTr = ca.DM(np.array(ir.vTr.tolist(), dtype=float))
     v = ca.SX.sym("q_v", ir.M)
     env = {name: v[i] for i, name in enumerate(ir.v_names)}
-    fk = ca.vertcat(*[expr.to_casadi(node, env) for node in ir.fk])
+    memo: dict = {}   # shared subtrees converted once (a URDF arm's FK is a DAG)
+    fk = ca.vertcat(*[expr.to_casadi(node, env, memo) for node in ir.fk])
     arm = ca.Function("arm", [v], [fk, ca.jacobian(fk, v)])   # FK and aTv (eqs. 21–24)
     q_v = ca.mtimes(vTr, q_r)
     x_a, aTv = arm(q_v)
@@ -90,12 +91,14 @@ def _exact_aTr(ir: SystemIR) -> sp.ImmutableMatrix | None:
     # CasADi answers "does aTv depend on q" without SymPy's slow Jacobian
     v = ca.SX.sym("q_v", ir.M)
     env = {name: v[i] for i, name in enumerate(ir.v_names)}
-    fk = ca.vertcat(*[expr.to_casadi(node, env) for node in ir.fk])
+    memo: dict = {}   # shared subtrees converted once (a URDF arm's FK is a DAG)
+    fk = ca.vertcat(*[expr.to_casadi(node, env, memo) for node in ir.fk])
     if ca.depends_on(ca.jacobian(fk, v), v):
         return None
     symbols = [sp.Symbol(n) for n in ir.v_names]
     env = dict(zip(ir.v_names, symbols))
-    x_a = sp.Matrix([expr.to_sympy(node, env) for node in ir.fk])
+    memo: dict = {}   # shared subtrees converted once (a URDF arm's FK is a DAG)
+    x_a = sp.Matrix([expr.to_sympy(node, env, memo) for node in ir.fk])
     aTv = x_a.jacobian(symbols)
     if aTv.free_symbols:
         return None

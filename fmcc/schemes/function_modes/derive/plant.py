@@ -56,7 +56,8 @@ def _rotation(r: ca.SX) -> ca.SX:
 
 
 def _vector(nodes, env) -> ca.SX:
-    return ca.vertcat(*[expr.to_casadi(node, env) for node in nodes])
+    memo: dict = {}   # a URDF arm's FK shares subtrees (fmcc.robots.kinematics)
+    return ca.vertcat(*[expr.to_casadi(node, env, memo) for node in nodes])
 
 
 def plant_functions(ir: SystemIR) -> ca.Function | None:

@@ -4,15 +4,19 @@ virtual motors and arm coordinates with global names.
 An arm type is declared once; each instance renames the type's local names
 ``X`` to ``X_<instance>`` and inlines its parameters. Expressions are renamed
 on the AST (:func:`fmcc.spec.expr.substitute`), never as text. Constants of
-the spec are inlined everywhere.
+the spec are inlined everywhere. An arm with a ``urdf:`` block gets its
+motors from the URDF chain and the tip's pose as names its expressions may
+use (:mod:`fmcc.schemes.function_modes.model.urdf_arm`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from fmcc.errors import SpecError, SpecPath, did_you_mean
 from fmcc.spec import expr
+from fmcc.schemes.function_modes.model.urdf_arm import TIP_NAMES, tip_names, urdf_arm
 from fmcc.schemes.function_modes.models import Arm, Motor, Spec, TwinDrive
 
 
@@ -112,9 +116,34 @@ def _section(motors: list[Motor], pairs: list[TwinDrive], rename, path: SpecPath
     return flat_motors, flat_pairs, [rename(n) for n in order], local_virtual
 
 
-def flatten(spec: Spec) -> FlatSystem:
+def _constant_value(text, path: SpecPath, names, mapping) -> float:
+    """The value of a constant expression (a placement) of the spec: exact
+    in SymPy, then rounded once, the same on every machine."""
+    node = expr.inline(expr.parse(text, names, path), mapping, path)
+    return float(expr.to_sympy(node, {}))
+
+
+def _tip_clash(names, path: SpecPath) -> None:
+    for name in sorted(set(names) & set(TIP_NAMES)):
+        raise SpecError(path, f"'{name}' is the tip's pose in a URDF arm's expressions; "
+                        "rename the joint or parameter")
+
+
+def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
+    """``origin``: the directory URDF paths are relative to (the spec's)."""
+    origin = Path.cwd() if origin is None else origin
+    robots: dict = {}   # each URDF file read once
     inline = constants_of(spec)
-    motors, pairs, order, _ = _section(spec.motors, spec.twin_drives, lambda n: n, (), None)
+    constant = lambda text, path: _constant_value(text, path, set(inline), inline)
+    # plain arms described by URDF bring their joints' motors to the top level
+    plain_urdf = {}
+    top_motors = list(spec.motors)
+    for i, arm in enumerate(spec.arms):
+        if isinstance(arm, Arm) and arm.urdf is not None:
+            built = urdf_arm(arm.urdf, ("arms", i, "urdf"), origin, robots, [])
+            plain_urdf[i] = built
+            top_motors += built.motors
+    motors, pairs, order, _ = _section(top_motors, spec.twin_drives, lambda n: n, (), None)
     coordinates: list[FlatExpression] = []
     points: list[FlatExpression] = []
     links: list[FlatLink] = []
@@ -136,7 +165,16 @@ def flatten(spec: Spec) -> FlatSystem:
             if name not in arm.parameters:
                 raise SpecError(("arms", i, "parameters"), f"missing parameter '{name}'")
         rename = lambda n, suffix=arm.name: f"{n}_{suffix}"
-        m, p, o, local_virtual = _section(arm_type.motors, arm_type.twin_drives, rename, base,
+        type_motors = arm_type.motors
+        if arm_type.urdf is not None:
+            if arm_type.twin_drives:
+                raise SpecError(base + ("twin_drives",), "an arm type described by URDF drives "
+                                "each joint by its own motor: twin drives are not supported")
+            built = urdf_arm(arm_type.urdf, base + ("urdf",), origin, robots, arm_type.motors)
+            type_motors = built.motors
+        elif not arm_type.motors:
+            raise SpecError(base, "an arm type needs motors (or a urdf: block that brings them)")
+        m, p, o, local_virtual = _section(type_motors, arm_type.twin_drives, rename, base,
                                           arm_type.virtual_order)
         motors += m
         pairs += p
@@ -145,6 +183,13 @@ def flatten(spec: Spec) -> FlatSystem:
         mapping.update({k: expr.Name(v) for k, v in local_virtual.items()})
         mapping.update({k: expr.constant(v) for k, v in arm.parameters.items()})
         names = set(local_virtual) | set(arm_type.parameters)
+        if arm_type.urdf is not None:
+            _tip_clash(names, base + ("urdf",))
+            known = set(inline) | set(arm_type.parameters)
+            value = lambda text, path, known=known, mapping=mapping: _constant_value(text, path, known, mapping)
+            mapping.update(tip_names(built, arm_type.urdf, base + ("urdf",),
+                                     lambda joint: local_virtual[joint], value))
+            names |= set(TIP_NAMES)
 
         def parse_local(text, path):
             return expr.inline(expr.parse(text, names | set(inline), path), mapping, path)
@@ -167,9 +212,14 @@ def flatten(spec: Spec) -> FlatSystem:
         seen.add(motor.name)
     virtual = set(order)
     for i, arm in plain_arms:
+        names, mapping = virtual, inline
+        if i in plain_urdf:
+            _tip_clash(virtual, ("arms", i, "urdf"))
+            tips = tip_names(plain_urdf[i], arm.urdf, ("arms", i, "urdf"), lambda joint: joint, constant)
+            names, mapping = virtual | set(TIP_NAMES), {**inline, **tips}
         for name, text in arm.coordinates.items():
             path = ("arms", i, "coordinates", name)
-            coordinates.append(FlatExpression(name, arm.name, (parse(text, virtual, path, inline),), path))
+            coordinates.append(FlatExpression(name, arm.name, (parse(text, names, path, mapping),), path))
     # keep the arms' declared order for coordinates
     arm_order = {arm.name: i for i, arm in enumerate(spec.arms)}
     coordinates.sort(key=lambda c: arm_order[c.arm])

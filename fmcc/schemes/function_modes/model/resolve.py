@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 from fractions import Fraction
+from pathlib import Path
 
 import sympy as sp
 
@@ -442,11 +443,12 @@ def _expand_limits(spec: Spec) -> list[tuple[object, SpecPath]]:
     return expanded
 
 
-def resolve(spec: Spec) -> SystemIR:
-    """Resolve a validated spec into the frozen :class:`SystemIR`."""
+def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
+    """Resolve a validated spec into the frozen :class:`SystemIR`; URDF
+    paths are relative to the directory ``origin`` (the spec's)."""
     # tier 1 (the module's docstring): what every expression refers to
     _check_expression_names(spec)
-    flat = flatten(spec)
+    flat = flatten(spec, origin)
     if not flat.motors:
         raise SpecError(("motors",), "the spec declares no motors (directly or in arm types)")
     r_names = tuple(m.name for m in flat.motors)

@@ -1,0 +1,61 @@
+"""Find the file a URDF reference names: ``package://NAME/REST`` the ROS way,
+anything else as a path relative to the file that refers to it.
+
+The search path for package ``NAME``, first match wins (docs/robots.md):
+
+1. each entry ``D`` of ``ROS_PACKAGE_PATH`` (ROS 1): ``D`` itself if its last
+   part is ``NAME``, else ``D/NAME``;
+2. each prefix ``P`` of ``AMENT_PREFIX_PATH`` (ROS 2): ``P/share/NAME``;
+3. the data packages installed beside fmcc: ``S/cmeel.prefix/share/NAME``
+   for every ``S`` on ``sys.path`` (example-robot-data, the robot
+   descriptions pip installs) and ``sys.prefix/share/NAME``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+PACKAGE_SCHEME = "package://"
+
+
+class PackageNotFound(LookupError):
+    def __init__(self, name: str, searched: list[Path]):
+        super().__init__(name)
+        self.name = name
+        self.searched = searched
+
+
+def search_path(name: str) -> list[Path]:
+    """Where package ``name`` may be, in the order they are tried."""
+    places: list[Path] = []
+    for entry in filter(None, os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)):
+        root = Path(entry)
+        places.append(root if root.name == name else root / name)
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        places.append(Path(prefix) / "share" / name)
+    for entry in sys.path:
+        if entry:
+            places.append(Path(entry) / "cmeel.prefix" / "share" / name)
+    places.append(Path(sys.prefix) / "share" / name)
+    return places
+
+
+def package_directory(name: str) -> Path:
+    places = search_path(name)
+    for place in places:
+        if place.is_dir():
+            return place
+    raise PackageNotFound(name, places)
+
+
+def resolve_reference(reference: str, relative_to: Path) -> Path:
+    """The file ``reference`` names; a plain path is relative to the
+    directory ``relative_to``. Raises :class:`PackageNotFound`."""
+    if reference.startswith(PACKAGE_SCHEME):
+        name, _, rest = reference[len(PACKAGE_SCHEME):].partition("/")
+        return package_directory(name) / rest
+    if reference.startswith("file://"):
+        return Path(reference[len("file://"):])
+    return relative_to / reference

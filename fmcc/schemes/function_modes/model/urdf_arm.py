@@ -1,0 +1,107 @@
+"""An arm's ``urdf:`` block → its motors and the names its coordinates may use.
+
+The chain's movable joints become motors named after them (their data from
+``urdf.motor``, or a motor the arm lists under the joint's name); the tip's
+pose becomes the names :data:`TIP_NAMES`, ASTs over the arm's virtual
+motors (:mod:`fmcc.robots.kinematics`), which the coordinates, points and
+links of the arm then use like any declared name. So a URDF arm reaches the
+IR exactly as a hand-written one (docs/robots.md).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from fmcc.errors import SpecError, SpecPath
+from fmcc.robots import kinematics
+from fmcc.robots.packages import PackageNotFound, resolve_reference
+from fmcc.robots.urdf import ChainError, Joint, Robot, UrdfError, chain, read_robot
+from fmcc.schemes.function_modes.models import Motor, Pose, TipFrame, Urdf
+from fmcc.spec import expr
+
+#: the tip's position in the world (m) and its ZYX Euler angles (rad)
+TIP_NAMES = ("tip_x", "tip_y", "tip_z", "tip_roll", "tip_pitch", "tip_yaw")
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+@dataclass(frozen=True)
+class UrdfArm:
+    robot: Robot
+    joints: tuple[Joint, ...]          # base → tip, fixed ones included
+    #: the motors of the movable joints, in chain order
+    motors: list[Motor]
+
+
+def _load(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot]) -> Robot:
+    """The robot of ``urdf.file``, read once per flatten (``robots``)."""
+    where = path + ("file",)
+    try:
+        file = resolve_reference(urdf.file, origin)
+    except PackageNotFound as missing:
+        raise SpecError(where, f"unknown package '{missing.name}' in {urdf.file!r}: not found in "
+                        "ROS_PACKAGE_PATH, AMENT_PREFIX_PATH nor the installed data packages "
+                        f"(searched {len(missing.searched)} places, docs/robots.md)") from None
+    if not file.is_file():
+        raise SpecError(where, f"no URDF file at {file}")
+    file = file.resolve()
+    if file not in robots:
+        try:
+            robots[file] = read_robot(file)
+        except UrdfError as error:
+            raise SpecError(where, error.message, source=error.location) from None
+    return robots[file]
+
+
+def urdf_arm(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot],
+             listed: list[Motor]) -> UrdfArm:
+    """Cut the chain and make its motors; ``listed`` are the motors the arm
+    declares itself (each must be one of the chain's joints)."""
+    robot = _load(urdf, path, origin, robots)
+    tip = urdf.tip if isinstance(urdf.tip, str) else urdf.tip.link
+    try:
+        joints = chain(robot, urdf.base, tip)
+    except ChainError as error:
+        field = ("tip",) if error.field == "tip" and isinstance(urdf.tip, str) else \
+            ("tip", "link") if error.field == "tip" else ("base",)
+        # a link the URDF lacks is the spec's mistake; the rest is the URDF's
+        missing = error.message.startswith("the URDF has no link")
+        raise SpecError(path + field, error.message, source=error.location,
+                        source_first=not missing) from None
+    movable = [j for j in joints if j.type != "fixed"]
+    for joint in movable:
+        if not _NAME.match(joint.name):
+            raise SpecError(path + ("file",), f"joint '{joint.name}' cannot name a motor (a motor "
+                            "name is letters, digits and _, not starting with a digit)",
+                            source=joint.location)
+    by_name = {m.name: m for m in listed}
+    names = [j.name for j in movable]
+    for k, motor in enumerate(listed):
+        if motor.name not in names:
+            raise SpecError(path[:-1] + ("motors", k, "name"), f"motor '{motor.name}' is not a "
+                            f"movable joint of the chain {urdf.base} → {tip}: "
+                            + ", ".join(names))
+    defaults = urdf.motor.model_dump()
+    motors = [by_name.get(name) or Motor(name=name, **defaults) for name in names]
+    return UrdfArm(robot, joints, motors)
+
+
+def _pose(pose: Pose, path: SpecPath, value: Callable[[object, SpecPath], float]) -> kinematics.Transform:
+    xyz = [value(v, path + ("xyz", k)) for k, v in enumerate(pose.xyz)]
+    rpy = [value(v, path + ("rpy", k)) for k, v in enumerate(pose.rpy)]
+    return kinematics.fixed(xyz, rpy)
+
+
+def tip_names(arm: UrdfArm, urdf: Urdf, path: SpecPath, variable: Callable[[str], str],
+              value: Callable[[object, SpecPath], float]) -> dict[str, expr.Node]:
+    """The ASTs of :data:`TIP_NAMES` over the virtual motors ``variable(joint)``;
+    ``value`` evaluates a constant expression of the spec (placement, offsets)."""
+    placement = _pose(urdf.placement, path + ("placement",), value)
+    tip = _pose(urdf.tip, path + ("tip",), value) if isinstance(urdf.tip, TipFrame) else kinematics.IDENTITY
+    pose = kinematics.chain_pose(arm.joints, lambda j: variable(j.name), placement, tip)
+    reference = kinematics.rpy_matrix(*(value(v, path + ("orientation_reference", k))
+                                        for k, v in enumerate(urdf.orientation_reference)))
+    R = kinematics.relative_rotation(reference, pose.R)
+    return dict(zip(TIP_NAMES, kinematics.nodes(pose.p) + kinematics.euler_zyx(R)))

@@ -1,0 +1,73 @@
+# yaml-language-server: $schema=../../../schema/fmcc-spec.schema.json
+# One Franka Emika Panda, described by the URDF of example-robot-data
+# (docs/robots.md): seven motors named after its joints, seven arm
+# coordinates (the hand's position, its ZYX Euler angles seen from the hand
+# pointing down, and joint 3 for the redundancy), seven position functions.
+# The hand moves 5 cm along x and back while its orientation and the elbow
+# are held.
+fmcc: 1
+name: panda_reach
+description: A URDF-described Panda holds its hand's pose and moves it along x.
+sample_time: 1.0e-3             # s (1 kHz, the Panda's control rate)
+
+arm_types:
+  - name: panda
+    urdf:
+      file: package://example-robot-data/robots/panda_description/urdf/panda.urdf
+      base: panda_link0
+      tip: panda_hand
+      placement: {xyz: [0.0, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}
+      # the hand pointing down (R = Rx(pi)) is where the Euler angles are 0,
+      # far from their singularity at pitch = ±pi/2 (docs/robots.md)
+      orientation_reference: [pi, 0.0, 0.0]
+      # reflected rotor inertia and torque constant: illustrative values
+      # (URDF carries neither); 87 N m peak torque / 5 N m/A
+      motor: {inertia: 0.5, torque_constant: 5.0, current_limit: 17.4}
+    coordinates:
+      x: tip_x
+      y: tip_y
+      z: tip_z
+      roll: tip_roll
+      pitch: tip_pitch
+      yaw: tip_yaw
+      elbow: panda_joint3         # the redundancy: the arm's self-motion, by joint 3
+
+arms:
+  - {name: A, type: panda}
+
+functions:
+  - {name: hand_x, kind: position, mode: x_A, unit: m, gains: {K_p: 400.0, K_v: 40.0}, reference: 0.3069}
+  - {name: hand_y, kind: position, mode: y_A, unit: m, gains: {K_p: 400.0, K_v: 40.0}, reference: 0.0}
+  - {name: hand_z, kind: position, mode: z_A, unit: m, gains: {K_p: 400.0, K_v: 40.0}, reference: 0.5903}
+  - {name: hand_roll, kind: position, mode: roll_A, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
+  - {name: hand_pitch, kind: position, mode: pitch_A, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
+  - {name: hand_yaw, kind: position, mode: yaw_A, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
+  - {name: elbow, kind: position, mode: elbow_A, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
+
+roles:
+  - name: reach
+    functions: {hand_x: 1, hand_y: 2, hand_z: 3, hand_roll: 4, hand_pitch: 5, hand_yaw: 6, elbow: 7}
+
+observers:                      # cutoffs in rad/s
+  disturbance: {enabled: true, cutoff: 300.0}
+  reaction_force: {cutoff: 100.0}
+  velocity: {cutoff: 1000.0}
+
+configuration:                  # the Panda's "ready" pose
+  nominal: {panda_joint1_A: 0.0, panda_joint2_A: -0.7853981633974483, panda_joint3_A: 0.0,
+            panda_joint4_A: -2.356194490192345, panda_joint5_A: 0.0,
+            panda_joint6_A: 1.5707963267948966, panda_joint7_A: 0.7853981633974483}
+
+simulation:
+  duration: 2.0
+  substeps: 5
+  initial: {panda_joint1_A: 0.0, panda_joint2_A: -0.7853981633974483, panda_joint3_A: 0.0,
+            panda_joint4_A: -2.356194490192345, panda_joint5_A: 0.0,
+            panda_joint6_A: 1.5707963267948966, panda_joint7_A: 0.7853981633974483}
+  plant:
+    motor_defaults: {inertia_factor: 1.2, viscous: 0.5, coulomb: 0.2}
+  references:                   # out 5 cm along x and back
+    hand_x: 0.3069 + 0.05*min(max(t - 0.2, 0), 0.5)/0.5 - 0.05*min(max(t - 1.1, 0), 0.5)/0.5
+  checks:
+    - {kind: position, function: hand_x, start: 1.8, tolerance: 0.002}
+    - {kind: position, function: hand_z, start: 0.1, tolerance: 0.002}
