@@ -35,6 +35,15 @@ class UrdfArm:
     motors: list[Motor]
 
 
+def _shown(file: Path) -> str:
+    """The URDF as its errors name it: relative to the working directory
+    when it is below it (as the spec is named), else absolute."""
+    try:
+        return str(file.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(file)
+
+
 def _load(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot]) -> Robot:
     """The robot of ``urdf.file``, read once per flatten (``robots``)."""
     where = path + ("file",)
@@ -49,7 +58,7 @@ def _load(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot]) -
     file = file.resolve()
     if file not in robots:
         try:
-            robots[file] = read_robot(file)
+            robots[file] = read_robot(file, _shown(file))
         except UrdfError as error:
             raise SpecError(where, error.message, source=error.location) from None
     return robots[file]
