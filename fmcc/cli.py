@@ -79,7 +79,7 @@ def _compile(args) -> int:
     from fmcc.scheme import compile_files
     loaded = _load(args)
     recover(args.output)   # what a killed compile left, before "up to date" looks
-    if not args.force and up_to_date(args.output, fingerprint(loaded.spec)):
+    if not args.force and up_to_date(args.output, fingerprint(loaded.spec, loaded.scheme.sources(loaded))):
         print(f"{args.output} is up to date (fmcc.hash and every file it lists match; "
               "--force rebuilds)")
         return 0

@@ -61,6 +61,13 @@ class FigurePlan:
     plan: Any
     samples: int
     description: str
+    #: (path, SHA-256) of each file besides the spec the entry was compiled
+    #: from (URDFs): a changed one makes the entry stale
+    sources: tuple[tuple[str, str], ...] = ()
+
+    def fresh(self) -> bool:
+        from fmcc.codegen.fingerprint import file_digest
+        return all(file_digest(path) == digest for path, digest in self.sources)
 
     def run(self, recorded: TrajectoryFile):
         module, name = self.measure.split(":")
@@ -123,11 +130,13 @@ def _entry(entry: Path) -> tuple[Path, FigurePlan] | None:
 
 
 def cached_entry(spec_path: str | Path, overrides=()) -> tuple[Path, FigurePlan] | None:
-    """The harness and figure plan of a built entry, or None (a miss)."""
+    """The harness and figure plan of a built entry, or None (a miss, or an
+    entry a changed URDF made stale)."""
     try:
-        return _entry(entry_path(spec_path, overrides))
+        found = _entry(entry_path(spec_path, overrides))
     except OSError:
         return None
+    return found if found and found[1].fresh() else None
 
 
 def _remove_stale_staging(root: Path) -> None:
@@ -153,8 +162,11 @@ def cached_harness(spec_path: str | Path, overrides,
         atexit.register(shutil.rmtree, scratch, ignore_errors=True)
         entry = Path(scratch) / "entry"
     found = _entry(entry)
-    if found:
+    if found and found[1].fresh():
         return found
+    if found:
+        # a URDF it was compiled from changed: build it again
+        shutil.rmtree(entry, ignore_errors=True)
     generated, plan = compile_entry()
     root = entry.parent
     try:

@@ -70,6 +70,12 @@ class Scheme(ABC):
     def check_passed(self, report: dict) -> bool:
         """Whether ``fmcc check`` exits 0 (else 1)."""
 
+    def sources(self, loaded) -> list:
+        """The files besides the spec that a compile reads (the URDFs its
+        arms name), found without analysing it: their bytes enter the
+        fingerprint of ``fmcc.hash``."""
+        return []
+
     def check_failures(self, report: dict) -> list[str]:
         """The located lines (``FILE:LINE:COL: PATH: message``) ``fmcc
         check`` prints on stderr for what fails, at the spec's field to change."""
@@ -105,5 +111,5 @@ def compile_files(analysed, verify: bool = True) -> dict[str, str]:
     from fmcc.codegen.fingerprint import HASH_FILE, fingerprint, hash_file
     loaded = analysed.loaded
     files = loaded.scheme.generate(analysed, verify)
-    files[HASH_FILE] = hash_file(fingerprint(loaded.spec), files)
+    files[HASH_FILE] = hash_file(fingerprint(loaded.spec, loaded.scheme.sources(loaded)), files)
     return files

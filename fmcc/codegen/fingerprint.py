@@ -3,8 +3,9 @@ compiled from, and of what was written, kept in it as ``fmcc.hash``.
 
 The fingerprint is the SHA-256 of the fmcc version, the validated spec (the
 pydantic models after ``--set`` overrides, as canonical JSON: comments,
-formatting and key order of the YAML do not count) and every template and
-runtime C file of the package. Below it, ``fmcc.hash`` lists every generated
+formatting and key order of the YAML do not count), the bytes of every
+file the spec names (the URDFs of its arms) and every template and runtime
+C file of the package. Below it, ``fmcc.hash`` lists every generated
 file with the SHA-256 of its bytes, so that a deleted or edited file makes
 the directory out of date, and so that the writer knows which files in the
 directory are fmcc's (:mod:`fmcc.codegen.write` keeps the others). A
@@ -24,13 +25,24 @@ from fmcc import __version__
 HASH_FILE = "fmcc.hash"
 
 
-def fingerprint(spec) -> str:
-    """The head of ``fmcc.hash`` for the validated spec model ``spec``: what
-    the directory is compiled from (:func:`hash_file` adds the files)."""
+def file_digest(path: str | Path) -> str:
+    """The SHA-256 of a file's bytes, or "missing" when it cannot be read."""
+    try:
+        return _sha256(Path(path).read_bytes())
+    except OSError:
+        return "missing"
+
+
+def fingerprint(spec, sources=()) -> str:
+    """The head of ``fmcc.hash`` for the validated spec model ``spec`` and
+    the files it names, ``sources`` (:meth:`fmcc.scheme.Scheme.sources`):
+    what the directory is compiled from (:func:`hash_file` adds the files)."""
     digest = hashlib.sha256()
     digest.update(f"fmcc {__version__}\n".encode())
     # by each value's own model (the arms list holds arm instances as well as arms)
     digest.update(spec.model_dump_json(serialize_as_any=True).encode())
+    for source in sorted(str(s) for s in sources):
+        digest.update(f"\0source {source} {file_digest(source)}".encode())
     for name, data in _sources(files("fmcc")):
         digest.update(name.encode() + b"\n" + data)
     return (f"# what this directory was generated from, and the files generated; fmcc compile\n"

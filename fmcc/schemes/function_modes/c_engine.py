@@ -39,8 +39,10 @@ def figure_view(ir):
 
 
 def figure_plan(ir) -> FigurePlan:
+    from fmcc.codegen.fingerprint import file_digest
     return FigurePlan(f"{__name__}:run_of", figure_view(ir),
-                      int(round(ir.simulation.duration / ir.sample_time)), f"{ir.name} (generated C)")
+                      int(round(ir.simulation.duration / ir.sample_time)), f"{ir.name} (generated C)",
+                      tuple((path, file_digest(path)) for path in ir.sources))
 
 
 def run_of(ir, recorded: TrajectoryFile):

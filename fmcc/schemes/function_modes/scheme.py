@@ -33,6 +33,20 @@ class FunctionModes(Scheme):
                 and all(r["workspace"]["ok"] for r in report["roles"])
                 and not report["stability"]["errors"])
 
+    def sources(self, loaded) -> list:
+        from pathlib import Path
+        from fmcc.robots.packages import PackageNotFound, resolve_reference
+        origin = loaded.path.parent if loaded.path else Path.cwd()
+        blocks = [a.urdf for a in loaded.spec.arms if getattr(a, "urdf", None)]
+        blocks += [t.urdf for t in loaded.spec.arm_types if t.urdf]
+        found = []
+        for block in blocks:
+            try:
+                found.append(resolve_reference(block.file, origin).resolve())
+            except (PackageNotFound, OSError):
+                pass   # the analysis reports it, located
+        return sorted(set(found))
+
     def check_failures(self, report: dict) -> list[str]:
         return list(report["stability"]["errors"])
 

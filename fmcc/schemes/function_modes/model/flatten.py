@@ -64,6 +64,8 @@ class FlatSystem:
     coordinates: tuple[FlatExpression, ...]
     points: tuple[FlatExpression, ...]
     links: tuple[FlatLink, ...]
+    #: the files read besides the spec (URDFs), absolute, sorted
+    sources: tuple[str, ...] = ()
 
 
 def constants_of(spec: Spec) -> dict[str, expr.Node]:
@@ -224,4 +226,4 @@ def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
     arm_order = {arm.name: i for i, arm in enumerate(spec.arms)}
     coordinates.sort(key=lambda c: arm_order[c.arm])
     return FlatSystem(tuple(motors), tuple(pairs), tuple(order), tuple(coordinates),
-                      tuple(points), tuple(links))
+                      tuple(points), tuple(links), tuple(sorted(str(f) for f in robots)))

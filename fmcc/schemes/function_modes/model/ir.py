@@ -235,6 +235,9 @@ class SystemIR:
     min_gain_margin_db: float = 6.0
     min_phase_margin_deg: float = 30.0
     contact_stiffness: float | None = None
+    #: the files read besides the spec (URDFs): the engine's cache entry
+    #: records their hashes and is rebuilt when one changes
+    sources: tuple[str, ...] = ()
 
     @property
     def M(self) -> int:

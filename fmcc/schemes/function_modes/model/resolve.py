@@ -528,4 +528,5 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
                     tuple(LinkIR(l.name, l.mass, l.position) for l in flat.links),
                     spec.numerics.fallback_tolerance, spec.numerics.min_sigma,
                     tuple(c.path for c in flat.coordinates), spec.numerics.min_gain_margin_db,
-                    spec.numerics.min_phase_margin_deg, spec.numerics.contact_stiffness)
+                    spec.numerics.min_phase_margin_deg, spec.numerics.contact_stiffness,
+                    flat.sources)
