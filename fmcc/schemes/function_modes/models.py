@@ -71,6 +71,46 @@ class TipFrame(Pose):
     link: str = Field(min_length=1)
 
 
+class UrdfMotorData(MotorData):
+    """The data every joint's motor of a URDF arm gets. Without
+    ``current_limit`` each joint's is its URDF effort / ``torque_constant``
+    (``limits.effort``); given, it is every joint's."""
+    current_limit: Positive | None = None
+
+
+class UrdfPositionGains(Strict):
+    K_p: Positive = 100.0
+    K_v: Positive = 20.0
+
+
+class UrdfVelocityGains(Strict):
+    K_v: Positive = 20.0
+
+
+class UrdfLimitGains(Strict):
+    """The gains of the limits made from the URDF, which has none:
+    critically damped at 10 rad/s by default (docs/robots.md)."""
+    position: UrdfPositionGains = UrdfPositionGains()
+    velocity: UrdfVelocityGains = UrdfVelocityGains()
+
+
+class UrdfLimits(Strict):
+    """Which of the URDF's joint limits become the spec's (docs/robots.md,
+    "Limits from the URDF"): ``position`` → a virtual_position limit
+    JOINT_position on each revolute or prismatic joint, ``velocity`` → a
+    motor_velocity limit JOINT_velocity in ±velocity, ``effort`` → the
+    motor's current_limit (effort / torque_constant). ``exclude`` names
+    limits (JOINT_position, JOINT_velocity, in the block's own joint names)
+    to leave out. A limit of the spec's ``limits:`` on the same kind and
+    target replaces the URDF's."""
+    position: Flag = True
+    velocity: Flag = True
+    effort: Flag = True
+    exclude: list[Name] = []
+    gains: UrdfLimitGains = UrdfLimitGains()
+    tolerance: NonNegative = 0.0
+
+
 class Urdf(Strict):
     """An arm described by URDF (docs/robots.md): the chain from link
     ``base`` to link ``tip`` (or a frame fixed in a link) of the URDF at
@@ -86,7 +126,8 @@ class Urdf(Strict):
     tip: Annotated[str, Field(min_length=1)] | TipFrame
     placement: Pose = Pose()
     orientation_reference: Vector3 = [0.0, 0.0, 0.0]
-    motor: MotorData
+    motor: UrdfMotorData
+    limits: UrdfLimits = UrdfLimits()
 
 
 class Arm(Strict):

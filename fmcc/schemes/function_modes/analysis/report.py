@@ -67,7 +67,7 @@ def check_report(analysed) -> dict:
         "roles": roles,
         "limits": [{"name": l.name, "kind": l.kind, "target": l.target, "priority": l.priority,
                     "lower": l.lower, "upper": l.upper, "row": [_number(v) for v in T_L[l.index]],
-                    "stability": modes[None, l.name]}
+                    "stability": modes[None, l.name], **({"source": l.source} if l.source else {})}
                    for l in ir.limits],
         "fallbacks": [{"role": e.role, "exceptions": list(e.exceptions),
                        "displaced": list(e.displaced), "rank_ok": e.rank_ok, "exact": e.exact,
@@ -157,7 +157,8 @@ def check_text(report: dict) -> str:
         lines.append("performance limits (above every task function):")
         for l in report["limits"]:
             lines.append(f"  {l['priority']:>3}  {l['name']:<16} {l['kind']:<16} {l['target']} in "
-                         f"[{l['lower']:g}, {l['upper']:g}]  row {_row(l['row'])}")
+                         f"[{l['lower']:g}, {l['upper']:g}]  row {_row(l['row'])}"
+                         + (f"  from {l['source']}" if "source" in l else ""))
     if report["fallbacks"]:
         lines.append("priority fallbacks (Section III-C):")
         for e in report["fallbacks"]:

@@ -11,12 +11,12 @@ use (:mod:`fmcc.schemes.function_modes.model.urdf_arm`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from fmcc.errors import SpecError, SpecPath, did_you_mean
 from fmcc.spec import expr
-from fmcc.schemes.function_modes.model.urdf_arm import TIP_NAMES, tip_names, urdf_arm
+from fmcc.schemes.function_modes.model.urdf_arm import TIP_NAMES, UrdfLimit, tip_names, urdf_arm
 from fmcc.schemes.function_modes.models import Arm, Motor, Spec, TwinDrive
 
 
@@ -66,6 +66,9 @@ class FlatSystem:
     links: tuple[FlatLink, ...]
     #: the files read besides the spec (URDFs), absolute, sorted
     sources: tuple[str, ...] = ()
+    #: the limits read from the URDFs, with global names, in the arms'
+    #: order and each arm's chain order (docs/robots.md)
+    urdf_limits: tuple[UrdfLimit, ...] = ()
 
 
 def constants_of(spec: Spec) -> dict[str, expr.Node]:
@@ -139,11 +142,13 @@ def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
     constant = lambda text, path: _constant_value(text, path, set(inline), inline)
     # plain arms described by URDF bring their joints' motors to the top level
     plain_urdf = {}
+    urdf_limits: dict[int, list[UrdfLimit]] = {}   # by arm index
     top_motors = list(spec.motors)
     for i, arm in enumerate(spec.arms):
         if isinstance(arm, Arm) and arm.urdf is not None:
             built = urdf_arm(arm.urdf, ("arms", i, "urdf"), origin, robots, [])
             plain_urdf[i] = built
+            urdf_limits[i] = list(built.limits)
             top_motors += built.motors
     motors, pairs, order, _ = _section(top_motors, spec.twin_drives, lambda n: n, (), None)
     coordinates: list[FlatExpression] = []
@@ -174,6 +179,7 @@ def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
                                 "each joint by its own motor: twin drives are not supported")
             built = urdf_arm(arm_type.urdf, base + ("urdf",), origin, robots, arm_type.motors)
             type_motors = built.motors
+            urdf_limits[i] = [replace(l, name=rename(l.name), joint=rename(l.joint)) for l in built.limits]
         elif not arm_type.motors:
             raise SpecError(base, "an arm type needs motors (or a urdf: block that brings them)")
         m, p, o, local_virtual = _section(type_motors, arm_type.twin_drives, rename, base,
@@ -226,4 +232,5 @@ def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
     arm_order = {arm.name: i for i, arm in enumerate(spec.arms)}
     coordinates.sort(key=lambda c: arm_order[c.arm])
     return FlatSystem(tuple(motors), tuple(pairs), tuple(order), tuple(coordinates),
-                      tuple(points), tuple(links), tuple(sorted(str(f) for f in robots)))
+                      tuple(points), tuple(links), tuple(sorted(str(f) for f in robots)),
+                      tuple(l for i in sorted(urdf_limits) for l in urdf_limits[i]))

@@ -89,6 +89,8 @@ class LimitIR:
     #: how far outside a bound release is allowed and re-engagement waits,
     #: in the limit's units (Numerics.release_band times upper − lower)
     release_band: float = 0.0
+    #: FILE:LINE of the URDF <limit> it was read from; "" for the spec's own
+    source: str = ""
 
 
 @dataclass(frozen=True)

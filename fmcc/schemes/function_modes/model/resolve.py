@@ -34,7 +34,7 @@ from fmcc.schemes.function_modes.model.ir import (BodyIR, CheckIR, ContactIR, Fu
 from fmcc.schemes.function_modes.model.flatten import FlatPair, FlatSystem, constants_of, flatten, parse
 from fmcc.spec import expr
 from fmcc.spec.types import sample_count
-from fmcc.schemes.function_modes.models import Arm, Spec
+from fmcc.schemes.function_modes.models import Arm, Limit, LimitGains, Spec
 
 
 #: the kinds of name the generated header spells in capitals
@@ -243,8 +243,9 @@ def _function_ir(function, index: int, a_names, inline) -> FunctionIR:
 MAX_BOUND = 1e100
 
 
-def _limit_ir(limit, index, r_names, v_names, a_names, release_band: float) -> LimitIR:
-    path = ("limits", index)
+def _limit_ir(limit, index, r_names, v_names, a_names, release_band: float,
+              path: SpecPath | None = None) -> LimitIR:
+    path = ("limits", index) if path is None else path
     layer = {"motor_velocity": ("real motor", r_names),
              "virtual_position": ("virtual motor", v_names),
              "arm_position": ("arm coordinate", a_names)}[limit.kind]
@@ -443,6 +444,23 @@ def _expand_limits(spec: Spec) -> list[tuple[object, SpecPath]]:
     return expanded
 
 
+def _urdf_limits(expanded: list[tuple[object, SpecPath]], flat: FlatSystem) -> list[tuple[object, SpecPath, str]]:
+    """The URDF's limits (docs/robots.md, "Limits from the URDF") that no
+    limit of the spec replaces (same kind and target), as spec limits with
+    priorities after the spec's own, in the arms' order and chain order."""
+    taken = {(limit.kind, limit.target) for limit, _ in expanded}
+    priority = max((limit.priority for limit, _ in expanded), default=0)
+    made = []
+    for l in flat.urdf_limits:
+        if (l.kind, l.joint) in taken:
+            continue
+        priority += 1
+        gains = LimitGains(K_v=l.K_v) if l.K_p is None else LimitGains(K_p=l.K_p, K_v=l.K_v)
+        made.append((Limit(name=l.name, kind=l.kind, target=l.joint, lower=l.lower, upper=l.upper,
+                           priority=priority, gains=gains, tolerance=l.tolerance), l.path, l.source))
+    return made
+
+
 def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     """Resolve a validated spec into the frozen :class:`SystemIR`; URDF
     paths are relative to the directory ``origin`` (the spec's)."""
@@ -486,6 +504,9 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     function_index = found.attempt(_unique, spec.functions, ("functions",), "function")
     functions = tuple(found.attempt(_function_ir, f, i, a_names, inline) for i, f in enumerate(spec.functions))
     expanded = found.attempt(_expand_limits, spec) or []
+    urdf = _urdf_limits(expanded, flat)
+    sources = [""] * len(expanded) + [source for _, _, source in urdf]
+    expanded += [(limit, path) for limit, path, _ in urdf]
     seen: dict[str, SpecPath] = {}
     capitals: dict[str, str] = {}
     for limit, path in expanded:
@@ -494,9 +515,10 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
             continue
         found.attempt(_same_capitals, limit.name, capitals, path + ("name",), "limit")
         seen[limit.name] = path
-    limits = [found.attempt(_limit_ir, l, i, r_names, v_names, a_names, spec.numerics.release_band)
-              for i, (l, _) in enumerate(expanded)]
-    limits = [replace(limit, path=path) for limit, (_, path) in zip(limits, expanded) if limit is not None]
+    limits = [found.attempt(_limit_ir, l, i, r_names, v_names, a_names, spec.numerics.release_band, path)
+              for i, (l, path) in enumerate(expanded)]
+    limits = [replace(limit, path=path, source=source)
+              for limit, (_, path), source in zip(limits, expanded, sources) if limit is not None]
     priorities: dict[int, str] = {}
     for limit in limits:
         if limit.priority in priorities:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from fmcc.errors import SpecError, SpecPath
+from fmcc.errors import SpecError, SpecPath, did_you_mean
 from fmcc.robots import kinematics
 from fmcc.robots.packages import PackageNotFound, resolve_reference
 from fmcc.robots.urdf import ChainError, Joint, Robot, UrdfError, chain, read_robot
@@ -28,11 +28,32 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
 @dataclass(frozen=True)
+class UrdfLimit:
+    """A performance limit read from a joint's ``<limit>`` (docs/robots.md,
+    "Limits from the URDF"), in the block's own names: ``name`` is
+    JOINT_position or JOINT_velocity, ``joint`` its target."""
+    name: str
+    kind: str               # virtual_position | motor_velocity
+    joint: str
+    lower: float
+    upper: float
+    K_p: float | None
+    K_v: float
+    tolerance: float
+    #: FILE:LINE of the <limit> element
+    source: str
+    path: SpecPath          # the urdf block's ``limits``
+
+
+@dataclass(frozen=True)
 class UrdfArm:
     robot: Robot
     joints: tuple[Joint, ...]          # base → tip, fixed ones included
     #: the motors of the movable joints, in chain order
     motors: list[Motor]
+    #: the limits of the movable joints, in chain order (position, then
+    #: velocity, of each joint), those excluded left out
+    limits: tuple[UrdfLimit, ...] = ()
 
 
 def _shown(file: Path) -> str:
@@ -92,9 +113,55 @@ def urdf_arm(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot]
             raise SpecError(path[:-1] + ("motors", k, "name"), f"motor '{motor.name}' is not a "
                             f"movable joint of the chain {urdf.base} → {tip}: "
                             + ", ".join(names))
-    defaults = urdf.motor.model_dump()
-    motors = [by_name.get(name) or Motor(name=name, **defaults) for name in names]
-    return UrdfArm(robot, joints, motors)
+    motors = [by_name.get(j.name) or _motor(j, urdf, path) for j in movable]
+    return UrdfArm(robot, joints, motors, _limits(movable, urdf, path))
+
+
+def _source(joint: Joint) -> str:
+    return f"{joint.limit.location.file}:{joint.limit.location.line}"
+
+
+def _motor(joint: Joint, urdf: Urdf, path: SpecPath) -> Motor:
+    """The joint's motor from ``urdf.motor``; its current limit, when the
+    block gives none, the joint's effort through the torque constant."""
+    data = urdf.motor.model_dump()
+    if data["current_limit"] is None:
+        effort = joint.limit.effort if joint.limit is not None else None
+        if not urdf.limits.effort or effort is None or not effort > 0:
+            why = "limits.effort is false" if not urdf.limits.effort else \
+                f"joint '{joint.name}' has no positive effort in the URDF"
+            raise SpecError(path + ("motor",), f"{why}: give motor.current_limit (A)",
+                            source=joint.limit.location if joint.limit is not None else joint.location)
+        data["current_limit"] = effort / data["torque_constant"]
+    return Motor(name=joint.name, **data)
+
+
+def _limits(movable: list[Joint], urdf: Urdf, path: SpecPath) -> tuple[UrdfLimit, ...]:
+    """Position limits of revolute and prismatic joints whose URDF gives
+    lower < upper, velocity limits of joints whose URDF gives velocity > 0."""
+    options = urdf.limits
+    where = path + ("limits",)
+    made = []
+    for joint in movable:
+        limit = joint.limit
+        if limit is None:
+            continue
+        if (options.position and joint.type in ("revolute", "prismatic")
+                and limit.lower is not None and limit.upper is not None and limit.lower < limit.upper):
+            gains = options.gains.position
+            made.append(UrdfLimit(f"{joint.name}_position", "virtual_position", joint.name,
+                                  limit.lower, limit.upper, gains.K_p, gains.K_v,
+                                  options.tolerance, _source(joint), where))
+        if options.velocity and limit.velocity is not None and limit.velocity > 0:
+            made.append(UrdfLimit(f"{joint.name}_velocity", "motor_velocity", joint.name,
+                                  -limit.velocity, limit.velocity, None,
+                                  options.gains.velocity.K_v, options.tolerance, _source(joint), where))
+    names = {m.name for m in made}
+    for k, name in enumerate(options.exclude):
+        if name not in names:
+            raise SpecError(where + ("exclude", k), f"no limit '{name}' is read from the URDF"
+                            + did_you_mean(name, sorted(names)))
+    return tuple(m for m in made if m.name not in options.exclude)
 
 
 def _pose(pose: Pose, path: SpecPath, value: Callable[[object, SpecPath], float]) -> kinematics.Transform:
