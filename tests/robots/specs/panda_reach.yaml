@@ -21,8 +21,15 @@ arm_types:
       # far from their singularity at pitch = ±pi/2 (docs/robots.md)
       orientation_reference: [pi, 0.0, 0.0]
       # reflected rotor inertia and torque constant: illustrative values
-      # (URDF carries neither); 87 N m peak torque / 5 N m/A
-      motor: {inertia: 0.5, torque_constant: 5.0, current_limit: 17.4}
+      # (URDF carries neither); each joint's current limit is its URDF
+      # effort / 5 N m/A (87 N m → 17.4 A, 12 N m → 2.4 A)
+      motor: {inertia: 0.5, torque_constant: 5.0}
+      # the URDF's position limits are limits (joints 1 and 7 keep them;
+      # the spec's limits: below narrow joints 2-6 to a box about the ready
+      # pose free of the singular set); its velocity limits stay off: a
+      # joint's position and velocity limits share one row of fTr, and
+      # the fallback table finds no room when both engage (docs/robots.md)
+      limits: {velocity: false}
     coordinates:
       x: tip_x
       y: tip_y
@@ -43,6 +50,13 @@ functions:
   - {name: hand_pitch, kind: position, mode: pitch_A, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: hand_yaw, kind: position, mode: yaw_A, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: elbow, kind: position, mode: elbow_A, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
+
+limits:                         # replace the URDF's ranges of joints 2-6
+  - {name: shoulder, kind: virtual_position, target: panda_joint2_A, lower: -1.1, upper: -0.5, priority: 1, gains: {K_p: 100.0, K_v: 20.0}}
+  - {name: elbow_bend, kind: virtual_position, target: panda_joint4_A, lower: -2.7, upper: -2.0, priority: 2, gains: {K_p: 100.0, K_v: 20.0}}
+  - {name: upper_arm_roll, kind: virtual_position, target: panda_joint3_A, lower: -0.4, upper: 0.4, priority: 4, gains: {K_p: 100.0, K_v: 20.0}}
+  - {name: wrist_roll, kind: virtual_position, target: panda_joint5_A, lower: -0.4, upper: 0.4, priority: 5, gains: {K_p: 100.0, K_v: 20.0}}
+  - {name: wrist_bend, kind: virtual_position, target: panda_joint6_A, lower: 1.2, upper: 1.9, priority: 3, gains: {K_p: 100.0, K_v: 20.0}}
 
 roles:
   - name: reach

@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+
+def _file_line(source: str) -> str:
+    """A URDF source FILE:LINE as the text report shows it: the file's name
+    only (the JSON keeps the whole path)."""
+    return source.replace("\\", "/").rsplit("/", 1)[-1]
+
 def _number(value: float) -> float:
     value = float(value)
     return 0.0 if abs(value) < 1e-15 else round(value, 12)
@@ -158,7 +164,7 @@ def check_text(report: dict) -> str:
         for l in report["limits"]:
             lines.append(f"  {l['priority']:>3}  {l['name']:<16} {l['kind']:<16} {l['target']} in "
                          f"[{l['lower']:g}, {l['upper']:g}]  row {_row(l['row'])}"
-                         + (f"  from {l['source']}" if "source" in l else ""))
+                         + (f"  from {_file_line(l['source'])}" if "source" in l else ""))
     if report["fallbacks"]:
         lines.append("priority fallbacks (Section III-C):")
         for e in report["fallbacks"]:
