@@ -98,13 +98,15 @@ class UrdfLimits(Strict):
     """Which of the URDF's joint limits become the spec's (docs/robots.md,
     "Limits from the URDF"): ``position`` → a virtual_position limit
     JOINT_position on each revolute or prismatic joint, ``velocity`` → a
-    motor_velocity limit JOINT_velocity in ±velocity, ``effort`` → the
+    motor_velocity limit JOINT_velocity in ±velocity (opt-in), ``effort`` → the
     motor's current_limit (effort / torque_constant). ``exclude`` names
     limits (JOINT_position, JOINT_velocity, in the block's own joint names)
     to leave out. A limit of the spec's ``limits:`` on the same kind and
     target replaces the URDF's."""
     position: Flag = True
-    velocity: Flag = True
+    #: off by default: a joint's velocity limit shares its position
+    #: limit's row, and no function can make room when both engage
+    velocity: Flag = False
     effort: Flag = True
     exclude: list[Name] = []
     gains: UrdfLimitGains = UrdfLimitGains()

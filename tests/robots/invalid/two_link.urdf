@@ -17,7 +17,7 @@
     <child link="fore"/>
     <origin xyz="0.3 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2" upper="2" effort="10" velocity="3"/>
+    <limit lower="-2.5" upper="-0.2" effort="10" velocity="3"/>
   </joint>
   <joint name="wrist" type="fixed">
     <parent link="fore"/>

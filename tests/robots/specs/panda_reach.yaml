@@ -24,12 +24,9 @@ arm_types:
       # (URDF carries neither); each joint's current limit is its URDF
       # effort / 5 N m/A (87 N m → 17.4 A, 12 N m → 2.4 A)
       motor: {inertia: 0.5, torque_constant: 5.0}
-      # the URDF's position limits are limits (joints 1 and 7 keep them;
-      # the spec's limits: below narrow joints 2-6 to a box about the ready
-      # pose free of the singular set); its velocity limits stay off: a
-      # joint's position and velocity limits share one row of fTr, and
-      # the fallback table finds no room when both engage (docs/robots.md)
-      limits: {velocity: false}
+      # the URDF's position limits are limits by default: joints 1 and 7
+      # keep them, the spec's limits: below narrow joints 2-6 to a box about
+      # the ready pose free of the singular set (docs/robots.md)
     coordinates:
       x: tip_x
       y: tip_y
