@@ -125,8 +125,19 @@ def test_effort_gives_the_current_limit_unless_the_spec_gives_one(tmp_path):
     assert result.returncode == 2 and "give motor.current_limit" in result.stderr
 
 
-def test_panda_reach_limits_from_the_urdf_and_its_overrides():
-    report = _report(PANDA)
+def test_panda_reach_limits_from_the_urdf_and_its_overrides(tmp_path):
+    """panda_reach excludes joints 1 and 7's URDF limits (the harness cannot
+    drive them yet, docs/robots.md); a copy that keeps them checks."""
+    text = PANDA.read_text()
+    exclude = "      limits: {exclude: [panda_joint1_position, panda_joint7_position]}\n"
+    assert exclude in text
+    ir = _ir(PANDA)
+    assert not any(l.source for l in ir.limits) and len(ir.limits) == 5
+    # the currents from the efforts: 87 N m and 12 N m over 5 N m/A
+    assert [round(m.current_limit, 9) for m in ir.motors] == [17.4] * 4 + [2.4] * 3
+    copy = tmp_path / "panda_keep.yaml"
+    copy.write_text(text.replace(exclude, ""))
+    report = _report(copy)
     assert [(role["rank"], role["rank_ok"]) for role in report["roles"]] == [(7, True)]
     from_urdf = {l["name"]: l for l in report["limits"] if "source" in l}
     assert sorted(from_urdf) == ["panda_joint1_position_A", "panda_joint7_position_A"]
@@ -135,10 +146,7 @@ def test_panda_reach_limits_from_the_urdf_and_its_overrides():
         assert file.endswith("panda_description/urdf/panda.urdf")
         assert int(line) == _limit_line(Path(file), name.split("_position")[0])
         assert re.search(r'lower="-2\.8973"', Path(file).read_text().splitlines()[int(line) - 1])
+    assert [from_urdf[n]["priority"] for n in sorted(from_urdf)] == [6, 7]   # after the spec's 1-5
     priorities = [l["priority"] for l in report["limits"]]
     assert len(set(priorities)) == len(priorities) == 7
-    failed = [e for e in report["fallbacks"] if not e["rank_ok"]]
-    assert not failed
-    # the currents from the efforts: 87 N m and 12 N m over 5 N m/A
-    ir = _ir(PANDA)
-    assert [round(m.current_limit, 9) for m in ir.motors] == [17.4] * 4 + [2.4] * 3
+    assert not [e for e in report["fallbacks"] if not e["rank_ok"]]

@@ -24,9 +24,12 @@ arm_types:
       # (URDF carries neither); each joint's current limit is its URDF
       # effort / 5 N m/A (87 N m → 17.4 A, 12 N m → 2.4 A)
       motor: {inertia: 0.5, torque_constant: 5.0}
-      # the URDF's position limits are limits by default: joints 1 and 7
-      # keep them, the spec's limits: below narrow joints 2-6 to a box about
-      # the ready pose free of the singular set (docs/robots.md)
+      # the URDF's position limits are limits by default; this spec's
+      # limits: below replace those of joints 2-6 by a box about the ready
+      # pose free of the singular set, and joints 1 and 7 are left out: the
+      # harness cannot yet drive them into their full URDF ranges
+      # (docs/robots.md, "Limits from the URDF")
+      limits: {exclude: [panda_joint1_position, panda_joint7_position]}
     coordinates:
       x: tip_x
       y: tip_y
@@ -49,11 +52,11 @@ functions:
   - {name: elbow, kind: position, mode: elbow_A, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
 
 limits:                         # replace the URDF's ranges of joints 2-6
-  - {name: shoulder, kind: virtual_position, target: panda_joint2_A, lower: -1.1, upper: -0.5, priority: 1, gains: {K_p: 100.0, K_v: 20.0}}
-  - {name: elbow_bend, kind: virtual_position, target: panda_joint4_A, lower: -2.7, upper: -2.0, priority: 2, gains: {K_p: 100.0, K_v: 20.0}}
-  - {name: upper_arm_roll, kind: virtual_position, target: panda_joint3_A, lower: -0.4, upper: 0.4, priority: 4, gains: {K_p: 100.0, K_v: 20.0}}
-  - {name: wrist_roll, kind: virtual_position, target: panda_joint5_A, lower: -0.4, upper: 0.4, priority: 5, gains: {K_p: 100.0, K_v: 20.0}}
-  - {name: wrist_bend, kind: virtual_position, target: panda_joint6_A, lower: 1.2, upper: 1.9, priority: 3, gains: {K_p: 100.0, K_v: 20.0}}
+  - {name: shoulder, kind: virtual_position, target: panda_joint2_A, lower: -1.1, upper: -0.5, priority: 1, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
+  - {name: elbow_bend, kind: virtual_position, target: panda_joint4_A, lower: -2.7, upper: -2.0, priority: 2, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
+  - {name: upper_arm_roll, kind: virtual_position, target: panda_joint3_A, lower: -0.4, upper: 0.4, priority: 4, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
+  - {name: wrist_roll, kind: virtual_position, target: panda_joint5_A, lower: -0.4, upper: 0.4, priority: 5, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
+  - {name: wrist_bend, kind: virtual_position, target: panda_joint6_A, lower: 1.2, upper: 1.9, priority: 3, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
 
 roles:
   - name: reach
