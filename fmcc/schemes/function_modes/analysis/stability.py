@@ -316,18 +316,17 @@ class ModeReport:
         return name, self.situations[name]
 
 
+def mode_diagonal(rows: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """The diagonal of fTr⁻ᵀ X fTr⁻¹: with X = diag(J_n) each mode's
+    effective inertia (the force on a mode per unit of its acceleration, the
+    others held), with X the plant's environment stiffness in motor space
+    (derive/plant.py) each mode's contact stiffness."""
+    inverse = np.linalg.inv(rows)
+    return np.diag(inverse.T @ X @ inverse).copy()
+
+
 def mode_inertias(rows: np.ndarray, J: np.ndarray) -> np.ndarray:
-    """Each mode's effective inertia: the diagonal of fTr⁻ᵀ J_n fTr⁻¹ (the
-    force on a mode per unit of its acceleration, the others held)."""
-    inverse = np.linalg.inv(rows)
-    return np.diag(inverse.T @ np.diag(J) @ inverse).copy()
-
-
-def mode_stiffnesses(rows: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """Each mode's contact stiffness: the diagonal of fTr⁻ᵀ K fTr⁻¹, K the
-    plant's environment stiffness in motor space (derive/plant.py)."""
-    inverse = np.linalg.inv(rows)
-    return np.diag(inverse.T @ K @ inverse).copy()
+    return mode_diagonal(rows, np.diag(J))
 
 
 def _loop(ir, T, kind, law, inertia, stiffness) -> ModeLoop:
@@ -371,7 +370,7 @@ def mode_reports(ir, ranks, nominal, environment: np.ndarray | None) -> tuple[Mo
         rows = np.asarray(rank.rows, dtype=float)
         try:
             inertias = mode_inertias(rows, J)
-            stiffnesses = None if environment is None else mode_stiffnesses(rows, environment)
+            stiffnesses = None if environment is None else mode_diagonal(rows, environment)
         except np.linalg.LinAlgError:    # a singular role fails eq. 9 before this
             inertias, stiffnesses = None, None
         for slot, f in enumerate(role.functions):
@@ -395,8 +394,14 @@ def mode_reports(ir, ranks, nominal, environment: np.ndarray | None) -> tuple[Mo
 
 
 def _contact(ir, kind, gains, stiffnesses, slot) -> float | None:
-    if not _law(kind, gains)[2]:
-        return None
+    """The contact stiffness a force-fed mode is analysed against (None for
+    a law that feeds no force back)."""
+    return _mode_stiffness(ir, stiffnesses, slot) if _law(kind, gains)[2] else None
+
+
+def _mode_stiffness(ir, stiffnesses, slot) -> float | None:
+    """``numerics.contact_stiffness``, else the plant's projection on the
+    mode in ``slot``; None when neither is known (or it is 0)."""
     if ir.contact_stiffness is not None:
         return ir.contact_stiffness
     if stiffnesses is None or not stiffnesses[slot] > 0:
@@ -549,9 +554,8 @@ def with_force_gains(ir, ranks, environment: np.ndarray | None):
         rows = np.asarray(rank.rows, dtype=float)
         slot = role.functions.index(function.index)
         m = float(mode_inertias(rows, J)[slot])
-        k = ir.contact_stiffness if ir.contact_stiffness is not None else (
-            None if environment is None else float(mode_stiffnesses(rows, environment)[slot]))
-        if not k or not k > 0:
+        k = _mode_stiffness(ir, None if environment is None else mode_diagonal(rows, environment), slot)
+        if k is None:
             raise SpecError(path, f"a force loop's bandwidth needs the contact stiffness on the mode of "
                                   f"'{function.name}': none of the plant's springs or contacts acts on it; "
                                   "set numerics.contact_stiffness, or give K_f and K_v")

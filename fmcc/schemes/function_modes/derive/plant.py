@@ -60,6 +60,14 @@ def _vector(nodes, env) -> ca.SX:
     return ca.vertcat(*[expr.to_casadi(node, env, memo) for node in nodes])
 
 
+def _arm_coordinates(ir: SystemIR, q: ca.SX) -> tuple[dict, ca.SX]:
+    """The virtual motors by name (q_v = vTr q) and the arm coordinates x_a
+    (the forward kinematics) as expressions of the real motors q."""
+    q_v = ca.mtimes(ca.DM(np.array(ir.vTr.tolist(), dtype=float)), q)
+    env = {name: q_v[i] for i, name in enumerate(ir.v_names)}
+    return env, _vector(ir.fk, env)
+
+
 def plant_functions(ir: SystemIR) -> ca.Function | None:
     """``plant_step(P, dP, current, t) → (P_next, dP_next)``: one control
     sample, ``substeps`` semi-implicit Euler steps with the current held."""
@@ -70,10 +78,7 @@ def plant_functions(ir: SystemIR) -> ca.Function | None:
     P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
     current, t = ca.SX.sym("current", M), ca.SX.sym("t")
     q, dq = P[:M], dP[:M]
-    vTr = ca.DM(np.array(ir.vTr.tolist(), dtype=float))
-    q_v = ca.mtimes(vTr, q)
-    env = {name: q_v[i] for i, name in enumerate(ir.v_names)}
-    x_a = _vector(ir.fk, env)
+    env, x_a = _arm_coordinates(ir, q)
     aTr = ca.jacobian(x_a, q)
     dx_a = ca.mtimes(aTr, dq)
 
@@ -169,10 +174,7 @@ def environment_stiffness(ir: SystemIR, q_r) -> np.ndarray | None:
         return None
     M = ir.M
     q = ca.SX.sym("q", M)
-    vTr = ca.DM(np.array(ir.vTr.tolist(), dtype=float))
-    q_v = ca.mtimes(vTr, q)
-    env = {name: q_v[i] for i, name in enumerate(ir.v_names)}
-    x_a = _vector(ir.fk, env)
+    env, x_a = _arm_coordinates(ir, q)
     K = ca.SX.zeros(M, M)
     for spring in sim.springs:
         gradient = ca.jacobian(ca.dot(ca.DM([float(v) for v in spring.mode]), x_a), q)
