@@ -68,12 +68,12 @@ def _arm_coordinates(ir: SystemIR, q: ca.SX) -> tuple[dict, ca.SX]:
     return env, _vector(ir.fk, env)
 
 
-def plant_functions(ir: SystemIR) -> ca.Function | None:
-    """``plant_step(P, dP, current, t) → (P_next, dP_next)``: one control
-    sample, ``substeps`` semi-implicit Euler steps with the current held."""
+def plant_dynamics(ir: SystemIR, coulomb: bool = True) -> ca.Function:
+    """``plant_dynamics(P, dP, current, t) → ddP``, the accelerations of the
+    plant coordinates. ``coulomb=False``: the smooth model a linearisation needs
+    (analysis/closed_loop.py) leaves the Coulomb friction out: its tanh is a
+    step at rest, and it only takes energy out."""
     sim = ir.simulation
-    if sim is None:
-        return None
     M, n = ir.M, sim.plant_size
     P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
     current, t = ca.SX.sym("current", M), ca.SX.sym("t")
@@ -135,8 +135,10 @@ def plant_functions(ir: SystemIR) -> ca.Function | None:
     gravity = ca.gradient(potential, q) if ir.links else ca.SX.zeros(M)
     K_t = ca.DM([m.torque_constant for m in ir.motors])
     b, c = ca.DM(list(sim.plant_viscous)), ca.DM(list(sim.plant_coulomb))
-    rhs = (K_t * current + Q[:M] - b * dq - c * ca.tanh(dq / sim.coulomb_smoothing)
-           - coriolis - gravity)
+    rhs = K_t * current + Q[:M] - b * dq
+    if coulomb:
+        rhs = rhs - c * ca.tanh(dq / sim.coulomb_smoothing)
+    rhs = rhs - coriolis - gravity
     ddq = ca.SX.zeros(M)
     for group in _blocks(ca.sparsify(mass).sparsity(), M):
         ddq[group] = ca.solve(mass[group, group], rhs[group])
@@ -146,7 +148,20 @@ def plant_functions(ir: SystemIR) -> ca.Function | None:
         acc.append(Q[k:k + 3] / free.mass - ca.DM([0, 0, sim.gravity]))
         if free.inertia is not None:   # small rotations: I ω̇ = torque, no gyroscopic term
             acc.append(Q[k + 3:k + 6] / ca.DM(list(free.inertia)))
-    ddP = ca.vertcat(*acc)
+    return ca.Function("plant_dynamics", [P, dP, current, t], [ca.vertcat(*acc)],
+                       ["P", "dP", "current", "t"], ["ddP"])
+
+
+def plant_functions(ir: SystemIR) -> ca.Function | None:
+    """``plant_step(P, dP, current, t) → (P_next, dP_next)``: one control
+    sample, ``substeps`` semi-implicit Euler steps with the current held."""
+    sim = ir.simulation
+    if sim is None:
+        return None
+    M, n = ir.M, sim.plant_size
+    P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
+    current, t = ca.SX.sym("current", M), ca.SX.sym("t")
+    ddP = plant_dynamics(ir)(P, dP, current, t)
     h = ir.sample_time / sim.substeps
     dP_next = dP + h * ddP
     substep = ca.Function("plant_substep", [P, dP, current, t], [P + h * dP_next, dP_next],
