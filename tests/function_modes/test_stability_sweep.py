@@ -1,14 +1,15 @@
-"""The per-mode analysis predicts the simulation (issue 15; docs/stability.md).
+"""The stability analysis predicts the simulation (issue 15; docs/stability.md).
 
-Each sweep crosses the boundaries the analysis computes: where the first
-mode falls short of the required margins (``fmcc check`` exits 1 from
-there), and where the first mode loses stability. It runs the generated C
+Each sweep crosses the boundaries the analysis computes: where check
+starts refusing (the first mode short of the required margins, or the
+first role's whole loop unstable: ``fmcc check`` exits 1 from there), and
+where the first mode or role loses stability. It runs the generated C
 closed loop at points on each side. The verdicts must agree with the
 simulation: where check passes, the closed loop stays bounded; where check
-finds a mode unstable, it diverges. Between the two, in the margin band,
-either may happen. grasp18 breaks the first rule between 2.4 and 4.85 ms:
-its object, a free body between three contacts, is not in the per-mode
-model (docs/stability.md); that test is a strict expected failure.
+finds a loop unstable, it diverges. Between the two, in the margin band,
+either may happen. grasp18's boundary is its grasp's whole loop (2.27 ms;
+the per-mode check alone passed up to 4.85 ms), where the two boundaries
+coincide: its tests take points on either side.
 
 The plant is integrated finely for these runs, at 0.1 ms whatever the
 sample time (``simulation.substeps``): semi-implicit Euler with n substeps
@@ -50,6 +51,8 @@ def verdict(result) -> str:
     modes += [l["stability"] for l in report["limits"]]
     if not all(s["stable"] for mode in modes for s in mode["situations"].values()):
         return "unstable"
+    if not all(loop["ok"] for loop in report["stability"]["closed_loop"]):
+        return "unstable"
     return "ok" if all(mode["ok"] for mode in modes) else "short"
 
 
@@ -74,12 +77,15 @@ def sample_time_point(spec: str, T: float, extra=()) -> tuple:
 
 def boundaries(spec: str, extra=()) -> tuple[float, float]:
     """(the sample time from which check refuses, the one from which a mode
-    is unstable)."""
+    or a role's whole loop is unstable)."""
+    from fmcc.schemes.function_modes.analysis.closed_loop import closed_loop_boundary
     from fmcc.schemes.function_modes.analysis.stability import stability_boundary
     result = analysed(spec, list(extra))
+    whole = closed_loop_boundary(result.ir, result.derived.scenario)
     margins = stability_boundary(result.ir, result.stability, margins=True)
     unstable = stability_boundary(result.ir, result.stability)
-    assert margins is not None and unstable is not None, f"{spec}: no boundary below 1 s"
+    assert None not in (margins, unstable, whole), f"{spec}: no boundary below 1 s"
+    margins, unstable = min(margins, whole), min(unstable, whole)
     assert margins <= unstable
     return margins, unstable
 
@@ -135,6 +141,15 @@ def test_two_robot_sample_time_sweep_agrees_with_the_simulation():
 
 
 @pytest.mark.slow
+def test_two_robot_without_coulomb_friction_diverges_just_past_the_boundary():
+    """Just past the boundary the unstable loop grows slowly (2.9/s at 1.1×),
+    and the plant's Coulomb friction holds it: bounded at 9.6 ms with it,
+    diverging without it. The analysis leaves the friction out."""
+    smooth = ("simulation.plant.motors.A.coulomb=0", "simulation.plant.motors.B.coulomb=0")
+    _assert_agrees(sweep("two_robot_1d.yaml", ((1, 1.1),), smooth), "sample_time", crossing=False)
+
+
+@pytest.mark.slow
 def test_two_robot_gain_sweep_agrees_with_the_simulation():
     T = 0.005
     K_star = gain_boundary("two_robot_1d.yaml", 1, "K_p", T)
@@ -148,24 +163,25 @@ def test_two_robot_gain_sweep_agrees_with_the_simulation():
     _assert_agrees(rows, "K_p")
 
 
+# grasp18's boundary is its grasp's whole loop (2.27 ms), where the margins'
+# boundary and stability's coincide: the tests take points on either side
+
+
 @pytest.mark.slow
 def test_grasp18_diverges_where_check_finds_a_mode_unstable():
-    _assert_agrees(sweep("grasp18.yaml", ((1, 1.4),)), "sample_time", crossing=False)
+    _assert_agrees(sweep("grasp18.yaml", ((1, 1.1), (1, 1.4))), "sample_time", crossing=False)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 15, open: grasp18 runs away at its first contact from "
-                   "2.4 ms, where the per-mode check passes up to 4.85 ms; the free body between "
-                   "the contacts is not in the per-mode model (docs/stability.md)")
 def test_grasp18_stays_bounded_where_check_passes():
-    _assert_agrees(sweep("grasp18.yaml", ((0, 0.8),)), "sample_time", crossing=False)
+    _assert_agrees(sweep("grasp18.yaml", ((0, 0.8), (1, 0.9))), "sample_time", crossing=False)
 
 
 if __name__ == "__main__":
     table = ((0, 0.5), (0, 0.8), (0, 1.2), (1, 0.9), (1, 1.1), (1, 1.4))
     for spec in sys.argv[1:] or ("two_robot_1d.yaml", "grasp18.yaml"):
         margins, unstable = boundaries(spec)
-        print(f"{spec}: check refuses from {margins * 1e3:.3f} ms, a mode is unstable from "
+        print(f"{spec}: check refuses from {margins * 1e3:.3f} ms, a loop is unstable from "
               f"{unstable * 1e3:.3f} ms\n  sample time → check's verdict → simulation")
         for T, said, diverged, share in sweep(spec, table):
             print(f"  {T * 1e3:8.3f} ms  {said:<9} {'DIVERGES' if diverged else 'bounded':<9} "

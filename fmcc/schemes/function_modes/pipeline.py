@@ -27,6 +27,7 @@ from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, Wo
                                                        check_rank, evaluate_kinematics,
                                                        nonfinite_kinematics, workspace_rank)
 from fmcc.schemes.function_modes.analysis.singular import SingularAt, singular_at_nominal
+from fmcc.schemes.function_modes.analysis.closed_loop import RoleLoop, closed_loop_errors, closed_loops
 from fmcc.schemes.function_modes.analysis.stability import (ModeReport, mode_reports, stability_errors,
                                                             with_force_gains)
 from fmcc.schemes.function_modes.analysis.steps import StepPlan, latched_only_switch, plan_steps
@@ -49,6 +50,9 @@ class Analysed:
     workspace: tuple[WorkspaceReport, ...]
     #: every mode's discrete-time loop at the sample time (analysis/stability.py)
     stability: tuple[ModeReport, ...]
+    #: the whole loop of every role of the scenario at its rest point
+    #: (analysis/closed_loop.py); empty without a simulation section
+    closed_loops: tuple[RoleLoop, ...] = ()
 
     @property
     def ir(self):
@@ -163,7 +167,8 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
         raise loaded.locate(error) from None
     stability = mode_reports(ir, ranks, nominal, environment)
     return Analysed(loaded, derived, nominal, ranks, tuple(fallback_table(derived, depth)),
-                    tuple(workspace_rank(derived)), stability)
+                    tuple(workspace_rank(derived)), stability,
+                    closed_loops(ir, derived.scenario))
 
 
 def analyse(path: str | Path, overrides=(), depth: int = 2) -> Analysed:
@@ -196,8 +201,11 @@ def require_fallbacks(analysed: Analysed) -> None:
 
 
 def located_stability_errors(analysed) -> list[str]:
-    """The located lines of every mode whose loop fails at the sample time."""
-    return [str(analysed.loaded.locate(e)) for e in stability_errors(analysed.ir, analysed.stability)]
+    """The located lines of every mode whose loop fails at the sample time,
+    and of every role whose whole loop is unstable."""
+    errors = (stability_errors(analysed.ir, analysed.stability)
+              + closed_loop_errors(analysed.ir, analysed.closed_loops))
+    return [str(analysed.loaded.locate(e)) for e in errors]
 
 
 def require_stability(analysed: Analysed) -> None:

@@ -27,7 +27,7 @@ def _sampling(analysed) -> dict:
     """The sample time, the Nyquist frequency, the filters' cutoffs against
     it, the thresholds, and the located lines of every failing mode."""
     import math
-    from fmcc.schemes.function_modes.analysis.stability import stability_errors
+    from fmcc.schemes.function_modes.pipeline import located_stability_errors
     ir, o = analysed.ir, analysed.ir.observers
     nyquist = 0.5 / ir.sample_time
     cutoffs = {"velocity": o.G_v, "disturbance": o.G_dis, "reaction_force": o.G_f}
@@ -36,7 +36,8 @@ def _sampling(analysed) -> dict:
             "above_nyquist": [k for k, v in cutoffs.items() if v / (2 * math.pi) > nyquist],
             "min_gain_margin_db": ir.min_gain_margin_db,
             "min_phase_margin_deg": ir.min_phase_margin_deg,
-            "errors": [str(analysed.loaded.locate(e)) for e in stability_errors(ir, analysed.stability)]}
+            "closed_loop": [loop.as_json(ir) for loop in analysed.closed_loops],
+            "errors": located_stability_errors(analysed)}
 
 
 def check_report(analysed) -> dict:
@@ -121,6 +122,20 @@ def stability_text(report: dict) -> list[str]:
     if report["limits"]:
         lines.append("  limits' hold controllers:")
         lines += [_mode_line(l["name"], l["kind"], l["stability"]) for l in report["limits"]]
+    if sampling["closed_loop"]:
+        lines.append("  whole closed loop per role of the scenario, linearised at its rest point:")
+        for loop in sampling["closed_loop"]:
+            rest = loop["rest_point"]
+            where = f"t = {rest['time']:g} s" + ("" if rest["solved"] else " (no rest point found)")
+            if loop["stable"]:
+                decay = ("" if loop["slowest_decay"] is None else
+                         f"slowest decay {loop['slowest_decay']:.3g}/s at {loop['slowest_decay_hz']:.3g} Hz, ")
+                verdict = f"{decay}{loop['neutral_poles']} neutral  ok"
+            else:
+                verdict = (f"grows {loop['growth_rate']:.3g}/s at {loop['frequency_hz']:.3g} Hz  UNSTABLE"
+                           + (f" (stable up to sample_time {loop['largest_sample_time']:.3g} s)"
+                              if loop["largest_sample_time"] else ""))
+            lines.append(f"    {loop['role']:<18} {where:<16} {loop['states']:>4} states  {verdict}")
     by_bandwidth = {f["name"]: f for role in report["roles"] for f in role["functions"] if f["bandwidth"]}
     if by_bandwidth:
         lines.append("  gains computed from bandwidth:")

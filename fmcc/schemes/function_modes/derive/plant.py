@@ -60,7 +60,7 @@ def _vector(nodes, env) -> ca.SX:
     return ca.vertcat(*[expr.to_casadi(node, env, memo) for node in nodes])
 
 
-def _arm_coordinates(ir: SystemIR, q: ca.SX) -> tuple[dict, ca.SX]:
+def arm_coordinates(ir: SystemIR, q: ca.SX) -> tuple[dict, ca.SX]:
     """The virtual motors by name (q_v = vTr q) and the arm coordinates x_a
     (the forward kinematics) as expressions of the real motors q."""
     q_v = ca.mtimes(ca.DM(np.array(ir.vTr.tolist(), dtype=float)), q)
@@ -68,17 +68,21 @@ def _arm_coordinates(ir: SystemIR, q: ca.SX) -> tuple[dict, ca.SX]:
     return env, _vector(ir.fk, env)
 
 
-def plant_dynamics(ir: SystemIR, coulomb: bool = True) -> ca.Function:
-    """``plant_dynamics(P, dP, current, t) → ddP``, the accelerations of the
-    plant coordinates. ``coulomb=False``: the smooth model a linearisation needs
-    (analysis/closed_loop.py) leaves the Coulomb friction out: its tanh is a
-    step at rest, and it only takes energy out."""
+def plant_dynamics(ir: SystemIR, coulomb: bool = True, touching: bool = False) -> ca.Function:
+    """``plant_dynamics(P, dP, current, t) → (ddP, torque)``: the
+    accelerations of the plant coordinates, and the torque on the motors
+    that their inertia M(q) turns into q̈ (at rest and without current, the
+    environment's and gravity's). For the linearisation (analysis/closed_loop.py):
+    ``coulomb=False`` leaves the Coulomb friction out (its tanh is a step at
+    rest, and it only takes energy out); ``touching=True`` makes every contact
+    and one-sided spring act as if touching, pulling as well as pushing (a
+    smooth model to start the search for a rest point from)."""
     sim = ir.simulation
     M, n = ir.M, sim.plant_size
     P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
     current, t = ca.SX.sym("current", M), ca.SX.sym("t")
     q, dq = P[:M], dP[:M]
-    env, x_a = _arm_coordinates(ir, q)
+    env, x_a = arm_coordinates(ir, q)
     aTr = ca.jacobian(x_a, q)
     dx_a = ca.mtimes(aTr, dq)
 
@@ -89,7 +93,7 @@ def plant_dynamics(ir: SystemIR, coulomb: bool = True) -> ca.Function:
         s, ds = ca.dot(c, x_a), ca.dot(c, dx_a)
         penetration = spring.rest - s
         push = spring.stiffness * penetration - spring.damping * ds
-        if spring.one_sided:   # a contact only pushes, and only while touching
+        if spring.one_sided and not touching:   # a contact only pushes, and only while touching
             push = ca.if_else(penetration > 0, ca.fmax(push, 0), 0)
         f_a += c * push
     for k, node in sim.external_forces:
@@ -111,7 +115,8 @@ def plant_dynamics(ir: SystemIR, coulomb: bool = True) -> ca.Function:
         normal = arm / contact.radius if contact.radius > 0 else ca.DM(list(contact.normal))
         pressed = ca.dot(anchor - point, normal)       # > 0: pushed into the surface
         force = contact.stiffness * (anchor - point) - contact.damping * (d_point - velocity)
-        force = ca.if_else(pressed > 0, force, ca.SX.zeros(3))
+        if not touching:
+            force = ca.if_else(pressed > 0, force, ca.SX.zeros(3))
         Q[:M] += ca.mtimes(J_point.T, force)
         Q[k:k + 3] -= force
         if sim.bodies[contact.body].inertia is not None:
@@ -148,8 +153,8 @@ def plant_dynamics(ir: SystemIR, coulomb: bool = True) -> ca.Function:
         acc.append(Q[k:k + 3] / free.mass - ca.DM([0, 0, sim.gravity]))
         if free.inertia is not None:   # small rotations: I ω̇ = torque, no gyroscopic term
             acc.append(Q[k + 3:k + 6] / ca.DM(list(free.inertia)))
-    return ca.Function("plant_dynamics", [P, dP, current, t], [ca.vertcat(*acc)],
-                       ["P", "dP", "current", "t"], ["ddP"])
+    return ca.Function("plant_dynamics", [P, dP, current, t], [ca.vertcat(*acc), rhs],
+                       ["P", "dP", "current", "t"], ["ddP", "torque"])
 
 
 def plant_functions(ir: SystemIR) -> ca.Function | None:
@@ -161,7 +166,7 @@ def plant_functions(ir: SystemIR) -> ca.Function | None:
     M, n = ir.M, sim.plant_size
     P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
     current, t = ca.SX.sym("current", M), ca.SX.sym("t")
-    ddP = plant_dynamics(ir)(P, dP, current, t)
+    ddP = plant_dynamics(ir)(P, dP, current, t)[0]
     h = ir.sample_time / sim.substeps
     dP_next = dP + h * ddP
     substep = ca.Function("plant_substep", [P, dP, current, t], [P + h * dP_next, dP_next],
@@ -189,7 +194,7 @@ def environment_stiffness(ir: SystemIR, q_r) -> np.ndarray | None:
         return None
     M = ir.M
     q = ca.SX.sym("q", M)
-    env, x_a = _arm_coordinates(ir, q)
+    env, x_a = arm_coordinates(ir, q)
     K = ca.SX.zeros(M, M)
     for spring in sim.springs:
         gradient = ca.jacobian(ca.dot(ca.DM([float(v) for v in spring.mode]), x_a), q)

@@ -1,0 +1,470 @@
+"""The whole system in closed loop, linearised at each role's rest point
+(issue 15; docs/stability.md, "The whole system").
+
+The per-mode analysis (stability.py) assumes what the method promises: the
+DOB decouples the modes, at the nominal inertia, with the environment a
+spring held fixed. It misses what couples them: the true, configuration-
+dependent inertia of the links, and free bodies that move between contacts.
+grasp18 runs away in its grasp from 2.4 ms while every mode passes. This
+module checks the coupled loop, per role of the scenario:
+
+1. **The rest point.** The static equilibrium of plant and controller with
+   the role's references as they stand at the end of its interval in the
+   scenario: the motors and free bodies at rest, the observers settled on
+   the applied torque, and the controller commanding the current that holds
+   the plant there. Rigid and spring couplings latch their references when
+   a role begins, so the roles are solved in the scenario's order, each
+   latching on the rest point of the one before (the first on the initial
+   state, as the controller does). Contacts press or not as the plant's own
+   one-sided model says. A free body that nothing holds at rest is held
+   where it is.
+2. **The linearisation.** The plant's accelerations (derive/plant.py,
+   without the Coulomb friction, whose tanh is a step at rest) are
+   differentiated exactly by CasADi and discretised exactly under the
+   zero-order hold of the current; the controller is the NumPy reference
+   step (reference/step.py, the oracle of the generated C), differentiated
+   by central differences in the motor angles and its filter states
+   (z_v, w_dis, w_reac), with its limits left out (each limit's hold is a
+   mode of the per-mode analysis).
+3. **The verdict.** Stable when every eigenvalue of the closed-loop matrix
+   decays faster than ``NEUTRAL_RATE``: poles at z = 1 are the free
+   positions of modes that no law holds (a velocity or force function), and
+   the differences' rounding moves them by up to about 1e-5 per sample.
+
+The check is for stability only; the margins are the per-mode analysis's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from fmcc.schemes.function_modes.derive.plant import arm_coordinates, plant_dynamics
+from fmcc.schemes.function_modes.functions import LAWS
+from fmcc.spec import expr
+from fmcc.schemes.function_modes.reference.step import ReferenceController
+
+#: growth rate (1/s) under which a pole counts as neutral (see the module
+#: docstring): a mode that grows by less than e in 10 s
+NEUTRAL_RATE = 0.1
+#: the rest point's residual (accelerations, rad/s² or m/s²) that counts as solved
+REST_TOLERANCE = 1e-7
+
+
+@dataclass(frozen=True)
+class RestPoint:
+    """Where a role's scenario interval comes to rest."""
+    role: int
+    time: float               # the references' and forces' time
+    P: np.ndarray             # plant coordinates: motors, then free bodies
+    current: np.ndarray       # the current that holds it
+    latched: np.ndarray       # the couplings' latched references in this role
+    ref: np.ndarray           # the references at ``time``
+    held: tuple[int, ...]     # free bodies that nothing holds, held in place
+    solved: bool              # False: no rest point found (the last iterate)
+
+
+@dataclass(frozen=True)
+class RoleLoop:
+    """The linearised closed loop of one role at its rest point."""
+    role: int
+    point: RestPoint
+    sample_time: float
+    radius: float             # |z| of the fastest-growing (least decaying) pole
+    rate: float               # ln|z| / T of that pole (1/s): > 0 grows
+    frequency_hz: float       # its frequency
+    size: int                 # the closed loop's state dimension
+    neutral: int              # poles within NEUTRAL_RATE of z = 1's circle
+    decay: float | None       # the slowest decay rate of the others (1/s, < 0)
+    decay_hz: float | None    # that pole's frequency
+    #: where it is unstable: the largest sample time that keeps it stable
+    largest_sample_time: float | None = None
+
+    @property
+    def stable(self) -> bool:
+        return self.rate < NEUTRAL_RATE
+
+    @property
+    def ok(self) -> bool:
+        """What the check requires: stable, where a rest point was found (a
+        linearisation elsewhere says little, and is reported only)."""
+        return self.stable or not self.point.solved
+
+    def as_json(self, ir) -> dict:
+        # 6 significant digits: these come from a Newton search and
+        # eigenvalues, whose last bits differ across BLAS kernels
+        short = lambda v: float(f"{float(v):.6g}") + 0.0
+        return {"role": ir.roles[self.role].name, "ok": self.ok, "stable": self.stable,
+                "spectral_radius": short(self.radius), "growth_rate": short(self.rate),
+                "frequency_hz": short(self.frequency_hz), "states": self.size,
+                "neutral_poles": self.neutral,
+                "slowest_decay": None if self.decay is None else short(self.decay),
+                "slowest_decay_hz": None if self.decay_hz is None else short(self.decay_hz),
+                "largest_sample_time": None if self.largest_sample_time is None
+                else short(self.largest_sample_time),
+                "rest_point": {"time": short(self.point.time), "solved": self.point.solved,
+                               "q_r": [short(v) for v in self.point.P[:ir.M]],
+                               "bodies": [short(v) for v in self.point.P[ir.M:]],
+                               "held_bodies": [ir.simulation.bodies[b].name
+                                               for b in self.point.held]}}
+
+
+class Linearisation:
+    """The plant's exact Jacobians, the rest-point equations and the
+    reference controller of one IR."""
+
+    def __init__(self, ir):
+        sim = ir.simulation
+        self.ir = ir
+        M, n = ir.M, sim.plant_size
+        P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
+        current, t = ca.SX.sym("current", M), ca.SX.sym("t")
+        ddP = plant_dynamics(ir, coulomb=False)(P, dP, current, t)[0]
+        self.jacobians = ca.Function(
+            "plant_jacobians", [P, dP, current, t],
+            [ca.jacobian(ddP, P), ca.jacobian(ddP, dP), ca.jacobian(ddP, current)])
+        # the controller without its limits (each limit's hold is a mode of
+        # the per-mode analysis) and without its Coulomb friction
+        self.controller = ReferenceController(dataclasses.replace(ir, limits=()))
+        self.controller.coulomb = np.zeros(M)
+        self.K_t = self.controller.K_tn
+        self.statics = {touching: _statics(ir, touching) for touching in (False, True)}
+        self._rest = {}
+
+    def rest_equations(self, role: int, touching: bool) -> ca.Function:
+        """``rest(P, latched, ref, t) → (residual, ∂residual/∂P)`` of one role
+        (see :func:`_rest_residual`)."""
+        key = (role, touching)
+        if key not in self._rest:
+            self._rest[key] = _rest_residual(self.ir, role, self.statics[touching])
+        return self._rest[key]
+
+    def static(self, P: np.ndarray, t: float, touching: bool = False):
+        """(x_F, f_F, K_t I_hold, body accelerations) at rest at P."""
+        return tuple(np.array(v).ravel() for v in self.statics[touching](P, t))
+
+    def at_rest(self, P: np.ndarray, torque: np.ndarray, role: int, latched: np.ndarray):
+        """The controller's state settled at rest at P under the motor torque
+        ``torque`` (K_t I)."""
+        state = self.controller.initial_state(role)
+        state.z_v, state.w_dis, state.w_reac = P[:self.ir.M].copy(), torque.copy(), torque.copy()
+        state.latched, state.latch_pending, state.initialized = latched.copy(), 0, 1
+        return state
+
+    def command(self, state, q: np.ndarray, ref: np.ndarray):
+        """(outputs, next state) of one controller step from a copy of state."""
+        state = state.copy()
+        slots = len(self.ir.roles[state.role].functions)
+        out = self.controller._step(state, q, ref, -np.ones(slots, int))
+        return out, state
+
+
+def _statics(ir, touching: bool) -> ca.Function:
+    """``statics(P, t) → (x_F, f_F, K_t I_hold, body accelerations)`` with
+    everything at rest: the function positions (eq. 7), the forces the
+    reaction-force observer settles on (the identified gravity less the
+    holding torque, through aTr⁻ᵀ), the torque that holds the motors, and
+    what the free bodies do."""
+    sim, M = ir.simulation, ir.M
+    n = sim.plant_size
+    P, t = ca.SX.sym("P", n), ca.SX.sym("t")
+    ddP, torque = plant_dynamics(ir, coulomb=False, touching=touching)(
+        P, ca.SX.zeros(n), ca.SX.zeros(M), t)
+    holding = -torque                 # K_t I_hold: the torque balance at rest
+    q = P[:M]
+    env, x_a = arm_coordinates(ir, q)
+    aTr = ca.jacobian(x_a, q)
+    fTa = ca.DM(np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), M))
+    identified = ca.SX.zeros(M)
+    if ir.observers.gravity > 0 and ir.links:
+        potential = sum(link.mass * ir.observers.gravity * expr.to_casadi(link.position[2], env, {})
+                        for link in ir.links)
+        identified = ca.gradient(potential, q)
+    f_F = ca.mtimes(fTa, ca.solve(aTr.T, identified - holding))
+    return ca.Function("statics", [P, t], [ca.mtimes(fTa, x_a), f_F, holding, ddP[M:]])
+
+
+def _rest_residual(ir, role: int, statics: ca.Function) -> ca.Function:
+    """The rest point's equations of one role: each of its functions' command
+    at rest (ẋ = 0; with the DOB on, the command must vanish; without it,
+    it must equal the acceleration that the holding torque stands for), and
+    the free bodies' accelerations; and their Jacobian in P."""
+    M, n = ir.M, ir.simulation.plant_size
+    P, t = ca.SX.sym("P", n), ca.SX.sym("t")
+    latched, ref = ca.SX.sym("latched", len(ir.functions)), ca.SX.sym("ref", len(ir.functions))
+    x_F, f_F, holding, body = statics(P, t)
+    rows = []
+    q = P[:M]
+    env, x_a = arm_coordinates(ir, q)
+    aTr = ca.jacobian(x_a, q)
+    fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), M)
+    J_n = ca.DM([m.inertia for m in ir.motors])
+    held = holding / J_n
+    for f in ir.roles[role].functions:
+        function = ir.functions[f]
+        u = LAWS[function.kind].command(dict(function.gains), x_F[f], 0.0, f_F[f], ref[f], latched[f])
+        if not ir.observers.dob_enabled:
+            u = u - ca.dot(ca.mtimes(ca.DM(fTa[f]).T, aTr).T, held)
+        rows.append(u)
+    residual = ca.vertcat(*rows, body)
+    return ca.Function("rest", [P, latched, ref, t], [residual, ca.jacobian(residual, P)])
+
+
+def rest_points(ir, scenario, linear: Linearisation) -> list[RestPoint]:
+    """The rest point of every interval of the scenario's role schedule."""
+    sim = ir.simulation
+    schedule = list(sim.role_schedule)
+    P = np.array(sim.initial_plant, dtype=float)
+    compliance = np.array([LAWS[f.kind].compliance(dict(f.gains)) for f in ir.functions])
+    velocity = [f.index for f in ir.functions if f.kind == "velocity"]
+    points = []
+    for i, (start, role) in enumerate(schedule):
+        end = schedule[i + 1][0] if i + 1 < len(schedule) else sim.duration
+        t = max(start, end - ir.sample_time)
+        ref = np.array(scenario(t), dtype=float).ravel()
+        # a velocity function's steady motion (grasp18's sum motors turn at
+        # 1 rad/s) leaves the linearisation as it is at rest: it moves no arm
+        # coordinate, and only the Coulomb friction, left out, depends on it
+        ref[velocity] = 0.0
+        # the couplings latch at the role's first step, on the rest before it
+        x_F, f_F, _, _ = linear.static(P, start)
+        latched = x_F - compliance * f_F
+        point = _solve_rest(linear, role, t, P, latched, ref)
+        points.append(point)
+        P = point.P
+    return points
+
+
+def _solve_rest(linear: Linearisation, role: int, t: float, P0: np.ndarray,
+                latched: np.ndarray, ref: np.ndarray) -> RestPoint:
+    """The role's rest point from P0: the true plant from P0; else as if
+    every contact touched (smooth: the search does not stall where nothing
+    touches yet) and then the true plant from there; else with the free
+    bodies held where P0 has them."""
+    ir, M = linear.ir, linear.ir.M
+    bodies = tuple(range(len(ir.simulation.bodies)))
+
+    def solve(start, held, touching):
+        free = [k for b in bodies if b not in held for k in _body_slice(ir, b)]
+        unknowns = list(range(M)) + free
+        rows = list(range(M)) + free      # a body coordinate's row is its index
+        equations = linear.rest_equations(role, touching)
+        P = start.copy()
+        for _ in range(60):
+            r, J = (np.array(v) for v in equations(P, latched, ref, t))
+            r, J = r.ravel()[rows], J[np.ix_(rows, unknowns)]
+            if not np.all(np.isfinite(r)):
+                return start, False
+            if np.max(np.abs(r)) < REST_TOLERANCE * 1e-3:
+                break
+            # the least-norm Newton step: the rest points form a continuum
+            # along every mode no law holds in place (velocity functions)
+            step = np.linalg.lstsq(J, -r, rcond=None)[0]
+            scale = 1.0
+            while scale > 1e-4:
+                trial = P.copy()
+                trial[unknowns] += scale * step
+                r_trial = np.array(equations(trial, latched, ref, t)[0]).ravel()[rows]
+                if np.all(np.isfinite(r_trial)) and np.linalg.norm(r_trial) < np.linalg.norm(r):
+                    break
+                scale /= 2
+            P = trial
+        return P, _rests(linear, role, P, latched, ref, t, held)
+
+    P, ok = solve(P0, (), False)
+    if not ok:
+        P, ok = solve(P0, (), True)
+        if not ok:
+            P, ok = solve(P, (), False)
+    held: tuple[int, ...] = ()
+    if not ok and bodies:
+        held = bodies
+        P, ok = solve(P0, held, False)
+    if not ok:
+        P = P0
+    _, _, torque, _ = linear.static(P, t)
+    return RestPoint(role, t, P, torque / linear.K_t, latched, ref, held, ok)
+
+
+def _rests(linear: Linearisation, role: int, P, latched, ref, t, held) -> bool:
+    """Whether P is at rest by the reference controller itself (the oracle
+    of the generated C) on the true plant: it commands the holding current,
+    and every free body not held stays put."""
+    ir, M = linear.ir, linear.ir.M
+    _, _, torque, body = linear.static(P, t)
+    out, _ = linear.command(linear.at_rest(P, torque, role, latched), P[:M], ref)
+    motors = linear.K_t * out.current - torque
+    free = [k - M for b in range(len(ir.simulation.bodies)) if b not in held
+            for k in _body_slice(ir, b)]
+    residual = np.concatenate([motors / linear.controller.J_n, body[free]])
+    return bool(np.all(np.isfinite(residual)) and np.max(np.abs(residual)) < REST_TOLERANCE)
+
+
+def _body_slice(ir, b: int) -> range:
+    k = ir.simulation.body_offset(b)
+    return range(k, k + ir.simulation.bodies[b].size)
+
+
+def closed_loop_matrix(linear: Linearisation, point: RestPoint,
+                       sample_time: float | None = None) -> tuple[np.ndarray, list[int]]:
+    """(A, kept): the closed loop of a role linearised at its rest point, one
+    sample at ``sample_time`` (default the spec's), δx[k+1] = A δx[k], over
+    the state (P[kept], dP[kept], z_v, w_dis, w_reac): the plant's
+    coordinates that take part (the motors, and the free bodies a contact
+    holds), their rates, and the controller's filters."""
+    ir = linear.ir
+    T = ir.sample_time if sample_time is None else sample_time
+    controller = linear.controller
+    if T != ir.sample_time:
+        controller = ReferenceController(dataclasses.replace(ir, limits=(), sample_time=T))
+        controller.coulomb = np.zeros(ir.M)
+    M, n = ir.M, len(point.P)
+    zero = np.zeros(n)
+    AP, AV, B = (np.array(j) for j in linear.jacobians(point.P, zero, point.current, point.time))
+    # bodies held at the rest point, and bodies no contact touches there, leave the loop
+    keep = [k for k in range(n) if k < M or not _untouched(ir, point, AP, AV, k)]
+    AP, AV, B = AP[np.ix_(keep, keep)], AV[np.ix_(keep, keep)], B[keep]
+    m = len(keep)
+    # the exact zero-order hold of the linearised plant, state (P, dP)
+    block = np.zeros((2 * m + M, 2 * m + M))
+    block[:m, m:2 * m] = np.eye(m)
+    block[m:2 * m, :m], block[m:2 * m, m:2 * m], block[m:2 * m, 2 * m:] = AP, AV, B
+    E = scipy.linalg.expm(block * T)
+    Ad, Bd = E[:2 * m, :2 * m], E[:2 * m, 2 * m:]
+    # the controller: current and next filter state against (filters, q)
+    state = linear.at_rest(point.P, linear.K_t * point.current, point.role, point.latched)
+    ref = point.ref
+    s0 = np.concatenate([state.z_v, state.w_dis, state.w_reac])
+    q0 = point.P[:M]
+
+    def step(s, q):
+        trial = state.copy()
+        trial.z_v, trial.w_dis, trial.w_reac = s[:M].copy(), s[M:2 * M].copy(), s[2 * M:].copy()
+        slots = len(ir.roles[point.role].functions)
+        out = controller._step(trial, q, ref, -np.ones(slots, int))
+        return np.concatenate([out.current, trial.z_v, trial.w_dis, trial.w_reac])
+
+    x0 = np.concatenate([s0, q0])
+    columns = []
+    for j in range(len(x0)):
+        h = 1e-6 * max(1.0, abs(x0[j]))
+        e = np.zeros(len(x0))
+        e[j] = h
+        columns.append((step((x0 + e)[:3 * M], (x0 + e)[3 * M:])
+                        - step((x0 - e)[:3 * M], (x0 - e)[3 * M:])) / (2 * h))
+    D = np.array(columns).T            # rows: current, filters; columns: filters, q
+    G_s, G_q = D[:M, :3 * M], D[:M, 3 * M:]
+    H_s, H_q = D[M:, :3 * M], D[M:, 3 * M:]
+    C = np.zeros((M, 2 * m))
+    C[:, :M] = np.eye(M)
+    return np.block([[Ad + Bd @ G_q @ C, Bd @ G_s], [H_q @ C, H_s]]), keep
+
+
+def role_loop(linear: Linearisation, point: RestPoint, sample_time: float | None = None) -> RoleLoop:
+    """The closed loop of a role linearised at its rest point, at
+    ``sample_time`` (default the spec's): its poles' verdict."""
+    T = linear.ir.sample_time if sample_time is None else sample_time
+    poles = np.linalg.eigvals(closed_loop_matrix(linear, point, T)[0])
+    rates = np.log(np.maximum(np.abs(poles), 1e-300)) / T
+    hz = np.abs(np.angle(poles)) / (2 * math.pi * T)
+    worst = int(np.argmax(rates))
+    decaying = np.flatnonzero(rates <= -NEUTRAL_RATE)
+    slowest = int(decaying[np.argmax(rates[decaying])]) if len(decaying) else None
+    return RoleLoop(point.role, point, T, float(abs(poles[worst])), float(rates[worst]),
+                    float(hz[worst]), len(poles), int(np.sum(np.abs(rates) < NEUTRAL_RATE)),
+                    None if slowest is None else float(rates[slowest]),
+                    None if slowest is None else float(hz[slowest]))
+
+
+def _untouched(ir, point: RestPoint, AP, AV, k: int) -> bool:
+    """Whether plant coordinate k (a free body's) is held, or feels nothing
+    of the rest of the plant at the rest point."""
+    for b in point.held:
+        if k in _body_slice(ir, b):
+            return True
+    M = ir.M
+    body = next(b for b in range(len(ir.simulation.bodies)) if k in _body_slice(ir, b))
+    rows = list(_body_slice(ir, body))
+    return not (np.any(AP[rows, :M]) or np.any(AP[:M][:, rows]))
+
+
+def closed_loops(ir, scenario) -> tuple[RoleLoop, ...]:
+    """Every role interval of the scenario, linearised at its rest point at
+    the spec's sample time; where one is unstable, the largest sample time
+    that keeps it stable. Empty without a simulation section."""
+    if ir.simulation is None:
+        return ()
+    linear = Linearisation(ir)
+    loops = []
+    for point in rest_points(ir, scenario, linear):
+        loop = role_loop(linear, point)
+        if not loop.ok:
+            loop = dataclasses.replace(loop, largest_sample_time=_largest_stable(linear, point))
+        loops.append(loop)
+    return tuple(loops)
+
+
+def _largest_stable(linear: Linearisation, point: RestPoint, steps: int = 12) -> float | None:
+    """The largest sample time below the spec's at which the role's loop is
+    stable: halving until it is, then bisection (to 2⁻¹² of the bracket)."""
+    high = linear.ir.sample_time
+    low = high / 2
+    while not role_loop(linear, point, low).stable:
+        low, high = low / 2, low
+        if low < linear.ir.sample_time / 1024:
+            return None
+    for _ in range(steps):
+        middle = math.sqrt(low * high)
+        low, high = (middle, high) if role_loop(linear, point, middle).stable else (low, middle)
+    return low
+
+
+def closed_loop_boundary(ir, scenario, limit: float = 1.0) -> float | None:
+    """The sample time from which the first role's loop is unstable (the
+    sweep test's boundary): doubling from the spec's, then bisection; None
+    when none is up to ``limit`` or the spec's already is."""
+    linear = Linearisation(ir)
+    points = [p for p in rest_points(ir, scenario, linear) if p.solved]
+
+    def holds(T):
+        return all(role_loop(linear, p, T).stable for p in points)
+    low = ir.sample_time
+    if not holds(low):
+        return None
+    high = 2 * low
+    while holds(high):
+        low, high = high, 2 * high
+        if high > limit:
+            return None
+    for _ in range(12):
+        middle = math.sqrt(low * high)
+        low, high = (middle, high) if holds(middle) else (low, middle)
+    return high
+
+
+def closed_loop_errors(ir, loops: tuple[RoleLoop, ...]) -> list:
+    """One located error at ``sample_time`` for the roles whose whole loop
+    is unstable at their rest points, with the largest sample time that
+    keeps them all stable."""
+    from fmcc.errors import SpecError
+    failing = [loop for loop in loops if not loop.ok]
+    if not failing:
+        return []
+    worst = max(failing, key=lambda loop: loop.rate)
+    names = ", ".join(dict.fromkeys(f"'{ir.roles[loop.role].name}'" for loop in failing))
+    which = (f"role {names}, linearised at its rest point" if len(failing) == 1
+             else f"roles {names}, linearised at the rest point of each")
+    growth = (f"a {worst.frequency_hz:.3g} Hz mode" if worst.frequency_hz > 0
+              else "a real mode") + f" grows ×{worst.radius:.4g} per sample"
+    largest = [loop.largest_sample_time for loop in failing]
+    fix = (f"it is stable up to sample_time {min(largest):.3g} s" if all(largest)
+           else "no smaller sample_time makes it stable")
+    return [SpecError(("sample_time",), (
+        f"the whole closed loop of {which} in the scenario, is unstable at sample_time {ir.sample_time:g} s: {growth} (the modes "
+        f"couple through the true inertia, the links and the free bodies, which the "
+        f"per-mode analysis leaves out); {fix}"))]
