@@ -15,6 +15,7 @@ into errors.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,13 +51,17 @@ class Analysed:
     workspace: tuple[WorkspaceReport, ...]
     #: every mode's discrete-time loop at the sample time (analysis/stability.py)
     stability: tuple[ModeReport, ...]
-    #: the whole loop of every role of the scenario at its rest point
-    #: (analysis/closed_loop.py); empty without a simulation section
-    closed_loops: tuple[RoleLoop, ...] = ()
 
     @property
     def ir(self):
         return self.derived.ir
+
+    @functools.cached_property
+    def closed_loops(self) -> tuple[RoleLoop, ...]:
+        """The whole loop of every role of the scenario at its rest point
+        (analysis/closed_loop.py); empty without a simulation section.
+        Computed when first asked for (check, compile): about 3 s on grasp18."""
+        return closed_loops(self.ir, self.derived.scenario)
 
 
 @dataclass(frozen=True)
@@ -167,8 +172,7 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
         raise loaded.locate(error) from None
     stability = mode_reports(ir, ranks, nominal, environment)
     return Analysed(loaded, derived, nominal, ranks, tuple(fallback_table(derived, depth)),
-                    tuple(workspace_rank(derived)), stability,
-                    closed_loops(ir, derived.scenario))
+                    tuple(workspace_rank(derived)), stability)
 
 
 def analyse(path: str | Path, overrides=(), depth: int = 2) -> Analysed:

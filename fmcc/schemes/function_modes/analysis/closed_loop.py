@@ -67,6 +67,13 @@ class RestPoint:
     ref: np.ndarray           # the references at ``time``
     held: tuple[int, ...]     # free bodies that nothing holds, held in place
     solved: bool              # False: no rest point found (the last iterate)
+    #: why a point found is not used: it lies beyond a position limit, where
+    #: the limit would hold the role elsewhere (a spurious root far off)
+    beyond: tuple[str, ...] = ()
+
+    @property
+    def usable(self) -> bool:
+        return self.solved and not self.beyond
 
 
 @dataclass(frozen=True)
@@ -93,13 +100,15 @@ class RoleLoop:
     def ok(self) -> bool:
         """What the check requires: stable, where a rest point was found (a
         linearisation elsewhere says little, and is reported only)."""
-        return self.stable or not self.point.solved
+        return self.stable or not self.point.usable
 
     def as_json(self, ir) -> dict:
         # 6 significant digits: these come from a Newton search and
         # eigenvalues, whose last bits differ across BLAS kernels
-        short = lambda v: float(f"{float(v):.6g}") + 0.0
-        return {"role": ir.roles[self.role].name, "ok": self.ok, "stable": self.stable,
+        def short(v):
+            return float(f"{float(v):.6g}") + 0.0 if math.isfinite(v) else None
+        return {"role": ir.roles[self.role].name, "ok": self.ok,
+                "stable": self.stable if self.point.usable else None,
                 "spectral_radius": short(self.radius), "growth_rate": short(self.rate),
                 "frequency_hz": short(self.frequency_hz), "states": self.size,
                 "neutral_poles": self.neutral,
@@ -108,6 +117,7 @@ class RoleLoop:
                 "largest_sample_time": None if self.largest_sample_time is None
                 else short(self.largest_sample_time),
                 "rest_point": {"time": short(self.point.time), "solved": self.point.solved,
+                               "beyond_limits": list(self.point.beyond),
                                "q_r": [short(v) for v in self.point.P[:ir.M]],
                                "bodies": [short(v) for v in self.point.P[ir.M:]],
                                "held_bodies": [ir.simulation.bodies[b].name
@@ -132,6 +142,7 @@ class Linearisation:
         # the per-mode analysis) and without its Coulomb friction
         self.controller = ReferenceController(dataclasses.replace(ir, limits=()))
         self.controller.coulomb = np.zeros(M)
+        self.limited = ReferenceController(ir)    # the limits' values, for _beyond_limits
         self.K_t = self.controller.K_tn
         self.statics = {touching: _statics(ir, touching) for touching in (False, True)}
         self._rest = {}
@@ -217,7 +228,7 @@ def _rest_residual(ir, role: int, statics: ca.Function) -> ca.Function:
 
 def rest_points(ir, scenario, linear: Linearisation) -> list[RestPoint]:
     """The rest point of every interval of the scenario's role schedule."""
-    sim = ir.simulation
+    sim, M = ir.simulation, ir.M
     schedule = list(sim.role_schedule)
     P = np.array(sim.initial_plant, dtype=float)
     compliance = np.array([LAWS[f.kind].compliance(dict(f.gains)) for f in ir.functions])
@@ -234,7 +245,12 @@ def rest_points(ir, scenario, linear: Linearisation) -> list[RestPoint]:
         # the couplings latch at the role's first step, on the rest before it
         x_F, f_F, _, _ = linear.static(P, start)
         latched = x_F - compliance * f_F
-        point = _solve_rest(linear, role, t, P, latched, ref)
+        try:
+            point = _solve_rest(linear, role, t, P, latched, ref)
+        except (np.linalg.LinAlgError, FloatingPointError, RuntimeError, ValueError):
+            # a singular holding balance or a non-finite iterate: reported as
+            # not found, and not checked
+            point = RestPoint(role, t, P, np.zeros(M), latched, ref, (), False)
         points.append(point)
         P = point.P
     return points
@@ -288,7 +304,19 @@ def _solve_rest(linear: Linearisation, role: int, t: float, P0: np.ndarray,
     if not ok:
         P = P0
     _, _, torque, _ = linear.static(P, t)
-    return RestPoint(role, t, P, torque / linear.K_t, latched, ref, held, ok)
+    return RestPoint(role, t, P, torque / linear.K_t, latched, ref, held, ok,
+                     _beyond_limits(linear, P) if ok else ())
+
+
+def _beyond_limits(linear: Linearisation, P: np.ndarray) -> tuple[str, ...]:
+    """The position limits P lies beyond (by more than their tolerance)."""
+    ir = linear.ir
+    if not ir.limits:
+        return ()
+    _, _, x_L, _, _ = linear.limited.kinematics(P[:ir.M])
+    return tuple(limit.name for limit, value in zip(ir.limits, x_L)
+                 if limit.kind != "motor_velocity"
+                 and not limit.lower - limit.tolerance <= value <= limit.upper + limit.tolerance)
 
 
 def _rests(linear: Linearisation, role: int, P, latched, ref, t, held) -> bool:
@@ -402,6 +430,10 @@ def closed_loops(ir, scenario) -> tuple[RoleLoop, ...]:
     linear = Linearisation(ir)
     loops = []
     for point in rest_points(ir, scenario, linear):
+        if not point.usable:
+            loops.append(RoleLoop(point.role, point, ir.sample_time, math.nan, math.nan, math.nan,
+                                  0, 0, None, None))
+            continue
         loop = role_loop(linear, point)
         if not loop.ok:
             loop = dataclasses.replace(loop, largest_sample_time=_largest_stable(linear, point))
@@ -429,7 +461,7 @@ def closed_loop_boundary(ir, scenario, limit: float = 1.0) -> float | None:
     sweep test's boundary): doubling from the spec's, then bisection; None
     when none is up to ``limit`` or the spec's already is."""
     linear = Linearisation(ir)
-    points = [p for p in rest_points(ir, scenario, linear) if p.solved]
+    points = [p for p in rest_points(ir, scenario, linear) if p.usable]
 
     def holds(T):
         return all(role_loop(linear, p, T).stable for p in points)
@@ -459,12 +491,15 @@ def closed_loop_errors(ir, loops: tuple[RoleLoop, ...]) -> list:
     names = ", ".join(dict.fromkeys(f"'{ir.roles[loop.role].name}'" for loop in failing))
     which = (f"role {names}, linearised at its rest point" if len(failing) == 1
              else f"roles {names}, linearised at the rest point of each")
-    growth = (f"a {worst.frequency_hz:.3g} Hz mode" if worst.frequency_hz > 0
-              else "a real mode") + f" grows ×{worst.radius:.4g} per sample"
+    nyquist = 0.5 / ir.sample_time
+    kind = ("a real mode" if worst.frequency_hz < 1e-9 * nyquist else
+            f"an oscillation at the Nyquist frequency ({nyquist:.4g} Hz)"
+            if worst.frequency_hz > (1 - 1e-9) * nyquist else f"a {worst.frequency_hz:.3g} Hz mode")
+    growth = f"{kind} grows ×{worst.radius:.4g} per sample"
     largest = [loop.largest_sample_time for loop in failing]
     fix = (f"it is stable up to sample_time {min(largest):.3g} s" if all(largest)
            else "no smaller sample_time makes it stable")
     return [SpecError(("sample_time",), (
-        f"the whole closed loop of {which} in the scenario, is unstable at sample_time {ir.sample_time:g} s: {growth} (the modes "
-        f"couple through the true inertia, the links and the free bodies, which the "
-        f"per-mode analysis leaves out); {fix}"))]
+        f"the whole closed loop of {which} in the scenario, is unstable at sample_time "
+        f"{ir.sample_time:g} s: {growth} (the per-mode analysis takes each mode alone, "
+        f"at the nominal configuration, and does not see it); {fix}"))]

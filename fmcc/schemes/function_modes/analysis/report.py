@@ -126,16 +126,20 @@ def stability_text(report: dict) -> list[str]:
         lines.append("  whole closed loop per role of the scenario, linearised at its rest point:")
         for loop in sampling["closed_loop"]:
             rest = loop["rest_point"]
-            where = f"t = {rest['time']:g} s" + ("" if rest["solved"] else " (no rest point found)")
-            if loop["stable"]:
+            where = f"t = {rest['time']:g} s"
+            if not rest["solved"]:
+                verdict = "no rest point found: not checked"
+            elif rest["beyond_limits"]:
+                verdict = f"rests beyond {', '.join(rest['beyond_limits'])}: not checked"
+            elif loop["stable"]:
                 decay = ("" if loop["slowest_decay"] is None else
                          f"slowest decay {loop['slowest_decay']:.3g}/s at {loop['slowest_decay_hz']:.3g} Hz, ")
-                verdict = f"{decay}{loop['neutral_poles']} neutral  ok"
+                verdict = f"{loop['states']} states, {decay}{loop['neutral_poles']} neutral  ok"
             else:
-                verdict = (f"grows {loop['growth_rate']:.3g}/s at {loop['frequency_hz']:.3g} Hz  UNSTABLE"
+                verdict = (f"{loop['states']} states, grows {loop['growth_rate']:.3g}/s at {loop['frequency_hz']:.3g} Hz  UNSTABLE"
                            + (f" (stable up to sample_time {loop['largest_sample_time']:.3g} s)"
                               if loop["largest_sample_time"] else ""))
-            lines.append(f"    {loop['role']:<18} {where:<16} {loop['states']:>4} states  {verdict}")
+            lines.append(f"    {loop['role']:<18} {where:<16} {verdict}")
     by_bandwidth = {f["name"]: f for role in report["roles"] for f in role["functions"] if f["bandwidth"]}
     if by_bandwidth:
         lines.append("  gains computed from bandwidth:")
