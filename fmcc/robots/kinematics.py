@@ -143,12 +143,20 @@ def chain_pose(joints: tuple[Joint, ...], variable: Callable[[Joint], str],
                placement: Transform = IDENTITY, tip: Transform = IDENTITY) -> Transform:
     """The tip's pose in the world; ``variable(joint)`` names each movable
     joint's variable (the arm's virtual motor)."""
-    pose = placement
+    frames = link_frames(joints, variable, placement)
+    return (frames[-1][1] if frames else placement).then(tip)
+
+
+def link_frames(joints: tuple[Joint, ...], variable: Callable[[Joint], str],
+                placement: Transform = IDENTITY) -> list[tuple[str, Transform]]:
+    """Each chain joint's child link with its frame in the world, base to tip."""
+    frames, pose = [], placement
     for joint in joints:
         pose = pose.then(fixed(joint.xyz, joint.rpy))
         if joint.type != "fixed":
             pose = pose.then(motion(joint, expr.Name(variable(joint))))
-    return pose.then(tip)
+        frames.append((joint.child, pose))
+    return frames
 
 
 def euler_zyx(R) -> tuple[expr.Node, expr.Node, expr.Node]:

@@ -10,9 +10,10 @@ Expat reports the position of every start tag and of every syntax error, and
 it neither fetches external entities nor expands entity bombs (libexpat ≥
 2.4 limits amplification). The part of URDF that kinematics needs is small:
 ``robot``, ``link``, ``joint`` with ``parent``, ``child``, ``origin``,
-``axis``, ``limit`` and ``mimic``. Everything else (visuals, collisions,
-inertials, transmissions, gazebo tags) is read past; inertials are kept for
-the plant (issue 16).
+``axis``, ``limit`` and ``mimic``, and of each link's ``inertial`` its mass
+and the origin of its centre of mass (the plant's point masses). Everything
+else (visuals, collisions, inertia tensors, transmissions, gazebo tags) is
+read past.
 """
 
 from __future__ import annotations
@@ -96,12 +97,21 @@ class Joint:
 
 
 @dataclass(frozen=True)
+class Inertial:
+    """A link's mass (kg) and its centre of mass in the link's frame."""
+    mass: float
+    xyz: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class Robot:
     name: str
     file: str
     links: dict[str, Location]
     joints: tuple[Joint, ...]
     location: Location
+    #: the links that give an <inertial> with a positive mass
+    inertials: dict[str, Inertial] = field(default_factory=dict)
 
     @property
     def parent_joint(self) -> dict[str, Joint]:
@@ -188,6 +198,7 @@ def read_robot(path: Path, shown: str | None = None) -> Robot:
     if root.tag != "robot":
         raise UrdfError(f"the root element is <{root.tag}>, not <robot>", root.location)
     links: dict[str, Location] = {}
+    inertials: dict[str, Inertial] = {}
     joints: list[Joint] = []
     for element in root.children:
         if element.tag == "link":
@@ -196,6 +207,9 @@ def read_robot(path: Path, shown: str | None = None) -> Robot:
                 raise UrdfError(f"link '{name}' is declared twice (first at line "
                                 f"{links[name].line})", element.location)
             links[name] = element.location
+            inertial = _inertial(element)
+            if inertial is not None:
+                inertials[name] = inertial
         elif element.tag == "joint":
             joints.append(_joint(element))
     seen: dict[str, Joint] = {}
@@ -215,7 +229,25 @@ def read_robot(path: Path, shown: str | None = None) -> Robot:
                             f"'{parent[joint.child].name}' and '{joint.name}': the URDF has a loop "
                             "(a URDF is a tree)", joint.location)
         parent[joint.child] = joint
-    return Robot(root.attributes.get("name", ""), file, links, tuple(joints), root.location)
+    return Robot(root.attributes.get("name", ""), file, links, tuple(joints), root.location,
+                 inertials)
+
+
+def _inertial(link: _Element) -> Inertial | None:
+    """A link's <inertial>: its <mass value> and <origin xyz>; None without
+    one or with a zero mass. A negative or non-finite mass is an error."""
+    element = link.find("inertial")
+    if element is None:
+        return None
+    mass_element = element.find("mass")
+    if mass_element is None:
+        return None
+    mass = _floats(mass_element, "value", 1, (0.0,))[0]
+    if mass < 0:
+        raise UrdfError(f"link '{_name(link)}' has a negative mass {mass:g}", mass_element.location)
+    origin = element.find("origin")
+    xyz = _floats(origin, "xyz", 3, (0.0, 0.0, 0.0)) if origin is not None else (0.0, 0.0, 0.0)
+    return Inertial(mass, xyz) if mass > 0 else None
 
 
 class ChainError(ValueError):

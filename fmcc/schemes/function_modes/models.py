@@ -130,6 +130,10 @@ class Urdf(Strict):
     orientation_reference: Vector3 = [0.0, 0.0, 0.0]
     motor: UrdfMotorData
     limits: UrdfLimits = UrdfLimits()
+    #: the chain's links' masses from their <inertial>, as point masses at
+    #: their centres of mass, for the simulated plant and the gravity
+    #: observer, as the type's own ``links:`` are (docs/robots.md)
+    masses: bool = True
 
 
 class Arm(Strict):

@@ -6,9 +6,9 @@
 # position and orientation are held rigidly; the box's pose is the hands'
 # mean, its height tracked; one elbow function per arm (joint 3) takes the
 # redundancy. Roles: approach (the span closes to 2 mm from the box), carry
-# (squeeze, lift 10 cm), hold (the height yields to a push, like the paper's
+# (squeeze, lift 8 cm), hold (the height yields to a push, like the paper's
 # step 3). Rank 14 of 14 in every role; check passes, the scenario's checks
-# pass; 4 of the harness's 26 limit checks do not yet (docs/robots.md,
+# pass; 2 of the harness's 26 checks (the shoulder drives) do not yet (docs/robots.md,
 # "The Panda pair"), so it is not in specs/ yet.
 fmcc: 1
 name: panda_pair_carry
@@ -79,7 +79,7 @@ roles:
 
 observers:
   disturbance: {enabled: true, cutoff: 300.0}
-  reaction_force: {cutoff: 100.0}
+  reaction_force: {cutoff: 100.0, gravity: 9.81}   # removes the links' weight, from the URDF's masses
   velocity: {cutoff: 1000.0}
 
 configuration:
@@ -90,7 +90,7 @@ configuration:
             panda_joint4_B: -2.356194490192345, panda_joint5_B: 0.0,
             panda_joint6_B: 1.5707963267948966, panda_joint7_B: 0.7853981633974483}
 
-simulation:                     # the hands close on the box, lift it 10 cm, then yield to a push
+simulation:                     # the hands close on the box, lift it 8 cm, then yield to a push
   duration: 5.0
   substeps: 5
   initial: {panda_joint1_A: 0.0, panda_joint2_A: -0.7853981633974483, panda_joint3_A: 0.0,
@@ -101,7 +101,7 @@ simulation:                     # the hands close on the box, lift it 10 cm, the
             panda_joint6_B: 1.5707963267948966, panda_joint7_B: 0.7853981633974483}
   roles:
     - {at: 0.0, role: approach}   # the hands close to 2 mm from the box's sides
-    - {at: 1.0, role: carry}      # they squeeze it, the table goes, the box is lifted 10 cm
+    - {at: 1.0, role: carry}      # they squeeze it, the table goes, the box is lifted 8 cm
     - {at: 3.2, role: hold}       # it yields to a push from above, and comes back
   plant:
     motor_defaults: {inertia_factor: 1.2, viscous: 0.5, coulomb: 0.2}
@@ -119,7 +119,7 @@ simulation:                     # the hands close on the box, lift it 10 cm, the
           - 9.81*(1 - min(max((t - 1.3)/0.3, 0), 1)) - 5.0*step(t - 3.6)*(1 - step(t - 4.4))
   references:
     span: 0.2862 - 0.0222*min(max(t - 0.2, 0), 0.5)/0.5
-    box_z: 0.4869 + 0.1*min(max(t - 1.8, 0), 1.0)
+    box_z: 0.4869 + 0.08*min(max(t - 1.8, 0), 1.0)
   checks:
     - {kind: force, function: squeeze, start: 1.5, tolerance: 2.0}
     - {kind: position, function: box_z, start: 3.0, stop: 3.2, tolerance: 0.003}

@@ -16,7 +16,8 @@ from pathlib import Path
 
 from fmcc.errors import SpecError, SpecPath, did_you_mean
 from fmcc.spec import expr
-from fmcc.schemes.function_modes.model.urdf_arm import TIP_NAMES, UrdfLimit, tip_names, urdf_arm
+from fmcc.schemes.function_modes.model.urdf_arm import (TIP_NAMES, UrdfLimit, link_masses, tip_names,
+                                                      urdf_arm)
 from fmcc.schemes.function_modes.models import Arm, Motor, Spec, TwinDrive
 
 
@@ -213,6 +214,14 @@ def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
             links.append(FlatLink(rename(link.name), link.mass,
                                   tuple(parse_local(v, path + ("position", j))
                                         for j, v in enumerate(link.position)), path))
+        if arm_type.urdf is not None:
+            declared = {link.name for link in arm_type.links}
+            for name, mass, centre in link_masses(built, arm_type.urdf, base + ("urdf",),
+                                                  lambda joint: local_virtual[joint], value):
+                if name in declared:
+                    raise SpecError(base + ("links",), f"link '{name}' is declared here and "
+                                    "in the URDF: rename it, or set urdf.masses: false")
+                links.append(FlatLink(rename(name), mass, centre, base + ("urdf", "masses")))
     seen: set[str] = set()
     for motor in motors:
         if motor.name in seen:
@@ -224,6 +233,9 @@ def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
         if i in plain_urdf:
             _tip_clash(virtual, ("arms", i, "urdf"))
             tips = tip_names(plain_urdf[i], arm.urdf, ("arms", i, "urdf"), lambda joint: joint, constant)
+            links += [FlatLink(name, mass, centre, ("arms", i, "urdf", "masses")) for name, mass, centre
+                      in link_masses(plain_urdf[i], arm.urdf, ("arms", i, "urdf"), lambda joint: joint,
+                                     constant)]
             names, mapping = virtual | set(TIP_NAMES), {**inline, **tips}
         for name, text in arm.coordinates.items():
             path = ("arms", i, "coordinates", name)

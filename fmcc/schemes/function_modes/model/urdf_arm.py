@@ -170,6 +170,23 @@ def _pose(pose: Pose, path: SpecPath, value: Callable[[object, SpecPath], float]
     return kinematics.fixed(xyz, rpy)
 
 
+def link_masses(arm: UrdfArm, urdf: Urdf, path: SpecPath, variable: Callable[[str], str],
+                value: Callable[[object, SpecPath], float]) -> list[tuple[str, float, tuple[expr.Node, ...]]]:
+    """(link, mass, centre of mass in the world) of every link the chain's
+    joints move that has a mass in the URDF; none with ``masses: false``.
+    The base link and the links off the chain (a hand's fingers) are left out."""
+    if not urdf.masses:
+        return []
+    placement = _pose(urdf.placement, path + ("placement",), value)
+    found = []
+    for link, frame in kinematics.link_frames(arm.joints, lambda j: variable(j.name), placement):
+        inertial = arm.robot.inertials.get(link)
+        if inertial is not None:
+            centre = frame.then(kinematics.fixed(inertial.xyz, (0.0, 0.0, 0.0)))
+            found.append((link, inertial.mass, kinematics.nodes(centre.p)))
+    return found
+
+
 def tip_names(arm: UrdfArm, urdf: Urdf, path: SpecPath, variable: Callable[[str], str],
               value: Callable[[object, SpecPath], float]) -> dict[str, expr.Node]:
     """The ASTs of :data:`TIP_NAMES` over the virtual motors ``variable(joint)``;
