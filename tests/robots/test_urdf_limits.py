@@ -114,9 +114,20 @@ def test_both_limits_of_a_joint_find_no_room_together(tmp_path):
 def test_effort_gives_the_current_limit_unless_the_spec_gives_one(tmp_path):
     def edit(data):
         _urdf(data)["motor"] = {"inertia": 0.1, "torque_constant": 2.0}
-    ir = _ir(_case(tmp_path, edit))
+    spec = _case(tmp_path, edit)
+    ir = _ir(spec)
     assert [(m.name, m.current_limit) for m in ir.motors] == [("shoulder_A", 5.0), ("elbow_A", 5.0)]
-    assert [m.current_limit for m in _ir(_case(tmp_path)).motors] == [10.0, 10.0]   # given: kept
+    # check says where each came from: the <limit> with the effort
+    urdf = tmp_path / "two_link.urdf"
+    motors = {m["name"]: m for m in _report(spec)["motors"]}
+    for motor, joint in (("shoulder_A", "shoulder"), ("elbow_A", "elbow")):
+        file, line = motors[motor]["current_source"].rsplit(":", 1)
+        assert Path(file).resolve() == urdf.resolve() and int(line) == _limit_line(urdf, joint)
+    assert f"elbow_A          5 A  from two_link.urdf:{_limit_line(urdf, 'elbow')}" in \
+        run_in_process("check", spec).stdout
+    given = _case(tmp_path)
+    assert [m.current_limit for m in _ir(given).motors] == [10.0, 10.0]   # given: kept
+    assert all("current_source" not in m for m in _report(given)["motors"])
 
     def no_effort(data):
         edit(data)

@@ -71,6 +71,9 @@ def check_report(analysed) -> dict:
                    "f": [ir.functions[f].name for f in ir.roles[0].functions]},
         "q": [_number(v) for v in q_r],
         "limited": [ir.v_names[l.target_index] for l in ir.limits if l.kind == "virtual_position"],
+        "motors": [{"name": m.name, "current_limit": m.current_limit,
+                    **({"current_source": m.current_source} if m.current_source else {})}
+                   for m in ir.motors],
         "roles": roles,
         "limits": [{"name": l.name, "kind": l.kind, "target": l.target, "priority": l.priority,
                     "lower": l.lower, "upper": l.upper, "row": [_number(v) for v in T_L[l.index]],
@@ -184,6 +187,11 @@ def check_text(report: dict) -> str:
             lines.append(f"  {l['priority']:>3}  {l['name']:<16} {l['kind']:<16} {l['target']} in "
                          f"[{l['lower']:g}, {l['upper']:g}]  row {_row(l['row'])}"
                          + (f"  from {_file_line(l['source'])}" if "source" in l else ""))
+    from_urdf = [m for m in report["motors"] if "current_source" in m]
+    if from_urdf:
+        lines.append("current limits from the URDF's efforts (through the torque constant):")
+        lines += [f"  {m['name']:<16} {m['current_limit']:.4g} A  from {_file_line(m['current_source'])}"
+                  for m in from_urdf]
     if report["fallbacks"]:
         lines.append("priority fallbacks (Section III-C):")
         for e in report["fallbacks"]:

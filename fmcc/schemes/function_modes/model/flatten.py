@@ -26,6 +26,8 @@ class FlatMotor:
     name: str
     model: Motor
     path: SpecPath
+    #: FILE:LINE of the URDF <limit> whose effort gave the current limit
+    current_source: str = ""
 
 
 @dataclass(frozen=True)
@@ -98,10 +100,14 @@ def _default_order(motors: list[str], pairs: list[tuple[str, str, str, str]]) ->
 
 
 def _section(motors: list[Motor], pairs: list[TwinDrive], rename, path: SpecPath,
-             order: list[str] | None) -> tuple[list[FlatMotor], list[FlatPair], list[str], dict[str, str]]:
+             order: list[str] | None, current_sources: dict[str, str] | None = None
+             ) -> tuple[list[FlatMotor], list[FlatPair], list[str], dict[str, str]]:
     """Motors, pairs and virtual order of one section (top level or one instance);
-    returns also the map from local virtual names to global ones."""
-    flat_motors = [FlatMotor(rename(m.name), m, path + ("motors", i)) for i, m in enumerate(motors)]
+    returns also the map from local virtual names to global ones.
+    ``current_sources``: a motor's URDF source of its current limit."""
+    sources = current_sources or {}
+    flat_motors = [FlatMotor(rename(m.name), m, path + ("motors", i), sources.get(m.name, ""))
+                   for i, m in enumerate(motors)]
     local_motors = [m.name for m in motors]
     flat_pairs = []
     for i, pair in enumerate(pairs):
@@ -145,13 +151,15 @@ def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
     plain_urdf = {}
     urdf_limits: dict[int, list[UrdfLimit]] = {}   # by arm index
     top_motors = list(spec.motors)
+    top_sources: dict[str, str] = {}
     for i, arm in enumerate(spec.arms):
         if isinstance(arm, Arm) and arm.urdf is not None:
             built = urdf_arm(arm.urdf, ("arms", i, "urdf"), origin, robots, [])
             plain_urdf[i] = built
             urdf_limits[i] = list(built.limits)
             top_motors += built.motors
-    motors, pairs, order, _ = _section(top_motors, spec.twin_drives, lambda n: n, (), None)
+            top_sources.update(built.current_sources)
+    motors, pairs, order, _ = _section(top_motors, spec.twin_drives, lambda n: n, (), None, top_sources)
     coordinates: list[FlatExpression] = []
     points: list[FlatExpression] = []
     links: list[FlatLink] = []
@@ -173,18 +181,18 @@ def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
             if name not in arm.parameters:
                 raise SpecError(("arms", i, "parameters"), f"missing parameter '{name}'")
         rename = lambda n, suffix=arm.name: f"{n}_{suffix}"
-        type_motors = arm_type.motors
+        type_motors, current_sources = arm_type.motors, {}
         if arm_type.urdf is not None:
             if arm_type.twin_drives:
                 raise SpecError(base + ("twin_drives",), "an arm type described by URDF drives "
                                 "each joint by its own motor: twin drives are not supported")
             built = urdf_arm(arm_type.urdf, base + ("urdf",), origin, robots, arm_type.motors)
-            type_motors = built.motors
+            type_motors, current_sources = built.motors, built.current_sources
             urdf_limits[i] = [replace(l, name=rename(l.name), joint=rename(l.joint)) for l in built.limits]
         elif not arm_type.motors:
             raise SpecError(base, "an arm type needs motors (or a urdf: block that brings them)")
         m, p, o, local_virtual = _section(type_motors, arm_type.twin_drives, rename, base,
-                                          arm_type.virtual_order)
+                                          arm_type.virtual_order, current_sources)
         motors += m
         pairs += p
         order += o

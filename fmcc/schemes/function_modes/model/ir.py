@@ -45,6 +45,8 @@ class MotorIR:
     viscous: float          # identified friction, removed by the RFOB
     coulomb: float
     max_speed: float = 0.0  # the sensor plausibility bound; 0: none
+    #: FILE:LINE of the URDF <limit> whose effort gave current_limit; "" for the spec's
+    current_source: str = ""
 
 
 @dataclass(frozen=True)

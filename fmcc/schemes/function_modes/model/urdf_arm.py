@@ -11,7 +11,7 @@ IR exactly as a hand-written one (docs/robots.md).
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -54,6 +54,9 @@ class UrdfArm:
     #: the limits of the movable joints, in chain order (position, then
     #: velocity, of each joint), those excluded left out
     limits: tuple[UrdfLimit, ...] = ()
+    #: joint → FILE:LINE of the <limit> whose effort gave its motor's
+    #: current limit (through the torque constant)
+    current_sources: dict[str, str] = field(default_factory=dict)
 
 
 def _shown(file: Path) -> str:
@@ -114,7 +117,9 @@ def urdf_arm(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot]
                             f"movable joint of the chain {urdf.base} → {tip}: "
                             + ", ".join(names))
     motors = [by_name.get(j.name) or _motor(j, urdf, path) for j in movable]
-    return UrdfArm(robot, joints, motors, _limits(movable, urdf, path))
+    efforts = {j.name: _source(j) for j in movable if j.name not in by_name
+               and urdf.motor.current_limit is None}
+    return UrdfArm(robot, joints, motors, _limits(movable, urdf, path), efforts)
 
 
 def _source(joint: Joint) -> str:
