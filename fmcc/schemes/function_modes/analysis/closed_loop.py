@@ -103,10 +103,12 @@ class RoleLoop:
         return self.stable or not self.point.usable
 
     def as_json(self, ir) -> dict:
-        # 6 significant digits: these come from a Newton search and
-        # eigenvalues, whose last bits differ across BLAS kernels
+        # 6 significant digits, and 0 below 1e-12: these come from a Newton
+        # search and eigenvalues, whose last bits differ across BLAS kernels
         def short(v):
-            return float(f"{float(v):.6g}") + 0.0 if math.isfinite(v) else None
+            if not math.isfinite(v):
+                return None
+            return 0.0 if abs(v) < 1e-12 else float(f"{float(v):.6g}")
         return {"role": ir.roles[self.role].name, "ok": self.ok,
                 "stable": self.stable if self.point.usable else None,
                 "spectral_radius": short(self.radius), "growth_rate": short(self.rate),
