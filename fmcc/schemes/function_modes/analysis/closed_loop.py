@@ -2,22 +2,23 @@
 (issue 15; docs/stability.md, "The whole system").
 
 The per-mode analysis (stability.py) assumes what the method promises: the
-DOB decouples the modes, at the nominal inertia, with the environment a
-spring held fixed. It misses what couples them: the true, configuration-
-dependent inertia of the links, and free bodies that move between contacts.
-grasp18 runs away in its grasp from 2.4 ms while every mode passes. This
-module checks the coupled loop, per role of the scenario:
+DOB decouples the modes at the nominal inertia, and the environment is a
+spring held fixed. It misses what couples the modes: the motors' observers
+through aTr⁻ᵀ at the configuration where a role works, the true
+configuration-dependent inertia, and free bodies moving between contacts.
+grasp18's grasp runs away from 2.27 ms while every mode passes. This module
+checks the coupled loop, per role interval of the scenario:
 
 1. **The rest point.** The static equilibrium of plant and controller with
-   the role's references as they stand at the end of its interval in the
-   scenario: the motors and free bodies at rest, the observers settled on
-   the applied torque, and the controller commanding the current that holds
-   the plant there. Rigid and spring couplings latch their references when
-   a role begins, so the roles are solved in the scenario's order, each
-   latching on the rest point of the one before (the first on the initial
-   state, as the controller does). Contacts press or not as the plant's own
-   one-sided model says. A free body that nothing holds at rest is held
-   where it is.
+   the role's references as they stand at the end of its interval: motors
+   and free bodies at rest, the observers settled on the applied torque,
+   the controller commanding the current that holds the plant there. Rigid
+   and spring couplings latch when a role begins, so the roles are solved in
+   the scenario's order, each latching on the rest point of the one before
+   (the first on the initial state). Contacts press or not as the plant's
+   one-sided model says; a free body nothing holds is held where it is. A
+   point not found, or beyond a position limit (a spurious root), is
+   reported and not checked.
 2. **The linearisation.** The plant's accelerations (derive/plant.py,
    without the Coulomb friction, whose tanh is a step at rest) are
    differentiated exactly by CasADi and discretised exactly under the
@@ -26,10 +27,9 @@ module checks the coupled loop, per role of the scenario:
    by central differences in the motor angles and its filter states
    (z_v, w_dis, w_reac), with its limits left out (each limit's hold is a
    mode of the per-mode analysis).
-3. **The verdict.** Stable when every eigenvalue of the closed-loop matrix
-   decays faster than ``NEUTRAL_RATE``: poles at z = 1 are the free
-   positions of modes that no law holds (a velocity or force function), and
-   the differences' rounding moves them by up to about 1e-5 per sample.
+3. **The verdict.** Stable when no pole of the closed-loop matrix grows
+   faster than ``NEUTRAL_RATE``: poles at z = 1 are the free positions of
+   modes no law holds (velocity functions), neutral.
 
 The check is for stability only; the margins are the per-mode analysis's.
 """
@@ -46,8 +46,8 @@ import scipy.linalg
 
 from fmcc.schemes.function_modes.derive.plant import arm_coordinates, plant_dynamics
 from fmcc.schemes.function_modes.functions import LAWS
-from fmcc.spec import expr
 from fmcc.schemes.function_modes.reference.step import ReferenceController
+from fmcc.spec import expr
 
 #: growth rate (1/s) under which a pole counts as neutral (see the module
 #: docstring): a mode that grows by less than e in 10 s
