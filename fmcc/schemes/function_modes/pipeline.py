@@ -207,8 +207,8 @@ def require_fallbacks(analysed: Analysed) -> None:
 def located_stability_errors(analysed) -> list[str]:
     """The located lines of every mode whose loop fails at the sample time,
     and of every role whose whole loop is unstable."""
-    errors = (stability_errors(analysed.ir, analysed.stability)
-              + closed_loop_errors(analysed.ir, analysed.closed_loops))
+    modes = stability_errors(analysed.ir, analysed.stability)
+    errors = modes + closed_loop_errors(analysed.ir, analysed.closed_loops, modes_pass=not modes)
     return [str(analysed.loaded.locate(e)) for e in errors]
 
 

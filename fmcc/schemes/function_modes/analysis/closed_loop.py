@@ -481,10 +481,11 @@ def closed_loop_boundary(ir, scenario, limit: float = 1.0) -> float | None:
     return high
 
 
-def closed_loop_errors(ir, loops: tuple[RoleLoop, ...]) -> list:
+def closed_loop_errors(ir, loops: tuple[RoleLoop, ...], modes_pass: bool = False) -> list:
     """One located error at ``sample_time`` for the roles whose whole loop
     is unstable at their rest points, with the largest sample time that
-    keeps them all stable."""
+    keeps them all stable; ``modes_pass``: every mode passes on its own (the
+    line then says so)."""
     from fmcc.errors import SpecError
     failing = [loop for loop in loops if not loop.ok]
     if not failing:
@@ -503,5 +504,6 @@ def closed_loop_errors(ir, loops: tuple[RoleLoop, ...]) -> list:
            else "no smaller sample_time makes it stable")
     return [SpecError(("sample_time",), (
         f"the whole closed loop of {which} in the scenario, is unstable at sample_time "
-        f"{ir.sample_time:g} s: {growth} (the per-mode analysis takes each mode alone, "
-        f"at the nominal configuration, and does not see it); {fix}"))]
+        f"{ir.sample_time:g} s: {growth}"
+        + (" (every mode passes alone, at the nominal configuration: the modes couple)"
+           if modes_pass else "") + f"; {fix}"))]
