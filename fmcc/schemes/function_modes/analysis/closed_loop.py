@@ -44,6 +44,7 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
+from fmcc.schemes.function_modes.analysis.stability import bisect_largest, first_failing
 from fmcc.schemes.function_modes.derive.plant import arm_coordinates, plant_dynamics
 from fmcc.schemes.function_modes.functions import LAWS
 from fmcc.schemes.function_modes.reference.step import ReferenceController
@@ -211,19 +212,17 @@ def _rest_residual(ir, role: int, statics: ca.Function) -> ca.Function:
     P, t = ca.SX.sym("P", n), ca.SX.sym("t")
     latched, ref = ca.SX.sym("latched", len(ir.functions)), ca.SX.sym("ref", len(ir.functions))
     x_F, f_F, holding, body = statics(P, t)
-    rows = []
-    q = P[:M]
-    env, x_a = arm_coordinates(ir, q)
-    aTr = ca.jacobian(x_a, q)
-    fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), M)
-    J_n = ca.DM([m.inertia for m in ir.motors])
-    held = holding / J_n
-    for f in ir.roles[role].functions:
-        function = ir.functions[f]
-        u = LAWS[function.kind].command(dict(function.gains), x_F[f], 0.0, f_F[f], ref[f], latched[f])
-        if not ir.observers.dob_enabled:
-            u = u - ca.dot(ca.mtimes(ca.DM(fTa[f]).T, aTr).T, held)
-        rows.append(u)
+    rows = [LAWS[ir.functions[f].kind].command(dict(ir.functions[f].gains), x_F[f], 0.0, f_F[f],
+                                               ref[f], latched[f])
+            for f in ir.roles[role].functions]
+    if not ir.observers.dob_enabled:
+        # without the DOB the current is J_n·accel/K_t: the command must be
+        # the function acceleration T_F·(K_t I_hold / J_n) that holds the plant
+        _, x_a = arm_coordinates(ir, P[:M])
+        fTa = ca.DM(np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), M))
+        held = ca.mtimes(ca.mtimes(fTa, ca.jacobian(x_a, P[:M])),
+                         holding / ca.DM([m.inertia for m in ir.motors]))
+        rows = [u - held[f] for u, f in zip(rows, ir.roles[role].functions)]
     residual = ca.vertcat(*rows, body)
     return ca.Function("rest", [P, latched, ref, t], [residual, ca.jacobian(residual, P)])
 
@@ -443,19 +442,11 @@ def closed_loops(ir, scenario) -> tuple[RoleLoop, ...]:
     return tuple(loops)
 
 
-def _largest_stable(linear: Linearisation, point: RestPoint, steps: int = 12) -> float | None:
+def _largest_stable(linear: Linearisation, point: RestPoint) -> float | None:
     """The largest sample time below the spec's at which the role's loop is
-    stable: halving until it is, then bisection (to 2⁻¹² of the bracket)."""
-    high = linear.ir.sample_time
-    low = high / 2
-    while not role_loop(linear, point, low).stable:
-        low, high = low / 2, low
-        if low < linear.ir.sample_time / 1024:
-            return None
-    for _ in range(steps):
-        middle = math.sqrt(low * high)
-        low, high = (middle, high) if role_loop(linear, point, middle).stable else (low, middle)
-    return low
+    stable: halving until it is (down to 1/1024 of it), then 12 bisections."""
+    return bisect_largest(lambda T: role_loop(linear, point, T).stable, linear.ir.sample_time,
+                          steps=12, halvings=10)
 
 
 def closed_loop_boundary(ir, scenario, limit: float = 1.0) -> float | None:
@@ -465,20 +456,8 @@ def closed_loop_boundary(ir, scenario, limit: float = 1.0) -> float | None:
     linear = Linearisation(ir)
     points = [p for p in rest_points(ir, scenario, linear) if p.usable]
 
-    def holds(T):
-        return all(role_loop(linear, p, T).stable for p in points)
-    low = ir.sample_time
-    if not holds(low):
-        return None
-    high = 2 * low
-    while holds(high):
-        low, high = high, 2 * high
-        if high > limit:
-            return None
-    for _ in range(12):
-        middle = math.sqrt(low * high)
-        low, high = (middle, high) if holds(middle) else (low, middle)
-    return high
+    return first_failing(lambda T: all(role_loop(linear, p, T).stable for p in points),
+                         ir.sample_time, limit, 12)
 
 
 def closed_loop_errors(ir, loops: tuple[RoleLoop, ...], modes_pass: bool = False) -> list:

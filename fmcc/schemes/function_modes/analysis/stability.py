@@ -409,15 +409,17 @@ def _mode_stiffness(ir, stiffnesses, slot) -> float | None:
     return float(stiffnesses[slot])
 
 
-def _bisect(passes, high: float, steps: int = 30) -> float | None:
+def bisect_largest(passes, high: float, steps: int = 30, halvings: int = 40) -> float | None:
     """The largest value in (0, high] at which ``passes`` holds, assuming it
-    holds below some value and fails above (halving first, then bisection
-    in log scale); None when no value down to high·2⁻⁴⁰ passes."""
+    holds below some value and fails above (halving first, the bracket
+    narrowing to the last value that failed, then bisection in log scale);
+    None when no value down to high·2^-halvings passes."""
     low = high
-    for _ in range(40):
+    for _ in range(halvings):
         low /= 2
         if passes(low):
             break
+        high = low
     else:
         return None
     for _ in range(steps):
@@ -429,16 +431,17 @@ def _bisect(passes, high: float, steps: int = 30) -> float | None:
 def largest_passing(ir, report: ModeReport, gain: str) -> float | None:
     """The largest value of one gain (the others as given), below the given
     one, at which the mode is stable with the required margins."""
-    return _bisect(lambda value: meets(situations_of(ir, report.kind, {**report.gains, gain: value},
-                                                     report.inertia, report.stiffness), ir),
-                   report.gains[gain])
+    return bisect_largest(lambda value: meets(situations_of(ir, report.kind,
+                                                            {**report.gains, gain: value},
+                                                            report.inertia, report.stiffness), ir),
+                          report.gains[gain])
 
 
 def largest_sample_time(ir, report: ModeReport) -> float | None:
     """The largest sample time, below the spec's, at which the mode passes."""
-    return _bisect(lambda T: meets(situations_of(ir, report.kind, report.gains, report.inertia,
-                                                 report.stiffness, sample_time=T), ir),
-                   ir.sample_time)
+    return bisect_largest(lambda T: meets(situations_of(ir, report.kind, report.gains, report.inertia,
+                                                        report.stiffness, sample_time=T), ir),
+                          ir.sample_time)
 
 
 def _shortfall(ir, situation: str, s: Stability, report: ModeReport) -> str:
@@ -521,15 +524,23 @@ def stability_boundary(ir, reports: tuple[ModeReport, ...], margins: bool = Fals
             if not all(is_stable(_loop(ir, T, kind, law, m, s)) for s in situations):
                 return False
         return True
-    low = ir.sample_time
+    return first_failing(holds, ir.sample_time, limit, 40 if not margins else 20)
+
+
+def first_failing(holds, start: float, limit: float, steps: int) -> float | None:
+    """The value above ``start`` from which ``holds`` fails, assuming it
+    holds below some value and fails above: doubling from ``start`` until it
+    fails, then bisection in log scale; None when it fails at ``start``
+    already, or holds up to ``limit``."""
+    low = start
     if not holds(low):
         return None
-    high = low
+    high = 2 * low
     while holds(high):
         low, high = high, 2 * high
         if high > limit:
             return None
-    for _ in range(40 if not margins else 20):
+    for _ in range(steps):
         middle = math.sqrt(low * high)
         low, high = (middle, high) if holds(middle) else (low, middle)
     return high
