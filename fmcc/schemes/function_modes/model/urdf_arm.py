@@ -116,9 +116,15 @@ def urdf_arm(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot]
             raise SpecError(path[:-1] + ("motors", k, "name"), f"motor '{motor.name}' is not a "
                             f"movable joint of the chain {urdf.base} → {tip}: "
                             + ", ".join(names))
-    motors = [by_name.get(j.name) or _motor(j, urdf, path) for j in movable]
-    efforts = {j.name: _source(j) for j in movable if j.name not in by_name
-               and urdf.motor.current_limit is None}
+    motors, efforts = [], {}
+    for joint in movable:
+        if joint.name in by_name:
+            motors.append(by_name[joint.name])
+            continue
+        motor, source = _motor(joint, urdf, path)
+        motors.append(motor)
+        if source:
+            efforts[joint.name] = source
     return UrdfArm(robot, joints, motors, _limits(movable, urdf, path), efforts)
 
 
@@ -126,10 +132,12 @@ def _source(joint: Joint) -> str:
     return f"{joint.limit.location.file}:{joint.limit.location.line}"
 
 
-def _motor(joint: Joint, urdf: Urdf, path: SpecPath) -> Motor:
+def _motor(joint: Joint, urdf: Urdf, path: SpecPath) -> tuple[Motor, str]:
     """The joint's motor from ``urdf.motor``; its current limit, when the
-    block gives none, the joint's effort through the torque constant."""
+    block gives none, the joint's effort through the torque constant, and
+    then the FILE:LINE of that <limit> (else "")."""
     data = urdf.motor.model_dump()
+    source = ""
     if data["current_limit"] is None:
         effort = joint.limit.effort if joint.limit is not None else None
         if not urdf.limits.effort or effort is None or not effort > 0:
@@ -138,7 +146,8 @@ def _motor(joint: Joint, urdf: Urdf, path: SpecPath) -> Motor:
             raise SpecError(path + ("motor",), f"{why}: give motor.current_limit (A)",
                             source=joint.limit.location if joint.limit is not None else joint.location)
         data["current_limit"] = effort / data["torque_constant"]
-    return Motor(name=joint.name, **data)
+        source = _source(joint)
+    return Motor(name=joint.name, **data), source
 
 
 def _limits(movable: list[Joint], urdf: Urdf, path: SpecPath) -> tuple[UrdfLimit, ...]:
