@@ -8,8 +8,9 @@ Output is deterministic: no dates, no absolute paths.
 
 from __future__ import annotations
 
+import dataclasses
 from importlib.resources import files
-from typing import Callable
+from typing import Any, Callable
 
 import jinja2
 
@@ -60,3 +61,29 @@ def shared_runtime(names: list[str]) -> dict[str, str]:
     """Fixed C files every scheme's output may hold (``fmcc/runtime``), by name."""
     folder = files("fmcc") / "runtime"
     return {name: (folder / name).read_text(encoding="utf-8") for name in names}
+
+
+def fields_of(context: Any) -> dict[str, Any]:
+    """A typed context's fields as the names a template sees (shallow: nested
+    dataclasses stay objects, read as ``{{ item.field }}``)."""
+    if not (dataclasses.is_dataclass(context) and not isinstance(context, type)):
+        raise TypeError(f"a template context is a dataclass instance, not {type(context).__name__}")
+    return {f.name: getattr(context, f.name) for f in dataclasses.fields(context)}
+
+
+def typed_renderer(package: str, preamble: str, files_out: dict[str, str]) -> Callable[[str, str, Any], None]:
+    """``render(template, output, context)``: render one template from its
+    typed context (a frozen dataclass, one per kind of file) into
+    ``files_out[output]``. A field the dataclass lacks is a TypeError where
+    the context is built, and a name the template reads that the context
+    lacks is an error of StrictUndefined, never an empty string in C. The
+    template also sees ``preamble``, naming the template."""
+    env = environment(package)
+
+    def render(template: str, output: str, context: Any) -> None:
+        names = fields_of(context)
+        if "preamble" in names:
+            raise TypeError("'preamble' is set by the renderer, not by a context")
+        files_out[output] = env.get_template(template).render(
+            {**names, "preamble": preamble.format(template=template)})
+    return render
