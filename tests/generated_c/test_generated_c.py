@@ -10,6 +10,7 @@ import subprocess
 
 import pytest
 
+from fmcc.codegen.render import prefix_of
 from fmcc.codegen.write import write_directory
 from fmcc.scheme import compile_files
 from fmcc.build import STRICT_FLAGS, run_harness
@@ -36,7 +37,9 @@ def test_every_c_file_compiles_clean_under_strict_flags(name, built):
 @pytest.mark.parametrize("name", slow_if_heavy(SPEC_NAMES))
 def test_no_object_references_the_heap(name, built, tmp_path):
     _, directory = built(name)
-    for source in sorted(directory.glob("fmcc_*.c")):
+    # the controller's own sources (the harness runtime beside them may keep
+    # its scenario's state in static storage: it is not the controller)
+    for source in sorted(directory.glob(f"{prefix_of(name)}*.c")):
         obj = tmp_path / (source.stem + ".o")
         subprocess.run(["gcc", *STRICT_FLAGS, "-O2", "-c", str(source), "-o", str(obj)],
                        check=True, cwd=directory)

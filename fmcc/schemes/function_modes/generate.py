@@ -18,23 +18,23 @@ differ, :func:`controller_parts` chooses the template parts to include.
 
 from __future__ import annotations
 
-
 import math
 from importlib.resources import files as package_files
 
 from fmcc.codegen.casadi_c import call_info, generate_casadi, in_build_precision
-from fmcc.codegen.cfloat import c_number, c_stated
-from fmcc.codegen.render import c_string, prefix_of, preamble_of, renderer, shared_runtime
-from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DELAY_MAX, DRIVE_DURATION, DRIVE_LONGEST_RAMP,
-                                                   DRIVE_MAX_RAMP, DRIVE_RAMP, LIMIT_KINDS, REJECTED_CAP,
-                                                   RELEASE_SHARE, RELEASE_TIME_CONSTANTS,
-                                                   SEGMENT_KINDS, STATUS_BITS)
-from fmcc.schemes.function_modes.derive.plant import theta_size
+from fmcc.codegen.cfloat import c_number
+from fmcc.codegen.render import c_string, prefix_of, preamble_of, renderer, shared_runtime, typed_renderer
+from fmcc.schemes.function_modes.constants import LIMIT_KINDS, REJECTED_CAP, STATUS_BITS
 from fmcc.schemes.function_modes.derive.structure import transpose
 from fmcc.schemes.function_modes.functions import LAWS
+from fmcc.schemes.function_modes.emit.harness import harness_contexts
 from fmcc.schemes.function_modes.model.discrete import filters
-from fmcc.schemes.function_modes.model.ir import FORCE_CONTROLLED
 from fmcc.schemes.function_modes.mujoco_model import has_model, mjcf
+
+#: the harness runtime (fmcc/runtime) a directory with a simulation section
+#: holds: compiled as a translation unit of its own beside harness.c
+HARNESS_RUNTIME = ("fmcc_modes_harness.c", "fmcc_modes_harness.h", "fmcc_report.h", "fmcc_noise.h",
+                   "fmcc_bench.h", "fmcc_trajectory.h", "fmcc_targets.mk")
 
 
 #: the signals a law may use; each is an array argument of ``function_commands``
@@ -51,73 +51,6 @@ def _command_lines(derived) -> tuple[list[str], list[str]]:
         used |= {name for name in _SIGNALS if "{" + name + "}" in law.c_template}
         lines.append(f"u[{f.index}] = {law.c_expression(dict(f.gains), signals)};  /* {f.name}: {f.kind} */")
     return lines, [name for name in _SIGNALS if name not in used]
-
-
-def _moves_context(drive) -> list[dict]:
-    """A drive's moves, as the harness's arrays hold them (the moves are
-    computed with NumPy: embedded at a stated precision)."""
-    return [{"function": f, "latched": int(latched), "delta": c_stated(delta)}
-            for f, latched, delta in drive.moves]
-
-
-def _drive_context(ir, drives, starts, speeds) -> dict:
-    """The drives as flat arrays: drive d's moves are first[d] … first[d+1]-1;
-    a drive in role r starts at starts[r]; what the harness needs to aim a
-    drive again at its start and to time its ramp (analysis/drives.py; the
-    speeds, from NumPy, at a stated precision)."""
-    first, moves = [0], []
-    for drive in drives:
-        moves.extend(_moves_context(drive))
-        first.append(len(moves))
-    return {"count": len(drives), "role": [d.role for d in drives],
-            "limit": [d.limit for d in drives], "first": first, "moves": moves,
-            "aim": [d.aim for d in drives],
-            "limit_is_velocity": [int(l.kind == "motor_velocity") for l in ir.limits],
-            "function_is_force": [int(f.kind in FORCE_CONTROLLED) for f in ir.functions],
-            "start": [c_number(t) for t in starts],
-            "approach_speed": [c_stated(v) for v in speeds]}
-
-
-def _singular_context(drive) -> dict | None:
-    if drive is None:
-        return None
-    return {"role": drive.role, "moves": _moves_context(drive)}
-
-
-def _step_context(plan, F: int) -> dict:
-    """One step's measured figures for the harness (fmcc/reference/steps.py)."""
-    roles_of = [0] * F
-    for code, functions in ((SEGMENT_KINDS["spring"], plan.spring), (SEGMENT_KINDS["rigid"], plan.rigid),
-                            (SEGMENT_KINDS["grasping"], plan.grasping)):
-        for f in functions:
-            roles_of[f] = code
-    return {"name": c_string(plan.name), "window_start": c_number(plan.window_start),
-            "stop": c_number(plan.stop), "roles_of": roles_of,
-            "max_ratio": c_number(plan.max_ratio if plan.max_ratio is not None else -1.0)}
-
-
-def expected_fallbacks(derived, table) -> list[dict]:
-    """The compile-time table as (role, limit mask, slot per limit) rows for
-    the harness; a set of limits whose answer changes across the workspace
-    has one row per answer."""
-    ir = derived.ir
-    role_index = {r.name: r.index for r in ir.roles}
-    limit_index = {l.name: l.index for l in ir.limits}
-    rows = []
-    for entry in table:
-        if not entry.rank_ok:
-            continue
-        role = ir.roles[role_index[entry.role]]
-        names = [ir.functions[f].name for f in role.functions]
-        answers = [entry.displaced] + [answer for answer, _ in entry.alternatives if answer]
-        for displaced in answers:
-            slots = [-1] * max(1, len(ir.limits))
-            mask = 0
-            for limit, function in zip(entry.exceptions, displaced):
-                slots[limit_index[limit]] = names.index(function)
-                mask |= 1 << limit_index[limit]
-            rows.append({"role": role.index, "mask": mask, "slots": slots})
-    return rows
 
 
 def _sparse(rows) -> dict:
@@ -231,16 +164,16 @@ def runtime_files(derived) -> dict[str, str]:
 def controller_context(analysed, plan) -> dict:
     """The templates' data: ``analysed`` from the pipeline's analysis,
     ``plan`` its harness plan (None without a simulation section)."""
-    derived, table = analysed.derived, analysed.fallbacks
+    derived = analysed.derived
     ir = derived.ir
     P = prefix_of(ir.name)
     flt = filters(ir)
     N = ir.M
     command_lines, unused = _command_lines(derived)
-    sim = ir.simulation
     context = {
         "preamble": preamble_of(ir.name),
         "name": ir.name, "P": P, "PU": P.upper(), "GUARD": P.upper() + "_H",
+        "harness_sources": ["harness.c", "fmcc_modes_harness.c"],
         "M": ir.M, "F": len(ir.functions), "L": len(ir.limits), "L_alloc": max(1, len(ir.limits)),
         # at most one substitution per active limit and per slot: the rank-one
         # arrays hold S rows
@@ -290,67 +223,7 @@ def controller_context(analysed, plan) -> dict:
     }
     if derived.structure is not None:
         context.update(_structure_context(derived, P))
-    if sim is not None:
-        expected = expected_fallbacks(derived, table)
-        displaces_top = any(row["slots"][i] == 0 for row in expected for i in range(len(row["slots"])))
-        context.update({
-            "steps": int(round(sim.duration / ir.sample_time)),
-            "initial_plant": [c_number(v) for v in sim.initial_plant],
-            "plant_size": sim.plant_size,
-            "schedule": [(c_number(t), r) for t, r in sim.role_schedule],
-            "switch_latched_only": [int(latched) for latched in plan.switch_latched_only],
-            "limit_tolerance": [c_number(l.tolerance) for l in ir.limits],
-            "limit_engaged": [int(l.index in sim.engaged_limits) for l in ir.limits],
-            "expected": expected,
-            "top_kept": bool(ir.limits) and not displaces_top,
-            "checks": [{"kind": CHECK_KINDS.index(c.kind), "function": c.function,
-                        "start": c_number(c.start), "stop": c_number(c.stop),
-                        "tolerance": c_number(c.tolerance),
-                        "name": c_string(f"{c.kind} of {ir.functions[c.function].name} tracks its reference")}
-                       for c in sim.checks],
-            "release_checks": _release_checks(ir),
-            "release_share": c_number(RELEASE_SHARE),
-            "drives": _drive_context(ir, plan.drives, plan.drive_starts, plan.approach_speeds),
-            "singular": _singular_context(plan.singular),
-            "drive_ramp": c_number(DRIVE_RAMP), "drive_max_ramp": c_number(DRIVE_MAX_RAMP),
-            "drive_longest_ramp": c_number(DRIVE_LONGEST_RAMP),
-            "drive_steps": int(round(DRIVE_DURATION / ir.sample_time)),
-            "steps_measured": [_step_context(step, len(ir.functions)) for step in plan.steps],
-            "plant": call_info(derived.plant_step, P + "_"),
-            "scenario": call_info(derived.scenario, P + "_"),
-            "forces": call_info(derived.plant_forces, P + "_"),
-            "theta_size": theta_size(ir.M), "delay_max": DELAY_MAX,
-            "bodies": len(sim.bodies),
-        })
     return context
-
-
-def _slowest_pole(K_p: float, K_v: float) -> float:
-    """The decay rate (1/s) of the slowest pole of a PD mode's loop
-    s² + K_v s + K_p (a double integrator once the DOB has done its work)."""
-    discriminant = K_v * K_v - 4 * K_p
-    return (K_v - math.sqrt(discriminant)) / 2 if discriminant >= 0 else K_v / 2
-
-
-def _release_checks(ir) -> list[dict]:
-    """The harness's release check, one per position function a limit can
-    displace: its time (RELEASE_TIME_CONSTANTS time constants of its slowest
-    pole), the lag K_v/K_p of its law u = K_p (x_ref − x) − K_v ẋ per unit of
-    reference speed, and the per-sample decay of that allowance after the
-    reference stops (its error decays so, at the slowest pole)."""
-    if not ir.limits:
-        return []
-    checks = []
-    for f in ir.functions:
-        if f.kind != "position":
-            continue
-        slowest = _slowest_pole(f.gain("K_p"), f.gain("K_v"))
-        checks.append({"function": f.index, "name": c_string(f.name),
-                       "within": c_number(RELEASE_TIME_CONSTANTS / slowest),
-                       "lag": c_number(f.gain("K_v") / f.gain("K_p")),
-                       # libm's exp: stated, so that the golden is the same on any machine
-                       "decay": c_stated(math.exp(-slowest * ir.sample_time))})
-    return checks
 
 
 def generate(analysed, plan) -> dict[str, str]:
@@ -379,10 +252,13 @@ def generate(analysed, plan) -> dict[str, str]:
         files.update(generate_casadi([derived.plant_step, derived.scenario, derived.plant_forces],
                                      f"{P}_sim", P + "_",
                                      context["preamble"].format(template="CasADi codegen"), group_stores=True))
-        files.update(shared_runtime(["fmcc_trajectory.h", "fmcc_targets.mk"]))
         if has_model(ir):
             files[f"{ir.name}.xml"] = mjcf(ir, context["preamble"].format(template="MuJoCo model"))
-        render("harness.c.jinja", "harness.c")
+        config, data = harness_contexts(derived, analysed.fallbacks, plan)
+        render_typed = typed_renderer(__package__, context["preamble"], files)
+        render_typed("harness_config.h.jinja", "harness_config.h", config)
+        render_typed("harness.c.jinja", "harness.c", data)
+        files.update(shared_runtime(list(HARNESS_RUNTIME)))
         render("Makefile.jinja", "Makefile")
         render("CMakeLists.txt.jinja", "CMakeLists.txt")
     return dict(sorted(files.items()))

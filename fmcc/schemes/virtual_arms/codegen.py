@@ -39,6 +39,7 @@ def varm_context(derived, plan, calls: dict[str, CasadiCall]) -> dict:
     return {
         "preamble": preamble_of(system.name),
         "name": system.name, "P": P, "PU": P.upper(), "GUARD": P.upper() + "_H",
+        "harness_sources": ["harness.c"],
         "m": system.m, "n": system.n, "arm_names": [a.name for a in system.arms],
         "arms": [{"index": a.index, "name": a.name, "call": calls[P + "_" + f.name()]}
                  for a, f in zip(system.arms, derived.subsystems)],
