@@ -1,7 +1,9 @@
-"""The C runtime on its own (fmcc/schemes/function_modes/runtime, docs/runtime.md):
-every header compiles clean alone under the strict flags with gcc and clang,
-and its unit tests in tests/generated_c/runtime/ compile and pass (each prints
-``N passed, N failed`` and exits non-zero on a failure)."""
+"""The C runtime on its own (fmcc/runtime, docs/runtime.md): every header
+compiles clean alone under the strict flags with gcc and clang, in double and
+float, and its unit tests in tests/generated_c/runtime/ compile and pass in
+both precisions (each prints ``N passed, N failed`` and exits non-zero on a
+failure). The harness runtimes (fmcc_modes_harness.c) are compiled and run
+by every example's ``make test`` (tests/generated_c/test_generated_c.py)."""
 
 from __future__ import annotations
 
@@ -14,10 +16,12 @@ import pytest
 from fmcc.build import STRICT_FLAGS
 from conftest import ROOT, require_tool
 
-RUNTIME = Path(str(files("fmcc.schemes.function_modes") / "runtime"))
-#: the shared runtime: fmcc_real.h, the scalar type and its maths
-SHARED = Path(str(files("fmcc") / "runtime"))
-HEADERS = sorted(p.name for p in RUNTIME.glob("*.h"))
+RUNTIME = Path(str(files("fmcc") / "runtime"))
+#: headers that are not self-contained units: a harness runtime's interface
+#: reads its spec's generated harness_config.h; fmcc_real.h is every other
+#: header's scalar type, tested through them
+NOT_ALONE = {"fmcc_modes_harness.h", "fmcc_real.h"}
+HEADERS = sorted(p.name for p in RUNTIME.glob("*.h") if p.name not in NOT_ALONE)
 UNIT_TESTS = sorted(p.stem for p in (ROOT / "tests" / "generated_c" / "runtime").glob("test_*.c"))
 
 
@@ -39,20 +43,21 @@ def test_runtime_header_compiles_alone(header, cc, tmp_path):
     for source in sources:
         for real in ("double", "float"):
             result = subprocess.run([cc, *STRICT_FLAGS, "-O2", "-Wdouble-promotion", f"-DFMCC_REAL={real}",
-                                     "-I", str(RUNTIME), "-I", str(SHARED),
+                                     "-I", str(RUNTIME),
                                      "-x", "c", "-c", str(source), "-o", "/dev/null"],
                                     capture_output=True, text=True)
             assert result.returncode == 0 and result.stderr == "", (source.name, real, result.stderr)
 
 
+@pytest.mark.parametrize("real", ["double", "float"])
 @pytest.mark.parametrize("cc", ["gcc", "clang"])
 @pytest.mark.parametrize("test", UNIT_TESTS)
-def test_runtime_unit_test_passes(test, cc, tmp_path):
+def test_runtime_unit_test_passes(test, cc, real, tmp_path):
     require_tool(cc)
     binary = tmp_path / test
-    subprocess.run([cc, *STRICT_FLAGS, "-O2", "-I", str(RUNTIME), "-I", str(SHARED), "-o", str(binary),
+    subprocess.run([cc, *STRICT_FLAGS, "-O2", f"-DFMCC_REAL={real}", "-I", str(RUNTIME), "-o", str(binary),
                     str(ROOT / "tests" / "generated_c" / "runtime" / f"{test}.c"), "-lm"], check=True,
                    capture_output=True, text=True)
-    run = subprocess.run([str(binary)], capture_output=True, text=True, timeout=60)
+    run = subprocess.run([str(binary)], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     last = run.stdout.rstrip().splitlines()[-1].split()
     assert run.returncode == 0 and last[1:] == ["passed,", "0", "failed"] and int(last[0]) > 0, run.stdout

@@ -6,7 +6,7 @@ templates dumb"). Output is deterministic: no dates, no absolute paths.
 
 The fixed C — block and dense LU, the Sherman–Morrison substitutions and the
 rank test, the finiteness check, the observers — is a runtime of real headers
-in ``runtime/`` (docs/runtime.md), unit-tested on their own. They are header
+in ``fmcc/runtime/`` (docs/runtime.md), unit-tested on their own. They are header
 only: ``static inline`` functions taking sizes and pointers, which the
 controller calls with literal sizes so that gcc specialises them at -O2 at
 each call site, configured by the ``#define`` s of ``runtime_config`` and the
@@ -19,7 +19,6 @@ differ, :func:`controller_parts` chooses the template parts to include.
 from __future__ import annotations
 
 import math
-from importlib.resources import files as package_files
 
 from fmcc.codegen.casadi_c import call_info, generate_casadi, in_build_precision
 from fmcc.codegen.cfloat import c_number
@@ -153,13 +152,9 @@ def runtime_headers(derived) -> list[str]:
 
 def runtime_files(derived) -> dict[str, str]:
     """The runtime files the controller of ``derived`` includes, by name, as
-    their text: copied verbatim into the generated directory (fmcc_real.h
-    from the shared runtime, the others from this scheme's)."""
-    folder = package_files(__package__) / "runtime"
-    own = [name for name in runtime_headers(derived) if name != "fmcc_real.h"]
-    return {**shared_runtime(["fmcc_real.h"]),
-            **{name: (folder / name).read_text(encoding="utf-8") for name in own}}
-
+    their text: copied verbatim from fmcc/runtime into the generated
+    directory."""
+    return shared_runtime(runtime_headers(derived))
 
 def controller_context(analysed, plan) -> dict:
     """The templates' data: ``analysed`` from the pipeline's analysis,

@@ -17,9 +17,9 @@ int main(void)
     CHECK(fmcc_nonfinite_sum(v, 0) == 0, "an empty vector is finite");
     for (n = 1; n <= 7; ++n) {
         for (i = 0; i < n; ++i) {
-            v[i] = (i % 2 ? -1 : 1) * (i == 3 ? (fmcc_real)DBL_MAX : (fmcc_real)(i + 0.25));
+            v[i] = (i % 2 ? -1 : 1) * (i == 3 ? (FMCC_SINGLE ? (fmcc_real)FLT_MAX : (fmcc_real)DBL_MAX) : (fmcc_real)(i + 0.25));
         }
-        CHECK(fmcc_nonfinite_sum(v, n) == 0, "finite entries, the largest double among them, sum to 0");
+        CHECK(fmcc_nonfinite_sum(v, n) == 0, "finite entries, the largest of the precision among them, sum to 0");
         for (k = 0; k < 3; ++k) {
             for (i = 0; i < n; ++i) {
                 fmcc_real keep = v[i];
