@@ -43,6 +43,7 @@ def test_runtime_header_compiles_alone(header, cc, tmp_path):
     for source in sources:
         for real in ("double", "float"):
             result = subprocess.run([cc, *STRICT_FLAGS, "-O2", "-Wdouble-promotion", f"-DFMCC_REAL={real}",
+                                     "-D_POSIX_C_SOURCE=199309L",  # fmcc_bench.h: clock_gettime
                                      "-I", str(RUNTIME),
                                      "-x", "c", "-c", str(source), "-o", "/dev/null"],
                                     capture_output=True, text=True)
