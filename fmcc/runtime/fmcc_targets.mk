@@ -1,7 +1,8 @@
 # fmcc's build targets beside the host (docs/targets.md). Part of fmcc,
 # copied verbatim into a generated directory and included by its Makefile,
 # which defines P (the prefix), CONTROLLER (the controller's sources),
-# SIM (the plant's) and HEADERS.
+# SIM (the plant's), HEADERS and, where the harness is more than harness.c,
+# HARNESS (its sources).
 #
 #   make target TARGET=cortex-m4f   the controller alone, cross-compiled, and
 #                                   its size (text, data, bss)
@@ -34,6 +35,7 @@ else
 TARGET_UNKNOWN = $(TARGET)
 endif
 
+HARNESS ?= harness.c
 TARGET_CC = $(TARGET_TOOLS)gcc
 TARGET_CFLAGS = $(TARGET_STRICT) $(TARGET_ARCH_FLAGS) -DFMCC_REAL=$(REAL)
 TARGET_DIR = target-$(TARGET)-$(REAL)
@@ -62,10 +64,10 @@ $(TARGET_DIR)/%.o: %.c $(HEADERS)
 	@mkdir -p $(TARGET_DIR)
 	$(TARGET_CC) $(TARGET_CFLAGS) -fstack-usage -fcallgraph-info=su -c $< -o $@
 
-$(TARGET_DIR)/harness: harness.c $(CONTROLLER) $(SIM) $(HEADERS)
+$(TARGET_DIR)/harness: $(HARNESS) $(CONTROLLER) $(SIM) $(HEADERS)
 	@mkdir -p $(TARGET_DIR)
 	$(TARGET_CC) $(TARGET_STRICT) $(TARGET_ARCH_FLAGS) -DFMCC_REAL=$(REAL) -Wno-double-promotion -static \
-		-o $@ harness.c $(CONTROLLER) $(SIM) -lm
+		-o $@ $(HARNESS) $(CONTROLLER) $(SIM) -lm
 
 target-test: target-known $(TARGET_DIR)/harness
 ifeq ($(TARGET_RUN),)

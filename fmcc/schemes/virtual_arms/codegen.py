@@ -1,7 +1,10 @@
 """Render the generated directory of a virtual-arm system.
 
-Decisions are made here; the templates (``templates/*.jinja`` beside this module) loop over
-the lists prepared by :func:`varm_context`. The CasADi functions go through
+Decisions are made in :mod:`~fmcc.schemes.virtual_arms.contexts`: each
+template (``templates/*.jinja`` beside this module) renders one typed
+context and loops over the lists prepared there. The fixed C of the harness
+is the runtime in ``fmcc/runtime`` (fmcc_varm_harness.c, fmcc_cholesky.h),
+copied verbatim. The CasADi functions go through
 the shared helpers of :mod:`fmcc.codegen.casadi_c`: ``P_kinematics.c`` holds
 the subsystems and Q(θ) (what a controller needs), ``P_sim.c`` the arm's
 dynamics, H and the desired positions (what the harness needs).
@@ -12,8 +15,8 @@ from __future__ import annotations
 import re
 
 from fmcc.codegen.casadi_c import CasadiCall, generate_casadi, in_build_precision
-from fmcc.codegen.cfloat import c_number, c_stated
-from fmcc.codegen.render import preamble_of, prefix_of, renderer, shared_runtime
+from fmcc.codegen.render import preamble_of, prefix_of, shared_runtime, typed_renderer
+from fmcc.schemes.virtual_arms.contexts import RUNTIME_FILES, varm_contexts
 from fmcc.schemes.virtual_arms.mujoco_model import mjcf
 
 
@@ -31,35 +34,6 @@ def emitted_calls(c_text: str) -> dict[str, CasadiCall]:
             for m in _WORK.finditer(c_text)}
 
 
-def varm_context(derived, plan, calls: dict[str, CasadiCall]) -> dict:
-    """The templates' data: ``plan`` the harness plan (pipeline.plan_harness),
-    ``calls`` the emitted CasADi functions' sizes."""
-    system = derived.system
-    P = prefix_of(system.name)
-    return {
-        "preamble": preamble_of(system.name),
-        "name": system.name, "P": P, "PU": P.upper(), "GUARD": P.upper() + "_H",
-        "m": system.m, "n": system.n, "arm_names": [a.name for a in system.arms],
-        "arms": [{"index": a.index, "name": a.name, "call": calls[P + "_" + f.name()]}
-                 for a, f in zip(system.arms, derived.subsystems)],
-        "potential": calls[P + "_" + derived.potential.name()],
-        "desired": calls[P + "_" + derived.desired.name()],
-        "mass": calls[P + "_" + derived.mass.name()],
-        "bias": calls[P + "_" + derived.bias.name()],
-        "energy": calls[P + "_" + derived.energy.name()],
-        "g_max": c_number(system.g_max), "s0": c_number(system.s0), "alpha": c_number(system.alpha),
-        "alpha_scaled": int(system.alpha_scaled_by_gprime),
-        "step": c_number(system.step), "steps": int(round(system.duration / system.step)),
-        "record_every": system.record_every, "settle_speed": c_number(system.settle_speed),
-        # computed by the NumPy reference: embedded at a stated precision
-        "h_tolerance": c_stated(plan.h_tolerance),
-        "constant_goals": int(system.desired_constant),
-        "initial": [c_number(v) for v in (*system.q0, *system.dq0, system.s0)],
-        "checkpoints": [{"state": [c_number(v) for v in c.state], "output": [c_stated(v) for v in c.output]}
-                        for c in plan.checkpoints],
-    }
-
-
 def generate(derived, plan) -> dict[str, str]:
     """All files of the generated directory, by name (``plan``: the harness
     plan of pipeline.plan_harness)."""
@@ -71,17 +45,19 @@ def generate(derived, plan) -> dict[str, str]:
     files.update(generate_casadi([derived.desired, derived.mass, derived.bias, derived.energy],
                                  f"{P}_sim", P + "_", casadi_banner))
     calls = {**emitted_calls(files[f"{P}_kinematics.c"]), **emitted_calls(files[f"{P}_sim.c"])}
-    context = varm_context(derived, plan, calls)
-    render = renderer(__package__, context, files)
-    render("controller.h.jinja", f"{P}.h")
-    render("controller.c.jinja", f"{P}.c")
+    contexts = varm_contexts(derived, plan, calls)
+    preamble = preamble_of(derived.system.name)
+    render = typed_renderer(__package__, preamble, files)
+    render("controller.h.jinja", f"{P}.h", contexts.controller_header)
+    render("controller.c.jinja", f"{P}.c", contexts.controller_source)
     # constants and maths in the build's precision (fmcc_real.h), as CasADi's are
     files[f"{P}.c"] = in_build_precision(files[f"{P}.c"])
-    render("harness.c.jinja", "harness.c")
-    render("Makefile.jinja", "Makefile")
-    render("CMakeLists.txt.jinja", "CMakeLists.txt")
-    render("binding.py.jinja", f"{P}.py")
-    files.update(shared_runtime(["fmcc_bench.h", "fmcc_trajectory.h", "fmcc_targets.mk"]))
+    render("harness_config.h.jinja", "harness_config.h", contexts.harness_config)
+    render("harness.c.jinja", "harness.c", contexts.harness_data)
+    render("Makefile.jinja", "Makefile", contexts.makefile)
+    render("CMakeLists.txt.jinja", "CMakeLists.txt", contexts.cmake)
+    render("binding.py.jinja", f"{P}.py", contexts.binding)
+    files.update(shared_runtime(list(RUNTIME_FILES)))
     files[f"{derived.system.name}.xml"] = mjcf(
-        derived.system, context["preamble"].format(template="fmcc/varm/mujoco_model.py"))
+        derived.system, preamble.format(template="fmcc/schemes/virtual_arms/mujoco_model.py"))
     return dict(sorted(files.items()))
