@@ -16,7 +16,7 @@ from fmcc.trajectory import TrajectoryFile, TrajectoryFileError
 
 
 def trajectory_of(system: VarmSystem, recorded: TrajectoryFile) -> Trajectory:
-    """The columns of the harness's ``--trajectory`` file (harness.c.jinja);
+    """The columns of the harness's ``--trajectory`` file (contexts.trajectory_columns);
     the end points are the forward kinematics of the recorded θ."""
     if recorded.scheme != "virtual_arms":
         raise TrajectoryFileError(f"a {recorded.scheme} trajectory, not a virtual_arms one")
