@@ -127,6 +127,7 @@ static int open_recording(recording *files, const char *csv_path, const char *tr
                                                  FMCC_VARM_COLUMNS);
         if (!files->trajectory) {
             fprintf(stderr, "cannot write %s\n", trajectory_path);
+            if (files->csv) fclose(files->csv);
             return 0;
         }
     }
@@ -194,7 +195,8 @@ int fmcc_varm_run(const char *csv_path, const char *trajectory_path)
            (double)rise, FMCC_VARM_H_TOLERANCE, (double)speed);
     /* only with constant goals does eq. 20 hold and the arm come to rest */
     if (FMCC_VARM_CONSTANT_GOALS) {
-        fmcc_varm_check(&tally, (double)rise <= FMCC_VARM_H_TOLERANCE, "H (eq. 11) is non-increasing along the run");
+        fmcc_varm_check(&tally, (double)rise <= FMCC_VARM_H_TOLERANCE,
+                        "H (eq. 11) is non-increasing along the run");
         fmcc_varm_check(&tally, (double)speed <= FMCC_VARM_SETTLE_SPEED,
                         "the arm comes to rest (eq. 20: H decreases until dtheta = 0)");
     }
