@@ -9,6 +9,7 @@ Output is deterministic: no dates, no absolute paths.
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 from importlib.resources import files
 from typing import Any, Callable
 
@@ -87,3 +88,13 @@ def typed_renderer(package: str, preamble: str, files_out: dict[str, str]) -> Ca
         files_out[output] = env.get_template(template).render(
             {**names, "preamble": preamble.format(template=template)})
     return render
+
+
+@dataclass(frozen=True)
+class CMakeProject:
+    """``CMakeLists.txt.jinja``, shared by the schemes: the prefix and the
+    harness executable's own sources (the spec's harness.c and the scheme's
+    harness runtime; the controller's are the library's)."""
+    P: str
+    PU: str
+    harness_sources: tuple[str, ...]

@@ -18,9 +18,10 @@ from conftest import ROOT, require_tool
 
 RUNTIME = Path(str(files("fmcc") / "runtime"))
 #: headers that are not self-contained units: a harness runtime's interface
-#: reads its spec's generated harness_config.h; fmcc_real.h is every other
-#: header's scalar type, tested through them
-NOT_ALONE = {"fmcc_modes_harness.h", "fmcc_real.h"}
+#: reads its spec's generated harness_config.h (the virtual-arm one is tested
+#: with a config of its own, test_runtime_varm_c.py); fmcc_real.h is every
+#: other header's scalar type, tested through them
+NOT_ALONE = {"fmcc_modes_harness.h", "fmcc_varm_harness.h", "fmcc_real.h"}
 HEADERS = sorted(p.name for p in RUNTIME.glob("*.h") if p.name not in NOT_ALONE)
 UNIT_TESTS = sorted(p.stem for p in (ROOT / "tests" / "generated_c" / "runtime").glob("test_*.c"))
 

@@ -22,7 +22,7 @@ import math
 
 from fmcc.codegen.casadi_c import call_info, generate_casadi, in_build_precision
 from fmcc.codegen.cfloat import c_number
-from fmcc.codegen.render import c_string, prefix_of, preamble_of, renderer, shared_runtime, typed_renderer
+from fmcc.codegen.render import CMakeProject, c_string, prefix_of, preamble_of, renderer, shared_runtime, typed_renderer
 from fmcc.schemes.function_modes.constants import LIMIT_KINDS, REJECTED_CAP, STATUS_BITS
 from fmcc.schemes.function_modes.derive.structure import transpose
 from fmcc.schemes.function_modes.functions import LAWS
@@ -168,7 +168,6 @@ def controller_context(analysed, plan) -> dict:
     context = {
         "preamble": preamble_of(ir.name),
         "name": ir.name, "P": P, "PU": P.upper(), "GUARD": P.upper() + "_H",
-        "harness_sources": ["harness.c", "fmcc_modes_harness.c"],
         "M": ir.M, "F": len(ir.functions), "L": len(ir.limits), "L_alloc": max(1, len(ir.limits)),
         # at most one substitution per active limit and per slot: the rank-one
         # arrays hold S rows
@@ -255,5 +254,6 @@ def generate(analysed, plan) -> dict[str, str]:
         render_typed("harness.c.jinja", "harness.c", data)
         files.update(shared_runtime(list(HARNESS_RUNTIME)))
         render("Makefile.jinja", "Makefile")
-        render("CMakeLists.txt.jinja", "CMakeLists.txt")
+        render_typed("CMakeLists.txt.jinja", "CMakeLists.txt",
+                     CMakeProject(P, P.upper(), ("harness.c", "fmcc_modes_harness.c")))
     return dict(sorted(files.items()))
