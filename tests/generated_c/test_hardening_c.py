@@ -91,9 +91,11 @@ def test_harness_is_valgrind_memcheck_clean(name, built):
     assert run.stdout.rstrip().splitlines()[-1].endswith(" passed, 0 failed")
 
 
-def _controller_sources(directory: Path) -> list[Path]:
-    """The files a user embeds: the controller and its CasADi kinematics."""
-    return sorted(p for p in directory.glob("fmcc_*.c") if not p.stem.endswith("_sim"))
+def _controller_sources(directory: Path, name: str) -> list[Path]:
+    """The files a user embeds: the controller and its CasADi kinematics (not
+    the plant's CasADi file, nor the harness runtime beside them)."""
+    prefix = prefix_of(name)
+    return sorted(p for p in directory.glob(f"{prefix}*.c") if not p.stem.endswith("_sim"))
 
 
 @pytest.mark.parametrize("name", SPEC_NAMES)
@@ -102,7 +104,7 @@ def test_no_embedded_object_references_the_heap_with_either_compiler(name, built
     require_tool("clang")
     _, directory = built(name)
     for cc in ("gcc", "clang"):
-        for source in _controller_sources(directory):
+        for source in _controller_sources(directory, name):
             obj = tmp_path / f"{cc}-{source.stem}.o"
             subprocess.run([cc, *STRICT_FLAGS, "-O0", "-c", str(source), "-o", str(obj)],
                            check=True, cwd=directory)
@@ -116,12 +118,12 @@ _EDGE = re.compile(r'^edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', re.
 _NODE = re.compile(r'^node: \{ title: "([^"]+)" label: "[^"]*\\n(\d+) bytes \(([a-z,]+)\)"', re.M)
 
 
-def call_graph(directory: Path, tmp_path: Path) -> tuple[dict[str, set[str]], dict[str, str]]:
+def call_graph(directory: Path, name: str, tmp_path: Path) -> tuple[dict[str, set[str]], dict[str, str]]:
     """Call edges and stack-usage kinds of the embedded C, from gcc's
     ``-fcallgraph-info=su`` (one VCG file per object)."""
     edges: dict[str, set[str]] = {}
     stack: dict[str, str] = {}
-    for source in _controller_sources(directory):
+    for source in _controller_sources(directory, name):
         obj = tmp_path / (source.stem + ".o")
         subprocess.run(["gcc", *STRICT_FLAGS, "-O2", "-fcallgraph-info=su", "-c", str(source),
                         "-o", str(obj)], check=True, cwd=directory)
@@ -165,7 +167,7 @@ def test_cycle_finder_finds_cycles():
 @pytest.mark.parametrize("name", SPEC_NAMES)
 def test_call_graph_has_no_cycle_and_no_indirect_call(name, built, tmp_path):
     _, directory = built(name)
-    edges, stack = call_graph(directory, tmp_path)
+    edges, stack = call_graph(directory, name, tmp_path)
     analysed = built(name)[0]
     # the entry point: the function scheme's step, the virtual-arm controller
     step = (prefix_of(analysed.ir.name) + "_step" if name in FUNCTION_SPEC_NAMES
