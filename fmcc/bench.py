@@ -6,12 +6,11 @@ call path; the generated code has no recursion)."""
 from __future__ import annotations
 
 import re
-import subprocess
 import tempfile
 import time
 from pathlib import Path
 
-from fmcc.build import STRICT_FLAGS, build, run_harness
+from fmcc.build import STRICT_FLAGS, build, run_harness, run_tool
 from fmcc.codegen.write import write_directory
 
 _NODE = re.compile(r'node: \{ title: "(?P<title>[^"]+)" label: "[^"]*?\\n[^"]*?\\n(?P<bytes>\d+) bytes')
@@ -43,18 +42,15 @@ def controller_figures(directory: Path, P: str, root: str) -> dict:
     sources = [f"{P}.c", f"{P}_kinematics.c"]
     flags = list(STRICT_FLAGS) + ["-O2", "-c", "-fstack-usage", "-fcallgraph-info=su"]
     start = time.perf_counter()
-    subprocess.run(["gcc", *flags, *sources], cwd=directory, check=True, capture_output=True)
+    run_tool(["gcc", *flags, *sources], directory)
     gcc_s = time.perf_counter() - start
-    sizes = subprocess.run(["size", *[s[:-2] + ".o" for s in sources]], cwd=directory, check=True,
-                           capture_output=True, text=True).stdout.splitlines()[1:]
+    sizes = run_tool(["size", *[s[:-2] + ".o" for s in sources]], directory).splitlines()[1:]
     text = {line.split()[-1]: int(line.split()[0]) for line in sizes}
     probe = directory / "state_size.c"
     probe.write_text(f'#include <stdio.h>\n#include "{P}.h"\n'
                      f'int main(void) {{ printf("%lu\\n", (unsigned long)sizeof({P}_state)); return 0; }}\n')
-    subprocess.run(["gcc", *STRICT_FLAGS, "-o", "state_size", "state_size.c"], cwd=directory, check=True,
-                   capture_output=True)
-    state_bytes = int(subprocess.run(["./state_size"], cwd=directory, check=True, capture_output=True,
-                                     text=True).stdout)
+    run_tool(["gcc", *STRICT_FLAGS, "-o", "state_size", "state_size.c"], directory)
+    state_bytes = int(run_tool(["./state_size"], directory, what="the state size probe"))
     graphs = [(directory / (s[:-2] + ".ci")).read_text() for s in sources]
     return {"gcc_s": gcc_s, "code_bytes": sum(text.values()), "code_bytes_controller": text[f"{P}.o"],
             "code_bytes_kinematics": text[f"{P}_kinematics.o"], "state_bytes": state_bytes,

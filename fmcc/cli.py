@@ -3,7 +3,9 @@ the pipeline's stages, nothing else.
 
 Exit codes: 0 ok; 1 the spec is valid but a verification fails; 2 invalid
 spec or usage, printed as ``FILE:LINE:COL: PATH: message`` without traceback
-(``--debug`` shows it).
+(``--debug`` shows it). Generated C that this machine cannot build or run
+(no compiler, a failed ``make``: fmcc.build) is exit 2 as well, one line
+``DIR: make TARGET failed: <first compiler error line>``.
 """
 
 from __future__ import annotations
@@ -12,7 +14,8 @@ import argparse
 import json
 import sys
 
-from fmcc.errors import EngineError, OutputError, Refused, SpecError, SpecErrors, VerificationError
+from fmcc.errors import (BuildError, EngineError, OutputError, Refused, SpecError, SpecErrors,
+                         VerificationError)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -273,9 +276,13 @@ def main(argv: list[str] | None = None) -> int:
         print(_one_line(f"fmcc {args.command}: error: {exc}"), file=sys.stderr)
         return 2
     except EngineError as exc:
-        # the machine, not the spec: no C compiler, an unwritable cache; the
-        # compiler's own messages follow the first line
+        # the machine (or fmcc), not the spec: no C compiler, a failed make
+        # (BuildError: one located line, DIR: make TARGET failed: …), an
+        # unwritable cache; with --debug the compiler's whole output and the
+        # traceback
         if args.debug:
+            if isinstance(exc, BuildError) and exc.output:
+                print(exc.output, file=sys.stderr)
             raise
         print(f"fmcc {args.command}: error: {exc}", file=sys.stderr)
         return 2

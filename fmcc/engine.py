@@ -37,8 +37,8 @@ from pathlib import Path
 from typing import Any, Callable
 
 from fmcc import __version__
-from fmcc.build import STRICT_FLAGS
-from fmcc.errors import EngineError
+from fmcc.build import STRICT_FLAGS, make, strict_flags
+from fmcc.errors import BuildError, EngineError
 from fmcc.progress import progress_bar
 from fmcc.trajectory import TrajectoryFile, read_trajectory
 
@@ -178,15 +178,14 @@ def cached_harness(spec_path: str | Path, overrides,
     try:
         for name, text in generated.items():
             (staging / name).write_text(text, encoding="utf-8")
-        flags = " ".join(STRICT_FLAGS + OPTIMISATION)
         try:
-            make = subprocess.run(["make", "-s", "-C", str(staging), "harness", f"CC={CC}", f"CFLAGS={flags}"],
-                                  capture_output=True, text=True)
-        except FileNotFoundError:
-            raise EngineError("the C engine needs make and gcc on PATH (or --engine reference)") from None
-        if make.returncode != 0:
-            raise EngineError(f"building the generated harness failed (gcc and make on PATH? or "
-                              f"--engine reference):\n{make.stderr[-4000:]}")
+            make(staging, "harness", {"CC": CC, "CFLAGS": strict_flags(OPTIMISATION)},
+                 hint="the C engine needs make and gcc; or --engine reference")
+        except BuildError:
+            # kept, so that the directory the error names can be looked at;
+            # a later run removes it once it is STALE_STAGING_S old
+            staging = None
+            raise
         (staging / FIGURES).write_bytes(pickle.dumps(plan))
         try:
             os.rename(staging, entry)
@@ -195,7 +194,8 @@ def cached_harness(spec_path: str | Path, overrides,
             if _entry(entry) is None:
                 raise
     finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
     return entry / "harness", plan
 
 

@@ -10,6 +10,11 @@ input checks):
 * :class:`VerificationError` — the spec is valid but a verification fails (a
   priority fallback that finds no room, a harness that fails). Exit 1.
 
+Beside them, :class:`EngineError` and its :class:`BuildError`: generated C
+could not be built or run on this machine (no compiler, a failed ``make``).
+That is neither the spec's fault nor a failed verification, and the command
+line reports it as a usage error: exit 2, one line.
+
 Anything else is a bug in fmcc itself and keeps its traceback.
 """
 
@@ -128,5 +133,19 @@ class OutputError(ValueError):
 
 
 class EngineError(RuntimeError):
-    """``fmcc simulate``'s C engine could not build or run the harness (no
-    compiler, an unwritable cache: the machine, not the spec; exit 2)."""
+    """Generated C could not be built or run here (no compiler, an
+    unwritable cache, a harness that crashed): the machine or fmcc, not the
+    spec; exit 2, one line."""
+
+
+class BuildError(EngineError):
+    """``make`` or a compiler failed on a generated directory (fmcc.build,
+    the one runner): ``DIR: make TARGET failed: <first error line>``, one
+    line; the tool's whole output is kept in ``output``."""
+
+    def __init__(self, directory, what: str, line: str, output: str = ""):
+        super().__init__(f"{directory}: {what} failed: {line}")
+        self.directory = str(directory)
+        self.what = what
+        self.line = line
+        self.output = output

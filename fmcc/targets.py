@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fmcc.bench import deepest_stack
+from fmcc.build import make, run_tool
 from fmcc.codegen.write import write_directory
 
 @dataclass(frozen=True)
@@ -81,16 +82,15 @@ def target_figures(files: dict[str, str], P: str, root: str, target: Target,
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp, "generated")
         write_directory(files, str(directory))
-        run = subprocess.run(["make", "-s", "-C", str(directory), "target", f"TARGET={target.name}"],
-                             capture_output=True, text=True, check=True)
+        table = make(directory, "target", {"TARGET": target.name})
         objects = {Path(name).stem: {"text": int(text), "data": int(data), "bss": int(bss)}
-                   for text, data, bss, name in _SIZE_ROW.findall(run.stdout)}
+                   for text, data, bss, name in _SIZE_ROW.findall(table)}
         build = directory / f"target-{target.name}-{target.real}"
         graphs = [p.read_text() for p in sorted(build.glob("*.ci"))]
         figures = {
             "target": target.name, "real": target.real, "objects": objects,
             **{key: sum(o[key] for o in objects.values()) for key in ("text", "data", "bss")},
-            "state_bytes": int(_STATE.search(run.stdout).group(1)),
+            "state_bytes": int(_STATE.search(table).group(1)),
             "stack_bytes": deepest_stack(graphs, root),
             "instructions_per_step": None, "instruction_method": None,
         }
@@ -121,8 +121,7 @@ def _driver_states(driver: str) -> int:
 
 def _instructions_per_step(directory: Path, target: Target, stdin: str, states: int) -> float:
     harness = f"target-{target.name}-{target.real}/harness"
-    subprocess.run(["make", "-s", "-C", str(directory), harness, f"TARGET={target.name}"],
-                   capture_output=True, text=True, check=True)
+    make(directory, harness, {"TARGET": target.name})
     counts = []
     for repeat in (0, REPEAT):
         log = directory / f"exec-{repeat}.log"
@@ -252,17 +251,15 @@ def run_on_board(directory: Path, target: Target, driver: str, repeat: int = 1,
     board = BOARDS[target.name]
     embedded = Path(__file__).parent / "embedded"
     build = directory / f"target-{target.name}-{target.real}"
-    subprocess.run(["make", "-s", "-C", str(directory), "target", f"TARGET={target.name}"],
-                   capture_output=True, text=True, check=True)
+    make(directory, "target", {"TARGET": target.name})
     (build / "driver.c").write_text(driver)
     elf = build / f"driver-{repeat}.elf"
     arch = _make_variable(directory, "TARGET_ARCH_FLAGS", target).split()
-    subprocess.run([target.compiler, "-std=c99", "-O2", *arch, f"-DFMCC_REAL={target.real}",
-                    f"-DFMCC_REPEAT={repeat}", "-I", str(directory), "-T", str(embedded / "mps2.ld"),
-                    "-nostartfiles", "--specs=rdimon.specs", "-Wl,--gc-sections", "-o", str(elf),
-                    str(embedded / "mps2_start.c"), str(build / "driver.c"),
-                    *[str(p) for p in sorted(build.glob("*.o")) if p.stem != "state_size"], "-lm"],
-                   capture_output=True, text=True, check=True)
+    run_tool([target.compiler, "-std=c99", "-O2", *arch, f"-DFMCC_REAL={target.real}",
+              f"-DFMCC_REPEAT={repeat}", "-I", str(directory), "-T", str(embedded / "mps2.ld"),
+              "-nostartfiles", "--specs=rdimon.specs", "-Wl,--gc-sections", "-o", str(elf),
+              str(embedded / "mps2_start.c"), str(build / "driver.c"),
+              *[str(p) for p in sorted(build.glob("*.o")) if p.stem != "state_size"], "-lm"], directory)
     log = build / f"exec-{repeat}.log"
     command = ["qemu-system-arm", "-M", board, "-nographic", "-monitor", "none", "-serial", "none",
                "-semihosting-config", "enable=on,target=native", "-kernel", str(elf)]
@@ -274,9 +271,8 @@ def run_on_board(directory: Path, target: Target, driver: str, repeat: int = 1,
 
 def _make_variable(directory: Path, name: str, target: Target) -> str:
     """A variable of fmcc_targets.mk for ``target``, as make expands it."""
-    probe = subprocess.run(["make", "-s", "-C", str(directory), "--eval", f"print-var: ; @echo $({name})",
-                            "print-var", f"TARGET={target.name}"], capture_output=True, text=True, check=True)
-    return probe.stdout.strip()
+    return make(directory, "print-var", {"TARGET": target.name},
+                options=("--eval", f"print-var: ; @echo $({name})")).strip()
 
 
 def _executed(log: Path) -> int:
@@ -295,10 +291,9 @@ def host_driver_output(directory: Path, P: str, driver: str, real: str) -> str:
     build.mkdir(exist_ok=True)
     (build / "driver.c").write_text(driver)
     binary = build / "driver"
-    subprocess.run(["gcc", "-std=c99", "-O2", "-ffp-contract=off", f"-DFMCC_REAL={real}",
-                    "-I", str(directory),
-                    "-o", str(binary), str(build / "driver.c"), str(directory / f"{P}.c"),
-                    str(directory / f"{P}_kinematics.c"), "-lm"], capture_output=True, text=True, check=True)
+    run_tool(["gcc", "-std=c99", "-O2", "-ffp-contract=off", f"-DFMCC_REAL={real}", "-I", str(directory),
+              "-o", str(binary), str(build / "driver.c"), str(directory / f"{P}.c"),
+              str(directory / f"{P}_kinematics.c"), "-lm"], directory)
     return subprocess.run([str(binary)], capture_output=True, text=True, check=True).stdout
 
 

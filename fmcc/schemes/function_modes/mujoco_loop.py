@@ -323,8 +323,8 @@ def harness_library(entry: Path, name: str) -> Path:
     import shutil
     import tempfile
     from fmcc.codegen.render import prefix_of
+    from fmcc.build import make, strict_flags
     from fmcc.engine import CC, OPTIMISATION
-    from fmcc.build import STRICT_FLAGS
     library = entry / f"lib{prefix_of(name)}_harness.so"
     if library.exists():
         return library
@@ -332,11 +332,7 @@ def harness_library(entry: Path, name: str) -> Path:
         for source in entry.iterdir():
             if source.is_file() and source.suffix in (".c", ".h", ".mk", ".xml") or source.name == "Makefile":
                 shutil.copy(source, scratch)
-        flags = " ".join(STRICT_FLAGS + OPTIMISATION)
-        make = subprocess.run(["make", "-s", "-C", scratch, "harness-lib", f"CC={CC}", f"CFLAGS={flags}"],
-                              capture_output=True, text=True)
-        if make.returncode != 0:
-            raise RuntimeError(f"building the harness library failed:\n{make.stderr[-4000:]}")
+        make(scratch, "harness-lib", {"CC": CC, "CFLAGS": strict_flags(OPTIMISATION)})
         os.replace(Path(scratch) / library.name, library)
     return library
 
@@ -362,7 +358,9 @@ def simulate_on_mujoco(analysed, frames: Path | None = None, drives: bool = Fals
                           Path(frames) if frames else None, drives)
         done = run_child(plan, scratch / "plan.json")
         if done.returncode not in (0, 1) or not (scratch / "figures.json").exists():
-            raise RuntimeError(f"the MuJoCo loop failed (exit {done.returncode}):\n{done.stderr[-4000:]}")
+            from fmcc.errors import EngineError
+            last = ([l for l in done.stderr.splitlines() if l.strip()] or ["no output"])[-1]
+            raise EngineError(f"{entry}: the MuJoCo loop failed (exit {done.returncode}): {last}")
         run = simulation_run(ir, trajectory_of(ir, read_trajectory(scratch / "trajectory")),
                              "generated C on MuJoCo")
         measured = json.loads((scratch / "figures.json").read_text())

@@ -37,14 +37,12 @@ from fmcc.codegen.render import prefix_of
 from fmcc.codegen.write import write_directory
 from fmcc.schemes.virtual_arms.ir import VarmSystem
 from fmcc.schemes.virtual_arms.simulate import end_points
-from fmcc.build import STRICT_FLAGS, build
+from fmcc.build import build, make, strict_flags
 
 
 def build_library(directory: str | Path) -> None:
     """``make lib``: libfmcc_NAME.so with the strict flags, -fPIC -shared."""
-    flags = " ".join(STRICT_FLAGS + ("-O2",))
-    subprocess.run(["make", "-s", "-C", str(directory), "lib", f"CFLAGS={flags}"],
-                   check=True, capture_output=True, text=True)
+    make(directory, "lib", {"CFLAGS": strict_flags()})
 
 
 def load_binding(directory: str | Path, name: str):
