@@ -4,14 +4,15 @@ built once, run to write a trajectory file (:mod:`fmcc.trajectory`).
 The cache is ``$FMCC_CACHE_DIR``, else ``$XDG_CACHE_HOME/fmcc``, else
 ``~/.cache/fmcc``. An entry is a generated directory with its built harness
 and what the figures need (``fmcc.figures``: the scheme's figure plan,
-pickled), named by the spec file and a key: the SHA-256 of the spec file's
-bytes, the ``--set`` overrides, every file of the installed fmcc package
-(its version, Python sources, templates and runtime C: a change to fmcc that
-changes the output gets a new entry, even without a version bump) and the
-compiler and flags. So an override gets its own entry, and a warm run reads
-neither the YAML nor the IR's exact matrices: it runs the harness and
-measures its trajectory, in about a second. (A spec that names other files
-must add their bytes to the key.)
+pickled), named by the spec file and a key (the one digest module,
+:func:`fmcc.codegen.fingerprint.entry_key`): the spec file's bytes, the
+``--set`` overrides, every file of the installed fmcc package (its version,
+Python sources, templates and runtime C: a change to fmcc that changes the
+output gets a new entry, even without a version bump) and the compiler and
+flags. So an override gets its own entry, and a warm run reads neither the
+YAML nor the IR's exact matrices: it runs the harness and measures its
+trajectory, in about a second. The files the spec names (URDFs) are not in
+the key: the entry keeps their digests, and a changed one makes it stale.
 
 An entry is built in a private staging directory and renamed into place in
 one step, so that concurrent runs never see half an entry: the first rename
@@ -22,7 +23,6 @@ by a killed run is removed by the next run once it is an hour old.
 from __future__ import annotations
 
 import atexit
-import hashlib
 import importlib
 import os
 import pickle
@@ -32,12 +32,11 @@ import subprocess
 import tempfile
 import time
 from dataclasses import dataclass
-from importlib.resources import files
 from pathlib import Path
 from typing import Any, Callable
 
-from fmcc import __version__
 from fmcc.build import STRICT_FLAGS, make, strict_flags
+from fmcc.codegen.fingerprint import entry_key, file_digest
 from fmcc.errors import BuildError, EngineError
 from fmcc.progress import progress_bar
 from fmcc.trajectory import TrajectoryFile, read_trajectory
@@ -66,7 +65,6 @@ class FigurePlan:
     sources: tuple[tuple[str, str], ...] = ()
 
     def fresh(self) -> bool:
-        from fmcc.codegen.fingerprint import file_digest
         return all(file_digest(path) == digest for path, digest in self.sources)
 
     def run(self, recorded: TrajectoryFile):
@@ -80,15 +78,6 @@ def cache_root() -> Path:
     if os.environ.get("XDG_CACHE_HOME"):
         return Path(os.environ["XDG_CACHE_HOME"]) / "fmcc"
     return Path.home() / ".cache" / "fmcc"
-
-
-def _package_digest() -> bytes:
-    digest = hashlib.sha256(f"fmcc {__version__}\n".encode())
-    root = Path(str(files("fmcc")))
-    for path in sorted(root.rglob("*")):
-        if path.is_file() and "__pycache__" not in path.parts:
-            digest.update(str(path.relative_to(root)).encode() + b"\n" + path.read_bytes())
-    return digest.digest()
 
 
 def _spec_bytes(spec_path: str | Path) -> bytes:
@@ -108,13 +97,7 @@ def _spec_bytes(spec_path: str | Path) -> bytes:
 
 def cache_key(spec_path: str | Path, overrides=()) -> str:
     """The key of the cache entry of a spec file with its overrides."""
-    digest = hashlib.sha256()
-    digest.update(_spec_bytes(spec_path))
-    for override in overrides:
-        digest.update(b"\0set " + override.encode())
-    digest.update(_package_digest())
-    digest.update(" ".join((CC, *STRICT_FLAGS, *OPTIMISATION)).encode())
-    return digest.hexdigest()
+    return entry_key(_spec_bytes(spec_path), overrides, " ".join((CC, *STRICT_FLAGS, *OPTIMISATION)))
 
 
 def entry_path(spec_path: str | Path, overrides=()) -> Path:

@@ -1,16 +1,31 @@
-"""Rebuild avoidance: the fingerprint of what a generated directory was
-compiled from, and of what was written, kept in it as ``fmcc.hash``.
+"""The one content digest of fmcc: what a generated directory (``fmcc.hash``)
+and a cache entry of ``fmcc simulate`` (:mod:`fmcc.engine`) were made from.
 
-The fingerprint is the SHA-256 of the fmcc version, the validated spec (the
-pydantic models after ``--set`` overrides, as canonical JSON: comments,
-formatting and key order of the YAML do not count), the bytes of every
-file the spec names (the URDFs of its arms) and every template and runtime
-C file of the package. Below it, ``fmcc.hash`` lists every generated
-file with the SHA-256 of its bytes, so that a deleted or edited file makes
-the directory out of date, and so that the writer knows which files in the
-directory are fmcc's (:mod:`fmcc.codegen.write` keeps the others). A
-change to fmcc's Python code that changes the output without a version bump
-is not seen: ``fmcc compile --force`` rebuilds regardless.
+One policy, two keys, one walk of the package (:func:`package_digest`):
+
+* ``fmcc.hash`` (:func:`fingerprint`, DESIGN.md's generated directory): the
+  SHA-256 of the fmcc version, the validated spec (the pydantic models
+  after ``--set`` overrides, as canonical JSON: comments, formatting and key
+  order of the YAML do not count), the bytes of every file the spec names
+  (the URDFs of its arms; by content, not by where they are) and every file
+  of the package that is not Python: the templates and the runtime files
+  that are rendered or copied into the directory (``.jinja``, ``.c``,
+  ``.h``, ``.mk``, the linker script). Python is left out on purpose: the
+  committed ``generated/`` carries its ``fmcc.hash``, which would otherwise
+  change with every edit of fmcc's Python. So a change to fmcc's Python
+  code that changes the output without a version bump is not seen here:
+  ``fmcc compile --force`` rebuilds regardless. Below the fingerprint,
+  ``fmcc.hash`` lists every generated file with the SHA-256 of its bytes,
+  so that a deleted or edited file makes the directory out of date, and so
+  that the writer knows which files in the directory are fmcc's
+  (:mod:`fmcc.codegen.write` keeps the others).
+* a cache entry (:func:`entry_key`): the SHA-256 of the spec file's bytes,
+  the ``--set`` overrides, every file of the package, Python included (an
+  entry is never looked at by a person, and a stale one would silently give
+  old figures), and the compiler and its flags. The files the spec names
+  are not in the key (a warm run reads neither the YAML nor the URDFs): the
+  entry keeps their :func:`file_digest` and is stale when one changed
+  (``fmcc.engine.FigurePlan.fresh``).
 """
 
 from __future__ import annotations
@@ -45,8 +60,7 @@ def fingerprint(spec, sources=()) -> str:
     # machine's site-packages, a checkout's folder) must not change the hash
     for source_digest in sorted(file_digest(s) for s in sources):
         digest.update(f"\0source {source_digest}".encode())
-    for name, data in _sources(files("fmcc")):
-        digest.update(name.encode() + b"\n" + data)
+    digest.update(package_digest(python=False))
     return (f"# what this directory was generated from, and the files generated; fmcc compile\n"
             f"# skips it while both match (--force rebuilds)\n"
             f"fmcc {__version__}\nsha256 {digest.hexdigest()}\n")
@@ -86,18 +100,38 @@ def listed_files(directory: str | Path) -> set[str] | None:
     return None if listing is None else set(listing[1])
 
 
-def _sources(folder, prefix: str = "") -> list[tuple[str, bytes]]:
-    """(path, bytes) of every template and C file under ``folder``, sorted."""
-    found = []
-    for entry in sorted(folder.iterdir(), key=lambda e: e.name):
-        if entry.is_dir() and entry.name != "__pycache__":
-            found.extend(_sources(entry, f"{prefix}{entry.name}/"))
-        elif entry.name.endswith(_SOURCE_SUFFIXES):
-            found.append((prefix + entry.name, entry.read_bytes()))
-    return found
+def package_files(*, python: bool) -> list[str]:
+    """The package's files a digest covers (module docstring), as paths
+    inside the package, sorted; ``python``: with the Python sources
+    (``.py``), else without them. Byte code is never among them."""
+    root = Path(str(files("fmcc")))
+    return sorted(path.relative_to(root).as_posix() for path in root.rglob("*")
+                  if path.is_file() and "__pycache__" not in path.parts
+                  and (python or path.suffix != ".py"))
 
 
-_SOURCE_SUFFIXES = (".jinja", ".c", ".h")
+def package_digest(*, python: bool) -> bytes:
+    """The SHA-256 of :func:`package_files`: each file's path, a newline and
+    its bytes, by path."""
+    root = Path(str(files("fmcc")))
+    digest = hashlib.sha256()
+    for name in package_files(python=python):
+        digest.update(name.encode() + b"\n" + (root / name).read_bytes())
+    return digest.digest()
+
+
+def entry_key(spec_bytes: bytes, overrides, toolchain: str) -> str:
+    """The key of a cache entry (module docstring): the spec file's bytes,
+    its ``--set`` overrides, the package with its Python, and ``toolchain``
+    (the compiler and its flags)."""
+    digest = hashlib.sha256()
+    digest.update(spec_bytes)
+    for override in overrides:
+        digest.update(b"\0set " + override.encode())
+    digest.update(f"fmcc {__version__}\n".encode())
+    digest.update(package_digest(python=True))
+    digest.update(toolchain.encode())
+    return digest.hexdigest()
 
 
 def up_to_date(directory: str | Path, expected: str) -> bool:
