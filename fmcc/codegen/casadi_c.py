@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import re
 import tempfile
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -125,10 +126,52 @@ class CasadiCall:
     int_type: str = "int"
 
 
-def call_info(function: ca.Function, prefix: str) -> CasadiCall:
-    """Symbol and work sizes of ``function`` once generated with ``prefix``."""
-    return CasadiCall(f"{prefix}{function.name()}", max(1, function.sz_arg()),
-                      max(1, function.sz_res()), max(1, function.sz_iw()), max(1, function.sz_w()))
+#: the rebuilt function (:func:`_as_emitted`) of each function and prefix,
+#: while the function lives: the rebuild of a large plant takes a second,
+#: and both :func:`emitted_call` and :func:`generate_casadi` need it
+_EMITTED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _as_emitted(function: ca.Function, prefix: str) -> ca.Function:
+    """``function`` as :func:`generate_casadi` emits it: named ``prefix +
+    name`` (exported symbols carry the system's prefix, so that several
+    generated controllers link into one program) and rebuilt with
+    common-subexpression elimination."""
+    by_prefix = _EMITTED.setdefault(function, {})
+    if prefix not in by_prefix:
+        inputs = function.mx_in() if function.is_a("MXFunction") else function.sx_in()
+        by_prefix[prefix] = ca.Function(prefix + function.name(), inputs, function.call(inputs),
+                                        function.name_in(), function.name_out(), {"cse": True})
+    return by_prefix[prefix]
+
+
+def _generator(basename: str) -> ca.CodeGenerator:
+    # CasADi's own non-static helpers get a per-file prefix, so two generated
+    # files never define the same symbol
+    return ca.CodeGenerator(f"{basename}.c", {"with_header": True, "casadi_int": "int",
+                                              "casadi_real": "FMCC_REAL", "prefix": basename + "_",
+                                              "with_export": False})
+
+
+_WORK = r"if \(sz_arg\) \*sz_arg = (\d+);\s*if \(sz_res\) \*sz_res = (\d+);\s*" \
+        r"if \(sz_iw\) \*sz_iw = (\d+);\s*if \(sz_w\) \*sz_w = (\d+);"
+
+
+def emitted_call(function: ca.Function, prefix: str) -> CasadiCall:
+    """Symbol and work sizes of ``function`` as :func:`generate_casadi`
+    emits it: what the emitted ``SYMBOL_work`` reports, each at least 1 (C
+    has no arrays of size 0). These are the sizes of the C, not of the
+    function: CasADi's C for an SX function keeps its work in local
+    variables, so it asks for no ``w`` where ``function.sz_w()`` counts
+    every work element (grasp18's kinematics: 0 against 88)."""
+    emitted = _as_emitted(function, prefix)
+    generator = _generator("sizes")
+    generator.add(emitted)
+    symbol = emitted.name()
+    found = re.search(rf"\bint {re.escape(symbol)}_work\([^)]*\) \{{\s*{_WORK}", generator.dump())
+    if found is None:   # an fmcc bug, or a CasADi whose C this module does not know
+        raise AssertionError(f"CasADi's C for {symbol} has no {symbol}_work with the four sizes")
+    return CasadiCall(symbol, *(max(1, int(size)) for size in found.groups()))
 
 
 def generate_casadi(functions: list[ca.Function], basename: str, prefix: str,
@@ -137,22 +180,12 @@ def generate_casadi(functions: list[ca.Function], basename: str, prefix: str,
     ``group_stores``: with :func:`group_output_stores`.
 
     Exported symbols are ``prefix + function name``; CasADi's internal ones
-    get the same prefix through its ``prefix`` option."""
-    # exported symbols carry the system's prefix, so that several generated
-    # controllers link into one program
-    renamed = []
-    for f in functions:
-        inputs = f.mx_in() if f.is_a("MXFunction") else f.sx_in()
-        renamed.append(ca.Function(prefix + f.name(), inputs, f.call(inputs),
-                                   f.name_in(), f.name_out(), {"cse": True}))
-    # CasADi's own non-static helpers get a per-file prefix, so two generated
-    # files never define the same symbol
-    options = {"with_header": True, "casadi_int": "int", "casadi_real": "FMCC_REAL",
-               "prefix": basename + "_", "with_export": False}
+    get the same prefix through its ``prefix`` option. A caller's work
+    arrays take their sizes from :func:`emitted_call`."""
     with tempfile.TemporaryDirectory() as tmp:
-        generator = ca.CodeGenerator(f"{basename}.c", options)
-        for function in renamed:
-            generator.add(function)
+        generator = _generator(basename)
+        for function in functions:
+            generator.add(_as_emitted(function, prefix))
         generator.generate(tmp + "/")
         c_text = Path(tmp, f"{basename}.c").read_text()
         h_text = Path(tmp, f"{basename}.h").read_text()

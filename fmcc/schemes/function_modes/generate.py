@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from importlib.resources import files as package_files
 
-from fmcc.codegen.casadi_c import call_info, generate_casadi, in_build_precision
+from fmcc.codegen.casadi_c import emitted_call, generate_casadi, in_build_precision
 from fmcc.codegen.cfloat import c_number, c_stated
 from fmcc.codegen.render import c_string, prefix_of, preamble_of, renderer, shared_runtime
 from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DELAY_MAX, DRIVE_DURATION, DRIVE_LONGEST_RAMP,
@@ -204,7 +204,7 @@ def _structure_context(derived, P: str) -> dict:
                    "value": value, "entries": sum(n * n for n in size), "rows": rows,
                    "cols": [j for b in s.blocks for j in b.cols],
                    "arm_block": arm_block, "arm_position": arm_position},
-        "lean": call_info(derived.step_kinematics, P + "_"),
+        "lean": emitted_call(derived.step_kinematics, P + "_"),
     }
 
 
@@ -280,7 +280,7 @@ def controller_context(analysed, plan) -> dict:
         # C forbids empty arrays: a spec without limits has one empty name
         "limit_names": [c_string(l.name) for l in ir.limits] or ['""'],
         "command_lines": command_lines, "unused_command_args": unused,
-        "kin": call_info(derived.kinematics, P + "_"),
+        "kin": emitted_call(derived.kinematics, P + "_"),
         "structured": derived.structure is not None,
         "controller_parts": controller_parts(derived),
         "nominal_step": "step_structured" if derived.structure is not None else "step_dense",
@@ -316,9 +316,9 @@ def controller_context(analysed, plan) -> dict:
             "drive_longest_ramp": c_number(DRIVE_LONGEST_RAMP),
             "drive_steps": int(round(DRIVE_DURATION / ir.sample_time)),
             "steps_measured": [_step_context(step, len(ir.functions)) for step in plan.steps],
-            "plant": call_info(derived.plant_step, P + "_"),
-            "scenario": call_info(derived.scenario, P + "_"),
-            "forces": call_info(derived.plant_forces, P + "_"),
+            "plant": emitted_call(derived.plant_step, P + "_"),
+            "scenario": emitted_call(derived.scenario, P + "_"),
+            "forces": emitted_call(derived.plant_forces, P + "_"),
             "theta_size": theta_size(ir.M), "delay_max": DELAY_MAX,
             "bodies": len(sim.bodies),
         })

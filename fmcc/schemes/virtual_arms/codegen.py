@@ -9,26 +9,10 @@ dynamics, H and the desired positions (what the harness needs).
 
 from __future__ import annotations
 
-import re
-
-from fmcc.codegen.casadi_c import CasadiCall, generate_casadi, in_build_precision
+from fmcc.codegen.casadi_c import CasadiCall, emitted_call, generate_casadi, in_build_precision
 from fmcc.codegen.cfloat import c_number, c_stated
 from fmcc.codegen.render import preamble_of, prefix_of, renderer, shared_runtime
 from fmcc.schemes.virtual_arms.mujoco_model import mjcf
-
-
-_WORK = re.compile(r"int (?P<symbol>\w+)_work\(.*?\) \{\s*"
-                   r"if \(sz_arg\) \*sz_arg = (?P<arg>\d+);\s*if \(sz_res\) \*sz_res = (?P<res>\d+);\s*"
-                   r"if \(sz_iw\) \*sz_iw = (?P<iw>\d+);\s*if \(sz_w\) \*sz_w = (?P<w>\d+);", re.DOTALL)
-
-
-def emitted_calls(c_text: str) -> dict[str, CasadiCall]:
-    """Symbol → work sizes, read from the ``*_work`` functions of a generated
-    CasADi file: the sizes of the functions as emitted (rebuilt with
-    common-subexpression elimination by :func:`generate_casadi`), which need
-    not equal the sizes of the functions before the rebuild."""
-    return {m["symbol"]: CasadiCall(m["symbol"], *(max(1, int(m[k])) for k in ("arg", "res", "iw", "w")))
-            for m in _WORK.finditer(c_text)}
 
 
 def varm_context(derived, plan, calls: dict[str, CasadiCall]) -> dict:
@@ -70,7 +54,9 @@ def generate(derived, plan) -> dict[str, str]:
                                  casadi_banner))
     files.update(generate_casadi([derived.desired, derived.mass, derived.bias, derived.energy],
                                  f"{P}_sim", P + "_", casadi_banner))
-    calls = {**emitted_calls(files[f"{P}_kinematics.c"]), **emitted_calls(files[f"{P}_sim.c"])}
+    calls = {call.symbol: call for call in (emitted_call(f, P + "_") for f in
+                                            (*derived.subsystems, derived.potential, derived.desired,
+                                             derived.mass, derived.bias, derived.energy))}
     context = varm_context(derived, plan, calls)
     render = renderer(__package__, context, files)
     render("controller.h.jinja", f"{P}.h")

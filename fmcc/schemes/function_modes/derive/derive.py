@@ -15,7 +15,7 @@ Where the kinematics is linear the same products are also kept exact in SymPy
 
 Each CasADi function carries its own name, input and output names; code
 generation and the C callers read them from the function itself
-(:func:`fmcc.codegen.casadi_c.call_info`), so they are written once.
+(:func:`fmcc.codegen.casadi_c.emitted_call`), so they are written once.
 """
 
 from __future__ import annotations
