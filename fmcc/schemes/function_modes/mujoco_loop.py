@@ -50,11 +50,12 @@ def plant_plan(ir, directory: Path, trajectory: Path, figures: Path, frames: Pat
                drives: bool) -> dict:
     """What the child needs, from the IR (the child does not analyse the spec)."""
     from fmcc.codegen.render import prefix_of
+    from fmcc.schemes.function_modes.model.chain import own_joints
     from fmcc.schemes.function_modes.mujoco_model import MUJOCO_SUBSTEPS, motor_joints
     sim = ir.simulation
     coupled = [{"joint": f"{j.name}_{c.arm}", "coupling": list(j.coupling), "offset": j.offset}
                for c in ir.chains for j in c.joints if j.type != "fixed"]
-    own = {name for name, direct in motor_joints(ir) if direct}
+    own = set(own_joints(ir.chains).values())
     grasp = [c.start for c in sim.checks if c.kind == "force"]
     return {
         "library": str(directory / f"lib{prefix_of(ir.name)}_harness.so"),

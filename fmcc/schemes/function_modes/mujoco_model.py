@@ -48,7 +48,7 @@ import numpy as np
 import sympy as sp
 
 from fmcc.errors import SpecError
-from fmcc.schemes.function_modes.model.chain import motor_ratio, virtual_symbols
+from fmcc.schemes.function_modes.model.chain import motor_ratio, own_joints, virtual_symbols
 from fmcc.schemes.function_modes.model.ir import SystemIR
 from fmcc.spec import expr
 
@@ -246,15 +246,9 @@ def _linear_row(ir: SystemIR, mode) -> tuple[tuple[float, ...], float] | None:
 
 def motor_joints(ir: SystemIR) -> list[tuple[str, bool]]:
     """Each real motor's MuJoCo joint and whether it is a chain joint of its
-    own (True) or a rotor (False)."""
-    direct: dict[int, str] = {}
-    for chain in ir.chains:
-        for joint in chain.joints:
-            c = np.array(joint.coupling) if joint.coupling else None
-            if c is not None and joint.offset == 0 and np.count_nonzero(c) == 1 and c.max() == 1.0:
-                direct.setdefault(int(np.argmax(c)), f"{joint.name}_{chain.arm}")
-    return [(direct[i], True) if i in direct else (f"rotor_{name}", False)
-            for i, name in enumerate(ir.r_names)]
+    own (True, model.chain.own_joints) or a rotor (False)."""
+    own = own_joints(ir.chains)
+    return [(own[i], True) if i in own else (f"rotor_{name}", False) for i, name in enumerate(ir.r_names)]
 
 
 def _shape(body, radius: float) -> tuple[str, list[float]]:
@@ -326,7 +320,7 @@ def mjcf(ir: SystemIR, preamble: str = "") -> str:
         children.setdefault(body.parent, []).append(i)
     true_inertia = sim.plant_inertia
     #: the chain joints that are a motor's own, and the motor
-    own_motor = {name: r for r, (name, own) in enumerate(joints_of) if own}
+    own_motor = {name: r for r, name in own_joints(ir.chains).items()}
 
     def joint_line(i: int, body: Body) -> str:
         joint = ir.chains[body.arm].joints[body.joint]
