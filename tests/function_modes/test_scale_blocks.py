@@ -1,5 +1,5 @@
 """Issue 6 follow-up: the fallback table of independent blocks
-(fmcc/analysis/independent.py) derives a set of limits in different blocks
+(fmcc/schemes/function_modes/analysis/independent.py) derives a set of limits in different blocks
 from its per-block subsets; the answers equal the full computation's."""
 
 from __future__ import annotations

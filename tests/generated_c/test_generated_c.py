@@ -15,7 +15,7 @@ from fmcc.scheme import compile_files
 from fmcc.build import STRICT_FLAGS, run_harness
 from fmcc.schemes.function_modes.vectors import compare
 
-# the function scheme's back-to-back comparison (fmcc/verify/vectors.py) runs
+# the function scheme's back-to-back comparison (fmcc/schemes/function_modes/vectors.py) runs
 # on FUNCTION_SPEC_NAMES; the virtual-arm scheme has its own in
 # tests/virtual_arms/test_virtual_arms.py
 from conftest import FUNCTION_SPEC_NAMES, ROOT, SPEC_NAMES, fresh_files, require_tool, slow_if_heavy

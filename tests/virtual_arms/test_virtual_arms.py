@@ -3,7 +3,7 @@ against its properties and the NumPy reference.
 
 Trajectories come from the generated harness (``--csv``), which integrates
 the generated dynamics with RK4 at the spec's step; the NumPy reference
-(fmcc/varm/reference.py) integrates the same way and is compared with it.
+(fmcc/schemes/virtual_arms/reference.py) integrates the same way and is compared with it.
 """
 
 from __future__ import annotations

@@ -85,7 +85,7 @@ def _singular_context(drive) -> dict | None:
 
 
 def _step_context(plan, F: int) -> dict:
-    """One step's measured figures for the harness (fmcc/reference/steps.py)."""
+    """One step's measured figures for the harness (fmcc/schemes/function_modes/analysis/steps.py)."""
     roles_of = [0] * F
     for code, functions in ((SEGMENT_KINDS["spring"], plan.spring), (SEGMENT_KINDS["rigid"], plan.rigid),
                             (SEGMENT_KINDS["grasping"], plan.grasping)):

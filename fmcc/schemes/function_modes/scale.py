@@ -10,7 +10,7 @@ scripts the cells: one role (step1), no free body, contacts, operator
 forces or checks; the plant is the arms alone, started at the nominal
 configuration. The fallback table's size grows with the square of the
 number of limits, which is why only the yaw limits are kept (the sets that
-span cells are derived from each cell's own, fmcc/analysis/independent.py).
+span cells are derived from each cell's own, fmcc/schemes/function_modes/analysis/independent.py).
 """
 
 from __future__ import annotations

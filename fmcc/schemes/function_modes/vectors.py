@@ -2,7 +2,7 @@
 
 Random controller states and inputs are written to the harness' ``--vectors``
 mode; each output line is compared with :class:`ReferenceController` on the
-same state. The protocol is documented in ``templates/harness.c.jinja``.
+same state. The protocol is documented in ``fmcc/schemes/function_modes/templates/harness.c.jinja``.
 """
 
 from __future__ import annotations

@@ -69,5 +69,5 @@ def generate(derived, plan) -> dict[str, str]:
     render("binding.py.jinja", f"{P}.py")
     files.update(shared_runtime(["fmcc_bench.h", "fmcc_trajectory.h", "fmcc_targets.mk"]))
     files[f"{derived.system.name}.xml"] = mjcf(
-        derived.system, context["preamble"].format(template="fmcc/varm/mujoco_model.py"))
+        derived.system, context["preamble"].format(template="fmcc/schemes/virtual_arms/mujoco_model.py"))
     return dict(sorted(files.items()))

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: per kind: (k_x, k_v, k_f) from the gains (the laws of fmcc/functions)
+#: per kind: (k_x, k_v, k_f) from the gains (the laws of fmcc/schemes/function_modes/functions)
 LINEAR_LAWS = {
     "position": lambda g: (g["K_p"], g["K_v"], 0.0),
     "rigid_coupling": lambda g: (g["K_p"], g["K_v"], 0.0),
