@@ -20,10 +20,7 @@ from conftest import ROOT
 @pytest.fixture(scope="module")
 def contexts():
     analysed = analyse(ROOT / "specs" / "planar3_fig3a.yaml")
-    files = codegen.generate(analysed.derived, plan_harness(analysed))
-    P = "fmcc_planar3_fig3a"
-    calls = {**codegen.emitted_calls(files[f"{P}_kinematics.c"]), **codegen.emitted_calls(files[f"{P}_sim.c"])}
-    return varm_contexts(analysed.derived, plan_harness(analysed), calls)
+    return varm_contexts(analysed.derived, plan_harness(analysed), codegen.casadi_calls(analysed.derived))
 
 
 def test_every_context_is_a_frozen_dataclass(contexts):

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 
-from fmcc.codegen.casadi_c import call_info, generate_casadi, in_build_precision
+from fmcc.codegen.casadi_c import emitted_call, generate_casadi, in_build_precision
 from fmcc.codegen.cfloat import c_number
 from fmcc.codegen.render import CMakeProject, c_string, prefix_of, preamble_of, renderer, shared_runtime, typed_renderer
 from fmcc.schemes.function_modes.constants import LIMIT_KINDS, REJECTED_CAP, STATUS_BITS
@@ -136,7 +136,7 @@ def _structure_context(derived, P: str) -> dict:
                    "value": value, "entries": sum(n * n for n in size), "rows": rows,
                    "cols": [j for b in s.blocks for j in b.cols],
                    "arm_block": arm_block, "arm_position": arm_position},
-        "lean": call_info(derived.step_kinematics, P + "_"),
+        "lean": emitted_call(derived.step_kinematics, P + "_"),
     }
 
 
@@ -207,7 +207,7 @@ def controller_context(analysed, plan) -> dict:
         # C forbids empty arrays: a spec without limits has one empty name
         "limit_names": [c_string(l.name) for l in ir.limits] or ['""'],
         "command_lines": command_lines, "unused_command_args": unused,
-        "kin": call_info(derived.kinematics, P + "_"),
+        "kin": emitted_call(derived.kinematics, P + "_"),
         "structured": derived.structure is not None,
         "controller_parts": controller_parts(derived),
         "nominal_step": "step_structured" if derived.structure is not None else "step_dense",

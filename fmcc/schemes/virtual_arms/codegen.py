@@ -12,26 +12,18 @@ dynamics, H and the desired positions (what the harness needs).
 
 from __future__ import annotations
 
-import re
-
-from fmcc.codegen.casadi_c import CasadiCall, generate_casadi, in_build_precision
+from fmcc.codegen.casadi_c import emitted_call, generate_casadi, in_build_precision
 from fmcc.codegen.render import preamble_of, prefix_of, shared_runtime, typed_renderer
 from fmcc.schemes.virtual_arms.contexts import RUNTIME_FILES, varm_contexts
 from fmcc.schemes.virtual_arms.mujoco_model import mjcf
 
 
-_WORK = re.compile(r"int (?P<symbol>\w+)_work\(.*?\) \{\s*"
-                   r"if \(sz_arg\) \*sz_arg = (?P<arg>\d+);\s*if \(sz_res\) \*sz_res = (?P<res>\d+);\s*"
-                   r"if \(sz_iw\) \*sz_iw = (?P<iw>\d+);\s*if \(sz_w\) \*sz_w = (?P<w>\d+);", re.DOTALL)
-
-
-def emitted_calls(c_text: str) -> dict[str, CasadiCall]:
-    """Symbol → work sizes, read from the ``*_work`` functions of a generated
-    CasADi file: the sizes of the functions as emitted (rebuilt with
-    common-subexpression elimination by :func:`generate_casadi`), which need
-    not equal the sizes of the functions before the rebuild."""
-    return {m["symbol"]: CasadiCall(m["symbol"], *(max(1, int(m[k])) for k in ("arg", "res", "iw", "w")))
-            for m in _WORK.finditer(c_text)}
+def casadi_calls(derived) -> dict:
+    """Symbol → the work sizes of each CasADi function as emitted."""
+    P = prefix_of(derived.system.name)
+    return {call.symbol: call for call in (emitted_call(f, P + "_") for f in
+                                           (*derived.subsystems, derived.potential, derived.desired,
+                                            derived.mass, derived.bias, derived.energy))}
 
 
 def generate(derived, plan) -> dict[str, str]:
@@ -44,7 +36,7 @@ def generate(derived, plan) -> dict[str, str]:
                                  casadi_banner))
     files.update(generate_casadi([derived.desired, derived.mass, derived.bias, derived.energy],
                                  f"{P}_sim", P + "_", casadi_banner))
-    calls = {**emitted_calls(files[f"{P}_kinematics.c"]), **emitted_calls(files[f"{P}_sim.c"])}
+    calls = casadi_calls(derived)
     contexts = varm_contexts(derived, plan, calls)
     preamble = preamble_of(derived.system.name)
     render = typed_renderer(__package__, preamble, files)

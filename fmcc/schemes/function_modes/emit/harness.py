@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fmcc.codegen.casadi_c import CasadiCall, call_info
+from fmcc.codegen.casadi_c import CasadiCall, emitted_call
 from fmcc.codegen.cfloat import c_number, c_stated
 from fmcc.codegen.render import c_string, prefix_of
 from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DELAY_MAX, DRIVE_DURATION, DRIVE_LONGEST_RAMP,
@@ -275,8 +275,8 @@ def harness_contexts(derived, table, plan) -> tuple[HarnessConfig, HarnessData]:
         singular_function=_table(f for f, _, _ in singular_moves),
         singular_latched=_table(int(latched) for _, latched, _ in singular_moves),
         singular_delta=_table(c_stated(delta) for _, _, delta in singular_moves),
-        plant=call_info(derived.plant_step, P + "_"),
-        forces=call_info(derived.plant_forces, P + "_"),
-        scenario=call_info(derived.scenario, P + "_"),
-        kinematics=call_info(derived.kinematics, P + "_"))
+        plant=emitted_call(derived.plant_step, P + "_"),
+        forces=emitted_call(derived.plant_forces, P + "_"),
+        scenario=emitted_call(derived.scenario, P + "_"),
+        kinematics=emitted_call(derived.kinematics, P + "_"))
     return config, data
