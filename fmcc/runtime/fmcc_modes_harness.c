@@ -295,7 +295,7 @@ static void apply_moves(int first, int last, const int *function, const int *lat
         }
     }
 }
-/* The singular drive (fmcc/reference/drives.py, plan_singular_drive): for a
+/* The singular drive (fmcc/schemes/function_modes/analysis/drives.py, plan_singular_drive): for a
  * build with the limits off, the references of role SINGULAR_ROLE ramp over
  * DRIVE_RAMP seconds to their values at a configuration on the singular set
  * of fTr, then hold. The step must keep its outputs finite and bounded and
@@ -441,7 +441,7 @@ static void watch_limits(limit_watch *w, const ctl_state *state, const ctl_outpu
     }
 }
 
-/* limit drives (fmcc/reference/drives.py): in role drive_role, references
+/* limit drives (fmcc/schemes/function_modes/analysis/drives.py): in role drive_role, references
  * (latched ones for rigid and spring coupling) ramp by their move's delta per
  * DRIVE_RAMP seconds until the driven limit engages; drive d's moves are
  * drive_first[d] ... drive_first[d + 1] - 1. A drive in role r starts from
