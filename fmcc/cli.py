@@ -85,7 +85,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _load(args):
     """Read the spec once; its scheme comes with it (fmcc.schemes)."""
-    from fmcc.spec.load import load
+    from fmcc.schemes import load
     return load(args.spec, args.set)
 
 
@@ -237,8 +237,9 @@ def _verify(args) -> int:
 
 
 def _schema(args) -> int:
+    from fmcc.schemes import all_schemes
     from fmcc.spec.schema import json_schema
-    print(json.dumps(json_schema(), indent=2))
+    print(json.dumps(json_schema([scheme.spec_model for scheme in all_schemes()]), indent=2))
     return 0
 
 

@@ -30,7 +30,7 @@ import pytest
 from fmcc.build import build
 from fmcc.codegen.write import write_directory
 from fmcc.scheme import compile_files
-from fmcc.spec.load import load
+from fmcc.schemes import load
 from fmcc.spec.yamlload import read_yaml
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -5,13 +5,19 @@ Each entry names the module that holds the scheme's ``SCHEME`` object
 for it, so that shared code never imports a scheme. A spec without a
 ``scheme`` key is of the function-mode scheme (the first paper's, and the
 format's first).
+
+The registry sits above the schemes (the command line uses it; no scheme
+does, pyproject.toml's import contracts): a string import is invisible to
+an import graph, so the direction is kept by contract rather than seen.
 """
 
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 
 from fmcc.errors import SpecError
+from fmcc.spec import load as spec_load
 from fmcc.spec.yamlload import LocatedDocument
 
 REGISTRY = {
@@ -38,3 +44,9 @@ def scheme_of(document: LocatedDocument):
         raise SpecError(("scheme",), f"unknown scheme {name!r}; expected one of "
                         f"{', '.join(REGISTRY)}", location=document.locate(("scheme",)))
     return scheme_named(name)
+
+
+def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> spec_load.LoadedSpec:
+    """Read one spec file and validate it against the model of the scheme
+    its ``scheme`` key names (:func:`fmcc.spec.load.load`)."""
+    return spec_load.load(path, overrides, scheme_of)

@@ -276,10 +276,12 @@ def read_document(path: str | Path, overrides: list[str] | tuple[str, ...] = ())
     return document
 
 
-def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> LoadedSpec:
+def load(path: str | Path, overrides: list[str] | tuple[str, ...], scheme_of) -> LoadedSpec:
     """Read, override and validate one spec file against the model of the
-    scheme it names (:mod:`fmcc.schemes`): the file is read once, here."""
-    from fmcc.schemes import scheme_of
+    scheme ``scheme_of(document)`` names: the file is read once, here.
+    ``scheme_of`` is the caller's, so that loading imports no scheme: the
+    registry's (:func:`fmcc.schemes.load`) reads the ``scheme`` key, a
+    scheme's own entry point answers itself."""
     document = read_document(path, overrides)
     scheme = scheme_of(document)
     return LoadedSpec(validate(document, scheme.spec_model), document, scheme, Path(path), tuple(overrides))

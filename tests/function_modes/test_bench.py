@@ -12,7 +12,7 @@ import pytest
 
 from fmcc.cli import main
 from fmcc.schemes.function_modes.derive.structure import exact_inverse
-from fmcc.schemes.function_modes.pipeline import analyse
+from fmcc.schemes.function_modes.scheme import analyse
 from fmcc.bench import deepest_stack
 from fmcc.schemes.function_modes.scale import scaled_spec, write_scaled_spec
 from fmcc.schemes.function_modes.vectors import compare

@@ -26,7 +26,7 @@ SMOOTH = ["simulation.plant.motors.A.coulomb=0", "simulation.plant.motors.B.coul
 
 
 def analysed(T: float):
-    from fmcc.schemes.function_modes.pipeline import analyse
+    from fmcc.schemes.function_modes.scheme import analyse
     # the plant integrated at 10 µs whatever the sample time: semi-implicit
     # Euler leads the exact hold (see the sweep test), which at 0.1 ms still
     # shifts a growth rate near the boundary by 17 % (2.09/s against 2.47/s)
@@ -99,7 +99,7 @@ def test_a_nudge_moves_as_the_linearisation_predicts(T):
 def test_an_unstable_whole_loop_is_refused_at_the_sample_time_with_the_largest_stable_one():
     from fmcc.schemes.function_modes.analysis.closed_loop import (Linearisation, closed_loop_errors,
                                                                   role_loop)
-    from fmcc.schemes.function_modes.pipeline import analyse
+    from fmcc.schemes.function_modes.scheme import analyse
     result = analyse(SPEC, ["sample_time=0.0095", *SMOOTH])
     (loop,) = result.closed_loops
     assert not loop.ok and loop.largest_sample_time is not None

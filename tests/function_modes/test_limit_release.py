@@ -11,7 +11,7 @@ import pytest
 from fmcc.build import build, run_harness
 from fmcc.codegen.write import write_directory
 from fmcc.scheme import compile_files
-from fmcc.schemes.function_modes.pipeline import analyse
+from fmcc.schemes.function_modes.scheme import analyse
 from fmcc.schemes.function_modes.reference import step
 from fmcc.schemes.function_modes.reference.simulate import simulate
 

@@ -13,7 +13,7 @@ from fmcc.schemes.function_modes.analysis.rank import evaluate_kinematics
 from fmcc.schemes.function_modes.analysis.table import fallback_table
 from fmcc.codegen.casadi_c import group_output_stores
 from fmcc.schemes.function_modes.linalg import substitution_passes
-from fmcc.schemes.function_modes.pipeline import analyse
+from fmcc.schemes.function_modes.scheme import analyse
 from fmcc.schemes.function_modes.scale import write_scaled_spec
 
 from conftest import ROOT

@@ -37,7 +37,7 @@ SATURATED_SHARE = 0.2
 
 
 def analysed(spec: str, overrides: list[str]):
-    from fmcc.schemes.function_modes.pipeline import analyse
+    from fmcc.schemes.function_modes.scheme import analyse
     return analyse(ROOT / "specs" / spec, overrides)
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from fmcc.schemes.function_modes.c_engine import c_trajectory
-from fmcc.schemes.function_modes.pipeline import analyse
+from fmcc.schemes.function_modes.scheme import analyse
 from fmcc.schemes.function_modes.reference.measure import measure
 from fmcc.schemes.function_modes.reference.simulate import simulate
 

@@ -158,7 +158,8 @@ def test_a_spec_without_limits_compiles_clean_and_agrees_with_the_reference(cc, 
 
     from fmcc.build import build
     from fmcc.schemes.function_modes.generate import generate
-    from fmcc.schemes.function_modes.pipeline import analyse, plan_harness
+    from fmcc.schemes.function_modes.pipeline import plan_harness
+    from fmcc.schemes.function_modes.scheme import analyse
 
     require_tool(cc)
     analysed = analyse(_spec_without_limits(tmp_path))

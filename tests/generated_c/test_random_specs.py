@@ -39,7 +39,7 @@ from fmcc.build import STRICT_FLAGS
 from fmcc.codegen.write import write_directory
 from fmcc.errors import VerificationError
 from fmcc.scheme import compile_files
-from fmcc.spec.load import load
+from fmcc.schemes import load
 
 from conftest import require_tool
 

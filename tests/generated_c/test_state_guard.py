@@ -19,9 +19,9 @@ import pytest
 from fmcc.build import STRICT_FLAGS
 from fmcc.codegen.write import write_directory
 from fmcc.scheme import compile_files
+from fmcc.schemes import load
 from fmcc.schemes.function_modes.constants import STATUS_BITS
 from fmcc.schemes.function_modes.reference.step import ReferenceController
-from fmcc.spec.load import load
 
 from conftest import ROOT, require_tool
 

@@ -19,7 +19,7 @@ SPEC = ROOT / "tests" / "robots" / "specs" / "panda_reach.yaml"
 def test_every_moved_link_with_a_mass_is_a_point_mass_where_pinocchio_puts_its_centre():
     from fmcc.dual import value_and_jacobian
     from fmcc.robots.packages import resolve_reference
-    from fmcc.schemes.function_modes.pipeline import analyse
+    from fmcc.schemes.function_modes.scheme import analyse
     ir = analyse(SPEC).ir
     urdf = resolve_reference("package://example-robot-data/robots/panda_description/urdf/panda.urdf",
                              SPEC.parent)
@@ -53,7 +53,7 @@ def test_every_moved_link_with_a_mass_is_a_point_mass_where_pinocchio_puts_its_c
 
 
 def test_masses_false_leaves_the_links_out():
-    from fmcc.schemes.function_modes.pipeline import analyse
+    from fmcc.schemes.function_modes.scheme import analyse
     ir = analyse(SPEC, ["arm_types[0].urdf.masses=false"]).ir
     assert ir.links == ()
 
@@ -81,7 +81,7 @@ def test_the_plants_link_dynamics_are_pinocchios_crba_and_rnea_with_the_inertia_
     import dataclasses
     from fmcc.robots.packages import resolve_reference
     from fmcc.schemes.function_modes.derive.plant import link_terms
-    from fmcc.schemes.function_modes.pipeline import analyse
+    from fmcc.schemes.function_modes.scheme import analyse
     ir = analyse(SPEC).ir
     urdf = resolve_reference("package://example-robot-data/robots/panda_description/urdf/panda.urdf",
                              SPEC.parent)

@@ -51,8 +51,9 @@ def test_schema_is_built_from_the_models():
     """One of the two schemes; each definition is its model's, closed to
     unknown keys; the virtual-arm one requires ``scheme``, the function-mode
     one takes it optionally, as ``function_modes`` only."""
+    from fmcc.schemes import all_schemes
     from fmcc.schemes.virtual_arms.models import VarmSpec
-    schema = json_schema()
+    schema = json_schema([scheme.spec_model for scheme in all_schemes()])
     assert schema["$schema"].endswith("/draft/2020-12/schema")
     assert schema["oneOf"] == [{"$ref": "#/$defs/Spec"}, {"$ref": "#/$defs/VarmSpec"}]
     for model in (Spec, VarmSpec):
@@ -263,7 +264,7 @@ def test_fingerprint_sees_every_field_of_an_arm_instance():
     """grasp18's arms are instances of an arm type: their parameters count."""
     import warnings
     from fmcc.codegen.fingerprint import fingerprint
-    from fmcc.spec.load import load
+    from fmcc.schemes import load
     spec = ROOT / "specs" / "grasp18.yaml"
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -20,7 +20,7 @@ import pytest
 
 from conftest import ROOT, SPEC_NAMES
 from fmcc.codegen.cfloat import STATED_DIGITS, c_stated
-from fmcc.spec.load import load
+from fmcc.schemes import load
 
 #: how far another machine's kernels are allowed to move a value (ulps)
 ULPS = 64

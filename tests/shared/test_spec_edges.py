@@ -12,8 +12,9 @@ from pathlib import Path
 import pytest
 
 from fmcc.errors import SpecError, SpecErrors
+from fmcc.schemes import load
 from fmcc.spec import expr
-from fmcc.spec.load import apply_override, load, parse_override
+from fmcc.spec.load import apply_override, parse_override
 from fmcc.spec.yamlload import MAX_FILE_BYTES, read_yaml, read_yaml_text
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -212,7 +212,8 @@ def test_simulate_json_and_plot(tmp_path):
 def compile_and_build(spec_text: str, tmp_path, name: str):
     """Write a spec, compile it, build its harness: (analysed, directory)."""
     from fmcc.codegen.write import write_directory
-    from fmcc.schemes.virtual_arms.pipeline import analyse, generate_files
+    from fmcc.schemes.virtual_arms.pipeline import generate_files
+    from fmcc.schemes.virtual_arms.scheme import analyse
     from fmcc.build import build
     spec = tmp_path / f"{name}.yaml"
     spec.write_text(spec_text)
@@ -232,7 +233,7 @@ def test_expression_potential_equals_the_built_in_joint_displacement(tmp_path):
     text = text.replace("name: planar3_fig3b", "name: by_expression").replace(
         "  kind: joint_displacement", f"  kind: expression\n  expression: \"{written}\"")
     analysed, directory = compile_and_build(text, tmp_path, "by_expression")
-    from fmcc.schemes.virtual_arms.pipeline import analyse
+    from fmcc.schemes.virtual_arms.scheme import analyse
     built_in = analyse(ROOT / "specs" / "planar3_fig3b.yaml").system
     system = analysed.system
     rng = np.random.default_rng(2)
@@ -292,7 +293,7 @@ def test_cmake_builds_a_virtual_arm_directory(built, tmp_path):
 def test_manipulability_ceiling_bounds_the_manipulability(name, tmp_path):
     """Q̄ of a maximised Q3 (H = V + E + nλ(Q̄ − Q)) lies above Q at every θ,
     by at least ε, and within a factor 5 of the largest Q sampled (not vacuous)."""
-    from fmcc.schemes.virtual_arms.pipeline import analyse
+    from fmcc.schemes.virtual_arms.scheme import analyse
     from fmcc.schemes.virtual_arms.resolve import manipulability_ceiling
     text = (ROOT / "specs" / f"{name}.yaml").read_text()
     spec = tmp_path / f"{name}.yaml"

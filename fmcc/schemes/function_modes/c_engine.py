@@ -65,7 +65,7 @@ def entry_of(analysed):
     the same (to see what it does), with the analysis' lines as a warning."""
     import sys
     from fmcc.scheme import compile_files
-    from fmcc.schemes.function_modes.pipeline import located_stability_errors
+    from fmcc.schemes.function_modes.analysis.report import located_stability_errors
     for line in located_stability_errors(analysed):
         print(f"warning: {line}", file=sys.stderr)
     return compile_files(analysed, verify=False), figure_plan(analysed.ir)

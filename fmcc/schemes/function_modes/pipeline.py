@@ -1,6 +1,7 @@
 """The function-mode scheme's chain, in order (DESIGN.md, "Pipeline"):
 
 1. load     — :func:`fmcc.spec.load.load`: YAML → located data → pydantic models
+   (by the registry, :func:`fmcc.schemes.load`, or this scheme's :func:`~fmcc.schemes.function_modes.scheme.analyse`)
 2. resolve  — :func:`~fmcc.schemes.function_modes.model.resolve.resolve`: models → frozen IR
 3. derive   — :func:`~fmcc.schemes.function_modes.derive.derive`: IR → CasADi functions, exact matrices
 4. analyse  — rank condition per role (eq. 9), fallback table (Section III-C),
@@ -17,7 +18,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -28,15 +28,15 @@ from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, Wo
                                                        check_rank, evaluate_kinematics,
                                                        nonfinite_kinematics, workspace_rank)
 from fmcc.schemes.function_modes.analysis.singular import SingularAt, singular_at_nominal
-from fmcc.schemes.function_modes.analysis.closed_loop import RoleLoop, closed_loop_errors, closed_loops
-from fmcc.schemes.function_modes.analysis.stability import (ModeReport, mode_reports, stability_errors,
-                                                            with_force_gains)
+from fmcc.schemes.function_modes.analysis.closed_loop import RoleLoop, closed_loops
+from fmcc.schemes.function_modes.analysis.report import located_stability_errors
+from fmcc.schemes.function_modes.analysis.stability import ModeReport, mode_reports, with_force_gains
 from fmcc.schemes.function_modes.analysis.steps import StepPlan, latched_only_switch, plan_steps
 from fmcc.schemes.function_modes.analysis.table import FallbackEntry, fallback_table
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
 from fmcc.schemes.function_modes.derive.plant import environment_stiffness
 from fmcc.schemes.function_modes.model.resolve import resolve
-from fmcc.spec.load import LoadedSpec, load
+from fmcc.spec.load import LoadedSpec
 
 
 @dataclass(frozen=True)
@@ -177,11 +177,6 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
                     tuple(workspace_rank(derived)), stability)
 
 
-def analyse(path: str | Path, overrides=(), depth: int = 2) -> Analysed:
-    """Load, resolve, derive and analyse one spec file."""
-    return analyse_loaded(load(path, overrides), depth)
-
-
 def plan_harness(analysed: Analysed) -> HarnessPlan | None:
     """The harness plan of a spec with a simulation section (else None)."""
     ir, derived = analysed.ir, analysed.derived
@@ -205,14 +200,6 @@ def require_fallbacks(analysed: Analysed) -> None:
         lines = [f"role '{e.role}': no function can make room for limit '{e.failed}' "
                  f"(exceptions {', '.join(e.exceptions)})" for e in failed]
         raise VerificationError("; ".join(lines))
-
-
-def located_stability_errors(analysed) -> list[str]:
-    """The located lines of every mode whose loop fails at the sample time,
-    and of every role whose whole loop is unstable."""
-    modes = stability_errors(analysed.ir, analysed.stability)
-    errors = modes + closed_loop_errors(analysed.ir, analysed.closed_loops, modes_pass=not modes)
-    return [str(analysed.loaded.locate(e)) for e in errors]
 
 
 def require_stability(analysed: Analysed) -> None:

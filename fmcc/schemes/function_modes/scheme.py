@@ -3,8 +3,11 @@ behind the interface of :mod:`fmcc.scheme`."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from fmcc.scheme import Options, Refused, Scheme, SimulationRun
 from fmcc.schemes.function_modes.models import Spec
+from fmcc.spec.load import load
 
 
 class FunctionModes(Scheme):
@@ -34,7 +37,6 @@ class FunctionModes(Scheme):
                 and not report["stability"]["errors"])
 
     def sources(self, loaded) -> list:
-        from pathlib import Path
         from fmcc.robots.packages import PackageNotFound, resolve_reference
         origin = loaded.path.parent if loaded.path else Path.cwd()
         blocks = [a.urdf for a in loaded.spec.arms if getattr(a, "urdf", None)]
@@ -134,3 +136,9 @@ class FunctionModes(Scheme):
 
 
 SCHEME = FunctionModes()
+
+
+def analyse(path: str | Path, overrides=(), depth: int = 2):
+    """Load, resolve, derive and analyse one spec file of this scheme: its
+    own entry point, which needs neither the registry nor the command line."""
+    return SCHEME.analyse(load(path, overrides, lambda document: SCHEME), Options(depth=depth))

@@ -11,7 +11,8 @@ import numpy as np
 
 from fmcc.engine import FigurePlan, recorded_run
 from fmcc.schemes.virtual_arms.ir import VarmSystem
-from fmcc.schemes.virtual_arms.simulate import Trajectory, end_points
+from fmcc.schemes.virtual_arms.simulate import end_points
+from fmcc.schemes.virtual_arms.trajectory import Trajectory
 from fmcc.trajectory import TrajectoryFile, TrajectoryFileError
 
 

@@ -15,17 +15,16 @@ same way, equal to it within 1e-9) evaluates τ at every RK4 stage, i.e. a
 continuous-time controller; the loop here is sampled. That, and MuJoCo's own
 dynamics algorithms, are what the comparison measures.
 
-``python -m fmcc.schemes.virtual_arms.mujoco_loop SPEC [--substeps K]`` prints the JSON of
-:func:`compare` (the same as ``fmcc simulate SPEC --plant mujoco --json``).
+``python -m fmcc.schemes.virtual_arms.mujoco_compare SPEC [--substeps K]`` prints the JSON of
+:func:`compare` (the same as ``fmcc simulate SPEC --plant mujoco --json``); that
+entry point loads a spec file, so it sits above the scheme's façade
+(scheme.py), which imports this module.
 """
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
-import json
 import subprocess
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -135,15 +134,9 @@ def compare(system: VarmSystem, directory: str | Path, substeps: int = 1) -> dic
     }
 
 
-def compare_spec(spec: str | Path, overrides=(), substeps: int = 1) -> dict:
-    """Compile ``spec`` into a temporary directory, build the harness and the
-    library, and :func:`compare`."""
-    from fmcc.schemes.virtual_arms.pipeline import analyse
-    return compare_analysed(analyse(spec, overrides), substeps)
-
-
 def compare_analysed(analysed, substeps: int = 1) -> dict:
-    """:func:`compare_spec` for an analysed spec."""
+    """Compile an analysed spec into a temporary directory, build the harness
+    and the library, and :func:`compare`."""
     from fmcc.schemes.virtual_arms.pipeline import generate_files
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp) / "generated"
@@ -151,16 +144,3 @@ def compare_analysed(analysed, substeps: int = 1) -> dict:
         build(directory)
         build_library(directory)
         return compare(analysed.system, directory, substeps)
-
-
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m fmcc.schemes.virtual_arms.mujoco_loop", description=__doc__.split("\n")[0])
-    parser.add_argument("spec")
-    parser.add_argument("--substeps", type=int, default=1, help="MuJoCo steps per control sample")
-    args = parser.parse_args(argv)
-    print(json.dumps(compare_spec(args.spec, substeps=args.substeps), indent=2))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

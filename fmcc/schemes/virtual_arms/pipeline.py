@@ -1,6 +1,7 @@
 """The virtual-arm scheme's chain (DESIGN.md, "Pipeline"):
 
-1. load     — :func:`fmcc.spec.load.load` (the model picked by ``scheme``)
+1. load     — :func:`fmcc.spec.load.load` (the model picked by ``scheme``; by the registry,
+   :func:`fmcc.schemes.load`, or this scheme's :func:`~fmcc.schemes.virtual_arms.scheme.analyse`)
 2. resolve  — :func:`fmcc.schemes.virtual_arms.resolve.resolve`: models → frozen VarmSystem
 3. derive   — :func:`fmcc.schemes.virtual_arms.derive.derive`: CasADi functions
 4. analyse  — :func:`fmcc.schemes.virtual_arms.analysis.case_reports`: Section 3.3's cases
@@ -11,13 +12,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from fmcc.errors import SpecError, SpecErrors
 from fmcc.schemes.virtual_arms import reference as ref
-from fmcc.spec.load import LoadedSpec, load
+from fmcc.spec.load import LoadedSpec
 from fmcc.schemes.virtual_arms.analysis import CaseReport, case_reports
 from fmcc.schemes.virtual_arms.derive import DerivedVarm, derive
 from fmcc.schemes.virtual_arms.ir import VarmSystem
@@ -65,10 +65,6 @@ def analyse_loaded(loaded: LoadedSpec) -> AnalysedVarm:
     except (SpecError, SpecErrors) as error:
         raise loaded.locate(error) from None
     return AnalysedVarm(loaded, derived, case_reports(system))
-
-
-def analyse(path: str | Path, overrides=()) -> AnalysedVarm:
-    return analyse_loaded(load(path, overrides))
 
 
 #: relative rise of H per integration step the harness accepts (RK4 rounding

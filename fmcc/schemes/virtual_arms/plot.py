@@ -7,7 +7,7 @@ import numpy as np
 
 from fmcc.schemes.virtual_arms import reference as ref
 from fmcc.schemes.virtual_arms.ir import VarmSystem
-from fmcc.schemes.virtual_arms.simulate import Trajectory
+from fmcc.schemes.virtual_arms.trajectory import Trajectory
 
 
 def plot(system: VarmSystem, trajectory: Trajectory, path: str, figures: int = 12) -> None:

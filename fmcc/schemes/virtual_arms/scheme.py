@@ -4,11 +4,13 @@ of :mod:`fmcc.scheme`."""
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
 from fmcc.scheme import Options, Refused, Scheme, SimulationRun
 from fmcc.schemes.virtual_arms.models import VarmSpec
+from fmcc.spec.load import load
 
 
 def _round(values, digits: int = 6) -> list:
@@ -118,3 +120,9 @@ class VirtualArms(Scheme):
 
 
 SCHEME = VirtualArms()
+
+
+def analyse(path: str | Path, overrides=()):
+    """Load, resolve, derive and analyse one spec file of this scheme: its
+    own entry point, which needs neither the registry nor the command line."""
+    return SCHEME.analyse(load(path, overrides, lambda document: SCHEME))

@@ -7,13 +7,12 @@ agree to rounding. Every ``record_every`` steps a sample is kept.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from fmcc.progress import progress_bar
 from fmcc.schemes.virtual_arms import reference as ref
 from fmcc.schemes.virtual_arms.ir import VarmSystem
+from fmcc.schemes.virtual_arms.trajectory import Trajectory
 
 
 def rk4_step(system: VarmSystem, t: float, state: np.ndarray, h: float) -> np.ndarray:
@@ -22,23 +21,6 @@ def rk4_step(system: VarmSystem, t: float, state: np.ndarray, h: float) -> np.nd
     k3 = ref.derivative(system, t + h / 2, state + h / 2 * k2)
     k4 = ref.derivative(system, t + h, state + h * k3)
     return state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-
-
-@dataclass(frozen=True)
-class Trajectory:
-    """Recorded samples: times, states (θ, θ̇, s), energy H, every virtual end
-    point (samples × n × 2) and its desired position."""
-    t: np.ndarray
-    state: np.ndarray
-    H: np.ndarray
-    points: np.ndarray
-    desired: np.ndarray
-
-    def theta(self, m: int) -> np.ndarray:
-        return self.state[:, :m]
-
-    def dtheta(self, m: int) -> np.ndarray:
-        return self.state[:, m:2 * m]
 
 
 def initial_state(system: VarmSystem) -> np.ndarray:

@@ -23,11 +23,21 @@ def _stability(report) -> dict:
             "situations": {name: s.as_dict() for name, s in report.situations.items()}}
 
 
+def located_stability_errors(analysed) -> list[str]:
+    """The located lines of every mode whose loop fails at the sample time,
+    and of every role whose whole loop is unstable (``fmcc check``'s stderr,
+    the compile's refusal, the simulation's warning)."""
+    from fmcc.schemes.function_modes.analysis.closed_loop import closed_loop_errors
+    from fmcc.schemes.function_modes.analysis.stability import stability_errors
+    modes = stability_errors(analysed.ir, analysed.stability)
+    errors = modes + closed_loop_errors(analysed.ir, analysed.closed_loops, modes_pass=not modes)
+    return [str(analysed.loaded.locate(e)) for e in errors]
+
+
 def _sampling(analysed) -> dict:
     """The sample time, the Nyquist frequency, the filters' cutoffs against
     it, the thresholds, and the located lines of every failing mode."""
     import math
-    from fmcc.schemes.function_modes.pipeline import located_stability_errors
     ir, o = analysed.ir, analysed.ir.observers
     nyquist = 0.5 / ir.sample_time
     cutoffs = {"velocity": o.G_v, "disturbance": o.G_dis, "reaction_force": o.G_f}
