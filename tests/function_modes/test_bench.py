@@ -47,7 +47,7 @@ def test_structured_step_agrees_with_the_dense_reference_with_limits_active(name
     Sherman–Morrison updates and the denominator screen against the NumPy
     reference (dense eliminations, the compile-time table's pivot test)."""
     analysed, directory = built(name)
-    result = compare(directory, analysed.ir, count=600, seed=11)
+    result = compare(directory, analysed.ir, analysed.tuning, count=600, seed=11)
     assert result.max_relative_error <= 1e-9, result
     assert result.status_mismatches == 0, result
     assert result.displacement_mismatches == 0, result
@@ -166,6 +166,6 @@ def test_a_spec_without_the_structure_keeps_the_dense_path(tmp_path):
     assert "step_structured" not in source and "step_dense" in source
     write_directory(files, tmp_path / "generated")
     build(tmp_path / "generated")
-    result = compare(tmp_path / "generated", analysed.ir, count=300, seed=5)
+    result = compare(tmp_path / "generated", analysed.ir, analysed.tuning, count=300, seed=5)
     assert result.max_relative_error <= 1e-9, result
     assert result.status_mismatches == 0 and result.displacement_mismatches == 0, result

@@ -39,7 +39,7 @@ def run_from_rest(result, loop, nudge: float, samples: int) -> np.ndarray:
     from the rest point with motor A moved by ``nudge``."""
     from fmcc.schemes.function_modes.analysis.closed_loop import Linearisation
     from fmcc.schemes.function_modes.derive.plant import theta_size
-    linear = Linearisation(result.ir)
+    linear = Linearisation(result.ir, result.tuning)
     point, M = loop.point, result.ir.M
     state = linear.at_rest(point.P, linear.K_t * point.current, point.role, point.latched)
     P, dP = point.P.copy(), np.zeros(len(point.P))
@@ -75,7 +75,7 @@ def test_a_nudge_moves_as_the_linearisation_predicts(T):
     from fmcc.schemes.function_modes.analysis.closed_loop import Linearisation, closed_loop_matrix
     result = analysed(T)
     (loop,) = result.closed_loops
-    A, kept = closed_loop_matrix(Linearisation(result.ir), loop.point)
+    A, kept = closed_loop_matrix(Linearisation(result.ir, result.tuning), loop.point)
     samples = int(round(1.5 / T))
     nudge = 1e-7
     measured = run_from_rest(result, loop, nudge, samples)
@@ -103,7 +103,7 @@ def test_an_unstable_whole_loop_is_refused_at_the_sample_time_with_the_largest_s
     result = analyse(SPEC, ["sample_time=0.0095", *SMOOTH])
     (loop,) = result.closed_loops
     assert not loop.ok and loop.largest_sample_time is not None
-    linear = Linearisation(result.ir)
+    linear = Linearisation(result.ir, result.tuning)
     assert role_loop(linear, loop.point, loop.largest_sample_time).stable
     assert not role_loop(linear, loop.point, 1.01 * loop.largest_sample_time).stable
     (error,) = closed_loop_errors(result.ir, result.closed_loops)

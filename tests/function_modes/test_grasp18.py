@@ -143,7 +143,7 @@ def test_step_at_the_singular_set_stays_finite_and_says_so(built):
     vTr = np.array(ir.vTr.tolist(), dtype=float)
     q2, q3 = ir.v_names.index("q2_A"), ir.v_names.index("q3_A")
     cases = []
-    for state, q, ref in random_states(ir, 50, seed=3):
+    for state, q, ref in random_states(ir, analysed.tuning, 50, seed=3):
         q_v = vTr @ q
         q_v[q3] = q_v[q2]
         cases.append((state, np.linalg.solve(vTr, q_v), ref))

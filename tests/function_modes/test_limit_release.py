@@ -130,9 +130,9 @@ def test_reference_with_the_old_rule_stays_active_after_the_pull_back(monkeypatc
     monkeypatched in, the limit is still active and move_x still displaced,
     0.1 m from its reference."""
     analysed = analyse(SPEC, ["simulation.duration=2.8"])
-    new = simulate(analysed.derived)
+    new = simulate(analysed.derived, analysed.tuning)
     monkeypatch.setattr(step, "release_and_detect", old_rule)
-    old = simulate(analysed.derived)
+    old = simulate(analysed.derived, analysed.tuning)
     move = 1   # move_x's column and role slot
     assert new.displaced_by[-1, move] == -1 and old.displaced_by[-1, move] == 0
     assert abs(new.x_F[-1, move] - new.ref[-1, move]) < 0.005

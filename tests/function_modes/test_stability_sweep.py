@@ -81,7 +81,7 @@ def boundaries(spec: str, extra=()) -> tuple[float, float]:
     from fmcc.schemes.function_modes.analysis.closed_loop import closed_loop_boundary
     from fmcc.schemes.function_modes.analysis.stability import stability_boundary
     result = analysed(spec, list(extra))
-    whole = closed_loop_boundary(result.ir, result.derived.scenario)
+    whole = closed_loop_boundary(result.ir, result.tuning, result.derived.scenario)
     margins = stability_boundary(result.ir, result.stability, margins=True)
     unstable = stability_boundary(result.ir, result.stability)
     assert None not in (margins, unstable, whole), f"{spec}: no boundary below 1 s"
@@ -153,7 +153,7 @@ def test_two_robot_without_coulomb_friction_diverges_just_past_the_boundary():
 def test_two_robot_gain_sweep_agrees_with_the_simulation():
     T = 0.005
     K_star = gain_boundary("two_robot_1d.yaml", 1, "K_p", T)
-    given = dict(analysed("two_robot_1d.yaml", []).ir.functions[1].gains)["K_p"]
+    given = analysed("two_robot_1d.yaml", []).tuning.of(1)["K_p"]
     assert given < K_star
     rows = []
     for K in (given, 1.5 * K_star):

@@ -110,7 +110,7 @@ def test_closed_loop_grasps_carries_and_respects_the_limit(c_run):
 @pytest.mark.slow   # the NumPy closed loop: a minute
 def test_generated_harness_trajectory_matches_the_reference(c_run):
     analysed, trajectory = c_run
-    reference = simulate(analysed.derived)
+    reference = simulate(analysed.derived, analysed.tuning)
     assert trajectory.q_r.shape == reference.q_r.shape
     # same algorithm, same plant: agreement to rounding over 3.5 s of closed loop
     assert np.max(np.abs(trajectory.q_r - reference.q_r)) < 1e-9
@@ -225,6 +225,6 @@ def test_a_pair_of_limits_may_displace_every_task_function(tmp_path):
         build(directory, extra_flags=(level,))
     run = run_harness(directory)
     assert run.returncode == 0 and run.failed == 0 and run.passed > 0, run.stdout[-2000:]
-    result = compare(directory, analysed.ir, count=400, seed=11)
+    result = compare(directory, analysed.ir, analysed.tuning, count=400, seed=11)
     assert result.max_relative_error <= 1e-9, result
     assert result.status_mismatches == 0 and result.displacement_mismatches == 0, result

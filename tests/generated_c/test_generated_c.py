@@ -71,7 +71,7 @@ def test_harness_passes_in_closed_loop(name, built):
 @pytest.mark.parametrize("name", slow_if_heavy(FUNCTION_SPEC_NAMES))
 def test_c_step_agrees_with_reference_on_random_states(name, built):
     analysed, directory = built(name)
-    result = compare(directory, analysed.ir, count=1000, seed=7)
+    result = compare(directory, analysed.ir, analysed.tuning, count=1000, seed=7)
     assert result.cases == 1000
     assert result.max_relative_error <= 1e-9, result
     assert result.status_mismatches == 0, result
@@ -88,7 +88,7 @@ def test_back_to_back_comparison_detects_a_wrong_constant(built, tmp_path):
     line = next(l for l in text.splitlines() if l.startswith("#define G_DIS "))
     source.write_text(text.replace(line, line.replace("G_DIS ", "G_DIS 1.0000001 * ")))
     subprocess.run(["make", "-s", "-C", str(broken), "harness"], check=True, capture_output=True)
-    result = compare(broken, analysed.ir, count=200, seed=7)
+    result = compare(broken, analysed.ir, analysed.tuning, count=200, seed=7)
     assert result.max_relative_error > 1e-9
 
 
@@ -172,7 +172,7 @@ def test_a_spec_without_limits_compiles_clean_and_agrees_with_the_reference(cc, 
         build(directory, cc=cc, extra_flags=("-O2", "-DFMCC_DENSE_VARIANT"))
         run = run_harness(directory)
         assert run.returncode == 0 and run.passed > 0 and run.failed == 0, run.stdout[-2000:]
-        result = compare(directory, analysed.ir, count=200, seed=7)
+        result = compare(directory, analysed.ir, analysed.tuning, count=200, seed=7)
         assert result.max_relative_error <= 1e-9, (label, result)
         assert result.status_mismatches == 0 and result.displacement_mismatches == 0, (label, result)
 

@@ -72,7 +72,7 @@ def test_harness_runs_clean_under_address_and_undefined_sanitizers(name, cc, bui
         return
     # the back-to-back mode exercises the step on states the scenario never reaches
     analysed, _ = built(name)
-    lines = "\n".join(_line(*case) for case in random_states(analysed.ir, 200, seed=3)) + "\n"
+    lines = "\n".join(_line(*case) for case in random_states(analysed.ir, analysed.tuning, 200, seed=3)) + "\n"
     vectors = subprocess.run([str(harness), "--vectors"], input=lines, capture_output=True,
                              text=True, timeout=300, env=env)
     assert vectors.returncode == 0, vectors.stderr[-4000:]
@@ -433,7 +433,7 @@ def test_float_build_agrees_with_double_build_within_its_tolerance(name, built, 
     ir = analysed.ir
     harness = _make(directory, "harness", "gcc", ("-O0", "-DFMCC_REAL=float"), tmp_path / "harness_float")
     count = 500
-    lines = "\n".join(_line(*_in_float(case)) for case in random_states(ir, count, seed=11)) + "\n"
+    lines = "\n".join(_line(*_in_float(case)) for case in random_states(ir, analysed.tuning, count, seed=11)) + "\n"
     double = _vector_outputs(directory / "harness", lines, count)
     single = _vector_outputs(harness, lines, count)
     assert np.all(np.isfinite(single))

@@ -132,7 +132,7 @@ def test_the_reference_rejects_the_same_samples(tmp_path):
     allowance takes after a run of rejected samples."""
     loaded = load(_spec_with_max_speed(tmp_path, MAX_SPEED))
     analysed = loaded.scheme.analyse(loaded)
-    controller = ReferenceController(analysed.ir)
+    controller = ReferenceController(analysed.ir, analysed.tuning)
     state = controller.initial_state()
     ref = np.array([f.reference for f in analysed.ir.functions])
     jump = MAX_SPEED * analysed.ir.sample_time

@@ -95,7 +95,7 @@ def test_the_arm_linux_float_harness_agrees_with_the_x86_float_build(built, tmp_
     x86 = tmp_path / "harness_x86_float"
     subprocess.run(["gcc", *STRICT_FLAGS, "-O2", "-DFMCC_REAL=float", "-o", str(x86), "harness.c", f"{P}.c",
                     f"{P}_kinematics.c", f"{P}_sim.c", "-lm"], cwd=directory, check=True, capture_output=True)
-    lines = "\n".join(_line(*case) for case in random_states(analysed.ir, 200, seed=11)) + "\n"
+    lines = "\n".join(_line(*case) for case in random_states(analysed.ir, analysed.tuning, 200, seed=11)) + "\n"
     outputs = [subprocess.run(command + ["--vectors"], input=lines, capture_output=True, text=True,
                               check=True, timeout=600).stdout
                for command in (["qemu-arm", str(directory / "target-armv7-linux-float" / "harness")],
@@ -120,7 +120,7 @@ def test_the_cortex_m4f_step_runs_on_qemus_board_and_agrees_with_the_x86_float_b
     analysed, directory = built("grasp18")
     ir = analysed.ir
     P = prefix_of(ir.name)
-    driver = step_driver(ir, P, random_states(ir, 20, seed=5))
+    driver = step_driver(ir, P, random_states(ir, analysed.tuning, 20, seed=5))
     board, _ = run_on_board(directory, TARGETS["cortex-m4f"], driver)
     comparison = compare_outputs(board, host_driver_output(directory, P, driver, "float"))
     print(comparison)

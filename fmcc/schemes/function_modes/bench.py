@@ -32,9 +32,9 @@ def _parse_run(stdout: str) -> tuple[dict[str, float], list[np.ndarray]]:
     return figures, inputs
 
 
-def _numpy_times(ir, inputs: list[np.ndarray]) -> np.ndarray:
+def _numpy_times(ir, tuning, inputs: list[np.ndarray]) -> np.ndarray:
     """ReferenceController.step on the recorded inputs, from its first state."""
-    controller = ReferenceController(ir)
+    controller = ReferenceController(ir, tuning)
     state = controller.initial_state(ir.simulation.role_schedule[0][1] if ir.simulation else 0)
     M = ir.M
     samples = []
@@ -58,7 +58,7 @@ def bench(analysed, files: dict[str, str], steps: int = 100_000) -> dict:
     stdout, controller, _ = run_bench(files, P, f"{P}_step", steps,
                                       extra_flags=("-O2", "-DFMCC_DENSE_VARIANT"))
     figures, inputs = _parse_run(stdout)
-    numpy_samples = _numpy_times(ir, inputs)
+    numpy_samples = _numpy_times(ir, analysed.tuning, inputs)
     step_ns = figures["median_ns"]
     dense_ns = figures.get("dense_median_ns")
     pl_ns = _none_if_negative(figures.get("pl_median_ns", -1.0))

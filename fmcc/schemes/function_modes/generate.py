@@ -41,15 +41,16 @@ from fmcc.schemes.function_modes.mujoco_model import has_model, mjcf
 _SIGNALS = ("x", "dx", "force", "ref", "latched")
 
 
-def _command_lines(derived) -> tuple[list[str], list[str]]:
-    """One C statement per task function, ``u[f] = <its law>;``, and the
-    signal arguments no law uses (to be cast to void)."""
+def _command_lines(derived, tuning) -> tuple[list[str], list[str]]:
+    """One C statement per task function, ``u[f] = <its law>;`` with its
+    gains from ``tuning`` (tune.py), and the signal arguments no law uses
+    (to be cast to void)."""
     lines, used = [], set()
     for f in derived.ir.functions:
         law = LAWS[f.kind]
         signals = {name: f"{name}[{f.index}]" for name in _SIGNALS}
         used |= {name for name in _SIGNALS if "{" + name + "}" in law.c_template}
-        lines.append(f"u[{f.index}] = {law.c_expression(dict(f.gains), signals)};  /* {f.name}: {f.kind} */")
+        lines.append(f"u[{f.index}] = {law.c_expression(tuning.of(f.index), signals)};  /* {f.name}: {f.kind} */")
     return lines, [name for name in _SIGNALS if name not in used]
 
 
@@ -236,7 +237,7 @@ def controller_context(analysed, plan) -> dict:
     P = prefix_of(ir.name)
     flt = filters(ir)
     N = ir.M
-    command_lines, unused = _command_lines(derived)
+    command_lines, unused = _command_lines(derived, analysed.tuning)
     sim = ir.simulation
     context = {
         "preamble": preamble_of(ir.name),
@@ -260,7 +261,7 @@ def controller_context(analysed, plan) -> dict:
         "plausibility": any(m.max_speed > 0 for m in ir.motors), "rejected_cap": REJECTED_CAP,
         "fTa": [[c_number(v) for v in row] for row in derived.fTa.tolist()],
         "default_ref": [c_number(f.reference) for f in ir.functions],
-        "latch_compliance": [c_number(LAWS[f.kind].compliance(dict(f.gains))) for f in ir.functions],
+        "latch_compliance": [c_number(LAWS[f.kind].compliance(analysed.tuning.of(f.index))) for f in ir.functions],
         "role_functions": [list(r.functions) for r in ir.roles],
         "limit_kind": [LIMIT_KINDS.index(l.kind) for l in ir.limits],
         "limit_target": [l.target_index for l in ir.limits],
@@ -308,7 +309,7 @@ def controller_context(analysed, plan) -> dict:
                         "tolerance": c_number(c.tolerance),
                         "name": c_string(f"{c.kind} of {ir.functions[c.function].name} tracks its reference")}
                        for c in sim.checks],
-            "release_checks": _release_checks(ir),
+            "release_checks": _release_checks(ir, analysed.tuning),
             "release_share": c_number(RELEASE_SHARE),
             "drives": _drive_context(ir, plan.drives, plan.drive_starts, plan.approach_speeds),
             "singular": _singular_context(plan.singular),
@@ -332,7 +333,7 @@ def _slowest_pole(K_p: float, K_v: float) -> float:
     return (K_v - math.sqrt(discriminant)) / 2 if discriminant >= 0 else K_v / 2
 
 
-def _release_checks(ir) -> list[dict]:
+def _release_checks(ir, tuning) -> list[dict]:
     """The harness's release check, one per position function a limit can
     displace: its time (RELEASE_TIME_CONSTANTS time constants of its slowest
     pole), the lag K_v/K_p of its law u = K_p (x_ref − x) − K_v ẋ per unit of
@@ -344,10 +345,11 @@ def _release_checks(ir) -> list[dict]:
     for f in ir.functions:
         if f.kind != "position":
             continue
-        slowest = _slowest_pole(f.gain("K_p"), f.gain("K_v"))
+        gains = tuning.of(f.index)
+        slowest = _slowest_pole(gains["K_p"], gains["K_v"])
         checks.append({"function": f.index, "name": c_string(f.name),
                        "within": c_number(RELEASE_TIME_CONSTANTS / slowest),
-                       "lag": c_number(f.gain("K_v") / f.gain("K_p")),
+                       "lag": c_number(gains["K_v"] / gains["K_p"]),
                        # libm's exp: stated, so that the golden is the same on any machine
                        "decay": c_stated(math.exp(-slowest * ir.sample_time))})
     return checks

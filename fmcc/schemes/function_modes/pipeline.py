@@ -4,9 +4,11 @@
    (by the registry, :func:`fmcc.schemes.load`, or this scheme's :func:`~fmcc.schemes.function_modes.scheme.analyse`)
 2. resolve  — :func:`~fmcc.schemes.function_modes.model.resolve.resolve`: models → frozen IR
 3. derive   — :func:`~fmcc.schemes.function_modes.derive.derive`: IR → CasADi functions, exact matrices
-4. analyse  — rank condition per role (eq. 9), fallback table (Section III-C),
-   and, for a compile, the harness plan (:func:`plan_harness`)
-5. generate — :func:`~fmcc.schemes.function_modes.generate.generate`: → C sources and build files
+4. tune     — :func:`~fmcc.schemes.function_modes.tune.tune`: every function's final gains,
+   a value of its own (a force loop's bandwidth needs the rank analysis' mode rows)
+5. analyse  — rank condition per role (eq. 9), per-mode stability with the tuned gains,
+   fallback table (Section III-C), and, for a compile, the harness plan (:func:`plan_harness`)
+6. generate — :func:`~fmcc.schemes.function_modes.generate.generate`: → C sources and build files
 
 Each stage is a function from one immutable value to the next; values flow
 forward only. This module composes them and turns the analysis' findings
@@ -15,7 +17,6 @@ into errors.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -30,12 +31,13 @@ from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, Wo
 from fmcc.schemes.function_modes.analysis.singular import SingularAt, singular_at_nominal
 from fmcc.schemes.function_modes.analysis.closed_loop import RoleLoop, closed_loops
 from fmcc.schemes.function_modes.analysis.report import located_stability_errors
-from fmcc.schemes.function_modes.analysis.stability import ModeReport, mode_reports, with_force_gains
+from fmcc.schemes.function_modes.analysis.stability import ModeReport, mode_reports
 from fmcc.schemes.function_modes.analysis.steps import StepPlan, latched_only_switch, plan_steps
 from fmcc.schemes.function_modes.analysis.table import FallbackEntry, fallback_table
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
 from fmcc.schemes.function_modes.derive.plant import environment_stiffness
 from fmcc.schemes.function_modes.model.resolve import resolve
+from fmcc.schemes.function_modes.tune import Tuning, tune
 from fmcc.spec.load import LoadedSpec
 
 
@@ -43,6 +45,9 @@ from fmcc.spec.load import LoadedSpec
 class Analysed:
     loaded: LoadedSpec
     derived: DerivedSystem
+    #: every function's final gains (tune.py): what the reference, the
+    #: stability analysis and the emitted C run with
+    tuning: Tuning
     #: the kinematics function's outputs at the nominal configuration,
     #: evaluated once for every consumer
     nominal: dict[str, np.ndarray]
@@ -61,7 +66,7 @@ class Analysed:
         """The whole loop of every role of the scenario at its rest point
         (analysis/closed_loop.py); empty without a simulation section.
         Computed when first asked for (check, compile): about 3 s on grasp18."""
-        return closed_loops(self.ir, self.derived.scenario)
+        return closed_loops(self.ir, self.tuning, self.derived.scenario)
 
 
 @dataclass(frozen=True)
@@ -168,12 +173,11 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
         # force kinds given by bandwidth take their gains from the mode's
         # inertia and contact stiffness, known only now
         environment = environment_stiffness(ir, ir.nominal_q_r)
-        ir = with_force_gains(ir, ranks, environment)
-        derived = dataclasses.replace(derived, ir=ir)
+        tuning = tune(ir, ranks, environment)
     except (SpecError, SpecErrors) as error:
         raise loaded.locate(error) from None
-    stability = mode_reports(ir, ranks, nominal, environment)
-    return Analysed(loaded, derived, nominal, ranks, tuple(fallback_table(derived, depth)),
+    stability = mode_reports(ir, tuning, ranks, nominal, environment)
+    return Analysed(loaded, derived, tuning, nominal, ranks, tuple(fallback_table(derived, depth)),
                     tuple(workspace_rank(derived)), stability)
 
 

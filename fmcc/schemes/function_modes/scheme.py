@@ -73,7 +73,8 @@ class FunctionModes(Scheme):
             from fmcc.schemes.function_modes.reference.measure import simulation_run
             from fmcc.schemes.function_modes.reference.simulate import simulate
             analysed = self.analyse(loaded)
-            return simulation_run(analysed.ir, simulate(analysed.derived, progress=True), "NumPy reference")
+            return simulation_run(analysed.ir, simulate(analysed.derived, analysed.tuning, progress=True),
+                                  "NumPy reference")
         from fmcc.engine import run_cached
         from fmcc.schemes.function_modes.c_engine import entry_of
         return run_cached(loaded.path, loaded.overrides, lambda: entry_of(self.analyse(loaded)))
@@ -123,7 +124,7 @@ class FunctionModes(Scheme):
         from fmcc.targets import COUNT_STATES, step_driver, target_figures
         P = prefix_of(analysed.ir.name)
         # back-to-back states, seeded: the count is reproducible
-        cases = random_states(analysed.ir, COUNT_STATES, seed=5)
+        cases = random_states(analysed.ir, analysed.tuning, COUNT_STATES, seed=5)
         lines = "".join(_line(*case) + "\n" for case in cases)
         return {"spec": analysed.ir.name, **target_figures(files, P, f"{P}_step", target, lines,
                                                            step_driver(analysed.ir, P, cases))}

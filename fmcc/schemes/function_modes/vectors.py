@@ -26,11 +26,12 @@ class Comparison:
     worst_case: int
 
 
-def random_states(ir: SystemIR, count: int, seed: int = 1) -> list[tuple[State, np.ndarray, np.ndarray]]:
+def random_states(ir: SystemIR, tuning, count: int, seed: int = 1) -> list[tuple[State, np.ndarray, np.ndarray]]:
     """Random but plausible states: configurations around the nominal one,
-    filter states near them, limits sometimes active, any role."""
+    filter states near them, limits sometimes active, any role (``tuning``:
+    the functions' gains, tune.py)."""
     rng = np.random.default_rng(seed)
-    controller = ReferenceController(ir)
+    controller = ReferenceController(ir, tuning)
     M, F, L = ir.M, len(ir.functions), len(ir.limits)
     q0 = np.array(ir.nominal_q_r)
     cases = []
@@ -59,16 +60,17 @@ def _line(state: State, q, ref) -> str:
     return text
 
 
-def compare(directory: str | Path, ir: SystemIR, count: int = 1000, seed: int = 1) -> Comparison:
-    """Run ``count`` random states through the C step and the reference."""
-    cases = random_states(ir, count, seed)
+def compare(directory: str | Path, ir: SystemIR, tuning, count: int = 1000, seed: int = 1) -> Comparison:
+    """Run ``count`` random states through the C step and the reference
+    (with the functions' gains ``tuning``, tune.py)."""
+    cases = random_states(ir, tuning, count, seed)
     lines = "\n".join(_line(*case) for case in cases) + "\n"
     result = subprocess.run([str(Path(directory) / "harness"), "--vectors"], input=lines,
                             capture_output=True, text=True, check=True, timeout=300)
     outputs = result.stdout.splitlines()
     if len(outputs) != count:
         raise AssertionError(f"harness answered {len(outputs)} of {count} vectors")
-    controller = ReferenceController(ir)
+    controller = ReferenceController(ir, tuning)
     M, F, L = ir.M, len(ir.functions), len(ir.limits)
     N = M
     worst, worst_case, status_bad, displaced_bad = 0.0, -1, 0, 0

@@ -129,11 +129,12 @@ class RoleLoop:
 
 class Linearisation:
     """The plant's exact Jacobians, the rest-point equations and the
-    reference controller of one IR."""
+    reference controller of one IR with its gains (tune.py)."""
 
-    def __init__(self, ir):
+    def __init__(self, ir, tuning):
         sim = ir.simulation
         self.ir = ir
+        self.tuning = tuning
         M, n = ir.M, sim.plant_size
         P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
         current, t = ca.SX.sym("current", M), ca.SX.sym("t")
@@ -143,9 +144,9 @@ class Linearisation:
             [ca.jacobian(ddP, P), ca.jacobian(ddP, dP), ca.jacobian(ddP, current)])
         # the controller without its limits (each limit's hold is a mode of
         # the per-mode analysis) and without its Coulomb friction
-        self.controller = ReferenceController(dataclasses.replace(ir, limits=()))
+        self.controller = ReferenceController(dataclasses.replace(ir, limits=()), tuning)
         self.controller.coulomb = np.zeros(M)
-        self.limited = ReferenceController(ir)    # the limits' values, for _beyond_limits
+        self.limited = ReferenceController(ir, tuning)    # the limits' values, for _beyond_limits
         self.K_t = self.controller.K_tn
         self.statics = {touching: _statics(ir, touching) for touching in (False, True)}
         self._rest = {}
@@ -155,7 +156,7 @@ class Linearisation:
         (see :func:`_rest_residual`)."""
         key = (role, touching)
         if key not in self._rest:
-            self._rest[key] = _rest_residual(self.ir, role, self.statics[touching])
+            self._rest[key] = _rest_residual(self.ir, self.tuning, role, self.statics[touching])
         return self._rest[key]
 
     def static(self, P: np.ndarray, t: float, touching: bool = False):
@@ -203,7 +204,7 @@ def _statics(ir, touching: bool) -> ca.Function:
     return ca.Function("statics", [P, t], [ca.mtimes(fTa, x_a), f_F, holding, ddP[M:]])
 
 
-def _rest_residual(ir, role: int, statics: ca.Function) -> ca.Function:
+def _rest_residual(ir, tuning, role: int, statics: ca.Function) -> ca.Function:
     """The rest point's equations of one role: each of its functions' command
     at rest (ẋ = 0; with the DOB on, the command must vanish; without it,
     it must equal the acceleration that the holding torque stands for), and
@@ -212,7 +213,7 @@ def _rest_residual(ir, role: int, statics: ca.Function) -> ca.Function:
     P, t = ca.SX.sym("P", n), ca.SX.sym("t")
     latched, ref = ca.SX.sym("latched", len(ir.functions)), ca.SX.sym("ref", len(ir.functions))
     x_F, f_F, holding, body = statics(P, t)
-    rows = [LAWS[ir.functions[f].kind].command(dict(ir.functions[f].gains), x_F[f], 0.0, f_F[f],
+    rows = [LAWS[ir.functions[f].kind].command(tuning.of(f), x_F[f], 0.0, f_F[f],
                                                ref[f], latched[f])
             for f in ir.roles[role].functions]
     if not ir.observers.dob_enabled:
@@ -232,7 +233,7 @@ def rest_points(ir, scenario, linear: Linearisation) -> list[RestPoint]:
     sim, M = ir.simulation, ir.M
     schedule = list(sim.role_schedule)
     P = np.array(sim.initial_plant, dtype=float)
-    compliance = np.array([LAWS[f.kind].compliance(dict(f.gains)) for f in ir.functions])
+    compliance = np.array([LAWS[f.kind].compliance(linear.tuning.of(f.index)) for f in ir.functions])
     velocity = [f.index for f in ir.functions if f.kind == "velocity"]
     points = []
     for i, (start, role) in enumerate(schedule):
@@ -350,7 +351,7 @@ def closed_loop_matrix(linear: Linearisation, point: RestPoint,
     T = ir.sample_time if sample_time is None else sample_time
     controller = linear.controller
     if T != ir.sample_time:
-        controller = ReferenceController(dataclasses.replace(ir, limits=(), sample_time=T))
+        controller = ReferenceController(dataclasses.replace(ir, limits=(), sample_time=T), linear.tuning)
         controller.coulomb = np.zeros(ir.M)
     M, n = ir.M, len(point.P)
     zero = np.zeros(n)
@@ -422,13 +423,14 @@ def _untouched(ir, point: RestPoint, AP, AV, k: int) -> bool:
     return not (np.any(AP[rows, :M]) or np.any(AP[:M][:, rows]))
 
 
-def closed_loops(ir, scenario) -> tuple[RoleLoop, ...]:
+def closed_loops(ir, tuning, scenario) -> tuple[RoleLoop, ...]:
     """Every role interval of the scenario, linearised at its rest point at
-    the spec's sample time; where one is unstable, the largest sample time
-    that keeps it stable. Empty without a simulation section."""
+    the spec's sample time, with the functions' gains ``tuning``; where one
+    is unstable, the largest sample time that keeps it stable. Empty
+    without a simulation section."""
     if ir.simulation is None:
         return ()
-    linear = Linearisation(ir)
+    linear = Linearisation(ir, tuning)
     loops = []
     for point in rest_points(ir, scenario, linear):
         if not point.usable:
@@ -449,11 +451,11 @@ def _largest_stable(linear: Linearisation, point: RestPoint) -> float | None:
                           steps=12, halvings=10)
 
 
-def closed_loop_boundary(ir, scenario, limit: float = 1.0) -> float | None:
+def closed_loop_boundary(ir, tuning, scenario, limit: float = 1.0) -> float | None:
     """The sample time from which the first role's loop is unstable (the
     sweep test's boundary): doubling from the spec's, then bisection; None
     when none is up to ``limit`` or the spec's already is."""
-    linear = Linearisation(ir)
+    linear = Linearisation(ir, tuning)
     points = [p for p in rest_points(ir, scenario, linear) if p.usable]
 
     return first_failing(lambda T: all(role_loop(linear, p, T).stable for p in points),

@@ -67,7 +67,7 @@ def check_report(analysed) -> dict:
                           "ok": report.exact or space.worst_sigma_min >= ir.min_sigma},
             "functions": [{"name": ir.functions[f].name, "kind": ir.functions[f].kind,
                            "priority": p, "row": [_number(v) for v in row],
-                           "gains": {k: _number(v) for k, v in ir.functions[f].gains},
+                           "gains": {k: _number(v) for k, v in analysed.tuning.gains[f]},
                            "bandwidth": None if ir.functions[f].bandwidth is None
                            else dict(ir.functions[f].bandwidth),
                            "stability": modes[role.name, ir.functions[f].name]}

@@ -359,9 +359,10 @@ def meets(situations: dict[str, Stability], ir) -> bool:
     return not failing(situations, ir)
 
 
-def mode_reports(ir, ranks, nominal, environment: np.ndarray | None) -> tuple[ModeReport, ...]:
-    """Every function of every role, and every limit's hold controller, at
-    the spec's sample time (docs/stability.md). ``environment``: the plant's
+def mode_reports(ir, tuning, ranks, nominal, environment: np.ndarray | None) -> tuple[ModeReport, ...]:
+    """Every function of every role, with its gains from ``tuning``
+    (tune.py), and every limit's hold controller, at the spec's sample time
+    (docs/stability.md). ``environment``: the plant's
     stiffness in motor space, or None; ``numerics.contact_stiffness``
     overrides its projection on every force-controlled mode."""
     J = np.array([m.inertia for m in ir.motors])
@@ -375,7 +376,7 @@ def mode_reports(ir, ranks, nominal, environment: np.ndarray | None) -> tuple[Mo
             inertias, stiffnesses = None, None
         for slot, f in enumerate(role.functions):
             function = ir.functions[f]
-            gains = dict(function.gains)
+            gains = tuning.of(f)
             row = rows[slot]
             m = float(inertias[slot]) if inertias is not None else 1.0 / float(row @ (row / J))
             k = _contact(ir, function.kind, gains, stiffnesses, slot)
@@ -396,10 +397,10 @@ def mode_reports(ir, ranks, nominal, environment: np.ndarray | None) -> tuple[Mo
 def _contact(ir, kind, gains, stiffnesses, slot) -> float | None:
     """The contact stiffness a force-fed mode is analysed against (None for
     a law that feeds no force back)."""
-    return _mode_stiffness(ir, stiffnesses, slot) if _law(kind, gains)[2] else None
+    return mode_stiffness(ir, stiffnesses, slot) if _law(kind, gains)[2] else None
 
 
-def _mode_stiffness(ir, stiffnesses, slot) -> float | None:
+def mode_stiffness(ir, stiffnesses, slot) -> float | None:
     """``numerics.contact_stiffness``, else the plant's projection on the
     mode in ``slot``; None when neither is known (or it is 0)."""
     if ir.contact_stiffness is not None:
@@ -544,43 +545,3 @@ def first_failing(holds, start: float, limit: float, steps: int) -> float | None
         middle = math.sqrt(low * high)
         low, high = (middle, high) if holds(middle) else (low, middle)
     return high
-
-
-def with_force_gains(ir, ranks, environment: np.ndarray | None):
-    """The IR with the gains of every force kind given by bandwidth, from its
-    mode's inertia and contact stiffness in the first role that runs it
-    (:func:`~fmcc.schemes.function_modes.model.resolve.force_gains_from_bandwidth`);
-    a located error where the stiffness is unknown or the bandwidth too low."""
-    from fmcc.codegen.cfloat import STATED_DIGITS
-    from fmcc.errors import SpecError
-    from fmcc.schemes.function_modes.model.resolve import force_gains_from_bandwidth, natural_frequency
-    pending = [f for f in ir.functions if f.bandwidth is not None and not f.gains]
-    if not pending:
-        return ir
-    J = np.array([m.inertia for m in ir.motors])
-    functions = list(ir.functions)
-    for function in pending:
-        path = function.path + ("gains", "bandwidth_hz")
-        role, rank = next((role, rank) for role, rank in zip(ir.roles, ranks) if function.index in role.functions)
-        rows = np.asarray(rank.rows, dtype=float)
-        slot = role.functions.index(function.index)
-        m = float(mode_inertias(rows, J)[slot])
-        k = _mode_stiffness(ir, None if environment is None else mode_diagonal(rows, environment), slot)
-        if k is None:
-            raise SpecError(path, f"a force loop's bandwidth needs the contact stiffness on the mode of "
-                                  f"'{function.name}': none of the plant's springs or contacts acts on it; "
-                                  "set numerics.contact_stiffness, or give K_f and K_v")
-        given = dict(function.bandwidth)
-        gains = force_gains_from_bandwidth(given, m, k)
-        if gains is None:
-            lowest = math.sqrt(k / m) / natural_frequency(1.0, given["damping"])
-            raise SpecError(path, f"{given['bandwidth_hz']:g} Hz is below what the contact alone gives the "
-                                  f"mode of '{function.name}' in role '{role.name}' (stiffness {k:.4g}, "
-                                  f"inertia {m:.4g}): a force loop by bandwidth needs more than "
-                                  f"{lowest:.3g} Hz at damping {given['damping']:g}")
-        # m and k come from NumPy's inverse, whose last bits vary with the
-        # BLAS: the gains, which the generated C embeds, keep STATED_DIGITS
-        # (docs/reproducibility.md)
-        stated = {name: float(f"{value:.{STATED_DIGITS}g}") for name, value in gains.items()}
-        functions[function.index] = dataclasses.replace(function, gains=tuple(sorted(stated.items())))
-    return dataclasses.replace(ir, functions=tuple(functions))

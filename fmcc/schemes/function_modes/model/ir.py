@@ -56,21 +56,21 @@ class MotorIR:
 @dataclass(frozen=True)
 class FunctionIR:
     """A task function: its kind, its mode (a row of fTa over the arm
-    coordinates, exact) and its controller's gains and default reference."""
+    coordinates, exact), its controller's gains as the spec gives them and
+    its default reference. The gains its controller runs with are the tune
+    stage's (tune.py, ``Tuning.of``): a bandwidth becomes gains there."""
     name: str
     index: int
     kind: str
     mode: tuple[Fraction, ...]
-    gains: tuple[tuple[str, float], ...]
+    #: the gains given as K_p, K_v, K_f; empty when given by bandwidth
+    given_gains: tuple[tuple[str, float], ...]
     reference: float
     path: SpecPath
     unit: str = ""
     #: the gains as given by bandwidth (``bandwidth_hz``, ``damping``, …),
     #: or None: given as K_p, K_v, K_f (docs/stability.md)
     bandwidth: tuple[tuple[str, float], ...] | None = None
-
-    def gain(self, name: str) -> float:
-        return dict(self.gains)[name]
 
     @property
     def latched(self) -> bool:

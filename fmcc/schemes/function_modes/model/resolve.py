@@ -192,53 +192,15 @@ def _row_expression(row: tuple[Fraction, ...], names: tuple[str, ...]) -> expr.N
     return node
 
 
-def natural_frequency(bandwidth_hz: float, damping: float) -> float:
-    """ω_n (rad/s) of ω_n²/(s² + 2ζω_n s + ω_n²) whose −3 dB bandwidth is
-    ``bandwidth_hz``: ω_bw = ω_n √(1 − 2ζ² + √(4ζ⁴ − 4ζ² + 2))."""
-    z2 = damping * damping
-    return 2 * math.pi * bandwidth_hz / math.sqrt(1 - 2 * z2 + math.sqrt(4 * z2 * z2 - 4 * z2 + 2))
-
-
-def gains_from_bandwidth(kind: str, given: dict) -> dict | None:
-    """A function's gains from ``{bandwidth_hz, damping}`` (docs/stability.md):
-    the position kinds' PD on the DOB-decoupled double integrator, K_p = ω_n²,
-    K_v = 2ζω_n; a velocity loop's K_v = 2π·bandwidth_hz. None for the force
-    kinds, whose force loop depends on the mode's inertia and contact
-    stiffness: the analysis computes them (:func:`force_gains_from_bandwidth`)."""
-    if kind == "velocity":
-        return {"K_v": 2 * math.pi * given["bandwidth_hz"]}
-    if kind in ("grasping", "force"):
-        return None
-    omega = natural_frequency(given["bandwidth_hz"], given["damping"])
-    gains = {"K_p": omega * omega, "K_v": 2 * given["damping"] * omega}
-    if kind == "spring_coupling":
-        gains["K_f"] = given["K_f"]
-    return gains
-
-
-def force_gains_from_bandwidth(given: dict, inertia: float, stiffness: float) -> dict | None:
-    """A force kind's K_f, K_v from its force loop's bandwidth in contact:
-    with the mode's inertia m and contact stiffness k, the loop
-    ẍ = K_f (f_ref − k x) − K_v ẋ − (k/m) x has ω_n² = k (K_f + 1/m) and
-    2ζω_n = K_v. None when the bandwidth asks for ω_n below the contact's
-    own √(k/m) (K_f ≤ 0)."""
-    omega = natural_frequency(given["bandwidth_hz"], given["damping"])
-    K_f = omega * omega / stiffness - 1 / inertia
-    if not K_f > 0:
-        return None
-    return {"K_f": K_f, "K_v": 2 * given["damping"] * omega}
-
-
 def _function_ir(function, index: int, a_names, inline) -> FunctionIR:
     path = ("functions", index)
     mode = linear_row(function.mode, a_names, path + ("mode",), "a mode", inline)
-    given = {k: float(v) for k, v in function.gains.model_dump().items()}
-    bandwidth = None
-    if "bandwidth_hz" in given:
-        bandwidth = tuple(sorted(given.items()))
-        given = gains_from_bandwidth(function.kind, given) or {}
-    return FunctionIR(function.name, index, function.kind, mode, tuple(sorted(given.items())),
-                      float(getattr(function, "reference", 0.0)), path, function.unit, bandwidth)
+    given = tuple(sorted((k, float(v)) for k, v in function.gains.model_dump().items()))
+    # gains asked for by a bandwidth are chosen by the tune stage (tune.py)
+    by_bandwidth = "bandwidth_hz" in dict(given)
+    return FunctionIR(function.name, index, function.kind, mode, () if by_bandwidth else given,
+                      float(getattr(function, "reference", 0.0)), path, function.unit,
+                      given if by_bandwidth else None)
 
 
 #: the largest bound a limit may have: the harness plans a move of about

@@ -28,13 +28,15 @@ class Plant:
         return np.array(P_next).ravel(), np.array(dP_next).ravel()
 
 
-def simulate(derived: DerivedSystem, overrides: dict | None = None, progress: bool = False) -> Trajectory:
-    """Run the spec's scenario with the reference controller in the loop
-    (``progress``: a bar on a terminal's stderr, :mod:`fmcc.progress`)."""
+def simulate(derived: DerivedSystem, tuning, overrides: dict | None = None,
+             progress: bool = False) -> Trajectory:
+    """Run the spec's scenario with the reference controller in the loop,
+    with the functions' gains ``tuning`` (tune.py; ``progress``: a bar on a
+    terminal's stderr, :mod:`fmcc.progress`)."""
     ir, sim = derived.ir, derived.ir.simulation
     if sim is None:
         raise ValueError("the spec has no simulation section")
-    controller = ReferenceController(ir)
+    controller = ReferenceController(ir, tuning)
     plant = Plant(derived)
     steps = int(round(sim.duration / ir.sample_time))
     M, F, L = ir.M, len(ir.functions), len(ir.limits)

@@ -106,10 +106,12 @@ def release_and_detect(limits, limit_active: np.ndarray, values: np.ndarray, dx_
 
 
 class ReferenceController:
-    """The function-based controller of one system, step by step."""
+    """The function-based controller of one system, step by step, with the
+    functions' gains ``tuning`` (tune.py)."""
 
-    def __init__(self, ir: SystemIR):
+    def __init__(self, ir: SystemIR, tuning):
         self.ir = ir
+        self.tuning = tuning
         self.filters = filters(ir)
         self.J_n = np.array([m.inertia for m in ir.motors])
         self.K_tn = np.array([m.torque_constant for m in ir.motors])
@@ -161,7 +163,7 @@ class ReferenceController:
     def function_command(self, f: int, x, dx, force, ref, latched) -> float:
         """u_f of one task function (:data:`fmcc.schemes.function_modes.functions.LAWS`)."""
         function = self.ir.functions[f]
-        return LAWS[function.kind].command(dict(function.gains), x, dx, force, ref, latched)
+        return LAWS[function.kind].command(self.tuning.of(f), x, dx, force, ref, latched)
 
     def step(self, state: State, q_r: np.ndarray, ref: np.ndarray) -> Output:
         """One sample; updates ``state`` in place and returns the outputs."""
@@ -247,7 +249,7 @@ class ReferenceController:
             status |= STATUS_BITS["FORCE_SINGULAR"]
         f_F = self.fTa @ f_a
         if state.latch_pending:
-            compliance = np.array([LAWS[f.kind].compliance(dict(f.gains)) for f in ir.functions])
+            compliance = np.array([LAWS[f.kind].compliance(self.tuning.of(f.index)) for f in ir.functions])
             state.latched = x_F - compliance * f_F
             state.latch_pending = 0
         # 6. task function controllers (in role order: slot i is priority i+1)
