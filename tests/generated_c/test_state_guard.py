@@ -19,9 +19,9 @@ import pytest
 from fmcc.build import STRICT_FLAGS
 from fmcc.codegen.write import write_directory
 from fmcc.scheme import compile_files
+from fmcc.schemes import load
 from fmcc.schemes.function_modes.constants import STATUS_BITS
 from fmcc.schemes.function_modes.reference.step import ReferenceController
-from fmcc.spec.load import load
 
 from conftest import ROOT, require_tool
 
@@ -132,7 +132,7 @@ def test_the_reference_rejects_the_same_samples(tmp_path):
     allowance takes after a run of rejected samples."""
     loaded = load(_spec_with_max_speed(tmp_path, MAX_SPEED))
     analysed = loaded.scheme.analyse(loaded)
-    controller = ReferenceController(analysed.ir)
+    controller = ReferenceController(analysed.ir, analysed.tuning)
     state = controller.initial_state()
     ref = np.array([f.reference for f in analysed.ir.functions])
     jump = MAX_SPEED * analysed.ir.sample_time

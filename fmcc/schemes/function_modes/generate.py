@@ -40,15 +40,16 @@ HARNESS_RUNTIME = ("fmcc_modes_harness.c", "fmcc_modes_harness.h", "fmcc_report.
 _SIGNALS = ("x", "dx", "force", "ref", "latched")
 
 
-def _command_lines(derived) -> tuple[list[str], list[str]]:
-    """One C statement per task function, ``u[f] = <its law>;``, and the
-    signal arguments no law uses (to be cast to void)."""
+def _command_lines(derived, tuning) -> tuple[list[str], list[str]]:
+    """One C statement per task function, ``u[f] = <its law>;`` with its
+    gains from ``tuning`` (tune.py), and the signal arguments no law uses
+    (to be cast to void)."""
     lines, used = [], set()
     for f in derived.ir.functions:
         law = LAWS[f.kind]
         signals = {name: f"{name}[{f.index}]" for name in _SIGNALS}
         used |= {name for name in _SIGNALS if "{" + name + "}" in law.c_template}
-        lines.append(f"u[{f.index}] = {law.c_expression(dict(f.gains), signals)};  /* {f.name}: {f.kind} */")
+        lines.append(f"u[{f.index}] = {law.c_expression(tuning.of(f.index), signals)};  /* {f.name}: {f.kind} */")
     return lines, [name for name in _SIGNALS if name not in used]
 
 
@@ -164,7 +165,7 @@ def controller_context(analysed, plan) -> dict:
     P = prefix_of(ir.name)
     flt = filters(ir)
     N = ir.M
-    command_lines, unused = _command_lines(derived)
+    command_lines, unused = _command_lines(derived, analysed.tuning)
     context = {
         "preamble": preamble_of(ir.name),
         "name": ir.name, "P": P, "PU": P.upper(), "GUARD": P.upper() + "_H",
@@ -187,7 +188,7 @@ def controller_context(analysed, plan) -> dict:
         "plausibility": any(m.max_speed > 0 for m in ir.motors), "rejected_cap": REJECTED_CAP,
         "fTa": [[c_number(v) for v in row] for row in derived.fTa.tolist()],
         "default_ref": [c_number(f.reference) for f in ir.functions],
-        "latch_compliance": [c_number(LAWS[f.kind].compliance(dict(f.gains))) for f in ir.functions],
+        "latch_compliance": [c_number(LAWS[f.kind].compliance(analysed.tuning.of(f.index))) for f in ir.functions],
         "role_functions": [list(r.functions) for r in ir.roles],
         "limit_kind": [LIMIT_KINDS.index(l.kind) for l in ir.limits],
         "limit_target": [l.target_index for l in ir.limits],
@@ -248,7 +249,7 @@ def generate(analysed, plan) -> dict[str, str]:
                                      context["preamble"].format(template="CasADi codegen"), group_stores=True))
         if has_model(ir):
             files[f"{ir.name}.xml"] = mjcf(ir, context["preamble"].format(template="MuJoCo model"))
-        config, data = harness_contexts(derived, analysed.fallbacks, plan)
+        config, data = harness_contexts(derived, analysed.tuning, analysed.fallbacks, plan)
         render_typed = typed_renderer(__package__, context["preamble"], files)
         render_typed("harness_config.h.jinja", "harness_config.h", config)
         render_typed("harness.c.jinja", "harness.c", data)

@@ -3,8 +3,11 @@ behind the interface of :mod:`fmcc.scheme`."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from fmcc.scheme import Options, Refused, Scheme, SimulationRun
 from fmcc.schemes.function_modes.models import Spec
+from fmcc.spec.load import load
 
 
 class FunctionModes(Scheme):
@@ -34,7 +37,6 @@ class FunctionModes(Scheme):
                 and not report["stability"]["errors"])
 
     def sources(self, loaded) -> list:
-        from pathlib import Path
         from fmcc.robots.packages import PackageNotFound, resolve_reference
         origin = loaded.path.parent if loaded.path else Path.cwd()
         blocks = [a.urdf for a in loaded.spec.arms if getattr(a, "urdf", None)]
@@ -71,7 +73,8 @@ class FunctionModes(Scheme):
             from fmcc.schemes.function_modes.reference.measure import simulation_run
             from fmcc.schemes.function_modes.reference.simulate import simulate
             analysed = self.analyse(loaded)
-            return simulation_run(analysed.ir, simulate(analysed.derived, progress=True), "NumPy reference")
+            return simulation_run(analysed.ir, simulate(analysed.derived, analysed.tuning, progress=True),
+                                  "NumPy reference")
         from fmcc.engine import run_cached
         from fmcc.schemes.function_modes.c_engine import entry_of
         return run_cached(loaded.path, loaded.overrides, lambda: entry_of(self.analyse(loaded)))
@@ -121,7 +124,7 @@ class FunctionModes(Scheme):
         from fmcc.targets import COUNT_STATES, step_driver, target_figures
         P = prefix_of(analysed.ir.name)
         # back-to-back states, seeded: the count is reproducible
-        cases = random_states(analysed.ir, COUNT_STATES, seed=5)
+        cases = random_states(analysed.ir, analysed.tuning, COUNT_STATES, seed=5)
         lines = "".join(_line(*case) + "\n" for case in cases)
         return {"spec": analysed.ir.name, **target_figures(files, P, f"{P}_step", target, lines,
                                                            step_driver(analysed.ir, P, cases))}
@@ -134,3 +137,9 @@ class FunctionModes(Scheme):
 
 
 SCHEME = FunctionModes()
+
+
+def analyse(path: str | Path, overrides=(), depth: int = 2):
+    """Load, resolve, derive and analyse one spec file of this scheme: its
+    own entry point, which needs neither the registry nor the command line."""
+    return SCHEME.analyse(load(path, overrides, lambda document: SCHEME), Options(depth=depth))

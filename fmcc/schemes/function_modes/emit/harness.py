@@ -154,7 +154,7 @@ def _slowest_pole(K_p: float, K_v: float) -> float:
     return (K_v - math.sqrt(discriminant)) / 2 if discriminant >= 0 else K_v / 2
 
 
-def _release_checks(ir) -> list[dict]:
+def _release_checks(ir, tuning) -> list[dict]:
     """The harness's release check, one per position function a limit can
     displace: its time (RELEASE_TIME_CONSTANTS time constants of its slowest
     pole), the lag K_v/K_p of its law u = K_p (x_ref − x) − K_v ẋ per unit of
@@ -166,10 +166,11 @@ def _release_checks(ir) -> list[dict]:
     for f in ir.functions:
         if f.kind != "position":
             continue
-        slowest = _slowest_pole(f.gain("K_p"), f.gain("K_v"))
+        gains = tuning.of(f.index)
+        slowest = _slowest_pole(gains["K_p"], gains["K_v"])
         checks.append({"function": f.index, "name": c_string(f.name),
                        "within": c_number(RELEASE_TIME_CONSTANTS / slowest),
-                       "lag": c_number(f.gain("K_v") / f.gain("K_p")),
+                       "lag": c_number(gains["K_v"] / gains["K_p"]),
                        # libm's exp: stated, so that the golden is the same on any machine
                        "decay": c_stated(math.exp(-slowest * ir.sample_time))})
     return checks
@@ -202,9 +203,10 @@ def _moves(drives) -> tuple[list[int], list[tuple[int, bool, float]]]:
     return first, moves
 
 
-def harness_contexts(derived, table, plan) -> tuple[HarnessConfig, HarnessData]:
-    """The harness's two contexts: ``table`` the fallback table, ``plan`` the
-    harness plan (pipeline.plan_harness). The NumPy-computed numbers (drive
+def harness_contexts(derived, tuning, table, plan) -> tuple[HarnessConfig, HarnessData]:
+    """The harness's two contexts: ``tuning`` the functions' gains (tune.py),
+    ``table`` the fallback table, ``plan`` the harness plan
+    (pipeline.plan_harness). The NumPy-computed numbers (drive
     moves and speeds, the release decay) are embedded at a stated precision."""
     ir = derived.ir
     sim = ir.simulation
@@ -212,7 +214,7 @@ def harness_contexts(derived, table, plan) -> tuple[HarnessConfig, HarnessData]:
     F, L = len(ir.functions), len(ir.limits)
     expected = expected_fallbacks(ir, table)
     displaces_top = any(slot == 0 for _, _, slots in expected for slot in slots)
-    releases = _release_checks(ir)
+    releases = _release_checks(ir, tuning)
     first, moves = _moves(plan.drives)
     singular = plan.singular
     singular_moves = singular.moves if singular is not None else ()
