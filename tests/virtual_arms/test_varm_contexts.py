@@ -12,7 +12,8 @@ import pytest
 from fmcc.codegen.render import typed_renderer
 from fmcc.schemes.virtual_arms import codegen
 from fmcc.schemes.virtual_arms.contexts import ControllerHeader, HarnessConfig, varm_contexts
-from fmcc.schemes.virtual_arms.pipeline import analyse, plan_harness
+from fmcc.schemes.virtual_arms.pipeline import plan_harness
+from fmcc.schemes.virtual_arms.scheme import analyse
 
 from conftest import ROOT
 
