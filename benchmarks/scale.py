@@ -2,7 +2,7 @@
 
     python benchmarks/scale.py 1,2,5,10 [--steps N] [--json]   (--json: one object a line)
 
-Each K is one ``fmcc bench`` of the synthetic spec of fmcc/schemes/function_modes/scale.py.
+Each K is one ``fmcc bench`` of the synthetic spec of fmcc/schemes/function_modes/bench/scale.py.
 BLAS runs single-threaded (unless OPENBLAS_NUM_THREADS is set): the compile's
 fallback table makes tens of thousands of small solves, which OpenBLAS's
 threads make about 8 times slower on this shared 2-core machine.
@@ -19,7 +19,7 @@ import json  # noqa: E402
 import tempfile  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from fmcc.schemes.function_modes.scale import scale  # noqa: E402
+from fmcc.schemes.function_modes.bench.scale import scale  # noqa: E402
 
 
 def main() -> None:

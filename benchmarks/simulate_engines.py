@@ -53,7 +53,7 @@ def _loops(spec: Path, env: dict) -> tuple[float, float]:
         c_times.append(time.perf_counter() - start)
     start = time.perf_counter()
     if loaded.scheme.name == "virtual_arms":
-        from fmcc.schemes.virtual_arms.simulate import simulate
+        from fmcc.schemes.virtual_arms.reference.simulate import simulate
         simulate(analysed.system)
     else:
         from fmcc.schemes.function_modes.reference.simulate import simulate

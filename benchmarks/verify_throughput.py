@@ -23,8 +23,8 @@ from pathlib import Path
 
 from fmcc import campaign
 from fmcc.progress import progress_bar
-from fmcc.schemes.function_modes.uncertainty import draw
-from fmcc.schemes.function_modes.verify import built_harness, header, parse_output
+from fmcc.schemes.function_modes.verify.uncertainty import draw
+from fmcc.schemes.function_modes.verify.campaign import built_harness, header, parse_output
 from fmcc.spec.load import load
 
 

@@ -36,6 +36,7 @@ from importlib.resources import files
 from pathlib import Path
 
 from fmcc import __version__
+from fmcc.codegen.render import template_root
 
 HASH_FILE = "fmcc.hash"
 
@@ -100,23 +101,34 @@ def listed_files(directory: str | Path) -> set[str] | None:
     return None if listing is None else set(listing[1])
 
 
+def _package_paths(*, python: bool) -> dict[str, Path]:
+    """Name → file of every file a digest covers: the package's, and the
+    templates as ``templates/...`` (inside the package in a wheel, beside
+    it in a checkout: the same names either way)."""
+    root = Path(str(files("fmcc")))
+    found = {path.relative_to(root).as_posix(): path for path in root.rglob("*")
+             if path.is_file() and "__pycache__" not in path.parts and (python or path.suffix != ".py")}
+    templates = template_root()
+    if root not in templates.parents:
+        found.update({"templates/" + path.relative_to(templates).as_posix(): path
+                      for path in templates.rglob("*") if path.is_file()})
+    return found
+
+
 def package_files(*, python: bool) -> list[str]:
     """The package's files a digest covers (module docstring), as paths
     inside the package, sorted; ``python``: with the Python sources
     (``.py``), else without them. Byte code is never among them."""
-    root = Path(str(files("fmcc")))
-    return sorted(path.relative_to(root).as_posix() for path in root.rglob("*")
-                  if path.is_file() and "__pycache__" not in path.parts
-                  and (python or path.suffix != ".py"))
+    return sorted(_package_paths(python=python))
 
 
 def package_digest(*, python: bool) -> bytes:
     """The SHA-256 of :func:`package_files`: each file's path, a newline and
     its bytes, by path."""
-    root = Path(str(files("fmcc")))
+    paths = _package_paths(python=python)
     digest = hashlib.sha256()
-    for name in package_files(python=python):
-        digest.update(name.encode() + b"\n" + (root / name).read_bytes())
+    for name in sorted(paths):
+        digest.update(name.encode() + b"\n" + paths[name].read_bytes())
     return digest.digest()
 
 

@@ -295,7 +295,7 @@ static void apply_moves(int first, int last, const int *function, const int *lat
         }
     }
 }
-/* The singular drive (fmcc/schemes/function_modes/analysis/drives.py, plan_singular_drive): for a
+/* The singular drive (fmcc/schemes/function_modes/plan/drives.py, plan_singular_drive): for a
  * build with the limits off, the references of role SINGULAR_ROLE ramp over
  * DRIVE_RAMP seconds to their values at a configuration on the singular set
  * of fTr, then hold. The step must keep its outputs finite and bounded and
@@ -441,15 +441,15 @@ static void watch_limits(limit_watch *w, const ctl_state *state, const ctl_outpu
     }
 }
 
-/* limit drives (fmcc/schemes/function_modes/analysis/drives.py): in role drive_role, references
+/* limit drives (fmcc/schemes/function_modes/plan/drives.py): in role drive_role, references
  * (latched ones for rigid and spring coupling) ramp by their move's delta per
  * DRIVE_RAMP seconds until the driven limit engages; drive d's moves are
  * drive_first[d] ... drive_first[d + 1] - 1. A drive in role r starts from
  * the scenario's state at drive_start[r]. */
-/* how drive d is aimed again at its start (analysis/drives.py): 0 the
+/* how drive d is aimed again at its start (plan/drives.py): 0 the
  * function of its only move pushes alone, 1 the limited variable moves alone */
 /* the speed a drive of each limit approaches its bound at, 0 for any
- * (analysis/drives.py, approach_speeds): so that the stop is the limit's, not
+ * (plan/drives.py, approach_speeds): so that the stop is the limit's, not
  * the motors' current limit's */
 #define DRIVE_NEGLIGIBLE 1e-9
 #define DRIVE_OVERSHOOT 1.5
@@ -664,7 +664,7 @@ static int aim_joint(int d, const int *functions, const real *T_F, const real *x
 /* Drive d aimed at the configuration q it starts from. A velocity limit's
  * moves stand as planned, and so do a displaced function's push where,
  * linearised at q, it still serves (still_first). Otherwise the rules of
- * analysis/drives.py apply at q: the displaced function pushes alone where
+ * plan/drives.py apply at q: the displaced function pushes alone where
  * the limit comes first that way, else the limited variable moves alone to
  * the bound nearer at q. The deltas are written into delta (indexed as
  * move_delta); returns 1 where they were aimed again, 0 where they stand as

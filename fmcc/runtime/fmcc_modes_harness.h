@@ -41,7 +41,7 @@ extern const int expected_slot[FMCC_ALLOC(EXPECTED)][L_ALLOC];
 /* whether the table never displaces a role's priority-1 function */
 extern const int top_must_stay;
 
-/* per step (one role switch to the next, analysis/steps.py): its measured
+/* per step (one role switch to the next, plan/steps.py): its measured
  * window, interference bound, name, and what each function is to the
  * figures: 1 spring-coupled, 2 rigid-coupled of the same unit, 3 grasping,
  * 0 not measured */
@@ -68,7 +68,7 @@ extern const double release_lag[FMCC_ALLOC(RELEASES)];
 extern const double release_decay[FMCC_ALLOC(RELEASES)];
 extern const char *const release_name[FMCC_ALLOC(RELEASES)];
 
-/* limit drives (analysis/drives.py): drive d runs in drive_role[d] until
+/* limit drives (plan/drives.py): drive d runs in drive_role[d] until
  * drive_limit[d] engages, its moves drive_first[d] ... drive_first[d + 1] - 1;
  * a drive in role r starts from the scenario's state at drive_start[r] */
 extern const double drive_start[CTL_ROLES];
@@ -82,7 +82,7 @@ extern const int move_function[FMCC_ALLOC(MOVES)];
 extern const int move_latched[FMCC_ALLOC(MOVES)];
 extern const real move_delta[FMCC_ALLOC(MOVES)];
 /* the speed a drive of each limit approaches its bound at, 0 for any
- * (analysis/drives.py, approach_speeds): so that the stop is the limit's,
+ * (plan/drives.py, approach_speeds): so that the stop is the limit's,
  * not the motors' current limit's */
 extern const real limit_approach_speed[L_ALLOC];
 extern const int limit_is_velocity[L_ALLOC];

@@ -14,8 +14,8 @@ from fmcc.cli import main
 from fmcc.schemes.function_modes.derive.structure import exact_inverse
 from fmcc.schemes.function_modes.scheme import analyse
 from fmcc.bench import deepest_stack
-from fmcc.schemes.function_modes.scale import scaled_spec, write_scaled_spec
-from fmcc.schemes.function_modes.vectors import compare
+from fmcc.schemes.function_modes.bench.scale import scaled_spec, write_scaled_spec
+from fmcc.schemes.function_modes.verify.vectors import compare
 
 from conftest import ROOT
 
@@ -90,7 +90,7 @@ def test_substitution_test_is_the_rank_one_denominator_test():
     the matrix B before the substitution, |d| > tol |l| |B⁻¹ e_s| with the
     Sherman–Morrison denominator d = l · B⁻¹ e_s, give the same answers,
     on well-conditioned, nearly singular and exactly singular trials."""
-    from fmcc.schemes.function_modes.linalg import substitution_passes
+    from fmcc.schemes.function_modes.fallback.linalg import substitution_passes
     rng = np.random.default_rng(3)
     answers = set()
     for case in range(300):
@@ -119,8 +119,8 @@ def test_first_substitution_answers_as_the_trial_by_trial_test():
     chooses: on well-conditioned B, on B with two equal rows (singular, yet
     replacing one of them restores the rank) and on B with a nearly
     dependent row (beyond the condition limit: each trial is solved)."""
-    from fmcc.schemes.function_modes.analysis.fallback import first_acceptable
-    from fmcc.schemes.function_modes.linalg import first_substitution, substitution_passes
+    from fmcc.schemes.function_modes.fallback.search import first_acceptable
+    from fmcc.schemes.function_modes.fallback.linalg import first_substitution, substitution_passes
     rng = np.random.default_rng(5)
     chosen = set()
     for case in range(300):
@@ -155,7 +155,7 @@ def test_a_spec_without_the_structure_keeps_the_dense_path(tmp_path):
 
     from fmcc.build import build
     from fmcc.codegen.write import write_directory
-    from fmcc.schemes.function_modes.generate import generate
+    from fmcc.schemes.function_modes.emit.generate import generate
     from fmcc.schemes.function_modes.pipeline import plan_harness
 
     analysed = analyse(ROOT / "specs" / "two_robot_1d.yaml")

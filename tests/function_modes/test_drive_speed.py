@@ -1,4 +1,4 @@
-"""The speed a limit drive approaches its bound at (analysis/drives.py,
+"""The speed a limit drive approaches its bound at (plan/drives.py,
 approach_speeds): slow enough that the stop is the limit's, not the motors'."""
 
 import math
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from fmcc.schemes.function_modes.analysis.drives import (CURRENT_SHARE, TOLERANCE_SHARE, approach_speeds,
+from fmcc.schemes.function_modes.plan.drives import (CURRENT_SHARE, TOLERANCE_SHARE, approach_speeds,
                                                          unit_overshoot)
 
 

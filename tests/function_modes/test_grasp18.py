@@ -10,9 +10,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from fmcc.schemes.function_modes.c_engine import c_trajectory
+from fmcc.schemes.function_modes.engines.c import c_trajectory
 from fmcc.schemes.function_modes.scheme import analyse
-from fmcc.schemes.function_modes.reference.measure import measure
+from fmcc.schemes.function_modes.engines.measure import measure
 
 from conftest import ROOT, run_in_process
 
@@ -137,7 +137,7 @@ def test_step_at_the_singular_set_stays_finite_and_says_so(built):
     """With both links of arm A aligned (q3 = q2) aTv is singular: the C step
     must return a status and finite, bounded currents, as the reference does."""
     from fmcc.schemes.function_modes.constants import STATUS_BITS
-    from fmcc.schemes.function_modes.vectors import _line, random_states
+    from fmcc.schemes.function_modes.verify.vectors import _line, random_states
     analysed, directory = built("grasp18")
     ir = analysed.ir
     vTr = np.array(ir.vTr.tolist(), dtype=float)

@@ -96,7 +96,7 @@ CASES = [
 # line, in file order, and nothing else. A mistake of a later stage that
 # uses what an earlier one rejects is not reported (the misspelt reference
 # 'mvoe' of several_cross_reference_mistakes.yaml waits for the functions,
-# fmcc/schemes/function_modes/model/resolve.py).
+# fmcc/schemes/function_modes/resolve/resolve.py).
 SEVERAL = [
     ("several_shape_mistakes.yaml", [(13, "greater than 0"), (26, "unknown key 'K_i'")]),
     ("several_cross_reference_mistakes.yaml", [(30, "unknown name 'x_C'"), (39, "must exceed lower bound"),

@@ -25,7 +25,7 @@ from function_modes.test_invalid_specs import ERROR_LINE
 mujoco = pytest.importorskip("mujoco")
 
 from fmcc.errors import SpecError  # noqa: E402
-from fmcc.schemes.function_modes.mujoco_model import (chain_bodies, mjcf, motor_joints,  # noqa: E402
+from fmcc.schemes.function_modes.mujoco.model import (chain_bodies, mjcf, motor_joints,  # noqa: E402
                                                       place)
 from fmcc.spec import expr  # noqa: E402
 

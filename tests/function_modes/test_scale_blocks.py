@@ -7,16 +7,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fmcc.schemes.function_modes.analysis.fallback import run_fallback
+from fmcc.schemes.function_modes.fallback.search import run_fallback
 from fmcc.schemes.function_modes.analysis.independent import combine, role_blocks, row_blocks
 from fmcc.schemes.function_modes.analysis.rank import evaluate_kinematics
 from fmcc.schemes.function_modes.analysis.table import fallback_table
 from fmcc.codegen.casadi_c import group_output_stores
-from fmcc.schemes.function_modes.linalg import substitution_passes
+from fmcc.schemes.function_modes.fallback.linalg import substitution_passes
 from fmcc.schemes.function_modes.scheme import analyse
-from fmcc.schemes.function_modes.scale import write_scaled_spec
+from fmcc.schemes.function_modes.bench.scale import write_scaled_spec
 
-from conftest import ROOT
 
 
 @pytest.fixture(scope="module")

@@ -7,8 +7,8 @@ import pytest
 import yaml
 
 from fmcc.errors import SpecError
-from fmcc.schemes.function_modes.model.resolve import resolve
-from fmcc.schemes.function_modes.models import Spec
+from fmcc.schemes.function_modes.resolve.resolve import resolve
+from fmcc.schemes.function_modes.spec import Spec
 from fmcc.spec.load import validate
 from fmcc.spec.yamlload import read_yaml_text
 

@@ -45,7 +45,7 @@ def test_the_mode_loop_is_the_generated_c_loop(T, dob):
     """The analysis' closed-loop matrix has a spectral radius > 1 exactly
     where the C's equations, iterated, grow: the model is the code's."""
     from fmcc.schemes.function_modes.analysis.stability import ModeLoop
-    from fmcc.schemes.function_modes.model.discrete import Stage
+    from fmcc.schemes.function_modes.derive.discrete import Stage
     v, d, f = Stage.of(2000.0, T), Stage.of(500.0, T), Stage.of(200.0, T)
     loop = ModeLoop(T, 600.0, 70.0, 0.0, 1.0, 0.0, v.a, v.gain, d.a, d.gain, f.a, f.gain, dob)
     radius = max(abs(np.linalg.eigvals(loop.closed_loop())))

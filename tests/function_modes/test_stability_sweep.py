@@ -45,7 +45,7 @@ def verdict(result) -> str:
     """``fmcc check``'s verdict from its JSON: "ok" (every mode stable with
     the margins: exit 0), "short" (stable, some mode short of the margins:
     exit 1) or "unstable" (some mode unstable: exit 1)."""
-    from fmcc.schemes.function_modes.analysis.report import check_report
+    from fmcc.schemes.function_modes.report.check import check_report
     report = check_report(result)
     modes = [f["stability"] for role in report["roles"] for f in role["functions"]]
     modes += [l["stability"] for l in report["limits"]]
@@ -61,7 +61,7 @@ def diverges(result) -> tuple[bool, float]:
     its last half): non-finite positions, or currents saturated in at least
     SATURATED_SHARE of the last half's samples (an unstable loop grows until
     the currents saturate, and then oscillates at saturation)."""
-    from fmcc.schemes.function_modes.c_engine import c_trajectory
+    from fmcc.schemes.function_modes.engines.c import c_trajectory
     from fmcc.schemes.function_modes.constants import STATUS_BITS
     trajectory = c_trajectory(result.loaded, lambda: result)
     half = trajectory.status[len(trajectory.t) // 2:]

@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-from fmcc.schemes.function_modes.c_engine import c_trajectory
+from fmcc.schemes.function_modes.engines.c import c_trajectory
 from fmcc.schemes.function_modes.scheme import analyse
-from fmcc.schemes.function_modes.reference.measure import measure
+from fmcc.schemes.function_modes.engines.measure import measure
 from fmcc.schemes.function_modes.reference.simulate import simulate
 
 from conftest import ROOT
@@ -63,7 +63,7 @@ def test_fallback_skips_a_candidate_that_breaks_the_rank():
     """Step 6 of the procedure: a limit whose row duplicates the lowest-priority
     function's cannot take its place, nor can one that would duplicate the
     next; the first slot that keeps the rank wins."""
-    from fmcc.schemes.function_modes.analysis.fallback import run_fallback
+    from fmcc.schemes.function_modes.fallback.search import run_fallback
     from fmcc.schemes.function_modes.analysis.rank import numeric_rank
     rows = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     full = lambda rows, slot: numeric_rank(np.array(rows), 1e-9) == 3
@@ -208,7 +208,7 @@ def test_a_pair_of_limits_may_displace_every_task_function(tmp_path):
     from fmcc.build import build, run_harness
     from fmcc.codegen.write import write_directory
     from fmcc.schemes.function_modes.pipeline import generate_files
-    from fmcc.schemes.function_modes.vectors import compare
+    from fmcc.schemes.function_modes.verify.vectors import compare
     spec = _two_limit_spec(tmp_path)
     text = fmcc("check", str(spec))
     assert text.returncode == 0, text.stderr

@@ -29,8 +29,8 @@ import pytest
 from conftest import ROOT, run_in_process
 from function_modes.test_invalid_specs import ERROR_LINE
 
-from fmcc.schemes.function_modes.models import Uncertainty
-from fmcc.schemes.function_modes.uncertainty import draw
+from fmcc.schemes.function_modes.spec import Uncertainty
+from fmcc.schemes.function_modes.verify.uncertainty import draw
 
 TWO_ROBOT = ROOT / "specs" / "two_robot_1d.yaml"
 SECTION = {"motor_inertia": {"uniform": [0.8, 1.2]}, "delay": {"choice": [0, 1, 2]},

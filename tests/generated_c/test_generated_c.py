@@ -14,9 +14,9 @@ from fmcc.codegen.render import prefix_of
 from fmcc.codegen.write import write_directory
 from fmcc.scheme import compile_files
 from fmcc.build import STRICT_FLAGS, run_harness
-from fmcc.schemes.function_modes.vectors import compare
+from fmcc.schemes.function_modes.verify.vectors import compare
 
-# the function scheme's back-to-back comparison (fmcc/schemes/function_modes/vectors.py) runs
+# the function scheme's back-to-back comparison (fmcc/schemes/function_modes/verify/vectors.py) runs
 # on FUNCTION_SPEC_NAMES; the virtual-arm scheme has its own in
 # tests/virtual_arms/test_virtual_arms.py
 from conftest import FUNCTION_SPEC_NAMES, ROOT, SPEC_NAMES, fresh_files, require_tool, slow_if_heavy
@@ -160,7 +160,7 @@ def test_a_spec_without_limits_compiles_clean_and_agrees_with_the_reference(cc, 
     import dataclasses
 
     from fmcc.build import build
-    from fmcc.schemes.function_modes.generate import generate
+    from fmcc.schemes.function_modes.emit.generate import generate
     from fmcc.schemes.function_modes.pipeline import plan_harness
     from fmcc.schemes.function_modes.scheme import analyse
 

@@ -22,7 +22,7 @@ import pytest
 
 from fmcc.codegen.render import prefix_of
 from fmcc.build import STRICT_FLAGS
-from fmcc.schemes.function_modes.vectors import random_states, _line
+from fmcc.schemes.function_modes.verify.vectors import random_states, _line
 
 # FUNCTION_SPEC_NAMES: the function scheme's step, with its --vectors mode;
 # the virtual-arm controller is checked through its own harness
@@ -440,7 +440,7 @@ def test_float_build_agrees_with_double_build_within_its_tolerance(name, built, 
     single = _vector_outputs(harness, lines, count)
     assert np.all(np.isfinite(single))
     M, F, L = ir.M, len(ir.functions), len(ir.limits)
-    # the --vectors line: status, then these fields (fmcc/schemes/function_modes/vectors.py)
+    # the --vectors line: status, then these fields (fmcc/schemes/function_modes/verify/vectors.py)
     sizes = {"current": M, "x_F": F, "dx_F": F, "f_F": F, "value_L": L, "accel_ref": M,
              "tau_dis": M, "displaced_by": M, "z_v": M, "w_dis": M, "w_reac": M, "latched": F,
              "limit_active": L}

@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 import os
 import subprocess
-from pathlib import Path
 
 import pytest
 import yaml

@@ -17,7 +17,7 @@ import pytest
 from conftest import ROOT, require_tool, run_in_process
 from fmcc.build import STRICT_FLAGS
 from fmcc.codegen.render import prefix_of
-from fmcc.schemes.function_modes.vectors import _line, random_states
+from fmcc.schemes.function_modes.verify.vectors import _line, random_states
 from fmcc.targets import TARGETS, compare_outputs, host_driver_output, run_on_board, step_driver
 
 #: double-precision helpers of the ARM EABI run-time (soft-float double)

@@ -13,8 +13,8 @@ from pathlib import Path
 import yaml
 
 from conftest import run_in_process
-from fmcc.schemes.function_modes.model.resolve import resolve
-from fmcc.schemes.function_modes.models import Spec
+from fmcc.schemes.function_modes.resolve.resolve import resolve
+from fmcc.schemes.function_modes.spec import Spec
 from fmcc.spec.load import validate
 from fmcc.spec.yamlload import read_yaml_text
 

@@ -124,7 +124,7 @@ def check_spec_text(text: str | bytes, workdir: Path, label: str, command: str =
 
 def check_loader(text: str, workdir: Path, label: str) -> None:
     """Load and resolve ``text``: it is accepted, or refused with located errors."""
-    from fmcc.schemes.function_modes.model.resolve import resolve
+    from fmcc.schemes.function_modes.resolve.resolve import resolve
     from fmcc.schemes import load
     spec = workdir / "spec.yaml"
     spec.write_text(text, encoding="utf-8")

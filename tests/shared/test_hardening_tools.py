@@ -19,7 +19,7 @@ from fmcc.cli import main
 from fmcc.codegen.fingerprint import HASH_FILE
 from fmcc.codegen.write import OutputError, write_directory
 from fmcc.progress import progress
-from fmcc.schemes.function_modes.models import Spec
+from fmcc.schemes.function_modes.spec import Spec
 from fmcc.spec.schema import SCHEMA_COMMENT, SCHEMA_FILE, json_schema
 
 from conftest import ROOT, SPECS, require_tool
@@ -52,7 +52,7 @@ def test_schema_is_built_from_the_models():
     unknown keys; the virtual-arm one requires ``scheme``, the function-mode
     one takes it optionally, as ``function_modes`` only."""
     from fmcc.schemes import all_schemes
-    from fmcc.schemes.virtual_arms.models import VarmSpec
+    from fmcc.schemes.virtual_arms.spec import VarmSpec
     schema = json_schema([scheme.spec_model for scheme in all_schemes()])
     assert schema["$schema"].endswith("/draft/2020-12/schema")
     assert schema["oneOf"] == [{"$ref": "#/$defs/Spec"}, {"$ref": "#/$defs/VarmSpec"}]

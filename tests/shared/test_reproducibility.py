@@ -56,12 +56,12 @@ def _generate_both_ways(name: str):
     analysed = loaded.scheme.analyse(loaded)
     rng = np.random.default_rng(sum(map(ord, name)))
     if loaded.scheme.name == "virtual_arms":
-        from fmcc.schemes.virtual_arms.codegen import generate
+        from fmcc.schemes.virtual_arms.emit.generate import generate
         from fmcc.schemes.virtual_arms.pipeline import plan_harness
         plan = plan_harness(analysed)
         return (generate(analysed.derived, plan),
                 generate(analysed.derived, _perturbed_varm_plan(plan, rng)))
-    from fmcc.schemes.function_modes.generate import generate
+    from fmcc.schemes.function_modes.emit.generate import generate
     from fmcc.schemes.function_modes.pipeline import plan_harness
     plan = plan_harness(analysed)
     if plan is None:

@@ -220,7 +220,7 @@ def test_the_sample_count_is_bounded(override, path, words):
     ("simulation.duration=1.0e+308", ("simulation", "duration"), "counts at most"),
 ])
 def test_the_virtual_arm_step_count_is_bounded(override, path, words):
-    from fmcc.schemes.virtual_arms.resolve import resolve
+    from fmcc.schemes.virtual_arms.resolve.resolve import resolve
     error = refused(lambda: resolve_located(load(VARM, [override]), resolve))
     assert error.path == path and words in error.message
 
@@ -266,7 +266,7 @@ def test_a_limit_bound_must_leave_the_drive_finite(side):
 
 
 def test_a_virtual_arm_desired_position_must_be_finite(tmp_path):
-    from fmcc.schemes.virtual_arms.resolve import resolve
+    from fmcc.schemes.virtual_arms.resolve.resolve import resolve
     error = refused(lambda: resolve_located(load(VARM, ["virtual_arms[0].desired[1]=1e308*10 + t"]),
                                             resolve))
     assert error.path == ("virtual_arms", 0, "desired", 1) and "overflows" in error.message

@@ -16,9 +16,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from fmcc.schemes.virtual_arms import reference as ref
+from fmcc.schemes.virtual_arms.reference import step as ref
 from fmcc.schemes.virtual_arms.mujoco_compare import compare_spec
-from fmcc.schemes.virtual_arms.mujoco_loop import build_library, compare, load_binding
+from fmcc.schemes.virtual_arms.mujoco.loop import build_library, compare, load_binding
 
 from conftest import ROOT, VARM_SPECS
 from test_virtual_arms import REDUNDANT_TOLERANCE

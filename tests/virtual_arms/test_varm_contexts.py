@@ -1,4 +1,4 @@
-"""The virtual-arm templates' typed data (fmcc/schemes/virtual_arms/contexts.py):
+"""The virtual-arm templates' typed data (fmcc/schemes/virtual_arms/emit/contexts.py):
 each template renders one frozen dataclass, a misspelt field is an error in
 Python, and a template that reads a field its context lacks fails to render."""
 
@@ -10,8 +10,8 @@ import jinja2
 import pytest
 
 from fmcc.codegen.render import typed_renderer
-from fmcc.schemes.virtual_arms import codegen
-from fmcc.schemes.virtual_arms.contexts import ControllerHeader, HarnessConfig, varm_contexts
+from fmcc.schemes.virtual_arms.emit import generate as codegen
+from fmcc.schemes.virtual_arms.emit.contexts import ControllerHeader, HarnessConfig, varm_contexts
 from fmcc.schemes.virtual_arms.pipeline import plan_harness
 from fmcc.schemes.virtual_arms.scheme import analyse
 
@@ -41,7 +41,7 @@ def test_a_misspelt_field_is_a_type_error(contexts):
 def test_a_template_reading_a_missing_field_fails_to_render(contexts):
     """controller.h.jinja reads ``arms``: a header context without it (here
     the config's, which has none) is refused, not rendered as empty C."""
-    render = typed_renderer(codegen.__package__, "{template}", {})
+    render = typed_renderer("virtual_arms", "{template}", {})
     with pytest.raises(jinja2.UndefinedError):
         render("controller.h.jinja", "x.h", contexts.harness_config)
     assert isinstance(contexts.controller_header, ControllerHeader)

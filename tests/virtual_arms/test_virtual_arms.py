@@ -3,7 +3,7 @@ against its properties and the NumPy reference.
 
 Trajectories come from the generated harness (``--csv``), which integrates
 the generated dynamics with RK4 at the spec's step; the NumPy reference
-(fmcc/schemes/virtual_arms/reference.py) integrates the same way and is compared with it.
+(fmcc/schemes/virtual_arms/reference/step.py) integrates the same way and is compared with it.
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import subprocess
 import numpy as np
 import pytest
 
-from fmcc.schemes.virtual_arms import reference as ref
-from fmcc.schemes.virtual_arms.analysis import classify, stacked_jacobian
+from fmcc.schemes.virtual_arms.reference import step as ref
+from fmcc.schemes.virtual_arms.analysis.cases import classify, stacked_jacobian
 from fmcc.schemes.virtual_arms.pipeline import H_TOLERANCE
-from fmcc.schemes.virtual_arms.simulate import end_points, rk4_step, initial_state
+from fmcc.schemes.virtual_arms.reference.simulate import end_points, rk4_step, initial_state
 
 from conftest import ROOT, VARM_SPECS
 
@@ -294,7 +294,7 @@ def test_manipulability_ceiling_bounds_the_manipulability(name, tmp_path):
     """Q̄ of a maximised Q3 (H = V + E + nλ(Q̄ − Q)) lies above Q at every θ,
     by at least ε, and within a factor 5 of the largest Q sampled (not vacuous)."""
     from fmcc.schemes.virtual_arms.scheme import analyse
-    from fmcc.schemes.virtual_arms.resolve import manipulability_ceiling
+    from fmcc.schemes.virtual_arms.resolve.resolve import manipulability_ceiling
     text = (ROOT / "specs" / f"{name}.yaml").read_text()
     spec = tmp_path / f"{name}.yaml"
     spec.write_text(text.replace("  kind: none", "  kind: manipulability"))

@@ -36,7 +36,7 @@ CHECK_KINDS = ("force", "position")
 #: 0: not measured)
 SEGMENT_KINDS = {"spring": 1, "rigid": 2, "grasping": 3}
 
-#: a limit drive of the harness (analysis/drives.py): seconds of the whole
+#: a limit drive of the harness (plan/drives.py): seconds of the whole
 #: planned move; how far past it the ramp may go (times); seconds of a drive;
 #: the most seconds a move slowed to its limit's approach speed may take (a
 #: bound farther than that speed covers in it is approached faster, and the

@@ -2,13 +2,13 @@
 
 1. load     — :func:`fmcc.spec.load.load`: YAML → located data → pydantic models
    (by the registry, :func:`fmcc.schemes.load`, or this scheme's :func:`~fmcc.schemes.function_modes.scheme.analyse`)
-2. resolve  — :func:`~fmcc.schemes.function_modes.model.resolve.resolve`: models → frozen IR
+2. resolve  — :func:`~fmcc.schemes.function_modes.resolve.resolve.resolve`: models → frozen IR
 3. derive   — :func:`~fmcc.schemes.function_modes.derive.derive`: IR → CasADi functions, exact matrices
 4. tune     — :func:`~fmcc.schemes.function_modes.tune.tune`: every function's final gains,
    a value of its own (a force loop's bandwidth needs the rank analysis' mode rows)
 5. analyse  — rank condition per role (eq. 9), per-mode stability with the tuned gains,
    fallback table (Section III-C), and, for a compile, the harness plan (:func:`plan_harness`)
-6. generate — :func:`~fmcc.schemes.function_modes.generate.generate`: → C sources and build files
+6. generate — :func:`~fmcc.schemes.function_modes.emit.generate.generate`: → C sources and build files
 
 Each stage is a function from one immutable value to the next; values flow
 forward only. This module composes them and turns the analysis' findings
@@ -23,20 +23,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmcc.errors import Collector, SpecError, SpecErrors, VerificationError
-from fmcc.schemes.function_modes.analysis.drives import (Drive, approach_speeds, drive_starts, plan_drives,
+from fmcc.schemes.function_modes.plan.drives import (Drive, approach_speeds, drive_starts, plan_drives,
                                                          plan_singular_drive)
 from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, WorkspaceReport,
                                                        check_rank, evaluate_kinematics,
                                                        nonfinite_kinematics, workspace_rank)
 from fmcc.schemes.function_modes.analysis.singular import SingularAt, singular_at_nominal
 from fmcc.schemes.function_modes.analysis.closed_loop import RoleLoop, closed_loops
-from fmcc.schemes.function_modes.analysis.report import located_stability_errors
+from fmcc.schemes.function_modes.analysis.verdicts import located_stability_errors
 from fmcc.schemes.function_modes.analysis.stability import ModeReport, mode_reports
-from fmcc.schemes.function_modes.analysis.steps import StepPlan, latched_only_switch, plan_steps
+from fmcc.schemes.function_modes.plan.steps import StepPlan, latched_only_switch, plan_steps
 from fmcc.schemes.function_modes.analysis.table import FallbackEntry, fallback_table
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
 from fmcc.schemes.function_modes.derive.plant import environment_stiffness
-from fmcc.schemes.function_modes.model.resolve import resolve
+from fmcc.schemes.function_modes.resolve.resolve import resolve
 from fmcc.schemes.function_modes.tune import Tuning, tune
 from fmcc.spec.load import LoadedSpec
 
@@ -72,7 +72,7 @@ class Analysed:
 @dataclass(frozen=True)
 class HarnessPlan:
     """What the generated harness runs and expects, decided before codegen."""
-    #: each limit driven into its bound (analysis/drives.py), and when each
+    #: each limit driven into its bound (plan/drives.py), and when each
     #: role's drive starts
     drives: tuple[Drive, ...]
     drive_starts: tuple[float, ...]

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from fmcc.scheme import Options, Refused, Scheme, SimulationRun
-from fmcc.schemes.function_modes.models import Spec
+from fmcc.schemes.function_modes.spec import Spec
 from fmcc.spec.load import load
 
 
@@ -19,7 +19,7 @@ class FunctionModes(Scheme):
         return analyse_loaded(loaded, depth=options.depth)
 
     def check_report(self, analysed) -> dict:
-        from fmcc.schemes.function_modes.analysis.report import check_report
+        from fmcc.schemes.function_modes.report.check import check_report
         from fmcc.schemes.function_modes.analysis.singular import singular_set
         report = check_report(analysed)
         report["singular_set"] = [{"coordinates": list(b.coordinates), "motors": list(b.motors),
@@ -28,7 +28,7 @@ class FunctionModes(Scheme):
         return report
 
     def check_text(self, report: dict) -> str:
-        from fmcc.schemes.function_modes.analysis.report import check_text
+        from fmcc.schemes.function_modes.report.check import check_text
         return check_text(report)
 
     def check_passed(self, report: dict) -> bool:
@@ -53,7 +53,7 @@ class FunctionModes(Scheme):
         return list(report["stability"]["errors"])
 
     def generate(self, analysed, verify: bool = True) -> dict[str, str]:
-        from fmcc.schemes.function_modes.generate import generate
+        from fmcc.schemes.function_modes.emit.generate import generate
         from fmcc.schemes.function_modes.pipeline import (plan_harness, require_fallbacks,
                                                           require_stability)
         require_fallbacks(analysed)
@@ -70,19 +70,19 @@ class FunctionModes(Scheme):
         if plant == "mujoco":
             return self._simulate_on_mujoco(loaded, frames, drives)
         if engine == "reference":
-            from fmcc.schemes.function_modes.reference.measure import simulation_run
+            from fmcc.schemes.function_modes.engines.measure import simulation_run
             from fmcc.schemes.function_modes.reference.simulate import simulate
             analysed = self.analyse(loaded)
             return simulation_run(analysed.ir, simulate(analysed.derived, analysed.tuning, progress=True),
                                   "NumPy reference")
         from fmcc.engine import run_cached
-        from fmcc.schemes.function_modes.c_engine import entry_of
+        from fmcc.schemes.function_modes.engines.c import entry_of
         return run_cached(loaded.path, loaded.overrides, lambda: entry_of(self.analyse(loaded)))
 
     def _simulate_on_mujoco(self, loaded, frames, drives: bool) -> SimulationRun:
         """``simulate --plant mujoco``: the generated harness with the
         generated MuJoCo model as its plant (mujoco_loop.py)."""
-        from fmcc.schemes.function_modes.mujoco_loop import simulate_on_mujoco
+        from fmcc.schemes.function_modes.mujoco.loop import simulate_on_mujoco
         analysed = self.analyse(loaded)
         self._require_mujoco(analysed)
         return simulate_on_mujoco(analysed, frames, drives)
@@ -95,7 +95,7 @@ class FunctionModes(Scheme):
         if importlib.util.find_spec("mujoco") is None:
             raise Refused("--plant mujoco needs the mujoco package: pip install 'mujoco>=3.1'")
         from fmcc.errors import SpecError
-        from fmcc.schemes.function_modes.mujoco_model import require_model
+        from fmcc.schemes.function_modes.mujoco.model import require_model
         try:
             require_model(analysed.ir)
         except SpecError as error:
@@ -103,24 +103,24 @@ class FunctionModes(Scheme):
 
     def verify(self, loaded, analyse, samples, seed, scheduler, workers, batch, results, resume,
                timeout) -> dict:
-        from fmcc.schemes.function_modes.verify import verify
+        from fmcc.schemes.function_modes.verify.campaign import verify
         return verify(loaded, analyse, samples, seed, scheduler, workers, batch, results, resume, timeout)
 
     def replay(self, loaded, analyse, seed: int, index: int) -> SimulationRun:
-        from fmcc.schemes.function_modes.verify import replay
+        from fmcc.schemes.function_modes.verify.campaign import replay
         return replay(loaded, analyse, seed, index)
 
     def verify_report(self, loaded, analyse, summary: dict, results) -> str:
-        from fmcc.schemes.function_modes.verify import report_page
+        from fmcc.schemes.function_modes.verify.campaign import report_page
         return report_page(loaded, analyse, summary, results)
 
     def bench(self, analysed, files: dict[str, str], steps: int) -> dict:
-        from fmcc.schemes.function_modes.bench import bench
+        from fmcc.schemes.function_modes.bench.cost import bench
         return bench(analysed, files, steps)
 
     def bench_target(self, analysed, files: dict[str, str], target) -> dict:
         from fmcc.codegen.render import prefix_of
-        from fmcc.schemes.function_modes.vectors import _line, random_states
+        from fmcc.schemes.function_modes.verify.vectors import _line, random_states
         from fmcc.targets import COUNT_STATES, step_driver, target_figures
         P = prefix_of(analysed.ir.name)
         # back-to-back states, seeded: the count is reproducible
@@ -130,7 +130,7 @@ class FunctionModes(Scheme):
                                                            step_driver(analysed.ir, P, cases))}
 
     def report_sections(self, analysed, check: dict, plant: str = "fmcc") -> list[str]:
-        from fmcc.schemes.function_modes.report_html import sections
+        from fmcc.schemes.function_modes.report.html import sections
         if plant == "mujoco":
             self._require_mujoco(analysed)
         return sections(analysed, check, plant)

@@ -1,6 +1,6 @@
 """The MuJoCo comparison of a spec file, from the shell:
 ``python -m fmcc.schemes.virtual_arms.mujoco_compare SPEC [--substeps K]``
-prints the JSON of :func:`fmcc.schemes.virtual_arms.mujoco_loop.compare`
+prints the JSON of :func:`fmcc.schemes.virtual_arms.mujoco.loop.compare`
 (the same as ``fmcc simulate SPEC --plant mujoco --json``).
 
 It loads a spec file, so it needs the scheme's façade (scheme.py), which
@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from fmcc.schemes.virtual_arms.mujoco_loop import compare_analysed
+from fmcc.schemes.virtual_arms.mujoco.loop import compare_analysed
 from fmcc.schemes.virtual_arms.scheme import analyse
 
 

@@ -2,11 +2,11 @@
 
 1. load     — :func:`fmcc.spec.load.load` (the model picked by ``scheme``; by the registry,
    :func:`fmcc.schemes.load`, or this scheme's :func:`~fmcc.schemes.virtual_arms.scheme.analyse`)
-2. resolve  — :func:`fmcc.schemes.virtual_arms.resolve.resolve`: models → frozen VarmSystem
-3. derive   — :func:`fmcc.schemes.virtual_arms.derive.derive`: CasADi functions
-4. analyse  — :func:`fmcc.schemes.virtual_arms.analysis.case_reports`: Section 3.3's cases
+2. resolve  — :func:`fmcc.schemes.virtual_arms.resolve.resolve.resolve`: models → frozen VarmSystem
+3. derive   — :func:`fmcc.schemes.virtual_arms.derive.derive.derive`: CasADi functions
+4. analyse  — :func:`fmcc.schemes.virtual_arms.analysis.cases.case_reports`: Section 3.3's cases
    and, for a compile, the harness plan (:func:`plan_harness`)
-5. generate — :func:`fmcc.schemes.virtual_arms.codegen.generate`: C sources and build files
+5. generate — :func:`fmcc.schemes.virtual_arms.emit.generate.generate`: C sources and build files
 """
 
 from __future__ import annotations
@@ -16,12 +16,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmcc.errors import SpecError, SpecErrors
-from fmcc.schemes.virtual_arms import reference as ref
+from fmcc.schemes.virtual_arms.reference import step as ref
 from fmcc.spec.load import LoadedSpec
-from fmcc.schemes.virtual_arms.analysis import CaseReport, case_reports
-from fmcc.schemes.virtual_arms.derive import DerivedVarm, derive
+from fmcc.schemes.virtual_arms.analysis.cases import CaseReport, case_reports
+from fmcc.schemes.virtual_arms.derive.derive import DerivedVarm, derive
 from fmcc.schemes.virtual_arms.ir import VarmSystem
-from fmcc.schemes.virtual_arms.resolve import resolve
+from fmcc.schemes.virtual_arms.resolve.resolve import resolve
 
 
 @dataclass(frozen=True)

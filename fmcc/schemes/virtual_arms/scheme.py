@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from fmcc.scheme import Options, Refused, Scheme, SimulationRun
-from fmcc.schemes.virtual_arms.models import VarmSpec
+from fmcc.schemes.virtual_arms.spec import VarmSpec
 from fmcc.spec.load import load
 
 
@@ -37,11 +37,11 @@ class VirtualArms(Scheme):
         return analyse_loaded(loaded)
 
     def check_report(self, analysed) -> dict:
-        from fmcc.schemes.virtual_arms.analysis import report_dict
+        from fmcc.schemes.virtual_arms.analysis.cases import report_dict
         return report_dict(analysed.system, analysed.cases)
 
     def check_text(self, report: dict) -> str:
-        from fmcc.schemes.virtual_arms.analysis import report_text
+        from fmcc.schemes.virtual_arms.analysis.cases import report_text
         return report_text(report)
 
     def check_passed(self, report: dict) -> bool:
@@ -50,7 +50,7 @@ class VirtualArms(Scheme):
         return True
 
     def generate(self, analysed, verify: bool = True) -> dict[str, str]:
-        from fmcc.schemes.virtual_arms.codegen import generate
+        from fmcc.schemes.virtual_arms.emit.generate import generate
         from fmcc.schemes.virtual_arms.pipeline import plan_harness
         return generate(analysed.derived, plan_harness(analysed))
 
@@ -60,12 +60,13 @@ class VirtualArms(Scheme):
             raise Refused("--frames and --drives are for function-scheme specs on --plant mujoco")
         if plant == "fmcc" and engine == "c":
             from fmcc.engine import run_cached
-            from fmcc.schemes.virtual_arms.c_engine import entry_of
+            from fmcc.schemes.virtual_arms.engines.c import entry_of
             return run_cached(loaded.path, loaded.overrides, lambda: entry_of(self.analyse(loaded)))
         analysed = self.analyse(loaded)
         if plant == "mujoco":
             return self._simulate_on_mujoco(analysed)
-        from fmcc.schemes.virtual_arms.simulate import simulate, simulation_run
+        from fmcc.schemes.virtual_arms.engines.run import simulation_run
+        from fmcc.schemes.virtual_arms.reference.simulate import simulate
         return simulation_run(analysed.system, analysed.cases, simulate(analysed.system, progress=True))
 
     def _simulate_on_mujoco(self, analysed) -> SimulationRun:
@@ -73,14 +74,14 @@ class VirtualArms(Scheme):
         import importlib.util
         if importlib.util.find_spec("mujoco") is None:
             raise Refused("--plant mujoco needs the mujoco package: pip install 'mujoco>=3.1'")
-        from fmcc.schemes.virtual_arms.mujoco_loop import compare_analysed
+        from fmcc.schemes.virtual_arms.mujoco.loop import compare_analysed
         result = compare_analysed(analysed)
         return SimulationRun(result, True, _mujoco_text(result))
 
     def bench(self, analysed, files: dict[str, str], steps: int) -> dict:
         from fmcc.bench import run_bench
         from fmcc.codegen.render import prefix_of
-        from fmcc.schemes.virtual_arms import reference as ref
+        from fmcc.schemes.virtual_arms.reference import step as ref
         system = analysed.system
         P = prefix_of(system.name)
         stdout, controller, build_s = run_bench(files, P, f"{P}_control", steps)
@@ -115,7 +116,7 @@ class VirtualArms(Scheme):
         if plant != "fmcc":
             raise Refused("report --plant mujoco is for function-scheme specs; a virtual-arm "
                           "spec's MuJoCo run is fmcc simulate SPEC --plant mujoco")
-        from fmcc.schemes.virtual_arms.report_html import sections
+        from fmcc.schemes.virtual_arms.report.html import sections
         return sections(analysed, check)
 
 

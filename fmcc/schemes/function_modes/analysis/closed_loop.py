@@ -46,7 +46,7 @@ import scipy.linalg
 
 from fmcc.schemes.function_modes.analysis.stability import bisect_largest, first_failing
 from fmcc.schemes.function_modes.derive.plant import arm_coordinates, plant_dynamics
-from fmcc.schemes.function_modes.functions import LAWS
+from fmcc.schemes.function_modes.kinds import LAWS
 from fmcc.schemes.function_modes.reference.step import ReferenceController
 from fmcc.spec import expr
 

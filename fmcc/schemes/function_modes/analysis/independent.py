@@ -11,7 +11,7 @@ Claim. Let a role's rows (fTr of its functions, N = M) split into blocks
 whose rows have nonzeros in their own motors only, each block with as many
 rows as motors, and let the role's matrix B be nonsingular at the
 configuration. Then for limits l_1 … l_n (in limit-priority order) in
-different blocks, :func:`fmcc.schemes.function_modes.analysis.fallback.run_fallback` displaces, for
+different blocks, :func:`fmcc.schemes.function_modes.fallback.search.run_fallback` displaces, for
 each limit, the function it displaces when it is the only limit of its block
 that is exceeded, and fails for exactly the limits that fail on their own.
 
@@ -26,7 +26,7 @@ the LU finds an exactly zero pivot too: rows of other blocks hold exact
 zeros in d's columns, elimination by a pivot of another block subtracts
 exact zeros from them, and d's n_d − 1 remaining rows are used up as
 pivots before d's last column, whose pivot is then exactly zero (LinAlgError,
-so :func:`fmcc.schemes.function_modes.linalg.substitution_passes` is False). (iii) For a slot s in
+so :func:`fmcc.schemes.function_modes.fallback.linalg.substitution_passes` is False). (iii) For a slot s in
 c, the test depends on A_c alone: exactly, rank A = Σ rank A_d with every
 other A_d nonsingular by (i); numerically, the test is the sine
 1 / (‖A_s‖ ‖A⁻¹ e_s‖), and A⁻¹ e_s is nonzero only in c's coordinates, where it
@@ -55,7 +55,7 @@ import casadi as ca
 import numpy as np
 
 from fmcc.schemes.function_modes.derive import DerivedSystem
-from fmcc.schemes.function_modes.model.ir import RoleIR
+from fmcc.schemes.function_modes.ir import RoleIR
 
 
 class _Partition:

@@ -15,7 +15,7 @@ import numpy as np
 import sympy as sp
 
 from fmcc.schemes.function_modes.derive import DerivedSystem
-from fmcc.schemes.function_modes.model.ir import RoleIR, SystemIR
+from fmcc.schemes.function_modes.ir import RoleIR, SystemIR
 from fmcc.progress import progress
 from fmcc.spec import expr
 

@@ -18,7 +18,7 @@ import sympy as sp
 
 from fmcc.schemes.function_modes.analysis.rank import numeric_rank
 from fmcc.schemes.function_modes.derive.structure import connected_blocks
-from fmcc.schemes.function_modes.model.ir import SystemIR
+from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.spec import expr
 
 #: blocks larger than this are not expanded symbolically

@@ -16,7 +16,7 @@ as the generated C computes it at ``sample_time``:
   environment force f̂ = m (g_f ẋ̂ − r);
 * the law u = −k_x x − k_v ẋ̂ + k_f f̂ (the references and latched positions
   are constants and leave the loop unchanged): its coefficients per kind are
-  those of :mod:`fmcc.schemes.function_modes.functions`.
+  those of :mod:`fmcc.schemes.function_modes.kinds`.
 
 python-control does the analysis: the closed loop's poles and damping, the
 frequency responses of the loop broken at the function controller's output u
@@ -330,7 +330,7 @@ def mode_inertias(rows: np.ndarray, J: np.ndarray) -> np.ndarray:
 
 
 def _loop(ir, T, kind, law, inertia, stiffness) -> ModeLoop:
-    from fmcc.schemes.function_modes.model.discrete import Stage
+    from fmcc.schemes.function_modes.derive.discrete import Stage
     o = ir.observers
     v, d, f = Stage.of(o.G_v, T), Stage.of(o.G_dis, T), Stage.of(o.G_f, T)
     return ModeLoop(T, *law, inertia, stiffness, v.a, v.gain, d.a, d.gain, f.a, f.gain,

@@ -14,10 +14,10 @@ from itertools import combinations
 import numpy as np
 import sympy as sp
 
-from fmcc.schemes.function_modes.analysis.fallback import run_fallback
+from fmcc.schemes.function_modes.fallback.search import run_fallback
 from fmcc.schemes.function_modes.analysis.independent import combine, role_blocks, row_blocks
 from fmcc.schemes.function_modes.analysis.rank import evaluate_kinematics, sample_configurations
-from fmcc.schemes.function_modes.linalg import first_substitution
+from fmcc.schemes.function_modes.fallback.linalg import first_substitution
 from fmcc.schemes.function_modes.derive import DerivedSystem
 from fmcc.progress import progress
 

@@ -28,7 +28,7 @@ import sympy as sp
 
 from fmcc.schemes.function_modes.derive.plant import plant_forces, plant_functions
 from fmcc.schemes.function_modes.derive.structure import Structure, structure_of
-from fmcc.schemes.function_modes.model.ir import SystemIR
+from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.spec import expr
 
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from fmcc.schemes.function_modes.model.ir import SystemIR
+from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.spec import expr
 
 

@@ -23,7 +23,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from fmcc.schemes.function_modes.model.ir import SystemIR
+from fmcc.schemes.function_modes.ir import SystemIR
 
 #: a sparse constant matrix: per row, (column, value) pairs in column order
 SparseRows = tuple[tuple[tuple[int, Fraction], ...], ...]

@@ -19,7 +19,7 @@ from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DELAY_MAX, DRIVE
                                                    DRIVE_MAX_RAMP, DRIVE_RAMP, RELEASE_SHARE,
                                                    RELEASE_TIME_CONSTANTS, SEGMENT_KINDS)
 from fmcc.schemes.function_modes.derive.plant import theta_size
-from fmcc.schemes.function_modes.model.ir import FORCE_CONTROLLED
+from fmcc.schemes.function_modes.ir import FORCE_CONTROLLED
 
 Values = tuple[str, ...]
 

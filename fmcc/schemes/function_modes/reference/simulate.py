@@ -12,7 +12,7 @@ from fmcc.progress import progress_bar
 from fmcc.schemes.function_modes.derive import DerivedSystem
 from fmcc.schemes.function_modes.derive.plant import theta_size
 from fmcc.schemes.function_modes.reference.step import ReferenceController
-from fmcc.schemes.function_modes.trajectory import Trajectory
+from fmcc.schemes.function_modes.reference.trajectory import Trajectory
 
 
 class Plant:

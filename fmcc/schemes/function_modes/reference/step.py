@@ -14,11 +14,11 @@ from functools import partial
 
 import numpy as np
 
-from fmcc.schemes.function_modes.analysis.fallback import run_fallback
-from fmcc.schemes.function_modes.functions import LAWS
-from fmcc.schemes.function_modes.linalg import first_substitution, lu_solve
-from fmcc.schemes.function_modes.model.discrete import filters
-from fmcc.schemes.function_modes.model.ir import SystemIR
+from fmcc.schemes.function_modes.fallback.search import run_fallback
+from fmcc.schemes.function_modes.kinds import LAWS
+from fmcc.schemes.function_modes.fallback.linalg import first_substitution, lu_solve
+from fmcc.schemes.function_modes.derive.discrete import filters
+from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.dual import value_and_jacobian
 from fmcc.schemes.function_modes.constants import REJECTED_CAP, STATUS_BITS
 
@@ -161,7 +161,7 @@ class ReferenceController:
         return self.vTr.T @ (ir.observers.gravity * masses @ dz)
 
     def function_command(self, f: int, x, dx, force, ref, latched) -> float:
-        """u_f of one task function (:data:`fmcc.schemes.function_modes.functions.LAWS`)."""
+        """u_f of one task function (:data:`fmcc.schemes.function_modes.kinds.LAWS`)."""
         function = self.ir.functions[f]
         return LAWS[function.kind].command(self.tuning.of(f), x, dx, force, ref, latched)
 

@@ -1,0 +1,163 @@
+"""Figures measured on a closed-loop trajectory (``fmcc simulate``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fmcc.schemes.function_modes.reference.trajectory import Trajectory
+from fmcc.schemes.function_modes.plan.steps import latched_only_switch, plan_steps
+
+
+def measure(ir, trajectory: Trajectory) -> dict:
+    """Limit excursions, fallbacks seen, tracking errors and per-role figures
+    of a trajectory of the spec ``ir`` (from either engine)."""
+    sim = ir.simulation
+    tr = trajectory
+    result: dict = {"spec": ir.name, "duration": sim.duration, "samples": int(len(tr.t)),
+                    "bad_steps": int(np.sum((tr.status & 3) != 0))}
+    limits = []
+    for limit in ir.limits:
+        values = tr.x_L[:, limit.index]
+        if limit.kind == "motor_velocity":
+            values = np.gradient(tr.q_r[:, limit.target_index], tr.t)
+        beyond = np.maximum(values - limit.upper, limit.lower - values)
+        active = np.any(tr.displaced_by == limit.index, axis=1)
+        displaced = set()
+        for k in np.flatnonzero(active):
+            role = ir.roles[tr.role[k]]
+            for slot in np.flatnonzero(tr.displaced_by[k] == limit.index):
+                displaced.add(ir.functions[role.functions[slot]].name)
+        limits.append({"name": limit.name, "engaged": bool(active.any()),
+                       "active_time": float(active.sum() * ir.sample_time),
+                       "max_excursion": float(max(0.0, beyond.max())),
+                       "tolerance": limit.tolerance, "displaced": sorted(displaced)})
+    result["limits"] = limits
+    checks = []
+    for check in sim.checks:
+        window = (tr.t >= check.start) & (tr.t <= check.stop)
+        f = check.function
+        error = (-tr.f_F[window, f] - tr.ref[window, f]) if check.kind == "force" \
+            else (tr.x_F[window, f] - tr.ref[window, f])
+        worst = float(np.abs(error).max()) if error.size else 0.0
+        checks.append({"kind": check.kind, "function": ir.functions[f].name,
+                       "worst_error": worst, "tolerance": check.tolerance,
+                       "passed": worst <= check.tolerance})
+    result["checks"] = checks
+    steps = []
+    for plan in plan_steps(ir):
+        window = (tr.t >= plan.window_start) & (tr.t < plan.stop)
+        ptp = lambda f: float(np.ptp(tr.x_F[window, f])) if window.any() else 0.0
+        ratio = None
+        if plan.spring and window.any():
+            ratio = max((ptp(f) for f in plan.rigid), default=0.0) / max(max(ptp(f) for f in plan.spring), 1e-300)
+        # a step the run ends before (a shortened --set simulation.duration) measures nothing
+        errors = [float(np.mean(np.abs(-tr.f_F[window, f] - tr.ref[window, f]))) for f in plan.grasping
+                  if window.any()]
+        steps.append({"name": plan.name, "start": plan.start, "stop": plan.stop,
+                      "interference_ratio": ratio,
+                      "rigid_motion": {ir.functions[f].name: ptp(f) for f in plan.rigid},
+                      "spring_motion": {ir.functions[f].name: ptp(f) for f in plan.spring},
+                      "grasp_force_error": max(errors) if errors else None})
+    result["steps"] = steps
+    # bumpless switching: the largest jump of any current reference at each
+    # role switch, beside the largest jump between samples outside switches
+    jumps = np.max(np.abs(np.diff(tr.current, axis=0)), axis=1) if len(tr.t) > 1 else np.zeros(0)
+    switch = np.flatnonzero(np.diff(tr.role) != 0)
+    others = np.delete(jumps, switch)
+    result["largest_other_current_jump"] = float(others.max()) if others.size else 0.0
+    result["switches"] = [{"to": ir.roles[tr.role[k + 1]].name, "t": float(tr.t[k + 1]),
+                           "current_jump": float(jumps[k]),
+                           "latched_only": latched_only_switch(ir, int(tr.role[k]), int(tr.role[k + 1]))}
+                          for k in switch]
+    return result
+
+
+def _mode_groups(ir) -> dict[str, list[tuple[str, int]]]:
+    """Modes grouped by the coordinate they are based on (d, θ, z …: an arm
+    coordinate's name without its arm suffix); one entry per distinct mode,
+    labelled with the functions that use it. Velocity functions are left out."""
+    groups: dict[str, dict[tuple, list[str]]] = {}
+    first: dict[tuple, int] = {}
+    arms = set(ir.a_arms)
+    for f in ir.functions:
+        if f.kind == "velocity":
+            continue
+        stems = sorted({name.rsplit("_", 1)[0] if name.rsplit("_", 1)[-1] in arms else name
+                        for name, c in zip(ir.a_names, f.mode) if c})
+        key = "+".join(stems)
+        groups.setdefault(key, {}).setdefault(f.mode, []).append(f.name)
+        first.setdefault(f.mode, f.index)
+    return {key: [(" / ".join(names), first[mode]) for mode, names in modes.items()]
+            for key, modes in groups.items()}
+
+
+def plot(ir, trajectory: Trajectory, path: str, engine: str = "generated C") -> None:
+    """Mode positions (top) and the forces they apply (bottom), one column per
+    coordinate the modes are based on, over the scenario's steps — like the
+    paper's Figs. 11 (d) and 12 (z)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    tr = trajectory
+    groups = _mode_groups(ir)
+    fig, axes = plt.subplots(2, len(groups), sharex=True, squeeze=False,
+                             figsize=(5 * len(groups), 6))
+    switches = [(t, ir.roles[r].name) for t, r in ir.simulation.role_schedule]
+    for column, (key, modes) in enumerate(groups.items()):
+        top, bottom = axes[0][column], axes[1][column]
+        for label, f in modes:
+            top.plot(tr.t, tr.x_F[:, f] - tr.x_F[0, f], label=label)
+            bottom.plot(tr.t, -tr.f_F[:, f], label=label)
+        for ax in (top, bottom):
+            for t, name in switches:
+                ax.axvline(t, color="grey", lw=0.5)
+            ax.grid(alpha=0.3)
+        for t, name in switches:
+            top.text(t, 1.0, f" {name}", transform=top.get_xaxis_transform(), fontsize=7, va="bottom")
+        top.set_title(f"based on {key}", pad=14)
+        top.set_ylabel("mode position − its initial value")
+        bottom.set_ylabel("force applied by the mode")
+        bottom.set_xlabel("t (s)")
+        top.legend(fontsize=7)
+    active = np.any(tr.displaced_by >= 0, axis=1)
+    if active.any():
+        axes[0][0].fill_between(tr.t, 0, 1, where=active, transform=axes[0][0].get_xaxis_transform(),
+                                color="red", alpha=0.1, label="limit active")
+    fig.suptitle(f"{ir.name}: closed loop ({engine})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100, metadata={"Software": None})
+    plt.close(fig)
+
+
+def summary(figures: dict) -> str:
+    """The text form of :func:`measure` (``fmcc simulate`` without ``--json``)."""
+    lines = []
+    for limit in figures["limits"]:
+        lines.append(f"limit {limit['name']}: engaged {limit['engaged']}, displaced "
+                     f"{limit['displaced'] or '-'}, worst excursion {limit['max_excursion']:.3g}")
+    for check in figures["checks"]:
+        lines.append(f"{check['kind']} of {check['function']}: worst error {check['worst_error']:.4g} "
+                     f"(tolerance {check['tolerance']:g})")
+
+    def number(value, fmt):
+        return "-" if value is None else format(value, fmt)
+    for step in figures["steps"]:
+        lines.append(f"step {step['name']} [{step['start']:g}, {step['stop']:g}] s: interference ratio "
+                     f"{number(step['interference_ratio'], '.4f')}, grasp force error "
+                     f"{number(step['grasp_force_error'], '.4g')} N (mean)")
+    for switch in figures["switches"]:
+        lines.append(f"switch to {switch['to']} at {switch['t']:g} s: largest current jump "
+                     f"{switch['current_jump']:.4g} A (elsewhere at most "
+                     f"{figures['largest_other_current_jump']:.4g} A)")
+    return "\n".join(lines)
+
+
+def simulation_run(ir, trajectory: Trajectory, engine: str):
+    """The :class:`~fmcc.scheme.SimulationRun` of either engine's trajectory:
+    figures, verdict, text, CSV table and plot. ``ir`` may be the
+    figure view of the cache (``c_engine.figure_view``)."""
+    from fmcc.scheme import SimulationRun
+    figures = measure(ir, trajectory)
+    names, table = trajectory.columns(ir)
+    return SimulationRun(figures, all(c["passed"] for c in figures["checks"]), summary(figures),
+                         names, table, lambda path: plot(ir, trajectory, path, engine))

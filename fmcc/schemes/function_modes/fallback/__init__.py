@@ -1,0 +1,1 @@
+"""The exception procedure of Section III-C that the compile-time table and the run-time step share: the search for the function a limit displaces (search.py) and its elimination and rank test (linalg.py)."""

@@ -1,0 +1,81 @@
+"""The priority fallback of performance-limit functions (Section III-C).
+
+One routine, used at compile time here and generated into C for run time
+(``templates/controller_limits.c.jinja`` beside this scheme, ``fallback``): for each exceeded limit in
+limit-priority order, try the role's task functions from the lowest priority
+upward; the first whose row can be replaced by the limit's row while keeping
+the rank condition (eq. 9) wins — cvxpy's ordered solver fallback, in shape.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence, TypeVar
+
+Row = TypeVar("Row")
+
+
+@dataclass(frozen=True)
+class Substitution:
+    """Limit ``limit`` took the row of the role's slot ``slot``."""
+    limit: int
+    slot: int
+
+
+@dataclass(frozen=True)
+class FallbackResult:
+    substitutions: tuple[Substitution, ...]
+    #: the limits for which no function could make room (the others still apply)
+    failed_limits: tuple[int, ...]
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed_limits
+
+    @property
+    def failed_limit(self) -> int | None:
+        """The first limit that found no room, or None."""
+        return self.failed_limits[0] if self.failed_limits else None
+
+
+def first_acceptable(candidates: Sequence[int], accept: Callable[[int], bool]) -> int | None:
+    """The first candidate that ``accept`` takes, or None."""
+    for candidate in candidates:
+        if accept(candidate):
+            return candidate
+    return None
+
+
+def run_fallback(task_rows: Sequence[Row], limit_rows: Sequence[Row], limits: Sequence[int],
+                 full_rank: Callable[[list[Row], int], bool] | None = None,
+                 choose: Callable[[list[Row], Row, list[int]], int | None] | None = None) -> FallbackResult:
+    """The seven-step exception procedure for the exceeded ``limits``.
+
+    ``task_rows`` holds the role's fTr rows in priority order (slot 0 is
+    priority 1); ``limit_rows[i]`` is the row of ``limits[i]``, and ``limits``
+    come in limit-priority order. Rows are opaque: NumPy arrays for a numeric
+    test, SymPy rows for an exact one. Steps 4–6: substitute the limit's row
+    for the lowest-priority remaining function's; if the rank condition
+    fails, try the next-lowest. ``full_rank(rows, slot)`` tests one trial
+    (it is told which row is the substituted one); or ``choose(rows, row,
+    candidates)`` returns the first candidate slot that passes, testing them
+    all at once (:func:`fmcc.schemes.function_modes.fallback.linalg.first_substitution`). A limit that finds
+    no room is recorded and skipped, so the limits after it still apply (the
+    run-time step does the same)."""
+    if choose is None:
+        def choose(rows, row, candidates):
+            return first_acceptable(candidates, lambda slot: full_rank(rows[:slot] + [row] + rows[slot + 1:], slot))
+    rows = list(task_rows)
+    displaced: set[int] = set()
+    done: list[Substitution] = []
+    failed: list[int] = []
+    for limit, row in zip(limits, limit_rows):
+        candidates = [slot for slot in range(len(rows) - 1, -1, -1) if slot not in displaced]
+        slot = choose(rows, row, candidates)
+        if slot is None:
+            failed.append(limit)
+            continue
+        rows[slot] = row
+        displaced.add(slot)
+        done.append(Substitution(limit, slot))
+    return FallbackResult(tuple(done), tuple(failed))

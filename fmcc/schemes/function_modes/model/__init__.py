@@ -1,1 +1,0 @@
-"""Resolve: validated spec models → the frozen IR (:mod:`fmcc.schemes.function_modes.model.ir`)."""

@@ -1,0 +1,470 @@
+"""The MuJoCo model (MJCF) of a function-scheme spec's simulated plant
+(issue 17; docs/mujoco.md): physics nobody here wrote, to grade the
+generated controller against.
+
+* **Arms** are their chains (resolve/chain.py): a URDF arm's joints, or a
+  hand-written arm's ``chain:`` block. A body per movable joint; the arm's
+  links (the URDF's rigid bodies, or the spec's point masses) and points are
+  put in the body in which the spec's own expressions keep them fixed, found
+  by evaluating both at sampled configurations (an expression fixed in no
+  body is an error: the chain and the expressions disagree).
+* **Motors.** A chain joint whose angle is one real motor's is that motor:
+  its rotor inertia (the true one, ``plant.motors``) is the joint's
+  ``armature``, its viscous and Coulomb friction the joint's ``damping`` and
+  ``frictionloss`` (MuJoCo's dry friction, not fmcc's tanh). Any other joint
+  (a twin drive's differential, a parallelogram's forearm) is driven by
+  rotors: each such motor is a rotor body of its own inertia on a hinge, and
+  the joint's angle is tied to the rotors' by a tendon equality constraint
+  (angle − coupling · q_r = offset), MuJoCo's soft constraint with a time
+  constant of :data:`COUPLING_TIME_STEPS` steps. The actuators are
+  ``motor``s with gear K_t, one per real motor in the spec's order, so
+  ``ctrl`` is the current.
+* **Objects.** A free body is a body on a free joint (a body without an
+  inertia in the spec keeps its orientation: three slide joints) with the
+  spec's mass and inertia and its ``shape``. Each contact is a sphere of
+  radius :data:`PAD_RADIUS` about the arm's point, paired with the object's
+  geom in MuJoCo's own soft contact (solref from the contact's stiffness and
+  damping, elliptic friction cone, the contact's friction). The object's geom
+  is the shape less the pad's radius, so that pad and object touch where the
+  point reaches the shape's surface, as fmcc's contact does.
+* **Springs** on arm coordinates that are linear in the motors are fixed
+  tendons: a one-sided spring is the tendon's lower limit (solreflimit from
+  its stiffness and damping), a two-sided one the tendon's spring.
+* **Forces** of the scenario (``external_forces`` on arm coordinates,
+  ``body_forces`` on objects) are not in the model: the harness computes
+  them each sample and the loop applies them (mujoco_loop.py).
+
+Every number is Python's shortest round-trip repr, so the same spec gives
+the same bytes (the model is in the golden directory).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from fmcc.errors import SpecError
+from fmcc.schemes.function_modes.resolve.chain import motor_ratio, own_joints, virtual_symbols
+from fmcc.schemes.function_modes.ir import SystemIR
+from fmcc.spec import expr
+
+#: the fingertip pads' radius (m)
+PAD_RADIUS = 0.01
+#: a rotor coupling's time constant, in MuJoCo steps (MuJoCo asks for ≥ 2)
+COUPLING_TIME_STEPS = 4
+#: MuJoCo steps per control sample (the spec's sample time)
+MUJOCO_SUBSTEPS = 10
+#: torsional friction of a pad contact (m), so two pads hold a box's turn
+TORSION = 0.005
+#: the contacts' impedance d (solimp). MuJoCo's soft contact obeys, along
+#: its normal, a1 + d·(b·v + k·r) = (1 − d)·a0 in the contact's acceleration
+#: (a0 without the contact, r the penetration): a spring of stiffness
+#: m·k·d/(1 − d) against the forces that press, m the contact's mass. At
+#: d = 1/2 it is m·k, so k = K/m gives the spec's stiffness K
+CONTACT_IMPEDANCE = (0.5, 0.5, 0.001)
+#: MuJoCo's friction is a velocity-level soft constraint: under a steady
+#: tangential load a held object creeps at v = (1 − d_f)·a0/(d_f·b). A stiff
+#: reference for the friction alone (solreffriction, a time constant of
+#: FRICTION_TIME_STEPS MuJoCo steps, so a large b) makes that creep
+#: millimetres over a run, where the normal's soft solref gave 6 cm/s
+FRICTION_TIME_STEPS = 10
+#: sampled configurations (rad about the nominal) that place points in bodies
+PLACEMENT_SPREAD = 0.3
+PLACEMENT_SAMPLES = 4
+PLACEMENT_TOLERANCE = 1e-9
+#: links drawn as capsules of this radius (visual only)
+DRAWN_RADIUS = 0.012
+
+
+def number(value: float) -> str:
+    """12 significant digits: the model's numbers come from sin, cos and
+    3 × 3 products, whose last bits may differ between machines' libm and
+    BLAS; the golden directory may not."""
+    value = float(value)
+    if abs(value) < 1e-13:
+        return "0.0"
+    return repr(float(f"{value:.12g}"))
+
+
+def vector(values) -> str:
+    return " ".join(number(v) for v in values)
+
+
+def quaternion(R: np.ndarray) -> np.ndarray:
+    """A rotation matrix's unit quaternion (w, x, y, z), w ≥ 0 (Shepperd's
+    method: from the largest of the four squared components)."""
+    R = np.asarray(R, dtype=float)
+    trace = R[0, 0] + R[1, 1] + R[2, 2]
+    squares = [1 + trace, 1 + R[0, 0] - R[1, 1] - R[2, 2], 1 - R[0, 0] + R[1, 1] - R[2, 2],
+               1 - R[0, 0] - R[1, 1] + R[2, 2]]
+    k = int(np.argmax(squares))
+    s = 2 * math.sqrt(squares[k])
+    if k == 0:
+        q = [s / 4, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    elif k == 1:
+        q = [(R[2, 1] - R[1, 2]) / s, s / 4, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+    elif k == 2:
+        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, s / 4, (R[1, 2] + R[2, 1]) / s]
+    else:
+        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, s / 4]
+    q = np.array(q)
+    return q if q[0] >= 0 else -q
+
+
+def _axis_rotation(axis, angle: float) -> np.ndarray:
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+def _origin(xyz, rpy) -> tuple[np.ndarray, np.ndarray]:
+    from fmcc.robots.kinematics import rpy_matrix
+    return np.array(rpy_matrix(*rpy), dtype=float), np.array(xyz, dtype=float)
+
+
+@dataclass(frozen=True)
+class Body:
+    """A chain's body: the movable joint at its origin, its pose in its
+    parent's frame (the parent body's, or the world's for the first)."""
+    name: str
+    arm: int
+    joint: int              # index in the chain's joints
+    parent: int | None      # index in the bodies, None: the world
+    R: np.ndarray
+    p: np.ndarray
+
+
+def chain_bodies(ir: SystemIR) -> list[Body]:
+    """The bodies of every chain, in order, each after its parent."""
+    bodies: list[Body] = []
+    for a, chain in enumerate(ir.chains):
+        R, p = np.array(chain.R, dtype=float), np.array(chain.p, dtype=float)
+        parent = None
+        for j, joint in enumerate(chain.joints):
+            R_o, p_o = _origin(joint.xyz, joint.rpy)
+            R, p = R @ R_o, p + R @ p_o
+            if joint.type == "fixed":
+                continue
+            bodies.append(Body(f"{joint.name}_{chain.arm}", a, j, parent, R, p))
+            parent = len(bodies) - 1
+            R, p = np.eye(3), np.zeros(3)
+    return bodies
+
+
+def body_frames(ir: SystemIR, bodies: list[Body], q_r: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Each body's frame in the world at the real motors ``q_r``."""
+    frames = []
+    for body in bodies:
+        joint = ir.chains[body.arm].joints[body.joint]
+        angle = float(np.dot(joint.coupling, q_r)) + joint.offset
+        if body.parent is None:
+            R0, p0 = np.eye(3), np.zeros(3)
+        else:
+            R0, p0 = frames[body.parent]
+        R, p = R0 @ body.R, p0 + R0 @ body.p
+        if joint.type == "revolute":
+            R = R @ _axis_rotation(joint.axis, angle)
+        else:
+            p = p + R @ (np.asarray(joint.axis, dtype=float) / np.linalg.norm(joint.axis) * angle)
+        frames.append((R, p))
+    return frames
+
+
+def _evaluator(ir: SystemIR, vectors: list[tuple]) -> ca.Function:
+    """q_r → every vector of ``vectors`` (tuples of ASTs over v_names)."""
+    q = ca.SX.sym("q", ir.M)
+    q_v = ca.mtimes(ca.DM(np.array(ir.vTr.tolist(), dtype=float)), q)
+    env = {name: q_v[i] for i, name in enumerate(ir.v_names)}
+    memo: dict = {}
+    out = [ca.vertcat(*[expr.to_casadi(n, env, memo) for n in nodes]) for nodes in vectors] or [ca.SX(0)]
+    return ca.Function("placed", [q], out)
+
+
+def _samples(ir: SystemIR) -> list[np.ndarray]:
+    rng = np.random.default_rng(17)
+    q0 = np.array(ir.nominal_q_r, dtype=float)
+    return [q0] + [q0 + rng.uniform(-PLACEMENT_SPREAD, PLACEMENT_SPREAD, ir.M)
+                   for _ in range(PLACEMENT_SAMPLES - 1)]
+
+
+@dataclass(frozen=True)
+class Placed:
+    """A link or point in a body (None: the world), in the body's frame."""
+    body: int | None
+    p: np.ndarray
+    R: np.ndarray | None = None     # a rigid link's frame in the body's
+
+
+def place(ir: SystemIR, bodies: list[Body], vectors: list[tuple], rotations: list[tuple | None],
+          what: list[str]) -> list[Placed]:
+    """The body in which each vector (and rotation, 9 entries row-major)
+    stays fixed over the sampled configurations."""
+    if not vectors:
+        return []
+    evaluate = _evaluator(ir, vectors + [r for r in rotations if r is not None])
+    samples = _samples(ir)
+    values = [[np.array(v, dtype=float).ravel() for v in evaluate.call([ca.DM(q)])] for q in samples]
+    frames = [body_frames(ir, bodies, q) for q in samples]
+    placed = []
+    for k, name in enumerate(what):
+        extra = sum(r is not None for r in rotations[:k])
+        rotation = len(vectors) + extra if rotations[k] is not None else None
+        found = None
+        # the last body first: a point on the axis of the joint after its
+        # body (a Panda's hand on joint 7's) is fixed in both
+        for b in list(reversed(range(len(bodies)))) + [None]:
+            local, turned = [], []
+            for s in range(len(samples)):
+                R, p = (np.eye(3), np.zeros(3)) if b is None else frames[s][b]
+                local.append(R.T @ (values[s][k] - p))
+                if rotation is not None:
+                    turned.append(R.T @ values[s][rotation].reshape(3, 3))
+            if (np.ptp(local, axis=0).max() < PLACEMENT_TOLERANCE
+                    and (not turned or np.ptp(turned, axis=0).max() < PLACEMENT_TOLERANCE)):
+                found = Placed(b, local[0], turned[0] if turned else None)
+                break
+        if found is None:
+            raise SpecError(("arms",), f"{name} is fixed in no body of the arms' chains: the "
+                            "chain (chain: or the URDF) and the expressions place it differently")
+        placed.append(found)
+    return placed
+
+
+def _linear_row(ir: SystemIR, mode) -> tuple[tuple[float, ...], float] | None:
+    """A spring's mode c·x_a as coupling · q_r + offset, None where it is
+    not linear in the motors."""
+    symbols = virtual_symbols(ir.v_names)
+    env = dict(zip(ir.v_names, symbols))
+    value = sum(sp.Rational(c.numerator, c.denominator) * expr.to_sympy(ir.fk[i], env)
+                for i, c in enumerate(mode) if c)
+    return motor_ratio(value, symbols, ir.vTr)
+
+
+def motor_joints(ir: SystemIR) -> list[tuple[str, bool]]:
+    """Each real motor's MuJoCo joint and whether it is a chain joint of its
+    own (True, model.chain.own_joints) or a rotor (False)."""
+    own = own_joints(ir.chains)
+    return [(own[i], True) if i in own else (f"rotor_{name}", False) for i, name in enumerate(ir.r_names)]
+
+
+def _shape(body, radius: float) -> tuple[str, list[float]]:
+    """The object's geom: its shape (or a sphere of the contacts' largest
+    radius) less the pad's radius."""
+    kind, size = body.shape if body.shape else ("sphere", (radius,))
+    # a cylinder is touched on its side: its half-height stays
+    less = [size[0] - PAD_RADIUS, size[1]] if kind == "cylinder" else [s - PAD_RADIUS for s in size]
+    if min(less) <= 0:
+        raise SpecError(("simulation", "plant", "free_bodies"), f"free body '{body.name}' is smaller "
+                        f"than the MuJoCo plant's fingertip pads ({PAD_RADIUS} m)")
+    return kind, less
+
+
+def has_model(ir: SystemIR) -> bool:
+    """Whether the spec has a MuJoCo model: a simulation, and a chain for every arm."""
+    return ir.simulation is not None and set(ir.a_arms) <= {c.arm for c in ir.chains}
+
+
+def require_model(ir: SystemIR) -> None:
+    """Why a spec has no MuJoCo model, as a located error (None if it has)."""
+    sim = ir.simulation
+    if sim is None:
+        raise SpecError(("simulation",), "the MuJoCo plant needs a simulation section")
+    arms = list(dict.fromkeys(ir.a_arms))
+    with_chain = {c.arm for c in ir.chains}
+    for arm in arms:
+        if arm not in with_chain:
+            raise SpecError(("arms",), f"arm '{arm}' has no chain: the MuJoCo plant needs its bodies "
+                            "(a urdf: block, or a chain: block, docs/mujoco.md)")
+
+
+def mjcf(ir: SystemIR, preamble: str = "") -> str:
+    """The MJCF text of the spec's plant (module docstring)."""
+    require_model(ir)
+    sim = ir.simulation
+    step = ir.sample_time / MUJOCO_SUBSTEPS
+    bodies = chain_bodies(ir)
+    joints_of = motor_joints(ir)
+    link_places = place(ir, bodies, [l.position for l in ir.links], [l.rotation for l in ir.links],
+                        [f"link '{l.name}'" for l in ir.links])
+    point_names = list(dict.fromkeys(c.point_name for c in sim.contacts))
+    point_nodes = {c.point_name: c.point for c in sim.contacts}
+    point_places = dict(zip(point_names, place(ir, bodies, [point_nodes[n] for n in point_names],
+                                               [None] * len(point_names),
+                                               [f"point '{n}'" for n in point_names])))
+    lines = [f"<!-- {preamble} -->"] if preamble else []
+    lines += [
+        f'<mujoco model="{ir.name}">',
+        '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
+        f'  <option timestep="{number(step)}" integrator="implicitfast" cone="elliptic" '
+        f'gravity="0.0 0.0 {number(-sim.gravity)}"/>',
+        "  <visual>",
+        '    <global offwidth="640" offheight="480"/>',
+        "  </visual>",
+        "  <default>",
+        '    <geom contype="0" conaffinity="0" mass="0" rgba="0.55 0.6 0.7 1"/>',
+        '    <joint damping="0.0" armature="0.0" frictionloss="0.0"/>',
+        "  </default>",
+        "  <worldbody>",
+        '    <light pos="0.0 0.0 3.0" dir="0.0 0.0 -1.0" directional="true"/>',
+    ]
+    bodies_z = [b.p[2] for b in bodies if b.parent is None] + [free.initial[2] for free in sim.bodies]
+    floor = min([0.0] + [z - 3 * DRAWN_RADIUS for z in bodies_z])
+    lines.append(f'    <geom name="floor" type="plane" pos="0.0 0.0 {number(floor)}" size="2.0 2.0 0.01" '
+                 'rgba="0.9 0.9 0.88 1"/>')
+    children: dict[int | None, list[int]] = {}
+    for i, body in enumerate(bodies):
+        children.setdefault(body.parent, []).append(i)
+    true_inertia = sim.plant_inertia
+    #: the chain joints that are a motor's own, and the motor
+    own_motor = {name: r for r, name in own_joints(ir.chains).items()}
+
+    def joint_line(i: int, body: Body) -> str:
+        joint = ir.chains[body.arm].joints[body.joint]
+        kind = "hinge" if joint.type == "revolute" else "slide"
+        line = f'<joint name="{body.name}" type="{kind}" axis="{vector(joint.axis)}"'
+        motor = own_motor.get(body.name)
+        if motor is not None:
+            line += (f' armature="{number(true_inertia[motor])}" damping="{number(sim.plant_viscous[motor])}"'
+                     f' frictionloss="{number(sim.plant_coulomb[motor])}"')
+        return line + "/>"
+
+    def emit(i: int, depth: int) -> None:
+        body = bodies[i]
+        pad = "  " * depth
+        lines.append(f'{pad}<body name="{body.name}" pos="{vector(body.p)}" quat="{vector(quaternion(body.R))}">')
+        lines.append(f"{pad}  {joint_line(i, body)}")
+        own = [k for k, placed in enumerate(link_places) if placed.body == i]
+        if not children.get(i) and not any(p.body == i for p in point_places.values()):
+            # drawn: a carriage for a body with nothing after it (a linear motor's)
+            lines.append(f'{pad}  <geom type="box" size="{vector([2 * DRAWN_RADIUS] * 3)}"/>')
+        if own:
+            lines.append(f"{pad}  {_inertial(ir, own, link_places)}")
+        else:
+            lines.append(f'{pad}  <inertial pos="0.0 0.0 0.0" mass="1e-06" diaginertia="1e-09 1e-09 1e-09"/>')
+        # drawn: a link from the joint to each joint and pad after it
+        ends = [bodies[child].p for child in children.get(i, [])]
+        ends += [placed.p for placed in point_places.values() if placed.body == i]
+        for end in ends:
+            if np.linalg.norm(end) > 1e-9:
+                lines.append(f'{pad}  <geom type="capsule" size="{number(DRAWN_RADIUS)}" '
+                             f'fromto="0.0 0.0 0.0 {vector(end)}"/>')
+        for name, placed in point_places.items():
+            if placed.body == i:
+                lines.append(f'{pad}  <geom name="pad_{name}" type="sphere" size="{number(PAD_RADIUS)}" '
+                             f'pos="{vector(placed.p)}" rgba="0.85 0.45 0.2 1"/>')
+        for child in children.get(i, []):
+            emit(child, depth + 1)
+        lines.append(f"{pad}</body>")
+
+    for i in children.get(None, []):
+        base = bodies[i].p
+        if base[2] > 1e-9:   # drawn: a post from the floor to the arm's first joint
+            lines.append(f'    <geom type="cylinder" size="{number(2 * DRAWN_RADIUS)}" '
+                         f'fromto="{vector([base[0], base[1], 0.0])} {vector(base)}" rgba="0.4 0.4 0.45 1"/>')
+        emit(i, 2)
+    for r, (name, own) in enumerate(joints_of):
+        if not own:
+            lines.append(f'    <body name="{name}">')
+            lines.append(f'      <joint name="{name}" type="hinge" axis="0.0 0.0 1.0" '
+                         f'damping="{number(sim.plant_viscous[r])}" frictionloss="{number(sim.plant_coulomb[r])}"/>')
+            lines.append(f'      <inertial pos="0.0 0.0 0.0" mass="0.1" diaginertia="'
+                         f'{vector([true_inertia[r]] * 3)}"/>')
+            lines.append("    </body>")
+    radius = {b: max([c.radius for c in sim.contacts if c.body == b] or [0.05]) for b in range(len(sim.bodies))}
+    for b, free in enumerate(sim.bodies):
+        kind, size = _shape(free, radius[b])
+        inertia = free.inertia or tuple(0.4 * free.mass * radius[b] ** 2 for _ in range(3))
+        lines.append(f'    <body name="{free.name}" pos="{vector(free.initial)}">')
+        if free.inertia is None:
+            for axis, direction in zip("xyz", ("1 0 0", "0 1 0", "0 0 1")):
+                lines.append(f'      <joint name="{free.name}_{axis}" type="slide" axis="{direction}"/>')
+        else:
+            lines.append(f'      <freejoint name="{free.name}"/>')
+        lines.append(f'      <inertial pos="0.0 0.0 0.0" mass="{number(free.mass)}" diaginertia="{vector(inertia)}"/>')
+        lines.append(f'      <geom name="{free.name}" type="{kind}" size="{vector(size)}" rgba="0.3 0.55 0.85 1"/>')
+        lines.append("    </body>")
+    lines.append("  </worldbody>")
+    tendons, equalities, limits = [], [], []
+    for chain in ir.chains:
+        for joint in chain.joints:
+            name = f"{joint.name}_{chain.arm}"
+            if joint.type == "fixed" or name in own_motor:
+                continue
+            tendons.append(f'    <fixed name="couple_{name}">')
+            tendons.append(f'      <joint joint="{name}" coef="1.0"/>')
+            for r, c in enumerate(joint.coupling):
+                if c:
+                    tendons.append(f'      <joint joint="{joints_of[r][0]}" coef="{number(-c)}"/>')
+            tendons.append("    </fixed>")
+            equalities.append(f'    <tendon tendon1="couple_{name}" polycoef="{number(joint.offset)} 0 0 0 0" '
+                              f'solref="{number(COUPLING_TIME_STEPS * step)} 1.0"/>')
+    for spring in sim.springs:
+        row = _linear_row(ir, spring.mode)
+        if row is None:
+            raise SpecError(("simulation", "plant", "springs"), f"spring '{spring.name}' is on a mode that "
+                            "is not linear in the motors: the MuJoCo plant has it only as a tendon")
+        coupling, offset = row
+        # the limit is mass-normalised as a contact is (CONTACT_IMPEDANCE),
+        # on the tendon's mass through the motors' rotors
+        mass = 1 / sum(c * c / true_inertia[r] for r, c in enumerate(coupling) if c)
+        attributes = (f'limited="true" range="{number(spring.rest - offset)} 1000000.0" '
+                      f'solreflimit="{number(-spring.stiffness / mass)} {number(-spring.damping / mass)}" '
+                      f'solimplimit="{vector(CONTACT_IMPEDANCE)}"'
+                      if spring.one_sided else
+                      f'stiffness="{number(spring.stiffness)}" damping="{number(spring.damping)}" '
+                      f'springlength="{number(spring.rest - offset)}"')
+        limits.append(f'    <fixed name="spring_{spring.name}" {attributes}>')
+        for r, c in enumerate(coupling):
+            if c:
+                limits.append(f'      <joint joint="{joints_of[r][0]}" coef="{number(c)}"/>')
+        limits.append("    </fixed>")
+    if tendons or limits:
+        lines += ["  <tendon>"] + tendons + limits + ["  </tendon>"]
+    if equalities:
+        lines += ["  <equality>"] + equalities + ["  </equality>"]
+    if sim.contacts:
+        lines.append("  <contact>")
+        for c in sim.contacts:
+            # MuJoCo's contact is mass-normalised: its stiffness is an
+            # acceleration per metre, on the contact's effective mass, which
+            # is about the object's where the arms are heavier at the tips
+            mass = sim.bodies[c.body].mass
+            lines.append(f'    <pair geom1="pad_{c.point_name}" geom2="{sim.bodies[c.body].name}" condim="4" '
+                         f'friction="{vector([c.friction, c.friction, TORSION, 0.0, 0.0])}" '
+                         f'solref="{number(-c.stiffness / mass)} {number(-c.damping / mass)}" '
+                         f'solreffriction="{number(FRICTION_TIME_STEPS * step)} 1.0" '
+                         f'solimp="{vector(CONTACT_IMPEDANCE)}"/>')
+        lines.append("  </contact>")
+    lines.append("  <actuator>")
+    for r, motor in enumerate(ir.motors):
+        lines.append(f'    <motor name="{motor.name}" joint="{joints_of[r][0]}" gear="{number(motor.torque_constant)}"/>')
+    lines.append("  </actuator>")
+    lines.append("</mujoco>")
+    return "\n".join(lines) + "\n"
+
+
+def _inertial(ir: SystemIR, own: list[int], places: list[Placed]) -> str:
+    """One body's inertial: its links' masses (the plant's factor applied),
+    the centre of mass, and the inertia about it (point masses and tensors
+    by the parallel-axis theorem), as a full tensor."""
+    factor = ir.simulation.link_mass_factor
+    masses = np.array([ir.links[k].mass * factor for k in own])
+    centres = np.array([places[k].p for k in own])
+    mass = masses.sum()
+    centre = masses @ centres / mass
+    inertia = np.zeros((3, 3))
+    for k, m, c in zip(own, masses, centres):
+        link = ir.links[k]
+        if link.inertia is not None and places[k].R is not None:
+            R = places[k].R
+            inertia += factor * R @ np.reshape(link.inertia, (3, 3)) @ R.T
+        d = c - centre
+        inertia += m * (d @ d * np.eye(3) - np.outer(d, d))
+    # a point mass alone has no inertia; MuJoCo needs a positive one
+    inertia += np.eye(3) * 1e-9
+    full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
+    return f'<inertial pos="{vector(centre)}" mass="{number(mass)}" fullinertia="{vector(full)}"/>'

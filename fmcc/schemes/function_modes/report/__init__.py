@@ -1,0 +1,1 @@
+"""What fmcc check prints (check.py) and the scheme's sections of fmcc report (html.py)."""

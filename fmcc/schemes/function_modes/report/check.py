@@ -1,0 +1,215 @@
+"""What ``fmcc check`` prints: one dict (the JSON of DESIGN.md) and its text form."""
+
+from __future__ import annotations
+
+from fmcc.schemes.function_modes.analysis.verdicts import located_stability_errors
+
+
+def _file_line(source: str) -> str:
+    """A URDF source FILE:LINE as the text report shows it: the file's name
+    only (the JSON keeps the whole path)."""
+    return source.replace("\\", "/").rsplit("/", 1)[-1]
+
+def _number(value: float) -> float:
+    value = float(value)
+    return 0.0 if abs(value) < 1e-15 else round(value, 12)
+
+
+def _stability(report) -> dict:
+    """A mode's entry: its least favourable situation's figures, flat (the
+    keys of the issue's JSON), and every situation's."""
+    situation, worst = report.worst
+    return {"ok": report.ok, "situation": situation, **worst.as_dict(),
+            "inertia": _number(report.inertia),
+            "contact_stiffness": None if report.stiffness is None else _number(report.stiffness),
+            "situations": {name: s.as_dict() for name, s in report.situations.items()}}
+
+
+def _sampling(analysed) -> dict:
+    """The sample time, the Nyquist frequency, the filters' cutoffs against
+    it, the thresholds, and the located lines of every failing mode."""
+    import math
+    ir, o = analysed.ir, analysed.ir.observers
+    nyquist = 0.5 / ir.sample_time
+    cutoffs = {"velocity": o.G_v, "disturbance": o.G_dis, "reaction_force": o.G_f}
+    return {"sample_time": ir.sample_time, "nyquist_hz": _number(nyquist),
+            "cutoffs_hz": {k: _number(v / (2 * math.pi)) for k, v in cutoffs.items()},
+            "above_nyquist": [k for k, v in cutoffs.items() if v / (2 * math.pi) > nyquist],
+            "min_gain_margin_db": ir.min_gain_margin_db,
+            "min_phase_margin_deg": ir.min_phase_margin_deg,
+            "closed_loop": [loop.as_json(ir) for loop in analysed.closed_loops],
+            "errors": located_stability_errors(analysed)}
+
+
+def check_report(analysed) -> dict:
+    """The machine-readable check result (keys fixed by DESIGN.md)."""
+    ir = analysed.ir
+    modes = {(r.role, r.name): _stability(r) for r in analysed.stability}
+    q_r = ir.nominal_q_r
+    T_L = analysed.nominal["T_L"].reshape(len(ir.limits), ir.M)
+    roles = []
+    for report, role, space in zip(analysed.ranks, ir.roles, analysed.workspace):
+        roles.append({
+            "name": role.name, "rank": report.rank, "rank_ok": report.rank_ok,
+            "exact": report.exact, "sigma_min": _number(report.sigma_min),
+            "workspace": {"samples": space.samples, "worst_sigma_min": _number(space.worst_sigma_min),
+                          "worst_q_v": [_number(v) for v in space.worst_q_v],
+                          "threshold": ir.min_sigma,
+                          "ok": report.exact or space.worst_sigma_min >= ir.min_sigma},
+            "functions": [{"name": ir.functions[f].name, "kind": ir.functions[f].kind,
+                           "priority": p, "row": [_number(v) for v in row],
+                           "gains": {k: _number(v) for k, v in analysed.tuning.gains[f]},
+                           "bandwidth": None if ir.functions[f].bandwidth is None
+                           else dict(ir.functions[f].bandwidth),
+                           "stability": modes[role.name, ir.functions[f].name]}
+                          for f, p, row in zip(role.functions, role.priorities, report.rows)],
+        })
+    return {
+        "spec": ir.name,
+        "M": ir.M,
+        "N": ir.M,
+        "layers": {"r": list(ir.r_names), "v": list(ir.v_names), "a": list(ir.a_names),
+                   "f": [ir.functions[f].name for f in ir.roles[0].functions]},
+        "q": [_number(v) for v in q_r],
+        "limited": [ir.v_names[l.target_index] for l in ir.limits if l.kind == "virtual_position"],
+        "motors": [{"name": m.name, "current_limit": m.current_limit,
+                    **({"current_source": m.current_source} if m.current_source else {})}
+                   for m in ir.motors],
+        "roles": roles,
+        "limits": [{"name": l.name, "kind": l.kind, "target": l.target, "priority": l.priority,
+                    "lower": l.lower, "upper": l.upper, "row": [_number(v) for v in T_L[l.index]],
+                    "stability": modes[None, l.name], **({"source": l.source} if l.source else {})}
+                   for l in ir.limits],
+        "fallbacks": [{"role": e.role, "exceptions": list(e.exceptions),
+                       "displaced": list(e.displaced), "rank_ok": e.rank_ok, "exact": e.exact,
+                       "failed": e.failed,
+                       "alternatives": [{"displaced": list(answer), "q_v": [_number(v) for v in q_v]}
+                                        for answer, q_v in e.alternatives],
+                       "kept": [ir.functions[f].name for f in
+                                next(r for r in ir.roles if r.name == e.role).functions
+                                if ir.functions[f].name not in e.displaced]}
+                      for e in analysed.fallbacks],
+        "stability": _sampling(analysed),
+    }
+
+
+def _row(values) -> str:
+    return "[" + ", ".join(f"{v:g}" for v in values) + "]"
+
+
+def _figure(value, unit: str) -> str:
+    return "-" if value is None else f"{value:.3g}{unit}"
+
+
+def _mode_line(name: str, kind: str, s: dict) -> str:
+    verdict = "ok" if s["ok"] else ("UNSTABLE" if not s["stable"] else "SHORT OF MARGINS")
+    where = "" if s["situation"] == "free" else f" (contact {s['contact_stiffness']:.3g})"
+    return (f"    {name:<18} {kind:<16} {_figure(s['bandwidth_hz'], ' Hz'):>10} "
+            f"{_figure(s['gain_margin_db'], ' dB'):>9} {_figure(s['phase_margin_deg'], ' deg'):>9} "
+            f"{_figure(s['damping'], ''):>6}  {verdict}{where}")
+
+
+def stability_text(report: dict) -> list[str]:
+    """The per-mode table: bandwidth, margins, least damping, verdict."""
+    sampling = report["stability"]
+    cutoffs = ", ".join(f"{k} {v:.4g} Hz" for k, v in sampling["cutoffs_hz"].items())
+    above = (f"; above Nyquist: {', '.join(sampling['above_nyquist'])}" if sampling["above_nyquist"]
+             else "")
+    lines = [f"mode loops at sample_time {sampling['sample_time']:g} s (Nyquist "
+             f"{sampling['nyquist_hz']:.4g} Hz; cutoffs {cutoffs}{above}; required "
+             f"{sampling['min_gain_margin_db']:g} dB, {sampling['min_phase_margin_deg']:g} deg):",
+             f"    {'function':<18} {'kind':<16} {'bandwidth':>10} {'gain m.':>9} {'phase m.':>9} "
+             f"{'zeta':>6}  verdict (least favourable situation)"]
+    for role in report["roles"]:
+        lines.append(f"  role {role['name']}:")
+        lines += [_mode_line(f["name"], f["kind"], f["stability"]) for f in role["functions"]]
+    if report["limits"]:
+        lines.append("  limits' hold controllers:")
+        lines += [_mode_line(l["name"], l["kind"], l["stability"]) for l in report["limits"]]
+    if sampling["closed_loop"]:
+        lines.append("  whole closed loop per role of the scenario, linearised at its rest point:")
+        for loop in sampling["closed_loop"]:
+            rest = loop["rest_point"]
+            where = f"t = {rest['time']:g} s"
+            if not rest["solved"]:
+                verdict = "no rest point found: not checked"
+            elif rest["beyond_limits"]:
+                verdict = f"rests beyond {', '.join(rest['beyond_limits'])}: not checked"
+            elif loop["stable"]:
+                decay = ("" if loop["slowest_decay"] is None else
+                         f"slowest decay {loop['slowest_decay']:.3g}/s at {loop['slowest_decay_hz']:.3g} Hz, ")
+                verdict = f"{loop['states']} states, {decay}{loop['neutral_poles']} neutral  ok"
+            else:
+                verdict = (f"{loop['states']} states, grows {loop['growth_rate']:.3g}/s at {loop['frequency_hz']:.3g} Hz  UNSTABLE"
+                           + (f" (stable up to sample_time {loop['largest_sample_time']:.3g} s)"
+                              if loop["largest_sample_time"] else ""))
+            lines.append(f"    {loop['role']:<18} {where:<16} {verdict}")
+    by_bandwidth = {f["name"]: f for role in report["roles"] for f in role["functions"] if f["bandwidth"]}
+    if by_bandwidth:
+        lines.append("  gains computed from bandwidth:")
+        for name, f in by_bandwidth.items():
+            asked = ", ".join(f"{k} {v:g}" for k, v in f["bandwidth"].items())
+            gains = ", ".join(f"{k} = {v:.6g}" for k, v in f["gains"].items())
+            lines.append(f"    {name:<18} {asked}: {gains}")
+    return lines
+
+
+def check_text(report: dict) -> str:
+    """The human-readable form of :func:`check_report`."""
+    lines = [f"{report['spec']}: M = {report['M']} real motors, N = {report['N']} functions per role, "
+             f"{len(report['roles'])} role(s), {len(report['limits'])} limit(s)"]
+    for layer in ("r", "v", "a"):
+        lines.append(f"  layer {layer}: {', '.join(report['layers'][layer])}")
+    lines.append(f"  nominal q_r = {_row(report['q'])}")
+    for role in report["roles"]:
+        verdict = "ok" if role["rank_ok"] else "FAILS eq. 9"
+        how = "exact" if role["exact"] else "SVD at q"
+        lines.append(f"role {role['name']}: rank {role['rank']} of M = {report['M']} ({how}), "
+                     f"sigma_min {role['sigma_min']:.4g}: {verdict}")
+        space = role["workspace"]
+        if space["samples"] > 1 and not role["exact"]:
+            where = ", ".join(f"{n}={v:.3g}" for n, v in zip(report["layers"]["v"], space["worst_q_v"])
+                              if n in report["limited"])
+            verdict = "ok" if space["ok"] else "TOO CLOSE TO THE SINGULAR SET"
+            lines.append(f"  worst sigma_min over {space['samples']} samples of the limited joints' "
+                         f"ranges: {space['worst_sigma_min']:.4g} (threshold {space['threshold']:g}, "
+                         f"{verdict}) at {where}")
+        for f in role["functions"]:
+            lines.append(f"  {f['priority']:>3}  {f['name']:<16} {f['kind']:<16} fTr row {_row(f['row'])}")
+    singular = report.get("singular_set", [])
+    if singular:
+        lines.append("singular set of fTr (where a block of aTv loses rank):")
+        for block in singular:
+            zeros = " or ".join(f"{f} = 0" for f in block["factors"]) or "not expanded (block too large)"
+            lines.append(f"  {', '.join(block['coordinates'])}: {zeros}")
+    if report["limits"]:
+        lines.append("performance limits (above every task function):")
+        for l in report["limits"]:
+            lines.append(f"  {l['priority']:>3}  {l['name']:<16} {l['kind']:<16} {l['target']} in "
+                         f"[{l['lower']:g}, {l['upper']:g}]  row {_row(l['row'])}"
+                         + (f"  from {_file_line(l['source'])}" if "source" in l else ""))
+    from_urdf = [m for m in report["motors"] if "current_source" in m]
+    if from_urdf:
+        lines.append("current limits from the URDF's efforts (through the torque constant):")
+        lines += [f"  {m['name']:<16} {m['current_limit']:.4g} A  from {_file_line(m['current_source'])}"
+                  for m in from_urdf]
+    if report["fallbacks"]:
+        lines.append("priority fallbacks (Section III-C):")
+        for e in report["fallbacks"]:
+            exceptions = " + ".join(e["exceptions"])
+            if e["rank_ok"]:
+                moves = ", ".join(f"{x} halts '{d}'" for x, d in zip(e["exceptions"], e["displaced"]))
+                # every task function displaced: the limits alone hold the
+                # system (both robots at their bounds, docs/design-choices.md)
+                kept = f"keeps {', '.join(e['kept'])}" if e["kept"] else "keeps no task function"
+                lines.append(f"  {e['role']}: {exceptions}: {moves}; {kept}")
+                for alternative in e["alternatives"]:
+                    where = ", ".join(f"{n}={v:.3g}" for n, v in zip(report["layers"]["v"], alternative["q_v"])
+                                      if n in report["limited"])
+                    what = (f"halts {', '.join(repr(d) for d in alternative['displaced'])}"
+                            if alternative["displaced"] else "FINDS NO ROOM")
+                    lines.append(f"      elsewhere it {what}, e.g. at {where}")
+            else:
+                lines.append(f"  {e['role']}: {exceptions}: no function can make room for {e['failed']}")
+    lines += stability_text(report)
+    return "\n".join(lines)

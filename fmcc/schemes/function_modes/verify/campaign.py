@@ -1,0 +1,200 @@
+"""``fmcc verify`` for a function-scheme spec (docs/verify.md): samples of
+the spec's ``uncertainty:`` section run by the generated harness
+(``--sample``), on Dask (:mod:`fmcc.campaign`).
+
+A sample's result is what its harness prints: every PASS/FAIL line is a
+check, and the figures are read from the lines: each tracking check's worst
+error, each limit's worst excursion, and each step's interference ratio and
+grasp-force error.
+"""
+
+from __future__ import annotations
+
+import re
+import tempfile
+from pathlib import Path
+
+from fmcc import campaign
+from fmcc.errors import Refused, SpecError, SpecErrors
+from fmcc.schemes.function_modes.verify.uncertainty import draw, validate
+
+#: "PASS name: detail": a name may hold ": " (a step's check), a detail never
+#: does (fmcc/runtime/fmcc_modes_harness.c), so the detail is after the last one
+_CHECK = re.compile(r"^(PASS|FAIL) (.+?)(?:: ([^:]*))?$")
+_STEP = re.compile(r"^step (\S+): interference ratio (\S+?)(?:, grasp force error (\S+) \(mean\))?$")
+_WORST = re.compile(r"worst error (\S+), tolerance")
+_EXCURSION = re.compile(r"^worst excursion (\S+) beyond its bound")
+
+
+def _number(text: str) -> float | None:
+    try:
+        return float(text.rstrip(","))
+    except ValueError:
+        return None
+
+
+def parse_output(stdout: str, returncode: int) -> dict:
+    """A sample's checks and figures from its harness's output."""
+    checks, figures = {}, {}
+    for line in stdout.splitlines():
+        check = _CHECK.match(line)
+        if check:
+            name, detail = check.group(2), check.group(3) or ""
+            checks[name] = check.group(1) == "PASS"
+            worst = _WORST.search(detail)
+            if worst:
+                figures[f"worst error: {name}"] = _number(worst.group(1))
+            excursion = _EXCURSION.match(detail)
+            if excursion and name.startswith("limit ") and name.endswith(" held"):
+                figures[f"excursion: {name[6:-5]}"] = _number(excursion.group(1))
+            continue
+        step = _STEP.match(line)
+        if step:
+            figures[f"interference ratio: {step.group(1)}"] = _number(step.group(2))
+            if step.group(3):
+                figures[f"grasp force error: {step.group(1)}"] = _number(step.group(3))
+    passed = returncode == 0 and bool(checks) and all(checks.values())
+    result = {"passed": passed, "checks": checks, "figures": figures}
+    if returncode not in (0, 1):
+        result["error"] = f"harness exit {returncode}"
+    return result
+
+
+def _require(loaded) -> None:
+    spec = loaded.spec
+    if spec.simulation is None:
+        raise Refused("fmcc verify needs a simulation section (the scenario each sample runs)")
+    try:
+        validate(spec.uncertainty, True)
+    except (SpecError, SpecErrors) as error:
+        raise loaded.locate(error) from None
+
+
+def header(loaded, seed: int) -> dict:
+    """What a results file belongs to: the spec's bytes and overrides (the
+    engine's cache key), the seed and the uncertainty section."""
+    from fmcc.engine import cache_key
+    section = loaded.spec.uncertainty.model_dump(mode="json") if loaded.spec.uncertainty else None
+    return {"fmcc_verify": campaign.FORMAT, "spec": loaded.spec.name,
+            "key": cache_key(loaded.path, loaded.overrides), "seed": seed, "uncertainty": section}
+
+
+def built_harness(loaded, analyse):
+    """The spec's harness from the engine's cache (built on a miss, from
+    ``analyse()``), and the IR its figures read (c_engine.figure_view): a
+    warm cache analyses nothing."""
+    from fmcc.engine import cached_harness
+    from fmcc.schemes.function_modes.engines.c import entry_of
+    harness, plan = cached_harness(loaded.path, loaded.overrides, lambda: entry_of(analyse()))
+    return harness, plan.plan
+
+
+def verify(loaded, analyse, samples: int, seed: int, scheduler: str | None, workers: int | None,
+           batch: int | None, results_path: Path, resume: bool,
+           timeout: float = campaign.CONNECT_TIMEOUT) -> dict:
+    """The campaign (module docstring): its statistics and how it ran. The
+    results file and the scheduler are checked before the harness is built."""
+    from fmcc.progress import progress_bar
+    _require(loaded)
+    results = campaign.ResultsFile(results_path, header(loaded, seed), resume)
+    connection = campaign.connect(scheduler, workers, timeout)
+    try:
+        path, ir = built_harness(loaded, analyse)
+    except BaseException:
+        connection[0].close()
+        if connection[1] is not None:
+            connection[1].close()
+        raise
+    harness, M = path.read_bytes(), ir.M
+    jobs = [campaign.Job(i, tuple(draw(loaded.spec.uncertainty, M, seed, i).harness_arguments(M)))
+            for i in range(samples)]
+    progress = progress_bar(samples, f"{loaded.spec.name}: samples")
+    ran = campaign.run(jobs, harness, parse_output, results, connection, batch, progress)
+    finished = [results.done[i] for i in range(samples) if i in results.done]
+    summary = campaign.statistics(finished, seed)
+    summary.update({"spec": loaded.spec.name, "seed": seed, "requested": samples,
+                    "scheduler": scheduler or "LocalCluster", **ran,
+                    "samples_per_s": ran["ran"] / ran["wall_s"] if ran["wall_s"] > 0 else None,
+                    "results": str(results_path)})
+    return summary
+
+
+def replay(loaded, analyse, seed: int, index: int):
+    """Sample ``index`` of campaign ``seed`` alone, with its trajectory:
+    the :class:`~fmcc.scheme.SimulationRun` of fmcc simulate, and the draw."""
+    import subprocess
+    from fmcc.scheme import SimulationRun
+    from fmcc.schemes.function_modes.engines.c import trajectory_of
+    from fmcc.schemes.function_modes.engines.measure import simulation_run
+    from fmcc.trajectory import read_trajectory
+    _require(loaded)
+    harness, ir = built_harness(loaded, analyse)
+    drawn = draw(loaded.spec.uncertainty, ir.M, seed, index)
+    with tempfile.TemporaryDirectory(prefix="fmcc-replay-") as scratch:
+        path = Path(scratch) / "trajectory"
+        done = subprocess.run([str(harness), "--sample", str(path), *drawn.harness_arguments(ir.M)],
+                              capture_output=True, text=True)
+        run = simulation_run(ir, trajectory_of(ir, read_trajectory(path)), f"sample {seed}:{index}")
+    parsed = parse_output(done.stdout, done.returncode)
+    figures = {**run.figures, "sample": f"{seed}:{index}", "draw": drawn.values,
+               "harness": parsed}
+    text = "\n".join([f"sample {seed}:{index}: " + ", ".join(f"{k} {v}" for k, v in drawn.values.items()),
+                      run.text, *[l for l in done.stdout.splitlines() if l.startswith("FAIL")],
+                      done.stdout.splitlines()[-1] if done.stdout else ""])
+    return SimulationRun(figures, parsed["passed"], text, run.columns, run.table, run.plot)
+
+
+#: figures drawn as histograms, and worst samples replayed with plots, in the report
+REPORT_HISTOGRAMS = 12
+REPORT_REPLAYS = 3
+
+
+def _histograms(results: list[dict], names: list[str], path: str) -> None:
+    import math
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    columns = 3
+    rows = max(1, math.ceil(len(names) / columns))
+    fig, axes = plt.subplots(rows, columns, figsize=(12, 2.8 * rows), squeeze=False)
+    for ax, name in zip(axes.ravel(), names):
+        values = [r["figures"][name] for r in results if r["figures"].get(name) is not None]
+        ax.hist(values, bins=30, color="#4a78b5")
+        ax.set_title(name, fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in axes.ravel()[len(names):]:
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def report_page(loaded, analyse, summary: dict, results_path: Path) -> str:
+    """``--report``: the pass-rate table, the figures' histograms and the
+    worst samples replayed with their plots, as one self-contained page."""
+    import json
+    from fmcc.report import e, page, png_of, table
+    lines = Path(results_path).read_text(encoding="utf-8").splitlines()[1:]
+    results = [json.loads(line) for line in lines if line.strip()]
+    low, high = summary["ci95"]
+    parts = [f"<h2>Campaign: {summary['samples']} samples, seed {summary['seed']}</h2>",
+             f"<p>All checks passed in {summary['passed']} of {summary['samples']} samples: "
+             f"{100 * summary['rate']:.1f} % (95 % Wilson interval {100 * low:.1f}–{100 * high:.1f} %). "
+             f"{summary['ran']} samples run in {summary['wall_s']:.1f} s on {summary['workers']} workers "
+             f"({e(summary['scheduler'])}).</p>",
+             table(["check", "passed", "samples", "rate", "95 % interval"],
+                   [[c["check"], c["passed"], c["samples"], f"{100 * c['rate']:.1f} %",
+                     f"{100 * c['ci95'][0]:.1f}–{100 * c['ci95'][1]:.1f} %"] for c in summary["checks"]]),
+             table(["figure", "min", "5 %", "median", "95 %", "max", "worst sample"],
+                   [[name, f"{f['min']:.4g}", f"{f['p5']:.4g}", f"{f['median']:.4g}", f"{f['p95']:.4g}",
+                     f"{f['max']:.4g}", f["worst"]] for name, f in summary["figures"].items()])]
+    names = list(summary["figures"])[:REPORT_HISTOGRAMS]
+    if names:
+        parts.append(png_of(lambda path: _histograms(results, names, path)))
+    for worst in summary["worst_samples"][:REPORT_REPLAYS]:
+        seed, index = (int(v) for v in worst["sample"].split(":"))
+        run = replay(loaded, analyse, seed, index)
+        parts.append(f"<h2>Sample {e(worst['sample'])}: fails {e(', '.join(worst['failed']))}</h2>")
+        parts.append(f"<pre>{e(run.text.splitlines()[0])}</pre>")
+        parts.append(png_of(run.plot))
+    return page(f"{loaded.spec.name} campaign", loaded.document.file, parts)

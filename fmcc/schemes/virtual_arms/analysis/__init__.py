@@ -1,0 +1,1 @@
+"""Analyse: which case of Section 3.3 a configuration is in (cases.py)."""

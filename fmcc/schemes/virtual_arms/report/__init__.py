@@ -1,0 +1,1 @@
+"""The scheme's sections of fmcc report (html.py) and its plots (plot.py)."""
