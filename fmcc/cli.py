@@ -208,6 +208,8 @@ def _verify(args) -> int:
     import re
     loaded = _load(args)
     scheme = loaded.scheme
+    from fmcc.scheme import VERIFY, require
+    require(scheme, VERIFY, "fmcc verify")
     analyse = lambda: scheme.analyse(loaded)  # noqa: E731
     if args.replay:
         match = re.fullmatch(r"(\d+):(\d+)", args.replay)

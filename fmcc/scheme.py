@@ -21,7 +21,7 @@ from typing import Any
 
 import pydantic
 
-from fmcc.errors import Refused  # noqa: F401  (the schemes raise it from here)
+from fmcc.errors import Refused  # the schemes raise it from here too
 from fmcc.spec.load import LoadedSpec
 
 
@@ -46,10 +46,19 @@ class SimulationRun:
     plot: Any = None
 
 
+#: what a scheme may offer beyond check, compile, simulate, bench and report
+#: (every scheme's): fmcc verify's campaigns (the :class:`Campaigns` methods)
+VERIFY = "verify"
+
+
 class Scheme(ABC):
     #: the spec's ``scheme:`` value (the function-mode scheme is also the
     #: scheme of a spec that has no ``scheme`` key)
     name: str
+    #: the optional capabilities the scheme has, declared (VERIFY: it is a
+    #: :class:`Campaigns` too), so that the command line refuses what a
+    #: scheme lacks before it starts; the plants are declared in ``plants``
+    capabilities: frozenset[str] = frozenset()
     #: the pydantic model of a whole spec file
     spec_model: type[pydantic.BaseModel]
     #: the plants ``simulate --plant`` accepts
@@ -113,19 +122,30 @@ class Scheme(ABC):
         ``plant``: another simulator's run as well, one of :attr:`plants`)."""
 
 
+class Campaigns(ABC):
+    """The VERIFY capability: ``fmcc verify``'s Monte Carlo campaigns of a
+    spec's uncertainty section (docs/verify.md)."""
+
+    @abstractmethod
     def verify(self, loaded, analyse, samples: int, seed: int, scheduler, workers, batch,
                results, resume: bool, timeout: float) -> dict:
-        """``fmcc verify``: a Monte Carlo campaign of the spec's uncertainty
-        section (docs/verify.md); its statistics."""
-        raise Refused(f"fmcc verify is for function-scheme specs, not {self.name} ones")
+        """The campaign's statistics."""
 
+    @abstractmethod
     def replay(self, loaded, analyse, seed: int, index: int) -> SimulationRun:
         """``fmcc verify --replay SEED:INDEX``: one sample with its trajectory."""
-        raise Refused(f"fmcc verify is for function-scheme specs, not {self.name} ones")
 
+    @abstractmethod
     def verify_report(self, loaded, analyse, summary: dict, results) -> str:
         """``fmcc verify --report``: the campaign's HTML page."""
-        raise Refused(f"fmcc verify is for function-scheme specs, not {self.name} ones")
+
+
+def require(scheme: Scheme, capability: str, command: str) -> None:
+    """A Refused (exit 2, one line) where ``scheme`` lacks ``capability``."""
+    if capability not in scheme.capabilities:
+        offering = ", ".join(sorted(scheme.capabilities)) or "none"
+        raise Refused(f"{command} is not offered by the {scheme.name} scheme (its optional "
+                      f"capabilities: {offering})")
 
 
 def compile_files(analysed, verify: bool = True) -> dict[str, str]:

@@ -5,14 +5,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fmcc.scheme import Options, Refused, Scheme, SimulationRun
+from fmcc.scheme import VERIFY, Campaigns, Options, Refused, Scheme, SimulationRun
 from fmcc.schemes.function_modes.spec import Spec
 from fmcc.spec.load import load
 
 
-class FunctionModes(Scheme):
+class FunctionModes(Scheme, Campaigns):
     name = "function_modes"
     spec_model = Spec
+    capabilities = frozenset({VERIFY})
 
     def analyse(self, loaded, options: Options = Options()):
         from fmcc.schemes.function_modes.pipeline import analyse_loaded
