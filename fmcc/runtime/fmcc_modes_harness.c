@@ -791,6 +791,16 @@ static void run_limit_drives(tally *t)
     report(t, bad == 0, "limit drives finite and solvable", detail);
 }
 
+/* row[c ...] = values[0 ... n - 1]; the next free column */
+static int put_reals(double *row, int c, const real *values, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        row[c++] = values[i];
+    }
+    return c;
+}
+
 static void run_closed_loop(FILE *trajectory, tally *t)
 {
     static ctl_state state;
@@ -897,24 +907,12 @@ static void run_closed_loop(FILE *trajectory, tally *t)
             row[c++] = time;
             row[c++] = state.role;
             row[c++] = out.status;
-            for (i = 0; i < PLANT; ++i) {
-                row[c++] = q[i];
-            }
-            for (i = 0; i < M; ++i) {
-                row[c++] = out.current[i];
-            }
-            for (i = 0; i < F; ++i) {
-                row[c++] = out.x_F[i];
-            }
-            for (i = 0; i < F; ++i) {
-                row[c++] = out.f_F[i];
-            }
-            for (i = 0; i < F; ++i) {
-                row[c++] = input.ref[i];
-            }
-            for (i = 0; i < L; ++i) {
-                row[c++] = out.value_L[i];
-            }
+            c = put_reals(row, c, q, PLANT);
+            c = put_reals(row, c, out.current, M);
+            c = put_reals(row, c, out.x_F, F);
+            c = put_reals(row, c, out.f_F, F);
+            c = put_reals(row, c, input.ref, F);
+            c = put_reals(row, c, out.value_L, L);
             for (i = 0; i < N; ++i) {
                 row[c++] = out.displaced_by[i];
             }
