@@ -39,7 +39,7 @@ from fmcc.build import STRICT_FLAGS, make, strict_flags
 from fmcc.codegen.fingerprint import entry_key, file_digest
 from fmcc.errors import BuildError, EngineError
 from fmcc.progress import progress_bar
-from fmcc.trajectory import TrajectoryFile, read_trajectory
+from fmcc.trajectory import Trajectory, read_trajectory
 
 #: the C compiler and optimisation of cached harnesses
 CC = "gcc"
@@ -67,7 +67,7 @@ class FigurePlan:
     def fresh(self) -> bool:
         return all(file_digest(path) == digest for path, digest in self.sources)
 
-    def run(self, recorded: TrajectoryFile):
+    def run(self, recorded: Trajectory):
         module, name = self.measure.split(":")
         return getattr(importlib.import_module(module), name)(self.plan, recorded)
 
@@ -183,7 +183,7 @@ def cached_harness(spec_path: str | Path, overrides,
 
 
 def recorded_run(spec_path: str | Path, overrides,
-                 compile_entry: Callable[[], tuple[dict[str, str], FigurePlan]]) -> tuple[FigurePlan, TrajectoryFile]:
+                 compile_entry: Callable[[], tuple[dict[str, str], FigurePlan]]) -> tuple[FigurePlan, Trajectory]:
     """The figure plan and the trajectory of the spec's generated C, from
     the cache (built on a miss)."""
     harness, plan = cached_harness(spec_path, overrides, compile_entry)
@@ -208,7 +208,7 @@ def run_cached(spec_path: str | Path, overrides=(),
 
 
 def run_trajectory(harness: Path, samples: int, description: str,
-                   timeout: float = 3600) -> tuple[TrajectoryFile, str]:
+                   timeout: float = 3600) -> tuple[Trajectory, str]:
     """Run ``harness --trajectory`` into a temporary file; the trajectory and
     the harness's own report (its checks: exit 1 when one fails, which the
     figures measured in Python report as well). ``samples``, the rows the

@@ -120,8 +120,10 @@ def test_the_trajectory_format_reads_back_and_refuses_what_it_does_not_know(tmp_
     good = _write(tmp_path / "good", "fmcc-trajectory 1\nscheme x\nbyteorder little\ncolumns 3 t a:1 a:2\n"
                   "data\n", values)
     recorded = read_trajectory(good)
-    assert recorded.scheme == "x" and np.array_equal(recorded.data, values)
-    assert np.array_equal(recorded.group("a:"), values[:, 1:])
+    assert recorded.scheme == "x" and list(recorded.groups) == ["t", "a"]
+    assert np.array_equal(recorded.t, values[:, 0]) and np.array_equal(recorded.group("a"), values[:, 1:])
+    names, table = recorded.table({"t": ["time"], "a": ["a1", "a2"]})
+    assert names == ["time", "a1", "a2"] and np.array_equal(table, values)
     newer = _write(tmp_path / "newer", "fmcc-trajectory 2\nscheme x\nbyteorder little\ncolumns 3 t a b\n"
                    "data\n", values)
     with pytest.raises(TrajectoryFileError, match="version 2"):
@@ -133,7 +135,8 @@ def test_the_trajectory_format_reads_back_and_refuses_what_it_does_not_know(tmp_
     big = tmp_path / "big"
     big.write_bytes(b"fmcc-trajectory 1\nscheme x\nbyteorder big\ncolumns 3 t a b\ndata\n"
                     + values.astype(">f8").tobytes())
-    assert np.array_equal(read_trajectory(big).data, values)
+    read_back = read_trajectory(big)
+    assert np.array_equal(np.column_stack([read_back.group(name) for name in "tab"]), values)
 
 
 def test_a_spec_that_is_not_a_regular_file_is_read_once_and_not_cached(tmp_path):

@@ -134,6 +134,6 @@ def test_reference_with_the_old_rule_stays_active_after_the_pull_back(monkeypatc
     monkeypatch.setattr(step, "release_and_detect", old_rule)
     old = simulate(analysed.derived, analysed.tuning)
     move = 1   # move_x's column and role slot
-    assert new.displaced_by[-1, move] == -1 and old.displaced_by[-1, move] == 0
-    assert abs(new.x_F[-1, move] - new.ref[-1, move]) < 0.005
-    assert abs(old.x_F[-1, move] - old.ref[-1, move]) > 0.09
+    assert new.group("slot")[-1, move] == -1 and old.group("slot")[-1, move] == 0
+    assert abs(new.group("x")[-1, move] - new.group("ref")[-1, move]) < 0.005
+    assert abs(old.group("x")[-1, move] - old.group("ref")[-1, move]) > 0.09

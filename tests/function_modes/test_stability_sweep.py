@@ -64,9 +64,9 @@ def diverges(result) -> tuple[bool, float]:
     from fmcc.schemes.function_modes.engines.c import c_trajectory
     from fmcc.schemes.function_modes.constants import STATUS_BITS
     trajectory = c_trajectory(result.loaded, lambda: result)
-    half = trajectory.status[len(trajectory.t) // 2:]
+    half = trajectory.column("status")[len(trajectory.t) // 2:]
     share = float(np.mean((half & STATUS_BITS["SATURATED"]) != 0))
-    return (not np.all(np.isfinite(trajectory.x_F))) or share >= SATURATED_SHARE, share
+    return (not np.all(np.isfinite(trajectory.group("x")))) or share >= SATURATED_SHARE, share
 
 
 def sample_time_point(spec: str, T: float, extra=()) -> tuple:

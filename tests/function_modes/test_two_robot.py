@@ -12,7 +12,7 @@ import pytest
 
 from fmcc.schemes.function_modes.engines.c import c_trajectory
 from fmcc.schemes.function_modes.scheme import analyse
-from fmcc.schemes.function_modes.engines.measure import measure
+from fmcc.schemes.function_modes.engines.measure import measure, motor_angles
 from fmcc.schemes.function_modes.reference.simulate import simulate
 
 from conftest import ROOT
@@ -102,20 +102,23 @@ def test_closed_loop_grasps_carries_and_respects_the_limit(c_run):
     assert check["passed"], check
     assert figures["bad_steps"] == 0
     # the load was carried before the limit: the centre moved by > 0.1 m
-    assert trajectory.x_F[:, 1].max() - trajectory.x_F[0, 1] > 0.1
+    centre = trajectory.group("x")[:, 1]
+    assert centre.max() - centre[0] > 0.1
     # and the limit was released when the reference came back
-    assert trajectory.displaced_by[-1, 1] == -1
+    assert trajectory.group("slot")[-1, 1] == -1
 
 
 @pytest.mark.slow   # the NumPy closed loop: a minute
 def test_generated_harness_trajectory_matches_the_reference(c_run):
     analysed, trajectory = c_run
     reference = simulate(analysed.derived, analysed.tuning)
-    assert trajectory.q_r.shape == reference.q_r.shape
+    ir = analysed.ir
+    assert list(trajectory.groups) == list(reference.groups)
+    assert motor_angles(ir, trajectory).shape == motor_angles(ir, reference).shape
     # same algorithm, same plant: agreement to rounding over 3.5 s of closed loop
-    assert np.max(np.abs(trajectory.q_r - reference.q_r)) < 1e-9
-    assert np.array_equal(trajectory.status, reference.status)
-    assert np.array_equal(trajectory.displaced_by, reference.displaced_by)
+    assert np.max(np.abs(motor_angles(ir, trajectory) - motor_angles(ir, reference))) < 1e-9
+    assert np.array_equal(trajectory.column("status"), reference.column("status"))
+    assert np.array_equal(trajectory.group("slot"), reference.group("slot"))
 
 
 def test_simulate_command_writes_json_csv_and_plot(tmp_path):

@@ -1,8 +1,7 @@
 """The function-mode scheme's closed loop run by the generated C
-(:mod:`fmcc.engine`): the harness's trajectory file as a
-:class:`~fmcc.schemes.function_modes.reference.trajectory.Trajectory`, the same
-record the NumPy reference makes, so that one :func:`measure` gives the
-figures of either engine."""
+(:mod:`fmcc.engine`): the harness's trajectory file read back as a
+:class:`fmcc.trajectory.Trajectory` with the groups the NumPy reference
+records, so that one :func:`measure` gives the figures of either engine."""
 
 from __future__ import annotations
 
@@ -12,23 +11,32 @@ from typing import Callable
 import numpy as np
 
 from fmcc.engine import FigurePlan, recorded_run
-from fmcc.schemes.function_modes.reference.trajectory import Trajectory
-from fmcc.trajectory import TrajectoryFile, TrajectoryFileError
+from fmcc.trajectory import Trajectory, TrajectoryFileError
+
+#: the groups of a function-mode run, in the order of the harness's file
+#: (emit/harness.py, _columns; docs/trajectory-format.md)
+GROUPS = ("t", "role", "status", "plant", "current", "x", "f", "ref", "limit", "slot")
+#: the groups that hold whole numbers (a role's index, the status word, per
+#: role slot a limit's index or −1), which the file stores as doubles
+INTEGER_GROUPS = ("role", "status", "slot")
 
 
-def trajectory_of(ir, recorded: TrajectoryFile) -> Trajectory:
-    """The columns of the harness's ``--trajectory`` file (emit/harness.py, _columns)."""
+def trajectory_of(ir, recorded: Trajectory) -> Trajectory:
+    """The harness's ``--trajectory`` file checked against the spec ``ir``:
+    the groups of :data:`GROUPS`, their whole numbers as integers, as the
+    reference records them."""
     if recorded.scheme != "function_modes":
         raise TrajectoryFileError(f"a {recorded.scheme} trajectory, not a function_modes one")
-    M, sim = ir.M, ir.simulation
-    plant = recorded.group("plant:")
-    if plant.shape[1] != sim.plant_size or recorded.group("current:").shape[1] != M:
+    # a group of no columns (a spec without limits) has no column in the file
+    empty = np.zeros((len(recorded.t), 0))
+    groups = {name: recorded.groups.get(name, empty) for name in GROUPS}
+    widths = {name: values.shape[1] for name, values in groups.items()}
+    if (widths["plant"] != ir.simulation.plant_size or widths["current"] != ir.M
+            or widths["role"] != 1 or widths["status"] != 1):
         raise TrajectoryFileError("the trajectory's columns do not match the spec")
-    as_int = lambda values: np.rint(values).astype(int)  # noqa: E731
-    return Trajectory(recorded.column("t"), plant[:, :M], plant[:, M:], recorded.group("current:"),
-                      recorded.group("x:"), recorded.group("f:"), recorded.group("ref:"),
-                      recorded.group("limit:"), as_int(recorded.column("status")),
-                      as_int(recorded.column("role")), as_int(recorded.group("slot:")))
+    for name in INTEGER_GROUPS:
+        groups[name] = np.rint(groups[name]).astype(int)
+    return Trajectory(recorded.scheme, groups)
 
 
 def figure_view(ir):
@@ -45,7 +53,7 @@ def figure_plan(ir) -> FigurePlan:
                       tuple((path, file_digest(path)) for path in ir.sources))
 
 
-def run_of(ir, recorded: TrajectoryFile):
+def run_of(ir, recorded: Trajectory):
     """The :class:`~fmcc.scheme.SimulationRun` of a C run's trajectory."""
     from fmcc.schemes.function_modes.engines.measure import simulation_run
     return simulation_run(ir, trajectory_of(ir, recorded), "generated C")

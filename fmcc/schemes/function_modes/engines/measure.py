@@ -1,10 +1,12 @@
-"""Figures measured on a closed-loop trajectory (``fmcc simulate``)."""
+"""Figures measured on a closed-loop trajectory (``fmcc simulate``), of
+either engine: a :class:`fmcc.trajectory.Trajectory` with the function-mode
+groups (engines/c.py, GROUPS; docs/trajectory-format.md), read here by name."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from fmcc.schemes.function_modes.reference.trajectory import Trajectory
+from fmcc.trajectory import Trajectory
 from fmcc.schemes.function_modes.plan.steps import latched_only_switch, plan_steps
 
 
@@ -12,20 +14,22 @@ def measure(ir, trajectory: Trajectory) -> dict:
     """Limit excursions, fallbacks seen, tracking errors and per-role figures
     of a trajectory of the spec ``ir`` (from either engine)."""
     sim = ir.simulation
-    tr = trajectory
-    result: dict = {"spec": ir.name, "duration": sim.duration, "samples": int(len(tr.t)),
-                    "bad_steps": int(np.sum((tr.status & 3) != 0))}
+    t, role_of, status = trajectory.t, trajectory.column("role"), trajectory.column("status")
+    x_F, f_F, ref = trajectory.group("x"), trajectory.group("f"), trajectory.group("ref")
+    displaced_by = trajectory.group("slot")
+    result: dict = {"spec": ir.name, "duration": sim.duration, "samples": int(len(t)),
+                    "bad_steps": int(np.sum((status & 3) != 0))}
     limits = []
     for limit in ir.limits:
-        values = tr.x_L[:, limit.index]
+        values = trajectory.group("limit")[:, limit.index]
         if limit.kind == "motor_velocity":
-            values = np.gradient(tr.q_r[:, limit.target_index], tr.t)
+            values = np.gradient(motor_angles(ir, trajectory)[:, limit.target_index], t)
         beyond = np.maximum(values - limit.upper, limit.lower - values)
-        active = np.any(tr.displaced_by == limit.index, axis=1)
+        active = np.any(displaced_by == limit.index, axis=1)
         displaced = set()
         for k in np.flatnonzero(active):
-            role = ir.roles[tr.role[k]]
-            for slot in np.flatnonzero(tr.displaced_by[k] == limit.index):
+            role = ir.roles[role_of[k]]
+            for slot in np.flatnonzero(displaced_by[k] == limit.index):
                 displaced.add(ir.functions[role.functions[slot]].name)
         limits.append({"name": limit.name, "engaged": bool(active.any()),
                        "active_time": float(active.sum() * ir.sample_time),
@@ -34,10 +38,10 @@ def measure(ir, trajectory: Trajectory) -> dict:
     result["limits"] = limits
     checks = []
     for check in sim.checks:
-        window = (tr.t >= check.start) & (tr.t <= check.stop)
+        window = (t >= check.start) & (t <= check.stop)
         f = check.function
-        error = (-tr.f_F[window, f] - tr.ref[window, f]) if check.kind == "force" \
-            else (tr.x_F[window, f] - tr.ref[window, f])
+        error = (-f_F[window, f] - ref[window, f]) if check.kind == "force" \
+            else (x_F[window, f] - ref[window, f])
         worst = float(np.abs(error).max()) if error.size else 0.0
         checks.append({"kind": check.kind, "function": ir.functions[f].name,
                        "worst_error": worst, "tolerance": check.tolerance,
@@ -45,13 +49,13 @@ def measure(ir, trajectory: Trajectory) -> dict:
     result["checks"] = checks
     steps = []
     for plan in plan_steps(ir):
-        window = (tr.t >= plan.window_start) & (tr.t < plan.stop)
-        ptp = lambda f: float(np.ptp(tr.x_F[window, f])) if window.any() else 0.0
+        window = (t >= plan.window_start) & (t < plan.stop)
+        ptp = lambda f: float(np.ptp(x_F[window, f])) if window.any() else 0.0
         ratio = None
         if plan.spring and window.any():
             ratio = max((ptp(f) for f in plan.rigid), default=0.0) / max(max(ptp(f) for f in plan.spring), 1e-300)
         # a step the run ends before (a shortened --set simulation.duration) measures nothing
-        errors = [float(np.mean(np.abs(-tr.f_F[window, f] - tr.ref[window, f]))) for f in plan.grasping
+        errors = [float(np.mean(np.abs(-f_F[window, f] - ref[window, f]))) for f in plan.grasping
                   if window.any()]
         steps.append({"name": plan.name, "start": plan.start, "stop": plan.stop,
                       "interference_ratio": ratio,
@@ -61,15 +65,34 @@ def measure(ir, trajectory: Trajectory) -> dict:
     result["steps"] = steps
     # bumpless switching: the largest jump of any current reference at each
     # role switch, beside the largest jump between samples outside switches
-    jumps = np.max(np.abs(np.diff(tr.current, axis=0)), axis=1) if len(tr.t) > 1 else np.zeros(0)
-    switch = np.flatnonzero(np.diff(tr.role) != 0)
+    current = trajectory.group("current")
+    jumps = np.max(np.abs(np.diff(current, axis=0)), axis=1) if len(t) > 1 else np.zeros(0)
+    switch = np.flatnonzero(np.diff(role_of) != 0)
     others = np.delete(jumps, switch)
     result["largest_other_current_jump"] = float(others.max()) if others.size else 0.0
-    result["switches"] = [{"to": ir.roles[tr.role[k + 1]].name, "t": float(tr.t[k + 1]),
+    result["switches"] = [{"to": ir.roles[role_of[k + 1]].name, "t": float(t[k + 1]),
                            "current_jump": float(jumps[k]),
-                           "latched_only": latched_only_switch(ir, int(tr.role[k]), int(tr.role[k + 1]))}
+                           "latched_only": latched_only_switch(ir, int(role_of[k]), int(role_of[k + 1]))}
                           for k in switch]
     return result
+
+
+def motor_angles(ir, trajectory: Trajectory) -> np.ndarray:
+    """The real motors' angles (samples × M): the plant's first coordinates,
+    before the free bodies' x, y, z."""
+    return trajectory.group("plant")[:, :ir.M]
+
+
+def csv_table(ir, trajectory: Trajectory) -> tuple[list[str], np.ndarray]:
+    """The flat table of ``fmcc simulate --csv``: the motors' angles (not
+    the free bodies), currents, functions' positions, forces and references
+    and the limits' values, each named as in every release so far."""
+    functions = [f.name for f in ir.functions]
+    return trajectory.table({
+        "t": ["t"], "role": ["role"], "status": ["status"],
+        "plant": [f"q_{n}" for n in ir.r_names], "current": [f"I_{n}" for n in ir.r_names],
+        "x": [f"x_{n}" for n in functions], "f": [f"f_{n}" for n in functions],
+        "ref": [f"ref_{n}" for n in functions], "limit": [f"x_{l.name}" for l in ir.limits]})
 
 
 def _mode_groups(ir) -> dict[str, list[tuple[str, int]]]:
@@ -98,7 +121,7 @@ def plot(ir, trajectory: Trajectory, path: str, engine: str = "generated C") -> 
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    tr = trajectory
+    times, x_F, f_F = trajectory.t, trajectory.group("x"), trajectory.group("f")
     groups = _mode_groups(ir)
     fig, axes = plt.subplots(2, len(groups), sharex=True, squeeze=False,
                              figsize=(5 * len(groups), 6))
@@ -106,8 +129,8 @@ def plot(ir, trajectory: Trajectory, path: str, engine: str = "generated C") -> 
     for column, (key, modes) in enumerate(groups.items()):
         top, bottom = axes[0][column], axes[1][column]
         for label, f in modes:
-            top.plot(tr.t, tr.x_F[:, f] - tr.x_F[0, f], label=label)
-            bottom.plot(tr.t, -tr.f_F[:, f], label=label)
+            top.plot(times, x_F[:, f] - x_F[0, f], label=label)
+            bottom.plot(times, -f_F[:, f], label=label)
         for ax in (top, bottom):
             for t, name in switches:
                 ax.axvline(t, color="grey", lw=0.5)
@@ -119,9 +142,9 @@ def plot(ir, trajectory: Trajectory, path: str, engine: str = "generated C") -> 
         bottom.set_ylabel("force applied by the mode")
         bottom.set_xlabel("t (s)")
         top.legend(fontsize=7)
-    active = np.any(tr.displaced_by >= 0, axis=1)
+    active = np.any(trajectory.group("slot") >= 0, axis=1)
     if active.any():
-        axes[0][0].fill_between(tr.t, 0, 1, where=active, transform=axes[0][0].get_xaxis_transform(),
+        axes[0][0].fill_between(times, 0, 1, where=active, transform=axes[0][0].get_xaxis_transform(),
                                 color="red", alpha=0.1, label="limit active")
     fig.suptitle(f"{ir.name}: closed loop ({engine})")
     fig.tight_layout()
@@ -158,6 +181,6 @@ def simulation_run(ir, trajectory: Trajectory, engine: str):
     figure view of the cache (``c_engine.figure_view``)."""
     from fmcc.scheme import SimulationRun
     figures = measure(ir, trajectory)
-    names, table = trajectory.columns(ir)
+    names, table = csv_table(ir, trajectory)
     return SimulationRun(figures, all(c["passed"] for c in figures["checks"]), summary(figures),
                          names, table, lambda path: plot(ir, trajectory, path, engine))

@@ -12,7 +12,7 @@ from fmcc.progress import progress_bar
 from fmcc.schemes.function_modes.derive import DerivedSystem
 from fmcc.schemes.function_modes.derive.plant import theta_size
 from fmcc.schemes.function_modes.reference.step import ReferenceController
-from fmcc.schemes.function_modes.reference.trajectory import Trajectory
+from fmcc.trajectory import Trajectory
 
 
 class Plant:
@@ -64,9 +64,9 @@ def simulate(derived: DerivedSystem, tuning, overrides: dict | None = None,
         P, dP = plant.advance(P, dP, out.current, t)
     if bar is not None:
         bar.close()
-    arr = lambda key, width: np.array(rec[key], dtype=float).reshape(steps, width)
-    plant_states = arr("q", sim.plant_size)
-    return Trajectory(np.array(rec["t"]), plant_states[:, :M], plant_states[:, M:],
-                      arr("I", M), arr("x", F), arr("f", F),
-                      arr("ref", F), arr("xl", L), np.array(rec["status"], int),
-                      np.array(rec["role"], int), np.array(rec["disp"], int).reshape(steps, N))
+    arr = lambda key, width, kind=float: np.array(rec[key], dtype=kind).reshape(steps, width)
+    # the groups of the harness's trajectory file (engines/c.py, GROUPS)
+    return Trajectory("function_modes", {
+        "t": arr("t", 1), "role": arr("role", 1, int), "status": arr("status", 1, int),
+        "plant": arr("q", sim.plant_size), "current": arr("I", M), "x": arr("x", F), "f": arr("f", F),
+        "ref": arr("ref", F), "limit": arr("xl", L), "slot": arr("disp", N, int)})

@@ -21,7 +21,7 @@ def _current_plot(ir, trajectory, path: str) -> None:
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(10, 3.5))
     for i, name in enumerate(ir.r_names):
-        ax.plot(trajectory.t, trajectory.current[:, i], lw=0.8, label=name)
+        ax.plot(trajectory.t, trajectory.group("current")[:, i], lw=0.8, label=name)
     limit = max(m.current_limit for m in ir.motors)
     ax.axhline(limit, color="red", lw=0.5)
     ax.axhline(-limit, color="red", lw=0.5)

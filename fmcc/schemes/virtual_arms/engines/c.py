@@ -1,35 +1,32 @@
 """The virtual-arm closed loop run by the generated C (:mod:`fmcc.engine`):
-the harness's RK4 run, read back as the
-:class:`~fmcc.schemes.virtual_arms.reference.simulate.Trajectory` the NumPy
-reference records, so that one :func:`figures` measures either engine."""
+the harness's RK4 run, read back as a :class:`fmcc.trajectory.Trajectory`
+with the groups the NumPy reference records, so that one :func:`figures`
+measures either engine."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fmcc.engine import FigurePlan, recorded_run
 from fmcc.schemes.virtual_arms.ir import VarmSystem
-from fmcc.schemes.virtual_arms.reference.simulate import end_points
-from fmcc.schemes.virtual_arms.reference.trajectory import Trajectory
-from fmcc.trajectory import TrajectoryFile, TrajectoryFileError
+from fmcc.trajectory import Trajectory, TrajectoryFileError
+
+#: the groups of a virtual-arm run, in the order of the harness's file
+#: (emit/contexts.py, trajectory_columns; docs/trajectory-format.md); the end
+#: points are not among them: they are the forward kinematics of θ
+#: (reference/simulate.py, end_points)
+GROUPS = ("t", "theta", "dtheta", "s", "H", "desired")
 
 
-def trajectory_of(system: VarmSystem, recorded: TrajectoryFile) -> Trajectory:
-    """The columns of the harness's ``--trajectory`` file (contexts.trajectory_columns);
-    the end points are the forward kinematics of the recorded θ."""
+def trajectory_of(system: VarmSystem, recorded: Trajectory) -> Trajectory:
+    """The harness's ``--trajectory`` file checked against the spec's system:
+    the groups of :data:`GROUPS`, with the spec's joints and goals."""
     if recorded.scheme != "virtual_arms":
         raise TrajectoryFileError(f"a {recorded.scheme} trajectory, not a virtual_arms one")
-    m, n = system.m, system.n
-    theta, dtheta = recorded.group("theta:"), recorded.group("dtheta:")
-    desired = recorded.group("desired:")
-    if theta.shape[1] != m or desired.shape[1] != 2 * n:
+    widths = {name: recorded.groups[name].shape[1] for name in GROUPS if name in recorded.groups}
+    if widths != {"t": 1, "theta": system.m, "dtheta": system.m, "s": 1, "H": 1, "desired": 2 * system.n}:
         raise TrajectoryFileError("the trajectory's columns do not match the spec")
-    state = np.column_stack([theta, dtheta, recorded.column("s")])
-    points = np.array([end_points(system, row) for row in theta])
-    return Trajectory(recorded.column("t"), state, recorded.column("H"), points,
-                      desired.reshape(-1, n, 2))
+    return Trajectory(recorded.scheme, {name: recorded.groups[name] for name in GROUPS})
 
 
 @dataclass(frozen=True)
@@ -47,7 +44,7 @@ def figure_plan(analysed) -> FigurePlan:
                       f"{system.name} (generated C)")
 
 
-def run_of(plan: VarmFigurePlan, recorded: TrajectoryFile):
+def run_of(plan: VarmFigurePlan, recorded: Trajectory):
     from fmcc.schemes.virtual_arms.engines.run import simulation_run
     return simulation_run(plan.system, plan.cases, trajectory_of(plan.system, recorded))
 

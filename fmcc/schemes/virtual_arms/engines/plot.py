@@ -7,7 +7,8 @@ import numpy as np
 
 from fmcc.schemes.virtual_arms.reference import step as ref
 from fmcc.schemes.virtual_arms.ir import VarmSystem
-from fmcc.schemes.virtual_arms.reference.trajectory import Trajectory
+from fmcc.schemes.virtual_arms.reference.simulate import end_points, goals
+from fmcc.trajectory import Trajectory
 
 
 def plot(system: VarmSystem, trajectory: Trajectory, path: str, figures: int = 12) -> None:
@@ -15,7 +16,7 @@ def plot(system: VarmSystem, trajectory: Trajectory, path: str, figures: int = 1
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     m = system.m
-    theta = trajectory.theta(m)
+    theta = trajectory.group("theta")
     fig, (arm_ax, disp_ax) = plt.subplots(1, 2, figsize=(11, 5))
     # postures evenly spaced along the path in joint space, not in time: the
     # motion happens in the first second or two and the rest is settling
@@ -27,10 +28,11 @@ def plot(system: VarmSystem, trajectory: Trajectory, path: str, figures: int = 1
         chain = np.vstack([p.joints, ref.point(p, m - 1, system.links[-1].length)])
         shade = 0.25 + 0.75 * k / max(1, len(picks) - 1)
         arm_ax.plot(chain[:, 0], chain[:, 1], "-o", color=(0, 0, 0, shade), ms=2, lw=1)
-        arm_ax.plot(trajectory.points[idx, :, 0], trajectory.points[idx, :, 1], "x",
+        points = end_points(system, theta[idx])
+        arm_ax.plot(points[:, 0], points[:, 1], "x",
                     color=(0.8, 0.1, 0.1, shade), ms=4)
-    goals = trajectory.desired[-1]
-    arm_ax.plot(goals[:, 0], goals[:, 1], "*", color="tab:blue", ms=10, label="desired X*")
+    final_goals = goals(system, trajectory)[-1]
+    arm_ax.plot(final_goals[:, 0], final_goals[:, 1], "*", color="tab:blue", ms=10, label="desired X*")
     arm_ax.set_aspect("equal")
     arm_ax.set_title(f"{system.name}: postures t = 0 … {trajectory.t[-1]:g} s (light → dark)")
     arm_ax.legend(loc="best")

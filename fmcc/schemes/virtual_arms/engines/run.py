@@ -7,24 +7,25 @@ from __future__ import annotations
 import numpy as np
 
 from fmcc.schemes.virtual_arms.ir import VarmSystem
-from fmcc.schemes.virtual_arms.reference.trajectory import Trajectory
+from fmcc.schemes.virtual_arms.reference.simulate import end_points, goals
+from fmcc.trajectory import Trajectory
 
 
 def figures(system: VarmSystem, cases, trajectory: Trajectory) -> dict:
     """The run's measured figures (``fmcc simulate --json``), of either
     engine's trajectory; ``cases`` are the analysis's (Section 3.3)."""
-    m = system.m
-    theta = trajectory.theta(m)
-    error = np.linalg.norm(trajectory.points[-1] - trajectory.desired[-1], axis=1)
-    H_tol = 1e-9 * max(1.0, abs(float(trajectory.H[0])))
-    rise = float(np.max(np.diff(trajectory.H))) if len(trajectory.H) > 1 else 0.0
+    theta, H = trajectory.group("theta"), trajectory.column("H")
+    final_points = end_points(system, theta[-1])
+    error = np.linalg.norm(final_points - goals(system, trajectory)[-1], axis=1)
+    H_tol = 1e-9 * max(1.0, abs(float(H[0])))
+    rise = float(np.max(np.diff(H))) if len(H) > 1 else 0.0
     return {
         "spec": system.name, "duration": system.duration, "step": system.step,
-        "final_q": theta[-1].tolist(), "final_x": trajectory.points[-1][-1].tolist(),
-        "final_points": {a.name: trajectory.points[-1][i].tolist() for i, a in enumerate(system.arms)},
+        "final_q": theta[-1].tolist(), "final_x": final_points[-1].tolist(),
+        "final_points": {a.name: final_points[i].tolist() for i, a in enumerate(system.arms)},
         "end_point_errors": {a.name: float(error[i]) for i, a in enumerate(system.arms)},
-        "final_speed": float(np.max(np.abs(trajectory.dtheta(m)[-1]))),
-        "H_initial": float(trajectory.H[0]), "H_final": float(trajectory.H[-1]),
+        "final_speed": float(np.max(np.abs(trajectory.group("dtheta")[-1]))),
+        "H_initial": float(H[0]), "H_final": float(H[-1]),
         "H_largest_rise": rise, "H_tolerance": H_tol,
         "H_nonincreasing": bool(rise <= H_tol),
         "joint_travel": (np.max(theta, axis=0) - np.min(theta, axis=0)).tolist(),
@@ -48,10 +49,9 @@ def simulation_run(system: VarmSystem, cases, trajectory: Trajectory):
     """The :class:`~fmcc.scheme.SimulationRun` of either engine's trajectory."""
     from fmcc.scheme import SimulationRun
     result = figures(system, cases, trajectory)
-    m = system.m
-    names = (["t"] + [f"theta{k + 1}" for k in range(m)] + [f"dtheta{k + 1}" for k in range(m)]
-             + ["s", "H"])
-    table = np.column_stack([trajectory.t, trajectory.state, trajectory.H])
+    joints = range(1, system.m + 1)
+    names, table = trajectory.table({"t": ["t"], "theta": [f"theta{k}" for k in joints],
+                                     "dtheta": [f"dtheta{k}" for k in joints], "s": ["s"], "H": ["H"]})
 
     def draw(path):
         from fmcc.schemes.virtual_arms.engines.plot import plot

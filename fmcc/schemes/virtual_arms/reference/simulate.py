@@ -12,7 +12,7 @@ import numpy as np
 from fmcc.progress import progress_bar
 from fmcc.schemes.virtual_arms.reference import step as ref
 from fmcc.schemes.virtual_arms.ir import VarmSystem
-from fmcc.schemes.virtual_arms.reference.trajectory import Trajectory
+from fmcc.trajectory import Trajectory
 
 
 def rk4_step(system: VarmSystem, t: float, state: np.ndarray, h: float) -> np.ndarray:
@@ -28,8 +28,16 @@ def initial_state(system: VarmSystem) -> np.ndarray:
 
 
 def end_points(system: VarmSystem, theta: np.ndarray) -> np.ndarray:
+    """Every virtual end point (n × 2) at the joint angles ``theta``: the
+    forward kinematics of a recorded sample, computed where a figure or a
+    plot needs it (the trajectory records θ, not the points)."""
     p = ref.pose(system, theta)
     return np.array([ref.point(p, a.link, a.distance) for a in system.arms])
+
+
+def goals(system: VarmSystem, trajectory: Trajectory) -> np.ndarray:
+    """Each sample's goal X*ᵢ(t) of every virtual arm (samples × n × 2)."""
+    return trajectory.group("desired").reshape(-1, system.n, 2)
 
 
 def simulate(system: VarmSystem, progress: bool = False) -> Trajectory:
@@ -38,7 +46,7 @@ def simulate(system: VarmSystem, progress: bool = False) -> Trajectory:
     steps = int(round(system.duration / system.step))
     bar = progress_bar(steps, f"{system.name} (NumPy reference)") if progress else None
     state = initial_state(system)
-    t_rec, states, H, points, desired = [], [], [], [], []
+    t_rec, states, H, desired = [], [], [], []
 
     def record(k: int, state: np.ndarray):
         t = k * system.step
@@ -47,7 +55,6 @@ def simulate(system: VarmSystem, progress: bool = False) -> Trajectory:
         t_rec.append(t)
         states.append(state.copy())
         H.append(ref.energy(system, state[:m], state[m:2 * m], state[2 * m], xdes))
-        points.append(end_points(system, state[:m]))
         desired.append(xdes)
 
     record(0, state)
@@ -59,5 +66,9 @@ def simulate(system: VarmSystem, progress: bool = False) -> Trajectory:
             record(k + 1, state)
     if bar is not None:
         bar.close()
-    return Trajectory(np.array(t_rec), np.array(states), np.array(H), np.array(points),
-                      np.array(desired))
+    m, states = system.m, np.array(states)
+    column = lambda values: np.array(values).reshape(-1, 1)  # noqa: E731
+    # the groups of the harness's trajectory file (engines/c.py, GROUPS)
+    return Trajectory("virtual_arms", {
+        "t": column(t_rec), "theta": states[:, :m], "dtheta": states[:, m:2 * m],
+        "s": states[:, 2 * m:], "H": column(H), "desired": np.array(desired).reshape(len(t_rec), -1)})
