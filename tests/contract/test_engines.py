@@ -139,6 +139,29 @@ def test_the_trajectory_format_reads_back_and_refuses_what_it_does_not_know(tmp_
     assert np.array_equal(np.column_stack([read_back.group(name) for name in "tab"]), values)
 
 
+def test_a_function_mode_file_reads_back_with_its_groups_and_integers(tmp_path):
+    """A spec without limits writes no limit column: its run still has the
+    group, of no columns; role, status and slots come back as integers, as
+    the reference records them; a file of the other scheme is refused."""
+    from types import SimpleNamespace
+    from fmcc.schemes.function_modes.engines.c import GROUPS, trajectory_of
+    names = "t role status plant:0 plant:1 current:A x:grip f:grip ref:grip slot:0"
+    values = np.array([[0.0, 1.0, 2.0, 0.1, 0.2, 0.5, 0.3, -1.0, 1.0, -1.0],
+                       [0.1, 1.0, 0.0, 0.1, 0.2, 0.4, 0.3, -1.0, 1.0, 0.0]])
+    path = _write(tmp_path / "run", f"fmcc-trajectory 1\nscheme function_modes\nbyteorder little\n"
+                  f"columns {len(names.split())} {names}\ndata\n", values)
+    ir = SimpleNamespace(M=1, simulation=SimpleNamespace(plant_size=2))
+    run = trajectory_of(ir, read_trajectory(path))
+    assert tuple(run.groups) == GROUPS and run.group("limit").shape == (2, 0)
+    assert run.column("role").dtype.kind == "i" and run.group("slot").tolist() == [[-1], [0]]
+    with pytest.raises(TrajectoryFileError, match="do not match"):
+        trajectory_of(SimpleNamespace(M=2, simulation=ir.simulation), read_trajectory(path))
+    other = _write(tmp_path / "other", "fmcc-trajectory 1\nscheme virtual_arms\nbyteorder little\n"
+                   "columns 1 t\ndata\n", values[:, :1])
+    with pytest.raises(TrajectoryFileError, match="not a function_modes one"):
+        trajectory_of(ir, read_trajectory(other))
+
+
 def test_a_spec_that_is_not_a_regular_file_is_read_once_and_not_cached(tmp_path):
     """/dev/zero is the loader's one located error, not a read without end;
     a spec on a pipe simulates, built for that run only."""
