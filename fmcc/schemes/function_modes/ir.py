@@ -24,20 +24,11 @@ from fractions import Fraction
 from typing import TYPE_CHECKING
 
 from fmcc.errors import SpecPath
+from fmcc.schemes.function_modes.kinds import KINDS
 from fmcc.spec.expr import Node
 
 if TYPE_CHECKING:
     import sympy as sp
-
-#: Function kinds whose reference is the mode's position when the role starts.
-LATCHED_KINDS = frozenset({"rigid_coupling", "spring_coupling"})
-#: Function kinds whose controller uses the mode's force.
-FORCE_KINDS = frozenset({"spring_coupling", "grasping", "force"})
-#: Function kinds that control a force (no position reference): a limit drive
-#: never moves their references, and the harness holds them in a joint-space
-#: move it aims again (plan/drives.py, generate.py's function_is_force).
-FORCE_CONTROLLED = ("grasping", "force")
-
 
 @dataclass(frozen=True)
 class MotorIR:
@@ -74,7 +65,8 @@ class FunctionIR:
 
     @property
     def latched(self) -> bool:
-        return self.kind in LATCHED_KINDS
+        """Whether its reference is the mode's position when the role starts."""
+        return KINDS[self.kind].latched
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ import numpy as np
 
 from fmcc.codegen.cfloat import STATED_DIGITS
 from fmcc.errors import SpecError
+from fmcc.schemes.function_modes.kinds import KINDS
 from fmcc.schemes.function_modes.analysis.stability import mode_diagonal, mode_inertias, mode_stiffness
 
 
@@ -43,19 +44,20 @@ def natural_frequency(bandwidth_hz: float, damping: float) -> float:
 
 
 def gains_from_bandwidth(kind: str, given: dict) -> dict | None:
-    """A function's gains from ``{bandwidth_hz, damping}`` (docs/stability.md):
-    the position kinds' PD on the DOB-decoupled double integrator, K_p = ω_n²,
-    K_v = 2ζω_n; a velocity loop's K_v = 2π·bandwidth_hz. None for the force
-    kinds, whose force loop depends on the mode's inertia and contact
-    stiffness (:func:`force_gains_from_bandwidth`)."""
-    if kind == "velocity":
+    """A function's gains from ``{bandwidth_hz, damping}`` (docs/stability.md),
+    by the loop its kind's output closes: a position loop's PD on the
+    DOB-decoupled double integrator, K_p = ω_n², K_v = 2ζω_n, its law's other
+    gains as given beside the bandwidth (a spring coupling's K_f); a velocity
+    loop's K_v = 2π·bandwidth_hz. None for a force loop, which depends on the
+    mode's inertia and contact stiffness (:func:`force_gains_from_bandwidth`)."""
+    output = KINDS[kind].output
+    if output == "velocity":
         return {"K_v": 2 * math.pi * given["bandwidth_hz"]}
-    if kind in ("grasping", "force"):
+    if output == "force":
         return None
     omega = natural_frequency(given["bandwidth_hz"], given["damping"])
     gains = {"K_p": omega * omega, "K_v": 2 * given["damping"] * omega}
-    if kind == "spring_coupling":
-        gains["K_f"] = given["K_f"]
+    gains.update({name: given[name] for name in sorted(KINDS[kind].gains() - set(gains))})
     return gains
 
 

@@ -46,7 +46,7 @@ import scipy.linalg
 
 from fmcc.schemes.function_modes.analysis.stability import bisect_largest, first_failing
 from fmcc.schemes.function_modes.derive.plant import arm_coordinates, plant_dynamics
-from fmcc.schemes.function_modes.kinds import LAWS
+from fmcc.schemes.function_modes.kinds import KINDS
 from fmcc.schemes.function_modes.reference.step import ReferenceController
 from fmcc.spec import expr
 
@@ -213,8 +213,8 @@ def _rest_residual(ir, tuning, role: int, statics: ca.Function) -> ca.Function:
     P, t = ca.SX.sym("P", n), ca.SX.sym("t")
     latched, ref = ca.SX.sym("latched", len(ir.functions)), ca.SX.sym("ref", len(ir.functions))
     x_F, f_F, holding, body = statics(P, t)
-    rows = [LAWS[ir.functions[f].kind].command(tuning.of(f), x_F[f], 0.0, f_F[f],
-                                               ref[f], latched[f])
+    rows = [KINDS[ir.functions[f].kind].command(tuning.of(f), x_F[f], 0.0, f_F[f],
+                                                ref[f], latched[f])
             for f in ir.roles[role].functions]
     if not ir.observers.dob_enabled:
         # without the DOB the current is J_n·accel/K_t: the command must be
@@ -233,8 +233,8 @@ def rest_points(ir, scenario, linear: Linearisation) -> list[RestPoint]:
     sim, M = ir.simulation, ir.M
     schedule = list(sim.role_schedule)
     P = np.array(sim.initial_plant, dtype=float)
-    compliance = np.array([LAWS[f.kind].compliance(linear.tuning.of(f.index)) for f in ir.functions])
-    velocity = [f.index for f in ir.functions if f.kind == "velocity"]
+    compliance = np.array([KINDS[f.kind].compliance(linear.tuning.of(f.index)) for f in ir.functions])
+    velocity = [f.index for f in ir.functions if KINDS[f.kind].output == "velocity"]
     points = []
     for i, (start, role) in enumerate(schedule):
         end = schedule[i + 1][0] if i + 1 < len(schedule) else sim.duration

@@ -16,7 +16,8 @@ as the generated C computes it at ``sample_time``:
   environment force f̂ = m (g_f ẋ̂ − r);
 * the law u = −k_x x − k_v ẋ̂ + k_f f̂ (the references and latched positions
   are constants and leave the loop unchanged): its coefficients per kind are
-  those of :mod:`fmcc.schemes.function_modes.kinds`.
+  the slopes of the kind's law (:mod:`fmcc.schemes.function_modes.kinds`,
+  ``FunctionKind.linear``).
 
 python-control does the analysis: the closed loop's poles and damping, the
 frequency responses of the loop broken at the function controller's output u
@@ -38,15 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: per kind: (k_x, k_v, k_f) from the gains (the laws of fmcc/schemes/function_modes/functions)
-LINEAR_LAWS = {
-    "position": lambda g: (g["K_p"], g["K_v"], 0.0),
-    "rigid_coupling": lambda g: (g["K_p"], g["K_v"], 0.0),
-    "spring_coupling": lambda g: (g["K_p"], g["K_v"], g["K_f"]),
-    "velocity": lambda g: (0.0, g["K_v"], 0.0),
-    "grasping": lambda g: (0.0, g["K_v"], g["K_f"]),
-    "force": lambda g: (0.0, g["K_v"], g["K_f"]),
-}
+from fmcc.schemes.function_modes.kinds import KINDS
+
 #: a pole this close to z = 1 is the free position of a mode whose law does
 #: not control it (velocity, force in free space): marginal by design
 FREE_POLE = 1e-7
@@ -262,18 +256,21 @@ def _analyse_loop(loop: ModeLoop) -> Stability:
 
 # ------------------------------------------------------------------ a spec
 
-#: what a kind's reference sets (the bandwidth's output)
-OUTPUTS = {"position": "position", "rigid_coupling": "position", "spring_coupling": "position",
-           "velocity": "velocity", "grasping": "force", "force": "force",
-           "virtual_position": "position", "arm_position": "position",
-           "motor_velocity": "velocity"}
+#: what a limit's hold controller's reference sets (the bandwidth's output);
+#: a function's is its kind's (kinds/)
+LIMIT_OUTPUTS = {"virtual_position": "position", "arm_position": "position", "motor_velocity": "velocity"}
+
+
+def _output(kind: str) -> str:
+    return KINDS[kind].output if kind in KINDS else LIMIT_OUTPUTS[kind]
 
 
 def _law(kind: str, gains: dict) -> tuple[float, float, float]:
-    """(k_x, k_v, k_f) of a function's law, or of a limit's hold controller
-    (u = K_p (bound − x) − K_v ẋ, K_p = 0 for a velocity limit)."""
-    if kind in LINEAR_LAWS:
-        return LINEAR_LAWS[kind](gains)
+    """(k_x, k_v, k_f) of a function's law (its kind's coefficients), or of a
+    limit's hold controller (u = K_p (bound − x) − K_v ẋ, K_p = 0 for a
+    velocity limit)."""
+    if kind in KINDS:
+        return KINDS[kind].linear(gains)
     return gains.get("K_p", 0.0), gains["K_v"], 0.0
 
 
@@ -334,7 +331,7 @@ def _loop(ir, T, kind, law, inertia, stiffness) -> ModeLoop:
     o = ir.observers
     v, d, f = Stage.of(o.G_v, T), Stage.of(o.G_dis, T), Stage.of(o.G_f, T)
     return ModeLoop(T, *law, inertia, stiffness, v.a, v.gain, d.a, d.gain, f.a, f.gain,
-                    o.dob_enabled, OUTPUTS[kind])
+                    o.dob_enabled, _output(kind))
 
 
 def situations_of(ir, kind, gains, inertia, stiffness, sample_time=None) -> dict[str, Stability]:

@@ -25,7 +25,7 @@ from fmcc.codegen.cfloat import c_number
 from fmcc.codegen.render import CMakeProject, c_string, prefix_of, preamble_of, renderer, shared_runtime, typed_renderer
 from fmcc.schemes.function_modes.constants import LIMIT_KINDS, REJECTED_CAP, STATUS_BITS
 from fmcc.schemes.function_modes.derive.structure import transpose
-from fmcc.schemes.function_modes.kinds import LAWS
+from fmcc.schemes.function_modes.kinds import LAWS, command_lines
 from fmcc.schemes.function_modes.emit.harness import harness_contexts
 from fmcc.schemes.function_modes.derive.discrete import filters
 from fmcc.schemes.function_modes.mujoco.model import has_model, mjcf
@@ -36,21 +36,10 @@ HARNESS_RUNTIME = ("fmcc_modes_harness.c", "fmcc_modes_harness.h", "fmcc_report.
                    "fmcc_bench.h", "fmcc_trajectory.h", "fmcc_targets.mk")
 
 
-#: the signals a law may use; each is an array argument of ``function_commands``
-_SIGNALS = ("x", "dx", "force", "ref", "latched")
-
-
 def _command_lines(derived, tuning) -> tuple[list[str], list[str]]:
-    """One C statement per task function, ``u[f] = <its law>;`` with its
-    gains from ``tuning`` (tune.py), and the signal arguments no law uses
-    (to be cast to void)."""
-    lines, used = [], set()
-    for f in derived.ir.functions:
-        law = LAWS[f.kind]
-        signals = {name: f"{name}[{f.index}]" for name in _SIGNALS}
-        used |= {name for name in _SIGNALS if "{" + name + "}" in law.c_template}
-        lines.append(f"u[{f.index}] = {law.c_expression(tuning.of(f.index), signals)};  /* {f.name}: {f.kind} */")
-    return lines, [name for name in _SIGNALS if name not in used]
+    """One C statement per task function, printed from its kind's law
+    (kinds/), and the signal arguments no law uses (to be cast to void)."""
+    return command_lines(derived.ir.functions, tuning)
 
 
 def _sparse(rows) -> dict:

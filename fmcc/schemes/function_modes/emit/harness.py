@@ -19,7 +19,7 @@ from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DELAY_MAX, DRIVE
                                                    DRIVE_MAX_RAMP, DRIVE_RAMP, RELEASE_SHARE,
                                                    RELEASE_TIME_CONSTANTS, SEGMENT_KINDS)
 from fmcc.schemes.function_modes.derive.plant import theta_size
-from fmcc.schemes.function_modes.ir import FORCE_CONTROLLED
+from fmcc.schemes.function_modes.kinds import KINDS
 
 Values = tuple[str, ...]
 
@@ -164,7 +164,7 @@ def _release_checks(ir, tuning) -> list[dict]:
         return []
     checks = []
     for f in ir.functions:
-        if f.kind != "position":
+        if not KINDS[f.kind].release_checked:
             continue
         gains = tuning.of(f.index)
         slowest = _slowest_pole(gains["K_p"], gains["K_v"])
@@ -273,7 +273,7 @@ def harness_contexts(derived, tuning, table, plan) -> tuple[HarnessConfig, Harne
         move_delta=_table(c_stated(delta) for _, _, delta in moves),
         limit_approach_speed=_table(c_stated(v) for v in plan.approach_speeds),
         limit_is_velocity=_table(int(l.kind == "motor_velocity") for l in ir.limits),
-        function_is_force=_table(int(f.kind in FORCE_CONTROLLED) for f in ir.functions),
+        function_is_force=_table(int(KINDS[f.kind].force_controlled) for f in ir.functions),
         singular_function=_table(f for f, _, _ in singular_moves),
         singular_latched=_table(int(latched) for _, latched, _ in singular_moves),
         singular_delta=_table(c_stated(delta) for _, _, delta in singular_moves),

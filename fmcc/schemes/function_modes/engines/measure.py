@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fmcc.schemes.function_modes.kinds import KINDS
 from fmcc.schemes.function_modes.reference.trajectory import Trajectory
 from fmcc.schemes.function_modes.plan.steps import latched_only_switch, plan_steps
 
@@ -80,7 +81,7 @@ def _mode_groups(ir) -> dict[str, list[tuple[str, int]]]:
     first: dict[tuple, int] = {}
     arms = set(ir.a_arms)
     for f in ir.functions:
-        if f.kind == "velocity":
+        if KINDS[f.kind].output == "velocity":
             continue
         stems = sorted({name.rsplit("_", 1)[0] if name.rsplit("_", 1)[-1] in arms else name
                         for name, c in zip(ir.a_names, f.mode) if c})

@@ -1,15 +1,13 @@
-"""Position-controlled kinds: rigid coupling and position tracking (PD)."""
+"""Position tracking: a PD law on the caller's reference."""
 
-from fmcc.schemes.function_modes.kinds.base import FunctionLaw
+from fmcc.schemes.function_modes.kinds.base import FunctionKind
+from fmcc.schemes.function_modes.kinds.law import K_p, K_v, dx, ref, x
 
-RIGID_COUPLING = FunctionLaw(
-    "rigid_coupling",
-    "u = K_p (x_latched − x) − K_v ẋ: the mode is held where it was when the role started",
-    lambda g, x, dx, force, ref, latched: g["K_p"] * (latched - x) - g["K_v"] * dx,
-    "{K_p} * ({latched} - {x}) - {K_v} * {dx}")
-
-POSITION = FunctionLaw(
+POSITION = FunctionKind(
     "position",
     "u = K_p (x_ref − x) − K_v ẋ: the mode tracks the caller's reference",
-    lambda g, x, dx, force, ref, latched: g["K_p"] * (ref - x) - g["K_v"] * dx,
-    "{K_p} * ({ref} - {x}) - {K_v} * {dx}")
+    K_p * (ref - x) - K_v * dx,
+    output="position",
+    # the only kind whose reference moves under a position loop: once a limit
+    # lets go, it must catch up within its lag K_v/K_p per unit of speed
+    release_checked=True)

@@ -1,9 +1,10 @@
 """Velocity control (e.g. of virtual sum motors, against static friction)."""
 
-from fmcc.schemes.function_modes.kinds.base import FunctionLaw
+from fmcc.schemes.function_modes.kinds.base import FunctionKind
+from fmcc.schemes.function_modes.kinds.law import K_v, dx, ref
 
-VELOCITY = FunctionLaw(
+VELOCITY = FunctionKind(
     "velocity",
     "u = K_v (ẋ_ref − ẋ)",
-    lambda g, x, dx, force, ref, latched: g["K_v"] * (ref - dx),
-    "{K_v} * ({ref} - {dx})")
+    K_v * (ref - dx),
+    output="velocity")

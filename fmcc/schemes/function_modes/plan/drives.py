@@ -45,7 +45,8 @@ from fmcc.schemes.function_modes.analysis.rank import evaluate_kinematics
 from fmcc.schemes.function_modes.analysis.table import FallbackEntry
 from fmcc.schemes.function_modes.derive import DerivedSystem
 from fmcc.schemes.function_modes.derive.plant import plant_dynamics
-from fmcc.schemes.function_modes.ir import FORCE_CONTROLLED, SystemIR
+from fmcc.schemes.function_modes.ir import SystemIR
+from fmcc.schemes.function_modes.kinds import KINDS
 
 #: the most a drive waits for the role to settle (the ramp's timing, which
 #: the harness runs, is in constants.py: DRIVE_RAMP, DRIVE_MAX_RAMP)
@@ -210,7 +211,8 @@ def _displaced_driver(ir, role, limit, A, T_L, x_L, displaced):
     f = next(f for f in role.functions if ir.functions[f].name == name)
     function = ir.functions[f]
     velocity = limit.kind == "motor_velocity"
-    if function.kind in FORCE_CONTROLLED or velocity != (function.kind == "velocity"):
+    output = KINDS[function.kind].output
+    if output == "force" or velocity != (output == "velocity"):
         return None
     slot = list(role.functions).index(f)
     rates = T_L @ np.linalg.solve(A, np.eye(ir.M)[slot])
@@ -227,7 +229,7 @@ def _displaced_driver(ir, role, limit, A, T_L, x_L, displaced):
 def _movable(ir, role) -> list[int]:
     """The role's functions whose references a drive may move: not the
     force functions (they hold their force), not the velocity ones."""
-    return [f for f in role.functions if ir.functions[f].kind not in FORCE_CONTROLLED + ("velocity",)]
+    return [f for f in role.functions if KINDS[ir.functions[f].kind].output == "position"]
 
 
 def _joint_space_move(ir, role, limit, T_F, T_L, x_L):
@@ -245,7 +247,7 @@ def _joint_space_move(ir, role, limit, T_F, T_L, x_L):
     distance = 1.5 * _bound_distance(limit, float(x_L[limit.index]))
     row = T_L[limit.index]
     dx = T_F @ (row * distance / float(row @ row))
-    forces = [f for f in role.functions if ir.functions[f].kind in FORCE_CONTROLLED]
+    forces = [f for f in role.functions if KINDS[ir.functions[f].kind].force_controlled]
     movable = _movable(ir, role)
     if any(abs(dx[f]) >= NEGLIGIBLE for f in forces) or all(abs(dx[f]) < NEGLIGIBLE for f in movable):
         return None
@@ -272,8 +274,8 @@ def plan_singular_drive(derived: DerivedSystem, kin: dict) -> Drive | None:
     ir = derived.ir
     if derived.aTr_exact is not None:
         return None
-    forces = FORCE_CONTROLLED
-    role = next((r for r in ir.roles if all(ir.functions[f].kind not in forces for f in r.functions)), None)
+    role = next((r for r in ir.roles if not any(KINDS[ir.functions[f].kind].force_controlled for f in r.functions)),
+                None)
     targets = sorted({l.target_index for l in ir.limits if l.kind == "virtual_position"})
     if role is None or not targets:
         return None
@@ -295,5 +297,5 @@ def plan_singular_drive(derived: DerivedSystem, kin: dict) -> Drive | None:
     x_start = kin["x_F"].ravel()
     x_end = evaluate_kinematics(derived, vTr_inv @ best[1])["x_F"].ravel()
     moves = tuple((f, ir.functions[f].latched, float(x_end[f] - x_start[f])) for f in role.functions
-                  if ir.functions[f].kind != "velocity" and abs(x_end[f] - x_start[f]) >= NEGLIGIBLE)
+                  if KINDS[ir.functions[f].kind].output != "velocity" and abs(x_end[f] - x_start[f]) >= NEGLIGIBLE)
     return Drive(role.index, -1, moves) if moves else None

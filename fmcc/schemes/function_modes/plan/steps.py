@@ -15,6 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from fmcc.schemes.function_modes.kinds import KINDS
+
 if TYPE_CHECKING:
     from fmcc.schemes.function_modes.ir import SystemIR
 
@@ -53,10 +55,14 @@ def plan_steps(ir: SystemIR) -> list[StepPlan]:
     plans = []
     for (start, r), stop in zip(sim.role_schedule, times[1:]):
         role = ir.roles[r]
-        kinds = {f: ir.functions[f] for f in role.functions}
-        spring = tuple(f for f, fn in kinds.items() if fn.kind == "spring_coupling")
-        units = {kinds[f].unit for f in spring}
-        rigid = tuple(f for f, fn in kinds.items() if fn.kind == "rigid_coupling" and fn.unit in units)
-        grasping = tuple(f for f, fn in kinds.items() if fn.kind == "grasping")
+        functions = {f: ir.functions[f] for f in role.functions}
+
+        def measured_as(figure: str) -> tuple[int, ...]:
+            return tuple(f for f, fn in functions.items() if KINDS[fn.kind].figure == figure)
+        spring = measured_as("spring")
+        units = {functions[f].unit for f in spring}
+        # a rigid coupling is measured beside a spring coupling of its unit
+        rigid = tuple(f for f in measured_as("rigid") if functions[f].unit in units)
+        grasping = measured_as("grasping")
         plans.append(StepPlan(role.name, r, start, stop, spring, rigid, grasping, bounds.get(r)))
     return plans

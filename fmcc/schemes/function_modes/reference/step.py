@@ -15,7 +15,7 @@ from functools import partial
 import numpy as np
 
 from fmcc.schemes.function_modes.fallback.search import run_fallback
-from fmcc.schemes.function_modes.kinds import LAWS
+from fmcc.schemes.function_modes.kinds import KINDS
 from fmcc.schemes.function_modes.fallback.linalg import first_substitution, lu_solve
 from fmcc.schemes.function_modes.derive.discrete import filters
 from fmcc.schemes.function_modes.ir import SystemIR
@@ -161,9 +161,10 @@ class ReferenceController:
         return self.vTr.T @ (ir.observers.gravity * masses @ dz)
 
     def function_command(self, f: int, x, dx, force, ref, latched) -> float:
-        """u_f of one task function (:data:`fmcc.schemes.function_modes.kinds.LAWS`)."""
+        """u_f of one task function: its kind's law (fmcc/schemes/function_modes/kinds/),
+        the expression the generated C prints."""
         function = self.ir.functions[f]
-        return LAWS[function.kind].command(self.tuning.of(f), x, dx, force, ref, latched)
+        return KINDS[function.kind].command(self.tuning.of(f), x, dx, force, ref, latched)
 
     def step(self, state: State, q_r: np.ndarray, ref: np.ndarray) -> Output:
         """One sample; updates ``state`` in place and returns the outputs."""
@@ -249,7 +250,7 @@ class ReferenceController:
             status |= STATUS_BITS["FORCE_SINGULAR"]
         f_F = self.fTa @ f_a
         if state.latch_pending:
-            compliance = np.array([LAWS[f.kind].compliance(self.tuning.of(f.index)) for f in ir.functions])
+            compliance = np.array([KINDS[f.kind].compliance(self.tuning.of(f.index)) for f in ir.functions])
             state.latched = x_F - compliance * f_F
             state.latch_pending = 0
         # 6. task function controllers (in role order: slot i is priority i+1)
