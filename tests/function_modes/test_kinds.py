@@ -13,12 +13,14 @@ import random
 import shutil
 import struct
 import subprocess
+import typing
 
 import pytest
 
 from fmcc.codegen.cfloat import c_number
 from fmcc.schemes.function_modes.kinds import KINDS, SIGNALS, command_lines
-from fmcc.schemes.function_modes.kinds.law import K_f, K_p, K_v, dx, force, ref, x
+from fmcc.schemes.function_modes.kinds.law import K_f, K_p, K_v, dx, ref, x
+from fmcc.schemes.function_modes.spec import Function
 
 #: the laws as they were written before they were one expression
 OLD = {
@@ -66,7 +68,9 @@ def _used(gains: dict, kind: str) -> dict:
 
 
 def test_every_kind_is_listed_once_with_the_spec_literals():
-    assert list(KINDS) == list(OLD)
+    union = typing.get_args(Function)[0]
+    literals = [typing.get_args(model.model_fields["kind"].annotation)[0] for model in typing.get_args(union)]
+    assert list(KINDS) == literals == list(OLD)
     assert all(kind.name == name for name, kind in KINDS.items())
 
 
