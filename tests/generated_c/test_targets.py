@@ -93,7 +93,7 @@ def test_the_arm_linux_float_harness_agrees_with_the_x86_float_build(built, tmp_
                     "TARGET=armv7-linux", "REAL=float"], check=True, capture_output=True)
     P = prefix_of(analysed.ir.name)
     x86 = tmp_path / "harness_x86_float"
-    subprocess.run(["gcc", *STRICT_FLAGS, "-O2", "-DFMCC_REAL=float", "-o", str(x86), "harness.c", f"{P}.c",
+    subprocess.run(["gcc", *STRICT_FLAGS, "-O2", "-DFMCC_REAL=float", "-o", str(x86), "harness.c", "fmcc_modes_harness.c", f"{P}.c",
                     f"{P}_kinematics.c", f"{P}_sim.c", "-lm"], cwd=directory, check=True, capture_output=True)
     lines = "\n".join(_line(*case) for case in random_states(analysed.ir, analysed.tuning, 200, seed=11)) + "\n"
     outputs = [subprocess.run(command + ["--vectors"], input=lines, capture_output=True, text=True,
