@@ -1,24 +1,28 @@
-{# Performance limits with eq. 7's structure: generate.py includes this part
-   after controller_limits.c.jinja for a structured spec with limits. #}
-{% macro sparse(name, m) %}
-static const int {{ name }}_first[{{ m.first | length }}] = { {{ m.first | join(", ") }} };
-static const int {{ name }}_col[{{ m.col | length }}] = { {{ m.col | join(", ") }} };
-static const real {{ name }}_val[{{ m.val | length }}] = { {{ m.val | join(", ") }} };
-{% endmacro %}
-/* the tables of the limits' rows and the fallback's bounds */
-{{ sparse("fTa_s", fTa_sparse) }}
-{{ sparse("vTr_s", vTr_sparse) }}
-/* |row c of vTr|, for the bound on fTr's row norms */
-static const real vTr_row_norm[{{ M }}] = { {{ vTr_row_norm | join(", ") }} };
-static const int block_size[BLOCKS] = { {{ blocks.size | join(", ") }} };
-/* the block and position of every arm coordinate */
-static const int arm_block[{{ M }}] = { {{ blocks.arm_block | join(", ") }} };
-static const int arm_position[{{ M }}] = { {{ blocks.arm_position | join(", ") }} };
+/* fmcc C runtime: the performance limits and the priority fallback of the
+ * step with eq. 7's structure: the limits' rows from the constant factors
+ * and aTv's blocks, and each substitution as a rank-one change of the
+ * unsubstituted solution (Sherman-Morrison, fmcc_rank_one.h). Part of fmcc,
+ * copied verbatim into a generated directory (docs/runtime.md);
+ * fmcc_modes_controller.h includes it where its spec sets CTL_STRUCTURED and
+ * has limits, after fmcc_modes_structured.h and fmcc_modes_limits.h.
+ *
+ * The tables the spec defines besides the limits': fTa_s_first, fTa_s_col,
+ * fTa_s_val and vTr_s_first, vTr_s_col, vTr_s_val (fTa's and vTr's rows,
+ * sparse: row i holds entries first[i] ... first[i+1]-1), vTr_row_norm
+ * (|row c of vTr|, for the bound on fTr's row norms), block_size, and
+ * arm_block, arm_position (the block and position of every arm
+ * coordinate). */
+#ifndef FMCC_MODES_STRUCTURED_LIMITS_H
+#define FMCC_MODES_STRUCTURED_LIMITS_H
+
+#ifndef FMCC_MODES_LIMITS_H
+#error "fmcc_modes_structured_limits.h is included by fmcc_modes_controller.h, after fmcc_modes_limits.h"
+#endif
 
 /* w = fTr^-T v for the role's unsubstituted rows: C^-T aTv^-T vTr^-T v */
 static void structured_solve_T(int role, const factored_blocks *fb, const real *v, real *w)
 {
-    real g[{{ M }}], f[{{ M }}];
+    real g[CTL_M], f[CTL_M];
     apply_vTr_inv_T(v, g);
     solve_factored_T(fb, g, f);
     apply_role_inv_T(role, f, w);
@@ -30,7 +34,7 @@ static void arm_row(const real *blocks, int k, real *row)
     const int b = arm_block[k], n = block_size[b];
     const real *J = blocks + block_value[b] + arm_position[k] * n;
     int c, j;
-    for (j = 0; j < {{ M }}; ++j) {
+    for (j = 0; j < CTL_M; ++j) {
         row[j] = 0;
     }
     for (c = 0; c < n; ++c) {
@@ -44,17 +48,17 @@ static void arm_row(const real *blocks, int k, real *row)
 /* the role's rows of fTr = fTa aTr, dense row-major (for the fallback's test) */
 static void role_rows(const int *functions, const real *blocks, real *A)
 {
-    real row[{{ M }}];
+    real row[CTL_M];
     int i, j, k;
-    for (i = 0; i < {{ M }}; ++i) {
+    for (i = 0; i < CTL_M; ++i) {
         const int f = functions[i];
-        for (j = 0; j < {{ M }}; ++j) {
-            A[i * {{ M }} + j] = 0;
+        for (j = 0; j < CTL_M; ++j) {
+            A[i * CTL_M + j] = 0;
         }
         for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
             arm_row(blocks, fTa_s_col[k], row);
-            for (j = 0; j < {{ M }}; ++j) {
-                A[i * {{ M }} + j] += fTa_s_val[k] * row[j];
+            for (j = 0; j < CTL_M; ++j) {
+                A[i * CTL_M + j] += fTa_s_val[k] * row[j];
             }
         }
     }
@@ -68,7 +72,7 @@ static void constant_limit_row(int i, const real *blocks, real *row)
         arm_row(blocks, limit_target[i], row);
         return;
     }
-    for (j = 0; j < {{ M }}; ++j) {
+    for (j = 0; j < CTL_M; ++j) {
         row[j] = 0;
     }
     if (limit_kind[i] == 0) {
@@ -89,7 +93,7 @@ struct rank_one {
     int role;
     const real *blocks;
     const factored_blocks *fb;
-    real l[{{ S }} * {{ M }}], c[{{ S }} * {{ M }}], w[{{ S }} * {{ M }}], d[{{ S }}];
+    real l[CTL_S * CTL_M], c[CTL_S * CTL_M], w[CTL_S * CTL_M], d[CTL_S];
     /* |l| of the candidate under test; its c, w and d are computed in place,
      * as row count of c, w and d, and kept by counting them */
     real row_norm;
@@ -99,13 +103,13 @@ struct rank_one {
  * substitution's update (fmcc_rank_one.h) */
 static void inverse_column(const rank_one *r1, int count, int s, real *c)
 {
-    real e[{{ M }}];
+    real e[CTL_M];
     int j;
-    for (j = 0; j < {{ M }}; ++j) {
+    for (j = 0; j < CTL_M; ++j) {
         e[j] = j == s;
     }
     structured_solve(r1->role, r1->fb, e, c);
-    fmcc_rank_one_column({{ M }}, count, r1->l, r1->c, r1->d, c);
+    fmcc_rank_one_column(CTL_M, count, r1->l, r1->c, r1->d, c);
 }
 
 /* w = A_count^-T l, so that w[s] = l . A_count^-1 e_s is every slot's
@@ -113,7 +117,7 @@ static void inverse_column(const rank_one *r1, int count, int s, real *c)
 static void denominators(const rank_one *r1, const int *slots, int count, const real *l, real *w)
 {
     structured_solve_T(r1->role, r1->fb, l, w);
-    fmcc_rank_one_row({{ M }}, count, slots, r1->c, r1->w, r1->d, l, w);
+    fmcc_rank_one_row(CTL_M, count, slots, r1->c, r1->w, r1->d, l, w);
 }
 
 /* An upper bound of |row s| of the role's unsubstituted fTr = fTa aTv vTr,
@@ -128,9 +132,9 @@ static real row_norm_bound(const rank_one *r1, int s)
         const real *J = r1->blocks + block_value[b] + arm_position[a] * n;
         real arm = 0;
         for (c = 0; c < n; ++c) {
-            arm += fabs(J[c]) * vTr_row_norm[block_motor[block_first[b] + c]];
+            arm += fmcc_fabs(J[c]) * vTr_row_norm[block_motor[block_first[b] + c]];
         }
-        bound += fabs(fTa_s_val[k]) * arm;
+        bound += fmcc_fabs(fTa_s_val[k]) * arm;
     }
     return bound;
 }
@@ -138,8 +142,8 @@ static real row_norm_bound(const rank_one *r1, int s)
 /* the fallback's candidates for limit row l: every slot's denominator at once */
 static void rank_one_begin(rank_one *r1, const int *slots, int count, const real *row)
 {
-    denominators(r1, slots, count, row, r1->w + count * {{ M }});
-    r1->row_norm = sqrt(fmcc_dot(row, row, {{ M }}));
+    denominators(r1, slots, count, row, r1->w + count * CTL_M);
+    r1->row_norm = fmcc_sqrt(fmcc_dot(row, row, CTL_M));
 }
 
 /* The rank-one form of the test (eq. 9): with c = A^-1 e_slot and the
@@ -150,14 +154,14 @@ static void rank_one_begin(rank_one *r1, const int *slots, int count, const real
  * limit's row does not reach) needs not even the bound. */
 static int rank_one_passes(rank_one *r1, int count, int slot, const real *row, real tolerance)
 {
-    const real *w = r1->w + count * {{ M }};
-    real *c = r1->c + count * {{ M }};
-    if (!(fabs(w[slot]) > 0) || !(fabs(w[slot]) * row_norm_bound(r1, slot) > tolerance * r1->row_norm)) {
+    const real *w = r1->w + count * CTL_M;
+    real *c = r1->c + count * CTL_M;
+    if (!(fmcc_fabs(w[slot]) > 0) || !(fmcc_fabs(w[slot]) * row_norm_bound(r1, slot) > tolerance * r1->row_norm)) {
         return 0;
     }
     inverse_column(r1, count, slot, c);
-    r1->d[count] = fmcc_dot(row, c, {{ M }});
-    return fabs(r1->d[count]) > tolerance * r1->row_norm * sqrt(fmcc_dot(c, c, {{ M }}));
+    r1->d[count] = fmcc_dot(row, c, CTL_M);
+    return fmcc_fabs(r1->d[count]) > tolerance * r1->row_norm * fmcc_sqrt(fmcc_dot(c, c, CTL_M));
 }
 
 /* the candidate that passed (its c, w and d already in row count) becomes
@@ -165,25 +169,25 @@ static int rank_one_passes(rank_one *r1, int count, int slot, const real *row, r
 static void rank_one_keep(rank_one *r1, int count, const real *row)
 {
     int j;
-    for (j = 0; j < {{ M }}; ++j) {
-        r1->l[count * {{ M }} + j] = row[j];
+    for (j = 0; j < CTL_M; ++j) {
+        r1->l[count * CTL_M + j] = row[j];
     }
 }
 
 /* 5. the exceptions of the structured step: release and detection with the
  * unsubstituted solution, then the fallback, as rank-one updates of that
  * solution (or, aTv singular, densely on the role rows) */
-static int exceptions_structured({{ P }}_state *state, {{ P }}_output *out, const real *x_L,
+static int exceptions_structured(ctl_state *state, ctl_output *out, const real *x_L,
                                  const real *dq, const real *blocks, const factored_blocks *fb,
                                  const int *functions, real *u, int *solved)
 {
     int status = 0, i;
     limit_values(state, out, x_L, dq);
     release_and_detect(state, out, dq, NULL, blocks, *solved ? out->accel_ref : NULL);
-    for (i = 0; i < {{ L }} && !state->limit_active[i]; ++i) {
+    for (i = 0; i < CTL_L && !state->limit_active[i]; ++i) {
     }
-    if (i < {{ L }}) {
-        int slots[{{ S }}], count;
+    if (i < CTL_L) {
+        int slots[CTL_S], count;
         if (*solved) {
             /* in this branch only, so that it shares the frame with A below */
             rank_one r1;
@@ -193,21 +197,23 @@ static int exceptions_structured({{ P }}_state *state, {{ P }}_output *out, cons
             status |= fallback(state, out, dq, NULL, blocks, NULL, u, slots, &count, &r1);
             /* each substitution is a rank-one change of the unsubstituted
              * solution (Sherman-Morrison, fmcc_rank_one.h) */
-            fmcc_rank_one_solution({{ M }}, count, slots, r1.l, r1.c, r1.d, u, out->accel_ref);
+            fmcc_rank_one_solution(CTL_M, count, slots, r1.l, r1.c, r1.d, u, out->accel_ref);
         } else {
             /* no unsubstituted solution to update (aTv singular here): the
              * dense test and a dense solve of the substituted rows */
-            real A[{{ M }} * {{ M }}];
+            real A[CTL_M * CTL_M];
             role_rows(functions, blocks, A);
             status |= fallback(state, out, dq, NULL, blocks, A, u, slots, &count, NULL);
             if (count > 0) {
                 /* A is this branch's own: eliminate in place, no copy */
-                for (i = 0; i < {{ M }}; ++i) {
+                for (i = 0; i < CTL_M; ++i) {
                     out->accel_ref[i] = u[i];
                 }
-                *solved = fmcc_lu_solve({{ M }}, A, out->accel_ref, PIVOT_TOLERANCE) == 0;
+                *solved = fmcc_lu_solve(CTL_M, A, out->accel_ref, PIVOT_TOLERANCE) == 0;
             }
         }
     }
     return status;
 }
+
+#endif
