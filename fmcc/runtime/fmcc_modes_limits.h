@@ -193,7 +193,10 @@ static int fallback(ctl_state *state, ctl_output *out, const real *dq, const rea
                 break;
             }
 #else
-            if (dense_substitution_passes(A, row, slot, state->fallback_tolerance)) {
+            /* the dense step's A is never NULL: the structured test's dense
+             * branch (so written, gcc compiles it to the same code as before
+             * the runtime) */
+            if (A && dense_substitution_passes(A, row, slot, state->fallback_tolerance)) {
                 break;
             }
 #endif

@@ -19,9 +19,15 @@ from conftest import ROOT, require_tool
 RUNTIME = Path(str(files("fmcc") / "runtime"))
 #: headers that are not self-contained units: a harness runtime's interface
 #: reads its spec's generated harness_config.h (the virtual-arm one is tested
-#: with a config of its own, test_runtime_varm_c.py); fmcc_real.h is every
-#: other header's scalar type, tested through them
-NOT_ALONE = {"fmcc_modes_harness.h", "fmcc_varm_harness.h", "fmcc_real.h"}
+#: with a config of its own, test_runtime_varm_c.py); the function-mode
+#: controller's step and its variants read the sizes, names and tables a
+#: generated fmcc_NAME.c defines before including them, and call the
+#: functions it prints from data after (their coverage: every example's
+#: strict build and back-to-back test, and the four variants of
+#: test_generated_c.py and test_bench.py); fmcc_real.h is every other
+#: header's scalar type, tested through them
+NOT_ALONE = {"fmcc_modes_harness.h", "fmcc_varm_harness.h", "fmcc_real.h", "fmcc_modes_controller.h",
+             "fmcc_modes_structured.h", "fmcc_modes_limits.h", "fmcc_modes_structured_limits.h"}
 HEADERS = sorted(p.name for p in RUNTIME.glob("*.h") if p.name not in NOT_ALONE)
 UNIT_TESTS = sorted(p.stem for p in (ROOT / "tests" / "generated_c" / "runtime").glob("test_*.c"))
 
