@@ -1,7 +1,7 @@
 """The priority fallback of performance-limit functions (Section III-C).
 
-One routine, used at compile time here and generated into C for run time
-(``templates/controller_limits.c.jinja`` beside this scheme, ``fallback``): for each exceeded limit in
+One routine, used at compile time here and in C at run time
+(``fmcc/runtime/fmcc_modes_limits.h``, ``fallback``): for each exceeded limit in
 limit-priority order, try the role's task functions from the lowest priority
 upward; the first whose row can be replaced by the limit's row while keeping
 the rank condition (eq. 9) wins — cvxpy's ordered solver fallback, in shape.
