@@ -41,18 +41,25 @@ class Named:
 
 
 @dataclass(frozen=True)
-class ControllerHeader:
-    """``controller.h.jinja``: the controller's public interface."""
+class ControllerSizes:
+    """What both controller files read: the spec's name and prefix, and the
+    sizes (real motors, task functions, limits and their tables' length,
+    role slots, roles)."""
     name: str
     P: str
     PU: str
-    GUARD: str
     M: int
     F: int
     L: int
     L_alloc: int
     N: int
     R: int
+
+
+@dataclass(frozen=True)
+class ControllerHeader(ControllerSizes):
+    """``controller.h.jinja``: the controller's public interface."""
+    GUARD: str
     sample_time: str
     r_names: tuple[str, ...]
     v_names: tuple[str, ...]
@@ -152,19 +159,10 @@ class Structure:
 
 
 @dataclass(frozen=True)
-class ControllerSource:
+class ControllerSource(ControllerSizes):
     """``controller.c.jinja``: the sizes, flags and names the controller
     runtime reads, its tables, and the functions printed from data."""
-    name: str
-    P: str
-    PU: str
-    M: int
-    F: int
-    L: int
-    L_alloc: int
-    N: int
     S: int
-    R: int
     structured: int
     status_names: tuple[str, ...]
     structure_sizes: tuple[tuple[str, int], ...]
@@ -336,14 +334,18 @@ def _status_bits() -> tuple[tuple[str, int], ...]:
     return tuple(sorted(STATUS_BITS.items(), key=lambda kv: kv[1]))
 
 
+def _sizes(ir) -> dict:
+    """The fields of :class:`ControllerSizes` (a role has a slot per real motor)."""
+    P = prefix_of(ir.name)
+    return dict(name=ir.name, P=P, PU=P.upper(), M=ir.M, F=len(ir.functions), L=len(ir.limits),
+                L_alloc=max(1, len(ir.limits)), N=ir.M, R=len(ir.roles))
+
+
 def controller_header(derived) -> ControllerHeader:
     """The public header's data."""
     ir = derived.ir
-    P = prefix_of(ir.name)
     return ControllerHeader(
-        name=ir.name, P=P, PU=P.upper(), GUARD=P.upper() + "_H",
-        M=ir.M, F=len(ir.functions), L=len(ir.limits), L_alloc=max(1, len(ir.limits)), N=ir.M,
-        R=len(ir.roles), sample_time=c_number(ir.sample_time),
+        **_sizes(ir), GUARD=prefix_of(ir.name).upper() + "_H", sample_time=c_number(ir.sample_time),
         r_names=tuple(ir.r_names), v_names=tuple(ir.v_names), a_names=tuple(ir.a_names),
         status_bits=_status_bits(),
         functions=tuple(Named(f.index, f.name.upper()) for f in ir.functions),
@@ -358,14 +360,12 @@ def controller_source(derived, tuning, command_lines: list[str], unused_command_
     ir = derived.ir
     P = prefix_of(ir.name)
     flt = filters(ir)
-    N = ir.M
     structure = derived.structure
     return ControllerSource(
-        name=ir.name, P=P, PU=P.upper(),
-        M=ir.M, F=len(ir.functions), L=len(ir.limits), L_alloc=max(1, len(ir.limits)), N=N,
+        **_sizes(ir),
         # at most one substitution per active limit and per slot: the rank-one
         # arrays hold S rows
-        S=max(1, min(N, len(ir.limits))), R=len(ir.roles),
+        S=max(1, min(ir.M, len(ir.limits))),
         structured=int(structure is not None),
         status_names=tuple(name for name, _ in _status_bits()),
         structure_sizes=_structure_sizes(structure),
