@@ -26,9 +26,6 @@ from fmcc.schemes.function_modes.kinds.velocity import VELOCITY
 #: every kind by the name a spec gives it (spec.py's ``kind:`` literals)
 KINDS: dict[str, FunctionKind] = {kind.name: kind for kind in (
     RIGID_COUPLING, SPRING_COUPLING, POSITION, VELOCITY, GRASPING, FORCE)}
-#: the table's former name, which emit/generate.py's controller context still
-#: reads (it is being rewritten on another branch): to go once that has merged
-LAWS = KINDS
 
 
 def command_lines(functions, tuning) -> tuple[list[str], list[str]]:
@@ -45,4 +42,4 @@ def command_lines(functions, tuning) -> tuple[list[str], list[str]]:
     return lines, [name for name in SIGNALS if name not in used]
 
 
-__all__ = ["KINDS", "LAWS", "FunctionKind", "SIGNALS", "command_lines"]
+__all__ = ["KINDS", "FunctionKind", "SIGNALS", "command_lines"]
