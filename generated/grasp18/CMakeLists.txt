@@ -23,7 +23,7 @@ if(UNIX)
 endif()
 
 if(FMCC_GRASP18_HARNESS)
-    add_executable(fmcc_grasp18_harness harness.c fmcc_grasp18_sim.c)
+    add_executable(fmcc_grasp18_harness harness.c fmcc_modes_harness.c fmcc_grasp18_sim.c)
     target_link_libraries(fmcc_grasp18_harness PRIVATE fmcc_grasp18)
     set_target_properties(fmcc_grasp18_harness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 endif()

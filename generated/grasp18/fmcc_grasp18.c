@@ -5,8 +5,41 @@
 #include <math.h>
 #include <stddef.h>
 
-/* the fixed C runtime (docs/runtime.md), configured for this spec */
+/* the sizes and the variant the controller runtime reads (docs/runtime.md) */
+#define CTL_M 18
+#define CTL_F 21
+#define CTL_L 27
+#define CTL_L_ALLOC 27
+#define CTL_N 18
+#define CTL_S 18
+#define CTL_ROLES 4
+#define CTL_STRUCTURED 1
 #define FMCC_BLOCK_MAX 3
+#define CTL_BLOCKS 12
+#define CTL_BLOCK_ENTRIES 36
+
+/* the controller's names (fmcc_grasp18.h) under the runtime's */
+typedef fmcc_grasp18_state ctl_state;
+typedef fmcc_grasp18_input ctl_input;
+typedef fmcc_grasp18_output ctl_output;
+#define ctl_init fmcc_grasp18_init
+#define ctl_set_role fmcc_grasp18_set_role
+#define ctl_default_input fmcc_grasp18_default_input
+#define ctl_function_name fmcc_grasp18_function_name
+#define ctl_role_name fmcc_grasp18_role_name
+#define ctl_limit_name fmcc_grasp18_limit_name
+#define ctl_step fmcc_grasp18_step
+#define ctl_step_dense fmcc_grasp18_step_dense
+#define CTL_NONFINITE_INPUT FMCC_GRASP18_NONFINITE_INPUT
+#define CTL_SINGULAR FMCC_GRASP18_SINGULAR
+#define CTL_FORCE_SINGULAR FMCC_GRASP18_FORCE_SINGULAR
+#define CTL_SATURATED FMCC_GRASP18_SATURATED
+#define CTL_LIMIT_ACTIVE FMCC_GRASP18_LIMIT_ACTIVE
+#define CTL_FALLBACK_FAILED FMCC_GRASP18_FALLBACK_FAILED
+#define CTL_NONFINITE_RESULT FMCC_GRASP18_NONFINITE_RESULT
+#define CTL_STATE_RESET FMCC_GRASP18_STATE_RESET
+#define CTL_IMPLAUSIBLE_INPUT FMCC_GRASP18_IMPLAUSIBLE_INPUT
+
 #include "fmcc_real.h"
 #include "fmcc_finite.h"
 #include "fmcc_lu.h"
@@ -16,18 +49,18 @@
 typedef FMCC_REAL real;
 
 /* nominal motor data: J_n, K_tn, current limit, identified friction */
-static const real J_n[18] = { FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5) };
-static const real K_tn[18] = { FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0) };
-static const real I_max[18] = { FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0) };
-static const real friction_viscous[18] = { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
-static const real friction_coulomb[18] = { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
+static const real J_n[CTL_M] = { FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5), FMCC_C(0.5) };
+static const real K_tn[CTL_M] = { FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0) };
+static const real I_max[CTL_M] = { FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0), FMCC_C(5.0) };
+static const real friction_viscous[CTL_M] = { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
+static const real friction_coulomb[CTL_M] = { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
 static const fmcc_motor_data motors = { J_n, K_tn, I_max, friction_viscous, friction_coulomb };
 /* the plausibility bound: max_speed * sample_time per motor (0: none) */
-static const real max_jump[18] = { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
+static const real max_jump[CTL_M] = { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
 #define REJECTED_CAP 1000000
 
 /* fTa: one row per task function (eqs. 1-4, 16-20) */
-static const real fTa[21][18] = {
+static const real fTa[CTL_F][CTL_M] = {
     { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(1.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(1.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(1.0), FMCC_C(0.0), FMCC_C(0.0) },
     { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(1.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(1.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(1.0), FMCC_C(0.0), FMCC_C(0.0) },
     { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(1.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), -FMCC_C(1.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) },
@@ -51,13 +84,13 @@ static const real fTa[21][18] = {
     { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(1.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) },
 };
 
-static const real default_ref[21] = { FMCC_C(0.0), -FMCC_C(13.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0) };
+static const real default_ref[CTL_F] = { FMCC_C(0.0), -FMCC_C(13.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0) };
 
 /* latched reference = x - compliance * f at a role switch (bumpless) */
-static const real latch_compliance[21] = { FMCC_C(0.013333333333333334), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0033333333333333335), FMCC_C(0.0), FMCC_C(0.0033333333333333335), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
+static const real latch_compliance[CTL_F] = { FMCC_C(0.013333333333333334), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0033333333333333335), FMCC_C(0.0), FMCC_C(0.0033333333333333335), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
 
 /* role tables: the task functions of each role, priority 1 first */
-static const int role_functions[4][18] = {
+static const int role_functions[CTL_ROLES][CTL_N] = {
     { 0, 2, 3, 11, 9, 7, 6, 5, 4, 12, 13, 14, 15, 16, 17, 18, 19, 20 },
     { 1, 2, 3, 11, 9, 7, 6, 5, 4, 12, 13, 14, 15, 16, 17, 18, 19, 20 },
     { 1, 2, 3, 11, 10, 7, 6, 5, 4, 12, 13, 14, 15, 16, 17, 18, 19, 20 },
@@ -76,31 +109,60 @@ static const fmcc_observer_gains gains = { A_VEL, G_VEL, A_DIS, G_DIS, A_REAC, G
 #define PIVOT_TOLERANCE FMCC_C(1e-09)
 #define FALLBACK_TOLERANCE FMCC_C(0.01)
 
-static const char *const function_names[21] = { "grasp_compliant", "grasp", "d_mode2", "d_mode3", "rolling", "theta_mode2", "theta_mode3", "up_down", "up_down_compliant", "pitching", "pitching_compliant", "yawing", "sum1_A", "sum2_A", "sum3_A", "sum1_B", "sum2_B", "sum3_B", "sum1_C", "sum2_C", "sum3_C" };
-static const char *const role_names[4] = { "step1", "step2", "step3", "step4" };
-static const char *const limit_names[27] = { "yaw_q1_A", "yaw_q1_B", "yaw_q1_C", "shoulder_q2_A", "shoulder_q2_B", "shoulder_q2_C", "forearm_q3_A", "forearm_q3_B", "forearm_q3_C", "speed_R1_A", "speed_L1_A", "speed_R2_A", "speed_L2_A", "speed_R3_A", "speed_L3_A", "speed_R1_B", "speed_L1_B", "speed_R2_B", "speed_L2_B", "speed_R3_B", "speed_L3_B", "speed_R1_C", "speed_L1_C", "speed_R2_C", "speed_L2_C", "speed_R3_C", "speed_L3_C" };
+static const char *const function_names[CTL_F] = { "grasp_compliant", "grasp", "d_mode2", "d_mode3", "rolling", "theta_mode2", "theta_mode3", "up_down", "up_down_compliant", "pitching", "pitching_compliant", "yawing", "sum1_A", "sum2_A", "sum3_A", "sum1_B", "sum2_B", "sum3_B", "sum1_C", "sum2_C", "sum3_C" };
+static const char *const role_names[CTL_ROLES] = { "step1", "step2", "step3", "step4" };
+static const char *const limit_names[CTL_L_ALLOC] = { "yaw_q1_A", "yaw_q1_B", "yaw_q1_C", "shoulder_q2_A", "shoulder_q2_B", "shoulder_q2_C", "forearm_q3_A", "forearm_q3_B", "forearm_q3_C", "speed_R1_A", "speed_L1_A", "speed_R2_A", "speed_L2_A", "speed_R3_A", "speed_L3_A", "speed_R1_B", "speed_L1_B", "speed_R2_B", "speed_L2_B", "speed_R3_B", "speed_L3_B", "speed_R1_C", "speed_L1_C", "speed_R2_C", "speed_L2_C", "speed_R3_C", "speed_L3_C" };
 
-static int solve_copy(const real *A, const real *b, real *x, real tolerance)
-{
-    real work[18 * 18];
-    int i;
-    for (i = 0; i < 18 * 18; ++i) {
-        work[i] = A[i];
-    }
-    for (i = 0; i < 18; ++i) {
-        x[i] = b[i];
-    }
-    return fmcc_lu_solve(18, work, x, tolerance);
-}
+/* performance limits in priority order (fmcc_modes_limits.h): kind 0
+ * velocity of real motor target (eq. 12), 1 position of virtual motor
+ * target (eq. 13), 2 position of arm coordinate target (eq. 14) */
+static const int limit_kind[CTL_L] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0 };
+static const int limit_target[CTL_L] = { 3, 9, 15, 4, 10, 16, 5, 11, 17, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
+static const real limit_lower[CTL_L] = { -FMCC_C(0.06), -FMCC_C(0.06), -FMCC_C(0.06), FMCC_C(0.6), FMCC_C(0.6), FMCC_C(0.6), -FMCC_C(1.3), -FMCC_C(1.3), -FMCC_C(1.3), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0) };
+static const real limit_upper[CTL_L] = { FMCC_C(0.06), FMCC_C(0.06), FMCC_C(0.06), FMCC_C(1.5), FMCC_C(1.5), FMCC_C(1.5), FMCC_C(0.1), FMCC_C(0.1), FMCC_C(0.1), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0) };
+static const real limit_K_p[CTL_L] = { FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
+static const real limit_K_v[CTL_L] = { FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0) };
+/* the release band (numerics.release_band) */
+static const real limit_band[CTL_L] = { FMCC_C(0.00012), FMCC_C(0.00012), FMCC_C(0.00012), FMCC_C(0.0009000000000000001), FMCC_C(0.0009000000000000001), FMCC_C(0.0009000000000000001), FMCC_C(0.0014000000000000002), FMCC_C(0.0014000000000000002), FMCC_C(0.0014000000000000002), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03) };
 
-/* The configuration-dependent part, generated by CasADi (eq. 7, 12-14). */
+/* aTv's square blocks (fmcc_modes_structured.h): block b has size
+ * block_size[b], arm coordinates block_index[block_first[b] ...] (rows) and
+ * virtual motors block_motor[...] (columns); its entries, row-major, start at
+ * block_value[b] in the kinematics' "blocks" output */
+static const int block_first[CTL_BLOCKS] = { 0, 1, 2, 3, 6, 7, 8, 9, 12, 13, 14, 15 };
+static const int block_value[CTL_BLOCKS] = { 0, 1, 2, 3, 12, 13, 14, 15, 24, 25, 26, 27 };
+static const int block_index[CTL_M] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
+static const int block_motor[CTL_M] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
+/* the blocks of each size: one loop each, below */
+static const int blocks_of_size_1[9] = { 0, 1, 2, 4, 5, 6, 8, 9, 10 };
+static const int blocks_of_size_3[3] = { 3, 7, 11 };
+
+/* the structured fallback's tables (fmcc_modes_structured_limits.h) */
+static const int fTa_s_first[22] = { 0, 3, 6, 8, 10, 13, 15, 17, 20, 23, 25, 27, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39 };
+static const int fTa_s_col[39] = { 3, 9, 15, 3, 9, 15, 3, 9, 3, 15, 4, 10, 16, 4, 10, 4, 16, 5, 11, 17, 5, 11, 17, 5, 11, 5, 11, 5, 11, 17, 0, 1, 2, 6, 7, 8, 12, 13, 14 };
+static const real fTa_s_val[39] = { FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), -FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(2.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0) };
+static const int vTr_s_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36 };
+static const int vTr_s_col[36] = { 0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 12, 13, 14, 15, 16, 17 };
+static const real vTr_s_val[36] = { FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0) };
+/* |row c of vTr|, for the bound on fTr's row norms */
+static const real vTr_row_norm[CTL_M] = { FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951) };
+static const int block_size[CTL_BLOCKS] = { 1, 1, 1, 3, 1, 1, 1, 3, 1, 1, 1, 3 };
+/* the block and position of every arm coordinate */
+static const int arm_block[CTL_M] = { 0, 1, 2, 3, 3, 3, 4, 5, 6, 7, 7, 7, 8, 9, 10, 11, 11, 11 };
+static const int arm_position[CTL_M] = { 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2 };
+
+/* the fixed step and the variants it includes by CTL_STRUCTURED and CTL_L */
+#include "fmcc_modes_controller.h"
+
+/* ---- the functions printed from this spec's data ---- */
+
 static void kinematics(const real *q_r, real *x_F, real *T_F, real *x_L, real *T_L, real *aTr,
                        real *tau_grav)
 {
     const real *arg[1];
     real *res[6];
     int iw[1];
-    real w[88];
+    real w[1];
     arg[0] = q_r;
     res[0] = x_F;
     res[1] = T_F;
@@ -111,65 +173,6 @@ static void kinematics(const real *q_r, real *x_F, real *T_F, real *x_L, real *T
     fmcc_grasp18_kinematics(arg, res, iw, w, 0);
 }
 
-void fmcc_grasp18_init(fmcc_grasp18_state *state, int role)
-{
-    int i;
-    for (i = 0; i < 18; ++i) {
-        state->z_v[i] = 0;
-        state->w_dis[i] = 0;
-        state->w_reac[i] = 0;
-        state->q_last[i] = 0;
-    }
-    for (i = 0; i < 21; ++i) {
-        state->latched[i] = 0;
-    }
-    for (i = 0; i < 27; ++i) {
-        state->limit_active[i] = 0;
-    }
-    state->role = (role >= 0 && role < 4) ? role : 0;
-    state->fallback_tolerance = FALLBACK_TOLERANCE;
-    state->latch_pending = 1;
-    state->initialized = 0;
-    state->rejected = 0;
-}
-
-int fmcc_grasp18_set_role(fmcc_grasp18_state *state, int role)
-{
-    if (role < 0 || role >= 4) {
-        return -1;
-    }
-    state->role = role;
-    state->latch_pending = 1;
-    return 0;
-}
-
-void fmcc_grasp18_default_input(fmcc_grasp18_input *input)
-{
-    int i;
-    for (i = 0; i < 18; ++i) {
-        input->q_r[i] = 0;
-    }
-    for (i = 0; i < 21; ++i) {
-        input->ref[i] = default_ref[i];
-    }
-}
-
-const char *fmcc_grasp18_function_name(int index)
-{
-    return (index >= 0 && index < 21) ? function_names[index] : "";
-}
-
-const char *fmcc_grasp18_role_name(int index)
-{
-    return (index >= 0 && index < 4) ? role_names[index] : "";
-}
-
-const char *fmcc_grasp18_limit_name(int index)
-{
-    return (index >= 0 && index < 27) ? limit_names[index] : "";
-}
-
-/* u of every task function: the laws of fmcc/functions, one line each */
 static void function_commands(const real *x, const real *dx, const real *force,
                               const real *ref, const real *latched, real *u)
 {
@@ -196,63 +199,12 @@ static void function_commands(const real *x, const real *dx, const real *force,
     u[20] = FMCC_C(70.0) * (ref[20] - dx[20]);  /* sum3_C: velocity */
 }
 
-/* Zero outputs, no displacement, for a step that commands no current (a
- * non-finite input, or a result that overflowed); the caller keeps the state. */
-static int reject_input(fmcc_grasp18_output *out, int status)
-{
-    int i;
-    for (i = 0; i < 18; ++i) {
-        out->displaced_by[i] = -1;
-    }
-    for (i = 0; i < 18; ++i) {
-        out->current[i] = 0;
-        out->accel_ref[i] = 0;
-        out->tau_dis[i] = 0;
-    }
-    for (i = 0; i < 21; ++i) {
-        out->x_F[i] = 0;
-        out->dx_F[i] = 0;
-        out->f_F[i] = 0;
-    }
-    for (i = 0; i < 27; ++i) {
-        out->value_L[i] = 0;
-    }
-    out->status = status;
-    return status;
-}
-
-/* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer, less
- * the identified friction and the links' gravity */
-static void estimate(fmcc_grasp18_state *state, const real *q_r, const real *tau_grav, real *dq,
-                     real *tau_dis, real *tau_env)
-{
-    if (!state->initialized) {
-        /* at rest; the observers start from the identified gravity load */
-        fmcc_observers_start(18, q_r, tau_grav, state->z_v, state->w_dis, state->w_reac);
-        state->initialized = 1;
-    }
-    fmcc_observers_estimate(18, &gains, &motors, state->z_v, state->w_dis, state->w_reac, q_r, tau_grav,
-                            dq, tau_dis, tau_env);
-}
-
-/* 7.-8. torque and current references from out->accel_ref; the observers
- * see the torque actually applied */
-static int apply_currents(fmcc_grasp18_state *state, const real *q_r, const real *dq,
-                          fmcc_grasp18_output *out)
-{
-    return fmcc_observers_apply(18, &gains, &motors, q_r, dq, out->accel_ref, out->tau_dis, out->current,
-                                state->z_v, state->w_dis, state->w_reac) ? FMCC_GRASP18_SATURATED : 0;
-}
-
-/* the parts generate.py chooses for this spec: eq. 7's structure or not,
- * performance limits or not */
-/* What the structured step needs: x_F, x_L, aTv's blocks, gravity (CasADi). */
 static void step_kinematics(const real *q_r, real *x_F, real *x_L, real *blocks, real *tau_grav)
 {
     const real *arg[1];
     real *res[4];
     int iw[1];
-    real w[74];
+    real w[1];
     arg[0] = q_r;
     res[0] = x_F;
     res[1] = x_L;
@@ -261,13 +213,8 @@ static void step_kinematics(const real *q_r, real *x_F, real *x_L, real *blocks,
     fmcc_grasp18_step_kinematics(arg, res, iw, w, 0);
 }
 
-/* ---- the structure fTr = fTa aTv(q) vTr (eq. 7), fmcc/derive/structure.py ----
- * Constant sparse matrices, row by row: row i holds entries first[i] ...
- * first[i+1]-1 of col[] and val[]. C^-1 (the inverse of a role's rows of fTa)
- * and vTr^-1 are exact at compile time; only aTv's blocks are factored here. */
-
-/* y = S x for the constant factors, written out: vTr, vTr^-1, vTr^-T, fTa
- * (every task function's row) and, per role, C^-1 and C^-T */
+/* y = S x for the constant factors (fmcc/schemes/function_modes/derive/structure.py),
+ * written out: the sparsity is known at compile time */
 static void apply_vTr(const real *x, real *y)
 {
     y[0] = x[0] + x[1];
@@ -421,34 +368,9 @@ static void apply_role_inv_T(int role, const real *x, real *y)
     }
 }
 
-
-/* aTv's square blocks: block b has size block_size[b], arm coordinates
- * block_index[block_first[b] ...] (rows) and virtual motors block_motor[...]
- * (columns); its entries, row-major, start at block_value[b] in the kinematics'
- * "blocks" output */
-#define BLOCKS 12
-#define BLOCK_MAX 3
-static const int block_first[BLOCKS] = { 0, 1, 2, 3, 6, 7, 8, 9, 12, 13, 14, 15 };
-static const int block_value[BLOCKS] = { 0, 1, 2, 3, 12, 13, 14, 15, 24, 25, 26, 27 };
-static const int block_index[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
-static const int block_motor[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
-
-/* aTv's blocks, factored once per step by fmcc_lu_factor (fmcc_lu.h): lu
- * holds every block's L and U, perm[block_first[b] + i] the block row at
- * position i. The runtime's block helpers are called with a literal n (one
- * loop per block size, below) and inline: gcc then unrolls the small loops
- * (callgrind: about 20 % of the step). */
-typedef struct {
-    real lu[36];
-    int perm[18];
-} factored_blocks;
-
-/* The blocks of each size: each loop below calls the block helpers with a
- * literal n, so they inline and unroll, and the code does not grow with the
- * number of blocks. */
-static const int blocks_of_size_1[9] = { 0, 1, 2, 4, 5, 6, 8, 9, 10 };
-static const int blocks_of_size_3[3] = { 3, 7, 11 };
-
+/* aTv's blocks, each loop with a literal n: the block helpers of fmcc_lu.h
+ * inline and unroll (callgrind: about 20 % of the step), and the code does
+ * not grow with the number of blocks */
 static int factor_blocks(const real *blocks, factored_blocks *fb)
 {
     int failed = 0, k;
@@ -504,694 +426,3 @@ static void apply_aTv(const real *blocks, const real *dq_v, real *dx_a)
         fmcc_block_product(blocks + block_value[b], 3, block_index + first, block_motor + first, dq_v, dx_a);
     }
 }
-
-/* x = fTr^-1 u for the role's unsubstituted rows: vTr^-1 aTv^-1 C^-1 u */
-static void structured_solve(int role, const factored_blocks *fb, const real *u, real *x)
-{
-    real y[18], z[18];
-    apply_role_inv(role, u, y);
-    solve_factored(fb, y, z);
-    apply_vTr_inv(z, x);
-}
-
-
-/* f_a from aTr^T f_a = tau (virtual work): aTv^T f_a = vTr^-T tau */
-static void structured_forces(const factored_blocks *fb, const real *tau, real *f_a)
-{
-    real g[18];
-    apply_vTr_inv_T(tau, g);
-    solve_factored_T(fb, g, f_a);
-}
-
-/* 5. the exceptions of the structured step: controller_structured_limits.c.jinja,
- * or none (controller_structured_no_limits.c.jinja) */
-static int exceptions_structured(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L,
-                                 const real *dq, const real *blocks, const factored_blocks *fb,
-                                 const int *functions, real *u, int *solved);
-
-/* The step with eq. 7's structure: CasADi's kinematics returns aTv's blocks
- * only; velocities, forces and accelerations go through the constant sparse
- * factors. */
-static int step_structured(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out)
-{
-    real dq[18], tau_env[18], tau_grav[18], f_a[18], u_all[21];
-    real x_L[27], blocks[36], dq_v[18], dx_a[18];
-    real u[18];
-    factored_blocks fb;
-    const int *functions = role_functions[state->role];
-    int status = 0, solved, i;
-
-    step_kinematics(input->q_r, out->x_F, x_L, blocks, tau_grav);
-    /* aTv singular (to PIVOT_TOLERANCE, block by block): neither forces nor
-     * the unsubstituted accelerations can be solved */
-    solved = factor_blocks(blocks, &fb) == 0;
-    estimate(state, input->q_r, tau_grav, dq, out->tau_dis, tau_env);
-    /* 4. dx_F = fTa aTv vTr dq; f_F = fTa f_a with aTv^T f_a = vTr^-T tau_env */
-    apply_vTr(dq, dq_v);
-    apply_aTv(blocks, dq_v, dx_a);
-    apply_fTa(dx_a, out->dx_F);
-    if (solved) {
-        structured_forces(&fb, tau_env, f_a);
-    } else {
-        for (i = 0; i < 18; ++i) {
-            f_a[i] = 0;
-        }
-        status |= FMCC_GRASP18_FORCE_SINGULAR;
-    }
-    apply_fTa(f_a, out->f_F);
-    if (state->latch_pending) {
-        for (i = 0; i < 21; ++i) {
-            state->latched[i] = out->x_F[i] - latch_compliance[i] * out->f_F[i];
-        }
-        state->latch_pending = 0;
-    }
-    /* 6. task function controllers */
-    function_commands(out->x_F, out->dx_F, out->f_F, input->ref, state->latched, u_all);
-    for (i = 0; i < 18; ++i) {
-        u[i] = u_all[functions[i]];
-    }
-    /* 7. accelerations (eq. 8 with N = M) of the unsubstituted rows */
-    if (solved) {
-        structured_solve(state->role, &fb, u, out->accel_ref);
-    }
-    status |= exceptions_structured(state, out, x_L, dq, blocks, &fb, functions, u, &solved);
-    if (!solved) {
-        for (i = 0; i < 18; ++i) {
-            out->accel_ref[i] = 0;
-        }
-        status |= FMCC_GRASP18_SINGULAR;
-    }
-    return status | apply_currents(state, input->q_r, dq, out);
-}
-
-/* performance limits in priority order; kind 0: velocity of real motor
- * target (eq. 12), 1: position of virtual motor target (eq. 13), 2: position
- * of arm coordinate target (eq. 14) */
-static const int limit_kind[27] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0 };
-static const int limit_target[27] = { 3, 9, 15, 4, 10, 16, 5, 11, 17, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
-static const real limit_lower[27] = { -FMCC_C(0.06), -FMCC_C(0.06), -FMCC_C(0.06), FMCC_C(0.6), FMCC_C(0.6), FMCC_C(0.6), -FMCC_C(1.3), -FMCC_C(1.3), -FMCC_C(1.3), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0), -FMCC_C(15.0) };
-static const real limit_upper[27] = { FMCC_C(0.06), FMCC_C(0.06), FMCC_C(0.06), FMCC_C(1.5), FMCC_C(1.5), FMCC_C(1.5), FMCC_C(0.1), FMCC_C(0.1), FMCC_C(0.1), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0), FMCC_C(15.0) };
-static const real limit_K_p[27] = { FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
-static const real limit_K_v[27] = { FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0) };
-/* the release band: how far outside its bound a limit may release, and a
- * released variable may go before it re-engages (numerics.release_band) */
-static const real limit_band[27] = { FMCC_C(0.00012), FMCC_C(0.00012), FMCC_C(0.00012), FMCC_C(0.0009000000000000001), FMCC_C(0.0009000000000000001), FMCC_C(0.0009000000000000001), FMCC_C(0.0014000000000000002), FMCC_C(0.0014000000000000002), FMCC_C(0.0014000000000000002), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03), FMCC_C(0.03) };
-
-/* What the variant part defines: limit rows that are not read from the dense
- * kinematics' T_L, and the rank-one form of the fallback's test (the
- * structured part; a dense controller reads every row from T_L and tests
- * every substitution densely) */
-typedef struct rank_one rank_one;
-static void constant_limit_row(int i, const real *blocks, real *row);
-static void rank_one_begin(rank_one *r1, const int *slots, int count, const real *row);
-static int rank_one_passes(rank_one *r1, int count, int slot, const real *row, real tolerance);
-static void rank_one_keep(rank_one *r1, int count, const real *row);
-
-/* limit i's row of fTr (eqs. 12-14), dense: from the dense kinematics' T_L
- * (column-major) or, structured, from its constant row or aTv's blocks */
-static void limit_row(int i, const real *T_L, const real *blocks, real *row)
-{
-    int j;
-    if (T_L) {
-        for (j = 0; j < 18; ++j) {
-            row[j] = T_L[i + 27 * j];
-        }
-        return;
-    }
-    constant_limit_row(i, blocks, row);
-}
-
-/* 5. exceptions: the monitored values. Returns whether the release and
- * detection rule needs the task functions' own solution: some limit is
- * active, or some value is outside its bound. */
-static int limit_values(const fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L, const real *dq)
-{
-    int i, needed = 0;
-    for (i = 0; i < 27; ++i) {
-        out->value_L[i] = limit_kind[i] == 0 ? dq[limit_target[i]] : x_L[i];
-        needed |= state->limit_active[i] != 0 || out->value_L[i] > limit_upper[i]
-                  || out->value_L[i] < limit_lower[i];
-    }
-    return needed;
-}
-
-/* The hold controller of limit i at the bound of side: u = K_v (bound - v)
- * for a velocity limit, u = K_p (bound - x) - K_v x' for a position limit
- * (row: its row of fTr, for x' = row . dq) */
-static real hold_command(const fmcc_grasp18_output *out, int i, int side, const real *row, const real *dq)
-{
-    real bound = side > 0 ? limit_upper[i] : limit_lower[i];
-    if (limit_kind[i] == 0) {
-        return limit_K_v[i] * (bound - out->value_L[i]);
-    }
-    return limit_K_p[i] * (bound - out->value_L[i]) - limit_K_v[i] * fmcc_dot(row, dq, 18);
-}
-
-/* Whether the task functions' own solution (NULL: none) accelerates limit
- * i's variable inward from the bound of side, and harder than the hold would
- * (where the hold pulls inward): then the task brings the variable back on
- * its own. While the variable still moves outward the hold brakes it harder
- * than the task, which only tracks its reference, so this is false at an
- * engagement. The margin is rounding: a pull within it of zero is no pull. */
-static int pulled_in(const fmcc_grasp18_output *out, int i, int side, const real *row, const real *dq,
-                     const real *nominal)
-{
-    real noise = 0, hold;
-    int j;
-    if (!nominal) {
-        return 0;
-    }
-    for (j = 0; j < 18; ++j) {
-        noise += fmcc_fabs(row[j] * nominal[j]);
-    }
-    hold = -side * hold_command(out, i, side, row, dq);
-    return -side * fmcc_dot(row, nominal, 18) - (hold > 0 ? hold : 0) > noise * PIVOT_TOLERANCE;
-}
-
-/* how far limit i's value is outside the bound of side (< 0: inside) */
-static real excess(const fmcc_grasp18_output *out, int i, int side)
-{
-    return side > 0 ? out->value_L[i] - limit_upper[i] : limit_lower[i] - out->value_L[i];
-}
-
-/* 5. exceptions: release and detection (docs/design-choices.md,
- * "Performance limits"), after limit_values(). An active limit releases when
- * the task pulls its variable inward (pulled_in) and the variable is at most
- * its release band outside the bound: the hold approaches its bound from
- * outside and parks a hair outside it, so "inside" alone may never come. An
- * inactive limit outside a bound engages beyond the band, or when the task
- * does not pull its variable inward and it does not move inward (a position
- * limit's velocity): within the band a released variable that moves back in
- * stays released, the hysteresis that keeps a release from re-engaging.
- * nominal is the task functions' own solution, or NULL when their matrix is
- * singular. */
-static void release_and_detect(fmcc_grasp18_state *state, const fmcc_grasp18_output *out, const real *dq,
-                               const real *T_L, const real *blocks, const real *nominal)
-{
-    real row[18];
-    int i;
-    for (i = 0; i < 27; ++i) {
-        int side = state->limit_active[i];
-        if (side) {
-            limit_row(i, T_L, blocks, row);
-            if (pulled_in(out, i, side, row, dq, nominal) && excess(out, i, side) <= limit_band[i]) {
-                state->limit_active[i] = 0;
-            }
-        }
-    }
-    for (i = 0; i < 27; ++i) {
-        int side = out->value_L[i] > limit_upper[i] ? 1 : out->value_L[i] < limit_lower[i] ? -1 : 0;
-        int moving_in;
-        if (state->limit_active[i] || !side) {
-            continue;
-        }
-        limit_row(i, T_L, blocks, row);
-        moving_in = limit_kind[i] != 0 && -side * fmcc_dot(row, dq, 18) > 0;
-        if (excess(out, i, side) > limit_band[i] || !(pulled_in(out, i, side, row, dq, nominal) || moving_in)) {
-            state->limit_active[i] = side;
-        }
-    }
-}
-
-/* The fallback's rank test (eq. 9) of A with row slot replaced by row,
- * dense (fmcc_rank_one.h) */
-static int dense_substitution_passes(const real *A, const real *row, int slot, real tolerance)
-{
-    real trial[18 * 18], column[18];
-    return fmcc_substitution_passes(18, A, row, slot, tolerance, trial, column);
-}
-
-/* The priority fallback (Section III-C): every active limit, in priority
- * order, takes the row of the lowest-priority slot whose substitution passes
- * the rank test; u is substituted in place, slots[k] is the k-th substituted
- * slot. Dense (A not NULL: the role rows, row-major, substituted in place) the
- * test factors each trial. Structured (A NULL, r1 not NULL) a substitution is
- * a rank-one change: with c = A^-1 e_slot and the Sherman-Morrison
- * denominator d = l . c, T^-1 e_slot = c / d, so the same test reads
- * |d| > fallback_tolerance |l| |c|, one structured solve per candidate. */
-static int fallback(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *dq, const real *T_L,
-                    const real *blocks, real *A, real *u, int *slots, int *count, rank_one *r1)
-{
-    real row[18];
-    int i, j, status = 0;
-    *count = 0;
-    for (i = 0; i < 27; ++i) {
-        int side = state->limit_active[i], slot;
-        real u_limit;
-        if (!side) {
-            continue;
-        }
-        status |= FMCC_GRASP18_LIMIT_ACTIVE;
-        limit_row(i, T_L, blocks, row);
-        u_limit = hold_command(out, i, side, row, dq);
-        /* count < S unless every slot is taken (S = N; S = L leaves none of
-         * the limits): the candidate's rank-one rows fit, and without a free
-         * slot there is no candidate */
-        if (!A && *count < 18) {
-            rank_one_begin(r1, slots, *count, row);
-        }
-        /* ordered candidates, lowest priority first */
-        for (slot = 18 - 1; slot >= 0; --slot) {
-            if (out->displaced_by[slot] >= 0) {
-                continue;
-            }
-            if (A ? dense_substitution_passes(A, row, slot, state->fallback_tolerance)
-                  : rank_one_passes(r1, *count, slot, row, state->fallback_tolerance)) {
-                break;
-            }
-        }
-        if (slot < 0) {
-            status |= FMCC_GRASP18_FALLBACK_FAILED;
-            continue;
-        }
-        if (A) {
-            for (j = 0; j < 18; ++j) {
-                A[slot * 18 + j] = row[j];
-            }
-        } else {
-            rank_one_keep(r1, *count, row);
-        }
-        u[slot] = u_limit;
-        out->displaced_by[slot] = i;
-        slots[(*count)++] = slot;
-    }
-    return status;
-}
-
-/* 5. the exceptions of the dense step: release and detection with the task
- * functions' own solution, then the fallback on the role rows A */
-static int exceptions_dense(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L, const real *dq,
-                            const real *T_L, real *A, real *u)
-{
-    real nominal[18];
-    int slots[18], count, solved;
-    /* solved only where the rule needs it: no solve more in the common case */
-    solved = limit_values(state, out, x_L, dq) && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0;
-    release_and_detect(state, out, dq, T_L, NULL, solved ? nominal : NULL);
-    return fallback(state, out, dq, T_L, NULL, A, u, slots, &count, NULL);
-}
-
-/* the tables of the limits' rows and the fallback's bounds */
-static const int fTa_s_first[22] = { 0, 3, 6, 8, 10, 13, 15, 17, 20, 23, 25, 27, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39 };
-static const int fTa_s_col[39] = { 3, 9, 15, 3, 9, 15, 3, 9, 3, 15, 4, 10, 16, 4, 10, 4, 16, 5, 11, 17, 5, 11, 17, 5, 11, 5, 11, 5, 11, 17, 0, 1, 2, 6, 7, 8, 12, 13, 14 };
-static const real fTa_s_val[39] = { FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), -FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(2.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0) };
-
-static const int vTr_s_first[19] = { 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36 };
-static const int vTr_s_col[36] = { 0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 12, 13, 14, 15, 16, 17 };
-static const real vTr_s_val[36] = { FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0), FMCC_C(1.0), -FMCC_C(1.0) };
-
-/* |row c of vTr|, for the bound on fTr's row norms */
-static const real vTr_row_norm[18] = { FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951), FMCC_C(1.4142135623730951) };
-static const int block_size[BLOCKS] = { 1, 1, 1, 3, 1, 1, 1, 3, 1, 1, 1, 3 };
-/* the block and position of every arm coordinate */
-static const int arm_block[18] = { 0, 1, 2, 3, 3, 3, 4, 5, 6, 7, 7, 7, 8, 9, 10, 11, 11, 11 };
-static const int arm_position[18] = { 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 1, 2 };
-
-/* w = fTr^-T v for the role's unsubstituted rows: C^-T aTv^-T vTr^-T v */
-static void structured_solve_T(int role, const factored_blocks *fb, const real *v, real *w)
-{
-    real g[18], f[18];
-    apply_vTr_inv_T(v, g);
-    solve_factored_T(fb, g, f);
-    apply_role_inv_T(role, f, w);
-}
-
-/* row k of aTr = aTv vTr: aTv's row k has nonzeros only in k's block */
-static void arm_row(const real *blocks, int k, real *row)
-{
-    const int b = arm_block[k], n = block_size[b];
-    const real *J = blocks + block_value[b] + arm_position[k] * n;
-    int c, j;
-    for (j = 0; j < 18; ++j) {
-        row[j] = 0;
-    }
-    for (c = 0; c < n; ++c) {
-        const int v = block_motor[block_first[b] + c];
-        for (j = vTr_s_first[v]; j < vTr_s_first[v + 1]; ++j) {
-            row[vTr_s_col[j]] += J[c] * vTr_s_val[j];
-        }
-    }
-}
-
-/* the role's rows of fTr = fTa aTr, dense row-major (for the fallback's test) */
-static void role_rows(const int *functions, const real *blocks, real *A)
-{
-    real row[18];
-    int i, j, k;
-    for (i = 0; i < 18; ++i) {
-        const int f = functions[i];
-        for (j = 0; j < 18; ++j) {
-            A[i * 18 + j] = 0;
-        }
-        for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
-            arm_row(blocks, fTa_s_col[k], row);
-            for (j = 0; j < 18; ++j) {
-                A[i * 18 + j] += fTa_s_val[k] * row[j];
-            }
-        }
-    }
-}
-
-/* limit i's row from its constant row (eqs. 12, 13) or aTv's blocks (eq. 14) */
-static void constant_limit_row(int i, const real *blocks, real *row)
-{
-    int j;
-    if (limit_kind[i] == 2) {
-        arm_row(blocks, limit_target[i], row);
-        return;
-    }
-    for (j = 0; j < 18; ++j) {
-        row[j] = 0;
-    }
-    if (limit_kind[i] == 0) {
-        row[limit_target[i]] = 1;
-    } else {
-        for (j = vTr_s_first[limit_target[i]]; j < vTr_s_first[limit_target[i] + 1]; ++j) {
-            row[vTr_s_col[j]] = vTr_s_val[j];
-        }
-    }
-}
-
-/* Sherman-Morrison bookkeeping of the substitutions made so far: the k-th
- * replaced a row by l[k]; with A_(k-1) the rows before it, c[k] =
- * A_(k-1)^-1 e_slot, w[k] = A_(k-1)^-T l[k] and d[k] = l[k] . c[k], the
- * denominator. Used when the unsubstituted structured solve succeeded. A
- * step makes at most one substitution per active limit and per slot: S rows. */
-struct rank_one {
-    int role;
-    const real *blocks;
-    const factored_blocks *fb;
-    real l[18 * 18], c[18 * 18], w[18 * 18], d[18];
-    /* |l| of the candidate under test; its c, w and d are computed in place,
-     * as row count of c, w and d, and kept by counting them */
-    real row_norm;
-};
-
-/* c = A_count^-1 e_s: the structured solve of e_s, then each earlier
- * substitution's update (fmcc_rank_one.h) */
-static void inverse_column(const rank_one *r1, int count, int s, real *c)
-{
-    real e[18];
-    int j;
-    for (j = 0; j < 18; ++j) {
-        e[j] = j == s;
-    }
-    structured_solve(r1->role, r1->fb, e, c);
-    fmcc_rank_one_column(18, count, r1->l, r1->c, r1->d, c);
-}
-
-/* w = A_count^-T l, so that w[s] = l . A_count^-1 e_s is every slot's
- * denominator at once */
-static void denominators(const rank_one *r1, const int *slots, int count, const real *l, real *w)
-{
-    structured_solve_T(r1->role, r1->fb, l, w);
-    fmcc_rank_one_row(18, count, slots, r1->c, r1->w, r1->d, l, w);
-}
-
-/* An upper bound of |row s| of the role's unsubstituted fTr = fTa aTv vTr,
- * by the triangle inequality over fTa's and aTv's entries. */
-static real row_norm_bound(const rank_one *r1, int s)
-{
-    const int f = role_functions[r1->role][s];
-    real bound = 0;
-    int k, c;
-    for (k = fTa_s_first[f]; k < fTa_s_first[f + 1]; ++k) {
-        const int a = fTa_s_col[k], b = arm_block[a], n = block_size[b];
-        const real *J = r1->blocks + block_value[b] + arm_position[a] * n;
-        real arm = 0;
-        for (c = 0; c < n; ++c) {
-            arm += fmcc_fabs(J[c]) * vTr_row_norm[block_motor[block_first[b] + c]];
-        }
-        bound += fmcc_fabs(fTa_s_val[k]) * arm;
-    }
-    return bound;
-}
-
-/* the fallback's candidates for limit row l: every slot's denominator at once */
-static void rank_one_begin(rank_one *r1, const int *slots, int count, const real *row)
-{
-    denominators(r1, slots, count, row, r1->w + count * 18);
-    r1->row_norm = fmcc_sqrt(fmcc_dot(row, row, 18));
-}
-
-/* The rank-one form of the test (eq. 9): with c = A^-1 e_slot and the
- * Sherman-Morrison denominator d = l . c, T^-1 e_slot = c / d, so the
- * dense test reads |d| > tolerance |l| |c|, one structured solve per
- * candidate. |c| >= 1 / |a_slot| (a_slot . c = 1): a denominator this small
- * fails the test whatever c is, no solve needed; a zero one (a slot the
- * limit's row does not reach) needs not even the bound. */
-static int rank_one_passes(rank_one *r1, int count, int slot, const real *row, real tolerance)
-{
-    const real *w = r1->w + count * 18;
-    real *c = r1->c + count * 18;
-    if (!(fmcc_fabs(w[slot]) > 0) || !(fmcc_fabs(w[slot]) * row_norm_bound(r1, slot) > tolerance * r1->row_norm)) {
-        return 0;
-    }
-    inverse_column(r1, count, slot, c);
-    r1->d[count] = fmcc_dot(row, c, 18);
-    return fmcc_fabs(r1->d[count]) > tolerance * r1->row_norm * fmcc_sqrt(fmcc_dot(c, c, 18));
-}
-
-/* the candidate that passed (its c, w and d already in row count) becomes
- * the count-th substitution */
-static void rank_one_keep(rank_one *r1, int count, const real *row)
-{
-    int j;
-    for (j = 0; j < 18; ++j) {
-        r1->l[count * 18 + j] = row[j];
-    }
-}
-
-/* 5. the exceptions of the structured step: release and detection with the
- * unsubstituted solution, then the fallback, as rank-one updates of that
- * solution (or, aTv singular, densely on the role rows) */
-static int exceptions_structured(fmcc_grasp18_state *state, fmcc_grasp18_output *out, const real *x_L,
-                                 const real *dq, const real *blocks, const factored_blocks *fb,
-                                 const int *functions, real *u, int *solved)
-{
-    int status = 0, i;
-    limit_values(state, out, x_L, dq);
-    release_and_detect(state, out, dq, NULL, blocks, *solved ? out->accel_ref : NULL);
-    for (i = 0; i < 27 && !state->limit_active[i]; ++i) {
-    }
-    if (i < 27) {
-        int slots[18], count;
-        if (*solved) {
-            /* in this branch only, so that it shares the frame with A below */
-            rank_one r1;
-            r1.role = state->role;
-            r1.blocks = blocks;
-            r1.fb = fb;
-            status |= fallback(state, out, dq, NULL, blocks, NULL, u, slots, &count, &r1);
-            /* each substitution is a rank-one change of the unsubstituted
-             * solution (Sherman-Morrison, fmcc_rank_one.h) */
-            fmcc_rank_one_solution(18, count, slots, r1.l, r1.c, r1.d, u, out->accel_ref);
-        } else {
-            /* no unsubstituted solution to update (aTv singular here): the
-             * dense test and a dense solve of the substituted rows */
-            real A[18 * 18];
-            role_rows(functions, blocks, A);
-            status |= fallback(state, out, dq, NULL, blocks, A, u, slots, &count, NULL);
-            if (count > 0) {
-                /* A is this branch's own: eliminate in place, no copy */
-                for (i = 0; i < 18; ++i) {
-                    out->accel_ref[i] = u[i];
-                }
-                *solved = fmcc_lu_solve(18, A, out->accel_ref, PIVOT_TOLERANCE) == 0;
-            }
-        }
-    }
-    return status;
-}
-
-/* The general step: every matrix dense from CasADi, a dense M x M
- * elimination for forces and accelerations. Specs without eq. 7's structure
- * use it; with FMCC_DENSE_VARIANT it is fmcc_grasp18_step_dense, for fmcc bench. */
-static int step_dense(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out)
-{
-    real dq[18], tau_env[18], tau_grav[18], f_a[18], u_all[21];
-    real T_F[21 * 18], x_L[27], T_L[27 * 18], aTr[18 * 18];
-    real A[18 * 18], u[18];
-    const int *functions = role_functions[state->role];
-    int status = 0, solved, i, j;
-
-    /* 3. kinematics (CasADi matrices are column-major: T_F[f + F*j]) */
-    kinematics(input->q_r, out->x_F, T_F, x_L, T_L, aTr, tau_grav);
-    estimate(state, input->q_r, tau_grav, dq, out->tau_dis, tau_env);
-    /* 4. velocities and forces in function coordinates */
-    for (i = 0; i < 21; ++i) {
-        out->dx_F[i] = 0;
-        for (j = 0; j < 18; ++j) {
-            out->dx_F[i] += T_F[i + 21 * j] * dq[j];
-        }
-    }
-    /* f_a from aTr^T f_a = tau_env (virtual work); A holds aTr^T row-major,
-     * which is aTr column-major as CasADi stores it */
-    if (solve_copy(aTr, tau_env, f_a, PIVOT_TOLERANCE) != 0) {
-        for (i = 0; i < 18; ++i) {
-            f_a[i] = 0;
-        }
-        status |= FMCC_GRASP18_FORCE_SINGULAR;
-    }
-    for (i = 0; i < 21; ++i) {
-        out->f_F[i] = 0;
-        for (j = 0; j < 18; ++j) {
-            out->f_F[i] += fTa[i][j] * f_a[j];
-        }
-    }
-    if (state->latch_pending) {
-        for (i = 0; i < 21; ++i) {
-            state->latched[i] = out->x_F[i] - latch_compliance[i] * out->f_F[i];
-        }
-        state->latch_pending = 0;
-    }
-    /* 6. task function controllers; the role's rows of fTr */
-    function_commands(out->x_F, out->dx_F, out->f_F, input->ref, state->latched, u_all);
-    for (i = 0; i < 18; ++i) {
-        u[i] = u_all[functions[i]];
-        for (j = 0; j < 18; ++j) {
-            A[i * 18 + j] = T_F[functions[i] + 21 * j];
-        }
-    }
-    status |= exceptions_dense(state, out, x_L, dq, T_L, A, u);
-    /* 7. accelerations (eq. 8 with N = M) */
-    solved = solve_copy(A, u, out->accel_ref, PIVOT_TOLERANCE) == 0;
-    if (!solved) {
-        for (i = 0; i < 18; ++i) {
-            out->accel_ref[i] = 0;
-        }
-        status |= FMCC_GRASP18_SINGULAR;
-    }
-    return status | apply_currents(state, input->q_r, dq, out);
-}
-
-/* A state no step can produce (the caller wrote into it, or memory was
- * corrupted) is repaired before it is used: an index out of range or a
- * non-finite filter must not reach the arithmetic (a role indexes a table;
- * -limit_active[i] overflows at INT_MIN). Returns STATE_RESET or 0. */
-static int repair_state(fmcc_grasp18_state *state)
-{
-    int repaired = 0, i;
-    if (state->role < 0 || state->role >= 4) {
-        state->role = 0;
-        state->latch_pending = 1;
-        repaired = 1;
-    }
-    for (i = 0; i < 27; ++i) {
-        if (state->limit_active[i] < -1 || state->limit_active[i] > 1) {
-            state->limit_active[i] = 0;
-            repaired = 1;
-        }
-    }
-    if (state->latch_pending != 0 && state->latch_pending != 1) {
-        state->latch_pending = 1;
-        repaired = 1;
-    }
-    if (state->initialized != 0 && state->initialized != 1) {
-        state->initialized = 0;
-        repaired = 1;
-    }
-    if (state->rejected < 0 || state->rejected > REJECTED_CAP) {
-        state->rejected = 0;
-        repaired = 1;
-    }
-    if (!(state->fallback_tolerance > 0 && state->fallback_tolerance < 1)) {
-        state->fallback_tolerance = FALLBACK_TOLERANCE;
-        repaired = 1;
-    }
-    if (state->initialized
-        && fmcc_nonfinite_sum(state->z_v, 18) + fmcc_nonfinite_sum(state->w_dis, 18)
-           + fmcc_nonfinite_sum(state->w_reac, 18) + fmcc_nonfinite_sum(state->q_last, 18) != 0) {
-        state->initialized = 0;  /* the observers restart from this sample */
-        repaired = 1;
-    }
-    if (fmcc_nonfinite_sum(state->latched, 21) != 0) {
-        for (i = 0; i < 21; ++i) {
-            state->latched[i] = 0;
-        }
-        state->latch_pending = 1;
-        repaired = 1;
-    }
-    return repaired ? FMCC_GRASP18_STATE_RESET : 0;
-}
-
-/* A motor further from its last accepted position than it can move in the
- * samples since (max_speed * sample_time each) measured something else: an
- * encoder glitch, a dropped bit. After a run of rejections the allowance has
- * grown by one sample's travel per sample, so a real move is accepted again. */
-static int implausible(const fmcc_grasp18_state *state, const real *q_r)
-{
-    real samples = (real)(state->rejected + 1);
-    int i;
-    if (!state->initialized) {
-        return 0;
-    }
-    for (i = 0; i < 18; ++i) {
-        if (max_jump[i] > 0 && fmcc_fabs(q_r[i] - state->q_last[i]) > max_jump[i] * samples) {
-            return 1;
-        }
-    }
-    return 0;
-}
-
-/* a sample that commands no current; it counts toward the allowance */
-static int reject_sample(fmcc_grasp18_state *state, fmcc_grasp18_output *out, int status)
-{
-    if (state->rejected < REJECTED_CAP) {
-        ++state->rejected;
-    }
-    return reject_input(out, status);
-}
-
-/* Reject bad input, then one step (DESIGN.md, "The runtime step"). */
-static int step_checked(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out,
-                        int dense)
-{
-    fmcc_grasp18_state before;
-    int status, repaired, i;
-    for (i = 0; i < 18; ++i) {
-        out->displaced_by[i] = -1;
-    }
-    repaired = repair_state(state);
-    if (fmcc_nonfinite_sum(input->q_r, 18) + fmcc_nonfinite_sum(input->ref, 21) != 0) {
-        /* bad measurement: command no current and keep the state as it was */
-        return reject_sample(state, out, repaired | FMCC_GRASP18_NONFINITE_INPUT);
-    }
-    if (implausible(state, input->q_r)) {
-        return reject_sample(state, out, repaired | FMCC_GRASP18_IMPLAUSIBLE_INPUT);
-    }
-    before = *state;
-    /* the nominal step is the structured one where eq. 7's structure exists */
-    status = dense ? step_dense(state, input, out) : step_structured(state, input, out);
-    /* a finite but extreme measurement or reference (1e300) can overflow on
-     * the way: then, as for a non-finite one, no current and the state as it
-     * was, so one bad sample does not poison the observers */
-    if (fmcc_nonfinite_sum(out->current, 18) + fmcc_nonfinite_sum(out->accel_ref, 18)
-        + fmcc_nonfinite_sum(out->tau_dis, 18) + fmcc_nonfinite_sum(out->x_F, 21)
-        + fmcc_nonfinite_sum(out->dx_F, 21) + fmcc_nonfinite_sum(out->f_F, 21)
-        + fmcc_nonfinite_sum(out->value_L, 27) + fmcc_nonfinite_sum(state->z_v, 18)
-        + fmcc_nonfinite_sum(state->w_dis, 18) + fmcc_nonfinite_sum(state->w_reac, 18)
-        + fmcc_nonfinite_sum(state->latched, 21) != 0) {
-        *state = before;
-        return reject_sample(state, out, repaired | FMCC_GRASP18_NONFINITE_RESULT);
-    }
-    for (i = 0; i < 18; ++i) {
-        state->q_last[i] = input->q_r[i];
-    }
-    state->rejected = 0;
-    status |= repaired;
-    out->status = status;
-    return status;
-}
-
-int fmcc_grasp18_step(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out)
-{
-    return step_checked(state, input, out, 0);
-}
-
-#ifdef FMCC_DENSE_VARIANT
-int fmcc_grasp18_step_dense(fmcc_grasp18_state *state, const fmcc_grasp18_input *input, fmcc_grasp18_output *out)
-{
-    return step_checked(state, input, out, 1);
-}
-#endif

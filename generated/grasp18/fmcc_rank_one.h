@@ -74,7 +74,7 @@ static inline void fmcc_rank_one_solution(int n, int count, const int *slots, co
     }
 }
 
-/* The rank test of one substitution (eq. 9, fmcc/linalg.py
+/* The rank test of one substitution (eq. 9, fmcc/schemes/function_modes/fallback/linalg.py
  * substitution_passes): the sine of the angle between the substituted row l
  * and the span of A's other rows exceeds tolerance. With the trial matrix T
  * (A with row slot replaced by l) the sine is 1 / (|l| |T^-1 e_slot|); T is

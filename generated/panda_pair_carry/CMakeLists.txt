@@ -23,7 +23,7 @@ if(UNIX)
 endif()
 
 if(FMCC_PANDA_PAIR_CARRY_HARNESS)
-    add_executable(fmcc_panda_pair_carry_harness harness.c fmcc_panda_pair_carry_sim.c)
+    add_executable(fmcc_panda_pair_carry_harness harness.c fmcc_modes_harness.c fmcc_panda_pair_carry_sim.c)
     target_link_libraries(fmcc_panda_pair_carry_harness PRIVATE fmcc_panda_pair_carry)
     set_target_properties(fmcc_panda_pair_carry_harness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 endif()

@@ -23,7 +23,7 @@ if(UNIX)
 endif()
 
 if(FMCC_PLANAR3_FIG3A_HARNESS)
-    add_executable(fmcc_planar3_fig3a_harness harness.c fmcc_planar3_fig3a_sim.c)
+    add_executable(fmcc_planar3_fig3a_harness harness.c fmcc_varm_harness.c fmcc_planar3_fig3a_sim.c)
     target_link_libraries(fmcc_planar3_fig3a_harness PRIVATE fmcc_planar3_fig3a)
     set_target_properties(fmcc_planar3_fig3a_harness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 endif()

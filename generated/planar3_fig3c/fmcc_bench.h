@@ -28,11 +28,15 @@ static inline int fmcc_compare_doubles(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* The q-quantile of times[0 .. n-1], sorting them in place. */
+/* The q-quantile of times[0 .. n-1], sorting them in place; -1 for no
+ * times (a variant that never ran). */
 static inline double fmcc_percentile(double *times, long n, double q)
 {
+    if (n <= 0) {
+        return -1;
+    }
     qsort(times, (size_t)n, sizeof times[0], fmcc_compare_doubles);
-    return times[(long)(n * q)];
+    return times[(long)(n * q) < n ? (long)(n * q) : n - 1];
 }
 
 /* One timed run of a busy loop; *sink starts and ends it (a volatile the

@@ -5,14 +5,16 @@ LDLIBS = -lm
 P = fmcc_planar5_fig5a
 CONTROLLER = fmcc_planar5_fig5a.c fmcc_planar5_fig5a_kinematics.c
 SIM = fmcc_planar5_fig5a_sim.c
-HEADERS = fmcc_bench.h fmcc_trajectory.h fmcc_real.h fmcc_planar5_fig5a.h fmcc_planar5_fig5a_kinematics.h fmcc_planar5_fig5a_sim.h
+# the harness: its spec's tables and adapters (harness.c), then the runtime
+HARNESS = harness.c fmcc_varm_harness.c
+HEADERS = fmcc_bench.h fmcc_cholesky.h fmcc_trajectory.h fmcc_varm_harness.h fmcc_real.h harness_config.h fmcc_planar5_fig5a.h fmcc_planar5_fig5a_kinematics.h fmcc_planar5_fig5a_sim.h
 
 .PHONY: all test trajectory bench lib clean
 
 all: harness
 
-harness: harness.c fmcc_bench.h fmcc_trajectory.h $(CONTROLLER) $(SIM) fmcc_planar5_fig5a.h fmcc_planar5_fig5a_kinematics.h fmcc_planar5_fig5a_sim.h
-	$(CC) $(CFLAGS) -o $@ harness.c $(CONTROLLER) $(SIM) $(LDLIBS)
+harness: $(HARNESS) $(CONTROLLER) $(SIM) $(HEADERS)
+	$(CC) $(CFLAGS) -o $@ $(HARNESS) $(CONTROLLER) $(SIM) $(LDLIBS)
 
 test: harness
 	./harness

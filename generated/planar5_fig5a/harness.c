@@ -3,6 +3,9 @@
  * Closed-loop harness of "planar5_fig5a": the generated controller drives the
  * generated arm dynamics M(theta) theta'' + h + g = tau (eq. 4), integrated
  * with fixed-step RK4 (step 0.0005 s, 40000 steps) on (theta, dtheta, s).
+ * This file holds what is particular to the spec: the reference's tables and
+ * the adapters of the CasADi functions (fmcc_planar5_fig5a_sim.h); the harness itself
+ * is fmcc_varm_harness.c, its sizes harness_config.h.
  *
  *   ./harness                 run the closed loop and its checks ("N passed, N failed")
  *   ./harness --csv FILE      also write the trajectory (every 100 steps)
@@ -15,50 +18,51 @@
  *                             printing a checksum (counting its instructions
  *                             on a target: fmcc bench --target)
  */
-#define _POSIX_C_SOURCE 199309L
-#include <math.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <time.h>
-
-#include "fmcc_bench.h"
-#include "fmcc_trajectory.h"
-#include "fmcc_planar5_fig5a.h"
+#include "fmcc_varm_harness.h"
 #include "fmcc_planar5_fig5a_sim.h"
 
-typedef FMCC_REAL real;
+typedef fmcc_real real;
 
-#define M 5
-#define N 2
-#define STATE (2 * M + 1)
-#define STEP 0.0005
-#define STEPS 40000
-#define RECORD_EVERY 100
-/* H may rise by at most this much per step (RK4's truncation and rounding) */
-#define H_TOLERANCE 3.852399336e-07
-#define SETTLE_SPEED 0.001
-#define CHECKPOINTS 4
-/* 1 when every X* is constant: only then does eq. 20 hold and the arm come to rest */
-#define CONSTANT_GOALS 1
+#define M FMCC_VARM_M
+#define N FMCC_VARM_N
 
-/* states from the NumPy reference (fmcc/varm/reference.py) and the torques
- * and ds/dt it computes there */
-static const real checkpoint_state[CHECKPOINTS][STATE] = {
+/* states from the NumPy reference (fmcc/schemes/virtual_arms/reference/step.py)
+ * and the torques and ds/dt it computes there */
+const real fmcc_varm_checkpoint_state[FMCC_VARM_CHECKPOINTS][FMCC_VARM_STATE] = {
     { 1.3050029237453802, 0.8079407897364937, 0.515325561042142, 0.2858013800881416, 0.053930702381656426, -0.23326223842896354, -0.1830535891600027, -0.9094496121951097, -0.9024845785456639, 0.9983522301301428, 0.2523691115879877 },
     { 0.734510201669824, 0.43494755222514203, 0.9741861932592554, 0.8976776081085488, 0.844231037608741, -0.21519067133044367, -0.013953962536514819, 0.3533787036621321, -0.8783945740838879, 0.11119223384144683, -0.12854839546989846 },
     { 1.3796511733349222, 0.06421443731219101, 0.679181533021365, 0.8700885023275033, 0.2273185251609081, 0.790896478828252, 0.74439093604867, -0.9629655646595785, 0.41499113467435467, -0.9976006328263427, 0.10336396555366448 },
     { 0.9366670521756527, 0.2032528361145648, 0.32494264457560607, 0.8062153310270436, 0.31645208740449016, -0.7019228329328884, 0.3970239806366216, -0.10291179847924758, 0.597878981926268, -0.5289670853876571, -0.0802153456817137 },
 };
-static const real checkpoint_output[CHECKPOINTS][M + 1] = {
+const real fmcc_varm_checkpoint_output[FMCC_VARM_CHECKPOINTS][M + 1] = {
     { -470.7556614, -175.0987009, 18.92132055, 59.94653386, 27.14839988, -5.081624857e-05 },
     { -205.8264168, -92.71951617, 33.57412031, 121.6554666, 98.35439766, -2.759256673e-05 },
     { -409.4641947, -181.3051332, 51.75000786, 142.8136746, 97.68587271, -4.761352779e-05 },
     { -300.7313451, -143.6712209, 5.258068674, 92.75852232, 74.26176315, -3.568057039e-05 },
 };
-static const real initial_state[STATE] = { 1.0, 0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1 };
+const real fmcc_varm_initial_state[FMCC_VARM_STATE] = { 1.0, 0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1 };
 
-static void call_desired(real t, real xdes[2 * N])
+const char *const fmcc_varm_trajectory_columns[FMCC_VARM_COLUMNS] = {
+    "t",
+    "theta:1",
+    "theta:2",
+    "theta:3",
+    "theta:4",
+    "theta:5",
+    "dtheta:1",
+    "dtheta:2",
+    "dtheta:3",
+    "dtheta:4",
+    "dtheta:5",
+    "s",
+    "H",
+    "desired:joint3.x",
+    "desired:joint3.y",
+    "desired:hand.x",
+    "desired:hand.y",
+};
+
+void fmcc_varm_desired(real t, real xdes[2 * N])
 {
     const real *arg[1];
     real *res[1];
@@ -69,7 +73,7 @@ static void call_desired(real t, real xdes[2 * N])
     fmcc_planar5_fig5a_desired(arg, res, iw, w, 0);
 }
 
-static void call_mass(const real theta[M], real mass[M * M])
+void fmcc_varm_mass(const real theta[M], real mass[M * M])
 {
     const real *arg[1];
     real *res[1];
@@ -80,7 +84,7 @@ static void call_mass(const real theta[M], real mass[M * M])
     fmcc_planar5_fig5a_mass(arg, res, iw, w, 0);
 }
 
-static void call_bias(const real theta[M], const real dtheta[M], real bias[M])
+void fmcc_varm_bias(const real theta[M], const real dtheta[M], real bias[M])
 {
     const real *arg[2];
     real *res[1];
@@ -92,7 +96,7 @@ static void call_bias(const real theta[M], const real dtheta[M], real bias[M])
     fmcc_planar5_fig5a_bias(arg, res, iw, w, 0);
 }
 
-static real call_energy(const real theta[M], const real dtheta[M], real lambda, const real xdes[2 * N])
+real fmcc_varm_energy(const real theta[M], const real dtheta[M], real lambda, const real xdes[2 * N])
 {
     const real *arg[4];
     real *res[1];
@@ -108,294 +112,7 @@ static real call_energy(const real theta[M], const real dtheta[M], real lambda, 
     return H;
 }
 
-/* Solve A x = b for the symmetric positive definite A (Cholesky, in place);
- * returns 0 when A is not positive definite. CasADi stores A column-major,
- * which for a symmetric matrix is the same. */
-static int cholesky_solve(real A[M * M], real b[M])
-{
-    int i, j, k;
-    for (j = 0; j < M; ++j) {
-        real d = A[j * M + j];
-        for (k = 0; k < j; ++k) {
-            d -= A[j * M + k] * A[j * M + k];
-        }
-        if (!(d > 0)) {
-            return 0;
-        }
-        A[j * M + j] = sqrt(d);
-        for (i = j + 1; i < M; ++i) {
-            real v = A[i * M + j];
-            for (k = 0; k < j; ++k) {
-                v -= A[i * M + k] * A[j * M + k];
-            }
-            A[i * M + j] = v / A[j * M + j];
-        }
-    }
-    for (i = 0; i < M; ++i) {
-        for (k = 0; k < i; ++k) {
-            b[i] -= A[i * M + k] * b[k];
-        }
-        b[i] /= A[i * M + i];
-    }
-    for (i = M - 1; i >= 0; --i) {
-        for (k = i + 1; k < M; ++k) {
-            b[i] -= A[k * M + i] * b[k];
-        }
-        b[i] /= A[i * M + i];
-    }
-    return 1;
-}
-
-/* d/dt (theta, dtheta, s) of the closed loop; tau and sdot are also returned */
-static int derivative(real t, const real x[STATE], real dx[STATE], real tau[M])
-{
-    fmcc_planar5_fig5a_state state;
-    real xdes[2 * N], mass[M * M], bias[M];
-    int j;
-    state.s = x[2 * M];
-    call_desired(t, xdes);
-    fmcc_planar5_fig5a_control(&state, x, x + M, xdes, tau, &dx[2 * M]);
-    call_mass(x, mass);
-    call_bias(x, x + M, bias);
-    for (j = 0; j < M; ++j) {
-        dx[j] = x[M + j];
-        dx[M + j] = tau[j] - bias[j];
-    }
-    return cholesky_solve(mass, dx + M);
-}
-
-static int rk4_step(real t, real x[STATE])
-{
-    real k1[STATE], k2[STATE], k3[STATE], k4[STATE], y[STATE], tau[M];
-    int i, ok = 1;
-    ok &= derivative(t, x, k1, tau);
-    for (i = 0; i < STATE; ++i) y[i] = x[i] + STEP / 2 * k1[i];
-    ok &= derivative(t + STEP / 2, y, k2, tau);
-    for (i = 0; i < STATE; ++i) y[i] = x[i] + STEP / 2 * k2[i];
-    ok &= derivative(t + STEP / 2, y, k3, tau);
-    for (i = 0; i < STATE; ++i) y[i] = x[i] + STEP * k3[i];
-    ok &= derivative(t + STEP, y, k4, tau);
-    for (i = 0; i < STATE; ++i) x[i] += STEP / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
-    return ok;
-}
-
-static real energy_at(real t, const real x[STATE])
-{
-    real xdes[2 * N];
-    call_desired(t, xdes);
-    return call_energy(x, x + M, fmcc_planar5_fig5a_lambda(x[2 * M]), xdes);
-}
-
-static int passed, failed;
-
-static void check(int ok, const char *what)
-{
-    printf("%s: %s\n", ok ? "PASS" : "FAIL", what);
-    if (ok) ++passed; else ++failed;
-}
-
-/* the trajectory's columns: t, theta, dtheta, s, H, each goal X_v^*(t) */
-#define COLUMNS (2 + STATE + 2 * N)
-static const char *const trajectory_columns[COLUMNS] = {
-    "t",
-    "theta:1",
-    "theta:2",
-    "theta:3",
-    "theta:4",
-    "theta:5",
-    "dtheta:1",
-    "dtheta:2",
-    "dtheta:3",
-    "dtheta:4",
-    "dtheta:5",
-    "s", "H",
-    "desired:joint3.x", "desired:joint3.y",
-    "desired:hand.x", "desired:hand.y",
-};
-
-static void write_row(FILE *csv, FILE *trajectory, real t, const real x[STATE], real H)
-{
-    int i;
-    if (csv) {
-        fprintf(csv, "%.17g", t);
-        for (i = 0; i < STATE; ++i) fprintf(csv, ",%.17g", x[i]);
-        fprintf(csv, ",%.17g\n", H);
-    }
-    if (trajectory) {
-        double row[COLUMNS];
-        real xdes[2 * N];
-        call_desired(t, xdes);
-        row[0] = t;
-        for (i = 0; i < STATE; ++i) row[1 + i] = x[i];
-        row[1 + STATE] = H;
-        for (i = 0; i < 2 * N; ++i) row[2 + STATE + i] = xdes[i];
-        fmcc_trajectory_row(trajectory, row, COLUMNS);
-    }
-}
-
-static int run(const char *csv_path, const char *trajectory_path)
-{
-    real x[STATE], H, H_prev, rise = 0, speed = 0;
-    FILE *csv = NULL, *trajectory = NULL;
-    long k;
-    int i, c, ok = 1;
-    double worst = 0;
-    for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
-    if (csv_path) {
-        csv = fopen(csv_path, "w");
-        if (!csv) {
-            fprintf(stderr, "cannot write %s\n", csv_path);
-            return 2;
-        }
-        fprintf(csv, "t");
-        for (i = 0; i < M; ++i) fprintf(csv, ",theta%d", i + 1);
-        for (i = 0; i < M; ++i) fprintf(csv, ",dtheta%d", i + 1);
-        fprintf(csv, ",s,H\n");
-    }
-    if (trajectory_path) {
-        trajectory = fmcc_trajectory_open(trajectory_path, "virtual_arms", trajectory_columns, COLUMNS);
-        if (!trajectory) {
-            fprintf(stderr, "cannot write %s\n", trajectory_path);
-            return 2;
-        }
-    }
-    /* the controller agrees with the reference at the recorded states */
-    for (c = 0; c < CHECKPOINTS; ++c) {
-        real dx[STATE], tau[M];
-        derivative(0, checkpoint_state[c], dx, tau);
-        for (i = 0; i < M; ++i) {
-            double e = fabs(tau[i] - checkpoint_output[c][i]) / (1 + fabs(checkpoint_output[c][i]));
-            if (e > worst) worst = e;
-        }
-        {
-            double e = fabs(dx[2 * M] - checkpoint_output[c][M]) / (1 + fabs(checkpoint_output[c][M]));
-            if (e > worst) worst = e;
-        }
-    }
-    printf("largest relative difference from the reference: %.3g\n", worst);
-    check(worst <= 1e-9, "tau and ds/dt agree with the reference at its states (1e-9)");
-    H_prev = energy_at(0, x);
-    write_row(csv, trajectory, 0, x, H_prev);
-    for (k = 0; k < STEPS; ++k) {
-        ok &= rk4_step(k * STEP, x);
-        H = energy_at((k + 1) * STEP, x);
-        if (H - H_prev > rise) rise = H - H_prev;
-        H_prev = H;
-        if ((k + 1) % RECORD_EVERY == 0 || k + 1 == STEPS) write_row(csv, trajectory, (k + 1) * STEP, x, H);
-    }
-    if (csv) fclose(csv);
-    if (trajectory && fmcc_trajectory_close(trajectory) != 0) {
-        fprintf(stderr, "cannot write %s\n", trajectory_path);
-        return 2;
-    }
-    for (i = 0; i < STATE; ++i) {
-        ok &= fabs(x[i]) <= 1e300; /* false for NaN and infinity */
-    }
-    check(ok, "M(theta) stays positive definite and the state finite along the run");
-    for (i = 0; i < M; ++i) {
-        if (fabs(x[M + i]) > speed) speed = fabs(x[M + i]);
-    }
-    printf("largest rise of H in one step: %.3g (tolerance %.3g); final |dtheta| %.3g\n",
-           rise, H_TOLERANCE, speed);
-    if (CONSTANT_GOALS) {
-        check(rise <= H_TOLERANCE, "H (eq. 11) is non-increasing along the run");
-        check(speed <= SETTLE_SPEED, "the arm comes to rest (eq. 20: H decreases until dtheta = 0)");
-    }
-    printf("%d passed, %d failed\n", passed, failed);
-    return failed ? 1 : 0;
-}
-
-static int run_eval(void)
-{
-    real x[STATE], xdes[2 * N], dx[STATE], tau[M], mass[M * M], bias[M];
-    fmcc_planar5_fig5a_state state;
-    int i;
-    for (;;) {
-        for (i = 0; i < STATE; ++i) {
-            if (scanf("%lf", &x[i]) != 1) return 0;
-        }
-        for (i = 0; i < 2 * N; ++i) {
-            if (scanf("%lf", &xdes[i]) != 1) return 1;
-        }
-        state.s = x[2 * M];
-        fmcc_planar5_fig5a_control(&state, x, x + M, xdes, tau, &dx[2 * M]);
-        call_mass(x, mass);
-        call_bias(x, x + M, bias);
-        for (i = 0; i < M; ++i) dx[M + i] = tau[i] - bias[i];
-        cholesky_solve(mass, dx + M);
-        for (i = 0; i < M; ++i) printf("%.17g ", tau[i]);
-        printf("%.17g ", dx[2 * M]);
-        for (i = 0; i < M; ++i) printf("%.17g ", dx[M + i]);
-        printf("%.17g\n", call_energy(x, x + M, fmcc_planar5_fig5a_lambda(x[2 * M]), xdes));
-    }
-}
-
-/* Time the controller (all subsystems and their sum) on the run's states. */
-static int run_bench(long count)
-{
-    static double times[100000], noise[100000];
-    real x[STATE], xdes[2 * N], tau[M], sdot;
-    fmcc_planar5_fig5a_state state;
-    long k, n = count < 100000 ? count : 100000;
-    int i;
-    double median;
-    for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
-    for (k = 0; k < n; ++k) {
-        double start;
-        call_desired((k % STEPS) * STEP, xdes);
-        state.s = x[2 * M];
-        start = fmcc_now_ns();
-        fmcc_planar5_fig5a_control(&state, x, x + M, xdes, tau, &sdot);
-        times[k] = fmcc_now_ns() - start;
-        if (k % STEPS == STEPS - 1) {
-            for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
-        } else {
-            rk4_step((k % STEPS) * STEP, x);
-        }
-    }
-    median = fmcc_percentile(times, n, 0.5);
-    fmcc_time_noise(noise, n, median);
-    printf("steps %ld median_ns %.1f p999_ns %.1f noise_median_ns %.1f noise_p999_ns %.1f\n", n, median,
-           fmcc_percentile(times, n, 0.999), fmcc_percentile(noise, n, 0.5), fmcc_percentile(noise, n, 0.999));
-    return 0;
-}
-
-/* --repeat N: the controller N times from the initial state and the desired
- * point at t = 0 (two runs, N and 0, differenced: the controller alone). */
-static int run_repeat(long count)
-{
-    real x[STATE], xdes[2 * N], tau[M], sdot = 0;
-    fmcc_planar5_fig5a_state state;
-    double checksum = 0;
-    long k;
-    int i;
-    for (i = 0; i < STATE; ++i) x[i] = initial_state[i];
-    call_desired(0, xdes);
-    for (k = 0; k < count; ++k) {
-        state.s = x[2 * M];
-        fmcc_planar5_fig5a_control(&state, x, x + M, xdes, tau, &sdot);
-        checksum += (double)tau[0];
-    }
-    printf("repeated the controller %ld times: checksum %.9g\n", count, checksum);
-    return 0;
-}
-
 int main(int argc, char **argv)
 {
-    if (argc >= 3 && strcmp(argv[1], "--repeat") == 0) {
-        return run_repeat(atol(argv[2]));
-    }
-    if (argc >= 2 && strcmp(argv[1], "--eval") == 0) {
-        return run_eval();
-    }
-    if (argc >= 2 && strcmp(argv[1], "--bench") == 0) {
-        return run_bench(argc >= 3 ? atol(argv[2]) : 100000);
-    }
-    if (argc >= 3 && strcmp(argv[1], "--csv") == 0) {
-        return run(argv[2], NULL);
-    }
-    if (argc >= 3 && strcmp(argv[1], "--trajectory") == 0) {
-        return run(NULL, argv[2]);
-    }
-    return run(NULL, NULL);
+    return fmcc_varm_main(argc, argv);
 }

@@ -23,7 +23,7 @@ if(UNIX)
 endif()
 
 if(FMCC_PLANAR5_FIG5B_HARNESS)
-    add_executable(fmcc_planar5_fig5b_harness harness.c fmcc_planar5_fig5b_sim.c)
+    add_executable(fmcc_planar5_fig5b_harness harness.c fmcc_varm_harness.c fmcc_planar5_fig5b_sim.c)
     target_link_libraries(fmcc_planar5_fig5b_harness PRIVATE fmcc_planar5_fig5b)
     set_target_properties(fmcc_planar5_fig5b_harness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 endif()

@@ -1,7 +1,7 @@
 # fmcc's build targets beside the host (docs/targets.md). Part of fmcc,
 # copied verbatim into a generated directory and included by its Makefile,
 # which defines P (the prefix), CONTROLLER (the controller's sources),
-# SIM (the plant's) and HEADERS.
+# SIM (the plant's), HARNESS (the harness's) and HEADERS.
 #
 #   make target TARGET=cortex-m4f   the controller alone, cross-compiled, and
 #                                   its size (text, data, bss)
@@ -62,10 +62,10 @@ $(TARGET_DIR)/%.o: %.c $(HEADERS)
 	@mkdir -p $(TARGET_DIR)
 	$(TARGET_CC) $(TARGET_CFLAGS) -fstack-usage -fcallgraph-info=su -c $< -o $@
 
-$(TARGET_DIR)/harness: harness.c $(CONTROLLER) $(SIM) $(HEADERS)
+$(TARGET_DIR)/harness: $(HARNESS) $(CONTROLLER) $(SIM) $(HEADERS)
 	@mkdir -p $(TARGET_DIR)
 	$(TARGET_CC) $(TARGET_STRICT) $(TARGET_ARCH_FLAGS) -DFMCC_REAL=$(REAL) -Wno-double-promotion -static \
-		-o $@ harness.c $(CONTROLLER) $(SIM) -lm
+		-o $@ $(HARNESS) $(CONTROLLER) $(SIM) -lm
 
 target-test: target-known $(TARGET_DIR)/harness
 ifeq ($(TARGET_RUN),)

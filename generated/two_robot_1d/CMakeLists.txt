@@ -23,7 +23,7 @@ if(UNIX)
 endif()
 
 if(FMCC_TWO_ROBOT_1D_HARNESS)
-    add_executable(fmcc_two_robot_1d_harness harness.c fmcc_two_robot_1d_sim.c)
+    add_executable(fmcc_two_robot_1d_harness harness.c fmcc_modes_harness.c fmcc_two_robot_1d_sim.c)
     target_link_libraries(fmcc_two_robot_1d_harness PRIVATE fmcc_two_robot_1d)
     set_target_properties(fmcc_two_robot_1d_harness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 endif()

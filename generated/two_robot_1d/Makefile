@@ -5,16 +5,19 @@ LDLIBS = -lm
 P = fmcc_two_robot_1d
 CONTROLLER = fmcc_two_robot_1d.c fmcc_two_robot_1d_kinematics.c
 SIM = fmcc_two_robot_1d_sim.c
+# the harness: its spec's data, and the harness runtime (a translation unit of its own)
+HARNESS = harness.c fmcc_modes_harness.c
 # the C runtime the controller includes (header only: nothing more to compile)
-RUNTIME = fmcc_real.h fmcc_finite.h fmcc_lu.h fmcc_observers.h fmcc_rank_one.h
-HEADERS = fmcc_two_robot_1d.h fmcc_two_robot_1d_kinematics.h fmcc_two_robot_1d_sim.h $(RUNTIME) fmcc_trajectory.h
+RUNTIME = fmcc_real.h fmcc_finite.h fmcc_lu.h fmcc_observers.h fmcc_rank_one.h fmcc_modes_controller.h fmcc_modes_structured.h fmcc_modes_limits.h fmcc_modes_structured_limits.h
+HEADERS = fmcc_two_robot_1d.h fmcc_two_robot_1d_kinematics.h fmcc_two_robot_1d_sim.h $(RUNTIME) harness_config.h fmcc_modes_harness.h \
+          fmcc_report.h fmcc_noise.h fmcc_bench.h fmcc_trajectory.h
 
 .PHONY: all test drives bench harness-lib clean
 
 all: harness
 
-harness: harness.c $(CONTROLLER) $(SIM) fmcc_two_robot_1d.h fmcc_two_robot_1d_kinematics.h fmcc_two_robot_1d_sim.h $(RUNTIME) fmcc_trajectory.h
-	$(CC) $(CFLAGS) -o $@ harness.c $(CONTROLLER) $(SIM) $(LDLIBS)
+harness: $(HARNESS) $(CONTROLLER) $(SIM) $(HEADERS)
+	$(CC) $(CFLAGS) -o $@ $(HARNESS) $(CONTROLLER) $(SIM) $(LDLIBS)
 
 test: harness
 	./harness
@@ -23,8 +26,8 @@ drives: harness
 	./harness --drives
 
 # the bench also times the dense-LU variant of the step (FMCC_DENSE_VARIANT)
-harness_bench: harness.c $(CONTROLLER) $(SIM) fmcc_two_robot_1d.h fmcc_two_robot_1d_kinematics.h fmcc_two_robot_1d_sim.h $(RUNTIME) fmcc_trajectory.h
-	$(CC) $(CFLAGS) -DFMCC_DENSE_VARIANT -o $@ harness.c $(CONTROLLER) $(SIM) $(LDLIBS)
+harness_bench: $(HARNESS) $(CONTROLLER) $(SIM) $(HEADERS)
+	$(CC) $(CFLAGS) -DFMCC_DENSE_VARIANT -o $@ $(HARNESS) $(CONTROLLER) $(SIM) $(LDLIBS)
 
 bench: harness_bench
 	./harness_bench --bench 100000 | grep -v '^input '
@@ -33,8 +36,8 @@ bench: harness_bench
 # fmcc simulate --plant mujoco, docs/mujoco.md)
 harness-lib: lib$(P)_harness.so
 
-lib$(P)_harness.so: harness.c $(CONTROLLER) $(SIM) fmcc_two_robot_1d.h fmcc_two_robot_1d_kinematics.h fmcc_two_robot_1d_sim.h $(RUNTIME) fmcc_trajectory.h
-	$(CC) $(CFLAGS) -fPIC -shared -DFMCC_EXTERNAL_PLANT -o $@ harness.c $(CONTROLLER) $(SIM) $(LDLIBS)
+lib$(P)_harness.so: $(HARNESS) $(CONTROLLER) $(SIM) $(HEADERS)
+	$(CC) $(CFLAGS) -fPIC -shared -DFMCC_EXTERNAL_PLANT -o $@ $(HARNESS) $(CONTROLLER) $(SIM) $(LDLIBS)
 
 clean:
 	rm -f harness harness_bench lib$(P)_harness.so *.o

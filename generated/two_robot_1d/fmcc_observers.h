@@ -3,7 +3,7 @@
  * of fmcc, copied verbatim into a generated directory (docs/runtime.md).
  *
  * Three discretised first-order stages per motor, each y += a (u - y)
- * (fmcc/schemes/function_modes/model/discrete.py):
+ * (fmcc/schemes/function_modes/derive/discrete.py):
  *   pseudo-derivative     z_v    -> q_r,  dq = g_vel (q_r - z_v)
  *   disturbance observer  w_dis  -> tau + g_dis J_n dq,   tau_dis = w_dis - g_dis J_n dq
  *   reaction observer     w_reac -> tau + g_reac J_n dq,  tau_reac = w_reac - g_reac J_n dq
