@@ -19,22 +19,16 @@ from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DELAY_MAX, DRIVE
                                                    DRIVE_MAX_RAMP, DRIVE_RAMP, RELEASE_SHARE,
                                                    RELEASE_TIME_CONSTANTS, SEGMENT_KINDS)
 from fmcc.schemes.function_modes.derive.plant import theta_size
+from fmcc.schemes.function_modes.emit.controller import ControllerSizes
 from fmcc.schemes.function_modes.kinds import KINDS
 
 Values = tuple[str, ...]
 
 
 @dataclass(frozen=True)
-class HarnessConfig:
-    """``harness_config.h``: what the runtime needs at compile time."""
-    name: str
-    P: str
-    PU: str
-    M: int
-    F: int
-    L: int
-    L_alloc: int
-    N: int
+class HarnessConfig(ControllerSizes):
+    """``harness_config.h``: what the runtime needs at compile time: the
+    controller's sizes and these."""
     plant_size: int
     body_forces: int
     steps: int
@@ -219,7 +213,7 @@ def harness_contexts(derived, tuning, table, plan) -> tuple[HarnessConfig, Harne
     singular = plan.singular
     singular_moves = singular.moves if singular is not None else ()
     config = HarnessConfig(
-        name=ir.name, P=P, PU=P.upper(), M=ir.M, F=F, L=L, L_alloc=max(1, L), N=ir.M,
+        name=ir.name, P=P, PU=P.upper(), M=ir.M, F=F, L=L, L_alloc=max(1, L), N=ir.M, R=len(ir.roles),
         plant_size=sim.plant_size, body_forces=max(3 * len(sim.bodies), 1),
         steps=int(round(sim.duration / ir.sample_time)), sample_time=c_number(ir.sample_time),
         switches=len(sim.role_schedule), segments=len(plan.steps), checks=len(sim.checks),
