@@ -31,7 +31,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable, Union
 
-from fmcc.robots.urdf import Joint
+from fmcc.robots.urdf import Joint, unit_axis
 from fmcc.spec import expr
 
 #: a scalar while building: a float constant or an AST
@@ -108,8 +108,8 @@ def fixed(xyz, rpy) -> Transform:
 
 
 def _unit(axis) -> tuple[float, float, float]:
-    length = math.sqrt(sum(a * a for a in axis))
-    return tuple(a / length for a in axis)
+    """The unit axis; the reader refuses the axes this cannot scale."""
+    return unit_axis(tuple(float(a) for a in axis))
 
 
 def motion(joint: Joint, q: expr.Node) -> Transform:

@@ -20,6 +20,17 @@ from pathlib import Path
 PACKAGE_SCHEME = "package://"
 
 
+class PackageEscape(ValueError):
+    """A ``package://NAME/REST`` whose REST leads out of the package's
+    directory (``..``, an absolute REST, or a link pointing outside)."""
+
+    def __init__(self, name: str, root: Path, target: Path):
+        super().__init__(name)
+        self.name = name
+        self.root = root
+        self.target = target
+
+
 class PackageNotFound(LookupError):
     def __init__(self, name: str, searched: list[Path]):
         super().__init__(name)
@@ -52,10 +63,23 @@ def package_directory(name: str) -> Path:
 
 def resolve_reference(reference: str, relative_to: Path) -> Path:
     """The file ``reference`` names; a plain path is relative to the
-    directory ``relative_to``. Raises :class:`PackageNotFound`."""
+    directory ``relative_to``. Raises :class:`PackageNotFound`, and
+    :class:`PackageEscape` for a package path that leaves its package."""
     if reference.startswith(PACKAGE_SCHEME):
         name, _, rest = reference[len(PACKAGE_SCHEME):].partition("/")
-        return package_directory(name) / rest
+        root = package_directory(name)
+        # a package URI names a file of that package and nothing else: the
+        # path is resolved (``..`` and links followed) and must stay below
+        # the package's real directory; ``Path(root) / "/etc"`` would be
+        # /etc, and ``a/../../..`` climbs out
+        real_root = root.resolve()
+        try:
+            target = (real_root / rest).resolve()
+        except RuntimeError:        # a loop of links (Python < 3.13 raises, not OSError)
+            raise PackageEscape(name, real_root, real_root / rest) from None
+        if target != real_root and real_root not in target.parents:
+            raise PackageEscape(name, real_root, target)
+        return target
     if reference.startswith("file://"):
         return Path(reference[len("file://"):])
     return relative_to / reference

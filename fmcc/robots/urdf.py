@@ -19,6 +19,8 @@ read past.
 from __future__ import annotations
 
 import math
+import re
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.parsers import expat
@@ -106,6 +108,8 @@ class Inertial:
     rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     #: ixx, ixy, ixz, iyy, iyz, izz
     inertia: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    #: the <inertia> element (None without one)
+    location: Location | None = None
 
 
 @dataclass(frozen=True)
@@ -132,18 +136,60 @@ class Robot:
         return [name for name in self.links if name not in parents]
 
 
+#: a number as the XML Schema writes a decimal or a double (XSD 1.1 §3.3.3,
+#: §3.3.5): ASCII digits, at most one point, an optional exponent. Python's
+#: float() is wider (it takes ``0_3`` as 3.0 and full-width digits), so a
+#: value it reads would not mean the same to another URDF reader. XSD's
+#: INF and NaN are lexically doubles but no URDF value may be non-finite,
+#: so they are refused with the rest.
+XSD_NUMBER = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?")
+#: the whitespace that separates a list's items in XML (XML 1.0 §2.3, S)
+XML_SPACE = " \t\r\n"
+
+
+def _number(text: str) -> float | None:
+    """``text`` as a finite float, or None when it is not an XSD number or
+    is too large to be finite (``1e400``)."""
+    if not XSD_NUMBER.fullmatch(text):
+        return None
+    value = float(text)
+    return value if math.isfinite(value) else None
+
+
 def _floats(element: _Element, name: str, count: int, default: tuple[float, ...]) -> tuple[float, ...]:
     text = element.attributes.get(name)
     if text is None:
         return default
-    try:
-        values = tuple(float(v) for v in text.split())
-    except ValueError:
-        values = ()
-    if len(values) != count or not all(math.isfinite(v) for v in values):
-        raise UrdfError(f"<{element.tag} {name}=\"{text}\">: expected {count} finite numbers",
-                        element.location)
+    items = re.split(f"[{XML_SPACE}]+", text.strip(XML_SPACE)) if text.strip(XML_SPACE) else []
+    values = tuple(_number(item) for item in items)
+    if len(values) != count or None in values:
+        bad = next((item for item, value in zip(items, values) if value is None), None)
+        why = f" ({bad!r} is not a finite decimal number)" if bad is not None else ""
+        raise UrdfError(f"<{element.tag} {name}={_quoted(text)}>: expected {count} finite numbers"
+                        + why, element.location)
     return values
+
+
+def _quoted(text: str) -> str:
+    """An attribute's value as an error shows it: one line, at most 40
+    characters (an attribute may hold a newline or a megabyte)."""
+    shown = text if len(text) <= 40 else text[:37] + "..."
+    return '"' + shown.encode("unicode_escape").decode("ascii") + '"'
+
+
+def unit_axis(axis: tuple[float, ...]) -> tuple[float, ...] | None:
+    """``axis`` scaled to length 1, or None when it is zero or its largest
+    component is denormal. Scaled by its largest component first: the sum
+    of squares of ``1e200 1e200 0`` overflows to inf (the axis would become
+    zero) and that of ``1e-200 0 0`` underflows to 0; after the scaling the
+    largest component is ±1 and the sum is between 1 and 3. An axis along
+    ±x, ±y or ±z is exactly one unit component either way."""
+    largest = max(abs(a) for a in axis)
+    if not largest >= sys.float_info.min:
+        return None
+    scaled = tuple(a / largest for a in axis)
+    length = math.sqrt(sum(a * a for a in scaled))
+    return tuple(a / length for a in scaled)
 
 
 def _optional_float(element: _Element, name: str) -> float | None:
@@ -176,8 +222,14 @@ def _joint(element: _Element) -> Joint:
     rpy = _floats(origin, "rpy", 3, (0.0, 0.0, 0.0)) if origin is not None else (0.0, 0.0, 0.0)
     axis_element = element.find("axis")
     axis = _floats(axis_element, "xyz", 3, (1.0, 0.0, 0.0)) if axis_element is not None else (1.0, 0.0, 0.0)
-    if kind in MOVABLE and not any(axis):
-        raise UrdfError(f"joint '{name}' has a zero axis", (axis_element or element).location)
+    if kind in MOVABLE:
+        unit = unit_axis(axis)
+        if unit is None:
+            what = "a zero axis" if not any(axis) else \
+                "an axis too small to give a direction (its largest component is denormal)"
+            raise UrdfError(f"joint '{name}' has {what}",
+                            (axis_element if axis_element is not None else element).location)
+        axis = unit
     limit_element = element.find("limit")
     limit = None
     if limit_element is not None:
@@ -246,6 +298,42 @@ INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 MOMENT_ROUNDING = 1e-12
 
 
+#: how far a principal moment may be below zero, or the triangle
+#: inequality missed, relative to the largest entry of the tensor: exporters
+#: round each entry to a few digits, so a thin rod's zero moment comes out as
+#: -5e-19 (ANYmal's hatch) and its I1 + I2 = I3 as slightly less. Beyond it
+#: the tensor is no body's: Romeo's hip has a moment of -0.0027 kg·m², and
+#: PR2's sensor mount 0.01 > 0.002, the sum of the other two.
+TENSOR_ROUNDING = 1e-6
+
+
+def inertia_problem(inertia: tuple[float, ...]) -> str | None:
+    """Why the tensor (ixx, ixy, ixz, iyy, iyz, izz) is not a rigid body's,
+    or None: its principal moments must be positive (positive-definite, a
+    moment within rounding of zero read as a thin rod's zero) and each at
+    most the sum of the other two (I_x = ∫(y² + z²) dm, ...); MuJoCo
+    refuses a body whose tensor is not, long after ``check`` passed."""
+    xx, xy, xz, yy, yz, zz = inertia
+    scale = max(abs(v) for v in inertia)
+    if scale == 0.0:
+        return None     # a point mass: no tensor given
+    import numpy as np  # only this check needs numpy; the reader does not
+    # scaled first, as the axes are: 1e200² overflows, 1e-200² underflows
+    tensor = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]) / scale
+    moments = np.linalg.eigvalsh(tensor)
+    slack = TENSOR_ROUNDING + MOMENT_ROUNDING / scale
+    shown = ", ".join(f"{m * scale:.6g}" for m in moments)
+    if min(moments) < -slack:
+        return f"is not positive-definite (principal moments {shown} kg·m²)"
+    total = float(sum(moments))
+    for k in range(3):
+        if moments[k] > total - moments[k] + slack:
+            return ("breaks the triangle inequality: principal moment "
+                    f"{moments[k] * scale:.6g} exceeds {(total - moments[k]) * scale:.6g}, the sum of "
+                    "the other two")
+    return None
+
+
 def _inertial(link: _Element) -> Inertial | None:
     """A link's <inertial>: its <mass value>, <origin xyz rpy> and <inertia>;
     None without one or with a zero mass. A negative or non-finite mass, or
@@ -265,13 +353,14 @@ def _inertial(link: _Element) -> Inertial | None:
     rpy = _floats(origin, "rpy", 3, (0.0, 0.0, 0.0)) if origin is not None else (0.0, 0.0, 0.0)
     tensor = element.find("inertia")
     inertia = (0.0,) * 6
+    location = tensor.location if tensor is not None else None
     if tensor is not None:
         inertia = tuple(_floats(tensor, key, 1, (0.0,))[0] for key in INERTIA_KEYS)
         if min(inertia[0], inertia[3], inertia[5]) < -MOMENT_ROUNDING:
             raise UrdfError(f"link '{_name(link)}' has a negative moment of inertia", tensor.location)
         inertia = tuple(max(value, 0.0) if key in ("ixx", "iyy", "izz") else value
                         for key, value in zip(INERTIA_KEYS, inertia))
-    return Inertial(mass, xyz, rpy, inertia) if mass > 0 else None
+    return Inertial(mass, xyz, rpy, inertia, location) if mass > 0 else None
 
 
 class ChainError(ValueError):

@@ -38,7 +38,7 @@ class FunctionModes(Scheme, Campaigns):
                 and not report["stability"]["errors"])
 
     def sources(self, loaded) -> list:
-        from fmcc.robots.packages import PackageNotFound, resolve_reference
+        from fmcc.robots.packages import PackageEscape, PackageNotFound, resolve_reference
         origin = loaded.path.parent if loaded.path else Path.cwd()
         blocks = [a.urdf for a in loaded.spec.arms if getattr(a, "urdf", None)]
         blocks += [t.urdf for t in loaded.spec.arm_types if t.urdf]
@@ -46,7 +46,7 @@ class FunctionModes(Scheme, Campaigns):
         for block in blocks:
             try:
                 found.append(resolve_reference(block.file, origin).resolve())
-            except (PackageNotFound, OSError):
+            except (PackageNotFound, PackageEscape, OSError):
                 pass   # the analysis reports it, located
         return sorted(set(found))
 

@@ -202,7 +202,8 @@ def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
             if arm_type.twin_drives:
                 raise SpecError(base + ("twin_drives",), "an arm type described by URDF drives "
                                 "each joint by its own motor: twin drives are not supported")
-            built = urdf_arm(arm_type.urdf, base + ("urdf",), origin, robots, arm_type.motors)
+            built = urdf_arm(arm_type.urdf, base + ("urdf",), origin, robots, arm_type.motors,
+                             rename(""))
             type_motors, current_sources = built.motors, built.current_sources
             urdf_limits[i] = [replace(l, name=rename(l.name), joint=rename(l.joint)) for l in built.limits]
         elif not arm_type.motors:

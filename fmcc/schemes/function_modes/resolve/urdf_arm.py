@@ -19,14 +19,17 @@ import numpy as np
 
 from fmcc.errors import SpecError, SpecPath, did_you_mean
 from fmcc.robots import kinematics
-from fmcc.robots.packages import PackageNotFound, resolve_reference
-from fmcc.robots.urdf import ChainError, Joint, Robot, UrdfError, chain, read_robot
+from fmcc.robots.packages import PackageEscape, PackageNotFound, resolve_reference
+from fmcc.robots.urdf import ChainError, Joint, Robot, UrdfError, chain, inertia_problem, read_robot
 from fmcc.schemes.function_modes.spec import Motor, Pose, TipFrame, Urdf
 from fmcc.spec import expr
+from fmcc.spec.types import Name
 
 #: the tip's position in the world (m) and its ZYX Euler angles (rad)
 TIP_NAMES = ("tip_x", "tip_y", "tip_z", "tip_roll", "tip_pitch", "tip_yaw")
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: a motor's name: fullmatch, since ``$`` also matches before a final
+#: newline (a joint named "elbow&#10;")
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 @dataclass(frozen=True)
@@ -79,6 +82,10 @@ def _load(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot]) -
         raise SpecError(where, f"unknown package '{missing.name}' in {urdf.file!r}: not found in "
                         "ROS_PACKAGE_PATH, AMENT_PREFIX_PATH nor the installed data packages "
                         f"(searched {len(missing.searched)} places, docs/robots.md)") from None
+    except PackageEscape as escape:
+        raise SpecError(where, f"{urdf.file!r} leads out of package '{escape.name}' (to "
+                        f"{escape.target}): a package:// path must name a file inside "
+                        f"{escape.root}") from None
     if not file.is_file():
         raise SpecError(where, f"no URDF file at {file}")
     file = file.resolve()
@@ -91,9 +98,10 @@ def _load(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot]) -
 
 
 def urdf_arm(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot],
-             listed: list[Motor]) -> UrdfArm:
+             listed: list[Motor], suffix: str = "") -> UrdfArm:
     """Cut the chain and make its motors; ``listed`` are the motors the arm
-    declares itself (each must be one of the chain's joints)."""
+    declares itself (each must be one of the chain's joints); ``suffix`` is
+    what an arm instance appends to the names (``_A``)."""
     robot = _load(urdf, path, origin, robots)
     tip = urdf.tip if isinstance(urdf.tip, str) else urdf.tip.link
     try:
@@ -107,7 +115,7 @@ def urdf_arm(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot]
                         source_first=not missing) from None
     movable = [j for j in joints if j.type != "fixed"]
     for joint in movable:
-        if not _NAME.match(joint.name):
+        if not _NAME.fullmatch(joint.name):
             raise SpecError(path + ("file",), f"joint '{joint.name}' cannot name a motor (a motor "
                             "name is letters, digits and _, not starting with a digit)",
                             source=joint.location)
@@ -127,7 +135,31 @@ def urdf_arm(urdf: Urdf, path: SpecPath, origin: Path, robots: dict[Path, Robot]
         motors.append(motor)
         if source:
             efforts[joint.name] = source
-    return UrdfArm(robot, joints, motors, _limits(movable, urdf, path), efforts)
+    limits = _limits(movable, urdf, path)
+    _check_name_lengths(movable, limits, suffix, path)
+    return UrdfArm(robot, joints, motors, limits, efforts)
+
+
+#: the longest name the spec allows (fmcc/spec/types.py: Name)
+NAME_LENGTH = next(m.max_length for m in Name.__metadata__ if getattr(m, "max_length", None))
+
+
+def _check_name_lengths(movable: list[Joint], limits: tuple[UrdfLimit, ...], suffix: str,
+                        path: SpecPath) -> None:
+    """Refuse, at the joint, a joint whose motor or limit name (with the
+    instance's ``suffix``) would be longer than a spec name may be: the
+    names are checked again when the IR is built, where a URDF's place is
+    no longer known."""
+    derived = {j.name: [j.name] for j in movable}
+    for limit in limits:
+        derived[limit.joint].append(limit.name)
+    for joint in movable:
+        for name in derived[joint.name]:
+            if len(name + suffix) > NAME_LENGTH:
+                raise SpecError(path + ("file",), f"joint '{joint.name[:20]}...' is too long a "
+                                f"name: '{name}{suffix}', derived from it, has {len(name + suffix)} "
+                                f"characters, more than the {NAME_LENGTH} a name may have",
+                                source=joint.location)
 
 
 def _source(joint: Joint) -> str:
@@ -228,6 +260,12 @@ def link_masses(arm: UrdfArm, urdf: Urdf, path: SpecPath, variable: Callable[[st
                                                              placement):
         inertial = arm.robot.inertials.get(link)
         if inertial is not None:
+            problem = inertia_problem(inertial.inertia)
+            if problem:
+                # checked here, not when reading: a link off the chain (a
+                # sensor mount, a foot) may be as its exporter left it
+                raise SpecError(path + ("file",), f"link '{link}' has an inertia that {problem}",
+                                source=inertial.location)
             centre = frame.then(kinematics.fixed(inertial.xyz, (0.0, 0.0, 0.0)))
             rotation = kinematics.nodes([entry for row in frame.R for entry in row])
             found.append(UrdfLink(link, inertial.mass, kinematics.nodes(centre.p), rotation,
