@@ -164,7 +164,7 @@ def _floats(element: _Element, name: str, count: int, default: tuple[float, ...]
     values = tuple(_number(item) for item in items)
     if len(values) != count or None in values:
         bad = next((item for item, value in zip(items, values) if value is None), None)
-        why = f" ({bad!r} is not a finite decimal number)" if bad is not None else ""
+        why = f" ({_quoted(bad)} is not a finite decimal number)" if bad is not None else ""
         raise UrdfError(f"<{element.tag} {name}={_quoted(text)}>: expected {count} finite numbers"
                         + why, element.location)
     return values

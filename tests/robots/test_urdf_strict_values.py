@@ -113,7 +113,8 @@ def test_a_thin_rod_within_rounding_is_accepted(tmp_path):
 
 @pytest.mark.parametrize("reference", [
     "package://example-robot-data//etc/passwd",
-    "package://example-robot-data/robots/../../../../../../../../etc/passwd",
+    # enough ``..`` to reach / from wherever the package is installed
+    "package://example-robot-data/robots/" + "../" * 40 + "etc/passwd",
 ])
 def test_a_package_path_may_not_leave_its_package(reference, tmp_path):
     spec = BASE_SPEC.replace("file: two_link.urdf", f"file: {reference}")
