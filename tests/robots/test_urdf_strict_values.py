@@ -167,3 +167,23 @@ def test_the_reader_gives_a_clean_value_or_a_located_refusal(number, axis, tmp_p
         assert all(math.isfinite(v) for v in joint.xyz + joint.rpy + joint.axis)
         assert math.sqrt(sum(a * a for a in joint.axis)) == pytest.approx(1.0, abs=1e-12)
         assert joint.xyz[2] == float(text)
+
+
+def test_a_link_inside_a_package_may_not_point_out_of_it(tmp_path, monkeypatch):
+    """A package found on ROS_PACKAGE_PATH: its own files resolve, a link in
+    it to a file outside does not (the real path must stay inside)."""
+    package, outside = tmp_path / "packages" / "arm_pkg", tmp_path / "outside"
+    (package / "urdf").mkdir(parents=True)
+    outside.mkdir()
+    (package / "urdf" / "arm.urdf").write_text(BASE_URDF)
+    (outside / "arm.urdf").write_text(BASE_URDF)
+    (package / "urdf" / "elsewhere.urdf").symlink_to(outside / "arm.urdf")
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "packages"))
+    inside = BASE_SPEC.replace("file: two_link.urdf", "file: package://arm_pkg/urdf/arm.urdf")
+    (tmp_path / "spec").mkdir()
+    result = run_in_process("check", _write(tmp_path / "spec", BASE_URDF, inside))
+    assert result.returncode == 0, result.stderr
+    spec = BASE_SPEC.replace("file: two_link.urdf", "file: package://arm_pkg/urdf/elsewhere.urdf")
+    file, line, message = _refusal(_write(tmp_path / "spec", BASE_URDF, spec))
+    assert file == "valid.yaml" and line == _line_of(spec, "file: package"), message
+    assert "leads out of package 'arm_pkg'" in message, message
