@@ -127,3 +127,30 @@ def test_the_cortex_m4f_step_runs_on_qemus_board_and_agrees_with_the_x86_float_b
     assert comparison["states"] == 20 and comparison["decisions_differ"] == 0
     assert comparison["currents_bit_identical"] > 0.8 * comparison["currents"]
     assert comparison["largest_relative_difference"] < 1e-4
+
+
+@pytest.mark.parametrize("target", ["`touch pwned`", "$(touch pwned)", "'; touch pwned; '",
+                                    "$(shell touch pwned)", ""],
+                         ids=["backticks", "dollar_paren", "quotes", "make_shell", "empty"])
+@pytest.mark.parametrize("rule", ["target", "target-test"])
+def test_a_hostile_target_is_printed_and_nothing_runs(target, rule, built):
+    """``make target TARGET='`touch pwned`'`` (issue 27): the unknown-target
+    message went through the shell's echo, which ran the command. Now make
+    prints it itself and no rule sees it, not even under -k -j: exit
+    non-zero, the name printed as given, no file created."""
+    _, directory = built("two_robot_1d")
+    run = subprocess.run(["make", "-s", "-k", "-j2", "-C", str(directory), rule, f"TARGET={target}"],
+                         capture_output=True, text=True)
+    assert run.returncode != 0
+    assert f"unknown TARGET '{target}'" in run.stderr, run.stderr[-2000:]
+    assert not (directory / "pwned").exists()
+
+
+def test_a_hostile_real_is_printed_and_nothing_runs(built):
+    """REAL reaches the compiler's command line as TARGET's directory name
+    does: anything but float or double is refused the same way."""
+    _, directory = built("two_robot_1d")
+    run = subprocess.run(["make", "-s", "-C", str(directory), "target", "TARGET=cortex-m7",
+                          "REAL=`touch pwned`"], capture_output=True, text=True)
+    assert run.returncode != 0 and "unknown REAL '`touch pwned`'" in run.stderr, run.stderr[-2000:]
+    assert not (directory / "pwned").exists()
