@@ -17,10 +17,16 @@ The specs are drawn within the documented bounds of the spec format:
 * 1 or 2 roles over the functions, sample times of 0.1-1 ms, observer
   cutoffs 100-1000 rad/s below the Nyquist frequency.
 
+* M = 1 upwards: a single linear motor is a robot like any other.
+
 A spec may legitimately be refused (exit 1: the rank condition fails
 somewhere in the workspace, or no function can make room for a limit); everything it accepts must compile, build
-without a warning and run its harness to its summary line with exit 0. The
-count of examples and of refusals is printed (``-s``).
+without a warning the way the generated Makefile builds it (``make harness``
+with the project's strict flags) at -O0, -O1, -O2 and -O3, with gcc and clang
+(-O1 alone missed issue 27's M = 1 warning, which fires at -O2), and run its
+harness to its summary line with exit 0. The default tier builds a few
+examples, the slow tier more. The count of examples and of refusals is
+printed (``-s``).
 """
 
 from __future__ import annotations
@@ -40,11 +46,15 @@ from fmcc.errors import VerificationError
 from fmcc.scheme import compile_files
 from fmcc.schemes import load
 
-from conftest import require_tool
+from conftest import ROOT, require_tool
 
-pytestmark = pytest.mark.slow
-#: examples per run (CI's slow tier); FMCC_FUZZ_LONG=K runs K times as many
+#: examples per run of the slow tier; FMCC_FUZZ_LONG=K runs K times as many
 EXAMPLES = 40 * int(os.environ.get("FMCC_FUZZ_LONG", "1"))
+#: examples of the default tier: a handful, each built eight ways
+QUICK_EXAMPLES = 3
+#: the builds every accepted spec must pass: each compiler at each level
+COMPILERS = ("gcc", "clang")
+LEVELS = ("-O0", "-O1", "-O2", "-O3")
 OUTCOMES = {"ran": 0, "refused": 0}
 
 KINDS = ("position", "velocity", "grasping", "force", "spring_coupling", "rigid_coupling")
@@ -145,32 +155,85 @@ def _print_outcomes():
           f"and ran, {OUTCOMES['refused']} refused by check")
 
 
-# no shrinking: each example is a compile and a gcc build (seconds), and the
-# failing spec is printed whole
-@settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
-          phases=(Phase.explicit, Phase.generate),
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-@given(document=specs())
-def test_every_accepted_random_spec_builds_and_runs_its_harness(document, tmp_path_factory):
-    require_tool("gcc")
-    work = tmp_path_factory.mktemp("random")
-    path = work / "random_spec.yaml"
-    path.write_text(yaml.safe_dump(document, sort_keys=False))
+def _make(directory, rule: str, cc: str, level: str) -> None:
+    """``make RULE`` in a generated directory as its Makefile builds it, with
+    CC and the optimisation level given; a warning fails (-Werror)."""
+    run = subprocess.run(["make", "-s", "-B", "-C", str(directory), rule, f"CC={cc}",
+                          "CFLAGS=" + " ".join(STRICT_FLAGS + (level,))],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, f"make {rule} CC={cc} {level}:\n" + run.stderr[-3000:]
+
+
+def _run_harness(directory, spec_text: str) -> None:
+    run = subprocess.run([str(directory / "harness"), "--scenario"], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, spec_text + run.stdout[-3000:] + run.stderr[-2000:]
+    assert run.stdout.rstrip().splitlines()[-1].endswith(" passed, 0 failed"), run.stdout[-2000:]
+
+
+def _compiled(path, directory) -> bool:
+    """Compile the spec at ``path`` into ``directory``; False when it is
+    refused as check would refuse it (exit 1)."""
     loaded = load(path)
     try:
         # compile refuses what check would (exit 1): the rank condition, or
         # a limit no function can make room for
         files = compile_files(loaded.scheme.analyse(loaded))
     except VerificationError:
+        return False
+    write_directory(files, directory)
+    return True
+
+
+def _builds_everywhere_and_runs(document: dict, work) -> None:
+    for cc in COMPILERS:
+        require_tool(cc)
+    path = work / "random_spec.yaml"
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    directory = work / "out"
+    if not _compiled(path, directory):
         OUTCOMES["refused"] += 1
         return
-    directory = work / "out"
-    write_directory(files, directory)
-    subprocess.run(["make", "-s", "-C", str(directory), "harness", "CC=gcc",
-                    "CFLAGS=" + " ".join(STRICT_FLAGS + ("-O1",))],
-                   check=True, capture_output=True, text=True)
-    run = subprocess.run([str(directory / "harness"), "--scenario"], capture_output=True, text=True,
-                         timeout=120)
-    assert run.returncode == 0, path.read_text() + run.stdout[-3000:] + run.stderr[-2000:]
-    assert run.stdout.rstrip().splitlines()[-1].endswith(" passed, 0 failed"), run.stdout[-2000:]
+    for cc in COMPILERS:
+        for level in LEVELS:
+            _make(directory, "harness", cc, level)
+            _run_harness(directory, path.read_text())
     OUTCOMES["ran"] += 1
+
+
+# no shrinking: each example is a compile and eight builds (seconds each),
+# and the failing spec is printed whole
+_SETTINGS = dict(deadline=None, derandomize=True, database=None, phases=(Phase.explicit, Phase.generate),
+                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+
+
+@settings(max_examples=QUICK_EXAMPLES, **_SETTINGS)
+@given(document=specs())
+def test_a_few_accepted_random_specs_build_at_every_level_and_run(document, tmp_path_factory):
+    _builds_everywhere_and_runs(document, tmp_path_factory.mktemp("random"))
+
+
+@pytest.mark.slow
+@settings(max_examples=EXAMPLES, **_SETTINGS)
+@given(document=specs())
+def test_every_accepted_random_spec_builds_and_runs_its_harness(document, tmp_path_factory):
+    _builds_everywhere_and_runs(document, tmp_path_factory.mktemp("random"))
+
+
+@pytest.mark.parametrize("cc", COMPILERS)
+@pytest.mark.parametrize("level", LEVELS)
+def test_the_smallest_system_builds_at_every_level(cc, level, tmp_path_factory):
+    """One motor, one position function (M = 1: tests/function_modes/specs/
+    one_motor.yaml) passes check and compile, so its C must build: issue 27
+    found gcc -O2 -Werror refusing it ('y' may be used uninitialized in
+    fmcc_lu_solve_factored). Both the harness and the bench's dense variant
+    (harness_bench), as the generated Makefile builds them, and the harness
+    runs its scenario."""
+    require_tool(cc)
+    work = tmp_path_factory.mktemp("one_motor")
+    directory = work / "out"
+    spec = ROOT / "tests" / "function_modes" / "specs" / "one_motor.yaml"
+    assert _compiled(spec, directory)
+    for rule in ("harness", "harness_bench"):
+        _make(directory, rule, cc, level)
+    _run_harness(directory, spec.read_text())
