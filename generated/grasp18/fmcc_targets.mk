@@ -15,23 +15,30 @@
 TARGET ?= cortex-m4f
 TARGET_STRICT = -std=c99 -O2 -Wall -Wextra -Werror -pedantic -Wdouble-promotion
 
-ifeq ($(TARGET),cortex-m4f)
+# TARGET is compared and printed by $(value TARGET), its text unexpanded: a
+# TARGET of '$(shell cmd)' is then a name like any other, and runs nothing
+ifeq ($(value TARGET),cortex-m4f)
+TARGET_KNOWN = yes
 TARGET_TOOLS = arm-none-eabi-
 TARGET_ARCH_FLAGS = -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -ffunction-sections -fdata-sections
 REAL ?= float
-else ifeq ($(TARGET),cortex-m7)
+else ifeq ($(value TARGET),cortex-m7)
+TARGET_KNOWN = yes
 TARGET_TOOLS = arm-none-eabi-
 TARGET_ARCH_FLAGS = -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard -ffunction-sections -fdata-sections
 REAL ?= double
-else ifeq ($(TARGET),armv7-linux)
+else ifeq ($(value TARGET),armv7-linux)
+TARGET_KNOWN = yes
 TARGET_TOOLS = arm-linux-gnueabihf-
 TARGET_ARCH_FLAGS = -march=armv7-a -mfpu=vfpv3-d16 -mfloat-abi=hard
 TARGET_RUN = qemu-arm
 REAL ?= double
-else
-# an unknown TARGET (or one the environment set for something else) fails
-# only the rules below, never the host's build and test
-TARGET_UNKNOWN = $(TARGET)
+endif
+# REAL, likewise, is float or double or nothing is built
+ifeq ($(value REAL),float)
+REAL_KNOWN = yes
+else ifeq ($(value REAL),double)
+REAL_KNOWN = yes
 endif
 
 TARGET_CC = $(TARGET_TOOLS)gcc
@@ -39,14 +46,21 @@ TARGET_CFLAGS = $(TARGET_STRICT) $(TARGET_ARCH_FLAGS) -DFMCC_REAL=$(REAL)
 TARGET_DIR = target-$(TARGET)-$(REAL)
 TARGET_OBJECTS = $(CONTROLLER:%.c=$(TARGET_DIR)/%.o)
 
-.PHONY: target target-test target-known
+.PHONY: target target-test
 
-target-known:
-ifneq ($(TARGET_UNKNOWN),)
-	@echo "unknown TARGET '$(TARGET_UNKNOWN)': cortex-m4f, cortex-m7 or armv7-linux" >&2; exit 2
-endif
-
-target: target-known $(TARGET_OBJECTS) $(TARGET_DIR)/state_size.o
+ifneq ($(TARGET_KNOWN),yes)
+# an unknown TARGET (an empty one, or one the environment set for something
+# else) fails only these two rules, never the host's build and test. It is
+# only ever printed, by make itself ($(error) goes through no shell: a TARGET
+# of '`cmd`' or '$(cmd)' runs nothing), and none of the rules below exists,
+# so no recipe sees it either, not even under make -k or -j
+target target-test:
+	$(error unknown TARGET '$(value TARGET)': cortex-m4f, cortex-m7 or armv7-linux)
+else ifneq ($(REAL_KNOWN),yes)
+target target-test:
+	$(error unknown REAL '$(value REAL)': float or double)
+else
+target: $(TARGET_OBJECTS) $(TARGET_DIR)/state_size.o
 	$(TARGET_TOOLS)size $(TARGET_OBJECTS)
 	@echo "state: $$((0x$$($(TARGET_TOOLS)nm -S $(TARGET_DIR)/state_size.o | awk '/fmcc_state_size/ {print $$2}'))) bytes"
 
@@ -67,8 +81,9 @@ $(TARGET_DIR)/harness: $(HARNESS) $(CONTROLLER) $(SIM) $(HEADERS)
 	$(TARGET_CC) $(TARGET_STRICT) $(TARGET_ARCH_FLAGS) -DFMCC_REAL=$(REAL) -Wno-double-promotion -static \
 		-o $@ $(HARNESS) $(CONTROLLER) $(SIM) -lm
 
-target-test: target-known $(TARGET_DIR)/harness
+target-test: $(TARGET_DIR)/harness
 ifeq ($(TARGET_RUN),)
 	$(error TARGET=$(TARGET) is bare metal: no harness runs on it here (docs/targets.md))
 endif
 	$(TARGET_RUN) ./$(TARGET_DIR)/harness
+endif

@@ -25,7 +25,11 @@ static int exceptions_structured(ctl_state *state, ctl_output *out, const real *
 /* x = fTr^-1 u for the role's unsubstituted rows: vTr^-1 aTv^-1 C^-1 u */
 static void structured_solve(int role, const factored_blocks *fb, const real *u, real *x)
 {
-    real y[CTL_M], z[CTL_M];
+    /* y starts at zero: apply_role_inv writes every entry for every role
+     * the state can hold, but its switch has a default that writes none,
+     * and with M = 1 gcc -O2 sees y[0] read on that path (-Wmaybe-uninitialized
+     * under -Werror); the zeros are overwritten, the result is unchanged */
+    real y[CTL_M] = {0}, z[CTL_M];
     apply_role_inv(role, u, y);
     solve_factored(fb, y, z);
     apply_vTr_inv(z, x);
