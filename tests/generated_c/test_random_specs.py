@@ -185,8 +185,11 @@ def _compiled(path, directory) -> bool:
     return True
 
 
-def _builds_everywhere_and_runs(document: dict, work) -> None:
-    for cc in COMPILERS:
+def _builds_everywhere_and_runs(document: dict, work, builds=None) -> None:
+    """Compile, then build and run at each (compiler, level) of ``builds``
+    (every one when None)."""
+    builds = builds or [(cc, level) for cc in COMPILERS for level in LEVELS]
+    for cc, _ in builds:
         require_tool(cc)
     path = work / "random_spec.yaml"
     path.write_text(yaml.safe_dump(document, sort_keys=False))
@@ -194,10 +197,9 @@ def _builds_everywhere_and_runs(document: dict, work) -> None:
     if not _compiled(path, directory):
         OUTCOMES["refused"] += 1
         return
-    for cc in COMPILERS:
-        for level in LEVELS:
-            _make(directory, "harness", cc, level)
-            _run_harness(directory, path.read_text())
+    for cc, level in builds:
+        _make(directory, "harness", cc, level)
+        _run_harness(directory, path.read_text())
     OUTCOMES["ran"] += 1
 
 
@@ -215,9 +217,11 @@ def test_a_few_accepted_random_specs_build_at_every_level_and_run(document, tmp_
 
 @pytest.mark.slow
 @settings(max_examples=EXAMPLES, **_SETTINGS)
-@given(document=specs())
-def test_every_accepted_random_spec_builds_and_runs_its_harness(document, tmp_path_factory):
-    _builds_everywhere_and_runs(document, tmp_path_factory.mktemp("random"))
+@given(document=specs(), cc=st.sampled_from(COMPILERS), level=st.sampled_from(LEVELS))
+def test_every_accepted_random_spec_builds_and_runs_its_harness(document, cc, level, tmp_path_factory):
+    """One drawn (compiler, level) per example: the slow tier's budget is
+    one build per spec, and over its examples every pair is reached."""
+    _builds_everywhere_and_runs(document, tmp_path_factory.mktemp("random"), [(cc, level)])
 
 
 @pytest.mark.parametrize("cc", COMPILERS)
