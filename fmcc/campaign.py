@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 from fmcc.errors import Refused
+from fmcc.outputs import write_text
 
 #: batches per worker (module docstring)
 BATCHES_PER_WORKER = 32
@@ -146,16 +147,16 @@ class ResultsFile:
         self._rewrite(self.header)
 
     def _rewrite(self, header: dict) -> None:
-        """The header and the whole lines read (a cut last line dropped), atomically."""
-        scratch = self.path.with_name(self.path.name + ".tmp")
-        with open(scratch, "w", encoding="utf-8") as handle:
-            handle.write(json.dumps(header) + "\n")
-            for index in sorted(self.done):
-                handle.write(json.dumps(self.done[index]) + "\n")
-        os.replace(scratch, self.path)
+        """The header and the whole lines read (a cut last line dropped),
+        atomically by the output rule (fmcc.outputs: an exclusive scratch
+        file of a random name, never a fixed one a link could be planted at)."""
+        lines = [json.dumps(header)] + [json.dumps(self.done[index]) for index in sorted(self.done)]
+        write_text("--results", self.path, "results", "\n".join(lines) + "\n")
 
     def append(self, results: Iterable[dict]) -> None:
-        with open(self.path, "a", encoding="utf-8") as handle:
+        # never through a link planted since the rewrite
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC)
+        with open(fd, "a", encoding="utf-8") as handle:
             for result in results:
                 self.done[result["index"]] = result
                 handle.write(json.dumps(result) + "\n")

@@ -120,6 +120,11 @@ def _compile(args) -> int:
 
 
 def _simulate(args) -> int:
+    from fmcc.outputs import check_outputs
+    # every output checked before the run (fmcc.outputs: the one rule)
+    check_outputs([("--csv", args.csv, "csv"), ("--plot", args.plot, "plot"),
+                   ("--frames", args.frames, "frames")], [args.spec])
+    args.reads = [args.spec]
     run = None
     if args.engine == "c" and args.plant == "fmcc" and not (args.frames or args.drives):
         # a warm cache runs without reading the spec (fmcc.engine: the key
@@ -130,6 +135,9 @@ def _simulate(args) -> int:
         return _print_run(args, [run])
     loaded = _load(args)
     scheme = loaded.scheme
+    args.reads = [args.spec, *scheme.sources(loaded)]
+    check_outputs([("--csv", args.csv, "csv"), ("--plot", args.plot, "plot"),
+                   ("--frames", args.frames, "frames")], args.reads)
     if args.plant not in scheme.plants:
         from fmcc.schemes import all_schemes
         others = [s.name for s in all_schemes() if args.plant in s.plants]
@@ -149,13 +157,16 @@ def _simulate(args) -> int:
 def _print_run(args, runs) -> int:
     """What ``simulate`` prints and writes of its run (the first) or, for
     ``--engine both``, the comparison of the two."""
+    from fmcc.outputs import writing
     run = runs[0]
     if args.csv:
         import numpy as np
-        np.savetxt(args.csv, run.table, delimiter=",", header=",".join(run.columns), comments="",
-                   fmt="%.10g")
+        with writing("--csv", args.csv, "csv", args.reads) as temporary:
+            np.savetxt(temporary, run.table, delimiter=",", header=",".join(run.columns),
+                       comments="", fmt="%.10g")
     if args.plot:
-        run.plot(args.plot)
+        with writing("--plot", args.plot, "plot", args.reads) as temporary:
+            run.plot(str(temporary))
     if len(runs) == 2:
         from fmcc.compare import compare_runs, comparison_text
         result = compare_runs(*runs)
@@ -191,25 +202,32 @@ def _bench(args) -> int:
 
 
 def _report(args) -> int:
-    from fmcc.codegen.write import check_file_target
+    from fmcc.outputs import check_outputs
     from fmcc.report import page, write_report
-    check_file_target(args.output, [args.spec])   # before the minutes of analysis and simulation
+    check_outputs([("-o", args.output, "html")], [args.spec])   # before the minutes of analysis
     loaded = _load(args)
     scheme = loaded.scheme
     analysed = scheme.analyse(loaded)
     check = scheme.check_report(analysed)
     text = page(check["spec"], loaded.document.file, scheme.report_sections(analysed, check, args.plant))
-    write_report(text, args.output, args.spec)
+    write_report(text, args.output, "-o", [args.spec, *scheme.sources(loaded)])
     print(f"wrote {args.output}")
     return 0
 
 
 def _verify(args) -> int:
     import re
+    from pathlib import Path
+    from fmcc.outputs import check_outputs
     loaded = _load(args)
     scheme = loaded.scheme
     from fmcc.scheme import VERIFY, require
     require(scheme, VERIFY, "fmcc verify")
+    reads = [args.spec, *scheme.sources(loaded)]
+    results = Path(args.results or f"{loaded.spec.name}.campaign.jsonl")
+    # every output checked before the campaign (fmcc.outputs: the one rule)
+    check_outputs([("--plot", args.plot, "plot")] if args.replay else
+                  [("--results", results, "results"), ("--report", args.report, "html")], reads)
     analyse = lambda: scheme.analyse(loaded)  # noqa: E731
     if args.replay:
         match = re.fullmatch(r"(\d+):(\d+)", args.replay)
@@ -217,23 +235,21 @@ def _verify(args) -> int:
             raise Refused(f"--replay takes SEED:INDEX (two whole numbers), not {args.replay!r}")
         run = scheme.replay(loaded, analyse, int(match[1]), int(match[2]))
         if args.plot:
-            run.plot(args.plot)
+            from fmcc.outputs import writing
+            with writing("--plot", args.plot, "plot", reads) as temporary:
+                run.plot(str(temporary))
         print(json.dumps(run.figures, indent=2) if args.json else run.text)
         return 0 if run.passed else 1
     if not args.samples or args.samples < 1:
         raise Refused("fmcc verify needs --samples N (N ≥ 1), or --replay SEED:INDEX")
     if args.seed < 0 or (args.workers is not None and args.workers < 1) or (args.batch is not None and args.batch < 1):
         raise Refused("--seed must be 0 or more, --workers and --batch 1 or more")
-    if args.report:
-        from fmcc.codegen.write import check_file_target
-        check_file_target(args.report, [args.spec])
-    from pathlib import Path
-    results = Path(args.results or f"{loaded.spec.name}.campaign.jsonl")
     summary = scheme.verify(loaded, analyse, args.samples, args.seed, args.scheduler, args.workers,
                             args.batch, results, args.resume, args.connect_timeout)
     if args.report:
         from fmcc.report import write_report
-        write_report(scheme.verify_report(loaded, analyse, summary, results), args.report, args.spec)
+        write_report(scheme.verify_report(loaded, analyse, summary, results), args.report, "--report",
+                     reads)
     from fmcc.campaign import summary_text
     print(json.dumps(summary, indent=2) if args.json else summary_text(summary))
     if summary["interrupted"]:

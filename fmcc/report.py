@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 
 from fmcc import __version__
-from fmcc.codegen.write import write_file
+from fmcc.outputs import write_text
 
 _STYLE = """
 body { font-family: sans-serif; max-width: 75em; margin: 1em auto; padding: 0 1em; color: #222; }
@@ -73,7 +73,7 @@ def page(name: str, spec_file: str, sections: list[str]) -> str:
             + "\n".join(body + sections) + "\n</body></html>\n")
 
 
-def write_report(text: str, path: str | Path, spec_file: str | Path | None = None) -> None:
-    """Write the page atomically, never over the spec, a directory, a FIFO or
-    a device (:func:`fmcc.codegen.write.write_file`)."""
-    write_file(text, path, not_over=[spec_file] if spec_file is not None else [])
+def write_report(text: str, path: str | Path, option: str, reads=()) -> None:
+    """Write the page for ``option`` by the output rule (:mod:`fmcc.outputs`):
+    atomically, never over ``reads`` (the spec first) or a file fmcc did not write."""
+    write_text(option, path, "html", text, reads)

@@ -109,11 +109,12 @@ def test_report_refuses_what_is_not_a_regular_file(tmp_path):
     directory.mkdir()
     (tmp_path / "to-fifo").symlink_to(fifo)
     (tmp_path / "to-null").symlink_to(os.devnull)
-    for name, kind in (("fifo", "FIFO"), ("dir", "directory"), ("to-fifo", "FIFO"),
-                       ("to-null", "character device")):
+    # a link is refused as a link, whatever it names (issue 27: never through a link)
+    for name, kind in (("fifo", "a FIFO"), ("dir", "a directory"), ("to-fifo", "a symbolic link"),
+                       ("to-null", "a symbolic link")):
         code, _, err = run(["report", str(TWO_ROBOT), "-o", str(tmp_path / name)])
         one_line_error(code, err, "report")
-        assert "not a regular file" in err and kind in err
+        assert f"exists and is {kind}" in err
     assert stat.S_ISFIFO(fifo.lstat().st_mode) and directory.is_dir()
     assert stat.S_ISCHR(os.stat(os.devnull).st_mode)
     assert sorted(os.listdir(tmp_path)) == ["dir", "fifo", "to-fifo", "to-null"]

@@ -258,7 +258,9 @@ def render_frames(plant: MujocoPlant, directory: Path) -> list[str]:
     end), from MuJoCo's offscreen renderer."""
     import mujoco
     from PIL import Image
-    directory.mkdir(parents=True, exist_ok=True)
+    from fmcc.outputs import frames_folder, writing
+    # a new folder fmcc makes (or one it made, by its marker), never the user's
+    directory = frames_folder("--frames", directory)
     height, width = FRAME_SIZE
     renderer = mujoco.Renderer(plant.model, height, width)
     camera = mujoco.MjvCamera()
@@ -284,7 +286,8 @@ def render_frames(plant: MujocoPlant, directory: Path) -> list[str]:
         mujoco.mj_forward(plant.model, data)
         renderer.update_scene(data, camera)
         name = f"{plant.plan['name']}_mujoco_{k}_{role}.png"
-        Image.fromarray(renderer.render()).save(directory / name, optimize=True)
+        with writing("--frames", directory / name, "plot") as temporary:
+            Image.fromarray(renderer.render()).save(temporary, format="PNG", optimize=True)
         names.append(name)
     renderer.close()
     return names

@@ -109,9 +109,10 @@ def _mujoco_sections(analysed, figures: dict) -> list[str]:
     from pathlib import Path
     from fmcc.report import png
     from fmcc.schemes.function_modes.mujoco.loop import simulate_on_mujoco
-    with tempfile.TemporaryDirectory() as frames:
-        run = simulate_on_mujoco(analysed, Path(frames))
-        images = [png(Path(frames) / name) for name in run.figures["mujoco"].get("frames", [])]
+    with tempfile.TemporaryDirectory() as scratch:
+        frames = Path(scratch) / "frames"   # a new folder, as --frames must be (fmcc.outputs)
+        run = simulate_on_mujoco(analysed, frames)
+        images = [png(frames / name) for name in run.figures["mujoco"].get("frames", [])]
     on = run.figures
     number = lambda v: "-" if v is None else float(v)  # noqa: E731
     parts = [f"<h2>On MuJoCo {e(on['mujoco']['mujoco_version'])} (docs/mujoco.md)</h2>",
