@@ -15,7 +15,8 @@ import tempfile
 from pathlib import Path
 
 from fmcc import __version__
-from fmcc.outputs import write_text
+from fmcc.codegen.write import write_file
+from fmcc.outputs import check_target
 
 _STYLE = """
 body { font-family: sans-serif; max-width: 75em; margin: 1em auto; padding: 0 1em; color: #222; }
@@ -74,6 +75,8 @@ def page(name: str, spec_file: str, sections: list[str]) -> str:
 
 
 def write_report(text: str, path: str | Path, option: str, reads=()) -> None:
-    """Write the page for ``option`` by the output rule (:mod:`fmcc.outputs`):
-    atomically, never over ``reads`` (the spec first) or a file fmcc did not write."""
-    write_text(option, path, "html", text, reads)
+    """Write the page for ``option``: the output rule first (:mod:`fmcc.outputs`:
+    never over ``reads``, the spec first, a link or a file fmcc did not write),
+    then issue 13's locked atomic write (:func:`fmcc.codegen.write.write_file`)."""
+    check_target(option, path, "html", [str(read) for read in reads])
+    write_file(text, path, not_over=reads)

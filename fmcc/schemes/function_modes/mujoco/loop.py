@@ -356,6 +356,9 @@ def simulate_on_mujoco(analysed, frames: Path | None = None, drives: bool = Fals
     harness, _ = cached_harness(loaded.path, loaded.overrides, lambda: entry_of(analysed))
     entry = harness.parent
     harness_library(entry, ir.name)
+    if frames:   # made (or recognised) before the run, by its absolute path for the child
+        from fmcc.outputs import frames_folder
+        frames = frames_folder("--frames", frames)
     with tempfile.TemporaryDirectory(prefix="fmcc-mujoco-") as scratch:
         scratch = Path(scratch)
         plan = plant_plan(ir, entry, scratch / "trajectory", scratch / "figures.json",
