@@ -6,8 +6,8 @@ A target is refused, with one line naming the option (``--csv x.yaml: is the
 spec this run reads``), when it is:
 
 - the spec or any other file the run reads (by inode: a hard link counts);
-- a symbolic link, or below one that is not a directory (fmcc never writes
-  through a link: it could name anything);
+- a symbolic link (fmcc never writes through a link: it could name anything;
+  links among the folders above the target are the user's layout, and followed);
 - a directory, FIFO, device or socket (checked with ``lstat``, never opened:
   a FIFO cannot hang the run);
 - in a folder that does not exist, or that cannot be written;
@@ -42,13 +42,19 @@ SIGNATURES = {
     # simulate --csv: the header fmcc writes, whose first column is the time
     "csv": lambda head: head.startswith(b"t,") and re.fullmatch(
         rb"[ -~]+", head.split(b"\n", 1)[0] or b"") is not None,
-    # --plot: the formats matplotlib writes (a PNG, a PDF, an SVG)
-    "plot": lambda head: head.startswith((b"\x89PNG\r\n\x1a\n", b"%PDF-", b"<?xml")),
+    # --plot: the image formats matplotlib writes (PLOT_FORMATS)
+    "plot": lambda head: head.startswith((b"\x89PNG\r\n\x1a\n", b"%PDF-", b"<?xml", b"%!PS",
+                                          b"\xff\xd8\xff", b"II*\x00", b"MM\x00*", b"RIFF")),
     # report -o, verify --report: fmcc.report.page
     "html": lambda head: head.startswith(b"<!DOCTYPE html>\n") and b"<title>fmcc " in head,
     # verify --results: the campaign header (fmcc.campaign)
     "results": lambda head: head.startswith(b'{"fmcc_verify": '),
 }
+
+#: the suffixes matplotlib writes a plot for; another would fail only after
+#: the run, so it is refused before (and no suffix too: matplotlib would
+#: write NAME.png, a file the rule never checked)
+PLOT_FORMATS = (".png", ".pdf", ".svg", ".eps", ".ps", ".jpg", ".jpeg", ".tif", ".tiff", ".webp")
 
 #: the file fmcc puts in a --frames folder it creates, so that it recognises it later
 FRAMES_MARKER = ".fmcc-frames"
@@ -102,6 +108,14 @@ def check_target(option: str, given: str | Path, kind: str, reads=()) -> Path:
     """The path to write for ``option`` (its folder resolved), or
     :class:`OutputError` when the rule refuses it. ``kind`` is a key of
     :data:`SIGNATURES`, or ``"frames"`` for a folder."""
+    target = _checked_target(option, given, kind, reads)
+    if kind == "plot" and target.suffix.lower() not in PLOT_FORMATS:
+        raise OutputError(f"{option} {given}: name a plot by its format's suffix: "
+                          f"{', '.join(PLOT_FORMATS)}")
+    return target
+
+
+def _checked_target(option: str, given: str | Path, kind: str, reads) -> Path:
     target = _parent_of(option, given) / Path(given).name
     try:
         status = os.lstat(target)
@@ -173,7 +187,8 @@ def writing(option: str, given: str | Path, kind: str, reads=()):
     (with the target's suffix, for matplotlib's format); when the block
     ends, the rule is checked again and the file renamed over the target."""
     target = check_target(option, given, kind, [str(read) for read in reads])
-    temporary = target.with_name(f".fmcc-{secrets.token_hex(8)}.new{target.suffix}")
+    # a name with a leading dot has no suffix of its own: the target's is the one matplotlib sees
+    temporary = target.with_name(f".fmcc-{secrets.token_hex(8)}-new{target.suffix}")
     try:
         fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW
                      | os.O_CLOEXEC, 0o666)

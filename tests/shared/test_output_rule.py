@@ -33,6 +33,8 @@ from fmcc.outputs import FRAMES_MARKER, check_outputs, check_target, frames_fold
 from conftest import ROOT
 
 TWO_ROBOT = ROOT / "specs" / "two_robot_1d.yaml"
+#: a suffix of each kind of output
+SUFFIX = {"csv": "csv", "html": "html", "results": "jsonl", "plot": "png"}
 #: the first bytes of a file fmcc wrote, by kind
 OWN = {"csv": b"t,role\n0,1\n", "html": b"<!DOCTYPE html>\n<html><head><title>fmcc report: x</title>",
        "results": b'{"fmcc_verify": 1}\n', "plot": b"\x89PNG\r\n\x1a\n"}
@@ -115,6 +117,25 @@ def test_simulate_refuses_a_file_fmcc_did_not_write(spec, tmp_path):
     assert "fmcc did not write it" in err and notes.read_text() == "my notes\n"
 
 
+def test_a_plot_format_matplotlib_cannot_write_is_refused_before_the_run(spec, tmp_path):
+    for name in ("p.xyz", "p"):   # no suffix: matplotlib wrote p.png, a path nobody checked
+        code, _, err = run(["simulate", str(spec), "--engine", "reference", "--plot",
+                            str(tmp_path / name)])
+        refused(code, err, "simulate", "--plot")
+        assert ".png" in err and sorted(os.listdir(tmp_path)) == ["x.yaml"]
+
+
+def test_the_scratch_file_keeps_the_format_matplotlib_sees(tmp_path):
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    for name, head in (("p.png", b"\x89PNG"), ("p.svg", b"<?xml"), ("p.pdf", b"%PDF-")):
+        with writing("--plot", tmp_path / name, "plot") as temporary:
+            Figure().savefig(temporary)
+        assert (tmp_path / name).read_bytes().startswith(head)
+    assert sorted(os.listdir(tmp_path)) == ["p.pdf", "p.png", "p.svg"]
+
+
 def test_two_outputs_of_one_run_cannot_be_one_file(spec, tmp_path):
     same = tmp_path / "out"
     code, _, err = run(["verify", str(spec), "--samples", "1", "--results", str(same),
@@ -179,12 +200,12 @@ def test_a_frames_folder_fmcc_made_is_recognised_by_its_marker(tmp_path):
 
 def test_fmccs_own_outputs_are_replaced_atomically(tmp_path):
     for kind, own in OWN.items():
-        target = tmp_path / f"out.{kind}"
+        target = tmp_path / f"out.{SUFFIX[kind]}"
         target.write_bytes(own)
         with writing("--x", target, kind) as temporary:
             temporary.write_bytes(own + b"more")
         assert target.read_bytes() == own + b"more"
-    assert sorted(os.listdir(tmp_path)) == sorted(f"out.{kind}" for kind in OWN)
+    assert sorted(os.listdir(tmp_path)) == sorted(f"out.{SUFFIX[kind]}" for kind in OWN)
 
 
 # ---------------------------------------------------------------- the property
@@ -195,7 +216,7 @@ SHAPES = ("new", "missing folder", "own", "foreign", "link to own", "dangling li
 
 def make(shape: str, folder: Path, kind: str, spec: Path) -> Path:
     """A target of ``shape`` in ``folder``."""
-    target = folder / f"t.{kind}"
+    target = folder / f"t.{SUFFIX[kind]}"
     if shape == "missing folder":
         return folder / "missing" / target.name
     if shape == "own":
