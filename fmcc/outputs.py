@@ -20,6 +20,8 @@ spec this run reads``), when it is:
 applies it again just before the rename (the run may take minutes) and
 writes atomically: an exclusive temporary file (``O_CREAT|O_EXCL``, a random
 name) in the target's folder, renamed over the target when it is complete.
+Reports (``report -o``, ``verify --report``) are checked here and then written
+by :func:`fmcc.codegen.write.write_file`, which adds issue 13's lock.
 
 A ``--frames`` folder is fmcc's when fmcc created it: it holds
 :data:`FRAMES_MARKER`. An existing folder without it (the user's) is refused.
