@@ -96,7 +96,7 @@ def test_report_of_a_bad_spec_is_a_located_error_and_writes_nothing(tmp_path):
     code, _, err = run(["report", str(spec), "-o", str(tmp_path / "r.html")])
     assert code == 2 and err.startswith(f"{spec}:") and not (tmp_path / "r.html").exists()
     code, _, err = run(["report", str(TWO_ROBOT), "-o", str(tmp_path / "missing" / "r.html")])
-    assert code == 2 and "cannot write" in err and "Traceback" not in err
+    assert code == 2 and "does not exist" in err and "Traceback" not in err and len(err.splitlines()) == 1
 
 
 class _Terminal(io.StringIO):
