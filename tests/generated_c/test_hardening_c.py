@@ -390,9 +390,10 @@ def test_step_fuzzer_catches_a_step_that_lets_nan_through(built, tmp_path):
     analysed, directory = built("two_robot_1d")
     broken = tmp_path / "broken"
     shutil.copytree(directory, broken)
-    source = broken / f"{prefix_of(analysed.ir.name)}.c"
+    # the step's input check is the controller runtime's (copied beside the controller)
+    source = broken / "fmcc_modes_controller.h"
     text = source.read_text()
-    check = re.compile(r"if \(fmcc_nonfinite_sum\(input->q_r, \d+\) \+ fmcc_nonfinite_sum\(input->ref, \d+\) != 0\) \{")
+    check = re.compile(r"if \(fmcc_nonfinite_sum\(input->q_r, CTL_M\) \+ fmcc_nonfinite_sum\(input->ref, CTL_F\) != 0\) \{")
     assert len(check.findall(text)) == 1
     source.write_text(check.sub("if (0) {", text))
     binary = build_fuzz_driver(analysed, broken, tmp_path, "gcc", ("-O1",))
