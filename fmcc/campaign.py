@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable
 
+from fmcc import jsonout
 from fmcc.errors import Refused
 from fmcc.outputs import write_text
 
@@ -150,7 +151,7 @@ class ResultsFile:
         """The header and the whole lines read (a cut last line dropped),
         atomically by the output rule (fmcc.outputs: an exclusive scratch
         file of a random name, never a fixed one a link could be planted at)."""
-        lines = [json.dumps(header)] + [json.dumps(self.done[index]) for index in sorted(self.done)]
+        lines = [jsonout.dumps(header)] + [jsonout.dumps(self.done[index]) for index in sorted(self.done)]
         write_text("--results", self.path, "results", "\n".join(lines) + "\n")
 
     def append(self, results: Iterable[dict]) -> None:
@@ -159,7 +160,7 @@ class ResultsFile:
         with open(fd, "a", encoding="utf-8") as handle:
             for result in results:
                 self.done[result["index"]] = result
-                handle.write(json.dumps(result) + "\n")
+                handle.write(jsonout.dumps(result) + "\n")
             handle.flush()
             os.fsync(handle.fileno())
 
@@ -240,7 +241,9 @@ def statistics(results: list[dict], seed: int, worst: int = 5) -> dict:
         for name, ok in r["checks"].items():
             checks.setdefault(name, []).append(ok)
         for name, value in r["figures"].items():
-            if value is not None:
+            # a non-finite figure is null once written (fmcc.jsonout): this
+            # run's and a resumed run's samples are counted alike
+            if value is not None and np.isfinite(value):
                 figures.setdefault(name, []).append((value, r["index"]))
     table = [{"check": name, "samples": len(oks), "passed": sum(oks), "rate": sum(oks) / len(oks),
               "ci95": wilson(sum(oks), len(oks))} for name, oks in sorted(checks.items())]

@@ -14,6 +14,8 @@ import argparse
 import json
 import sys
 
+from fmcc import jsonout
+
 from fmcc.errors import (BuildError, EngineError, OutputError, Refused, SpecError, SpecErrors,
                          VerificationError)
 
@@ -97,7 +99,7 @@ def _check(args) -> int:
     loaded = _load(args)
     scheme = loaded.scheme
     report = scheme.check_report(scheme.analyse(loaded, Options(depth=args.depth)))
-    print(json.dumps(report, indent=2) if args.json else scheme.check_text(report))
+    print(jsonout.dumps(report, indent=2) if args.json else scheme.check_text(report))
     for line in scheme.check_failures(report):
         print(line, file=sys.stderr)
     return 0 if scheme.check_passed(report) else 1
@@ -170,9 +172,9 @@ def _print_run(args, runs) -> int:
     if len(runs) == 2:
         from fmcc.compare import compare_runs, comparison_text
         result = compare_runs(*runs)
-        print(json.dumps(result, indent=2) if args.json else run.text + "\n" + comparison_text(result))
+        print(jsonout.dumps(result, indent=2) if args.json else run.text + "\n" + comparison_text(result))
         return 0 if result["agree"] and run.passed else 1
-    print(json.dumps(run.figures, indent=2) if args.json else run.text)
+    print(jsonout.dumps(run.figures, indent=2) if args.json else run.text)
     return 0 if run.passed else 1
 
 
@@ -194,7 +196,7 @@ def _bench(args) -> int:
     else:
         figures = {**scheme.bench(analysed, files, args.steps), "compile_s": compile_s}
     if args.json:
-        print(json.dumps(figures, indent=2))
+        print(jsonout.dumps(figures, indent=2))
     else:
         for key, value in figures.items():
             print(f"{key}: {value}")
@@ -238,7 +240,7 @@ def _verify(args) -> int:
             from fmcc.outputs import writing
             with writing("--plot", args.plot, "plot", reads) as temporary:
                 run.plot(str(temporary))
-        print(json.dumps(run.figures, indent=2) if args.json else run.text)
+        print(jsonout.dumps(run.figures, indent=2) if args.json else run.text)
         return 0 if run.passed else 1
     if not args.samples or args.samples < 1:
         raise Refused("fmcc verify needs --samples N (N ≥ 1), or --replay SEED:INDEX")
@@ -251,7 +253,7 @@ def _verify(args) -> int:
         write_report(scheme.verify_report(loaded, analyse, summary, results), args.report, "--report",
                      reads)
     from fmcc.campaign import summary_text
-    print(json.dumps(summary, indent=2) if args.json else summary_text(summary))
+    print(jsonout.dumps(summary, indent=2) if args.json else summary_text(summary))
     if summary["interrupted"]:
         return 130
     return 0 if summary["passed"] == summary["samples"] == summary["requested"] else 1
