@@ -16,7 +16,8 @@ from fmcc.schemes.function_modes.emit.controller import (controller_header, cont
                                                          runtime_headers)
 from fmcc.schemes.function_modes.emit.harness import harness_contexts
 from fmcc.schemes.function_modes.kinds import command_lines
-from fmcc.schemes.function_modes.mujoco.model import has_model, mjcf
+from fmcc.errors import format_path
+from fmcc.schemes.function_modes.mujoco.model import mjcf, unavailable
 
 #: the harness runtime (fmcc/runtime) a directory with a simulation section
 #: holds: compiled as a translation unit of its own beside harness.c
@@ -29,6 +30,18 @@ def runtime_files(derived) -> dict[str, str]:
     their text: copied verbatim from fmcc/runtime into the generated
     directory."""
     return shared_runtime(runtime_headers(derived))
+
+
+def mujoco_unavailable(name: str, reason, preamble: str) -> str:
+    """The note that stands where ``NAME.xml`` would: the MuJoCo plant's
+    reason, at the spec's node (the spec file's name and line are left out,
+    so the directory's bytes do not depend on where the spec was)."""
+    return (f"{preamble}\n\n"
+            f"No MuJoCo model ({name}.xml): the MuJoCo plant cannot represent this spec.\n"
+            f"{format_path(reason.path)}: {reason.message}\n\n"
+            "Everything else here is complete: `make test` runs the harness on fmcc's own plant,\n"
+            "and so does `fmcc simulate SPEC`. `fmcc simulate SPEC --plant mujoco` refuses the\n"
+            "spec with the line above, located in the spec (docs/mujoco.md).\n")
 
 
 def generate(analysed, plan) -> dict[str, str]:
@@ -59,8 +72,15 @@ def generate(analysed, plan) -> dict[str, str]:
         files.update(generate_casadi([derived.plant_step, derived.scenario, derived.plant_forces],
                                      f"{P}_sim", P + "_",
                                      preamble.format(template="CasADi codegen"), group_stores=True))
-        if has_model(ir):
+        # the MuJoCo model where that plant can represent the spec; where it
+        # cannot, its limitation must not stop compile (issue 28): a note
+        # in the model's place says why, and only --plant mujoco refuses
+        reason = unavailable(ir)
+        if reason is None:
             files[f"{ir.name}.xml"] = mjcf(ir, preamble.format(template="MuJoCo model"))
+        else:
+            files[f"{ir.name}.mujoco-unavailable.txt"] = mujoco_unavailable(ir.name, reason,
+                                                                            preamble.format(template="MuJoCo model, unavailable"))
         config, data = harness_contexts(derived, analysed.tuning, analysed.fallbacks, plan)
         render("harness_config.h.jinja", "harness_config.h", config)
         render("harness.c.jinja", "harness.c", data)

@@ -29,7 +29,10 @@ generated controller against.
   point reaches the shape's surface, as fmcc's contact does.
 * **Springs** on arm coordinates that are linear in the motors are fixed
   tendons: a one-sided spring is the tendon's lower limit (solreflimit from
-  its stiffness and damping), a two-sided one the tendon's spring.
+  its stiffness and damping), a two-sided one the tendon's spring. A spring
+  on any other mode (a URDF tip's height) has no model here:
+  :func:`unavailable` says so, and ``compile`` writes a note in the
+  model's place (issue 28).
 * **Forces** of the scenario (``external_forces`` on arm coordinates,
   ``body_forces`` on objects) are not in the model: the harness computes
   them each sample and the loop applies them (mujoco_loop.py).
@@ -251,34 +254,71 @@ def motor_joints(ir: SystemIR) -> list[tuple[str, bool]]:
     return [(own[i], True) if i in own else (f"rotor_{name}", False) for i, name in enumerate(ir.r_names)]
 
 
+def _contact_radii(sim) -> dict[int, float]:
+    """Each free body's largest contact radius (0.05 m without a contact)."""
+    return {b: max([c.radius for c in sim.contacts if c.body == b] or [0.05]) for b in range(len(sim.bodies))}
+
+
+def _less_pad(kind: str, size) -> list[float]:
+    """A shape's sizes less the pad's radius; a cylinder is touched on its
+    side, so its half-height stays."""
+    return [size[0] - PAD_RADIUS, size[1]] if kind == "cylinder" else [s - PAD_RADIUS for s in size]
+
+
 def _shape(body, radius: float) -> tuple[str, list[float]]:
     """The object's geom: its shape (or a sphere of the contacts' largest
-    radius) less the pad's radius."""
+    radius) less the pad's radius (positive: :func:`unavailable` checked)."""
     kind, size = body.shape if body.shape else ("sphere", (radius,))
-    # a cylinder is touched on its side: its half-height stays
-    less = [size[0] - PAD_RADIUS, size[1]] if kind == "cylinder" else [s - PAD_RADIUS for s in size]
-    if min(less) <= 0:
-        raise SpecError(("simulation", "plant", "free_bodies"), f"free body '{body.name}' is smaller "
-                        f"than the MuJoCo plant's fingertip pads ({PAD_RADIUS} m)")
-    return kind, less
+    return kind, _less_pad(kind, size)
+
+
+def unavailable(ir: SystemIR) -> SpecError | None:
+    """Why the MuJoCo plant cannot represent the spec's plant, as an error
+    at the spec's node (None where it can). A limitation of this one plant:
+    ``compile`` leaves the model out and says why in
+    ``NAME.mujoco-unavailable.txt``, and only ``--plant mujoco`` refuses
+    the spec with it (issue 28); fmcc's own plant runs it still."""
+    sim = ir.simulation
+    if sim is None:
+        return SpecError(("simulation",), "the MuJoCo plant needs a simulation section")
+    with_chain = {c.arm for c in ir.chains}
+    for arm in dict.fromkeys(ir.a_arms):
+        if arm not in with_chain:
+            return SpecError(("arms",), f"arm '{arm}' has no chain: the MuJoCo plant needs its bodies "
+                             "(a urdf: block, or a chain: block, docs/mujoco.md)")
+    for i, spring in enumerate(sim.springs):
+        if _linear_row(ir, spring.mode) is None:
+            # a tip's height (a table under a URDF arm's tool) is such a
+            # mode. A contact with a world-fixed plane would carry it, but
+            # MuJoCo's contact stiffness is per unit of the mass MuJoCo
+            # itself assigns the tip (body_invweight0, computed when the
+            # model is compiled, at qpos0): the model's text could not
+            # state the spec's N/m (docs/mujoco.md, "Springs")
+            return SpecError(("simulation", "plant", "springs", i, "mode"),
+                             f"spring '{spring.name}' is on a mode that is not linear in the motors: "
+                             "the MuJoCo plant has springs only as tendons over the motors' joints "
+                             "(fmcc's own plant, --plant fmcc, simulates it; docs/mujoco.md)")
+    radius = _contact_radii(sim)
+    for b, free in enumerate(sim.bodies):
+        kind, size = free.shape if free.shape else ("sphere", (radius[b],))
+        if min(_less_pad(kind, size)) <= 0:
+            return SpecError(("simulation", "plant", "free_bodies", b),
+                             f"free body '{free.name}' is smaller than the MuJoCo plant's fingertip "
+                             f"pads ({PAD_RADIUS} m)")
+    return None
 
 
 def has_model(ir: SystemIR) -> bool:
-    """Whether the spec has a MuJoCo model: a simulation, and a chain for every arm."""
-    return ir.simulation is not None and set(ir.a_arms) <= {c.arm for c in ir.chains}
+    """Whether the MuJoCo plant can represent the spec (:func:`unavailable`)."""
+    return unavailable(ir) is None
 
 
 def require_model(ir: SystemIR) -> None:
-    """Why a spec has no MuJoCo model, as a located error (None if it has)."""
-    sim = ir.simulation
-    if sim is None:
-        raise SpecError(("simulation",), "the MuJoCo plant needs a simulation section")
-    arms = list(dict.fromkeys(ir.a_arms))
-    with_chain = {c.arm for c in ir.chains}
-    for arm in arms:
-        if arm not in with_chain:
-            raise SpecError(("arms",), f"arm '{arm}' has no chain: the MuJoCo plant needs its bodies "
-                            "(a urdf: block, or a chain: block, docs/mujoco.md)")
+    """Raise why the spec has no MuJoCo model, as an error at the spec's
+    node (:func:`unavailable`); nothing where it has one."""
+    reason = unavailable(ir)
+    if reason is not None:
+        raise reason
 
 
 def mjcf(ir: SystemIR, preamble: str = "") -> str:
@@ -374,7 +414,7 @@ def mjcf(ir: SystemIR, preamble: str = "") -> str:
             lines.append(f'      <inertial pos="0.0 0.0 0.0" mass="0.1" diaginertia="'
                          f'{vector([true_inertia[r]] * 3)}"/>')
             lines.append("    </body>")
-    radius = {b: max([c.radius for c in sim.contacts if c.body == b] or [0.05]) for b in range(len(sim.bodies))}
+    radius = _contact_radii(sim)
     for b, free in enumerate(sim.bodies):
         kind, size = _shape(free, radius[b])
         inertia = free.inertia or tuple(0.4 * free.mass * radius[b] ** 2 for _ in range(3))
@@ -403,11 +443,7 @@ def mjcf(ir: SystemIR, preamble: str = "") -> str:
             equalities.append(f'    <tendon tendon1="couple_{name}" polycoef="{number(joint.offset)} 0 0 0 0" '
                               f'solref="{number(COUPLING_TIME_STEPS * step)} 1.0"/>')
     for spring in sim.springs:
-        row = _linear_row(ir, spring.mode)
-        if row is None:
-            raise SpecError(("simulation", "plant", "springs"), f"spring '{spring.name}' is on a mode that "
-                            "is not linear in the motors: the MuJoCo plant has it only as a tendon")
-        coupling, offset = row
+        coupling, offset = _linear_row(ir, spring.mode)   # linear: require_model checked
         # the limit is mass-normalised as a contact is (CONTACT_IMPEDANCE),
         # on the tendon's mass through the motors' rotors
         mass = 1 / sum(c * c / true_inertia[r] for r, c in enumerate(coupling) if c)
