@@ -61,6 +61,30 @@ def test_instances_rename_and_order():
     assert [(l.name, l.priority) for l in ir.limits] == [("speed_R_A", 3), ("speed_L_B", 4)]
 
 
+#: BASE's limits, with one more limit written with the given priority
+OWN_LIMIT = ("  - {name: speed, kind: motor_velocity, targets: [R_A, L_B], lower: -1, upper: 1, priority: 3, "
+             "gains: {K_v: 1.0}}\n")
+
+
+@pytest.mark.parametrize("priority", [1, 2, 5])
+def test_a_users_priorities_around_a_targets_list_are_kept(priority):
+    text = BASE.replace(OWN_LIMIT, OWN_LIMIT + "  - {name: own, kind: motor_velocity, target: R_B, lower: -2, "
+                        f"upper: 2, priority: {priority}, gains: {{K_v: 1.0}}}}\n")
+    ir = resolved(text)
+    priorities = {l.name: l.priority for l in ir.limits}
+    assert priorities == {"speed_R_A": 3, "speed_L_B": 4, "own": priority}
+
+
+def test_a_priority_inside_a_targets_lists_range_is_refused_saying_why():
+    text = BASE.replace(OWN_LIMIT, OWN_LIMIT + "  - {name: own, kind: motor_velocity, target: R_B, lower: -2, "
+                        "upper: 2, priority: 4, gains: {K_v: 1.0}}\n")
+    with pytest.raises(SpecError) as raised:
+        resolved(text)
+    assert raised.value.path == ("limits", 1, "priority")
+    assert ("limits 'speed_L_B' and 'own' have the same priority 4 ('speed' with 2 targets takes "
+            "priorities 3 to 4") in raised.value.message
+
+
 @pytest.mark.parametrize("change, words", [
     (("arms", 1, "type"), "unknown arm type"),
     (("arms", 1, "parameters"), "missing parameter 'offset'"),

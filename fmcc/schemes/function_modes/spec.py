@@ -343,7 +343,9 @@ class Limit(Strict):
     name: Name
     kind: Literal["motor_velocity", "virtual_position", "arm_position"]
     #: one target, or ``targets``: one limit per target, named NAME_TARGET,
-    #: with consecutive priorities from ``priority``
+    #: with consecutive priorities from ``priority`` in the list's order;
+    #: priorities are kept as written, and another limit's inside that
+    #: range is refused (docs/design-choices.md, "Performance limits")
     target: Name | None = None
     targets: list[Name] = []
     lower: Real

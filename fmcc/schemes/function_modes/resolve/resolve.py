@@ -418,7 +418,10 @@ def _chains_ir(flat: FlatSystem, v_names: tuple[str, ...], vTr: sp.ImmutableMatr
 
 def _expand_limits(spec: Spec) -> list[tuple[object, SpecPath]]:
     """Limits with ``targets`` become one limit per target, NAME_TARGET, with
-    consecutive priorities."""
+    consecutive priorities from the limit's own, in the list's order. The
+    priorities a spec writes are kept as written: where an expansion's
+    collides with another limit's, resolve refuses it at that limit's
+    priority (docs/design-choices.md, "Performance limits")."""
     expanded = []
     for i, limit in enumerate(spec.limits):
         path = ("limits", i)
@@ -432,6 +435,20 @@ def _expand_limits(spec: Spec) -> list[tuple[object, SpecPath]]:
                 "name": f"{limit.name}_{target}", "target": target, "targets": [],
                 "priority": limit.priority + k}), path))
     return expanded
+
+
+def _target_groups(spec: Spec) -> dict[str, str]:
+    """Each limit expanded from a ``targets:`` list, by its name: a clause
+    saying which priorities its list takes, for a collision's message."""
+    groups = {}
+    for limit in spec.limits:
+        if limit.target is None and limit.targets:
+            first, last = limit.priority, limit.priority + len(limit.targets) - 1
+            taken = f"priority {first}" if first == last else f"priorities {first} to {last}"
+            clause = (f" ('{limit.name}' with {len(limit.targets)} targets takes {taken}, one per "
+                      f"target in order: number the other limits outside them)")
+            groups.update({f"{limit.name}_{target}": clause for target in limit.targets})
+    return groups
 
 
 def _urdf_limits(expanded: list[tuple[object, SpecPath]], flat: FlatSystem) -> list[tuple[object, SpecPath, str]]:
@@ -511,11 +528,16 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     limits = [replace(limit, path=path, source=source)
               for limit, (_, path), source in zip(limits, expanded, sources) if limit is not None]
     priorities: dict[int, str] = {}
+    groups = _target_groups(spec)
     for limit in limits:
         if limit.priority in priorities:
-            found.errors.append(SpecError(limit.path + ("priority",), f"limits "
-                                          f"'{priorities[limit.priority]}' and '{limit.name}' have "
-                                          f"the same priority {limit.priority}"))
+            other = priorities[limit.priority]
+            # a targets: list takes consecutive priorities, which a user
+            # numbering the limits one a line does not see: say whose
+            because = "".join(dict.fromkeys(groups[n] for n in (other, limit.name) if n in groups))
+            found.errors.append(SpecError(limit.path + ("priority",), f"limits '{other}' and "
+                                          f"'{limit.name}' have the same priority {limit.priority}"
+                                          + because))
         priorities.setdefault(limit.priority, limit.name)
     # from here on a limit's index is its place in priority order
     limits = tuple(replace(limit, index=i) for i, limit in
