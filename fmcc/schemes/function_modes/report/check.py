@@ -154,6 +154,18 @@ def stability_text(report: dict) -> list[str]:
     return lines
 
 
+def singular_zeros(block: dict) -> str:
+    """Where one block of the check's ``singular_set`` loses rank, in words:
+    its factors' zeros; a block too large to expand (its determinant
+    ``None``) or one whose determinant has no factor that vanishes says so
+    (the text and the report page alike)."""
+    if block["factors"]:
+        return " or ".join(f"{f} = 0" for f in block["factors"])
+    if block["determinant"] is None:
+        return "not expanded (block too large)"
+    return f"nowhere (det = {block['determinant']})"
+
+
 def check_text(report: dict) -> str:
     """The human-readable form of :func:`check_report`."""
     lines = [f"{report['spec']}: M = {report['M']} real motors, N = {report['N']} functions per role, "
@@ -180,8 +192,7 @@ def check_text(report: dict) -> str:
     if singular:
         lines.append("singular set of fTr (where a block of aTv loses rank):")
         for block in singular:
-            zeros = " or ".join(f"{f} = 0" for f in block["factors"]) or "not expanded (block too large)"
-            lines.append(f"  {', '.join(block['coordinates'])}: {zeros}")
+            lines.append(f"  {', '.join(block['coordinates'])}: {singular_zeros(block)}")
     if report["limits"]:
         lines.append("performance limits (above every task function):")
         for l in report["limits"]:

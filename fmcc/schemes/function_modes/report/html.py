@@ -3,8 +3,10 @@
 The page holds the spec summary, fTr of each role at the nominal
 configuration (a table: one row per function, one column per real motor),
 the rank per role (eq. 9) with the workspace's worst σ_min, the fallback
-table (Section III-C), the singular set and the closed-loop simulation with
-its plots, embedded as base64 PNG so that the file needs nothing beside it.
+table (Section III-C), the singular set (its factors' zeros), the
+closed-loop simulation with its plots, embedded as base64 PNG so that the
+file needs nothing beside it, and the limit drives of ``make test`` (the
+harness's ``--drives``).
 It is built from the same dictionaries ``fmcc check --json`` and
 ``fmcc simulate --json`` print, so the page and the JSON never disagree.
 """
@@ -12,6 +14,7 @@ It is built from the same dictionaries ``fmcc check --json`` and
 from __future__ import annotations
 
 from fmcc.report import e, png_of, table, verdict
+from fmcc.schemes.function_modes.report.check import singular_zeros
 
 
 def _current_plot(ir, trajectory, path: str) -> None:
@@ -74,9 +77,8 @@ def _analysis_sections(analysed, check: dict) -> list[str]:
                          for e in check["fallbacks"]]))
     if check.get("singular_set"):
         parts.append("<h2>Singular set of fTr</h2>")
-        parts.append(table(["coordinates", "motors", "factors of det"],
-                            [[", ".join(b["coordinates"]), ", ".join(b["motors"]),
-                              " · ".join(b["factors"]) or b["determinant"]]
+        parts.append(table(["coordinates", "motors", "singular where"],
+                            [[", ".join(b["coordinates"]), ", ".join(b["motors"]), singular_zeros(b)]
                              for b in check["singular_set"]]))
     return parts
 
@@ -100,6 +102,27 @@ def _simulation_sections(analysed, figures: dict, plots: list[str]) -> list[str]
                             [[l["name"], l["engaged"], l["displaced"] or "-", float(l["max_excursion"])]
                              for l in figures["limits"]]))
     return parts + plots
+
+
+def _drive_sections(analysed) -> list[str]:
+    """The limit drives of ``make test`` (the harness's ``--drives``: every
+    limit driven into its bound in every role that has a drive,
+    docs/design-choices.md, "Limit drives"), run by the cached harness
+    the scenario ran on: each check's line and the drives' summary."""
+    from fmcc.build import run_harness
+    from fmcc.engine import cached_harness
+    from fmcc.schemes.function_modes.engines.c import entry_of
+    loaded = analysed.loaded
+    harness, _ = cached_harness(loaded.path, loaded.overrides, lambda: entry_of(analysed))
+    run = run_harness(harness.parent, "--drives", timeout=3600)
+    rows = []
+    for line in run.stdout.splitlines():
+        if line.startswith(("PASS ", "FAIL ")):
+            check, _, detail = line[5:].partition(": ")
+            rows.append([check, detail, verdict(line.startswith("PASS"))])
+    summary = f"{run.passed} passed, {run.failed} failed" if run.passed >= 0 else "no summary line"
+    return [f"<h2>Limit drives (make test's, the harness's --drives): {e(summary)}</h2>",
+            table(["check", "result", "verdict"], rows)]
 
 
 def _mujoco_sections(analysed, figures: dict) -> list[str]:
@@ -146,4 +169,6 @@ def sections(analysed, check: dict, plant: str = "fmcc") -> list[str]:
     plots = [png_of(lambda path: plot(analysed.ir, trajectory, path)),
              png_of(lambda path: _current_plot(analysed.ir, trajectory, path))]
     parts += _simulation_sections(analysed, figures, plots)
+    if analysed.ir.limits:
+        parts += _drive_sections(analysed)
     return parts + (_mujoco_sections(analysed, figures) if plant == "mujoco" else [])
