@@ -875,6 +875,7 @@ static void run_limit_drives(tally *t)
         const drive_snapshot *from = &snap[drive_role[d]];
         real ramp = 0, ramp_seconds;
         long steps;
+        int frozen = 0;
         clear_watch(&watch);
         start_drive(from, &state, q, dq, base);
         aimed += aim_drive(d, q, delta, &ramp_seconds);
@@ -884,7 +885,13 @@ static void run_limit_drives(tally *t)
         ctl_default_input(&input);
         for (k = from->k; k < from->k + steps; ++k) {
             real time = k * SAMPLE_TIME;
-            if (!state.limit_active[l]) {   /* once engaged, hold the references */
+            /* once engaged, hold the references, also after a release: a
+             * ramp taken up again where the clock has got to would step
+             * every moved reference (the Panda's shoulder, released by
+             * the scenario's return at 1.26 s, stepped its pitch 0.16 rad,
+             * and the wrist ran 0.04 rad past its bound) */
+            frozen |= state.limit_active[l] != 0;
+            if (!frozen) {
                 ramp = (k - from->k) * SAMPLE_TIME / ramp_seconds;
                 ramp = ramp < DRIVE_MAX_RAMP ? ramp : DRIVE_MAX_RAMP;
             }
