@@ -32,10 +32,20 @@ def measure(ir, trajectory: Trajectory) -> dict:
             role = ir.roles[role_of[k]]
             for slot in np.flatnonzero(displaced_by[k] == limit.index):
                 displaced.add(ir.functions[role.functions[slot]].name)
+        # where the worst excursion was: its time, role and the function the
+        # limit displaced there (None: none; the harness's "limit NAME held")
+        worst = int(np.argmax(beyond))
+        worst_role = ir.roles[role_of[worst]]
+        worst_slots = np.flatnonzero(displaced_by[worst] == limit.index)
+        excursion = float(max(0.0, beyond.max()))
         limits.append({"name": limit.name, "engaged": bool(active.any()),
                        "active_time": float(active.sum() * ir.sample_time),
-                       "max_excursion": float(max(0.0, beyond.max())),
-                       "tolerance": limit.tolerance, "displaced": sorted(displaced)})
+                       "max_excursion": excursion,
+                       "tolerance": limit.tolerance, "displaced": sorted(displaced),
+                       "passed": excursion <= limit.tolerance,
+                       "worst_t": float(t[worst]), "worst_role": worst_role.name,
+                       "worst_displacing": ir.functions[worst_role.functions[worst_slots[0]]].name
+                       if worst_slots.size else None})
     result["limits"] = limits
     checks = []
     for check in sim.checks:
@@ -159,6 +169,10 @@ def summary(figures: dict) -> str:
     for limit in figures["limits"]:
         lines.append(f"limit {limit['name']}: engaged {limit['engaged']}, displaced "
                      f"{limit['displaced'] or '-'}, worst excursion {limit['max_excursion']:.3g}")
+        if not limit["passed"]:
+            lines.append(f"FAIL limit {limit['name']} held: worst excursion {limit['max_excursion']:.3g} beyond "
+                         f"its bound, tolerance {limit['tolerance']:.3g}, at t = {limit['worst_t']:.4g} s in "
+                         f"role {limit['worst_role']}, displacing {limit['worst_displacing'] or 'nothing'}")
     for check in figures["checks"]:
         lines.append(f"{check['kind']} of {check['function']}: worst error {check['worst_error']:.4g} "
                      f"(tolerance {check['tolerance']:g})")
@@ -183,5 +197,7 @@ def simulation_run(ir, trajectory: Trajectory, engine: str):
     from fmcc.scheme import SimulationRun
     figures = measure(ir, trajectory)
     names, table = csv_table(ir, trajectory)
-    return SimulationRun(figures, all(c["passed"] for c in figures["checks"]), summary(figures),
+    # a limit past its tolerance fails the run as a tracking check does
+    passed = all(c["passed"] for c in figures["checks"]) and all(l["passed"] for l in figures["limits"])
+    return SimulationRun(figures, passed, summary(figures),
                          names, table, lambda path: plot(ir, trajectory, path, engine))
