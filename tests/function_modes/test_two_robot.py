@@ -163,8 +163,9 @@ def test_harness_drives_the_limit_into_its_bound(built):
     from fmcc.build import run_harness
     _, directory = built("two_robot_1d")
     run = run_harness(directory, "--drives")
-    assert run.returncode == 0 and run.failed == 0 and run.passed == 2, run.stdout
+    assert run.returncode == 0 and run.failed == 0 and run.passed == 3, run.stdout
     assert "PASS limit B_position driven into its bound: engaged in 1 of 1 roles" in run.stdout
+    assert "PASS limit B_position held in every limit drive: " in run.stdout
 
 
 @pytest.mark.parametrize("overrides, failing", [
