@@ -914,10 +914,12 @@ static void run_limit_drives(tally *t)
         if (watch.excursion[l] > all[l].excursion[l]) {
             all[l].excursion[l] = watch.excursion[l];
         }
-        if (watch.mismatch && !all[l].mismatch) {
-            long seen = all[l].mismatch;
-            all[l] = watch;   /* the first mismatch of this limit's drives */
-            all[l].mismatch = seen;
+        if (watch.mismatch && !all[l].mismatch) {   /* the first mismatch of this limit's drives */
+            all[l].mismatch_time = watch.mismatch_time;
+            all[l].mismatch_role = watch.mismatch_role;
+            all[l].mismatch_limit = watch.mismatch_limit;
+            all[l].mismatch_function = watch.mismatch_function;
+            memcpy(all[l].mismatch_table, watch.mismatch_table, sizeof watch.mismatch_table);
         }
         all[l].mismatch += watch.mismatch;
         all[l].checked += watch.checked;

@@ -110,6 +110,10 @@ def test_a_fallback_mismatch_names_the_table_and_the_run_time(tmp_path):
     drives = run_harness(directory, "--drives")
     line = _line(drives, "limit B_position driven into its bound")
     assert line.startswith("FAIL") and "limit B_position displaced move, the table says grasp, " in line, line
+    # every step with the limit active is off the edited table, counted once
+    mismatches, checked, marginal = map(int, re.search(
+        r"(\d+) fallback mismatches in (\d+) steps \(and (\d+) marginal", line).groups())
+    assert mismatches > 0 and mismatches + marginal == checked, line
 
 
 def test_the_scenario_line_says_where_a_limit_was_worst(tmp_path):
