@@ -25,14 +25,40 @@ from dataclasses import dataclass
 SpecPath = tuple[str | int, ...]
 
 
+#: the most characters of the user's own text an error message quotes: a
+#: 100 kB ``--set`` argument or expression is not echoed back whole
+QUOTE_LIMIT = 60
+
+
+def shorten(text: object, limit: int = QUOTE_LIMIT) -> str:
+    """``text``, or its first characters and an ellipsis when it is longer
+    than ``limit`` (for quoting the user's input in a message)."""
+    text = str(text)
+    return text if len(text) <= limit else text[:limit - 1] + "…"
+
+
+def excerpt(text: str, column: int, limit: int = QUOTE_LIMIT) -> str:
+    """At most ``limit`` characters of ``text`` around ``column`` (0-based),
+    an ellipsis where it was cut: the part of a long expression that an
+    error points at, which the message's column locates."""
+    if len(text) <= limit:
+        return text
+    start = max(0, min(column - limit // 2, len(text) - limit))
+    stop = start + limit
+    head, tail = ("…", 1) if start > 0 else ("", 0)
+    end, cut = ("…", 1) if stop < len(text) else ("", 0)
+    return head + text[start + tail:stop - cut] + end
+
+
 def format_path(path: SpecPath) -> str:
-    """Render ``("functions", 1, "mode")`` as ``functions[1].mode``."""
+    """Render ``("functions", 1, "mode")`` as ``functions[1].mode``; a
+    key longer than :data:`QUOTE_LIMIT` (the user's, unknown) shortened."""
     text = ""
     for part in path:
         if isinstance(part, int):
             text += f"[{part}]"
         else:
-            text += f".{part}" if text else str(part)
+            text += f".{shorten(part)}" if text else shorten(part)
     return text or "<root>"
 
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Callable, Mapping
 
-from fmcc.errors import SpecError, SpecPath, did_you_mean
+from fmcc.errors import SpecError, SpecPath, did_you_mean, excerpt, shorten
 
 #: function name -> number of arguments
 FUNCTIONS: dict[str, int] = {
@@ -98,7 +98,7 @@ def _tokenize(text: str, path: SpecPath) -> list[_Token]:
         match = _TOKEN.match(text, pos)
         if match is None:
             raise SpecError(path, f"unexpected character {text[pos]!r} in expression "
-                            f"{text!r} (allowed: numbers, declared names, + - * / ^ "
+                            f"{excerpt(text, pos)!r} (allowed: numbers, declared names, + - * / ^ "
                             "parentheses and the functions " + ", ".join(FUNCTIONS) + ")",
                             column_offset=pos)
         if match.lastgroup != "space":
@@ -116,7 +116,7 @@ class _Parser:
         self.depth = 0
 
     def error(self, token: _Token, message: str) -> SpecError:
-        return SpecError(self.path, f"{message} in expression {self.text!r}",
+        return SpecError(self.path, f"{message} in expression {excerpt(self.text, token.column)!r}",
                          column_offset=token.column)
 
     def peek(self) -> _Token:
@@ -130,7 +130,7 @@ class _Parser:
     def expect(self, text: str) -> None:
         token = self.take()
         if token.text != text:
-            found = repr(token.text) if token.text else "the end"
+            found = repr(shorten(token.text)) if token.text else "the end"
             raise self.error(token, f"expected {text!r} but found {found}")
 
     def nested(self, token: _Token):
@@ -142,7 +142,7 @@ class _Parser:
         node = self.expr()
         token = self.peek()
         if token.kind != "end":
-            raise self.error(token, f"unexpected {token.text!r}")
+            raise self.error(token, f"unexpected {shorten(token.text)!r}")
         return node
 
     def expr(self) -> Node:
@@ -196,19 +196,19 @@ class _Parser:
                 return Number(repr(CONSTANTS[token.text]))
             if token.text in FUNCTIONS:
                 raise self.error(token, f"function '{token.text}' needs arguments")
-            raise self.error(token, f"unknown name '{token.text}'" + did_you_mean(token.text, self.names))
+            raise self.error(token, f"unknown name '{shorten(token.text)}'" + did_you_mean(token.text, self.names))
         if token.text == "(":
             self.nested(token)
             node = self.expr()
             self.depth -= 1
             self.expect(")")
             return node
-        found = repr(token.text) if token.text else "the end"
+        found = repr(shorten(token.text)) if token.text else "the end"
         raise self.error(token, f"expected a number, a name or '(' but found {found}")
 
     def call(self, token: _Token) -> Node:
         if token.text not in FUNCTIONS:
-            raise self.error(token, f"'{token.text}' is not an allowed function "
+            raise self.error(token, f"'{shorten(token.text)}' is not an allowed function "
                              "(allowed: " + ", ".join(FUNCTIONS) + ")")
         self.take()  # "("
         self.nested(token)
@@ -224,6 +224,12 @@ class _Parser:
         return Call(token.text, tuple(args))
 
 
+def too_long(text: str) -> str:
+    """The message for an expression past :data:`MAX_LENGTH` (the spec's
+    models refuse it with the same words)."""
+    return f"an expression may have at most {MAX_LENGTH} characters; this one has {len(text)}"
+
+
 def parse(text: object, names: frozenset[str] | set[str], path: SpecPath) -> Node:
     """Parse a spec expression; numbers may be given as YAML numbers."""
     if isinstance(text, bool) or not isinstance(text, (str, int, float)):
@@ -233,7 +239,7 @@ def parse(text: object, names: frozenset[str] | set[str], path: SpecPath) -> Nod
             raise SpecError(path, "numbers must be finite")
         return Number(repr(text) if isinstance(text, float) else str(text))
     if len(text) > MAX_LENGTH:
-        raise SpecError(path, f"expression longer than {MAX_LENGTH} characters")
+        raise SpecError(path, too_long(text))
     if not text.strip():
         raise SpecError(path, "empty expression")
     node = _Parser(text, frozenset(names), path).parse()
@@ -301,7 +307,7 @@ def _fold_once(node: Node, path: SpecPath, memo: dict) -> float | None:
         value = math.nan
     if not math.isfinite(value):
         why = "overflows a double" if value in (math.inf, -math.inf) else "is undefined"
-        raise SpecError(path, f"the constant {render(node)} {why}: every constant part of an "
+        raise SpecError(path, f"the constant {shorten(render(node))} {why}: every constant part of an "
                         "expression must be a finite number")
     return value
 

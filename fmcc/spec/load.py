@@ -16,7 +16,7 @@ from typing import get_args
 
 import pydantic
 
-from fmcc.errors import Location, SpecError, SpecErrors, SpecPath
+from fmcc.errors import Location, SpecError, SpecErrors, SpecPath, shorten
 from fmcc.spec.yamlload import LocatedDocument, YAMLSyntaxError, read_yaml, read_yaml_text
 
 
@@ -70,7 +70,7 @@ def _override_path(key: str) -> SpecPath:
     """``functions[1].reference`` → ("functions", 1, "reference"); anything
     else (an unclosed ``[``, an empty step) is refused at its column."""
     def malformed(column: int) -> SpecError:
-        return SpecError((), f"--set: malformed path {key!r} at character {column + 1} "
+        return SpecError((), f"--set: malformed path {shorten(key)!r} at character {column + 1} "
                          "(write NAME, NAME.NAME, NAME[INDEX] or NAME.INDEX)",
                          location=Location("--set", 1, column + 1))
     first = _PATH_NAME.match(key)
@@ -95,7 +95,7 @@ def parse_override(text: str) -> tuple[SpecPath, object]:
     would in the file; text that is not YAML is taken as a string.
     ``functions[1].reference`` and ``functions.1.reference`` both index a list."""
     if "=" not in text:
-        raise SpecError((), f"--set expects PATH=VALUE, got {text!r}",
+        raise SpecError((), f"--set expects PATH=VALUE, got {shorten(text)!r}",
                         location=Location("--set", 1, 1))
     key, _, raw = text.partition("=")
     path = _override_path(key)
@@ -108,6 +108,12 @@ def parse_override(text: str) -> tuple[SpecPath, object]:
     if isinstance(value, (dict, list)) or (value is not None and not isinstance(value, (str, int, float, bool))):
         raise SpecError(tuple(path), "--set takes a single value", location=Location("--set", 1, 1))
     return tuple(path), value
+
+
+def override_location(text: str) -> Location:
+    """Where an error in the value of ``--set text`` is reported: the
+    argument itself, shortened (a 100 kB value is not echoed back)."""
+    return Location(f"--set {shorten(text)}", 1, 1)
 
 
 def apply_override(document: LocatedDocument, text: str) -> LocatedDocument:
@@ -124,7 +130,7 @@ def apply_override(document: LocatedDocument, text: str) -> LocatedDocument:
                 node = node[part]
                 continue
             raise SpecError(path[:i + 1], "--set: no such field in the spec",
-                            location=Location(f"--set {text}", 1, 1)) from None
+                            location=override_location(text)) from None
     last = path[-1]
     if isinstance(node, list) and isinstance(last, int) and last < len(node):
         node[last] = value
@@ -132,11 +138,11 @@ def apply_override(document: LocatedDocument, text: str) -> LocatedDocument:
         node[last] = value
     else:
         raise SpecError(path, "--set: no such field in the spec",
-                        location=Location(f"--set {text}", 1, 1))
+                        location=override_location(text))
     marks = dict(document.marks)
     for key in [k for k in marks if k[:len(path)] == path]:
         del marks[key]
-    marks[path] = Location(f"--set {text}", 1, 1)
+    marks[path] = override_location(text)
     return LocatedDocument(document.file, data, marks, document.key_marks, {})
 
 
@@ -177,9 +183,9 @@ def _message(err: dict, missing_key: str | None, allowed: list[str], meant: str 
         return f"missing required field '{missing_key}'"
     if kind == "extra_forbidden":
         if meant:
-            return f"unknown key '{err['loc'][-1]}' (did you mean '{meant}'?)"
+            return f"unknown key '{shorten(err['loc'][-1])}' (did you mean '{meant}'?)"
         hint = f" (allowed here: {', '.join(allowed)})" if allowed else ""
-        return f"unknown key '{err['loc'][-1]}'{hint}"
+        return f"unknown key '{shorten(err['loc'][-1])}'{hint}"
     if kind == "union_tag_invalid":
         ctx = err.get("ctx", {})
         return f"unknown kind {ctx.get('tag')!r}; expected one of {ctx.get('expected_tags')}"

@@ -7,6 +7,8 @@ from typing import Annotated, Union
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StringConstraints
 
+from fmcc.spec.expr import MAX_LENGTH, too_long
+
 
 def _not_a_bool(value):
     """A number written as one: YAML reads ``true`` as a bool, which pydantic
@@ -16,19 +18,30 @@ def _not_a_bool(value):
     the spec's YAML reader would read as a number unquoted is said to be
     quoted; ``inf`` or ``1_0.5`` are strings to YAML however they are written."""
     import math
+    from fmcc.errors import shorten
     from fmcc.spec.yamlload import is_yaml_number
     if isinstance(value, bool):
         raise ValueError("expected a number, not a boolean")
     if isinstance(value, str):
         if is_yaml_number(value.strip()):
-            raise ValueError(f"expected a number, not a string: write {value[:40]} without quotes")
-        raise ValueError(f"expected a valid number, not the string {value[:40]!r}")
+            raise ValueError(f"expected a number, not a string: write {shorten(value)} without quotes")
+        raise ValueError(f"expected a valid number, not the string {shorten(value)!r}")
     if isinstance(value, float) and not math.isfinite(value):
         raise ValueError("expected a finite number")
     return value
 
 
 NotBool = BeforeValidator(_not_a_bool)
+
+
+def _expression_length(value):
+    """An expression past the parser's limit is refused with the limit and
+    its length, before the union: else pydantic reports the number branch's
+    "expected a valid number" and quotes the string."""
+    if isinstance(value, str) and len(value) > MAX_LENGTH:
+        raise ValueError(too_long(value))
+    return value
+
 
 #: the shortest sample time (or integration step) a spec may ask for, 1 µs:
 #: far below any controller's period, and far above where a duration
@@ -56,8 +69,8 @@ Real = Annotated[float, NotBool, Field(allow_inf_nan=False)]
 Positive = Annotated[float, NotBool, Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, NotBool, Field(ge=0, allow_inf_nan=False)]
 #: An expression string for :mod:`fmcc.spec.expr`, or a plain number.
-Expression = Annotated[Union[Real, Annotated[str, StringConstraints(min_length=1, max_length=2000)]],
-                       Field(union_mode="left_to_right")]
+Expression = Annotated[Union[Real, Annotated[str, StringConstraints(min_length=1, max_length=MAX_LENGTH)]],
+                       Field(union_mode="left_to_right"), BeforeValidator(_expression_length)]
 Priority = Annotated[int, NotBool, Field(ge=1, le=10_000)]
 #: a sample time or integration step in seconds (a model adds its upper bound)
 SampleTime = Annotated[float, NotBool, Field(ge=MIN_SAMPLE_TIME, allow_inf_nan=False)]

@@ -22,7 +22,7 @@ import re
 
 import yaml
 
-from fmcc.errors import Location, SpecError, SpecPath
+from fmcc.errors import Location, SpecError, SpecPath, shorten
 
 MAX_FILE_BYTES = 1_000_000
 MAX_DEPTH = 32
@@ -248,7 +248,7 @@ def _convert(node, path, file, marks, key_marks, styles, counter, open_nodes):
                                 location=_location(file, key_node.start_mark))
             key = str(_scalar_constructor.construct_object(key_node))
             if key in result:
-                raise SpecError(path + (key,), f"duplicate key '{key}'",
+                raise SpecError(path + (key,), f"duplicate key '{shorten(key)}'",
                                 location=_location(file, key_node.start_mark))
             key_marks[path + (key,)] = _location(file, key_node.start_mark)
             result[key] = _convert(value_node, path + (key,), file, marks,

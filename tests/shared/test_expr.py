@@ -59,7 +59,7 @@ def test_rejects_with_column(text, column, words):
 def test_depth_and_length_limits():
     with pytest.raises(SpecError, match="nesting deeper"):
         expr.parse("(" * 60 + "x_A" + ")" * 60, NAMES, ())
-    with pytest.raises(SpecError, match="longer than"):
+    with pytest.raises(SpecError, match="at most 2000 characters; this one has 2401"):
         expr.parse("x_A+" * 600 + "1", NAMES, ())
 
 

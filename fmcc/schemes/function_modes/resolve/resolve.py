@@ -28,7 +28,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from fmcc.errors import Collector, SpecError, SpecPath, did_you_mean
+from fmcc.errors import Collector, SpecError, SpecPath, did_you_mean, shorten
 from fmcc.schemes.function_modes.ir import (BodyIR, ChainIR, ChainJointIR, CheckIR, ContactIR, FunctionIR,
                                                  LimitIR, LinkIR, MotorIR, ObserversIR, RoleIR, SimulationIR,
                                                  SpringIR, SystemIR)
@@ -164,20 +164,20 @@ def linear_row(text, names: tuple[str, ...], path: SpecPath, what: str,
         if coefficient.free_symbols or not coefficient.is_Rational:
             raise SpecError(path, f"{what} must be a linear combination of {', '.join(names[:4])}"
                             f"{', …' if len(names) > 4 else ''} with constant coefficients; "
-                            f"{text!r} is not")
+                            f"{shorten(text)!r} is not")
         row.append(Fraction(int(coefficient.p), int(coefficient.q)))
         try:
             finite = math.isfinite(float(row[-1]))
         except OverflowError:
             finite = False
         if not finite:
-            raise SpecError(path, f"the coefficient of {name} in {what} {text!r} overflows a double")
+            raise SpecError(path, f"the coefficient of {name} in {what} {shorten(text)!r} overflows a double")
     rest = sp.simplify(value - sum(sp.Rational(c.numerator, c.denominator) * symbols[n]
                                    for c, n in zip(row, names)))
     if rest != 0:
-        raise SpecError(path, f"{what} must not have a constant term ({rest})")
+        raise SpecError(path, f"{what} must not have a constant term ({shorten(rest)})")
     if not any(row):
-        raise SpecError(path, f"{what} {text!r} is zero")
+        raise SpecError(path, f"{what} {shorten(text)!r} is zero")
     return tuple(row)
 
 
