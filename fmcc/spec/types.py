@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated, Union
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StringConstraints
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, StringConstraints
 
 from fmcc.spec.expr import MAX_LENGTH, too_long
 
@@ -43,6 +43,17 @@ def _expression_length(value):
     return value
 
 
+def _normal(value: float) -> float:
+    """A positive quantity (an inertia, a gain, a cutoff) is a divisor
+    somewhere; below the smallest normal double (a denormal such as 5e-324)
+    its reciprocal is infinite, so no analysis or controller can use it."""
+    import sys
+    if 0 < value < sys.float_info.min:
+        raise ValueError(f"a positive quantity must be at least {sys.float_info.min:.3g} (the "
+                         f"smallest normal double), not {value:g}: its reciprocal is infinite")
+    return value
+
+
 #: the shortest sample time (or integration step) a spec may ask for, 1 µs:
 #: far below any controller's period, and far above where a duration
 #: divided by it, or its reciprocal, stops being a number C can hold
@@ -66,7 +77,7 @@ def sample_count(duration: float, sample_time: float, path) -> int:
 Flag = Annotated[bool, Field(strict=True)]
 Name = Annotated[str, StringConstraints(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=64)]
 Real = Annotated[float, NotBool, Field(allow_inf_nan=False)]
-Positive = Annotated[float, NotBool, Field(gt=0, allow_inf_nan=False)]
+Positive = Annotated[float, NotBool, Field(gt=0, allow_inf_nan=False), AfterValidator(_normal)]
 NonNegative = Annotated[float, NotBool, Field(ge=0, allow_inf_nan=False)]
 #: An expression string for :mod:`fmcc.spec.expr`, or a plain number.
 Expression = Annotated[Union[Real, Annotated[str, StringConstraints(min_length=1, max_length=MAX_LENGTH)]],

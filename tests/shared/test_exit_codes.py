@@ -9,11 +9,17 @@ process itself is the subject (Ctrl-C, warnings at import)."""
 
 from __future__ import annotations
 
+import os
 import re
+import signal
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from conftest import ROOT, run_in_process  # noqa: E402
@@ -72,3 +78,64 @@ def test_no_message_echoes_more_than_60_characters_of_the_input(argument):
     longest = max(len(run) for run in re.findall(r"(?:x_A\+|\+x_B|nope|m|k|a|\]){4,}", done.stderr))
     assert longest <= 60, done.stderr
     assert len(done.stderr) < 700, done.stderr
+
+
+# -- 2. numbers that break the analysis ------------------------------------
+
+#: the numeric fields of two_robot_1d's motors, observers, gains and plant
+NUMERIC_FIELDS = [
+    *(f"motors[{i}].{name}" for i in (0, 1) for name in ("inertia", "torque_constant", "current_limit")),
+    *(f"observers.{name}.cutoff" for name in ("disturbance", "reaction_force", "velocity")),
+    "functions[0].gains.K_f", "functions[0].gains.K_v", "functions[0].reference",
+    "functions[1].gains.K_p", "functions[1].gains.K_v", "functions[1].reference",
+    "limits[0].gains.K_p", "limits[0].gains.K_v", "limits[0].lower", "limits[0].upper",
+    *(f"simulation.plant.motors.{m}.{name}" for m in "AB" for name in ("inertia", "viscous", "coulomb")),
+    "simulation.plant.springs[0].stiffness", "simulation.plant.springs[0].damping",
+    "simulation.plant.springs[0].rest", "simulation.plant.motor_defaults.inertia_factor",
+    "simulation.plant.link_mass_factor", "simulation.plant.gravity",
+    "simulation.initial.A", "simulation.initial.B",
+]
+EXTREMES = ["1e-300", "1e300", "5e-324"]
+ANALYSIS_EXAMPLES = 10
+
+
+def check_extreme(field: str, value: str) -> None:
+    """``check`` with one field set to an extreme: exit 0 or 1, or 2 with
+    one line located at that ``--set`` value; never an exception."""
+    done = run_in_process("check", TWO_ROBOT, "--set", f"{field}={value}")
+    assert done.returncode in (0, 1, 2), done
+    assert "Traceback" not in done.stderr and "Warning" not in done.stderr, done.stderr
+    if done.returncode == 2:
+        match = one_located_line(done.stderr)
+        assert match["file"] == f"--set {field}={value}", done.stderr
+        assert match["path"] == field, done.stderr
+
+
+@pytest.mark.parametrize("field, value, words", [
+    ("simulation.plant.motors.A.inertia", "1e-300", "the plant's zero-order hold overflows"),
+    ("simulation.plant.springs[0].damping", "1e300", "the plant's zero-order hold overflows"),
+    ("motors[1].torque_constant", "1e300", "overflows a double"),
+    ("motors[1].inertia", "5e-324", "at least 2.23e-308 (the smallest normal double)"),
+])
+def test_numbers_that_broke_the_analysis_are_refused_at_the_value(field, value, words):
+    """Before: a LinAlgError traceback from the closed loop's eigvals (the
+    first three), a RuntimeWarning and exit 0 (the denormal)."""
+    done = run_in_process("check", TWO_ROBOT, "--set", f"{field}={value}")
+    assert done.returncode == 2, done
+    match = one_located_line(done.stderr)
+    assert (match["file"], match["path"]) == (f"--set {field}={value}", field)
+    assert words in done.stderr
+
+
+@settings(max_examples=ANALYSIS_EXAMPLES, derandomize=True, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(NUMERIC_FIELDS), st.sampled_from(EXTREMES))
+def test_extreme_numbers_end_cleanly(field, value):
+    check_extreme(field, value)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("value", EXTREMES)
+@pytest.mark.parametrize("field", NUMERIC_FIELDS)
+def test_every_extreme_number_ends_cleanly(field, value):
+    check_extreme(field, value)

@@ -39,6 +39,7 @@ from fmcc.schemes.function_modes.derive.plant import environment_stiffness
 from fmcc.schemes.function_modes.resolve.resolve import resolve
 from fmcc.schemes.function_modes.tune import Tuning, tune
 from fmcc.spec.load import LoadedSpec
+from fmcc.spec.numeric import numerics_refused
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,8 @@ class Analysed:
         """The whole loop of every role of the scenario at its rest point
         (analysis/closed_loop.py); empty without a simulation section.
         Computed when first asked for (check, compile): about 3 s on grasp18."""
-        return closed_loops(self.ir, self.tuning, self.derived.scenario)
+        with numerics_refused(self.loaded, "the whole closed loop of the scenario's roles"):
+            return closed_loops(self.ir, self.tuning, self.derived.scenario)
 
 
 @dataclass(frozen=True)
@@ -176,7 +178,8 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
         tuning = tune(ir, ranks, environment)
     except (SpecError, SpecErrors) as error:
         raise loaded.locate(error) from None
-    stability = mode_reports(ir, tuning, ranks, nominal, environment)
+    with numerics_refused(loaded, "the per-mode stability analysis"):
+        stability = mode_reports(ir, tuning, ranks, nominal, environment)
     return Analysed(loaded, derived, tuning, nominal, ranks, tuple(fallback_table(derived, depth)),
                     tuple(workspace_rank(derived)), stability)
 

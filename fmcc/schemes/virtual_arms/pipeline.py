@@ -18,6 +18,7 @@ import numpy as np
 from fmcc.errors import SpecError, SpecErrors
 from fmcc.schemes.virtual_arms.reference import step as ref
 from fmcc.spec.load import LoadedSpec
+from fmcc.spec.numeric import numerics_refused
 from fmcc.schemes.virtual_arms.analysis.cases import CaseReport, case_reports
 from fmcc.schemes.virtual_arms.derive.derive import DerivedVarm, derive
 from fmcc.schemes.virtual_arms.ir import VarmSystem
@@ -64,7 +65,9 @@ def analyse_loaded(loaded: LoadedSpec) -> AnalysedVarm:
         derived = derive(system)
     except (SpecError, SpecErrors) as error:
         raise loaded.locate(error) from None
-    return AnalysedVarm(loaded, derived, case_reports(system))
+    with numerics_refused(loaded, "the case analysis (Section 3.3)"):
+        cases = case_reports(system)
+    return AnalysedVarm(loaded, derived, cases)
 
 
 #: relative rise of H per integration step the harness accepts (RK4 rounding

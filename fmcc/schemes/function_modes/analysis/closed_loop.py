@@ -49,6 +49,7 @@ from fmcc.schemes.function_modes.derive.plant import arm_coordinates, plant_dyna
 from fmcc.schemes.function_modes.kinds import KINDS
 from fmcc.schemes.function_modes.reference.step import ReferenceController
 from fmcc.spec import expr
+from fmcc.spec.numeric import require_finite
 
 #: growth rate (1/s) under which a pole counts as neutral (see the module
 #: docstring): a mode that grows by less than e in 10 s
@@ -356,6 +357,10 @@ def closed_loop_matrix(linear: Linearisation, point: RestPoint,
     M, n = ir.M, len(point.P)
     zero = np.zeros(n)
     AP, AV, B = (np.array(j) for j in linear.jacobians(point.P, zero, point.current, point.time))
+    # expm and eigvals raise on a non-finite matrix: a spec whose numbers
+    # overflow here is refused at them (fmcc/spec/numeric.py), not a traceback
+    what = f"the whole closed loop of role '{ir.roles[point.role].name}', linearised at its rest point,"
+    require_finite(what, "the plant's linearisation", AP, AV, B)
     # bodies held at the rest point, and bodies no contact touches there, leave the loop
     keep = [k for k in range(n) if k < M or not _untouched(ir, point, AP, AV, k)]
     AP, AV, B = AP[np.ix_(keep, keep)], AV[np.ix_(keep, keep)], B[keep]
@@ -364,7 +369,9 @@ def closed_loop_matrix(linear: Linearisation, point: RestPoint,
     block = np.zeros((2 * m + M, 2 * m + M))
     block[:m, m:2 * m] = np.eye(m)
     block[m:2 * m, :m], block[m:2 * m, m:2 * m], block[m:2 * m, 2 * m:] = AP, AV, B
-    E = scipy.linalg.expm(block * T)
+    with np.errstate(over="ignore", invalid="ignore"):    # checked at once
+        E = scipy.linalg.expm(block * T)
+    require_finite(what, "the plant's zero-order hold", E)
     Ad, Bd = E[:2 * m, :2 * m], E[:2 * m, 2 * m:]
     # the controller: current and next filter state against (filters, q)
     state = linear.at_rest(point.P, linear.K_t * point.current, point.role, point.latched)
@@ -392,7 +399,10 @@ def closed_loop_matrix(linear: Linearisation, point: RestPoint,
     H_s, H_q = D[M:, :3 * M], D[M:, 3 * M:]
     C = np.zeros((M, 2 * m))
     C[:, :M] = np.eye(M)
-    return np.block([[Ad + Bd @ G_q @ C, Bd @ G_s], [H_q @ C, H_s]]), keep
+    A = np.block([[Ad + Bd @ G_q @ C, Bd @ G_s], [H_q @ C, H_s]])
+    require_finite(what, "the controller's linearisation", D)
+    require_finite(what, "the closed-loop matrix", A)
+    return A, keep
 
 
 def role_loop(linear: Linearisation, point: RestPoint, sample_time: float | None = None) -> RoleLoop:
