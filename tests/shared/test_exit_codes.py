@@ -36,6 +36,27 @@ def one_located_line(stderr: str) -> re.Match:
     return match
 
 
+# -- 1. a run with bad steps fails ------------------------------------------
+
+#: robots A and B started 2e308 m apart: the plant's first step overflows and
+#: every later one is NaN, the controller flags its input non-finite; the
+#: check's window (from 0.4 s) is after the run's end, so it passes
+BLOWN_UP = ["--set", "simulation.initial.A=1e308", "--set", "simulation.initial.B=-1e308",
+            "--set", "simulation.duration=0.3"]
+
+
+@pytest.mark.parametrize("engine", ["c", "reference"])
+def test_a_run_with_bad_steps_is_exit_1_with_the_harness_line(engine):
+    """Before: exit 0 with every step after the first bad (bad_steps in the
+    JSON only), as a URDF link of mass 1e300 gave in the review."""
+    done = run_in_process("simulate", TWO_ROBOT, "--engine", engine, *BLOWN_UP)
+    assert done.returncode == 1, done
+    assert done.stdout.splitlines()[0] == "FAIL outputs finite and solvable: 2999 of 3000 steps bad"
+    assert "force of grasp: worst error 0 (tolerance 2)" in done.stdout   # the check itself passes
+    as_json = run_in_process("simulate", TWO_ROBOT, "--engine", engine, "--json", *BLOWN_UP)
+    assert as_json.returncode == 1 and '"bad_steps": 2999' in as_json.stdout
+
+
 # -- 5. a long expression, a long argument ---------------------------------
 
 def test_an_expression_past_the_limit_says_the_limit_and_is_not_echoed():

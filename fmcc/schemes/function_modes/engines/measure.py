@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fmcc.schemes.function_modes.constants import STATUS_BITS
 from fmcc.schemes.function_modes.kinds import KINDS
 from fmcc.schemes.function_modes.plan.steps import latched_only_switch, plan_steps
 from fmcc.trajectory import Trajectory
@@ -19,7 +20,7 @@ def measure(ir, trajectory: Trajectory) -> dict:
     x_F, f_F, ref = trajectory.group("x"), trajectory.group("f"), trajectory.group("ref")
     displaced_by = trajectory.group("slot")
     result: dict = {"spec": ir.name, "duration": sim.duration, "samples": int(len(t)),
-                    "bad_steps": int(np.sum((status & 3) != 0))}
+                    "bad_steps": bad_steps(trajectory)}
     limits = []
     for limit in ir.limits:
         values = trajectory.group("limit")[:, limit.index]
@@ -32,9 +33,10 @@ def measure(ir, trajectory: Trajectory) -> dict:
             role = ir.roles[role_of[k]]
             for slot in np.flatnonzero(displaced_by[k] == limit.index):
                 displaced.add(ir.functions[role.functions[slot]].name)
+        # np.max, not max(0, …): a NaN excursion (a run that blew up) stays NaN
         limits.append({"name": limit.name, "engaged": bool(active.any()),
                        "active_time": float(active.sum() * ir.sample_time),
-                       "max_excursion": float(max(0.0, beyond.max())),
+                       "max_excursion": float(np.max(np.maximum(beyond, 0.0), initial=0.0)),
                        "tolerance": limit.tolerance, "displaced": sorted(displaced)})
     result["limits"] = limits
     checks = []
@@ -43,10 +45,12 @@ def measure(ir, trajectory: Trajectory) -> dict:
         f = check.function
         error = (-f_F[window, f] - ref[window, f]) if check.kind == "force" \
             else (x_F[window, f] - ref[window, f])
+        # NaN where a sample is NaN (np.max propagates it), and NaN <= tolerance
+        # is False: a check over a run that blew up fails
         worst = float(np.abs(error).max()) if error.size else 0.0
         checks.append({"kind": check.kind, "function": ir.functions[f].name,
                        "worst_error": worst, "tolerance": check.tolerance,
-                       "passed": worst <= check.tolerance})
+                       "passed": bool(worst <= check.tolerance)})
     result["checks"] = checks
     steps = []
     for plan in plan_steps(ir):
@@ -76,6 +80,19 @@ def measure(ir, trajectory: Trajectory) -> dict:
                            "latched_only": latched_only_switch(ir, int(role_of[k]), int(role_of[k + 1]))}
                           for k in switch]
     return result
+
+
+#: the status bits that make a step bad, as the generated harness counts
+#: them ("outputs finite and solvable", fmcc_modes_harness.c)
+BAD_STATUS = STATUS_BITS["NONFINITE_INPUT"] | STATUS_BITS["SINGULAR"]
+
+
+def bad_steps(trajectory: Trajectory) -> int:
+    """The steps whose outputs are not finite or that the controller could
+    not solve (a non-finite input, a singular fTr): the harness's count."""
+    outputs = np.hstack([trajectory.group(name) for name in ("current", "x", "f")])
+    bad = (trajectory.column("status") & BAD_STATUS) != 0
+    return int(np.sum(bad | ~np.all(np.isfinite(outputs), axis=1)))
 
 
 def motor_angles(ir, trajectory: Trajectory) -> np.ndarray:
@@ -156,6 +173,10 @@ def plot(ir, trajectory: Trajectory, path: str, engine: str = "generated C") -> 
 def summary(figures: dict) -> str:
     """The text form of :func:`measure` (``fmcc simulate`` without ``--json``)."""
     lines = []
+    if figures["bad_steps"]:
+        # the harness's line (make test), and the run fails on it
+        lines.append(f"FAIL outputs finite and solvable: {figures['bad_steps']} of "
+                     f"{figures['samples']} steps bad")
     for limit in figures["limits"]:
         lines.append(f"limit {limit['name']}: engaged {limit['engaged']}, displaced "
                      f"{limit['displaced'] or '-'}, worst excursion {limit['max_excursion']:.3g}")
@@ -183,5 +204,6 @@ def simulation_run(ir, trajectory: Trajectory, engine: str):
     from fmcc.scheme import SimulationRun
     figures = measure(ir, trajectory)
     names, table = csv_table(ir, trajectory)
-    return SimulationRun(figures, all(c["passed"] for c in figures["checks"]), summary(figures),
+    passed = figures["bad_steps"] == 0 and all(c["passed"] for c in figures["checks"])
+    return SimulationRun(figures, passed, summary(figures),
                          names, table, lambda path: plot(ir, trajectory, path, engine))
