@@ -277,6 +277,29 @@ def _one_line(message: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line: an exit code, and on an error one line on stderr.
+    Ctrl-C, wherever it lands, is one line (``fmcc CMD: interrupted``) and
+    130 (fmcc verify's campaign turns it into a summary of its own, 130 as
+    well). Libraries' warnings (NumPy's overflow in a run that blows up,
+    SciPy's, pydantic's) are not shown before or instead of fmcc's line: what
+    they warn of is checked and reported by fmcc itself (a non-finite run is
+    bad steps, a non-finite matrix a located error); ``--debug`` shows them."""
+    import fmcc
+    import warnings
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv
+    try:
+        with warnings.catch_warnings():
+            if not debug:
+                warnings.simplefilter("ignore")
+            return _run(argv)
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        return fmcc.interrupted(argv)
+
+
+def _run(argv: list[str]) -> int:
     parser = _parser()
     try:
         args = parser.parse_args(argv)

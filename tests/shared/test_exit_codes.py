@@ -160,3 +160,109 @@ def test_extreme_numbers_end_cleanly(field, value):
 @pytest.mark.parametrize("field", NUMERIC_FIELDS)
 def test_every_extreme_number_ends_cleanly(field, value):
     check_extreme(field, value)
+
+
+# -- 3. Ctrl-C at any moment ------------------------------------------------
+
+#: the installed command (pyproject.toml's [project.scripts], in the
+#: environment that runs the tests)
+COMMAND = Path(sys.executable).with_name("fmcc")
+SIGINT_DELAYS = (0.05, 0.2, 0.5, 1.0)
+
+
+def interrupted_run(argv: list[str], delay: float, env: dict) -> subprocess.CompletedProcess:
+    """``argv`` started, SIGINT sent ``delay`` seconds later (while it
+    imports, loads or analyses), run to its end. An interrupt that lands
+    while CPython itself starts (``site`` and the .pth files, ~40 ms, most
+    of it an editable install's finder) or finds the package for the
+    console script's ``from fmcc.__main__ import main``, before any line of
+    fmcc runs, is CPython's traceback: that case is sent again a little
+    later (docs/hardening.md, "Exit codes at the edges")."""
+    for attempt in range(5):
+        # SIGINT as a terminal's: a runner started in the background ignores
+        # it, the child would inherit that, and Python would then not turn it
+        # into KeyboardInterrupt at all
+        process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                   env=env, cwd=ROOT,
+                                   preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        time.sleep(delay + 0.02 * attempt)
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=300)
+        if not before_fmcc_runs(err):
+            break
+    return subprocess.CompletedProcess(argv, process.returncode, out, err)
+
+
+def before_fmcc_runs(stderr: str) -> bool:
+    """Whether a KeyboardInterrupt traceback is from before fmcc's first line."""
+    return "<frozen site>" in stderr or bool(re.search(
+        r'in <module>\n\s+from fmcc.__main__ import main\n(\s+\^+\n)?KeyboardInterrupt\n$', stderr))
+
+
+@pytest.mark.parametrize("delay", SIGINT_DELAYS)
+@pytest.mark.parametrize("command, spec", [("simulate", "two_robot_1d"), ("check", "grasp18")])
+def test_ctrl_c_at_any_moment_is_one_line_and_exit_130(tmp_path, command, spec, delay):
+    """Before: a KeyboardInterrupt traceback while the modules imported
+    (the first second) and anywhere in main but fmcc verify's campaign."""
+    if not COMMAND.exists():
+        pytest.skip(f"the fmcc command is not installed beside {sys.executable}")
+    # a cold cache: simulate compiles and builds, busy the whole time
+    env = {**os.environ, "FMCC_CACHE_DIR": str(tmp_path / "cache")}
+    done = interrupted_run([str(COMMAND), command, f"specs/{spec}.yaml"], delay, env)
+    assert "Traceback" not in done.stderr, done.stderr
+    if done.returncode in (0, 1):
+        return              # it finished before the signal
+    assert done.returncode == 130, done
+    assert done.stderr == f"fmcc {command}: interrupted\n", done.stderr
+
+
+def test_ctrl_c_under_python_m_fmcc_is_the_same(tmp_path):
+    env = {**os.environ, "FMCC_CACHE_DIR": str(tmp_path / "cache")}
+    for delay in (0.2, 1.0):
+        done = interrupted_run([sys.executable, "-m", "fmcc", "check", "specs/grasp18.yaml"], delay, env)
+        assert (done.returncode, done.stderr) == (130, "fmcc check: interrupted\n"), done
+
+
+def test_ctrl_c_inside_main_is_130_in_process(monkeypatch):
+    """``fmcc.cli.main`` itself (the tests' and an embedding program's way
+    in): an interrupt in any command is its line and 130."""
+    import fmcc.cli
+
+    def interrupt(args):
+        raise KeyboardInterrupt
+    for command in ("check", "compile", "simulate", "bench", "report"):
+        monkeypatch.setitem(fmcc.cli.COMMANDS, command, interrupt)
+        extra = ["-o", "x"] if command in ("compile", "report") else []
+        done = run_in_process(command, TWO_ROBOT, *extra)
+        assert (done.returncode, done.stderr) == (130, f"fmcc {command}: interrupted\n")
+
+
+# -- 4. no library warning before fmcc's line --------------------------------
+
+def python_w_default(*args) -> subprocess.CompletedProcess:
+    """``python -W default -m fmcc ARGS``: every warning shown, as a user's
+    PYTHONWARNINGS or a debug build would."""
+    return subprocess.run([sys.executable, "-W", "default", "-m", "fmcc", *map(str, args)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=600)
+
+
+def test_an_error_case_prints_one_line_and_no_warning():
+    """Before: exit 0 after NumPy's "RuntimeWarning: overflow encountered in
+    divide" from the reference step (a torque constant of 5e-324)."""
+    done = python_w_default("check", TWO_ROBOT, "--set", "motors[0].torque_constant=5e-324")
+    assert done.returncode == 2
+    one_located_line(done.stderr)
+
+
+def test_a_blown_up_run_prints_no_warning():
+    """Before: "RuntimeWarning: invalid value encountered in multiply" from
+    the closed loop's rest point, and exit 0."""
+    done = python_w_default("simulate", TWO_ROBOT, "--engine", "reference", *BLOWN_UP)
+    assert done.returncode == 1
+    assert done.stderr == "", done.stderr
+
+
+def test_a_normal_run_prints_no_warning():
+    done = python_w_default("check", TWO_ROBOT)
+    assert done.returncode == 0
+    assert "Warning" not in done.stderr, done.stderr
