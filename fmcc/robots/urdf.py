@@ -219,6 +219,11 @@ def _joint(element: _Element) -> Joint:
         ends[tag] = _name(end, "link")
     origin = element.find("origin")
     xyz = _floats(origin, "xyz", 3, (0.0, 0.0, 0.0)) if origin is not None else (0.0, 0.0, 0.0)
+    if math.hypot(*xyz) > MAX_INERTIAL_OFFSET:
+        raise UrdfError(f"link '{_name(link)}' has its centre of mass {math.hypot(*xyz):.3g} m from "
+                        f"its frame (<inertial><origin xyz>); fmcc refuses one farther than "
+                        f"{MAX_INERTIAL_OFFSET:g} m as no robot's (a length in mm read as m?)",
+                        origin.location)
     rpy = _floats(origin, "rpy", 3, (0.0, 0.0, 0.0)) if origin is not None else (0.0, 0.0, 0.0)
     axis_element = element.find("axis")
     axis = _floats(axis_element, "xyz", 3, (1.0, 0.0, 0.0)) if axis_element is not None else (1.0, 0.0, 0.0)
@@ -334,6 +339,15 @@ def inertia_problem(inertia: tuple[float, ...]) -> str | None:
     return None
 
 
+#: the farthest a link's centre of mass may lie from its frame (m): the
+#: largest robots' links (a crane's boom) are tens of metres long, so beyond
+#: a kilometre it is an exporter's unit error (millimetres written as
+#: metres) or garbage; left through, an origin of 1e6 m passed check and
+#: broke simulate and compile with an unlocated line, and one of 1e308 put
+#: infinities into the kinematics (a self-contradicting singular-set message)
+MAX_INERTIAL_OFFSET = 1e3
+
+
 def _inertial(link: _Element) -> Inertial | None:
     """A link's <inertial>: its <mass value>, <origin xyz rpy> and <inertia>;
     None without one or with a zero mass. A negative or non-finite mass, or
@@ -350,6 +364,11 @@ def _inertial(link: _Element) -> Inertial | None:
         raise UrdfError(f"link '{_name(link)}' has a negative mass {mass:g}", mass_element.location)
     origin = element.find("origin")
     xyz = _floats(origin, "xyz", 3, (0.0, 0.0, 0.0)) if origin is not None else (0.0, 0.0, 0.0)
+    if math.hypot(*xyz) > MAX_INERTIAL_OFFSET:
+        raise UrdfError(f"link '{_name(link)}' has its centre of mass {math.hypot(*xyz):.3g} m from "
+                        f"its frame (<inertial><origin xyz>); fmcc refuses one farther than "
+                        f"{MAX_INERTIAL_OFFSET:g} m as no robot's (a length in mm read as m?)",
+                        origin.location)
     rpy = _floats(origin, "rpy", 3, (0.0, 0.0, 0.0)) if origin is not None else (0.0, 0.0, 0.0)
     tensor = element.find("inertia")
     inertia = (0.0,) * 6

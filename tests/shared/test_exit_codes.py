@@ -266,3 +266,86 @@ def test_a_normal_run_prints_no_warning():
     done = python_w_default("check", TWO_ROBOT)
     assert done.returncode == 0
     assert "Warning" not in done.stderr, done.stderr
+
+
+# -- 6. a far inertial origin ----------------------------------------------
+
+ONE_LINK_URDF = """<?xml version="1.0"?>
+<robot name="one_link">
+  <link name="base"/>
+  <link name="arm">
+    <inertial>
+      <mass value="0.5"/>
+      <origin xyz="{origin} 0 0"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.003"/>
+    </inertial>
+  </link>
+  <link name="hand"/>
+  <joint name="j" type="revolute">
+    <parent link="base"/>
+    <child link="arm"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="5"/>
+  </joint>
+  <joint name="fixed_hand" type="fixed">
+    <parent link="arm"/>
+    <child link="hand"/>
+    <origin xyz="0.3 0 0"/>
+  </joint>
+</robot>
+"""
+ONE_LINK_SPEC = """fmcc: 1
+name: one_link
+sample_time: 1.0e-3
+arm_types:
+  - name: single
+    urdf: {file: one_link.urdf, base: base, tip: hand, motor: {inertia: 0.05, torque_constant: 1.0},
+           limits: {position: false}}
+    coordinates: {angle: j}
+arms:
+  - {name: A, type: single}
+functions:
+  - {name: turn, kind: position, mode: angle_A, gains: {K_p: 400.0, K_v: 40.0}}
+roles:
+  - {name: hold, functions: {turn: 1}}
+observers:
+  disturbance: {enabled: true, cutoff: 300.0}
+  reaction_force: {cutoff: 100.0}
+  velocity: {cutoff: 1000.0}
+configuration:
+  nominal: {j_A: 0.0}
+simulation:
+  duration: 0.5
+  initial: {j_A: 0.0}
+  references:
+    turn: 0.2*min(t/0.2, 1)
+  checks:
+    - {kind: position, function: turn, start: 0.4, tolerance: 0.01}
+"""
+
+
+def one_link(tmp_path: Path, origin: str) -> Path:
+    (tmp_path / "one_link.urdf").write_text(ONE_LINK_URDF.format(origin=origin))
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(ONE_LINK_SPEC)
+    return spec
+
+
+@pytest.mark.parametrize("origin", ["1e6", "1e308"])
+def test_a_far_inertial_origin_is_refused_at_check_at_the_urdf_element(tmp_path, origin):
+    """Before: check passed; a 1e6 m origin failed simulate and compile with
+    an unlocated line, a 1e308 m one gave a self-contradicting singular-set
+    message."""
+    spec = one_link(tmp_path, origin)
+    for command in (["check"], ["compile", "-o", tmp_path / "out"]):
+        done = run_in_process(*command, spec)
+        assert done.returncode == 2, done
+        match = one_located_line(done.stderr)
+        assert (match["file"].endswith("one_link.urdf"), match["line"]) == (True, "7"), done.stderr
+        assert f"centre of mass {float(origin):.3g} m from its frame" in done.stderr
+        assert "farther than 1000 m" in done.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_near_inertial_origin_is_read(tmp_path):
+    assert run_in_process("check", one_link(tmp_path, "0.1")).returncode == 0
