@@ -219,11 +219,6 @@ def _joint(element: _Element) -> Joint:
         ends[tag] = _name(end, "link")
     origin = element.find("origin")
     xyz = _floats(origin, "xyz", 3, (0.0, 0.0, 0.0)) if origin is not None else (0.0, 0.0, 0.0)
-    if math.hypot(*xyz) > MAX_INERTIAL_OFFSET:
-        raise UrdfError(f"link '{_name(link)}' has its centre of mass {math.hypot(*xyz):.3g} m from "
-                        f"its frame (<inertial><origin xyz>); fmcc refuses one farther than "
-                        f"{MAX_INERTIAL_OFFSET:g} m as no robot's (a length in mm read as m?)",
-                        origin.location)
     rpy = _floats(origin, "rpy", 3, (0.0, 0.0, 0.0)) if origin is not None else (0.0, 0.0, 0.0)
     axis_element = element.find("axis")
     axis = _floats(axis_element, "xyz", 3, (1.0, 0.0, 0.0)) if axis_element is not None else (1.0, 0.0, 0.0)
