@@ -160,12 +160,14 @@ def _walk_loc(data: object, loc: tuple) -> tuple[SpecPath, str | None]:
     the walk ended at a key the data lacks, that key."""
     path: list[str | int] = []
     node = data
-    for part in loc:
+    for i, part in enumerate(loc):
         if isinstance(node, dict):
             if part in node:
                 path.append(part)
                 node = node[part]
-            elif part == node.get("kind"):
+            elif part == node.get("kind") or (i + 1 < len(loc) and loc[i + 1] in node):
+                # a discriminator's tag (a function's gains form, "gains" or
+                # "bandwidth"), seen by the next part being a key here
                 continue
             else:
                 return tuple(path), str(part)
