@@ -195,6 +195,8 @@ def interrupted_run(argv: list[str], delay: float, env: dict) -> subprocess.Comp
 
 def before_fmcc_runs(stderr: str) -> bool:
     """Whether a KeyboardInterrupt traceback is from before fmcc's first line."""
+    if "<frozen runpy>" in stderr and "fmcc/__main__.py" not in stderr:
+        return True         # python -m fmcc: runpy finding the package
     return "<frozen site>" in stderr or bool(re.search(
         r'in <module>\n\s+from fmcc.__main__ import main\n(\s+\^+\n)?KeyboardInterrupt\n$', stderr))
 
@@ -220,7 +222,11 @@ def test_ctrl_c_under_python_m_fmcc_is_the_same(tmp_path):
     env = {**os.environ, "FMCC_CACHE_DIR": str(tmp_path / "cache")}
     for delay in (0.2, 1.0):
         done = interrupted_run([sys.executable, "-m", "fmcc", "check", "specs/grasp18.yaml"], delay, env)
-        assert (done.returncode, done.stderr) == (130, "fmcc check: interrupted\n"), done
+        # or, rarely, death by SIGINT after the line (a shell shows 130 for it
+        # too): CPython re-raises the signal at exit when it saw the interrupt
+        # escape some code it ran (docs/hardening.md)
+        assert done.returncode in (130, -signal.SIGINT), done
+        assert done.stderr == "fmcc check: interrupted\n", done
 
 
 def test_ctrl_c_inside_main_is_130_in_process(monkeypatch):
