@@ -129,8 +129,9 @@ def _simulate(args) -> int:
     args.reads = [args.spec]
     run = None
     if args.engine == "c" and args.plant == "fmcc" and not (args.frames or args.drives):
-        # a warm cache runs without reading the spec (fmcc.engine: the key
-        # is the file's bytes and the overrides)
+        # a warm cache runs without loading the spec (fmcc.engine: the key
+        # is made of the file's bytes, where it is, the overrides and what
+        # fmcc and the compiler are; the bytes are read once, for the loader too)
         from fmcc.engine import run_cached
         run = run_cached(args.spec, args.set)
     if run is not None:
@@ -282,6 +283,10 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:
         return int(exc.code or 0)
+    # each command is a run of its own: it reads its spec afresh, and once
+    # (the cache key, the loader and every later stage see the same bytes)
+    from fmcc.spec.yamlload import forget_spec_bytes
+    forget_spec_bytes()
     try:
         return COMMANDS[args.command](args)
     except BrokenPipeError:

@@ -15,10 +15,11 @@ numbers YAML 1.2 reads as floats and YAML 1.1 as strings (``1e-4``, ``-.5``,
 
 from __future__ import annotations
 
+import os
+import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import re
 
 import yaml
 
@@ -169,23 +170,72 @@ def read_yaml_text(text: str, file: str, *, allow_empty: bool = False) -> Locate
     return LocatedDocument(file, data, marks, key_marks, styles)
 
 
-def read_yaml(path: str | Path) -> LocatedDocument:
-    """Read and parse a spec file; errors are :class:`SpecError` with a location."""
-    path = Path(path)
-    name = str(path)
+@dataclass(frozen=True)
+class SpecBytes:
+    """A spec file's bytes as this process read them (:func:`spec_bytes`).
+    ``regular``: it is a regular file, which can be read again and has a
+    place (a FIFO, ``<(...)`` or a device has neither)."""
+    path: str
+    data: bytes
+    regular: bool
+
+
+#: path string → what reading it gave (its bytes, or the located error)
+_READ: dict[str, SpecBytes | SpecError] = {}
+
+
+def spec_bytes(path: str | Path) -> SpecBytes:
+    """The bytes of the spec file at ``path``, read once a process and
+    memoised by the path string: the cache key of ``fmcc simulate``
+    (:mod:`fmcc.engine`), the loader and every later stage see the same
+    bytes, and a FIFO or ``<(...)`` is read once, not once a stage (the
+    second reader of a pipe waits for ever). The loader's limits hold: at
+    most :data:`MAX_FILE_BYTES`, counted while reading (``/dev/zero`` says
+    its size is 0), and not a directory. A failure is a located
+    :class:`SpecError`, memoised as well. :func:`forget_spec_bytes` starts
+    afresh (each command of :func:`fmcc.cli.main` is a run of its own)."""
+    name = str(Path(path))
+    if name not in _READ:
+        try:
+            _READ[name] = _read_spec(name)
+        except SpecError as error:
+            _READ[name] = error
+    found = _READ[name]
+    if isinstance(found, SpecError):
+        raise found
+    return found
+
+
+def forget_spec_bytes() -> None:
+    """Forget every spec file read (:func:`spec_bytes`): the next read of a
+    path reads the file again."""
+    _READ.clear()
+
+
+def _read_spec(name: str) -> SpecBytes:
+    def refused(message: str) -> SpecError:
+        return SpecError((), message, location=Location(name, 1, 1))
     try:
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise SpecError((), f"file is larger than {MAX_FILE_BYTES} bytes",
-                            location=Location(name, 1, 1))
-        # st_size is 0 for a device or a pipe: the limit holds while reading
-        with path.open("rb") as stream:
+        # blocking, as any reader of a FIFO: the writer of <(...) is there
+        with open(name, "rb") as stream:
+            status = os.fstat(stream.fileno())
+            regular = stat.S_ISREG(status.st_mode)
+            if regular and status.st_size > MAX_FILE_BYTES:
+                raise refused(f"file is larger than {MAX_FILE_BYTES} bytes")
+            # st_size is 0 for a device or a pipe: the limit holds while reading
             raw = stream.read(MAX_FILE_BYTES + 1)
-        if len(raw) > MAX_FILE_BYTES:
-            raise SpecError((), f"file is larger than {MAX_FILE_BYTES} bytes",
-                            location=Location(name, 1, 1))
     except OSError as exc:
-        raise SpecError((), f"cannot read the file: {exc.strerror}",
-                        location=Location(name, 1, 1)) from None
+        raise refused(f"cannot read the file: {exc.strerror}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise refused(f"file is larger than {MAX_FILE_BYTES} bytes")
+    return SpecBytes(name, raw, regular)
+
+
+def read_yaml(path: str | Path) -> LocatedDocument:
+    """Read (once a process: :func:`spec_bytes`) and parse a spec file;
+    errors are :class:`SpecError` with a location."""
+    name = str(Path(path))
+    raw = spec_bytes(name).data
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
