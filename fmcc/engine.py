@@ -1,75 +1,135 @@
 """``fmcc simulate``'s C engine: the spec compiled into a cache, its harness
 built once, run to write a trajectory file (:mod:`fmcc.trajectory`).
 
-The cache is ``$FMCC_CACHE_DIR``, else ``$XDG_CACHE_HOME/fmcc``, else
-``~/.cache/fmcc``. An entry is a generated directory with its built harness
-and what the figures need (``fmcc.figures``: the scheme's figure plan,
-pickled), named by the spec file and a key (the one digest module,
-:func:`fmcc.codegen.fingerprint.entry_key`): the spec file's bytes, the
-``--set`` overrides, every file of the installed fmcc package (its version,
-Python sources, templates and runtime C: a change to fmcc that changes the
-output gets a new entry, even without a version bump) and the compiler and
-flags. So an override gets its own entry, and a warm run reads neither the
-YAML nor the IR's exact matrices: it runs the harness and measures its
-trajectory, in about a second. The files the spec names (URDFs) are not in
-the key: the entry keeps their digests, and a changed one makes it stale.
+**Where.** ``$FMCC_CACHE_DIR``, else ``$XDG_CACHE_HOME/fmcc``, else
+``~/.cache/fmcc``; ``rm -r`` it to clear it (docs/hardening.md, "The
+simulate cache"). An entry is a generated directory with its built harness,
+its figure plan (``fmcc.figures.json``: the data the figures are measured
+with, :mod:`fmcc.plan_json`) and its manifest (``fmcc.manifest.json``),
+named by the spec file's name and its key.
 
-An entry is built in a private staging directory and renamed into place in
-one step, so that concurrent runs never see half an entry: the first rename
-wins, a later one finds the entry there and drops its own copy. Staging left
-by a killed run is removed by the next run once it is an hour old.
+**The key** (:func:`fmcc.codegen.fingerprint.entry_key`) is made of what is
+cheap to know without loading the spec, so that a warm run neither
+validates the YAML nor analyses (about a second): the spec's bytes (read
+once a process, :func:`fmcc.spec.yamlload.spec_bytes`), the ``--set``
+overrides, where the spec is (its folder, resolved: relative ``urdf:``
+paths start there), what ``package://`` resolution reads (the ROS search
+paths, the data packages beside fmcc on ``sys.path``, the directory each
+package the spec names resolves to), fmcc (its version and every file of
+its package, Python included), the Python libraries that shape the output,
+and the compiler (its resolved path, ``gcc -v``) with its flags and the
+environment gcc and make read.
+
+**What an entry records and what is checked.** The manifest holds the key,
+fmcc's version, the SHA-256 of every file of the entry (the harness that is
+executed, the figure plan that is loaded, the sources a MuJoCo build
+compiles) and the files the spec resolved (URDFs: absolute resolved path
+and SHA-256). All of it is checked before anything of the entry is run or
+loaded: the entry and each file must be this user's, not writable by group
+or others, regular files (no link, no directory, no FIFO), the harness
+executable, every digest equal, every resolved source unchanged. A damaged
+or stale entry is removed and built again (it heals); one that belongs to
+another user, or a cache that others may write, is not used: the run builds
+in a private temporary directory, with one warning line.
+
+**Building.** An entry is built while an ``fcntl.flock`` on
+``.NAME.lock`` in the cache is held, so that two runs of one spec build it
+once (the second waits, then finds it), in a private staging directory
+renamed into place in one step. Staging left by a killed run is removed by
+the next run once it is an hour old. A spec that is not a regular file (a
+FIFO, ``<(...)``) has no place that its name stands for, and is built for
+this run only.
 """
 
 from __future__ import annotations
 
 import atexit
+import contextlib
+import fcntl
+import functools
+import hashlib
 import importlib
+import json
 import os
-import pickle
+import re
 import shutil
 import stat
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+from fmcc import __version__
 from fmcc.build import STRICT_FLAGS, make, strict_flags
 from fmcc.codegen.fingerprint import entry_key, file_digest
-from fmcc.errors import BuildError, EngineError
+from fmcc.errors import BuildError, EngineError, SpecError
+from fmcc.plan_json import Codec, PlanDecodeError
 from fmcc.progress import progress_bar
+from fmcc.spec.yamlload import SpecBytes, spec_bytes
 from fmcc.trajectory import Trajectory, read_trajectory
 
 #: the C compiler and optimisation of cached harnesses
 CC = "gcc"
 OPTIMISATION = ("-O2",)
-#: the figure plan of an entry, written last: an entry without it is not one
-FIGURES = "fmcc.figures"
+#: an entry's figure plan, and its manifest (written last: an entry without
+#: it is not one)
+FIGURES = "fmcc.figures.json"
+MANIFEST = "fmcc.manifest.json"
+#: the manifest's format
+ENTRY_FORMAT = 1
+#: the largest manifest or figure plan read into memory to be checked (B)
+MAX_KEPT_BYTES = 256 << 20
 #: staging older than this (s) belongs to a run that died
 STALE_STAGING_S = 3600.0
+#: the figure plans an entry may hold: a scheme's name → the module that
+#: measures its runs (``run_of``) and lists its plan's types
+#: (``FIGURE_TYPES``). A table of string imports that lead down, like the
+#: registry's (fmcc.schemes): an entry's data selects a row, never names code
+PLANS = {
+    "function_modes": "fmcc.schemes.function_modes.engines.c",
+    "virtual_arms": "fmcc.schemes.virtual_arms.engines.c",
+}
+#: the Python libraries whose versions shape an entry (the IR, the C CasADi
+#: writes, the rendering): part of the key
+LIBRARIES = ("casadi", "sympy", "numpy", "jinja2", "pydantic", "yaml")
+#: the environment gcc and make read besides their arguments: part of the key
+BUILD_ENVIRONMENT = ("MAKEFLAGS", "MAKEFILES", "GCC_EXEC_PREFIX", "COMPILER_PATH", "CPATH",
+                     "C_INCLUDE_PATH", "LIBRARY_PATH")
 
 
 @dataclass(frozen=True)
 class FigurePlan:
-    """What measures a trajectory of an entry's harness: ``measure`` names a
-    function ``module:name`` called as ``measure(plan, recorded)`` and
-    returning the :class:`fmcc.scheme.SimulationRun`; ``plan`` is its data;
-    ``samples`` the rows the run writes (for the progress bar)."""
-    measure: str
+    """What measures a trajectory of an entry's harness: ``scheme`` names
+    the row of :data:`PLANS` whose ``run_of(plan, recorded)`` returns the
+    :class:`fmcc.scheme.SimulationRun`; ``plan`` is its data; ``samples``
+    the rows the run writes (for the progress bar)."""
+    scheme: str
     plan: Any
     samples: int
     description: str
-    #: (path, SHA-256) of each file besides the spec the entry was compiled
-    #: from (URDFs): a changed one makes the entry stale
+    #: (absolute resolved path, SHA-256) of each file besides the spec the
+    #: entry was compiled from (URDFs): a changed one makes the entry stale
     sources: tuple[tuple[str, str], ...] = ()
 
     def fresh(self) -> bool:
         return all(file_digest(path) == digest for path, digest in self.sources)
 
     def run(self, recorded: Trajectory):
-        module, name = self.measure.split(":")
-        return getattr(importlib.import_module(module), name)(self.plan, recorded)
+        return _plan_module(self.scheme).run_of(self.plan, recorded)
+
+
+def _plan_module(scheme: str):
+    return importlib.import_module(PLANS[scheme])
+
+
+@functools.cache
+def _codec(scheme: str) -> Codec:
+    """The JSON codec of a scheme's figure plans: :class:`FigurePlan` and
+    the types its module allows (``FIGURE_TYPES``), nothing else."""
+    return Codec((FigurePlan, *_plan_module(scheme).FIGURE_TYPES))
 
 
 def cache_root() -> Path:
@@ -80,106 +140,384 @@ def cache_root() -> Path:
     return Path.home() / ".cache" / "fmcc"
 
 
-def _spec_bytes(spec_path: str | Path) -> bytes:
-    """The spec file's bytes, for its key: a regular file of at most the
-    loader's size (OSError otherwise, which is a miss: the loader then
-    reports the file, ``/dev/zero`` included)."""
-    from fmcc.spec.yamlload import MAX_FILE_BYTES
-    # O_NONBLOCK: opening a FIFO must not wait for a writer
-    with open(os.open(spec_path, os.O_RDONLY | os.O_NONBLOCK), "rb") as file:
-        if not stat.S_ISREG(os.fstat(file.fileno()).st_mode):
-            raise OSError(f"{spec_path} is not a regular file")
-        data = file.read(MAX_FILE_BYTES + 1)
-    if len(data) > MAX_FILE_BYTES:
-        raise OSError(f"{spec_path} is larger than a spec may be")
-    return data
+# ------------------------------------------------------------------ the key
+
+@functools.cache
+def toolchain() -> str:
+    """The compiler and make as this run finds them, with the flags and the
+    environment they read: what a harness is built with (cached for the
+    process: one ``gcc -v``, a few milliseconds)."""
+    parts = [" ".join((CC, *STRICT_FLAGS, *OPTIMISATION))]
+    for tool in (CC, "make"):
+        found = shutil.which(tool)
+        if found is None:
+            parts.append(f"{tool}: not found")
+            continue
+        real = os.path.realpath(found)
+        status = os.stat(real)
+        parts.append(f"{tool}: {real} {status.st_size} {status.st_mtime_ns}")
+    try:
+        # the version, the target and how it was configured
+        parts.append(subprocess.run([CC, "-v"], capture_output=True, text=True, timeout=30).stderr)
+    except (OSError, subprocess.SubprocessError) as error:
+        parts.append(f"{CC} -v: {error}")
+    parts += [f"{name}={os.environ[name]}" for name in BUILD_ENVIRONMENT if name in os.environ]
+    return "\n".join(parts)
+
+
+def _libraries() -> list[tuple[str, str]]:
+    """Each library of :data:`LIBRARIES` as found (its package's file, size
+    and time: an upgrade replaces it), without importing it or reading its
+    metadata (a tenth of a second)."""
+    import importlib.util
+    found = []
+    for name in LIBRARIES:
+        spec = importlib.util.find_spec(name)
+        if spec is None or not spec.origin:
+            found.append((f"library {name}", "missing"))
+            continue
+        status = os.stat(spec.origin)
+        found.append((f"library {name}", f"{spec.origin} {status.st_size} {status.st_mtime_ns}"))
+    return found
+
+
+#: a package a spec (or an override) names: ``package://NAME/``
+_PACKAGE = re.compile(rb"package://([^/\s\"'#]+)")
+
+
+def _package_places(name: str) -> list[Path]:
+    """Where package ``name`` may be, in the order
+    :func:`fmcc.robots.packages.search_path` tries them (the engine may not
+    import the URDF reader: they are one layer; tests/shared/test_cache_trust.py
+    checks that the two agree)."""
+    places = []
+    for entry in filter(None, os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)):
+        places.append(Path(entry) if Path(entry).name == name else Path(entry) / name)
+    places += [Path(prefix) / "share" / name
+               for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep))]
+    places += [Path(entry) / "cmeel.prefix" / "share" / name for entry in sys.path if entry]
+    return places + [Path(sys.prefix) / "share" / name]
+
+
+def resolution(spec: SpecBytes, overrides=()) -> list[tuple[str, str]]:
+    """What decides which files the spec's references name, found without
+    loading it: the spec's folder (resolved: relative paths start there),
+    the ROS search paths, the data packages beside fmcc, the directory each
+    package the spec or an override names resolves to, and the working
+    directory when a ``file://`` reference may be relative to it."""
+    text = spec.data + b"\n".join(o.encode() for o in overrides)
+    found = [("folder", os.path.realpath(os.path.dirname(os.path.abspath(spec.path))))]
+    found += [(name, os.environ.get(name, "")) for name in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")]
+    found.append(("data packages", os.pathsep.join(
+        os.path.realpath(entry) for entry in sys.path if entry and os.path.isdir(os.path.join(entry, "cmeel.prefix")))))
+    for name in sorted(set(_PACKAGE.findall(text))):
+        places = _package_places(name.decode(errors="replace"))
+        first = next((place for place in places if place.is_dir()), None)
+        found.append((f"package {name.decode(errors='replace')}",
+                      os.path.realpath(first) if first else "not found"))
+    if b"file://" in text:
+        found.append(("working directory", os.getcwd()))
+    return found + _libraries()
 
 
 def cache_key(spec_path: str | Path, overrides=()) -> str:
-    """The key of the cache entry of a spec file with its overrides."""
-    return entry_key(_spec_bytes(spec_path), overrides, " ".join((CC, *STRICT_FLAGS, *OPTIMISATION)))
+    """The key of the cache entry of a spec file with its overrides (module
+    docstring); :class:`SpecError` when the file cannot be read."""
+    spec = spec_bytes(spec_path)
+    return entry_key(spec.data, overrides, toolchain(), resolution(spec, overrides))
 
 
 def entry_path(spec_path: str | Path, overrides=()) -> Path:
-    return cache_root() / f"{Path(spec_path).stem[:64]}-{cache_key(spec_path, overrides)[:24]}"
+    """Where the cache entry of a spec file with its overrides is."""
+    return cache_root() / _entry_name(spec_bytes(spec_path), cache_key(spec_path, overrides))
 
 
-def _entry(entry: Path) -> tuple[Path, FigurePlan] | None:
+# --------------------------------------------------------- checking an entry
+
+class _Damaged(Exception):
+    """An entry that cannot be trusted and may be removed: built again."""
+
+
+class _NotUsed(Exception):
+    """A cache or an entry that is not this run's to use or remove: the run
+    builds in a private directory and says why in one warning line."""
+
+
+def _private(path: Path, status: os.stat_result, what: str) -> None:
+    """Refuse, as ssh does a ``~/.ssh`` others can change, what another
+    user owns or the group or others may write (``what`` says which)."""
+    if status.st_uid != os.geteuid():
+        raise _NotUsed(f"{what} {path} not used: it belongs to uid {status.st_uid}, not to you "
+                       f"(uid {os.geteuid()})")
+    if status.st_mode & 0o022:
+        raise _NotUsed(f"{what} {path} not used: its group or others may write it (chmod go-w {path})")
+
+
+def _file_digest(path: Path, *, keep: bool = False) -> tuple[str, bytes | None, int]:
+    """(SHA-256, the bytes if ``keep``, the mode) of an entry's file, read
+    through no link, as a regular file of this user that only they may
+    write (of at most MAX_KEPT_BYTES if kept); _Damaged otherwise."""
     try:
-        plan = pickle.loads((entry / FIGURES).read_bytes())
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+        # O_NONBLOCK: a FIFO planted in an entry must not hang the run
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    except OSError as error:
+        raise _Damaged(f"{path.name}: {error.strerror}") from None
+    with open(fd, "rb") as file:
+        status = os.fstat(fd)
+        if not stat.S_ISREG(status.st_mode):
+            raise _Damaged(f"{path.name} is not a regular file")
+        if status.st_uid != os.geteuid() or status.st_mode & 0o022:
+            raise _Damaged(f"{path.name} is another's or writable by others")
+        if keep and status.st_size > MAX_KEPT_BYTES:
+            raise _Damaged(f"{path.name} is too large")
+        digest, kept = hashlib.sha256(), []
+        try:
+            while chunk := file.read(1 << 20):
+                digest.update(chunk)
+                if keep:
+                    kept.append(chunk)
+        except OSError as error:
+            raise _Damaged(f"{path.name}: {error.strerror}") from None
+    return digest.hexdigest(), b"".join(kept) if keep else None, status.st_mode
+
+
+_HEX = re.compile(r"[0-9a-f]{64}")
+
+
+def _manifest(data: bytes, key: str) -> dict:
+    """The manifest's data, checked for its form, the key and the version."""
+    try:
+        manifest = json.loads(data.decode("utf-8"))
+    except (ValueError, RecursionError):
+        raise _Damaged("the manifest is not JSON") from None
+    if not isinstance(manifest, dict) or manifest.get("fmcc_cache_entry") != ENTRY_FORMAT:
+        raise _Damaged("the manifest is not one")
+    if manifest.get("key") != key or manifest.get("fmcc") != __version__:
+        raise _Damaged("the manifest is of another key or fmcc")
+    files, sources = manifest.get("files"), manifest.get("sources")
+    if (manifest.get("scheme") not in PLANS or not isinstance(files, dict)
+            or not {"harness", FIGURES} <= set(files)
+            or not all(isinstance(name, str) and name not in ("", ".", "..", MANIFEST) and "/" not in name
+                       and isinstance(digest, str) and _HEX.fullmatch(digest) for name, digest in files.items())
+            or not isinstance(sources, list)
+            or not all(isinstance(s, list) and len(s) == 2 and all(isinstance(x, str) for x in s) for s in sources)):
+        raise _Damaged("the manifest is malformed")
+    return manifest
+
+
+def _checked_entry(entry: Path, key: str) -> tuple[Path, FigurePlan] | None:
+    """The harness and figure plan of the entry at ``entry``, every file of
+    it checked (module docstring) before anything is run or loaded; None
+    when there is none, _Damaged or _NotUsed otherwise."""
+    try:
+        status = os.lstat(entry)
+    except FileNotFoundError:
         return None
-    return (entry / "harness", plan) if isinstance(plan, FigurePlan) else None
+    except OSError as error:
+        raise _NotUsed(f"the cache entry {entry} not used: {error.strerror}") from None
+    if not stat.S_ISDIR(status.st_mode):
+        raise _Damaged("not a directory")
+    _private(entry, status, "the cache entry")
+    manifest = _manifest(_file_digest(entry / MANIFEST, keep=True)[1], key)
+    figures = None
+    for name, digest in manifest["files"].items():
+        found, data, mode = _file_digest(entry / name, keep=name == FIGURES)
+        if found != digest:
+            raise _Damaged(f"{name} is not the file built")
+        if name == "harness" and not mode & stat.S_IXUSR:
+            raise _Damaged("the harness is not executable")
+        figures = data if name == FIGURES else figures
+    sources = tuple(tuple(source) for source in manifest["sources"])
+    if any(file_digest(path) != digest for path, digest in sources):
+        raise _Damaged("a file the spec names changed")
+    try:
+        plan = _codec(manifest["scheme"]).loads(figures)
+    except PlanDecodeError as error:
+        raise _Damaged(str(error)) from None
+    if not isinstance(plan, FigurePlan) or plan.scheme != manifest["scheme"] or plan.sources != sources:
+        raise _Damaged("the figure plan is not the manifest's")
+    return entry / "harness", plan
 
 
 def cached_entry(spec_path: str | Path, overrides=()) -> tuple[Path, FigurePlan] | None:
-    """The harness and figure plan of a built entry, or None (a miss, or an
-    entry a changed URDF made stale)."""
+    """The harness and figure plan of a built, intact entry, or None (a
+    miss, or an entry that :func:`cached_harness` will heal, or not use)."""
     try:
-        found = _entry(entry_path(spec_path, overrides))
-    except OSError:
+        spec = spec_bytes(spec_path)
+        if not spec.regular:
+            return None
+        key = cache_key(spec_path, overrides)
+        return _checked_entry(cache_root() / _entry_name(spec, key), key)
+    except (SpecError, _Damaged, _NotUsed, OSError):
         return None
-    return found if found and found[1].fresh() else None
 
+
+def _entry_name(spec: SpecBytes, key: str) -> str:
+    return f"{Path(spec.path).stem[:64]}-{key[:24]}"
+
+
+# --------------------------------------------------------- building an entry
 
 def _remove_stale_staging(root: Path) -> None:
     now = time.time()
     for stale in root.glob(".staging-*"):
         try:
-            if now - stale.stat().st_mtime > STALE_STAGING_S:
+            if now - stale.lstat().st_mtime > STALE_STAGING_S:
                 shutil.rmtree(stale, ignore_errors=True)
         except OSError:
             pass
 
 
-def cached_harness(spec_path: str | Path, overrides,
-                   compile_entry: Callable[[], tuple[dict[str, str], FigurePlan]]) -> tuple[Path, FigurePlan]:
-    """The built harness of a spec and its figure plan, from the cache;
-    ``compile_entry`` (analysis and codegen, seconds to a minute: the
-    generated files and the plan) is called only on a miss."""
+def _build(directory: Path, key: str, generated: dict[str, str], plan: FigurePlan) -> FigurePlan:
+    """Write and build an entry in ``directory``, its manifest last; the
+    figure plan as it reads back (so that a cold run measures with what a
+    warm one will)."""
+    for name, text in generated.items():
+        (directory / name).write_text(text, encoding="utf-8")
+    make(directory, "harness", {"CC": CC, "CFLAGS": strict_flags(OPTIMISATION)},
+         hint="the C engine needs make and gcc; or --engine reference")
+    figures = _codec(plan.scheme).dumps(plan)
+    (directory / FIGURES).write_bytes(figures)
+    files = {}
+    for path in sorted(directory.iterdir()):
+        # only the owner writes an entry, whatever the umask (it is checked)
+        os.chmod(path, stat.S_IMODE(path.lstat().st_mode) & ~0o022)
+        files[path.name] = _file_digest(path)[0]
+    manifest = {"fmcc_cache_entry": ENTRY_FORMAT, "fmcc": __version__, "key": key, "scheme": plan.scheme,
+                "files": files, "sources": [list(source) for source in plan.sources]}
+    (directory / MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    os.chmod(directory / MANIFEST, 0o644)
+    return _codec(plan.scheme).loads(figures)
+
+
+def _build_private(compile_entry, key: str) -> tuple[Path, FigurePlan]:
+    """An entry for this run only, in a private temporary directory."""
     try:
-        entry = entry_path(spec_path, overrides)
-    except OSError:
-        # not a regular file (a pipe, <(...)): no key, built for this run only
         scratch = tempfile.mkdtemp(prefix="fmcc-run-")
         atexit.register(shutil.rmtree, scratch, ignore_errors=True)
-        entry = Path(scratch) / "entry"
-    found = _entry(entry)
-    if found and found[1].fresh():
-        return found
-    if found:
-        # a URDF it was compiled from changed: build it again
-        shutil.rmtree(entry, ignore_errors=True)
-    generated, plan = compile_entry()
-    root = entry.parent
-    try:
-        root.mkdir(parents=True, exist_ok=True)
-        _remove_stale_staging(root)
-        staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=root))
+        generated, plan = compile_entry()
+        return Path(scratch) / "harness", _build(Path(scratch), key, generated, plan)
     except OSError as error:
-        raise EngineError(f"cannot use the cache {root}: {error.strerror} (set FMCC_CACHE_DIR)") from None
+        raise EngineError(f"cannot build the harness in a temporary directory: {error.strerror}") from None
+
+
+def _once(function):
+    """``function`` called at most once, its result kept: a build that
+    fails in the cache and is made again in private analyses once."""
+    return functools.cache(function)
+
+
+def _build_entry(entry: Path, key: str, compile_entry) -> tuple[Path, FigurePlan]:
+    """Build the entry at ``entry`` (absent: the caller holds its lock) in
+    staging renamed into place."""
+    root = entry.parent
+    _remove_stale_staging(root)
+    generated, plan = compile_entry()
+    staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=root))
     try:
-        for name, text in generated.items():
-            (staging / name).write_text(text, encoding="utf-8")
         try:
-            make(staging, "harness", {"CC": CC, "CFLAGS": strict_flags(OPTIMISATION)},
-                 hint="the C engine needs make and gcc; or --engine reference")
+            built = _build(staging, key, generated, plan)
         except BuildError:
             # kept, so that the directory the error names can be looked at;
             # a later run removes it once it is STALE_STAGING_S old
             staging = None
             raise
-        (staging / FIGURES).write_bytes(pickle.dumps(plan))
-        try:
-            os.rename(staging, entry)
-        except OSError:
-            # another run renamed its entry first (ENOTEMPTY, EEXIST): take that one
-            if _entry(entry) is None:
-                raise
+        os.rename(staging, entry)
+        staging = None
     finally:
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
-    return entry / "harness", plan
+    return entry / "harness", built
+
+
+def _remove(entry: Path) -> None:
+    """Remove a damaged entry: renamed aside in one step (the name is free
+    at once), then deleted (what cannot be is staging for a later run)."""
+    try:
+        if not stat.S_ISDIR(os.lstat(entry).st_mode):
+            os.unlink(entry)
+            return
+        aside = Path(tempfile.mkdtemp(prefix=".staging-removed-", dir=entry.parent))
+        os.rename(entry, aside / "entry")
+    except FileNotFoundError:
+        return
+    except OSError as error:
+        raise _NotUsed(f"the cache entry {entry} not used: it is damaged and cannot be removed "
+                       f"({error.strerror})") from None
+    shutil.rmtree(aside, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def _locked(root: Path, name: str):
+    """Hold the exclusive ``flock`` of the entry ``name`` (waiting for a
+    run that builds it). The lock file stays: removing it would let a
+    third run lock a new file while the second holds the old one."""
+    path = root / f".{name}.lock"
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
+    except OSError as error:
+        raise _NotUsed(f"the cache {root} not used: cannot open its lock {path.name} ({error.strerror})") from None
+    try:
+        status = os.fstat(fd)
+        if not stat.S_ISREG(status.st_mode) or status.st_uid != os.geteuid():
+            raise _NotUsed(f"the cache {root} not used: its lock {path.name} is not this user's file")
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
+
+
+def _cache_folder() -> Path:
+    """The cache's folder, made private if it is new; _NotUsed when it is
+    not this user's alone."""
+    root = cache_root()
+    try:
+        if not root.exists():
+            root.parent.mkdir(parents=True, exist_ok=True)
+            with contextlib.suppress(FileExistsError):
+                root.mkdir(mode=0o700)
+        status = root.stat()
+    except OSError as error:
+        raise _NotUsed(f"the cache {root} not used: {error.strerror} (set FMCC_CACHE_DIR)") from None
+    if not stat.S_ISDIR(status.st_mode):
+        raise _NotUsed(f"the cache {root} not used: it is not a directory")
+    _private(root, status, "the cache")
+    return root
+
+
+def cached_harness(spec_path: str | Path, overrides,
+                   compile_entry: Callable[[], tuple[dict[str, str], FigurePlan]]) -> tuple[Path, FigurePlan]:
+    """The built harness of a spec and its figure plan, from the cache
+    (checked, healed: module docstring); ``compile_entry`` (analysis and
+    codegen, seconds to a minute: the generated files and the plan) is
+    called only when the entry must be built."""
+    spec = spec_bytes(spec_path)
+    key = cache_key(spec_path, overrides)
+    compile_entry = _once(compile_entry)
+    if not spec.regular:
+        # a pipe's name (/dev/fd/63) stands for nothing: this run only
+        return _build_private(compile_entry, key)
+    try:
+        entry = _cache_folder() / _entry_name(spec, key)
+        with contextlib.suppress(_Damaged):
+            found = _checked_entry(entry, key)
+            if found:
+                return found
+        with _locked(entry.parent, entry.name):
+            try:
+                found = _checked_entry(entry, key)
+                if found:
+                    return found
+            except _Damaged:
+                _remove(entry)
+            return _build_entry(entry, key, compile_entry)
+    except OSError as error:
+        # the cache cannot be written (full, read-only): this run goes on
+        refused = _NotUsed(f"the cache {cache_root()} not used: {error.strerror}")
+    except _NotUsed as error:
+        refused = error
+    print(f"warning: {refused}; built for this run only", file=sys.stderr)
+    return _build_private(compile_entry, key)
 
 
 def recorded_run(spec_path: str | Path, overrides,
@@ -219,8 +557,11 @@ def run_trajectory(harness: Path, samples: int, description: str,
         bar = progress_bar(samples, description)
         start, layout = time.monotonic(), None
         with open(out_path, "w") as stdout, open(err_path, "w") as stderr:
-            process = subprocess.Popen([str(harness), "--trajectory", str(path)], stdout=stdout,
-                                       stderr=stderr)
+            try:
+                process = subprocess.Popen([str(harness), "--trajectory", str(path)], stdout=stdout,
+                                           stderr=stderr)
+            except OSError as error:   # removed by a run that healed the entry meanwhile
+                raise EngineError(f"cannot run the generated harness {harness}: {error.strerror}") from None
             try:
                 if bar.disable:   # no terminal: nothing to draw, no polling
                     try:

@@ -20,12 +20,16 @@ One policy, two keys, one walk of the package (:func:`package_digest`):
   that the writer knows which files in the directory are fmcc's
   (:mod:`fmcc.codegen.write` keeps the others).
 * a cache entry (:func:`entry_key`): the SHA-256 of the spec file's bytes,
-  the ``--set`` overrides, every file of the package, Python included (an
+  the ``--set`` overrides, where the spec's references lead (the spec's
+  resolved folder, the ``package://`` search paths and what they find: the
+  caller's ``resolution``), every file of the package, Python included (an
   entry is never looked at by a person, and a stale one would silently give
-  old figures), and the compiler and its flags. The files the spec names
-  are not in the key (a warm run reads neither the YAML nor the URDFs): the
-  entry keeps their :func:`file_digest` and is stale when one changed
-  (``fmcc.engine.FigurePlan.fresh``).
+  old figures), and the toolchain (the compiler as found, its version and
+  flags). All of it is known without loading the spec, so that a warm run
+  reads neither the YAML's models nor the URDFs: the files the spec
+  resolved are recorded in the entry's manifest (absolute resolved path and
+  :func:`file_digest`) and checked before the entry is used
+  (:mod:`fmcc.engine`).
 """
 
 from __future__ import annotations
@@ -132,17 +136,20 @@ def package_digest(*, python: bool) -> bytes:
     return digest.digest()
 
 
-def entry_key(spec_bytes: bytes, overrides, toolchain: str) -> str:
+def entry_key(spec_bytes: bytes, overrides, toolchain: str, resolution=()) -> str:
     """The key of a cache entry (module docstring): the spec file's bytes,
-    its ``--set`` overrides, the package with its Python, and ``toolchain``
-    (the compiler and its flags)."""
+    its ``--set`` overrides, the package with its Python, ``toolchain``
+    (the compiler and its flags) and ``resolution``, (name, value) pairs of
+    what decides which files the spec's references name."""
     digest = hashlib.sha256()
     digest.update(spec_bytes)
     for override in overrides:
         digest.update(b"\0set " + override.encode())
-    digest.update(f"fmcc {__version__}\n".encode())
+    for name, value in resolution:
+        digest.update(f"\0resolution {name}\0{value}".encode())
+    digest.update(f"\0fmcc {__version__}\n".encode())
     digest.update(package_digest(python=True))
-    digest.update(toolchain.encode())
+    digest.update(b"\0toolchain " + toolchain.encode())
     return digest.hexdigest()
 
 

@@ -6,11 +6,15 @@ records, so that one :func:`measure` gives the figures of either engine."""
 from __future__ import annotations
 
 import dataclasses
+import os
 from typing import Callable
 
 import numpy as np
 
 from fmcc.engine import FigurePlan, recorded_run
+from fmcc.plan_json import module_types
+from fmcc.schemes.function_modes import ir as ir_module
+from fmcc.spec import expr
 from fmcc.trajectory import Trajectory, TrajectoryFileError
 
 #: the groups of a function-mode run, in the order of the harness's file
@@ -39,18 +43,27 @@ def trajectory_of(ir, recorded: Trajectory) -> Trajectory:
     return Trajectory(recorded.scheme, groups)
 
 
+#: the types a figure plan of this scheme holds (:mod:`fmcc.plan_json`):
+#: the IR's and the expressions' dataclasses, and no other
+FIGURE_TYPES = tuple(module_types(ir_module, expr))
+
+
 def figure_view(ir):
     """The IR without its exact matrices (vTr): what the figures, the CSV
-    and the plot read, pickled into the cache entry (a warm run loads
-    neither the spec nor SymPy)."""
+    and the plot read, written into the cache entry as JSON (a warm run
+    loads neither the spec nor SymPy)."""
     return dataclasses.replace(ir, vTr=None)
 
 
 def figure_plan(ir) -> FigurePlan:
+    """The figure plan of a cache entry (:mod:`fmcc.engine`; ``function_modes``
+    is its row of ``PLANS``), with each URDF the IR read by its absolute
+    resolved path and SHA-256."""
     from fmcc.codegen.fingerprint import file_digest
-    return FigurePlan(f"{__name__}:run_of", figure_view(ir),
+    sources = sorted({os.path.realpath(path) for path in ir.sources})
+    return FigurePlan("function_modes", figure_view(ir),
                       int(round(ir.simulation.duration / ir.sample_time)), f"{ir.name} (generated C)",
-                      tuple((path, file_digest(path)) for path in ir.sources))
+                      tuple((path, file_digest(path)) for path in sources))
 
 
 def run_of(ir, recorded: Trajectory):

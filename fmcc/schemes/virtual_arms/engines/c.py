@@ -8,7 +8,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from fmcc.engine import FigurePlan, recorded_run
+from fmcc.plan_json import module_types
+from fmcc.schemes.virtual_arms import ir as ir_module
+from fmcc.schemes.virtual_arms.analysis.cases import CaseReport
 from fmcc.schemes.virtual_arms.ir import VarmSystem
+from fmcc.spec import expr
 from fmcc.trajectory import Trajectory, TrajectoryFileError
 
 #: the groups of a virtual-arm run, in the order of the harness's file
@@ -37,10 +41,16 @@ class VarmFigurePlan:
     cases: tuple
 
 
+#: the types a figure plan of this scheme holds (:mod:`fmcc.plan_json`)
+FIGURE_TYPES = (VarmFigurePlan, CaseReport, *module_types(ir_module, expr))
+
+
 def figure_plan(analysed) -> FigurePlan:
+    """The figure plan of a cache entry (:mod:`fmcc.engine`; ``virtual_arms``
+    is its row of ``PLANS``): a virtual-arm spec names no other file."""
     system = analysed.system
     samples = int(round(system.duration / system.step)) // system.record_every + 1
-    return FigurePlan(f"{__name__}:run_of", VarmFigurePlan(system, tuple(analysed.cases)), samples,
+    return FigurePlan("virtual_arms", VarmFigurePlan(system, tuple(analysed.cases)), samples,
                       f"{system.name} (generated C)")
 
 
