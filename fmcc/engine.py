@@ -115,10 +115,15 @@ class FigurePlan:
     sources: tuple[tuple[str, str], ...] = ()
 
     def fresh(self) -> bool:
-        return all(file_digest(path) == digest for path, digest in self.sources)
+        return unchanged(self.sources)
 
     def run(self, recorded: Trajectory):
         return _plan_module(self.scheme).run_of(self.plan, recorded)
+
+
+def unchanged(sources) -> bool:
+    """Whether every (path, SHA-256) of ``sources`` still holds."""
+    return all(file_digest(path) == digest for path, digest in sources)
 
 
 def _plan_module(scheme: str):
@@ -262,10 +267,11 @@ def _file_digest(path: Path, *, keep: bool = False) -> tuple[str, bytes | None, 
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
     except OSError as error:
         raise _Damaged(f"{path.name}: {error.strerror}") from None
+    status = os.fstat(fd)
+    if not stat.S_ISREG(status.st_mode):
+        os.close(fd)
+        raise _Damaged(f"{path.name} is not a regular file")
     with open(fd, "rb") as file:
-        status = os.fstat(fd)
-        if not stat.S_ISREG(status.st_mode):
-            raise _Damaged(f"{path.name} is not a regular file")
         if status.st_uid != os.geteuid() or status.st_mode & 0o022:
             raise _Damaged(f"{path.name} is another's or writable by others")
         if keep and status.st_size > MAX_KEPT_BYTES:
@@ -328,7 +334,7 @@ def _checked_entry(entry: Path, key: str) -> tuple[Path, FigurePlan] | None:
             raise _Damaged("the harness is not executable")
         figures = data if name == FIGURES else figures
     sources = tuple(tuple(source) for source in manifest["sources"])
-    if any(file_digest(path) != digest for path, digest in sources):
+    if not unchanged(sources):
         raise _Damaged("a file the spec names changed")
     try:
         plan = _codec(manifest["scheme"]).loads(figures)
