@@ -211,7 +211,9 @@ def resolution(spec: SpecBytes, overrides=()) -> list[tuple[str, str]]:
     package the spec or an override names resolves to, and the working
     directory when a ``file://`` reference may be relative to it."""
     text = spec.data + b"\n".join(o.encode() for o in overrides)
-    found = [("folder", os.path.realpath(os.path.dirname(os.path.abspath(spec.path))))]
+    folder = os.path.dirname(os.path.abspath(spec.path))
+    # a pipe's folder is its name's: /dev/fd resolves to one of this process
+    found = [("folder", os.path.realpath(folder) if spec.regular else folder)]
     found += [(name, os.environ.get(name, "")) for name in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")]
     found.append(("data packages", os.pathsep.join(
         os.path.realpath(entry) for entry in sys.path if entry and os.path.isdir(os.path.join(entry, "cmeel.prefix")))))
