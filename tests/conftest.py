@@ -96,7 +96,9 @@ def simulation_cache(tmp_path_factory):
     neither use nor fill the user's cache."""
     base = tmp_path_factory.getbasetemp()
     path = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "fmcc-cache"
-    path.mkdir(exist_ok=True)
+    # private whatever the umask: the cache does not use a folder others may
+    # write (fmcc.engine), and would build every run apart
+    path.mkdir(mode=0o700, exist_ok=True)
     previous = os.environ.get("FMCC_CACHE_DIR")
     os.environ["FMCC_CACHE_DIR"] = str(path)
     yield path
