@@ -143,17 +143,17 @@ def test_usage_errors_exit_2():
 
 
 def test_a_limit_that_finds_no_room_is_rejected(tmp_path):
-    """Two limits on the same row (e_B): with both active, no task function's
-    place can take the second without losing the rank condition."""
+    """Two position limits on the same row (e_B): with both active, no task
+    function's place can take the second without losing the rank condition."""
     spec = ROOT / "tests" / "function_modes" / "specs" / "no_room.yaml"
     check = fmcc("check", spec)
     assert check.returncode == 1
-    assert "carry: B_position + B_speed: no function can make room for B_speed" in check.stdout
+    assert "carry: B_position + B_box: no function can make room for B_box" in check.stdout
     out = tmp_path / "out"
     result = fmcc("compile", spec, "-o", out)
     assert result.returncode == 1 and not out.exists()
-    assert result.stderr.strip() == ("error: role 'carry': no function can make room for limit "
-                                     "'B_speed' (exceptions B_position, B_speed)")
+    assert result.stderr.strip() == ("error: no function can make room for limit 'B_box' "
+                                     "(exceptions B_position, B_box) in role 'carry'")
     assert "Traceback" not in result.stderr
 
 

@@ -103,12 +103,25 @@ def test_position_false_and_velocity_opt_in(tmp_path):
     assert limits[1]["source"].endswith(f"two_link.urdf:{_limit_line(tmp_path / 'two_link.urdf', 'elbow')}")
 
 
-def test_both_limits_of_a_joint_find_no_room_together(tmp_path):
-    """Why velocity limits are opt-in: a joint's two limits share a row."""
+def test_both_limits_of_a_joint_share_the_position_limits_slot(tmp_path):
+    """A joint's position and velocity limits share a row: engaged together
+    they take one slot, held by the position limit (a joint held at its
+    position bound has zero speed; docs/design-choices.md). Until issue 28
+    no function could make room for the second, and check exited 1."""
     spec = _case(tmp_path, lambda d: _urdf(d).update(limits={"velocity": True}))
-    result = run_in_process("check", spec)
-    assert result.returncode == 1
-    assert "no function can make room for shoulder_velocity_A" in result.stdout
+    report = _report(spec)
+    limits = {l["name"]: l for l in report["limits"]}
+    assert limits["shoulder_velocity_A"]["held_by"] == "shoulder_position_A"
+    assert limits["elbow_velocity_A"]["held_by"] == "elbow_position_A"
+    assert "held_by" not in limits["shoulder_position_A"]
+    pair = next(e for e in report["fallbacks"]
+                if e["exceptions"] == ["shoulder_position_A", "shoulder_velocity_A"])
+    assert pair["rank_ok"] and pair["held_by"] == {"shoulder_velocity_A": "shoulder_position_A"}
+    # one function displaced for the two, listed for each
+    assert len(set(pair["displaced"])) == 1 and len(pair["kept"]) == len(report["layers"]["f"]) - 1
+    assert all(e["rank_ok"] for e in report["fallbacks"])
+    assert ("shoulder_velocity_A is held by shoulder_position_A's hold"
+            in run_in_process("check", spec).stdout)
 
 
 def test_effort_gives_the_current_limit_unless_the_spec_gives_one(tmp_path):

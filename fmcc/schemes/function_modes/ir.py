@@ -89,6 +89,11 @@ class LimitIR:
     release_band: float = 0.0
     #: FILE:LINE of the URDF <limit> it was read from; "" for the spec's own
     source: str = ""
+    #: for a motor_velocity limit, the index of the position limit on the
+    #: same coordinate (its row a constant multiple of this one's, e_k), whose
+    #: hold implies this one's where both engage; -1: none
+    #: (docs/design-choices.md, "A position and a velocity limit on one joint")
+    held_by: int = -1
 
 
 @dataclass(frozen=True)

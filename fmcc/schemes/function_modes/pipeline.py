@@ -198,12 +198,16 @@ def plan_harness(analysed: Analysed) -> HarnessPlan | None:
 
 
 def require_fallbacks(analysed: Analysed) -> None:
-    """Exit-1 failure when a limit finds no function to displace."""
-    failed = [e for e in analysed.fallbacks if not e.rank_ok]
-    if failed:
-        lines = [f"role '{e.role}': no function can make room for limit '{e.failed}' "
-                 f"(exceptions {', '.join(e.exceptions)})" for e in failed]
-        raise VerificationError("; ".join(lines))
+    """Exit-1 failure when a limit finds no function to displace: one
+    message, each failing set of limits once with the roles it fails in."""
+    roles: dict[tuple[str, tuple[str, ...]], list[str]] = {}
+    for e in analysed.fallbacks:
+        if not e.rank_ok:
+            roles.setdefault((e.failed, e.exceptions), []).append(f"'{e.role}'")
+    if roles:
+        raise VerificationError("no function can make room for " + "; ".join(
+            f"limit '{failed}' (exceptions {', '.join(exceptions)}) in role{'s' * (len(where) > 1)} "
+            f"{', '.join(where)}" for (failed, exceptions), where in roles.items()))
 
 
 def require_stability(analysed: Analysed) -> None:

@@ -104,8 +104,8 @@ class UrdfLimits(Strict):
     to leave out. A limit of the spec's ``limits:`` on the same kind and
     target replaces the URDF's."""
     position: Flag = True
-    #: off by default: a joint's velocity limit shares its position
-    #: limit's row, and no function can make room when both engage
+    #: off by default; engaged with the joint's position limit, a velocity
+    #: limit shares that one's slot and hold (docs/design-choices.md)
     velocity: Flag = False
     effort: Flag = True
     exclude: list[Name] = []

@@ -39,15 +39,17 @@ limits:
     priority: 1
     gains: {K_p: 600.0, K_v: 70.0}
     tolerance: 0.005            # m past the bound the harness accepts
-  # a second limit on the same row (e_B) as B_position: when both are active,
-  # no task function's place can take it without losing the rank
-  - name: B_speed
-    kind: motor_velocity
+  # a second position limit on the same row (e_B) as B_position: when both
+  # are active, no task function's place can take it without losing the
+  # rank (a velocity limit on B would share B_position's slot instead:
+  # docs/design-choices.md, "A position and a velocity limit on one joint")
+  - name: B_box
+    kind: virtual_position
     target: B
-    lower: -0.5
-    upper: 0.5
+    lower: -0.4
+    upper: 0.2
     priority: 2
-    gains: {K_v: 70.0}
+    gains: {K_p: 600.0, K_v: 70.0}
 
 roles:
   - name: carry

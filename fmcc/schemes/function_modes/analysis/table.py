@@ -112,6 +112,7 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
         return rows[q_v]
 
     nominal = tuple(float(v) for v in ir.nominal_q_v)
+    held_by = tuple(l.held_by for l in ir.limits)
     blocks = row_blocks(derived) if decompose and len(ir.limits) > 1 else None
     entries = []
     limit_rows_exact: dict = {}
@@ -135,7 +136,7 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
                 motors = [j for j, b in enumerate(blocks[2]) if b == block]
             own = [functions[s] for s in slots]
             result = run_fallback(list(F_rows[own, :][:, motors]), [L_rows[i][motors] for i in limits],
-                                  limits, choose=numeric)
+                                  limits, choose=numeric, held_by=held_by)
             return result, tuple(ir.functions[own[s.slot]].name for s in result.substitutions)
 
         for count in range(1, min(depth, len(ir.limits)) + 1):
@@ -145,7 +146,7 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
                     parts[limits] = combine(parts, limits, nominal, blocks[3], of_limit)
                 else:
                     if exact is not None:
-                        result = run_fallback(*exact, limits, _exact_full_rank)
+                        result = run_fallback(*exact, limits, _exact_full_rank, held_by=held_by)
                         displaced = tuple(ir.functions[functions[s.slot]].name for s in result.substitutions)
                     else:
                         result, displaced = answer_at(limits, nominal)

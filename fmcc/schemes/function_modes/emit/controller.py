@@ -74,7 +74,8 @@ class ControllerHeader(ControllerSizes):
 class LimitTables:
     """The performance limits in priority order (fmcc_modes_limits.h): kind
     (LIMIT_KINDS' index), target, bounds, the hold's gains and the release
-    band."""
+    band, and per velocity limit the position limit whose hold implies it
+    (-1: none)."""
     kind: tuple[int, ...]
     target: tuple[int, ...]
     lower: Values
@@ -82,6 +83,7 @@ class LimitTables:
     K_p: Values
     K_v: Values
     band: Values
+    held_by: tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -327,7 +329,8 @@ def _limits(ir) -> LimitTables | None:
         upper=tuple(c_number(l.upper) for l in ir.limits),
         K_p=tuple(c_number(l.K_p) for l in ir.limits),
         K_v=tuple(c_number(l.K_v) for l in ir.limits),
-        band=tuple(c_number(l.release_band) for l in ir.limits))
+        band=tuple(c_number(l.release_band) for l in ir.limits),
+        held_by=tuple(l.held_by for l in ir.limits))
 
 
 def _status_bits() -> tuple[tuple[str, int], ...]:

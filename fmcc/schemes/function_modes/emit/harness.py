@@ -121,7 +121,9 @@ def _rows(rows, width: int) -> tuple[Values, ...]:
 def expected_fallbacks(ir, table) -> list[tuple[int, int, list[int]]]:
     """The compile-time table as (role, limit mask, slot per limit) rows; a
     set of limits whose answer changes across the workspace has one row per
-    answer."""
+    answer. A velocity limit engaged with the position limit on its joint
+    shares that one's slot, which the run time marks as the position
+    limit's: its own slot is -1."""
     role_index = {r.name: r.index for r in ir.roles}
     limit_index = {l.name: l.index for l in ir.limits}
     rows = []
@@ -130,13 +132,16 @@ def expected_fallbacks(ir, table) -> list[tuple[int, int, list[int]]]:
             continue
         role = ir.roles[role_index[entry.role]]
         names = [ir.functions[f].name for f in role.functions]
+        engaged = {limit_index[limit] for limit in entry.exceptions}
         answers = [entry.displaced] + [answer for answer, _ in entry.alternatives if answer]
         for displaced in answers:
             slots = [-1] * max(1, len(ir.limits))
             mask = 0
             for limit, function in zip(entry.exceptions, displaced):
-                slots[limit_index[limit]] = names.index(function)
-                mask |= 1 << limit_index[limit]
+                i = limit_index[limit]
+                mask |= 1 << i
+                if ir.limits[i].held_by not in engaged:
+                    slots[i] = names.index(function)
             rows.append((role.index, mask, slots))
     return rows
 

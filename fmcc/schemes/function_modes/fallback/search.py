@@ -10,16 +10,25 @@ the rank condition (eq. 9) wins — cvxpy's ordered solver fallback, in shape.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence, TypeVar
+from typing import Callable, Collection, Sequence, TypeVar
 
 Row = TypeVar("Row")
 
 
 @dataclass(frozen=True)
 class Substitution:
-    """Limit ``limit`` took the row of the role's slot ``slot``."""
+    """Limit ``limit`` took the row of the role's slot ``slot``; the row and
+    the hold command there are those of ``holder``: the limit itself, or, for
+    a velocity limit and the position limit on its joint engaged together,
+    the position limit, whose hold implies the velocity limit's (both share
+    one slot)."""
     limit: int
     slot: int
+    holder: int = -1
+
+    def __post_init__(self):
+        if self.holder < 0:
+            object.__setattr__(self, "holder", self.limit)
 
 
 @dataclass(frozen=True)
@@ -46,9 +55,18 @@ def first_acceptable(candidates: Sequence[int], accept: Callable[[int], bool]) -
     return None
 
 
+def holder_of(limit: int, active: Collection[int], held_by: Sequence[int] | None) -> int:
+    """The limit whose row and hold stand for ``limit`` when the limits
+    ``active`` are engaged: its ``held_by`` position limit where that one is
+    engaged too (the two share a slot), else itself."""
+    partner = -1 if held_by is None else held_by[limit]
+    return partner if partner >= 0 and partner in active else limit
+
+
 def run_fallback(task_rows: Sequence[Row], limit_rows: Sequence[Row], limits: Sequence[int],
                  full_rank: Callable[[list[Row], int], bool] | None = None,
-                 choose: Callable[[list[Row], Row, list[int]], int | None] | None = None) -> FallbackResult:
+                 choose: Callable[[list[Row], Row, list[int]], int | None] | None = None,
+                 held_by: Sequence[int] | None = None) -> FallbackResult:
     """The seven-step exception procedure for the exceeded ``limits``.
 
     ``task_rows`` holds the role's fTr rows in priority order (slot 0 is
@@ -61,15 +79,32 @@ def run_fallback(task_rows: Sequence[Row], limit_rows: Sequence[Row], limits: Se
     candidates)`` returns the first candidate slot that passes, testing them
     all at once (:func:`fmcc.schemes.function_modes.fallback.linalg.first_substitution`). A limit that finds
     no room is recorded and skipped, so the limits after it still apply (the
-    run-time step does the same)."""
+    run-time step does the same).
+
+    ``held_by[i]`` (indexed by limit; -1: none) is the position limit on
+    motor velocity limit i's joint (``LimitIR.held_by``). Where both are
+    engaged they share one slot, found at the turn of the first of them in
+    priority order, with the position limit's row and hold (its
+    :attr:`Substitution.holder`): a joint held at its position bound has
+    zero speed, so the velocity limit needs no function of its own
+    (docs/design-choices.md, "A position and a velocity limit on one
+    joint")."""
     if choose is None:
         def choose(rows, row, candidates):
             return first_acceptable(candidates, lambda slot: full_rank(rows[:slot] + [row] + rows[slot + 1:], slot))
     rows = list(task_rows)
+    row_of = dict(zip(limits, limit_rows))
     displaced: set[int] = set()
+    #: the slot each holder took
+    placed: dict[int, int] = {}
     done: list[Substitution] = []
     failed: list[int] = []
-    for limit, row in zip(limits, limit_rows):
+    for limit in limits:
+        holder = holder_of(limit, row_of, held_by)
+        if holder in placed:
+            done.append(Substitution(limit, placed[holder], holder))
+            continue
+        row = row_of[holder]
         candidates = [slot for slot in range(len(rows) - 1, -1, -1) if slot not in displaced]
         slot = choose(rows, row, candidates)
         if slot is None:
@@ -77,5 +112,6 @@ def run_fallback(task_rows: Sequence[Row], limit_rows: Sequence[Row], limits: Se
             continue
         rows[slot] = row
         displaced.add(slot)
-        done.append(Substitution(limit, slot))
+        placed[holder] = slot
+        done.append(Substitution(limit, slot, holder))
     return FallbackResult(tuple(done), tuple(failed))

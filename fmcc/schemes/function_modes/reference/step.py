@@ -273,15 +273,18 @@ class ReferenceController:
         if active:
             status |= STATUS_BITS["LIMIT_ACTIVE"]
         # the same ordered-candidates procedure and rank test as at compile time
+        # (a velocity limit engaged with the position limit on its joint
+        # shares that one's slot, row and hold: Substitution.holder)
         result = run_fallback(list(A), limit_rows, active,
-                              choose=partial(first_substitution, tolerance=ir.fallback_tolerance))
+                              choose=partial(first_substitution, tolerance=ir.fallback_tolerance),
+                              held_by=[lim.held_by for lim in ir.limits])
         if not result.ok:
             status |= STATUS_BITS["FALLBACK_FAILED"]
         matrix, command = A.copy(), u.copy()
         for substitution in result.substitutions:
-            matrix[substitution.slot] = T_L[substitution.limit]
-            command[substitution.slot] = limit_commands[substitution.limit]
-            displaced_by[substitution.slot] = substitution.limit
+            matrix[substitution.slot] = T_L[substitution.holder]
+            command[substitution.slot] = limit_commands[substitution.holder]
+            displaced_by[substitution.slot] = substitution.holder
         # 7. accelerations, torque, current (eq. 8 with N = M)
         accel = lu_solve(matrix, command, tol)
         if accel is None:

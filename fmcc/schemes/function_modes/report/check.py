@@ -41,6 +41,16 @@ def _sampling(analysed) -> dict:
             "errors": located_stability_errors(analysed)}
 
 
+def _held(ir, exceptions) -> dict:
+    """``{"held_by": {velocity limit: position limit}}`` for the velocity
+    limits of a set engaged with the position limit on their joint, which
+    share its slot (its hold implies theirs); empty where there are none."""
+    index = {l.name: l for l in ir.limits}
+    held = {name: ir.limits[index[name].held_by].name for name in exceptions
+            if index[name].held_by >= 0 and ir.limits[index[name].held_by].name in exceptions}
+    return {"held_by": held} if held else {}
+
+
 def check_report(analysed) -> dict:
     """The machine-readable check result (keys fixed by DESIGN.md)."""
     ir = analysed.ir
@@ -78,7 +88,8 @@ def check_report(analysed) -> dict:
         "roles": roles,
         "limits": [{"name": l.name, "kind": l.kind, "target": l.target, "priority": l.priority,
                     "lower": l.lower, "upper": l.upper, "row": [_number(v) for v in T_L[l.index]],
-                    "stability": modes[None, l.name], **({"source": l.source} if l.source else {})}
+                    "stability": modes[None, l.name], **({"source": l.source} if l.source else {}),
+                    **({"held_by": ir.limits[l.held_by].name} if l.held_by >= 0 else {})}
                    for l in ir.limits],
         "fallbacks": [{"role": e.role, "exceptions": list(e.exceptions),
                        "displaced": list(e.displaced), "rank_ok": e.rank_ok, "exact": e.exact,
@@ -87,7 +98,8 @@ def check_report(analysed) -> dict:
                                         for answer, q_v in e.alternatives],
                        "kept": [ir.functions[f].name for f in
                                 next(r for r in ir.roles if r.name == e.role).functions
-                                if ir.functions[f].name not in e.displaced]}
+                                if ir.functions[f].name not in e.displaced],
+                       **_held(ir, e.exceptions)}
                       for e in analysed.fallbacks],
         "stability": _sampling(analysed),
     }
@@ -209,7 +221,9 @@ def check_text(report: dict) -> str:
         for e in report["fallbacks"]:
             exceptions = " + ".join(e["exceptions"])
             if e["rank_ok"]:
-                moves = ", ".join(f"{x} halts '{d}'" for x, d in zip(e["exceptions"], e["displaced"]))
+                held = e.get("held_by", {})
+                moves = ", ".join(f"{x} is held by {held[x]}'s hold" if x in held else f"{x} halts '{d}'"
+                                  for x, d in zip(e["exceptions"], e["displaced"]))
                 # every task function displaced: the limits alone hold the
                 # system (both robots at their bounds, docs/design-choices.md)
                 kept = f"keeps {', '.join(e['kept'])}" if e["kept"] else "keeps no task function"

@@ -468,6 +468,49 @@ def _urdf_limits(expanded: list[tuple[object, SpecPath]], flat: FlatSystem) -> l
     return made
 
 
+def _single_motor(row) -> int | None:
+    """The real motor a constant row of fTr is a multiple of (e_k), or None."""
+    nonzero = [j for j, value in enumerate(row) if value != 0]
+    return nonzero[0] if len(nonzero) == 1 else None
+
+
+def _position_motor(limit: LimitIR, vTr: sp.ImmutableMatrix, fk, v_names) -> int | None:
+    """The real motor k whose angle alone a position limit's variable moves
+    with, its row c·e_k constant (eqs. 13, 14), or None: a virtual motor
+    whose row of vTr is c·e_k, or an arm coordinate linear in one such
+    virtual motor (a joint angle as a coordinate, ``elbow: panda_joint3``)."""
+    if limit.kind == "virtual_position":
+        return _single_motor(vTr[limit.target_index, :])
+    node = fk[limit.target_index]
+    used = [v for v in expr.names_in(node) if v in v_names]
+    if len(used) != 1:
+        return None
+    symbol = sp.Symbol(used[0])
+    try:
+        slope = sp.diff(expr.to_sympy(node, {used[0]: symbol}), symbol)
+    except (KeyError, TypeError, ValueError):
+        return None
+    if slope.free_symbols or slope == 0:
+        return None
+    return _single_motor(vTr[v_names.index(used[0]), :])
+
+
+def _held_by(limits: tuple[LimitIR, ...], vTr: sp.ImmutableMatrix, fk, v_names) -> tuple[LimitIR, ...]:
+    """Each motor_velocity limit's ``held_by``: the first position limit (in
+    priority order) whose variable moves with its motor alone. Holding that
+    position at its bound holds the motor's speed at zero, so the velocity
+    limit needs no function of its own while both are engaged
+    (docs/design-choices.md, "A position and a velocity limit on one joint")."""
+    motors = {}
+    for limit in limits:
+        if limit.kind != "motor_velocity":
+            k = _position_motor(limit, vTr, fk, v_names)
+            if k is not None:
+                motors.setdefault(k, limit.index)
+    return tuple(replace(limit, held_by=motors.get(limit.target_index, -1))
+                 if limit.kind == "motor_velocity" else limit for limit in limits)
+
+
 def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     """Resolve a validated spec into the frozen :class:`SystemIR`; URDF
     paths are relative to the directory ``origin`` (the spec's)."""
@@ -542,6 +585,7 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     # from here on a limit's index is its place in priority order
     limits = tuple(replace(limit, index=i) for i, limit in
                    enumerate(sorted(limits, key=lambda l: l.priority)))
+    limits = _held_by(limits, vTr, fk, v_names)
     found.attempt(_unique, spec.roles, ("roles",), "role")
     # a function's name used twice (often a misspelt other one) would make
     # the roles' entries for it fail again: the roles wait for the names
