@@ -511,6 +511,78 @@ def _held_by(limits: tuple[LimitIR, ...], vTr: sp.ImmutableMatrix, fk, v_names) 
                  if limit.kind == "motor_velocity" else limit for limit in limits)
 
 
+#: a branch's centre is a multiple of this (an eighth of a turn): the cut
+#: needs no more precision, a coordinate whose box is about 0 keeps its
+#: plain atan2, and cos c, sin c are exact or √½ (correctly rounded on
+#: every machine, unlike libm's sin and cos)
+BRANCH_STEP = math.pi / 4
+
+
+def box_centre(nominal, limits) -> tuple[float, ...]:
+    """The middle of the limits' box: each virtual motor a virtual_position
+    limit bounds at the middle of its bounds (of their intersection, where
+    several bound it), the others at their nominal values."""
+    lower, upper = {}, {}
+    for limit in limits:
+        if limit.kind == "virtual_position":
+            k = limit.target_index
+            lower[k] = max(lower.get(k, -math.inf), limit.lower)
+            upper[k] = min(upper.get(k, math.inf), limit.upper)
+    return tuple((lower[k] + upper[k]) / 2 if k in lower and lower[k] <= upper[k] else q
+                 for k, q in enumerate(nominal))
+
+
+def branch_centre(node: expr.Node, v_names, centre) -> float | None:
+    """Where an arm coordinate computed by atan2 (a URDF tip's roll and yaw,
+    a hand-written ``atan2(...)``) has its branch centred: its value at the
+    configuration ``centre`` (:func:`box_centre`), rounded to a multiple of
+    ``BRANCH_STEP``, as (that multiple k, c); None for any other coordinate,
+    and for an atan2 whose second argument is a square root (a tip's
+    pitch: never negative, so its cut is never reached)."""
+    if not (isinstance(node, expr.Call) and node.function == "atan2"):
+        return None
+    if isinstance(node.args[1], expr.Call) and node.args[1].function == "sqrt":
+        return None
+    import casadi as ca
+    value = float(expr.to_casadi(node, {n: ca.DM(q) for n, q in zip(v_names, centre)}))
+    if not math.isfinite(value):
+        return None
+    k = round(value / BRANCH_STEP)
+    return k, k * BRANCH_STEP
+
+
+def _cos_sin(k: int) -> tuple[float, float]:
+    """cos and sin of k·π/4, exactly 0 or ±1, or ±√½ correctly rounded."""
+    half = math.sqrt(0.5)
+    return ((1.0, 0.0), (half, half), (0.0, 1.0), (-half, half),
+            (-1.0, 0.0), (-half, -half), (0.0, -1.0), (half, -half))[k % 8]
+
+
+def _centred_branches(fk, v_names, centre) -> tuple[expr.Node, ...]:
+    """Each atan2 coordinate's branch centred on its value c in the middle
+    of the limits' box (docs/robots.md, "Angles and their branch cut"):
+    c + atan2(y cos c − x sin c, x cos c + y sin c), the angle of (x, y)
+    turned by −c, which is atan2(y, x) wherever that lies in (c − π, c + π],
+    and puts the cut at c ± π, half a turn from the middle of the box (for a
+    joint that turns the angle by its own, a box of ±π about its middle
+    leaves the cut on its bounds, not inside). c = 0 leaves the coordinate
+    as it was."""
+    centred = []
+    for node in fk:
+        found = branch_centre(node, v_names, centre)
+        if not found or not found[0]:
+            centred.append(node)
+            continue
+        k, c = found
+        y, x = node.args
+        cos_c, sin_c = (expr.constant(v) for v in _cos_sin(k))
+        turned = expr.Call("atan2", (
+            expr.Binary("-", expr.Binary("*", y, cos_c), expr.Binary("*", x, sin_c)),
+            expr.Binary("+", expr.Binary("*", x, cos_c), expr.Binary("*", y, sin_c))))
+        centred.append(expr.Binary("+", expr.constant(c), turned))
+    return tuple(centred)
+
+
 def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     """Resolve a validated spec into the frozen :class:`SystemIR`; URDF
     paths are relative to the directory ``origin`` (the spec's)."""
@@ -597,6 +669,7 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     nominal = found.attempt(_named_values, spec.configuration.nominal, v_names,
                             ("configuration", "nominal"), "virtual motor")
     found.raise_any()   # tier 3 names what tier 2 built
+    fk = _centred_branches(fk, v_names, box_centre(nominal, limits))
     parts = {"r": r_names, "v": v_names, "a": a_names, "vTr": vTr, "motors": motors,
              "functions": functions, "roles": roles, "limits": limits, "flat": flat,
              "inline": inline}
