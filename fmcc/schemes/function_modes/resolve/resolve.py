@@ -468,6 +468,121 @@ def _urdf_limits(expanded: list[tuple[object, SpecPath]], flat: FlatSystem) -> l
     return made
 
 
+def _single_motor(row) -> int | None:
+    """The real motor a constant row of fTr is a multiple of (e_k), or None."""
+    nonzero = [j for j, value in enumerate(row) if value != 0]
+    return nonzero[0] if len(nonzero) == 1 else None
+
+
+def _position_motor(limit: LimitIR, vTr: sp.ImmutableMatrix, fk, v_names) -> int | None:
+    """The real motor k whose angle alone a position limit's variable moves
+    with, its row c·e_k constant (eqs. 13, 14), or None: a virtual motor
+    whose row of vTr is c·e_k, or an arm coordinate linear in one such
+    virtual motor (a joint angle as a coordinate, ``elbow: panda_joint3``)."""
+    if limit.kind == "virtual_position":
+        return _single_motor(vTr[limit.target_index, :])
+    node = fk[limit.target_index]
+    used = [v for v in expr.names_in(node) if v in v_names]
+    if len(used) != 1:
+        return None
+    symbol = sp.Symbol(used[0])
+    try:
+        slope = sp.diff(expr.to_sympy(node, {used[0]: symbol}), symbol)
+    except (KeyError, TypeError, ValueError):
+        return None
+    if slope.free_symbols or slope == 0:
+        return None
+    return _single_motor(vTr[v_names.index(used[0]), :])
+
+
+def _held_by(limits: tuple[LimitIR, ...], vTr: sp.ImmutableMatrix, fk, v_names) -> tuple[LimitIR, ...]:
+    """Each motor_velocity limit's ``held_by``: the first position limit (in
+    priority order) whose variable moves with its motor alone. Holding that
+    position at its bound holds the motor's speed at zero, so the velocity
+    limit needs no function of its own while both are engaged
+    (docs/design-choices.md, "A position and a velocity limit on one joint")."""
+    motors = {}
+    for limit in limits:
+        if limit.kind != "motor_velocity":
+            k = _position_motor(limit, vTr, fk, v_names)
+            if k is not None:
+                motors.setdefault(k, limit.index)
+    return tuple(replace(limit, held_by=motors.get(limit.target_index, -1))
+                 if limit.kind == "motor_velocity" else limit for limit in limits)
+
+
+#: a branch's centre is a multiple of this (an eighth of a turn): the cut
+#: needs no more precision, a coordinate whose box is about 0 keeps its
+#: plain atan2, and cos c, sin c are exact or √½ (correctly rounded on
+#: every machine, unlike libm's sin and cos)
+BRANCH_STEP = math.pi / 4
+
+
+def box_centre(nominal, limits) -> tuple[float, ...]:
+    """The middle of the limits' box: each virtual motor a virtual_position
+    limit bounds at the middle of its bounds (of their intersection, where
+    several bound it), the others at their nominal values."""
+    lower, upper = {}, {}
+    for limit in limits:
+        if limit.kind == "virtual_position":
+            k = limit.target_index
+            lower[k] = max(lower.get(k, -math.inf), limit.lower)
+            upper[k] = min(upper.get(k, math.inf), limit.upper)
+    return tuple((lower[k] + upper[k]) / 2 if k in lower and lower[k] <= upper[k] else q
+                 for k, q in enumerate(nominal))
+
+
+def branch_centre(node: expr.Node, v_names, centre) -> float | None:
+    """Where an arm coordinate computed by atan2 (a URDF tip's roll and yaw,
+    a hand-written ``atan2(...)``) has its branch centred: its value at the
+    configuration ``centre`` (:func:`box_centre`), rounded to a multiple of
+    ``BRANCH_STEP``, as (that multiple k, c); None for any other coordinate,
+    and for an atan2 whose second argument is a square root (a tip's
+    pitch: never negative, so its cut is never reached)."""
+    if not (isinstance(node, expr.Call) and node.function == "atan2"):
+        return None
+    if isinstance(node.args[1], expr.Call) and node.args[1].function == "sqrt":
+        return None
+    import casadi as ca
+    value = float(expr.to_casadi(node, {n: ca.DM(q) for n, q in zip(v_names, centre)}))
+    if not math.isfinite(value):
+        return None
+    k = round(value / BRANCH_STEP)
+    return k, k * BRANCH_STEP
+
+
+def _cos_sin(k: int) -> tuple[float, float]:
+    """cos and sin of k·π/4, exactly 0 or ±1, or ±√½ correctly rounded."""
+    half = math.sqrt(0.5)
+    return ((1.0, 0.0), (half, half), (0.0, 1.0), (-half, half),
+            (-1.0, 0.0), (-half, -half), (0.0, -1.0), (half, -half))[k % 8]
+
+
+def _centred_branches(fk, v_names, centre) -> tuple[expr.Node, ...]:
+    """Each atan2 coordinate's branch centred on its value c in the middle
+    of the limits' box (docs/robots.md, "Angles and their branch cut"):
+    c + atan2(y cos c − x sin c, x cos c + y sin c), the angle of (x, y)
+    turned by −c, which is atan2(y, x) wherever that lies in (c − π, c + π],
+    and puts the cut at c ± π, half a turn from the middle of the box (for a
+    joint that turns the angle by its own, a box of ±π about its middle
+    leaves the cut on its bounds, not inside). c = 0 leaves the coordinate
+    as it was."""
+    centred = []
+    for node in fk:
+        found = branch_centre(node, v_names, centre)
+        if not found or not found[0]:
+            centred.append(node)
+            continue
+        k, c = found
+        y, x = node.args
+        cos_c, sin_c = (expr.constant(v) for v in _cos_sin(k))
+        turned = expr.Call("atan2", (
+            expr.Binary("-", expr.Binary("*", y, cos_c), expr.Binary("*", x, sin_c)),
+            expr.Binary("+", expr.Binary("*", x, cos_c), expr.Binary("*", y, sin_c))))
+        centred.append(expr.Binary("+", expr.constant(c), turned))
+    return tuple(centred)
+
+
 def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     """Resolve a validated spec into the frozen :class:`SystemIR`; URDF
     paths are relative to the directory ``origin`` (the spec's)."""
@@ -542,6 +657,7 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     # from here on a limit's index is its place in priority order
     limits = tuple(replace(limit, index=i) for i, limit in
                    enumerate(sorted(limits, key=lambda l: l.priority)))
+    limits = _held_by(limits, vTr, fk, v_names)
     found.attempt(_unique, spec.roles, ("roles",), "role")
     # a function's name used twice (often a misspelt other one) would make
     # the roles' entries for it fail again: the roles wait for the names
@@ -553,6 +669,7 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     nominal = found.attempt(_named_values, spec.configuration.nominal, v_names,
                             ("configuration", "nominal"), "virtual motor")
     found.raise_any()   # tier 3 names what tier 2 built
+    fk = _centred_branches(fk, v_names, box_centre(nominal, limits))
     parts = {"r": r_names, "v": v_names, "a": a_names, "vTr": vTr, "motors": motors,
              "functions": functions, "roles": roles, "limits": limits, "flat": flat,
              "inline": inline}
