@@ -980,6 +980,109 @@ static int put_reals(double *row, int c, const real *values, int n)
     return c;
 }
 
+/* The plant's truth at (q, dq, t) (issue 28; docs/trajectory-format.md):
+ * each function's true force, the environment's true torque on the motors
+ * mapped onto its mode as the controller maps its estimate (f_a from
+ * aTr^T f_a = tau_env, f_F = fTa f_a: eq. 4), and each contact's force and
+ * whether it touches. An external plant (FMCC_EXTERNAL_PLANT: MuJoCo) has
+ * its own contacts, which fmcc's model of them would misstate: there the
+ * truth is NaN, and the force checks are judged on the estimate alone. */
+#ifdef FMCC_EXTERNAL_PLANT
+#define PLANT_TRUTH 0
+#else
+#define PLANT_TRUTH 1
+#endif
+static void plant_truth(const real *q, const real *dq, real t, real *f_true, real *contact_force,
+                        real *touching)
+{
+    static real x_F[F], T_F[F * M], x_L[L_ALLOC], T_L[L_ALLOC * M], aTr[M * M], tau_grav[M];
+    real tau_env[M];
+    int i, j;
+    if (!PLANT_TRUTH) {
+        for (i = 0; i < F; ++i) {
+            f_true[i] = (real)NAN;
+        }
+        for (i = 0; i < CONTACTS; ++i) {
+            contact_force[i] = (real)NAN;
+            touching[i] = (real)NAN;
+        }
+        return;
+    }
+    harness_plant_truth(q, dq, t, plant_theta, tau_env, contact_force, touching);
+    /* aTr column-major (CasADi) is aTr^T row-major: the solve's matrix */
+    harness_kinematics(q, x_F, T_F, x_L, T_L, aTr, tau_grav);
+    if (fmcc_lu_solve(M, aTr, tau_env, PIVOT_TOLERANCE) != 0) {
+        for (i = 0; i < M; ++i) {
+            tau_env[i] = 0;   /* as the controller's FORCE_SINGULAR: no force */
+        }
+    }
+    for (i = 0; i < F; ++i) {
+        f_true[i] = 0;
+        for (j = 0; j < M; ++j) {
+            f_true[i] += function_fTa[i][j] * tau_env[j];
+        }
+    }
+}
+
+/* A force check's watch of the contacts it relies on (check_relies): a
+ * contact that touched in the check's window and then does not is lost; the
+ * first loss is kept, its time and how long it lasted (to the next touch or
+ * the window's end). */
+typedef struct {
+    int held[FMCC_ALLOC(CONTACTS)];
+    int contact;          /* the first contact lost, or -1 */
+    double at;            /* when */
+    long samples;         /* how many samples it stayed lost */
+    int ongoing;          /* the first loss is still going on */
+} contact_watch;
+
+static void watch_contacts(contact_watch *w, int i, const real *touching, double time)
+{
+    int c;
+    for (c = 0; c < CONTACTS; ++c) {
+        if (!check_relies[i][c] || isnan(touching[c])) {
+            continue;
+        }
+        if (touching[c] > 0.5) {
+            w->held[c] = 1;
+            if (w->contact == c) {
+                w->ongoing = 0;
+            }
+        } else if (w->held[c] && w->contact < 0) {
+            w->contact = c;
+            w->at = time;
+            w->ongoing = 1;
+        }
+    }
+    if (w->contact >= 0 && w->ongoing) {
+        ++w->samples;
+    }
+}
+
+/* A force check's line: the worst error of the estimate the controller acts
+ * on and of the plant's true force; either past the tolerance, or a contact
+ * it relies on lost, fails it. The detail starts with "worst error W,
+ * tolerance T" (W the larger of the two; fmcc verify reads it) and holds
+ * no ':' (verify/campaign.py, parse_output). */
+static void report_force_check(tally *t, int i, real estimate, real plant, const contact_watch *lost)
+{
+    char detail[512], truth[64], contact[256] = "";
+    real worst = PLANT_TRUTH && plant > estimate ? plant : estimate;
+    int passed = worst <= check_tolerance[i] && lost->contact < 0;
+    if (PLANT_TRUTH) {
+        sprintf(truth, "%.4g", plant);
+    } else {
+        sprintf(truth, "- (an external plant)");
+    }
+    if (lost->contact >= 0) {
+        snprintf(contact, sizeof contact, ", contact %s lost at t = %.4g s for %.4g s",
+                 contact_name[lost->contact], lost->at, lost->samples * SAMPLE_TIME);
+    }
+    snprintf(detail, sizeof detail, "worst error %.4g, tolerance %.4g; estimate worst error %.4g, "
+             "plant worst error %s%s", worst, check_tolerance[i], estimate, truth, contact);
+    report(t, passed, check_name[i], detail);
+}
+
 static void run_closed_loop(FILE *trajectory, tally *t)
 {
     static ctl_state state;
@@ -996,10 +1099,15 @@ static void run_closed_loop(FILE *trajectory, tally *t)
     char detail[768];
     static limit_watch watch;
     static release_watch releases[FMCC_ALLOC(RELEASES)];
-    real worst[FMCC_ALLOC(CHECKS)];
+    real worst[FMCC_ALLOC(CHECKS)], plant_worst[FMCC_ALLOC(CHECKS)];
+    static contact_watch lost[FMCC_ALLOC(CHECKS)];
+    real f_true[F], contact_force[FMCC_ALLOC(CONTACTS)], touching[FMCC_ALLOC(CONTACTS)];
     clear_watch(&watch);
     for (i = 0; i < CHECKS; ++i) {
         worst[i] = 0;
+        plant_worst[i] = 0;
+        memset(&lost[i], 0, sizeof lost[i]);
+        lost[i].contact = -1;
     }
 
     for (i = 0; i < PLANT; ++i) {
@@ -1036,6 +1144,7 @@ static void run_closed_loop(FILE *trajectory, tally *t)
         }
         harness_scenario(time, input.ref);
         ctl_step(&state, &input, &out);
+        plant_truth(q, dq, time, f_true, contact_force, touching);
         if (!all_finite(&out) || (out.status & (CTL_SINGULAR | CTL_NONFINITE_INPUT))) {
             ++bad_steps;
         }
@@ -1079,6 +1188,13 @@ static void run_closed_loop(FILE *trajectory, tally *t)
                 if (fabs(error) > worst[i]) {
                     worst[i] = fabs(error);
                 }
+                if (check_kind[i] == 0) {   /* a force check: the plant's true force too */
+                    real truth = fabs(-f_true[f] - input.ref[f]);
+                    if (truth > plant_worst[i]) {
+                        plant_worst[i] = truth;
+                    }
+                    watch_contacts(&lost[i], i, touching, time);
+                }
             }
         }
         if (trajectory) {
@@ -1096,6 +1212,10 @@ static void run_closed_loop(FILE *trajectory, tally *t)
             for (i = 0; i < N; ++i) {
                 row[c++] = out.displaced_by[i];
             }
+            c = put_reals(row, c, dq, PLANT);
+            c = put_reals(row, c, f_true, F);
+            c = put_reals(row, c, contact_force, CONTACTS);
+            c = put_reals(row, c, touching, CONTACTS);
             fmcc_trajectory_row(trajectory, row, c);
         }
         if (perturb.on) {
@@ -1141,8 +1261,12 @@ static void run_closed_loop(FILE *trajectory, tally *t)
     }
     report_releases(t, releases, STEPS * SAMPLE_TIME);
     for (i = 0; i < CHECKS; ++i) {
-        sprintf(detail, "worst error %.4g, tolerance %.4g", worst[i], check_tolerance[i]);
-        report(t, worst[i] <= check_tolerance[i], check_name[i], detail);
+        if (check_kind[i] != 0) {
+            sprintf(detail, "worst error %.4g, tolerance %.4g", worst[i], check_tolerance[i]);
+            report(t, worst[i] <= check_tolerance[i], check_name[i], detail);
+            continue;
+        }
+        report_force_check(t, i, worst[i], plant_worst[i], &lost[i]);
     }
     for (k = 0; k < SEGMENTS; ++k) {
         real spring = 0, rigid = 0, grasp = -1;

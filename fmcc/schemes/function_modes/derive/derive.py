@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from fmcc.schemes.function_modes.derive.plant import plant_forces, plant_functions
+from fmcc.schemes.function_modes.derive.plant import plant_forces, plant_functions, plant_truth
 from fmcc.schemes.function_modes.derive.structure import Structure, structure_of
 from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.spec import expr
@@ -55,6 +55,10 @@ class DerivedSystem:
     #: (P, t) → (motor_force[M], body_force[3·bodies]): the scenario's forces
     #: for another simulator's plant (simulation only; derive/plant.py)
     plant_forces: ca.Function | None = None
+    #: (P, dP, t, theta) → (tau_env[M], contact_force[C], touching[C]): the
+    #: plant's true environment torque and contacts (simulation only;
+    #: derive/plant.py, plant_truth)
+    plant_truth: ca.Function | None = None
 
     def fTr_exact(self, rows: list[int]) -> sp.ImmutableMatrix | None:
         """fTr of the given task functions, exact, or None if it depends on q."""
@@ -178,4 +182,4 @@ def derive(ir: SystemIR) -> DerivedSystem:
     fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), ir.M)
     dense, lean, structure = _kinematics(ir, fTa)
     return DerivedSystem(ir, dense, plant_functions(ir), _scenario(ir), fTa, _exact_aTr(ir),
-                         structure, lean, plant_forces(ir))
+                         structure, lean, plant_forces(ir), plant_truth(ir))

@@ -24,6 +24,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from fmcc.schemes.function_modes.contacts import contact_names
 from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.spec import expr
 
@@ -142,29 +143,22 @@ def link_terms(ir: SystemIR) -> ca.Function:
     return ca.Function("link_terms", [q, dq], [mass, bias])
 
 
-def plant_dynamics(ir: SystemIR, coulomb: bool = True, touching: bool = False,
-                   theta: ca.SX | None = None) -> ca.Function:
-    """``plant_dynamics(P, dP, current, t) → (ddP, torque)``: the
-    accelerations of the plant coordinates, and the torque on the motors
-    that their inertia M(q) turns into q̈ (at rest and without current, the
-    environment's and gravity's). For the linearisation (analysis/closed_loop.py):
-    ``coulomb=False`` leaves the Coulomb friction out (its tanh is a step at
-    rest, and it only takes energy out); ``touching=True`` makes every contact
-    and one-sided spring act as if touching, pulling as well as pushing (a
-    smooth model to start the search for a rest point from). ``theta``: the
-    uncertain factors (:func:`theta_size`), an input of the function after
-    ``t``; without it, the simulation section's plant."""
+def _environment(ir: SystemIR, P: ca.SX, dP: ca.SX, t: ca.SX, env: dict, x_a: ca.SX, stiffness_f=1.0,
+                 force_f=1.0, touching: bool = False) -> tuple[ca.SX, list, list]:
+    """The environment's generalized force Q on the plant coordinates (the
+    motors' part: τ_env = aTrᵀ f_a of the springs and the external forces on
+    arm coordinates, plus J_pointᵀ F of every contact; the free bodies': the
+    contacts' reactions and the scenario's forces), and per contact of
+    :func:`contact_names` (the springs, then the free-body contacts) its force
+    (a spring's push along its mode, a contact's |F|) and whether it touches
+    (1.0 or 0.0; a two-sided spring always does). ``env`` and ``x_a``:
+    :func:`arm_coordinates` of the motors P[:M]."""
     sim = ir.simulation
     M, n = ir.M, sim.plant_size
-    P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
-    current, t = ca.SX.sym("current", M), ca.SX.sym("t")
-    factor = [1.0] * theta_size(M) if theta is None else [theta[k] for k in range(theta_size(M))]
-    inertia_f, viscous_f, coulomb_f = factor[:M], factor[M:2 * M], factor[2 * M:3 * M]
-    link_f, body_f, stiffness_f, force_f = factor[3 * M:]
     q, dq = P[:M], dP[:M]
-    env, x_a = arm_coordinates(ir, q)
     aTr = ca.jacobian(x_a, q)
     dx_a = ca.mtimes(aTr, dq)
+    forces, touches = [], []
 
     # forces on arm coordinates: springs on modes and external forces
     f_a = ca.SX.zeros(M)
@@ -176,6 +170,8 @@ def plant_dynamics(ir: SystemIR, coulomb: bool = True, touching: bool = False,
         if spring.one_sided and not touching:   # a contact only pushes, and only while touching
             push = ca.if_else(penetration > 0, ca.fmax(push, 0), 0)
         f_a += c * push
+        forces.append(push)
+        touches.append(ca.if_else(penetration > 0, 1, 0) if spring.one_sided else ca.SX(1))
     on_arms, on_bodies = _scenario_forces(ir, t)
     for k, force in on_arms:
         f_a[k] += force_f * force
@@ -202,9 +198,36 @@ def plant_dynamics(ir: SystemIR, coulomb: bool = True, touching: bool = False,
         Q[k:k + 3] -= force
         if sim.bodies[contact.body].inertia is not None:
             Q[k + 3:k + 6] -= ca.cross(arm, force)
+        forces.append(ca.norm_2(force))
+        touches.append(ca.if_else(pressed > 0, 1, 0))
     for b, force in on_bodies:
         k = sim.body_offset(b)
         Q[k:k + 3] += force_f * force
+    return Q, forces, touches
+
+
+def plant_dynamics(ir: SystemIR, coulomb: bool = True, touching: bool = False,
+                   theta: ca.SX | None = None) -> ca.Function:
+    """``plant_dynamics(P, dP, current, t) → (ddP, torque)``: the
+    accelerations of the plant coordinates, and the torque on the motors
+    that their inertia M(q) turns into q̈ (at rest and without current, the
+    environment's and gravity's). For the linearisation (analysis/closed_loop.py):
+    ``coulomb=False`` leaves the Coulomb friction out (its tanh is a step at
+    rest, and it only takes energy out); ``touching=True`` makes every contact
+    and one-sided spring act as if touching, pulling as well as pushing (a
+    smooth model to start the search for a rest point from). ``theta``: the
+    uncertain factors (:func:`theta_size`), an input of the function after
+    ``t``; without it, the simulation section's plant."""
+    sim = ir.simulation
+    M, n = ir.M, sim.plant_size
+    P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
+    current, t = ca.SX.sym("current", M), ca.SX.sym("t")
+    factor = [1.0] * theta_size(M) if theta is None else [theta[k] for k in range(theta_size(M))]
+    inertia_f, viscous_f, coulomb_f = factor[:M], factor[M:2 * M], factor[2 * M:3 * M]
+    link_f, body_f, stiffness_f, force_f = factor[3 * M:]
+    q, dq = P[:M], dP[:M]
+    env, x_a = arm_coordinates(ir, q)
+    Q, _, _ = _environment(ir, P, dP, t, env, x_a, stiffness_f, force_f, touching)
 
     # motor and link dynamics
     mass, coriolis, potential = link_dynamics(ir, q, dq, env, link_f)
@@ -285,6 +308,31 @@ def plant_forces(ir: SystemIR) -> ca.Function | None:
         body_force[3 * b:3 * b + 3] += force
     return ca.Function("plant_forces", [P, t], [motor_force, body_force], ["P", "t"],
                        ["motor_force", "body_force"], {"cse": True})
+
+
+def plant_truth(ir: SystemIR) -> ca.Function | None:
+    """``plant_truth(P, dP, t, theta) → (tau_env[M], contact_force[C],
+    touching[C])``: what the plant knows and the controller estimates (issue
+    28, docs/trajectory-format.md): the environment's true torque on the
+    motors (:func:`_environment`: springs, contacts and external forces,
+    without gravity, friction or the links' inertia), which the harness and
+    the reference map onto the functions' modes as the controller maps its
+    estimate (f_F = fTa aTr⁻ᵀ τ_env, eq. 4), and each contact's force and
+    whether it touches (:func:`contact_names`)."""
+    sim = ir.simulation
+    if sim is None:
+        return None
+    M, n = ir.M, sim.plant_size
+    P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
+    t, theta = ca.SX.sym("t"), ca.SX.sym("theta", theta_size(M))
+    stiffness_f, force_f = theta[3 * M + 2], theta[3 * M + 3]
+    env, x_a = arm_coordinates(ir, P[:M])
+    Q, forces, touches = _environment(ir, P, dP, t, env, x_a, stiffness_f, force_f)
+    contact_force = ca.vertcat(*forces) if forces else ca.SX(0, 1)
+    touching = ca.vertcat(*touches) if touches else ca.SX(0, 1)
+    return ca.Function("plant_truth", [P, dP, t, theta],
+                       [ca.densify(Q[:M]), ca.densify(contact_force), ca.densify(touching)],
+                       ["P", "dP", "t", "theta"], ["tau_env", "contact_force", "touching"], {"cse": True})
 
 
 def environment_stiffness(ir: SystemIR, q_r) -> np.ndarray | None:

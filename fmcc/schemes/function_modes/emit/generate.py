@@ -69,7 +69,8 @@ def generate(analysed, plan) -> dict[str, str]:
     files.update(generate_casadi(kinematics, f"{P}_kinematics", P + "_",
                                  preamble.format(template="CasADi codegen"), group_stores=True))
     if ir.simulation is not None:
-        files.update(generate_casadi([derived.plant_step, derived.scenario, derived.plant_forces],
+        files.update(generate_casadi([derived.plant_step, derived.scenario, derived.plant_forces,
+                                      derived.plant_truth],
                                      f"{P}_sim", P + "_",
                                      preamble.format(template="CasADi codegen"), group_stores=True))
         # the MuJoCo model where that plant can represent the spec; where it

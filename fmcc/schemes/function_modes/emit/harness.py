@@ -18,6 +18,7 @@ from fmcc.codegen.render import c_string, prefix_of
 from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DELAY_MAX, DRIVE_DURATION, DRIVE_LONGEST_RAMP,
                                                    DRIVE_MAX_RAMP, DRIVE_RAMP, RELEASE_SHARE,
                                                    RELEASE_TIME_CONSTANTS, SEGMENT_KINDS)
+from fmcc.schemes.function_modes.contacts import contact_names, relied_contacts
 from fmcc.schemes.function_modes.derive.plant import theta_size
 from fmcc.schemes.function_modes.emit.controller import ControllerSizes
 from fmcc.schemes.function_modes.kinds import KINDS
@@ -50,6 +51,8 @@ class HarnessConfig(ControllerSizes):
     singular_moves: int
     theta_size: int
     delay_max: int
+    contacts: int
+    pivot_tolerance: str
 
 
 @dataclass(frozen=True)
@@ -83,6 +86,9 @@ class HarnessData:
     check_stop: Values
     check_tolerance: Values
     check_name: Values
+    check_relies: tuple[Values, ...]
+    contact_name: Values
+    function_fTa: tuple[Values, ...]
     release_function: Values
     release_within: Values
     release_lag: Values
@@ -106,6 +112,7 @@ class HarnessData:
     forces: CasadiCall
     scenario: CasadiCall
     kinematics: CasadiCall
+    truth: CasadiCall
 
 
 def _table(values, filler: str = "0") -> Values:
@@ -181,10 +188,14 @@ def _segment_roles(step, F: int) -> list[int]:
 
 
 def _columns(ir, plant_size: int) -> Values:
-    """The trajectory's column names (docs/trajectory-format.md)."""
+    """The trajectory's column names (docs/trajectory-format.md): the
+    controller's, then the plant's truth (issue 28)."""
+    contacts = contact_names(ir)
     names = (["t", "role", "status"] + [f"plant:{i}" for i in range(plant_size)] + [f"current:{n}" for n in ir.r_names]
              + [f"{group}:{f.name}" for group in ("x", "f", "ref") for f in ir.functions]
-             + [f"limit:{l.name}" for l in ir.limits] + [f"slot:{i}" for i in range(ir.M)])
+             + [f"limit:{l.name}" for l in ir.limits] + [f"slot:{i}" for i in range(ir.M)]
+             + [f"plant_rate:{i}" for i in range(plant_size)] + [f"f_true:{f.name}" for f in ir.functions]
+             + [f"contact:{n}" for n in contacts] + [f"touching:{n}" for n in contacts])
     return tuple(f'"{name}"' for name in names)
 
 
@@ -212,6 +223,7 @@ def harness_contexts(derived, tuning, table, plan) -> tuple[HarnessConfig, Harne
     first, moves = _moves(plan.drives)
     singular = plan.singular
     singular_moves = singular.moves if singular is not None else ()
+    contacts = contact_names(ir)
     config = HarnessConfig(
         name=ir.name, P=P, PU=P.upper(), M=ir.M, F=F, L=L, L_alloc=max(1, L), N=ir.M, R=len(ir.roles),
         plant_size=sim.plant_size, body_forces=max(3 * len(sim.bodies), 1),
@@ -222,7 +234,8 @@ def harness_contexts(derived, tuning, table, plan) -> tuple[HarnessConfig, Harne
         drive_max_ramp=c_number(DRIVE_MAX_RAMP), drive_longest_ramp=c_number(DRIVE_LONGEST_RAMP),
         drive_steps=int(round(DRIVE_DURATION / ir.sample_time)),
         singular_drive=int(singular is not None), singular_role=singular.role if singular is not None else 0,
-        singular_moves=len(singular_moves), theta_size=theta_size(ir.M), delay_max=DELAY_MAX)
+        singular_moves=len(singular_moves), theta_size=theta_size(ir.M), delay_max=DELAY_MAX,
+        contacts=len(contacts), pivot_tolerance=c_number(ir.pivot_tolerance))
     data = HarnessData(
         name=ir.name, P=P,
         initial_plant=_table(c_number(v) for v in sim.initial_plant),
@@ -252,6 +265,11 @@ def harness_contexts(derived, tuning, table, plan) -> tuple[HarnessConfig, Harne
         check_tolerance=_table(c_number(c.tolerance) for c in sim.checks),
         check_name=_table((c_string(f"{c.kind} of {ir.functions[c.function].name} tracks its reference")
                            for c in sim.checks), '""'),
+        # per force check, 1 for each contact it relies on (lost: it fails)
+        check_relies=_rows([[int(c.kind == "force" and i in relied_contacts(ir, c.function))
+                             for i in range(len(contacts))] for c in sim.checks], max(1, len(contacts))),
+        contact_name=_table((c_string(n) for n in contacts), '""'),
+        function_fTa=_rows([[c_number(v) for v in row] for row in derived.fTa], ir.M),
         release_function=_table(r["function"] for r in releases),
         release_within=_table(r["within"] for r in releases),
         release_lag=_table(r["lag"] for r in releases),
@@ -274,5 +292,6 @@ def harness_contexts(derived, tuning, table, plan) -> tuple[HarnessConfig, Harne
         plant=emitted_call(derived.plant_step, P + "_"),
         forces=emitted_call(derived.plant_forces, P + "_"),
         scenario=emitted_call(derived.scenario, P + "_"),
-        kinematics=emitted_call(derived.kinematics, P + "_"))
+        kinematics=emitted_call(derived.kinematics, P + "_"),
+        truth=emitted_call(derived.plant_truth, P + "_"))
     return config, data

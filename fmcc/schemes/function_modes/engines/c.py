@@ -15,7 +15,8 @@ from fmcc.trajectory import Trajectory, TrajectoryFileError
 
 #: the groups of a function-mode run, in the order of the harness's file
 #: (emit/harness.py, _columns; docs/trajectory-format.md)
-GROUPS = ("t", "role", "status", "plant", "current", "x", "f", "ref", "limit", "slot")
+GROUPS = ("t", "role", "status", "plant", "current", "x", "f", "ref", "limit", "slot",
+          "plant_rate", "f_true", "contact", "touching")
 #: the groups that hold whole numbers (a role's index, the status word, per
 #: role slot a limit's index or −1), which the file stores as doubles
 INTEGER_GROUPS = ("role", "status", "slot")
@@ -32,7 +33,9 @@ def trajectory_of(ir, recorded: Trajectory) -> Trajectory:
     groups = {name: recorded.groups.get(name, empty) for name in GROUPS}
     widths = {name: values.shape[1] for name, values in groups.items()}
     if (widths["plant"] != ir.simulation.plant_size or widths["current"] != ir.M
-            or widths["role"] != 1 or widths["status"] != 1):
+            or widths["role"] != 1 or widths["status"] != 1
+            or widths["plant_rate"] != ir.simulation.plant_size or widths["f_true"] != len(ir.functions)
+            or widths["contact"] != widths["touching"]):
         raise TrajectoryFileError("the trajectory's columns do not match the spec")
     for name in INTEGER_GROUPS:
         groups[name] = np.rint(groups[name]).astype(int)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fmcc.schemes.function_modes.contacts import contact_names, relied_contacts
 from fmcc.schemes.function_modes.kinds import KINDS
 from fmcc.schemes.function_modes.plan.steps import latched_only_switch, plan_steps
 from fmcc.trajectory import Trajectory
@@ -47,17 +48,7 @@ def measure(ir, trajectory: Trajectory) -> dict:
                        "worst_displacing": ir.functions[worst_role.functions[worst_slots[0]]].name
                        if worst_slots.size else None})
     result["limits"] = limits
-    checks = []
-    for check in sim.checks:
-        window = (t >= check.start) & (t <= check.stop)
-        f = check.function
-        error = (-f_F[window, f] - ref[window, f]) if check.kind == "force" \
-            else (x_F[window, f] - ref[window, f])
-        worst = float(np.abs(error).max()) if error.size else 0.0
-        checks.append({"kind": check.kind, "function": ir.functions[f].name,
-                       "worst_error": worst, "tolerance": check.tolerance,
-                       "passed": worst <= check.tolerance})
-    result["checks"] = checks
+    result["checks"] = [_check(ir, trajectory, check) for check in sim.checks]
     steps = []
     for plan in plan_steps(ir):
         window = (t >= plan.window_start) & (t < plan.stop)
@@ -88,6 +79,74 @@ def measure(ir, trajectory: Trajectory) -> dict:
     return result
 
 
+def _worst(error: np.ndarray) -> float:
+    return float(np.abs(error).max()) if error.size else 0.0
+
+
+def _check(ir, trajectory: Trajectory, check) -> dict:
+    """A tracking check, as the harness judges it (fmcc_modes_harness.c,
+    report_force_check): a position check on the mode's position; a force
+    check on the estimate the controller acts on (−f_F, group ``f``) and on
+    the plant's true force (``f_true``), failing when either is past the
+    tolerance or a contact it relies on is lost in its window
+    (:func:`contact_lost`). ``worst_error`` is the larger of the two. The
+    plant's truth is None on a plant that has none (MuJoCo: NaN columns)."""
+    t, ref = trajectory.t, trajectory.group("ref")
+    window = (t >= check.start) & (t <= check.stop)
+    f = check.function
+    if check.kind != "force":
+        worst = _worst(trajectory.group("x")[window, f] - ref[window, f])
+        return {"kind": check.kind, "function": ir.functions[f].name, "worst_error": worst,
+                "tolerance": check.tolerance, "passed": worst <= check.tolerance}
+    estimate = _worst(-trajectory.group("f")[window, f] - ref[window, f])
+    truth = -trajectory.group("f_true")[window, f] - ref[window, f]
+    plant = None if np.isnan(truth).any() else _worst(truth)
+    lost = contact_lost(ir, trajectory, window, relied_contacts(ir, f)) if plant is not None else None
+    worst = estimate if plant is None else max(estimate, plant)
+    return {"kind": check.kind, "function": ir.functions[f].name, "worst_error": worst,
+            "estimate_worst_error": estimate, "plant_worst_error": plant, "tolerance": check.tolerance,
+            "contact_lost": lost, "passed": worst <= check.tolerance and lost is None}
+
+
+def contact_lost(ir, trajectory: Trajectory, window: np.ndarray, relied: tuple[int, ...]) -> dict | None:
+    """The first loss of a contact a force check relies on
+    (:func:`fmcc.schemes.function_modes.contacts.relied_contacts`): one that
+    touched in the check's window and then did not. Its name, the time, and
+    how long it stayed lost (samples to its next touch or the window's end,
+    times the sample time); None when none was lost."""
+    touching = trajectory.group("touching")[window] > 0.5
+    times = trajectory.t[window]
+    first = None
+    for c in relied:
+        touched = np.flatnonzero(touching[:, c])
+        if not touched.size:
+            continue
+        gone = np.flatnonzero(~touching[touched[0]:, c])
+        if not gone.size:
+            continue
+        start = touched[0] + gone[0]
+        if first is None or start < first[1]:
+            back = np.flatnonzero(touching[start:, c])
+            first = (c, start, back[0] if back.size else len(times) - start)
+    if first is None:
+        return None
+    c, start, samples = first
+    return {"contact": contact_names(ir)[c], "t": float(times[start]),
+            "duration": float(samples * ir.sample_time)}
+
+
+def check_detail(check: dict) -> str:
+    """The harness's detail of a check's PASS/FAIL line."""
+    if check["kind"] != "force":
+        return f"worst error {check['worst_error']:.4g}, tolerance {check['tolerance']:.4g}"
+    plant = "- (an external plant)" if check["plant_worst_error"] is None else f"{check['plant_worst_error']:.4g}"
+    lost = check["contact_lost"]
+    return (f"worst error {check['worst_error']:.4g}, tolerance {check['tolerance']:.4g}; estimate worst error "
+            f"{check['estimate_worst_error']:.4g}, plant worst error {plant}"
+            + (f", contact {lost['contact']} lost at t = {lost['t']:.4g} s for {lost['duration']:.4g} s"
+               if lost else ""))
+
+
 def motor_angles(ir, trajectory: Trajectory) -> np.ndarray:
     """The real motors' angles (samples × M): the plant's first coordinates,
     before the free bodies' x, y, z."""
@@ -97,13 +156,18 @@ def motor_angles(ir, trajectory: Trajectory) -> np.ndarray:
 def csv_table(ir, trajectory: Trajectory) -> tuple[list[str], np.ndarray]:
     """The flat table of ``fmcc simulate --csv``: the motors' angles (not
     the free bodies), currents, functions' positions, forces and references
-    and the limits' values, each named as in every release so far."""
+    and the limits' values, each named as in every release so far; then the
+    plant's truth (issue 28): each function's true force and each contact's
+    force and touching flag."""
     functions = [f.name for f in ir.functions]
+    contacts = contact_names(ir)
     return trajectory.table({
         "t": ["t"], "role": ["role"], "status": ["status"],
         "plant": [f"q_{n}" for n in ir.r_names], "current": [f"I_{n}" for n in ir.r_names],
         "x": [f"x_{n}" for n in functions], "f": [f"f_{n}" for n in functions],
-        "ref": [f"ref_{n}" for n in functions], "limit": [f"x_{l.name}" for l in ir.limits]})
+        "ref": [f"ref_{n}" for n in functions], "limit": [f"x_{l.name}" for l in ir.limits],
+        "f_true": [f"f_true_{n}" for n in functions], "contact": [f"contact_{n}" for n in contacts],
+        "touching": [f"touching_{n}" for n in contacts]})
 
 
 def _mode_groups(ir) -> dict[str, list[tuple[str, int]]]:
@@ -174,6 +238,10 @@ def summary(figures: dict) -> str:
                          f"its bound, tolerance {limit['tolerance']:.3g}, at t = {limit['worst_t']:.4g} s in "
                          f"role {limit['worst_role']}, displacing {limit['worst_displacing'] or 'nothing'}")
     for check in figures["checks"]:
+        if check["kind"] == "force":   # the harness's line: estimate and plant
+            lines.append(f"{'PASS' if check['passed'] else 'FAIL'} force of {check['function']} tracks its "
+                         f"reference: {check_detail(check)}")
+            continue
         lines.append(f"{check['kind']} of {check['function']}: worst error {check['worst_error']:.4g} "
                      f"(tolerance {check['tolerance']:g})")
 

@@ -11,6 +11,8 @@ from fmcc.progress import progress_bar
 
 from fmcc.schemes.function_modes.derive import DerivedSystem
 from fmcc.schemes.function_modes.derive.plant import theta_size
+from fmcc.schemes.function_modes.contacts import contact_names
+from fmcc.schemes.function_modes.fallback.linalg import lu_solve
 from fmcc.schemes.function_modes.reference.step import ReferenceController
 from fmcc.trajectory import Trajectory
 
@@ -20,12 +22,27 @@ class Plant:
 
     def __init__(self, derived: DerivedSystem):
         self.plant_step = derived.plant_step
+        self.plant_truth = derived.plant_truth
         self.theta = np.ones(theta_size(derived.ir.M))   # the simulation section's plant
 
     def advance(self, P, dP, current, t):
         """Integrate one control sample with the current held (ZOH)."""
         P_next, dP_next = self.plant_step(P, dP, current, t, self.theta, 1.0)
         return np.array(P_next).ravel(), np.array(dP_next).ravel()
+
+    def truth(self, controller: ReferenceController, P, dP, t):
+        """The plant's truth (derive/plant.py, plant_truth): each function's
+        true force, the environment's true torque mapped as the controller
+        maps its estimate (f_a from aTrᵀ f_a = τ_env, f_F = fTa f_a; no force
+        where aTr is singular, as FORCE_SINGULAR), and each contact's force
+        and whether it touches."""
+        tau_env, force, touching = (np.array(v, dtype=float).ravel()
+                                    for v in self.plant_truth(P, dP, t, self.theta))
+        M = controller.ir.M
+        aTr = controller.kinematics(P[:M])[4]
+        f_a = lu_solve(aTr.T, tau_env, controller.ir.pivot_tolerance)
+        f_true = controller.fTa @ (np.zeros(M) if f_a is None else f_a)
+        return f_true, force, touching
 
 
 def simulate(derived: DerivedSystem, tuning, overrides: dict | None = None,
@@ -43,7 +60,9 @@ def simulate(derived: DerivedSystem, tuning, overrides: dict | None = None,
     N = max(len(r.functions) for r in ir.roles)
     state = controller.initial_state(sim.role_schedule[0][1])
     P, dP = np.array(sim.initial_plant), np.zeros(sim.plant_size)
-    rec = {k: [] for k in ("t", "q", "I", "x", "f", "ref", "xl", "status", "role", "disp")}
+    C = len(contact_names(ir))
+    rec = {k: [] for k in ("t", "q", "I", "x", "f", "ref", "xl", "status", "role", "disp",
+                           "dq", "f_true", "contact", "touching")}
     schedule = list(sim.role_schedule[1:])
     bar = progress_bar(steps, f"{ir.name} (NumPy reference)") if progress else None
     for k in range(steps):
@@ -57,9 +76,11 @@ def simulate(derived: DerivedSystem, tuning, overrides: dict | None = None,
         out = controller.step(state, q, ref)
         disp = -np.ones(N, int)
         disp[:len(out.displaced_by)] = out.displaced_by
+        f_true, contact, touching = plant.truth(controller, P, dP, t)
         for key, value in (("t", t), ("q", P.copy()), ("I", out.current), ("x", out.x_F),
                            ("f", out.f_F), ("ref", ref), ("xl", out.x_L), ("status", out.status),
-                           ("role", state.role), ("disp", disp)):
+                           ("role", state.role), ("disp", disp), ("dq", dP.copy()), ("f_true", f_true),
+                           ("contact", contact), ("touching", touching)):
             rec[key].append(value)
         P, dP = plant.advance(P, dP, out.current, t)
     if bar is not None:
@@ -69,4 +90,6 @@ def simulate(derived: DerivedSystem, tuning, overrides: dict | None = None,
     return Trajectory("function_modes", {
         "t": arr("t", 1), "role": arr("role", 1, int), "status": arr("status", 1, int),
         "plant": arr("q", sim.plant_size), "current": arr("I", M), "x": arr("x", F), "f": arr("f", F),
-        "ref": arr("ref", F), "limit": arr("xl", L), "slot": arr("disp", N, int)})
+        "ref": arr("ref", F), "limit": arr("xl", L), "slot": arr("disp", N, int),
+        "plant_rate": arr("dq", sim.plant_size), "f_true": arr("f_true", F),
+        "contact": arr("contact", C), "touching": arr("touching", C)})
