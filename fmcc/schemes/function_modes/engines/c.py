@@ -17,6 +17,9 @@ from fmcc.trajectory import Trajectory, TrajectoryFileError
 #: (emit/harness.py, _columns; docs/trajectory-format.md)
 GROUPS = ("t", "role", "status", "plant", "current", "x", "f", "ref", "limit", "slot",
           "plant_rate", "f_true", "contact", "touching")
+#: the plant's truth (issue 28): its coordinates' rates, each function's
+#: true force, each contact's force and whether it touches
+TRUTH_GROUPS = ("plant_rate", "f_true", "contact", "touching")
 #: the groups that hold whole numbers (a role's index, the status word, per
 #: role slot a limit's index or −1), which the file stores as doubles
 INTEGER_GROUPS = ("role", "status", "slot")
@@ -32,9 +35,12 @@ def trajectory_of(ir, recorded: Trajectory) -> Trajectory:
     empty = np.zeros((len(recorded.t), 0))
     groups = {name: recorded.groups.get(name, empty) for name in GROUPS}
     widths = {name: values.shape[1] for name, values in groups.items()}
+    # the plant's truth (TRUTH_GROUPS) is checked where the file has it: a
+    # file of a harness before issue 28 reads back without it (no columns)
     if (widths["plant"] != ir.simulation.plant_size or widths["current"] != ir.M
             or widths["role"] != 1 or widths["status"] != 1
-            or widths["plant_rate"] != ir.simulation.plant_size or widths["f_true"] != len(ir.functions)
+            or widths["plant_rate"] not in (0, ir.simulation.plant_size)
+            or (widths["f_true"] and widths["f_true"] != len(ir.functions))
             or widths["contact"] != widths["touching"]):
         raise TrajectoryFileError("the trajectory's columns do not match the spec")
     for name in INTEGER_GROUPS:

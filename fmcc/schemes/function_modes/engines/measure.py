@@ -90,7 +90,8 @@ def _check(ir, trajectory: Trajectory, check) -> dict:
     the plant's true force (``f_true``), failing when either is past the
     tolerance or a contact it relies on is lost in its window
     (:func:`contact_lost`). ``worst_error`` is the larger of the two. The
-    plant's truth is None on a plant that has none (MuJoCo: NaN columns)."""
+    plant's truth is None on a plant that has none (MuJoCo: NaN columns; a
+    file of a harness before issue 28: no columns)."""
     t, ref = trajectory.t, trajectory.group("ref")
     window = (t >= check.start) & (t <= check.stop)
     f = check.function
@@ -99,7 +100,8 @@ def _check(ir, trajectory: Trajectory, check) -> dict:
         return {"kind": check.kind, "function": ir.functions[f].name, "worst_error": worst,
                 "tolerance": check.tolerance, "passed": worst <= check.tolerance}
     estimate = _worst(-trajectory.group("f")[window, f] - ref[window, f])
-    truth = -trajectory.group("f_true")[window, f] - ref[window, f]
+    true_force = trajectory.group("f_true")
+    truth = -true_force[window, f] - ref[window, f] if true_force.shape[1] else np.array([np.nan])
     plant = None if np.isnan(truth).any() else _worst(truth)
     lost = contact_lost(ir, trajectory, window, relied_contacts(ir, f)) if plant is not None else None
     worst = estimate if plant is None else max(estimate, plant)
@@ -161,13 +163,16 @@ def csv_table(ir, trajectory: Trajectory) -> tuple[list[str], np.ndarray]:
     force and touching flag."""
     functions = [f.name for f in ir.functions]
     contacts = contact_names(ir)
-    return trajectory.table({
+    names = {
         "t": ["t"], "role": ["role"], "status": ["status"],
         "plant": [f"q_{n}" for n in ir.r_names], "current": [f"I_{n}" for n in ir.r_names],
         "x": [f"x_{n}" for n in functions], "f": [f"f_{n}" for n in functions],
-        "ref": [f"ref_{n}" for n in functions], "limit": [f"x_{l.name}" for l in ir.limits],
-        "f_true": [f"f_true_{n}" for n in functions], "contact": [f"contact_{n}" for n in contacts],
-        "touching": [f"touching_{n}" for n in contacts]})
+        "ref": [f"ref_{n}" for n in functions], "limit": [f"x_{l.name}" for l in ir.limits]}
+    if trajectory.group("f_true").shape[1]:   # a run with the plant's truth
+        names.update({"f_true": [f"f_true_{n}" for n in functions],
+                      "contact": [f"contact_{n}" for n in contacts],
+                      "touching": [f"touching_{n}" for n in contacts]})
+    return trajectory.table(names)
 
 
 def _mode_groups(ir) -> dict[str, list[tuple[str, int]]]:
