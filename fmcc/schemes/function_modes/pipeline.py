@@ -7,7 +7,10 @@
 4. tune     — :func:`~fmcc.schemes.function_modes.tune.tune`: every function's final gains,
    a value of its own (a force loop's bandwidth needs the rank analysis' mode rows)
 5. analyse  — rank condition per role (eq. 9), per-mode stability with the tuned gains,
-   fallback table (Section III-C), and, for a compile, the harness plan (:func:`plan_harness`)
+   the scenario's path (analysis/path.py), fallback table (Section III-C) at the
+   nominal configuration, over the joint box and along the path, σ_min and the
+   run-time procedure's agreement with the table along the path, and, for a
+   compile, the harness plan (:func:`plan_harness`)
 6. generate — :func:`~fmcc.schemes.function_modes.emit.generate.generate`: → C sources and build files
 
 Each stage is a function from one immutable value to the next; values flow
@@ -18,6 +21,7 @@ into errors.
 from __future__ import annotations
 
 import functools
+from math import comb
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,11 +33,14 @@ from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, Wo
                                                        check_rank, evaluate_kinematics,
                                                        nonfinite_kinematics, workspace_rank)
 from fmcc.schemes.function_modes.analysis.singular import SingularAt, singular_at_nominal
-from fmcc.schemes.function_modes.analysis.closed_loop import RoleLoop, closed_loops
+from fmcc.schemes.function_modes.analysis.closed_loop import Linearisation, RoleLoop, closed_loops
 from fmcc.schemes.function_modes.analysis.verdicts import located_stability_errors
 from fmcc.schemes.function_modes.analysis.stability import ModeReport, mode_reports
 from fmcc.schemes.function_modes.plan.steps import StepPlan, latched_only_switch, plan_steps
-from fmcc.schemes.function_modes.analysis.table import FallbackEntry, fallback_table
+from fmcc.schemes.function_modes.analysis.path import (PathSample, PathSigma, path_sigma,
+                                                       scenario_path, thinned)
+from fmcc.schemes.function_modes.analysis.table import (FallbackEntry, PathAgreement, RuntimeAnswers,
+                                                        fallback_table, path_agreement)
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
 from fmcc.schemes.function_modes.derive.plant import environment_stiffness
 from fmcc.schemes.function_modes.resolve.resolve import resolve
@@ -56,6 +63,11 @@ class Analysed:
     workspace: tuple[WorkspaceReport, ...]
     #: every mode's discrete-time loop at the sample time (analysis/stability.py)
     stability: tuple[ModeReport, ...]
+    #: the scenario's sampled path (analysis/path.py), σ_min of every role
+    #: along it, and the run-time procedure against the table there
+    path: tuple[PathSample, ...] = ()
+    path_sigma: tuple[PathSigma, ...] = ()
+    path_agreement: PathAgreement = PathAgreement(0, (), ())
 
     @property
     def ir(self):
@@ -177,8 +189,14 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
     except (SpecError, SpecErrors) as error:
         raise loaded.locate(error) from None
     stability = mode_reports(ir, tuning, ranks, nominal, environment)
-    return Analysed(loaded, derived, tuning, nominal, ranks, tuple(fallback_table(derived, depth)),
-                    tuple(workspace_rank(derived)), stability)
+    path = () if ir.simulation is None else scenario_path(ir, derived.scenario, Linearisation(ir, tuning))
+    runtime = RuntimeAnswers(derived)
+    sets = sum(comb(len(ir.limits), k) for k in range(1, min(depth, len(ir.limits)) + 1))
+    for_fallbacks = thinned(path, {role.index: sets for role in ir.roles})
+    fallbacks = tuple(fallback_table(derived, depth, path=for_fallbacks, runtime=runtime))
+    return Analysed(loaded, derived, tuning, nominal, ranks, fallbacks, tuple(workspace_rank(derived)),
+                    stability, path, tuple(path_sigma(derived, path, lambda q_v: runtime.rows_at(q_v)[0])),
+                    path_agreement(derived, fallbacks, for_fallbacks, runtime))
 
 
 def plan_harness(analysed: Analysed) -> HarnessPlan | None:

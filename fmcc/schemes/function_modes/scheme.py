@@ -34,7 +34,9 @@ class FunctionModes(Scheme, Campaigns):
 
     def check_passed(self, report: dict) -> bool:
         return (all(e["rank_ok"] for e in report["fallbacks"])
-                and all(r["workspace"]["ok"] for r in report["roles"])
+                and all(r["workspace"]["ok"] and (r["path"] is None or r["path"]["ok"])
+                        for r in report["roles"])
+                and not report["path_agreement"]["mismatches"]
                 and not report["stability"]["errors"])
 
     def sources(self, loaded) -> list:
@@ -51,7 +53,7 @@ class FunctionModes(Scheme, Campaigns):
         return sorted(set(found))
 
     def check_failures(self, report: dict) -> list[str]:
-        return list(report["stability"]["errors"])
+        return list(report["verdict_errors"]) + list(report["stability"]["errors"])
 
     def generate(self, analysed, verify: bool = True) -> dict[str, str]:
         from fmcc.schemes.function_modes.emit.generate import generate

@@ -258,6 +258,25 @@ def rest_points(ir, scenario, linear: Linearisation) -> list[RestPoint]:
     return points
 
 
+def newton_step(equations, P, r, J, arguments, rows, unknowns):
+    """(P after one damped Newton step on the rest equations, whether the
+    residual fell): the least-norm step (the rest points form a continuum
+    along every mode no law holds in place, velocity functions), halved
+    until the residual ``r`` falls, down to 1e-4 of it (then the last
+    trial). ``equations(P, *arguments)[0]``'s ``rows`` are the residual, P's
+    ``unknowns`` move; ``J`` is the residual's Jacobian in them."""
+    step = np.linalg.lstsq(J, -r, rcond=None)[0]
+    scale = 1.0
+    while scale > 1e-4:
+        trial = P.copy()
+        trial[unknowns] += scale * step
+        r_trial = np.array(equations(trial, *arguments)[0]).ravel()[rows]
+        if np.all(np.isfinite(r_trial)) and np.linalg.norm(r_trial) < np.linalg.norm(r):
+            return trial, True
+        scale /= 2
+    return trial, False
+
+
 def _solve_rest(linear: Linearisation, role: int, t: float, P0: np.ndarray,
                 latched: np.ndarray, ref: np.ndarray) -> RestPoint:
     """The role's rest point from P0: the true plant from P0; else as if
@@ -280,18 +299,7 @@ def _solve_rest(linear: Linearisation, role: int, t: float, P0: np.ndarray,
                 return start, False
             if np.max(np.abs(r)) < REST_TOLERANCE * 1e-3:
                 break
-            # the least-norm Newton step: the rest points form a continuum
-            # along every mode no law holds in place (velocity functions)
-            step = np.linalg.lstsq(J, -r, rcond=None)[0]
-            scale = 1.0
-            while scale > 1e-4:
-                trial = P.copy()
-                trial[unknowns] += scale * step
-                r_trial = np.array(equations(trial, latched, ref, t)[0]).ravel()[rows]
-                if np.all(np.isfinite(r_trial)) and np.linalg.norm(r_trial) < np.linalg.norm(r):
-                    break
-                scale /= 2
-            P = trial
+            P, _ = newton_step(equations, P, r, J, (latched, ref, t), rows, unknowns)
         return P, _rests(linear, role, P, latched, ref, t, held)
 
     P, ok = solve(P0, (), False)

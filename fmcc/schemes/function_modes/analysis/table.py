@@ -2,13 +2,17 @@
 simultaneous limit activations, run through :func:`run_fallback`.
 
 Where fTr and the limit rows are constant the substituted matrices are tested
-exactly (SymPy); otherwise numerically at the nominal configuration.
+exactly (SymPy); otherwise numerically at the nominal configuration, and at
+sampled configurations of the joint box and of the scenario's path
+(analysis/path.py), which add the other answers found (``alternatives``).
+:func:`path_agreement` then runs the run-time procedure itself (the
+reference step's call, on the role's whole matrix) along the path and
+compares it with what the table claims there.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
 from itertools import combinations
 
 import numpy as np
@@ -89,27 +93,89 @@ def _limit_configurations(derived: DerivedSystem, limits: tuple[int, ...], sampl
     return configurations
 
 
-def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSPACE_SAMPLES,
-                   set_samples: int = SET_SAMPLES, decompose: bool = True) -> list[FallbackEntry]:
-    """Fallbacks for every role and every combination of up to ``depth``
-    limits, at the nominal configuration, and where the limits are reached
-    across the workspace (``alternatives``: the other answers found, each with
-    a configuration where it holds). With ``decompose``, a set of limits in
-    different independent blocks (:mod:`fmcc.schemes.function_modes.analysis.independent`) is
-    derived from its per-block subsets instead of run."""
+#: trials :func:`remembered_substitution` keeps at most (then forgets them all)
+REMEMBERED = 4096
+
+
+def remembered_substitution(tolerance: float):
+    """:func:`first_substitution` at ``tolerance``, each (matrix, row,
+    candidates) computed once while remembered: a pair of limits starts with
+    its first limit's substitution, the same trial as that limit's own
+    entry. The answer is the function's, so forgetting changes nothing."""
+    memo: dict = {}
+
+    def choose(B, row, candidates):
+        B, row = np.asarray(B, dtype=float), np.asarray(row, dtype=float)
+        key = (B.tobytes(), row.tobytes(), tuple(candidates))
+        if key not in memo:
+            if len(memo) >= REMEMBERED:
+                memo.clear()
+            memo[key] = first_substitution(B, row, candidates, tolerance=tolerance)
+        return memo[key]
+    return choose
+
+
+def rows_function(derived: DerivedSystem):
+    """``rows_at(q_v) → (T_F, T_L)``: every function's and every limit's row
+    at a virtual motor configuration (a tuple), each evaluated once."""
     ir = derived.ir
-    # the run-time test itself, every candidate at once
-    numeric = partial(first_substitution, tolerance=ir.fallback_tolerance)
     vTr_inv = np.linalg.inv(np.array(ir.vTr.tolist(), dtype=float))
     rows: dict[tuple[float, ...], tuple[np.ndarray, np.ndarray]] = {}
 
     def rows_at(q_v: tuple[float, ...]):
-        """T_F and T_L at a virtual motor configuration, evaluated once."""
         if q_v not in rows:
             kin = evaluate_kinematics(derived, vTr_inv @ np.array(q_v), only=("T_F", "T_L"))
             rows[q_v] = (kin["T_F"].reshape(len(ir.functions), ir.M),
                          kin["T_L"].reshape(len(ir.limits), ir.M))
         return rows[q_v]
+    return rows_at
+
+
+class RuntimeAnswers:
+    """The exception procedure as the run-time step runs it
+    (reference/step.py: the role's whole matrix, the numeric substitution
+    test), at a path sample, each (role, limits, sample) run once: the
+    table asks where it looks for alternatives, :func:`path_agreement` to
+    compare."""
+
+    def __init__(self, derived: DerivedSystem, rows_at=None):
+        self.ir = derived.ir
+        self.rows_at = rows_at or rows_function(derived)
+        self.choose = remembered_substitution(self.ir.fallback_tolerance)
+        self.answers: dict = {}
+
+    def __call__(self, role, limits: tuple[int, ...], q_v: tuple[float, ...]) -> tuple[str, ...]:
+        """The displaced functions, in the order of ``limits``; () where a
+        limit finds no room."""
+        key = (role.index, limits, q_v)
+        if key not in self.answers:
+            F_rows, L_rows = self.rows_at(q_v)
+            functions = list(role.functions)
+            result = run_fallback(list(F_rows[functions, :]), [L_rows[i] for i in limits], list(limits),
+                                  choose=self.choose)
+            self.answers[key] = tuple(self.ir.functions[functions[s.slot]].name
+                                      for s in result.substitutions) if result.ok else ()
+        return self.answers[key]
+
+
+def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSPACE_SAMPLES,
+                   set_samples: int = SET_SAMPLES, decompose: bool = True, path=(),
+                   runtime: RuntimeAnswers | None = None) -> list[FallbackEntry]:
+    """Fallbacks for every role and every combination of up to ``depth``
+    limits, at the nominal configuration, and where the limits are reached
+    across the workspace and along the role's scenario ``path`` (solved
+    :class:`~fmcc.schemes.function_modes.analysis.path.PathSample`\ s):
+    ``alternatives``, the other answers found, each with a configuration
+    where it holds. Along the path the table's own procedure runs where the
+    run-time one (``runtime``) gives an answer not listed yet, so that what
+    the run time does there is listed when the table agrees. With ``decompose``, a set of limits in different
+    independent blocks (:mod:`fmcc.schemes.function_modes.analysis.independent`) is
+    derived from its per-block subsets instead of run."""
+    ir = derived.ir
+    # the run-time test itself, every candidate at once
+    numeric = remembered_substitution(ir.fallback_tolerance)
+    runtime = runtime or RuntimeAnswers(derived)
+    rows_at = runtime.rows_at
 
     nominal = tuple(float(v) for v in ir.nominal_q_v)
     blocks = row_blocks(derived) if decompose and len(ir.limits) > 1 else None
@@ -117,6 +183,7 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
     limit_rows_exact: dict = {}
     for role in progress(ir.roles, "fallback table"):
         functions = list(role.functions)
+        on_path = [s.q_v for s in path if s.role == role.index and s.solved]
         of_limit = None if blocks is None else \
             role_blocks(derived, role, blocks, rows_at(nominal)[0][functions, :])
         #: per set of limits: (limit, displaced name) pairs, failed limits, alternatives
@@ -153,7 +220,8 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
                     if exact is None and derived.aTr_exact is None:
                         alternatives = _alternatives(derived, limits, displaced,
                                                      samples if count == 1 else set_samples,
-                                                     lambda q_v: answer_at(limits, q_v))
+                                                     lambda q_v: answer_at(limits, q_v), on_path,
+                                                     lambda q_v: runtime(role, limits, q_v))
                     parts[limits] = (tuple((s.limit, name) for s, name in zip(result.substitutions, displaced)),
                                      result.failed_limits, tuple(alternatives))
                 substitutions, failed, alternatives = parts[limits]
@@ -164,15 +232,77 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
     return entries
 
 
-def _alternatives(derived, limits, displaced, samples, answer_at):
+def _alternatives(derived, limits, displaced, samples, answer_at, path=(), runtime=None):
     """The answers other than ``displaced`` found at sampled configurations
-    where the limits are reached, each with the first configuration found."""
+    where the limits are reached, each with the first configuration found;
+    then along the scenario's ``path`` (virtual configurations), where the
+    run-time answer ``runtime(q_v)`` is not among those found yet."""
     seen, found = {displaced}, []
-    for sample in _limit_configurations(derived, limits, samples):
-        q_v = tuple(float(v) for v in sample)
+    box = [tuple(float(v) for v in sample) for sample in _limit_configurations(derived, limits, samples)]
+    for q_v in box + [q for q in path if runtime is None or runtime(q) not in seen]:
         result, names = answer_at(q_v)
         names = names if result.ok else ()
         if names not in seen:
             seen.add(names)
             found.append((names, q_v))
     return found
+
+
+@dataclass(frozen=True)
+class PathAnswer:
+    """The run-time procedure's answer for one entry at one path sample."""
+    role: str
+    exceptions: tuple[str, ...]
+    #: the displaced functions, () where no function can make room
+    displaced: tuple[str, ...]
+    time: float
+    q_v: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class PathAgreement:
+    """The run-time exception procedure against the table along the path."""
+    #: (entry, solved path sample) pairs compared
+    checked: int
+    #: run-time answers the table does not list for their entry
+    mismatches: tuple[PathAnswer, ...]
+    #: where an entry's run-time answer changes along its role's path: the
+    #: answer before (the nominal one at the path's start) and the sample
+    #: where the new one first holds
+    changes: tuple[tuple[tuple[str, ...], PathAnswer], ...]
+    #: the solved path samples the entries were checked at
+    samples: int = 0
+
+
+def claimed(entry: FallbackEntry) -> set[tuple[str, ...]]:
+    """Every answer the table lists for an entry: the nominal one (``()``
+    where it finds no room) and its alternatives."""
+    return {entry.displaced if entry.rank_ok else ()} | {names for names, _ in entry.alternatives}
+
+
+def path_agreement(derived: DerivedSystem, entries, path, runtime: RuntimeAnswers | None = None) -> PathAgreement:
+    """At every solved sample of each role's path, the exception procedure
+    as the run-time step runs it (:class:`RuntimeAnswers`) for every entry
+    of the table, compared with the answers the entry lists; and where the
+    run-time answer changes along the path."""
+    ir = derived.ir
+    runtime = runtime or RuntimeAnswers(derived)
+    index = {l.name: l.index for l in ir.limits}
+    checked, mismatches, changes = 0, [], []
+    for entry in entries:
+        role = next(r for r in ir.roles if r.name == entry.role)
+        limits = tuple(index[name] for name in entry.exceptions)
+        answers = claimed(entry)
+        before = entry.displaced if entry.rank_ok else ()
+        for sample in path:
+            if sample.role != role.index or not sample.solved:
+                continue
+            names = runtime(role, limits, sample.q_v)
+            answer = PathAnswer(entry.role, entry.exceptions, names, sample.time, sample.q_v)
+            checked += 1
+            if names not in answers:
+                mismatches.append(answer)
+            if names != before:
+                changes.append((before, answer))
+                before = names
+    return PathAgreement(checked, tuple(mismatches), tuple(changes), sum(1 for s in path if s.solved))

@@ -15,3 +15,59 @@ def located_stability_errors(analysed) -> list[str]:
     modes = stability_errors(analysed.ir, analysed.stability)
     errors = modes + closed_loop_errors(analysed.ir, analysed.closed_loops, modes_pass=not modes)
     return [str(analysed.loaded.locate(e)) for e in errors]
+
+
+def _configuration(names, values) -> str:
+    return ", ".join(f"{n} = {0.0 if abs(v) < 1e-12 else v:.4g}" for n, v in zip(names, values))
+
+
+def located_sigma_errors(analysed) -> list[str]:
+    """One located line per role whose fTr comes closer to its singular set
+    than ``numerics.min_sigma`` along its scenario path or over the limited
+    joints' box, with the worst configuration (the virtual motors' values):
+    at ``numerics.min_sigma`` where the spec sets it, else at the role."""
+    from fmcc.errors import SpecError
+    ir, loaded = analysed.ir, analysed.loaded
+    numerics = getattr(loaded.spec, "numerics", None)
+    set_here = numerics is not None and "min_sigma" in numerics.model_fields_set
+    errors = []
+    for report, role, space, along in zip(analysed.ranks, ir.roles, analysed.workspace,
+                                          analysed.path_sigma or [None] * len(ir.roles)):
+        if report.exact:
+            continue
+        where = ("numerics", "min_sigma") if set_here else role.path
+        found = []
+        if along is not None and along.sigma_min is not None and along.sigma_min < ir.min_sigma:
+            found.append(f"{along.sigma_min:.4g} along the scenario's path, at t = {along.worst.time:.4g} s, "
+                         f"{_configuration(ir.v_names, along.worst.q_v)}")
+        if space.samples > 1 and space.worst_sigma_min < ir.min_sigma:
+            found.append(f"{space.worst_sigma_min:.4g} over the limited joints' box ({space.samples} "
+                         f"samples), at {_configuration(ir.v_names, space.worst_q_v)}")
+        if found:
+            errors.append(SpecError(where, (
+                f"role '{role.name}': sigma_min of fTr < min_sigma {ir.min_sigma:g}: "
+                + "; and ".join(found) + "; keep the path and the box (the limits) away from the "
+                "singular set, or give the role a redundancy coordinate that stays independent there "
+                "(docs/robots.md, \"A swivel angle\")")))
+    return [str(loaded.locate(e)) for e in errors]
+
+
+def located_agreement_errors(analysed) -> list[str]:
+    """One located line per limit (at the first of a set) whose run-time
+    exception procedure, somewhere on the scenario's path, displaces what
+    the compile-time table does not list."""
+    from fmcc.errors import SpecError
+    ir, loaded = analysed.ir, analysed.loaded
+    by_name = {l.name: l for l in ir.limits}
+    first: dict = {}
+    for answer in analysed.path_agreement.mismatches:
+        first.setdefault((answer.role, answer.exceptions), answer)
+    errors = []
+    for (role, exceptions), answer in first.items():
+        what = (f"halts {', '.join(repr(d) for d in answer.displaced)}" if answer.displaced
+                else "finds no room")
+        errors.append(SpecError(by_name[exceptions[0]].path, (
+            f"role '{role}': with {' + '.join(exceptions)} active the run-time exception procedure "
+            f"{what} at t = {answer.time:.4g} s of the scenario's path "
+            f"({_configuration(ir.v_names, answer.q_v)}), an answer the fallback table does not list")))
+    return [str(loaded.locate(e)) for e in errors]

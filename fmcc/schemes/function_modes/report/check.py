@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from fmcc.schemes.function_modes.analysis.verdicts import located_stability_errors
+from fmcc.schemes.function_modes.analysis.verdicts import (located_agreement_errors, located_sigma_errors,
+                                                          located_stability_errors)
 
 
 def _file_line(source: str) -> str:
@@ -41,6 +42,32 @@ def _sampling(analysed) -> dict:
             "errors": located_stability_errors(analysed)}
 
 
+def _path(along, ir) -> dict:
+    """A role's σ_min along the scenario's path (analysis/path.py)."""
+    worst = along.worst
+    return {"samples": along.samples, "solved": along.solved,
+            "sigma_min": None if along.sigma_min is None else _number(along.sigma_min),
+            "worst_time": None if worst is None else _number(worst.time),
+            "worst_q_r": None if worst is None else [_number(v) for v in worst.q_r],
+            "worst_configuration": None if worst is None else [_number(v) for v in worst.q_v],
+            "threshold": ir.min_sigma,
+            "ok": along.sigma_min is None or along.sigma_min >= ir.min_sigma}
+
+
+def _answer(answer) -> dict:
+    return {"role": answer.role, "limits": list(answer.exceptions), "displaced": list(answer.displaced),
+            "t": _number(answer.time), "q_v": [_number(v) for v in answer.q_v]}
+
+
+def _path_agreement(analysed) -> dict:
+    """The run-time exception procedure against the table along the path."""
+    agreement = analysed.path_agreement
+    return {"samples": agreement.samples, "entries_checked": agreement.checked, "mismatches": len(agreement.mismatches),
+            "mismatched": [_answer(a) for a in agreement.mismatches],
+            "changes": [{**_answer(a), "from": list(before), "to": list(a.displaced)}
+                        for before, a in agreement.changes]}
+
+
 def check_report(analysed) -> dict:
     """The machine-readable check result (keys fixed by DESIGN.md)."""
     ir = analysed.ir
@@ -48,7 +75,8 @@ def check_report(analysed) -> dict:
     q_r = ir.nominal_q_r
     T_L = analysed.nominal["T_L"].reshape(len(ir.limits), ir.M)
     roles = []
-    for report, role, space in zip(analysed.ranks, ir.roles, analysed.workspace):
+    along = analysed.path_sigma or [None] * len(ir.roles)
+    for report, role, space, path in zip(analysed.ranks, ir.roles, analysed.workspace, along):
         roles.append({
             "name": role.name, "rank": report.rank, "rank_ok": report.rank_ok,
             "exact": report.exact, "sigma_min": _number(report.sigma_min),
@@ -56,6 +84,7 @@ def check_report(analysed) -> dict:
                           "worst_q_v": [_number(v) for v in space.worst_q_v],
                           "threshold": ir.min_sigma,
                           "ok": report.exact or space.worst_sigma_min >= ir.min_sigma},
+            "path": None if path is None else _path(path, ir) | ({"ok": True} if report.exact else {}),
             "functions": [{"name": ir.functions[f].name, "kind": ir.functions[f].kind,
                            "priority": p, "row": [_number(v) for v in row],
                            "gains": {k: _number(v) for k, v in analysed.tuning.gains[f]},
@@ -89,8 +118,14 @@ def check_report(analysed) -> dict:
                                 next(r for r in ir.roles if r.name == e.role).functions
                                 if ir.functions[f].name not in e.displaced]}
                       for e in analysed.fallbacks],
+        "path_agreement": _path_agreement(analysed),
         "stability": _sampling(analysed),
+        "verdict_errors": located_sigma_errors(analysed) + located_agreement_errors(analysed),
     }
+
+
+#: changes of a fallback's answer along the path the text shows (the JSON has all)
+CHANGES_SHOWN = 10
 
 
 def _row(values) -> str:
@@ -186,6 +221,16 @@ def check_text(report: dict) -> str:
             lines.append(f"  worst sigma_min over {space['samples']} samples of the limited joints' "
                          f"ranges: {space['worst_sigma_min']:.4g} (threshold {space['threshold']:g}, "
                          f"{verdict}) at {where}")
+        path = role.get("path")
+        if path and path["samples"] and not role["exact"]:
+            if path["sigma_min"] is None:
+                lines.append(f"  sigma_min along the scenario's path: none of its {path['samples']} samples solved")
+            else:
+                where = ", ".join(f"{n}={v:.3g}" for n, v in zip(report["layers"]["v"], path["worst_configuration"]))
+                verdict = "ok" if path["ok"] else "TOO CLOSE TO THE SINGULAR SET"
+                lines.append(f"  worst sigma_min along the scenario's path ({path['solved']} of "
+                             f"{path['samples']} samples solved): {path['sigma_min']:.4g} (threshold "
+                             f"{path['threshold']:g}, {verdict}) at t = {path['worst_time']:g} s, {where}")
         for f in role["functions"]:
             lines.append(f"  {f['priority']:>3}  {f['name']:<16} {f['kind']:<16} fTr row {_row(f['row'])}")
     singular = report.get("singular_set", [])
@@ -222,5 +267,18 @@ def check_text(report: dict) -> str:
                     lines.append(f"      elsewhere it {what}, e.g. at {where}")
             else:
                 lines.append(f"  {e['role']}: {exceptions}: no function can make room for {e['failed']}")
+        agreement = report["path_agreement"]
+        if agreement["samples"]:
+            lines.append(f"  along the scenario's path ({agreement['samples']} samples): the run-time procedure "
+                         f"against the table, {agreement['entries_checked']} entries checked, "
+                         f"{agreement['mismatches']} mismatches; {len(agreement['changes'])} change(s) of answer")
+            for change in agreement["changes"][:CHANGES_SHOWN]:
+                before = ", ".join(repr(d) for d in change["from"]) or "no room"
+                after = ", ".join(repr(d) for d in change["to"]) or "no room"
+                where = ", ".join(f"{n}={v:.3g}" for n, v in zip(report["layers"]["v"], change["q_v"]))
+                lines.append(f"      {change['role']}: {' + '.join(change['limits'])} halts {after} instead of "
+                             f"{before} from t = {change['t']:g} s, at {where}")
+            if len(agreement["changes"]) > CHANGES_SHOWN:
+                lines.append(f"      ... and {len(agreement['changes']) - CHANGES_SHOWN} more (--json lists them)")
     lines += stability_text(report)
     return "\n".join(lines)
