@@ -225,9 +225,11 @@ def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
             _tip_clash(names, base + ("urdf",))
             chains[i] = urdf_chain(arm.name, built.joints, placement_of(arm_type.urdf, base + ("urdf",), value),
                                    lambda joint: local_virtual[joint], base + ("urdf",))
-            mapping.update(tip_names(built, arm_type.urdf, base + ("urdf",),
-                                     lambda joint: local_virtual[joint], value))
-            names |= set(TIP_NAMES)
+            tips = {k: v for k, v in tip_names(built, arm_type.urdf, base + ("urdf",),
+                                               lambda joint: local_virtual[joint], value).items()
+                    if k in TIP_NAMES or k not in names | set(mapping)}
+            mapping.update(tips)
+            names |= set(tips)
 
         def parse_local(text, path):
             return expr.inline(expr.parse(text, names | set(inline), path), mapping, path)
@@ -267,7 +269,8 @@ def flatten(spec: Spec, origin: Path | None = None) -> FlatSystem:
             links += [_flat_link(link, link.name, ("arms", i, "urdf", "masses")) for link
                       in link_masses(plain_urdf[i], arm.urdf, ("arms", i, "urdf"), lambda joint: joint,
                                      constant)]
-            names, mapping = virtual | set(TIP_NAMES), {**inline, **tips}
+            tips = {k: v for k, v in tips.items() if k in TIP_NAMES or k not in virtual | set(inline)}
+            names, mapping = virtual | set(tips), {**inline, **tips}
             if arm.chain is not None:
                 raise SpecError(("arms", i, "chain"), "a URDF arm's chain is its URDF's")
             chains[i] = urdf_chain(arm.name, plain_urdf[i].joints,

@@ -2,7 +2,8 @@
 
 The chain's movable joints become motors named after them (their data from
 ``urdf.motor``, or a motor the arm lists under the joint's name); the tip's
-pose becomes the names :data:`TIP_NAMES`, ASTs over the arm's virtual
+pose becomes the names :data:`TIP_NAMES` and each chain link's origin
+``LINK_x``, ``LINK_y``, ``LINK_z``, ASTs over the arm's virtual
 motors (:mod:`fmcc.robots.kinematics`), which the coordinates, points and
 links of the arm then use like any declared name. So a URDF arm reaches the
 IR exactly as a hand-written one (docs/robots.md).
@@ -284,4 +285,11 @@ def tip_names(arm: UrdfArm, urdf: Urdf, path: SpecPath, variable: Callable[[str]
     reference = kinematics.rpy_matrix(*(value(v, path + ("orientation_reference", k))
                                         for k, v in enumerate(urdf.orientation_reference)))
     R = kinematics.relative_rotation(reference, pose.R)
-    return dict(zip(TIP_NAMES, kinematics.nodes(pose.p) + kinematics.euler_zyx(R)))
+    names = dict(zip(TIP_NAMES, kinematics.nodes(pose.p) + kinematics.euler_zyx(R)))
+    # each chain link's origin in the world, LINK_x, LINK_y, LINK_z: the
+    # points a null-space coordinate is written with (an elbow's swivel
+    # angle, docs/robots.md); a joint or parameter of that name keeps it
+    for link, frame in kinematics.link_frames(arm.joints, lambda j: variable(j.name), placement):
+        for axis, node in zip("xyz", kinematics.nodes(frame.p)):
+            names.setdefault(f"{link}_{axis}", node)
+    return names
