@@ -164,7 +164,7 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
     """Fallbacks for every role and every combination of up to ``depth``
     limits, at the nominal configuration, and where the limits are reached
     across the workspace and along the role's scenario ``path`` (solved
-    :class:`~fmcc.schemes.function_modes.analysis.path.PathSample`\ s):
+    :class:`~fmcc.schemes.function_modes.analysis.path.PathSample` values):
     ``alternatives``, the other answers found, each with a configuration
     where it holds. Along the path the table's own procedure runs where the
     run-time one (``runtime``) gives an answer not listed yet, so that what
