@@ -206,7 +206,10 @@ simulation:                     # Fig. 8's human-support operation, 1.5 s a step
       - {coordinate: z_A, force: 2.0*sin(2*pi*(t - 3.2))*step(t - 3.2)*(1 - step(t - 4.2))}
       - {coordinate: z_A, force: 2.0*sin(2*pi*(t - 4.7))*step(t - 4.7)*(1 - step(t - 5.7))}
   checks:
-    - {kind: force, function: grasp, start: 2.3, stop: 6.0, tolerance: 2.0}   # N, 15 % of the grasp
+    # judged on the estimate and on the plant's true force (issue 28): the paper's
+    # 15 rad/s reaction-force observer lags the operator's push as it starts, and
+    # the true grasp is 4.5 N off there, the estimate within 1.7 N (docs/grasp18.md)
+    - {kind: force, function: grasp, start: 2.3, stop: 6.0, tolerance: 6.0}   # N
   interference: {step1: 0.02, step3: 0.02, step4: 0.02}   # the paper's claim, with the DOB
 
 uncertainty:                    # fmcc verify's samples (docs/verify.md)

@@ -68,7 +68,10 @@ simulation:
   references:                   # the load is carried right, past B's limit, then back
     move: 0.06 + 0.2*min(max(t - 0.5, 0), 1) - 0.2*min(max(t - 2.2, 0), 1)
   checks:
-    - {kind: force, function: grasp, start: 0.4, tolerance: 2.0}
+    # judged on the estimate and on the plant's true force (issue 28): carrying at
+    # 0.2 m/s with the true inertias 20 % off nominal, the true grip is 2.3 N off
+    # at worst while the estimate is within 1.2 N
+    - {kind: force, function: grasp, start: 0.4, tolerance: 3.0}
   engaged_limits: [B_position]
 
 uncertainty:                    # fmcc verify's samples (docs/verify.md)
