@@ -73,6 +73,24 @@ int fmcc_grasp18_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int* sz_res,
 #define fmcc_grasp18_plant_forces_SZ_RES 2
 #define fmcc_grasp18_plant_forces_SZ_IW 0
 #define fmcc_grasp18_plant_forces_SZ_W 0
+int fmcc_grasp18_plant_truth(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fmcc_grasp18_plant_truth_checkout(void);
+void fmcc_grasp18_plant_truth_release(int mem);
+void fmcc_grasp18_plant_truth_incref(void);
+void fmcc_grasp18_plant_truth_decref(void);
+casadi_int fmcc_grasp18_plant_truth_n_in(void);
+casadi_int fmcc_grasp18_plant_truth_n_out(void);
+casadi_real fmcc_grasp18_plant_truth_default_in(casadi_int i);
+const char* fmcc_grasp18_plant_truth_name_in(casadi_int i);
+const char* fmcc_grasp18_plant_truth_name_out(casadi_int i);
+const casadi_int* fmcc_grasp18_plant_truth_sparsity_in(casadi_int i);
+const casadi_int* fmcc_grasp18_plant_truth_sparsity_out(casadi_int i);
+int fmcc_grasp18_plant_truth_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fmcc_grasp18_plant_truth_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fmcc_grasp18_plant_truth_SZ_ARG 4
+#define fmcc_grasp18_plant_truth_SZ_RES 3
+#define fmcc_grasp18_plant_truth_SZ_IW 0
+#define fmcc_grasp18_plant_truth_SZ_W 0
 void fmcc_grasp18_sim__casadi_version(int* major, int* minor, int* patch);
 int fmcc_grasp18_sim__casadi_int_size(void);
 int fmcc_grasp18_sim__casadi_real_size(void);

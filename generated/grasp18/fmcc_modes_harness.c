@@ -24,6 +24,9 @@
  *                             writing t, status, q_r[M], current[M] to FILE
  *   ./harness --sample FILE|- ...  the scenario under one sample's
  *                             perturbations (fmcc verify, docs/verify.md)
+ *   ./harness --help, -h      the usage (exit 0); an unknown option, or a
+ *                             known one with the wrong number of arguments,
+ *                             prints it to stderr and exits 2, running nothing
  *
  * Built with -DFMCC_EXTERNAL_PLANT (make harness-lib) it is a shared library:
  * its main is fmcc_harness_main, and its host sets the plant (fmcc_set_plant).
@@ -344,19 +347,41 @@ static void run_singular_drive(tally *t, FILE *csv)
     sprintf(detail, "%ld of %ld steps report SINGULAR, FORCE_SINGULAR or SATURATED", flagged, DRIVE_STEPS);
     report(t, flagged > 0, "the step says so near the singular set", detail);
 }
-/* What the limits did during a run: how far each went past its bound, whether
- * it engaged, and whether the run-time fallback displaced what the
- * compile-time table says (for sets of active limits the table holds).
- * An answer off the table that is marginal (see marginal_fallback) is
- * counted apart. */
+/* What the limits did during a run: how far each went past its bound (the
+ * worst excursion, when, in which role, and which function the limit
+ * displaced then), whether it engaged, and whether the run-time fallback
+ * displaced what the compile-time table says (for sets of active limits the
+ * table holds), with the first answer off it. An answer off the table that
+ * is marginal (see marginal_fallback) is counted apart. Every limit is
+ * watched in every run, whichever limit a drive drives. */
 typedef struct {
     real excursion[L_ALLOC];
+    double excursion_time[L_ALLOC];
+    int excursion_role[L_ALLOC];
+    /* the function limit i displaced at its worst excursion; -1: none */
+    int excursion_function[L_ALLOC];
     int engaged[L_ALLOC];
     long mismatch;
     long checked;
     long marginal;
     long top_displaced;
+    /* the first mismatch: when, in which role, the limit whose displacement
+     * is off the table, the function the run time displaced (-1: none) and
+     * the role slots the table's rows give it (-1: none; one per row, the
+     * rest -2) */
+    double mismatch_time;
+    int mismatch_role, mismatch_limit, mismatch_function;
+    int mismatch_table[FMCC_ALLOC(EXPECTED)];
 } limit_watch;
+
+static void clear_watch(limit_watch *w)
+{
+    int i;
+    memset(w, 0, sizeof *w);
+    for (i = 0; i < L_ALLOC; ++i) {
+        w->excursion_function[i] = -1;
+    }
+}
 
 /* Whether the fallback's answer for this step hangs on its rank test's
  * threshold: the same step, from the same state, displaces other functions
@@ -383,8 +408,110 @@ static int marginal_fallback(const ctl_state *before, const ctl_input *input,
     return 0;
 }
 
+/* The role slot limit i displaced in this step's output; -1: none */
+static int displaced_slot(const ctl_output *out, int i)
+{
+    int s;
+    for (s = 0; s < N; ++s) {
+        if (out->displaced_by[s] == i) {
+            return s;
+        }
+    }
+    return -1;
+}
+
+/* The first mismatch of a step whose answer is on none of the table's rows
+ * for its role and mask: the first limit (active, or displacing) whose slot
+ * differs from the first row's, with what each row gives it. */
+static void note_mismatch(limit_watch *w, const ctl_state *state, const ctl_output *out, unsigned long mask,
+                          double time)
+{
+    int e, i, first = -1, rows = 0, role = state->role;
+    for (e = 0; e < EXPECTED && first < 0; ++e) {
+        if (expected_role[e] == role && (unsigned long)expected_mask[e] == mask) {
+            first = e;
+        }
+    }
+    w->mismatch_time = time;
+    w->mismatch_role = role;
+    w->mismatch_limit = 0;
+    for (i = 0; i < L && first >= 0; ++i) {
+        int slot = displaced_slot(out, i);
+        if ((state->limit_active[i] || slot >= 0) && slot != expected_slot[first][i]) {
+            w->mismatch_limit = i;
+            break;
+        }
+    }
+    i = w->mismatch_limit;
+    w->mismatch_function = displaced_slot(out, i) >= 0 ? role_function[role][displaced_slot(out, i)] : -1;
+    for (e = 0; e < EXPECTED; ++e) {
+        w->mismatch_table[e] = -2;
+        if (expected_role[e] == role && (unsigned long)expected_mask[e] == mask) {
+            w->mismatch_table[rows++] = expected_slot[e][i];
+        }
+    }
+}
+
+/* "A" or "nothing": the name of function f (-1: none) */
+static const char *function_or_nothing(int f)
+{
+    return f >= 0 ? ctl_function_name(f) : "nothing";
+}
+
+/* The first mismatch, for a FAIL line: ", first at t = T s in role R, limit
+ * X displaced A, the table says B (or C)"; empty without one */
+static void describe_mismatch(const limit_watch *w, char *text, size_t size)
+{
+    size_t used;
+    int e;
+    text[0] = '\0';
+    if (!w->mismatch) {
+        return;
+    }
+    used = (size_t)snprintf(text, size, ", the first at t = %.4g s in role %s, limit %s displaced %s, "
+                            "the table says ", w->mismatch_time, ctl_role_name(w->mismatch_role),
+                            ctl_limit_name(w->mismatch_limit), function_or_nothing(w->mismatch_function));
+    for (e = 0; e < EXPECTED && w->mismatch_table[e] != -2 && used < size; ++e) {
+        int slot = w->mismatch_table[e];
+        used += (size_t)snprintf(text + used, size - used, "%s%s", e ? " or " : "",
+                                 function_or_nothing(slot >= 0 ? role_function[w->mismatch_role][slot] : -1));
+    }
+}
+
+/* The function the table says limit i alone displaces in role r; -1: none
+ * (the table has no such row, or it displaces nothing) */
+static int table_function(int r, int i)
+{
+    int e;
+    for (e = 0; e < EXPECTED && i < 31; ++e) {
+        if (expected_role[e] == r && (unsigned long)expected_mask[e] == 1UL << i && expected_slot[e][i] >= 0) {
+            return role_function[r][expected_slot[e][i]];
+        }
+    }
+    return -1;
+}
+
+/* Where limit i's worst excursion was, for its line: " at t = T s in role R,
+ * displacing A" (or "not displacing, the table says A"); empty where it never
+ * went past its bound */
+static void describe_excursion(const limit_watch *w, int i, char *text, size_t size)
+{
+    int r = w->excursion_role[i], f = w->excursion_function[i];
+    text[0] = '\0';
+    if (!(w->excursion[i] > 0)) {
+        return;
+    }
+    if (f >= 0) {
+        snprintf(text, size, " at t = %.4g s in role %s, displacing %s", w->excursion_time[i], ctl_role_name(r),
+                 ctl_function_name(f));
+    } else {
+        snprintf(text, size, " at t = %.4g s in role %s, displacing nothing (the table says %s)",
+                 w->excursion_time[i], ctl_role_name(r), function_or_nothing(table_function(r, i)));
+    }
+}
+
 static void watch_limits(limit_watch *w, const ctl_state *state, const ctl_output *out,
-                         const ctl_state *before, const ctl_input *input)
+                         const ctl_state *before, const ctl_input *input, double time)
 {
     int i, e, s, found, matched;
     unsigned long mask = 0;
@@ -393,7 +520,11 @@ static void watch_limits(limit_watch *w, const ctl_state *state, const ctl_outpu
         real under = limit_lower[i] - out->value_L[i];
         real beyond = over > under ? over : under;
         if (beyond > w->excursion[i]) {
+            int slot = displaced_slot(out, i);
             w->excursion[i] = beyond;
+            w->excursion_time[i] = time;
+            w->excursion_role[i] = state->role;
+            w->excursion_function[i] = slot >= 0 ? role_function[state->role][slot] : -1;
         }
         if (state->limit_active[i]) {
             w->engaged[i] = 1;
@@ -435,12 +566,14 @@ static void watch_limits(limit_watch *w, const ctl_state *state, const ctl_outpu
         ++w->checked;
         if (!matched && before && marginal_fallback(before, input, out)) {
             ++w->marginal;
-        } else {
-            w->mismatch += !matched;
+        } else if (!matched) {
+            if (!w->mismatch) {
+                note_mismatch(w, state, out, mask, time);
+            }
+            ++w->mismatch;
         }
     }
 }
-
 /* limit drives (fmcc/schemes/function_modes/plan/drives.py): in role drive_role, references
  * (latched ones for rigid and spring coupling) ramp by their move's delta per
  * DRIVE_RAMP seconds until the driven limit engages; drive d's moves are
@@ -717,26 +850,33 @@ static void run_limit_drives(tally *t)
 {
     static ctl_state state, before;
     static drive_snapshot snap[CTL_ROLES];
-    static limit_watch all[L_ALLOC];
-    static int runs[L_ALLOC], engaged_runs[L_ALLOC];
+    /* per limit: its own drives (all[l]); every drive, whichever limit it
+     * drives (every: the worst of each limit, in drive worst_drive[i]) */
+    static limit_watch all[L_ALLOC], every, watch;
+    static int runs[L_ALLOC], engaged_runs[L_ALLOC], worst_drive[L_ALLOC], over_drives[L_ALLOC];
     ctl_input input;
     ctl_output out;
     real q[PLANT], dq[PLANT], base[F];
     long k, bad = 0;
     int d, i;
-    char name[160], detail[256];
+    char name[160], detail[768], where[256], first[384];
     static real delta[FMCC_ALLOC(MOVES)];
     int aimed = 0, slowed = 0;
-    memset(all, 0, sizeof all);
+    for (i = 0; i < L_ALLOC; ++i) {
+        clear_watch(&all[i]);
+        runs[i] = engaged_runs[i] = over_drives[i] = 0;
+        worst_drive[i] = -1;
+    }
+    clear_watch(&every);
     memcpy(delta, move_delta, sizeof delta);
     warm_starts(snap);
     for (d = 0; d < DRIVES; ++d) {
-        limit_watch watch;
         int l = drive_limit[d];
         const drive_snapshot *from = &snap[drive_role[d]];
         real ramp = 0, ramp_seconds;
         long steps;
-        memset(&watch, 0, sizeof watch);
+        int frozen = 0;
+        clear_watch(&watch);
         start_drive(from, &state, q, dq, base);
         aimed += aim_drive(d, q, delta, &ramp_seconds);
         slowed += ramp_seconds > DRIVE_RAMP;
@@ -745,7 +885,13 @@ static void run_limit_drives(tally *t)
         ctl_default_input(&input);
         for (k = from->k; k < from->k + steps; ++k) {
             real time = k * SAMPLE_TIME;
-            if (!state.limit_active[l]) {   /* once engaged, hold the references */
+            /* once engaged, hold the references, also after a release: a
+             * ramp taken up again where the clock has got to would step
+             * every moved reference (the Panda's shoulder, released by
+             * the scenario's return at 1.26 s, stepped its pitch 0.16 rad,
+             * and the wrist ran 0.04 rad past its bound) */
+            frozen |= state.limit_active[l] != 0;
+            if (!frozen) {
                 ramp = (k - from->k) * SAMPLE_TIME / ramp_seconds;
                 ramp = ramp < DRIVE_MAX_RAMP ? ramp : DRIVE_MAX_RAMP;
             }
@@ -760,7 +906,7 @@ static void run_limit_drives(tally *t)
             if (!all_finite(&out) || (out.status & (CTL_SINGULAR | CTL_NONFINITE_INPUT))) {
                 ++bad;
             }
-            watch_limits(&watch, &state, &out, &before, &input);
+            watch_limits(&watch, &state, &out, &before, &input, time);
             advance_plant(q, dq, out.current, time);
         }
         ++runs[l];
@@ -768,23 +914,56 @@ static void run_limit_drives(tally *t)
         if (watch.excursion[l] > all[l].excursion[l]) {
             all[l].excursion[l] = watch.excursion[l];
         }
+        if (watch.mismatch && !all[l].mismatch) {   /* the first mismatch of this limit's drives */
+            all[l].mismatch_time = watch.mismatch_time;
+            all[l].mismatch_role = watch.mismatch_role;
+            all[l].mismatch_limit = watch.mismatch_limit;
+            all[l].mismatch_function = watch.mismatch_function;
+            memcpy(all[l].mismatch_table, watch.mismatch_table, sizeof watch.mismatch_table);
+        }
         all[l].mismatch += watch.mismatch;
         all[l].checked += watch.checked;
         all[l].marginal += watch.marginal;
         all[l].top_displaced += watch.top_displaced;
+        for (i = 0; i < L; ++i) {   /* every limit, in every drive */
+            over_drives[i] += watch.excursion[i] > limit_tolerance[i];
+            if (watch.excursion[i] > every.excursion[i]) {
+                every.excursion[i] = watch.excursion[i];
+                every.excursion_time[i] = watch.excursion_time[i];
+                every.excursion_role[i] = watch.excursion_role[i];
+                every.excursion_function[i] = watch.excursion_function[i];
+                worst_drive[i] = d;
+            }
+        }
     }
     for (i = 0; i < L; ++i) {
         if (!runs[i]) {
             continue;
         }
+        describe_mismatch(&all[i], first, sizeof first);
         sprintf(name, "limit %s driven into its bound", ctl_limit_name(i));
-        sprintf(detail, "engaged in %d of %d roles, worst excursion %.3g (tolerance %.3g), "
-                "%ld fallback mismatches in %ld steps (and %ld marginal answers off the table), "
-                "highest priority displaced in %ld",
-                engaged_runs[i], runs[i], all[i].excursion[i], limit_tolerance[i],
-                all[i].mismatch, all[i].checked, all[i].marginal, all[i].top_displaced);
+        snprintf(detail, sizeof detail, "engaged in %d of %d roles, worst excursion %.3g (tolerance %.3g), "
+                 "%ld fallback mismatches in %ld steps (and %ld marginal answers off the table)%s, "
+                 "highest priority displaced in %ld",
+                 engaged_runs[i], runs[i], all[i].excursion[i], limit_tolerance[i],
+                 all[i].mismatch, all[i].checked, all[i].marginal, first, all[i].top_displaced);
         report(t, engaged_runs[i] == runs[i] && all[i].excursion[i] <= limit_tolerance[i]
                && all[i].mismatch == 0 && (!top_must_stay || all[i].top_displaced == 0), name, detail);
+    }
+    for (i = 0; i < L; ++i) {
+        int w = worst_drive[i];
+        sprintf(name, "limit %s held in every limit drive", ctl_limit_name(i));
+        describe_excursion(&every, i, where, sizeof where);
+        if (w >= 0) {
+            snprintf(detail, sizeof detail, "worst excursion %.3g beyond its bound, tolerance %.3g, in the drive "
+                     "of limit %s, %.3g s into it,%s; past its tolerance in %d of %d drives",
+                     every.excursion[i], limit_tolerance[i], ctl_limit_name(drive_limit[w]),
+                     every.excursion_time[i] - snap[drive_role[w]].k * SAMPLE_TIME, where, over_drives[i],
+                     DRIVES);
+        } else {
+            snprintf(detail, sizeof detail, "never beyond its bound in %d drives", DRIVES);
+        }
+        report(t, over_drives[i] == 0, name, detail);
     }
     sprintf(detail, "%ld bad steps in %d drives (%d aimed again at their start, the rest as planned; "
             "%d slowed to their limit's approach speed)", bad, DRIVES, aimed, slowed);
@@ -801,6 +980,109 @@ static int put_reals(double *row, int c, const real *values, int n)
     return c;
 }
 
+/* The plant's truth at (q, dq, t) (issue 28; docs/trajectory-format.md):
+ * each function's true force, the environment's true torque on the motors
+ * mapped onto its mode as the controller maps its estimate (f_a from
+ * aTr^T f_a = tau_env, f_F = fTa f_a: eq. 4), and each contact's force and
+ * whether it touches. An external plant (FMCC_EXTERNAL_PLANT: MuJoCo) has
+ * its own contacts, which fmcc's model of them would misstate: there the
+ * truth is NaN, and the force checks are judged on the estimate alone. */
+#ifdef FMCC_EXTERNAL_PLANT
+#define PLANT_TRUTH 0
+#else
+#define PLANT_TRUTH 1
+#endif
+static void plant_truth(const real *q, const real *dq, real t, real *f_true, real *contact_force,
+                        real *touching)
+{
+    static real x_F[F], T_F[F * M], x_L[L_ALLOC], T_L[L_ALLOC * M], aTr[M * M], tau_grav[M];
+    real tau_env[M];
+    int i, j;
+    if (!PLANT_TRUTH) {
+        for (i = 0; i < F; ++i) {
+            f_true[i] = (real)NAN;
+        }
+        for (i = 0; i < CONTACTS; ++i) {
+            contact_force[i] = (real)NAN;
+            touching[i] = (real)NAN;
+        }
+        return;
+    }
+    harness_plant_truth(q, dq, t, plant_theta, tau_env, contact_force, touching);
+    /* aTr column-major (CasADi) is aTr^T row-major: the solve's matrix */
+    harness_kinematics(q, x_F, T_F, x_L, T_L, aTr, tau_grav);
+    if (fmcc_lu_solve(M, aTr, tau_env, PIVOT_TOLERANCE) != 0) {
+        for (i = 0; i < M; ++i) {
+            tau_env[i] = 0;   /* as the controller's FORCE_SINGULAR: no force */
+        }
+    }
+    for (i = 0; i < F; ++i) {
+        f_true[i] = 0;
+        for (j = 0; j < M; ++j) {
+            f_true[i] += function_fTa[i][j] * tau_env[j];
+        }
+    }
+}
+
+/* A force check's watch of the contacts it relies on (check_relies): a
+ * contact that touched in the check's window and then does not is lost; the
+ * first loss is kept, its time and how long it lasted (to the next touch or
+ * the window's end). */
+typedef struct {
+    int held[FMCC_ALLOC(CONTACTS)];
+    int contact;          /* the first contact lost, or -1 */
+    double at;            /* when */
+    long samples;         /* how many samples it stayed lost */
+    int ongoing;          /* the first loss is still going on */
+} contact_watch;
+
+static void watch_contacts(contact_watch *w, int i, const real *touching, double time)
+{
+    int c;
+    for (c = 0; c < CONTACTS; ++c) {
+        if (!check_relies[i][c] || isnan(touching[c])) {
+            continue;
+        }
+        if (touching[c] > 0.5) {
+            w->held[c] = 1;
+            if (w->contact == c) {
+                w->ongoing = 0;
+            }
+        } else if (w->held[c] && w->contact < 0) {
+            w->contact = c;
+            w->at = time;
+            w->ongoing = 1;
+        }
+    }
+    if (w->contact >= 0 && w->ongoing) {
+        ++w->samples;
+    }
+}
+
+/* A force check's line: the worst error of the estimate the controller acts
+ * on and of the plant's true force; either past the tolerance, or a contact
+ * it relies on lost, fails it. The detail starts with "worst error W,
+ * tolerance T" (W the larger of the two; fmcc verify reads it) and holds
+ * no ':' (verify/campaign.py, parse_output). */
+static void report_force_check(tally *t, int i, real estimate, real plant, const contact_watch *lost)
+{
+    char detail[512], truth[64], contact[256] = "";
+    real worst = PLANT_TRUTH && plant > estimate ? plant : estimate;
+    int passed = worst <= check_tolerance[i] && lost->contact < 0;
+    if (PLANT_TRUTH) {
+        sprintf(truth, "%.4g", plant);
+    } else {
+        sprintf(truth, "- (an external plant)");
+    }
+    if (lost->contact >= 0) {
+        snprintf(contact, sizeof contact, ", contact %s lost at t = %.4g s for %.4g s",
+                 contact_name[lost->contact], lost->at, lost->samples * SAMPLE_TIME);
+    }
+    snprintf(detail, sizeof detail, "worst error %.4g, tolerance %.4g; estimate worst error %.4g, "
+             "plant worst error %s%s", worst, check_tolerance[i], estimate, truth, contact);
+    report(t, passed, check_name[i], detail);
+}
+
 static void run_closed_loop(FILE *trajectory, tally *t)
 {
     static ctl_state state;
@@ -814,12 +1096,18 @@ static void run_closed_loop(FILE *trajectory, tally *t)
     real q[PLANT], dq[PLANT];
     long k, bad_steps = 0;
     int i, next_switch = 1;
-    char detail[256];
+    char detail[768];
     static limit_watch watch;
     static release_watch releases[FMCC_ALLOC(RELEASES)];
-    real worst[FMCC_ALLOC(CHECKS)];
+    real worst[FMCC_ALLOC(CHECKS)], plant_worst[FMCC_ALLOC(CHECKS)];
+    static contact_watch lost[FMCC_ALLOC(CHECKS)];
+    real f_true[F], contact_force[FMCC_ALLOC(CONTACTS)], touching[FMCC_ALLOC(CONTACTS)];
+    clear_watch(&watch);
     for (i = 0; i < CHECKS; ++i) {
         worst[i] = 0;
+        plant_worst[i] = 0;
+        memset(&lost[i], 0, sizeof lost[i]);
+        lost[i].contact = -1;
     }
 
     for (i = 0; i < PLANT; ++i) {
@@ -856,6 +1144,7 @@ static void run_closed_loop(FILE *trajectory, tally *t)
         }
         harness_scenario(time, input.ref);
         ctl_step(&state, &input, &out);
+        plant_truth(q, dq, time, f_true, contact_force, touching);
         if (!all_finite(&out) || (out.status & (CTL_SINGULAR | CTL_NONFINITE_INPUT))) {
             ++bad_steps;
         }
@@ -888,7 +1177,7 @@ static void run_closed_loop(FILE *trajectory, tally *t)
             }
             ++samples[segment];
         }
-        watch_limits(&watch, &state, &out, NULL, NULL);
+        watch_limits(&watch, &state, &out, NULL, NULL, time);
         for (i = 0; i < RELEASES; ++i) {
             watch_release(&releases[i], i, &state, &out, &input, time, k);
         }
@@ -898,6 +1187,13 @@ static void run_closed_loop(FILE *trajectory, tally *t)
                 real error = check_kind[i] == 0 ? -out.f_F[f] - input.ref[f] : out.x_F[f] - input.ref[f];
                 if (fabs(error) > worst[i]) {
                     worst[i] = fabs(error);
+                }
+                if (check_kind[i] == 0) {   /* a force check: the plant's true force too */
+                    real truth = fabs(-f_true[f] - input.ref[f]);
+                    if (truth > plant_worst[i]) {
+                        plant_worst[i] = truth;
+                    }
+                    watch_contacts(&lost[i], i, touching, time);
                 }
             }
         }
@@ -916,6 +1212,10 @@ static void run_closed_loop(FILE *trajectory, tally *t)
             for (i = 0; i < N; ++i) {
                 row[c++] = out.displaced_by[i];
             }
+            c = put_reals(row, c, dq, PLANT);
+            c = put_reals(row, c, f_true, F);
+            c = put_reals(row, c, contact_force, CONTACTS);
+            c = put_reals(row, c, touching, CONTACTS);
             fmcc_trajectory_row(trajectory, row, c);
         }
         if (perturb.on) {
@@ -937,9 +1237,11 @@ static void run_closed_loop(FILE *trajectory, tally *t)
     report(t, bad_steps == 0, "outputs finite and solvable", detail);
     for (i = 0; i < L; ++i) {
         char name[128];
+        char where[256];
+        describe_excursion(&watch, i, where, sizeof where);
         sprintf(name, "limit %s held", ctl_limit_name(i));
-        sprintf(detail, "worst excursion %.3g beyond its bound, tolerance %.3g", watch.excursion[i],
-                limit_tolerance[i]);
+        snprintf(detail, sizeof detail, "worst excursion %.3g beyond its bound, tolerance %.3g%s%s",
+                 watch.excursion[i], limit_tolerance[i], where[0] ? "," : "", where);
         report(t, watch.excursion[i] <= limit_tolerance[i], name, detail);
         if (limit_engaged_expected[i]) {
             sprintf(name, "limit %s engaged", ctl_limit_name(i));
@@ -947,7 +1249,10 @@ static void run_closed_loop(FILE *trajectory, tally *t)
         }
     }
     if (L > 0) {
-        sprintf(detail, "%ld mismatches in %ld steps with limits active", watch.mismatch, watch.checked);
+        char first[384];
+        describe_mismatch(&watch, first, sizeof first);
+        snprintf(detail, sizeof detail, "%ld mismatches in %ld steps with limits active%s", watch.mismatch,
+                 watch.checked, first);
         report(t, watch.mismatch == 0, "run-time fallback matches the compile-time table", detail);
     }
     if (top_must_stay) {
@@ -956,8 +1261,12 @@ static void run_closed_loop(FILE *trajectory, tally *t)
     }
     report_releases(t, releases, STEPS * SAMPLE_TIME);
     for (i = 0; i < CHECKS; ++i) {
-        sprintf(detail, "worst error %.4g, tolerance %.4g", worst[i], check_tolerance[i]);
-        report(t, worst[i] <= check_tolerance[i], check_name[i], detail);
+        if (check_kind[i] != 0) {
+            sprintf(detail, "worst error %.4g, tolerance %.4g", worst[i], check_tolerance[i]);
+            report(t, worst[i] <= check_tolerance[i], check_name[i], detail);
+            continue;
+        }
+        report_force_check(t, i, worst[i], plant_worst[i], &lost[i]);
     }
     for (k = 0; k < SEGMENTS; ++k) {
         real spring = 0, rigid = 0, grasp = -1;
@@ -1270,6 +1579,43 @@ static int run_sample(int argc, char **argv)
     return summary(&t);
 }
 
+static const char usage_text[] =
+    "usage: harness [OPTION]\n"
+    "  (none)              run the scenario and its checks, then the limit drives\n"
+    "  --scenario          the scenario and its checks only\n"
+    "  --drives            only the limit drives: each limit into its bound in every role\n"
+    "  --trajectory FILE   the scenario, writing its trajectory to FILE\n"
+    "  --sample FILE|- ... the scenario under one sample's perturbations (fmcc verify)\n"
+    "  --singular [FILE]   drive into the singular set of fTr (a build with the limits\n"
+    "                      widened), writing t, status, q_r, current to FILE\n"
+    "  --vectors           controller states and inputs on stdin, outputs and next states out\n"
+    "  --repeat N          the step N times from each state read as --vectors does\n"
+    "  --bench [N]         time N controller steps on recorded states\n"
+    "  -h, --help          this text\n"
+    "Checking modes print PASS/FAIL lines and close with \"N passed, N failed\"\n"
+    "(exit 0, or 1 on a failure); a usage error exits 2.\n";
+
+/* Whether the command line is one the harness runs: an option it knows with
+ * as many arguments as it takes (--sample counts its own). */
+static int usage_ok(int argc, char **argv)
+{
+    static const struct {
+        const char *name;
+        int least, most;   /* arguments after the option */
+    } options[] = {{"--scenario", 0, 0}, {"--drives", 0, 0}, {"--vectors", 0, 0}, {"--singular", 0, 1},
+                   {"--repeat", 1, 1}, {"--bench", 0, 1}, {"--trajectory", 1, 1}, {"--sample", 1, 1 << 20}};
+    size_t i;
+    if (argc < 2) {
+        return 1;
+    }
+    for (i = 0; i < sizeof options / sizeof options[0]; ++i) {
+        if (strcmp(argv[1], options[i].name) == 0) {
+            return argc - 2 >= options[i].least && argc - 2 <= options[i].most;
+        }
+    }
+    return 0;
+}
+
 #ifdef FMCC_EXTERNAL_PLANT
 int fmcc_harness_main(int argc, char **argv);
 #define main fmcc_harness_main
@@ -1278,6 +1624,15 @@ int main(int argc, char **argv)
 {
     tally t = {0, 0};
     int k;
+    if (argc >= 2 && (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0)) {
+        fputs(usage_text, stdout);
+        return 0;
+    }
+    if (!usage_ok(argc, argv)) {
+        fprintf(stderr, "harness: unknown option or wrong arguments: %s\n", argv[1]);
+        fputs(usage_text, stderr);
+        return 2;
+    }
     for (k = 0; k < THETA; ++k) {
         plant_theta[k] = 1;
     }

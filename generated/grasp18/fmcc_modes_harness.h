@@ -51,14 +51,22 @@ extern const double segment_max_ratio[FMCC_ALLOC(SEGMENTS)];
 extern const char *const segment_name[FMCC_ALLOC(SEGMENTS)];
 extern const int segment_role_of[FMCC_ALLOC(SEGMENTS)][F];
 
-/* tracking checks: kind 0 force (the force applied, -f_F, against ref),
- * 1 position, over [start, stop] */
+/* tracking checks: kind 0 force (the force applied, -f_F, against ref,
+ * judged on the controller's estimate and on the plant's true force), 1
+ * position, over [start, stop] */
 extern const int check_kind[FMCC_ALLOC(CHECKS)];
 extern const int check_function[FMCC_ALLOC(CHECKS)];
 extern const double check_start[FMCC_ALLOC(CHECKS)];
 extern const double check_stop[FMCC_ALLOC(CHECKS)];
 extern const double check_tolerance[FMCC_ALLOC(CHECKS)];
 extern const char *const check_name[FMCC_ALLOC(CHECKS)];
+/* 1 where a force check relies on a contact (derive/plant.py,
+ * relied_contacts): the check fails if that contact is lost in its window */
+extern const int check_relies[FMCC_ALLOC(CHECKS)][FMCC_ALLOC(CONTACTS)];
+/* the plant's contacts: its springs, then its free-body contacts (POINT/BODY) */
+extern const char *const contact_name[FMCC_ALLOC(CONTACTS)];
+/* the function matrix fTa (eq. 4's f_F = fTa f_a), for the true forces */
+extern const real function_fTa[F][M];
 
 /* the release checks, one per position function a limit can displace
  * (docs/design-choices.md, "Performance limits") */
@@ -103,6 +111,11 @@ void harness_plant_step(const real *q, const real *dq, const real *current, real
 /* the scenario's forces, for a host's plant (FMCC_EXTERNAL_PLANT): on the
  * motors, and 3 a free body */
 void harness_plant_forces(const real *q, real t, real *motor_force, real *body_force);
+/* the plant's truth at (q, dq, t): the environment's torque on the motors
+ * (springs, contacts, external forces), and each contact's force and
+ * whether it touches (1 or 0) */
+void harness_plant_truth(const real *q, const real *dq, real t, const real *theta, real *tau_env,
+                         real *contact_force, real *touching);
 /* the scenario's references at t */
 void harness_scenario(real t, real *ref);
 /* the kinematics at q (to aim a limit drive at its start) */

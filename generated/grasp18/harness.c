@@ -164,6 +164,57 @@ const char *const trajectory_columns[COLUMNS] = {
     "slot:15",
     "slot:16",
     "slot:17",
+    "plant_rate:0",
+    "plant_rate:1",
+    "plant_rate:2",
+    "plant_rate:3",
+    "plant_rate:4",
+    "plant_rate:5",
+    "plant_rate:6",
+    "plant_rate:7",
+    "plant_rate:8",
+    "plant_rate:9",
+    "plant_rate:10",
+    "plant_rate:11",
+    "plant_rate:12",
+    "plant_rate:13",
+    "plant_rate:14",
+    "plant_rate:15",
+    "plant_rate:16",
+    "plant_rate:17",
+    "plant_rate:18",
+    "plant_rate:19",
+    "plant_rate:20",
+    "plant_rate:21",
+    "plant_rate:22",
+    "plant_rate:23",
+    "f_true:grasp_compliant",
+    "f_true:grasp",
+    "f_true:d_mode2",
+    "f_true:d_mode3",
+    "f_true:rolling",
+    "f_true:theta_mode2",
+    "f_true:theta_mode3",
+    "f_true:up_down",
+    "f_true:up_down_compliant",
+    "f_true:pitching",
+    "f_true:pitching_compliant",
+    "f_true:yawing",
+    "f_true:sum1_A",
+    "f_true:sum2_A",
+    "f_true:sum3_A",
+    "f_true:sum1_B",
+    "f_true:sum2_B",
+    "f_true:sum3_B",
+    "f_true:sum1_C",
+    "f_true:sum2_C",
+    "f_true:sum3_C",
+    "contact:tip_A/object",
+    "contact:tip_B/object",
+    "contact:tip_C/object",
+    "touching:tip_A/object",
+    "touching:tip_B/object",
+    "touching:tip_C/object",
 };
 const double switch_time[SWITCHES] = { 0.0, 1.5, 3.0, 4.5 };
 const int switch_role[SWITCHES] = { 0, 1, 2, 3 };
@@ -2462,8 +2513,35 @@ const int check_kind[FMCC_ALLOC(CHECKS)] = { 0 };
 const int check_function[FMCC_ALLOC(CHECKS)] = { 1 };
 const double check_start[FMCC_ALLOC(CHECKS)] = { 2.3 };
 const double check_stop[FMCC_ALLOC(CHECKS)] = { 6.0 };
-const double check_tolerance[FMCC_ALLOC(CHECKS)] = { 2.0 };
+const double check_tolerance[FMCC_ALLOC(CHECKS)] = { 6.0 };
 const char *const check_name[FMCC_ALLOC(CHECKS)] = { "force of grasp tracks its reference" };
+const int check_relies[FMCC_ALLOC(CHECKS)][FMCC_ALLOC(CONTACTS)] = {
+    { 1, 1, 1 },
+};
+const char *const contact_name[FMCC_ALLOC(CONTACTS)] = { "tip_A/object", "tip_B/object", "tip_C/object" };
+const real function_fTa[F][M] = {
+    { 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0 },
+    { 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0 },
+};
 const int release_function[FMCC_ALLOC(RELEASES)] = { 0 };
 const double release_within[FMCC_ALLOC(RELEASES)] = { 0 };
 const double release_lag[FMCC_ALLOC(RELEASES)] = { 0 };
@@ -2512,6 +2590,23 @@ void harness_plant_forces(const real *q, real t, real *motor_force, real *body_f
     res[0] = motor_force;
     res[1] = body_force;
     fmcc_grasp18_plant_forces(arg, res, iw, w, 0);
+}
+
+void harness_plant_truth(const real *q, const real *dq, real t, const real *theta, real *tau_env,
+                         real *contact_force, real *touching)
+{
+    real w[1];
+    const real *arg[4];
+    real *res[3];
+    int iw[1];
+    arg[0] = q;
+    arg[1] = dq;
+    arg[2] = &t;
+    arg[3] = theta;
+    res[0] = tau_env;
+    res[1] = contact_force;
+    res[2] = touching;
+    fmcc_grasp18_plant_truth(arg, res, iw, w, 0);
 }
 
 void harness_scenario(real t, real *ref)

@@ -18,6 +18,7 @@ typedef fmcc_grasp18_output ctl_output;
 #define ctl_default_input fmcc_grasp18_default_input
 #define ctl_step fmcc_grasp18_step
 #define ctl_step_dense fmcc_grasp18_step_dense
+#define ctl_function_name fmcc_grasp18_function_name
 #define ctl_role_name fmcc_grasp18_role_name
 #define ctl_limit_name fmcc_grasp18_limit_name
 #define CTL_ROLES FMCC_GRASP18_ROLES
@@ -35,9 +36,15 @@ typedef fmcc_grasp18_output ctl_output;
 #define N 18
 #define PLANT 24
 #define BODY_FORCES 3
+/* the plant's contacts: its springs, then its free-body contacts */
+#define CONTACTS 3
 /* the trajectory's columns: t, role, status, plant coordinates, currents,
- * function positions, forces and references, limit values, displacements */
-#define COLUMNS (3 + PLANT + M + 3 * F + L + N)
+ * function positions, forces and references, limit values, displacements;
+ * then the plant's truth: its coordinates' rates, each function's true
+ * force, each contact's force and whether it touches */
+#define COLUMNS (3 + PLANT + M + 3 * F + L + N + PLANT + F + 2 * CONTACTS)
+/* the controller's pivot tolerance, for the true forces' solve */
+#define PIVOT_TOLERANCE 1e-09
 
 /* the scenario */
 #define STEPS 12000L

@@ -7,10 +7,12 @@
  * The limits' tables the spec defines, in priority order: limit_kind (0:
  * velocity of real motor target, eq. 12; 1: position of virtual motor
  * target, eq. 13; 2: position of arm coordinate target, eq. 14),
- * limit_target, limit_lower, limit_upper, limit_K_p, limit_K_v and
+ * limit_target, limit_lower, limit_upper, limit_K_p, limit_K_v,
  * limit_band (how far outside its bound a limit may release, and a released
- * variable may go before it re-engages: numerics.release_band). The same
- * procedure, at compile time, is fmcc/schemes/function_modes/fallback/search.py. */
+ * variable may go before it re-engages: numerics.release_band) and
+ * limit_held_by (per velocity limit, the position limit on its joint whose
+ * hold implies it; -1: none). The same procedure, at compile time, is
+ * fmcc/schemes/function_modes/fallback/search.py. */
 #ifndef FMCC_MODES_LIMITS_H
 #define FMCC_MODES_LIMITS_H
 
@@ -148,10 +150,35 @@ static int dense_substitution_passes(const real *A, const real *row, int slot, r
     return fmcc_substitution_passes(CTL_M, A, row, slot, tolerance, trial, column);
 }
 
+/* The limit whose row and hold stand for active limit i: the position
+ * limit on its joint where i is a velocity limit and that one is engaged too
+ * (a joint held at its position bound has zero speed: the two share one
+ * slot), else i (fallback/search.py, holder_of) */
+static int limit_holder(const ctl_state *state, int i)
+{
+    const int partner = limit_held_by[i];
+    return partner >= 0 && state->limit_active[partner] ? partner : i;
+}
+
+/* The role slot limit i's row took in this step; -1: none yet */
+static int slot_of(const ctl_output *out, int i)
+{
+    int s;
+    for (s = 0; s < CTL_N; ++s) {
+        if (out->displaced_by[s] == i) {
+            return s;
+        }
+    }
+    return -1;
+}
+
 /* The priority fallback (Section III-C): every active limit, in priority
  * order, takes the row of the lowest-priority slot whose substitution passes
  * the rank test; u is substituted in place, slots[k] is the k-th substituted
- * slot. Dense (A not NULL: the role rows, row-major, substituted in place) the
+ * slot. A velocity limit and the position limit on its joint, engaged
+ * together, take one slot, at the turn of the first of them, with the
+ * position limit's row and hold (limit_holder); displaced_by names the
+ * position limit. Dense (A not NULL: the role rows, row-major, substituted in place) the
  * test factors each trial. Structured (A NULL, r1 not NULL) a substitution is
  * a rank-one change: with c = A^-1 e_slot and the Sherman-Morrison
  * denominator d = l . c, T^-1 e_slot = c / d, so the same test reads
@@ -166,14 +193,18 @@ static int fallback(ctl_state *state, ctl_output *out, const real *dq, const rea
 #endif
     *count = 0;
     for (i = 0; i < CTL_L; ++i) {
-        int side = state->limit_active[i], slot;
+        int side = state->limit_active[i], slot, holder;
         real u_limit;
         if (!side) {
             continue;
         }
         status |= CTL_LIMIT_ACTIVE;
-        limit_row(i, T_L, blocks, row);
-        u_limit = hold_command(out, i, side, row, dq);
+        holder = limit_holder(state, i);
+        if (slot_of(out, holder) >= 0) {
+            continue;   /* a pair's second turn: its slot is taken already */
+        }
+        limit_row(holder, T_L, blocks, row);
+        u_limit = hold_command(out, holder, state->limit_active[holder], row, dq);
         /* count < S unless every slot is taken (S = N; S = L leaves none of
          * the limits): the candidate's rank-one rows fit, and without a free
          * slot there is no candidate */
@@ -216,7 +247,7 @@ static int fallback(ctl_state *state, ctl_output *out, const real *dq, const rea
         }
 #endif
         u[slot] = u_limit;
-        out->displaced_by[slot] = i;
+        out->displaced_by[slot] = holder;
         slots[(*count)++] = slot;
     }
     return status;

@@ -118,6 +118,9 @@ static const real limit_K_p[CTL_L] = { FMCC_C(600.0), FMCC_C(600.0), FMCC_C(600.
 static const real limit_K_v[CTL_L] = { FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0), FMCC_C(70.0) };
 /* the release band (numerics.release_band) */
 static const real limit_band[CTL_L] = { FMCC_C(0.0006000000000000001), FMCC_C(0.0006000000000000001), FMCC_C(0.0007000000000000002), FMCC_C(0.0007000000000000002), FMCC_C(0.0007), FMCC_C(0.0007), FMCC_C(0.0008), FMCC_C(0.0008), FMCC_C(0.0008), FMCC_C(0.0008), FMCC_C(0.0057946000000000004), FMCC_C(0.0057946000000000004) };
+/* per velocity limit, the position limit on its joint whose hold implies
+ * it where both are engaged (-1: none) */
+static const int limit_held_by[CTL_L] = { -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1 };
 
 /* aTv's square blocks (fmcc_modes_structured.h): block b has size
  * block_size[b], arm coordinates block_index[block_first[b] ...] (rows) and

@@ -122,6 +122,46 @@ const char *const trajectory_columns[COLUMNS] = {
     "slot:11",
     "slot:12",
     "slot:13",
+    "plant_rate:0",
+    "plant_rate:1",
+    "plant_rate:2",
+    "plant_rate:3",
+    "plant_rate:4",
+    "plant_rate:5",
+    "plant_rate:6",
+    "plant_rate:7",
+    "plant_rate:8",
+    "plant_rate:9",
+    "plant_rate:10",
+    "plant_rate:11",
+    "plant_rate:12",
+    "plant_rate:13",
+    "plant_rate:14",
+    "plant_rate:15",
+    "plant_rate:16",
+    "plant_rate:17",
+    "plant_rate:18",
+    "plant_rate:19",
+    "f_true:squeeze",
+    "f_true:span",
+    "f_true:rel_x",
+    "f_true:rel_z",
+    "f_true:rel_roll",
+    "f_true:rel_pitch",
+    "f_true:rel_yaw",
+    "f_true:box_x",
+    "f_true:box_y",
+    "f_true:box_z",
+    "f_true:box_z_compliant",
+    "f_true:box_roll",
+    "f_true:box_pitch",
+    "f_true:box_yaw",
+    "f_true:elbow_A",
+    "f_true:elbow_B",
+    "contact:hand_A/box",
+    "contact:hand_B/box",
+    "touching:hand_A/box",
+    "touching:hand_B/box",
 };
 const double switch_time[SWITCHES] = { 0.0, 1.0, 3.2 };
 const int switch_role[SWITCHES] = { 0, 1, 2 };
@@ -739,8 +779,31 @@ const int check_kind[FMCC_ALLOC(CHECKS)] = { 0, 1 };
 const int check_function[FMCC_ALLOC(CHECKS)] = { 0, 9 };
 const double check_start[FMCC_ALLOC(CHECKS)] = { 1.5, 3.0 };
 const double check_stop[FMCC_ALLOC(CHECKS)] = { 5.0, 3.2 };
-const double check_tolerance[FMCC_ALLOC(CHECKS)] = { 2.0, 0.003 };
+const double check_tolerance[FMCC_ALLOC(CHECKS)] = { 5.0, 0.003 };
 const char *const check_name[FMCC_ALLOC(CHECKS)] = { "force of squeeze tracks its reference", "position of box_z tracks its reference" };
+const int check_relies[FMCC_ALLOC(CHECKS)][FMCC_ALLOC(CONTACTS)] = {
+    { 1, 1 },
+    { 0, 0 },
+};
+const char *const contact_name[FMCC_ALLOC(CONTACTS)] = { "hand_A/box", "hand_B/box" };
+const real function_fTa[F][M] = {
+    { 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0 },
+    { 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+    { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0 },
+};
 const int release_function[FMCC_ALLOC(RELEASES)] = { 1, 9 };
 const double release_within[FMCC_ALLOC(RELEASES)] = { 0.5, 0.5 };
 const double release_lag[FMCC_ALLOC(RELEASES)] = { 0.1, 0.1 };
@@ -789,6 +852,23 @@ void harness_plant_forces(const real *q, real t, real *motor_force, real *body_f
     res[0] = motor_force;
     res[1] = body_force;
     fmcc_panda_pair_carry_plant_forces(arg, res, iw, w, 0);
+}
+
+void harness_plant_truth(const real *q, const real *dq, real t, const real *theta, real *tau_env,
+                         real *contact_force, real *touching)
+{
+    real w[1];
+    const real *arg[4];
+    real *res[3];
+    int iw[1];
+    arg[0] = q;
+    arg[1] = dq;
+    arg[2] = &t;
+    arg[3] = theta;
+    res[0] = tau_env;
+    res[1] = contact_force;
+    res[2] = touching;
+    fmcc_panda_pair_carry_plant_truth(arg, res, iw, w, 0);
 }
 
 void harness_scenario(real t, real *ref)

@@ -18,6 +18,7 @@ typedef fmcc_panda_pair_carry_output ctl_output;
 #define ctl_default_input fmcc_panda_pair_carry_default_input
 #define ctl_step fmcc_panda_pair_carry_step
 #define ctl_step_dense fmcc_panda_pair_carry_step_dense
+#define ctl_function_name fmcc_panda_pair_carry_function_name
 #define ctl_role_name fmcc_panda_pair_carry_role_name
 #define ctl_limit_name fmcc_panda_pair_carry_limit_name
 #define CTL_ROLES FMCC_PANDA_PAIR_CARRY_ROLES
@@ -35,9 +36,15 @@ typedef fmcc_panda_pair_carry_output ctl_output;
 #define N 14
 #define PLANT 20
 #define BODY_FORCES 3
+/* the plant's contacts: its springs, then its free-body contacts */
+#define CONTACTS 2
 /* the trajectory's columns: t, role, status, plant coordinates, currents,
- * function positions, forces and references, limit values, displacements */
-#define COLUMNS (3 + PLANT + M + 3 * F + L + N)
+ * function positions, forces and references, limit values, displacements;
+ * then the plant's truth: its coordinates' rates, each function's true
+ * force, each contact's force and whether it touches */
+#define COLUMNS (3 + PLANT + M + 3 * F + L + N + PLANT + F + 2 * CONTACTS)
+/* the controller's pivot tolerance, for the true forces' solve */
+#define PIVOT_TOLERANCE 1e-09
 
 /* the scenario */
 #define STEPS 5000L

@@ -283,22 +283,45 @@ int fmcc_varm_repeat(long count)
     return 0;
 }
 
+static const char fmcc_varm_usage[] =
+    "usage: harness [OPTION]\n"
+    "  (none)              run the closed loop and its checks (\"N passed, N failed\")\n"
+    "  --csv FILE          the same, writing the run to FILE as CSV\n"
+    "  --trajectory FILE   the same, writing its trajectory to FILE\n"
+    "  --eval              tau, ds/dt, the accelerations and H at states and goals on stdin\n"
+    "  --repeat N          the controller N times from the initial state\n"
+    "  --bench [N]         time N controller steps\n"
+    "  -h, --help          this text\n"
+    "Exit 0, 1 on a failed check, 2 on a usage error.\n";
+
+/* The command line: an option with as many arguments as it takes, else
+ * the usage on stderr and exit 2, running nothing. */
 int fmcc_varm_main(int argc, char **argv)
 {
-    if (argc >= 3 && strcmp(argv[1], "--repeat") == 0) {
+    const char *option = argc >= 2 ? argv[1] : "";
+    if (strcmp(option, "-h") == 0 || strcmp(option, "--help") == 0) {
+        fputs(fmcc_varm_usage, stdout);
+        return 0;
+    }
+    if (argc == 1) {
+        return fmcc_varm_run(NULL, NULL);
+    }
+    if (argc == 3 && strcmp(option, "--repeat") == 0) {
         return fmcc_varm_repeat(atol(argv[2]));
     }
-    if (argc >= 2 && strcmp(argv[1], "--eval") == 0) {
+    if (argc == 2 && strcmp(option, "--eval") == 0) {
         return fmcc_varm_eval(stdin, stdout);
     }
-    if (argc >= 2 && strcmp(argv[1], "--bench") == 0) {
-        return fmcc_varm_bench(argc >= 3 ? atol(argv[2]) : FMCC_VARM_BENCH_MAX);
+    if (argc <= 3 && strcmp(option, "--bench") == 0) {
+        return fmcc_varm_bench(argc == 3 ? atol(argv[2]) : FMCC_VARM_BENCH_MAX);
     }
-    if (argc >= 3 && strcmp(argv[1], "--csv") == 0) {
+    if (argc == 3 && strcmp(option, "--csv") == 0) {
         return fmcc_varm_run(argv[2], NULL);
     }
-    if (argc >= 3 && strcmp(argv[1], "--trajectory") == 0) {
+    if (argc == 3 && strcmp(option, "--trajectory") == 0) {
         return fmcc_varm_run(NULL, argv[2]);
     }
-    return fmcc_varm_run(NULL, NULL);
+    fprintf(stderr, "harness: unknown option or wrong arguments: %s\n", option);
+    fputs(fmcc_varm_usage, stderr);
+    return 2;
 }

@@ -36,6 +36,7 @@ extern "C" {
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
+#define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_fmin CASADI_PREFIX(fmin)
 #define casadi_s0 CASADI_PREFIX(s0)
@@ -629,6 +630,124 @@ int fmcc_two_robot_1d_plant_forces_work(casadi_int *sz_arg, casadi_int* sz_res, 
 int fmcc_two_robot_1d_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fmcc_two_robot_1d_plant_truth:(P[2],dP[2],t,theta[10])->(tau_env[2],contact_force,touching) */
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw;
+  (void)w;
+  (void)mem;
+  casadi_real a0, a1, a2, a3, a4, a5;
+  a0=FMCC_C(0.);
+  a1=FMCC_C(1.0000000000000001e-01);
+  a2=arg[0]? arg[0][1] : 0;
+  a3=arg[0]? arg[0][0] : 0;
+  a2=(a2-a3);
+  a1=(a1-a2);
+  a2=(a0<a1);
+  a3=FMCC_C(2000.);
+  a4=arg[3]? arg[3][8] : 0;
+  a3=(a3*a4);
+  a3=(a3*a1);
+  a1=FMCC_C(5.);
+  a4=arg[1]? arg[1][1] : 0;
+  a5=arg[1]? arg[1][0] : 0;
+  a4=(a4-a5);
+  a1=(a1*a4);
+  a3=(a3-a1);
+  a3=casadi_fmax(a3,a0);
+  a0=(-a3);
+  a0=(a2?a0:0);
+  if (res[0]!=0) res[0][0]=a0;
+  a3=(a2?a3:0);
+  if (res[0]!=0) res[0][1]=a3;
+  if (res[1]!=0) res[1][0]=a3;
+  a3=FMCC_C(1.);
+  a2=(a2?a3:0);
+  if (res[2]!=0) res[2][0]=a2;
+  return 0;
+}
+
+int fmcc_two_robot_1d_plant_truth(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f4(arg, res, iw, w, mem);
+}
+
+int fmcc_two_robot_1d_plant_truth_checkout(void) {
+  return 0;
+}
+
+void fmcc_two_robot_1d_plant_truth_release(int mem) {
+  (void)mem;
+}
+
+void fmcc_two_robot_1d_plant_truth_incref(void) {
+}
+
+void fmcc_two_robot_1d_plant_truth_decref(void) {
+}
+
+casadi_int fmcc_two_robot_1d_plant_truth_n_in(void) { return 4;}
+
+casadi_int fmcc_two_robot_1d_plant_truth_n_out(void) { return 3;}
+
+casadi_real fmcc_two_robot_1d_plant_truth_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+const char* fmcc_two_robot_1d_plant_truth_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "P";
+    case 1: return "dP";
+    case 2: return "t";
+    case 3: return "theta";
+    default: return 0;
+  }
+}
+
+const char* fmcc_two_robot_1d_plant_truth_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau_env";
+    case 1: return "contact_force";
+    case 2: return "touching";
+    default: return 0;
+  }
+}
+
+const casadi_int* fmcc_two_robot_1d_plant_truth_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s2;
+    default: return 0;
+  }
+}
+
+const casadi_int* fmcc_two_robot_1d_plant_truth_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    default: return 0;
+  }
+}
+
+int fmcc_two_robot_1d_plant_truth_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 3;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+int fmcc_two_robot_1d_plant_truth_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

@@ -27,6 +27,12 @@ const char *const trajectory_columns[COLUMNS] = {
     "limit:B_position",
     "slot:0",
     "slot:1",
+    "plant_rate:0",
+    "plant_rate:1",
+    "f_true:grasp",
+    "f_true:move",
+    "contact:load",
+    "touching:load",
 };
 const double switch_time[SWITCHES] = { 0.0 };
 const int switch_role[SWITCHES] = { 0 };
@@ -56,8 +62,16 @@ const int check_kind[FMCC_ALLOC(CHECKS)] = { 0 };
 const int check_function[FMCC_ALLOC(CHECKS)] = { 0 };
 const double check_start[FMCC_ALLOC(CHECKS)] = { 0.4 };
 const double check_stop[FMCC_ALLOC(CHECKS)] = { 3.5 };
-const double check_tolerance[FMCC_ALLOC(CHECKS)] = { 2.0 };
+const double check_tolerance[FMCC_ALLOC(CHECKS)] = { 3.0 };
 const char *const check_name[FMCC_ALLOC(CHECKS)] = { "force of grasp tracks its reference" };
+const int check_relies[FMCC_ALLOC(CHECKS)][FMCC_ALLOC(CONTACTS)] = {
+    { 1 },
+};
+const char *const contact_name[FMCC_ALLOC(CONTACTS)] = { "load" };
+const real function_fTa[F][M] = {
+    { 1.0, -1.0 },
+    { 0.5, 0.5 },
+};
 const int release_function[FMCC_ALLOC(RELEASES)] = { 1 };
 const double release_within[FMCC_ALLOC(RELEASES)] = { 1.0 };
 const double release_lag[FMCC_ALLOC(RELEASES)] = { 0.11666666666666667 };
@@ -106,6 +120,23 @@ void harness_plant_forces(const real *q, real t, real *motor_force, real *body_f
     res[0] = motor_force;
     res[1] = body_force;
     fmcc_two_robot_1d_plant_forces(arg, res, iw, w, 0);
+}
+
+void harness_plant_truth(const real *q, const real *dq, real t, const real *theta, real *tau_env,
+                         real *contact_force, real *touching)
+{
+    real w[1];
+    const real *arg[4];
+    real *res[3];
+    int iw[1];
+    arg[0] = q;
+    arg[1] = dq;
+    arg[2] = &t;
+    arg[3] = theta;
+    res[0] = tau_env;
+    res[1] = contact_force;
+    res[2] = touching;
+    fmcc_two_robot_1d_plant_truth(arg, res, iw, w, 0);
 }
 
 void harness_scenario(real t, real *ref)

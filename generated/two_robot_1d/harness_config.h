@@ -18,6 +18,7 @@ typedef fmcc_two_robot_1d_output ctl_output;
 #define ctl_default_input fmcc_two_robot_1d_default_input
 #define ctl_step fmcc_two_robot_1d_step
 #define ctl_step_dense fmcc_two_robot_1d_step_dense
+#define ctl_function_name fmcc_two_robot_1d_function_name
 #define ctl_role_name fmcc_two_robot_1d_role_name
 #define ctl_limit_name fmcc_two_robot_1d_limit_name
 #define CTL_ROLES FMCC_TWO_ROBOT_1D_ROLES
@@ -35,9 +36,15 @@ typedef fmcc_two_robot_1d_output ctl_output;
 #define N 2
 #define PLANT 2
 #define BODY_FORCES 1
+/* the plant's contacts: its springs, then its free-body contacts */
+#define CONTACTS 1
 /* the trajectory's columns: t, role, status, plant coordinates, currents,
- * function positions, forces and references, limit values, displacements */
-#define COLUMNS (3 + PLANT + M + 3 * F + L + N)
+ * function positions, forces and references, limit values, displacements;
+ * then the plant's truth: its coordinates' rates, each function's true
+ * force, each contact's force and whether it touches */
+#define COLUMNS (3 + PLANT + M + 3 * F + L + N + PLANT + F + 2 * CONTACTS)
+/* the controller's pivot tolerance, for the true forces' solve */
+#define PIVOT_TOLERANCE 1e-09
 
 /* the scenario */
 #define STEPS 35000L
