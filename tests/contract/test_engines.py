@@ -91,7 +91,8 @@ def test_the_c_engine_gives_the_reference_s_figures_for_two_robot_1d(tmp_path):
     # issue 28: the plant's true grasp force is 2.277 N off at B's limit (1.35 s):
     # the estimate counts the motors' friction and inertia error as the load's
     assert check["plant_worst_error"] == pytest.approx(2.277, abs=1e-3)
-    assert check["worst_error"] == check["plant_worst_error"] and not check["passed"]
+    # within the spec's 3 N, set on the truth
+    assert check["worst_error"] == check["plant_worst_error"] and check["passed"]
     assert figures["samples"] == 35000
 
 

@@ -25,5 +25,5 @@ def test_the_report_holds_the_limit_drives(tmp_path):
     result = run_in_process("report", ROOT / "specs" / "two_robot_1d.yaml", "-o", page)
     assert result.returncode == 0, result.stderr
     text = page.read_text()
-    assert "Limit drives (make test's, the harness's --drives): 2 passed, 0 failed" in text
+    assert "Limit drives (make test's, the harness's --drives): 3 passed, 0 failed" in text
     assert "<td>limit B_position driven into its bound</td>" in text and ">None<" not in text
