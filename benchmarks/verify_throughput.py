@@ -38,8 +38,9 @@ def main() -> None:
     loaded = load(args.spec)
     path, ir = built_harness(loaded, lambda: loaded.scheme.analyse(loaded))
     harness = path.read_bytes()
-    jobs = [campaign.Job(i, tuple(draw(loaded.spec.uncertainty, ir.M, args.seed, i).harness_arguments(ir.M)))
-            for i in range(args.samples)]
+    def job(i):
+        return campaign.Job(i, tuple(draw(loaded.spec.uncertainty, ir.M, args.seed, i).harness_arguments(ir.M)))
+    jobs = [job(i) for i in range(args.samples)]   # the plain loop's; the campaign draws its own
     walls: dict[str, list[float]] = {"plain": [], 1: [], 2: []}
     for round_ in range(1, args.rounds + 1):
         start = time.perf_counter()
@@ -51,7 +52,7 @@ def main() -> None:
                 start = time.perf_counter()
                 connection = campaign.connect(None, workers)
                 startup = time.perf_counter() - start
-                ran = campaign.run(jobs, harness, parse_output, results, connection, None,
+                ran = campaign.run(args.samples, job, harness, parse_output, results, connection, None,
                                    progress_bar(args.samples, "samples", io.StringIO()))   # no bar
             walls[workers].append(ran["wall_s"])
         print(f"round {round_}: plain loop {walls['plain'][-1]:.2f} s, Dask 1 worker {walls[1][-1]:.2f} s, "

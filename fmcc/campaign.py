@@ -1,12 +1,18 @@
 """``fmcc verify``'s engine (docs/verify.md): a campaign of closed-loop
-samples of a built harness on Dask, its results file, and its statistics.
+samples of a built harness on Dask, and its statistics; its results file is
+:mod:`fmcc.campaign_file`'s.
 
 * **Dask.** Without a scheduler address, a ``LocalCluster`` of one
-  single-threaded worker process per core; with one, that cluster. The
-  harness's bytes are scattered to the workers once; each task runs a batch
-  of samples (:data:`BATCHES_PER_WORKER` batches per worker, so that the
-  scheduler's overhead per task is shared by many samples and the last
-  batches still balance the load).
+  single-threaded worker process per core; with one (``tcp://`` only), that
+  cluster. The harness's bytes are scattered to the workers once; each task
+  runs a batch of samples (:data:`BATCHES_PER_WORKER` batches per worker, so
+  that the scheduler's overhead per task is shared by many samples and the
+  last batches still balance the load).
+* **Memory does not grow with the samples asked for.** The samples are
+  drawn batch by batch as the batches are submitted, and only
+  :data:`IN_FLIGHT_PER_WORKER` batches per worker are in flight: a campaign
+  of 10^9 samples starts at once, as one of 10 does. (The results that
+  finish are kept, for the statistics.)
 * **Nothing finished is lost.** Each batch's results are appended to the
   results file (JSON lines, a header first) as it arrives. On Ctrl-C the
   campaign stops, cancels what is pending and keeps the file; ``--resume``
@@ -18,8 +24,9 @@ samples of a built harness on Dask, its results file, and its statistics.
 from __future__ import annotations
 
 import hashlib
-import json
+import itertools
 import os
+import re
 import signal
 import stat
 import subprocess
@@ -27,23 +34,42 @@ import tempfile
 import threading
 import time
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Callable, Iterable
+from typing import Callable, Iterator
 
-from fmcc import jsonout
+from fmcc.campaign_file import FORMAT, MAX_SAMPLES, ResultsFile  # noqa: F401  (the campaign's file)
 from fmcc.errors import Refused
-from fmcc.outputs import write_text
 
 #: batches per worker (module docstring)
 BATCHES_PER_WORKER = 32
+#: a default batch's samples at most, so that a batch's memory does not grow
+#: with the campaign (--batch may ask for up to MAX_BATCH)
+DEFAULT_BATCH_MAX = 64
+#: batches submitted ahead per worker: enough that none waits for the next
+IN_FLIGHT_PER_WORKER = 2
+#: the most samples --batch may put in one task
+MAX_BATCH = 10_000
+#: a LocalCluster's workers at most, per core: more only share the cores
+#: (and 10^5 processes never finish starting)
+WORKERS_PER_CORE = 4
+#: the largest seed: a signed 64-bit integer, which every JSON reader and C
+#: holds (NumPy's Philox would take a key below 2^128)
+MAX_SEED = 2 ** 63 - 1
 #: seconds to wait for a scheduler that does not answer
 CONNECT_TIMEOUT = 10.0
+#: --connect-timeout's largest value (s): an hour
+MAX_CONNECT_TIMEOUT = 3600.0
 #: a sample's harness run may take this long (s) before it counts as failed
 SAMPLE_TIMEOUT = 600.0
 #: seconds between looks for Ctrl-C while a campaign waits for its results
 STOP_POLL = 0.25
-#: the results file's format
-FORMAT = 1
+#: the scheduler addresses a campaign takes: TCP. tls:// needs certificates
+#: fmcc does not take; ucx:// needs ucx-py; inproc:// is this process's only
+_ADDRESS = re.compile(r"(?:tcp://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.-]{0,252}):([0-9]{1,5})")
+
+
+def max_workers() -> int:
+    """The most workers a LocalCluster may have here."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
 
 
 @dataclass(frozen=True)
@@ -86,9 +112,66 @@ def run_batch(harness: bytes, digest: str, jobs: list[Job], parse: Callable[[str
     return results
 
 
-def batches(jobs: list[Job], workers: int, size: int | None = None) -> list[list[Job]]:
-    size = size or max(1, -(-len(jobs) // (BATCHES_PER_WORKER * max(1, workers))))
-    return [jobs[k:k + size] for k in range(0, len(jobs), size)]
+def default_batch(pending: int, workers: int) -> int:
+    """Samples per task: :data:`BATCHES_PER_WORKER` tasks per worker, at most
+    :data:`DEFAULT_BATCH_MAX` samples each."""
+    return max(1, min(DEFAULT_BATCH_MAX, -(-pending // (BATCHES_PER_WORKER * max(1, workers)))))
+
+
+def batches(samples: int, done, size: int, job: Callable[[int], Job]) -> Iterator[list[Job]]:
+    """The batches of the samples below ``samples`` not in ``done``, each
+    drawn (``job(index)``) only when it is asked for: nothing is made for
+    the samples of batches not yet submitted."""
+    pending = (index for index in range(samples) if index not in done)
+    while True:
+        indices = list(itertools.islice(pending, size))
+        if not indices:
+            return
+        yield [job(index) for index in indices]
+
+
+def check_address(address: str) -> str:
+    """A ``--scheduler`` address the campaign can connect to (a Refused otherwise)."""
+    match = _ADDRESS.fullmatch(address)
+    if not match or not 1 <= int(match[2]) <= 65535:
+        scheme = address.split("://", 1)[0] + "://" if "://" in address else None
+        why = "its port is not from 1 to 65535" if match else {
+            "tls://": "tls:// needs certificates, which fmcc does not take", "ucx://": "ucx:// needs ucx-py",
+            "inproc://": "inproc:// reaches only this process"}.get(scheme, "not an address of that form")
+        raise Refused(f"--scheduler {address[:80]!r}: fmcc verify connects to tcp://HOST:PORT or HOST:PORT "
+                      f"(a port from 1 to 65535) only; {why}")
+    return address
+
+
+def _probe(address: str, timeout: float) -> None:
+    """Whether ``address`` answers as a Dask scheduler within ``timeout``:
+    distributed's own connect, under a deadline of our own. Its handshake
+    reads without a timeout, so a listener that sends a frame's length and
+    then nothing would hold the campaign for ever; and one that sends
+    garbage raises what distributed does not catch (MemoryError for a huge
+    length, struct.error, ValueError)."""
+    import asyncio
+    from distributed.comm import connect as comm_connect
+
+    async def handshake():
+        comm = await asyncio.wait_for(comm_connect(address, timeout=timeout), timeout)
+        await comm.close()
+
+    try:
+        asyncio.run(handshake())
+    except (asyncio.TimeoutError, TimeoutError):
+        raise Refused(f"cannot reach the Dask scheduler at {address} within {timeout:g} s "
+                      "(no answer, or not a Dask scheduler's)") from None
+    except OSError as error:   # refused, unreachable, reset: distributed retried until the timeout
+        raise Refused(f"cannot reach the Dask scheduler at {address} within {timeout:g} s "
+                      f"({type(error).__name__}: {_first_line(error)})") from error
+    except Exception as error:   # whatever the listener sent, it is not a scheduler fmcc can use
+        raise Refused(f"{address} does not answer as a Dask scheduler "
+                      f"({type(error).__name__}: {_first_line(error)})") from error
+
+
+def _first_line(error: BaseException) -> str:
+    return str(error).splitlines()[0][:120] if str(error) else "no answer"
 
 
 def connect(scheduler: str | None, workers: int | None, timeout: float = CONNECT_TIMEOUT):
@@ -102,11 +185,13 @@ def connect(scheduler: str | None, workers: int | None, timeout: float = CONNECT
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                processes=True, dashboard_address=None, silence_logs=logging.ERROR)
         return Client(cluster), cluster
+    check_address(scheduler)
+    _probe(scheduler, timeout)
     try:
         client = Client(scheduler, timeout=timeout)
-    except (OSError, TimeoutError, ValueError) as error:
+    except Exception as error:   # it answered the probe a moment ago: whatever it is now, one line
         raise Refused(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s "
-                      f"({type(error).__name__}: {str(error).splitlines()[0] if str(error) else 'no answer'})") from None
+                      f"({type(error).__name__}: {_first_line(error)})") from error
     # A scheduler without workers would queue the campaign for ever; and the
     # batches are cut for the workers there when it starts.
     try:
@@ -119,83 +204,49 @@ def connect(scheduler: str | None, workers: int | None, timeout: float = CONNECT
     return client, None
 
 
-class ResultsFile:
-    """The campaign's results, one JSON line per sample after a header."""
-
-    def __init__(self, path: Path, header: dict, resume: bool):
-        """Reads and checks the file; nothing is written before :meth:`start`."""
-        self.path = Path(path)
-        self.header = header
-        self.done: dict[int, dict] = {}
-        if self.path.exists():
-            if not resume:
-                raise Refused(f"{self.path} holds a campaign already: --resume to continue it, "
-                              "or another --results path")
-            lines = self.path.read_text(encoding="utf-8").splitlines()
-            found = json.loads(lines[0]) if lines else {}
-            if found != header:
-                raise Refused(f"{self.path} is another campaign's (its spec, overrides, seed or "
-                              "uncertainty differ): another --results path")
-            for line in lines[1:]:
-                try:
-                    result = json.loads(line)
-                except json.JSONDecodeError:
-                    break   # a line cut by a kill: that sample runs again
-                self.done[result["index"]] = result
-
-    def start(self) -> None:
-        """The header and the whole lines read (a cut last line dropped)."""
-        self._rewrite(self.header)
-
-    def _rewrite(self, header: dict) -> None:
-        """The header and the whole lines read (a cut last line dropped),
-        atomically by the output rule (fmcc.outputs: an exclusive scratch
-        file of a random name, never a fixed one a link could be planted at)."""
-        lines = [jsonout.dumps(header)] + [jsonout.dumps(self.done[index]) for index in sorted(self.done)]
-        write_text("--results", self.path, "results", "\n".join(lines) + "\n")
-
-    def append(self, results: Iterable[dict]) -> None:
-        # never through a link planted since the rewrite
-        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC)
-        with open(fd, "a", encoding="utf-8") as handle:
-            for result in results:
-                self.done[result["index"]] = result
-                handle.write(jsonout.dumps(result) + "\n")
-            handle.flush()
-            os.fsync(handle.fileno())
+def _worker_count(client) -> int:
+    try:
+        info = client.scheduler_info(n_workers=-1)   # every worker, not the first few
+    except TypeError:   # a distributed without the argument
+        info = client.scheduler_info()
+    return len(info["workers"])
 
 
-def run(jobs: list[Job], harness: bytes, parse, results: ResultsFile, connection, batch: int | None,
-        progress) -> dict:
-    """Run the jobs ``results`` lacks on Dask (``connection``, of
-    :func:`connect`, closed at the end); returns how it went (wall time,
-    workers, whether it was interrupted)."""
+def run(samples: int, job: Callable[[int], Job], harness: bytes, parse, results: ResultsFile, connection,
+        batch: int | None, progress) -> dict:
+    """Run the samples below ``samples`` that ``results`` lacks on Dask
+    (``connection``, of :func:`connect`, closed at the end), sample ``i``
+    being ``job(i)``; returns how it went (wall time, workers, whether it
+    was interrupted)."""
     from distributed import wait
-    pending = [job for job in jobs if job.index not in results.done]
     client, cluster = connection
     interrupted, count, finished = False, 0, 0
     results.start()
     start = time.perf_counter()
     try:
-        try:
-            info = client.scheduler_info(n_workers=-1)   # every worker, not the first few
-        except TypeError:   # a distributed without the argument
-            info = client.scheduler_info()
-        count = len(info["workers"])
+        count = _worker_count(client)
         digest = hashlib.sha256(harness).hexdigest()
         shipped = client.scatter(harness, broadcast=True)
-        futures = [client.submit(run_batch, shipped, digest, group, parse, pure=False)
-                   for group in batches(pending, count, batch)]
-        progress.update(len(jobs) - len(pending))
+        already = len(results.done)   # every index read is below samples (campaign_file.read)
+        groups = batches(samples, results.done, batch or default_batch(samples - already, count), job)
+        progress.update(already)
         # Ctrl-C sets a flag, checked between results: raised as KeyboardInterrupt
         # it could land inside distributed's own code and be lost there (seen: a
         # campaign that ran on to its end)
         stop = threading.Event()
         main = threading.current_thread() is threading.main_thread()   # only it may take signals
         previous = signal.signal(signal.SIGINT, lambda *_: stop.set()) if main else None
+        waiting: set = set()
         try:
-            waiting = set(futures)
-            while waiting and not stop.is_set():
+            while not stop.is_set():
+                # a few batches ahead per worker, the workers that joined since counted
+                while len(waiting) < IN_FLIGHT_PER_WORKER * max(1, count):
+                    group = next(groups, None)
+                    if group is None:
+                        break
+                    waiting.add(client.submit(run_batch, shipped, digest, group, parse, pure=False))
+                if not waiting:
+                    break
                 try:
                     finished_now, waiting = wait(waiting, timeout=STOP_POLL, return_when="FIRST_COMPLETED")
                 except TimeoutError:
@@ -205,12 +256,14 @@ def run(jobs: list[Job], harness: bytes, parse, results: ResultsFile, connection
                     results.append(done)
                     finished += len(done)
                     progress.update(len(done))
+                if finished_now:
+                    count = _worker_count(client)
         finally:
             if main:
                 signal.signal(signal.SIGINT, previous)
         if stop.is_set():
             interrupted = True
-            for future in futures:
+            for future in waiting:
                 future.cancel()
     finally:
         wall = time.perf_counter() - start

@@ -68,14 +68,19 @@ def _parser() -> argparse.ArgumentParser:
                         help="mujoco: the run on MuJoCo as well, with its rendered frames (docs/mujoco.md)")
     verify = spec_command("verify", "a Monte Carlo campaign of the spec's uncertainty section on "
                           "Dask (docs/verify.md)")
-    verify.add_argument("--samples", type=int, help="how many samples (with --replay: none)")
-    verify.add_argument("--seed", type=int, default=0, help="the campaign's seed (default 0)")
+    # the numbers are read and bounded by _verify, so that a bad one is one
+    # line (argparse's own errors print its usage too)
+    verify.add_argument("--samples", metavar="N", help="how many samples, 1 to 10^9 (with --replay: none)")
+    verify.add_argument("--seed", metavar="S", default="0",
+                        help="the campaign's seed, 0 to 2^63-1 (default 0)")
     verify.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                         help="an existing Dask cluster (default: a LocalCluster, one worker per core)")
-    verify.add_argument("--workers", type=int, help="the LocalCluster's workers (default: one per core)")
-    verify.add_argument("--batch", type=int, help="samples per task (default: 8 tasks per worker)")
-    verify.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
-                        help="how long to wait for --scheduler to answer (default 10 s)")
+    verify.add_argument("--workers", metavar="K",
+                        help="the LocalCluster's workers (default: one per core; at most four per core)")
+    verify.add_argument("--batch", metavar="B",
+                        help="samples per task, 1 to 10000 (default: 32 tasks per worker, at most 64 each)")
+    verify.add_argument("--connect-timeout", default="10", metavar="S",
+                        help="how long to wait for --scheduler to answer (default 10 s, at most 3600)")
     verify.add_argument("--results", metavar="FILE",
                         help="the results, written as they arrive (default: NAME.campaign.jsonl)")
     verify.add_argument("--resume", action="store_true", help="continue the campaign in --results")
@@ -217,10 +222,62 @@ def _report(args) -> int:
     return 0
 
 
-def _verify(args) -> int:
+def _whole(option: str, text: str | None, low: int, high: int, high_text: str | None = None) -> int | None:
+    """``option``'s whole number, from ``low`` to ``high``, or a Refused
+    (one line); None when not given. ASCII digits only: ``int`` would take
+    ``1_000`` and other scripts' digits."""
     import re
+    if text is None:
+        return None
+    if not re.fullmatch(r"[0-9]{1,20}", text) or not low <= int(text) <= high:
+        raise Refused(f"{option} takes a whole number from {low} to {high_text or high}, not {text[:40]!r}")
+    return int(text)
+
+
+def _seconds(option: str, text: str, high: float) -> float:
+    """``option``'s seconds: a finite number > 0, at most ``high``."""
+    import math
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0 < value <= high):
+        raise Refused(f"{option} takes seconds, a finite number > 0 and at most {high:g}, not {text[:40]!r}")
+    return value
+
+
+def _verify_numbers(args) -> None:
+    """verify's numbers read and bounded (fmcc.campaign's limits), before the spec is read."""
+    from fmcc import campaign
+    args.samples = _whole("--samples", args.samples, 1, campaign.MAX_SAMPLES, "10^9")
+    args.seed = _whole("--seed", args.seed, 0, campaign.MAX_SEED, "2^63-1")
+    args.batch = _whole("--batch", args.batch, 1, campaign.MAX_BATCH)
+    args.connect_timeout = _seconds("--connect-timeout", args.connect_timeout, campaign.MAX_CONNECT_TIMEOUT)
+    if args.scheduler is not None:
+        campaign.check_address(args.scheduler)
+        if args.workers is not None:
+            raise Refused("--workers is for the LocalCluster: a --scheduler's cluster has the workers started on it")
+    most = campaign.max_workers()
+    args.workers = _whole("--workers", args.workers, 1, most, f"{most} (four per core here)")
+
+
+def _replay_of(text: str) -> tuple[int, int]:
+    """--replay's SEED:INDEX, each within a campaign's bounds."""
+    import re
+    from fmcc import campaign
+    match = re.fullmatch(r"([0-9]{1,20}):([0-9]{1,20})", text)
+    if not match or int(match[1]) > campaign.MAX_SEED or int(match[2]) >= campaign.MAX_SAMPLES:
+        raise Refused(f"--replay takes SEED:INDEX, a seed from 0 to 2^63-1 and an index from 0 to "
+                      f"10^9-1, not {text[:60]!r}")
+    return int(match[1]), int(match[2])
+
+
+def _verify(args) -> int:
     from pathlib import Path
     from fmcc.outputs import check_outputs
+    replay = _replay_of(args.replay) if args.replay else None
+    if not replay:
+        _verify_numbers(args)
     loaded = _load(args)
     scheme = loaded.scheme
     from fmcc.scheme import VERIFY, require
@@ -231,21 +288,16 @@ def _verify(args) -> int:
     check_outputs([("--plot", args.plot, "plot")] if args.replay else
                   [("--results", results, "results"), ("--report", args.report, "html")], reads)
     analyse = lambda: scheme.analyse(loaded)  # noqa: E731
-    if args.replay:
-        match = re.fullmatch(r"(\d+):(\d+)", args.replay)
-        if not match:
-            raise Refused(f"--replay takes SEED:INDEX (two whole numbers), not {args.replay!r}")
-        run = scheme.replay(loaded, analyse, int(match[1]), int(match[2]))
+    if replay:
+        run = scheme.replay(loaded, analyse, *replay)
         if args.plot:
             from fmcc.outputs import writing
             with writing("--plot", args.plot, "plot", reads) as temporary:
                 run.plot(str(temporary))
         print(jsonout.dumps(run.figures, indent=2) if args.json else run.text)
         return 0 if run.passed else 1
-    if not args.samples or args.samples < 1:
+    if args.samples is None:
         raise Refused("fmcc verify needs --samples N (N ≥ 1), or --replay SEED:INDEX")
-    if args.seed < 0 or (args.workers is not None and args.workers < 1) or (args.batch is not None and args.batch < 1):
-        raise Refused("--seed must be 0 or more, --workers and --batch 1 or more")
     summary = scheme.verify(loaded, analyse, args.samples, args.seed, args.scheduler, args.workers,
                             args.batch, results, args.resume, args.connect_timeout)
     if args.report:

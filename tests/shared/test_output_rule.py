@@ -170,7 +170,8 @@ def test_a_link_planted_at_the_old_scratch_name_is_never_written_through(tmp_pat
     file.start()
     file.append([{"index": 0, "passed": True}])
     assert victim.read_text() == "precious\n"
-    assert results.read_text().splitlines() == [json.dumps(header), '{"index": 0, "passed": true}']
+    from fmcc.campaign_file import line_of   # a result's line carries its digest (issue 27)
+    assert results.read_text().splitlines() == [json.dumps(header), line_of({"index": 0, "passed": True})]
     assert (tmp_path / "r.jsonl.tmp").is_symlink()
     assert sorted(os.listdir(tmp_path)) == ["r.jsonl", "r.jsonl.tmp", "victim"]
 

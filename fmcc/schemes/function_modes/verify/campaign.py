@@ -14,7 +14,7 @@ import re
 import tempfile
 from pathlib import Path
 
-from fmcc import campaign
+from fmcc import campaign, campaign_file
 from fmcc.errors import Refused, SpecError, SpecErrors
 from fmcc.schemes.function_modes.verify.uncertainty import draw, validate
 
@@ -71,12 +71,11 @@ def _require(loaded) -> None:
 
 
 def header(loaded, seed: int) -> dict:
-    """What a results file belongs to: the spec's bytes and overrides (the
-    engine's cache key), the seed and the uncertainty section."""
-    from fmcc.engine import cache_key
+    """What a results file belongs to (fmcc.campaign_file.identity): the
+    spec's bytes, its overrides and the files it names, the seed, fmcc's
+    version, and the uncertainty section."""
     section = loaded.spec.uncertainty.model_dump(mode="json") if loaded.spec.uncertainty else None
-    return {"fmcc_verify": campaign.FORMAT, "spec": loaded.spec.name,
-            "key": cache_key(loaded.path, loaded.overrides), "seed": seed, "uncertainty": section}
+    return campaign_file.identity(loaded, seed, section)
 
 
 def built_harness(loaded, analyse):
@@ -93,24 +92,29 @@ def verify(loaded, analyse, samples: int, seed: int, scheduler: str | None, work
            batch: int | None, results_path: Path, resume: bool,
            timeout: float = campaign.CONNECT_TIMEOUT) -> dict:
     """The campaign (module docstring): its statistics and how it ran. The
-    results file and the scheduler are checked before the harness is built."""
+    results file is locked and read, and the scheduler checked, before the
+    harness is built; the lock is held until the last result is written."""
     from fmcc.progress import progress_bar
     _require(loaded)
-    results = campaign.ResultsFile(results_path, header(loaded, seed), resume)
-    connection = campaign.connect(scheduler, workers, timeout)
-    try:
-        path, ir = built_harness(loaded, analyse)
-    except BaseException:
-        connection[0].close()
-        if connection[1] is not None:
-            connection[1].close()
-        raise
-    harness, M = path.read_bytes(), ir.M
-    jobs = [campaign.Job(i, tuple(draw(loaded.spec.uncertainty, M, seed, i).harness_arguments(M)))
-            for i in range(samples)]
-    progress = progress_bar(samples, f"{loaded.spec.name}: samples")
-    ran = campaign.run(jobs, harness, parse_output, results, connection, batch, progress)
-    finished = [results.done[i] for i in range(samples) if i in results.done]
+    with campaign.ResultsFile.open(results_path, header(loaded, seed), resume, samples) as results:
+        connection = campaign.connect(scheduler, workers, timeout)
+        try:
+            path, ir = built_harness(loaded, analyse)
+        except BaseException:
+            connection[0].close()
+            if connection[1] is not None:
+                connection[1].close()
+            raise
+        harness, M, section = path.read_bytes(), ir.M, loaded.spec.uncertainty
+
+        def job(index: int) -> campaign.Job:
+            """Sample ``index``, drawn when its batch is submitted (fmcc.campaign.batches)."""
+            return campaign.Job(index, tuple(draw(section, M, seed, index).harness_arguments(M)))
+
+        progress = progress_bar(samples, f"{loaded.spec.name}: samples")
+        ran = campaign.run(samples, job, harness, parse_output, results, connection, batch, progress)
+        # every index read or run is below samples (fmcc.campaign_file.read)
+        finished = [results.done[i] for i in sorted(results.done)]
     summary = campaign.statistics(finished, seed)
     summary.update({"spec": loaded.spec.name, "seed": seed, "requested": samples,
                     "scheduler": scheduler or "LocalCluster", **ran,
