@@ -118,12 +118,13 @@ def _free_port() -> int:
 
 
 def _results(path: Path) -> dict[int, dict]:
-    """The results by index, without their wall times."""
+    """The results by index, without their wall times (nor the lines' digests, which cover them)."""
     lines = path.read_text().splitlines()[1:]
     found = {}
     for line in lines:
         result = json.loads(line)
         result.pop("wall_s")
+        result.pop("digest")
         found[result["index"]] = result
     return found
 
