@@ -457,8 +457,9 @@ def test_samples_are_drawn_and_submitted_batch_by_batch(monkeypatch, tmp_path):
     client = _Client()
     summary, drawn = _fake_campaign(monkeypatch, tmp_path, client, 200, 200)
     assert summary["samples"] == summary["passed"] == 200 and sorted(drawn) == list(range(200))
+    assert client.most <= 2   # batches in flight on one worker (campaign.IN_FLIGHT_PER_WORKER)
+    assert client.most == campaign.IN_FLIGHT_PER_WORKER
     assert client.submitted == -(-200 // campaign.default_batch(200, 1))
-    assert client.most <= campaign.IN_FLIGHT_PER_WORKER
 
 
 def test_a_campaign_of_10_8_samples_draws_one_batch_before_it_submits(monkeypatch, tmp_path):
