@@ -66,8 +66,9 @@ from conftest import ROOT, require_tool
 from generated_c import random_shapes
 
 #: examples per run of the slow tier; FMCC_FUZZ_LONG=K runs K times as many
-EXAMPLES = 40 * int(os.environ.get("FMCC_FUZZ_LONG", "1"))
-#: examples of the default tier: a handful, each built eight ways
+EXAMPLES = 80 * int(os.environ.get("FMCC_FUZZ_LONG", "1"))
+#: examples of the default tier with a twin-drive arm: a handful, each built
+#: eight ways
 QUICK_EXAMPLES = 2
 #: the builds every accepted spec must pass: each compiler at each level
 COMPILERS = ("gcc", "clang")
@@ -315,8 +316,10 @@ _SETTINGS = dict(deadline=None, derandomize=True, database=None, phases=(Phase.e
 
 
 @settings(max_examples=QUICK_EXAMPLES, **_SETTINGS)
-@given(drawn=specs(most=QUICK_ROBOTS))
+@given(drawn=specs(require="twin", most=QUICK_ROBOTS))
 def test_a_few_accepted_random_specs_build_at_every_level_and_run(drawn, tmp_path_factory):
+    """Random specs with a twin-drive arm (random_shapes.twin) among their
+    robots: grasp18's joints, which the default tier's other specs lack."""
     _builds_everywhere_and_runs(drawn, tmp_path_factory.mktemp("random"))
 
 
