@@ -381,3 +381,17 @@ def test_a_spring_on_a_urdf_arms_tip_compiles_as_check_accepts_it(tmp_path_facto
     assert _compiled(spec, directory)
     _make(directory, "harness", "gcc", "-O2")
     _run_harness(directory, spec.read_text())
+
+
+@pytest.mark.xfail(strict=True, raises=VerificationError,
+                   reason="a contact stiffness of rounding (2.9e-13) on a mode the wall does not touch "
+                          "is analysed as a contact, and the free force loop's pole at z = 1 refused")
+def test_a_mode_the_environment_does_not_touch_is_analysed_in_free_space_only(tmp_path_factory):
+    """tests/function_modes/specs/contact_rounding.yaml: its force mode
+    x + y moves along the wall on x while x is held, so the wall's
+    stiffness on it is 0; check must accept it as it accepts the mode
+    without the wall (found by the random specs: about one in ten of those
+    with a spring or contact and a force-fed mode is refused so)."""
+    spec = ROOT / "tests" / "function_modes" / "specs" / "contact_rounding.yaml"
+    if not _compiled(spec, tmp_path_factory.mktemp("contact_rounding") / "out"):
+        raise VerificationError("refused")
