@@ -180,27 +180,46 @@ class SpecBytes:
     regular: bool
 
 
-#: path string → what reading it gave (its bytes, or the located error)
-_READ: dict[str, SpecBytes | SpecError] = {}
+#: path string → (the file's identity when read, what reading it gave: its
+#: bytes, or the located error)
+_READ: dict[str, tuple[tuple | None, SpecBytes | SpecError]] = {}
+
+
+def _identity(name: str) -> tuple | None:
+    """What tells a regular file's bytes apart without reading them (device,
+    inode, size, modification and change times), or None for anything else:
+    a pipe, a device, a missing file. A pipe's times change as it is
+    written, and it cannot be read again: its first read stands."""
+    try:
+        status = os.stat(name)
+    except OSError:
+        return None
+    if not stat.S_ISREG(status.st_mode):
+        return None
+    return (status.st_dev, status.st_ino, status.st_size, status.st_mtime_ns, status.st_ctime_ns)
 
 
 def spec_bytes(path: str | Path) -> SpecBytes:
-    """The bytes of the spec file at ``path``, read once a process and
-    memoised by the path string: the cache key of ``fmcc simulate``
-    (:mod:`fmcc.engine`), the loader and every later stage see the same
-    bytes, and a FIFO or ``<(...)`` is read once, not once a stage (the
-    second reader of a pipe waits for ever). The loader's limits hold: at
-    most :data:`MAX_FILE_BYTES`, counted while reading (``/dev/zero`` says
-    its size is 0), and not a directory. A failure is a located
-    :class:`SpecError`, memoised as well. :func:`forget_spec_bytes` starts
-    afresh (each command of :func:`fmcc.cli.main` is a run of its own)."""
+    """The bytes of the spec file at ``path``, read once and memoised by the
+    path string: the cache key of ``fmcc simulate`` (:mod:`fmcc.engine`),
+    the loader and every later stage see the same bytes, and a FIFO or
+    ``<(...)`` is read once, not once a stage (the second reader of a pipe
+    waits for ever). A regular file is read again when it changed (its
+    :func:`_identity`): a program that loads, edits and loads again gets
+    the edit. The loader's limits hold: at most :data:`MAX_FILE_BYTES`,
+    counted while reading (``/dev/zero`` says its size is 0), and not a
+    directory. A failure is a located :class:`SpecError`, memoised as
+    well. :func:`forget_spec_bytes` starts afresh (each command of
+    :func:`fmcc.cli.main` is a run of its own)."""
     name = str(Path(path))
-    if name not in _READ:
+    identity = _identity(name)
+    if name not in _READ or (identity is not None and _READ[name][0] != identity):
         try:
-            _READ[name] = _read_spec(name)
+            found: SpecBytes | SpecError = _read_spec(name)
         except SpecError as error:
-            _READ[name] = error
-    found = _READ[name]
+            found = error
+        _READ[name] = (identity, found)
+    found = _READ[name][1]
     if isinstance(found, SpecError):
         raise found
     return found

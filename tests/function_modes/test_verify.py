@@ -76,14 +76,18 @@ def _variant(tmp_path, section: str) -> Path:
     return path
 
 
+#: the line of the variant's one uncertainty entry (the section's second line)
+SECTION_LINE = TWO_ROBOT.read_text()[:TWO_ROBOT.read_text().index("\nuncertainty:")].count("\n") + 3
+
+
 @pytest.mark.parametrize("section, line, keyword", [
-    ("uncertainty:\n  motor_inertia: {uniform: [0.0, 1.2]}\n", 75, "a factor must stay above 0"),
-    ("uncertainty:\n  delay: {choice: [0, 1.5]}\n", 75, "a delay is a whole number of samples"),
-    ("uncertainty:\n  delay: {choice: [0, 40]}\n", 75, "a delay is 0 to 10 samples"),
-    ("uncertainty:\n  jitter: {uniform: [0.0, 0.8]}\n", 75, "jitter is a fraction of the sample time"),
-    ("uncertainty:\n  viscous: {uniform: [1.5, 0.5]}\n", 75, "lower bound must be below the upper"),
-    ("uncertainty:\n  coulomb: {gaussian: [1, 2]}\n", 75, "coulomb"),
-    ("uncertainty:\n  friction: {uniform: [0.5, 1.5]}\n", 75, "friction"),
+    ("uncertainty:\n  motor_inertia: {uniform: [0.0, 1.2]}\n", SECTION_LINE, "a factor must stay above 0"),
+    ("uncertainty:\n  delay: {choice: [0, 1.5]}\n", SECTION_LINE, "a delay is a whole number of samples"),
+    ("uncertainty:\n  delay: {choice: [0, 40]}\n", SECTION_LINE, "a delay is 0 to 10 samples"),
+    ("uncertainty:\n  jitter: {uniform: [0.0, 0.8]}\n", SECTION_LINE, "jitter is a fraction of the sample time"),
+    ("uncertainty:\n  viscous: {uniform: [1.5, 0.5]}\n", SECTION_LINE, "lower bound must be below the upper"),
+    ("uncertainty:\n  coulomb: {gaussian: [1, 2]}\n", SECTION_LINE, "coulomb"),
+    ("uncertainty:\n  friction: {uniform: [0.5, 1.5]}\n", SECTION_LINE, "friction"),
 ], ids=["factor_zero", "delay_fraction", "delay_long", "jitter_wide", "bounds_reversed", "unknown_distribution",
         "unknown_parameter"])
 def test_an_invalid_uncertainty_section_is_located(tmp_path, section, line, keyword):

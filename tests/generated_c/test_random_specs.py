@@ -58,7 +58,7 @@ from hypothesis import strategies as st
 
 from fmcc.build import STRICT_FLAGS
 from fmcc.codegen.write import write_directory
-from fmcc.errors import SpecError, VerificationError
+from fmcc.errors import VerificationError
 from fmcc.scheme import compile_files
 from fmcc.schemes import load
 
@@ -369,13 +369,11 @@ def test_the_smallest_system_builds_at_every_level(cc, level, tmp_path_factory):
     _run_harness(directory, spec.read_text())
 
 
-@pytest.mark.xfail(strict=True, raises=SpecError,
-                   reason="compile writes the MuJoCo model, which refuses a spring on a mode not linear "
-                          "in the motors, for a spec check accepts (found by the random URDF specs)")
 def test_a_spring_on_a_urdf_arms_tip_compiles_as_check_accepts_it(tmp_path_factory):
     """tests/robots/specs/urdf_spring_on_tip.yaml: check accepts it (exit
-    0), so compile must write it and its harness run; compile raises a
-    SpecError instead (exit 2, without a location)."""
+    0), so compile must write it and its harness run (before issue 28, the
+    MuJoCo model's writer raised a SpecError in compile, exit 2 without a
+    location: the model is now left out, and --plant mujoco alone refuses)."""
     spec = ROOT / "tests" / "robots" / "specs" / "urdf_spring_on_tip.yaml"
     directory = tmp_path_factory.mktemp("spring_on_tip") / "out"
     assert _compiled(spec, directory)
@@ -383,15 +381,14 @@ def test_a_spring_on_a_urdf_arms_tip_compiles_as_check_accepts_it(tmp_path_facto
     _run_harness(directory, spec.read_text())
 
 
-@pytest.mark.xfail(strict=True, raises=VerificationError,
-                   reason="a contact stiffness of rounding (2.9e-13) on a mode the wall does not touch "
-                          "is analysed as a contact, and the free force loop's pole at z = 1 refused")
 def test_a_mode_the_environment_does_not_touch_is_analysed_in_free_space_only(tmp_path_factory):
     """tests/function_modes/specs/contact_rounding.yaml: its force mode
     x + y moves along the wall on x while x is held, so the wall's
     stiffness on it is 0; check must accept it as it accepts the mode
     without the wall (found by the random specs: about one in ten of those
-    with a spring or contact and a force-fed mode is refused so)."""
+    with a spring or contact and a force-fed mode was refused so, "unstable
+    in contact (|z| = 1)", on a stiffness of rounding, 2.9e-13:
+    analysis/stability.py, STIFFNESS_ROUNDING)."""
     spec = ROOT / "tests" / "function_modes" / "specs" / "contact_rounding.yaml"
     if not _compiled(spec, tmp_path_factory.mktemp("contact_rounding") / "out"):
         raise VerificationError("refused")

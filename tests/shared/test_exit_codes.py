@@ -52,7 +52,8 @@ def test_a_run_with_bad_steps_is_exit_1_with_the_harness_line(engine):
     done = run_in_process("simulate", TWO_ROBOT, "--engine", engine, *BLOWN_UP)
     assert done.returncode == 1, done
     assert done.stdout.splitlines()[0] == "FAIL outputs finite and solvable: 2999 of 3000 steps bad"
-    assert "force of grasp: worst error 0 (tolerance 2)" in done.stdout   # the check itself passes
+    # the check itself passes (its window, from 0.4 s, is past the run's end)
+    assert "PASS force of grasp tracks its reference: worst error 0," in done.stdout
     as_json = run_in_process("simulate", TWO_ROBOT, "--engine", engine, "--json", *BLOWN_UP)
     assert as_json.returncode == 1 and '"bad_steps": 2999' in as_json.stdout
 

@@ -66,5 +66,6 @@ simulation:
   references:                   # the load is carried right, past B's limit, then back
     move: 0.06 + 0.2*min(max(t - 0.5, 0), 1) - 0.2*min(max(t - 2.2, 0), 1)
   checks:
-    - {kind: force, function: grasp, start: 0.4, tolerance: 2.0}
+    # on the plant's truth as well (issue 28), as specs/two_robot_1d.yaml: 2.1 N
+    - {kind: force, function: grasp, start: 0.4, tolerance: 3.0}
   engaged_limits: [B_position]

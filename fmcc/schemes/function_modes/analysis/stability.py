@@ -397,12 +397,23 @@ def _contact(ir, kind, gains, stiffnesses, slot) -> float | None:
     return mode_stiffness(ir, stiffnesses, slot) if _law(kind, gains)[2] else None
 
 
+#: a mode's projected stiffness at most this fraction of the largest any
+#: mode of the role sees is rounding, not a contact: a mode the environment
+#: does not touch gets 1e-13..1e-30 of a 1e3 N/m wall from the projection's
+#: arithmetic, and was analysed in contact (tests/function_modes/specs/contact_rounding.yaml)
+STIFFNESS_ROUNDING = 1e-9
+
+
 def mode_stiffness(ir, stiffnesses, slot) -> float | None:
     """``numerics.contact_stiffness``, else the plant's projection on the
-    mode in ``slot``; None when neither is known (or it is 0)."""
+    mode in ``slot``; None when neither is known (or it is 0, or rounding:
+    :data:`STIFFNESS_ROUNDING`)."""
     if ir.contact_stiffness is not None:
         return ir.contact_stiffness
-    if stiffnesses is None or not stiffnesses[slot] > 0:
+    if stiffnesses is None:
+        return None
+    scale = float(np.max(np.abs(stiffnesses))) if len(stiffnesses) else 0.0
+    if not stiffnesses[slot] > STIFFNESS_ROUNDING * scale:
         return None
     return float(stiffnesses[slot])
 
