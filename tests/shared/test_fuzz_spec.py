@@ -133,7 +133,8 @@ def check_loader(text: str, workdir: Path, label: str) -> None:
             loaded = load(spec)
             try:
                 resolve(loaded.spec)
-            except SpecError as error:
+            except (SpecError, SpecErrors) as error:
+                # as the pipeline locates them (several collected: SpecErrors)
                 raise loaded.locate(error) from None
     except SpecErrors as errors:
         messages = [str(e) for e in errors.errors]
