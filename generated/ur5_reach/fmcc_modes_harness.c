@@ -1101,13 +1101,15 @@ static void run_closed_loop(FILE *trajectory, tally *t)
     static release_watch releases[FMCC_ALLOC(RELEASES)];
     real worst[FMCC_ALLOC(CHECKS)], plant_worst[FMCC_ALLOC(CHECKS)];
     static contact_watch lost[FMCC_ALLOC(CHECKS)];
+    static const contact_watch no_loss = {{0}, -1, 0, 0, 0};
     real f_true[F], contact_force[FMCC_ALLOC(CONTACTS)], touching[FMCC_ALLOC(CONTACTS)];
     clear_watch(&watch);
     for (i = 0; i < CHECKS; ++i) {
         worst[i] = 0;
         plant_worst[i] = 0;
-        memset(&lost[i], 0, sizeof lost[i]);
-        lost[i].contact = -1;
+        /* a copy, not memset: with no checks (CHECKS = 0) gcc -O0 reads the
+         * memset as writing into a region of size 0 (-Wstringop-overflow) */
+        lost[i] = no_loss;
     }
 
     for (i = 0; i < PLANT; ++i) {
