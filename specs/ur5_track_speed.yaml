@@ -37,8 +37,6 @@ functions:
 
 limits:
   - {name: base_speed, kind: motor_velocity, target: shoulder_pan_joint_A, lower: -0.15, upper: 0.15, priority: 1, gains: {K_v: 70.0}, tolerance: 0.02}
-  - {name: wrist_1, kind: virtual_position, target: wrist_1_joint_A, lower: -1.9, upper: -1.2, priority: 2, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
-  - {name: wrist_2, kind: virtual_position, target: wrist_2_joint_A, lower: -1.9, upper: -1.2, priority: 3, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
 
 roles:
   - name: track
