@@ -23,6 +23,7 @@ arm_types:
       # the tool pointing down at the working pose, as in ur5_reach, turned by the base's yaw
       orientation_reference: [pi, 0.0, yaw0 - pi/2]
       motor: {inertia: 0.5, torque_constant: 5.0}
+      limits: {exclude: [shoulder_pan_joint_position]}
       # the URDF's position limits are on (the default), but its ranges (+-2 pi, the
       # elbow +-pi) hold the singular set (worst sigma_min 0.00023 over them, exit 1):
       # the spec's boxes below, about the working pose, replace every one of them
@@ -32,8 +33,8 @@ arm_types:
     coordinates: {x: tip_x, y: tip_y, z: tip_z, roll: tip_roll, pitch: tip_pitch, yaw: tip_yaw}
 
 arms:                           # the bases 1.29 m apart on y, offset in x so that both tools are at x = 0
-  - {name: A, type: ur5, parameters: {x0: -0.10915, y0: 0.6469, yaw0: -1.5707963267948966}}
-  - {name: B, type: ur5, parameters: {x0: 0.10915, y0: -0.6469, yaw0: 1.5707963267948966}}
+  - {name: A, type: ur5, parameters: {x0: -0.123138, y0: 0.6469, yaw0: -1.5707963267948966}}
+  - {name: B, type: ur5, parameters: {x0: 0.123138, y0: -0.6469, yaw0: 1.5707963267948966}}
 
 functions:
   - {name: squeeze, kind: grasping, mode: y_A - y_B, unit: m, gains: {K_f: 1.5, K_v: 40.0}, reference: -20.0}
@@ -45,13 +46,12 @@ functions:
   - {name: rel_yaw, kind: rigid_coupling, mode: yaw_A - yaw_B, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: bar_x, kind: position, mode: (x_A + x_B)/2, unit: m, gains: {K_p: 400.0, K_v: 40.0}, reference: 0.0}
   - {name: bar_y, kind: rigid_coupling, mode: (y_A + y_B)/2, unit: m, gains: {K_p: 400.0, K_v: 40.0}}
-  - {name: bar_z, kind: position, mode: (z_A + z_B)/2, unit: m, gains: {K_p: 400.0, K_v: 40.0}, reference: 0.43186}
+  - {name: bar_z, kind: position, mode: (z_A + z_B)/2, unit: m, gains: {K_p: 400.0, K_v: 40.0}, reference: 0.43306}
   - {name: bar_roll, kind: rigid_coupling, mode: (roll_A + roll_B)/2, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: bar_pitch, kind: rigid_coupling, mode: (pitch_A + pitch_B)/2, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: bar_yaw, kind: rigid_coupling, mode: (yaw_A + yaw_B)/2, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
 
 limits:                         # a box about the working pose for each joint of each arm
-  - {name: pan, kind: virtual_position, targets: [shoulder_pan_joint_A, shoulder_pan_joint_B], lower: -0.5, upper: 0.5, priority: 1, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
   - {name: lift, kind: virtual_position, targets: [shoulder_lift_joint_A, shoulder_lift_joint_B], lower: -1.9, upper: -1.2, priority: 3, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
   - {name: elbow, kind: virtual_position, targets: [elbow_joint_A, elbow_joint_B], lower: 1.0, upper: 2.0, priority: 5, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
   - {name: wrist_1, kind: virtual_position, targets: [wrist_1_joint_A, wrist_1_joint_B], lower: -1.9, upper: -1.2, priority: 7, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
@@ -71,19 +71,23 @@ observers:
   reaction_force: {cutoff: 100.0, gravity: 9.81}   # removes the links' weight, from the URDF's masses
   velocity: {cutoff: 1000.0}
 
-configuration:                  # both arms in ur5_reach's working pose
+# both arms in ur5_reach's working pose, but with the tools tilted 0.17 rad
+# (wrist_2 at -1.4, not -pi/2): with the tools exactly vertical, wrist_3's axis is
+# parallel to the base joint's and the fallback's candidates tie to rounding (fTr
+# entries of 1e-11), and `make test` failed 8 of 43 on answers off the table
+configuration:
   nominal: {shoulder_lift_joint_A: -1.5707963267948966, elbow_joint_A: 1.5707963267948966,
-            wrist_1_joint_A: -1.5707963267948966, wrist_2_joint_A: -1.5707963267948966,
+            wrist_1_joint_A: -1.5707963267948966, wrist_2_joint_A: -1.4,
             shoulder_lift_joint_B: -1.5707963267948966, elbow_joint_B: 1.5707963267948966,
-            wrist_1_joint_B: -1.5707963267948966, wrist_2_joint_B: -1.5707963267948966}
+            wrist_1_joint_B: -1.5707963267948966, wrist_2_joint_B: -1.4}
 
 simulation:                     # the tools close on the bar, lift it 5 cm, then move it 5 cm along x
   duration: 4.5
   substeps: 5
   initial: {shoulder_lift_joint_A: -1.5707963267948966, elbow_joint_A: 1.5707963267948966,
-            wrist_1_joint_A: -1.5707963267948966, wrist_2_joint_A: -1.5707963267948966,
+            wrist_1_joint_A: -1.5707963267948966, wrist_2_joint_A: -1.4,
             shoulder_lift_joint_B: -1.5707963267948966, elbow_joint_B: 1.5707963267948966,
-            wrist_1_joint_B: -1.5707963267948966, wrist_2_joint_B: -1.5707963267948966}
+            wrist_1_joint_B: -1.5707963267948966, wrist_2_joint_B: -1.4}
   roles:
     - {at: 0.0, role: approach}   # the tools close to 2 mm from the bar's ends
     - {at: 1.0, role: carry}      # they squeeze it, the support goes, the bar is lifted and moved
@@ -91,7 +95,7 @@ simulation:                     # the tools close on the bar, lift it 5 cm, then
     motor_defaults: {inertia_factor: 1.1, viscous: 0.5, coulomb: 0.2}
     gravity: 9.81
     free_bodies:                  # a 1 kg bar, 30 cm long between the tools
-      - {name: bar, mass: 1.0, initial: [0.0, 0.0, 0.43186], inertia: [0.0078, 0.0006, 0.0078],
+      - {name: bar, mass: 1.0, initial: [0.0, 0.0, 0.43306], inertia: [0.0078, 0.0006, 0.0078],
          shape: {type: box, size: [0.03, 0.15, 0.03]}}   # for the MuJoCo plant
     contacts:                     # the tools' faces against the bar's ends
       - {point: tool_A, body: bar, normal: [0, 1, 0], radius: 0.15, stiffness: 2000.0, damping: 20.0}
@@ -101,7 +105,7 @@ simulation:                     # the tools close on the bar, lift it 5 cm, then
         force: [0, 0, "9.81*(1 - min(max((t - 1.3)/0.3, 0), 1))"]
   references:
     span: 0.32 - 0.016*min(max(t - 0.2, 0), 0.5)/0.5
-    bar_z: 0.43186 + 0.05*min(max(t - 1.8, 0), 1.0)
+    bar_z: 0.43306 + 0.05*min(max(t - 1.8, 0), 1.0)
     bar_x: 0.05*min(max(t - 2.9, 0), 1.0)
   checks:
     - {kind: force, function: squeeze, start: 1.5, tolerance: 5.0}
