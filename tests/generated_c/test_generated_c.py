@@ -66,9 +66,17 @@ def test_harness_passes_in_closed_loop(name, built):
     assert run.returncode == 0, run.stdout
     assert run.failed == 0 and run.passed >= 3, run.stdout
     assert run.stdout.rstrip().splitlines()[-1] == f"{run.passed} passed, 0 failed"
-    limits = analysed.ir.limits if name in FUNCTION_SPEC_NAMES else ()
-    for limit in limits:
-        assert f"PASS limit {limit.name} driven into its bound: engaged in " in run.stdout, limit.name
+    if name not in FUNCTION_SPEC_NAMES:
+        return
+    from fmcc.schemes.function_modes.pipeline import plan_harness
+    # a limit the drive planner finds no drive for (a velocity limit halting a
+    # position function: plan/drives.py, docs/design-choices.md) is judged in
+    # the scenario alone, where every limit is watched
+    driven = {drive.limit for drive in plan_harness(analysed).drives}
+    for limit in analysed.ir.limits:
+        line = (f"PASS limit {limit.name} driven into its bound: engaged in " if limit.index in driven
+                else f"PASS limit {limit.name} held: ")
+        assert line in run.stdout, limit.name
 
 
 @pytest.mark.parametrize("name", slow_if_heavy(FUNCTION_SPEC_NAMES))
