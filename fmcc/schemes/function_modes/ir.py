@@ -182,6 +182,28 @@ class ContactIR:
 
 
 @dataclass(frozen=True)
+class SurfaceIR:
+    """A fixed surface in the world and the arm points it pushes (spec.py's
+    ``Surface``): a plane (``normal``, unit, outward), a box (``half_sizes``,
+    ``rotation`` its frame's axes as columns, row-major) or a cylinder
+    (``radius``, ``half_height``, unit ``axis``) about ``position``."""
+    name: str
+    shape: str                              # plane | box | cylinder
+    position: tuple[float, float, float]
+    stiffness: float
+    damping: float
+    friction: float
+    #: (the point's name, its x, y, z over ``v_names``)
+    points: tuple[tuple[str, tuple[Node, Node, Node]], ...]
+    normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    half_sizes: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotation: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    radius: float = 0.0
+    half_height: float = 0.0
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
 class ChainJointIR:
     """A joint of an arm's chain for the MuJoCo plant (resolve/chain.py): its
     origin in the previous joint's frame, its axis, and its angle as
@@ -226,6 +248,7 @@ class SimulationIR:
     contacts: tuple[ContactIR, ...] = ()
     body_forces: tuple[tuple[int, tuple[Node, Node, Node]], ...] = ()   # (body, f(t))
     interference: tuple[tuple[int, float], ...] = ()   # (role, largest ratio accepted)
+    surfaces: tuple[SurfaceIR, ...] = ()
 
     @property
     def plant_size(self) -> int:

@@ -505,6 +505,47 @@ class Contact(Strict):
     friction: Positive = 1.0
 
 
+class Surface(Strict):
+    """A fixed surface in the world (a table, a wall, a fixture: issue 28),
+    touched by named points: arm points (``tip_A``, a URDF arm's tip) that
+    it pushes out along its outward normal while they are inside it, with
+    ``stiffness`` and ``damping`` on the depth and Coulomb ``friction``
+    along it (docs/mujoco.md, "Surfaces"). A ``plane`` through ``position``
+    with outward ``normal`` (its solid side is behind it); a ``box`` of
+    ``half_sizes`` about ``position``, turned by ``rotation`` (roll, pitch,
+    yaw, rad); a ``cylinder`` of ``radius`` and ``half_height`` about
+    ``position`` along ``axis``."""
+    name: Name
+    shape: Literal["plane", "box", "cylinder"]
+    position: Vector3
+    normal: Vector3 | None = None
+    half_sizes: Annotated[list[Positive], Field(min_length=3, max_length=3)] | None = None
+    rotation: Vector3 | None = None
+    radius: Positive | None = None
+    half_height: Positive | None = None
+    axis: Vector3 | None = None
+    stiffness: Positive
+    damping: NonNegative = 0.0
+    #: the Coulomb coefficient along the surface
+    friction: NonNegative = 0.5
+    points: Annotated[list[Name], Field(min_length=1)]
+
+    @model_validator(mode="after")
+    def _shape_fields(self):
+        wanted = {"plane": {"normal"}, "box": {"half_sizes"}, "cylinder": {"radius", "half_height", "axis"}}
+        allowed = {"plane": {"normal"}, "box": {"half_sizes", "rotation"},
+                   "cylinder": {"radius", "half_height", "axis"}}
+        given = {k for k in ("normal", "half_sizes", "rotation", "radius", "half_height", "axis")
+                 if getattr(self, k) is not None}
+        missing = sorted(wanted[self.shape] - given)
+        if missing:
+            raise ValueError(f"a {self.shape} needs {', '.join(missing)}")
+        extra = sorted(given - allowed[self.shape])
+        if extra:
+            raise ValueError(f"a {self.shape} has no {', '.join(extra)}")
+        return self
+
+
 class BodyForce(Strict):
     """A force on a free body, three expressions of time ``t`` (x, y, z)."""
     body: Name
@@ -519,6 +560,7 @@ class Plant(Strict):
     external_forces: list[ExternalForce] = []
     free_bodies: list[FreeBody] = []
     contacts: list[Contact] = []
+    surfaces: list[Surface] = []
     body_forces: list[BodyForce] = []
     #: the true link masses are the identified ones times this factor
     link_mass_factor: Positive = 1.0

@@ -31,7 +31,7 @@ import sympy as sp
 from fmcc.errors import Collector, SpecError, SpecPath, did_you_mean, shorten
 from fmcc.schemes.function_modes.ir import (BodyIR, ChainIR, ChainJointIR, CheckIR, ContactIR, FunctionIR,
                                                  LimitIR, LinkIR, MotorIR, ObserversIR, RoleIR, SimulationIR,
-                                                 SpringIR, SystemIR)
+                                                 SpringIR, SurfaceIR, SystemIR)
 from fmcc.schemes.function_modes.resolve.chain import motor_ratio, virtual_symbols
 from fmcc.schemes.function_modes.resolve.flatten import FlatPair, FlatSystem, constants_of, flatten, parse
 from fmcc.spec import expr
@@ -337,6 +337,7 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
             continue
         engaged.append(limit_index[name])
     bodies, contacts, body_forces = found.attempt(_bodies_ir, spec, ir_parts) or ((), (), ())
+    surfaces = found.attempt(_surfaces_ir, spec, ir_parts) or ()
     interference = []
     for name, bound in sim.interference.items():
         if name not in role_index:
@@ -353,7 +354,7 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
         tuple(p.coulomb if p else defaults.coulomb for p in plant),
         sim.plant.coulomb_smoothing, tuple(springs), tuple(forces), tuple(references),
         tuple(schedule), tuple(checks), tuple(engaged), sim.plant.gravity,
-        sim.plant.link_mass_factor, bodies, contacts, body_forces, tuple(interference))
+        sim.plant.link_mass_factor, bodies, contacts, body_forces, tuple(interference), surfaces)
 
 
 def _bodies_ir(spec: Spec, parts: dict):
@@ -390,6 +391,51 @@ def _bodies_ir(spec: Spec, parts: dict):
         forces.append((body_index[force.body],
                        tuple(parse(v, {"t"}, path + ("force", k), inline) for k, v in enumerate(force.force))))
     return bodies, tuple(contacts), tuple(forces)
+
+
+def _surfaces_ir(spec: Spec, parts: dict) -> tuple[SurfaceIR, ...]:
+    """The fixed surfaces and the arm points each pushes (issue 28)."""
+    plant = spec.simulation.plant
+    base = ("simulation", "plant", "surfaces")
+    _unique(plant.surfaces, base, "surface")
+    points = {p.name: p for p in parts["flat"].points}
+    inline = parts["inline"]
+    surfaces = []
+    for i, surface in enumerate(plant.surfaces):
+        path = base + (i,)
+
+        def numbers(key, values):
+            return tuple(float(expr.to_sympy(parse(v, (), path + (key, k), inline), {}))
+                         for k, v in enumerate(values))
+
+        def unit(key):
+            v = numbers(key, getattr(surface, key))
+            length = sum(x * x for x in v) ** 0.5
+            if length == 0:
+                raise SpecError(path + (key,), f"the {key} must not be zero")
+            return tuple(x / length for x in v)
+        touched = []
+        for k, name in enumerate(surface.points):
+            if name not in points:
+                raise SpecError(path + ("points", k), f"unknown point '{name}'" + did_you_mean(name, points))
+            touched.append((name, points[name].nodes))
+        if len(set(surface.points)) != len(surface.points):
+            raise SpecError(path + ("points",), f"surface '{surface.name}' names a point twice")
+        shape = {}
+        if surface.shape == "plane":
+            shape["normal"] = unit("normal")
+        elif surface.shape == "box":
+            shape["half_sizes"] = tuple(surface.half_sizes)
+            if surface.rotation is not None:
+                roll, pitch, yaw = numbers("rotation", surface.rotation)
+                R = sp.rot_axis3(-yaw) * sp.rot_axis2(-pitch) * sp.rot_axis1(-roll)   # R = Rz Ry Rx
+                shape["rotation"] = tuple(float(v) for v in R)
+        else:
+            shape.update(radius=surface.radius, half_height=surface.half_height, axis=unit("axis"))
+        surfaces.append(SurfaceIR(surface.name, surface.shape, numbers("position", surface.position),
+                                  surface.stiffness, surface.damping, surface.friction, tuple(touched),
+                                  **shape))
+    return tuple(surfaces)
 
 
 def _chains_ir(flat: FlatSystem, v_names: tuple[str, ...], vTr: sp.ImmutableMatrix) -> tuple[ChainIR, ...]:
