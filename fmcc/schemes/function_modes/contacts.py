@@ -13,7 +13,7 @@ def contact_names(ir) -> tuple[str, ...]:
     and of the trajectory's ``contact`` and ``touching`` groups: every spring
     by its name, then every free-body contact as ``POINT/BODY`` (a ``/``
     no spec name has, so the two never clash; a pair named twice gets
-    ``#2``, ``#3`` …)."""
+    ``#2``, ``#3`` …), then every surface contact as ``SURFACE/POINT``."""
     sim = ir.simulation
     names = [s.name for s in sim.springs]
     seen: dict[str, int] = {}
@@ -21,7 +21,16 @@ def contact_names(ir) -> tuple[str, ...]:
         name = f"{c.point_name}/{sim.bodies[c.body].name}"
         seen[name] = seen.get(name, 0) + 1
         names.append(name if seen[name] == 1 else f"{name}#{seen[name]}")
+    for surface in sim.surfaces:
+        names.extend(f"{surface.name}/{point}" for point, _ in surface.points)
     return tuple(names)
+
+
+def surface_pairs(sim):
+    """Every (surface, point name, point) a surface pushes, in the order of
+    :func:`contact_names`'s surface contacts."""
+    return [(surface, name, point) for surface in sim.surfaces
+            for name, point in surface.points]
 
 
 def relied_contacts(ir, function: int) -> tuple[int, ...]:
@@ -43,4 +52,8 @@ def relied_contacts(ir, function: int) -> tuple[int, ...]:
     for i, contact in enumerate(sim.contacts):
         if any(expr.names_in(node) & moved for node in contact.point):
             relied.append(len(sim.springs) + i)
+    first = len(sim.springs) + len(sim.contacts)
+    for i, (_, _, point) in enumerate(surface_pairs(sim)):
+        if any(expr.names_in(node) & moved for node in point):
+            relied.append(first + i)
     return tuple(relied)

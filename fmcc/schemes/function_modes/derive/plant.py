@@ -24,7 +24,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from fmcc.schemes.function_modes.contacts import contact_names
+from fmcc.schemes.function_modes.contacts import contact_names, surface_pairs
 from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.spec import expr
 
@@ -143,15 +143,51 @@ def link_terms(ir: SystemIR) -> ca.Function:
     return ca.Function("link_terms", [q, dq], [mass, bias])
 
 
+def surface_distance(surface, point: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """A point's signed distance d from a fixed surface (< 0 inside it) and
+    the surface's outward unit normal n there (the direction of d's
+    gradient): for a plane n·(p − p0); inside a box the largest of
+    |l_i| − h_i over its axes (l the point in the box's frame), n along the
+    nearest face's axis; inside a cylinder the larger of ρ − R (ρ the
+    distance from the axis) and |h| − h_half (h along it), n radial or
+    along the axis. Outside a box or cylinder d is > 0 (not the distance:
+    no force acts there, so only its sign matters)."""
+    p0 = ca.DM(list(surface.position))
+    w = point - p0
+    if surface.shape == "plane":
+        normal = ca.DM(list(surface.normal))
+        return ca.dot(normal, w), normal
+    if surface.shape == "box":
+        R = ca.DM(np.reshape(surface.rotation, (3, 3)))
+        local = ca.mtimes(R.T, w)
+        excess = [ca.fabs(local[i]) - surface.half_sizes[i] for i in range(3)]
+        faces = [R[:, i] * ca.sign(local[i]) for i in range(3)]
+        d, normal = excess[0], faces[0]
+        for i in (1, 2):
+            normal = ca.if_else(excess[i] > d, faces[i], normal)
+            d = ca.fmax(d, excess[i])
+        return d, normal
+    axis = ca.DM(list(surface.axis))
+    along = ca.dot(axis, w)
+    radial = w - along * axis
+    rho = ca.sqrt(ca.dot(radial, radial) + 1e-30)
+    side, cap = rho - surface.radius, ca.fabs(along) - surface.half_height
+    normal = ca.if_else(side > cap, radial / rho, axis * ca.sign(along))
+    return ca.fmax(side, cap), normal
+
+
 def _environment(ir: SystemIR, P: ca.SX, dP: ca.SX, t: ca.SX, env: dict, x_a: ca.SX, stiffness_f=1.0,
-                 force_f=1.0, touching: bool = False) -> tuple[ca.SX, list, list]:
+                 force_f=1.0, touching: bool = False, friction: bool = True) -> tuple[ca.SX, list, list]:
     """The environment's generalized force Q on the plant coordinates (the
     motors' part: τ_env = aTrᵀ f_a of the springs and the external forces on
     arm coordinates, plus J_pointᵀ F of every contact; the free bodies': the
     contacts' reactions and the scenario's forces), and per contact of
     :func:`contact_names` (the springs, then the free-body contacts) its force
     (a spring's push along its mode, a contact's |F|) and whether it touches
-    (1.0 or 0.0; a two-sided spring always does). ``env`` and ``x_a``:
+    (1.0 or 0.0; a two-sided spring always does), then each surface
+    contact's normal push (its friction, along the surface, is in Q but not
+    in the figure). ``friction=False`` leaves the surfaces' friction out
+    (for the linearisation, as its Coulomb). ``env`` and ``x_a``:
     :func:`arm_coordinates` of the motors P[:M]."""
     sim = ir.simulation
     M, n = ir.M, sim.plant_size
@@ -200,6 +236,25 @@ def _environment(ir: SystemIR, P: ca.SX, dP: ca.SX, t: ca.SX, env: dict, x_a: ca
             Q[k + 3:k + 6] -= ca.cross(arm, force)
         forces.append(ca.norm_2(force))
         touches.append(ca.if_else(pressed > 0, 1, 0))
+
+    # fixed surfaces pushing arm points (issue 28): one-sided, with Coulomb friction
+    for surface, _, nodes in surface_pairs(sim):
+        point = _vector(nodes, env)
+        J_point = ca.jacobian(point, q)
+        velocity = ca.mtimes(J_point, dq)
+        d, normal = surface_distance(surface, point)
+        rate = ca.dot(normal, velocity)
+        push = -surface.stiffness * stiffness_f * d - surface.damping * rate
+        if not touching:   # it only pushes, and only while the point is inside
+            push = ca.if_else(d < 0, ca.fmax(push, 0), 0)
+        force = push * normal
+        if friction and surface.friction > 0:   # Coulomb, smoothed as the motors' is
+            slip = velocity - rate * normal
+            speed = ca.sqrt(ca.dot(slip, slip) + sim.coulomb_smoothing ** 2)
+            force = force - surface.friction * push * slip / speed
+        Q[:M] += ca.mtimes(J_point.T, force)
+        forces.append(push)
+        touches.append(ca.if_else(d < 0, 1, 0))
     for b, force in on_bodies:
         k = sim.body_offset(b)
         Q[k:k + 3] += force_f * force
@@ -213,7 +268,8 @@ def plant_dynamics(ir: SystemIR, coulomb: bool = True, touching: bool = False,
     that their inertia M(q) turns into q̈ (at rest and without current, the
     environment's and gravity's). For the linearisation (analysis/closed_loop.py):
     ``coulomb=False`` leaves the Coulomb friction out (its tanh is a step at
-    rest, and it only takes energy out); ``touching=True`` makes every contact
+    rest, and it only takes energy out), and so the surfaces' Coulomb
+    friction; ``touching=True`` makes every contact
     and one-sided spring act as if touching, pulling as well as pushing (a
     smooth model to start the search for a rest point from). ``theta``: the
     uncertain factors (:func:`theta_size`), an input of the function after
@@ -227,7 +283,7 @@ def plant_dynamics(ir: SystemIR, coulomb: bool = True, touching: bool = False,
     link_f, body_f, stiffness_f, force_f = factor[3 * M:]
     q, dq = P[:M], dP[:M]
     env, x_a = arm_coordinates(ir, q)
-    Q, _, _ = _environment(ir, P, dP, t, env, x_a, stiffness_f, force_f, touching)
+    Q, _, _ = _environment(ir, P, dP, t, env, x_a, stiffness_f, force_f, touching, friction=coulomb)
 
     # motor and link dynamics
     mass, coriolis, potential = link_dynamics(ir, q, dq, env, link_f)
@@ -356,5 +412,10 @@ def environment_stiffness(ir: SystemIR, q_r) -> np.ndarray | None:
     for contact in sim.contacts:
         J_point = ca.jacobian(_vector(contact.point, env), q)
         K += contact.stiffness * ca.mtimes(J_point.T, J_point)
+    for surface, _, nodes in surface_pairs(sim):   # along the normal only
+        point = _vector(nodes, env)
+        _, normal = surface_distance(surface, point)
+        row = ca.mtimes(normal.T, ca.jacobian(point, q))
+        K += surface.stiffness * ca.mtimes(row.T, row)
     stiffness = ca.Function("environment_stiffness", [q], [K])
     return np.array(stiffness(np.asarray(q_r, dtype=float)), dtype=float)
