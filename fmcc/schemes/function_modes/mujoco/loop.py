@@ -51,6 +51,7 @@ def plant_plan(ir, directory: Path, trajectory: Path, figures: Path, frames: Pat
     """What the child needs, from the IR (the child does not analyse the spec)."""
     from fmcc.codegen.render import prefix_of
     from fmcc.schemes.function_modes.resolve.chain import own_joints
+    from fmcc.schemes.function_modes.contacts import surface_pairs
     from fmcc.schemes.function_modes.mujoco.model import MUJOCO_SUBSTEPS, motor_joints
     sim = ir.simulation
     coupled = [{"joint": f"{j.name}_{c.arm}", "coupling": list(j.coupling), "offset": j.offset}
@@ -66,6 +67,8 @@ def plant_plan(ir, directory: Path, trajectory: Path, figures: Path, frames: Pat
         "coupled": [c for c in coupled if c["joint"] not in own],
         "bodies": [{"name": b.name, "rotates": b.inertia is not None} for b in sim.bodies],
         "pads": [{"pad": f"pad_{c.point_name}", "body": sim.bodies[c.body].name} for c in sim.contacts],
+        "surfaces": [{"name": f"{surface.name}/{point}", "pad": f"pad_{point}", "geom": f"surface_{surface.name}"}
+                     for surface, point, _ in surface_pairs(sim)],
         "grasp_from": min(grasp) if grasp else None,
         "switches": [[t, ir.roles[r].name] for t, r in sim.role_schedule],
         "duration": sim.duration,
@@ -108,6 +111,11 @@ class MujocoPlant:
         self.pads = [(self.model.geom(p["pad"]).id, self.model.geom(p["body"]).id,
                       self.model.body(p["body"]).id) for p in plan["pads"]]
         self.grasp_from = plan["grasp_from"]
+        self.surfaces = [(self.model.geom(p["pad"]).id, self.model.geom(p["geom"]).id)
+                         for p in plan["surfaces"]]
+        #: per surface contact: MuJoCo's normal force, summed (and counted)
+        #: over the scenario's last quarter, and its largest
+        self.surface_force = [[0.0, 0, 0.0] for _ in self.surfaces]
         self.reference: list | None = None
         self.slip = [0.0] * len(self.pads)
         self.normal = [np.zeros(3) for _ in self.pads]   # the last contact normal, world frame
@@ -203,6 +211,8 @@ class MujocoPlant:
             self.switches.pop(0)
         for body_id, qadr, _, _ in self.bodies:
             self.lowest = min(self.lowest, float(d.qpos[qadr + 2]))
+        if self.surfaces:
+            self._measure_surfaces(t)
         if not self.pads or self.grasp_from is None or t < self.grasp_from:
             return
         touching = [0.0] * len(self.pads)
@@ -232,6 +242,25 @@ class MujocoPlant:
         self.dropped += all(f <= 0 for f in touching)
         self.samples += 1
 
+    def _measure_surfaces(self, t: float) -> None:
+        """MuJoCo's own normal force on each surface contact (the harness's
+        truth is fmcc's model of it at MuJoCo's state: docs/mujoco.md)."""
+        d = self.data
+        wrench = np.zeros(6)
+        pushed = [0.0] * len(self.surfaces)
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            for k, (pad, geom) in enumerate(self.surfaces):
+                if {contact.geom1, contact.geom2} == {pad, geom}:
+                    self.mj.mj_contactForce(self.model, d, i, wrench)
+                    pushed[k] += wrench[0]
+        for k, force in enumerate(pushed):
+            record = self.surface_force[k]
+            record[2] = max(record[2], force)
+            if t >= 0.75 * self.plan["duration"]:
+                record[0] += force
+                record[1] += 1
+
     def figures(self) -> dict:
         import mujoco
         final = {}
@@ -250,6 +279,9 @@ class MujocoPlant:
             "samples_with_a_pad_off": self.untouched, "samples_dropped": self.dropped,
             "samples_held": self.samples, "lowest_body_height": self.lowest if self.bodies else None,
             "final_pose": final, "state_resets": self.resets,
+            "surface_normal_force": {p["name"]: {"mean_last_quarter": f[0] / f[1] if f[1] else None,
+                                                 "largest": f[2]}
+                                     for p, f in zip(self.plan["surfaces"], self.surface_force)},
         }
 
 
@@ -412,6 +444,11 @@ def _mujoco_text(measured: dict, held: dict) -> str:
             lines.append(f"final pose of {name}: position {', '.join(f'{v:.4f}' for v in pose['position'])} m"
                          + (f", rotation {np.linalg.norm(pose['rotation_vector']):.4f} rad"
                             if "rotation_vector" in pose else ""))
+    for name, force in measured.get("surface_normal_force", {}).items():
+        mean = force["mean_last_quarter"]
+        lines.append(f"MuJoCo's normal force on {name}: {mean:.4g} N (mean over the last quarter), "
+                     f"largest {force['largest']:.4g} N" if mean is not None else
+                     f"MuJoCo's normal force on {name}: not measured")
     if measured.get("frames"):
         lines.append(f"frames: {', '.join(measured['frames'])}")
     return "\n".join(lines)

@@ -27,6 +27,13 @@ generated controller against.
   damping, elliptic friction cone, the contact's friction). The object's geom
   is the shape less the pad's radius, so that pad and object touch where the
   point reaches the shape's surface, as fmcc's contact does.
+* **Surfaces** (issue 28) are world geoms (a plane, a box, a cylinder,
+  shrunk by the pads' radius), each touching point a pad as a contact's,
+  in a contact pair: solref from the surface's stiffness and damping per
+  unit of the arm's effective mass at the point (:func:`surface_mass`, not
+  MuJoCo's own, which the text cannot state), the surface's Coulomb
+  coefficient, and the normal's solref for the friction too (the pads'
+  stiff friction made the tool stick and slip by ±4 N along a slide).
 * **Springs** on arm coordinates that are linear in the motors are fixed
   tendons: a one-sided spring is the tendon's lower limit (solreflimit from
   its stiffness and damping), a two-sided one the tendon's spring. A spring
@@ -51,6 +58,8 @@ import numpy as np
 import sympy as sp
 
 from fmcc.errors import SpecError
+from fmcc.schemes.function_modes.contacts import surface_pairs
+from fmcc.schemes.function_modes.derive.plant import arm_coordinates, link_dynamics, surface_distance
 from fmcc.schemes.function_modes.resolve.chain import motor_ratio, own_joints, virtual_symbols
 from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.spec import expr
@@ -298,6 +307,13 @@ def unavailable(ir: SystemIR) -> SpecError | None:
                              f"spring '{spring.name}' is on a mode that is not linear in the motors: "
                              "the MuJoCo plant has springs only as tendons over the motors' joints "
                              "(fmcc's own plant, --plant fmcc, simulates it; docs/mujoco.md)")
+    for i, surface in enumerate(sim.surfaces):
+        small = (surface.half_sizes if surface.shape == "box" else
+                 (surface.radius, surface.half_height) if surface.shape == "cylinder" else (1.0,))
+        if min(small) <= PAD_RADIUS:
+            return SpecError(("simulation", "plant", "surfaces", i),
+                             f"surface '{surface.name}' is not larger than the MuJoCo plant's fingertip "
+                             f"pads ({PAD_RADIUS} m)")
     radius = _contact_radii(sim)
     for b, free in enumerate(sim.bodies):
         kind, size = free.shape if free.shape else ("sphere", (radius[b],))
@@ -330,8 +346,9 @@ def mjcf(ir: SystemIR, preamble: str = "") -> str:
     joints_of = motor_joints(ir)
     link_places = place(ir, bodies, [l.position for l in ir.links], [l.rotation for l in ir.links],
                         [f"link '{l.name}'" for l in ir.links])
-    point_names = list(dict.fromkeys(c.point_name for c in sim.contacts))
     point_nodes = {c.point_name: c.point for c in sim.contacts}
+    point_nodes.update((name, nodes) for _, name, nodes in surface_pairs(sim))
+    point_names = list(point_nodes)
     point_places = dict(zip(point_names, place(ir, bodies, [point_nodes[n] for n in point_names],
                                                [None] * len(point_names),
                                                [f"point '{n}'" for n in point_names])))
@@ -355,6 +372,7 @@ def mjcf(ir: SystemIR, preamble: str = "") -> str:
     floor = min([0.0] + [z - 3 * DRAWN_RADIUS for z in bodies_z])
     lines.append(f'    <geom name="floor" type="plane" pos="0.0 0.0 {number(floor)}" size="2.0 2.0 0.01" '
                  'rgba="0.9 0.9 0.88 1"/>')
+    lines += _surface_geoms(sim)
     children: dict[int | None, list[int]] = {}
     for i, body in enumerate(bodies):
         children.setdefault(body.parent, []).append(i)
@@ -462,7 +480,7 @@ def mjcf(ir: SystemIR, preamble: str = "") -> str:
         lines += ["  <tendon>"] + tendons + limits + ["  </tendon>"]
     if equalities:
         lines += ["  <equality>"] + equalities + ["  </equality>"]
-    if sim.contacts:
+    if sim.contacts or sim.surfaces:
         lines.append("  <contact>")
         for c in sim.contacts:
             # MuJoCo's contact is mass-normalised: its stiffness is an
@@ -474,6 +492,7 @@ def mjcf(ir: SystemIR, preamble: str = "") -> str:
                          f'solref="{number(-c.stiffness / mass)} {number(-c.damping / mass)}" '
                          f'solreffriction="{number(FRICTION_TIME_STEPS * step)} 1.0" '
                          f'solimp="{vector(CONTACT_IMPEDANCE)}"/>')
+        lines += _surface_pairs(ir, step)
         lines.append("  </contact>")
     lines.append("  <actuator>")
     for r, motor in enumerate(ir.motors):
@@ -481,6 +500,72 @@ def mjcf(ir: SystemIR, preamble: str = "") -> str:
     lines.append("  </actuator>")
     lines.append("</mujoco>")
     return "\n".join(lines) + "\n"
+
+
+def _turn_z_to(direction) -> np.ndarray:
+    """A rotation whose third column is the unit ``direction`` (a plane's or
+    a cylinder's z axis, in MuJoCo's geoms)."""
+    z = np.asarray(direction, dtype=float)
+    helper = np.eye(3)[int(np.argmin(np.abs(z)))]
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def _surface_geoms(sim) -> list[str]:
+    """Each surface as a world geom, shrunk by the pads' radius (as an
+    object's geom is) so that a pad touches it where its point reaches the
+    spec's surface, as fmcc's contact starts."""
+    lines = []
+    for surface in sim.surfaces:
+        name = f"surface_{surface.name}"
+        if surface.shape == "plane":   # drawn 1 m square; MuJoCo's plane is infinite
+            n = np.array(surface.normal)
+            lines.append(f'    <geom name="{name}" type="plane" pos="{vector(np.array(surface.position) - PAD_RADIUS * n)}" '
+                         f'quat="{vector(quaternion(_turn_z_to(n)))}" size="0.5 0.5 0.01" rgba="0.6 0.45 0.3 0.6"/>')
+        elif surface.shape == "box":
+            R = np.reshape(surface.rotation, (3, 3))
+            lines.append(f'    <geom name="{name}" type="box" pos="{vector(surface.position)}" '
+                         f'quat="{vector(quaternion(R))}" '
+                         f'size="{vector(np.array(surface.half_sizes) - PAD_RADIUS)}" rgba="0.6 0.45 0.3 1"/>')
+        else:
+            size = [surface.radius - PAD_RADIUS, surface.half_height - PAD_RADIUS]
+            lines.append(f'    <geom name="{name}" type="cylinder" pos="{vector(surface.position)}" '
+                         f'quat="{vector(quaternion(_turn_z_to(surface.axis)))}" size="{vector(size)}" '
+                         'rgba="0.6 0.45 0.3 1"/>')
+    return lines
+
+
+def surface_mass(ir: SystemIR, surface, nodes) -> float:
+    """The arm's effective mass at a surface's point along its normal,
+    1/(nᵀ J M⁻¹ Jᵀ n) with fmcc's M(q) and the point's Jacobian J at the
+    initial configuration: the mass the writer normalises the contact's
+    stiffness by (CONTACT_IMPEDANCE). MuJoCo's own (body_invweight0, of the
+    point's body, at qpos0) it cannot state: the spec's N/m holds to their
+    ratio (docs/mujoco.md, "Surfaces")."""
+    q, dq = ca.SX.sym("q", ir.M), ca.SX.sym("dq", ir.M)
+    env, _ = arm_coordinates(ir, q)
+    mass, _, _ = link_dynamics(ir, q, dq, env)
+    point = ca.vertcat(*[expr.to_casadi(node, env) for node in nodes])
+    _, normal = surface_distance(surface, point)
+    row = ca.mtimes(normal.T, ca.jacobian(point, q))
+    inverse = ca.Function("inverse_mass", [q], [ca.mtimes([row, ca.inv(mass), row.T])])
+    return 1.0 / float(inverse(np.asarray(ir.simulation.initial_q_r, dtype=float)))
+
+
+def _surface_pairs(ir: SystemIR, step: float) -> list[str]:
+    """A contact pair per surface and pad: the spec's stiffness and damping
+    per unit of the arm's effective mass there (:func:`surface_mass`), the
+    spec's Coulomb coefficient, friction held stiff as the pads' is."""
+    lines = []
+    for surface, name, nodes in surface_pairs(ir.simulation):
+        mass = surface_mass(ir, surface, nodes)
+        mu = surface.friction
+        lines.append(f'    <pair geom1="pad_{name}" geom2="surface_{surface.name}" '
+                     f'condim="{3 if mu > 0 else 1}" friction="{vector([max(mu, 1e-9), max(mu, 1e-9), TORSION, 0.0, 0.0])}" '
+                     f'solref="{number(-surface.stiffness / mass)} {number(-surface.damping / mass)}" '
+                     f'solimp="{vector(CONTACT_IMPEDANCE)}"/>')
+    return lines
 
 
 def _inertial(ir: SystemIR, own: list[int], places: list[Placed]) -> str:
