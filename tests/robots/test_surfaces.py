@@ -1,0 +1,178 @@
+"""Fixed surfaces in the plant (issue 28, "the environment as a first-class
+part of the plant"): tests/robots/specs/ur5_press_slide.yaml, the UR5 of
+ur5_table.yaml pressing 10 N on a table that is a ``surfaces:`` plane, not
+a one-sided spring, and sliding 5 cm along it against its friction.
+
+On fmcc's plant the plane pushes the tool's point out (k·depth − c·rate,
+never pulling) and rubs it (smoothed Coulomb); the plant's truth names the
+contact ``table/tip_A`` and the press's force check relies on it. On MuJoCo
+the plane is a world geom and the tip a pad, in a contact pair of MuJoCo's
+own (docs/mujoco.md, "Surfaces").
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import fresh_analysis, run_in_process
+from function_modes.test_invalid_specs import ERROR_LINE
+
+SPEC = Path(__file__).resolve().parent / "specs" / "ur5_press_slide.yaml"
+#: the force function's commanded push on the table (N)
+PUSH = 10.0
+
+
+@pytest.fixture(scope="module")
+def analysed():
+    return fresh_analysis(SPEC)
+
+
+def test_the_spec_resolves_a_plane_and_its_point(analysed):
+    (surface,) = analysed.ir.simulation.surfaces
+    assert surface.shape == "plane" and surface.normal == (0.0, 0.0, 1.0)
+    assert [name for name, _ in surface.points] == ["tip_A"]
+    from fmcc.schemes.function_modes.contacts import contact_names, relied_contacts
+    assert contact_names(analysed.ir) == ("table/tip_A",)
+    press = next(i for i, f in enumerate(analysed.ir.functions) if f.name == "press")
+    assert relied_contacts(analysed.ir, press) == (0,)
+
+
+def test_the_stability_analysis_sees_the_planes_normal_stiffness(analysed):
+    from fmcc.schemes.function_modes.derive.plant import environment_stiffness
+    ir = analysed.ir
+    K = environment_stiffness(ir, ir.simulation.initial_q_r)
+    # along the normal only: rank one, k·J_zᵀ J_z
+    assert np.linalg.matrix_rank(K, tol=1e-6 * np.abs(K).max()) == 1
+    assert np.trace(K) > 0
+
+
+def test_the_planes_push_is_the_commanded_force_at_steady_state(tmp_path):
+    csv = tmp_path / "run.csv"
+    result = run_in_process("simulate", SPEC, "--csv", csv)
+    assert result.returncode == 0, result.stdout + result.stderr
+    table = np.genfromtxt(csv, delimiter=",", names=True)
+    names = table.dtype.names
+    push = table[next(n for n in names if n.startswith("contact_table"))]
+    touching = table[next(n for n in names if n.startswith("touching_table"))]
+    t = table["t"]
+    assert touching[t >= 0.8].min() == 1.0          # pressed from the force check's start on
+    assert touching[t < 0.2].max() == 0.0           # 5 mm above the table before the press
+    # the truth at rest after the slide: the command, within the motors'
+    # Coulomb friction that the controller's estimate counts as the table's
+    settled = push[t >= 2.8].mean()
+    assert settled == pytest.approx(PUSH, abs=0.5), settled
+    # and the slide went the 5 cm along the table
+    x = table["x_tool_x"]
+    assert x[-1] - x[0] == pytest.approx(0.05, abs=1e-3)
+
+
+def test_simulate_passes_its_checks_on_estimate_and_truth():
+    result = run_in_process("simulate", SPEC, "--json")
+    assert result.returncode == 0, result.stderr
+    checks = json.loads(result.stdout)["checks"]
+    press = next(c for c in checks if c["function"] == "press")
+    assert press["plant_worst_error"] is not None and press["contact_lost"] is None
+    assert all(c["passed"] for c in checks), checks
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_the_compiled_harness_passes_its_checks(analysed, tmp_path, real):
+    from fmcc.build import make, strict_flags
+    from fmcc.codegen.write import write_directory
+    from fmcc.scheme import compile_files
+    write_directory(compile_files(analysed), tmp_path)
+    flags = ("-O2",) if real == "double" else ("-O2", "-DFMCC_REAL=float")
+    make(tmp_path, "harness", {"CC": "gcc", "CFLAGS": strict_flags(flags)})
+    from fmcc.build import run_harness
+    run = run_harness(tmp_path)
+    assert (run.passed, run.failed) == (4, 0), run
+
+
+def test_both_engines_agree():
+    result = run_in_process("simulate", SPEC, "--engine", "both", "--json")
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    compared = json.loads(result.stdout)
+    assert compared["agree"]
+    columns = {r["column"]: r for r in compared["trajectory"]}
+    assert columns["contact_table/tip_A"]["agree"] and columns["touching_table/tip_A"]["agree"]
+
+
+def test_a_retract_loses_the_contact_and_fails_the_force_check():
+    """The tool pulled off the table at 2 s: the press's check relies on the
+    plane's contact, so it fails on the loss even with a tolerance that the
+    forces' error stays within."""
+    result = run_in_process(
+        "simulate", SPEC, "--json",
+        "--set", "simulation.references.press=-10.0*min(max(t - 0.2, 0), 0.3)/0.3 "
+                 "+ 12*min(max(100*(t - 2.0), 0), 1)",
+        "--set", "simulation.checks[0].tolerance=1000.0")
+    assert result.returncode == 1, result.stderr
+    press = json.loads(result.stdout)["checks"][0]
+    assert press["worst_error"] < 1000.0 and not press["passed"]
+    lost = press["contact_lost"]
+    assert lost["contact"] == "table/tip_A" and 2.0 < lost["t"] < 2.5, lost
+
+
+def test_an_unknown_point_is_one_located_line(tmp_path):
+    text = SPEC.read_text().replace("points: [tip_A]", "points: [tip_B]")
+    spec = tmp_path / "bad_point.yaml"
+    spec.write_text(text)
+    result = run_in_process("check", spec)
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    found = ERROR_LINE.match(lines[0])
+    assert found and found["path"] == "simulation.plant.surfaces[0].points[0]", lines[0]
+    at = next(n for n, line in enumerate(text.splitlines(), 1) if "points: [tip_B]" in line)
+    assert int(found["line"]) == at and "unknown point 'tip_B'" in found["msg"]
+    assert int(found["col"]) == text.splitlines()[at - 1].index("tip_B") + 1
+
+
+@pytest.mark.parametrize("change, path, word", [
+    ("normal: [0.0, 0.0, 1.0]", "simulation.plant.surfaces[0].normal", "must not be zero"),
+    ("shape: plane", "simulation.plant.surfaces[0]", "a box needs half_sizes"),
+])
+def test_a_bad_surface_is_one_located_line(tmp_path, change, path, word):
+    replacement = {"normal: [0.0, 0.0, 1.0]": "normal: [0.0, 0.0, 0.0]", "shape: plane": "shape: box"}[change]
+    spec = tmp_path / "bad_surface.yaml"
+    spec.write_text(SPEC.read_text().replace(change, replacement))
+    result = run_in_process("check", spec)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    found = ERROR_LINE.match(lines[0])
+    assert found and found["path"] == path and word in found["msg"], lines[0]
+
+
+def test_the_mujoco_model_has_the_plane_the_pad_and_their_pair(analysed):
+    from fmcc.schemes.function_modes.mujoco.model import PAD_RADIUS, has_model, mjcf, motor_joints
+    assert has_model(analysed.ir)
+    text = mjcf(analysed.ir)
+    assert '<geom name="surface_table" type="plane" pos="0.0 0.0 0.41686"' in text   # less the pad
+    assert '<geom name="pad_tip_A" type="sphere"' in text
+    assert '<pair geom1="pad_tip_A" geom2="surface_table" condim="3" friction="0.3 0.3' in text
+    mujoco = pytest.importorskip("mujoco")
+    model = mujoco.MjModel.from_xml_string(text)
+    data = mujoco.MjData(model)
+    for (joint, _), angle in zip(motor_joints(analysed.ir), analysed.ir.simulation.initial_q_r):
+        data.qpos[model.joint(joint).qposadr[0]] = angle
+    mujoco.mj_forward(model, data)
+    # MuJoCo's own kinematics put the pad at the spec's tip, 5 mm above the table
+    pad = data.geom_xpos[model.geom("pad_tip_A").id]
+    plane = data.geom_xpos[model.geom("surface_table").id]
+    assert pad[2] - PAD_RADIUS - plane[2] == pytest.approx(0.005, abs=1e-6)
+
+
+@pytest.mark.slow   # MuJoCo
+def test_simulate_on_mujoco_presses_and_slides():
+    pytest.importorskip("mujoco")
+    result = run_in_process("simulate", SPEC, "--plant", "mujoco", "--json")
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    figures = json.loads(result.stdout)
+    assert figures["harness"]["summary"] == "4 passed, 0 failed"
+    force = figures["mujoco"]["surface_normal_force"]["table/tip_A"]["mean_last_quarter"]
+    assert force == pytest.approx(PUSH, abs=1.0), force
