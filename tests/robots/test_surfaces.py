@@ -176,3 +176,36 @@ def test_simulate_on_mujoco_presses_and_slides():
     assert figures["harness"]["summary"] == "4 passed, 0 failed"
     force = figures["mujoco"]["surface_normal_force"]["table/tip_A"]["mean_last_quarter"]
     assert force == pytest.approx(PUSH, abs=1.0), force
+
+
+PLANE = ("shape: plane, position: [0.0, 0.0, 0.42686], normal: [0.0, 0.0, 1.0]")
+#: the same table top as a box's and a cylinder's upper face, the tool well inside their edges
+SOLIDS = {
+    "box": "shape: box, position: [0.5, 0.1, 0.37686], half_sizes: [0.2, 0.2, 0.05], rotation: [0.0, 0.0, 0.3]",
+    "cylinder": "shape: cylinder, position: [0.5, 0.1, 0.37686], radius: 0.2, half_height: 0.05, "
+                "axis: [0.0, 0.0, 1.0]",
+}
+
+
+def _contact_column(spec: Path, tmp_path: Path) -> np.ndarray:
+    csv = tmp_path / f"{spec.stem}.csv"
+    result = run_in_process("simulate", spec, "--csv", csv)
+    assert result.returncode == 0, result.stdout + result.stderr
+    table = np.genfromtxt(csv, delimiter=",", names=True)
+    return table[next(n for n in table.dtype.names if n.startswith("contact_table"))]
+
+
+@pytest.mark.parametrize("shape", sorted(SOLIDS))
+def test_a_box_or_cylinders_top_face_pushes_as_the_plane_does(shape, tmp_path):
+    """fmcc's plant: inside a box or a cylinder, near its top face, the depth
+    and the normal are the plane's, so the run is the plane's."""
+    text = SPEC.read_text()
+    assert PLANE in text
+    spec = tmp_path / f"ur5_press_{shape}.yaml"
+    spec.write_text(text.replace(PLANE, SOLIDS[shape]).replace("name: ur5_press_slide", f"name: ur5_press_{shape}"))
+    analysed = fresh_analysis(spec)
+    from fmcc.schemes.function_modes.mujoco.model import mjcf
+    assert f'<geom name="surface_table" type="{shape}"' in mjcf(analysed.ir)
+    solid = _contact_column(spec, tmp_path)
+    plane = _contact_column(SPEC, tmp_path)
+    assert np.max(np.abs(solid - plane)) < 1e-6
