@@ -132,14 +132,23 @@ def test_an_unknown_point_is_one_located_line(tmp_path):
     assert int(found["col"]) == text.splitlines()[at - 1].index("tip_B") + 1
 
 
-@pytest.mark.parametrize("change, path, word", [
-    ("normal: [0.0, 0.0, 1.0]", "simulation.plant.surfaces[0].normal", "must not be zero"),
-    ("shape: plane", "simulation.plant.surfaces[0]", "a box needs half_sizes"),
+#: where a free body goes in the spec, before the surfaces
+BODY = "    surfaces:"
+
+
+@pytest.mark.parametrize("old, new, path, word", [
+    ("normal: [0.0, 0.0, 1.0]", "normal: [0.0, 0.0, 0.0]", "simulation.plant.surfaces[0].normal",
+     "must not be zero"),
+    ("shape: plane", "shape: box", "simulation.plant.surfaces[0]", "a box needs half_sizes"),
+    ("shape: plane", "shape: plane, radius: 0.1", "simulation.plant.surfaces[0]", "a plane has no radius"),
+    ("points: [tip_A]", "points: [block]", "simulation.plant.surfaces[0].points[0]", "not yet free bodies"),
 ])
-def test_a_bad_surface_is_one_located_line(tmp_path, change, path, word):
-    replacement = {"normal: [0.0, 0.0, 1.0]": "normal: [0.0, 0.0, 0.0]", "shape: plane": "shape: box"}[change]
+def test_a_bad_surface_is_one_located_line(tmp_path, old, new, path, word):
+    text = SPEC.read_text().replace(old, new)
+    if "block" in new:   # a free body to name
+        text = text.replace(BODY, "    free_bodies: [{name: block, mass: 0.5, initial: [0.5, 0.1, 0.45]}]\n" + BODY)
     spec = tmp_path / "bad_surface.yaml"
-    spec.write_text(SPEC.read_text().replace(change, replacement))
+    spec.write_text(text)
     result = run_in_process("check", spec)
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()

@@ -521,7 +521,8 @@ def _surface_geoms(sim) -> list[str]:
         name = f"surface_{surface.name}"
         if surface.shape == "plane":   # drawn 1 m square; MuJoCo's plane is infinite
             n = np.array(surface.normal)
-            lines.append(f'    <geom name="{name}" type="plane" pos="{vector(np.array(surface.position) - PAD_RADIUS * n)}" '
+            position = np.array(surface.position) - PAD_RADIUS * n
+            lines.append(f'    <geom name="{name}" type="plane" pos="{vector(position)}" '
                          f'quat="{vector(quaternion(_turn_z_to(n)))}" size="0.5 0.5 0.01" rgba="0.6 0.45 0.3 0.6"/>')
         elif surface.shape == "box":
             R = np.reshape(surface.rotation, (3, 3))
@@ -560,9 +561,9 @@ def _surface_pairs(ir: SystemIR, step: float) -> list[str]:
     lines = []
     for surface, name, nodes in surface_pairs(ir.simulation):
         mass = surface_mass(ir, surface, nodes)
-        mu = surface.friction
+        mu = max(surface.friction, 1e-9)   # MuJoCo wants it positive; condim 1 ignores it
         lines.append(f'    <pair geom1="pad_{name}" geom2="surface_{surface.name}" '
-                     f'condim="{3 if mu > 0 else 1}" friction="{vector([max(mu, 1e-9), max(mu, 1e-9), TORSION, 0.0, 0.0])}" '
+                     f'condim="{3 if surface.friction > 0 else 1}" friction="{vector([mu, mu, TORSION, 0.0, 0.0])}" '
                      f'solref="{number(-surface.stiffness / mass)} {number(-surface.damping / mass)}" '
                      f'solimp="{vector(CONTACT_IMPEDANCE)}"/>')
     return lines

@@ -415,7 +415,11 @@ def _surfaces_ir(spec: Spec, parts: dict) -> tuple[SurfaceIR, ...]:
                 raise SpecError(path + (key,), f"the {key} must not be zero")
             return tuple(x / length for x in v)
         touched = []
+        bodies = {b.name for b in plant.free_bodies}
         for k, name in enumerate(surface.points):
+            if name in bodies and name not in points:
+                raise SpecError(path + ("points", k), f"free body '{name}': a surface pushes arm points "
+                                "only (an arm type's points:, e.g. tip_A), not yet free bodies")
             if name not in points:
                 raise SpecError(path + ("points", k), f"unknown point '{name}'" + did_you_mean(name, points))
             touched.append((name, points[name].nodes))
