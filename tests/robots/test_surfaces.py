@@ -141,7 +141,7 @@ BODY = "    surfaces:"
      "must not be zero"),
     ("shape: plane", "shape: box", "simulation.plant.surfaces[0]", "a box needs half_sizes"),
     ("shape: plane", "shape: plane, radius: 0.1", "simulation.plant.surfaces[0]", "a plane has no radius"),
-    ("points: [tip_A]", "points: [block]", "simulation.plant.surfaces[0].points[0]", "not yet free bodies"),
+    ("points: [tip_A]", "points: [block]", "simulation.plant.surfaces[0].points[0]", "needs a sphere shape"),
 ])
 def test_a_bad_surface_is_one_located_line(tmp_path, old, new, path, word):
     text = SPEC.read_text().replace(old, new)
@@ -218,3 +218,28 @@ def test_a_box_or_cylinders_top_face_pushes_as_the_plane_does(shape, tmp_path):
     solid = _contact_column(spec, tmp_path)
     plane = _contact_column(SPEC, tmp_path)
     assert np.max(np.abs(solid - plane)) < 1e-6
+
+
+def _with_ball(tmp_path: Path) -> Path:
+    """ur5_press_slide with a ball of 0.5 kg dropped 2 mm onto the table, beside the tool."""
+    text = SPEC.read_text().replace("points: [tip_A]}", "points: [tip_A, ball]}").replace(
+        BODY, "    free_bodies: [{name: ball, mass: 0.5, initial: [0.8, 0.1, 0.45886], "
+              "shape: {type: sphere, size: [0.03]}}]\n" + BODY).replace("name: ur5_press_slide", "name: ur5_ball")
+    spec = tmp_path / "ur5_ball.yaml"
+    spec.write_text(text)
+    return spec
+
+
+def test_a_free_ball_rests_on_the_table_with_its_weight(tmp_path):
+    spec = _with_ball(tmp_path)
+    csv = tmp_path / "ball.csv"
+    result = run_in_process("simulate", spec, "--csv", csv)
+    assert result.returncode == 0, result.stdout + result.stderr
+    table = np.genfromtxt(csv, delimiter=",", names=True)
+    push, touching = table["contact_tableball"], table["touching_tableball"]
+    assert touching[0] == 0.0 and touching[table["t"] >= 0.5].min() == 1.0
+    assert push[-1] == pytest.approx(0.5 * 9.81, rel=1e-6)
+    from fmcc.schemes.function_modes.mujoco.model import PAD_RADIUS, mjcf
+    text = mjcf(fresh_analysis(spec).ir)
+    # the ball's geom and the table's are each less a pad's radius: a margin of both
+    assert f'<pair geom1="ball" geom2="surface_table" margin="{2 * PAD_RADIUS}"' in text

@@ -13,7 +13,8 @@ def contact_names(ir) -> tuple[str, ...]:
     and of the trajectory's ``contact`` and ``touching`` groups: every spring
     by its name, then every free-body contact as ``POINT/BODY`` (a ``/``
     no spec name has, so the two never clash; a pair named twice gets
-    ``#2``, ``#3`` …), then every surface contact as ``SURFACE/POINT``."""
+    ``#2``, ``#3`` …), then every surface's arm point as ``SURFACE/POINT``, then every
+    surface's free body as ``SURFACE/BODY``."""
     sim = ir.simulation
     names = [s.name for s in sim.springs]
     seen: dict[str, int] = {}
@@ -21,8 +22,8 @@ def contact_names(ir) -> tuple[str, ...]:
         name = f"{c.point_name}/{sim.bodies[c.body].name}"
         seen[name] = seen.get(name, 0) + 1
         names.append(name if seen[name] == 1 else f"{name}#{seen[name]}")
-    for surface in sim.surfaces:
-        names.extend(f"{surface.name}/{point}" for point, _ in surface.points)
+    names.extend(f"{surface.name}/{point}" for surface, point, _ in surface_pairs(sim))
+    names.extend(f"{surface.name}/{sim.bodies[b].name}" for surface, b, _ in surface_bodies(sim))
     return tuple(names)
 
 
@@ -31,6 +32,12 @@ def surface_pairs(sim):
     :func:`contact_names`'s surface contacts."""
     return [(surface, name, point) for surface in sim.surfaces
             for name, point in surface.points]
+
+
+def surface_bodies(sim):
+    """Every (surface, free body, its sphere's radius) a surface holds up,
+    after all the surfaces' points in :func:`contact_names`."""
+    return [(surface, body, radius) for surface in sim.surfaces for body, radius in surface.bodies]
 
 
 def relied_contacts(ir, function: int) -> tuple[int, ...]:

@@ -201,6 +201,8 @@ class SurfaceIR:
     radius: float = 0.0
     half_height: float = 0.0
     axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    #: (free body, its sphere's radius): the free bodies it holds up
+    bodies: tuple[tuple[int, float], ...] = ()
 
 
 @dataclass(frozen=True)

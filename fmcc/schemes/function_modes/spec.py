@@ -507,8 +507,9 @@ class Contact(Strict):
 
 class Surface(Strict):
     """A fixed surface in the world (a table, a wall, a fixture: issue 28),
-    touched by named points: arm points (``tip_A``, a URDF arm's tip) that
-    it pushes out along its outward normal while they are inside it, with
+    touched by named points: arm points (``tip_A``, a URDF arm's tip) and
+    free bodies of a sphere shape (touching at their centre less the
+    radius), which it pushes out along its outward normal while inside, with
     ``stiffness`` and ``damping`` on the depth and Coulomb ``friction``
     along it (docs/mujoco.md, "Surfaces"). A ``plane`` through ``position``
     with outward ``normal`` (its solid side is behind it); a ``box`` of

@@ -24,7 +24,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from fmcc.schemes.function_modes.contacts import contact_names, surface_pairs
+from fmcc.schemes.function_modes.contacts import contact_names, surface_bodies, surface_pairs
 from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.spec import expr
 
@@ -237,12 +237,9 @@ def _environment(ir: SystemIR, P: ca.SX, dP: ca.SX, t: ca.SX, env: dict, x_a: ca
         forces.append(ca.norm_2(force))
         touches.append(ca.if_else(pressed > 0, 1, 0))
 
-    # fixed surfaces pushing arm points (issue 28): one-sided, with Coulomb friction
-    for surface, _, nodes in surface_pairs(sim):
-        point = _vector(nodes, env)
-        J_point = ca.jacobian(point, q)
-        velocity = ca.mtimes(J_point, dq)
-        d, normal = surface_distance(surface, point)
+    # fixed surfaces pushing arm points and free bodies (issue 28)
+    def surface_force(surface, d, normal, velocity):
+        """One-sided push along the normal, Coulomb friction along the surface."""
         rate = ca.dot(normal, velocity)
         push = -surface.stiffness * stiffness_f * d - surface.damping * rate
         if not touching:   # it only pushes, and only while the point is inside
@@ -252,9 +249,24 @@ def _environment(ir: SystemIR, P: ca.SX, dP: ca.SX, t: ca.SX, env: dict, x_a: ca
             slip = velocity - rate * normal
             speed = ca.sqrt(ca.dot(slip, slip) + sim.coulomb_smoothing ** 2)
             force = force - surface.friction * push * slip / speed
-        Q[:M] += ca.mtimes(J_point.T, force)
         forces.append(push)
         touches.append(ca.if_else(d < 0, 1, 0))
+        return force
+    for surface, _, nodes in surface_pairs(sim):
+        point = _vector(nodes, env)
+        J_point = ca.jacobian(point, q)
+        d, normal = surface_distance(surface, point)
+        Q[:M] += ca.mtimes(J_point.T, surface_force(surface, d, normal, ca.mtimes(J_point, dq)))
+    for surface, b, radius in surface_bodies(sim):   # a sphere, touching at its centre less r
+        k = sim.body_offset(b)
+        d, normal = surface_distance(surface, P[k:k + 3])
+        arm, velocity = -radius * normal, dP[k:k + 3]
+        if sim.bodies[b].inertia is not None:
+            velocity = velocity + ca.cross(dP[k + 3:k + 6], arm)
+        force = surface_force(surface, d - radius, normal, velocity)
+        Q[k:k + 3] += force
+        if sim.bodies[b].inertia is not None:
+            Q[k + 3:k + 6] += ca.cross(arm, force)
     for b, force in on_bodies:
         k = sim.body_offset(b)
         Q[k:k + 3] += force_f * force

@@ -51,7 +51,7 @@ def plant_plan(ir, directory: Path, trajectory: Path, figures: Path, frames: Pat
     """What the child needs, from the IR (the child does not analyse the spec)."""
     from fmcc.codegen.render import prefix_of
     from fmcc.schemes.function_modes.resolve.chain import own_joints
-    from fmcc.schemes.function_modes.contacts import surface_pairs
+    from fmcc.schemes.function_modes.contacts import surface_bodies, surface_pairs
     from fmcc.schemes.function_modes.mujoco.model import MUJOCO_SUBSTEPS, motor_joints
     sim = ir.simulation
     coupled = [{"joint": f"{j.name}_{c.arm}", "coupling": list(j.coupling), "offset": j.offset}
@@ -68,7 +68,9 @@ def plant_plan(ir, directory: Path, trajectory: Path, figures: Path, frames: Pat
         "bodies": [{"name": b.name, "rotates": b.inertia is not None} for b in sim.bodies],
         "pads": [{"pad": f"pad_{c.point_name}", "body": sim.bodies[c.body].name} for c in sim.contacts],
         "surfaces": [{"name": f"{surface.name}/{point}", "pad": f"pad_{point}", "geom": f"surface_{surface.name}"}
-                     for surface, point, _ in surface_pairs(sim)],
+                     for surface, point, _ in surface_pairs(sim)]
+        + [{"name": f"{surface.name}/{sim.bodies[b].name}", "pad": sim.bodies[b].name,
+            "geom": f"surface_{surface.name}"} for surface, b, _ in surface_bodies(sim)],
         "grasp_from": min(grasp) if grasp else None,
         "switches": [[t, ir.roles[r].name] for t, r in sim.role_schedule],
         "duration": sim.duration,

@@ -58,7 +58,7 @@ import numpy as np
 import sympy as sp
 
 from fmcc.errors import SpecError
-from fmcc.schemes.function_modes.contacts import surface_pairs
+from fmcc.schemes.function_modes.contacts import surface_bodies, surface_pairs
 from fmcc.schemes.function_modes.derive.plant import arm_coordinates, link_dynamics, surface_distance
 from fmcc.schemes.function_modes.resolve.chain import motor_ratio, own_joints, virtual_symbols
 from fmcc.schemes.function_modes.ir import SystemIR
@@ -558,11 +558,18 @@ def _surface_pairs(ir: SystemIR, step: float) -> list[str]:
     """A contact pair per surface and pad: the spec's stiffness and damping
     per unit of the arm's effective mass there (:func:`surface_mass`), the
     spec's Coulomb coefficient, friction held stiff as the pads' is."""
+    sim = ir.simulation
+    # an arm's pad, or a free body's sphere (its geom less the pad's radius,
+    # the surface's less it too: a margin of both radii, so that the force
+    # starts where the sphere reaches the spec's surface), on its own mass
+    touching = [(f"pad_{name}", surface, surface_mass(ir, surface, nodes), "")
+                for surface, name, nodes in surface_pairs(sim)]
+    touching += [(sim.bodies[b].name, surface, sim.bodies[b].mass, f' margin="{number(2 * PAD_RADIUS)}"')
+                 for surface, b, _ in surface_bodies(sim)]
     lines = []
-    for surface, name, nodes in surface_pairs(ir.simulation):
-        mass = surface_mass(ir, surface, nodes)
+    for geom, surface, mass, margin in touching:
         mu = max(surface.friction, 1e-9)   # MuJoCo wants it positive; condim 1 ignores it
-        lines.append(f'    <pair geom1="pad_{name}" geom2="surface_{surface.name}" '
+        lines.append(f'    <pair geom1="{geom}" geom2="surface_{surface.name}"{margin} '
                      f'condim="{3 if surface.friction > 0 else 1}" friction="{vector([mu, mu, TORSION, 0.0, 0.0])}" '
                      f'solref="{number(-surface.stiffness / mass)} {number(-surface.damping / mass)}" '
                      f'solimp="{vector(CONTACT_IMPEDANCE)}"/>')

@@ -415,13 +415,20 @@ def _surfaces_ir(spec: Spec, parts: dict) -> tuple[SurfaceIR, ...]:
                 raise SpecError(path + (key,), f"the {key} must not be zero")
             return tuple(x / length for x in v)
         touched = []
-        bodies = {b.name for b in plant.free_bodies}
+        bodies = {b.name: i for i, b in enumerate(plant.free_bodies)}
+        held = []
         for k, name in enumerate(surface.points):
             if name in bodies and name not in points:
-                raise SpecError(path + ("points", k), f"free body '{name}': a surface pushes arm points "
-                                "only (an arm type's points:, e.g. tip_A), not yet free bodies")
+                shape = plant.free_bodies[bodies[name]].shape
+                if shape is None or shape.type != "sphere":
+                    raise SpecError(path + ("points", k), f"free body '{name}' on a surface needs a sphere "
+                                    "shape (shape: {type: sphere, size: [r]}): fmcc's plant touches it at "
+                                    "its centre less r")
+                held.append((bodies[name], shape.size[0]))
+                continue
             if name not in points:
-                raise SpecError(path + ("points", k), f"unknown point '{name}'" + did_you_mean(name, points))
+                raise SpecError(path + ("points", k), f"unknown point '{name}'"
+                                + did_you_mean(name, list(points) + list(bodies)))
             touched.append((name, points[name].nodes))
         if len(set(surface.points)) != len(surface.points):
             raise SpecError(path + ("points",), f"surface '{surface.name}' names a point twice")
@@ -438,7 +445,7 @@ def _surfaces_ir(spec: Spec, parts: dict) -> tuple[SurfaceIR, ...]:
             shape.update(radius=surface.radius, half_height=surface.half_height, axis=unit("axis"))
         surfaces.append(SurfaceIR(surface.name, surface.shape, numbers("position", surface.position),
                                   surface.stiffness, surface.damping, surface.friction, tuple(touched),
-                                  **shape))
+                                  bodies=tuple(held), **shape))
     return tuple(surfaces)
 
 
