@@ -87,7 +87,7 @@ def _force_gains(ir, function, ranks, environment: np.ndarray | None) -> dict[st
     k = mode_stiffness(ir, None if environment is None else mode_diagonal(rows, environment), slot)
     if k is None:
         raise SpecError(path, f"a force loop's bandwidth needs the contact stiffness on the mode of "
-                              f"'{function.name}': none of the plant's springs or contacts acts on it; "
+                              f"'{function.name}': none of the plant's springs, contacts or surfaces acts on it; "
                               "set numerics.contact_stiffness, or give K_f and K_v")
     given = dict(function.bandwidth)
     gains = force_gains_from_bandwidth(given, m, k)
