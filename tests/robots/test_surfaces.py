@@ -243,3 +243,28 @@ def test_a_free_ball_rests_on_the_table_with_its_weight(tmp_path):
     text = mjcf(fresh_analysis(spec).ir)
     # the ball's geom and the table's are each less a pad's radius: a margin of both
     assert f'<pair geom1="ball" geom2="surface_table" margin="{2 * PAD_RADIUS}"' in text
+
+
+def test_a_surface_thinner_than_the_pads_is_refused_by_the_mujoco_plant_alone(tmp_path):
+    """A 1 cm post under the table (half sizes 5 mm): fmcc's plant has it, and
+    only --plant mujoco refuses the spec, at the surface."""
+    post = "- {name: post, shape: box, position: [0.9, 0.1, 0.4], half_sizes: [0.005, 0.005, 0.02], " \
+           "stiffness: 1000.0, points: [tip_A]}"
+    text = SPEC.read_text().replace("\n  references:", f"\n      {post}\n  references:", 1)
+    assert "name: post" in text
+    spec = tmp_path / "ur5_post.yaml"
+    spec.write_text(text.replace("name: ur5_press_slide", "name: ur5_post"))
+    from fmcc.schemes.function_modes.mujoco.model import unavailable
+    analysed = fresh_analysis(spec)
+    reason = unavailable(analysed.ir)
+    assert reason.path == ("simulation", "plant", "surfaces", 1) and "surface 'post'" in reason.message
+    files = analysed.loaded.scheme.generate(analysed)
+    assert "ur5_post.mujoco-unavailable.txt" in files and "ur5_post.xml" not in files
+    pytest.importorskip("mujoco")
+    result = run_in_process("simulate", spec, "--plant", "mujoco")
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    found = ERROR_LINE.match(lines[0])
+    assert found and found["path"] == "simulation.plant.surfaces[1]", lines[0]
+    assert int(found["line"]) == 1 + text.splitlines().index(f"      {post}")
