@@ -23,6 +23,16 @@ BASE = HERE.parents[1] / "specs" / "two_robot_1d.yaml"
 
 ERROR_LINE = re.compile(r"^(?P<file>[^:]+):(?P<line>\d+):(?P<col>\d+): (?P<path>\S+): (?P<msg>.+)$")
 
+
+def one_located_line(result) -> re.Match:
+    """A run refused with exit 2 and one located line, no traceback: the line's parts."""
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    found = ERROR_LINE.match(lines[0])
+    assert found, lines[0]
+    return found
+
 # (file in tests/function_modes/invalid/, line of the mistake, a word the message must contain)
 CASES = [
     # YAML itself

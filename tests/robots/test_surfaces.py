@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from conftest import fresh_analysis, run_in_process
-from function_modes.test_invalid_specs import ERROR_LINE
+from function_modes.test_invalid_specs import one_located_line
 
 SPEC = Path(__file__).resolve().parent / "specs" / "ur5_press_slide.yaml"
 #: the force function's commanded push on the table (N)
@@ -121,12 +121,8 @@ def test_an_unknown_point_is_one_located_line(tmp_path):
     text = SPEC.read_text().replace("points: [tip_A]", "points: [tip_B]")
     spec = tmp_path / "bad_point.yaml"
     spec.write_text(text)
-    result = run_in_process("check", spec)
-    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    found = ERROR_LINE.match(lines[0])
-    assert found and found["path"] == "simulation.plant.surfaces[0].points[0]", lines[0]
+    found = one_located_line(run_in_process("check", spec))
+    assert found["path"] == "simulation.plant.surfaces[0].points[0]", found[0]
     at = next(n for n, line in enumerate(text.splitlines(), 1) if "points: [tip_B]" in line)
     assert int(found["line"]) == at and "unknown point 'tip_B'" in found["msg"]
     assert int(found["col"]) == text.splitlines()[at - 1].index("tip_B") + 1
@@ -149,12 +145,8 @@ def test_a_bad_surface_is_one_located_line(tmp_path, old, new, path, word):
         text = text.replace(BODY, "    free_bodies: [{name: block, mass: 0.5, initial: [0.5, 0.1, 0.45]}]\n" + BODY)
     spec = tmp_path / "bad_surface.yaml"
     spec.write_text(text)
-    result = run_in_process("check", spec)
-    assert result.returncode == 2, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    found = ERROR_LINE.match(lines[0])
-    assert found and found["path"] == path and word in found["msg"], lines[0]
+    found = one_located_line(run_in_process("check", spec))
+    assert found["path"] == path and word in found["msg"], found[0]
 
 
 def test_the_mujoco_model_has_the_plane_the_pad_and_their_pair(analysed):
@@ -261,10 +253,6 @@ def test_a_surface_thinner_than_the_pads_is_refused_by_the_mujoco_plant_alone(tm
     files = analysed.loaded.scheme.generate(analysed)
     assert "ur5_post.mujoco-unavailable.txt" in files and "ur5_post.xml" not in files
     pytest.importorskip("mujoco")
-    result = run_in_process("simulate", spec, "--plant", "mujoco")
-    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    found = ERROR_LINE.match(lines[0])
-    assert found and found["path"] == "simulation.plant.surfaces[1]", lines[0]
+    found = one_located_line(run_in_process("simulate", spec, "--plant", "mujoco"))
+    assert found["path"] == "simulation.plant.surfaces[1]", found[0]
     assert int(found["line"]) == 1 + text.splitlines().index(f"      {post}")

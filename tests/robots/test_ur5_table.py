@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from conftest import fresh_analysis, run_in_process
-from function_modes.test_invalid_specs import ERROR_LINE
+from function_modes.test_invalid_specs import one_located_line
 
 SPEC = Path(__file__).resolve().parent / "specs" / "ur5_table.yaml"
 
@@ -55,11 +55,7 @@ def test_simulate_on_fmccs_plant_presses_on_the_table():
 
 def test_simulate_on_mujoco_refuses_with_one_line_at_the_spring():
     pytest.importorskip("mujoco")
-    result = run_in_process("simulate", SPEC, "--plant", "mujoco")
-    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    found = ERROR_LINE.match(lines[0])
-    assert found and found["path"] == "simulation.plant.springs[0].mode", lines[0]
+    found = one_located_line(run_in_process("simulate", SPEC, "--plant", "mujoco"))
+    assert found["path"] == "simulation.plant.springs[0].mode", found[0]
     spring_line = next(n for n, text in enumerate(SPEC.read_text().splitlines(), 1) if "name: table" in text)
     assert int(found["line"]) == spring_line and "spring 'table'" in found["msg"]
