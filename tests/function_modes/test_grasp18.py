@@ -116,7 +116,9 @@ def test_modes_stay_independent_with_the_dob_and_not_without(runs):
 def test_grasp_holds_and_switches_are_bumpless(runs):
     figures, _ = runs
     (check,) = figures["checks"]
-    assert check["passed"] and check["worst_error"] <= 2.0
+    # the estimate within 2 N (docs/grasp18.md), the plant's true grasp within
+    # the spec's 6 N: the 15 rad/s observer lags the push (issue 28)
+    assert check["passed"] and check["estimate_worst_error"] <= 2.0 and check["plant_worst_error"] <= 6.0
     for step in figures["steps"][2:]:
         assert step["grasp_force_error"] < 0.2
     latched = [s for s in figures["switches"] if s["latched_only"]]

@@ -589,21 +589,30 @@ def box_centre(nominal, limits) -> tuple[float, ...]:
                  for k, q in enumerate(nominal))
 
 
-def branch_centre(node: expr.Node, v_names, centre) -> float | None:
+def branch_centre(node: expr.Node, v_names, centre, nominal) -> float | None:
     """Where an arm coordinate computed by atan2 (a URDF tip's roll and yaw,
     a hand-written ``atan2(...)``) has its branch centred: its value at the
     configuration ``centre`` (:func:`box_centre`), rounded to a multiple of
     ``BRANCH_STEP``, as (that multiple k, c); None for any other coordinate,
     and for an atan2 whose second argument is a square root (a tip's
-    pitch: never negative, so its cut is never reached)."""
+    pitch: never negative, so its cut is never reached). Where the box's
+    middle is far from where the robot works (its value more than a quarter
+    turn from the value at ``nominal``: a box of ±10 rad, whose middle folds
+    the arm back), the nominal value is the centre: grasp18 with its limits
+    widened put theta's cut on its working point so."""
     if not (isinstance(node, expr.Call) and node.function == "atan2"):
         return None
     if isinstance(node.args[1], expr.Call) and node.args[1].function == "sqrt":
         return None
     import casadi as ca
-    value = float(expr.to_casadi(node, {n: ca.DM(q) for n, q in zip(v_names, centre)}))
+
+    def value_at(q_v) -> float:
+        return float(expr.to_casadi(node, {n: ca.DM(q) for n, q in zip(v_names, q_v)}))
+    value, working = value_at(centre), value_at(nominal)
     if not math.isfinite(value):
         return None
+    if math.isfinite(working) and abs(math.remainder(value - working, 2 * math.pi)) > math.pi / 2:
+        value = working
     k = round(value / BRANCH_STEP)
     return k, k * BRANCH_STEP
 
@@ -615,7 +624,7 @@ def _cos_sin(k: int) -> tuple[float, float]:
             (-1.0, 0.0), (-half, -half), (0.0, -1.0), (half, -half))[k % 8]
 
 
-def _centred_branches(fk, v_names, centre) -> tuple[expr.Node, ...]:
+def _centred_branches(fk, v_names, centre, nominal) -> tuple[expr.Node, ...]:
     """Each atan2 coordinate's branch centred on its value c in the middle
     of the limits' box (docs/robots.md, "Angles and their branch cut"):
     c + atan2(y cos c − x sin c, x cos c + y sin c), the angle of (x, y)
@@ -626,7 +635,7 @@ def _centred_branches(fk, v_names, centre) -> tuple[expr.Node, ...]:
     as it was."""
     centred = []
     for node in fk:
-        found = branch_centre(node, v_names, centre)
+        found = branch_centre(node, v_names, centre, nominal)
         if not found or not found[0]:
             centred.append(node)
             continue
@@ -726,7 +735,7 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     nominal = found.attempt(_named_values, spec.configuration.nominal, v_names,
                             ("configuration", "nominal"), "virtual motor")
     found.raise_any()   # tier 3 names what tier 2 built
-    fk = _centred_branches(fk, v_names, box_centre(nominal, limits))
+    fk = _centred_branches(fk, v_names, box_centre(nominal, limits), nominal)
     parts = {"r": r_names, "v": v_names, "a": a_names, "vTr": vTr, "motors": motors,
              "functions": functions, "roles": roles, "limits": limits, "flat": flat,
              "inline": inline}
