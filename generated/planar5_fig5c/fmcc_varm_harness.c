@@ -285,7 +285,9 @@ int fmcc_varm_repeat(long count)
 
 static const char fmcc_varm_usage[] =
     "usage: harness [OPTION]\n"
-    "  (none)              run the closed loop and its checks (\"N passed, N failed\")\n"
+    "  (none), --scenario  run the closed loop and its checks (\"N passed, N failed\");\n"
+    "                      --scenario as the function-mode harness takes it: a\n"
+    "                      virtual-arm run is its scenario alone\n"
     "  --csv FILE          the same, writing the run to FILE as CSV\n"
     "  --trajectory FILE   the same, writing its trajectory to FILE\n"
     "  --eval              tau, ds/dt, the accelerations and H at states and goals on stdin\n"
@@ -303,7 +305,7 @@ int fmcc_varm_main(int argc, char **argv)
         fputs(fmcc_varm_usage, stdout);
         return 0;
     }
-    if (argc == 1) {
+    if (argc == 1 || (argc == 2 && strcmp(option, "--scenario") == 0)) {
         return fmcc_varm_run(NULL, NULL);
     }
     if (argc == 3 && strcmp(option, "--repeat") == 0) {
