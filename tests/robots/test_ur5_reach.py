@@ -36,4 +36,6 @@ def test_ur5_reach_compiles_builds_and_passes_its_harness(tmp_path):
     assert (out / "ur5_reach.xml").is_file()     # the MuJoCo plant can represent it
     built = subprocess.run(["make", "-C", str(out), "test"], capture_output=True, text=True, timeout=600)
     assert built.returncode == 0, built.stdout + built.stderr
-    assert "10 passed, 0 failed" in built.stdout, built.stdout
+    # 12 lines: the scenario's, and per wrist limit its drive and its watch in
+    # every drive (issue 28)
+    assert "12 passed, 0 failed" in built.stdout, built.stdout
