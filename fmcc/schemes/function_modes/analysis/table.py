@@ -142,6 +142,8 @@ class RuntimeAnswers:
         self.ir = derived.ir
         self.rows_at = rows_at or rows_function(derived)
         self.choose = remembered_substitution(self.ir.fallback_tolerance)
+        #: each limit's position-limit partner (LimitIR.held_by), as run_fallback takes it
+        self.held_by = [limit.held_by for limit in self.ir.limits]
         self.answers: dict = {}
 
     def __call__(self, role, limits: tuple[int, ...], q_v: tuple[float, ...]) -> tuple[str, ...]:
@@ -152,7 +154,7 @@ class RuntimeAnswers:
             F_rows, L_rows = self.rows_at(q_v)
             functions = list(role.functions)
             result = run_fallback(list(F_rows[functions, :]), [L_rows[i] for i in limits], list(limits),
-                                  choose=self.choose, held_by=[lim.held_by for lim in self.ir.limits])
+                                  choose=self.choose, held_by=self.held_by)
             self.answers[key] = tuple(self.ir.functions[functions[s.slot]].name
                                       for s in result.substitutions) if result.ok else ()
         return self.answers[key]
