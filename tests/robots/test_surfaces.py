@@ -1,5 +1,5 @@
 """Fixed surfaces in the plant (issue 28, "the environment as a first-class
-part of the plant"): tests/robots/specs/ur5_press_slide.yaml, the UR5 of
+part of the plant"): specs/ur5_press_slide.yaml, the UR5 of
 ur5_table.yaml pressing 10 N on a table that is a ``surfaces:`` plane, not
 a one-sided spring, and sliding 5 cm along it against its friction.
 
@@ -21,7 +21,7 @@ import pytest
 from conftest import fresh_analysis, run_in_process
 from function_modes.test_invalid_specs import one_located_line
 
-SPEC = Path(__file__).resolve().parent / "specs" / "ur5_press_slide.yaml"
+SPEC = Path(__file__).resolve().parents[2] / "specs" / "ur5_press_slide.yaml"
 #: the force function's commanded push on the table (N)
 PUSH = 10.0
 
@@ -89,7 +89,7 @@ def test_the_compiled_harness_passes_its_checks(analysed, tmp_path, real):
     make(tmp_path, "harness", {"CC": "gcc", "CFLAGS": strict_flags(flags)})
     from fmcc.build import run_harness
     run = run_harness(tmp_path)
-    assert (run.passed, run.failed) == (4, 0), run
+    assert (run.passed, run.failed) == (13, 0), run   # the scenario's 5 and both wrist drives
 
 
 def test_both_engines_agree():
@@ -174,7 +174,7 @@ def test_simulate_on_mujoco_presses_and_slides():
     result = run_in_process("simulate", SPEC, "--plant", "mujoco", "--json")
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     figures = json.loads(result.stdout)
-    assert figures["harness"]["summary"] == "4 passed, 0 failed"
+    assert figures["harness"]["summary"] == "8 passed, 0 failed"
     force = figures["mujoco"]["surface_normal_force"]["table/tip_A"]["mean_last_quarter"]
     assert force == pytest.approx(PUSH, abs=1.0), force
 

@@ -264,13 +264,9 @@ def summary(figures: dict) -> str:
             lines.append(f"FAIL limit {limit['name']} held: worst excursion {limit['max_excursion']:.3g} beyond "
                          f"its bound, tolerance {limit['tolerance']:.3g}, at t = {limit['worst_t']:.4g} s in "
                          f"role {limit['worst_role']}, displacing {limit['worst_displacing'] or 'nothing'}")
-    for check in figures["checks"]:
-        if check["kind"] == "force":   # the harness's line: estimate and plant
-            lines.append(f"{'PASS' if check['passed'] else 'FAIL'} force of {check['function']} tracks its "
-                         f"reference: {check_detail(check)}")
-            continue
-        lines.append(f"{check['kind']} of {check['function']}: worst error {check['worst_error']:.4g} "
-                     f"(tolerance {check['tolerance']:g})")
+    for check in figures["checks"]:   # the harness's lines (force: estimate and plant)
+        lines.append(f"{'PASS' if check['passed'] else 'FAIL'} {check['kind']} of {check['function']} "
+                     f"tracks its reference: {check_detail(check)}")
 
     def number(value, fmt):
         return "-" if value is None else format(value, fmt)
@@ -282,6 +278,11 @@ def summary(figures: dict) -> str:
         lines.append(f"switch to {switch['to']} at {switch['t']:g} s: largest current jump "
                      f"{switch['current_jump']:.4g} A (elsewhere at most "
                      f"{figures['largest_other_current_jump']:.4g} A)")
+    # the verdict's count, as the harness closes (a bad run and every limit
+    # past its tolerance count as failed checks, simulation_run)
+    verdicts = ([figures["bad_steps"] == 0] + [l["passed"] for l in figures["limits"]]
+                + [c["passed"] for c in figures["checks"]])
+    lines.append(f"{sum(verdicts)} passed, {len(verdicts) - sum(verdicts)} failed")
     return "\n".join(lines)
 
 

@@ -1,4 +1,4 @@
-# yaml-language-server: $schema=../../../schema/fmcc-spec.schema.json
+# yaml-language-server: $schema=../schema/fmcc-spec.schema.json
 # Issue 28, the environment in the plant: the UR5 of ur5_table.yaml presses
 # 10 N on a table, here a fixed plane of `surfaces:` touched by its tool tip,
 # and slides 5 cm along x while pressing, against the table's Coulomb
@@ -34,6 +34,10 @@ functions:
   - {name: tool_roll, kind: position, mode: roll_A, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: tool_pitch, kind: position, mode: pitch_A, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: tool_yaw, kind: position, mode: yaw_A, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
+
+limits:                         # the wrist's two bends keep within a box about the working pose
+  - {name: wrist_1, kind: virtual_position, target: wrist_1_joint_A, lower: -1.9, upper: -1.2, priority: 1, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
+  - {name: wrist_2, kind: virtual_position, target: wrist_2_joint_A, lower: -1.9, upper: -1.2, priority: 2, gains: {K_p: 600.0, K_v: 70.0}, tolerance: 0.03}
 
 roles:
   - name: press
