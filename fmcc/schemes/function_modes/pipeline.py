@@ -34,6 +34,7 @@ from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, Wo
                                                        nonfinite_kinematics, workspace_rank)
 from fmcc.schemes.function_modes.analysis.singular import SingularAt, singular_at_nominal
 from fmcc.schemes.function_modes.analysis.closed_loop import Linearisation, RoleLoop, closed_loops
+from fmcc.schemes.function_modes.analysis.robustness import InertiaJacobians, Robustness, robustness
 from fmcc.schemes.function_modes.analysis.verdicts import located_stability_errors
 from fmcc.schemes.function_modes.analysis.stability import ModeReport, mode_reports
 from fmcc.schemes.function_modes.plan.steps import StepPlan, latched_only_switch, plan_steps
@@ -80,7 +81,26 @@ class Analysed:
         (analysis/closed_loop.py); empty without a simulation section.
         Computed when first asked for (check, compile): about 3 s on grasp18."""
         with numerics_refused(self.loaded, "the whole closed loop of the scenario's roles"):
-            return closed_loops(self.ir, self.tuning, self.derived.scenario)
+            if self.ir.simulation is None:
+                return ()
+            return closed_loops(self.ir, self.tuning, self.derived.scenario, self._linearisation)
+
+    @functools.cached_property
+    def _linearisation(self) -> Linearisation:
+        return Linearisation(self.ir, self.tuning)
+
+    @functools.cached_property
+    def robustness(self) -> tuple[Robustness, ...]:
+        """Every role's robustness intervals at its rest point
+        (analysis/robustness.py): the rotor inertia's and torque constant's
+        ratios and the delay that keep its whole loop stable. Computed for
+        check and the report only: about 2 s on grasp18."""
+        usable = [loop.point for loop in self.closed_loops if loop.point.usable]
+        if not usable:
+            return ()
+        with numerics_refused(self.loaded, "the robustness intervals of the scenario's roles"):
+            jacobians = InertiaJacobians(self.ir)
+            return tuple(robustness(self._linearisation, point, jacobians) for point in usable)
 
 
 @dataclass(frozen=True)

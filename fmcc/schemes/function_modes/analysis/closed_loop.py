@@ -349,13 +349,49 @@ def _body_slice(ir, b: int) -> range:
     return range(k, k + ir.simulation.bodies[b].size)
 
 
-def closed_loop_matrix(linear: Linearisation, point: RestPoint,
-                       sample_time: float | None = None) -> tuple[np.ndarray, list[int]]:
-    """(A, kept): the closed loop of a role linearised at its rest point, one
-    sample at ``sample_time`` (default the spec's), δx[k+1] = A δx[k], over
-    the state (P[kept], dP[kept], z_v, w_dis, w_reac): the plant's
-    coordinates that take part (the motors, and the free bodies a contact
-    holds), their rates, and the controller's filters."""
+@dataclass(frozen=True)
+class LoopParts:
+    """The pieces of a role's closed loop at its rest point (closed_loop_matrix):
+    the linearised plant in continuous time over the coordinates that take
+    part, ``ẍ = AP δP + AV δṖ + B δI``, and the controller's current and
+    next filter state against (filters s, motor angles q), sampled at ``T``:
+    ``I = G_s s + G_q q``, ``s⁺ = H_s s + H_q q``."""
+    AP: np.ndarray
+    AV: np.ndarray
+    B: np.ndarray
+    G_s: np.ndarray
+    G_q: np.ndarray
+    H_s: np.ndarray
+    H_q: np.ndarray
+    T: float
+    keep: list
+    what: str
+
+    def continuous(self, AP=None, AV=None, B=None) -> tuple[np.ndarray, np.ndarray]:
+        """(A_c, B_c) of the plant's state (P, Ṗ), with its matrices replaced
+        where given (robustness.py varies the inertia and torque constant)."""
+        AP, AV, B = (self.AP if AP is None else AP, self.AV if AV is None else AV,
+                     self.B if B is None else B)
+        m = len(self.keep)
+        A_c = np.zeros((2 * m, 2 * m))
+        A_c[:m, m:], A_c[m:, :m], A_c[m:, m:] = np.eye(m), AP, AV
+        return A_c, np.vstack([np.zeros_like(B), B])
+
+
+def hold(A_c: np.ndarray, B_c: np.ndarray, h: float, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """(e^{A h}, ∫₀ʰ e^{A s} ds B): the exact zero-order hold over h."""
+    n, k = B_c.shape
+    block = np.zeros((n + k, n + k))
+    block[:n, :n], block[:n, n:] = A_c, B_c
+    with np.errstate(over="ignore", invalid="ignore"):    # checked at once
+        E = scipy.linalg.expm(block * h)
+    require_finite(what, "the plant's zero-order hold", E)
+    return E[:n, :n], E[:n, n:]
+
+
+def loop_parts(linear: Linearisation, point: RestPoint, sample_time: float | None = None) -> LoopParts:
+    """The plant's Jacobians and the controller's at a rest point (see
+    :class:`LoopParts`)."""
     ir = linear.ir
     T = ir.sample_time if sample_time is None else sample_time
     controller = linear.controller
@@ -372,15 +408,6 @@ def closed_loop_matrix(linear: Linearisation, point: RestPoint,
     # bodies held at the rest point, and bodies no contact touches there, leave the loop
     keep = [k for k in range(n) if k < M or not _untouched(ir, point, AP, AV, k)]
     AP, AV, B = AP[np.ix_(keep, keep)], AV[np.ix_(keep, keep)], B[keep]
-    m = len(keep)
-    # the exact zero-order hold of the linearised plant, state (P, dP)
-    block = np.zeros((2 * m + M, 2 * m + M))
-    block[:m, m:2 * m] = np.eye(m)
-    block[m:2 * m, :m], block[m:2 * m, m:2 * m], block[m:2 * m, 2 * m:] = AP, AV, B
-    with np.errstate(over="ignore", invalid="ignore"):    # checked at once
-        E = scipy.linalg.expm(block * T)
-    require_finite(what, "the plant's zero-order hold", E)
-    Ad, Bd = E[:2 * m, :2 * m], E[:2 * m, 2 * m:]
     # the controller: current and next filter state against (filters, q)
     state = linear.at_rest(point.P, linear.K_t * point.current, point.role, point.latched)
     ref = point.ref
@@ -403,14 +430,71 @@ def closed_loop_matrix(linear: Linearisation, point: RestPoint,
         columns.append((step((x0 + e)[:3 * M], (x0 + e)[3 * M:])
                         - step((x0 - e)[:3 * M], (x0 - e)[3 * M:])) / (2 * h))
     D = np.array(columns).T            # rows: current, filters; columns: filters, q
-    G_s, G_q = D[:M, :3 * M], D[:M, 3 * M:]
-    H_s, H_q = D[M:, :3 * M], D[M:, 3 * M:]
-    C = np.zeros((M, 2 * m))
-    C[:, :M] = np.eye(M)
-    A = np.block([[Ad + Bd @ G_q @ C, Bd @ G_s], [H_q @ C, H_s]])
     require_finite(what, "the controller's linearisation", D)
+    return LoopParts(AP, AV, B, D[:M, :3 * M], D[:M, 3 * M:], D[M:, :3 * M], D[M:, 3 * M:], T, keep, what)
+
+
+def sampled_loop(parts: LoopParts, A_c: np.ndarray | None = None, B_c: np.ndarray | None = None,
+                 delay: float = 0.0) -> np.ndarray:
+    """The closed loop's matrix over one sample, δz[k+1] = A δz[k], with the
+    plant (A_c, B_c) (default: ``parts``'), and the current applied
+    ``delay`` seconds after the sample it is computed at (a computation or
+    transport delay, d whole samples and a fraction α: during a sample the
+    current of d + 1 samples before holds for α T, then that of d samples
+    before). The state is (P, Ṗ, the controller's filters, and the d + 1
+    currents before, where there is a delay)."""
+    if A_c is None:
+        A_c, B_c = parts.continuous()
+    T, what = parts.T, parts.what
+    M = parts.G_q.shape[0]
+    n, f = A_c.shape[0], parts.H_s.shape[0]
+    C = np.zeros((M, n))
+    C[:, :M] = np.eye(M)
+    G_x, G_s = parts.G_q @ C, parts.G_s
+    if delay <= 0:
+        Ad, Bd = hold(A_c, B_c, T, what)
+        A = np.block([[Ad + Bd @ G_x, Bd @ G_s], [parts.H_q @ C, parts.H_s]])
+        require_finite(what, "the closed-loop matrix", A)
+        return A
+    d = int(delay // T)
+    alpha = delay / T - d
+    # Γ0 acts on u[k-d] (the last (1-α)T of the sample), Γ1 on u[k-d-1]
+    Ad, G0 = hold(A_c, B_c, (1 - alpha) * T, what)
+    Aa, Ga = hold(A_c, B_c, alpha * T, what)
+    G1 = Ad @ Ga
+    Ad = Ad @ Aa
+    size = n + f + (d + 1) * M
+    A = np.zeros((size, size))
+    A[:n, :n] = Ad
+    A[n:n + f, :n], A[n:n + f, n:n + f] = parts.H_q @ C, parts.H_s
+    past = n + f                                  # u[k-1], u[k-2], ..., u[k-d-1]
+
+    def u_block(j):                               # the columns of u[k-j], j >= 1
+        return slice(past + (j - 1) * M, past + j * M)
+    # the plant: u[k-d] is this sample's command where d = 0
+    for gamma, j in ((G0, d), (G1, d + 1)):
+        if j == 0:
+            A[:n, :n] += gamma @ G_x
+            A[:n, n:n + f] += gamma @ G_s
+        else:
+            A[:n, u_block(j)] += gamma
+    # the history shifts: u[k] becomes the newest past current
+    A[u_block(1), :n], A[u_block(1), n:n + f] = G_x, G_s
+    for j in range(2, d + 2):
+        A[u_block(j), u_block(j - 1)] = np.eye(M)
     require_finite(what, "the closed-loop matrix", A)
-    return A, keep
+    return A
+
+
+def closed_loop_matrix(linear: Linearisation, point: RestPoint,
+                       sample_time: float | None = None) -> tuple[np.ndarray, list[int]]:
+    """(A, kept): the closed loop of a role linearised at its rest point, one
+    sample at ``sample_time`` (default the spec's), δx[k+1] = A δx[k], over
+    the state (P[kept], dP[kept], z_v, w_dis, w_reac): the plant's
+    coordinates that take part (the motors, and the free bodies a contact
+    holds), their rates, and the controller's filters."""
+    parts = loop_parts(linear, point, sample_time)
+    return sampled_loop(parts), parts.keep
 
 
 def role_loop(linear: Linearisation, point: RestPoint, sample_time: float | None = None) -> RoleLoop:
@@ -441,14 +525,15 @@ def _untouched(ir, point: RestPoint, AP, AV, k: int) -> bool:
     return not (np.any(AP[rows, :M]) or np.any(AP[:M][:, rows]))
 
 
-def closed_loops(ir, tuning, scenario) -> tuple[RoleLoop, ...]:
+def closed_loops(ir, tuning, scenario, linear: Linearisation | None = None) -> tuple[RoleLoop, ...]:
     """Every role interval of the scenario, linearised at its rest point at
-    the spec's sample time, with the functions' gains ``tuning``; where one
-    is unstable, the largest sample time that keeps it stable. Empty
-    without a simulation section."""
+    the spec's sample time, with the functions' gains ``tuning`` (``linear``:
+    their :class:`Linearisation`, built here when not given); where one is
+    unstable, the largest sample time that keeps it stable. Empty without a
+    simulation section."""
     if ir.simulation is None:
         return ()
-    linear = Linearisation(ir, tuning)
+    linear = Linearisation(ir, tuning) if linear is None else linear
     loops = []
     for point in rest_points(ir, scenario, linear):
         if not point.usable:

@@ -39,6 +39,7 @@ def _sampling(analysed) -> dict:
             "min_gain_margin_db": ir.min_gain_margin_db,
             "min_phase_margin_deg": ir.min_phase_margin_deg,
             "closed_loop": [loop.as_json(ir) for loop in analysed.closed_loops],
+            "robustness": [r.as_json(ir) for r in analysed.robustness],
             "errors": located_stability_errors(analysed)}
 
 
@@ -191,6 +192,11 @@ def stability_text(report: dict) -> list[str]:
                            + (f" (stable up to sample_time {loop['largest_sample_time']:.3g} s)"
                               if loop["largest_sample_time"] else ""))
             lines.append(f"    {loop['role']:<18} {where:<16} {verdict}")
+    if sampling["robustness"]:
+        lines.append("  robustness of each role's whole loop at its rest point (true/nominal ratios, "
+                     "uniform over the motors, that keep it stable):")
+        for r in sampling["robustness"]:
+            lines.append(f"    {r['role']:<18} {robustness_text(r)}")
     by_bandwidth = {f["name"]: f for role in report["roles"] for f in role["functions"] if f["bandwidth"]}
     if by_bandwidth:
         lines.append("  gains computed from bandwidth:")
@@ -199,6 +205,26 @@ def stability_text(report: dict) -> list[str]:
             gains = ", ".join(f"{k} = {v:.6g}" for k, v in f["gains"].items())
             lines.append(f"    {name:<18} {asked}: {gains}")
     return lines
+
+
+def robustness_text(r: dict) -> str:
+    """One role's robustness intervals (analysis/robustness.py) in words."""
+    def interval(pair, what):
+        if pair is None:
+            return f"{what} unstable at its nominal value"
+        low = "below 0.1" if pair[0] is None else f"{pair[0]:.3g}"
+        high = "above 10" if pair[1] is None else f"{pair[1]:.3g}"
+        return f"{what} x[{low}, {high}]"
+    plant = r["plant_inertia_ratio"]
+    plant_text = f"{plant[0]:.3g}" if plant[0] == plant[1] else f"{plant[0]:.3g} to {plant[1]:.3g}"
+    if r["delay_margin_s"] is None:
+        delay = f"delay margin above {r['delay_searched_samples']:g} samples"
+    elif r["delay_margin_s"] == 0:
+        delay = "unstable without delay"
+    else:
+        delay = f"delay margin {1e3 * r['delay_margin_s']:.3g} ms ({r['delay_margin_samples']:.3g} samples)"
+    return (f"{interval(r['inertia_ratio'], 'rotor inertia')} (the simulated plant: x{plant_text}), "
+            f"{interval(r['torque_constant_ratio'], 'torque constant')}, {delay}")
 
 
 def singular_zeros(block: dict) -> str:

@@ -1,0 +1,87 @@
+"""Robustness intervals of the whole loop (issue 29; analysis/robustness.py,
+docs/stability.md "Robustness intervals")."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_in_process
+from fmcc.schemes.function_modes.analysis.closed_loop import LoopParts, sampled_loop
+
+SPEC = ROOT / "specs" / "two_robot_1d.yaml"
+NOMINAL_INERTIA = 0.5          # two_robot_1d's motors A and B (kg)
+
+
+def _check(*settings: str):
+    args = ["check", SPEC, "--json"]
+    for setting in settings:
+        args += ["--set", setting]
+    return run_in_process(*args)
+
+
+@pytest.fixture(scope="module")
+def interval():
+    result = _check()
+    assert result.returncode == 0, result.stderr
+    (carry,) = json.loads(result.stdout)["stability"]["robustness"]
+    assert carry["role"] == "carry" and carry["plant_inertia_ratio"] == [0.8, 1.2]
+    return carry
+
+
+def test_the_inertia_interval_predicts_the_whole_loops_verdict(interval):
+    """Both rotors at s·J_n: the whole-loop check passes just inside the
+    interval's lower edge and refuses the spec just outside it."""
+    low, high = interval["inertia_ratio"]
+    assert 0.2 < low < 0.8 and high is None, interval
+    for ratio, code in ((1.03 * low, 0), (0.97 * low, 1)):
+        result = _check(f"simulation.plant.motors.A.inertia={ratio * NOMINAL_INERTIA}",
+                        f"simulation.plant.motors.B.inertia={ratio * NOMINAL_INERTIA}")
+        assert result.returncode == code, (ratio, result.stderr[-500:])
+        if code:
+            assert "whole closed loop" in result.stderr
+
+
+def test_a_stronger_torque_constant_acts_as_a_lighter_rotor(interval):
+    """The plant's K_t at s·K_tn: the torque constant's upper edge exists
+    (a DOB loop overdriven), and the text says it on one line per role."""
+    low, high = interval["torque_constant_ratio"]
+    assert high is not None and 1.2 < high < 10
+    text = run_in_process("check", SPEC).stdout
+    assert "rotor inertia x[" in text and "torque constant x[" in text and "delay margin" in text
+
+
+def _one_motor_loop(k: float, c: float, T: float) -> LoopParts:
+    """ẍ = I − c ẋ with I = −k x and no filters: s² + c s + k e^{−sτ}."""
+    zero = np.zeros((3, 3))
+    return LoopParts(np.zeros((1, 1)), np.array([[-c]]), np.array([[1.0]]), np.zeros((1, 3)),
+                     np.array([[-k]]), zero, np.zeros((3, 1)), T, [0], "a test loop")
+
+
+def _simulated_growth(k: float, c: float, T: float, delay: float, seconds: float = 2.0) -> float:
+    """The growth rate (1/s) of the loop simulated with 200 substeps a
+    sample and the current applied ``delay`` after its sample."""
+    sub, steps = 200, int(seconds / T)
+    x, commands, norms = np.array([1.0, 0.0]), [], []
+    for n in range(steps):
+        commands.append(-k * x[0])
+        for j in range(sub):
+            m = int(np.floor((n * T + j * T / sub - delay) / T + 1e-9))
+            current = commands[m] if m >= 0 else 0.0
+            x = x + T / sub * np.array([x[1], -c * x[1] + current])
+        norms.append(np.hypot(x[0], x[1] / np.sqrt(k)))
+    half = steps // 2
+    return float(np.log(max(norms[half:]) / max(norms[:half])) / (seconds / 2))
+
+
+@pytest.mark.parametrize("samples", [0.5, 1.0, 2.0, 2.6])
+def test_the_delayed_loops_growth_is_the_simulated_one(samples):
+    """sampled_loop's fractional delay (the hold split within the sample)
+    against a fine simulation of the same loop: the same growth rate."""
+    k, c, T = 4000.0, 2.0, 1e-3
+    A = sampled_loop(_one_motor_loop(k, c, T), delay=samples * T)
+    predicted = float(np.log(np.max(np.abs(np.linalg.eigvals(A)))) / T)
+    assert predicted > 0.5
+    assert _simulated_growth(k, c, T, samples * T) == pytest.approx(predicted, rel=0.1, abs=0.2)
