@@ -174,6 +174,29 @@ static void rank_one_keep(rank_one *r1, int count, const real *row)
     }
 }
 
+static void structured_released_solution(ctl_state *state, const ctl_output *out, int i, const real *dq,
+                                         const release_basis *basis, real *solution)
+{
+    rank_one r1;
+    real u[CTL_M];
+    ctl_output trial = *out;
+    int slots[CTL_S], count, j, side = state->limit_active[i];
+    r1.role = state->role;
+    r1.blocks = basis->blocks;
+    r1.fb = basis->fb;
+    for (j = 0; j < CTL_M; ++j) {
+        u[j] = basis->u[j];
+        solution[j] = basis->nominal[j];
+    }
+    for (j = 0; j < CTL_N; ++j) {
+        trial.displaced_by[j] = -1;
+    }
+    state->limit_active[i] = 0;
+    (void)fallback(state, &trial, dq, NULL, basis->blocks, NULL, u, slots, &count, &r1);
+    state->limit_active[i] = side;
+    fmcc_rank_one_solution(CTL_M, count, slots, r1.l, r1.c, r1.d, u, solution);
+}
+
 /* 5. the exceptions of the structured step: release and detection with the
  * unsubstituted solution, then the fallback, as rank-one updates of that
  * solution (or, aTv singular, densely on the role rows) */
@@ -182,8 +205,13 @@ static int exceptions_structured(ctl_state *state, ctl_output *out, const real *
                                  const int *functions, real *u, int *solved)
 {
     int status = 0, i;
+    release_basis basis = {0};
+    basis.blocks = blocks;
+    basis.fb = fb;
+    basis.u = u;
+    basis.nominal = out->accel_ref;
     limit_values(state, out, x_L, dq);
-    release_and_detect(state, out, dq, NULL, blocks, *solved ? out->accel_ref : NULL);
+    release_and_detect(state, out, dq, NULL, blocks, *solved ? out->accel_ref : NULL, &basis);
     for (i = 0; i < CTL_L && !state->limit_active[i]; ++i) {
     }
     if (i < CTL_L) {

@@ -107,7 +107,7 @@ static const int role_functions[CTL_ROLES][CTL_N] = {
 #define DOB_ENABLED 1
 static const fmcc_observer_gains gains = { A_VEL, G_VEL, A_DIS, G_DIS, A_REAC, G_REAC, DOB_ENABLED };
 #define PIVOT_TOLERANCE FMCC_C(1e-09)
-#define FALLBACK_TOLERANCE FMCC_C(0.01)
+#define FALLBACK_TOLERANCE FMCC_C(0.1)
 
 static const char *const function_names[CTL_F] = { "grasp_compliant", "grasp", "d_mode2", "d_mode3", "rolling", "theta_mode2", "theta_mode3", "up_down", "up_down_compliant", "pitching", "pitching_compliant", "yawing", "sum1_A", "sum2_A", "sum3_A", "sum1_B", "sum2_B", "sum3_B", "sum1_C", "sum2_C", "sum3_C" };
 static const char *const role_names[CTL_ROLES] = { "step1", "step2", "step3", "step4" };

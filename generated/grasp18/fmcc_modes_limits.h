@@ -32,6 +32,28 @@ static int rank_one_passes(rank_one *r1, int count, int slot, const real *row, r
 static void rank_one_keep(rank_one *r1, int count, const real *row);
 #endif
 
+/* What the release rule needs to solve the step again without one limit
+ * (released_solution): the dense step's rows (A not NULL), or the structured
+ * step's blocks, their factors and the unsubstituted solution; and the
+ * role's commands. A structured build has both steps (the dense one for
+ * fmcc bench), so one type serves both. */
+typedef struct {
+    const real *T_L;        /* dense: the limits' rows */
+    const real *A;          /* dense: the role rows; NULL: the structured step */
+    const real *u;          /* the role's unsubstituted commands */
+    const real *blocks;     /* structured: aTv's blocks */
+    const real *nominal;    /* structured: the unsubstituted solution */
+#if CTL_STRUCTURED
+    const factored_blocks *fb;
+#endif
+} release_basis;
+static int released_solution(ctl_state *state, const ctl_output *out, int i, const real *dq,
+                             const release_basis *basis, real *solution);
+#if CTL_STRUCTURED
+static void structured_released_solution(ctl_state *state, const ctl_output *out, int i, const real *dq,
+                                         const release_basis *basis, real *solution);
+#endif
+
 /* limit i's row of fTr (eqs. 12-14), dense: from the dense kinematics' T_L
  * (column-major) or, structured, from its constant row or aTv's blocks */
 static void limit_row(int i, const real *T_L, const real *blocks, real *row)
@@ -97,6 +119,27 @@ static int pulled_in(const ctl_output *out, int i, int side, const real *row, co
     return -side * fmcc_dot(row, nominal, CTL_M) - (hold > 0 ? hold : 0) > noise * PIVOT_TOLERANCE;
 }
 
+/* Whether active limit i, released, would still have its variable pulled
+ * in: where other limits are active, the step would command the task's
+ * solution with their rows substituted, not the task's own, and that one
+ * may push the variable out again (a base-joint speed limit released while
+ * a wrist bound held the yaw's slot: the task alone slowed the base, the
+ * substituted solution sped it up, and the limit chattered 0.04 rad/s past
+ * its bound). Without other active limits, or where that solution cannot be
+ * had, the task's own solution stands (already judged). */
+static int pulled_in_released(ctl_state *state, const ctl_output *out, int i, int side, const real *row,
+                              const real *dq, const release_basis *basis)
+{
+    real solution[CTL_M];
+    int j;
+    for (j = 0; j < CTL_L && (j == i || !state->limit_active[j]); ++j) {
+    }
+    if (j == CTL_L || released_solution(state, out, i, dq, basis, solution) != 0) {
+        return 1;
+    }
+    return pulled_in(out, i, side, row, dq, solution);
+}
+
 /* how far limit i's value is outside the bound of side (< 0: inside) */
 static real excess(const ctl_output *out, int i, int side)
 {
@@ -112,10 +155,13 @@ static real excess(const ctl_output *out, int i, int side)
  * does not pull its variable inward and it does not move inward (a position
  * limit's velocity): within the band a released variable that moves back in
  * stays released, the hysteresis that keeps a release from re-engaging.
- * nominal is the task functions' own solution, or NULL when their matrix is
- * singular. */
+ * A release also needs the variable pulled in by the solution the step would
+ * command without the limit (pulled_in_released). nominal is the task
+ * functions' own solution, or NULL when their matrix is singular; basis
+ * solves again without a limit. */
 static void release_and_detect(ctl_state *state, const ctl_output *out, const real *dq,
-                               const real *T_L, const real *blocks, const real *nominal)
+                               const real *T_L, const real *blocks, const real *nominal,
+                               const release_basis *basis)
 {
     real row[CTL_M];
     int i;
@@ -123,7 +169,8 @@ static void release_and_detect(ctl_state *state, const ctl_output *out, const re
         int side = state->limit_active[i];
         if (side) {
             limit_row(i, T_L, blocks, row);
-            if (pulled_in(out, i, side, row, dq, nominal) && excess(out, i, side) <= limit_band[i]) {
+            if (pulled_in(out, i, side, row, dq, nominal) && excess(out, i, side) <= limit_band[i]
+                && pulled_in_released(state, out, i, side, row, dq, basis)) {
                 state->limit_active[i] = 0;
             }
         }
@@ -253,6 +300,37 @@ static int fallback(ctl_state *state, ctl_output *out, const real *dq, const rea
     return status;
 }
 
+/* The step's solution with limit i inactive and the other active limits
+ * substituted as the fallback places them (on copies); nonzero where the
+ * substituted rows are singular. Dense: the fallback on a copy of the role
+ * rows and a solve; structured: fmcc_modes_structured_limits.h. */
+static int released_solution(ctl_state *state, const ctl_output *out, int i, const real *dq,
+                             const release_basis *basis, real *solution)
+{
+    real A[CTL_M * CTL_M];
+    ctl_output trial = *out;
+    int slots[CTL_S], count, j, side = state->limit_active[i];
+#if CTL_STRUCTURED
+    if (!basis->A) {
+        structured_released_solution(state, out, i, dq, basis, solution);
+        return 0;
+    }
+#endif
+    for (j = 0; j < CTL_M * CTL_M; ++j) {
+        A[j] = basis->A[j];
+    }
+    for (j = 0; j < CTL_M; ++j) {
+        solution[j] = basis->u[j];
+    }
+    for (j = 0; j < CTL_N; ++j) {
+        trial.displaced_by[j] = -1;
+    }
+    state->limit_active[i] = 0;
+    (void)fallback(state, &trial, dq, basis->T_L, NULL, A, solution, slots, &count, NULL);
+    state->limit_active[i] = side;
+    return fmcc_lu_solve(CTL_M, A, solution, PIVOT_TOLERANCE);
+}
+
 /* 5. the exceptions of the dense step: release and detection with the task
  * functions' own solution, then the fallback on the role rows A */
 static int exceptions_dense(ctl_state *state, ctl_output *out, const real *x_L, const real *dq,
@@ -260,9 +338,13 @@ static int exceptions_dense(ctl_state *state, ctl_output *out, const real *x_L, 
 {
     real nominal[CTL_M];
     int slots[CTL_S], count, solved;
+    release_basis basis = {0};
+    basis.T_L = T_L;
+    basis.A = A;
+    basis.u = u;
     /* solved only where the rule needs it: no solve more in the common case */
     solved = limit_values(state, out, x_L, dq) && solve_copy(A, u, nominal, PIVOT_TOLERANCE) == 0;
-    release_and_detect(state, out, dq, T_L, NULL, solved ? nominal : NULL);
+    release_and_detect(state, out, dq, T_L, NULL, solved ? nominal : NULL, &basis);
     return fallback(state, out, dq, T_L, NULL, A, u, slots, &count, NULL);
 }
 

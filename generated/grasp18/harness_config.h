@@ -52,7 +52,7 @@ typedef fmcc_grasp18_output ctl_output;
 #define SWITCHES 4
 #define SEGMENTS 4
 #define CHECKS 1
-#define EXPECTED 2264
+#define EXPECTED 2008
 #define RELEASES 0
 #define RELEASE_SHARE 0.05
 

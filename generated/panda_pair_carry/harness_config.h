@@ -52,7 +52,7 @@ typedef fmcc_panda_pair_carry_output ctl_output;
 #define SWITCHES 3
 #define SEGMENTS 3
 #define CHECKS 2
-#define EXPECTED 585
+#define EXPECTED 504
 #define RELEASES 2
 #define RELEASE_SHARE 0.05
 

@@ -85,7 +85,7 @@ static const int role_functions[CTL_ROLES][CTL_N] = {
 #define DOB_ENABLED 1
 static const fmcc_observer_gains gains = { A_VEL, G_VEL, A_DIS, G_DIS, A_REAC, G_REAC, DOB_ENABLED };
 #define PIVOT_TOLERANCE FMCC_C(1e-09)
-#define FALLBACK_TOLERANCE FMCC_C(0.01)
+#define FALLBACK_TOLERANCE FMCC_C(0.1)
 
 static const char *const function_names[CTL_F] = { "grasp", "move" };
 static const char *const role_names[CTL_ROLES] = { "carry" };

@@ -52,7 +52,7 @@ typedef fmcc_ur5_pair_carry_output ctl_output;
 #define SWITCHES 2
 #define SEGMENTS 2
 #define CHECKS 3
-#define EXPECTED 202
+#define EXPECTED 278
 #define RELEASES 3
 #define RELEASE_SHARE 0.05
 

@@ -128,10 +128,13 @@ def test_grasp_holds_and_switches_are_bumpless(runs):
 
 
 def test_check_reports_where_the_fallback_answer_changes(report):
+    # (at numerics.fallback_tolerance 1e-2, shoulder_q2_A in step2 listed a
+    # 'rolling' alternative in the thin band about q1 = 0; at 0.1 that
+    # substitution is too poorly conditioned to pass: docs/design-choices.md)
     (entry,) = [e for e in report["fallbacks"]
-                if e["role"] == "step2" and e["exceptions"] == ["shoulder_q2_A"]]
+                if e["role"] == "step3" and e["exceptions"] == ["forearm_q3_B"]]
     assert entry["displaced"] == ["up_down"]
-    assert {tuple(a["displaced"]) for a in entry["alternatives"]} >= {("rolling",)}
+    assert {tuple(a["displaced"]) for a in entry["alternatives"]} >= {("theta_mode2",), ("rolling",)}
     assert all(len(a["q_v"]) == 18 for a in entry["alternatives"])
 
 

@@ -293,7 +293,7 @@ class SystemIR:
     #: identified link masses of the arm types (RFOB gravity, plant)
     links: tuple[LinkIR, ...] = ()
     #: the fallback's pivot test (Numerics.fallback_tolerance)
-    fallback_tolerance: float = 1e-2
+    fallback_tolerance: float = 0.1
     #: the σ_min fTr must keep over the limited joints' box (Numerics.min_sigma)
     min_sigma: float = 1e-2
     #: the spec path of each arm coordinate's expression (for located errors)

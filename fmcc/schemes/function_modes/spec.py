@@ -395,9 +395,10 @@ class Numerics(Strict):
     SVD rank where fTr depends on the configuration."""
     pivot_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-9
     #: a limit may take a function's place when the sine of the angle
-    #: between its row and the span of the other rows exceeds this (0.57°):
-    #: a conditioning test (docs/design-choices.md, "Linear algebra")
-    fallback_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-2
+    #: between its row and the span of the other rows exceeds this (5.7°):
+    #: a conditioning test, so that a substitution commands at most ten
+    #: times its error (docs/design-choices.md, "Linear algebra")
+    fallback_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 0.1
     rank_tolerance: Annotated[float, NotBool, Field(gt=0, lt=1)] = 1e-8
     #: the position limits must keep σ_min(fTr) above this over the limited
     #: joints' box (``fmcc check`` samples it)

@@ -1,4 +1,7 @@
 # yaml-language-server: $schema=../../../schema/fmcc-spec.schema.json
+# FIXED (issue 28): with numerics.fallback_tolerance at its default 0.1 `make test`
+# is 43 passed, 0 failed. What follows is what it did at 1e-2, the default before
+# (docs/design-choices.md, "Linear algebra").
 # KEPT OUT OF specs/ (issue 28): specs/ur5_pair_carry.yaml with a box on the
 # base joints too (pan: shoulder_pan_joint_A/B in [-0.5, 0.5], priority 1, 2)
 # instead of excluding their URDF limit. `fmcc check` exit 0, `fmcc simulate` 0

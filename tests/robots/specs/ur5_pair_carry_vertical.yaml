@@ -1,4 +1,7 @@
 # yaml-language-server: $schema=../../../schema/fmcc-spec.schema.json
+# FIXED (issue 28): with numerics.fallback_tolerance at its default 0.1 `make test`
+# is 37 passed, 0 failed (tests/robots/test_fallback_conditioning.py). What follows
+# is what it did at 1e-2, the default before (docs/design-choices.md, "Linear algebra").
 # KEPT OUT OF specs/ (issue 28): specs/ur5_pair_carry.yaml with the tools
 # exactly vertical (wrist_2 at -pi/2, ur5_reach's working pose; the bases at
 # x0 = -+0.10915 so the tools meet at x = 0, the bar at z 0.43186). `fmcc

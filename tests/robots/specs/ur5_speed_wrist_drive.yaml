@@ -1,4 +1,7 @@
 # yaml-language-server: $schema=../../../schema/fmcc-spec.schema.json
+# FIXED (issue 28): with numerics.fallback_tolerance at its default 0.1 `make test`
+# is 12 passed, 0 failed (tests/robots/test_fallback_conditioning.py). What follows
+# is what it did at 1e-2, the default before (docs/design-choices.md, "Linear algebra").
 # A REPRODUCER, not an example (issue 28): ur5_track_speed_wrists.yaml reduced to
 # a UR5 at rest (no reference moves) with two limits, base_speed (motor_velocity,
 # +-0.15 rad/s on shoulder_pan_joint_A) and wrist_2 (virtual_position [-1.9, -1.2]).

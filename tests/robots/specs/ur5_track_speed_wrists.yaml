@@ -1,4 +1,10 @@
 # yaml-language-server: $schema=../../../schema/fmcc-spec.schema.json
+# FIXED (issue 28) in two steps: with numerics.fallback_tolerance at its default
+# 0.1 `make test` was 15 passed, 1 failed, base_speed 0.043 past its bound (not
+# 0.204): the speed limit released where the task alone would slow the base but
+# the wrist's substitution sped it up. A release now also asks the solution
+# without the limit (docs/design-choices.md, "Performance limits"): 16 passed,
+# 0 failed. What follows is what it did at 1e-2.
 # KEPT OUT OF specs/ (issue 28): specs/ur5_track_speed.yaml with ur5_reach's
 # two wrist boxes added (wrist_1, wrist_2 in [-1.9, -1.2], priorities 2, 3).
 # `fmcc check` exit 0 and `fmcc simulate` 0 failed (the scenario never

@@ -68,7 +68,8 @@ def hold_command(lim, side: int, value: float, rate: float) -> float:
 
 
 def release_and_detect(limits, limit_active: np.ndarray, values: np.ndarray, dx_L: np.ndarray,
-                       T_L: np.ndarray, nominal: np.ndarray | None, tol: float) -> None:
+                       T_L: np.ndarray, nominal: np.ndarray | None, tol: float,
+                       released=None) -> None:
     """The release and detection rule of the C step's release_and_detect(),
     on limit_active in place (docs/design-choices.md, "Performance limits").
     On side s (+1 upper, −1 lower) the task *pulls in* a limit's variable when
@@ -79,13 +80,23 @@ def release_and_detect(limits, limit_active: np.ndarray, values: np.ndarray, dx_
     releases when pulled in and at most its release band h outside the bound.
     Inactive and outside a bound, it engages beyond bound + h, or when neither
     pulled in nor moving in: within the band a released variable that moves
-    back in stays released, the hysteresis against re-engaging."""
-    def pulled_in(i: int, side: int) -> bool:
-        if nominal is None:
+    back in stays released, the hysteresis against re-engaging. A release
+    also needs the variable pulled in by the solution the step would command
+    without the limit, where other limits are active: ``released(i)``, the
+    solution with limit i inactive and the others substituted (None where it
+    cannot be had; the C step's pulled_in_released)."""
+    def pulled_in(i: int, side: int, solution=nominal) -> bool:
+        if solution is None:
             return False
-        noise = float(np.abs(T_L[i]) @ np.abs(nominal))
+        noise = float(np.abs(T_L[i]) @ np.abs(solution))
         hold = -side * hold_command(limits[i], side, values[i], dx_L[i])
-        return -side * float(T_L[i] @ nominal) - max(hold, 0.0) > noise * tol
+        return -side * float(T_L[i] @ solution) - max(hold, 0.0) > noise * tol
+
+    def pulled_in_released(i: int, side: int) -> bool:
+        if released is None or not any(limit_active[j] for j in range(len(limits)) if j != i):
+            return True
+        solution = released(i)
+        return solution is None or pulled_in(i, side, solution)
 
     def excess(i: int, side: int) -> float:
         """How far the value is outside the bound of side (< 0: inside)."""
@@ -94,7 +105,8 @@ def release_and_detect(limits, limit_active: np.ndarray, values: np.ndarray, dx_
 
     for i, lim in enumerate(limits):
         side = int(limit_active[i])
-        if side and pulled_in(i, side) and excess(i, side) <= lim.release_band:
+        if (side and pulled_in(i, side) and excess(i, side) <= lim.release_band
+                and pulled_in_released(i, side)):
             limit_active[i] = 0
     for i, lim in enumerate(limits):
         side = 1 if values[i] > lim.upper else -1 if values[i] < lim.lower else 0
@@ -264,26 +276,37 @@ class ReferenceController:
         # a value is outside its bound (the C dense step's condition)
         outside = [v > lim.upper or v < lim.lower for v, lim in zip(values, ir.limits)]
         nominal = lu_solve(A, u, tol) if np.any(state.limit_active) or any(outside) else None
-        release_and_detect(ir.limits, state.limit_active, values, dx_L, T_L, nominal, tol)
+
+        def substituted(active):
+            """(rows, commands, fallback result) with the limits ``active``
+            substituted by the same ordered-candidates procedure and rank test
+            as at compile time (a velocity limit engaged with the position limit
+            on its joint shares that one's slot, row and hold: Substitution.holder)."""
+            commands = {i: hold_command(ir.limits[i], state.limit_active[i], values[i], dx_L[i])
+                        for i in active}
+            result = run_fallback(list(A), [T_L[i] for i in active], active,
+                                  choose=partial(first_substitution, tolerance=ir.fallback_tolerance),
+                                  held_by=[lim.held_by for lim in ir.limits])
+            matrix, command = A.copy(), u.copy()
+            for substitution in result.substitutions:
+                matrix[substitution.slot] = T_L[substitution.holder]
+                command[substitution.slot] = commands[substitution.holder]
+            return matrix, command, result
+
+        def released(i):
+            """The solution with limit i inactive, the other active ones substituted."""
+            matrix, command, _ = substituted([j for j in range(len(ir.limits))
+                                              if state.limit_active[j] and j != i])
+            return lu_solve(matrix, command, tol)
+
+        release_and_detect(ir.limits, state.limit_active, values, dx_L, T_L, nominal, tol, released)
         active = [i for i, lim in enumerate(ir.limits) if state.limit_active[i]]
-        limit_rows, limit_commands = [], {}
-        for i in active:
-            limit_commands[i] = hold_command(ir.limits[i], state.limit_active[i], values[i], dx_L[i])
-            limit_rows.append(T_L[i])
         if active:
             status |= STATUS_BITS["LIMIT_ACTIVE"]
-        # the same ordered-candidates procedure and rank test as at compile time
-        # (a velocity limit engaged with the position limit on its joint
-        # shares that one's slot, row and hold: Substitution.holder)
-        result = run_fallback(list(A), limit_rows, active,
-                              choose=partial(first_substitution, tolerance=ir.fallback_tolerance),
-                              held_by=[lim.held_by for lim in ir.limits])
+        matrix, command, result = substituted(active)
         if not result.ok:
             status |= STATUS_BITS["FALLBACK_FAILED"]
-        matrix, command = A.copy(), u.copy()
         for substitution in result.substitutions:
-            matrix[substitution.slot] = T_L[substitution.holder]
-            command[substitution.slot] = limit_commands[substitution.holder]
             displaced_by[substitution.slot] = substitution.holder
         # 7. accelerations, torque, current (eq. 8 with N = M)
         accel = lu_solve(matrix, command, tol)
