@@ -68,7 +68,12 @@ static void limit_row(int i, const real *T_L, const real *blocks, real *row)
 #if CTL_STRUCTURED
     constant_limit_row(i, blocks, row);
 #else
-    (void)blocks;  /* dense: T_L holds every row */
+    /* dense: T_L holds every row, and is never NULL; the zeros keep gcc from
+     * seeing an uninitialised row where it cannot prove that */
+    (void)blocks;
+    for (j = 0; j < CTL_M; ++j) {
+        row[j] = 0;
+    }
 #endif
 }
 

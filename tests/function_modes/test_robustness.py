@@ -85,3 +85,30 @@ def test_the_delayed_loops_growth_is_the_simulated_one(samples):
     predicted = float(np.log(np.max(np.abs(np.linalg.eigvals(A)))) / T)
     assert predicted > 0.5
     assert _simulated_growth(k, c, T, samples * T) == pytest.approx(predicted, rel=0.1, abs=0.2)
+
+
+def test_the_whole_loop_is_checked_where_the_path_goes_farthest():
+    """ur5_press_slide: the slide carries the arm 5 cm from where the press
+    comes to rest; check linearises there too (stable), within the limits."""
+    result = run_in_process("check", ROOT / "specs" / "ur5_press_slide.yaml", "--json")
+    assert result.returncode == 0, result.stderr
+    stability = json.loads(result.stdout)["stability"]
+    (rest,), (far,) = stability["closed_loop"], stability["path_loops"]
+    assert far["role"] == "press" and far["stable"] and not far["rest_point"]["beyond_limits"]
+    moved = np.abs(np.array(far["rest_point"]["q_r"]) - np.array(rest["rest_point"]["q_r"]))
+    assert moved.max() > 0.01 and far["rest_point"]["time"] < rest["rest_point"]["time"]
+
+
+def test_an_unstable_path_loop_is_one_located_line_at_its_role():
+    """The error of a role unstable on its path names the time and the
+    motors' angles there (a loop made unstable by hand: its growth rate)."""
+    import dataclasses
+    from conftest import fresh_analysis
+    from fmcc.schemes.function_modes.analysis.closed_loop import path_loop_errors
+    analysed = fresh_analysis(ROOT / "specs" / "ur5_press_slide.yaml")
+    (loop,) = analysed.path_loops
+    unstable = dataclasses.replace(loop, rate=12.5, frequency_hz=3.0)
+    (error,) = path_loop_errors(analysed.ir, (unstable,))
+    located = str(analysed.loaded.locate(error))
+    assert "roles[0]" in located and "grows 12.5/s at 3 Hz" in located
+    assert f"t = {loop.point.time:.4g} s" in located and "shoulder_lift_joint_A = " in located

@@ -33,7 +33,7 @@ from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, Wo
                                                        check_rank, evaluate_kinematics,
                                                        nonfinite_kinematics, workspace_rank)
 from fmcc.schemes.function_modes.analysis.singular import SingularAt, singular_at_nominal
-from fmcc.schemes.function_modes.analysis.closed_loop import Linearisation, RoleLoop, closed_loops
+from fmcc.schemes.function_modes.analysis.closed_loop import Linearisation, RoleLoop, closed_loops, path_loops
 from fmcc.schemes.function_modes.analysis.robustness import InertiaJacobians, Robustness, robustness
 from fmcc.schemes.function_modes.analysis.verdicts import located_stability_errors
 from fmcc.schemes.function_modes.analysis.stability import ModeReport, mode_reports
@@ -84,6 +84,16 @@ class Analysed:
             if self.ir.simulation is None:
                 return ()
             return closed_loops(self.ir, self.tuning, self.derived.scenario, self._linearisation)
+
+    @functools.cached_property
+    def path_loops(self) -> tuple[RoleLoop, ...]:
+        """Each role's whole loop where its scenario path goes farthest from
+        its rest point (analysis/closed_loop.py, path_loops); for check and
+        the report (compile judges the rest points only)."""
+        if self.ir.simulation is None or not self.path:
+            return ()
+        with numerics_refused(self.loaded, "the whole closed loop along the scenario's path"):
+            return path_loops(self._linearisation, self.path, self.closed_loops)
 
     @functools.cached_property
     def _linearisation(self) -> Linearisation:

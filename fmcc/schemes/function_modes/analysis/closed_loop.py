@@ -547,6 +547,62 @@ def closed_loops(ir, tuning, scenario, linear: Linearisation | None = None) -> t
     return tuple(loops)
 
 
+#: a path sample closer than this to its role's rest point (the largest
+#: difference of a motor angle, rad or m) adds nothing to the rest point's check
+PATH_LOOP_DISTANCE = 1e-3
+
+
+def path_loops(linear: Linearisation, path, loops: tuple[RoleLoop, ...]) -> tuple[RoleLoop, ...]:
+    """The whole loop of each role linearised where its scenario path goes
+    farthest from the role's rest point (analysis/path.py's samples, the
+    largest motor-angle difference, among those within the position
+    limits): the configuration where the rest point's verdict is least
+    likely to carry over. One sample a role, for the
+    cost (0.3–0.8 s a linearisation on grasp18 and the Panda pair); none
+    where the path stays within PATH_LOOP_DISTANCE of the rest point."""
+    ir = linear.ir
+    found = []
+    for loop in loops:
+        if not loop.point.usable:
+            continue
+        rest = loop.point.P[:ir.M]
+        # where a limit would hold the robot instead, the path's rest (which
+        # leaves the limits out) is not where it goes
+        own = [s for s in path if s.role == loop.role and s.solved and s.P
+               and not _beyond_limits(linear, np.array(s.P))]
+        if not own:
+            continue
+        far = max(own, key=lambda s: float(np.max(np.abs(np.array(s.q_r) - rest))))
+        if float(np.max(np.abs(np.array(far.q_r) - rest))) < PATH_LOOP_DISTANCE:
+            continue
+        P = np.array(far.P)
+        torque = linear.static(P, far.time)[2]
+        held = tuple(range(len(ir.simulation.bodies))) if far.bodies_held else ()
+        point = RestPoint(loop.role, far.time, P, torque / linear.K_t, np.array(far.latched),
+                          np.array(far.ref), held, True)
+        found.append(role_loop(linear, point))
+    return tuple(found)
+
+
+def path_loop_errors(ir, loops: tuple[RoleLoop, ...]) -> list:
+    """One located error at the role for each role whose whole loop is
+    unstable at a configuration of its scenario path."""
+    from fmcc.errors import SpecError
+    errors = []
+    for loop in loops:
+        if loop.ok:
+            continue
+        role = ir.roles[loop.role]
+        where = ", ".join(f"{n} = {0.0 if abs(v) < 1e-12 else v:.4g}"
+                          for n, v in zip(ir.r_names, loop.point.P[:ir.M]))
+        errors.append(SpecError(role.path, (
+            f"role '{role.name}': the whole closed loop, linearised where the scenario's path takes "
+            f"it at t = {loop.point.time:.4g} s ({where}), is unstable: it grows {loop.rate:.3g}/s at "
+            f"{loop.frequency_hz:.3g} Hz, though it is stable at the role's rest point; lower the gains "
+            f"of the functions that act there, or keep the path away from that configuration")))
+    return errors
+
+
 def _largest_stable(linear: Linearisation, point: RestPoint) -> float | None:
     """The largest sample time below the spec's at which the role's loop is
     stable: halving until it is (down to 1/1024 of it), then 12 bisections."""

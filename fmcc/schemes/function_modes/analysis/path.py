@@ -21,7 +21,7 @@ the transient: the tracking lag of a ramp and an overshoot.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -52,6 +52,14 @@ class PathSample:
     #: False: the rest equations were not solved there (the sample is the
     #: last iterate, and the verdicts skip it)
     solved: bool
+    #: the whole plant's coordinates there (motors, then free bodies), the
+    #: couplings' latched references, the references, and whether the free
+    #: bodies were held in place (nothing balanced them): the rest point the
+    #: whole-loop check linearises at (closed_loop.path_loops)
+    P: tuple[float, ...] = field(default=(), compare=False)
+    latched: tuple[float, ...] = field(default=(), compare=False)
+    ref: tuple[float, ...] = field(default=(), compare=False)
+    bodies_held: bool = field(default=False, compare=False)
 
 
 def _settle(equations, P0, latched, ref, t, unknowns, iterations: int = 30):
@@ -109,7 +117,9 @@ def scenario_path(ir, scenario, linear, samples: int = PATH_SAMPLES) -> tuple[Pa
             if solved:
                 P = trial
             found.append(PathSample(role, float(t), tuple(float(v) for v in P[:M]),
-                                    tuple(float(v) for v in vTr @ P[:M]), solved))
+                                    tuple(float(v) for v in vTr @ P[:M]), solved,
+                                    tuple(float(v) for v in P), tuple(float(v) for v in latched),
+                                    tuple(float(v) for v in ref), solved and len(unknowns) == M < len(P)))
     return tuple(found)
 
 

@@ -4,7 +4,7 @@ warning."""
 
 from __future__ import annotations
 
-from fmcc.schemes.function_modes.analysis.closed_loop import closed_loop_errors
+from fmcc.schemes.function_modes.analysis.closed_loop import closed_loop_errors, path_loop_errors
 from fmcc.schemes.function_modes.analysis.stability import stability_errors
 
 
@@ -71,3 +71,9 @@ def located_agreement_errors(analysed) -> list[str]:
             f"{what} at t = {answer.time:.4g} s of the scenario's path "
             f"({_configuration(ir.v_names, answer.q_v)}), an answer the fallback table does not list")))
     return [str(loaded.locate(e)) for e in errors]
+
+
+def located_path_loop_errors(analysed) -> list[str]:
+    """One located line per role whose whole loop is unstable where its
+    scenario path goes farthest from its rest point (``fmcc check``)."""
+    return [str(analysed.loaded.locate(e)) for e in path_loop_errors(analysed.ir, analysed.path_loops)]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from fmcc.schemes.function_modes.analysis.verdicts import (located_agreement_errors, located_sigma_errors,
+                                                          located_path_loop_errors,
                                                           located_stability_errors)
 
 
@@ -40,6 +41,7 @@ def _sampling(analysed) -> dict:
             "min_phase_margin_deg": ir.min_phase_margin_deg,
             "closed_loop": [loop.as_json(ir) for loop in analysed.closed_loops],
             "robustness": [r.as_json(ir) for r in analysed.robustness],
+            "path_loops": [loop.as_json(ir) for loop in analysed.path_loops],
             "errors": located_stability_errors(analysed)}
 
 
@@ -133,7 +135,8 @@ def check_report(analysed) -> dict:
                       for e in analysed.fallbacks],
         "path_agreement": _path_agreement(analysed),
         "stability": _sampling(analysed),
-        "verdict_errors": located_sigma_errors(analysed) + located_agreement_errors(analysed),
+        "verdict_errors": (located_sigma_errors(analysed) + located_agreement_errors(analysed)
+                           + located_path_loop_errors(analysed)),
     }
 
 
@@ -142,7 +145,11 @@ CHANGES_SHOWN = 10
 
 
 def _row(values) -> str:
-    return "[" + ", ".join(f"{v:g}" for v in values) + "]"
+    """A row of fTr in the text: entries below 1e-9 of the row's largest are
+    rounding (a tool's -1e-11 where its axis is exactly vertical) and print
+    as 0; the JSON keeps them."""
+    largest = max((abs(v) for v in values), default=0.0)
+    return "[" + ", ".join("0" if abs(v) <= 1e-9 * largest else f"{v:g}" for v in values) + "]"
 
 
 def _figure(value, unit: str) -> str:
@@ -177,21 +184,13 @@ def stability_text(report: dict) -> list[str]:
     if sampling["closed_loop"]:
         lines.append("  whole closed loop per role of the scenario, linearised at its rest point:")
         for loop in sampling["closed_loop"]:
-            rest = loop["rest_point"]
-            where = f"t = {rest['time']:g} s"
-            if not rest["solved"]:
-                verdict = "no rest point found: not checked"
-            elif rest["beyond_limits"]:
-                verdict = f"rests beyond {', '.join(rest['beyond_limits'])}: not checked"
-            elif loop["stable"]:
-                decay = ("" if loop["slowest_decay"] is None else
-                         f"slowest decay {loop['slowest_decay']:.3g}/s at {loop['slowest_decay_hz']:.3g} Hz, ")
-                verdict = f"{loop['states']} states, {decay}{loop['neutral_poles']} neutral  ok"
-            else:
-                verdict = (f"{loop['states']} states, grows {loop['growth_rate']:.3g}/s at {loop['frequency_hz']:.3g} Hz  UNSTABLE"
-                           + (f" (stable up to sample_time {loop['largest_sample_time']:.3g} s)"
-                              if loop["largest_sample_time"] else ""))
-            lines.append(f"    {loop['role']:<18} {where:<16} {verdict}")
+            where = f"t = {loop['rest_point']['time']:g} s"
+            lines.append(f"    {loop['role']:<18} {where:<16} {_loop_verdict(loop)}")
+    if sampling["path_loops"]:
+        lines.append("  whole closed loop where each role's scenario path goes farthest from its rest point:")
+        for loop in sampling["path_loops"]:
+            where = f"t = {loop['rest_point']['time']:g} s"
+            lines.append(f"    {loop['role']:<18} {where:<16} {_loop_verdict(loop)}")
     if sampling["robustness"]:
         lines.append("  robustness of each role's whole loop at its rest point (true/nominal ratios, "
                      "uniform over the motors, that keep it stable):")
@@ -205,6 +204,22 @@ def stability_text(report: dict) -> list[str]:
             gains = ", ".join(f"{k} = {v:.6g}" for k, v in f["gains"].items())
             lines.append(f"    {name:<18} {asked}: {gains}")
     return lines
+
+
+def _loop_verdict(loop: dict) -> str:
+    """A whole loop's verdict in the text (its RoleLoop.as_json)."""
+    rest = loop["rest_point"]
+    if not rest["solved"]:
+        return "no rest point found: not checked"
+    if rest["beyond_limits"]:
+        return f"rests beyond {', '.join(rest['beyond_limits'])}: not checked"
+    if loop["stable"]:
+        decay = ("" if loop["slowest_decay"] is None else
+                 f"slowest decay {loop['slowest_decay']:.3g}/s at {loop['slowest_decay_hz']:.3g} Hz, ")
+        return f"{loop['states']} states, {decay}{loop['neutral_poles']} neutral  ok"
+    return (f"{loop['states']} states, grows {loop['growth_rate']:.3g}/s at {loop['frequency_hz']:.3g} Hz  UNSTABLE"
+            + (f" (stable up to sample_time {loop['largest_sample_time']:.3g} s)"
+               if loop["largest_sample_time"] else ""))
 
 
 def robustness_text(r: dict) -> str:
@@ -258,7 +273,7 @@ def check_text(report: dict) -> str:
             verdict = "ok" if space["ok"] else "TOO CLOSE TO THE SINGULAR SET"
             lines.append(f"  worst sigma_min over {space['samples']} samples of the limited joints' "
                          f"ranges: {space['worst_sigma_min']:.4g} (threshold {space['threshold']:g}, "
-                         f"{verdict}) at {where}")
+                         f"{verdict}) at {where or 'the nominal configuration (no joint has a position limit)'}")
         path = role.get("path")
         if path and path["samples"] and not role["exact"]:
             if path["sigma_min"] is None:
