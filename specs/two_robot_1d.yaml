@@ -75,7 +75,7 @@ simulation:
   engaged_limits: [B_position]
 
 uncertainty:                    # fmcc verify's samples (docs/verify.md)
-  motor_inertia: {uniform: [0.8, 1.2]}        # factor on each motor's true inertia
+  motor_inertia: {uniform: [0.8, 1.2]}        # factor on each motor's nominal inertia J_n
   viscous: {uniform: [0.5, 1.5]}
   coulomb: {uniform: [0.5, 1.5]}
   contact_stiffness: {log_uniform: [0.5, 2.0]}   # the load's stiffness

@@ -446,10 +446,15 @@ def _fake_campaign(monkeypatch, tmp_path, client, samples, draw_limit):
     harness.write_bytes(b"#!/bin/false\n")
     monkeypatch.setattr(verify_campaign, "draw", counted)
     monkeypatch.setattr(campaign, "connect", lambda *args: (client, None))
-    monkeypatch.setattr(verify_campaign, "built_harness", lambda loaded, analyse: (harness, SimpleNamespace(M=2)))
+    monkeypatch.setattr(verify_campaign, "built_harness", lambda loaded, analyse: (harness, _TWO_MOTORS))
     monkeypatch.setattr(distributed, "wait", wait)
     summary = verify_campaign.verify(load(TWO_ROBOT), None, samples, 0, None, 1, None, tmp_path / "r.jsonl", False)
     return summary, drawn
+
+
+#: what the campaign reads of two_robot_1d's IR (its nominal and simulated inertias)
+_TWO_MOTORS = SimpleNamespace(M=2, motors=[SimpleNamespace(inertia=0.5)] * 2,
+                              simulation=SimpleNamespace(plant_inertia=(0.6, 0.4)))
 
 
 def test_samples_are_drawn_and_submitted_batch_by_batch(monkeypatch, tmp_path):

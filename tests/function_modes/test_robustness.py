@@ -112,3 +112,51 @@ def test_an_unstable_path_loop_is_one_located_line_at_its_role():
     located = str(analysed.loaded.locate(error))
     assert "roles[0]" in located and "grows 12.5/s at 3 Hz" in located
     assert f"t = {loop.point.time:.4g} s" in located and "shoulder_lift_joint_A = " in located
+
+
+def _with_uncertainty(tmp_path, spec, section: str):
+    text = spec.read_text()
+    if "\nuncertainty:" in text:
+        text = text[:text.index("\nuncertainty:")] + "\n"
+    path = tmp_path / spec.name
+    path.write_text(text + section)
+    return path, (text + section).splitlines().index(section.splitlines()[1]) + 1
+
+
+def test_an_uncertainty_box_past_the_inertia_interval_is_refused_at_its_entry(tmp_path, interval):
+    """motor_inertia is a factor on J_n: a box reaching below the interval's
+    lower edge is one located line at the entry, and check exits 1."""
+    low = interval["inertia_ratio"][0]
+    section = f"uncertainty:\n  motor_inertia: {{uniform: [{0.9 * low:.3f}, 1.2]}}\n"
+    path, line = _with_uncertainty(tmp_path, SPEC, section)
+    result = run_in_process("check", path)
+    assert result.returncode == 1
+    (error,) = [e for e in result.stderr.splitlines() if "uncertainty.motor_inertia" in e]
+    assert error.startswith(f"{path}:{line}:") and f"below {low:.3g} J_n" in error
+    inside = _with_uncertainty(tmp_path, SPEC, f"uncertainty:\n  motor_inertia: {{uniform: [{1.1 * low:.3f}, 1.2]}}\n")
+    assert run_in_process("check", inside[0]).returncode == 0
+
+
+def test_a_delay_past_the_delay_margin_is_refused_at_its_entry(tmp_path):
+    spec = ROOT / "specs" / "ur5_press_slide.yaml"     # delay margin 4.1 samples
+    path, line = _with_uncertainty(tmp_path, spec, "uncertainty:\n  delay: {choice: [0, 6]}\n")
+    result = run_in_process("check", path)
+    assert result.returncode == 1
+    (error,) = [e for e in result.stderr.splitlines() if "uncertainty.delay" in e]
+    assert error.startswith(f"{path}:{line}:") and "reaches 6" in error
+
+
+def test_the_drawn_inertia_is_on_the_nominal_inertia():
+    """A draw's motor_inertia factor f gives the plant f·J_n: theta is
+    f·J_n / J_plant (two_robot_1d's plant has A at 0.6 and B at 0.4 of 0.5)."""
+    from conftest import fresh_analysis
+    from fmcc.schemes.function_modes.verify.uncertainty import draw, inertia_scale
+    analysed = fresh_analysis(SPEC)
+    section = analysed.loaded.spec.uncertainty
+    scale = inertia_scale(analysed.ir, section)
+    assert scale == pytest.approx([0.5 / 0.6, 0.5 / 0.4])
+    drawn = draw(section, 2, seed=7, index=3)
+    theta = [float(v) for v in drawn.harness_arguments(2, scale)[:2]]
+    assert theta == pytest.approx([f * k for f, k in zip(drawn.values["motor_inertia"], scale)])
+    # without the entry the plant stays the simulation's: the nominal sample is the scenario
+    assert inertia_scale(analysed.ir, None) == [1.0, 1.0]

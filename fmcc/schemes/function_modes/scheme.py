@@ -37,6 +37,7 @@ class FunctionModes(Scheme, Campaigns):
                 and all(r["workspace"]["ok"] and (r["path"] is None or r["path"]["ok"])
                         for r in report["roles"])
                 and not report["path_agreement"]["mismatches"]
+                and not report["verdict_errors"]       # also the path's loops, the uncertainty box
                 and not report["stability"]["errors"])
 
     def sources(self, loaded) -> list:

@@ -638,8 +638,10 @@ class Distribution(Strict):
 class Uncertainty(Strict):
     """What ``fmcc verify`` draws for each sample of a campaign
     (docs/verify.md), each from its own distribution. Factors multiply the
-    simulation's true plant; the motors' are drawn per motor."""
-    motor_inertia: Distribution | None = None      # factor, per motor
+    simulation's true plant, except the motors' inertia, which is a factor
+    on the nominal (identified) inertia J_n, so that a campaign can sample
+    both sides of it (issue 29); the motors' are drawn per motor."""
+    motor_inertia: Distribution | None = None      # factor on J_n, per motor
     viscous: Distribution | None = None            # factor, per motor
     coulomb: Distribution | None = None            # factor, per motor
     link_mass: Distribution | None = None          # factor on every link

@@ -77,3 +77,43 @@ def located_path_loop_errors(analysed) -> list[str]:
     """One located line per role whose whole loop is unstable where its
     scenario path goes farthest from its rest point (``fmcc check``)."""
     return [str(analysed.loaded.locate(e)) for e in path_loop_errors(analysed.ir, analysed.path_loops)]
+
+
+def located_uncertainty_errors(analysed) -> list[str]:
+    """One located line per ``uncertainty:`` entry whose box reaches past
+    where a role's whole loop stays stable (analysis/robustness.py): the
+    motors' inertia (a factor on J_n, checked at the box's two uniform
+    vertices, every motor at its lowest and at its highest) and the delay
+    (its largest, in samples, against the delay margin)."""
+    from fmcc.errors import SpecError
+    from fmcc.schemes.function_modes.verify.uncertainty import support
+    section = getattr(analysed.loaded.spec, "uncertainty", None)
+    if section is None:
+        return []
+    ir, errors = analysed.ir, []
+    for r in analysed.robustness:
+        role = ir.roles[r.role].name
+        if section.motor_inertia is not None:
+            low, high = support(section.motor_inertia)
+            interval = r.inertia
+            if interval is None:
+                bad = "at every inertia of the box (it is unstable at J_n)"
+            elif interval[0] is not None and low < interval[0]:
+                bad = f"for a rotor inertia below {interval[0]:.3g} J_n"
+            elif interval[1] is not None and high > interval[1]:
+                bad = f"for a rotor inertia above {interval[1]:.3g} J_n"
+            else:
+                bad = None
+            if bad:
+                errors.append(SpecError(("uncertainty", "motor_inertia"), (
+                    f"role '{role}': the whole closed loop is unstable {bad}, and this box reaches "
+                    f"[{low:g}, {high:g}] J_n: narrow it, or make the controller robust there "
+                    f"(docs/stability.md, \"Robustness intervals\")")))
+        if section.delay is not None and r.delay_margin is not None:
+            largest = support(section.delay)[1]
+            if largest * r.sample_time > r.delay_margin:
+                errors.append(SpecError(("uncertainty", "delay"), (
+                    f"role '{role}': the whole closed loop is unstable with a delay of more than "
+                    f"{r.delay_margin / r.sample_time:.3g} samples, and this distribution reaches "
+                    f"{largest:g}")))
+    return [str(analysed.loaded.locate(e)) for e in errors]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from fmcc.schemes.function_modes.analysis.verdicts import (located_agreement_errors, located_sigma_errors,
                                                           located_path_loop_errors,
-                                                          located_stability_errors)
+                                                          located_stability_errors,
+                                                          located_uncertainty_errors)
 
 
 def _file_line(source: str) -> str:
@@ -136,7 +137,7 @@ def check_report(analysed) -> dict:
         "path_agreement": _path_agreement(analysed),
         "stability": _sampling(analysed),
         "verdict_errors": (located_sigma_errors(analysed) + located_agreement_errors(analysed)
-                           + located_path_loop_errors(analysed)),
+                           + located_path_loop_errors(analysed) + located_uncertainty_errors(analysed)),
     }
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from fmcc import campaign, campaign_file
 from fmcc.errors import Refused, SpecError, SpecErrors
-from fmcc.schemes.function_modes.verify.uncertainty import draw, validate
+from fmcc.schemes.function_modes.verify.uncertainty import draw, inertia_scale, validate
 
 #: "PASS name: detail": a name may hold ": " (a step's check), a detail never
 #: does (fmcc/runtime/fmcc_modes_harness.c), so the detail is after the last one
@@ -106,10 +106,11 @@ def verify(loaded, analyse, samples: int, seed: int, scheduler: str | None, work
                 connection[1].close()
             raise
         harness, M, section = path.read_bytes(), ir.M, loaded.spec.uncertainty
+        scale = inertia_scale(ir, section)
 
         def job(index: int) -> campaign.Job:
             """Sample ``index``, drawn when its batch is submitted (fmcc.campaign.batches)."""
-            return campaign.Job(index, tuple(draw(section, M, seed, index).harness_arguments(M)))
+            return campaign.Job(index, tuple(draw(section, M, seed, index).harness_arguments(M, scale)))
 
         progress = progress_bar(samples, f"{loaded.spec.name}: samples")
         ran = campaign.run(samples, job, harness, parse_output, results, connection, batch, progress)
@@ -136,7 +137,8 @@ def replay(loaded, analyse, seed: int, index: int):
     drawn = draw(loaded.spec.uncertainty, ir.M, seed, index)
     with tempfile.TemporaryDirectory(prefix="fmcc-replay-") as scratch:
         path = Path(scratch) / "trajectory"
-        done = subprocess.run([str(harness), "--sample", str(path), *drawn.harness_arguments(ir.M)],
+        arguments = drawn.harness_arguments(ir.M, inertia_scale(ir, loaded.spec.uncertainty))
+        done = subprocess.run([str(harness), "--sample", str(path), *arguments],
                               capture_output=True, text=True)
         run = simulation_run(ir, trajectory_of(ir, read_trajectory(path)), f"sample {seed}:{index}")
     parsed = parse_output(done.stdout, done.returncode)

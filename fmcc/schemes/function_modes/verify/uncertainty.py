@@ -106,10 +106,14 @@ class Draw:
     values: dict
     noise_seed: int
 
-    def harness_arguments(self, M: int) -> list[str]:
+    def harness_arguments(self, M: int, inertia_scale=None) -> list[str]:
         """``--sample``'s numbers after FILE (fmcc_modes_harness.c, run_sample): theta, then
-        position noise, current noise, delay, jitter and the noise's seed."""
-        theta = (self.values["motor_inertia"] + self.values["viscous"] + self.values["coulomb"]
+        position noise, current noise, delay, jitter and the noise's seed.
+        ``inertia_scale`` (:func:`inertia_scale`) turns the drawn inertia
+        factors, on the nominal inertia, into theta's, on the plant's."""
+        scale = [1.0] * M if inertia_scale is None else list(inertia_scale)
+        inertia = [f * k for f, k in zip(self.values["motor_inertia"], scale)]
+        theta = (inertia + self.values["viscous"] + self.values["coulomb"]
                  + [self.values["link_mass"], self.values["object_mass"],
                     self.values["contact_stiffness"], self.values["operator_force"]])
         rest = [self.values["position_noise"], self.values["current_noise"]]
@@ -130,3 +134,20 @@ def draw(uncertainty: Uncertainty | None, M: int, seed: int, index: int) -> Draw
         values[name] = drawn if per_motor else drawn[0]
     noise_seed = int(stream(seed, index, len(PARAMETERS)).integers(0, 2 ** 63))
     return Draw(values, noise_seed)
+
+
+def inertia_scale(ir, uncertainty: Uncertainty | None) -> list[float]:
+    """Per motor, what turns a drawn ``motor_inertia`` factor into the
+    plant's (theta's): the section's factors are on the nominal inertia J_n
+    (issue 29: so that a campaign samples both sides of it, as the
+    robustness intervals of ``fmcc check`` read), theta's on the simulated
+    plant's, so the scale is J_n / J_plant. Without the entry the plant
+    stays the simulation's (the nominal sample is the scenario)."""
+    if uncertainty is None or uncertainty.motor_inertia is None:
+        return [1.0] * ir.M
+    return [m.inertia / plant for m, plant in zip(ir.motors, ir.simulation.plant_inertia)]
+
+
+def support(distribution: Distribution) -> tuple[float, float]:
+    """The smallest and largest value a distribution draws."""
+    return _support(distribution)
