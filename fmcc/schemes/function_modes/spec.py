@@ -634,6 +634,16 @@ class Distribution(Strict):
                 raise ValueError("normal: the mean must lie within [lower, upper]")
         return self
 
+    def support(self) -> tuple[float, float]:
+        """The smallest and largest value it draws."""
+        if self.uniform is not None:
+            return tuple(self.uniform)
+        if self.log_uniform is not None:
+            return tuple(self.log_uniform)
+        if self.normal is not None:
+            return self.normal.lower, self.normal.upper
+        return min(self.choice), max(self.choice)
+
 
 class Uncertainty(Strict):
     """What ``fmcc verify`` draws for each sample of a campaign

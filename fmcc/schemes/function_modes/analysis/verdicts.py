@@ -86,7 +86,6 @@ def located_uncertainty_errors(analysed) -> list[str]:
     vertices, every motor at its lowest and at its highest) and the delay
     (its largest, in samples, against the delay margin)."""
     from fmcc.errors import SpecError
-    from fmcc.schemes.function_modes.verify.uncertainty import support
     section = getattr(analysed.loaded.spec, "uncertainty", None)
     if section is None:
         return []
@@ -94,7 +93,7 @@ def located_uncertainty_errors(analysed) -> list[str]:
     for r in analysed.robustness:
         role = ir.roles[r.role].name
         if section.motor_inertia is not None:
-            low, high = support(section.motor_inertia)
+            low, high = section.motor_inertia.support()
             interval = r.inertia
             if interval is None:
                 bad = "at every inertia of the box (it is unstable at J_n)"
@@ -110,7 +109,7 @@ def located_uncertainty_errors(analysed) -> list[str]:
                     f"[{low:g}, {high:g}] J_n: narrow it, or make the controller robust there "
                     f"(docs/stability.md, \"Robustness intervals\")")))
         if section.delay is not None and r.delay_margin is not None:
-            largest = support(section.delay)[1]
+            largest = section.delay.support()[1]
             if largest * r.sample_time > r.delay_margin:
                 errors.append(SpecError(("uncertainty", "delay"), (
                     f"role '{role}': the whole closed loop is unstable with a delay of more than "

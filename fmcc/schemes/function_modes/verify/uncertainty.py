@@ -42,16 +42,6 @@ NOMINAL = {"factor": 1.0, "noise": 0.0, "delay": 0.0, "jitter": 0.0}
 MAX_REJECTIONS = 10_000
 
 
-def _support(distribution: Distribution) -> tuple[float, float]:
-    if distribution.uniform is not None:
-        return tuple(distribution.uniform)
-    if distribution.log_uniform is not None:
-        return tuple(distribution.log_uniform)
-    if distribution.normal is not None:
-        return distribution.normal.lower, distribution.normal.upper
-    return min(distribution.choice), max(distribution.choice)
-
-
 def validate(uncertainty: Uncertainty | None, has_simulation: bool) -> None:
     """Located errors for a section the campaign cannot draw from."""
     if uncertainty is None:
@@ -64,7 +54,7 @@ def validate(uncertainty: Uncertainty | None, has_simulation: bool) -> None:
         distribution = getattr(uncertainty, name)
         if distribution is None:
             continue
-        lower, upper = _support(distribution)
+        lower, upper = distribution.support()
         strict = kind == "factor" and low == 0.0
         if (lower <= low if strict else lower < low) or upper > high:
             what = {"factor": "a factor must stay above 0", "noise": "a noise's std must be 0 or more",
@@ -147,7 +137,3 @@ def inertia_scale(ir, uncertainty: Uncertainty | None) -> list[float]:
         return [1.0] * ir.M
     return [m.inertia / plant for m, plant in zip(ir.motors, ir.simulation.plant_inertia)]
 
-
-def support(distribution: Distribution) -> tuple[float, float]:
-    """The smallest and largest value a distribution draws."""
-    return _support(distribution)
