@@ -174,6 +174,10 @@ static void rank_one_keep(rank_one *r1, int count, const real *row)
     }
 }
 
+/* The structured step's solution with limit i inactive and the other active
+ * limits substituted as the fallback places them (released_solution): the
+ * rank-one updates of the unsubstituted solution, on copies. Asked only
+ * where that solution exists (release_and_detect's nominal). */
 static void structured_released_solution(ctl_state *state, const ctl_output *out, int i, const real *dq,
                                          const release_basis *basis, real *solution)
 {
