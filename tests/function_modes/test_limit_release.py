@@ -28,7 +28,7 @@ def limit():
     return lim
 
 
-def old_rule(limits, limit_active, values, dx_L, T_L, nominal, tol):
+def old_rule(limits, limit_active, values, dx_L, T_L, nominal, tol, released=None):
     """The rule before issue 15: release when the task pulls inward and the
     value is within its bound; engage whenever the value is outside."""
     for i, lim in enumerate(limits):

@@ -584,13 +584,16 @@ def path_loops(linear: Linearisation, path, loops: tuple[RoleLoop, ...]) -> tupl
     return tuple(found)
 
 
-def path_loop_errors(ir, loops: tuple[RoleLoop, ...]) -> list:
+def path_loop_errors(ir, loops: tuple[RoleLoop, ...], rest: tuple[RoleLoop, ...] = ()) -> list:
     """One located error at the role for each role whose whole loop is
-    unstable at a configuration of its scenario path."""
+    unstable at a configuration of its scenario path, and stable at its rest
+    point (``rest``: an unstable rest point has its own error, at
+    sample_time)."""
     from fmcc.errors import SpecError
+    unstable_at_rest = {r.role for r in rest if not r.ok}
     errors = []
     for loop in loops:
-        if loop.ok:
+        if loop.ok or loop.role in unstable_at_rest:
             continue
         role = ir.roles[loop.role]
         where = ", ".join(f"{n} = {0.0 if abs(v) < 1e-12 else v:.4g}"

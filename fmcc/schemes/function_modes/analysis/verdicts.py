@@ -76,7 +76,8 @@ def located_agreement_errors(analysed) -> list[str]:
 def located_path_loop_errors(analysed) -> list[str]:
     """One located line per role whose whole loop is unstable where its
     scenario path goes farthest from its rest point (``fmcc check``)."""
-    return [str(analysed.loaded.locate(e)) for e in path_loop_errors(analysed.ir, analysed.path_loops)]
+    errors = path_loop_errors(analysed.ir, analysed.path_loops, analysed.closed_loops)
+    return [str(analysed.loaded.locate(e)) for e in errors]
 
 
 def located_uncertainty_errors(analysed) -> list[str]:
@@ -90,7 +91,12 @@ def located_uncertainty_errors(analysed) -> list[str]:
     if section is None:
         return []
     ir, errors = analysed.ir, []
+    # a role unstable at its rest point has its own error (at sample_time):
+    # its intervals say nothing more
+    unstable_at_rest = {loop.role for loop in analysed.closed_loops if not loop.ok}
     for r in analysed.robustness:
+        if r.role in unstable_at_rest:
+            continue
         role = ir.roles[r.role].name
         if section.motor_inertia is not None:
             low, high = section.motor_inertia.support()
