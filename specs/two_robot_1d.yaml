@@ -25,7 +25,7 @@ functions:
   - name: grasp
     kind: grasping
     mode: x_A - x_B             # A is left of the load, B right of it: squeezing raises this mode
-    gains: {K_f: 4.0, K_v: 70.0}
+    gains: {K_f: 4.0, K_v: 120.0}  # K_v 70 leaves 25 deg of phase margin against the load's spring (docs/stability.md)
     reference: 20.0             # N along the mode (10 N on each side of the load)
   - name: move
     kind: position

@@ -156,7 +156,7 @@ static void kinematics(const real *q_r, real *x_F, real *T_F, real *x_L, real *T
 static void function_commands(const real *x, const real *dx, const real *force,
                               const real *ref, const real *latched, real *u)
 {
-    u[0] = FMCC_C(4.0) * (ref[0] + force[0]) - FMCC_C(70.0) * dx[0];  /* grasp: grasping */
+    u[0] = FMCC_C(4.0) * (ref[0] + force[0]) - FMCC_C(120.0) * dx[0];  /* grasp: grasping */
     u[1] = FMCC_C(600.0) * (ref[1] - x[1]) - FMCC_C(70.0) * dx[1];  /* move: position */
     (void)latched;
 }

@@ -125,13 +125,20 @@ def test_gains_from_bandwidth_give_the_asked_bandwidth_and_the_harness_passes(tm
     K_p, K_v = move["gains"]["K_p"], move["gains"]["K_v"]
     assert move["bandwidth"] == {"bandwidth_hz": 3.0, "damping": 1.0}
     assert K_v == pytest.approx(2 * math.sqrt(K_p))
-    assert _continuous_bandwidth_hz([K_p], [1, K_v, K_p]) == pytest.approx(3.0, rel=1e-6)
-    # and the discrete loop at 10 kHz, with the observers, is within 2 % of it
-    assert move["stability"]["bandwidth_hz"] == pytest.approx(3.0, rel=0.02)
-    # grasp: the force loop in contact with the mode's own stiffness and inertia
-    k, m = grasp["stability"]["contact_stiffness"], grasp["stability"]["inertia"]
+    # the discrete loop at 10 kHz, with the observers, has the asked 3 Hz
+    # (tune.BANDWIDTH_TOLERANCE), the ideal continuous PD with these gains
+    # within 2 % of it: the correction is small where the observers are fast
+    assert move["stability"]["bandwidth_hz"] == pytest.approx(3.0, rel=0.011)
+    assert _continuous_bandwidth_hz([K_p], [1, K_v, K_p]) == pytest.approx(3.0, rel=0.02)
+    # grasp: the force loop in contact, corrected until the analysis, with
+    # the observers' real cutoffs and the load's damping, gives the asked
+    # 25 Hz (the ideal double-integrator rule alone analyses at 29 Hz)
+    assert grasp["stability"]["bandwidth_hz"] == pytest.approx(25.0, rel=0.02)
+    assert grasp["stability"]["force_gain"] == pytest.approx(2.0)
+    k, c = grasp["stability"]["contact_stiffness"], grasp["stability"]["force_gain"]
     K_f, K_v = grasp["gains"]["K_f"], grasp["gains"]["K_v"]
-    assert _continuous_bandwidth_hz([K_f * k], [1, K_v, k * (K_f + 1 / m)]) == pytest.approx(25.0, rel=1e-6)
+    # the gains keep the rule's shape: K_v = 2ζω_n with ω_n² = K_f c k
+    assert K_v == pytest.approx(2 * 0.7 * math.sqrt(K_f * c * k), rel=1e-6)
     assert grasp["stability"]["ok"]
     out = tmp_path / "out"
     assert run_in_process("compile", BANDWIDTH, "-o", out).returncode == 0
@@ -141,10 +148,60 @@ def test_gains_from_bandwidth_give_the_asked_bandwidth_and_the_harness_passes(tm
     assert run.failed == 0 and run.passed > 0, run
 
 
-def test_a_force_bandwidth_below_the_contacts_own_is_a_located_error(tmp_path):
-    spec = tmp_path / "low.yaml"
-    spec.write_text(BANDWIDTH.read_text().replace("{bandwidth_hz: 25.0,", "{bandwidth_hz: 5.0,"))
-    result = run_in_process("check", spec)
-    assert result.returncode == 2
-    assert result.stderr.startswith(f"{spec}:26:27: ")
-    assert "functions[0].gains.bandwidth_hz: 5 Hz is below what the contact alone gives" in result.stderr
+@pytest.mark.parametrize("asked", [5.0, 12.0, 40.0])
+def test_a_force_bandwidth_is_met_in_the_analysis_within_ten_percent(tmp_path, asked):
+    """Issue 29: the gain-from-bandwidth rule's loop, analysed with the
+    observers, has the bandwidth asked for (5 Hz is below the contact's own
+    √(k/m), which the old rule K_f = ω²/k − 1/m refused)."""
+    spec = tmp_path / "asked.yaml"
+    spec.write_text(BANDWIDTH.read_text().replace("{bandwidth_hz: 25.0,", f"{{bandwidth_hz: {asked},"))
+    result = run_in_process("check", spec, "--json")
+    assert result.returncode == 0, result.stderr
+    grasp = json.loads(result.stdout)["roles"][0]["functions"][0]
+    assert grasp["stability"]["bandwidth_hz"] == pytest.approx(asked, rel=0.1)
+
+
+#: two_robot_1d's plant at the nominal inertias, without friction or the
+#: load's damping: what the per-mode model assumes, so that it and the whole
+#: loop describe the same system
+NOMINAL_PLANT = ["simulation.plant.motors.A.inertia=0.5", "simulation.plant.motors.B.inertia=0.5",
+                 "simulation.plant.motors.A.viscous=0", "simulation.plant.motors.B.viscous=0",
+                 "simulation.plant.motors.A.coulomb=0", "simulation.plant.motors.B.coulomb=0",
+                 "simulation.plant.springs[0].damping=0"]
+
+
+def _dominant(poles, T) -> tuple[float, float]:
+    """(growth rate 1/s, Hz) of the least damped oscillating pole."""
+    rates = np.log(np.abs(poles)) / T
+    hz = np.abs(np.angle(poles)) / (2 * math.pi * T)
+    k = int(np.argmax(np.where(hz > 0.5, rates, -np.inf)))
+    return float(rates[k]), float(hz[k])
+
+
+@pytest.mark.parametrize("K_f", [4.0, 12.0])
+def test_the_force_mode_is_the_whole_loops_mode(K_f):
+    """Issue 29: the per-mode force loop feeds back what the C does,
+    c = (fTa·fTaᵀ)ᵢᵢ = 2 times the mode's conjugate force on two_robot_1d's
+    grasp, and then its least damped pole is the whole loop's (within 5 %),
+    decaying at K_f 4 and growing at K_f 12. With c = 1 (the old model) it
+    is off by a factor of 2 in frequency and says K_f 12 decays."""
+    import dataclasses
+    from fmcc.schemes import load
+    from fmcc.schemes.function_modes.analysis.closed_loop import closed_loop_matrix
+    from fmcc.schemes.function_modes.analysis.stability import _law, _loop
+    from fmcc.schemes.function_modes.pipeline import analyse_loaded
+    analysed = analyse_loaded(load(TWO_ROBOT, NOMINAL_PLANT + [f"functions[0].gains.K_f={K_f}",
+                                                               "functions[0].gains.K_v=70"]))
+    T = analysed.ir.sample_time
+    grasp = next(r for r in analysed.stability if r.name == "grasp")
+    assert grasp.force_gain == pytest.approx(2.0) and grasp.damping == 0.0
+    loop = _loop(analysed.ir, T, grasp.kind, _law(grasp.kind, grasp.gains), grasp.inertia, grasp.stiffness,
+                 grasp.force_gain)
+    rate, hz = _dominant(np.linalg.eigvals(loop.closed_loop()), T)
+    point = analysed.closed_loops[0].point
+    whole_rate, whole_hz = _dominant(np.linalg.eigvals(closed_loop_matrix(analysed._linearisation, point)[0]), T)
+    assert hz == pytest.approx(whole_hz, rel=0.05)
+    assert rate == pytest.approx(whole_rate, rel=0.05)
+    assert (rate > 0) == (K_f > 8)
+    old_rate, old_hz = _dominant(np.linalg.eigvals(dataclasses.replace(loop, force_gain=1.0).closed_loop()), T)
+    assert old_hz < 0.85 * whole_hz

@@ -43,7 +43,7 @@ from fmcc.schemes.function_modes.analysis.path import (PathSample, PathSigma, pa
 from fmcc.schemes.function_modes.analysis.table import (FallbackEntry, PathAgreement, RuntimeAnswers,
                                                         fallback_table, path_agreement)
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
-from fmcc.schemes.function_modes.derive.plant import environment_stiffness
+from fmcc.schemes.function_modes.derive.plant import environment
 from fmcc.schemes.function_modes.resolve.resolve import resolve
 from fmcc.schemes.function_modes.tune import Tuning, tune
 from fmcc.spec.load import LoadedSpec
@@ -215,13 +215,13 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
         found.errors.extend(rank_errors(ranks, ir, nominal))
         found.raise_any()
         # force kinds given by bandwidth take their gains from the mode's
-        # inertia and contact stiffness, known only now
-        environment = environment_stiffness(ir, ir.nominal_q_r)
-        tuning = tune(ir, ranks, environment)
+        # contact stiffness, known only now
+        plant_environment = environment(ir, ir.nominal_q_r)
+        tuning = tune(ir, ranks, plant_environment)
     except (SpecError, SpecErrors) as error:
         raise loaded.locate(error) from None
     with numerics_refused(loaded, "the per-mode stability analysis"):
-        stability = mode_reports(ir, tuning, ranks, nominal, environment)
+        stability = mode_reports(ir, tuning, ranks, nominal, plant_environment)
     path = () if ir.simulation is None else scenario_path(ir, derived.scenario, Linearisation(ir, tuning))
     runtime = RuntimeAnswers(derived)
     sets = sum(comb(len(ir.limits), k) for k in range(1, min(depth, len(ir.limits)) + 1))

@@ -4,9 +4,10 @@
 A function's gains are given in the spec (K_p, K_v, K_f) or asked for by a
 bandwidth (docs/stability.md, "Gains from bandwidth"). The position and
 velocity kinds' gains from a bandwidth follow from it alone (the DOB makes
-each mode a double integrator); a force kind's depend on its mode's inertia
-and contact stiffness, known only once the rank analysis has given each
-role's mode rows. This stage chooses them all, once: the stability
+each mode a double integrator); a force kind's depend on its mode's contact
+stiffness and on the force its law is fed back, known only once the rank
+analysis has given each role's mode rows; and each is corrected until the
+per-mode analysis confirms the bandwidth. This stage chooses them all, once: the stability
 analysis, the reference and the emitter read the :class:`Tuning`, and the IR
 keeps what the spec asked for (``FunctionIR.given_gains``, ``.bandwidth``),
 so that it has one state.
@@ -22,7 +23,8 @@ import numpy as np
 from fmcc.codegen.cfloat import STATED_DIGITS
 from fmcc.errors import SpecError
 from fmcc.schemes.function_modes.kinds import KINDS
-from fmcc.schemes.function_modes.analysis.stability import mode_diagonal, mode_inertias, mode_stiffness
+from fmcc.schemes.function_modes.analysis.stability import (achieved_bandwidth, force_gains, mode_contacts,
+                                                             mode_inertias)
 
 
 @dataclass(frozen=True)
@@ -43,78 +45,89 @@ def natural_frequency(bandwidth_hz: float, damping: float) -> float:
     return 2 * math.pi * bandwidth_hz / math.sqrt(1 - 2 * z2 + math.sqrt(4 * z2 * z2 - 4 * z2 + 2))
 
 
-def gains_from_bandwidth(kind: str, given: dict) -> dict | None:
-    """A function's gains from ``{bandwidth_hz, damping}`` (docs/stability.md),
-    by the loop its kind's output closes: a position loop's PD on the
-    DOB-decoupled double integrator, K_p = ω_n², K_v = 2ζω_n, its law's other
-    gains as given beside the bandwidth (a spring coupling's K_f); a velocity
-    loop's K_v = 2π·bandwidth_hz. None for a force loop, which depends on the
-    mode's inertia and contact stiffness (:func:`force_gains_from_bandwidth`)."""
+def ideal_gains(kind: str, given: dict, omega: float, stiffness: float | None, force_gain: float) -> dict:
+    """A function's gains for the loop its kind's output closes on the
+    DOB-decoupled double integrator ẍ = u (docs/stability.md, "Gains from
+    bandwidth"), at natural frequency ``omega`` (rad/s): a velocity loop's
+    K_v = ω, whose first-order loop has its −3 dB at ω; a position loop's PD,
+    K_p = ω², K_v = 2ζω, its law's other gains as given beside the bandwidth
+    (a spring coupling's K_f); a force loop's K_f, K_v in contact. There the
+    DOB cancels the contact's own reaction on the mode with the rest of its
+    disturbance, and the law u = K_f (f_ref − c k x) − K_v ẋ (k: the mode's
+    contact stiffness, c: the force fed back per unit of the mode's own,
+    analysis/stability.py) closes ẍ + K_v ẋ + K_f c k x = K_f f_ref:
+    ω² = K_f c k, 2ζω = K_v."""
     output = KINDS[kind].output
     if output == "velocity":
-        return {"K_v": 2 * math.pi * given["bandwidth_hz"]}
+        return {"K_v": omega}
     if output == "force":
-        return None
-    omega = natural_frequency(given["bandwidth_hz"], given["damping"])
+        return {"K_f": omega * omega / (force_gain * stiffness), "K_v": 2 * given["damping"] * omega}
     gains = {"K_p": omega * omega, "K_v": 2 * given["damping"] * omega}
     gains.update({name: given[name] for name in sorted(KINDS[kind].gains() - set(gains))})
     return gains
 
 
-def force_gains_from_bandwidth(given: dict, inertia: float, stiffness: float) -> dict | None:
-    """A force kind's K_f, K_v from its force loop's bandwidth in contact:
-    with the mode's inertia m and contact stiffness k, the loop
-    ẍ = K_f (f_ref − k x) − K_v ẋ − (k/m) x has ω_n² = k (K_f + 1/m) and
-    2ζω_n = K_v. None when the bandwidth asks for ω_n below the contact's
-    own √(k/m) (K_f ≤ 0)."""
-    omega = natural_frequency(given["bandwidth_hz"], given["damping"])
-    K_f = omega * omega / stiffness - 1 / inertia
-    if not K_f > 0:
-        return None
-    return {"K_f": K_f, "K_v": 2 * given["damping"] * omega}
+#: how close the analysed bandwidth is brought to the asked one, and in how
+#: many corrections at most (each one analysis of the mode's loop)
+BANDWIDTH_TOLERANCE = 0.01
+CORRECTIONS = 12
 
 
-def _force_gains(ir, function, ranks, environment: np.ndarray | None) -> dict[str, float]:
-    """A force kind's gains by bandwidth, from its mode's inertia and contact
-    stiffness in the first role that runs it; a located error where the
-    stiffness is unknown or the bandwidth too low."""
-    path = function.path + ("gains", "bandwidth_hz")
-    J = np.array([m.inertia for m in ir.motors])
+def gains_from_bandwidth(ir, function, ranks, environment) -> dict[str, float]:
+    """A function's gains from ``{bandwidth_hz, damping}``: :func:`ideal_gains`
+    at the ideal loop's natural frequency, then that frequency corrected until
+    the per-mode analysis of the function's loop, in the first role that runs
+    it and with the observers' real cutoffs, gives the asked bandwidth within
+    :data:`BANDWIDTH_TOLERANCE` (a force loop's lags in its reaction-force
+    observer: two_robot_bandwidth's 25 Hz grasp analyses at 29 Hz from the
+    ideal gains). Where the analysis cannot be brought there (the loop goes
+    unstable, or the observers cap it), the ideal gains stay and ``check``
+    reports the loop as it is."""
+    given = dict(function.bandwidth)
+    target = given["bandwidth_hz"]
     role, rank = next((role, rank) for role, rank in zip(ir.roles, ranks) if function.index in role.functions)
     rows = np.asarray(rank.rows, dtype=float)
     slot = role.functions.index(function.index)
+    c = float(force_gains(ir, role)[slot])
+    k, b = mode_contacts(ir, rows, environment)[slot]
+    if KINDS[function.kind].output == "force" and k is None:
+        raise SpecError(function.path + ("gains", "bandwidth_hz"),
+                        f"a force loop's bandwidth needs the contact stiffness on the mode of "
+                        f"'{function.name}': none of the plant's springs, contacts or surfaces acts on it; "
+                        "set numerics.contact_stiffness, or give K_f and K_v")
+    J = np.array([m.inertia for m in ir.motors])
     m = float(mode_inertias(rows, J)[slot])
-    k = mode_stiffness(ir, None if environment is None else mode_diagonal(rows, environment), slot)
-    if k is None:
-        raise SpecError(path, f"a force loop's bandwidth needs the contact stiffness on the mode of "
-                              f"'{function.name}': none of the plant's springs, contacts or surfaces acts on it; "
-                              "set numerics.contact_stiffness, or give K_f and K_v")
-    given = dict(function.bandwidth)
-    gains = force_gains_from_bandwidth(given, m, k)
-    if gains is None:
-        lowest = math.sqrt(k / m) / natural_frequency(1.0, given["damping"])
-        raise SpecError(path, f"{given['bandwidth_hz']:g} Hz is below what the contact alone gives the "
-                              f"mode of '{function.name}' in role '{role.name}' (stiffness {k:.4g}, "
-                              f"inertia {m:.4g}): a force loop by bandwidth needs more than "
-                              f"{lowest:.3g} Hz at damping {given['damping']:g}")
-    # m and k come from NumPy's inverse, whose last bits vary with the BLAS:
-    # the gains, which the generated C embeds, keep STATED_DIGITS
-    # (docs/reproducibility.md)
+    omega = (2 * math.pi * target if KINDS[function.kind].output == "velocity"
+             else natural_frequency(target, given["damping"]))
+    ideal = ideal_gains(function.kind, given, omega, k, c)
+
+    gains = ideal
+    for _ in range(CORRECTIONS):
+        found = achieved_bandwidth(ir, function.kind, gains, m, k, c, b)
+        if found is None:
+            gains = ideal
+            break
+        # the ratio kept to 6 digits: the analysis's last bits vary with the
+        # BLAS, the gains the C embeds must not (docs/reproducibility.md)
+        ratio = float(f"{target / found:.6g}")
+        if abs(ratio - 1) <= BANDWIDTH_TOLERANCE:
+            break
+        omega *= ratio
+        gains = ideal_gains(function.kind, given, omega, k, c)
+    else:
+        gains = ideal
     return {name: float(f"{value:.{STATED_DIGITS}g}") for name, value in gains.items()}
 
 
-def tune(ir, ranks, environment: np.ndarray | None) -> Tuning:
-    """Every function's gains: as given, else from its bandwidth (a force
-    kind's from its mode in the first role that runs it, ``ranks`` giving
-    the roles' mode rows, ``environment`` the plant's stiffness in motor
-    space or None)."""
+def tune(ir, ranks, environment) -> Tuning:
+    """Every function's gains: as given, else from its bandwidth, by its
+    mode in the first role that runs it (``ranks`` giving the roles' mode
+    rows, ``environment`` the plant's, derive/plant.py, or None)."""
     chosen = []
     for function in ir.functions:
         if function.bandwidth is None:
             gains = dict(function.given_gains)
         else:
-            gains = gains_from_bandwidth(function.kind, dict(function.bandwidth))
-            if gains is None:
-                gains = _force_gains(ir, function, ranks, environment)
+            gains = gains_from_bandwidth(ir, function, ranks, environment)
         chosen.append(tuple(sorted(gains.items())))
     return Tuning(tuple(chosen))

@@ -5,15 +5,20 @@ fTr; with the DOB doing its work (nominal inertia) each mode is a double
 integrator x'' = a. This module builds, for one mode, the closed loop exactly
 as the generated C computes it at ``sample_time``:
 
-* the plant: x'' = a − (k/m) x under a zero-order hold of a over one sample
-  (k: a contact stiffness on the mode, 0 in free space; m: the mode's
-  effective inertia, the diagonal entry of fTr⁻ᵀ J_n fTr⁻¹ at the nominal
-  configuration);
+* the plant: x'' = a − (k x + b ẋ)/m under a zero-order hold of a over one
+  sample (k, b: a contact's stiffness and damping on the mode, 0 in free
+  space; m: the mode's effective inertia, the diagonal entry of
+  fTr⁻ᵀ J_n fTr⁻¹ at the nominal configuration);
 * the pseudo-derivative z[k+1] = z + a_v (x − z), ẋ̂ = g_v (x − z);
 * the DOB, in acceleration units: d̂ = w − g_d ẋ̂, w[k+1] = w + a_d (a + g_d ẋ̂ − w),
   fed back (a = u + d̂) when enabled;
 * the reaction-force observer r[k+1] = r + a_f (a + g_f ẋ̂ − r), the mode's
-  environment force f̂ = m (g_f ẋ̂ − r);
+  environment force f̂ = c m (g_f ẋ̂ − r): m (g_f ẋ̂ − r) is the force
+  work-conjugate to the mode, and c = (fTa·fTaᵀ)ᵢᵢ is what the controller
+  makes of it. The C feeds back eq. (4)'s f_F = fTa·f_a, with f_a = aTr⁻ᵀ τ̂
+  (reference/step.py), and a conjugate force F on the role's modes is the
+  torque τ = fTrᵀ F = aTrᵀ fTaᵀ F, so f_F = fTa·fTaᵀ F: c is 3 on grasp18's
+  grasp and 2 on two_robot_1d's (issue 29);
 * the law u = −k_x x − k_v ẋ̂ + k_f f̂ (the references and latched positions
   are constants and leave the loop unchanged): its coefficients per kind are
   the slopes of the kind's law (:mod:`fmcc.schemes.function_modes.kinds`,
@@ -38,6 +43,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from fmcc.schemes.function_modes.kinds import KINDS
 
@@ -65,6 +71,11 @@ class ModeLoop:
     #: what the mode's reference sets (the bandwidth's output): "position"
     #: x, "velocity" ẋ̂, or "force" the contact force k x
     output: str = "position"
+    #: c, the force the law sees per unit of the mode's conjugate force
+    #: (fTa·fTaᵀ)ᵢᵢ (see the module docstring)
+    force_gain: float = 1.0
+    #: b, the contact's damping on the mode (with ``stiffness``)
+    damping: float = 0.0
 
     def open_loop(self):
         """(A, B, C, D) from the function controller's output u, injected, to
@@ -72,23 +83,24 @@ class ModeLoop:
         pseudo-derivative, the DOB and the reaction-force observer. The DOB
         sits on the plant's side of the break: the loop is the function
         mode's, around the DOB-compensated motor (the paper's view)."""
-        T, s = self.sample_time, self.stiffness / self.inertia
+        T, s, beta = self.sample_time, self.stiffness / self.inertia, self.damping / self.inertia
         # every signal as a row over (x, v, z, w, r, u)
         x, v, z, w, r, u = np.eye(6)
         dq = self.g_v * (x - z)
         d_hat = w - self.g_d * dq
         a = u + (d_hat if self.dob else 0.0)
-        f_hat = self.inertia * (self.g_f * dq - r)
+        f_hat = self.force_gain * self.inertia * (self.g_f * dq - r)
         law = -self.k_x * x - self.k_v * dq + self.k_f * f_hat
-        # the plant x'' = a - s x, exact under the hold of a
-        if s == 0:
+        # the plant x'' = a - s x - beta x', exact under the hold of a
+        if s == 0 and beta == 0:
             x_next = x + T * v + T * T / 2 * a
             v_next = v + T * a
         else:
-            root = math.sqrt(s)
-            c, sn = math.cos(root * T), math.sin(root * T)
-            x_next = c * x + sn / root * v + (1 - c) / s * a
-            v_next = -root * sn * x + c * v + sn / root * a
+            block = np.zeros((3, 3))
+            block[0, 1], block[1, 0], block[1, 1], block[1, 2] = 1.0, -s, -beta, 1.0
+            E = scipy.linalg.expm(block * T)
+            x_next = E[0, 0] * x + E[0, 1] * v + E[0, 2] * a
+            v_next = E[1, 0] * x + E[1, 1] * v + E[1, 2] * a
         z_next = z + self.a_v * (x - z)
         w_next = w + self.a_d * (a + self.g_d * dq - w)
         r_next = r + self.a_f * (a + self.g_f * dq - r)
@@ -107,7 +119,7 @@ class ModeLoop:
         if self.output == "velocity":
             return self.g_v * np.array([1.0, 0, -1.0, 0, 0])
         if self.output == "force":
-            return np.array([self.stiffness, 0, 0, 0, 0])
+            return np.array([self.force_gain * self.stiffness, 0, 0, 0, 0])
         return np.array([1.0, 0, 0, 0, 0])
 
 
@@ -213,10 +225,10 @@ def bandwidth(loop: ModeLoop, points: int = 600) -> float | None:
 def analyse_loop(loop: ModeLoop) -> Stability:
     """Poles, damping, margins and bandwidth of one mode's loop. The mode's
     inertia enters only through force feedback and contact: without them it
-    is set to 1, so that the many identical loops of a spec (every rigid
-    coupling with the same gains) are analysed once."""
+    is set to 1 (and c with it), so that the many identical loops of a spec
+    (every rigid coupling with the same gains) are analysed once."""
     if loop.k_f == 0 and loop.stiffness == 0:
-        loop = dataclasses.replace(loop, inertia=1.0)
+        loop = dataclasses.replace(loop, inertia=1.0, force_gain=1.0, damping=0.0)
     return _analyse_loop(loop)
 
 
@@ -291,6 +303,16 @@ class ModeReport:
     situations: dict[str, Stability]
     #: the situations short of stability or of the margins
     failing: tuple[str, ...]
+    #: c = (fTa·fTaᵀ)ᵢᵢ, the force fed back per unit of the mode's own (1 for a limit)
+    force_gain: float = 1.0
+    #: the contact's damping on the mode, with ``stiffness`` (N s/m or N m s/rad)
+    damping: float = 0.0
+
+    def situations_with(self, ir, gains: dict | None = None, sample_time: float | None = None):
+        """The mode's situations (:func:`situations_of`) with other gains or
+        another sample time."""
+        return situations_of(ir, self.kind, self.gains if gains is None else gains, self.inertia,
+                             self.stiffness, sample_time, self.force_gain, self.damping)
 
     @property
     def ok(self) -> bool:
@@ -326,23 +348,43 @@ def mode_inertias(rows: np.ndarray, J: np.ndarray) -> np.ndarray:
     return mode_diagonal(rows, np.diag(J))
 
 
-def _loop(ir, T, kind, law, inertia, stiffness) -> ModeLoop:
+def _loop(ir, T, kind, law, inertia, stiffness, force_gain=1.0, damping=0.0) -> ModeLoop:
     from fmcc.schemes.function_modes.derive.discrete import Stage
     o = ir.observers
     v, d, f = Stage.of(o.G_v, T), Stage.of(o.G_dis, T), Stage.of(o.G_f, T)
     return ModeLoop(T, *law, inertia, stiffness, v.a, v.gain, d.a, d.gain, f.a, f.gain,
-                    o.dob_enabled, _output(kind))
+                    o.dob_enabled, _output(kind), force_gain, damping if stiffness else 0.0)
 
 
-def situations_of(ir, kind, gains, inertia, stiffness, sample_time=None) -> dict[str, Stability]:
+def situations_of(ir, kind, gains, inertia, stiffness, sample_time=None,
+                  force_gain: float = 1.0, damping: float = 0.0) -> dict[str, Stability]:
     """Free space always; in contact too where the law feeds force back
-    (k_f ≠ 0) and a contact stiffness is known."""
+    (k_f ≠ 0) and a contact stiffness is known (with its ``damping``).
+    ``force_gain``: c of the module docstring."""
     T = ir.sample_time if sample_time is None else sample_time
     law = _law(kind, gains)
-    result = {"free": analyse_loop(_loop(ir, T, kind, law, inertia, 0.0))}
+    result = {"free": analyse_loop(_loop(ir, T, kind, law, inertia, 0.0, force_gain))}
     if law[2] and stiffness:
-        result["contact"] = analyse_loop(_loop(ir, T, kind, law, inertia, stiffness))
+        result["contact"] = analyse_loop(_loop(ir, T, kind, law, inertia, stiffness, force_gain, damping))
     return result
+
+
+def achieved_bandwidth(ir, kind, gains, inertia, stiffness, force_gain, damping) -> float | None:
+    """The bandwidth (Hz) of a mode's loop where its reference sets what it
+    does: in contact where the law feeds force back and a stiffness is
+    known, else in free space; None where the loop is unstable or sets
+    nothing (tune.py corrects gains from a bandwidth by it)."""
+    law = _law(kind, gains)
+    loop = _loop(ir, ir.sample_time, kind, law, inertia, stiffness if law[2] and stiffness else 0.0,
+                 force_gain, damping)
+    return bandwidth(loop) if is_stable(loop) else None
+
+
+def force_gains(ir, role) -> np.ndarray:
+    """c = (fTa·fTaᵀ)ᵢᵢ of each of a role's functions: the force its law is
+    fed back per unit of its mode's conjugate force (module docstring)."""
+    fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), ir.M)
+    return np.array([float(fTa[f] @ fTa[f]) for f in role.functions])
 
 
 def failing(situations: dict[str, Stability], ir) -> tuple[str, ...]:
@@ -356,30 +398,32 @@ def meets(situations: dict[str, Stability], ir) -> bool:
     return not failing(situations, ir)
 
 
-def mode_reports(ir, tuning, ranks, nominal, environment: np.ndarray | None) -> tuple[ModeReport, ...]:
+def mode_reports(ir, tuning, ranks, nominal, environment) -> tuple[ModeReport, ...]:
     """Every function of every role, with its gains from ``tuning``
     (tune.py), and every limit's hold controller, at the spec's sample time
-    (docs/stability.md). ``environment``: the plant's
-    stiffness in motor space, or None; ``numerics.contact_stiffness``
-    overrides its projection on every force-controlled mode."""
+    (docs/stability.md). ``environment``: the plant's stiffness and damping
+    in motor space (derive/plant.py), or None; ``numerics.contact_stiffness``
+    overrides its stiffness's projection on every force-controlled mode."""
     J = np.array([m.inertia for m in ir.motors])
     reports = []
     for role, rank in zip(ir.roles, ranks):
         rows = np.asarray(rank.rows, dtype=float)
         try:
             inertias = mode_inertias(rows, J)
-            stiffnesses = None if environment is None else mode_diagonal(rows, environment)
+            contacts = mode_contacts(ir, rows, environment)
         except np.linalg.LinAlgError:    # a singular role fails eq. 9 before this
-            inertias, stiffnesses = None, None
+            inertias, contacts = None, [(None, 0.0)] * len(rows)
+        fed_back = force_gains(ir, role)
         for slot, f in enumerate(role.functions):
             function = ir.functions[f]
             gains = tuning.of(f)
             row = rows[slot]
             m = float(inertias[slot]) if inertias is not None else 1.0 / float(row @ (row / J))
-            k = _contact(ir, function.kind, gains, stiffnesses, slot)
-            found = situations_of(ir, function.kind, gains, m, k)
+            k, b = contacts[slot] if _law(function.kind, gains)[2] else (None, 0.0)
+            c = float(fed_back[slot])
+            found = situations_of(ir, function.kind, gains, m, k, force_gain=c, damping=b)
             reports.append(ModeReport(role.name, function.name, function.kind, function.path + ("gains",),
-                                      gains, m, k, found, failing(found, ir)))
+                                      gains, m, k, found, failing(found, ir), c, b))
     T_L = nominal["T_L"].reshape(len(ir.limits), ir.M)
     for limit in ir.limits:
         row = T_L[limit.index]
@@ -391,10 +435,19 @@ def mode_reports(ir, tuning, ranks, nominal, environment: np.ndarray | None) -> 
     return tuple(reports)
 
 
-def _contact(ir, kind, gains, stiffnesses, slot) -> float | None:
-    """The contact stiffness a force-fed mode is analysed against (None for
-    a law that feeds no force back)."""
-    return mode_stiffness(ir, stiffnesses, slot) if _law(kind, gains)[2] else None
+def mode_contacts(ir, rows: np.ndarray, environment) -> list[tuple[float | None, float]]:
+    """(k, b) of each of a role's modes (``rows``): the contact stiffness it
+    is analysed against (:func:`mode_stiffness`, None where none is known)
+    and the plant's damping projected on it (0 where the stiffness is
+    ``numerics.contact_stiffness``'s, which states no damping)."""
+    stiffnesses = None if environment is None else mode_diagonal(rows, environment.stiffness)
+    dampings = None if environment is None else mode_diagonal(rows, environment.damping)
+    found = []
+    for slot in range(len(rows)):
+        k = mode_stiffness(ir, stiffnesses, slot)
+        plant = k is not None and ir.contact_stiffness is None
+        found.append((k, max(float(dampings[slot]), 0.0) if plant else 0.0))
+    return found
 
 
 #: a mode's projected stiffness at most this fraction of the largest any
@@ -440,17 +493,13 @@ def bisect_largest(passes, high: float, steps: int = 30, halvings: int = 40) -> 
 def largest_passing(ir, report: ModeReport, gain: str) -> float | None:
     """The largest value of one gain (the others as given), below the given
     one, at which the mode is stable with the required margins."""
-    return bisect_largest(lambda value: meets(situations_of(ir, report.kind,
-                                                            {**report.gains, gain: value},
-                                                            report.inertia, report.stiffness), ir),
+    return bisect_largest(lambda value: meets(report.situations_with(ir, {**report.gains, gain: value}), ir),
                           report.gains[gain])
 
 
 def largest_sample_time(ir, report: ModeReport) -> float | None:
     """The largest sample time, below the spec's, at which the mode passes."""
-    return bisect_largest(lambda T: meets(situations_of(ir, report.kind, report.gains, report.inertia,
-                                                        report.stiffness, sample_time=T), ir),
-                          ir.sample_time)
+    return bisect_largest(lambda T: meets(report.situations_with(ir, sample_time=T), ir), ir.sample_time)
 
 
 def _shortfall(ir, situation: str, s: Stability, report: ModeReport) -> str:
@@ -520,17 +569,18 @@ def stability_boundary(ir, reports: tuple[ModeReport, ...], margins: bool = Fals
     spec's until one does, then bisection; None when none does up to
     ``limit`` seconds, or the spec's already does. The sweep test
     (tests/function_modes/test_stability_sweep.py) simulates either side."""
-    loops = {(r.kind, tuple(sorted(r.gains.items())), r.inertia, r.stiffness) for r in reports}
+    loops = {(r.kind, tuple(sorted(r.gains.items())), r.inertia, r.stiffness, r.force_gain, r.damping)
+             for r in reports}
 
     def holds(T: float) -> bool:
-        for kind, gains, m, k in loops:
+        for kind, gains, m, k, c, b in loops:
             if margins:
-                if not meets(situations_of(ir, kind, dict(gains), m, k, sample_time=T), ir):
+                if not meets(situations_of(ir, kind, dict(gains), m, k, T, c, b), ir):
                     return False
                 continue
             law = _law(kind, dict(gains))
             situations = (0.0, k) if law[2] and k else (0.0,)
-            if not all(is_stable(_loop(ir, T, kind, law, m, s)) for s in situations):
+            if not all(is_stable(_loop(ir, T, kind, law, m, s, c, b)) for s in situations):
                 return False
         return True
     return first_failing(holds, ir.sample_time, limit, 40 if not margins else 20)

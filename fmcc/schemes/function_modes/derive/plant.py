@@ -21,6 +21,8 @@ links, one per arm), so no dense symbolic inverse is built.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
@@ -403,11 +405,19 @@ def plant_truth(ir: SystemIR) -> ca.Function | None:
                        ["P", "dP", "t", "theta"], ["tau_env", "contact_force", "touching"], {"cse": True})
 
 
-def environment_stiffness(ir: SystemIR, q_r) -> np.ndarray | None:
-    """The plant's environment stiffness in motor space at ``q_r``: K with
-    δτ_env = −K δq, from every spring on arm coordinates (cᵀaTr, its
-    stiffness) and every contact spring on an arm point (J_pointᵀ J_point,
-    the contact's stiffness), each as if touching, the free bodies held
+@dataclass(frozen=True)
+class Environment:
+    """The plant's environment in motor space at one configuration:
+    δτ_env = −K δq − D δq̇."""
+    stiffness: np.ndarray     # K
+    damping: np.ndarray       # D
+
+
+def environment(ir: SystemIR, q_r) -> Environment | None:
+    """The plant's environment stiffness and damping in motor space at
+    ``q_r``, from every spring on arm coordinates (cᵀaTr, its stiffness and
+    damping), every contact spring on an arm point (J_pointᵀ J_point) and
+    every surface along its normal, each as if touching, the free bodies held
     where they are (the stiff case for a force loop: a held body does not
     give way). None without a simulated plant. The per-mode analysis
     (analysis/stability.py) projects it on each mode."""
@@ -417,17 +427,21 @@ def environment_stiffness(ir: SystemIR, q_r) -> np.ndarray | None:
     M = ir.M
     q = ca.SX.sym("q", M)
     env, x_a = arm_coordinates(ir, q)
-    K = ca.SX.zeros(M, M)
+    K, D = ca.SX.zeros(M, M), ca.SX.zeros(M, M)
+
+    def add(element, row):
+        nonlocal K, D
+        outer = ca.mtimes(row.T, row)
+        K += element.stiffness * outer
+        D += element.damping * outer
     for spring in sim.springs:
-        gradient = ca.jacobian(ca.dot(ca.DM([float(v) for v in spring.mode]), x_a), q)
-        K += spring.stiffness * ca.mtimes(gradient.T, gradient)
+        add(spring, ca.jacobian(ca.dot(ca.DM([float(v) for v in spring.mode]), x_a), q))
     for contact in sim.contacts:
-        J_point = ca.jacobian(_vector(contact.point, env), q)
-        K += contact.stiffness * ca.mtimes(J_point.T, J_point)
+        add(contact, ca.jacobian(_vector(contact.point, env), q))
     for surface, _, nodes in surface_pairs(sim):   # along the normal only
         point = _vector(nodes, env)
         _, normal = surface_distance(surface, point)
-        row = ca.mtimes(normal.T, ca.jacobian(point, q))
-        K += surface.stiffness * ca.mtimes(row.T, row)
-    stiffness = ca.Function("environment_stiffness", [q], [K])
-    return np.array(stiffness(np.asarray(q_r, dtype=float)), dtype=float)
+        add(surface, ca.mtimes(normal.T, ca.jacobian(point, q)))
+    both = ca.Function("environment", [q], [K, D])
+    K_value, D_value = both(np.asarray(q_r, dtype=float))
+    return Environment(np.array(K_value, dtype=float), np.array(D_value, dtype=float))

@@ -25,6 +25,7 @@ def _stability(report) -> dict:
     return {"ok": report.ok, "situation": situation, **worst.as_dict(),
             "inertia": _number(report.inertia),
             "contact_stiffness": None if report.stiffness is None else _number(report.stiffness),
+            "force_gain": _number(report.force_gain),
             "situations": {name: s.as_dict() for name, s in report.situations.items()}}
 
 
