@@ -170,6 +170,13 @@ observers:                      # Table II (rad/s); the pseudo-derivative's cuto
   reaction_force: {cutoff: 15.0, gravity: 9.81}   # removes the links' identified weight
   velocity: {cutoff: 300.0}
 
+numerics:
+  # Table II's gains are not robust to a rotor inertia below nominal: the grasp's
+  # force loop, broken at the motors' currents, has a sensitivity peak Ms of 34.5
+  # (the default bound is 2), and the whole loop is stable only for J >= 0.95 J_n.
+  # They are kept as the paper's case; docs/grasp18.md gives the robust gains.
+  max_sensitivity: 40.0
+
 configuration:                  # arms open: tips 7 cm from the centre
   nominal: {q1_A: 0.0, q2_A: 1.0, q3_A: -0.707, q1_B: 0.0, q2_B: 1.0, q3_B: -0.707,
             q1_C: 0.0, q2_C: 1.0, q3_C: -0.707}

@@ -37,9 +37,11 @@ arms:                           # the bases 1.29 m apart on y, offset in x so th
   - {name: B, type: ur5, parameters: {x0: 0.123138, y0: -0.6469, yaw0: 1.5707963267948966}}
 
 functions:
-  # the squeeze's K_v: the force fed back is fTa·fTaᵀ = 2 times the mode's own
-  # (docs/stability.md), and K_v 40 left it short of the phase margin
-  - {name: squeeze, kind: grasping, mode: y_A - y_B, unit: m, gains: {K_f: 1.5, K_v: 60.0}, reference: -20.0}
+  # the squeeze's K_f: the force fed back is fTa·fTaᵀ = 2 times the mode's own,
+  # and the reaction-force observer takes an inertia error for a contact force;
+  # K_f 1.5 had a sensitivity peak of 8 at the currents, robust only to ±12 % of
+  # inertia; 0.3 keeps Ms under 2 (docs/stability.md, "Margins at the plant input")
+  - {name: squeeze, kind: grasping, mode: y_A - y_B, unit: m, gains: {K_f: 0.3, K_v: 40.0}, reference: -20.0}
   - {name: span, kind: position, mode: y_A - y_B, unit: m, gains: {K_p: 400.0, K_v: 40.0}, reference: 0.32}
   - {name: rel_x, kind: rigid_coupling, mode: x_A - x_B, unit: m, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: rel_z, kind: rigid_coupling, mode: z_A - z_B, unit: m, gains: {K_p: 400.0, K_v: 40.0}}

@@ -168,7 +168,7 @@ static void kinematics(const real *q_r, real *x_F, real *T_F, real *x_L, real *T
 static void function_commands(const real *x, const real *dx, const real *force,
                               const real *ref, const real *latched, real *u)
 {
-    u[0] = FMCC_C(1.5) * (ref[0] + force[0]) - FMCC_C(60.0) * dx[0];  /* squeeze: grasping */
+    u[0] = FMCC_C(0.3) * (ref[0] + force[0]) - FMCC_C(40.0) * dx[0];  /* squeeze: grasping */
     u[1] = FMCC_C(400.0) * (ref[1] - x[1]) - FMCC_C(40.0) * dx[1];  /* span: position */
     u[2] = FMCC_C(400.0) * (latched[2] - x[2]) - FMCC_C(40.0) * dx[2];  /* rel_x: rigid_coupling */
     u[3] = FMCC_C(400.0) * (latched[3] - x[3]) - FMCC_C(40.0) * dx[3];  /* rel_z: rigid_coupling */

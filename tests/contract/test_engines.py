@@ -86,11 +86,13 @@ def test_the_c_engine_gives_the_reference_s_figures_for_two_robot_1d(tmp_path):
     assert limit["max_excursion"] == pytest.approx(0.00228, abs=1e-5)
     (check,) = figures["checks"]
     # 1.207 before issue 15's release rule, at the release's 3.6 A step (2.607 s);
-    # the limit now releases at 2.488 s without one, and the worst is the engagement's
-    assert check["estimate_worst_error"] == pytest.approx(1.176, abs=1e-3)
-    # issue 28: the plant's true grasp force is 2.277 N off at B's limit (1.35 s):
-    # the estimate counts the motors' friction and inertia error as the load's
-    assert check["plant_worst_error"] == pytest.approx(2.277, abs=1e-3)
+    # the limit now releases at 2.488 s without one, and the worst is the
+    # engagement's: 1.176 at the grasp's K_v 70, 1.223 at issue 29's K_v 120
+    assert check["estimate_worst_error"] == pytest.approx(1.223, abs=1e-3)
+    # issue 28: the plant's true grasp force is off most at B's limit: 2.277 N
+    # at K_v 70, 1.974 N at K_v 120; the estimate counts the motors' friction
+    # and inertia error as the load's
+    assert check["plant_worst_error"] == pytest.approx(1.974, abs=1e-3)
     # within the spec's 3 N, set on the truth
     assert check["worst_error"] == check["plant_worst_error"] and check["passed"]
     assert figures["samples"] == 35000

@@ -22,7 +22,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "specs" / "two_robot_1d.yaml"
-SMOOTH = ["simulation.plant.motors.A.coulomb=0", "simulation.plant.motors.B.coulomb=0"]
+# without Coulomb friction, and at the grasp's K_v before issue 29's retune,
+# which puts the whole loop's stability boundary at 9.0 ms
+SMOOTH = ["simulation.plant.motors.A.coulomb=0", "simulation.plant.motors.B.coulomb=0",
+          "functions[0].gains.K_v=70"]
 
 
 def analysed(T: float):

@@ -35,7 +35,7 @@ def test_the_inertia_interval_predicts_the_whole_loops_verdict(interval):
     """Both rotors at s·J_n: the whole-loop check passes just inside the
     interval's lower edge and refuses the spec just outside it."""
     low, high = interval["inertia_ratio"]
-    assert 0.2 < low < 0.8 and high is None, interval
+    assert 0.05 < low < 0.8 and high is None, interval
     for ratio, code in ((1.03 * low, 0), (0.97 * low, 1)):
         result = _check(f"simulation.plant.motors.A.inertia={ratio * NOMINAL_INERTIA}",
                         f"simulation.plant.motors.B.inertia={ratio * NOMINAL_INERTIA}")

@@ -42,9 +42,9 @@ def test_the_spec_resolves_a_plane_and_its_point(analysed):
 
 
 def test_the_stability_analysis_sees_the_planes_normal_stiffness(analysed):
-    from fmcc.schemes.function_modes.derive.plant import environment_stiffness
+    from fmcc.schemes.function_modes.derive.plant import environment
     ir = analysed.ir
-    K = environment_stiffness(ir, ir.simulation.initial_q_r)
+    K = environment(ir, ir.simulation.initial_q_r).stiffness
     # along the normal only: rank one, k·J_zᵀ J_z
     assert np.linalg.matrix_rank(K, tol=1e-6 * np.abs(K).max()) == 1
     assert np.trace(K) > 0

@@ -135,7 +135,8 @@ def check_extreme(field: str, value: str) -> None:
 
 @pytest.mark.parametrize("field, value, words", [
     ("simulation.plant.motors.A.inertia", "1e-300", "the plant's zero-order hold overflows"),
-    ("simulation.plant.springs[0].damping", "1e300", "the plant's zero-order hold overflows"),
+    # the per-mode model has the contact's damping since issue 29: it meets it first
+    ("simulation.plant.springs[0].damping", "1e300", "the per-mode stability analysis"),
     ("motors[1].torque_constant", "1e300", "overflows a double"),
     ("motors[1].inertia", "5e-324", "at least 2.23e-308 (the smallest normal double)"),
 ])

@@ -308,6 +308,8 @@ class SystemIR:
     #: the arms' chains for the MuJoCo plant (URDF arms, and arms with a
     #: ``chain:`` block), in the arms' order
     chains: tuple[ChainIR, ...] = ()
+    #: the sensitivity peak at the plant's input every mode must keep below (Numerics)
+    max_sensitivity: float = 2.0
 
     @property
     def M(self) -> int:

@@ -409,6 +409,11 @@ class Numerics(Strict):
     #: of a tenth of the Nyquist frequency), the classical bounds
     min_gain_margin_db: Annotated[float, NotBool, Field(ge=0, le=60)] = 6.0
     min_phase_margin_deg: Annotated[float, NotBool, Field(ge=0, le=90)] = 30.0
+    #: every mode's loop broken at the plant's input (the current) must keep
+    #: its sensitivity peak Ms at most this: Ms = 2 (6 dB) guarantees the
+    #: mode stable for any true inertia from 0.5 to 1.5 times nominal
+    #: (docs/stability.md, "Margins at the plant input")
+    max_sensitivity: Annotated[float, NotBool, Field(gt=1, le=1e3)] = 2.0
     #: the contact stiffness (N/m or N m/rad of the mode) every
     #: force-controlled mode is analysed against besides free space; unset,
     #: each mode's own from the simulated plant's springs and contacts

@@ -24,7 +24,7 @@ functions:
   - name: grasp
     kind: grasping
     mode: x_A - x_B             # A is left of the load, B right of it: squeezing raises this mode
-    gains: {K_f: 4.0, K_v: 70.0}
+    gains: {K_f: 4.0, K_v: 120.0}  # two_robot_1d's (issue 29: K_v 70 is short of phase margin)
     reference: 20.0             # N along the mode (10 N on each side of the load)
   - name: move_x
     kind: position

@@ -17,6 +17,8 @@ has it, three searches on the linearised loop:
   at (computation and transport delay, the zero-order hold split within the
   sample, closed_loop.sampled_loop): the largest τ that keeps the loop
   stable, in seconds and in samples.
+* **Margins at the motor currents** (margins.py): the loop broken at each
+  motor's current, and the singular values of the input sensitivity.
 
 Each search is a grid (geometric for the ratios, doubling from a quarter sample
 for the delay) from the nominal point outwards to the first unstable value, then
@@ -38,6 +40,7 @@ import numpy as np
 
 from fmcc.schemes.function_modes.analysis.closed_loop import (NEUTRAL_RATE, Linearisation, LoopParts,
                                                               RestPoint, loop_parts, sampled_loop)
+from fmcc.schemes.function_modes.analysis.margins import InputMargins, input_margins
 from fmcc.schemes.function_modes.derive.plant import plant_dynamics, theta_size
 
 #: the ratio grid: from 1 outwards by this factor, up to RATIO_RANGE (and
@@ -66,6 +69,8 @@ class Robustness:
     #: end (DELAY_SAMPLES); 0: unstable without delay
     delay_margin: float | None
     sample_time: float
+    #: the margins at the motor currents (margins.py)
+    inputs: InputMargins | None = None
 
     def as_json(self, ir) -> dict:
         def short(v):
@@ -80,7 +85,8 @@ class Robustness:
                 "delay_margin_s": short(self.delay_margin),
                 "delay_margin_samples": short(None if self.delay_margin is None
                                               else self.delay_margin / self.sample_time),
-                "delay_searched_samples": DELAY_SAMPLES}
+                "delay_searched_samples": DELAY_SAMPLES,
+                "motor_inputs": None if self.inputs is None else self.inputs.as_json(ir)}
 
 
 def _stable(A: np.ndarray, T: float) -> bool:
@@ -171,4 +177,5 @@ def robustness(linear: Linearisation, point: RestPoint, jacobians: InertiaJacobi
             inside, samples = samples, 2 * samples
     ratios = jacobians.plant / jacobians.nominal
     return Robustness(point.role, _interval(with_inertia), (float(ratios.min()), float(ratios.max())),
-                      _interval(with_torque_constant), delay, T)
+                      _interval(with_torque_constant), delay, T,
+                      input_margins(parts, point.role, tuple(m.name for m in linear.ir.motors)))

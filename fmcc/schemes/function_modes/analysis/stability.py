@@ -83,14 +83,39 @@ class ModeLoop:
         pseudo-derivative, the DOB and the reaction-force observer. The DOB
         sits on the plant's side of the break: the loop is the function
         mode's, around the DOB-compensated motor (the paper's view)."""
-        T, s, beta = self.sample_time, self.stiffness / self.inertia, self.damping / self.inertia
         # every signal as a row over (x, v, z, w, r, u)
         x, v, z, w, r, u = np.eye(6)
+        dq, d_hat, law = self._controller(x, z, w, r)
+        a = u + (d_hat if self.dob else 0.0)
+        rows = self._next(x, v, z, w, r, a, a)
+        return rows[:, :5], rows[:, 5:], law[None, :5], law[None, 5:]
+
+    def input_loop(self):
+        """(A, B, C, D) from an acceleration injected at the plant's input
+        (the current, in the mode's acceleration units) to the acceleration
+        the controller commands there: the loop an engineer breaks at a
+        drive's current, with the DOB and the observers inside the
+        controller, fed its own command (margins.py does the same on the
+        whole loop, per motor). A factor g on this loop is a true/nominal
+        inertia ratio of 1/g on the mode."""
+        x, v, z, w, r, e = np.eye(6)
+        _, d_hat, law = self._controller(x, z, w, r)
+        command = law + (d_hat if self.dob else 0.0)
+        rows = self._next(x, v, z, w, r, e, command)
+        return rows[:, :5], rows[:, 5:], command[None, :5], command[None, 5:]
+
+    def _controller(self, x, z, w, r):
+        """(ẋ̂, d̂, the law's u) as rows over the state."""
         dq = self.g_v * (x - z)
         d_hat = w - self.g_d * dq
-        a = u + (d_hat if self.dob else 0.0)
         f_hat = self.force_gain * self.inertia * (self.g_f * dq - r)
-        law = -self.k_x * x - self.k_v * dq + self.k_f * f_hat
+        return dq, d_hat, -self.k_x * x - self.k_v * dq + self.k_f * f_hat
+
+    def _next(self, x, v, z, w, r, a, command):
+        """The next state's rows: the plant driven by ``a``, the observers
+        fed ``command`` (the same signal unless the loop is broken between)."""
+        T, s, beta = self.sample_time, self.stiffness / self.inertia, self.damping / self.inertia
+        dq = self.g_v * (x - z)
         # the plant x'' = a - s x - beta x', exact under the hold of a
         if s == 0 and beta == 0:
             x_next = x + T * v + T * T / 2 * a
@@ -102,10 +127,9 @@ class ModeLoop:
             x_next = E[0, 0] * x + E[0, 1] * v + E[0, 2] * a
             v_next = E[1, 0] * x + E[1, 1] * v + E[1, 2] * a
         z_next = z + self.a_v * (x - z)
-        w_next = w + self.a_d * (a + self.g_d * dq - w)
-        r_next = r + self.a_f * (a + self.g_f * dq - r)
-        rows = np.array([x_next, v_next, z_next, w_next, r_next])
-        return rows[:, :5], rows[:, 5:], law[None, :5], law[None, 5:]
+        w_next = w + self.a_d * (command + self.g_d * dq - w)
+        r_next = r + self.a_f * (command + self.g_f * dq - r)
+        return np.array([x_next, v_next, z_next, w_next, r_next])
 
     def closed_loop(self) -> np.ndarray:
         """The state matrix of the mode in closed loop (u = the law's u)."""
@@ -133,6 +157,10 @@ class Stability:
     phase_margin_deg: float | None
     #: the gain crossover of the broken loop (the highest, Hz)
     crossover_hz: float | None = None
+    #: the loop broken at the plant's input (ModeLoop.input_loop): the peaks
+    #: of its sensitivity Ms and complementary sensitivity Mt; None when unstable
+    sensitivity_peak: float | None = None
+    complementary_peak: float | None = None
 
     def as_dict(self) -> dict:
         rounded = lambda v: None if v is None or not math.isfinite(v) else float(f"{v:.6g}")  # noqa: E731
@@ -141,7 +169,9 @@ class Stability:
                 "damping": rounded(self.damping), "bandwidth_hz": rounded(self.bandwidth_hz),
                 "gain_margin_db": rounded(self.gain_margin_db),
                 "phase_margin_deg": rounded(self.phase_margin_deg),
-                "crossover_hz": rounded(self.crossover_hz)}
+                "crossover_hz": rounded(self.crossover_hz),
+                "sensitivity_peak": rounded(self.sensitivity_peak),
+                "complementary_peak": rounded(self.complementary_peak)}
 
 
 def upper_gain_margin(loop: ModeLoop, limit: float = 1e3) -> float | None:
@@ -191,6 +221,18 @@ def phase_margin(loop: ModeLoop, points: int = 600) -> tuple[float | None, float
         phase = np.angle(H[k]) + t * (np.angle(H[k + 1] / H[k]))
         margins.append((math.degrees(phase) + 360.0) % 360.0 - 180.0)
     return float(min(margins)), float(omega[crossings[-1]] / (2 * math.pi))
+
+
+def input_peaks(loop: ModeLoop, points: int = 600) -> tuple[float, float]:
+    """(Ms, Mt): the peaks of |S| and |T| of the loop broken at the plant's
+    input, S = 1/(1 − G) with G the command per unit injected
+    (:meth:`ModeLoop.input_loop`), T = 1 − S, up to the Nyquist frequency."""
+    import control
+    T = loop.sample_time
+    G = control.ss(*loop.input_loop(), T)
+    H = np.asarray(control.frequency_response(G, _grid(T, points)).complex).ravel()
+    S = 1.0 / (1.0 - H)
+    return float(np.max(np.abs(S))), float(np.max(np.abs(1.0 - S)))
 
 
 def bandwidth(loop: ModeLoop, points: int = 600) -> float | None:
@@ -260,10 +302,11 @@ def _analyse_loop(loop: ModeLoop) -> Stability:
     zetas = [z for p, z in zip(poles, zetas) if not (free and abs(p - 1) < FREE_POLE) and np.isfinite(z)]
     g = upper_gain_margin(loop) if stable else 1.0
     pm, crossover = phase_margin(loop)
+    Ms, Mt = input_peaks(loop) if stable else (None, None)
     return Stability(stable, tuple(complex(p) for p in sorted(poles, key=lambda p: (-abs(p), p.imag))),
                      float(min(zetas)) if zetas else float("nan"),
                      bandwidth(loop) if stable else None,
-                     None if g is None else 20 * math.log10(g), pm, crossover)
+                     None if g is None else 20 * math.log10(g), pm, crossover, Ms, Mt)
 
 
 # ------------------------------------------------------------------ a spec
@@ -327,7 +370,8 @@ class ModeReport:
         def badness(name):
             s = self.situations[name]
             return (s.stable, s.phase_margin_deg if s.phase_margin_deg is not None else 1e9,
-                    s.gain_margin_db if s.gain_margin_db is not None else 1e9)
+                    s.gain_margin_db if s.gain_margin_db is not None else 1e9,
+                    -(s.sensitivity_peak or 0.0))
         if self.failing:
             name = min(self.failing, key=badness)
         else:
@@ -388,10 +432,12 @@ def force_gains(ir, role) -> np.ndarray:
 
 
 def failing(situations: dict[str, Stability], ir) -> tuple[str, ...]:
-    """The situations whose loop is unstable or short of the required margins."""
+    """The situations whose loop is unstable or short of the required margins
+    (the gain and phase margins at u, the sensitivity peak at the plant's input)."""
     return tuple(name for name, s in situations.items() if not (
         s.stable and (s.gain_margin_db is None or s.gain_margin_db >= ir.min_gain_margin_db)
-        and (s.phase_margin_deg is None or s.phase_margin_deg >= ir.min_phase_margin_deg)))
+        and (s.phase_margin_deg is None or s.phase_margin_deg >= ir.min_phase_margin_deg)
+        and (s.sensitivity_peak is None or s.sensitivity_peak <= ir.max_sensitivity)))
 
 
 def meets(situations: dict[str, Stability], ir) -> bool:
@@ -510,8 +556,14 @@ def _shortfall(ir, situation: str, s: Stability, report: ModeReport) -> str:
     if s.gain_margin_db is not None and s.gain_margin_db < ir.min_gain_margin_db:
         return (f"has a gain margin of {s.gain_margin_db:.3g} dB {where}, below "
                 f"numerics.min_gain_margin_db = {ir.min_gain_margin_db:g}")
-    return (f"has a phase margin of {s.phase_margin_deg:.3g} deg {where}, below "
-            f"numerics.min_phase_margin_deg = {ir.min_phase_margin_deg:g}")
+    if s.phase_margin_deg is not None and s.phase_margin_deg < ir.min_phase_margin_deg:
+        return (f"has a phase margin of {s.phase_margin_deg:.3g} deg {where}, below "
+                f"numerics.min_phase_margin_deg = {ir.min_phase_margin_deg:g}")
+    # |1 + L| ≥ 1/Ms keeps any loop gain in (Ms/(Ms+1), Ms/(Ms−1)), so any
+    # true/nominal inertia in (1 − 1/Ms, 1 + 1/Ms)
+    return (f"has a sensitivity peak Ms of {s.sensitivity_peak:.3g} at the plant's input {where}, above "
+            f"numerics.max_sensitivity = {ir.max_sensitivity:g}: stability is guaranteed only for a "
+            f"true/nominal inertia within {1 - 1 / s.sensitivity_peak:.3g}..{1 + 1 / s.sensitivity_peak:.3g}")
 
 
 def stability_errors(ir, reports: tuple[ModeReport, ...]) -> list:

@@ -41,6 +41,7 @@ def _sampling(analysed) -> dict:
             "above_nyquist": [k for k, v in cutoffs.items() if v / (2 * math.pi) > nyquist],
             "min_gain_margin_db": ir.min_gain_margin_db,
             "min_phase_margin_deg": ir.min_phase_margin_deg,
+            "max_sensitivity": ir.max_sensitivity,
             "closed_loop": [loop.as_json(ir) for loop in analysed.closed_loops],
             "robustness": [r.as_json(ir) for r in analysed.robustness],
             "path_loops": [loop.as_json(ir) for loop in analysed.path_loops],
@@ -163,7 +164,7 @@ def _mode_line(name: str, kind: str, s: dict) -> str:
     where = "" if s["situation"] == "free" else f" (contact {s['contact_stiffness']:.3g})"
     return (f"    {name:<18} {kind:<16} {_figure(s['bandwidth_hz'], ' Hz'):>10} "
             f"{_figure(s['gain_margin_db'], ' dB'):>9} {_figure(s['phase_margin_deg'], ' deg'):>9} "
-            f"{_figure(s['damping'], ''):>6}  {verdict}{where}")
+            f"{_figure(s['damping'], ''):>6} {_figure(s['sensitivity_peak'], ''):>6}  {verdict}{where}")
 
 
 def stability_text(report: dict) -> list[str]:
@@ -174,9 +175,10 @@ def stability_text(report: dict) -> list[str]:
              else "")
     lines = [f"mode loops at sample_time {sampling['sample_time']:g} s (Nyquist "
              f"{sampling['nyquist_hz']:.4g} Hz; cutoffs {cutoffs}{above}; required "
-             f"{sampling['min_gain_margin_db']:g} dB, {sampling['min_phase_margin_deg']:g} deg):",
+             f"{sampling['min_gain_margin_db']:g} dB, {sampling['min_phase_margin_deg']:g} deg, "
+             f"Ms at most {sampling['max_sensitivity']:g}; Ms: the loop broken at the plant's input):",
              f"    {'function':<18} {'kind':<16} {'bandwidth':>10} {'gain m.':>9} {'phase m.':>9} "
-             f"{'zeta':>6}  verdict (least favourable situation)"]
+             f"{'zeta':>6} {'Ms':>6}  verdict (least favourable situation)"]
     for role in report["roles"]:
         lines.append(f"  role {role['name']}:")
         lines += [_mode_line(f["name"], f["kind"], f["stability"]) for f in role["functions"]]
@@ -198,6 +200,12 @@ def stability_text(report: dict) -> list[str]:
                      "uniform over the motors, that keep it stable):")
         for r in sampling["robustness"]:
             lines.append(f"    {r['role']:<18} {robustness_text(r)}")
+        if any(r["motor_inputs"] for r in sampling["robustness"]):
+            lines.append("  margins of each role's whole loop at the motors' currents (Ms, PM: one motor's loop "
+                         "broken, the others closed; sigma: all motors at once):")
+            for r in sampling["robustness"]:
+                if r["motor_inputs"]:
+                    lines.append(f"    {r['role']:<18} {inputs_text(r['motor_inputs'])}")
     by_bandwidth = {f["name"]: f for role in report["roles"] for f in role["functions"] if f["bandwidth"]}
     if by_bandwidth:
         lines.append("  gains computed from bandwidth:")
@@ -242,6 +250,20 @@ def robustness_text(r: dict) -> str:
         delay = f"delay margin {1e3 * r['delay_margin_s']:.3g} ms ({r['delay_margin_samples']:.3g} samples)"
     return (f"{interval(r['inertia_ratio'], 'rotor inertia')} (the simulated plant: x{plant_text}), "
             f"{interval(r['torque_constant_ratio'], 'torque constant')}, {delay}")
+
+
+def inputs_text(m: dict) -> str:
+    """One role's margins at the motor currents (analysis/margins.py) in words."""
+    worst = next(x for x in m["motors"] if x["motor"] == m["sensitivity_peak_motor"])
+    pm = "-" if worst["phase_margin_deg"] is None else f"{worst['phase_margin_deg']:.3g} deg"
+    delays = [x["delay_margin_s"] for x in m["motors"] if x["delay_margin_s"] is not None]
+    delay = f", delay margin {1e3 * min(delays):.3g} ms" if delays else ""
+    gains = m["disk_gain_range"]
+    high = "any" if gains[1] is None else f"{gains[1]:.3g}"
+    return (f"Ms {worst['sensitivity_peak']:.3g} at {worst['sensitivity_peak_hz']:.3g} Hz ({worst['motor']}, "
+            f"PM {pm}{delay}); sigma(S) {m['singular_sensitivity_peak']:.3g} at "
+            f"{m['singular_sensitivity_peak_hz']:.3g} Hz: every current together may be off by "
+            f"x[{gains[0]:.3g}, {high}] or {m['disk_phase_margin_deg']:.3g} deg")
 
 
 def singular_zeros(block: dict) -> str:

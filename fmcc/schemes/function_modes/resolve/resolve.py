@@ -747,4 +747,5 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
                     spec.numerics.fallback_tolerance, spec.numerics.min_sigma,
                     tuple(c.path for c in flat.coordinates), spec.numerics.min_gain_margin_db,
                     spec.numerics.min_phase_margin_deg, spec.numerics.contact_stiffness,
-                    flat.sources, _chains_ir(flat, v_names, vTr))
+                    flat.sources, _chains_ir(flat, v_names, vTr),
+                    max_sensitivity=spec.numerics.max_sensitivity)
