@@ -217,7 +217,7 @@ simulation:                     # Fig. 8's human-support operation, 1.5 s a step
     # 15 rad/s reaction-force observer lags the operator's push as it starts, and
     # the true grasp is 4.5 N off there, the estimate within 1.7 N (docs/grasp18.md)
     - {kind: force, function: grasp, start: 2.3, stop: 6.0, tolerance: 6.0}   # N
-  interference: {step1: 0.02, step3: 0.02, step4: 0.02}   # the paper's claim, with the DOB
+  interference: {step1: 0.02, step3: 0.02, step4: 0.02}   # fmcc's bound for the paper's "rarely interfere", which states no number
 
 uncertainty:                    # fmcc verify's samples (docs/verify.md)
   # a factor on each motor's nominal inertia J_n: Table II's gains keep the

@@ -82,8 +82,13 @@ def test_the_contact_stiffness_is_the_plants_spring_on_the_mode():
     assert set(move["stability"]["situations"]) == {"free"}
 
 
+#: at 12 ms no gain of move's brings its plant-input sensitivity under 2 (the
+#: DOB's own loop at that rate); these tests are about stability and margins at u
+ANY_SENSITIVITY = ("--set", "numerics.max_sensitivity=1000")
+
+
 def test_an_unstable_sample_time_is_exit_1_at_the_gain_with_the_largest_stable_value(tmp_path):
-    result = run_in_process("check", TWO_ROBOT, "--set", "sample_time=0.012")
+    result = run_in_process("check", TWO_ROBOT, "--set", "sample_time=0.012", *ANY_SENSITIVITY)
     assert result.returncode == 1
     lines = result.stderr.strip().splitlines()
     move = next(line for line in lines if "'move'" in line)
@@ -96,7 +101,7 @@ def test_an_unstable_sample_time_is_exit_1_at_the_gain_with_the_largest_stable_v
     given = {"K_p": 600.0, "K_v": 70.0}[gain]
     assert 0 < largest < given
     # and that value does pass, with the margins
-    again = run_in_process("check", TWO_ROBOT, "--set", "sample_time=0.012",
+    again = run_in_process("check", TWO_ROBOT, "--set", "sample_time=0.012", *ANY_SENSITIVITY,
                            "--set", f"functions[1].gains.{gain}={largest * 0.999}", "--json")
     move_now = json.loads(again.stdout)["roles"][0]["functions"][1]["stability"]
     assert move_now["ok"], move_now
@@ -105,7 +110,7 @@ def test_an_unstable_sample_time_is_exit_1_at_the_gain_with_the_largest_stable_v
 
 def test_compile_refuses_a_controller_that_would_not_work(tmp_path):
     out = tmp_path / "out"
-    result = run_in_process("compile", TWO_ROBOT, "--set", "sample_time=0.012", "-o", out)
+    result = run_in_process("compile", TWO_ROBOT, "--set", "sample_time=0.012", *ANY_SENSITIVITY, "-o", out)
     assert result.returncode == 1
     assert "functions[1].gains.K_" in result.stderr and "that keeps the margins is" in result.stderr
     assert not out.exists()
@@ -155,7 +160,9 @@ def test_a_force_bandwidth_is_met_in_the_analysis_within_ten_percent(tmp_path, a
     √(k/m), which the old rule K_f = ω²/k − 1/m refused)."""
     spec = tmp_path / "asked.yaml"
     spec.write_text(BANDWIDTH.read_text().replace("{bandwidth_hz: 25.0,", f"{{bandwidth_hz: {asked},"))
-    result = run_in_process("check", spec, "--json")
+    # 40 Hz asks for a K_f whose sensitivity at the plant input is 3.1: the
+    # bandwidth is met all the same, and check says the loop is not robust
+    result = run_in_process("check", spec, "--json", *ANY_SENSITIVITY)
     assert result.returncode == 0, result.stderr
     grasp = json.loads(result.stdout)["roles"][0]["functions"][0]
     assert grasp["stability"]["bandwidth_hz"] == pytest.approx(asked, rel=0.1)

@@ -152,7 +152,7 @@ def test_compile_skips_an_unchanged_spec_unless_forced(tmp_path):
     assert {k: v[0] for k, v in after.items()} == {k: v[0] for k, v in before.items()}
     assert after != before   # written again
     # a changed field is a changed spec
-    code, text, _ = run(["compile", str(TWO_ROBOT), "-o", str(out), "--set", "observers.disturbance.enabled=false"])
+    code, text, _ = run(["compile", str(TWO_ROBOT), "-o", str(out), "--set", "observers.velocity.cutoff=2100"])
     assert code == 0 and text.startswith("wrote")
     assert (out / HASH_FILE).read_bytes() != before[HASH_FILE][0]
 
