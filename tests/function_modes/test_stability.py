@@ -201,7 +201,7 @@ def test_the_force_mode_is_the_whole_loops_mode(K_f):
                                                                "functions[0].gains.K_v=70"]))
     T = analysed.ir.sample_time
     grasp = next(r for r in analysed.stability if r.name == "grasp")
-    assert grasp.force_gain == pytest.approx(2.0) and grasp.damping == 0.0
+    assert grasp.force_gain == pytest.approx(2.0) and grasp.contact_damping == 0.0
     loop = _loop(analysed.ir, T, grasp.kind, _law(grasp.kind, grasp.gains), grasp.inertia, grasp.stiffness,
                  grasp.force_gain)
     rate, hz = _dominant(np.linalg.eigvals(loop.closed_loop()), T)

@@ -7,10 +7,10 @@ velocity kinds' gains from a bandwidth follow from it alone (the DOB makes
 each mode a double integrator); a force kind's depend on its mode's contact
 stiffness and on the force its law is fed back, known only once the rank
 analysis has given each role's mode rows; and each is corrected until the
-per-mode analysis confirms the bandwidth. This stage chooses them all, once: the stability
-analysis, the reference and the emitter read the :class:`Tuning`, and the IR
-keeps what the spec asked for (``FunctionIR.given_gains``, ``.bandwidth``),
-so that it has one state.
+per-mode analysis confirms the bandwidth. This stage chooses them all, once:
+the stability analysis, the reference and the emitter read the
+:class:`Tuning`, and the IR keeps what the spec asked for
+(``FunctionIR.given_gains``, ``.bandwidth``), so that it has one state.
 """
 
 from __future__ import annotations
@@ -100,7 +100,6 @@ def gains_from_bandwidth(ir, function, ranks, environment) -> dict[str, float]:
     omega = (2 * math.pi * target if KINDS[function.kind].output == "velocity"
              else natural_frequency(target, given["damping"]))
     ideal = ideal_gains(function.kind, given, omega, k, c)
-
     gains = ideal
     for _ in range(CORRECTIONS):
         found = achieved_bandwidth(ir, function.kind, gains, m, k, c, b)

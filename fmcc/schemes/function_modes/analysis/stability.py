@@ -75,7 +75,7 @@ class ModeLoop:
     #: (fTa·fTaᵀ)ᵢᵢ (see the module docstring)
     force_gain: float = 1.0
     #: b, the contact's damping on the mode (with ``stiffness``)
-    damping: float = 0.0
+    contact_damping: float = 0.0
 
     def open_loop(self):
         """(A, B, C, D) from the function controller's output u, injected, to
@@ -114,7 +114,7 @@ class ModeLoop:
     def _next(self, x, v, z, w, r, a, command):
         """The next state's rows: the plant driven by ``a``, the observers
         fed ``command`` (the same signal unless the loop is broken between)."""
-        T, s, beta = self.sample_time, self.stiffness / self.inertia, self.damping / self.inertia
+        T, s, beta = self.sample_time, self.stiffness / self.inertia, self.contact_damping / self.inertia
         dq = self.g_v * (x - z)
         # the plant x'' = a - s x - beta x', exact under the hold of a
         if s == 0 and beta == 0:
@@ -270,7 +270,7 @@ def analyse_loop(loop: ModeLoop) -> Stability:
     is set to 1 (and c with it), so that the many identical loops of a spec
     (every rigid coupling with the same gains) are analysed once."""
     if loop.k_f == 0 and loop.stiffness == 0:
-        loop = dataclasses.replace(loop, inertia=1.0, force_gain=1.0, damping=0.0)
+        loop = dataclasses.replace(loop, inertia=1.0, force_gain=1.0, contact_damping=0.0)
     return _analyse_loop(loop)
 
 
@@ -349,13 +349,13 @@ class ModeReport:
     #: c = (fTa·fTaᵀ)ᵢᵢ, the force fed back per unit of the mode's own (1 for a limit)
     force_gain: float = 1.0
     #: the contact's damping on the mode, with ``stiffness`` (N s/m or N m s/rad)
-    damping: float = 0.0
+    contact_damping: float = 0.0
 
     def situations_with(self, ir, gains: dict | None = None, sample_time: float | None = None):
         """The mode's situations (:func:`situations_of`) with other gains or
         another sample time."""
         return situations_of(ir, self.kind, self.gains if gains is None else gains, self.inertia,
-                             self.stiffness, sample_time, self.force_gain, self.damping)
+                             self.stiffness, sample_time, self.force_gain, self.contact_damping)
 
     @property
     def ok(self) -> bool:
@@ -392,35 +392,35 @@ def mode_inertias(rows: np.ndarray, J: np.ndarray) -> np.ndarray:
     return mode_diagonal(rows, np.diag(J))
 
 
-def _loop(ir, T, kind, law, inertia, stiffness, force_gain=1.0, damping=0.0) -> ModeLoop:
+def _loop(ir, T, kind, law, inertia, stiffness, force_gain=1.0, contact_damping=0.0) -> ModeLoop:
     from fmcc.schemes.function_modes.derive.discrete import Stage
     o = ir.observers
     v, d, f = Stage.of(o.G_v, T), Stage.of(o.G_dis, T), Stage.of(o.G_f, T)
     return ModeLoop(T, *law, inertia, stiffness, v.a, v.gain, d.a, d.gain, f.a, f.gain,
-                    o.dob_enabled, _output(kind), force_gain, damping if stiffness else 0.0)
+                    o.dob_enabled, _output(kind), force_gain, contact_damping if stiffness else 0.0)
 
 
 def situations_of(ir, kind, gains, inertia, stiffness, sample_time=None,
-                  force_gain: float = 1.0, damping: float = 0.0) -> dict[str, Stability]:
+                  force_gain: float = 1.0, contact_damping: float = 0.0) -> dict[str, Stability]:
     """Free space always; in contact too where the law feeds force back
-    (k_f ≠ 0) and a contact stiffness is known (with its ``damping``).
+    (k_f ≠ 0) and a contact stiffness is known (with its ``contact_damping``).
     ``force_gain``: c of the module docstring."""
     T = ir.sample_time if sample_time is None else sample_time
     law = _law(kind, gains)
     result = {"free": analyse_loop(_loop(ir, T, kind, law, inertia, 0.0, force_gain))}
     if law[2] and stiffness:
-        result["contact"] = analyse_loop(_loop(ir, T, kind, law, inertia, stiffness, force_gain, damping))
+        result["contact"] = analyse_loop(_loop(ir, T, kind, law, inertia, stiffness, force_gain, contact_damping))
     return result
 
 
-def achieved_bandwidth(ir, kind, gains, inertia, stiffness, force_gain, damping) -> float | None:
+def achieved_bandwidth(ir, kind, gains, inertia, stiffness, force_gain, contact_damping) -> float | None:
     """The bandwidth (Hz) of a mode's loop where its reference sets what it
     does: in contact where the law feeds force back and a stiffness is
     known, else in free space; None where the loop is unstable or sets
     nothing (tune.py corrects gains from a bandwidth by it)."""
     law = _law(kind, gains)
     loop = _loop(ir, ir.sample_time, kind, law, inertia, stiffness if law[2] and stiffness else 0.0,
-                 force_gain, damping)
+                 force_gain, contact_damping)
     return bandwidth(loop) if is_stable(loop) else None
 
 
@@ -467,7 +467,7 @@ def mode_reports(ir, tuning, ranks, nominal, environment) -> tuple[ModeReport, .
             m = float(inertias[slot]) if inertias is not None else 1.0 / float(row @ (row / J))
             k, b = contacts[slot] if _law(function.kind, gains)[2] else (None, 0.0)
             c = float(fed_back[slot])
-            found = situations_of(ir, function.kind, gains, m, k, force_gain=c, damping=b)
+            found = situations_of(ir, function.kind, gains, m, k, force_gain=c, contact_damping=b)
             reports.append(ModeReport(role.name, function.name, function.kind, function.path + ("gains",),
                                       gains, m, k, found, failing(found, ir), c, b))
     T_L = nominal["T_L"].reshape(len(ir.limits), ir.M)
@@ -621,7 +621,7 @@ def stability_boundary(ir, reports: tuple[ModeReport, ...], margins: bool = Fals
     spec's until one does, then bisection; None when none does up to
     ``limit`` seconds, or the spec's already does. The sweep test
     (tests/function_modes/test_stability_sweep.py) simulates either side."""
-    loops = {(r.kind, tuple(sorted(r.gains.items())), r.inertia, r.stiffness, r.force_gain, r.damping)
+    loops = {(r.kind, tuple(sorted(r.gains.items())), r.inertia, r.stiffness, r.force_gain, r.contact_damping)
              for r in reports}
 
     def holds(T: float) -> bool:
