@@ -58,7 +58,7 @@ arms:                           # the bases 1.29 m apart on y, offset in x so th
   - {name: B, type: ur5, parameters: {x0: 0.10915, y0: -0.6469, yaw0: 1.5707963267948966}}
 
 functions:
-  - {name: squeeze, kind: grasping, mode: y_A - y_B, unit: m, gains: {K_f: 1.5, K_v: 40.0}, reference: -20.0}
+  - {name: squeeze, kind: grasping, mode: y_A - y_B, unit: m, gains: {K_f: 0.3, K_v: 40.0}, reference: -20.0}  # ur5_pair_carry's since issue 29 (Ms 8 at 1.5)
   - {name: span, kind: position, mode: y_A - y_B, unit: m, gains: {K_p: 400.0, K_v: 40.0}, reference: 0.32}
   - {name: rel_x, kind: rigid_coupling, mode: x_A - x_B, unit: m, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: rel_z, kind: rigid_coupling, mode: z_A - z_B, unit: m, gains: {K_p: 400.0, K_v: 40.0}}
