@@ -178,17 +178,24 @@ def test_two_robot_gain_sweep_agrees_with_the_simulation():
 
 
 # grasp18's boundary is its grasp's whole loop (2.27 ms), where the margins'
-# boundary and stability's coincide: the tests take points on either side
+# boundary and stability's coincide: the tests take points on either side.
+# The plant-input sensitivity bound (issue 29) is a robustness requirement:
+# with it the margins' boundary falls below 0.9× stability's, a point in the
+# margin band; these sweeps judge stability against the simulation, without it
+ANY_SENSITIVITY = ("numerics.max_sensitivity=1000",)
 
 
 @pytest.mark.slow
 def test_grasp18_diverges_where_check_finds_a_mode_unstable():
-    _assert_agrees(sweep("grasp18.yaml", ((1, 1.1), (1, 1.4))), "sample_time", crossing=False)
+    _assert_agrees(sweep("grasp18.yaml", ((1, 1.1), (1, 1.4)), ANY_SENSITIVITY), "sample_time", crossing=False)
 
 
 @pytest.mark.slow
 def test_grasp18_stays_bounded_where_check_passes():
-    _assert_agrees(sweep("grasp18.yaml", ((0, 0.8), (1, 0.9))), "sample_time", crossing=False)
+    # below the margins' boundary: with the force fed back three times
+    # (issue 29) the grasp's per-mode gain margin falls short at 2.04 ms,
+    # before the whole loop's 2.27 ms, so 0.9× stability's is in the band
+    _assert_agrees(sweep("grasp18.yaml", ((0, 0.8), (0, 0.95)), ANY_SENSITIVITY), "sample_time", crossing=False)
 
 
 if __name__ == "__main__":

@@ -48,4 +48,6 @@ def test_the_pair_squeezes_the_box_and_lifts_it():
     assert figures["bad_steps"] == 0
     assert all(check["passed"] for check in figures["checks"]), figures["checks"]
     carry = next(step for step in figures["steps"] if step["name"] == "carry")
-    assert carry["grasp_force_error"] < 0.5
+    # 0.97 N mean at the squeeze's K_f 0.3 (issue 29: at 1.5 its sensitivity
+    # at the currents was 8.6), which lags the lift more than K_f 1.5 did
+    assert carry["grasp_force_error"] < 1.2
