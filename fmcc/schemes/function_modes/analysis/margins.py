@@ -1,5 +1,5 @@
 """Margins where an engineer reads them: at the plant input, the motors'
-currents (issue 29; docs/stability.md, "Margins at the motor currents").
+currents (issue 29; docs/stability.md, "Margins at the plant input").
 
 The per-mode margins (stability.py) break the loop at the function
 controller's output, with the DOB on the plant's side: a DOB loop can show
@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmcc.schemes.function_modes.analysis.closed_loop import LoopParts, hold, sampled_loop
+from fmcc.schemes.function_modes.analysis.stability import gain_crossings
 
 #: the grid: log-spaced from this frequency (Hz) to just below Nyquist
 LOWEST_HZ = 0.05
@@ -120,20 +121,11 @@ def _phase_margin(L: np.ndarray, omega: np.ndarray) -> tuple[float | None, float
     """(the smallest phase margin over L's gain crossovers, deg; the
     crossover frequency of the smallest delay margin, Hz; that delay
     margin, s) from L on the grid; (None, None, None) without a crossover."""
-    magnitude = np.abs(L)
-    crossings = np.flatnonzero((magnitude[:-1] - 1) * (magnitude[1:] - 1) < 0)
-    if not crossings.size:
+    found = gain_crossings(L, omega)
+    if not found:
         return None, None, None
-    margins, delays = [], []
-    for k in crossings:
-        t = math.log(magnitude[k]) / (math.log(magnitude[k]) - math.log(magnitude[k + 1]))
-        phase = np.angle(L[k]) + t * np.angle(L[k + 1] / L[k])
-        margin = (math.degrees(phase) + 360.0) % 360.0 - 180.0
-        w = math.exp(math.log(omega[k]) + t * math.log(omega[k + 1] / omega[k]))
-        margins.append(margin)
-        delays.append((max(margin, 0.0) * math.pi / 180.0 / w, w))
-    delay, w = min(delays)
-    return float(min(margins)), float(w / (2 * math.pi)), float(delay)
+    delay, w = min((max(margin, 0.0) * math.pi / 180.0 / w, w) for margin, w in found)
+    return float(min(margin for margin, _ in found)), float(w / (2 * math.pi)), float(delay)
 
 
 def input_margins(parts: LoopParts, role: int, motors: tuple[str, ...]) -> InputMargins:

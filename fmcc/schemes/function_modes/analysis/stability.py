@@ -210,17 +210,25 @@ def phase_margin(loop: ModeLoop, points: int = 600) -> tuple[float | None, float
     L = -control.ss(*loop.open_loop(), T)
     omega = _grid(T, points)
     H = np.asarray(control.frequency_response(L, omega).complex).ravel()
-    magnitude = np.abs(H)
-    crossings = np.flatnonzero((magnitude[:-1] - 1) * (magnitude[1:] - 1) < 0)
-    if not crossings.size:
+    found = gain_crossings(H, omega)
+    if not found:
         return None, None
-    margins = []
-    for k in crossings:
-        # interpolate the crossing in log-magnitude
+    highest = np.flatnonzero((np.abs(H)[:-1] - 1) * (np.abs(H)[1:] - 1) < 0)[-1]
+    return float(min(margin for margin, _ in found)), float(omega[highest] / (2 * math.pi))
+
+
+def gain_crossings(L: np.ndarray, omega: np.ndarray) -> list[tuple[float, float]]:
+    """(phase margin in degrees, frequency in rad/s) at every crossing of
+    |L| = 1 on the grid ``omega``, each interpolated in log-magnitude
+    (margins.py reads the loops broken at the motors' currents with it)."""
+    magnitude = np.abs(L)
+    found = []
+    for k in np.flatnonzero((magnitude[:-1] - 1) * (magnitude[1:] - 1) < 0):
         t = math.log(magnitude[k]) / (math.log(magnitude[k]) - math.log(magnitude[k + 1]))
-        phase = np.angle(H[k]) + t * (np.angle(H[k + 1] / H[k]))
-        margins.append((math.degrees(phase) + 360.0) % 360.0 - 180.0)
-    return float(min(margins)), float(omega[crossings[-1]] / (2 * math.pi))
+        phase = np.angle(L[k]) + t * np.angle(L[k + 1] / L[k])
+        found.append(((math.degrees(phase) + 360.0) % 360.0 - 180.0,
+                      math.exp(math.log(omega[k]) + t * math.log(omega[k + 1] / omega[k]))))
+    return found
 
 
 def input_peaks(loop: ModeLoop, points: int = 600) -> tuple[float, float]:
