@@ -66,6 +66,19 @@ void fmcc_set_plant(fmcc_external_plant plant)
 {
     external_plant = plant;
 }
+/* That simulator's truth at (q, dq, t), as harness_plant_truth's: the
+ * environment's generalized force on the motors (its contacts, its springs
+ * and the scenario's forces), and each contact of the spec's (springs,
+ * free-body contacts, surfaces: contacts.py's contact_names) with its force
+ * and whether it touches. Optional: without it the truth is NaN. */
+typedef void (*fmcc_external_truth)(const double *q, const double *dq, double t, double *tau_env,
+                                    double *contact_force, double *touching);
+static fmcc_external_truth external_truth;
+void fmcc_set_plant_truth(fmcc_external_truth truth);
+void fmcc_set_plant_truth(fmcc_external_truth truth)
+{
+    external_truth = truth;
+}
 #endif
 
 /* fmcc verify's perturbations of one sample (--sample, docs/verify.md):
@@ -986,19 +999,48 @@ static int put_reals(double *row, int c, const real *values, int n)
  * aTr^T f_a = tau_env, f_F = fTa f_a: eq. 4), and each contact's force and
  * whether it touches. An external plant (FMCC_EXTERNAL_PLANT: MuJoCo) has
  * its own contacts, which fmcc's model of them would misstate: there the
- * truth is NaN, and the force checks are judged on the estimate alone. */
+ * host gives its own (fmcc_set_plant_truth), or the truth is NaN and the
+ * force checks are judged on the estimate alone. */
+/* whether the plant tells its truth (the spec's does; a host's when it gave
+ * fmcc_set_plant_truth) */
+static int plant_has_truth(void)
+{
 #ifdef FMCC_EXTERNAL_PLANT
-#define PLANT_TRUTH 0
+    return external_truth != NULL;
 #else
-#define PLANT_TRUTH 1
+    return 1;
 #endif
+}
+
+static int environment_truth(const real *q, const real *dq, real t, real *tau_env, real *contact_force,
+                             real *touching)
+{
+#ifdef FMCC_EXTERNAL_PLANT
+    /* the host's contacts and springs, and the scenario's forces on the
+     * motors, which the host applies but does not model */
+    real motor_force[M], body_force[BODY_FORCES];
+    int i;
+    if (!plant_has_truth()) {
+        return 0;
+    }
+    external_truth(q, dq, t, tau_env, contact_force, touching);
+    harness_plant_forces(q, t, motor_force, body_force);
+    for (i = 0; i < M; ++i) {
+        tau_env[i] += motor_force[i];
+    }
+#else
+    harness_plant_truth(q, dq, t, plant_theta, tau_env, contact_force, touching);
+#endif
+    return 1;
+}
+
 static void plant_truth(const real *q, const real *dq, real t, real *f_true, real *contact_force,
                         real *touching)
 {
     static real x_F[F], T_F[F * M], x_L[L_ALLOC], T_L[L_ALLOC * M], aTr[M * M], tau_grav[M];
     real tau_env[M];
     int i, j;
-    if (!PLANT_TRUTH) {
+    if (!environment_truth(q, dq, t, tau_env, contact_force, touching)) {
         for (i = 0; i < F; ++i) {
             f_true[i] = (real)NAN;
         }
@@ -1008,7 +1050,6 @@ static void plant_truth(const real *q, const real *dq, real t, real *f_true, rea
         }
         return;
     }
-    harness_plant_truth(q, dq, t, plant_theta, tau_env, contact_force, touching);
     /* aTr column-major (CasADi) is aTr^T row-major: the solve's matrix */
     harness_kinematics(q, x_F, T_F, x_L, T_L, aTr, tau_grav);
     if (fmcc_lu_solve(M, aTr, tau_env, PIVOT_TOLERANCE) != 0) {
@@ -1067,9 +1108,9 @@ static void watch_contacts(contact_watch *w, int i, const real *touching, double
 static void report_force_check(tally *t, int i, real estimate, real plant, const contact_watch *lost)
 {
     char detail[512], truth[64], contact[256] = "";
-    real worst = PLANT_TRUTH && plant > estimate ? plant : estimate;
+    real worst = plant_has_truth() && plant > estimate ? plant : estimate;
     int passed = worst <= check_tolerance[i] && lost->contact < 0;
-    if (PLANT_TRUTH) {
+    if (plant_has_truth()) {
         sprintf(truth, "%.4g", plant);
     } else {
         sprintf(truth, "- (an external plant)");

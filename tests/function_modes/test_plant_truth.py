@@ -114,3 +114,37 @@ def test_estimate_and_truth_agree_at_steady_state_with_ideal_observers(tmp_path)
         window = (t >= start) & (t < stop)
         assert np.max(np.abs(estimate[window] - truth[window])) < 1e-8, (start, stop)
         assert np.min(np.abs(truth[window])) > 19.9
+
+
+@pytest.mark.slow   # MuJoCo
+def test_mujocos_own_contact_judges_the_check_on_its_plant(tmp_path):
+    """On MuJoCo the truth is MuJoCo's (fmcc_set_plant_truth): the table is
+    its tendon limit, and its constraint force, mapped onto the press's mode,
+    is the true push. The phantom 9.81 N of press_lift's observer fails the
+    check there too, and MuJoCo's own contact is the one lost; the estimate
+    alone (0.81 N) would pass."""
+    pytest.importorskip("mujoco")
+    run = fmcc("simulate", PRESS, "--plant", "mujoco", "--json", cache=tmp_path / "cache")
+    assert run.returncode == 1, run.stdout[-2000:] + run.stderr[-2000:]
+    result = json.loads(run.stdout)
+    (check,) = result["checks"]
+    assert check["estimate_worst_error"] == pytest.approx(0.81, abs=0.01)
+    assert check["plant_worst_error"] == pytest.approx(9.81, abs=0.05) and not check["passed"]
+    assert check["contact_lost"]["contact"] == "table" and 1.2 < check["contact_lost"]["t"] < 1.3
+    assert result["harness"]["summary"] == "1 passed, 1 failed"
+    (line,) = result["harness"]["failed"]
+    assert "plant worst error 9.81" in line and "contact table lost" in line, line
+
+
+@pytest.mark.slow   # MuJoCo
+def test_mujocos_truth_is_the_springs_push_on_two_robot_1d(tmp_path):
+    """two_robot_1d on MuJoCo: the load between the sliders is a tendon
+    limit, and the true grasp force, MuJoCo's constraint force through both
+    motors, is within the check's tolerance of the 20 N reference (a wrong
+    sign or a missing coupling would put it 20 N or more off)."""
+    pytest.importorskip("mujoco")
+    run = fmcc("simulate", TWO_ROBOT, "--plant", "mujoco", "--json", cache=tmp_path / "cache")
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    (check,) = json.loads(run.stdout)["checks"]
+    assert check["plant_worst_error"] is not None and check["plant_worst_error"] < check["tolerance"]
+    assert check["contact_lost"] is None and check["passed"]

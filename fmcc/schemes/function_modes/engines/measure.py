@@ -108,8 +108,9 @@ def _check(ir, trajectory: Trajectory, check) -> dict:
     the plant's true force (``f_true``), failing when either is past the
     tolerance or a contact it relies on is lost in its window
     (:func:`contact_lost`). ``worst_error`` is the larger of the two. The
-    plant's truth is None on a plant that has none (MuJoCo: NaN columns; a
-    file of a harness before issue 28: no columns)."""
+    plant's truth is None on a plant that has none (an external plant
+    that gives no truth: NaN columns; a file of a harness before issue 28:
+    no columns). On MuJoCo it is MuJoCo's (mujoco/loop.py, ``truth``)."""
     t, ref = trajectory.t, trajectory.group("ref")
     window = (t >= check.start) & (t <= check.stop)
     f = check.function

@@ -71,6 +71,7 @@ def plant_plan(ir, directory: Path, trajectory: Path, figures: Path, frames: Pat
                      for surface, point, _ in surface_pairs(sim)]
         + [{"name": f"{surface.name}/{sim.bodies[b].name}", "pad": sim.bodies[b].name,
             "geom": f"surface_{surface.name}"} for surface, b, _ in surface_bodies(sim)],
+        "springs": [{"tendon": f"spring_{spring.name}", "one_sided": spring.one_sided} for spring in sim.springs],
         "grasp_from": min(grasp) if grasp else None,
         "switches": [[t, ir.roles[r].name] for t, r in sim.role_schedule],
         "duration": sim.duration,
@@ -115,6 +116,11 @@ class MujocoPlant:
         self.grasp_from = plan["grasp_from"]
         self.surfaces = [(self.model.geom(p["pad"]).id, self.model.geom(p["geom"]).id)
                          for p in plan["surfaces"]]
+        #: the truth's spring tendons (id, one-sided) and the contact rows' types
+        self.springs = [(self.model.tendon(sp["tendon"]).id, sp["one_sided"]) for sp in plan["springs"]]
+        self.contact_rows = (mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS,
+                             mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL,
+                             mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC)
         #: per surface contact: MuJoCo's normal force, summed (and counted)
         #: over the scenario's last quarter, and its largest
         self.surface_force = [[0.0, 0, 0.0] for _ in self.surfaces]
@@ -204,6 +210,65 @@ class MujocoPlant:
             self.measure(t + self.plan["sample_time"])
             if self.calls >= self.steps:
                 self.scenario_done = True
+
+    def truth(self, q_p, dq_p, t, tau_p, force_p, touching_p) -> None:
+        """MuJoCo's truth at (q, dq) for the harness's checks (issue 28,
+        fmcc_set_plant_truth): the generalized force of its contacts and of
+        the springs' tendons on the motors (the coupled joints' share through
+        their couplings: the virtual work of the motors' speeds), and per
+        contact of contacts.py's ``contact_names`` its force and whether it
+        touches. The harness adds the scenario's forces, which it applies.
+        ``mj_forward`` at the state makes the constraint forces the state's
+        own; it reads the state only, so the run stays the same."""
+        M, n, mj = self.M, self.n, self.mj
+        q = np.ctypeslib.as_array(q_p, shape=(n,))
+        dq = np.ctypeslib.as_array(dq_p, shape=(n,))
+        m, d = self.model, self.data
+        if self.last is None or self.last != (q.tobytes(), dq.tobytes()):
+            self.reset(q, dq)
+            self.last = (q.tobytes(), dq.tobytes())
+        else:
+            mj.mj_forward(m, d)
+        rows = np.isin(d.efc_type, self.contact_rows)
+        spring_ids = {tendon for tendon, one_sided in self.springs if one_sided}
+        rows |= (d.efc_type == mj.mjtConstraint.mjCNSTR_LIMIT_TENDON) & np.isin(d.efc_id, list(spring_ids))
+        qfrc = np.zeros(m.nv)
+        if d.nefc:
+            mj.mj_mulJacTVec(m, d, qfrc, np.where(rows, d.efc_force, 0.0))
+        forces, touching = [], []
+        for tendon, one_sided in self.springs:
+            if one_sided:
+                on = (d.efc_type == mj.mjtConstraint.mjCNSTR_LIMIT_TENDON) & (d.efc_id == tendon)
+                push = float(d.efc_force[on].sum())
+                touching.append(1.0 if d.ten_length[tendon] < m.tendon_range[tendon, 0] else 0.0)
+            else:
+                push = float(m.tendon_stiffness[tendon] * (m.tendon_lengthspring[tendon, 0] - d.ten_length[tendon])
+                             - m.tendon_damping[tendon] * d.ten_velocity[tendon])
+                qfrc += push * d.ten_J[tendon]
+                touching.append(1.0)
+            forces.append(push)
+        pairs = ([(pad, body) for pad, body, _ in self.pads] + self.surfaces)
+        world = [np.zeros(3) for _ in pairs]
+        normal = [0.0] * len(pairs)
+        touches = [False] * len(pairs)
+        wrench = np.zeros(6)
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            for k, pair in enumerate(pairs):
+                if {contact.geom1, contact.geom2} == set(pair):
+                    mj.mj_contactForce(m, d, i, wrench)
+                    world[k] += contact.frame.reshape(3, 3).T @ wrench[:3]
+                    normal[k] += wrench[0]
+                    touches[k] = touches[k] or contact.dist < 0 or wrench[0] > 0
+        forces += [float(np.linalg.norm(f)) for f in world[:len(self.pads)]] + normal[len(self.pads):]
+        touching += [1.0 if on else 0.0 for on in touches]
+        tau = qfrc[self.motor_v].copy()
+        for _, vadr, coupling, _ in self.coupled:
+            tau += coupling * qfrc[vadr]
+        np.ctypeslib.as_array(tau_p, shape=(M,))[:] = tau
+        if forces:
+            np.ctypeslib.as_array(force_p, shape=(len(forces),))[:] = forces
+            np.ctypeslib.as_array(touching_p, shape=(len(forces),))[:] = touching
 
     def measure(self, t: float) -> None:
         """The scenario's MuJoCo figures (the drives that follow are not measured)."""
@@ -337,6 +402,9 @@ def child(plan_file: str) -> int:
                                      double_p, double_p, double_p)
     callback = callback_type(plant)
     library.fmcc_set_plant(callback)
+    truth_type = ctypes.CFUNCTYPE(None, double_p, double_p, ctypes.c_double, double_p, double_p, double_p)
+    truth = truth_type(plant.truth)
+    library.fmcc_set_plant_truth(truth)
     args = [b"harness", b"--trajectory", plan["trajectory"].encode()]
     argv = (ctypes.c_char_p * len(args))(*args)
     library.fmcc_harness_main.restype = ctypes.c_int
