@@ -194,8 +194,8 @@ static int reject_input(ctl_output *out, int status)
     return status;
 }
 
-/* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer, less
- * the identified friction and the links' gravity */
+/* 1. pseudo-derivative; 2. DOB (eq. 10) and reaction-force observer (the
+ * identified friction and the links' gravity removed inside its filter) */
 static void estimate(ctl_state *state, const real *q_r, const real *tau_grav, real *dq,
                      real *tau_dis, real *tau_env)
 {
@@ -204,16 +204,17 @@ static void estimate(ctl_state *state, const real *q_r, const real *tau_grav, re
         fmcc_observers_start(CTL_M, q_r, tau_grav, state->z_v, state->w_dis, state->w_reac);
         state->initialized = 1;
     }
-    fmcc_observers_estimate(CTL_M, &gains, &motors, state->z_v, state->w_dis, state->w_reac, q_r, tau_grav,
-                            dq, tau_dis, tau_env);
+    fmcc_observers_estimate(CTL_M, &gains, &motors, state->z_v, state->w_dis, state->w_reac, q_r, dq, tau_dis,
+                            tau_env);
 }
 
 /* 7.-8. torque and current references from out->accel_ref; the observers
  * see the torque actually applied */
-static int apply_currents(ctl_state *state, const real *q_r, const real *dq, ctl_output *out)
+static int apply_currents(ctl_state *state, const real *q_r, const real *dq, const real *tau_grav,
+                          ctl_output *out)
 {
-    return fmcc_observers_apply(CTL_M, &gains, &motors, q_r, dq, out->accel_ref, out->tau_dis, out->current,
-                                state->z_v, state->w_dis, state->w_reac) ? CTL_SATURATED : 0;
+    return fmcc_observers_apply(CTL_M, &gains, &motors, q_r, dq, tau_grav, out->accel_ref, out->tau_dis,
+                                out->current, state->z_v, state->w_dis, state->w_reac) ? CTL_SATURATED : 0;
 }
 
 /* The general step: every matrix dense from CasADi, a dense M x M
@@ -277,7 +278,7 @@ static int step_dense(ctl_state *state, const ctl_input *input, ctl_output *out)
         }
         status |= CTL_SINGULAR;
     }
-    return status | apply_currents(state, input->q_r, dq, out);
+    return status | apply_currents(state, input->q_r, dq, tau_grav, out);
 }
 
 /* A state no step can produce (the caller wrote into it, or memory was

@@ -54,7 +54,9 @@ static const real K_tn[CTL_M] = { FMCC_C(2.0), FMCC_C(2.0) };
 static const real I_max[CTL_M] = { FMCC_C(25.0), FMCC_C(25.0) };
 static const real friction_viscous[CTL_M] = { FMCC_C(0.0), FMCC_C(0.0) };
 static const real friction_coulomb[CTL_M] = { FMCC_C(0.0), FMCC_C(0.0) };
-static const fmcc_motor_data motors = { J_n, K_tn, I_max, friction_viscous, friction_coulomb };
+static const real friction_coulomb_speed[CTL_M] = { FMCC_C(0.0), FMCC_C(0.0) };
+static const fmcc_motor_data motors = { J_n, K_tn, I_max, friction_viscous, friction_coulomb,
+                                        friction_coulomb_speed };
 /* the plausibility bound: max_speed * sample_time per motor (0: none) */
 static const real max_jump[CTL_M] = { FMCC_C(0.0), FMCC_C(0.0) };
 #define REJECTED_CAP 1000000

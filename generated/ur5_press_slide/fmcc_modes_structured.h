@@ -98,7 +98,7 @@ static int step_structured(ctl_state *state, const ctl_input *input, ctl_output 
         }
         status |= CTL_SINGULAR;
     }
-    return status | apply_currents(state, input->q_r, dq, out);
+    return status | apply_currents(state, input->q_r, dq, tau_grav, out);
 }
 
 #endif

@@ -42,6 +42,8 @@ class MotorIR:
     max_speed: float = 0.0  # the sensor plausibility bound; 0: none
     #: FILE:LINE of the URDF <limit> whose effort gave current_limit; "" for the spec's
     current_source: str = ""
+    #: the identified Coulomb's smoothing speed: coulomb·dq/√(dq² + v²); 0: sign(dq)
+    coulomb_speed: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -22,9 +22,16 @@ from fmcc.spec.types import (Expression, Flag, Name, NonNegative, NotBool, Posit
 # --- actuators -------------------------------------------------------------
 
 class FrictionModel(Strict):
-    """Identified friction, subtracted by the reaction-force observer."""
+    """Identified friction, subtracted by the reaction-force observer inside
+    its filter: viscous·dq + coulomb·dq/√(dq² + coulomb_speed²), which is
+    coulomb·sign(dq) when ``coulomb_speed`` is 0 (docs/runtime.md, "The
+    observers")."""
     viscous: NonNegative = 0.0
     coulomb: NonNegative = 0.0
+    #: the speed (rad/s or m/s) below which the identified Coulomb friction
+    #: fades out: a motor at rest, whose measured speed is encoder noise and
+    #: whose true friction is static, is not compensated by ±coulomb
+    coulomb_speed: NonNegative = 0.0
 
 
 class MotorData(Strict):

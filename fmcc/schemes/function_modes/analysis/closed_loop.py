@@ -168,7 +168,10 @@ class Linearisation:
         """The controller's state settled at rest at P under the motor torque
         ``torque`` (K_t I)."""
         state = self.controller.initial_state(role)
-        state.z_v, state.w_dis, state.w_reac = P[:self.ir.M].copy(), torque.copy(), torque.copy()
+        # the reaction observer settles at the torque less the identified
+        # gravity (and friction, none at rest: fmcc_observers.h)
+        tau_grav = self.controller.gravity_torque(P[:self.ir.M])
+        state.z_v, state.w_dis, state.w_reac = P[:self.ir.M].copy(), torque.copy(), torque - tau_grav
         state.latched, state.latch_pending, state.initialized = latched.copy(), 0, 1
         return state
 

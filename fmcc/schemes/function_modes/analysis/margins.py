@@ -120,11 +120,14 @@ def input_sensitivity(parts: LoopParts, omega: np.ndarray) -> np.ndarray:
 def _phase_margin(L: np.ndarray, omega: np.ndarray) -> tuple[float | None, float | None, float | None]:
     """(the smallest phase margin over L's gain crossovers, deg; the
     crossover frequency of the smallest delay margin, Hz; that delay
-    margin, s) from L on the grid; (None, None, None) without a crossover."""
+    margin, s) from L on the grid; (None, None, None) without a crossover.
+    A delay turns L clockwise, so a crossover's delay margin is its phase
+    margin taken in [0°, 360°): one of −87.8° (L at +92.2°, a phase lead)
+    needs 272.2° of lag to reach −1, not none."""
     found = gain_crossings(L, omega)
     if not found:
         return None, None, None
-    delay, w = min((max(margin, 0.0) * math.pi / 180.0 / w, w) for margin, w in found)
+    delay, w = min((margin % 360.0 * math.pi / 180.0 / w, w) for margin, w in found)
     return float(min(margin for margin, _ in found)), float(w / (2 * math.pi)), float(delay)
 
 

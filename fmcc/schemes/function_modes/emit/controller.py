@@ -174,6 +174,7 @@ class ControllerSource(ControllerSizes):
     I_max: Values
     viscous: Values
     coulomb: Values
+    coulomb_speed: Values
     max_jump: Values
     rejected_cap: int
     fTa: tuple[Values, ...]
@@ -378,6 +379,7 @@ def controller_source(derived, tuning, command_lines: list[str], unused_command_
         I_max=tuple(c_number(m.current_limit) for m in ir.motors),
         viscous=tuple(c_number(m.viscous) for m in ir.motors),
         coulomb=tuple(c_number(m.coulomb) for m in ir.motors),
+        coulomb_speed=tuple(c_number(m.coulomb_speed) for m in ir.motors),
         # the plausibility bound per sample (0: none)
         max_jump=tuple(c_number(m.max_speed * ir.sample_time) for m in ir.motors),
         rejected_cap=REJECTED_CAP,

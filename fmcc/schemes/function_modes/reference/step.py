@@ -130,6 +130,7 @@ class ReferenceController:
         self.I_max = np.array([m.current_limit for m in ir.motors])
         self.viscous = np.array([m.viscous for m in ir.motors])
         self.coulomb = np.array([m.coulomb for m in ir.motors])
+        self.coulomb_speed = np.array([m.coulomb_speed for m in ir.motors])
         self.vTr = np.array(ir.vTr.tolist(), dtype=float)
         self.fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), ir.M)
         self.max_jump = np.array([m.max_speed * ir.sample_time for m in ir.motors])
@@ -161,6 +162,13 @@ class ReferenceController:
             else:
                 x_L[i], T_L[i] = x_a[k], aTr[k]
         return x_F, T_F, x_L, T_L, aTr
+
+    def friction(self, dq: np.ndarray) -> np.ndarray:
+        """The identified friction at dq (fmcc_observers.h, fmcc_friction):
+        viscous·dq + coulomb·dq/√(dq² + v²), coulomb·sign(dq) where v = 0."""
+        v = self.coulomb_speed
+        smooth = np.divide(dq, np.sqrt(dq * dq + v * v), out=np.sign(dq), where=v > 0)
+        return self.viscous * dq + self.coulomb * smooth
 
     def gravity_torque(self, q_r: np.ndarray) -> np.ndarray:
         """The links' gravity on the real motors, vTrᵀ ∂V/∂q_v, V = Σ m g z."""
@@ -240,18 +248,18 @@ class ReferenceController:
         status = 0
         tau_grav = self.gravity_torque(q_r)
         if not state.initialized:
-            # at rest; the observers start from the identified gravity load
+            # at rest; the DOB starts from the identified gravity load, the
+            # reaction observer from that load less the identified gravity
             state.z_v = q_r.copy()
             state.w_dis = tau_grav.copy()
-            state.w_reac = tau_grav.copy()
+            state.w_reac = np.zeros(M)
             state.initialized = 1
         # 1. pseudo-derivative
         dq = flt.velocity.gain * (q_r - state.z_v)
         # 2. DOB (eq. 10) and reaction-force observer
         tau_dis = state.w_dis - flt.disturbance.gain * self.J_n * dq
-        tau_reac = (state.w_reac - flt.reaction.gain * self.J_n * dq
-                    - self.viscous * dq - self.coulomb * np.sign(dq) - tau_grav)
-        tau_env = -tau_reac
+        # the standard form: friction and gravity are removed inside the filter
+        tau_env = -(state.w_reac - flt.reaction.gain * self.J_n * dq)
         # 3.–4. kinematics, velocities and forces in function coordinates
         x_F, T_F, x_L, T_L, aTr = self.kinematics(q_r)
         dx_F = T_F @ dq
@@ -324,7 +332,7 @@ class ReferenceController:
         state.w_dis = state.w_dis + flt.disturbance.a * (
             tau_applied + flt.disturbance.gain * self.J_n * dq - state.w_dis)
         state.w_reac = state.w_reac + flt.reaction.a * (
-            tau_applied + flt.reaction.gain * self.J_n * dq - state.w_reac)
+            tau_applied + flt.reaction.gain * self.J_n * dq - self.friction(dq) - tau_grav - state.w_reac)
         # the limits' monitored values, as the C step's value_L: a motor
         # velocity limit's is the velocity, the others' the limited position
         return Output(current, status, x_F, dx_F, f_F, values, accel, tau_dis, displaced_by)

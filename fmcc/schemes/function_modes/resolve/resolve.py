@@ -661,7 +661,7 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
     r_names = tuple(m.name for m in flat.motors)
     motors = tuple(MotorIR(m.name, i, m.model.inertia, m.model.torque_constant,
                            m.model.current_limit, m.model.friction.viscous, m.model.friction.coulomb,
-                           m.model.max_speed or 0.0, m.current_source)
+                           m.model.max_speed or 0.0, m.current_source, m.model.friction.coulomb_speed)
                    for i, m in enumerate(flat.motors))
     v_names, vTr = _virtual_layer(flat)
     _unique(spec.arms, ("arms",), "arm")
