@@ -175,6 +175,10 @@ numerics:
   # force loop, broken at the motors' currents, has a sensitivity peak Ms of 34.5
   # (the default bound is 2), and the whole loop is stable only for J >= 0.95 J_n.
   # They are kept as the paper's case; docs/grasp18.md gives the robust gains.
+  # Where the grasp holds the object (the scenario's path, steps 2-4) the grasp's
+  # mode inertia is 2.56, not the open pose's 1.85, and its Ms there is 188:
+  # `fmcc check` refuses these gains along the path (exit 1), and no bound here
+  # hides that. `fmcc compile` and the harness judge the rest points.
   max_sensitivity: 40.0
 
 configuration:                  # arms open: tips 7 cm from the centre

@@ -60,7 +60,7 @@ functions:
   - {name: box_x, kind: rigid_coupling, mode: (x_A + x_B)/2, unit: m, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: box_y, kind: rigid_coupling, mode: (y_A + y_B)/2, unit: m, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: box_z, kind: position, mode: (z_A + z_B)/2, unit: m, gains: {K_p: 400.0, K_v: 40.0}, reference: 0.5}
-  - {name: box_z_compliant, kind: spring_coupling, mode: (z_A + z_B)/2, unit: m, gains: {K_p: 400.0, K_v: 40.0, K_f: 0.3}}
+  - {name: box_z_compliant, kind: spring_coupling, mode: (z_A + z_B)/2, unit: m, gains: {K_p: 400.0, K_v: 40.0, K_f: 0.25}}
   - {name: box_roll, kind: rigid_coupling, mode: (roll_A + roll_B)/2, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: box_pitch, kind: rigid_coupling, mode: (pitch_A + pitch_B)/2, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}
   - {name: box_yaw, kind: rigid_coupling, mode: (yaw_A + yaw_B)/2, unit: rad, gains: {K_p: 400.0, K_v: 40.0}}

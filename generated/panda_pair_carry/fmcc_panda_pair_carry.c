@@ -84,7 +84,7 @@ static const real fTa[CTL_F][CTL_M] = {
 static const real default_ref[CTL_F] = { -FMCC_C(20.0), FMCC_C(0.2862), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.5), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
 
 /* latched reference = x - compliance * f at a role switch (bumpless) */
-static const real latch_compliance[CTL_F] = { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.00075), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
+static const real latch_compliance[CTL_F] = { FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.000625), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0), FMCC_C(0.0) };
 
 /* role tables: the task functions of each role, priority 1 first */
 static const int role_functions[CTL_ROLES][CTL_N] = {
@@ -184,7 +184,7 @@ static void function_commands(const real *x, const real *dx, const real *force,
     u[7] = FMCC_C(400.0) * (latched[7] - x[7]) - FMCC_C(40.0) * dx[7];  /* box_x: rigid_coupling */
     u[8] = FMCC_C(400.0) * (latched[8] - x[8]) - FMCC_C(40.0) * dx[8];  /* box_y: rigid_coupling */
     u[9] = FMCC_C(400.0) * (ref[9] - x[9]) - FMCC_C(40.0) * dx[9];  /* box_z: position */
-    u[10] = FMCC_C(400.0) * (latched[10] - x[10]) - FMCC_C(40.0) * dx[10] + FMCC_C(0.3) * force[10];  /* box_z_compliant: spring_coupling */
+    u[10] = FMCC_C(400.0) * (latched[10] - x[10]) - FMCC_C(40.0) * dx[10] + FMCC_C(0.25) * force[10];  /* box_z_compliant: spring_coupling */
     u[11] = FMCC_C(400.0) * (latched[11] - x[11]) - FMCC_C(40.0) * dx[11];  /* box_roll: rigid_coupling */
     u[12] = FMCC_C(400.0) * (latched[12] - x[12]) - FMCC_C(40.0) * dx[12];  /* box_pitch: rigid_coupling */
     u[13] = FMCC_C(400.0) * (latched[13] - x[13]) - FMCC_C(40.0) * dx[13];  /* box_yaw: rigid_coupling */

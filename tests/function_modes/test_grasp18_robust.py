@@ -11,7 +11,7 @@ from conftest import ROOT, run_in_process
 
 SPEC = ROOT / "specs" / "grasp18.yaml"
 #: docs/grasp18.md, "The robust case"
-ROBUST = ["numerics.max_sensitivity=2", "functions[0].gains.K_f=1.5", "functions[1].gains.K_f=1.5",
+ROBUST = ["numerics.max_sensitivity=2", "functions[0].gains.K_f=1.5", "functions[1].gains.K_f=1.4",
           "functions[8].gains.K_f=1.0", "functions[10].gains.K_f=1.0"]
 WIDE_BOX = "uncertainty.motor_inertia.uniform[0]=0.7"     # J/J_n in [0.7, 1.5]
 
@@ -39,6 +39,25 @@ def test_table_two_is_refused_over_the_wide_box_and_the_robust_gains_pass_it():
              for s in f["stability"]["situations"].values() if s["sensitivity_peak"] is not None]
     assert max(peaks) <= 2
     assert all(r["inertia_ratio"][0] < 0.7 for r in report["stability"]["robustness"])
+    # and along the scenario's path, where the grasp holds the object
+    assert all(m["ok"] and m["sensitivity_peak"] <= 2
+               for modes in report["stability"]["path_modes"] for m in modes["modes"])
+
+
+@pytest.mark.slow
+def test_table_two_is_refused_where_the_grasp_holds():
+    """At the nominal configuration the arms are open; where the grasp holds
+    the object its mode inertia is 2.56, not 1.85, and Table II's grasp has
+    a phase margin of 8.9° there (and Ms 188): refused along the path."""
+    paper = _run("check")
+    assert paper.returncode == 1
+    (line,) = paper.stderr.splitlines()
+    assert "functions[1].gains.K_f: the mode of 'grasp' (grasping) in role 'step3', at t = 3.45 s of the " \
+           "scenario's path (inertia 2.563 on the mode there), has a phase margin of 8.91 deg in contact" in line, line
+    assert line.endswith("the largest K_f that keeps the margins is 6.65 (given 8)")
+    nominal = [f["stability"] for role in json.loads(paper.stdout)["roles"] for f in role["functions"]
+               if f["name"] == "grasp"]
+    assert all(s["ok"] for s in nominal)
 
 
 @pytest.mark.slow

@@ -160,3 +160,28 @@ def test_the_drawn_inertia_is_on_the_nominal_inertia():
     assert theta == pytest.approx([f * k for f, k in zip(drawn.values["motor_inertia"], scale)])
     # without the entry the plant stays the simulation's: the nominal sample is the scenario
     assert inertia_scale(analysed.ir, None) == [1.0, 1.0]
+
+
+def test_the_boxs_mixed_vertices_are_searched_arm_by_arm():
+    """``check`` also judges the box's mixed vertices, each arm's rotors
+    together at one end (analysis/robustness.py, unstable_mixed_vertex).
+    two_robot_1d: every vertex of [0.8, 1.2] J_n is stable; with robot_B's
+    rotor at 0.01 J_n and robot_A's at J_n the loop is not (nor the other
+    way round), and the search names the first it tries, robot_B light.
+    (No example's mixed vertex is worse than its uniform ones:
+    docs/stability.md.)"""
+    from fmcc.schemes.function_modes.analysis.closed_loop import loop_parts
+    from fmcc.schemes.function_modes.analysis.robustness import _stable, motor_groups, unstable_mixed_vertex
+    from conftest import fresh_analysis
+    analysed = fresh_analysis(SPEC)
+    ir, (loop,) = analysed.ir, analysed.closed_loops
+    groups = motor_groups(ir, np.asarray(analysed.nominal["aTr"]).reshape(ir.M, ir.M))
+    assert groups == (("robot_A", (0,)), ("robot_B", (1,)))
+    search = lambda low, high: unstable_mixed_vertex(  # noqa: E731
+        analysed._linearisation, loop.point, analysed._inertia_jacobians, groups, low, high)
+    assert search(0.8, 1.2) is None
+    assert search(0.01, 1.0) == ("robot_B",)
+    parts = loop_parts(analysed._linearisation, loop.point)
+    for ratio, stable in (([0.01, 1.0], False), ([1.0, 0.01], False), ([0.8, 1.2], True)):
+        AP, AV, B = analysed._inertia_jacobians.at(loop.point, np.array(ratio), parts.keep)
+        assert _stable(sampled_loop(parts, *parts.continuous(AP, AV, B)), parts.T) is stable

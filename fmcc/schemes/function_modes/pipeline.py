@@ -34,16 +34,17 @@ from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, Wo
                                                        nonfinite_kinematics, workspace_rank)
 from fmcc.schemes.function_modes.analysis.singular import SingularAt, singular_at_nominal
 from fmcc.schemes.function_modes.analysis.closed_loop import Linearisation, RoleLoop, closed_loops, path_loops
-from fmcc.schemes.function_modes.analysis.robustness import InertiaJacobians, Robustness, robustness
+from fmcc.schemes.function_modes.analysis.robustness import (InertiaJacobians, Robustness, motor_groups, robustness,
+                                                              unstable_mixed_vertex)
 from fmcc.schemes.function_modes.analysis.verdicts import located_stability_errors
-from fmcc.schemes.function_modes.analysis.stability import ModeReport, mode_reports
+from fmcc.schemes.function_modes.analysis.stability import ModeReport, PathModes, mode_reports, path_mode_reports
 from fmcc.schemes.function_modes.plan.steps import StepPlan, latched_only_switch, plan_steps
 from fmcc.schemes.function_modes.analysis.path import (PathSample, PathSigma, path_sigma,
                                                        scenario_path, thinned)
 from fmcc.schemes.function_modes.analysis.table import (FallbackEntry, PathAgreement, RuntimeAnswers,
                                                         fallback_table, path_agreement)
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
-from fmcc.schemes.function_modes.derive.plant import environment
+from fmcc.schemes.function_modes.derive.plant import environment, environment_function
 from fmcc.schemes.function_modes.resolve.resolve import resolve
 from fmcc.schemes.function_modes.tune import Tuning, tune
 from fmcc.spec.load import LoadedSpec
@@ -70,6 +71,8 @@ class Analysed:
     path: tuple[PathSample, ...] = ()
     path_sigma: tuple[PathSigma, ...] = ()
     path_agreement: PathAgreement = PathAgreement(0, (), ())
+    #: every role's modes at their least favourable sample of the path
+    path_modes: tuple[PathModes, ...] = ()
 
     @property
     def ir(self):
@@ -109,8 +112,27 @@ class Analysed:
         if not usable:
             return ()
         with numerics_refused(self.loaded, "the robustness intervals of the scenario's roles"):
-            jacobians = InertiaJacobians(self.ir)
-            return tuple(robustness(self._linearisation, point, jacobians) for point in usable)
+            return tuple(robustness(self._linearisation, point, self._inertia_jacobians) for point in usable)
+
+    @functools.cached_property
+    def _inertia_jacobians(self) -> InertiaJacobians:
+        return InertiaJacobians(self.ir)
+
+    def unstable_mixed_vertices(self, low: float, high: float) -> tuple[tuple[int, tuple[str, ...]], ...]:
+        """(role, the arms whose rotors are at ``low``) of every role whose
+        whole loop is unstable at a mixed vertex of the rotor-inertia box
+        [low, high]·J_n, each arm's motors together at one end
+        (analysis/robustness.py, ``unstable_mixed_vertex``)."""
+        groups = motor_groups(self.ir, np.asarray(self.nominal["aTr"]).reshape(self.ir.M, self.ir.M))
+        found = []
+        with numerics_refused(self.loaded, "the uncertainty box's vertices"):
+            for loop in self.closed_loops:
+                if loop.point.usable:
+                    lows = unstable_mixed_vertex(self._linearisation, loop.point, self._inertia_jacobians,
+                                                 groups, low, high)
+                    if lows is not None:
+                        found.append((loop.point.role, lows))
+        return tuple(found)
 
 
 @dataclass(frozen=True)
@@ -227,9 +249,12 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
     sets = sum(comb(len(ir.limits), k) for k in range(1, min(depth, len(ir.limits)) + 1))
     for_fallbacks = thinned(path, {role.index: sets for role in ir.roles})
     fallbacks = tuple(fallback_table(derived, depth, path=for_fallbacks, runtime=runtime))
+    with numerics_refused(loaded, "the per-mode stability analysis along the scenario's path"):
+        path_modes = path_mode_reports(ir, tuning, path, lambda q_v: runtime.rows_at(q_v)[0],
+                                       environment_function(ir))
     return Analysed(loaded, derived, tuning, nominal, ranks, fallbacks, tuple(workspace_rank(derived)),
                     stability, path, tuple(path_sigma(derived, path, lambda q_v: runtime.rows_at(q_v)[0])),
-                    path_agreement(derived, fallbacks, for_fallbacks, runtime))
+                    path_agreement(derived, fallbacks, for_fallbacks, runtime), path_modes)
 
 
 def plan_harness(analysed: Analysed) -> HarnessPlan | None:

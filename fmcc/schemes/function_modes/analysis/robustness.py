@@ -42,6 +42,7 @@ from fmcc.schemes.function_modes.analysis.closed_loop import (NEUTRAL_RATE, Line
                                                               RestPoint, loop_parts, sampled_loop)
 from fmcc.schemes.function_modes.analysis.margins import InputMargins, input_margins
 from fmcc.schemes.function_modes.derive.plant import plant_dynamics, theta_size
+from fmcc.spec.numeric import NumericalFailure
 
 #: the ratio grid: from 1 outwards by this factor, up to RATIO_RANGE (and
 #: down to 1 / RATIO_RANGE), then BISECTIONS halvings of the bracket
@@ -137,13 +138,61 @@ class InertiaJacobians:
         self.plant = np.array(sim.plant_inertia, dtype=float)
         self.M = M
 
-    def at(self, point: RestPoint, ratio: float, keep) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(AP, AV, B) over the kept coordinates, every rotor at ``ratio`` × J_n."""
+    def at(self, point: RestPoint, ratio, keep) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(AP, AV, B) over the kept coordinates, every rotor at ``ratio`` × J_n
+        (one ratio for all, or one per motor)."""
         theta = np.ones(theta_size(self.M))
         theta[:self.M] = ratio * self.nominal / self.plant
         AP, AV, B = (np.array(j) for j in self.function(point.P, np.zeros(len(point.P)), point.current,
                                                            point.time, theta))
         return AP[np.ix_(keep, keep)], AV[np.ix_(keep, keep)], B[keep]
+
+
+#: at most this many motor groups get every mixed vertex of the box (2^g − 2
+#: of them); more get the vertices with one group apart from the rest
+ALL_VERTICES_GROUPS = 6
+
+
+def motor_groups(ir, aTr: np.ndarray) -> tuple[tuple[str, tuple[int, ...]], ...]:
+    """The real motors by the arm they move (the first arm coordinate aTr
+    ties each to), in the arms' order: (arm, motor indices)."""
+    found: dict[str, list[int]] = {}
+    for j in range(ir.M):
+        rows = np.flatnonzero(np.abs(aTr[:, j]) > 1e-12)
+        found.setdefault(ir.a_arms[rows[0]] if rows.size else "", []).append(j)
+    return tuple((arm, tuple(motors)) for arm, motors in found.items())
+
+
+def unstable_mixed_vertex(linear: Linearisation, point: RestPoint, jacobians: InertiaJacobians,
+                          groups, low: float, high: float) -> tuple[str, ...] | None:
+    """The first vertex of the rotor-inertia box [low, high]·J_n, the motors
+    of each group together at one end, at which the role's whole loop is
+    unstable: the groups at ``low`` (the others at ``high``); None where
+    every one is stable. The two uniform vertices are the interval's
+    (:func:`robustness`), not searched here."""
+    import itertools
+    parts: LoopParts = loop_parts(linear, point)
+    g = len(groups)
+    if g < 2:
+        return None
+    if g <= ALL_VERTICES_GROUPS:
+        choices = [c for c in itertools.product((False, True), repeat=g) if 0 < sum(c) < g]
+    else:
+        choices = [tuple(k == i for k in range(g)) for i in range(g)]
+        choices += [tuple(not v for v in c) for c in choices]
+    for lows in choices:
+        ratio = np.full(linear.ir.M, float(high))
+        for (_, motors), at_low in zip(groups, lows):
+            if at_low:
+                ratio[list(motors)] = low
+        AP, AV, B = jacobians.at(point, ratio, parts.keep)
+        try:
+            stable = _stable(sampled_loop(parts, *parts.continuous(AP, AV, B)), parts.T)
+        except NumericalFailure:   # the hold overflows: a plant pole of rate ≥ 700/T
+            stable = False
+        if not stable:
+            return tuple(arm for (arm, _), at_low in zip(groups, lows) if at_low)
+    return None
 
 
 def robustness(linear: Linearisation, point: RestPoint, jacobians: InertiaJacobians) -> Robustness:

@@ -461,23 +461,7 @@ def mode_reports(ir, tuning, ranks, nominal, environment) -> tuple[ModeReport, .
     J = np.array([m.inertia for m in ir.motors])
     reports = []
     for role, rank in zip(ir.roles, ranks):
-        rows = np.asarray(rank.rows, dtype=float)
-        try:
-            inertias = mode_inertias(rows, J)
-            contacts = mode_contacts(ir, rows, environment)
-        except np.linalg.LinAlgError:    # a singular role fails eq. 9 before this
-            inertias, contacts = None, [(None, 0.0)] * len(rows)
-        fed_back = force_gains(ir, role)
-        for slot, f in enumerate(role.functions):
-            function = ir.functions[f]
-            gains = tuning.of(f)
-            row = rows[slot]
-            m = float(inertias[slot]) if inertias is not None else 1.0 / float(row @ (row / J))
-            k, b = contacts[slot] if _law(function.kind, gains)[2] else (None, 0.0)
-            c = float(fed_back[slot])
-            found = situations_of(ir, function.kind, gains, m, k, force_gain=c, contact_damping=b)
-            reports.append(ModeReport(role.name, function.name, function.kind, function.path + ("gains",),
-                                      gains, m, k, found, failing(found, ir), c, b))
+        reports += role_mode_reports(ir, tuning, role, np.asarray(rank.rows, dtype=float), environment)
     T_L = nominal["T_L"].reshape(len(ir.limits), ir.M)
     for limit in ir.limits:
         row = T_L[limit.index]
@@ -487,6 +471,106 @@ def mode_reports(ir, tuning, ranks, nominal, environment) -> tuple[ModeReport, .
         reports.append(ModeReport(None, limit.name, limit.kind, limit.path + ("gains",),
                                   gains, m, None, found, failing(found, ir)))
     return tuple(reports)
+
+
+def role_mode_reports(ir, tuning, role, rows: np.ndarray, environment, memo: dict | None = None) -> list[ModeReport]:
+    """The report of each of a role's functions with the role's ``rows`` of
+    fTr and the plant's ``environment`` at one configuration. ``memo``
+    keeps the situations of modes already analysed by (function, m, k, b)
+    to 6 digits: along a path most samples repeat them."""
+    J = np.array([m.inertia for m in ir.motors])
+    try:
+        inertias = mode_inertias(rows, J)
+        contacts = mode_contacts(ir, rows, environment)
+    except np.linalg.LinAlgError:    # a singular role fails eq. 9 before this
+        inertias, contacts = None, [(None, 0.0)] * len(rows)
+    fed_back = force_gains(ir, role)
+    reports = []
+    for slot, f in enumerate(role.functions):
+        function = ir.functions[f]
+        gains = tuning.of(f)
+        row = rows[slot]
+        m = float(inertias[slot]) if inertias is not None else 1.0 / float(row @ (row / J))
+        k, b = contacts[slot] if _law(function.kind, gains)[2] else (None, 0.0)
+        c = float(fed_back[slot])
+        key = (f, *(None if v is None else float(f"{v:.6g}") for v in (m, k, b)))
+        if memo is not None and key in memo:
+            found = memo[key]
+        else:
+            found = situations_of(ir, function.kind, gains, m, k, force_gain=c, contact_damping=b)
+            if memo is not None:
+                memo[key] = found
+        reports.append(ModeReport(role.name, function.name, function.kind, function.path + ("gains",),
+                                  gains, m, k, found, failing(found, ir), c, b))
+    return reports
+
+
+@dataclass(frozen=True)
+class PathModes:
+    """A role's modes along its scenario path (issue 29, "the whole
+    workspace the task uses"): each function's report at its least
+    favourable solved sample, and that sample's time."""
+    role: str
+    samples: int
+    worst: tuple[tuple[ModeReport, float], ...]
+
+    def as_json(self) -> dict:
+        def short(v):
+            return None if v is None else round(float(v), 12)
+
+        def entry(report: ModeReport, time: float) -> dict:
+            situation, s = report.worst
+            return {"function": report.name, "t": short(time), "ok": report.ok, "situation": situation,
+                    "inertia": short(report.inertia), "contact_stiffness": short(report.stiffness),
+                    "gain_margin_db": short(s.gain_margin_db), "phase_margin_deg": short(s.phase_margin_deg),
+                    "sensitivity_peak": short(s.sensitivity_peak), "stable": s.stable}
+        return {"role": self.role, "samples": self.samples,
+                "modes": [entry(report, time) for report, time in self.worst]}
+
+
+def _badness(report: ModeReport) -> tuple:
+    """The order of least favourable first: failing, unstable, the smallest
+    phase and gain margins, the largest sensitivity peak."""
+    _, s = report.worst
+    return (report.ok, s.stable, s.phase_margin_deg if s.phase_margin_deg is not None else 1e9,
+            s.gain_margin_db if s.gain_margin_db is not None else 1e9,
+            -(s.sensitivity_peak if s.sensitivity_peak is not None else 0.0))
+
+
+def path_mode_reports(ir, tuning, path, rows_at, environment_at) -> tuple[PathModes, ...]:
+    """Every role's modes at each solved sample of its scenario path
+    (analysis/path.py), the configurations where σ_min and the fallbacks
+    are judged: fTr's rows there (``rows_at(q_v)``, all functions × M) and
+    the plant's environment there (``environment_at(q_r)``, or None)."""
+    memo: dict = {}
+    found = []
+    for role in ir.roles:
+        samples = [s for s in path if s.role == role.index and s.solved]
+        if not samples:
+            continue
+        worst: list[tuple[ModeReport, float] | None] = [None] * len(role.functions)
+        for sample in samples:
+            rows = rows_at(sample.q_v)[list(role.functions), :]
+            environment = None if environment_at is None else environment_at(sample.q_r)
+            for slot, report in enumerate(role_mode_reports(ir, tuning, role, rows, environment, memo)):
+                if worst[slot] is None or _badness(report) < _badness(worst[slot][0]):
+                    worst[slot] = (report, sample.time)
+        found.append(PathModes(role.name, len(samples), tuple(worst)))
+    return tuple(found)
+
+
+def path_mode_errors(ir, path_modes: tuple[PathModes, ...], nominal: tuple[ModeReport, ...]) -> list:
+    """One located error per function that passes at the nominal
+    configuration but fails somewhere on its role's path (where it fails at
+    the nominal one, :func:`stability_errors` says so already)."""
+    failing_nominal = {(r.role, r.name) for r in nominal if not r.ok}
+    reports, times = [], {}
+    for modes in path_modes:
+        for report, time in modes.worst:
+            if not report.ok and (report.role, report.name) not in failing_nominal:
+                reports.append(report)
+                times[(report.role, report.name)] = time
+    return stability_errors(ir, tuple(reports), along=times)
 
 
 def mode_contacts(ir, rows: np.ndarray, environment) -> list[tuple[float | None, float]]:
@@ -574,12 +658,14 @@ def _shortfall(ir, situation: str, s: Stability, report: ModeReport) -> str:
             f"true/nominal inertia within {1 - 1 / s.sensitivity_peak:.3g}..{1 + 1 / s.sensitivity_peak:.3g}")
 
 
-def stability_errors(ir, reports: tuple[ModeReport, ...]) -> list:
+def stability_errors(ir, reports: tuple[ModeReport, ...], along: dict | None = None) -> list:
     """One located error per function or limit whose loop fails (its worst
     role), at the gain whose lowering restores the margins with the least
     change, saying the largest value that passes and the largest sample
     time that would keep the given gains. The limits one spec entry expands
-    to (``targets:`` lists) that fail alike share one line."""
+    to (``targets:`` lists) that fail alike share one line. ``along``: the
+    time of the scenario path's sample each (role, function) was analysed
+    at (:func:`path_mode_errors`), said in its line."""
     from fmcc.errors import SpecError
     found: dict[tuple, list[str]] = {}   # (path, what, the rest) → the names
     seen = set()
@@ -592,6 +678,9 @@ def stability_errors(ir, reports: tuple[ModeReport, ...]) -> list:
         situation, worst = report.worst
         what = ("limit" if report.role is None else
                 f"the mode of '{report.name}' ({report.kind}) in role '{report.role}'")
+        if along and (report.role, report.name) in along:
+            what += (f", at t = {along[(report.role, report.name)]:.4g} s of the scenario's path "
+                     f"(inertia {report.inertia:.4g} on the mode there),")
         rest = f"{_shortfall(ir, situation, worst, report)} at sample_time {ir.sample_time:g} s"
         candidates = [(value / report.gains[gain], gain, value) for gain in sorted(report.gains)
                       if report.gains[gain] > 0

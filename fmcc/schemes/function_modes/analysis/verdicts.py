@@ -5,7 +5,7 @@ warning."""
 from __future__ import annotations
 
 from fmcc.schemes.function_modes.analysis.closed_loop import closed_loop_errors, path_loop_errors
-from fmcc.schemes.function_modes.analysis.stability import stability_errors
+from fmcc.schemes.function_modes.analysis.stability import path_mode_errors, stability_errors
 
 
 def located_stability_errors(analysed) -> list[str]:
@@ -73,6 +73,13 @@ def located_agreement_errors(analysed) -> list[str]:
     return [str(loaded.locate(e)) for e in errors]
 
 
+def located_path_mode_errors(analysed) -> list[str]:
+    """One located line per mode that passes at the nominal configuration
+    and fails at a sample of its role's scenario path (``fmcc check``)."""
+    errors = path_mode_errors(analysed.ir, analysed.path_modes, analysed.stability)
+    return [str(analysed.loaded.locate(e)) for e in errors]
+
+
 def located_path_loop_errors(analysed) -> list[str]:
     """One located line per role whose whole loop is unstable where its
     scenario path goes farthest from its rest point (``fmcc check``)."""
@@ -84,8 +91,10 @@ def located_uncertainty_errors(analysed) -> list[str]:
     """One located line per ``uncertainty:`` entry whose box reaches past
     where a role's whole loop stays stable (analysis/robustness.py): the
     motors' inertia (a factor on J_n, checked at the box's two uniform
-    vertices, every motor at its lowest and at its highest) and the delay
-    (its largest, in samples, against the delay margin)."""
+    vertices, every motor at its lowest and at its highest, against the
+    role's interval, then at its mixed vertices, each arm's motors together
+    at one end) and the delay (its largest, in samples, against the delay
+    margin)."""
     from fmcc.errors import SpecError
     section = getattr(analysed.loaded.spec, "uncertainty", None)
     if section is None:
@@ -94,6 +103,7 @@ def located_uncertainty_errors(analysed) -> list[str]:
     # a role unstable at its rest point has its own error (at sample_time):
     # its intervals say nothing more
     unstable_at_rest = {loop.role for loop in analysed.closed_loops if not loop.ok}
+    uniform_fails = set()
     for r in analysed.robustness:
         if r.role in unstable_at_rest:
             continue
@@ -110,6 +120,7 @@ def located_uncertainty_errors(analysed) -> list[str]:
             else:
                 bad = None
             if bad:
+                uniform_fails.add(r.role)
                 errors.append(SpecError(("uncertainty", "motor_inertia"), (
                     f"role '{role}': the whole closed loop is unstable {bad}, and this box reaches "
                     f"[{low:g}, {high:g}] J_n: narrow it, or make the controller robust there "
@@ -121,4 +132,15 @@ def located_uncertainty_errors(analysed) -> list[str]:
                     f"role '{role}': the whole closed loop is unstable with a delay of more than "
                     f"{r.delay_margin / r.sample_time:.3g} samples, and this distribution reaches "
                     f"{largest:g}")))
+    if section.motor_inertia is not None:
+        low, high = section.motor_inertia.support()
+        for role, lows in analysed.unstable_mixed_vertices(low, high):
+            if role in unstable_at_rest or role in uniform_fails:
+                continue
+            arms = ", ".join(f"'{a}'" for a in lows)
+            errors.append(SpecError(("uncertainty", "motor_inertia"), (
+                f"role '{ir.roles[role].name}': the whole closed loop is unstable at a vertex of this box "
+                f"where the rotors of arm{'s' if len(lows) > 1 else ''} {arms} are at {low:g} J_n and the "
+                f"others' at {high:g} J_n: narrow it, or make the controller robust there "
+                f"(docs/stability.md, \"Robustness intervals\")")))
     return [str(analysed.loaded.locate(e)) for e in errors]

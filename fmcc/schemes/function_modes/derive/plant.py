@@ -414,8 +414,15 @@ class Environment:
 
 
 def environment(ir: SystemIR, q_r) -> Environment | None:
-    """The plant's environment stiffness and damping in motor space at
-    ``q_r``, from every spring on arm coordinates (cᵀaTr, its stiffness and
+    """:func:`environment_function` at ``q_r``."""
+    at = environment_function(ir)
+    return None if at is None else at(q_r)
+
+
+def environment_function(ir: SystemIR):
+    """``at(q_r) → Environment``: the plant's environment stiffness and
+    damping in motor space at ``q_r``, built once (the per-mode analysis
+    along the scenario's path evaluates it at every sample), from every spring on arm coordinates (cᵀaTr, its stiffness and
     damping), every contact spring on an arm point (J_pointᵀ J_point) and
     every surface along its normal, each as if touching, the free bodies held
     where they are (the stiff case for a force loop: a held body does not
@@ -443,5 +450,8 @@ def environment(ir: SystemIR, q_r) -> Environment | None:
         _, normal = surface_distance(surface, point)
         add(surface, ca.mtimes(normal.T, ca.jacobian(point, q)))
     both = ca.Function("environment", [q], [K, D])
-    K_value, D_value = both(np.asarray(q_r, dtype=float))
-    return Environment(np.array(K_value, dtype=float), np.array(D_value, dtype=float))
+
+    def at(q_r) -> Environment:
+        K_value, D_value = both(np.asarray(q_r, dtype=float))
+        return Environment(np.array(K_value, dtype=float), np.array(D_value, dtype=float))
+    return at

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from fmcc.schemes.function_modes.analysis.verdicts import (located_agreement_errors, located_sigma_errors,
-                                                          located_path_loop_errors,
+                                                          located_path_loop_errors, located_path_mode_errors,
                                                           located_stability_errors,
                                                           located_uncertainty_errors)
 
@@ -45,6 +45,7 @@ def _sampling(analysed) -> dict:
             "closed_loop": [loop.as_json(ir) for loop in analysed.closed_loops],
             "robustness": [r.as_json(ir) for r in analysed.robustness],
             "path_loops": [loop.as_json(ir) for loop in analysed.path_loops],
+            "path_modes": [modes.as_json() for modes in analysed.path_modes],
             "errors": located_stability_errors(analysed)}
 
 
@@ -139,8 +140,23 @@ def check_report(analysed) -> dict:
         "path_agreement": _path_agreement(analysed),
         "stability": _sampling(analysed),
         "verdict_errors": (located_sigma_errors(analysed) + located_agreement_errors(analysed)
-                           + located_path_loop_errors(analysed) + located_uncertainty_errors(analysed)),
+                           + located_path_mode_errors(analysed) + located_path_loop_errors(analysed)
+                           + located_uncertainty_errors(analysed)),
     }
+
+
+def _path_modes_text(modes: dict) -> str:
+    """The failing modes of a role's path, or its least phase margin."""
+    bad = [m for m in modes["modes"] if not m["ok"]]
+    if bad:
+        return "; ".join(f"{m['function']} fails at t = {m['t']:.4g} s" for m in bad)
+    margins = [m for m in modes["modes"] if m["phase_margin_deg"] is not None]
+    if not margins:
+        return "all pass"
+    least = min(margins, key=lambda m: m["phase_margin_deg"])
+    peak = f", Ms {least['sensitivity_peak']:.3g}" if least["sensitivity_peak"] is not None else ""
+    return (f"all pass; least phase margin {least['phase_margin_deg']:.3g} deg ({least['function']}, "
+            f"t = {least['t']:.4g} s{peak})")
 
 
 #: changes of a fallback's answer along the path the text shows (the JSON has all)
@@ -185,6 +201,10 @@ def stability_text(report: dict) -> list[str]:
     if report["limits"]:
         lines.append("  limits' hold controllers:")
         lines += [_mode_line(l["name"], l["kind"], l["stability"]) for l in report["limits"]]
+    if sampling["path_modes"]:
+        lines.append("  modes along each role's scenario path (the least favourable sample of each function):")
+        for modes in sampling["path_modes"]:
+            lines.append(f"    {modes['role']:<18} {modes['samples']} samples: {_path_modes_text(modes)}")
     if sampling["closed_loop"]:
         lines.append("  whole closed loop per role of the scenario, linearised at its rest point:")
         for loop in sampling["closed_loop"]:
