@@ -148,3 +148,22 @@ def test_mujocos_truth_is_the_springs_push_on_two_robot_1d(tmp_path):
     (check,) = json.loads(run.stdout)["checks"]
     assert check["plant_worst_error"] is not None and check["plant_worst_error"] < check["tolerance"]
     assert check["contact_lost"] is None and check["passed"]
+
+
+@pytest.mark.slow   # MuJoCo
+def test_mujocos_truth_of_a_two_sided_spring_is_its_tendons_force(tmp_path):
+    """press_lift with the table a two-sided spring (a tendon's own
+    stiffness, not its limit): MuJoCo's truth is the tendon's force along
+    its Jacobian, which MuJoCo keeps sparse. It is fmcc's plant's truth to
+    0.05 N (9.893 N on both: the phantom 9.81 N and the spring's pull), and
+    the table, which now also pulls, is never lost."""
+    pytest.importorskip("mujoco")
+    two_sided = ("--set", "simulation.plant.springs[0].one_sided=false")
+    checks = {}
+    for plant in ("fmcc", "mujoco"):
+        run = fmcc("simulate", PRESS, "--plant", plant, "--json", *two_sided, cache=tmp_path / "cache")
+        assert run.returncode == 1, run.stdout[-2000:] + run.stderr[-2000:]
+        (checks[plant],) = json.loads(run.stdout)["checks"]
+    assert checks["mujoco"]["plant_worst_error"] == pytest.approx(checks["fmcc"]["plant_worst_error"], abs=0.05)
+    assert checks["mujoco"]["plant_worst_error"] > 9.0
+    assert checks["mujoco"]["estimate_worst_error"] < 2.0 and checks["mujoco"]["contact_lost"] is None

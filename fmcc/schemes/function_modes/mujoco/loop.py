@@ -244,7 +244,7 @@ class MujocoPlant:
             else:
                 push = float(m.tendon_stiffness[tendon] * (m.tendon_lengthspring[tendon, 0] - d.ten_length[tendon])
                              - m.tendon_damping[tendon] * d.ten_velocity[tendon])
-                qfrc += push * d.ten_J[tendon]
+                qfrc += push * self._tendon_jacobian(tendon)
                 touching.append(1.0)
             forces.append(push)
         pairs = ([(pad, body) for pad, body, _ in self.pads] + self.surfaces)
@@ -269,6 +269,14 @@ class MujocoPlant:
         if forces:
             np.ctypeslib.as_array(force_p, shape=(len(forces),))[:] = forces
             np.ctypeslib.as_array(touching_p, shape=(len(forces),))[:] = touching
+
+    def _tendon_jacobian(self, tendon: int) -> np.ndarray:
+        """The tendon's row of ∂L/∂q over the dofs (MuJoCo keeps ``ten_J``
+        sparse: the model's rownnz, rowadr and colind place its entries)."""
+        m, row = self.model, np.zeros(self.model.nv)
+        start, count = m.ten_J_rowadr[tendon], m.ten_J_rownnz[tendon]
+        row[m.ten_J_colind[start:start + count]] = self.data.ten_J[start:start + count]
+        return row
 
     def measure(self, t: float) -> None:
         """The scenario's MuJoCo figures (the drives that follow are not measured)."""
