@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmcc.schemes.function_modes.analysis.closed_loop import LoopParts, hold, sampled_loop
+from fmcc.schemes.function_modes.analysis.frequency import frequency_response
 from fmcc.schemes.function_modes.analysis.stability import gain_crossings
 
 #: the grid: log-spaced from this frequency (Hz) to just below Nyquist
@@ -113,8 +114,7 @@ def input_sensitivity(parts: LoopParts, omega: np.ndarray) -> np.ndarray:
     C_q[:, :M] = np.eye(M)
     C = np.hstack([parts.G_q @ C_q, parts.G_s])
     B = np.vstack([B_d, np.zeros((size - n, M))])
-    identity = np.eye(size)
-    return np.array([C @ np.linalg.solve(np.exp(1j * w * T) * identity - A, B) + np.eye(M) for w in omega])
+    return frequency_response(A, B, C, np.eye(M), T, omega)
 
 
 def _phase_margin(L: np.ndarray, omega: np.ndarray) -> tuple[float | None, float | None, float | None]:

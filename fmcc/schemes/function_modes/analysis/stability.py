@@ -24,8 +24,9 @@ as the generated C computes it at ``sample_time``:
   the slopes of the kind's law (:mod:`fmcc.schemes.function_modes.kinds`,
   ``FunctionKind.linear``).
 
-python-control does the analysis: the closed loop's poles and damping, the
-frequency responses of the loop broken at the function controller's output u
+The analysis (NumPy, analysis/frequency.py; python-control is its test
+oracle): the closed loop's poles and damping, the frequency responses of
+the loop broken at the function controller's output u
 (the acceleration reference; the DOB and the observers stay in the loop on
 the plant's side), L = −u_law/u_injected, for the phase margin, and of the
 closed loop from the reference, for the −3 dB bandwidth. The upper gain
@@ -45,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from fmcc.schemes.function_modes.analysis.frequency import damping_ratios, siso_response
 from fmcc.schemes.function_modes.kinds import KINDS
 
 #: a pole this close to z = 1 is the free position of a mode whose law does
@@ -202,14 +204,12 @@ def _grid(T: float, points: int = 600) -> np.ndarray:
 
 def phase_margin(loop: ModeLoop, points: int = 600) -> tuple[float | None, float | None]:
     """(the smallest phase margin over every gain crossover of L, in
-    degrees; the highest crossover frequency, Hz) from python-control's
-    frequency response of L = −u_law/u_injected up to the Nyquist frequency;
+    degrees; the highest crossover frequency, Hz) from the frequency
+    response of L = −u_law/u_injected up to the Nyquist frequency;
     (None, None) when |L| never crosses 1."""
-    import control
     T = loop.sample_time
-    L = -control.ss(*loop.open_loop(), T)
     omega = _grid(T, points)
-    H = np.asarray(control.frequency_response(L, omega).complex).ravel()
+    H = -siso_response(*loop.open_loop(), T, omega)
     found = gain_crossings(H, omega)
     if not found:
         return None, None
@@ -235,10 +235,8 @@ def input_peaks(loop: ModeLoop, points: int = 600) -> tuple[float, float]:
     """(Ms, Mt): the peaks of |S| and |T| of the loop broken at the plant's
     input, S = 1/(1 − G) with G the command per unit injected
     (:meth:`ModeLoop.input_loop`), T = 1 − S, up to the Nyquist frequency."""
-    import control
     T = loop.sample_time
-    G = control.ss(*loop.input_loop(), T)
-    H = np.asarray(control.frequency_response(G, _grid(T, points)).complex).ravel()
+    H = siso_response(*loop.input_loop(), T, _grid(T, points))
     S = 1.0 / (1.0 - H)
     return float(np.max(np.abs(S))), float(np.max(np.abs(1.0 - S)))
 
@@ -249,15 +247,13 @@ def bandwidth(loop: ModeLoop, points: int = 600) -> float | None:
     |H| falls below 1/√2 of its low-frequency value; None where the
     reference sets nothing (a force in free space) or |H| stays up to
     Nyquist."""
-    import control
     if loop.output == "force" and loop.stiffness == 0:
         return None
     T = loop.sample_time
     A, B, _, D = loop.open_loop()
-    closed = control.ss(loop.closed_loop(), B / (1 - D[0, 0]), loop.output_row()[None, :],
-                        np.zeros((1, 1)), T)
     omega = _grid(T, points)
-    magnitude = np.abs(np.asarray(control.frequency_response(closed, omega).complex).ravel())
+    magnitude = np.abs(siso_response(loop.closed_loop(), B / (1 - D[0, 0]), loop.output_row()[None, :],
+                                     np.zeros((1, 1)), T, omega))
     if not magnitude[0] > 0:
         return None
     below = np.flatnonzero(magnitude < magnitude[0] / math.sqrt(2))
@@ -298,15 +294,11 @@ def is_stable(loop: ModeLoop) -> bool:
 
 @functools.lru_cache(maxsize=4096)
 def _analyse_loop(loop: ModeLoop) -> Stability:
-    import control
     T = loop.sample_time
-    A_cl = loop.closed_loop()
-    poles = np.linalg.eigvals(A_cl)
+    poles = np.linalg.eigvals(loop.closed_loop())
     free = loop.k_x == 0 and loop.stiffness == 0
     stable = _stable_poles(loop, poles)
-    closed = control.ss(A_cl, np.zeros((len(poles), 1)), np.zeros((1, len(poles))), np.zeros((1, 1)), T)
-    with np.errstate(divide="ignore", invalid="ignore"):   # a pole at z = 0 has no damping ratio
-        _, zetas, _ = control.damp(closed, doprint=False)
+    zetas = damping_ratios(poles, T)     # NaN for a pole at z = 0, which has no damping ratio
     zetas = [z for p, z in zip(poles, zetas) if not (free and abs(p - 1) < FREE_POLE) and np.isfinite(z)]
     g = upper_gain_margin(loop) if stable else 1.0
     pm, crossover = phase_margin(loop)

@@ -1,0 +1,47 @@
+"""The NumPy frequency responses and damping ratios (analysis/frequency.py)
+against python-control, their oracle, on random stable and unstable
+discrete systems and on a mode loop of the analysis."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fmcc.schemes.function_modes.analysis.frequency import damping_ratios, frequency_response, siso_response
+
+control = pytest.importorskip("control")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_response_is_python_controls(seed):
+    rng = np.random.default_rng(seed)
+    n, outputs, inputs = 3 + seed, 1 + seed % 3, 1 + seed % 2
+    A = rng.normal(size=(n, n)) * (0.4 + 0.2 * seed) / math.sqrt(n)
+    B, C, D = rng.normal(size=(n, inputs)), rng.normal(size=(outputs, n)), rng.normal(size=(outputs, inputs))
+    T = 1e-3 * (1 + seed)
+    omega = np.logspace(-1, math.log10(math.pi / T * 0.99), 97)
+    ours = frequency_response(A, B, C, D, T, omega)
+    theirs = np.asarray(control.frequency_response(control.ss(A, B, C, D, T), omega).complex)
+    assert ours.shape == (len(omega), outputs, inputs)
+    np.testing.assert_allclose(ours, np.moveaxis(theirs.reshape(outputs, inputs, -1), -1, 0),
+                               rtol=1e-9, atol=1e-12)
+
+
+def test_a_siso_response_reads_a_mode_loop_as_python_control_does():
+    # a sampled mass under PD through a one-sample filter: resonant, lightly damped
+    T = 1e-3
+    A = np.array([[1, T, 0], [0, 1, T], [-40.0, -3.0, 0.2]])
+    B, C, D = np.array([[0.0], [0.0], [1.0]]), np.array([[1.0, 0.5, 0.0]]), np.zeros((1, 1))
+    omega = np.logspace(-2, math.log10(math.pi / T * 0.999), 600)
+    theirs = np.asarray(control.frequency_response(control.ss(A, B, C, D, T), omega).complex).ravel()
+    np.testing.assert_allclose(siso_response(A, B, C, D, T, omega), theirs, rtol=1e-9)
+
+
+def test_damping_ratios_are_python_controls():
+    rng = np.random.default_rng(7)
+    T = 5e-4
+    A = rng.normal(size=(7, 7)) * 0.5    # real, with complex pairs and real poles of both signs
+    _, theirs, _ = control.damp(control.ss(A, np.ones((7, 1)), np.ones((1, 7)), 0, T), doprint=False)
+    ours = damping_ratios(np.linalg.eigvals(A), T)
+    np.testing.assert_allclose(np.sort(ours), np.sort(theirs), rtol=1e-9, atol=1e-12)
+    assert np.isnan(damping_ratios(np.array([0.0]), T)[0])
