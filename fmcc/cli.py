@@ -100,10 +100,18 @@ def _load(args):
 
 
 def _check(args) -> int:
+    from fmcc.engine import cached_report
     from fmcc.scheme import Options
-    loaded = _load(args)
-    scheme = loaded.scheme
-    report = scheme.check_report(scheme.analyse(loaded, Options(depth=args.depth)))
+    from fmcc.schemes import scheme_named
+
+    def analysed():
+        loaded = _load(args)
+        scheme = loaded.scheme
+        return (scheme.name, scheme.check_report(scheme.analyse(loaded, Options(depth=args.depth))),
+                scheme.sources(loaded))
+    # an unchanged spec's report comes from the cache (fmcc.engine): instant
+    name, report = cached_report(args.spec, args.set, f"{args.spec}\0depth {args.depth}", analysed)
+    scheme = scheme_named(name)
     print(jsonout.dumps(report, indent=2) if args.json else scheme.check_text(report))
     for line in scheme.check_failures(report):
         print(line, file=sys.stderr)

@@ -39,6 +39,11 @@ renamed into place in one step. Staging left by a killed run is removed by
 the next run once it is an hour old. A spec that is not a regular file (a
 FIFO, ``<(...)``) has no place that its name stands for, and is built for
 this run only.
+
+**check's reports** (:func:`cached_report`) live beside the entries, one
+JSON file each, keyed as an entry is with the spec's path as given and
+check's options, and checked the same way before they are read
+(docs/hardening.md, "check's reports in the cache").
 """
 
 from __future__ import annotations
@@ -93,8 +98,8 @@ PLANS = {
     "virtual_arms": "fmcc.schemes.virtual_arms.engines.c",
 }
 #: the Python libraries whose versions shape an entry (the IR, the C CasADi
-#: writes, the rendering): part of the key
-LIBRARIES = ("casadi", "sympy", "numpy", "jinja2", "pydantic", "yaml")
+#: writes, the rendering, check's analysis): part of the key
+LIBRARIES = ("casadi", "sympy", "numpy", "scipy", "jinja2", "pydantic", "yaml")
 #: the environment gcc and make read besides their arguments: part of the key
 BUILD_ENVIRONMENT = ("MAKEFLAGS", "MAKEFILES", "GCC_EXEC_PREFIX", "COMPILER_PATH", "CPATH",
                      "C_INCLUDE_PATH", "LIBRARY_PATH")
@@ -609,3 +614,89 @@ def _layout(path: Path) -> tuple[int, int] | None:
         if line.startswith(b"columns "):
             return marker + 6, 8 * int(line.split()[1])
     return None
+
+
+# ------------------------------------------------------ check's reports
+
+#: a report entry's format
+REPORT_FORMAT = 1
+
+
+def _report_path(root: Path, spec: SpecBytes, key: str) -> Path:
+    return root / f"check-{Path(spec.path).stem[:64]}-{key[:24]}.json"
+
+
+def _checked_report(path: Path, key: str) -> tuple[str, dict] | None:
+    """(the scheme's name, the report) of the report entry at ``path``,
+    checked as an entry's files are (this user's regular file that only
+    they may write, the key, fmcc's version, the files the spec resolved
+    unchanged); None when there is none, _Damaged otherwise."""
+    try:
+        os.lstat(path)
+    except FileNotFoundError:
+        return None
+    _, data, _ = _file_digest(path, keep=True)
+    try:
+        entry = json.loads(data.decode("utf-8"))
+    except (ValueError, RecursionError):
+        raise _Damaged("the report entry is not JSON") from None
+    if (not isinstance(entry, dict) or entry.get("fmcc_check_report") != REPORT_FORMAT
+            or entry.get("key") != key or entry.get("fmcc") != __version__
+            or entry.get("scheme") not in PLANS or not isinstance(entry.get("report"), dict)
+            or not isinstance(entry.get("sources"), list)
+            or not all(isinstance(s, list) and len(s) == 2 and all(isinstance(x, str) for x in s)
+                       for s in entry["sources"])):
+        raise _Damaged("the report entry is not one of this key")
+    if not unchanged(tuple(tuple(s) for s in entry["sources"])):
+        raise _Damaged("a file the spec names changed")
+    return entry["scheme"], entry["report"]
+
+
+def _write_report(path: Path, key: str, scheme: str, report: dict, sources) -> None:
+    """Write a report entry in one step (a reader sees the whole file or
+    none; two writers of one key write the same bytes)."""
+    entry = {"fmcc_check_report": REPORT_FORMAT, "fmcc": __version__, "key": key, "scheme": scheme,
+             "sources": [[str(Path(s).resolve()), file_digest(s)] for s in sources], "report": report}
+    fd, staging = tempfile.mkstemp(prefix=".staging-report-", dir=path.parent)
+    try:
+        with open(fd, "w", encoding="utf-8") as file:
+            json.dump(entry, file)   # in the report's own order: its text lists keys in it
+        os.chmod(staging, 0o644)
+        os.replace(staging, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(staging)
+        raise
+
+
+def cached_report(spec_path: str | Path, overrides, shaped_by: str,
+                  compute: Callable[[], tuple[str, dict, list]]) -> tuple[str, dict]:
+    """(the scheme's name, ``fmcc check``'s report) of a spec, from the
+    cache when an entry of its key is there and intact, else from
+    ``compute`` (the analysis: the scheme's name, the report, the files the
+    spec resolved), then kept. The key is the simulate entry's
+    (:func:`cache_key`: the spec's bytes, the overrides, what its
+    references resolve to, fmcc's files and the libraries) and
+    ``shaped_by``: what else the report depends on (the spec's path as
+    given, which its located lines print; the options). Nothing is kept of
+    a spec that fails to load (``compute`` raises), nor when the cache
+    cannot be used: then the report is computed, and no warning is printed
+    (check's output is the report's alone)."""
+    path = None
+    with contextlib.suppress(SpecError):    # the analysis says what is wrong with the file, located
+        spec = spec_bytes(spec_path)
+        key = hashlib.sha256(f"{cache_key(spec_path, overrides)}\0check\0{shaped_by}".encode()).hexdigest()
+        if spec.regular:
+            try:
+                path = _report_path(_cache_folder(), spec, key)
+                with contextlib.suppress(_Damaged):
+                    found = _checked_report(path, key)
+                    if found is not None:
+                        return found
+            except (OSError, _NotUsed):
+                path = None
+    scheme, report, sources = compute()
+    if path is not None:
+        with contextlib.suppress(OSError, _Damaged):
+            _write_report(path, key, scheme, report, sources)
+    return scheme, report

@@ -1,11 +1,11 @@
-"""What ``fmcc check`` prints: one dict (the JSON of DESIGN.md) and its text form."""
+"""What ``fmcc check`` prints: one dict (the JSON of DESIGN.md) and its text form.
+
+The text is made from the dict alone, and this module imports the analysis
+only inside :func:`check_report`: a check answered from the cache
+(fmcc.engine) prints without loading SymPy, CasADi or SciPy.
+"""
 
 from __future__ import annotations
-
-from fmcc.schemes.function_modes.analysis.verdicts import (located_agreement_errors, located_sigma_errors,
-                                                          located_path_loop_errors, located_path_mode_errors,
-                                                          located_stability_errors,
-                                                          located_uncertainty_errors)
 
 
 def _file_line(source: str) -> str:
@@ -33,6 +33,8 @@ def _sampling(analysed) -> dict:
     """The sample time, the Nyquist frequency, the filters' cutoffs against
     it, the thresholds, and the located lines of every failing mode."""
     import math
+
+    from fmcc.schemes.function_modes.analysis.verdicts import located_stability_errors
     ir, o = analysed.ir, analysed.ir.observers
     nyquist = 0.5 / ir.sample_time
     cutoffs = {"velocity": o.G_v, "disturbance": o.G_dis, "reaction_force": o.G_f}
@@ -87,6 +89,11 @@ def _path_agreement(analysed) -> dict:
 
 def check_report(analysed) -> dict:
     """The machine-readable check result (keys fixed by DESIGN.md)."""
+    from fmcc.schemes.function_modes.analysis.verdicts import (located_agreement_errors,
+                                                              located_path_loop_errors,
+                                                              located_path_mode_errors,
+                                                              located_sigma_errors,
+                                                              located_uncertainty_errors)
     ir = analysed.ir
     modes = {(r.role, r.name): _stability(r) for r in analysed.stability}
     q_r = ir.nominal_q_r
