@@ -148,6 +148,29 @@ def require(scheme: Scheme, capability: str, command: str) -> None:
                       f"capabilities: {offering})")
 
 
+#: the oldest mujoco whose API the MuJoCo plants use: ``ten_J``'s sparse
+#: layout on the model (``ten_J_rowadr``, ``ten_J_rownnz``, ``ten_J_colind``
+#: moved from mjData to mjModel in MuJoCo 3.6.0)
+MUJOCO_MINIMUM = (3, 6)
+
+
+def require_mujoco() -> None:
+    """A Refused (exit 2, one line) without the mujoco package, or with one
+    older than :data:`MUJOCO_MINIMUM` (whose first use would otherwise be an
+    AttributeError deep in a run)."""
+    import importlib.metadata
+    import re
+    wanted = ".".join(map(str, MUJOCO_MINIMUM))
+    try:
+        version = importlib.metadata.version("mujoco")
+    except importlib.metadata.PackageNotFoundError:
+        raise Refused(f"--plant mujoco needs the mujoco package: pip install 'mujoco>={wanted}'") from None
+    found = tuple(int(part) for part in re.findall(r"\d+", version)[:2])
+    if found < MUJOCO_MINIMUM:
+        raise Refused(f"--plant mujoco needs mujoco>={wanted}, and {version} is installed: "
+                      f"pip install -U 'mujoco>={wanted}'")
+
+
 def compile_files(analysed, verify: bool = True) -> dict[str, str]:
     """The whole generated directory of an analysed spec: the scheme's files
     and ``fmcc.hash``, the fingerprint of what they were compiled from and

@@ -95,9 +95,8 @@ class FunctionModes(Scheme, Campaigns):
     def _require_mujoco(analysed) -> None:
         """Refused without the mujoco package; a located error where the spec
         has no MuJoCo model (mujoco_model.require_model)."""
-        import importlib.util
-        if importlib.util.find_spec("mujoco") is None:
-            raise Refused("--plant mujoco needs the mujoco package: pip install 'mujoco>=3.1'")
+        from fmcc.scheme import require_mujoco
+        require_mujoco()
         from fmcc.errors import SpecError
         from fmcc.schemes.function_modes.mujoco.model import require_model
         try:

@@ -71,9 +71,8 @@ class VirtualArms(Scheme):
 
     def _simulate_on_mujoco(self, analysed) -> SimulationRun:
         """``simulate --plant mujoco``: the generated C against MuJoCo (mujoco_loop.py)."""
-        import importlib.util
-        if importlib.util.find_spec("mujoco") is None:
-            raise Refused("--plant mujoco needs the mujoco package: pip install 'mujoco>=3.1'")
+        from fmcc.scheme import require_mujoco
+        require_mujoco()
         from fmcc.schemes.virtual_arms.mujoco.loop import compare_analysed
         result = compare_analysed(analysed)
         return SimulationRun(result, True, _mujoco_text(result))

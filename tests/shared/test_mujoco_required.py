@@ -1,0 +1,41 @@
+"""``--plant mujoco`` refuses, in one line, a missing or too old mujoco
+(fmcc.scheme.require_mujoco): before, a mujoco older than 3.6 failed deep
+in a run on ``ten_J_rowadr`` (moved to mjModel in MuJoCo 3.6.0)."""
+
+import importlib.metadata
+
+import pytest
+
+from fmcc.errors import Refused
+from fmcc.scheme import MUJOCO_MINIMUM, require_mujoco
+
+
+def _installed(monkeypatch, version):
+    def found(name):
+        assert name == "mujoco"
+        if version is None:
+            raise importlib.metadata.PackageNotFoundError(name)
+        return version
+    monkeypatch.setattr(importlib.metadata, "version", found)
+
+
+@pytest.mark.parametrize("version, refused", [(None, "needs the mujoco package"),
+                                              ("3.1.6", "3.1.6 is installed"),
+                                              ("3.5.0", "3.5.0 is installed"),
+                                              ("3.6.0", None), ("4.2.0", None), ("10.0.1rc1", None)])
+def test_the_oldest_mujoco_is_the_one_whose_api_is_used(monkeypatch, version, refused):
+    _installed(monkeypatch, version)
+    if refused is None:
+        require_mujoco()
+        return
+    with pytest.raises(Refused) as error:
+        require_mujoco()
+    message = str(error.value)
+    assert refused in message and "\n" not in message
+    assert f"mujoco>={MUJOCO_MINIMUM[0]}.{MUJOCO_MINIMUM[1]}" in message
+
+
+def test_the_pin_is_the_minimum():
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[2] / "pyproject.toml").read_text()
+    assert f'"mujoco>={MUJOCO_MINIMUM[0]}.{MUJOCO_MINIMUM[1]}"' in text
