@@ -4,12 +4,11 @@ discrete systems and on a mode loop of the analysis."""
 
 import math
 
+import control  # the oracle (a test dependency: pyproject.toml's test extra)
 import numpy as np
 import pytest
 
 from fmcc.schemes.function_modes.analysis.frequency import damping_ratios, frequency_response, siso_response
-
-control = pytest.importorskip("control")
 
 
 @pytest.mark.parametrize("seed", range(6))

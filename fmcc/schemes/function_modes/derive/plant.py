@@ -92,7 +92,7 @@ def theta_size(M: int) -> int:
 
 
 def link_dynamics(ir: SystemIR, q: ca.SX, dq: ca.SX, env: dict,
-                  link_factor=1.0) -> tuple[ca.SX, ca.SX, ca.SX]:
+                  link_factor=1.0, nominal: bool = False) -> tuple[ca.SX, ca.SX, ca.SX]:
     """M(q), the velocity terms h(q, q̇) and the potential V(q) of the motors
     and links, by Newton–Euler projected on the motors (the same equations as
     Lagrange's, with one forward derivative per link instead of M's):
@@ -103,23 +103,30 @@ def link_dynamics(ir: SystemIR, q: ca.SX, dq: ca.SX, env: dict,
       ``link_factor``);
     * h = Σ m J_vᵀ (J̇_v q̇) + J_ωᵀ (I J̇_ω q̇ + ω × I ω), J̇ q̇ the derivative
       of J q̇ along q̇ (Euler's equations in the body's frame);
-    * V = Σ m g z."""
+    * V = Σ m g z.
+
+    ``nominal``: the model an engineer has instead of the plant, the
+    motors' nominal inertias J_n and the links as the spec gives them
+    (without the plant's ``link_mass_factor``): a computed-torque
+    baseline's model (reference/baselines.py)."""
     sim = ir.simulation
     M = ir.M
-    mass = ca.diag(ca.DM(list(sim.plant_inertia)))
+    rotors = [m.inertia for m in ir.motors] if nominal else list(sim.plant_inertia)
+    link_factor = link_factor * (1.0 if nominal else sim.link_mass_factor)
+    mass = ca.diag(ca.DM(rotors))
     bias, potential = ca.SX.zeros(M), ca.SX(0)
     vTr = np.array(ir.vTr.tolist(), dtype=float)
     for link in ir.links:
         position = _vector(link.position, env)
         J_v = ca.jacobian(position, q)
-        link_mass = link.mass * sim.link_mass_factor * link_factor
+        link_mass = link.mass * link_factor
         mass += link_mass * ca.mtimes(J_v.T, J_v)
         bias += link_mass * ca.mtimes(J_v.T, ca.jtimes(ca.mtimes(J_v, dq), q, dq))
         potential += link_mass * sim.gravity * position[2]
         if link.rotation is not None and any(link.inertia):
             R = ca.reshape(_vector(link.rotation, env), 3, 3).T   # row-major entries
             J_w = ca.mtimes(R.T, _angular_jacobian(ir, vTr, link, env))   # ω in the link's frame
-            tensor = sim.link_mass_factor * link_factor * ca.DM(np.reshape(link.inertia, (3, 3)))
+            tensor = link_factor * ca.DM(np.reshape(link.inertia, (3, 3)))
             omega = ca.mtimes(J_w, dq)
             mass += ca.mtimes([J_w.T, tensor, J_w])
             bias += ca.mtimes(J_w.T, ca.mtimes(tensor, ca.jtimes(omega, q, dq))
@@ -143,6 +150,16 @@ def link_terms(ir: SystemIR) -> ca.Function:
     env, _ = arm_coordinates(ir, q)
     mass, bias, _ = link_dynamics(ir, q, dq, env)
     return ca.Function("link_terms", [q, dq], [mass, bias])
+
+
+def model_terms(ir: SystemIR) -> ca.Function:
+    """``model_terms(q, dq) → (M̂, ĥ, ĝ)``: :func:`link_dynamics` of the
+    nominal model (J_n and the spec's links) with ĝ = ∂V/∂q, for a
+    computed-torque controller τ = M̂ q̈_ref + ĥ + ĝ."""
+    q, dq = ca.SX.sym("q", ir.M), ca.SX.sym("dq", ir.M)
+    env, _ = arm_coordinates(ir, q)
+    mass, bias, potential = link_dynamics(ir, q, dq, env, nominal=True)
+    return ca.Function("model_terms", [q, dq], [mass, bias, ca.gradient(potential, q)])
 
 
 def surface_distance(surface, point: ca.SX) -> tuple[ca.SX, ca.SX]:

@@ -46,14 +46,15 @@ class Plant:
 
 
 def simulate(derived: DerivedSystem, tuning, overrides: dict | None = None,
-             progress: bool = False) -> Trajectory:
+             progress: bool = False, controller: ReferenceController | None = None) -> Trajectory:
     """Run the spec's scenario with the reference controller in the loop,
     with the functions' gains ``tuning`` (tune.py; ``progress``: a bar on a
-    terminal's stderr, :mod:`fmcc.progress`)."""
+    terminal's stderr, :mod:`fmcc.progress`), or with ``controller``, a
+    baseline built on it (reference/baselines.py)."""
     ir, sim = derived.ir, derived.ir.simulation
     if sim is None:
         raise ValueError("the spec has no simulation section")
-    controller = ReferenceController(ir, tuning)
+    controller = ReferenceController(ir, tuning) if controller is None else controller
     plant = Plant(derived)
     steps = int(round(sim.duration / ir.sample_time))
     M, F, L = ir.M, len(ir.functions), len(ir.limits)

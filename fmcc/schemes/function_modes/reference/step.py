@@ -180,6 +180,12 @@ class ReferenceController:
         masses = np.array([link.mass for link in ir.links])
         return self.vTr.T @ (ir.observers.gravity * masses @ dz)
 
+    def torque_reference(self, accel, tau_dis, q_r, dq) -> np.ndarray:
+        """The motors' torque reference from their acceleration references
+        (eq. 8 with N = M): J_n·a plus the DOB's compensation where it is
+        enabled. A baseline controller (reference/baselines.py) replaces it."""
+        return self.J_n * accel + (tau_dis if self.ir.observers.dob_enabled else 0.0)
+
     def function_command(self, f: int, x, dx, force, ref, latched) -> float:
         """u_f of one task function: its kind's law (fmcc/schemes/function_modes/kinds/),
         the expression the generated C prints."""
@@ -321,7 +327,7 @@ class ReferenceController:
         if accel is None:
             accel = np.zeros(M)
             status |= STATUS_BITS["SINGULAR"]
-        tau_ref = self.J_n * accel + (tau_dis if ir.observers.dob_enabled else 0.0)
+        tau_ref = self.torque_reference(accel, tau_dis, q_r, dq)
         current = tau_ref / self.K_tn
         if np.any(np.abs(current) > self.I_max):
             status |= STATUS_BITS["SATURATED"]
