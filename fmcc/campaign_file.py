@@ -289,12 +289,12 @@ def read(path, header: dict, samples: int = MAX_SAMPLES) -> dict[int, dict]:
 def locked(path):
     """Hold ``path``'s lock (issue 13's, fmcc.codegen.write: ``.fmcc-KEY.lock``
     beside it), or refuse at once: another campaign is writing it."""
-    from fmcc.codegen.write import _locked, _Slot   # one lock for every file fmcc writes
+    from fmcc.codegen.write import Slot, locked_target   # one lock for every file fmcc writes
     held = contextlib.ExitStack()
     try:
-        held.enter_context(_locked(Path(path)))
+        held.enter_context(locked_target(Path(path)))
     except OutputError:
-        raise Refused(f"another fmcc verify is writing {path} (it holds {_Slot(Path(path)).lock}): "
+        raise Refused(f"another fmcc verify is writing {path} (it holds {Slot(Path(path)).lock}): "
                       "wait for it to finish, or name another --results") from None
     except OSError as error:
         raise OutputError(f"--results {path}: cannot lock it ({error.strerror or error})") from None

@@ -65,7 +65,7 @@ def is_fmcc_output(directory: Path) -> bool:
 
 # ---------------------------------------------------------------- the slot of a target
 
-class _Slot:
+class Slot:
     """The names fmcc uses beside ``target``: its lock and its staging."""
 
     def __init__(self, target: Path):
@@ -86,10 +86,10 @@ class _Slot:
 
 
 @contextlib.contextmanager
-def _locked(target: Path):
+def locked_target(target: Path):
     """Hold the target's lock (or raise :class:`OutputError` at once), after
     recovering from a writer that died; the lock file goes when done."""
-    slot = _Slot(target)
+    slot = Slot(target)
     while True:
         fd = os.open(slot.lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW, 0o666)
         try:
@@ -113,7 +113,7 @@ def _locked(target: Path):
         os.close(fd)
 
 
-def _recover(slot: _Slot) -> None:
+def _recover(slot: Slot) -> None:
     olds = [p for p in slot.leftovers() if p.name.startswith(slot.prefix + ".old.")]
     if olds and not os.path.lexists(slot.target):
         os.rename(max(olds, key=lambda p: p.lstat().st_mtime_ns), slot.target)
@@ -139,7 +139,7 @@ def recover(target: str | Path) -> None:
     if not target.parent.is_dir():
         return
     try:
-        with _locked(target):
+        with locked_target(target):
             pass
     except OSError as exc:
         if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
@@ -182,7 +182,7 @@ def _renameat2(source: Path, destination: Path, flags: int) -> None:
     raise OSError(code, os.strerror(code), str(source), None, str(destination))
 
 
-def _swap_in(staging: Path, slot: _Slot) -> None:
+def _swap_in(staging: Path, slot: Slot) -> None:
     """Make ``staging`` the target in one step; the old output goes."""
     target = slot.target
     if not os.path.lexists(target):
@@ -329,7 +329,7 @@ def write_directory(files: dict[str, str], target: str | Path) -> None:
     try:
         _foreign_entries(target, files)   # refuse before creating anything
         target.parent.mkdir(parents=True, exist_ok=True)
-        with _locked(target) as slot:
+        with locked_target(target) as slot:
             foreign = _foreign_entries(target, files)
             staging = Path(tempfile.mkdtemp(prefix=slot.prefix + ".new.", dir=slot.parent))
             try:
@@ -387,7 +387,7 @@ def write_file(text: str, path: str | Path, not_over=()) -> None:
     it, then ``os.replace``), after :func:`check_file_target`."""
     target = check_file_target(path, not_over)
     try:
-        with _locked(target) as slot:
+        with locked_target(target) as slot:
             check_file_target(path, not_over)   # again, now that no fmcc can change it
             fd, temporary = tempfile.mkstemp(prefix=slot.prefix + ".new.", dir=slot.parent)
             try:

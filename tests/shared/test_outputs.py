@@ -371,7 +371,7 @@ def test_a_second_writer_is_refused_while_the_first_writes(tmp_path, monkeypatch
 def test_a_lock_held_elsewhere_is_exit_2_for_compile(tmp_path):
     import fcntl
     out = tmp_path / "gen"
-    lock = write._Slot(out).lock
+    lock = write.Slot(out).lock
     fd = os.open(lock, os.O_RDWR | os.O_CREAT)
     fcntl.flock(fd, fcntl.LOCK_EX)
     try:
@@ -388,7 +388,7 @@ def test_a_lock_held_elsewhere_is_exit_2_for_compile(tmp_path):
 def test_stale_staging_is_cleaned_and_a_moved_aside_output_restored(tmp_path):
     out = tmp_path / "gen"
     write_directory(OLD, out)
-    slot = write._Slot(out)
+    slot = write.Slot(out)
     os.rename(out, slot.fresh("old"))               # killed between the two renames
     (tmp_path / f"{slot.prefix}.new.abcdefgh").mkdir()  # killed while writing
     (tmp_path / f"{slot.prefix}.new.abcdefgh" / "a.c").write_text("half")

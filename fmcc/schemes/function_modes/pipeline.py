@@ -44,7 +44,7 @@ from fmcc.schemes.function_modes.analysis.path import (PathSample, PathSigma, pa
 from fmcc.schemes.function_modes.analysis.table import (FallbackEntry, PathAgreement, RuntimeAnswers,
                                                         fallback_table, path_agreement)
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
-from fmcc.schemes.function_modes.derive.plant import environment, environment_function
+from fmcc.schemes.function_modes.derive.plant import environment_function
 from fmcc.schemes.function_modes.resolve.resolve import resolve
 from fmcc.schemes.function_modes.tune import Tuning, tune
 from fmcc.spec.load import LoadedSpec
@@ -238,7 +238,8 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
         found.raise_any()
         # force kinds given by bandwidth take their gains from the mode's
         # contact stiffness, known only now
-        plant_environment = environment(ir, ir.nominal_q_r)
+        environment_at = environment_function(ir)    # built once: the path's modes evaluate it too
+        plant_environment = None if environment_at is None else environment_at(ir.nominal_q_r)
         tuning = tune(ir, ranks, plant_environment)
     except (SpecError, SpecErrors) as error:
         raise loaded.locate(error) from None
@@ -251,7 +252,7 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
     fallbacks = tuple(fallback_table(derived, depth, path=for_fallbacks, runtime=runtime))
     with numerics_refused(loaded, "the per-mode stability analysis along the scenario's path"):
         path_modes = path_mode_reports(ir, tuning, path, lambda q_v: runtime.rows_at(q_v)[0],
-                                       environment_function(ir))
+                                       environment_at)
     return Analysed(loaded, derived, tuning, nominal, ranks, fallbacks, tuple(workspace_rank(derived)),
                     stability, path, tuple(path_sigma(derived, path, lambda q_v: runtime.rows_at(q_v)[0])),
                     path_agreement(derived, fallbacks, for_fallbacks, runtime), path_modes)
