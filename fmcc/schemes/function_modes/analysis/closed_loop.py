@@ -151,6 +151,9 @@ class Linearisation:
         self.K_t = self.controller.K_tn
         self.statics = {touching: _statics(ir, touching) for touching in (False, True)}
         self._rest = {}
+        #: loop_parts' results, by (id of the rest point, sample time): each
+        #: entry keeps its point, so that an id is not reused while it lives
+        self._parts: dict = {}
 
     def rest_equations(self, role: int, touching: bool) -> ca.Function:
         """``rest(P, latched, ref, t) → (residual, ∂residual/∂P)`` of one role
@@ -394,9 +397,20 @@ def hold(A_c: np.ndarray, B_c: np.ndarray, h: float, what: str) -> tuple[np.ndar
 
 def loop_parts(linear: Linearisation, point: RestPoint, sample_time: float | None = None) -> LoopParts:
     """The plant's Jacobians and the controller's at a rest point (see
-    :class:`LoopParts`)."""
+    :class:`LoopParts`), computed once per point and sample time: the
+    verdict, the robustness searches and the uncertainty box's vertices
+    all start from them (0.35 s a role on grasp18: the controller's central
+    differences)."""
+    T = linear.ir.sample_time if sample_time is None else sample_time
+    key = (id(point), T)
+    found = linear._parts.get(key)
+    if found is None or found[0] is not point:
+        found = linear._parts[key] = (point, _loop_parts(linear, point, T))
+    return found[1]
+
+
+def _loop_parts(linear: Linearisation, point: RestPoint, T: float) -> LoopParts:
     ir = linear.ir
-    T = ir.sample_time if sample_time is None else sample_time
     controller = linear.controller
     if T != ir.sample_time:
         controller = ReferenceController(dataclasses.replace(ir, limits=(), sample_time=T), linear.tuning)
