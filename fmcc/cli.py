@@ -100,15 +100,15 @@ def _load(args):
 
 
 def _check(args) -> int:
-    from fmcc.engine import cached_report
+    from fmcc.engine import cached_report, source_digests
     from fmcc.scheme import Options
     from fmcc.schemes import scheme_named
 
     def analysed():
         loaded = _load(args)
         scheme = loaded.scheme
-        return (scheme.name, scheme.check_report(scheme.analyse(loaded, Options(depth=args.depth))),
-                scheme.sources(loaded))
+        sources = source_digests(scheme.sources(loaded))    # as read, before the analysis
+        return scheme.name, scheme.check_report(scheme.analyse(loaded, Options(depth=args.depth))), sources
     # an unchanged spec's report comes from the cache (fmcc.engine): instant
     name, report = cached_report(args.spec, args.set, f"{args.spec}\0depth {args.depth}", analysed)
     scheme = scheme_named(name)

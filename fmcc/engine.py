@@ -652,11 +652,22 @@ def _checked_report(path: Path, key: str) -> tuple[str, dict] | None:
     return entry["scheme"], entry["report"]
 
 
-def _write_report(path: Path, key: str, scheme: str, report: dict, sources) -> None:
+def source_digests(sources) -> list[list[str]]:
+    """(absolute path, links kept, and SHA-256) of each file a spec names,
+    taken when the spec is loaded: a report is kept under these, and only
+    while they still hold when it is written (a URDF edited during the
+    analysis leaves no entry; a link repointed later is a changed file)."""
+    return [[os.path.abspath(s), file_digest(s)] for s in sources]
+
+
+def _write_report(path: Path, key: str, scheme: str, report: dict, sources: list[list[str]]) -> None:
     """Write a report entry in one step (a reader sees the whole file or
-    none; two writers of one key write the same bytes)."""
+    none; two writers of one key write the same bytes); nothing where a
+    file the spec names changed since it was read."""
+    if not unchanged(tuple(tuple(source) for source in sources)):
+        return
     entry = {"fmcc_check_report": REPORT_FORMAT, "fmcc": __version__, "key": key, "scheme": scheme,
-             "sources": [[str(Path(s).resolve()), file_digest(s)] for s in sources], "report": report}
+             "sources": sources, "report": report}
     fd, staging = tempfile.mkstemp(prefix=".staging-report-", dir=path.parent)
     try:
         with open(fd, "w", encoding="utf-8") as file:
@@ -673,19 +684,22 @@ def cached_report(spec_path: str | Path, overrides, shaped_by: str,
                   compute: Callable[[], tuple[str, dict, list]]) -> tuple[str, dict]:
     """(the scheme's name, ``fmcc check``'s report) of a spec, from the
     cache when an entry of its key is there and intact, else from
-    ``compute`` (the analysis: the scheme's name, the report, the files the
-    spec resolved), then kept. The key is the simulate entry's
-    (:func:`cache_key`: the spec's bytes, the overrides, what its
-    references resolve to, fmcc's files and the libraries) and
-    ``shaped_by``: what else the report depends on (the spec's path as
-    given, which its located lines print; the options). Nothing is kept of
-    a spec that fails to load (``compute`` raises), nor when the cache
-    cannot be used: then the report is computed, and no warning is printed
-    (check's output is the report's alone)."""
+    ``compute`` (the analysis: the scheme's name, the report, and the
+    :func:`source_digests` of the files the spec resolved, taken as it
+    loaded), then kept. The key is the simulate entry's (:func:`cache_key`:
+    the spec's bytes, the overrides, what its references resolve to, fmcc's
+    files and the libraries), the working directory (a URDF's place below
+    it is printed relative to it) and ``shaped_by``: what else the report
+    depends on (the spec's path as given, which its located lines print;
+    the options). Nothing is kept of a spec that fails to load (``compute``
+    raises), of a report JSON cannot hold, nor when the cache cannot be
+    used: then the report is computed, and no warning is printed (check's
+    output is the report's alone)."""
     path = None
     with contextlib.suppress(SpecError):    # the analysis says what is wrong with the file, located
         spec = spec_bytes(spec_path)
-        key = hashlib.sha256(f"{cache_key(spec_path, overrides)}\0check\0{shaped_by}".encode()).hexdigest()
+        key = hashlib.sha256(f"{cache_key(spec_path, overrides)}\0check\0{os.getcwd()}\0{shaped_by}"
+                             .encode()).hexdigest()
         if spec.regular:
             try:
                 path = _report_path(_cache_folder(), spec, key)
@@ -697,6 +711,7 @@ def cached_report(spec_path: str | Path, overrides, shaped_by: str,
                 path = None
     scheme, report, sources = compute()
     if path is not None:
-        with contextlib.suppress(OSError, _Damaged):
+        # TypeError, ValueError: a value JSON cannot hold (the report is then not kept)
+        with contextlib.suppress(OSError, _Damaged, TypeError, ValueError):
             _write_report(path, key, scheme, report, sources)
     return scheme, report

@@ -148,25 +148,31 @@ def require(scheme: Scheme, capability: str, command: str) -> None:
                       f"capabilities: {offering})")
 
 
-#: the oldest mujoco whose API the MuJoCo plants use: ``ten_J``'s sparse
-#: layout on the model (``ten_J_rowadr``, ``ten_J_rownnz``, ``ten_J_colind``
-#: moved from mjData to mjModel in MuJoCo 3.6.0)
+#: the oldest mujoco whose API the function scheme's MuJoCo plant uses:
+#: ``ten_J``'s sparse layout on the model (``ten_J_rowadr``, ``ten_J_rownnz``,
+#: ``ten_J_colind`` moved from mjData to mjModel in MuJoCo 3.6.0); the
+#: virtual-arm scheme's plant reads none of it, and keeps 3.1
 MUJOCO_MINIMUM = (3, 6)
 
 
-def require_mujoco() -> None:
+def require_mujoco(minimum: tuple[int, int] = MUJOCO_MINIMUM) -> None:
     """A Refused (exit 2, one line) without the mujoco package, or with one
-    older than :data:`MUJOCO_MINIMUM` (whose first use would otherwise be an
-    AttributeError deep in a run)."""
+    older than ``minimum`` (whose first use would otherwise be an
+    AttributeError deep in a run). The version is the installed
+    distribution's, else the module's own ``__version__``."""
     import importlib.metadata
+    import importlib.util
     import re
-    wanted = ".".join(map(str, MUJOCO_MINIMUM))
+    wanted = ".".join(map(str, minimum))
     try:
         version = importlib.metadata.version("mujoco")
     except importlib.metadata.PackageNotFoundError:
-        raise Refused(f"--plant mujoco needs the mujoco package: pip install 'mujoco>={wanted}'") from None
+        if importlib.util.find_spec("mujoco") is None:
+            raise Refused(f"--plant mujoco needs the mujoco package: pip install 'mujoco>={wanted}'") from None
+        import mujoco
+        version = str(getattr(mujoco, "__version__", "0"))
     found = tuple(int(part) for part in re.findall(r"\d+", version)[:2])
-    if found < MUJOCO_MINIMUM:
+    if found < minimum:
         raise Refused(f"--plant mujoco needs mujoco>={wanted}, and {version} is installed: "
                       f"pip install -U 'mujoco>={wanted}'")
 

@@ -44,3 +44,25 @@ def test_damping_ratios_are_python_controls():
     ours = damping_ratios(np.linalg.eigvals(A), T)
     np.testing.assert_allclose(np.sort(ours), np.sort(theirs), rtol=1e-9, atol=1e-12)
     assert np.isnan(damping_ratios(np.array([0.0]), T)[0])
+
+
+def test_a_pole_on_the_grid_is_an_infinite_response_not_an_error():
+    """An undamped rotation at exactly a grid frequency: zI − A is singular
+    there (python-control gives inf for that point; one batched solve would
+    raise for all)."""
+    T, w = 1e-3, 100.0
+    c, s = math.cos(w * T), math.sin(w * T)
+    A = np.array([[c, -s], [s, c]])
+    H = siso_response(A, np.array([[1.0], [0.0]]), np.array([[1.0, 0.0]]), np.zeros((1, 1)), T,
+                      np.array([10.0, w, 1000.0]))
+    assert np.isinf(H[1]) and np.all(np.isfinite(H[[0, 2]]))
+
+
+def test_the_grid_in_chunks_is_the_grid_at_once(monkeypatch):
+    import fmcc.schemes.function_modes.analysis.frequency as frequency
+    rng = np.random.default_rng(11)
+    A, B, C = rng.normal(size=(8, 8)) * 0.3, rng.normal(size=(8, 2)), rng.normal(size=(3, 8))
+    omega = np.logspace(0, 3, 101)
+    whole = frequency_response(A, B, C, np.zeros((3, 2)), 1e-3, omega)
+    monkeypatch.setattr(frequency, "STACK_BYTES", 16 * 8 * 8 * 7)     # 7 frequencies a chunk
+    np.testing.assert_array_equal(frequency_response(A, B, C, np.zeros((3, 2)), 1e-3, omega), whole)

@@ -144,3 +144,56 @@ def test_a_cache_others_may_write_is_not_used_and_check_still_answers(cache, ana
     _same(first, second)
     assert first.returncode == 0 and first.stderr == ""
     assert len(analyses) == 2 and _entries(cache) == []
+
+
+def _urdf_spec(folder: Path) -> Path:
+    folder.mkdir(parents=True)
+    shutil.copy(URDF_CASES / "two_link.urdf", folder / "two_link.urdf")
+    spec = folder / "s.yaml"
+    spec.write_text((URDF_CASES / "valid.yaml").read_text())
+    return spec
+
+
+def test_the_working_directory_is_in_the_key(cache, analyses, tmp_path, monkeypatch):
+    """A URDF below the working directory is printed relative to it (the
+    JSON's sources): the review's case, the same spec checked from two
+    places."""
+    spec = _urdf_spec(tmp_path / "a")
+    outputs = []
+    for where in (spec.parent, tmp_path):
+        monkeypatch.chdir(where)
+        outputs.append(run_in_process("check", spec, "--json").stdout)
+    assert len(analyses) == 2
+    assert outputs[0] != outputs[1]
+    assert "a/two_link.urdf" in outputs[1] and "a/two_link.urdf" not in outputs[0]
+
+
+def test_a_urdf_edited_during_the_analysis_leaves_no_entry(cache, monkeypatch, tmp_path):
+    from fmcc.schemes import scheme_named
+    spec = _urdf_spec(tmp_path / "a")
+    urdf = spec.parent / "two_link.urdf"
+    scheme = scheme_named("function_modes")
+    analyse = type(scheme).analyse
+
+    def edited_meanwhile(self, loaded, *args, **kwargs):
+        result = analyse(self, loaded, *args, **kwargs)
+        urdf.write_text(urdf.read_text().replace('<origin xyz="0.3 0 0"/>', '<origin xyz="0.4 0 0"/>'))
+        return result
+    monkeypatch.setattr(type(scheme), "analyse", edited_meanwhile)
+    assert run_in_process("check", spec).returncode == 0
+    assert _entries(cache) == []
+
+
+def test_a_urdf_link_repointed_is_a_changed_source(cache, analyses, tmp_path):
+    spec = _urdf_spec(tmp_path / "a")
+    urdf = spec.parent / "two_link.urdf"
+    first, second = spec.parent / "v1.urdf", spec.parent / "v2.urdf"
+    urdf.rename(first)
+    second.write_text(first.read_text().replace('<origin xyz="0.3 0 0"/>', '<origin xyz="0.4 0 0"/>'))
+    urdf.symlink_to(first.name)
+    before = run_in_process("check", spec, "--json")
+    urdf.unlink()
+    urdf.symlink_to(second.name)
+    after = run_in_process("check", spec, "--json")
+    assert len(analyses) == 2
+    assert json.loads(before.stdout) != json.loads(after.stdout)

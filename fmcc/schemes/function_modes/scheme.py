@@ -3,6 +3,7 @@ behind the interface of :mod:`fmcc.scheme`."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from fmcc.scheme import VERIFY, Campaigns, Options, Refused, Scheme, SimulationRun
@@ -48,7 +49,9 @@ class FunctionModes(Scheme, Campaigns):
         found = []
         for block in blocks:
             try:
-                found.append(resolve_reference(block.file, origin).resolve())
+                # absolute, its links kept: a link repointed to another URDF is
+                # then a changed source (the caches compare each path's digest)
+                found.append(Path(os.path.abspath(resolve_reference(block.file, origin))))
             except (PackageNotFound, PackageEscape, OSError):
                 pass   # the analysis reports it, located
         return sorted(set(found))

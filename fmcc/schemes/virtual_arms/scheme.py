@@ -72,7 +72,7 @@ class VirtualArms(Scheme):
     def _simulate_on_mujoco(self, analysed) -> SimulationRun:
         """``simulate --plant mujoco``: the generated C against MuJoCo (mujoco_loop.py)."""
         from fmcc.scheme import require_mujoco
-        require_mujoco()
+        require_mujoco(minimum=(3, 1))
         from fmcc.schemes.virtual_arms.mujoco.loop import compare_analysed
         result = compare_analysed(analysed)
         return SimulationRun(result, True, _mujoco_text(result))

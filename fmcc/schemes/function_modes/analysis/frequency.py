@@ -14,17 +14,39 @@ from __future__ import annotations
 import numpy as np
 
 
+#: the stacked systems solved at once are at most this many bytes (a
+#: 300-state loop's 600 frequencies would take 860 MB in one stack)
+STACK_BYTES = 32 << 20
+
+
 def frequency_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
                        T: float, omega: np.ndarray) -> np.ndarray:
     """H(e^{jωT}) = C (e^{jωT} I − A)⁻¹ B + D at each ω of ``omega`` (rad/s)
     for the system x⁺ = A x + B u, y = C x + D u sampled at ``T``: an array
-    (len(omega), outputs, inputs)."""
+    (len(omega), outputs, inputs). Where e^{jωT} is a pole of the system,
+    that frequency's response is infinite (as python-control gives it)."""
     A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, C, D))
     n = A.shape[0]
     z = np.exp(1j * np.asarray(omega, dtype=float) * T)
+    chunk = max(1, STACK_BYTES // (16 * n * n + 1))
+    return np.concatenate([_response(A, B, C, D, z[k:k + chunk]) for k in range(0, len(z), chunk)]
+                          or [np.zeros((0,) + D.shape, dtype=complex)])
+
+
+def _response(A, B, C, D, z: np.ndarray) -> np.ndarray:
+    n = A.shape[0]
     stacked = z[:, None, None] * np.eye(n) - A
-    X = np.linalg.solve(stacked, np.broadcast_to(B.astype(complex), (len(z),) + B.shape))
-    return C @ X + D
+    rhs = np.broadcast_to(B.astype(complex), (len(z),) + B.shape)
+    try:
+        return C @ np.linalg.solve(stacked, rhs) + D
+    except np.linalg.LinAlgError:       # a pole on the grid: that frequency alone is infinite
+        out = np.empty((len(z),) + D.shape, dtype=complex)
+        for k in range(len(z)):
+            try:
+                out[k] = C @ np.linalg.solve(stacked[k], rhs[k]) + D
+            except np.linalg.LinAlgError:
+                out[k] = np.inf
+        return out
 
 
 def siso_response(A, B, C, D, T: float, omega: np.ndarray) -> np.ndarray:

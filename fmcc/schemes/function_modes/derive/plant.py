@@ -106,13 +106,16 @@ def link_dynamics(ir: SystemIR, q: ca.SX, dq: ca.SX, env: dict,
     * V = Σ m g z.
 
     ``nominal``: the model an engineer has instead of the plant, the
-    motors' nominal inertias J_n and the links as the spec gives them
-    (without the plant's ``link_mass_factor``): a computed-torque
-    baseline's model (reference/baselines.py)."""
+    motors' nominal inertias J_n, the links as the spec gives them (without
+    the plant's ``link_mass_factor``) and the controller's gravity
+    (``observers.gravity``): a computed-torque baseline's model
+    (reference/baselines.py)."""
     sim = ir.simulation
     M = ir.M
     rotors = [m.inertia for m in ir.motors] if nominal else list(sim.plant_inertia)
     link_factor = link_factor * (1.0 if nominal else sim.link_mass_factor)
+    # the controller's gravity (its identified load's) for the model
+    gravity = ir.observers.gravity if nominal else sim.gravity
     mass = ca.diag(ca.DM(rotors))
     bias, potential = ca.SX.zeros(M), ca.SX(0)
     vTr = np.array(ir.vTr.tolist(), dtype=float)
@@ -122,7 +125,7 @@ def link_dynamics(ir: SystemIR, q: ca.SX, dq: ca.SX, env: dict,
         link_mass = link.mass * link_factor
         mass += link_mass * ca.mtimes(J_v.T, J_v)
         bias += link_mass * ca.mtimes(J_v.T, ca.jtimes(ca.mtimes(J_v, dq), q, dq))
-        potential += link_mass * sim.gravity * position[2]
+        potential += link_mass * gravity * position[2]
         if link.rotation is not None and any(link.inertia):
             R = ca.reshape(_vector(link.rotation, env), 3, 3).T   # row-major entries
             J_w = ca.mtimes(R.T, _angular_jacobian(ir, vTr, link, env))   # ω in the link's frame
