@@ -41,8 +41,8 @@ FIFO, ``<(...)``) has no place that its name stands for, and is built for
 this run only.
 
 **check's reports** (:func:`cached_report`) live beside the entries, one
-JSON file each, keyed as an entry is with the spec's path as given and
-check's options, and checked the same way before they are read
+JSON file each, keyed as an entry is (but for the toolchain) with the
+working directory, the spec's path as given and check's options, and checked the same way before they are read
 (docs/hardening.md, "check's reports in the cache").
 """
 
@@ -312,10 +312,16 @@ def _manifest(data: bytes, key: str) -> dict:
             or not {"harness", FIGURES} <= set(files)
             or not all(isinstance(name, str) and name not in ("", ".", "..", MANIFEST) and "/" not in name
                        and isinstance(digest, str) and _HEX.fullmatch(digest) for name, digest in files.items())
-            or not isinstance(sources, list)
-            or not all(isinstance(s, list) and len(s) == 2 and all(isinstance(x, str) for x in s) for s in sources)):
+            or not _sources_form(sources)):
         raise _Damaged("the manifest is malformed")
     return manifest
+
+
+def _sources_form(sources) -> bool:
+    """Whether ``sources`` has the form an entry records its resolved files
+    in: a list of [path, SHA-256] string pairs."""
+    return isinstance(sources, list) and all(
+        isinstance(s, list) and len(s) == 2 and all(isinstance(x, str) for x in s) for s in sources)
 
 
 def _checked_entry(entry: Path, key: str) -> tuple[Path, FigurePlan] | None:
@@ -623,7 +629,7 @@ REPORT_FORMAT = 1
 
 
 def _report_path(root: Path, spec: SpecBytes, key: str) -> Path:
-    return root / f"check-{Path(spec.path).stem[:64]}-{key[:24]}.json"
+    return root / f"check-{_entry_name(spec, key)}.json"
 
 
 def _checked_report(path: Path, key: str) -> tuple[str, dict] | None:
@@ -643,11 +649,9 @@ def _checked_report(path: Path, key: str) -> tuple[str, dict] | None:
     if (not isinstance(entry, dict) or entry.get("fmcc_check_report") != REPORT_FORMAT
             or entry.get("key") != key or entry.get("fmcc") != __version__
             or entry.get("scheme") not in PLANS or not isinstance(entry.get("report"), dict)
-            or not isinstance(entry.get("sources"), list)
-            or not all(isinstance(s, list) and len(s) == 2 and all(isinstance(x, str) for x in s)
-                       for s in entry["sources"])):
+            or not _sources_form(entry.get("sources"))):
         raise _Damaged("the report entry is not one of this key")
-    if not unchanged(tuple(tuple(s) for s in entry["sources"])):
+    if not unchanged(entry["sources"]):
         raise _Damaged("a file the spec names changed")
     return entry["scheme"], entry["report"]
 
@@ -664,7 +668,7 @@ def _write_report(path: Path, key: str, scheme: str, report: dict, sources: list
     """Write a report entry in one step (a reader sees the whole file or
     none; two writers of one key write the same bytes); nothing where a
     file the spec names changed since it was read."""
-    if not unchanged(tuple(tuple(source) for source in sources)):
+    if not unchanged(sources):
         return
     entry = {"fmcc_check_report": REPORT_FORMAT, "fmcc": __version__, "key": key, "scheme": scheme,
              "sources": sources, "report": report}
@@ -686,9 +690,9 @@ def cached_report(spec_path: str | Path, overrides, shaped_by: str,
     cache when an entry of its key is there and intact, else from
     ``compute`` (the analysis: the scheme's name, the report, and the
     :func:`source_digests` of the files the spec resolved, taken as it
-    loaded), then kept. The key is the simulate entry's (:func:`cache_key`:
-    the spec's bytes, the overrides, what its references resolve to, fmcc's
-    files and the libraries), the working directory (a URDF's place below
+    loaded), then kept. The key is the simulate entry's but for the
+    toolchain (:func:`cache_key`: the spec's bytes, the overrides, what its
+    references resolve to, fmcc's files and the libraries), the working directory (a URDF's place below
     it is printed relative to it) and ``shaped_by``: what else the report
     depends on (the spec's path as given, which its located lines print;
     the options). Nothing is kept of a spec that fails to load (``compute``
@@ -698,8 +702,10 @@ def cached_report(spec_path: str | Path, overrides, shaped_by: str,
     path = None
     with contextlib.suppress(SpecError):    # the analysis says what is wrong with the file, located
         spec = spec_bytes(spec_path)
-        key = hashlib.sha256(f"{cache_key(spec_path, overrides)}\0check\0{os.getcwd()}\0{shaped_by}"
-                             .encode()).hexdigest()
+        # the simulate entry's key less the toolchain, which shapes a harness,
+        # not a report (and costs a gcc -v)
+        base = entry_key(spec.data, overrides, "check: no toolchain", resolution(spec, overrides))
+        key = hashlib.sha256(f"{base}\0check\0{os.getcwd()}\0{shaped_by}".encode()).hexdigest()
         if spec.regular:
             try:
                 path = _report_path(_cache_folder(), spec, key)

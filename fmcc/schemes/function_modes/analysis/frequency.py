@@ -4,8 +4,8 @@ systems, in NumPy (issue 30: "commands that answer").
 python-control computed these before; its import alone took seconds, and its
 Horner evaluation solves one linear system per frequency in a Python loop,
 which made it most of ``fmcc check``'s time on grasp18 (32 s of 86 s under a
-profiler). Here every frequency of the grid is one stacked system for a
-single batched ``numpy.linalg.solve``. python-control stays the oracle in
+profiler). Here the grid's frequencies are stacked systems for batched
+``numpy.linalg.solve`` calls (one per chunk of at most ``STACK_BYTES``). python-control stays the oracle in
 tests/function_modes/test_frequency.py.
 """
 
