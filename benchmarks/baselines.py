@@ -15,6 +15,7 @@ differ only in the controller.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 from pathlib import Path
@@ -22,15 +23,21 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def run(spec: Path, overrides: list[str], controller: str) -> dict:
+@functools.lru_cache(maxsize=4)
+def _analysed(spec: Path, overrides: tuple[str, ...]):
+    """The analysed spec, once for DOB off and computed torque (the same spec)."""
     from fmcc.schemes import load
+    loaded = load(spec, list(overrides))
+    return loaded.scheme.analyse(loaded)
+
+
+def run(spec: Path, overrides: list[str], controller: str) -> dict:
     from fmcc.schemes.function_modes.engines.measure import simulation_run
     from fmcc.schemes.function_modes.reference.baselines import ComputedTorque
     from fmcc.schemes.function_modes.reference.simulate import simulate
     if controller != "dob":
         overrides = overrides + ["observers.disturbance.enabled=false"]
-    loaded = load(spec, overrides)
-    analysed = loaded.scheme.analyse(loaded)
+    analysed = _analysed(Path(spec), tuple(overrides))
     baseline = ComputedTorque(analysed.ir, analysed.tuning) if controller == "computed_torque" else None
     trajectory = simulate(analysed.derived, analysed.tuning, controller=baseline)
     figures = simulation_run(analysed.ir, trajectory, controller).figures
