@@ -4,7 +4,8 @@ samples of a built harness on Dask, and its statistics; its results file is
 
 * **Dask.** Without a scheduler address, a ``LocalCluster`` of one
   single-threaded worker process per core; with one (``tcp://`` only), that
-  cluster. The harness's bytes are scattered to the workers once; each task
+  cluster. The harness's bytes (:class:`Program`: with MuJoCo as the plant,
+  its libraries, model and plan) are scattered to the workers once; each task
   runs a batch of samples (:data:`BATCHES_PER_WORKER` batches per worker, so
   that the scheduler's overhead per task is shared by many samples and the
   last batches still balance the load).
@@ -79,30 +80,59 @@ class Job:
     arguments: tuple[str, ...]
 
 
+@dataclass(frozen=True)
+class Program:
+    """What runs a sample on a worker: ``files`` (name → bytes) written
+    once per worker process into a folder of its own, and the ``command``
+    to which each sample's ``--sample - ARGUMENTS`` is appended. In the
+    command, ``{dir}`` is that folder and ``{python}`` the worker's Python
+    (a program that is not a lone executable: the MuJoCo plant's)."""
+    files: tuple[tuple[str, bytes], ...]
+    command: tuple[str, ...]
+    #: the files a worker may run (written with the owner's execute bit)
+    executables: tuple[str, ...] = ()
+
+    @classmethod
+    def harness(cls, harness: bytes) -> "Program":
+        """The generated harness alone."""
+        return cls((("harness", harness),), ("{dir}/harness",), ("harness",))
+
+    def digest(self) -> str:
+        """The SHA-256 of the files and the command: a worker's folder key."""
+        hashed = hashlib.sha256()
+        for name, data in self.files:
+            hashed.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+        hashed.update("\0".join(self.command).encode())
+        return hashed.hexdigest()
+
+
 _materialised: dict[str, str] = {}
 
 
-def _harness_path(harness: bytes, digest: str) -> str:
-    """The harness, written once per worker process to a file of its own."""
+def _program_folder(program: Program, digest: str) -> str:
+    """The program's files, written once per worker process to a folder of its own."""
     if digest not in _materialised:
         directory = tempfile.mkdtemp(prefix="fmcc-verify-")
-        path = os.path.join(directory, "harness")
-        with open(path, "wb") as handle:
-            handle.write(harness)
-        os.chmod(path, stat.S_IRWXU)
-        _materialised[digest] = path
+        for name, data in program.files:
+            path = os.path.join(directory, name)
+            with open(path, "wb") as handle:
+                handle.write(data)
+            os.chmod(path, stat.S_IRWXU if name in program.executables else stat.S_IRUSR | stat.S_IWUSR)
+        _materialised[digest] = directory
     return _materialised[digest]
 
 
-def run_batch(harness: bytes, digest: str, jobs: list[Job], parse: Callable[[str, int], dict]) -> list[dict]:
-    """A worker's task: each sample of ``jobs`` through the harness, its
+def run_batch(program: Program, digest: str, jobs: list[Job], parse: Callable[[str, int], dict]) -> list[dict]:
+    """A worker's task: each sample of ``jobs`` through the program, its
     stdout read by ``parse(stdout, returncode)``."""
-    path = _harness_path(harness, digest)
+    import sys
+    folder = _program_folder(program, digest)
+    command = [part.replace("{dir}", folder).replace("{python}", sys.executable) for part in program.command]
     results = []
     for job in jobs:
         start = time.perf_counter()
         try:
-            done = subprocess.run([path, "--sample", "-", *job.arguments], capture_output=True, text=True,
+            done = subprocess.run([*command, "--sample", "-", *job.arguments], capture_output=True, text=True,
                                   timeout=SAMPLE_TIMEOUT)
             result = parse(done.stdout, done.returncode)
         except subprocess.TimeoutExpired:
@@ -212,7 +242,7 @@ def _worker_count(client) -> int:
     return len(info["workers"])
 
 
-def run(samples: int, job: Callable[[int], Job], harness: bytes, parse, results: ResultsFile, connection,
+def run(samples: int, job: Callable[[int], Job], program: Program, parse, results: ResultsFile, connection,
         batch: int | None, progress) -> dict:
     """Run the samples below ``samples`` that ``results`` lacks on Dask
     (``connection``, of :func:`connect`, closed at the end), sample ``i``
@@ -225,8 +255,8 @@ def run(samples: int, job: Callable[[int], Job], harness: bytes, parse, results:
     start = time.perf_counter()
     try:
         count = _worker_count(client)
-        digest = hashlib.sha256(harness).hexdigest()
-        shipped = client.scatter(harness, broadcast=True)
+        digest = program.digest()
+        shipped = client.scatter(program, broadcast=True)
         already = len(results.done)   # every index read is below samples (campaign_file.read)
         groups = batches(samples, results.done, batch or default_batch(samples - already, count), job)
         progress.update(already)

@@ -87,6 +87,9 @@ def _parser() -> argparse.ArgumentParser:
     verify.add_argument("--json", action="store_true")
     verify.add_argument("--report", metavar="campaign.html", help="a self-contained HTML report")
     verify.add_argument("--replay", metavar="SEED:INDEX", help="rerun one sample with its trajectory")
+    verify.add_argument("--plant", choices=("fmcc", "mujoco"), default="fmcc",
+                        help="the plant each sample runs on: fmcc's own, or MuJoCo's model perturbed by the "
+                             "draw (docs/verify.md)")
     verify.add_argument("--plot", metavar="FILE", help="with --replay: the sample's plots")
     schema = sub.add_parser("schema", help="JSON Schema of the spec format")
     schema.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
@@ -291,14 +294,18 @@ def _verify(args) -> int:
     scheme = loaded.scheme
     from fmcc.scheme import VERIFY, require
     require(scheme, VERIFY, "fmcc verify")
+    if args.plant not in scheme.plants:
+        raise Refused(f"--plant {args.plant} does not apply to a {scheme.name} spec (its plants: "
+                      f"{', '.join(scheme.plants)})")
     reads = [args.spec, *scheme.sources(loaded)]
-    results = Path(args.results or f"{loaded.spec.name}.campaign.jsonl")
+    on = "" if args.plant == "fmcc" else f".{args.plant}"
+    results = Path(args.results or f"{loaded.spec.name}{on}.campaign.jsonl")
     # every output checked before the campaign (fmcc.outputs: the one rule)
     check_outputs([("--plot", args.plot, "plot")] if args.replay else
                   [("--results", results, "results"), ("--report", args.report, "html")], reads)
     analyse = lambda: scheme.analyse(loaded)  # noqa: E731
     if replay:
-        run = scheme.replay(loaded, analyse, *replay)
+        run = scheme.replay(loaded, analyse, *replay, plant=args.plant)
         if args.plot:
             from fmcc.outputs import writing
             with writing("--plot", args.plot, "plot", reads) as temporary:
@@ -308,11 +315,11 @@ def _verify(args) -> int:
     if args.samples is None:
         raise Refused("fmcc verify needs --samples N (N ≥ 1), or --replay SEED:INDEX")
     summary = scheme.verify(loaded, analyse, args.samples, args.seed, args.scheduler, args.workers,
-                            args.batch, results, args.resume, args.connect_timeout)
+                            args.batch, results, args.resume, args.connect_timeout, plant=args.plant)
     if args.report:
         from fmcc.report import write_report
-        write_report(scheme.verify_report(loaded, analyse, summary, results), args.report, "--report",
-                     reads)
+        write_report(scheme.verify_report(loaded, analyse, summary, results, plant=args.plant),
+                     args.report, "--report", reads)
     from fmcc.campaign import summary_text
     print(jsonout.dumps(summary, indent=2) if args.json else summary_text(summary))
     if summary["interrupted"]:

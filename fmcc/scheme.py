@@ -128,15 +128,16 @@ class Campaigns(ABC):
 
     @abstractmethod
     def verify(self, loaded, analyse, samples: int, seed: int, scheduler, workers, batch,
-               results, resume: bool, timeout: float) -> dict:
-        """The campaign's statistics."""
+               results, resume: bool, timeout: float, plant: str = "fmcc") -> dict:
+        """The campaign's statistics, its samples run on ``plant`` (one of
+        :attr:`Scheme.plants`)."""
 
     @abstractmethod
-    def replay(self, loaded, analyse, seed: int, index: int) -> SimulationRun:
+    def replay(self, loaded, analyse, seed: int, index: int, plant: str = "fmcc") -> SimulationRun:
         """``fmcc verify --replay SEED:INDEX``: one sample with its trajectory."""
 
     @abstractmethod
-    def verify_report(self, loaded, analyse, summary: dict, results) -> str:
+    def verify_report(self, loaded, analyse, summary: dict, results, plant: str = "fmcc") -> str:
         """``fmcc verify --report``: the campaign's HTML page."""
 
 

@@ -52,11 +52,14 @@
  * docs/mujoco.md): one sample from (q, dq) under current, with the
  * scenario's forces, which that simulator's model does not have: on the
  * motors (external forces on arm coordinates, aTr^T f) and on each free
- * body (3 each, world frame). The host keeps its own state, and starts it
- * again from (q, dq) where they are not what it returned last (a limit
- * drive starting from its snapshot). */
+ * body (3 each, world frame); h_scale is the sample's period over the
+ * sample time (fmcc verify's jitter: 1 without it). The host keeps its own
+ * state, and starts it again from (q, dq) where they are not what it
+ * returned last (a limit drive starting from its snapshot). The host's
+ * model carries the sample's other factors (masses, friction, stiffness:
+ * fmcc verify --plant mujoco); the harness applies the operator's. */
 typedef void (*fmcc_external_plant)(const double *q, const double *dq, const double *current, double t,
-                                    const double *motor_force, const double *body_force,
+                                    double h_scale, const double *motor_force, const double *body_force,
                                     double *q_next, double *dq_next);
 /* the host's plant is in double: so is this build */
 typedef char fmcc_external_plant_is_double[sizeof(real) == sizeof(double) ? 1 : -1];
@@ -100,6 +103,23 @@ static struct {
  * for M <= 512 motors. */
 #define JITTER_CHANNEL (24 * M)
 
+#ifdef FMCC_EXTERNAL_PLANT
+/* The scenario's forces at (q, t) for the host's plant, times the sample's
+ * operator factor (theta's last entry: derive/plant.py, theta_size), as
+ * the spec's plant scales them. */
+static void external_forces(const real *q, real t, real *motor_force, real *body_force)
+{
+    int i;
+    harness_plant_forces(q, t, motor_force, body_force);
+    for (i = 0; i < M; ++i) {
+        motor_force[i] *= plant_theta[THETA - 1];
+    }
+    for (i = 0; i < BODY_FORCES; ++i) {
+        body_force[i] *= plant_theta[THETA - 1];
+    }
+}
+#endif
+
 /* One sample of the plant: the spec's (harness_plant_step), or under
  * FMCC_EXTERNAL_PLANT the host's, with the scenario's forces. */
 static void plant_step(const real *q, const real *dq, const real *current, real t,
@@ -107,8 +127,8 @@ static void plant_step(const real *q, const real *dq, const real *current, real 
 {
 #ifdef FMCC_EXTERNAL_PLANT
     real motor_force[M], body_force[BODY_FORCES];
-    harness_plant_forces(q, t, motor_force, body_force);
-    external_plant(q, dq, current, t, motor_force, body_force, q_next, dq_next);
+    external_forces(q, t, motor_force, body_force);
+    external_plant(q, dq, current, t, plant_h_scale, motor_force, body_force, q_next, dq_next);
 #else
     harness_plant_step(q, dq, current, t, plant_theta, plant_h_scale, q_next, dq_next);
 #endif
@@ -1024,7 +1044,7 @@ static int environment_truth(const real *q, const real *dq, real t, real *tau_en
         return 0;
     }
     external_truth(q, dq, t, tau_env, contact_force, touching);
-    harness_plant_forces(q, t, motor_force, body_force);
+    external_forces(q, t, motor_force, body_force);
     for (i = 0; i < M; ++i) {
         tau_env[i] += motor_force[i];
     }

@@ -41,7 +41,7 @@ def run_from_rest(result, loop, nudge: float, samples: int) -> np.ndarray:
     """The motors' distance from the rest point per sample, in closed loop
     from the rest point with motor A moved by ``nudge``."""
     from fmcc.schemes.function_modes.analysis.closed_loop import Linearisation
-    from fmcc.schemes.function_modes.derive.plant import theta_size
+    from fmcc.schemes.function_modes.constants import theta_size
     linear = Linearisation(result.ir, result.tuning)
     point, M = loop.point, result.ir.M
     state = linear.at_rest(point.P, linear.K_t * point.current, point.role, point.latched)

@@ -57,3 +57,12 @@ RELEASE_SHARE = 0.05
 #: the longest current delay (samples) fmcc verify may draw (docs/verify.md):
 #: the harness's ring buffer of commanded currents
 DELAY_MAX = 10
+
+
+def theta_size(M: int) -> int:
+    """The length of ``plant_step``'s ``theta`` (fmcc verify, docs/verify.md):
+    factors on each motor's true inertia, viscous and Coulomb friction (M
+    each), then on the links' masses, the free bodies' masses, the contacts'
+    and springs' stiffness, and the scenario's forces. All ones: the
+    simulation section's plant."""
+    return 3 * M + 4

@@ -88,37 +88,36 @@ class FunctionModes(Scheme, Campaigns):
 
     def _simulate_on_mujoco(self, loaded, frames, drives: bool) -> SimulationRun:
         """``simulate --plant mujoco``: the generated harness with the
-        generated MuJoCo model as its plant (mujoco_loop.py)."""
-        from fmcc.schemes.function_modes.mujoco.loop import simulate_on_mujoco
-        analysed = self.analyse(loaded)
-        self._require_mujoco(analysed)
-        return simulate_on_mujoco(analysed, frames, drives)
-
-    @staticmethod
-    def _require_mujoco(analysed) -> None:
-        """Refused without the mujoco package; a located error where the spec
-        has no MuJoCo model (mujoco_model.require_model)."""
+        generated MuJoCo model as its plant (mujoco/loop.py); refused
+        without the mujoco package, located where the spec has no model."""
         from fmcc.scheme import require_mujoco
+        from fmcc.schemes.function_modes.mujoco.loop import simulate_on_mujoco
         require_mujoco()
-        from fmcc.errors import SpecError
-        from fmcc.schemes.function_modes.mujoco.model import require_model
-        try:
-            require_model(analysed.ir)
-        except SpecError as error:
-            raise analysed.loaded.locate(error) from None
+        return simulate_on_mujoco(loaded, lambda: self.analyse(loaded), frames, drives)
 
     def verify(self, loaded, analyse, samples, seed, scheduler, workers, batch, results, resume,
-               timeout) -> dict:
+               timeout, plant: str = "fmcc") -> dict:
         from fmcc.schemes.function_modes.verify.campaign import verify
-        return verify(loaded, analyse, samples, seed, scheduler, workers, batch, results, resume, timeout)
+        return verify(loaded, analyse, samples, seed, scheduler, workers, batch, results, resume, timeout,
+                      self._campaign_plant(plant))
 
-    def replay(self, loaded, analyse, seed: int, index: int) -> SimulationRun:
+    def replay(self, loaded, analyse, seed: int, index: int, plant: str = "fmcc") -> SimulationRun:
         from fmcc.schemes.function_modes.verify.campaign import replay
-        return replay(loaded, analyse, seed, index)
+        return replay(loaded, analyse, seed, index, self._campaign_plant(plant))
 
-    def verify_report(self, loaded, analyse, summary: dict, results) -> str:
+    def verify_report(self, loaded, analyse, summary: dict, results, plant: str = "fmcc") -> str:
         from fmcc.schemes.function_modes.verify.campaign import report_page
-        return report_page(loaded, analyse, summary, results)
+        return report_page(loaded, analyse, summary, results, self._campaign_plant(plant))
+
+    @staticmethod
+    def _campaign_plant(plant: str):
+        """A campaign's MuJoCo loop (mujoco/loop.py), or None on fmcc's
+        plant. Handed to verify/, which cannot import it: the loop imports
+        the engines, and through them resolve/, which imports verify/."""
+        if plant != "mujoco":
+            return None
+        from fmcc.schemes.function_modes.mujoco import loop
+        return loop
 
     def bench(self, analysed, files: dict[str, str], steps: int) -> dict:
         from fmcc.schemes.function_modes.bench.cost import bench
@@ -138,7 +137,10 @@ class FunctionModes(Scheme, Campaigns):
     def report_sections(self, analysed, check: dict, plant: str = "fmcc") -> list[str]:
         from fmcc.schemes.function_modes.report.html import sections
         if plant == "mujoco":
-            self._require_mujoco(analysed)
+            from fmcc.scheme import require_mujoco
+            from fmcc.schemes.function_modes.mujoco.loop import require_located_model
+            require_mujoco()
+            require_located_model(analysed.loaded, analysed.ir)
         return sections(analysed, check, plant)
 
 

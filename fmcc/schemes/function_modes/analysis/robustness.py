@@ -41,7 +41,8 @@ import numpy as np
 from fmcc.schemes.function_modes.analysis.closed_loop import (NEUTRAL_RATE, Linearisation, LoopParts,
                                                               RestPoint, loop_parts, sampled_loop)
 from fmcc.schemes.function_modes.analysis.margins import InputMargins, input_margins
-from fmcc.schemes.function_modes.derive.plant import plant_dynamics, theta_size
+from fmcc.schemes.function_modes.constants import theta_size
+from fmcc.schemes.function_modes.derive.plant import plant_dynamics
 from fmcc.spec.numeric import NumericalFailure
 
 #: the ratio grid: from 1 outwards by this factor, up to RATIO_RANGE (and

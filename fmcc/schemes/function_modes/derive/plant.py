@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from fmcc.schemes.function_modes.constants import theta_size
 from fmcc.schemes.function_modes.contacts import contact_names, surface_bodies, surface_pairs
 from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.spec import expr
@@ -80,15 +81,6 @@ def _angular_jacobian(ir: SystemIR, vTr: np.ndarray, link, env: dict) -> ca.SX:
         row = ca.DM(vTr[ir.v_names.index(name)]).T
         J_w += ca.mtimes(_vector(axis, env), row)
     return J_w
-
-
-def theta_size(M: int) -> int:
-    """The length of ``plant_step``'s ``theta`` (fmcc verify, docs/verify.md):
-    factors on each motor's true inertia, viscous and Coulomb friction (M
-    each), then on the links' masses, the free bodies' masses, the contacts'
-    and springs' stiffness, and the scenario's forces. All ones: the
-    simulation section's plant."""
-    return 3 * M + 4
 
 
 def link_dynamics(ir: SystemIR, q: ca.SX, dq: ca.SX, env: dict,

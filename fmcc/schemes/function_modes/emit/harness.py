@@ -19,7 +19,7 @@ from fmcc.schemes.function_modes.constants import (CHECK_KINDS, DELAY_MAX, DRIVE
                                                    DRIVE_MAX_RAMP, DRIVE_RAMP, RELEASE_SHARE,
                                                    RELEASE_TIME_CONSTANTS, SEGMENT_KINDS)
 from fmcc.schemes.function_modes.contacts import contact_names, relied_contacts
-from fmcc.schemes.function_modes.derive.plant import theta_size
+from fmcc.schemes.function_modes.constants import theta_size
 from fmcc.schemes.function_modes.emit.controller import ControllerSizes
 from fmcc.schemes.function_modes.kinds import KINDS
 

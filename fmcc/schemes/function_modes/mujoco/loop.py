@@ -46,13 +46,15 @@ FRAME_SIZE = (480, 640)
 GL = "egl"
 
 
-def plant_plan(ir, directory: Path, trajectory: Path, figures: Path, frames: Path | None,
+def plant_plan(ir, directory: Path, trajectory: Path | None, figures: Path | None, frames: Path | None,
                drives: bool) -> dict:
-    """What the child needs, from the IR (the child does not analyse the spec)."""
+    """What the child needs, from the IR (the child does not analyse the
+    spec); where it writes the trajectory, MuJoCo's figures and the frames
+    (None: not written)."""
     from fmcc.codegen.render import prefix_of
-    from fmcc.schemes.function_modes.resolve.chain import own_joints
+    from fmcc.schemes.function_modes.constants import theta_size
     from fmcc.schemes.function_modes.contacts import surface_bodies, surface_pairs
-    from fmcc.schemes.function_modes.mujoco.model import MUJOCO_SUBSTEPS, motor_joints
+    from fmcc.schemes.function_modes.mujoco.joints import MUJOCO_SUBSTEPS, motor_joints, own_joints
     sim = ir.simulation
     coupled = [{"joint": f"{j.name}_{c.arm}", "coupling": list(j.coupling), "offset": j.offset}
                for c in ir.chains for j in c.joints if j.type != "fixed"]
@@ -61,7 +63,7 @@ def plant_plan(ir, directory: Path, trajectory: Path, figures: Path, frames: Pat
     return {
         "library": str(directory / f"lib{prefix_of(ir.name)}_harness.so"),
         "model": str(directory / f"{ir.name}.xml"), "name": ir.name,
-        "M": ir.M, "plant_size": sim.plant_size, "substeps": MUJOCO_SUBSTEPS,
+        "M": ir.M, "plant_size": sim.plant_size, "substeps": MUJOCO_SUBSTEPS, "theta_size": theta_size(ir.M),
         "sample_time": ir.sample_time,
         "motors": [name for name, _ in motor_joints(ir)],
         "coupled": [c for c in coupled if c["joint"] not in own],
@@ -75,7 +77,7 @@ def plant_plan(ir, directory: Path, trajectory: Path, figures: Path, frames: Pat
         "grasp_from": min(grasp) if grasp else None,
         "switches": [[t, ir.roles[r].name] for t, r in sim.role_schedule],
         "duration": sim.duration,
-        "trajectory": str(trajectory), "figures": str(figures),
+        "trajectory": str(trajectory) if trajectory else None, "figures": str(figures) if figures else None,
         "frames": str(frames) if frames else None, "drives": drives,
     }
 
@@ -90,251 +92,54 @@ def _rotation_vector(quat: np.ndarray) -> np.ndarray:
 
 
 class MujocoPlant:
-    """The callback's state: MuJoCo's model and data and the measurements."""
+    """MuJoCo's model and data, and the C plant that steps them
+    (:mod:`~fmcc.schemes.function_modes.mujoco.native`): Python looks up
+    every address by name; the C does each sample and its measurements."""
 
-    def __init__(self, plan: dict):
+    def __init__(self, plan: dict, library: Path):
         import mujoco
-        self.mj = mujoco
+        from fmcc.schemes.function_modes.mujoco.native import NativePlant
         self.plan = plan
         self.model = mujoco.MjModel.from_xml_path(plan["model"])
         self.data = mujoco.MjData(self.model)
-        joint = lambda name: self.model.joint(name)  # noqa: E731
-        self.motor_q = np.array([joint(n).qposadr[0] for n in plan["motors"]])
-        self.motor_v = np.array([joint(n).dofadr[0] for n in plan["motors"]])
-        self.coupled = [(joint(c["joint"]).qposadr[0], joint(c["joint"]).dofadr[0],
-                         np.array(c["coupling"]), c["offset"]) for c in plan["coupled"]]
+        model = self.model
+        joint = model.joint
         self.bodies = []
         for b in plan["bodies"]:
-            body_id = self.model.body(b["name"]).id
-            first = self.model.body_jntadr[body_id]
-            self.bodies.append((body_id, self.model.jnt_qposadr[first], self.model.jnt_dofadr[first],
-                                b["rotates"]))
-        self.M, self.n = plan["M"], plan["plant_size"]
-        self.last: tuple[bytes, bytes] | None = None
-        self.pads = [(self.model.geom(p["pad"]).id, self.model.geom(p["body"]).id,
-                      self.model.body(p["body"]).id) for p in plan["pads"]]
-        self.grasp_from = plan["grasp_from"]
-        self.surfaces = [(self.model.geom(p["pad"]).id, self.model.geom(p["geom"]).id)
-                         for p in plan["surfaces"]]
-        #: the truth's spring tendons (id, one-sided) and the contact rows' types
-        self.springs = [(self.model.tendon(sp["tendon"]).id, sp["one_sided"]) for sp in plan["springs"]]
-        self.contact_rows = (mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS,
-                             mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL,
-                             mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC)
-        #: per surface contact: MuJoCo's normal force, summed (and counted)
-        #: over the scenario's last quarter, and its largest
-        self.surface_force = [[0.0, 0, 0.0] for _ in self.surfaces]
-        self.reference: list | None = None
-        self.slip = [0.0] * len(self.pads)
-        self.normal = [np.zeros(3) for _ in self.pads]   # the last contact normal, world frame
-        self.force = [[0.0, 0.0] for _ in self.pads]   # sum and count of normal forces after the grasp
-        self.untouched = 0            # samples after the grasp with a pad off the object
-        self.dropped = 0              # samples after the grasp with no pad on it
-        self.lowest = math.inf
-        self.samples = 0
-        self.scenario_done = False
-        self.switches = list(plan["switches"])
-        self.snapshots: list[tuple[str, float, np.ndarray]] = []
-        self.steps = int(round(plan["duration"] / plan["sample_time"]))
-        self.calls = 0
-        self.resets = 0
+            body_id = model.body(b["name"]).id
+            first = model.body_jntadr[body_id]
+            self.bodies.append((body_id, model.jnt_qposadr[first], model.jnt_dofadr[first], b["rotates"]))
+        M = plan["M"]
+        addresses = {
+            "motor_qpos": [joint(n).qposadr[0] for n in plan["motors"]],
+            "motor_dof": [joint(n).dofadr[0] for n in plan["motors"]],
+            "coupled_qpos": [joint(c["joint"]).qposadr[0] for c in plan["coupled"]],
+            "coupled_dof": [joint(c["joint"]).dofadr[0] for c in plan["coupled"]],
+            "coupling": np.array([c["coupling"] for c in plan["coupled"]]).reshape(-1, M),
+            "coupled_offset": [c["offset"] for c in plan["coupled"]],
+            "body_id": [b[0] for b in self.bodies], "body_qpos": [b[1] for b in self.bodies],
+            "body_dof": [b[2] for b in self.bodies], "body_rotates": [int(b[3]) for b in self.bodies],
+            "pad_geom": [model.geom(p["pad"]).id for p in plan["pads"]],
+            "pad_object_geom": [model.geom(p["body"]).id for p in plan["pads"]],
+            "pad_object_body": [model.body(p["body"]).id for p in plan["pads"]],
+            "surface_geom": [model.geom(p["pad"]).id for p in plan["surfaces"]],
+            "surface_other": [model.geom(p["geom"]).id for p in plan["surfaces"]],
+            "spring_tendon": [model.tendon(sp["tendon"]).id for sp in plan["springs"]],
+            "spring_one_sided": [int(sp["one_sided"]) for sp in plan["springs"]],
+            "switch_time": [t for t, _ in plan["switches"]],
+        }
+        sizes = {"motors": M, "plant_size": plan["plant_size"], "substeps": plan["substeps"],
+                 "steps": int(round(plan["duration"] / plan["sample_time"])), "scenario_done": 0,
+                 "sample_time": plan["sample_time"], "duration": plan["duration"],
+                 "grasp_from": math.nan if plan["grasp_from"] is None else plan["grasp_from"]}
+        self.native = NativePlant(library, self.model, self.data, sizes, addresses)
 
-    # the state -------------------------------------------------------------
-    def reset(self, q: np.ndarray, dq: np.ndarray) -> None:
-        """MuJoCo's state from fmcc's plant coordinates (module docstring)."""
-        d = self.data
-        d.qpos[:] = self.model.qpos0
-        d.qvel[:] = 0
-        d.qpos[self.motor_q] = q[:self.M]
-        d.qvel[self.motor_v] = dq[:self.M]
-        for qadr, vadr, coupling, offset in self.coupled:
-            d.qpos[qadr] = coupling @ q[:self.M] + offset
-            d.qvel[vadr] = coupling @ dq[:self.M]
-        k = self.M
-        for _, qadr, vadr, rotates in self.bodies:
-            d.qpos[qadr:qadr + 3] = q[k:k + 3]
-            d.qvel[vadr:vadr + 3] = dq[k:k + 3]
-            if rotates:
-                quat = np.zeros(4)
-                self.mj.mju_axisAngle2Quat(quat, q[k + 3:k + 6] / max(np.linalg.norm(q[k + 3:k + 6]), 1e-300),
-                                           float(np.linalg.norm(q[k + 3:k + 6])))
-                d.qpos[qadr + 3:qadr + 7] = quat
-                R = np.zeros(9)
-                self.mj.mju_quat2Mat(R, quat)
-                d.qvel[vadr + 3:vadr + 6] = R.reshape(3, 3).T @ dq[k + 3:k + 6]
-                k += 6
-            else:
-                k += 3
-        d.act[:] = 0
-        d.qacc_warmstart[:] = 0
-        self.mj.mj_forward(self.model, d)
-        self.resets += 1
-
-    def read(self, q_next: np.ndarray, dq_next: np.ndarray) -> None:
-        d = self.data
-        q_next[:self.M] = d.qpos[self.motor_q]
-        dq_next[:self.M] = d.qvel[self.motor_v]
-        k = self.M
-        for body_id, qadr, vadr, rotates in self.bodies:
-            q_next[k:k + 3] = d.qpos[qadr:qadr + 3]
-            dq_next[k:k + 3] = d.qvel[vadr:vadr + 3]
-            if rotates:
-                q_next[k + 3:k + 6] = _rotation_vector(d.qpos[qadr + 3:qadr + 7])
-                dq_next[k + 3:k + 6] = d.xmat[body_id].reshape(3, 3) @ d.qvel[vadr + 3:vadr + 6]
-                k += 6
-            else:
-                k += 3
-
-    # one sample --------------------------------------------------------------
-    def __call__(self, q_p, dq_p, current_p, t, motor_p, body_p, q_next_p, dq_next_p) -> None:
-        M, n = self.M, self.n
-        q = np.ctypeslib.as_array(q_p, shape=(n,))
-        dq = np.ctypeslib.as_array(dq_p, shape=(n,))
-        if self.last is None or self.last != (q.tobytes(), dq.tobytes()):
-            self.reset(q, dq)
-        d = self.data
-        d.ctrl[:] = np.ctypeslib.as_array(current_p, shape=(M,))
-        d.qfrc_applied[:] = 0
-        d.qfrc_applied[self.motor_v] = np.ctypeslib.as_array(motor_p, shape=(M,))
-        body_force = np.ctypeslib.as_array(body_p, shape=(max(3 * len(self.bodies), 1),))
-        for b, (body_id, _, _, _) in enumerate(self.bodies):
-            d.xfrc_applied[body_id, :3] = body_force[3 * b:3 * b + 3]
-        for _ in range(self.plan["substeps"]):
-            self.mj.mj_step(self.model, d)
-        q_next = np.ctypeslib.as_array(q_next_p, shape=(n,))
-        dq_next = np.ctypeslib.as_array(dq_next_p, shape=(n,))
-        self.read(q_next, dq_next)
-        self.last = (q_next.tobytes(), dq_next.tobytes())
-        self.calls += 1
-        if not self.scenario_done:
-            self.measure(t + self.plan["sample_time"])
-            if self.calls >= self.steps:
-                self.scenario_done = True
-
-    def truth(self, q_p, dq_p, t, tau_p, force_p, touching_p) -> None:
-        """MuJoCo's truth at (q, dq) for the harness's checks (issue 28,
-        fmcc_set_plant_truth): the generalized force of its contacts and of
-        the springs' tendons on the motors (the coupled joints' share through
-        their couplings: the virtual work of the motors' speeds), and per
-        contact of contacts.py's ``contact_names`` its force and whether it
-        touches. The harness adds the scenario's forces, which it applies.
-        ``mj_forward`` at the state makes the constraint forces the state's
-        own; it reads the state only, so the run stays the same."""
-        M, n, mj = self.M, self.n, self.mj
-        q = np.ctypeslib.as_array(q_p, shape=(n,))
-        dq = np.ctypeslib.as_array(dq_p, shape=(n,))
-        m, d = self.model, self.data
-        if self.last is None or self.last != (q.tobytes(), dq.tobytes()):
-            self.reset(q, dq)
-            self.last = (q.tobytes(), dq.tobytes())
-        else:
-            mj.mj_forward(m, d)
-        rows = np.isin(d.efc_type, self.contact_rows)
-        spring_ids = {tendon for tendon, one_sided in self.springs if one_sided}
-        rows |= (d.efc_type == mj.mjtConstraint.mjCNSTR_LIMIT_TENDON) & np.isin(d.efc_id, list(spring_ids))
-        qfrc = np.zeros(m.nv)
-        if d.nefc:
-            mj.mj_mulJacTVec(m, d, qfrc, np.where(rows, d.efc_force, 0.0))
-        forces, touching = [], []
-        for tendon, one_sided in self.springs:
-            if one_sided:
-                on = (d.efc_type == mj.mjtConstraint.mjCNSTR_LIMIT_TENDON) & (d.efc_id == tendon)
-                push = float(d.efc_force[on].sum())
-                touching.append(1.0 if d.ten_length[tendon] < m.tendon_range[tendon, 0] else 0.0)
-            else:
-                push = float(m.tendon_stiffness[tendon] * (m.tendon_lengthspring[tendon, 0] - d.ten_length[tendon])
-                             - m.tendon_damping[tendon] * d.ten_velocity[tendon])
-                qfrc += push * self._tendon_jacobian(tendon)
-                touching.append(1.0)
-            forces.append(push)
-        pairs = ([(pad, body) for pad, body, _ in self.pads] + self.surfaces)
-        world = [np.zeros(3) for _ in pairs]
-        normal = [0.0] * len(pairs)
-        touches = [False] * len(pairs)
-        wrench = np.zeros(6)
-        for i in range(d.ncon):
-            contact = d.contact[i]
-            for k, pair in enumerate(pairs):
-                if {contact.geom1, contact.geom2} == set(pair):
-                    mj.mj_contactForce(m, d, i, wrench)
-                    world[k] += contact.frame.reshape(3, 3).T @ wrench[:3]
-                    normal[k] += wrench[0]
-                    touches[k] = touches[k] or contact.dist < 0 or wrench[0] > 0
-        forces += [float(np.linalg.norm(f)) for f in world[:len(self.pads)]] + normal[len(self.pads):]
-        touching += [1.0 if on else 0.0 for on in touches]
-        tau = qfrc[self.motor_v].copy()
-        for _, vadr, coupling, _ in self.coupled:
-            tau += coupling * qfrc[vadr]
-        np.ctypeslib.as_array(tau_p, shape=(M,))[:] = tau
-        if forces:
-            np.ctypeslib.as_array(force_p, shape=(len(forces),))[:] = forces
-            np.ctypeslib.as_array(touching_p, shape=(len(forces),))[:] = touching
-
-    def _tendon_jacobian(self, tendon: int) -> np.ndarray:
-        """The tendon's row of ∂L/∂q over the dofs (MuJoCo keeps ``ten_J``
-        sparse: the model's rownnz, rowadr and colind place its entries)."""
-        m, row = self.model, np.zeros(self.model.nv)
-        start, count = m.ten_J_rowadr[tendon], m.ten_J_rownnz[tendon]
-        row[m.ten_J_colind[start:start + count]] = self.data.ten_J[start:start + count]
-        return row
-
-    def measure(self, t: float) -> None:
-        """The scenario's MuJoCo figures (the drives that follow are not measured)."""
-        d = self.data
-        while self.switches and t >= self.switches[0][0]:
-            self.snapshots.append((self.switches[0][1], t, d.qpos.copy()))
-            self.switches.pop(0)
-        for body_id, qadr, _, _ in self.bodies:
-            self.lowest = min(self.lowest, float(d.qpos[qadr + 2]))
-        if self.surfaces:
-            self._measure_surfaces(t)
-        if not self.pads or self.grasp_from is None or t < self.grasp_from:
-            return
-        touching = [0.0] * len(self.pads)
-        wrench = np.zeros(6)
-        for i in range(d.ncon):
-            contact = d.contact[i]
-            for k, (pad, obj, _) in enumerate(self.pads):
-                if {contact.geom1, contact.geom2} == {pad, obj}:
-                    self.mj.mj_contactForce(self.model, d, i, wrench)
-                    touching[k] += wrench[0]
-                    self.normal[k] = contact.frame[:3].copy()
-        local, normals = [], []
-        for k, (pad, _, body) in enumerate(self.pads):
-            R, p = d.xmat[body].reshape(3, 3), d.xpos[body]
-            local.append(R.T @ (d.geom_xpos[pad] - p))
-            normals.append(R.T @ self.normal[k])
-        if self.reference is None:
-            self.reference = local
-        for k in range(len(self.pads)):
-            # slip is along the surface: a pad pressed deeper is not slipping
-            moved = local[k] - self.reference[k]
-            moved -= (moved @ normals[k]) * normals[k]
-            self.slip[k] = max(self.slip[k], float(np.linalg.norm(moved)))
-            self.force[k][0] += touching[k]
-            self.force[k][1] += 1
-        self.untouched += any(f <= 0 for f in touching)
-        self.dropped += all(f <= 0 for f in touching)
-        self.samples += 1
-
-    def _measure_surfaces(self, t: float) -> None:
-        """MuJoCo's own normal force on each surface contact (the harness's
-        truth is fmcc's model of it at MuJoCo's state: docs/mujoco.md)."""
-        d = self.data
-        wrench = np.zeros(6)
-        pushed = [0.0] * len(self.surfaces)
-        for i in range(d.ncon):
-            contact = d.contact[i]
-            for k, (pad, geom) in enumerate(self.surfaces):
-                if {contact.geom1, contact.geom2} == {pad, geom}:
-                    self.mj.mj_contactForce(self.model, d, i, wrench)
-                    pushed[k] += wrench[0]
-        for k, force in enumerate(pushed):
-            record = self.surface_force[k]
-            record[2] = max(record[2], force)
-            if t >= 0.75 * self.plan["duration"]:
-                record[0] += force
-                record[1] += 1
+    @property
+    def snapshots(self) -> list[tuple[str, float, np.ndarray]]:
+        """(role, time, qpos) at each role switch the scenario reached."""
+        arrays, nq = self.native.arrays, self.model.nq
+        return [(role, float(arrays["snapshot_time"][k]), arrays["snapshots"][k * nq:(k + 1) * nq].copy())
+                for k, (_, role) in enumerate(self.plan["switches"][:self.native.plan.snapshots_taken])]
 
     def figures(self) -> dict:
         import mujoco
@@ -343,20 +148,25 @@ class MujocoPlant:
             final[b["name"]] = {"position": self.data.qpos[qadr:qadr + 3].tolist()}
             if rotates:
                 final[b["name"]]["rotation_vector"] = _rotation_vector(self.data.qpos[qadr + 3:qadr + 7]).tolist()
+        plan, arrays = self.native.plan, self.native.arrays
+        pads = [p["pad"] for p in self.plan["pads"]]
+        slip = arrays["slip"][:len(pads)].tolist()
+        forces = zip(arrays["pad_force_sum"], arrays["pad_force_samples"])
+        surfaces = arrays["surface_force"].reshape(-1, 3)
         return {
             "mujoco_version": mujoco.__version__, "timestep": float(self.model.opt.timestep),
             "substeps": self.plan["substeps"], "integrator": "implicitfast",
-            "grasp_from": self.grasp_from,
-            "largest_slip": max(self.slip) if self.slip else None,
-            "slip_per_pad": dict(zip([p["pad"] for p in self.plan["pads"]], self.slip)),
-            "mean_normal_force": {p["pad"]: (f[0] / f[1] if f[1] else None)
-                                  for p, f in zip(self.plan["pads"], self.force)},
-            "samples_with_a_pad_off": self.untouched, "samples_dropped": self.dropped,
-            "samples_held": self.samples, "lowest_body_height": self.lowest if self.bodies else None,
-            "final_pose": final, "state_resets": self.resets,
-            "surface_normal_force": {p["name"]: {"mean_last_quarter": f[0] / f[1] if f[1] else None,
-                                                 "largest": f[2]}
-                                     for p, f in zip(self.plan["surfaces"], self.surface_force)},
+            "grasp_from": self.plan["grasp_from"],
+            "largest_slip": max(slip) if slip else None,
+            "slip_per_pad": dict(zip(pads, slip)),
+            "mean_normal_force": {pad: (float(total / count) if count else None)
+                                  for pad, (total, count) in zip(pads, forces)},
+            "samples_with_a_pad_off": plan.untouched, "samples_dropped": plan.dropped,
+            "samples_held": plan.held, "lowest_body_height": plan.lowest if self.bodies else None,
+            "final_pose": final, "state_resets": plan.resets,
+            "surface_normal_force": {p["name"]: {"mean_last_quarter": float(f[0] / f[1]) if f[1] else None,
+                                                 "largest": float(f[2])}
+                                     for p, f in zip(self.plan["surfaces"], surfaces)},
         }
 
 
@@ -400,33 +210,95 @@ def render_frames(plant: MujocoPlant, directory: Path) -> list[str]:
     return names
 
 
-def child(plan_file: str) -> int:
-    """Run the harness with MuJoCo as its plant (the child process)."""
-    plan = json.loads(Path(plan_file).read_text())
-    plant = MujocoPlant(plan)
+def perturb_model(model, plan: dict, theta: list[float]) -> None:
+    """A sample's factors (``theta``, fmcc verify's: derive/plant.py,
+    theta_size) on MuJoCo's model, as fmcc's plant takes them
+    (docs/mujoco.md, "Campaigns on MuJoCo"): per motor its inertia (the
+    joint's armature, or its rotor's inertia), viscous and Coulomb friction
+    (the joint's damping and frictionloss); the links' masses and
+    inertias; the free bodies' (their contacts' solref kept in N/m and
+    N·s/m, since MuJoCo's is per unit of the object's mass); and every
+    contact's and spring's stiffness. The operator factor, theta's last, is
+    the harness's (it scales the forces it hands the plant). Where every
+    factor is 1 the model is left as compiled."""
+    import mujoco
+    M = plan["M"]
+    inertia, viscous, coulomb = theta[:M], theta[M:2 * M], theta[2 * M:3 * M]
+    link_f, body_f, stiffness_f = theta[3 * M:3 * M + 3]
+    if all(v == 1.0 for v in theta[:3 * M + 3]):
+        return
+    for r, name in enumerate(plan["motors"]):
+        dof = model.joint(name).dofadr[0]
+        model.dof_armature[dof] *= inertia[r]
+        model.dof_damping[dof] *= viscous[r]
+        model.dof_frictionloss[dof] *= coulomb[r]
+        if name.startswith("rotor_"):   # a rotor body of its own carries the motor's inertia
+            model.body_inertia[model.joint(name).bodyid[0]] *= inertia[r]
+    free = {model.body(b["name"]).id for b in plan["bodies"]}
+    rotors = {model.joint(name).bodyid[0] for name in plan["motors"] if name.startswith("rotor_")}
+    for body in range(1, model.nbody):
+        factor = body_f if body in free else 1.0 if body in rotors else link_f
+        model.body_mass[body] *= factor
+        model.body_inertia[body] *= factor
+    for k in range(model.npair):
+        bodies = {model.geom_bodyid[model.pair_geom1[k]], model.geom_bodyid[model.pair_geom2[k]]}
+        model.pair_solref[k, 0] *= stiffness_f / (body_f if bodies & free else 1.0)
+        model.pair_solref[k, 1] /= body_f if bodies & free else 1.0
+    for spring in plan["springs"]:
+        tendon = model.tendon(spring["tendon"]).id
+        if spring["one_sided"]:
+            model.tendon_solref_lim[tendon, 0] *= stiffness_f
+        else:
+            model.tendon_stiffness[tendon] *= stiffness_f
+    data = mujoco.MjData(model)
+    mujoco.mj_setConst(model, data)   # the constants MuJoCo derives from masses (invweight0, ...)
+
+
+def held_line(held: dict) -> str:
+    """MuJoCo's own verdict on the object as a harness check line (so that
+    a campaign's sample counts it: verify/campaign.py, parse_output)."""
+    return f"{'PASS' if held['passed'] else 'FAIL'} object held on MuJoCo: {held['detail']}"
+
+
+def child(arguments: list[str]) -> int:
+    """Run the harness with MuJoCo as its plant (the child process):
+    ``PLAN`` runs the scenario (and the drives where the plan asks);
+    ``PLAN --sample FILE ARGUMENTS…`` runs one sample of fmcc verify, the
+    model perturbed by its factors (:func:`perturb_model`), and prints
+    MuJoCo's verdict on the object after the harness's lines. The plan's
+    relative paths are its folder's (a campaign's worker's copy)."""
+    plan_file = Path(arguments[0])
+    plan = json.loads(plan_file.read_text())
+    for key in ("library", "model", "plant_library", "trajectory", "figures", "frames"):
+        if plan.get(key):
+            plan[key] = str(plan_file.parent / plan[key])
+    sample = arguments[1:] if arguments[1:2] == ["--sample"] else None
+    plant = MujocoPlant(plan, Path(plan["plant_library"]))
+    if sample:
+        perturb_model(plant.model, plan, [float(v) for v in sample[2:2 + plan["theta_size"]]])
     library = ctypes.CDLL(plan["library"])
-    double_p = ctypes.POINTER(ctypes.c_double)
-    callback_type = ctypes.CFUNCTYPE(None, double_p, double_p, double_p, ctypes.c_double, double_p,
-                                     double_p, double_p, double_p)
-    callback = callback_type(plant)
-    library.fmcc_set_plant(callback)
-    truth_type = ctypes.CFUNCTYPE(None, double_p, double_p, ctypes.c_double, double_p, double_p, double_p)
-    truth = truth_type(plant.truth)
-    library.fmcc_set_plant_truth(truth)
-    args = [b"harness", b"--trajectory", plan["trajectory"].encode()]
-    argv = (ctypes.c_char_p * len(args))(*args)
+    library.fmcc_set_plant(plant.native.step)
+    library.fmcc_set_plant_truth(plant.native.truth)
     library.fmcc_harness_main.restype = ctypes.c_int
-    status = library.fmcc_harness_main(len(args), argv)
-    if plan["drives"]:
-        args = [b"harness", b"--drives"]
-        argv = (ctypes.c_char_p * len(args))(*args)
-        plant.scenario_done = True
-        status = library.fmcc_harness_main(len(args), argv) or status
+
+    def harness(*words: str) -> int:
+        args = [b"harness", *(w.encode() for w in words)]
+        return library.fmcc_harness_main(len(args), (ctypes.c_char_p * len(args))(*args))
+
+    status = harness(*sample) if sample else harness("--trajectory", plan["trajectory"])
+    if plan["drives"] and not sample:
+        plant.native.plan.scenario_done = 1
+        status = harness("--drives") or status
     ctypes.CDLL(None).fflush(None)
     figures = plant.figures()
-    if plan["frames"]:
+    if sample and plan["pads"]:
+        held = _held(figures)
+        print(held_line(held), flush=True)
+        status = status or (0 if held["passed"] else 1)
+    if plan.get("frames"):
         figures["frames"] = render_frames(plant, Path(plan["frames"]))
-    Path(plan["figures"]).write_text(json.dumps(figures))
+    if plan.get("figures"):
+        Path(plan["figures"]).write_text(json.dumps(figures))
     return status
 
 
@@ -451,21 +323,73 @@ def harness_library(entry: Path, name: str) -> Path:
     return library
 
 
-def simulate_on_mujoco(analysed, frames: Path | None = None, drives: bool = False):
+def prepared_entry(loaded, analyse) -> tuple:
+    """The spec's cache entry made ready for MuJoCo: ``(ir, entry, harness
+    library, C plant)``. ``analyse()`` gives the analysed spec, called only
+    where the cache has no entry (or to locate why the spec has no model):
+    a warm run reads the IR from the entry's figure plan."""
+    from fmcc.engine import cached_harness
+    from fmcc.errors import EngineError
+    from fmcc.schemes.function_modes.engines.c import entry_of
+    from fmcc.schemes.function_modes.mujoco.native import plant_library
+
+    def compile_entry():
+        analysed = analyse()
+        require_located_model(loaded, analysed.ir)
+        return entry_of(analysed)
+
+    harness, figure_plan = cached_harness(loaded.path, loaded.overrides, compile_entry)
+    ir, entry = figure_plan.plan, harness.parent
+    if not (entry / f"{ir.name}.xml").is_file():
+        # compile left the model out (NAME.mujoco-unavailable.txt): the
+        # analysis says why, at the spec's node
+        require_located_model(loaded, analyse().ir)
+        raise EngineError(f"{entry}: the cache entry has no {ir.name}.xml")
+    return ir, entry, harness_library(entry, ir.name), plant_library(entry)
+
+
+def sample_program(loaded, analyse):
+    """``fmcc verify --plant mujoco``'s program for the workers
+    (:class:`fmcc.campaign.Program`): the harness library, the C plant, the
+    model and the plan, run by the child of :func:`child`; and the IR."""
+    from fmcc.campaign import Program
+    ir, entry, library, native = prepared_entry(loaded, analyse)
+    model = entry / f"{ir.name}.xml"
+    plan = plant_plan(ir, entry, None, None, None, False)
+    plan.update(library=library.name, model=model.name, plant_library=native.name)
+    files = tuple((path.name, path.read_bytes()) for path in (library, native, model))
+    files += (("plan.json", json.dumps(plan).encode()),)
+    return Program(files, ("{python}", "-m", __name__, "{dir}/plan.json")), ir
+
+
+def run_sample(loaded, analyse, arguments: list[str], trajectory: Path) -> tuple:
+    """One sample of a MuJoCo campaign here (``--replay``): the child's
+    completed process (its harness's lines and MuJoCo's verdict), MuJoCo's
+    figures, and the IR; the trajectory is written to ``trajectory``."""
+    import tempfile
+    ir, entry, library, native = prepared_entry(loaded, analyse)
+    with tempfile.TemporaryDirectory(prefix="fmcc-mujoco-") as scratch:
+        scratch = Path(scratch)
+        plan = plant_plan(ir, entry, None, scratch / "figures.json", None, False)
+        plan["plant_library"] = str(native)
+        done = run_child(plan, scratch / "plan.json", ["--sample", str(trajectory), *arguments])
+        figures = json.loads((scratch / "figures.json").read_text()) if (scratch / "figures.json").exists() else {}
+    return done, figures, ir
+
+
+def simulate_on_mujoco(loaded, analyse, frames: Path | None = None, drives: bool = False):
     """``fmcc simulate SPEC --plant mujoco``: the scenario (and with
     ``drives`` the limit drives) of the generated harness with MuJoCo as
     its plant; the figures are those of fmcc's own plant, measured on the
-    harness's trajectory, with MuJoCo's under ``mujoco``."""
+    harness's trajectory, with MuJoCo's under ``mujoco``. ``analyse()``
+    as :func:`prepared_entry` takes it."""
     import tempfile
-    from fmcc.engine import cached_harness
+    from fmcc.errors import EngineError
     from fmcc.scheme import SimulationRun
-    from fmcc.schemes.function_modes.engines.c import entry_of, trajectory_of
+    from fmcc.schemes.function_modes.engines.c import trajectory_of
     from fmcc.schemes.function_modes.engines.measure import simulation_run
     from fmcc.trajectory import read_trajectory
-    loaded, ir = analysed.loaded, analysed.ir
-    harness, _ = cached_harness(loaded.path, loaded.overrides, lambda: entry_of(analysed))
-    entry = harness.parent
-    harness_library(entry, ir.name)
+    ir, entry, _, native = prepared_entry(loaded, analyse)
     if frames:   # made (or recognised) before the run, by its absolute path for the child
         from fmcc.outputs import frames_folder
         frames = frames_folder("--frames", frames)
@@ -473,9 +397,9 @@ def simulate_on_mujoco(analysed, frames: Path | None = None, drives: bool = Fals
         scratch = Path(scratch)
         plan = plant_plan(ir, entry, scratch / "trajectory", scratch / "figures.json",
                           Path(frames) if frames else None, drives)
+        plan["plant_library"] = str(native)
         done = run_child(plan, scratch / "plan.json")
         if done.returncode not in (0, 1) or not (scratch / "figures.json").exists():
-            from fmcc.errors import EngineError
             last = ([l for l in done.stderr.splitlines() if l.strip()] or ["no output"])[-1]
             raise EngineError(f"{entry}: the MuJoCo loop failed (exit {done.returncode}): {last}")
         run = simulation_run(ir, trajectory_of(ir, read_trajectory(scratch / "trajectory")),
@@ -495,6 +419,17 @@ def simulate_on_mujoco(analysed, frames: Path | None = None, drives: bool = Fals
                       + (f"; limit drives: {summaries[1]}" if drives else ""),
                       *[l for l in lines if l.startswith("FAIL")], _mujoco_text(measured, held)])
     return SimulationRun(figures, passed, text)
+
+
+def require_located_model(loaded, ir) -> None:
+    """A located error where the spec has no MuJoCo model (model.py's
+    require_model), at the spec's node."""
+    from fmcc.errors import SpecError
+    from fmcc.schemes.function_modes.mujoco.model import require_model
+    try:
+        require_model(ir)
+    except SpecError as error:
+        raise loaded.locate(error) from None
 
 
 def _held(measured: dict) -> dict:
@@ -532,14 +467,14 @@ def _mujoco_text(measured: dict, held: dict) -> str:
     return "\n".join(lines)
 
 
-def run_child(plan: dict, plan_file: Path) -> subprocess.CompletedProcess:
+def run_child(plan: dict, plan_file: Path, arguments: list[str] = ()) -> subprocess.CompletedProcess:
     """The child process of :func:`child`, its output captured."""
     plan_file.write_text(json.dumps(plan))
     env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", GL),
                PYOPENGL_PLATFORM=os.environ.get("PYOPENGL_PLATFORM", GL))
-    return subprocess.run([sys.executable, "-m", __name__, str(plan_file)], capture_output=True,
+    return subprocess.run([sys.executable, "-m", __name__, str(plan_file), *arguments], capture_output=True,
                           text=True, env=env)
 
 
 if __name__ == "__main__":
-    sys.exit(child(sys.argv[1]))
+    sys.exit(child(sys.argv[1:]))

@@ -60,7 +60,8 @@ import sympy as sp
 from fmcc.errors import SpecError
 from fmcc.schemes.function_modes.contacts import surface_bodies, surface_pairs
 from fmcc.schemes.function_modes.derive.plant import arm_coordinates, link_dynamics, surface_distance
-from fmcc.schemes.function_modes.resolve.chain import motor_ratio, own_joints, virtual_symbols
+from fmcc.schemes.function_modes.mujoco.joints import MUJOCO_SUBSTEPS, motor_joints, own_joints
+from fmcc.schemes.function_modes.resolve.chain import motor_ratio, virtual_symbols
 from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.spec import expr
 
@@ -68,8 +69,6 @@ from fmcc.spec import expr
 PAD_RADIUS = 0.01
 #: a rotor coupling's time constant, in MuJoCo steps (MuJoCo asks for ≥ 2)
 COUPLING_TIME_STEPS = 4
-#: MuJoCo steps per control sample (the spec's sample time)
-MUJOCO_SUBSTEPS = 10
 #: torsional friction of a pad contact (m), so two pads hold a box's turn
 TORSION = 0.005
 #: the contacts' impedance d (solimp). MuJoCo's soft contact obeys, along
@@ -254,13 +253,6 @@ def _linear_row(ir: SystemIR, mode) -> tuple[tuple[float, ...], float] | None:
     value = sum(sp.Rational(c.numerator, c.denominator) * expr.to_sympy(ir.fk[i], env)
                 for i, c in enumerate(mode) if c)
     return motor_ratio(value, symbols, ir.vTr)
-
-
-def motor_joints(ir: SystemIR) -> list[tuple[str, bool]]:
-    """Each real motor's MuJoCo joint and whether it is a chain joint of its
-    own (True, model.chain.own_joints) or a rotor (False)."""
-    own = own_joints(ir.chains)
-    return [(own[i], True) if i in own else (f"rotor_{name}", False) for i, name in enumerate(ir.r_names)]
 
 
 def _contact_radii(sim) -> dict[int, float]:

@@ -10,7 +10,7 @@ import numpy as np
 from fmcc.progress import progress_bar
 
 from fmcc.schemes.function_modes.derive import DerivedSystem
-from fmcc.schemes.function_modes.derive.plant import theta_size
+from fmcc.schemes.function_modes.constants import theta_size
 from fmcc.schemes.function_modes.contacts import contact_names
 from fmcc.schemes.function_modes.fallback.linalg import lu_solve
 from fmcc.schemes.function_modes.reference.step import ReferenceController

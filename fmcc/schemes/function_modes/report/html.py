@@ -134,7 +134,7 @@ def _mujoco_sections(analysed, figures: dict) -> list[str]:
     from fmcc.schemes.function_modes.mujoco.loop import simulate_on_mujoco
     with tempfile.TemporaryDirectory() as scratch:
         frames = Path(scratch) / "frames"   # a new folder, as --frames must be (fmcc.outputs)
-        run = simulate_on_mujoco(analysed, frames)
+        run = simulate_on_mujoco(analysed.loaded, lambda: analysed, frames)
         images = [png(frames / name) for name in run.figures["mujoco"].get("frames", [])]
     on = run.figures
     number = lambda v: "-" if v is None else float(v)  # noqa: E731

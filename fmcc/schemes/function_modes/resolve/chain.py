@@ -95,17 +95,3 @@ def motor_ratio(value: sp.Expr, symbols: tuple[sp.Symbol, ...],
     return coupling, float(value.subs({s: 0 for s in symbols}))
 
 
-def own_joints(chains) -> dict[int, str]:
-    """Real motor → the chain joint that is that motor's own: the first joint
-    (over ``chains``, the IR's ChainIRs, in order) whose angle is exactly the
-    motor's (coupling e_k, no offset), by its plant name ``JOINT_ARM``. The
-    MuJoCo plant gives such a motor its joint's armature, damping and
-    friction and no coupling; a motor without one drives a rotor of its own."""
-    own: dict[int, str] = {}
-    for chain in chains:
-        for joint in chain.joints:
-            coupling = joint.coupling
-            if (coupling and joint.offset == 0 and sum(1 for c in coupling if c != 0) == 1
-                    and max(coupling) == 1.0):
-                own.setdefault(coupling.index(1.0), f"{joint.name}_{chain.arm}")
-    return own

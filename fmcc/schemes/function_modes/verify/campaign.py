@@ -1,6 +1,9 @@
 """``fmcc verify`` for a function-scheme spec (docs/verify.md): samples of
 the spec's ``uncertainty:`` section run by the generated harness
-(``--sample``), on Dask (:mod:`fmcc.campaign`).
+(``--sample``), on Dask (:mod:`fmcc.campaign`). With ``--plant mujoco`` each
+sample is the harness with MuJoCo as its plant, the model perturbed by the
+draw (mujoco/loop.py, ``perturb_model``), and MuJoCo's verdict on the held
+object is one more check.
 
 A sample's result is what its harness prints: every PASS/FAIL line is a
 check, and the figures are read from the lines: each tracking check's worst
@@ -60,8 +63,11 @@ def parse_output(stdout: str, returncode: int) -> dict:
     return result
 
 
-def _require(loaded) -> None:
+def _require(loaded, plant: str = "fmcc") -> None:
     spec = loaded.spec
+    if plant == "mujoco":
+        from fmcc.scheme import require_mujoco
+        require_mujoco()
     if spec.simulation is None:
         raise Refused("fmcc verify needs a simulation section (the scenario each sample runs)")
     try:
@@ -70,12 +76,17 @@ def _require(loaded) -> None:
         raise loaded.locate(error) from None
 
 
-def header(loaded, seed: int) -> dict:
+def header(loaded, seed: int, plant: str = "fmcc") -> dict:
     """What a results file belongs to (fmcc.campaign_file.identity): the
     spec's bytes, its overrides and the files it names, the seed, fmcc's
-    version, and the uncertainty section."""
+    version, and the uncertainty section; on another plant than fmcc's,
+    that plant and its version (a header of fmcc's plant is as before)."""
     section = loaded.spec.uncertainty.model_dump(mode="json") if loaded.spec.uncertainty else None
-    return campaign_file.identity(loaded, seed, section)
+    identity = campaign_file.identity(loaded, seed, section)
+    if plant == "mujoco":
+        import mujoco
+        identity["plant"] = {"name": "mujoco", "version": mujoco.__version__}
+    return identity
 
 
 def built_harness(loaded, analyse):
@@ -88,24 +99,36 @@ def built_harness(loaded, analyse):
     return harness, plan.plan
 
 
+def built_program(loaded, analyse, on_mujoco):
+    """What the workers run (:class:`fmcc.campaign.Program`) and the IR:
+    the harness alone, or on MuJoCo (``on_mujoco``: mujoco/loop.py, which
+    the scheme hands in, since it imports this package's lower stages) the
+    harness's library, the C plant, the model and its plan."""
+    if on_mujoco is not None:
+        return on_mujoco.sample_program(loaded, analyse)
+    path, ir = built_harness(loaded, analyse)
+    return campaign.Program.harness(path.read_bytes()), ir
+
+
 def verify(loaded, analyse, samples: int, seed: int, scheduler: str | None, workers: int | None,
            batch: int | None, results_path: Path, resume: bool,
-           timeout: float = campaign.CONNECT_TIMEOUT) -> dict:
+           timeout: float = campaign.CONNECT_TIMEOUT, on_mujoco=None) -> dict:
     """The campaign (module docstring): its statistics and how it ran. The
     results file is locked and read, and the scheduler checked, before the
     harness is built; the lock is held until the last result is written."""
     from fmcc.progress import progress_bar
-    _require(loaded)
-    with campaign.ResultsFile.open(results_path, header(loaded, seed), resume, samples) as results:
+    plant = "fmcc" if on_mujoco is None else "mujoco"
+    _require(loaded, plant)
+    with campaign.ResultsFile.open(results_path, header(loaded, seed, plant), resume, samples) as results:
         connection = campaign.connect(scheduler, workers, timeout)
         try:
-            path, ir = built_harness(loaded, analyse)
+            program, ir = built_program(loaded, analyse, on_mujoco)
         except BaseException:
             connection[0].close()
             if connection[1] is not None:
                 connection[1].close()
             raise
-        harness, M, section = path.read_bytes(), ir.M, loaded.spec.uncertainty
+        M, section = ir.M, loaded.spec.uncertainty
         scale = inertia_scale(ir, section)
 
         def job(index: int) -> campaign.Job:
@@ -113,40 +136,55 @@ def verify(loaded, analyse, samples: int, seed: int, scheduler: str | None, work
             return campaign.Job(index, tuple(draw(section, M, seed, index).harness_arguments(M, scale)))
 
         progress = progress_bar(samples, f"{loaded.spec.name}: samples")
-        ran = campaign.run(samples, job, harness, parse_output, results, connection, batch, progress)
+        ran = campaign.run(samples, job, program, parse_output, results, connection, batch, progress)
         # every index read or run is below samples (fmcc.campaign_file.read)
         finished = [results.done[i] for i in sorted(results.done)]
     summary = campaign.statistics(finished, seed)
-    summary.update({"spec": loaded.spec.name, "seed": seed, "requested": samples,
+    summary.update({"spec": loaded.spec.name, "plant": plant, "seed": seed, "requested": samples,
                     "scheduler": scheduler or "LocalCluster", **ran,
                     "samples_per_s": ran["ran"] / ran["wall_s"] if ran["wall_s"] > 0 else None,
                     "results": str(results_path)})
     return summary
 
 
-def replay(loaded, analyse, seed: int, index: int):
+def replay(loaded, analyse, seed: int, index: int, on_mujoco=None):
     """Sample ``index`` of campaign ``seed`` alone, with its trajectory:
-    the :class:`~fmcc.scheme.SimulationRun` of fmcc simulate, and the draw."""
+    the :class:`~fmcc.scheme.SimulationRun` of fmcc simulate, and the draw
+    (on MuJoCo, ``on_mujoco`` as :func:`built_program` takes it, MuJoCo's
+    figures under ``mujoco``)."""
     import subprocess
     from fmcc.scheme import SimulationRun
     from fmcc.schemes.function_modes.engines.c import trajectory_of
     from fmcc.schemes.function_modes.engines.measure import simulation_run
     from fmcc.trajectory import read_trajectory
-    _require(loaded)
-    harness, ir = built_harness(loaded, analyse)
-    drawn = draw(loaded.spec.uncertainty, ir.M, seed, index)
+    plant = "fmcc" if on_mujoco is None else "mujoco"
+    _require(loaded, plant)
+    section = loaded.spec.uncertainty
     with tempfile.TemporaryDirectory(prefix="fmcc-replay-") as scratch:
         path = Path(scratch) / "trajectory"
-        arguments = drawn.harness_arguments(ir.M, inertia_scale(ir, loaded.spec.uncertainty))
-        done = subprocess.run([str(harness), "--sample", str(path), *arguments],
-                              capture_output=True, text=True)
+        if on_mujoco is not None:
+            _, ir = built_harness(loaded, analyse)   # the entry's IR: its M draws the sample
+            drawn = draw(section, ir.M, seed, index)
+            done, measured, ir = on_mujoco.run_sample(
+                loaded, analyse, drawn.harness_arguments(ir.M, inertia_scale(ir, section)), path)
+        else:
+            harness, ir = built_harness(loaded, analyse)
+            drawn = draw(section, ir.M, seed, index)
+            arguments = drawn.harness_arguments(ir.M, inertia_scale(ir, section))
+            done = subprocess.run([str(harness), "--sample", str(path), *arguments],
+                                  capture_output=True, text=True)
+            measured = None
         run = simulation_run(ir, trajectory_of(ir, read_trajectory(path)), f"sample {seed}:{index}")
     parsed = parse_output(done.stdout, done.returncode)
-    figures = {**run.figures, "sample": f"{seed}:{index}", "draw": drawn.values,
+    figures = {**run.figures, "sample": f"{seed}:{index}", "plant": plant, "draw": drawn.values,
                "harness": parsed}
+    if measured is not None:
+        figures["mujoco"] = measured
+    lines = done.stdout.splitlines()
     text = "\n".join([f"sample {seed}:{index}: " + ", ".join(f"{k} {v}" for k, v in drawn.values.items()),
-                      run.text, *[l for l in done.stdout.splitlines() if l.startswith("FAIL")],
-                      done.stdout.splitlines()[-1] if done.stdout else ""])
+                      run.text, *[l for l in lines if l.startswith("FAIL")],
+                      *[l for l in lines if re.fullmatch(r"\d+ passed, \d+ failed", l)][-1:],
+                      *[l for l in lines if " object held on MuJoCo: " in l]])
     return SimulationRun(figures, parsed["passed"], text, run.columns, run.table, run.plot)
 
 
@@ -175,7 +213,7 @@ def _histograms(results: list[dict], names: list[str], path: str) -> None:
     plt.close(fig)
 
 
-def report_page(loaded, analyse, summary: dict, results_path: Path) -> str:
+def report_page(loaded, analyse, summary: dict, results_path: Path, on_mujoco=None) -> str:
     """``--report``: the pass-rate table, the figures' histograms and the
     worst samples replayed with their plots, as one self-contained page."""
     import json
@@ -183,7 +221,8 @@ def report_page(loaded, analyse, summary: dict, results_path: Path) -> str:
     lines = Path(results_path).read_text(encoding="utf-8").splitlines()[1:]
     results = [json.loads(line) for line in lines if line.strip()]
     low, high = summary["ci95"]
-    parts = [f"<h2>Campaign: {summary['samples']} samples, seed {summary['seed']}</h2>",
+    on = "" if on_mujoco is None else ", on MuJoCo"
+    parts = [f"<h2>Campaign: {summary['samples']} samples, seed {summary['seed']}{on}</h2>",
              f"<p>All checks passed in {summary['passed']} of {summary['samples']} samples: "
              f"{100 * summary['rate']:.1f} % (95 % Wilson interval {100 * low:.1f}–{100 * high:.1f} %). "
              f"{summary['ran']} samples run in {summary['wall_s']:.1f} s on {summary['workers']} workers "
@@ -199,7 +238,7 @@ def report_page(loaded, analyse, summary: dict, results_path: Path) -> str:
         parts.append(png_of(lambda path: _histograms(results, names, path)))
     for worst in summary["worst_samples"][:REPORT_REPLAYS]:
         seed, index = (int(v) for v in worst["sample"].split(":"))
-        run = replay(loaded, analyse, seed, index)
+        run = replay(loaded, analyse, seed, index, on_mujoco)
         parts.append(f"<h2>Sample {e(worst['sample'])}: fails {e(', '.join(worst['failed']))}</h2>")
         parts.append(f"<pre>{e(run.text.splitlines()[0])}</pre>")
         parts.append(png_of(run.plot))

@@ -10,6 +10,10 @@ lib``). Each control sample (the spec's step h):
 3. ``ctrl`` = τ (motors, gear 1), held for the sample (zero-order hold);
 4. ``substeps`` MuJoCo steps of h / substeps with its RK4 integrator.
 
+The loop is C (``fmcc/runtime/fmcc_varm_mujoco.c``, built against the
+installed wheel: :mod:`fmcc.mujoco_native`); Python builds the model and
+reads the end.
+
 fmcc's own simulator (``fmcc simulate``; the generated harness integrates the
 same way, equal to it within 1e-9) evaluates τ at every RK4 stage, i.e. a
 continuous-time controller; the loop here is sampled. That, and MuJoCo's own
@@ -67,8 +71,12 @@ class MujocoRun:
 
 
 def run(system: VarmSystem, directory: str | Path, substeps: int = 1) -> MujocoRun:
-    """The closed loop of the module docstring, for the spec's duration."""
+    """The closed loop of the module docstring, for the spec's duration: in
+    C (``fmcc/runtime/fmcc_varm_mujoco.c``), which calls the generated
+    controller's functions from its shared library."""
+    import ctypes
     import mujoco  # imported here: mujoco is in the test extra, not a dependency of fmcc
+    from fmcc.mujoco_native import native_library
     directory = Path(directory)
     model = mujoco.MjModel.from_xml_path(str(directory / f"{system.name}.xml"))
     model.opt.timestep = system.step / substeps
@@ -76,18 +84,26 @@ def run(system: VarmSystem, directory: str | Path, substeps: int = 1) -> MujocoR
     data.qpos[:] = system.q0
     data.qvel[:] = system.dq0
     controller = load_binding(directory, system.name).Controller(directory / f"lib{prefix_of(system.name)}.so")
+    loop = ctypes.CDLL(str(native_library(directory, "fmcc_varm_mujoco.c")))
+    loop.fmcc_varm_mj_run.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_long,
+                                      ctypes.c_int, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p,
+                                      ctypes.POINTER(ctypes.c_double)]
+    prefix = prefix_of(system.name)
+    control = ctypes.cast(getattr(controller.lib, f"{prefix}_control"), ctypes.c_void_p)
+    desired = ctypes.cast(getattr(controller.lib, f"{prefix}_desired"), ctypes.c_void_p)
     steps = int(round(system.duration / system.step))
+    s = ctypes.c_double(controller.s)
     start = time.perf_counter()
-    for k in range(steps):
-        xdes = controller.desired(k * system.step)
-        data.ctrl[:] = controller.step(data.qpos, data.qvel, xdes, system.step)
-        for _ in range(substeps):
-            mujoco.mj_step(model, data)
+    status = loop.fmcc_varm_mj_run(model._address, data._address, system.m, 2 * system.n, steps, substeps,
+                                   system.step, control, desired, ctypes.byref(s))
     wall = time.perf_counter() - start
+    if status != 0:
+        raise RuntimeError(f"{directory}: the MuJoCo loop stopped ({'too large' if status == -1 else 'X*(t) failed'})")
+    controller.state.s = s.value
     mujoco.mj_kinematics(model, data)
     points = np.array([data.site(a.name).xpos[:2] for a in system.arms])
-    desired = np.array(controller.desired(steps * system.step)).reshape(system.n, 2)
-    return MujocoRun(data.qpos.copy(), data.qvel.copy(), controller.s, points, desired, wall)
+    desired_end = np.array(controller.desired(steps * system.step)).reshape(system.n, 2)
+    return MujocoRun(data.qpos.copy(), data.qvel.copy(), controller.s, points, desired_end, wall)
 
 
 def harness_final_state(directory: str | Path, system: VarmSystem) -> np.ndarray:
