@@ -36,7 +36,7 @@ int fmcc_grasp18_plant_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, c
 #define fmcc_grasp18_plant_step_SZ_ARG 12
 #define fmcc_grasp18_plant_step_SZ_RES 4
 #define fmcc_grasp18_plant_step_SZ_IW 0
-#define fmcc_grasp18_plant_step_SZ_W 226
+#define fmcc_grasp18_plant_step_SZ_W 227
 int fmcc_grasp18_scenario(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int fmcc_grasp18_scenario_checkout(void);
 void fmcc_grasp18_scenario_release(int mem);

@@ -2308,7 +2308,7 @@ const real singular_delta[FMCC_ALLOC(SINGULAR_MOVES)] = { 0.3044584991, 0.235295
 void harness_plant_step(const real *q, const real *dq, const real *current, real t, const real *theta,
                         real h_scale, real *q_next, real *dq_next)
 {
-    real w[226];
+    real w[227];
     const real *arg[12];
     real *res[4];
     int iw[1];

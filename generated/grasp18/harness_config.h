@@ -69,7 +69,7 @@ typedef fmcc_grasp18_output ctl_output;
 
 /* fmcc verify's perturbations: the plant's uncertain factors, the longest
  * current delay in samples */
-#define THETA 58
+#define THETA 59
 #define DELAY_MAX 10
 
 #endif

@@ -92,15 +92,15 @@ int fmcc_panda_pair_carry_sim__casadi_real_size(void) { return (int) sizeof(casa
 static const casadi_int casadi_s0[3] = {20, 1, 1};
 static const casadi_int casadi_s1[3] = {14, 1, 1};
 static const casadi_int casadi_s2[3] = {1, 1, 1};
-static const casadi_int casadi_s3[3] = {46, 1, 1};
+static const casadi_int casadi_s3[3] = {47, 1, 1};
 static const casadi_int casadi_s4[3] = {16, 1, 1};
 static const casadi_int casadi_s5[3] = {3, 1, 1};
 static const casadi_int casadi_s6[3] = {2, 1, 1};
 
-static const casadi_real casadi_zeros[46] = 
+static const casadi_real casadi_zeros[47] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[20],i1[20],i2[14],i3,i4[46],i5)->(o0[20],o1[20]) */
+/* plant_substep:(i0[20],i1[20],i2[14],i3,i4[47],i5)->(o0[20],o1[20]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -2713,6 +2713,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a056=(a056*a149);
   a634=(a056*a634);
   a149=FMCC_C(20.);
+  a125=arg[4]? arg[4][45] : 0;
+  a149=(a149*a125);
   a125=(a154*a002);
   a277=(a008*a277);
   a277=(a277-a347);
@@ -21338,7 +21340,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a628=(a001*a357);
   a644=(a644+a628);
   if (res[0]!=0) res[0][15]=a644;
-  a644=arg[4]? arg[4][45] : 0;
+  a644=arg[4]? arg[4][46] : 0;
   a628=FMCC_C(9.8100000000000005e+00);
   a193=arg[3]? arg[3][0] : 0;
   a162=FMCC_C(1.3000000000000000e+00);
@@ -21452,7 +21454,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_panda_pair_carry_plant_step:(P[20],dP[20],current[14],t,theta[46],h_scale)->(P_next[20],dP_next[20]) */
+/* fmcc_panda_pair_carry_plant_step:(P[20],dP[20],current[14],t,theta[47],h_scale)->(P_next[20],dP_next[20]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+745, *w1=w+765, w3, w5, *w6=w+785, *w7=w+805, w8;
@@ -21886,7 +21888,7 @@ int fmcc_panda_pair_carry_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int
   return 0;
 }
 
-/* fmcc_panda_pair_carry_plant_truth:(P[20],dP[20],t,theta[46])->(tau_env[14],contact_force[2],touching[2]) */
+/* fmcc_panda_pair_carry_plant_truth:(P[20],dP[20],t,theta[47])->(tau_env[14],contact_force[2],touching[2]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -22241,6 +22243,8 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a87=(a87*a24);
   a07=(a87*a07);
   a24=FMCC_C(20.);
+  a90=arg[3]? arg[3][45] : 0;
+  a24=(a24*a90);
   a90=arg[1]? arg[1][0] : 0;
   a82=(a16*a90);
   a31=(a31+a30);

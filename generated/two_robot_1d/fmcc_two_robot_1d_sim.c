@@ -85,13 +85,13 @@ int fmcc_two_robot_1d_sim__casadi_real_size(void) { return (int) sizeof(casadi_r
 
 static const casadi_int casadi_s0[3] = {2, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
-static const casadi_int casadi_s2[3] = {10, 1, 1};
+static const casadi_int casadi_s2[3] = {11, 1, 1};
 static const casadi_int casadi_s3[3] = {0, 1, 1};
 
-static const casadi_real casadi_zeros[10] = 
+static const casadi_real casadi_zeros[11] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[2],i1[2],i2[2],i3,i4[10],i5)->(o0[2],o1[2]) */
+/* plant_substep:(i0[2],i1[2],i2[2],i3,i4[11],i5)->(o0[2],o1[2]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -115,6 +115,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=(a08*a09);
   a08=(a08*a05);
   a05=FMCC_C(5.);
+  a09=arg[4]? arg[4][9] : 0;
+  a05=(a05*a09);
   a09=arg[1]? arg[1][1] : 0;
   a10=(a09-a02);
   a05=(a05*a10);
@@ -181,7 +183,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_two_robot_1d_plant_step:(P[2],dP[2],current[2],t,theta[10],h_scale)->(P_next[2],dP_next[2]) */
+/* fmcc_two_robot_1d_plant_step:(P[2],dP[2],current[2],t,theta[11],h_scale)->(P_next[2],dP_next[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+12, *w1=w+14, *w2=w+16, w3, w5, *w6=w+18, *w7=w+20, w8;
@@ -635,7 +637,7 @@ int fmcc_two_robot_1d_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int* sz
   return 0;
 }
 
-/* fmcc_two_robot_1d_plant_truth:(P[2],dP[2],t,theta[10])->(tau_env[2],contact_force,touching) */
+/* fmcc_two_robot_1d_plant_truth:(P[2],dP[2],t,theta[11])->(tau_env[2],contact_force,touching) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -653,6 +655,8 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a3=(a3*a4);
   a3=(a3*a1);
   a1=FMCC_C(5.);
+  a4=arg[3]? arg[3][9] : 0;
+  a1=(a1*a4);
   a4=arg[1]? arg[1][1] : 0;
   a5=arg[1]? arg[1][0] : 0;
   a4=(a4-a5);

@@ -69,7 +69,7 @@ typedef fmcc_two_robot_1d_output ctl_output;
 
 /* fmcc verify's perturbations: the plant's uncertain factors, the longest
  * current delay in samples */
-#define THETA 10
+#define THETA 11
 #define DELAY_MAX 10
 
 #endif

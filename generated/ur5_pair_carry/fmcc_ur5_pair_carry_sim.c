@@ -92,15 +92,15 @@ int fmcc_ur5_pair_carry_sim__casadi_real_size(void) { return (int) sizeof(casadi
 static const casadi_int casadi_s0[3] = {18, 1, 1};
 static const casadi_int casadi_s1[3] = {12, 1, 1};
 static const casadi_int casadi_s2[3] = {1, 1, 1};
-static const casadi_int casadi_s3[3] = {40, 1, 1};
+static const casadi_int casadi_s3[3] = {41, 1, 1};
 static const casadi_int casadi_s4[3] = {13, 1, 1};
 static const casadi_int casadi_s5[3] = {3, 1, 1};
 static const casadi_int casadi_s6[3] = {2, 1, 1};
 
-static const casadi_real casadi_zeros[40] = 
+static const casadi_real casadi_zeros[41] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[18],i1[18],i2[12],i3,i4[40],i5)->(o0[18],o1[18]) */
+/* plant_substep:(i0[18],i1[18],i2[12],i3,i4[41],i5)->(o0[18],o1[18]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -799,6 +799,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a028=(a028*a047);
   a210=(a028*a210);
   a047=FMCC_C(20.);
+  a023=arg[4]? arg[4][39] : 0;
+  a047=(a047*a023);
   a023=(a079*a002);
   a222=(a065*a163);
   a223=(a069*a144);
@@ -6046,7 +6048,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a204=(a001*a159);
   a219=(a219+a204);
   if (res[0]!=0) res[0][13]=a219;
-  a219=arg[4]? arg[4][39] : 0;
+  a219=arg[4]? arg[4][40] : 0;
   a204=FMCC_C(9.8100000000000005e+00);
   a256=arg[3]? arg[3][0] : 0;
   a161=FMCC_C(1.3000000000000000e+00);
@@ -6147,7 +6149,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_ur5_pair_carry_plant_step:(P[18],dP[18],current[12],t,theta[40],h_scale)->(P_next[18],dP_next[18]) */
+/* fmcc_ur5_pair_carry_plant_step:(P[18],dP[18],current[12],t,theta[41],h_scale)->(P_next[18],dP_next[18]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+317, *w1=w+335, w3, w5, *w6=w+353, *w7=w+371, w8;
@@ -6571,7 +6573,7 @@ int fmcc_ur5_pair_carry_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
-/* fmcc_ur5_pair_carry_plant_truth:(P[18],dP[18],t,theta[40])->(tau_env[12],contact_force[2],touching[2]) */
+/* fmcc_ur5_pair_carry_plant_truth:(P[18],dP[18],t,theta[41])->(tau_env[12],contact_force[2],touching[2]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -6830,6 +6832,8 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a63=(a63*a70);
   a07=(a63*a07);
   a70=FMCC_C(20.);
+  a69=arg[3]? arg[3][39] : 0;
+  a70=(a70*a69);
   a69=arg[1]? arg[1][0] : 0;
   a58=(a72*a69);
   a68=(a31*a33);

@@ -69,7 +69,7 @@ typedef fmcc_ur5_pair_carry_output ctl_output;
 
 /* fmcc verify's perturbations: the plant's uncertain factors, the longest
  * current delay in samples */
-#define THETA 40
+#define THETA 41
 #define DELAY_MAX 10
 
 #endif

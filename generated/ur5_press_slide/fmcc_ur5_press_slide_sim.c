@@ -88,13 +88,13 @@ int fmcc_ur5_press_slide_sim__casadi_real_size(void) { return (int) sizeof(casad
 
 static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
-static const casadi_int casadi_s2[3] = {22, 1, 1};
+static const casadi_int casadi_s2[3] = {23, 1, 1};
 static const casadi_int casadi_s3[3] = {0, 1, 1};
 
-static const casadi_real casadi_zeros[22] = 
+static const casadi_real casadi_zeros[23] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[6],i1[6],i2[6],i3,i4[22],i5)->(o0[6],o1[6]) */
+/* plant_substep:(i0[6],i1[6],i2[6],i3,i4[23],i5)->(o0[6],o1[6]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -700,6 +700,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a194=(a194*a195);
   a194=(a194*a190);
   a190=FMCC_C(50.);
+  a195=arg[4]? arg[4][21] : 0;
+  a190=(a190*a195);
   a195=(a036*a028);
   a019=(a019+a014);
   a196=(a033*a019);
@@ -2994,7 +2996,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_ur5_press_slide_plant_step:(P[6],dP[6],current[6],t,theta[22],h_scale)->(P_next[6],dP_next[6]) */
+/* fmcc_ur5_press_slide_plant_step:(P[6],dP[6],current[6],t,theta[23],h_scale)->(P_next[6],dP_next[6]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+286, *w1=w+292, *w2=w+298, w3, w5, *w6=w+304, *w7=w+310, w8;
@@ -3379,7 +3381,7 @@ int fmcc_ur5_press_slide_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int*
   return 0;
 }
 
-/* fmcc_ur5_press_slide_plant_truth:(P[6],dP[6],t,theta[22])->(tau_env[6],contact_force,touching) */
+/* fmcc_ur5_press_slide_plant_truth:(P[6],dP[6],t,theta[23])->(tau_env[6],contact_force,touching) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -3490,6 +3492,8 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a34=(a34*a35);
   a34=(a34*a31);
   a31=FMCC_C(50.);
+  a35=arg[3]? arg[3][21] : 0;
+  a31=(a31*a35);
   a35=(a05*a23);
   a14=(a14+a06);
   a36=(a04*a14);

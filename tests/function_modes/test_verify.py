@@ -58,7 +58,8 @@ def test_the_nominal_sample_is_the_scenario(built):
     _, directory = built("two_robot_1d")
     harness = str(directory / "harness")
     scenario = subprocess.run([harness, "--scenario"], capture_output=True, text=True)
-    nominal = ["1.0"] * (3 * 2 + 4) + ["0.0", "0.0", "0", "0.0", "123"]
+    from fmcc.schemes.function_modes.constants import theta_size
+    nominal = ["1.0"] * theta_size(2) + ["0.0", "0.0", "0", "0.0", "123"]
     sample = subprocess.run([harness, "--sample", "-", *nominal], capture_output=True, text=True)
     assert sample.returncode == scenario.returncode == 0
     assert sample.stdout == scenario.stdout
@@ -66,6 +67,10 @@ def test_the_nominal_sample_is_the_scenario(built):
     perturbed = ["1.2"] + nominal[1:-5] + ["1e-5", "0.05", "1", "0.05", "123"]
     other = subprocess.run([harness, "--sample", "-", *perturbed], capture_output=True, text=True)
     assert other.stdout != scenario.stdout
+    # the contacts' damping alone (theta's last but one): the load's spring damps the push
+    damped = nominal[:theta_size(2) - 2] + ["3.0"] + nominal[theta_size(2) - 1:]
+    third = subprocess.run([harness, "--sample", "-", *damped], capture_output=True, text=True)
+    assert third.stdout != scenario.stdout
 
 
 def _variant(tmp_path, section: str) -> Path:

@@ -63,6 +63,7 @@ def theta_size(M: int) -> int:
     """The length of ``plant_step``'s ``theta`` (fmcc verify, docs/verify.md):
     factors on each motor's true inertia, viscous and Coulomb friction (M
     each), then on the links' masses, the free bodies' masses, the contacts'
-    and springs' stiffness, and the scenario's forces. All ones: the
+    and springs' stiffness and their damping, and the scenario's forces
+    (last: the harness scales a host's plant's forces by it). All ones: the
     simulation section's plant."""
-    return 3 * M + 4
+    return 3 * M + 5

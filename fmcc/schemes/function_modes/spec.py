@@ -669,6 +669,7 @@ class Uncertainty(Strict):
     link_mass: Distribution | None = None          # factor on every link
     object_mass: Distribution | None = None        # factor on every free body
     contact_stiffness: Distribution | None = None  # factor on every contact and spring
+    contact_damping: Distribution | None = None    # factor on their damping
     operator_force: Distribution | None = None     # factor on external and body forces
     position_noise: Distribution | None = None     # std of the position sensors (rad or m)
     current_noise: Distribution | None = None      # std of the current amplifiers (A)

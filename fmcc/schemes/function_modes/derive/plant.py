@@ -191,7 +191,8 @@ def surface_distance(surface, point: ca.SX) -> tuple[ca.SX, ca.SX]:
 
 
 def _environment(ir: SystemIR, P: ca.SX, dP: ca.SX, t: ca.SX, env: dict, x_a: ca.SX, stiffness_f=1.0,
-                 force_f=1.0, touching: bool = False, friction: bool = True) -> tuple[ca.SX, list, list]:
+                 damping_f=1.0, force_f=1.0, touching: bool = False,
+                 friction: bool = True) -> tuple[ca.SX, list, list]:
     """The environment's generalized force Q on the plant coordinates (the
     motors' part: τ_env = aTrᵀ f_a of the springs and the external forces on
     arm coordinates, plus J_pointᵀ F of every contact; the free bodies': the
@@ -216,7 +217,7 @@ def _environment(ir: SystemIR, P: ca.SX, dP: ca.SX, t: ca.SX, env: dict, x_a: ca
         c = ca.DM([float(v) for v in spring.mode])
         s, ds = ca.dot(c, x_a), ca.dot(c, dx_a)
         penetration = spring.rest - s
-        push = spring.stiffness * stiffness_f * penetration - spring.damping * ds
+        push = spring.stiffness * stiffness_f * penetration - spring.damping * damping_f * ds
         if spring.one_sided and not touching:   # a contact only pushes, and only while touching
             push = ca.if_else(penetration > 0, ca.fmax(push, 0), 0)
         f_a += c * push
@@ -241,7 +242,8 @@ def _environment(ir: SystemIR, P: ca.SX, dP: ca.SX, t: ca.SX, env: dict, x_a: ca
         anchor = position + arm
         normal = arm / contact.radius if contact.radius > 0 else ca.DM(list(contact.normal))
         pressed = ca.dot(anchor - point, normal)       # > 0: pushed into the surface
-        force = contact.stiffness * stiffness_f * (anchor - point) - contact.damping * (d_point - velocity)
+        force = (contact.stiffness * stiffness_f * (anchor - point)
+                 - contact.damping * damping_f * (d_point - velocity))
         if not touching:
             force = ca.if_else(pressed > 0, force, ca.SX.zeros(3))
         Q[:M] += ca.mtimes(J_point.T, force)
@@ -255,7 +257,7 @@ def _environment(ir: SystemIR, P: ca.SX, dP: ca.SX, t: ca.SX, env: dict, x_a: ca
     def surface_force(surface, d, normal, velocity):
         """One-sided push along the normal, Coulomb friction along the surface."""
         rate = ca.dot(normal, velocity)
-        push = -surface.stiffness * stiffness_f * d - surface.damping * rate
+        push = -surface.stiffness * stiffness_f * d - surface.damping * damping_f * rate
         if not touching:   # it only pushes, and only while the point is inside
             push = ca.if_else(d < 0, ca.fmax(push, 0), 0)
         force = push * normal
@@ -306,10 +308,10 @@ def plant_dynamics(ir: SystemIR, coulomb: bool = True, touching: bool = False,
     current, t = ca.SX.sym("current", M), ca.SX.sym("t")
     factor = [1.0] * theta_size(M) if theta is None else [theta[k] for k in range(theta_size(M))]
     inertia_f, viscous_f, coulomb_f = factor[:M], factor[M:2 * M], factor[2 * M:3 * M]
-    link_f, body_f, stiffness_f, force_f = factor[3 * M:]
+    link_f, body_f, stiffness_f, damping_f, force_f = factor[3 * M:]
     q, dq = P[:M], dP[:M]
     env, x_a = arm_coordinates(ir, q)
-    Q, _, _ = _environment(ir, P, dP, t, env, x_a, stiffness_f, force_f, touching, friction=coulomb)
+    Q, _, _ = _environment(ir, P, dP, t, env, x_a, stiffness_f, damping_f, force_f, touching, friction=coulomb)
 
     # motor and link dynamics
     mass, coriolis, potential = link_dynamics(ir, q, dq, env, link_f)
@@ -407,9 +409,9 @@ def plant_truth(ir: SystemIR) -> ca.Function | None:
     M, n = ir.M, sim.plant_size
     P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
     t, theta = ca.SX.sym("t"), ca.SX.sym("theta", theta_size(M))
-    stiffness_f, force_f = theta[3 * M + 2], theta[3 * M + 3]
+    stiffness_f, damping_f, force_f = theta[3 * M + 2], theta[3 * M + 3], theta[3 * M + 4]
     env, x_a = arm_coordinates(ir, P[:M])
-    Q, forces, touches = _environment(ir, P, dP, t, env, x_a, stiffness_f, force_f)
+    Q, forces, touches = _environment(ir, P, dP, t, env, x_a, stiffness_f, damping_f, force_f)
     contact_force = ca.vertcat(*forces) if forces else ca.SX(0, 1)
     touching = ca.vertcat(*touches) if touches else ca.SX(0, 1)
     return ca.Function("plant_truth", [P, dP, t, theta],

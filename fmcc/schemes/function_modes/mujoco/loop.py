@@ -218,14 +218,14 @@ def perturb_model(model, plan: dict, theta: list[float]) -> None:
     (the joint's damping and frictionloss); the links' masses and
     inertias; the free bodies' (their contacts' solref kept in N/m and
     N·s/m, since MuJoCo's is per unit of the object's mass); and every
-    contact's and spring's stiffness. The operator factor, theta's last, is
-    the harness's (it scales the forces it hands the plant). Where every
-    factor is 1 the model is left as compiled."""
+    contact's and spring's stiffness and damping. The operator factor,
+    theta's last, is the harness's (it scales the forces it hands the
+    plant). Where every factor is 1 the model is left as compiled."""
     import mujoco
     M = plan["M"]
     inertia, viscous, coulomb = theta[:M], theta[M:2 * M], theta[2 * M:3 * M]
-    link_f, body_f, stiffness_f = theta[3 * M:3 * M + 3]
-    if all(v == 1.0 for v in theta[:3 * M + 3]):
+    link_f, body_f, stiffness_f, damping_f = theta[3 * M:3 * M + 4]
+    if all(v == 1.0 for v in theta[:3 * M + 4]):
         return
     for r, name in enumerate(plan["motors"]):
         dof = model.joint(name).dofadr[0]
@@ -243,13 +243,15 @@ def perturb_model(model, plan: dict, theta: list[float]) -> None:
     for k in range(model.npair):
         bodies = {model.geom_bodyid[model.pair_geom1[k]], model.geom_bodyid[model.pair_geom2[k]]}
         model.pair_solref[k, 0] *= stiffness_f / (body_f if bodies & free else 1.0)
-        model.pair_solref[k, 1] /= body_f if bodies & free else 1.0
+        model.pair_solref[k, 1] *= damping_f / (body_f if bodies & free else 1.0)
     for spring in plan["springs"]:
         tendon = model.tendon(spring["tendon"]).id
         if spring["one_sided"]:
             model.tendon_solref_lim[tendon, 0] *= stiffness_f
+            model.tendon_solref_lim[tendon, 1] *= damping_f
         else:
             model.tendon_stiffness[tendon] *= stiffness_f
+            model.tendon_damping[tendon] *= damping_f
     data = mujoco.MjData(model)
     mujoco.mj_setConst(model, data)   # the constants MuJoCo derives from masses (invweight0, ...)
 

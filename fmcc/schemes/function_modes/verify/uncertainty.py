@@ -35,7 +35,13 @@ PARAMETERS = (
     ("current_noise", False, "noise", (0.0, math.inf)),
     ("delay", False, "delay", (0.0, DELAY_MAX)),
     ("jitter", False, "jitter", (0.0, 0.5)),
+    # named since the noise's seed took slot 11 (NOISE_SEED_SLOT): after it
+    ("contact_damping", False, "factor", (0.0, math.inf)),
 )
+#: the stream of a sample's noise seed: the slot after the first eleven
+#: parameters, kept where it was when more were named, so that a campaign's
+#: samples keep their noise (a parameter's slot is its place, after this one)
+NOISE_SEED_SLOT = 11
 #: the nominal value of a parameter the section does not name
 NOMINAL = {"factor": 1.0, "noise": 0.0, "delay": 0.0, "jitter": 0.0}
 #: a truncated normal's rejection sampling gives up after this many draws
@@ -104,8 +110,8 @@ class Draw:
         scale = [1.0] * M if inertia_scale is None else list(inertia_scale)
         inertia = [f * k for f, k in zip(self.values["motor_inertia"], scale)]
         theta = (inertia + self.values["viscous"] + self.values["coulomb"]
-                 + [self.values["link_mass"], self.values["object_mass"],
-                    self.values["contact_stiffness"], self.values["operator_force"]])
+                 + [self.values["link_mass"], self.values["object_mass"], self.values["contact_stiffness"],
+                    self.values["contact_damping"], self.values["operator_force"]])
         rest = [self.values["position_noise"], self.values["current_noise"]]
         return ([repr(float(v)) for v in theta] + [repr(float(v)) for v in rest]
                 + [str(int(self.values["delay"])), repr(float(self.values["jitter"])), str(self.noise_seed)])
@@ -114,15 +120,15 @@ class Draw:
 def draw(uncertainty: Uncertainty | None, M: int, seed: int, index: int) -> Draw:
     """Sample ``index``'s parameters (the module docstring)."""
     values = {}
-    for slot, (name, per_motor, kind, _) in enumerate(PARAMETERS):
+    for place, (name, per_motor, kind, _) in enumerate(PARAMETERS):
         distribution = getattr(uncertainty, name) if uncertainty is not None else None
-        rng = stream(seed, index, slot)
+        rng = stream(seed, index, place if place < NOISE_SEED_SLOT else place + 1)
         count = M if per_motor else 1
         drawn = [NOMINAL[kind] if distribution is None else _draw(distribution, rng) for _ in range(count)]
         if kind == "delay":
             drawn = [float(round(v)) for v in drawn]
         values[name] = drawn if per_motor else drawn[0]
-    noise_seed = int(stream(seed, index, len(PARAMETERS)).integers(0, 2 ** 63))
+    noise_seed = int(stream(seed, index, NOISE_SEED_SLOT).integers(0, 2 ** 63))
     return Draw(values, noise_seed)
 
 
