@@ -58,10 +58,27 @@ FIGURE_TYPES = tuple(module_types(ir_module, expr))
 
 
 def figure_view(ir):
-    """The IR without its exact matrices (vTr): what the figures, the CSV
-    and the plot read, written into the cache entry as JSON (a warm run
-    loads neither the spec nor SymPy)."""
-    return dataclasses.replace(ir, vTr=None)
+    """What the figures, the CSV, the plot and the MuJoCo loop read of the
+    IR, written into the cache entry as JSON (a warm run loads neither the
+    spec nor SymPy): the IR without its exact matrices (vTr) and its links'
+    dynamics (links), with each kinematics row (fk) cut to the names it
+    moves with, which is all relied_contacts reads. A URDF arm's fk and
+    links are expression trees of tens of MB (the Panda pair's: 39 of its
+    41 MB, 12 s to decode on every warm run)."""
+    return dataclasses.replace(ir, vTr=None, links=(), fk=tuple(_moved_by(node) for node in ir.fk))
+
+
+def _moved_by(node: expr.Node) -> expr.Node:
+    """An expression over the names ``node`` refers to, and no others (their
+    sum, in sorted order): :func:`fmcc.spec.expr.names_in` of it is that of
+    ``node``, its value is nobody's."""
+    names = sorted(expr.names_in(node))
+    if not names:
+        return expr.Number("0")
+    skeleton: expr.Node = expr.Name(names[0])
+    for name in names[1:]:
+        skeleton = expr.Binary("+", skeleton, expr.Name(name))
+    return skeleton
 
 
 def figure_plan(ir) -> FigurePlan:
