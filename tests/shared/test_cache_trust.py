@@ -637,3 +637,18 @@ def test_a_randomly_damaged_entry_heals(built, damages):
 @given(DAMAGES)
 def test_many_randomly_damaged_entries_heal(built, damages):
     _heals(built, damages)
+
+
+def test_the_figure_view_keeps_what_the_figures_read(analysed_spec):
+    """figure_view cuts each kinematics row to the names it moves with and
+    drops the links: the contacts a force check relies on, and so the
+    figures, are the full IR's (the Panda pair: URDF rows, pads on a box)."""
+    from fmcc.schemes.function_modes.contacts import relied_contacts
+    from fmcc.schemes.function_modes.engines.c import figure_view
+    from fmcc.spec.expr import names_in
+    ir = analysed_spec("panda_pair_carry").ir
+    view = figure_view(ir)
+    assert view.links == () and ir.links and view.vTr is None
+    assert [names_in(n) for n in view.fk] == [names_in(n) for n in ir.fk]
+    assert all(relied_contacts(view, f) == relied_contacts(ir, f) for f in range(len(ir.functions)))
+    assert any(relied_contacts(ir, f) for f in range(len(ir.functions)))
