@@ -3,7 +3,7 @@
  * MuJoCo as its plant (fmcc simulate --plant mujoco of a virtual_arms spec;
  * docs/mujoco.md). Part of fmcc, the same for every spec; not part of the
  * controller. Built against the installed wheel's headers and libmujoco
- * (fmcc/schemes/function_modes/mujoco/native.py).
+ * (fmcc/mujoco_native.py).
  *
  * The host (Python) builds the model and data and hands over the generated
  * controller's two functions from its shared library (make lib): the

@@ -22,15 +22,16 @@ import pytest
 
 from conftest import ROOT, run_in_process
 from fmcc.trajectory import read_trajectory
+from fmcc.schemes.function_modes.constants import theta_size
 
 SPEC = ROOT / "tests" / "function_modes" / "specs" / "press_friction.yaml"
 #: the identified (and true) Coulomb friction of the slider (N)
 COULOMB = 2.0
 #: the encoder's noise (m, std per sample)
 NOISE = 2e-6
-#: the plant's factors at nominal (theta_size(1) = 7), then position noise,
+#: the plant's factors at nominal (theta_size(1)), then position noise,
 #: current noise, delay, jitter, seed (harness --sample)
-NOMINAL = ["1"] * 7
+NOMINAL = ["1"] * theta_size(1)
 
 
 def _harness(tmp_path: Path, *overrides: str) -> Path:

@@ -1,28 +1,32 @@
-"""Closed loop: the generated harness, with MuJoCo as its plant (issue 17;
-docs/mujoco.md).
+"""Closed loop: the generated harness, with MuJoCo as its plant (issues 17
+and 30; docs/mujoco.md).
 
 The harness is built as a shared library (``make harness-lib``,
-``-DFMCC_EXTERNAL_PLANT``) and loaded through ctypes; its plant is a Python
-callback that steps the generated model ``NAME.xml``
+``-DFMCC_EXTERNAL_PLANT``) and loaded through ctypes; its plant is the C of
+``fmcc/runtime/fmcc_mujoco_plant.c`` (:mod:`~fmcc.schemes.function_modes.mujoco.native`),
+which steps the generated model ``NAME.xml``
 (:mod:`fmcc.schemes.function_modes.mujoco.model`). So the scenario, the
 checks, the limit drives and the trajectory's figures are the harness's own,
 as in ``make test``; only the physics is MuJoCo's. Each control sample:
 
 1. the harness runs the controller on the motors' angles and computes the
    scenario's forces (motors, free bodies) for time t;
-2. the callback sets ``ctrl`` to the currents, ``qfrc_applied`` and
+2. the C plant sets ``ctrl`` to the currents, ``qfrc_applied`` and
    ``xfrc_applied`` to the forces, and steps MuJoCo ``substeps`` times (the
    currents held: a zero-order hold, as a current amplifier holds them);
 3. it returns the motors' angles and speeds and each free body's position
    and rotation vector (and their rates) in fmcc's plant coordinates.
 
-The callback also measures what only MuJoCo has: the contacts' normal
+The C plant also measures what only MuJoCo has: the contacts' normal
 forces, the pads' slip on the object, the object's height, and a snapshot at
-each role switch for the rendered frames.
+each role switch for the rendered frames. Python builds the model, hands
+the C every address, and reads the measurements at the end; no Python runs
+per sample.
 
 The loop runs in a child process (``python -m
-fmcc.schemes.function_modes.mujoco.loop PLAN``): the harness prints to its
-own stdout, and a crash in C cannot take fmcc with it.
+fmcc.schemes.function_modes.mujoco.loop PLAN``; a campaign's sample adds
+``--sample FILE ARGUMENTS``, its model perturbed by the draw): the harness
+prints to its own stdout, and a crash in C cannot take fmcc with it.
 """
 
 from __future__ import annotations

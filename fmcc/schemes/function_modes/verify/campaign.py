@@ -101,9 +101,9 @@ def built_harness(loaded, analyse):
 
 def built_program(loaded, analyse, on_mujoco):
     """What the workers run (:class:`fmcc.campaign.Program`) and the IR:
-    the harness alone, or on MuJoCo (``on_mujoco``: mujoco/loop.py, which
-    the scheme hands in, since it imports this package's lower stages) the
-    harness's library, the C plant, the model and its plan."""
+    the harness alone, or on MuJoCo (``on_mujoco``: the module
+    mujoco/loop.py, handed in by the scheme) the harness's library, the C
+    plant, the model and its plan."""
     if on_mujoco is not None:
         return on_mujoco.sample_program(loaded, analyse)
     path, ir = built_harness(loaded, analyse)
@@ -162,15 +162,12 @@ def replay(loaded, analyse, seed: int, index: int, on_mujoco=None):
     section = loaded.spec.uncertainty
     with tempfile.TemporaryDirectory(prefix="fmcc-replay-") as scratch:
         path = Path(scratch) / "trajectory"
+        harness, ir = built_harness(loaded, analyse)
+        drawn = draw(section, ir.M, seed, index)
+        arguments = drawn.harness_arguments(ir.M, inertia_scale(ir, section))
         if on_mujoco is not None:
-            _, ir = built_harness(loaded, analyse)   # the entry's IR: its M draws the sample
-            drawn = draw(section, ir.M, seed, index)
-            done, measured, ir = on_mujoco.run_sample(
-                loaded, analyse, drawn.harness_arguments(ir.M, inertia_scale(ir, section)), path)
+            done, measured, ir = on_mujoco.run_sample(loaded, analyse, arguments, path)
         else:
-            harness, ir = built_harness(loaded, analyse)
-            drawn = draw(section, ir.M, seed, index)
-            arguments = drawn.harness_arguments(ir.M, inertia_scale(ir, section))
             done = subprocess.run([str(harness), "--sample", str(path), *arguments],
                                   capture_output=True, text=True)
             measured = None
