@@ -133,3 +133,20 @@ def test_a_campaign_on_mujoco_records_its_plant_and_replays_its_samples(tmp_path
     worst = "worst error: force of grasp tracks its reference"
     assert replayed["harness"]["figures"][worst] != on_fmcc["harness"]["figures"][worst]
     assert replayed["harness"]["figures"][worst] != nominal["checks"][0]["worst_error"]
+
+
+def test_a_child_that_cannot_load_its_model_exits_3_in_one_line(tmp_path):
+    """Not 1, the harness's "a check failed": a campaign's sample then
+    carries an error (verify/campaign.py, parse_output)."""
+    import subprocess
+    import sys
+    from fmcc.schemes.function_modes.mujoco.loop import CHILD_FAILED
+    from fmcc.schemes.function_modes.verify.campaign import parse_output
+    plan = tmp_path / "plan.json"
+    plan.write_text(json.dumps({"library": "lib.so", "model": "missing.xml", "plant_library": "plant.so",
+                                "drives": False}))
+    done = subprocess.run([sys.executable, "-m", "fmcc.schemes.function_modes.mujoco.loop", str(plan),
+                           "--sample", "-"], capture_output=True, text=True)
+    assert done.returncode == CHILD_FAILED == 3
+    assert len(done.stderr.strip().splitlines()) == 1 and "missing.xml" in done.stderr
+    assert parse_output(done.stdout, done.returncode)["error"] == "harness exit 3"

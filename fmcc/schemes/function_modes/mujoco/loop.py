@@ -482,5 +482,15 @@ def run_child(plan: dict, plan_file: Path, arguments: list[str] = ()) -> subproc
                           text=True, env=env)
 
 
+#: the child's exit code where it fails (a model or library that does not
+#: load): not 1, which is the harness's "a check failed", so that a
+#: campaign's sample reports an error (verify/campaign.py, parse_output)
+CHILD_FAILED = 3
+
 if __name__ == "__main__":
-    sys.exit(child(sys.argv[1:]))
+    try:
+        status = child(sys.argv[1:])
+    except Exception as error:   # one line on stderr; the parent names the exit
+        print(f"{type(error).__name__}: {error}", file=sys.stderr)
+        status = CHILD_FAILED
+    sys.exit(status)
