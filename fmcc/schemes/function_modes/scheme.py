@@ -99,18 +99,18 @@ class FunctionModes(Scheme, Campaigns):
                timeout, plant: str = "fmcc") -> dict:
         from fmcc.schemes.function_modes.verify.campaign import verify
         return verify(loaded, analyse, samples, seed, scheduler, workers, batch, results, resume, timeout,
-                      self._campaign_plant(plant))
+                      self.campaign_plant(plant))
 
     def replay(self, loaded, analyse, seed: int, index: int, plant: str = "fmcc") -> SimulationRun:
         from fmcc.schemes.function_modes.verify.campaign import replay
-        return replay(loaded, analyse, seed, index, self._campaign_plant(plant))
+        return replay(loaded, analyse, seed, index, self.campaign_plant(plant))
 
     def verify_report(self, loaded, analyse, summary: dict, results, plant: str = "fmcc") -> str:
         from fmcc.schemes.function_modes.verify.campaign import report_page
-        return report_page(loaded, analyse, summary, results, self._campaign_plant(plant))
+        return report_page(loaded, analyse, summary, results, self.campaign_plant(plant))
 
     @staticmethod
-    def _campaign_plant(plant: str):
+    def campaign_plant(plant: str):
         """A campaign's MuJoCo loop (mujoco/loop.py), or None on fmcc's
         plant. Handed to verify/, which cannot import it: the loop imports
         the engines, and through them resolve/, which imports verify/."""
