@@ -145,8 +145,8 @@ uncertainty:                    # fmcc verify's samples (docs/verify.md), on eit
   link_mass: {uniform: [0.98, 1.02]}
   # no object_mass: the scenario's table holds exactly 1 kg until 1.3 s, so
   # a lighter box is thrown up and a heavier one sags out of the grasp
-  # the hands' pads: twice as stiff puts the squeeze loop past its margins
-  # (the limits then fail in one sample of ten)
+  # the hands' pads: up to twice as stiff, with boxes up to 1.25 kg, the
+  # limits failed in one sample in ten, those with the stiffest pads
   contact_stiffness: {log_uniform: [0.67, 1.5]}
   contact_damping: {log_uniform: [0.5, 2.0]}
   position_noise: {uniform: [0.0, 3.0e-6]}      # rad, the encoders' noise
