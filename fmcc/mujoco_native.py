@@ -50,6 +50,6 @@ def native_library(entry: Path, source_name: str) -> Path:
         (Path(scratch) / source_name).write_bytes(source)
         run_tool([CC, *strict_flags(OPTIMISATION).split(), "-fPIC", "-shared", "-isystem", str(include),
                   "-o", target.name, source_name, str(library), f"-Wl,-rpath,{library.parent}", "-lm"],
-                 scratch, what="cc of the MuJoCo plant")
+                 scratch, what=f"cc of {source_name}")
         os.replace(Path(scratch) / target.name, target)
     return target

@@ -142,6 +142,22 @@ static void rotation_vector(const double *quat, double *r)
     }
 }
 
+/* whether (q, dq) is the state the plant returned or reset to last */
+static int is_last(const double *q, const double *dq)
+{
+    size_t n = (size_t)p->plant_size * sizeof *q;
+    return has_last && memcmp(q, last_q, n) == 0 && memcmp(dq, last_dq, n) == 0;
+}
+
+/* (q, dq) is MuJoCo's state now */
+static void remember(const double *q, const double *dq)
+{
+    size_t n = (size_t)p->plant_size * sizeof *q;
+    memcpy(last_q, q, n);
+    memcpy(last_dq, dq, n);
+    has_last = 1;
+}
+
 /* MuJoCo's state from fmcc's plant coordinates: the motors, the coupled
  * joints through their couplings, each free body's position and rotation
  * vector (its angular rate is the world's: MuJoCo's is the body's own) */
@@ -296,8 +312,8 @@ static void measure(double t)
 void fmcc_mj_plant_step(const double *q, const double *dq, const double *current, double t, double h_scale,
                         const double *motor_force, const double *body_force, double *q_next, double *dq_next)
 {
-    int i, b, n = p->plant_size;
-    if (!has_last || memcmp(q, last_q, n * sizeof *q) != 0 || memcmp(dq, last_dq, n * sizeof *dq) != 0) {
+    int i, b;
+    if (!is_last(q, dq)) {
         fmcc_mj_reset(q, dq);
     }
     mju_copy(d->ctrl, current, p->motors);
@@ -313,9 +329,7 @@ void fmcc_mj_plant_step(const double *q, const double *dq, const double *current
         mj_step(m, d);
     }
     fmcc_mj_read(q_next, dq_next);
-    memcpy(last_q, q_next, n * sizeof *q_next);
-    memcpy(last_dq, dq_next, n * sizeof *dq_next);
-    has_last = 1;
+    remember(q_next, dq_next);
     p->calls += 1;
     if (!p->scenario_done) {
         measure(t + p->sample_time);
@@ -354,13 +368,11 @@ static int one_sided_spring(int tendon)
 void fmcc_mj_plant_truth(const double *q, const double *dq, double t, double *tau_env, double *contact_force,
                          double *touching)
 {
-    int i, j, k, s, n = p->plant_size, pairs = p->pads + p->surfaces;
+    int i, j, k, s, pairs = p->pads + p->surfaces;
     (void)t;
-    if (!has_last || memcmp(q, last_q, n * sizeof *q) != 0 || memcmp(dq, last_dq, n * sizeof *dq) != 0) {
+    if (!is_last(q, dq)) {
         fmcc_mj_reset(q, dq);
-        memcpy(last_q, q, n * sizeof *q);
-        memcpy(last_dq, dq, n * sizeof *dq);
-        has_last = 1;
+        remember(q, dq);
     } else {
         mj_forward(m, d);
     }

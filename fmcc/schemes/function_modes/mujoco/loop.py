@@ -154,7 +154,7 @@ class MujocoPlant:
                 final[b["name"]]["rotation_vector"] = _rotation_vector(self.data.qpos[qadr + 3:qadr + 7]).tolist()
         plan, arrays = self.native.plan, self.native.arrays
         pads = [p["pad"] for p in self.plan["pads"]]
-        slip = arrays["slip"][:len(pads)].tolist()
+        slip = arrays["slip"].tolist()
         forces = zip(arrays["pad_force_sum"], arrays["pad_force_samples"])
         surfaces = arrays["surface_force"].reshape(-1, 3)
         return {

@@ -81,7 +81,9 @@ class NativePlant:
         self.model, self.data = model, data
         pads, surfaces, switches = len(addresses["pad_geom"]), len(addresses["surface_geom"]), \
             len(addresses["switch_time"])
-        self.arrays = {name: (_doubles(value) if name in ("coupling", "coupled_offset", "switch_time") else _ints(value))
+        # each array's type is its Plan field's
+        pointer = dict(Plan._fields_)
+        self.arrays = {name: (_doubles(value) if pointer[name] is _double_p else _ints(value))
                        for name, value in addresses.items()}
         self.arrays.update(slip=np.zeros(pads), pad_force_sum=np.zeros(pads), pad_force_samples=np.zeros(pads),
                            pad_normal=np.zeros(3 * pads), pad_reference=np.zeros(3 * pads),
@@ -96,7 +98,7 @@ class NativePlant:
         for name, array in self.arrays.items():
             kept = array if array.size else np.zeros(1, dtype=array.dtype)
             self._kept.append(kept)
-            setattr(self.plan, name, kept.ctypes.data_as(_double_p if kept.dtype == np.float64 else _int_p))
+            setattr(self.plan, name, kept.ctypes.data_as(pointer[name]))
         self.lib.fmcc_mj_plant_open.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(Plan)]
         if self.lib.fmcc_mj_plant_open(model._address, data._address, ctypes.byref(self.plan)) != 0:
             raise RuntimeError(f"{library}: a plant of {sizes['plant_size']} coordinates is larger than it keeps")
