@@ -25,8 +25,8 @@ from function_modes.test_invalid_specs import ERROR_LINE
 mujoco = pytest.importorskip("mujoco")
 
 from fmcc.errors import SpecError  # noqa: E402
-from fmcc.schemes.function_modes.mujoco.model import (chain_bodies, mjcf, motor_joints,  # noqa: E402
-                                                      place)
+from fmcc.schemes.function_modes.mujoco.model import (chain_bodies, mjcf, model_spec,  # noqa: E402
+                                                      motor_joints, place)
 from fmcc.spec import expr  # noqa: E402
 
 SPECS = ROOT / "specs"
@@ -50,7 +50,7 @@ def _set_motors(model, data, ir, q_r) -> None:
                                                heavy={"grasp18", "panda_pair_carry"}))
 def test_mujocos_kinematics_of_the_model_is_the_specs(name, analysed_spec):
     ir = analysed_spec(name).ir
-    model = mujoco.MjModel.from_xml_string(mjcf(ir))
+    model = model_spec(ir).compile()     # the builder's own numbers; the file's are next
     data = mujoco.MjData(model)
     contacts = ir.simulation.contacts
     q = ca.SX.sym("q", ir.M)
@@ -73,6 +73,28 @@ def test_mujocos_kinematics_of_the_model_is_the_specs(name, analysed_spec):
                and not model.body(b).name.startswith("rotor_"))
     links = sum(link.mass for link in ir.links) * ir.simulation.link_mass_factor
     assert arms == pytest.approx(links, abs=1e-6 * max(1.0, links) + 1e-5)
+
+
+#: the arrays of the model that carry the spec's numbers
+CARRIED = ("body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "dof_armature", "dof_damping",
+           "dof_frictionloss", "geom_size", "geom_pos", "geom_friction", "pair_solref", "pair_friction",
+           "pair_margin", "tendon_solref_lim", "tendon_range", "wrap_prm", "eq_data", "eq_solref",
+           "actuator_gear", "opt.timestep", "opt.gravity")
+
+
+def test_the_model_file_is_the_built_model_to_mujocos_six_digits(analysed_spec):
+    """The generated NAME.xml (MjSpec.to_xml, which writes 6 significant
+    digits) is the built model within that rounding, array by array, and
+    has the same structure."""
+    ir = analysed_spec("grasp18").ir
+    built = model_spec(ir).compile()
+    written = mujoco.MjModel.from_xml_string(mjcf(ir))
+    assert (built.nbody, built.njnt, built.ngeom, built.npair, built.ntendon, built.neq, built.nu) == \
+        (written.nbody, written.njnt, written.ngeom, written.npair, written.ntendon, written.neq, written.nu)
+    for name in CARRIED:
+        pair = (built.opt, written.opt) if name.startswith("opt.") else (built, written)
+        a, b = (np.asarray(getattr(model, name.removeprefix("opt."))) for model in pair)
+        assert a.shape == b.shape and np.allclose(a, b, rtol=1e-5, atol=1e-9), name
 
 
 def test_a_point_fixed_in_no_body_is_an_error(analysed_spec):

@@ -149,23 +149,39 @@ def test_a_bad_surface_is_one_located_line(tmp_path, old, new, path, word):
     assert found["path"] == path and word in found["msg"], found[0]
 
 
+def _pair(model, first: str, second: str) -> int:
+    """The index of the contact pair of the geoms named ``first`` and
+    ``second`` (in either order: MuJoCo may swap them)."""
+    wanted = {model.geom(first).id, model.geom(second).id}
+    found = [k for k in range(model.npair) if {model.pair_geom1[k], model.pair_geom2[k]} == wanted]
+    assert len(found) == 1, (first, second)
+    return found[0]
+
+
 def test_the_mujoco_model_has_the_plane_the_pad_and_their_pair(analysed):
-    from fmcc.schemes.function_modes.mujoco.model import PAD_RADIUS, has_model, mjcf, motor_joints
+    from fmcc.schemes.function_modes.mujoco.model import PAD_RADIUS, has_model, mjcf, model_spec, motor_joints
     assert has_model(analysed.ir)
-    text = mjcf(analysed.ir)
-    assert '<geom name="surface_table" type="plane" pos="0.0 0.0 0.41686"' in text   # less the pad
-    assert '<geom name="pad_tip_A" type="sphere"' in text
-    assert '<pair geom1="pad_tip_A" geom2="surface_table" condim="3" friction="0.3 0.3' in text
     mujoco = pytest.importorskip("mujoco")
-    model = mujoco.MjModel.from_xml_string(text)
-    data = mujoco.MjData(model)
-    for (joint, _), angle in zip(motor_joints(analysed.ir), analysed.ir.simulation.initial_q_r):
-        data.qpos[model.joint(joint).qposadr[0]] = angle
-    mujoco.mj_forward(model, data)
-    # MuJoCo's own kinematics put the pad at the spec's tip, 5 mm above the table
-    pad = data.geom_xpos[model.geom("pad_tip_A").id]
-    plane = data.geom_xpos[model.geom("surface_table").id]
-    assert pad[2] - PAD_RADIUS - plane[2] == pytest.approx(0.005, abs=1e-6)
+    model = mujoco.MjModel.from_xml_string(mjcf(analysed.ir))
+    table, pad = model.geom("surface_table"), model.geom("pad_tip_A")
+    assert table.type[0] == mujoco.mjtGeom.mjGEOM_PLANE
+    assert table.pos[2] == pytest.approx(0.41686, abs=1e-9)   # less the pad
+    assert pad.type[0] == mujoco.mjtGeom.mjGEOM_SPHERE
+    pair = _pair(model, "pad_tip_A", "surface_table")
+    assert model.pair_dim[pair] == 3 and model.pair_friction[pair][:2] == pytest.approx([0.3, 0.3])
+    # MuJoCo's own kinematics put the pad at the spec's tip, 5 mm above the
+    # table (the spec's 0.41686 is to the micrometre), in the built model and
+    # in the file (MuJoCo's writer keeps 6 digits of the UR5's link offsets)
+    heights = []
+    for which in (model_spec(analysed.ir).compile(), model):
+        data = mujoco.MjData(which)
+        for (joint, _), angle in zip(motor_joints(analysed.ir), analysed.ir.simulation.initial_q_r):
+            data.qpos[which.joint(joint).qposadr[0]] = angle
+        mujoco.mj_forward(which, data)
+        pad = data.geom_xpos[which.geom("pad_tip_A").id]
+        heights.append(pad[2] - PAD_RADIUS - data.geom_xpos[which.geom("surface_table").id][2])
+    assert heights[0] == pytest.approx(0.005, abs=1e-6)
+    assert heights[1] == pytest.approx(heights[0], abs=1e-6)
 
 
 @pytest.mark.slow   # MuJoCo
@@ -205,8 +221,10 @@ def test_a_box_or_cylinders_top_face_pushes_as_the_plane_does(shape, tmp_path):
     spec = tmp_path / f"ur5_press_{shape}.yaml"
     spec.write_text(text.replace(PLANE, SOLIDS[shape]).replace("name: ur5_press_slide", f"name: ur5_press_{shape}"))
     analysed = fresh_analysis(spec)
-    from fmcc.schemes.function_modes.mujoco.model import mjcf
-    assert f'<geom name="surface_table" type="{shape}"' in mjcf(analysed.ir)
+    from fmcc.schemes.function_modes.mujoco.model import model_spec
+    mujoco = pytest.importorskip("mujoco")
+    geom = model_spec(analysed.ir).compile().geom("surface_table")
+    assert geom.type[0] == getattr(mujoco.mjtGeom, f"mjGEOM_{shape.upper()}")
     solid = _contact_column(spec, tmp_path)
     plane = _contact_column(SPEC, tmp_path)
     assert np.max(np.abs(solid - plane)) < 1e-6
@@ -231,10 +249,11 @@ def test_a_free_ball_rests_on_the_table_with_its_weight(tmp_path):
     push, touching = table["contact_tableball"], table["touching_tableball"]
     assert touching[0] == 0.0 and touching[table["t"] >= 0.5].min() == 1.0
     assert push[-1] == pytest.approx(0.5 * 9.81, rel=1e-6)
-    from fmcc.schemes.function_modes.mujoco.model import PAD_RADIUS, mjcf
-    text = mjcf(fresh_analysis(spec).ir)
+    from fmcc.schemes.function_modes.mujoco.model import PAD_RADIUS, model_spec
+    pytest.importorskip("mujoco")
+    model = model_spec(fresh_analysis(spec).ir).compile()
     # the ball's geom and the table's are each less a pad's radius: a margin of both
-    assert f'<pair geom1="ball" geom2="surface_table" margin="{2 * PAD_RADIUS}"' in text
+    assert model.pair_margin[_pair(model, "ball", "surface_table")] == 2 * PAD_RADIUS
 
 
 def test_a_surface_thinner_than_the_pads_is_refused_by_the_mujoco_plant_alone(tmp_path):

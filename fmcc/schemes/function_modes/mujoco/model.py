@@ -44,13 +44,21 @@ generated controller against.
   ``body_forces`` on objects) are not in the model: the harness computes
   them each sample and the loop applies them (mujoco_loop.py).
 
-Every number is Python's shortest round-trip repr, so the same spec gives
-the same bytes (the model is in the golden directory).
+**Built with MuJoCo's own ``mujoco.MjSpec``** (not text), and written with
+``MjSpec.to_xml`` into the generated directory as ``NAME.xml``, which the
+loops load: the plant simulated is the file a user opens in MuJoCo's viewer.
+Every number is first rounded to 12 significant digits (:func:`number`), so
+that the last bits of a machine's libm cannot reach the file; MuJoCo's
+writer then keeps 6 (docs/mujoco.md, "The model file"). A URDF arm is built
+from its resolved chain, not by ``MjSpec.from_file``: the bodies must be
+fmcc's (fixed joints merged, the spec's true rotor inertias and friction on
+the motors' joints, the plant's link-mass factor), where MuJoCo's importer
+makes choices of its own (inertia from geoms where a link has none, the
+URDF's damping, its limits, fused static bodies).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -91,45 +99,31 @@ PLACEMENT_TOLERANCE = 1e-9
 DRAWN_RADIUS = 0.012
 
 
-def number(value: float) -> str:
+def number(value: float) -> float:
     """12 significant digits: the model's numbers come from sin, cos and
     3 × 3 products, whose last bits may differ between machines' libm and
     BLAS; the golden directory may not."""
     value = float(value)
-    if abs(value) < 1e-13:
-        return "0.0"
-    return repr(float(f"{value:.12g}"))
+    return 0.0 if abs(value) < 1e-13 else float(f"{value:.12g}")
 
 
-def vector(values) -> str:
-    return " ".join(number(v) for v in values)
+def vector(values) -> list[float]:
+    return [number(v) for v in values]
 
 
-def quaternion(R: np.ndarray) -> np.ndarray:
-    """A rotation matrix's unit quaternion (w, x, y, z), w ≥ 0 (Shepperd's
-    method: from the largest of the four squared components)."""
-    R = np.asarray(R, dtype=float)
-    trace = R[0, 0] + R[1, 1] + R[2, 2]
-    squares = [1 + trace, 1 + R[0, 0] - R[1, 1] - R[2, 2], 1 - R[0, 0] + R[1, 1] - R[2, 2],
-               1 - R[0, 0] - R[1, 1] + R[2, 2]]
-    k = int(np.argmax(squares))
-    s = 2 * math.sqrt(squares[k])
-    if k == 0:
-        q = [s / 4, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    elif k == 1:
-        q = [(R[2, 1] - R[1, 2]) / s, s / 4, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
-    elif k == 2:
-        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, s / 4, (R[1, 2] + R[2, 1]) / s]
-    else:
-        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, s / 4]
-    q = np.array(q)
-    return q if q[0] >= 0 else -q
+def quaternion(R: np.ndarray) -> list[float]:
+    """A rotation matrix's unit quaternion (w, x, y, z), w ≥ 0, by MuJoCo's
+    own ``mju_mat2Quat``, its digits as :func:`number`'s."""
+    import mujoco
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
+    return vector(q if q[0] >= 0 else -q)
 
 
 def _axis_rotation(axis, angle: float) -> np.ndarray:
-    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+    from scipy.spatial.transform import Rotation
+    axis = np.asarray(axis, dtype=float)
+    return Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
 
 
 def _origin(xyz, rpy) -> tuple[np.ndarray, np.ndarray]:
@@ -329,8 +323,15 @@ def require_model(ir: SystemIR) -> None:
         raise reason
 
 
-def mjcf(ir: SystemIR, preamble: str = "") -> str:
-    """The MJCF text of the spec's plant (module docstring)."""
+def _solimp(values) -> list[float]:
+    """MuJoCo's five solimp numbers with the first three set (the rest its defaults)."""
+    return list(values) + [0.5, 2.0][len(values) - 3:]
+
+
+def model_spec(ir: SystemIR, comment: str = ""):
+    """The spec's plant as a ``mujoco.MjSpec`` (module docstring); ``comment``
+    is the file's first comment."""
+    import mujoco
     require_model(ir)
     sim = ir.simulation
     step = ir.sample_time / MUJOCO_SUBSTEPS
@@ -344,154 +345,144 @@ def mjcf(ir: SystemIR, preamble: str = "") -> str:
     point_places = dict(zip(point_names, place(ir, bodies, [point_nodes[n] for n in point_names],
                                                [None] * len(point_names),
                                                [f"point '{n}'" for n in point_names])))
-    lines = [f"<!-- {preamble} -->"] if preamble else []
-    lines += [
-        f'<mujoco model="{ir.name}">',
-        '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-        f'  <option timestep="{number(step)}" integrator="implicitfast" cone="elliptic" '
-        f'gravity="0.0 0.0 {number(-sim.gravity)}"/>',
-        "  <visual>",
-        '    <global offwidth="640" offheight="480"/>',
-        "  </visual>",
-        "  <default>",
-        '    <geom contype="0" conaffinity="0" mass="0" rgba="0.55 0.6 0.7 1"/>',
-        '    <joint damping="0.0" armature="0.0" frictionloss="0.0"/>',
-        "  </default>",
-        "  <worldbody>",
-        '    <light pos="0.0 0.0 3.0" dir="0.0 0.0 -1.0" directional="true"/>',
-    ]
+    spec = mujoco.MjSpec()
+    spec.modelname = ir.name
+    spec.comment = comment.replace("--", "- -")   # XML comments may not hold "--"
+    spec.compiler.degree = False
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    spec.compiler.autolimits = True
+    spec.compiler.saveinertial = True   # the writer drops an inertial it did not compute
+    spec.option.timestep = number(step)
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.gravity = [0.0, 0.0, number(-sim.gravity)]
+    spec.default.geom.contype = spec.default.geom.conaffinity = 0
+    spec.default.geom.mass = 0.0
+    spec.default.geom.rgba = [0.55, 0.6, 0.7, 1.0]
+    world = spec.worldbody
+    world.add_light(pos=[0.0, 0.0, 3.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     bodies_z = [b.p[2] for b in bodies if b.parent is None] + [free.initial[2] for free in sim.bodies]
     floor = min([0.0] + [z - 3 * DRAWN_RADIUS for z in bodies_z])
-    lines.append(f'    <geom name="floor" type="plane" pos="0.0 0.0 {number(floor)}" size="2.0 2.0 0.01" '
-                 'rgba="0.9 0.9 0.88 1"/>')
-    lines += _surface_geoms(sim)
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, pos=[0.0, 0.0, number(floor)],
+                   size=[2.0, 2.0, 0.01], rgba=[0.9, 0.9, 0.88, 1.0])
+    _surface_geoms(world, sim)
     children: dict[int | None, list[int]] = {}
     for i, body in enumerate(bodies):
         children.setdefault(body.parent, []).append(i)
     true_inertia = sim.plant_inertia
     #: the chain joints that are a motor's own, and the motor
     own_motor = {name: r for r, name in own_joints(ir.chains).items()}
+    sphere, box, capsule = mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CAPSULE
 
-    def joint_line(i: int, body: Body) -> str:
-        joint = ir.chains[body.arm].joints[body.joint]
-        kind = "hinge" if joint.type == "revolute" else "slide"
-        line = f'<joint name="{body.name}" type="{kind}" axis="{vector(joint.axis)}"'
-        motor = own_motor.get(body.name)
-        if motor is not None:
-            line += (f' armature="{number(true_inertia[motor])}" damping="{number(sim.plant_viscous[motor])}"'
-                     f' frictionloss="{number(sim.plant_coulomb[motor])}"')
-        return line + "/>"
-
-    def emit(i: int, depth: int) -> None:
+    def add(i: int, parent) -> None:
         body = bodies[i]
-        pad = "  " * depth
-        lines.append(f'{pad}<body name="{body.name}" pos="{vector(body.p)}" quat="{vector(quaternion(body.R))}">')
-        lines.append(f"{pad}  {joint_line(i, body)}")
+        joint = ir.chains[body.arm].joints[body.joint]
+        element = parent.add_body(name=body.name, pos=vector(body.p), quat=quaternion(body.R))
+        kind = mujoco.mjtJoint.mjJNT_HINGE if joint.type == "revolute" else mujoco.mjtJoint.mjJNT_SLIDE
+        motor = own_motor.get(body.name)
+        friction = {} if motor is None else dict(armature=number(true_inertia[motor]),
+                                                  damping=number(sim.plant_viscous[motor]),
+                                                  frictionloss=number(sim.plant_coulomb[motor]))
+        element.add_joint(name=body.name, type=kind, axis=vector(joint.axis), **friction)
         own = [k for k, placed in enumerate(link_places) if placed.body == i]
         if not children.get(i) and not any(p.body == i for p in point_places.values()):
             # drawn: a carriage for a body with nothing after it (a linear motor's)
-            lines.append(f'{pad}  <geom type="box" size="{vector([2 * DRAWN_RADIUS] * 3)}"/>')
+            element.add_geom(type=box, size=[2 * DRAWN_RADIUS] * 3)
         if own:
-            lines.append(f"{pad}  {_inertial(ir, own, link_places)}")
+            _inertial(element, ir, own, link_places)
         else:
-            lines.append(f'{pad}  <inertial pos="0.0 0.0 0.0" mass="1e-06" diaginertia="1e-09 1e-09 1e-09"/>')
+            _inertia(element, 1e-06, [0.0] * 3, inertia=[1e-09] * 3)
         # drawn: a link from the joint to each joint and pad after it
         ends = [bodies[child].p for child in children.get(i, [])]
         ends += [placed.p for placed in point_places.values() if placed.body == i]
         for end in ends:
             if np.linalg.norm(end) > 1e-9:
-                lines.append(f'{pad}  <geom type="capsule" size="{number(DRAWN_RADIUS)}" '
-                             f'fromto="0.0 0.0 0.0 {vector(end)}"/>')
+                element.add_geom(type=capsule, size=[DRAWN_RADIUS, 0.0, 0.0], fromto=[0.0, 0.0, 0.0] + vector(end))
         for name, placed in point_places.items():
             if placed.body == i:
-                lines.append(f'{pad}  <geom name="pad_{name}" type="sphere" size="{number(PAD_RADIUS)}" '
-                             f'pos="{vector(placed.p)}" rgba="0.85 0.45 0.2 1"/>')
+                element.add_geom(name=f"pad_{name}", type=sphere, size=[PAD_RADIUS, 0.0, 0.0],
+                                 pos=vector(placed.p), rgba=[0.85, 0.45, 0.2, 1.0])
         for child in children.get(i, []):
-            emit(child, depth + 1)
-        lines.append(f"{pad}</body>")
+            add(child, element)
 
     for i in children.get(None, []):
         base = bodies[i].p
         if base[2] > 1e-9:   # drawn: a post from the floor to the arm's first joint
-            lines.append(f'    <geom type="cylinder" size="{number(2 * DRAWN_RADIUS)}" '
-                         f'fromto="{vector([base[0], base[1], 0.0])} {vector(base)}" rgba="0.4 0.4 0.45 1"/>')
-        emit(i, 2)
+            world.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[2 * DRAWN_RADIUS, 0.0, 0.0],
+                           fromto=vector([base[0], base[1], 0.0]) + vector(base), rgba=[0.4, 0.4, 0.45, 1.0])
+        add(i, world)
     for r, (name, own) in enumerate(joints_of):
         if not own:
-            lines.append(f'    <body name="{name}">')
-            lines.append(f'      <joint name="{name}" type="hinge" axis="0.0 0.0 1.0" '
-                         f'damping="{number(sim.plant_viscous[r])}" frictionloss="{number(sim.plant_coulomb[r])}"/>')
-            lines.append(f'      <inertial pos="0.0 0.0 0.0" mass="0.1" diaginertia="'
-                         f'{vector([true_inertia[r]] * 3)}"/>')
-            lines.append("    </body>")
+            rotor = world.add_body(name=name)
+            _inertia(rotor, 0.1, [0.0] * 3, inertia=[number(true_inertia[r])] * 3)
+            rotor.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 0.0, 1.0],
+                            damping=number(sim.plant_viscous[r]), frictionloss=number(sim.plant_coulomb[r]))
     radius = _contact_radii(sim)
+    shapes = {"sphere": sphere, "box": box, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
     for b, free in enumerate(sim.bodies):
         kind, size = _shape(free, radius[b])
         inertia = free.inertia or tuple(0.4 * free.mass * radius[b] ** 2 for _ in range(3))
-        lines.append(f'    <body name="{free.name}" pos="{vector(free.initial)}">')
+        element = world.add_body(name=free.name, pos=vector(free.initial))
+        _inertia(element, number(free.mass), [0.0] * 3, inertia=vector(inertia))
         if free.inertia is None:
-            for axis, direction in zip("xyz", ("1 0 0", "0 1 0", "0 0 1")):
-                lines.append(f'      <joint name="{free.name}_{axis}" type="slide" axis="{direction}"/>')
+            for axis, direction in zip("xyz", np.eye(3)):
+                element.add_joint(name=f"{free.name}_{axis}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=direction)
         else:
-            lines.append(f'      <freejoint name="{free.name}"/>')
-        lines.append(f'      <inertial pos="0.0 0.0 0.0" mass="{number(free.mass)}" diaginertia="{vector(inertia)}"/>')
-        lines.append(f'      <geom name="{free.name}" type="{kind}" size="{vector(size)}" rgba="0.3 0.55 0.85 1"/>')
-        lines.append("    </body>")
-    lines.append("  </worldbody>")
-    tendons, equalities, limits = [], [], []
+            element.add_freejoint(name=free.name)
+        element.add_geom(name=free.name, type=shapes[kind], size=(vector(size) + [0.0, 0.0])[:3],
+                         rgba=[0.3, 0.55, 0.85, 1.0])
     for chain in ir.chains:
         for joint in chain.joints:
             name = f"{joint.name}_{chain.arm}"
             if joint.type == "fixed" or name in own_motor:
                 continue
-            tendons.append(f'    <fixed name="couple_{name}">')
-            tendons.append(f'      <joint joint="{name}" coef="1.0"/>')
+            tendon = spec.add_tendon(name=f"couple_{name}")
+            tendon.wrap_joint(name, 1.0)
             for r, c in enumerate(joint.coupling):
                 if c:
-                    tendons.append(f'      <joint joint="{joints_of[r][0]}" coef="{number(-c)}"/>')
-            tendons.append("    </fixed>")
-            equalities.append(f'    <tendon tendon1="couple_{name}" polycoef="{number(joint.offset)} 0 0 0 0" '
-                              f'solref="{number(COUPLING_TIME_STEPS * step)} 1.0"/>')
+                    tendon.wrap_joint(joints_of[r][0], number(-c))
+            coupling = spec.add_equality(name=f"couple_{name}", type=mujoco.mjtEq.mjEQ_TENDON,
+                                         name1=f"couple_{name}",
+                                         solref=[number(COUPLING_TIME_STEPS * step), 1.0])
+            coupling.data[:5] = [number(joint.offset), 0.0, 0.0, 0.0, 0.0]
     for spring in sim.springs:
         coupling, offset = _linear_row(ir, spring.mode)   # linear: require_model checked
-        # the limit is mass-normalised as a contact is (CONTACT_IMPEDANCE),
-        # on the tendon's mass through the motors' rotors
-        mass = 1 / sum(c * c / true_inertia[r] for r, c in enumerate(coupling) if c)
-        attributes = (f'limited="true" range="{number(spring.rest - offset)} 1000000.0" '
-                      f'solreflimit="{number(-spring.stiffness / mass)} {number(-spring.damping / mass)}" '
-                      f'solimplimit="{vector(CONTACT_IMPEDANCE)}"'
-                      if spring.one_sided else
-                      f'stiffness="{number(spring.stiffness)}" damping="{number(spring.damping)}" '
-                      f'springlength="{number(spring.rest - offset)}"')
-        limits.append(f'    <fixed name="spring_{spring.name}" {attributes}>')
+        tendon = spec.add_tendon(name=f"spring_{spring.name}")
+        if spring.one_sided:
+            # the limit is mass-normalised as a contact is (CONTACT_IMPEDANCE),
+            # on the tendon's mass through the motors' rotors
+            mass = 1 / sum(c * c / true_inertia[r] for r, c in enumerate(coupling) if c)
+            tendon.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            tendon.range = [number(spring.rest - offset), 1000000.0]
+            tendon.solref_limit = [number(-spring.stiffness / mass), number(-spring.damping / mass)]
+            tendon.solimp_limit = _solimp(CONTACT_IMPEDANCE)
+        else:
+            tendon.stiffness, tendon.damping = number(spring.stiffness), number(spring.damping)
+            tendon.springlength = [number(spring.rest - offset)] * 2
         for r, c in enumerate(coupling):
             if c:
-                limits.append(f'      <joint joint="{joints_of[r][0]}" coef="{number(c)}"/>')
-        limits.append("    </fixed>")
-    if tendons or limits:
-        lines += ["  <tendon>"] + tendons + limits + ["  </tendon>"]
-    if equalities:
-        lines += ["  <equality>"] + equalities + ["  </equality>"]
-    if sim.contacts or sim.surfaces:
-        lines.append("  <contact>")
-        for c in sim.contacts:
-            # MuJoCo's contact is mass-normalised: its stiffness is an
-            # acceleration per metre, on the contact's effective mass, which
-            # is about the object's where the arms are heavier at the tips
-            mass = sim.bodies[c.body].mass
-            lines.append(f'    <pair geom1="pad_{c.point_name}" geom2="{sim.bodies[c.body].name}" condim="4" '
-                         f'friction="{vector([c.friction, c.friction, TORSION, 0.0, 0.0])}" '
-                         f'solref="{number(-c.stiffness / mass)} {number(-c.damping / mass)}" '
-                         f'solreffriction="{number(FRICTION_TIME_STEPS * step)} 1.0" '
-                         f'solimp="{vector(CONTACT_IMPEDANCE)}"/>')
-        lines += _surface_pairs(ir, step)
-        lines.append("  </contact>")
-    lines.append("  <actuator>")
+                tendon.wrap_joint(joints_of[r][0], number(c))
+    for c in sim.contacts:
+        # MuJoCo's contact is mass-normalised: its stiffness is an
+        # acceleration per metre, on the contact's effective mass, which
+        # is about the object's where the arms are heavier at the tips
+        mass = sim.bodies[c.body].mass
+        spec.add_pair(geomname1=f"pad_{c.point_name}", geomname2=sim.bodies[c.body].name, condim=4,
+                      friction=vector([c.friction, c.friction, TORSION, 0.0, 0.0]),
+                      solref=[number(-c.stiffness / mass), number(-c.damping / mass)],
+                      solreffriction=[number(FRICTION_TIME_STEPS * step), 1.0], solimp=_solimp(CONTACT_IMPEDANCE))
+    _surface_pairs(spec, ir, step)
     for r, motor in enumerate(ir.motors):
-        lines.append(f'    <motor name="{motor.name}" joint="{joints_of[r][0]}" gear="{number(motor.torque_constant)}"/>')
-    lines.append("  </actuator>")
-    lines.append("</mujoco>")
-    return "\n".join(lines) + "\n"
+        actuator = spec.add_actuator(name=motor.name, target=joints_of[r][0], trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                                     gear=[number(motor.torque_constant), 0.0, 0.0, 0.0, 0.0, 0.0])
+        actuator.set_to_motor()
+    return spec
+
+
+def mjcf(ir: SystemIR, preamble: str = "") -> str:
+    """The MJCF text of the spec's plant (:func:`model_spec`, MuJoCo's
+    writer); ``preamble`` becomes its first comment."""
+    return model_spec(ir, preamble).to_xml()
 
 
 def _turn_z_to(direction) -> np.ndarray:
@@ -504,29 +495,28 @@ def _turn_z_to(direction) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
-def _surface_geoms(sim) -> list[str]:
+def _surface_geoms(world, sim) -> None:
     """Each surface as a world geom, shrunk by the pads' radius (as an
     object's geom is) so that a pad touches it where its point reaches the
     spec's surface, as fmcc's contact starts."""
-    lines = []
+    import mujoco
+    brown = [0.6, 0.45, 0.3, 1.0]
     for surface in sim.surfaces:
         name = f"surface_{surface.name}"
         if surface.shape == "plane":   # drawn 1 m square; MuJoCo's plane is infinite
             n = np.array(surface.normal)
-            position = np.array(surface.position) - PAD_RADIUS * n
-            lines.append(f'    <geom name="{name}" type="plane" pos="{vector(position)}" '
-                         f'quat="{vector(quaternion(_turn_z_to(n)))}" size="0.5 0.5 0.01" rgba="0.6 0.45 0.3 0.6"/>')
+            world.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_PLANE,
+                           pos=vector(np.array(surface.position) - PAD_RADIUS * n),
+                           quat=quaternion(_turn_z_to(n)), size=[0.5, 0.5, 0.01], rgba=[0.6, 0.45, 0.3, 0.6])
         elif surface.shape == "box":
-            R = np.reshape(surface.rotation, (3, 3))
-            lines.append(f'    <geom name="{name}" type="box" pos="{vector(surface.position)}" '
-                         f'quat="{vector(quaternion(R))}" '
-                         f'size="{vector(np.array(surface.half_sizes) - PAD_RADIUS)}" rgba="0.6 0.45 0.3 1"/>')
+            world.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=vector(surface.position),
+                           quat=quaternion(np.reshape(surface.rotation, (3, 3))),
+                           size=vector(np.array(surface.half_sizes) - PAD_RADIUS), rgba=brown)
         else:
-            size = [surface.radius - PAD_RADIUS, surface.half_height - PAD_RADIUS]
-            lines.append(f'    <geom name="{name}" type="cylinder" pos="{vector(surface.position)}" '
-                         f'quat="{vector(quaternion(_turn_z_to(surface.axis)))}" size="{vector(size)}" '
-                         'rgba="0.6 0.45 0.3 1"/>')
-    return lines
+            world.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=vector(surface.position),
+                           quat=quaternion(_turn_z_to(surface.axis)),
+                           size=vector([surface.radius - PAD_RADIUS, surface.half_height - PAD_RADIUS, 0.0]),
+                           rgba=brown)
 
 
 def surface_mass(ir: SystemIR, surface, nodes) -> float:
@@ -546,7 +536,7 @@ def surface_mass(ir: SystemIR, surface, nodes) -> float:
     return 1.0 / float(inverse(np.asarray(ir.simulation.initial_q_r, dtype=float)))
 
 
-def _surface_pairs(ir: SystemIR, step: float) -> list[str]:
+def _surface_pairs(spec, ir: SystemIR, step: float) -> None:
     """A contact pair per surface and pad: the spec's stiffness and damping
     per unit of the arm's effective mass there (:func:`surface_mass`), the
     spec's Coulomb coefficient, friction held stiff as the pads' is."""
@@ -554,22 +544,20 @@ def _surface_pairs(ir: SystemIR, step: float) -> list[str]:
     # an arm's pad, or a free body's sphere (its geom less the pad's radius,
     # the surface's less it too: a margin of both radii, so that the force
     # starts where the sphere reaches the spec's surface), on its own mass
-    touching = [(f"pad_{name}", surface, surface_mass(ir, surface, nodes), "")
+    touching = [(f"pad_{name}", surface, surface_mass(ir, surface, nodes), 0.0)
                 for surface, name, nodes in surface_pairs(sim)]
-    touching += [(sim.bodies[b].name, surface, sim.bodies[b].mass, f' margin="{number(2 * PAD_RADIUS)}"')
+    touching += [(sim.bodies[b].name, surface, sim.bodies[b].mass, number(2 * PAD_RADIUS))
                  for surface, b, _ in surface_bodies(sim)]
-    lines = []
     for geom, surface, mass, margin in touching:
         mu = max(surface.friction, 1e-9)   # MuJoCo wants it positive; condim 1 ignores it
-        lines.append(f'    <pair geom1="{geom}" geom2="surface_{surface.name}"{margin} '
-                     f'condim="{3 if surface.friction > 0 else 1}" friction="{vector([mu, mu, TORSION, 0.0, 0.0])}" '
-                     f'solref="{number(-surface.stiffness / mass)} {number(-surface.damping / mass)}" '
-                     f'solimp="{vector(CONTACT_IMPEDANCE)}"/>')
-    return lines
+        spec.add_pair(geomname1=geom, geomname2=f"surface_{surface.name}", margin=margin,
+                      condim=3 if surface.friction > 0 else 1, friction=vector([mu, mu, TORSION, 0.0, 0.0]),
+                      solref=[number(-surface.stiffness / mass), number(-surface.damping / mass)],
+                      solimp=_solimp(CONTACT_IMPEDANCE))
 
 
-def _inertial(ir: SystemIR, own: list[int], places: list[Placed]) -> str:
-    """One body's inertial: its links' masses (the plant's factor applied),
+def _inertial(element, ir: SystemIR, own: list[int], places: list[Placed]) -> None:
+    """One body's inertia: its links' masses (the plant's factor applied),
     the centre of mass, and the inertia about it (point masses and tensors
     by the parallel-axis theorem), as a full tensor."""
     factor = ir.simulation.link_mass_factor
@@ -587,5 +575,17 @@ def _inertial(ir: SystemIR, own: list[int], places: list[Placed]) -> str:
         inertia += m * (d @ d * np.eye(3) - np.outer(d, d))
     # a point mass alone has no inertia; MuJoCo needs a positive one
     inertia += np.eye(3) * 1e-9
-    full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
-    return f'<inertial pos="{vector(centre)}" mass="{number(mass)}" fullinertia="{vector(full)}"/>'
+    _inertia(element, number(mass), vector(centre), full=vector([inertia[0, 0], inertia[1, 1], inertia[2, 2],
+                                                               inertia[0, 1], inertia[0, 2], inertia[1, 2]]))
+
+
+def _inertia(element, mass: float, centre, inertia=None, full=None) -> None:
+    """A body's explicit inertial: its mass, centre of mass and diagonal or
+    full inertia tensor, in the body's frame (the inertial's frame is set
+    too: MjSpec gives it the body's pose where left unset)."""
+    element.explicitinertial = True
+    element.mass, element.ipos, element.iquat = mass, centre, [1.0, 0.0, 0.0, 0.0]
+    if full is not None:
+        element.fullinertia = full
+    else:
+        element.inertia = inertia

@@ -20,11 +20,13 @@ armature or friction: all damping is the controller's Bⁱ. The integrator is
 MuJoCo's RK4 at the spec's step; the joint torques enter as ``motor`` actuators
 (gear 1, unlimited), one per joint, so ``ctrl`` = τ.
 
-The model is emitted into the generated directory as ``NAME.xml`` (rather than
-built on demand) so that it is reviewable, loadable without fmcc
-(``python -m mujoco.viewer --mjcf generated/NAME/NAME.xml``) and covered by
-the byte-identical golden test; every number is Python's shortest round-trip
-``repr``, so the same spec gives the same bytes.
+The model is built with MuJoCo's own ``mujoco.MjSpec`` and emitted into the
+generated directory as ``NAME.xml`` (``MjSpec.to_xml``), rather than built on
+demand, so that it is reviewable, loadable without fmcc (``python -m
+mujoco.viewer --mjcf generated/NAME/NAME.xml``) and covered by the
+byte-identical golden test. The loop loads that file: the plant simulated is
+the one a user opens. MuJoCo's writer keeps 6 significant digits
+(docs/mujoco.md, "The model file").
 """
 
 from __future__ import annotations
@@ -35,51 +37,48 @@ from fmcc.schemes.virtual_arms.ir import VarmSystem
 LINK_RADIUS = 0.02
 
 
-def number(value: float) -> str:
-    """Shortest round-trip decimal of a float (deterministic, exact)."""
-    return repr(float(value))
-
-
-def vector(*values: float) -> str:
-    return " ".join(number(v) for v in values)
+def model_spec(system: VarmSystem, comment: str = ""):
+    """``system``'s arm as a ``mujoco.MjSpec``; ``comment`` is the file's first comment."""
+    import mujoco
+    spec = mujoco.MjSpec()
+    spec.modelname = system.name
+    spec.comment = comment.replace("--", "- -")   # XML comments may not hold "--"
+    spec.compiler.degree = False
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    spec.compiler.saveinertial = True   # the writer drops an inertial it did not compute
+    spec.option.timestep = system.step
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    spec.option.gravity = [0.0, -system.gravity if system.gravity else 0.0, 0.0]
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    spec.default.joint.type = mujoco.mjtJoint.mjJNT_HINGE
+    spec.default.joint.axis = [0.0, 0.0, 1.0]
+    spec.default.joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+    spec.default.geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+    spec.default.geom.size = [LINK_RADIUS, 0.0, 0.0]
+    spec.default.geom.contype = spec.default.geom.conaffinity = 0
+    spec.default.geom.mass = 0.0
+    parent, x = spec.worldbody, 0.0
+    for k, link in enumerate(system.links):
+        body = parent.add_body(name=link.name, pos=[x, 0.0, 0.0])
+        body.add_joint(name=f"q{k + 1}")
+        body.explicitinertial = True
+        body.ipos = [link.center_of_mass, 0.0, 0.0]
+        body.mass = link.mass
+        body.inertia = [link.inertia / 2, link.inertia / 2, link.inertia]
+        body.add_geom(name=link.name, fromto=[0.0, 0.0, 0.0, link.length, 0.0, 0.0])
+        for arm in system.arms:
+            if arm.link == k:
+                body.add_site(name=arm.name, pos=[arm.distance, 0.0, 0.0])
+        parent, x = body, link.length
+    for k in range(system.m):
+        actuator = spec.add_actuator(name=f"tau{k + 1}", target=f"q{k + 1}",
+                                     trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        actuator.set_to_motor()
+        actuator.ctrllimited = actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    return spec
 
 
 def mjcf(system: VarmSystem, preamble: str = "") -> str:
-    """The MJCF text of ``system``'s arm; ``preamble`` becomes a leading comment."""
-    lines = []
-    if preamble:
-        lines.append(f"<!-- {preamble} -->")
-    lines += [
-        f'<mujoco model="{system.name}">',
-        '  <compiler angle="radian" inertiafromgeom="false"/>',
-        f'  <option timestep="{number(system.step)}" integrator="RK4" gravity="{vector(0.0, -system.gravity if system.gravity else 0.0, 0.0)}">',
-        '    <flag contact="disable"/>',
-        "  </option>",
-        "  <default>",
-        '    <joint type="hinge" axis="0 0 1" damping="0" armature="0" frictionloss="0" limited="false"/>',
-        f'    <geom type="capsule" size="{number(LINK_RADIUS)}" contype="0" conaffinity="0" mass="0"/>',
-        '    <motor gear="1" ctrllimited="false" forcelimited="false"/>',
-        "  </default>",
-        "  <worldbody>",
-    ]
-    x = 0.0
-    for k, link in enumerate(system.links):
-        outer, inner = " " * (4 + 2 * k), " " * (6 + 2 * k)
-        lines.append(f'{outer}<body name="{link.name}" pos="{vector(x, 0.0, 0.0)}">')
-        lines.append(f'{inner}<joint name="q{k + 1}"/>')
-        lines.append(f'{inner}<inertial pos="{vector(link.center_of_mass, 0.0, 0.0)}" mass="{number(link.mass)}"'
-                     f' diaginertia="{vector(link.inertia / 2, link.inertia / 2, link.inertia)}"/>')
-        lines.append(f'{inner}<geom name="{link.name}" fromto="{vector(0.0, 0.0, 0.0, link.length, 0.0, 0.0)}"/>')
-        for arm in system.arms:
-            if arm.link == k:
-                lines.append(f'{inner}<site name="{arm.name}" pos="{vector(arm.distance, 0.0, 0.0)}"/>')
-        x = link.length
-    for k in reversed(range(system.m)):
-        lines.append(" " * (4 + 2 * k) + "</body>")
-    lines.append("  </worldbody>")
-    lines.append("  <actuator>")
-    for k in range(system.m):
-        lines.append(f'    <motor name="tau{k + 1}" joint="q{k + 1}"/>')
-    lines.append("  </actuator>")
-    lines.append("</mujoco>")
-    return "\n".join(lines) + "\n"
+    """The MJCF text of ``system``'s arm (:func:`model_spec`, MuJoCo's writer);
+    ``preamble`` becomes its first comment."""
+    return model_spec(system, preamble).to_xml()
