@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
+from sympy.matrices.utilities import dotprodsimp
 
 from fmcc.schemes.function_modes.analysis.rank import numeric_rank
 from fmcc.schemes.function_modes.derive.structure import connected_blocks
@@ -102,7 +103,13 @@ def _sympy_singular_set(ir: SystemIR) -> list[SingularBlock]:
         canonical = {s: sp.Symbol(f"_v{k}") for k, s in enumerate(symbols[j] for j in cols)}
         key = sp.ImmutableMatrix(block.xreplace(canonical))
         if key not in cache:
-            determinant = sp.factor(sp.simplify(key.det()))
+            # each entry's fraction cancelled first, then the cofactor
+            # expansion unsimplified (at most 4 × 4): simplify and factor
+            # once at the end. SymPy's default det simplifies every product
+            # on the way (dotprodsimp), 3.6 s of grasp18's check against 0.8 s
+            with dotprodsimp(False):
+                expanded = key.applyfunc(sp.cancel).det(method="laplace")
+            determinant = sp.factor(sp.simplify(expanded))
             numerator, _ = sp.fraction(sp.together(determinant))
             factors = tuple(f for f in sp.Mul.make_args(sp.factor(numerator)) if f.free_symbols)
             cache[key] = (determinant, factors)
