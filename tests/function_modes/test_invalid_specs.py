@@ -80,6 +80,8 @@ CASES = [
     # cross-references (resolve)
     ("duplicate_function_name.yaml", 27, "duplicate function name 'grasp'"),
     ("duplicate_motor_name.yaml", 13, "duplicate motor name 'A'"),
+    # two springs of one name: one column of the CSV, one tendon of MuJoCo's model
+    ("duplicate_spring_name.yaml", 68, "duplicate spring name 'load'"),
     ("duplicate_priority_in_role.yaml", 45, "priority"),
     ("role_unknown_function.yaml", 45, "unknown function 'carry'"),
     ("limit_unknown_coordinate.yaml", 36, "unknown arm coordinate 'x_C'"),

@@ -97,6 +97,27 @@ def test_the_model_file_is_the_built_model_to_mujocos_six_digits(analysed_spec):
         assert a.shape == b.shape and np.allclose(a, b, rtol=1e-5, atol=1e-9), name
 
 
+def test_a_model_mujoco_refuses_is_an_error_at_the_simulation_section(analysed_spec, monkeypatch):
+    """MuJoCo's compiler has the last word on the model: its refusal (here a
+    second body of a chain body's name) is a SpecError at the simulation
+    section, and compile writes the note in the model's place."""
+    import fmcc.schemes.function_modes.mujoco.model as model
+    analysed = analysed_spec("two_robot_1d")
+    real = model.model_spec
+
+    def with_a_second_body(ir, comment=""):
+        built = real(ir, comment)
+        built.worldbody.add_body(name="slide_robot_A")
+        return built
+    monkeypatch.setattr(model, "model_spec", with_a_second_body)
+    with pytest.raises(SpecError, match="MuJoCo refuses the plant's model: repeated name 'slide_robot_A'") as error:
+        model.mjcf(analysed.ir)
+    assert error.value.path == ("simulation",)
+    files = analysed.loaded.scheme.generate(analysed)
+    assert "two_robot_1d.xml" not in files
+    assert "repeated name 'slide_robot_A'" in files["two_robot_1d.mujoco-unavailable.txt"]
+
+
 def test_a_point_fixed_in_no_body_is_an_error(analysed_spec):
     ir = analysed_spec("two_robot_1d").ir
     bodies = chain_bodies(ir)

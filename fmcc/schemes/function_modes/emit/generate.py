@@ -16,7 +16,7 @@ from fmcc.schemes.function_modes.emit.controller import (controller_header, cont
                                                          runtime_headers)
 from fmcc.schemes.function_modes.emit.harness import harness_contexts
 from fmcc.schemes.function_modes.kinds import command_lines
-from fmcc.errors import format_path
+from fmcc.errors import SpecError, format_path
 from fmcc.schemes.function_modes.mujoco.model import mjcf, unavailable
 
 #: the harness runtime (fmcc/runtime) a directory with a simulation section
@@ -78,8 +78,11 @@ def generate(analysed, plan) -> dict[str, str]:
         # in the model's place says why, and only --plant mujoco refuses
         reason = unavailable(ir)
         if reason is None:
-            files[f"{ir.name}.xml"] = mjcf(ir, preamble.format(template="MuJoCo model"))
-        else:
+            try:
+                files[f"{ir.name}.xml"] = mjcf(ir, preamble.format(template="MuJoCo model"))
+            except SpecError as refused:   # MuJoCo's own compiler said no
+                reason = refused
+        if reason is not None:
             files[f"{ir.name}.mujoco-unavailable.txt"] = mujoco_unavailable(ir.name, reason,
                                                                             preamble.format(template="MuJoCo model, unavailable"))
         config, data = harness_contexts(derived, analysed.tuning, analysed.fallbacks, plan)

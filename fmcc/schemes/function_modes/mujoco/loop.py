@@ -349,7 +349,7 @@ def prepared_entry(loaded, analyse) -> tuple:
     if not (entry / f"{ir.name}.xml").is_file():
         # compile left the model out (NAME.mujoco-unavailable.txt): the
         # analysis says why, at the spec's node
-        require_located_model(loaded, analyse().ir)
+        require_located_model(loaded, analyse().ir, build=True)
         raise EngineError(f"{entry}: the cache entry has no {ir.name}.xml")
     return ir, entry, harness_library(entry, ir.name), plant_library(entry)
 
@@ -427,13 +427,16 @@ def simulate_on_mujoco(loaded, analyse, frames: Path | None = None, drives: bool
     return SimulationRun(figures, passed, text)
 
 
-def require_located_model(loaded, ir) -> None:
+def require_located_model(loaded, ir, build: bool = False) -> None:
     """A located error where the spec has no MuJoCo model (model.py's
-    require_model), at the spec's node."""
+    require_model), at the spec's node; with ``build``, also where MuJoCo's
+    compiler refuses the model (model.py's mjcf)."""
     from fmcc.errors import SpecError
-    from fmcc.schemes.function_modes.mujoco.model import require_model
+    from fmcc.schemes.function_modes.mujoco.model import mjcf, require_model
     try:
         require_model(ir)
+        if build:
+            mjcf(ir)
     except SpecError as error:
         raise loaded.locate(error) from None
 

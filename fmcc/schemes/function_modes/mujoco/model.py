@@ -481,8 +481,19 @@ def model_spec(ir: SystemIR, comment: str = ""):
 
 def mjcf(ir: SystemIR, preamble: str = "") -> str:
     """The MJCF text of the spec's plant (:func:`model_spec`, MuJoCo's
-    writer); ``preamble`` becomes its first comment."""
-    return model_spec(ir, preamble).to_xml()
+    writer); ``preamble`` becomes its first comment. A model MuJoCo's
+    compiler refuses (two of its elements of one kind with one name: a
+    free body named as a chain's body) is a SpecError at the simulation
+    section, with MuJoCo's reason."""
+    try:
+        # MjSpec checks a name as the element is added, the rest as to_xml compiles
+        return model_spec(ir, preamble).to_xml()
+    except SpecError:
+        raise                             # the spec's own (a ValueError too)
+    except ValueError as refused:
+        reason = str(refused).strip().splitlines()[0].removeprefix("Error: ")
+        raise SpecError(("simulation",), f"MuJoCo refuses the plant's model: {reason} "
+                        "(the model's names are the spec's: docs/mujoco.md)") from None
 
 
 def _turn_z_to(direction) -> np.ndarray:

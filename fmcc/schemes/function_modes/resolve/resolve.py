@@ -281,6 +281,7 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
                                           f"'{name}'" + did_you_mean(name, r_names), at_key=True))
     plant = [sim.plant.motors.get(m.name) for m in motors]
     defaults = sim.plant.motor_defaults
+    found.attempt(_unique, sim.plant.springs, ("simulation", "plant", "springs"), "spring")
     springs = []
     for i, spring in enumerate(sim.plant.springs):
         mode = found.attempt(linear_row, spring.mode, a_names,
