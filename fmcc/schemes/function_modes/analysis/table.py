@@ -21,7 +21,7 @@ import sympy as sp
 from fmcc.schemes.function_modes.fallback.search import run_fallback
 from fmcc.schemes.function_modes.analysis.independent import combine, role_blocks, row_blocks
 from fmcc.schemes.function_modes.analysis.rank import evaluate_kinematics, sample_configurations
-from fmcc.schemes.function_modes.fallback.linalg import first_substitution
+from fmcc.schemes.function_modes.fallback.linalg import first_substitution, trusted_inverse
 from fmcc.schemes.function_modes.derive import DerivedSystem
 from fmcc.progress import progress
 
@@ -99,18 +99,25 @@ REMEMBERED = 4096
 
 def remembered_substitution(tolerance: float):
     """:func:`first_substitution` at ``tolerance``, each (matrix, row,
-    candidates) computed once while remembered: a pair of limits starts with
-    its first limit's substitution, the same trial as that limit's own
-    entry. The answer is the function's, so forgetting changes nothing."""
+    candidates) computed once while remembered, and each matrix's
+    :func:`trusted_inverse` once: a pair of limits starts with its first
+    limit's substitution, the same trial as that limit's own entry, and
+    every entry's first trial at a path sample is on the same matrix. The
+    answer is the function's, so forgetting changes nothing."""
     memo: dict = {}
+    inverses: dict = {}
 
     def choose(B, row, candidates):
         B, row = np.asarray(B, dtype=float), np.asarray(row, dtype=float)
-        key = (B.tobytes(), row.tobytes(), tuple(candidates))
+        matrix = B.tobytes() + bytes(str(B.shape), "ascii")
+        key = (matrix, row.tobytes(), tuple(candidates))
         if key not in memo:
             if len(memo) >= REMEMBERED:
                 memo.clear()
-            memo[key] = first_substitution(B, row, candidates, tolerance=tolerance)
+                inverses.clear()
+            if matrix not in inverses:
+                inverses[matrix] = trusted_inverse(B, tolerance) if B.size else None
+            memo[key] = first_substitution(B, row, candidates, tolerance=tolerance, trusted=inverses[matrix])
         return memo[key]
     return choose
 
@@ -174,9 +181,10 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
     independent blocks (:mod:`fmcc.schemes.function_modes.analysis.independent`) is
     derived from its per-block subsets instead of run."""
     ir = derived.ir
-    # the run-time test itself, every candidate at once
-    numeric = remembered_substitution(ir.fallback_tolerance)
     runtime = runtime or RuntimeAnswers(derived)
+    # the run-time test itself, every candidate at once, remembered with the
+    # run-time procedure's trials (the same matrices along the path)
+    numeric = runtime.choose
     rows_at = runtime.rows_at
 
     nominal = tuple(float(v) for v in ir.nominal_q_v)

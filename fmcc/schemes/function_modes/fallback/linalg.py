@@ -65,28 +65,50 @@ def substitution_passes(A: np.ndarray, slot: int, tolerance: float) -> bool:
 CONDITION_LIMIT = 1e8
 
 
-def first_substitution(B: np.ndarray, row: np.ndarray, candidates, tolerance: float) -> int | None:
+#: what :func:`first_substitution` knows of B before it looks at a row:
+#: (B⁻¹, the norms of its columns) where it trusts B⁻¹, else None
+TrustedInverse = tuple[np.ndarray, np.ndarray] | None
+
+
+def trusted_inverse(B: np.ndarray, tolerance: float) -> TrustedInverse:
+    """B⁻¹ and its columns' norms, where B is invertible and its 1-norm
+    condition number is below ``CONDITION_LIMIT`` (or less, for a tiny
+    ``tolerance``); else None. The part of :func:`first_substitution` that
+    depends on B alone: the table computes it once per matrix."""
+    B = np.asarray(B, dtype=float)
+    try:
+        inverse = np.linalg.inv(B)
+    except np.linalg.LinAlgError:
+        return None
+    # the 1-norm condition number, max column sum of |B| times that of |B⁻¹|
+    # (NaN in an overflowed inverse fails the comparison)
+    limit = min(CONDITION_LIMIT, 1e-3 * tolerance / np.finfo(float).eps)
+    if not np.abs(B).sum(axis=0).max() * np.abs(inverse).sum(axis=0).max() < limit:
+        return None
+    return inverse, np.sqrt(np.einsum("ij,ij->j", inverse, inverse))
+
+
+def first_substitution(B: np.ndarray, row: np.ndarray, candidates, tolerance: float,
+                       trusted: TrustedInverse | bool = True) -> int | None:
     """The first of ``candidates`` whose row of B (an array, or its rows) can
     be replaced by ``row`` so that :func:`substitution_passes` holds, or None.
     All candidates at once from B⁻¹, in the rank-one form (c_s = B⁻¹ e_s,
     d_s = row · c_s; passes iff |d_s| > tolerance ‖row‖ ‖c_s‖), as the
-    run-time step does; one inverse instead of a solve per candidate. Where B is singular or its condition
-    number exceeds ``CONDITION_LIMIT`` (or less, for a tiny ``tolerance``),
-    each trial matrix is tested alone."""
+    run-time step does; one inverse instead of a solve per candidate. Where B
+    is singular or its condition number exceeds ``CONDITION_LIMIT`` (or less,
+    for a tiny ``tolerance``), each trial matrix is tested alone.
+    ``trusted`` is :func:`trusted_inverse` of B where the caller has it
+    (True: compute it here)."""
     B = np.asarray(B, dtype=float)
     row = np.asarray(row, dtype=float)
     if B.size == 0:
         return None
-    try:
-        inverse = np.linalg.inv(B)
-    except np.linalg.LinAlgError:
-        inverse = None
-    # the 1-norm condition number, max column sum of |B| times that of |B⁻¹|
-    # (NaN in an overflowed inverse fails the comparison)
-    limit = min(CONDITION_LIMIT, 1e-3 * tolerance / np.finfo(float).eps)
-    if inverse is not None and np.abs(B).sum(axis=0).max() * np.abs(inverse).sum(axis=0).max() < limit:
+    if trusted is True:
+        trusted = trusted_inverse(B, tolerance)
+    if trusted is not None:
+        inverse, column_norms = trusted
         d = row @ inverse
-        passes = np.abs(d) > tolerance * np.sqrt(row @ row) * np.sqrt(np.einsum("ij,ij->j", inverse, inverse))
+        passes = np.abs(d) > tolerance * np.sqrt(row @ row) * column_norms
         return next((s for s in candidates if passes[s]), None)
     for s in candidates:
         trial = B.copy()
