@@ -123,6 +123,7 @@ def _check(args) -> int:
 
 def _compile(args) -> int:
     from fmcc.codegen.fingerprint import fingerprint, up_to_date
+    from fmcc.engine import cached_files, source_digests
     from fmcc.codegen.write import recover, write_directory
     from fmcc.scheme import compile_files
     loaded = _load(args)
@@ -131,7 +132,12 @@ def _compile(args) -> int:
         print(f"{args.output} is up to date (fmcc.hash and every file it lists match; "
               "--force rebuilds)")
         return 0
-    files = compile_files(loaded.scheme.analyse(loaded))
+    def generated():
+        sources = source_digests(loaded.scheme.sources(loaded))    # as read, before the analysis
+        return loaded.scheme.name, compile_files(loaded.scheme.analyse(loaded)), sources
+    # an unchanged spec's files come from the cache (fmcc.engine): a copy;
+    # --force generates them again (and keeps them)
+    files = cached_files(args.spec, args.set, generated, fresh=args.force)
     write_directory(files, args.output)
     print(f"wrote {len(files)} files to {args.output}")
     return 0

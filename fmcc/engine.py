@@ -40,10 +40,11 @@ the next run once it is an hour old. A spec that is not a regular file (a
 FIFO, ``<(...)``) has no place that its name stands for, and is built for
 this run only.
 
-**check's reports** (:func:`cached_report`) live beside the entries, one
-JSON file each, keyed as an entry is (but for the toolchain) with the
-working directory, the spec's path as given and check's options, and checked the same way before they are read
-(docs/hardening.md, "check's reports in the cache").
+**check's reports** (:func:`cached_report`) and **compile's files**
+(:func:`cached_files`) live beside the entries, one JSON file each, keyed as
+an entry is (but for the toolchain), a report with the working directory,
+the spec's path as given and check's options, and checked the same way
+before they are read (docs/hardening.md, "check's reports in the cache").
 """
 
 from __future__ import annotations
@@ -622,21 +623,34 @@ def _layout(path: Path) -> tuple[int, int] | None:
     return None
 
 
-# ------------------------------------------------------ check's reports
+# ------------------------------------------- check's reports, compile's files
 
-#: a report entry's format
-REPORT_FORMAT = 1
-
-
-def _report_path(root: Path, spec: SpecBytes, key: str) -> Path:
-    return root / f"check-{_entry_name(spec, key)}.json"
+#: a kept JSON entry's kinds: (its file's prefix, the format tag, the
+#: format, the payload's key), for check's report and compile's files
+JSON_ENTRIES = {"report": ("check", "fmcc_check_report", 1, "report"),
+                "files": ("compile", "fmcc_compiled_files", 1, "files")}
 
 
-def _checked_report(path: Path, key: str) -> tuple[str, dict] | None:
-    """(the scheme's name, the report) of the report entry at ``path``,
+def _json_entry_path(root: Path, spec: SpecBytes, key: str, kind: str) -> Path:
+    return root / f"{JSON_ENTRIES[kind][0]}-{_entry_name(spec, key)}.json"
+
+
+def _payload_form(kind: str, payload) -> bool:
+    """Whether a kept payload has its kind's form: a report is a dict, the
+    files a dict of names (no path in them) to texts."""
+    if not isinstance(payload, dict):
+        return False
+    return kind == "report" or all(
+        isinstance(name, str) and name not in ("", ".", "..") and "/" not in name and "\\" not in name
+        and isinstance(text, str) for name, text in payload.items())
+
+
+def _checked_json(path: Path, key: str, kind: str) -> tuple[str, dict] | None:
+    """(the scheme's name, the payload) of the JSON entry at ``path``,
     checked as an entry's files are (this user's regular file that only
     they may write, the key, fmcc's version, the files the spec resolved
     unchanged); None when there is none, _Damaged otherwise."""
+    _, tag, form, field = JSON_ENTRIES[kind]
     try:
         os.lstat(path)
     except FileNotFoundError:
@@ -645,15 +659,15 @@ def _checked_report(path: Path, key: str) -> tuple[str, dict] | None:
     try:
         entry = json.loads(data.decode("utf-8"))
     except (ValueError, RecursionError):
-        raise _Damaged("the report entry is not JSON") from None
-    if (not isinstance(entry, dict) or entry.get("fmcc_check_report") != REPORT_FORMAT
+        raise _Damaged(f"the {kind} entry is not JSON") from None
+    if (not isinstance(entry, dict) or entry.get(tag) != form
             or entry.get("key") != key or entry.get("fmcc") != __version__
-            or entry.get("scheme") not in PLANS or not isinstance(entry.get("report"), dict)
+            or entry.get("scheme") not in PLANS or not _payload_form(kind, entry.get(field))
             or not _sources_form(entry.get("sources"))):
-        raise _Damaged("the report entry is not one of this key")
+        raise _Damaged(f"the {kind} entry is not one of this key")
     if not unchanged(entry["sources"]):
         raise _Damaged("a file the spec names changed")
-    return entry["scheme"], entry["report"]
+    return entry["scheme"], entry[field]
 
 
 def source_digests(sources) -> list[list[str]]:
@@ -664,18 +678,18 @@ def source_digests(sources) -> list[list[str]]:
     return [[os.path.abspath(s), file_digest(s)] for s in sources]
 
 
-def _write_report(path: Path, key: str, scheme: str, report: dict, sources: list[list[str]]) -> None:
-    """Write a report entry in one step (a reader sees the whole file or
+def _write_json(path: Path, key: str, kind: str, scheme: str, payload: dict, sources: list[list[str]]) -> None:
+    """Write a JSON entry in one step (a reader sees the whole file or
     none; two writers of one key write the same bytes); nothing where a
     file the spec names changed since it was read."""
     if not unchanged(sources):
         return
-    entry = {"fmcc_check_report": REPORT_FORMAT, "fmcc": __version__, "key": key, "scheme": scheme,
-             "sources": sources, "report": report}
-    fd, staging = tempfile.mkstemp(prefix=".staging-report-", dir=path.parent)
+    _, tag, form, field = JSON_ENTRIES[kind]
+    entry = {tag: form, "fmcc": __version__, "key": key, "scheme": scheme, "sources": sources, field: payload}
+    fd, staging = tempfile.mkstemp(prefix=f".staging-{kind}-", dir=path.parent)
     try:
         with open(fd, "w", encoding="utf-8") as file:
-            json.dump(entry, file)   # in the report's own order: its text lists keys in it
+            json.dump(entry, file)   # in the payload's own order: a report's text lists keys in it
         os.chmod(staging, 0o644)
         os.replace(staging, path)
     except BaseException:
@@ -684,40 +698,61 @@ def _write_report(path: Path, key: str, scheme: str, report: dict, sources: list
         raise
 
 
-def cached_report(spec_path: str | Path, overrides, shaped_by: str,
-                  compute: Callable[[], tuple[str, dict, list]]) -> tuple[str, dict]:
-    """(the scheme's name, ``fmcc check``'s report) of a spec, from the
-    cache when an entry of its key is there and intact, else from
-    ``compute`` (the analysis: the scheme's name, the report, and the
-    :func:`source_digests` of the files the spec resolved, taken as it
-    loaded), then kept. The key is the simulate entry's but for the
-    toolchain (:func:`cache_key`: the spec's bytes, the overrides, what its
-    references resolve to, fmcc's files and the libraries), the working directory (a URDF's place below
-    it is printed relative to it) and ``shaped_by``: what else the report
-    depends on (the spec's path as given, which its located lines print;
-    the options). Nothing is kept of a spec that fails to load (``compute``
-    raises), of a report JSON cannot hold, nor when the cache cannot be
-    used: then the report is computed, and no warning is printed (check's
-    output is the report's alone)."""
+def _cached_json(kind: str, spec_path: str | Path, overrides, shaped_by: str,
+                 compute: Callable[[], tuple[str, dict, list]], fresh: bool = False) -> tuple[str, dict]:
+    """(the scheme's name, the payload) from the cache when an entry of its
+    key is there and intact, else from ``compute`` (the scheme's name, the
+    payload, and the :func:`source_digests` of the files the spec resolved,
+    taken as it loaded), then kept. The key is the simulate entry's but for
+    the toolchain, with ``shaped_by``: what else the payload depends on.
+    Nothing is kept of a spec that fails (``compute`` raises), of a payload
+    JSON cannot hold, nor when the cache cannot be used: then the payload
+    is computed, and no warning is printed. ``fresh`` computes it whatever
+    the cache holds, and keeps it."""
     path = None
     with contextlib.suppress(SpecError):    # the analysis says what is wrong with the file, located
         spec = spec_bytes(spec_path)
         # the simulate entry's key less the toolchain, which shapes a harness,
-        # not a report (and costs a gcc -v)
+        # not a report or the sources (and costs a gcc -v)
         base = entry_key(spec.data, overrides, "check: no toolchain", resolution(spec, overrides))
-        key = hashlib.sha256(f"{base}\0check\0{os.getcwd()}\0{shaped_by}".encode()).hexdigest()
+        key = hashlib.sha256(f"{base}\0{shaped_by}".encode()).hexdigest()
         if spec.regular:
             try:
-                path = _report_path(_cache_folder(), spec, key)
+                path = _json_entry_path(_cache_folder(), spec, key, kind)
                 with contextlib.suppress(_Damaged):
-                    found = _checked_report(path, key)
+                    found = None if fresh else _checked_json(path, key, kind)
                     if found is not None:
                         return found
             except (OSError, _NotUsed):
                 path = None
-    scheme, report, sources = compute()
+    scheme, payload, sources = compute()
     if path is not None:
-        # TypeError, ValueError: a value JSON cannot hold (the report is then not kept)
+        # TypeError, ValueError: a value JSON cannot hold (the payload is then not kept)
         with contextlib.suppress(OSError, _Damaged, TypeError, ValueError):
-            _write_report(path, key, scheme, report, sources)
-    return scheme, report
+            _write_json(path, key, kind, scheme, payload, sources)
+    return scheme, payload
+
+
+def cached_report(spec_path: str | Path, overrides, shaped_by: str,
+                  compute: Callable[[], tuple[str, dict, list]]) -> tuple[str, dict]:
+    """(the scheme's name, ``fmcc check``'s report) of a spec, from the
+    cache when an entry of its key is there and intact, else from
+    ``compute`` (the analysis), then kept (:func:`_cached_json`). The key
+    is the simulate entry's less the toolchain (:func:`cache_key`: the
+    spec's bytes, the overrides, what its references resolve to, fmcc's
+    files and the libraries), with the working directory (a URDF's place
+    below it is printed relative to it) and ``shaped_by``: the spec's path
+    as given, which its located lines print, and the options."""
+    return _cached_json("report", spec_path, overrides, f"check\0{os.getcwd()}\0{shaped_by}", compute)
+
+
+def cached_files(spec_path: str | Path, overrides, compute: Callable[[], tuple[str, dict, list]],
+                 fresh: bool = False) -> dict[str, str]:
+    """``fmcc compile``'s generated directory (name → text) of a spec, from
+    the cache when an entry of its key is there and intact, else from
+    ``compute`` (the analysis and the generation), then kept: a second
+    compile of an unchanged spec into another directory is a copy. The
+    files depend on the spec and what it resolves, not on where it is run
+    (compile_files leaves the spec's path out), so the key is the report's
+    without the working directory."""
+    return _cached_json("files", spec_path, overrides, "compile", compute, fresh)[1]

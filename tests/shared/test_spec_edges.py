@@ -164,7 +164,7 @@ def test_a_declared_name_may_not_shadow_a_built_in(tmp_path, old, new, path):
 
 
 def test_an_arm_type_parameter_may_not_shadow_pi():
-    from test_spec_language import BASE, resolved
+    from function_modes.test_spec_language import BASE, resolved
     with pytest.raises(SpecError, match="built-in constant pi") as info:
         resolved(BASE.replace("parameters: [offset]", "parameters: [pi]")
                  .replace("offset + l", "pi + l").replace("{offset: ", "{pi: "))

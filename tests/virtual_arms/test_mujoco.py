@@ -21,7 +21,7 @@ from fmcc.schemes.virtual_arms.mujoco_compare import compare_spec
 from fmcc.schemes.virtual_arms.mujoco.loop import build_library, compare, load_binding
 
 from conftest import ROOT, VARM_SPECS
-from test_virtual_arms import REDUNDANT_TOLERANCE
+from virtual_arms.test_virtual_arms import REDUNDANT_TOLERANCE
 
 #: the slow tier (pytest -m slow; CI runs it after the default tier): MuJoCo closed loops of every virtual-arm spec
 pytestmark = pytest.mark.slow
