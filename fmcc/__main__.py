@@ -6,14 +6,34 @@ command), which no handler in fmcc.cli can."""
 
 import sys
 
+#: a Ctrl-C that CPython could not raise: it landed in a callback that
+#: cannot raise (the import system's module-lock weakref callback, while a
+#: module loads), and CPython would print ``Exception ignored … KeyboardInterrupt``
+#: and go on as if no key were pressed
+_SWALLOWED: list[bool] = []
+
+
+def _keep_swallowed_interrupts(unraisable) -> None:
+    if isinstance(unraisable.exc_value, KeyboardInterrupt):
+        _SWALLOWED.append(True)
+        return
+    sys.__unraisablehook__(unraisable)
+
+
+sys.unraisablehook = _keep_swallowed_interrupts
+
 
 def main() -> int:
     import fmcc
     debug = "--debug" in sys.argv[1:]
     try:
         from fmcc.cli import main as run
+        if _SWALLOWED:
+            raise KeyboardInterrupt   # pressed while fmcc.cli loaded
         code = run()
         _quiet_exit(debug)
+        if _SWALLOWED:
+            raise KeyboardInterrupt   # pressed while the command imported a library
     except KeyboardInterrupt:
         if debug:
             raise

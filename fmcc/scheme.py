@@ -80,6 +80,13 @@ class Scheme(ABC):
     def check_passed(self, report: dict) -> bool:
         """Whether ``fmcc check`` exits 0 (else 1)."""
 
+    def expand(self, spec, document):
+        """(spec, document) with what the spec declares in short written out
+        in full (a bilateral pair's functions, docs/bilateral.md), the
+        document's marks extended so that an error in what was written out
+        is located at the short declaration; unchanged by default."""
+        return spec, document
+
     def sources(self, loaded) -> list:
         """The files besides the spec that a compile reads (the URDFs its
         arms name), found without analysing it: their bytes enter the

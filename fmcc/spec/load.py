@@ -47,17 +47,22 @@ def locate(error: SpecError, document: LocatedDocument) -> SpecError:
     if error.location is not None:
         return error
     where = document.locate(error.path, prefer_key=error.at_key)
-    style = None if error.at_key else document.scalar_styles.get(error.path)
+    # a written-out node's error names the declaration it was written from
+    path = document.shown(error.path)
+    style = None if error.at_key else document.scalar_styles.get(path)
     quote = 1 if style in ("'", '"') else 0
-    if error.column_offset or quote:
-        where = Location(where.file, where.line, where.column + quote + error.column_offset)
+    # a column within written-out text (an alias's) is not one in the file
+    offset = error.column_offset if path == error.path else 0
+    quote = quote if path == error.path else 0
+    if offset or quote:
+        where = Location(where.file, where.line, where.column + quote + offset)
     if error.source is not None:
         # one line, located in the file at fault, naming the other place too
         if error.source_first:
-            return SpecError(error.path, f"{error.message} (the spec's field is at {where})",
+            return SpecError(path, f"{error.message} (the spec's field is at {where})",
                              location=error.source)
-        return SpecError(error.path, f"{error.message} (in {error.source})", location=where)
-    return SpecError(error.path, error.message, location=where)
+        return SpecError(path, f"{error.message} (in {error.source})", location=where)
+    return SpecError(path, error.message, location=where)
 
 
 #: one step of a ``--set`` path after its first name: ``[2]``, ``.2`` or ``.name``
@@ -292,4 +297,5 @@ def load(path: str | Path, overrides: list[str] | tuple[str, ...], scheme_of) ->
     scheme's own entry point answers itself."""
     document = read_document(path, overrides)
     scheme = scheme_of(document)
-    return LoadedSpec(validate(document, scheme.spec_model), document, scheme, Path(path), tuple(overrides))
+    spec, document = scheme.expand(validate(document, scheme.spec_model), document)
+    return LoadedSpec(spec, document, scheme, Path(path), tuple(overrides))

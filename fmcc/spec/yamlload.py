@@ -51,10 +51,23 @@ class LocatedDocument:
     marks: dict[SpecPath, Location] = field(repr=False)
     key_marks: dict[SpecPath, Location] = field(repr=False)
     scalar_styles: dict[SpecPath, str | None] = field(repr=False, default_factory=dict)
+    #: paths of what the spec declares in short and the scheme wrote out (a
+    #: bilateral pair's functions): the written-out node's path → the
+    #: declaration's, where its errors are located and which they name
+    aliases: dict[SpecPath, SpecPath] = field(repr=False, default_factory=dict)
+
+    def shown(self, path: SpecPath) -> SpecPath:
+        """``path`` as the spec's file has it: through the longest alias of a
+        prefix of it, if any."""
+        path = tuple(path)
+        for cut in range(len(path), 0, -1):
+            if path[:cut] in self.aliases:
+                return self.aliases[path[:cut]] + path[cut:]
+        return path
 
     def locate(self, path: SpecPath, *, prefer_key: bool = False) -> Location:
         """The location of the deepest existing node along ``path``."""
-        path = tuple(path)
+        path = self.shown(path)
         for cut in range(len(path), -1, -1):
             prefix = path[:cut]
             if prefer_key and cut == len(path) and prefix in self.key_marks:

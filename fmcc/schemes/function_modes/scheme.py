@@ -16,6 +16,11 @@ class FunctionModes(Scheme, Campaigns):
     spec_model = Spec
     capabilities = frozenset({VERIFY})
 
+    def expand(self, spec, document):
+        from fmcc.schemes.function_modes.resolve.bilateral import expand
+        from fmcc.schemes.function_modes.spec import ForceFunction, PositionFunction
+        return expand(spec, document, {"position": PositionFunction, "force": ForceFunction})
+
     def analyse(self, loaded, options: Options = Options()):
         from fmcc.schemes.function_modes.pipeline import analyse_loaded
         return analyse_loaded(loaded, depth=options.depth)

@@ -334,6 +334,33 @@ Function = Annotated[
 ]
 
 
+class BilateralPosition(Strict):
+    """A bilateral pair's position function, on its differential mode."""
+    gains: _gains_or_bandwidth(PositionGains, Bandwidth)
+
+
+class BilateralForce(Strict):
+    """A bilateral pair's force function, on its common mode."""
+    gains: _gains_or_bandwidth(ForceGains, Bandwidth)
+
+
+class Bilateral(Strict):
+    """A master–slave system in short (docs/bilateral.md): for each pair of a
+    master's and a slave's coordinate, a position function on the
+    differential mode, α·x_m − x_s → 0 (α ``position_scale``), and a force
+    function on the common mode, f_m + β·f_s → 0 (β ``force_scale``),
+    written out as ``NAME_position_MASTER`` and ``NAME_force_MASTER``."""
+    name: Name
+    #: master coordinate: slave coordinate, in the order of the pairs
+    pairs: Annotated[dict[Name, Name], Field(min_length=1, max_length=64)]
+    position_scale: Positive = 1.0
+    force_scale: Positive = 1.0
+    #: the unit of the pairs' positions (m, rad, …)
+    unit: str = ""
+    position: BilateralPosition
+    force: BilateralForce
+
+
 # --- performance limits --------------------------------------------------------
 
 class LimitGains(Strict):
@@ -694,7 +721,10 @@ class Spec(Strict):
     twin_drives: list[TwinDrive] = []
     arm_types: list[ArmType] = []
     arms: list[ArmEntry] = Field(min_length=1)
-    functions: list[Function] = Field(min_length=1)
+    #: at least one, here or written out from ``bilateral`` (scheme.py's expand)
+    functions: list[Function] = []
+    #: master–slave pairs in short (docs/bilateral.md)
+    bilateral: list[Bilateral] = []
     limits: list[Limit] = []
     roles: list[Role] = Field(min_length=1)
     observers: Observers

@@ -1,0 +1,73 @@
+"""A bilateral declaration written out as the functions it stands for
+(docs/bilateral.md; the function scheme's ``expand``).
+
+Acceleration-based bilateral control (the paper's references [13], [15])
+is two functions per pair of a master's coordinate x_m and a slave's x_s:
+
+* a **position** function on the differential mode α·x_m − x_s (reference
+  0): the slave follows the master, scaled by α (``position_scale``);
+* a **force** function on the common mode x_m + β·x_s (reference 0): the
+  mode's force is f_m + β·f_s (a mode's force is its row times the
+  coordinates' forces, kinds/__init__.py), so the operator feels β times
+  what the slave touches (β ``force_scale``).
+
+The two rows (α, −1) and (1, β) are independent for any positive scales
+(their determinant is αβ + 1). The functions are named
+``NAME_position_MASTER`` and ``NAME_force_MASTER`` (a role lists them), and
+an error in one is located at the declaration: the document's marks for
+the written-out function point at the declaration's nodes.
+"""
+
+from __future__ import annotations
+
+from fmcc.errors import SpecError
+from fmcc.spec.yamlload import LocatedDocument
+
+
+def _scaled(scale: float, name: str) -> str:
+    return name if scale == 1.0 else f"{scale!r}*{name}"
+
+
+def written_out(spec) -> list[tuple[int, str, str, dict]]:
+    """(declaration index, master coordinate, "position" or "force", the
+    function's fields) for every function the spec's bilateral
+    declarations stand for, in their order."""
+    found = []
+    for i, pair in enumerate(spec.bilateral):
+        for master, slave in pair.pairs.items():
+            found.append((i, master, "position", dict(
+                name=f"{pair.name}_position_{master}", kind="position",
+                mode=f"{_scaled(pair.position_scale, master)} - {slave}", unit=pair.unit,
+                description=f"bilateral '{pair.name}': the slave's {slave} follows the master's {master}",
+                gains=pair.position.gains, reference=0.0)))
+            found.append((i, master, "force", dict(
+                name=f"{pair.name}_force_{master}", kind="force",
+                mode=f"{master} + {_scaled(pair.force_scale, slave)}",
+                description=f"bilateral '{pair.name}': the master's {master} feels the slave's {slave}",
+                gains=pair.force.gains, reference=0.0)))
+    return found
+
+
+def expand(spec, document: LocatedDocument, function_models):
+    """(spec, document) with the bilateral declarations' functions appended
+    to ``functions`` (``function_models``: kind → the function's model) and
+    the document's aliases from their paths to the declarations'
+    (LocatedDocument.aliases); a SpecError where the spec has no function
+    at all."""
+    functions = list(spec.functions)
+    aliases = dict(document.aliases)
+    for i, master, which, fields in written_out(spec):
+        here, at = ("functions", len(functions)), ("bilateral", i)
+        functions.append(function_models[fields["kind"]](**fields))
+        aliases[here] = aliases[here + ("kind",)] = at + (which,)
+        aliases[here + ("gains",)] = at + (which, "gains")
+        aliases[here + ("name",)] = at + ("name",)
+        aliases[here + ("mode",)] = at + ("pairs", master)
+    if not functions:
+        raise SpecError(("functions",), "a spec needs at least one function: under functions:, or "
+                        "written out from bilateral: (docs/bilateral.md)", location=document.locate(()))
+    if len(functions) == len(spec.functions):
+        return spec, document
+    return (spec.model_copy(update={"functions": functions}),
+            LocatedDocument(document.file, document.data, document.marks, document.key_marks,
+                            document.scalar_styles, aliases))
