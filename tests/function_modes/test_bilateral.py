@@ -78,7 +78,21 @@ def test_bilateral_1d_tracks_position_and_force_against_the_wall():
     the plant's truth, the generated C in closed loop."""
     done = run_in_process("simulate", SPEC, "--json")
     assert done.returncode == 0, done.stderr
-    checks = {c["function"]: c for c in json.loads(done.stdout)["checks"]}
+    figures = json.loads(done.stdout)
+    checks = {c["function"]: c for c in figures["checks"]}
     assert checks["teleop_position_x_m"]["worst_error"] < 1e-5
     assert checks["teleop_force_x_m"]["plant_worst_error"] < 0.1
     assert all(c["passed"] for c in checks.values())
+    # the field's figures at rest, the scenario's last fifth
+    bilateral = figures["bilateral"]
+    assert bilateral["steady_from"] == pytest.approx(0.8 * 2.0)
+    (pair,) = bilateral["pairs"]
+    assert (pair["name"], pair["master"], pair["slave"]) == ("teleop", "x_m", "x_s")
+    assert 0 < bilateral["position_error_steady"] == pair["position_error_steady"] < 1e-5
+    assert 0 < bilateral["force_error_steady"] == pair["force_error_steady"] < 0.1
+    assert "bilateral teleop x_m:x_s at rest" in run_in_process("simulate", SPEC).stdout
+
+
+def test_a_spec_without_a_declaration_has_no_bilateral_figures():
+    done = run_in_process("simulate", ROOT / "specs" / "two_robot_1d.yaml", "--json")
+    assert "bilateral" not in json.loads(done.stdout)

@@ -270,6 +270,20 @@ class SimulationIR:
 
 
 @dataclass(frozen=True)
+class BilateralIR:
+    """One pair of a bilateral declaration (docs/bilateral.md): the master's
+    and the slave's coordinates, and the indices of the two functions it was
+    written out as."""
+    name: str
+    master: str
+    slave: str
+    #: the position function's index (the differential mode)
+    position: int
+    #: the force function's index (the common mode)
+    force: int
+
+
+@dataclass(frozen=True)
 class SystemIR:
     """A resolved function-based system (paper 1)."""
     name: str
@@ -312,6 +326,8 @@ class SystemIR:
     chains: tuple[ChainIR, ...] = ()
     #: the sensitivity peak at the plant's input every mode must keep below (Numerics)
     max_sensitivity: float = 2.0
+    #: the bilateral declarations' pairs, in their order (resolve/bilateral.py)
+    bilateral: tuple[BilateralIR, ...] = ()
 
     @property
     def M(self) -> int:

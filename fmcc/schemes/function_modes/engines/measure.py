@@ -52,6 +52,8 @@ def measure(ir, trajectory: Trajectory) -> dict:
                        if worst_slots.size else None})
     result["limits"] = limits
     result["checks"] = [_check(ir, trajectory, check) for check in sim.checks]
+    if ir.bilateral:
+        result["bilateral"] = bilateral_figures(ir, trajectory)
     steps = []
     for plan in plan_steps(ir):
         window = (t >= plan.window_start) & (t < plan.stop)
@@ -127,6 +129,36 @@ def _check(ir, trajectory: Trajectory, check) -> dict:
     return {"kind": check.kind, "function": ir.functions[f].name, "worst_error": worst,
             "estimate_worst_error": estimate, "plant_worst_error": plant, "tolerance": check.tolerance,
             "contact_lost": lost, "passed": bool(worst <= check.tolerance and lost is None)}
+
+
+#: the steady state of a bilateral run: the scenario's last fifth
+STEADY_FRACTION = 0.2
+
+
+def bilateral_figures(ir, trajectory: Trajectory) -> dict:
+    """The field's figures of a bilateral run at its steady state, the
+    scenario's last :data:`STEADY_FRACTION` (docs/bilateral.md): per pair,
+    the largest position error |α·x_m − x_s| (the position function's mode)
+    and force error |f_m + β·f_s| (the force function's mode's force, the
+    plant's truth and the RFOBs' estimate); and the largest over the pairs.
+    The truth is None on a plant that has none."""
+    t = trajectory.t
+    start = (1.0 - STEADY_FRACTION) * ir.simulation.duration
+    window = t >= start
+    x, f, true_force = trajectory.group("x"), trajectory.group("f"), trajectory.group("f_true")
+    pairs = []
+    for pair in ir.bilateral:
+        truth = true_force[window, pair.force] if true_force.shape[1] else np.array([np.nan])
+        pairs.append({"name": pair.name, "master": pair.master, "slave": pair.slave,
+                      "position_error_steady": _worst(x[window, pair.position]),
+                      "force_error_steady": None if np.isnan(truth).any() else _worst(truth),
+                      "force_error_steady_estimate": _worst(f[window, pair.force])})
+    forces = [p["force_error_steady"] for p in pairs]
+    return {"steady_from": float(start),
+            "position_error_steady": max(p["position_error_steady"] for p in pairs),
+            "force_error_steady": None if None in forces else max(forces),
+            "force_error_steady_estimate": max(p["force_error_steady_estimate"] for p in pairs),
+            "pairs": pairs}
 
 
 def contact_lost(ir, trajectory: Trajectory, window: np.ndarray, relied: tuple[int, ...]) -> dict | None:
@@ -275,6 +307,12 @@ def summary(figures: dict) -> str:
         lines.append(f"step {step['name']} [{step['start']:g}, {step['stop']:g}] s: interference ratio "
                      f"{number(step['interference_ratio'], '.4f')}, grasp force error "
                      f"{number(step['grasp_force_error'], '.4g')} N (mean)")
+    for pair in figures.get("bilateral", {}).get("pairs", []):
+        lines.append(f"bilateral {pair['name']} {pair['master']}:{pair['slave']} at rest (from "
+                     f"{figures['bilateral']['steady_from']:g} s): position error "
+                     f"{pair['position_error_steady']:.3g}, force error "
+                     f"{number(pair['force_error_steady'], '.3g')} N (estimate "
+                     f"{pair['force_error_steady_estimate']:.3g} N)")
     for switch in figures["switches"]:
         lines.append(f"switch to {switch['to']} at {switch['t']:g} s: largest current jump "
                      f"{switch['current_jump']:.4g} A (elsewhere at most "

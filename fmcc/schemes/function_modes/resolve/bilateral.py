@@ -21,6 +21,7 @@ the written-out function point at the declaration's nodes.
 from __future__ import annotations
 
 from fmcc.errors import SpecError
+from fmcc.schemes.function_modes.ir import BilateralIR
 from fmcc.spec.yamlload import LocatedDocument
 
 
@@ -71,3 +72,13 @@ def expand(spec, document: LocatedDocument, function_models):
     return (spec.model_copy(update={"functions": functions}),
             LocatedDocument(document.file, document.data, document.marks, document.key_marks,
                             document.scalar_styles, aliases))
+
+
+def bilateral_ir(spec, function_index: dict[str, int]) -> tuple[BilateralIR, ...]:
+    """Each declared pair with the indices of its two written-out functions."""
+    found = []
+    for i, pair in enumerate(spec.bilateral):
+        for master, slave in pair.pairs.items():
+            found.append(BilateralIR(pair.name, master, slave, function_index[f"{pair.name}_position_{master}"],
+                                     function_index[f"{pair.name}_force_{master}"]))
+    return tuple(found)

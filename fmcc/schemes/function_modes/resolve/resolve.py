@@ -32,6 +32,7 @@ from fmcc.errors import Collector, SpecError, SpecPath, did_you_mean, shorten
 from fmcc.schemes.function_modes.ir import (BodyIR, ChainIR, ChainJointIR, CheckIR, ContactIR, FunctionIR,
                                                  LimitIR, LinkIR, MotorIR, ObserversIR, RoleIR, SimulationIR,
                                                  SpringIR, SurfaceIR, SystemIR)
+from fmcc.schemes.function_modes.resolve.bilateral import bilateral_ir
 from fmcc.schemes.function_modes.resolve.chain import motor_ratio, virtual_symbols
 from fmcc.schemes.function_modes.resolve.flatten import FlatPair, FlatSystem, constants_of, flatten, parse
 from fmcc.spec import expr
@@ -749,4 +750,5 @@ def resolve(spec: Spec, origin: Path | None = None) -> SystemIR:
                     tuple(c.path for c in flat.coordinates), spec.numerics.min_gain_margin_db,
                     spec.numerics.min_phase_margin_deg, spec.numerics.contact_stiffness,
                     flat.sources, _chains_ir(flat, v_names, vTr),
-                    max_sensitivity=spec.numerics.max_sensitivity)
+                    max_sensitivity=spec.numerics.max_sensitivity,
+                    bilateral=bilateral_ir(spec, {f.name: f.index for f in functions}))
