@@ -413,6 +413,36 @@ def situations_of(ir, kind, gains, inertia, stiffness, sample_time=None,
     return result
 
 
+@dataclass(frozen=True)
+class ModeResponse:
+    """A mode's loop in one situation on the frequency grid the margins are
+    read on (:func:`phase_margin`, :func:`input_peaks`): the loop L broken at
+    the law's input and the sensitivity S at the plant's input."""
+    situation: str
+    #: rad/s, from 0.01 rad/s to just below the Nyquist frequency
+    omega: np.ndarray
+    L: np.ndarray
+    S: np.ndarray
+
+
+def mode_responses(ir, report: ModeReport, points: int = 600) -> list[ModeResponse]:
+    """The frequency responses of a mode's loop in each situation it is
+    analysed in (``fmcc report``'s "Frequency responses"): the same loops,
+    grid and formulas its margins come from."""
+    law = _law(report.kind, report.gains)
+    T = ir.sample_time
+    omega = _grid(T, points)
+    found = []
+    for situation in report.situations:
+        stiffness = (report.stiffness or 0.0) if situation == "contact" else 0.0
+        loop = _loop(ir, T, report.kind, law, report.inertia, stiffness, report.force_gain,
+                     report.contact_damping)
+        L = -siso_response(*loop.open_loop(), T, omega)
+        S = 1.0 / (1.0 - siso_response(*loop.input_loop(), T, omega))
+        found.append(ModeResponse(situation, omega, L, S))
+    return found
+
+
 def achieved_bandwidth(ir, kind, gains, inertia, stiffness, force_gain, contact_damping) -> float | None:
     """The bandwidth (Hz) of a mode's loop where its reference sets what it
     does: in contact where the law feeds force back and a stiffness is

@@ -4,6 +4,7 @@ The page holds the spec summary, fTr of each role at the nominal
 configuration (a table: one row per function, one column per real motor),
 the rank per role (eq. 9) with the workspace's worst σ_min, the fallback
 table (Section III-C), the singular set (its factors' zeros), the
+frequency responses of every mode (report/frequency.py), the
 closed-loop simulation with its plots, embedded as base64 PNG so that the
 file needs nothing beside it, and the limit drives of ``make test`` (the
 harness's ``--drives``).
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 from fmcc.report import e, png_of, table, verdict
 from fmcc.schemes.function_modes.report.check import singular_zeros
+from fmcc.schemes.function_modes.report.frequency import frequency_sections
 
 
 def _current_plot(ir, trajectory, path: str) -> None:
@@ -158,7 +160,7 @@ def _mujoco_sections(analysed, figures: dict) -> list[str]:
 def sections(analysed, check: dict, plant: str = "fmcc") -> list[str]:
     """The page's sections for an analysed spec (runs the simulation when it
     has one; with ``plant`` mujoco, on MuJoCo as well)."""
-    parts = _analysis_sections(analysed, check)
+    parts = _analysis_sections(analysed, check) + frequency_sections(analysed)
     if analysed.ir.simulation is None:
         return parts + ["<h2>Simulation</h2><p>The spec has no simulation section.</p>"]
     from fmcc.schemes.function_modes.engines.c import c_trajectory
