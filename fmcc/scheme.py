@@ -82,9 +82,10 @@ class Scheme(ABC):
 
     def expand(self, spec, document):
         """(spec, document) with what the spec declares in short written out
-        in full (a bilateral pair's functions, docs/bilateral.md), the
-        document's marks extended so that an error in what was written out
-        is located at the short declaration; unchanged by default."""
+        in full (a bilateral pair's functions, docs/bilateral.md), and the
+        document's aliases from the written-out paths to the declaration's,
+        so that an error in what was written out is located at the short
+        declaration and names it; unchanged by default."""
         return spec, document
 
     def sources(self, loaded) -> list:

@@ -14,8 +14,9 @@ is two functions per pair of a master's coordinate x_m and a slave's x_s:
 The two rows (α, −1) and (1, β) are independent for any positive scales
 (their determinant is αβ + 1). The functions are named
 ``NAME_position_MASTER`` and ``NAME_force_MASTER`` (a role lists them), and
-an error in one is located at the declaration: the document's marks for
-the written-out function point at the declaration's nodes.
+an error in one is located at the declaration and names it: the written-out
+functions' paths are aliases of the declaration's nodes
+(``LocatedDocument.aliases``).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def written_out(spec) -> list[tuple[int, str, str, dict]]:
                 gains=pair.position.gains, reference=0.0)))
             found.append((i, master, "force", dict(
                 name=f"{pair.name}_force_{master}", kind="force",
-                mode=f"{master} + {_scaled(pair.force_scale, slave)}",
+                mode=f"{master} + {_scaled(pair.force_scale, slave)}", unit=pair.unit,
                 description=f"bilateral '{pair.name}': the master's {master} feels the slave's {slave}",
                 gains=pair.force.gains, reference=0.0)))
     return found
