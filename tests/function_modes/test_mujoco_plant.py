@@ -118,6 +118,22 @@ def test_a_model_mujoco_refuses_is_an_error_at_the_simulation_section(analysed_s
     assert "repeated name 'slide_robot_A'" in files["two_robot_1d.mujoco-unavailable.txt"]
 
 
+def test_a_two_sided_springs_tendon_has_the_specs_stiffness_and_damping(analysed_spec):
+    """A two-sided spring is a tendon's own spring; MuJoCo 4 keeps its
+    stiffness and damping as polynomials, whose first coefficient is the
+    spec's (the slow tier's press_lift run found the builder passing a number)."""
+    import dataclasses
+    ir = analysed_spec("two_robot_1d").ir
+    (spring,) = ir.simulation.springs
+    two_sided = dataclasses.replace(ir, simulation=dataclasses.replace(
+        ir.simulation, springs=(dataclasses.replace(spring, one_sided=False),)))
+    model = mujoco.MjModel.from_xml_string(mjcf(two_sided))
+    tendon = model.tendon("spring_load")
+    k = model.tendon_stiffness[tendon.id]
+    assert np.ravel(k)[0] == spring.stiffness and np.ravel(model.tendon_damping[tendon.id])[0] == spring.damping
+    assert not model.tendon_limited[tendon.id]
+
+
 def test_a_point_fixed_in_no_body_is_an_error(analysed_spec):
     ir = analysed_spec("two_robot_1d").ir
     bodies = chain_bodies(ir)

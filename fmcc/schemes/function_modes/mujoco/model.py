@@ -323,6 +323,17 @@ def require_model(ir: SystemIR) -> None:
         raise reason
 
 
+def _leading(element, field: str, value: float) -> None:
+    """Set an element's coefficient: a number in older MuJoCo, the first of
+    a polynomial's coefficients in newer (4.x: a tendon's stiffness and
+    damping), as the XML's single value sets it."""
+    if isinstance(getattr(element, field), np.ndarray):
+        coefficients = np.zeros_like(getattr(element, field))
+        coefficients[0] = value
+        value = coefficients
+    setattr(element, field, value)
+
+
 def _solimp(values) -> list[float]:
     """MuJoCo's five solimp numbers with the first three set (the rest its defaults)."""
     return list(values) + [0.5, 2.0][len(values) - 3:]
@@ -457,7 +468,8 @@ def model_spec(ir: SystemIR, comment: str = ""):
             tendon.solref_limit = [number(-spring.stiffness / mass), number(-spring.damping / mass)]
             tendon.solimp_limit = _solimp(CONTACT_IMPEDANCE)
         else:
-            tendon.stiffness, tendon.damping = number(spring.stiffness), number(spring.damping)
+            _leading(tendon, "stiffness", number(spring.stiffness))
+            _leading(tendon, "damping", number(spring.damping))
             tendon.springlength = [number(spring.rest - offset)] * 2
         for r, c in enumerate(coupling):
             if c:
