@@ -186,9 +186,11 @@ def _print_run(args, runs) -> int:
     run = runs[0]
     if args.csv:
         import numpy as np
+        # 17 significant digits: every double reads back as itself (a
+        # swept-sine fit of a 1e-10 m response, a replayed log, lose nothing)
         with writing("--csv", args.csv, "csv", args.reads) as temporary:
             np.savetxt(temporary, run.table, delimiter=",", header=",".join(run.columns),
-                       comments="", fmt="%.10g")
+                       comments="", fmt="%.17g")
     if args.plot:
         with writing("--plot", args.plot, "plot", args.reads) as temporary:
             run.plot(str(temporary))

@@ -66,3 +66,22 @@ def test_the_grid_in_chunks_is_the_grid_at_once(monkeypatch):
     whole = frequency_response(A, B, C, np.zeros((3, 2)), 1e-3, omega)
     monkeypatch.setattr(frequency, "STACK_BYTES", 16 * 8 * 8 * 7)     # 7 frequencies a chunk
     np.testing.assert_array_equal(frequency_response(A, B, C, np.zeros((3, 2)), 1e-3, omega), whole)
+
+
+def test_the_modal_response_is_the_solved_one():
+    """modal_frequency_response (one eigendecomposition) against
+    frequency_response (one solve a frequency) on a random stable system of
+    3 inputs and 2 outputs, and on a defective one (a Jordan block of a
+    repeated pole), where it falls back to the solve."""
+    from fmcc.schemes.function_modes.analysis.frequency import frequency_response, modal_frequency_response
+    rng = np.random.default_rng(7)
+    A = rng.normal(size=(12, 12))
+    A *= 0.9 / max(abs(np.linalg.eigvals(A)))
+    B, C, D = rng.normal(size=(12, 3)), rng.normal(size=(2, 12)), rng.normal(size=(2, 3))
+    omega = np.logspace(-2, math.log10(math.pi / 1e-3 * 0.99), 200)
+    solved = frequency_response(A, B, C, D, 1e-3, omega)
+    assert np.allclose(modal_frequency_response(A, B, C, D, 1e-3, omega), solved, rtol=1e-9, atol=1e-12)
+    jordan = np.array([[0.5, 1.0], [0.0, 0.5]])
+    b, c, d = np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]), np.zeros((1, 1))
+    assert np.array_equal(modal_frequency_response(jordan, b, c, d, 1e-3, omega),
+                          frequency_response(jordan, b, c, d, 1e-3, omega))

@@ -81,13 +81,14 @@ def test_report_is_one_self_contained_page_with_its_plots(tmp_path):
     text = page.read_text()
     assert text.startswith("<!DOCTYPE html>") and text.rstrip().endswith("</html>")
     images = re.findall(r'<img alt="[^"]*" src="data:image/png;base64,([A-Za-z0-9+/=]+)">', text)
-    # a Bode figure per role (two_robot_1d has one), then the run's two plots
-    assert len(images) == 3
+    # a Bode figure per role (two_robot_1d has one), an interference figure
+    # per role interval that rests stably (one), then the run's two plots
+    assert len(images) == 4
     assert all(base64.b64decode(data).startswith(b"\x89PNG\r\n\x1a\n") for data in images)
     # nothing loaded from elsewhere
     assert not re.search(r'(src|href)="(?!data:)', text) and "<script" not in text
     for words in ("Rank per role", "fTr", "Fallback table", "B_position", "grasp", "move",
-                  "Frequency responses", "Closed-loop simulation", "interference ratio"):
+                  "Frequency responses", "Modal interference", "Closed-loop simulation", "interference ratio"):
         assert words in text, words
 
 

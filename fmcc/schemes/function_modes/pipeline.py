@@ -34,6 +34,7 @@ from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, Wo
                                                        nonfinite_kinematics, workspace_rank)
 from fmcc.schemes.function_modes.analysis.singular import SingularAt, singular_at_nominal
 from fmcc.schemes.function_modes.analysis.closed_loop import Linearisation, RoleLoop, closed_loops, path_loops
+from fmcc.schemes.function_modes.analysis.interference import Interference, interference
 from fmcc.schemes.function_modes.analysis.robustness import (InertiaJacobians, Robustness, motor_groups, robustness,
                                                               unstable_mixed_vertex)
 from fmcc.schemes.function_modes.analysis.verdicts import located_stability_errors
@@ -113,6 +114,22 @@ class Analysed:
             return ()
         with numerics_refused(self.loaded, "the robustness intervals of the scenario's roles"):
             return tuple(robustness(self._linearisation, point, self._inertia_jacobians) for point in usable)
+
+    def interference(self, dob: bool | None = None) -> tuple[Interference, ...]:
+        """The modal interference responses of every role interval of the
+        scenario whose whole loop rests stably (analysis/interference.py),
+        with the spec's DOB (``dob`` None) or with it on or off; for check
+        and the report."""
+        if dob not in self._interference:
+            with numerics_refused(self.loaded, "the modal interference of the scenario's roles"):
+                self._interference[dob] = tuple(
+                    interference(self._linearisation, loop.point, dob)
+                    for loop in self.closed_loops if loop.point.usable and loop.stable)
+        return self._interference[dob]
+
+    @functools.cached_property
+    def _interference(self) -> dict:
+        return {}
 
     @functools.cached_property
     def _inertia_jacobians(self) -> InertiaJacobians:

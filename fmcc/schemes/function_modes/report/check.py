@@ -73,6 +73,28 @@ def _path(along, ir) -> dict:
             "ok": along.sigma_min is None or along.sigma_min >= ir.min_sigma}
 
 
+def _short(value: float) -> float:
+    """6 significant digits: a figure of a linearisation's frequency
+    response, whose last bits differ across BLAS kernels (as RoleLoop's)."""
+    return float(f"{float(value):.6g}")
+
+
+def _interference(analysed, role: int) -> dict:
+    """A role's largest modal interference |G_ij/G_ii| between modes of one
+    unit up to half the Nyquist frequency (analysis/interference.py), over
+    its scenario intervals; None where no two of its modes share a unit or
+    it has no stable rest point."""
+    ir = analysed.ir
+    peaks = [(found.peak(), found) for found in analysed.interference() if found.role == role]
+    peaks = [(p, found) for p, found in peaks if p is not None]
+    if not peaks:
+        return {"interference_peak": None, "interference_peak_hz": None, "interference_pair": None}
+    (value, hz, i, j), found = max(peaks, key=lambda pair: pair[0][0])
+    return {"interference_peak": _short(value), "interference_peak_hz": _short(hz),
+            "interference_pair": {"output": ir.functions[found.functions[i]].name,
+                                  "input": ir.functions[found.functions[j]].name}}
+
+
 def _answer(answer) -> dict:
     return {"role": answer.role, "limits": list(answer.exceptions), "displaced": list(answer.displaced),
             "t": _number(answer.time), "q_v": [_number(v) for v in answer.q_v]}
@@ -100,7 +122,7 @@ def check_report(analysed) -> dict:
     T_L = analysed.nominal["T_L"].reshape(len(ir.limits), ir.M)
     roles = []
     along = analysed.path_sigma or [None] * len(ir.roles)
-    for report, role, space, path in zip(analysed.ranks, ir.roles, analysed.workspace, along):
+    for index, (report, role, space, path) in enumerate(zip(analysed.ranks, ir.roles, analysed.workspace, along)):
         roles.append({
             "name": role.name, "rank": report.rank, "rank_ok": report.rank_ok,
             "exact": report.exact, "sigma_min": _number(report.sigma_min),
@@ -116,6 +138,7 @@ def check_report(analysed) -> dict:
                            else dict(ir.functions[f].bandwidth),
                            "stability": modes[role.name, ir.functions[f].name]}
                           for f, p, row in zip(role.functions, role.priorities, report.rows)],
+            **_interference(analysed, index),
         })
     return {
         "spec": ir.name,
@@ -222,6 +245,14 @@ def stability_text(report: dict) -> list[str]:
         for loop in sampling["path_loops"]:
             where = f"t = {loop['rest_point']['time']:g} s"
             lines.append(f"    {loop['role']:<18} {where:<16} {_loop_verdict(loop)}")
+    peaks = [role for role in report["roles"] if role.get("interference_peak") is not None]
+    if peaks:
+        lines.append("  modal interference of each role's whole loop at its rest point (the largest "
+                     "|G_ij/G_ii| between modes of one unit, up to half the Nyquist frequency):")
+        for role in peaks:
+            pair = role["interference_pair"]
+            lines.append(f"    {role['name']:<18} {role['interference_peak']:.3g} at "
+                         f"{role['interference_peak_hz']:.3g} Hz ({pair['input']} on {pair['output']})")
     if sampling["robustness"]:
         lines.append("  robustness of each role's whole loop at its rest point (true/nominal ratios, "
                      "uniform over the motors, that keep it stable):")

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from fmcc.report import e, png_of, table, verdict
 from fmcc.schemes.function_modes.report.check import singular_zeros
-from fmcc.schemes.function_modes.report.frequency import frequency_sections
+from fmcc.schemes.function_modes.report.frequency import frequency_sections, interference_sections
 
 
 def _current_plot(ir, trajectory, path: str) -> None:
@@ -160,7 +160,7 @@ def _mujoco_sections(analysed, figures: dict) -> list[str]:
 def sections(analysed, check: dict, plant: str = "fmcc") -> list[str]:
     """The page's sections for an analysed spec (runs the simulation when it
     has one; with ``plant`` mujoco, on MuJoCo as well)."""
-    parts = _analysis_sections(analysed, check) + frequency_sections(analysed)
+    parts = _analysis_sections(analysed, check) + frequency_sections(analysed) + interference_sections(analysed)
     if analysed.ir.simulation is None:
         return parts + ["<h2>Simulation</h2><p>The spec has no simulation section.</p>"]
     from fmcc.schemes.function_modes.engines.c import c_trajectory
