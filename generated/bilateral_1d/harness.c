@@ -51,7 +51,7 @@ const int expected_slot[FMCC_ALLOC(EXPECTED)][L_ALLOC] = {
 const int top_must_stay = 0;
 
 const double segment_from[FMCC_ALLOC(SEGMENTS)] = { 0.1 };
-const double segment_to[FMCC_ALLOC(SEGMENTS)] = { 2.0 };
+const double segment_to[FMCC_ALLOC(SEGMENTS)] = { 5.0 };
 const double segment_max_ratio[FMCC_ALLOC(SEGMENTS)] = { -1.0 };
 const char *const segment_name[FMCC_ALLOC(SEGMENTS)] = { "bilateral" };
 const int segment_role_of[FMCC_ALLOC(SEGMENTS)][F] = {
@@ -59,8 +59,8 @@ const int segment_role_of[FMCC_ALLOC(SEGMENTS)][F] = {
 };
 const int check_kind[FMCC_ALLOC(CHECKS)] = { 0, 1 };
 const int check_function[FMCC_ALLOC(CHECKS)] = { 1, 0 };
-const double check_start[FMCC_ALLOC(CHECKS)] = { 1.2, 1.2 };
-const double check_stop[FMCC_ALLOC(CHECKS)] = { 2.0, 2.0 };
+const double check_start[FMCC_ALLOC(CHECKS)] = { 4.0, 4.0 };
+const double check_stop[FMCC_ALLOC(CHECKS)] = { 5.0, 5.0 };
 const double check_tolerance[FMCC_ALLOC(CHECKS)] = { 0.1, 1e-05 };
 const char *const check_name[FMCC_ALLOC(CHECKS)] = { "force of teleop_force_x_m tracks its reference", "position of teleop_position_x_m tracks its reference" };
 const int check_relies[FMCC_ALLOC(CHECKS)][FMCC_ALLOC(CONTACTS)] = {

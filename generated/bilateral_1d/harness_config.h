@@ -47,7 +47,7 @@ typedef fmcc_bilateral_1d_output ctl_output;
 #define PIVOT_TOLERANCE 1e-09
 
 /* the scenario */
-#define STEPS 20000L
+#define STEPS 50000L
 #define SAMPLE_TIME 0.0001
 #define SWITCHES 1
 #define SEGMENTS 1

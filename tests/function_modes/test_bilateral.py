@@ -85,12 +85,66 @@ def test_bilateral_1d_tracks_position_and_force_against_the_wall():
     assert all(c["passed"] for c in checks.values())
     # the field's figures at rest, the scenario's last fifth
     bilateral = figures["bilateral"]
-    assert bilateral["steady_from"] == pytest.approx(0.8 * 2.0)
+    assert bilateral["steady_from"] == pytest.approx(0.8 * 5.0)
     (pair,) = bilateral["pairs"]
     assert (pair["name"], pair["master"], pair["slave"]) == ("teleop", "x_m", "x_s")
     assert 0 < bilateral["position_error_steady"] == pair["position_error_steady"] < 1e-5
     assert 0 < bilateral["force_error_steady"] == pair["force_error_steady"] < 0.1
     assert "bilateral teleop x_m:x_s at rest" in run_in_process("simulate", SPEC).stdout
+    # the frequency-domain figures, in the declaration's windows (their own tests below)
+    assert bilateral["force_tracking_error_10hz"] == pair["force_tracking_error_10hz"] > 0
+    assert bilateral["operationality_force_1hz"] == pair["operationality_force_1hz"] > 0
+    assert bilateral["delay_s"] == 0.0
+
+
+def test_a_tone_is_measured_by_its_amplitude_and_phase():
+    """tone_amplitudes: a 10 Hz sine of 0.3 at phase 0.4 rad and a 1 Hz one
+    of 2 on a drifting offset, each recovered (sine + j·cosine coefficient)."""
+    import numpy as np
+    from fmcc.schemes.function_modes.engines.measure import tone_amplitudes
+    t = np.arange(0, 2.0, 1e-4)
+    y = 0.3 * np.sin(2 * np.pi * 10 * t + 0.4) + 2 * np.sin(2 * np.pi * t) + 0.05 + 0.01 * t
+    found = tone_amplitudes(t, y[:, None], [10.0, 1.0])[:, 0]
+    assert found[0] == pytest.approx(0.3 * np.exp(0.4j), abs=1e-9)
+    assert found[1] == pytest.approx(2.0, abs=1e-9)
+
+
+def test_the_frequency_figures_are_the_tones_ratios():
+    """On a made-up run: the slave's force answers the operator's 10 Hz tone
+    at 0.9 of it and 20° late, so the tracking error is |1 − 0.9 e^{-j20°}|;
+    in free motion the master moves 2 mm for a 0.5 N tone at 1 Hz, so the
+    force for the window's 1 cm is 2.5 N."""
+    import numpy as np
+    from fmcc.schemes.function_modes.engines.measure import _frequency_figures
+    from fmcc.schemes.function_modes.ir import BilateralIR
+    pair = BilateralIR("p", "x_m", "x_s", 0, 1, 1.0, 1.0, (2.0, 3.0), (0.0, 1.0, 0.01))
+    t = np.arange(0, 3.0, 1e-4)
+    lag = np.radians(20)
+    f_m = np.where(t < 1, 0.5 * np.sin(2 * np.pi * t), np.sin(2 * np.pi * 10 * t))
+    f_s = np.where(t < 1, 0.0, -0.9 * np.sin(2 * np.pi * 10 * t - lag))
+    x_m = np.where(t < 1, 0.002 * np.sin(2 * np.pi * t - 1.0), 0.0)
+    x_s = np.zeros_like(t)
+    # the modes' rows (1, −1) and (1, 1): positions and true forces
+    x = np.stack([x_m - x_s, x_m + x_s], axis=1)
+    true_force = np.stack([f_m - f_s, f_m + f_s], axis=1)
+    found = _frequency_figures(pair, t, x, true_force)
+    assert found["force_tracking_error_10hz"] == pytest.approx(abs(1 - 0.9 * np.exp(-1j * lag)), rel=1e-6)
+    assert found["operationality_force_1hz"] == pytest.approx(2.5, rel=1e-6)
+    # no tone in the operator's force: no figure
+    quiet = np.stack([0 * f_m + 0.3, 0 * f_m + 0.3], axis=1)
+    assert _frequency_figures(pair, t, x, quiet) == {"force_tracking_error_10hz": None,
+                                                     "operationality_force_1hz": None}
+
+
+@pytest.mark.parametrize("old, new, path, word", [
+    ("force_tracking: {start: 2.8, stop: 3.6}", "force_tracking: {start: 2.8, stop: 5.5}",
+     "bilateral[0].figures.force_tracking.stop", "after the scenario"),
+    ("operationality: {start: 0.5, stop: 1.5,", "operationality: {start: 0.5, stop: 1.2,",
+     "bilateral[0].figures.operationality.stop", "less than one period"),
+])
+def test_a_figures_window_outside_the_scenario_is_refused(tmp_path, old, new, path, word):
+    found = one_located_line(run_in_process("check", _variant(tmp_path, old, new)))
+    assert found["path"] == path and word in found["msg"]
 
 
 def test_a_spec_without_a_declaration_has_no_bilateral_figures():

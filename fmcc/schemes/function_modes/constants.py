@@ -67,3 +67,9 @@ def theta_size(M: int) -> int:
     (last: the harness scales a host's plant's forces by it). All ones: the
     simulation section's plant."""
     return 3 * M + 5
+
+#: the tones of a bilateral pair's frequency-domain figures (Hz): force
+#: tracking in contact, operationality in free motion (docs/bilateral.md,
+#: "Figures"); the JSON's keys name them (force_tracking_error_10hz,
+#: operationality_force_1hz)
+TRACKING_HZ, OPERATIONALITY_HZ = 10.0, 1.0

@@ -281,6 +281,13 @@ class BilateralIR:
     position: int
     #: the force function's index (the common mode)
     force: int
+    #: α and β of the modes α·x_m − x_s and x_m + β·x_s
+    position_scale: float = 1.0
+    force_scale: float = 1.0
+    #: (start, stop) of the force-tracking window, s; None: not measured
+    force_tracking: tuple[float, float] | None = None
+    #: (start, stop, amplitude) of the free-motion window; None: not measured
+    operationality: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)

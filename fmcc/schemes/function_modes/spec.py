@@ -344,6 +344,28 @@ class BilateralForce(Strict):
     gains: _gains_or_bandwidth(ForceGains, Bandwidth)
 
 
+class BilateralWindow(Strict):
+    """A window of the scenario, ``start`` to ``stop`` (s), in which a
+    figure of the field is measured (docs/bilateral.md, "Figures")."""
+    start: NonNegative
+    stop: Positive
+
+
+class OperationalityWindow(BilateralWindow):
+    """A free-motion window; the operationality force is given for a motion
+    of the master's coordinate of ``amplitude`` (the pair's unit) at 1 Hz."""
+    amplitude: Positive = 0.01
+
+
+class BilateralFigures(Strict):
+    """Where the spec's scenario gives the frequency-domain figures: in
+    contact with the operator's force carrying a 10 Hz tone
+    (``force_tracking``), and in free motion with it carrying a 1 Hz tone
+    (``operationality``)."""
+    force_tracking: BilateralWindow | None = None
+    operationality: OperationalityWindow | None = None
+
+
 class Bilateral(Strict):
     """A master–slave system in short (docs/bilateral.md): for each pair of a
     master's and a slave's coordinate, a position function on the
@@ -359,6 +381,7 @@ class Bilateral(Strict):
     unit: str = ""
     position: BilateralPosition
     force: BilateralForce
+    figures: BilateralFigures = BilateralFigures()
 
 
 # --- performance limits --------------------------------------------------------

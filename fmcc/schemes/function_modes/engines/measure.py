@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fmcc.schemes.function_modes.constants import STATUS_BITS
+from fmcc.schemes.function_modes.constants import OPERATIONALITY_HZ, STATUS_BITS, TRACKING_HZ
 from fmcc.schemes.function_modes.contacts import contact_names, relied_contacts
 from fmcc.schemes.function_modes.kinds import KINDS
 from fmcc.schemes.function_modes.plan.steps import latched_only_switch, plan_steps
@@ -135,13 +135,81 @@ def _check(ir, trajectory: Trajectory, check) -> dict:
 STEADY_FRACTION = 0.2
 
 
+def tone_amplitudes(t: np.ndarray, y: np.ndarray, frequencies, origin: float = 0.0) -> np.ndarray:
+    """The complex amplitude (sine coefficient + j·cosine coefficient) at each
+    frequency (Hz) in the columns of y, by least squares with a quadratic
+    trend (what is left of a loop's settling): y ≈ Σ Im(A e^{j2πf(t − origin)})."""
+    phase = 2 * np.pi * np.outer(t - origin, list(frequencies))
+    s = (t - t.mean()) / (t[-1] - t[0])
+    trend = np.stack([np.ones_like(s), s, s * s], axis=1)
+    c, *_ = np.linalg.lstsq(np.hstack([trend, np.sin(phase), np.cos(phase)]), y, rcond=None)
+    k, first = phase.shape[1], trend.shape[1]
+    return c[first:first + k] + 1j * c[first + k:]
+
+
+#: a figure's tone is there when its force amplitude is at least this
+#: fraction of the window's largest force (else the figure is None)
+TONE_PRESENT = 1e-3
+
+
+def _pair_signals(pair, x: np.ndarray, true_force: np.ndarray):
+    """(x_m, f_m, f_s): the master's coordinate and the two true forces, from
+    the pair's modes α·x_m − x_s and x_m + β·x_s (their rows are independent:
+    the determinant is αβ + 1)."""
+    a, b = pair.position_scale, pair.force_scale
+    d = a * b + 1.0
+    x_m = (b * x[:, pair.position] + x[:, pair.force]) / d
+    f_p, f_f = true_force[:, pair.position], true_force[:, pair.force]
+    return x_m, (b * f_p + f_f) / d, (a * f_f - f_p) / d
+
+
+def _tone(t, window, series, hz: float):
+    """Each series' amplitude at hz over the window, or None where the
+    first (the operator's force) carries no tone there."""
+    if not window.any():
+        return None
+    found = tone_amplitudes(t[window], np.stack([s[window] for s in series], axis=1), [hz])[0]
+    if not abs(found[0]) > TONE_PRESENT * float(np.max(np.abs(series[0][window]))):
+        return None
+    return found
+
+
+def _frequency_figures(pair, t, x, true_force) -> dict:
+    """The pair's force tracking error at 10 Hz, |F(f_m + β f_s)| / |F(f_m)|,
+    and its operationality force at 1 Hz, |F(f_m)| / |F(x_m)| times the
+    window's amplitude: the force the operator needs to move the master by
+    that much in free motion. None without the window, the truth or the tone."""
+    found = {"force_tracking_error_10hz": None, "operationality_force_1hz": None}
+    if not true_force.shape[1]:
+        return found
+    x_m, f_m, f_s = _pair_signals(pair, x, true_force)
+    if pair.force_tracking is not None:
+        start, stop = pair.force_tracking
+        tone = _tone(t, (t >= start) & (t < stop), [f_m, f_m + pair.force_scale * f_s], TRACKING_HZ)
+        if tone is not None:
+            found["force_tracking_error_10hz"] = float(abs(tone[1]) / abs(tone[0]))
+    if pair.operationality is not None:
+        start, stop, amplitude = pair.operationality
+        tone = _tone(t, (t >= start) & (t < stop), [f_m, x_m], OPERATIONALITY_HZ)
+        if tone is not None and abs(tone[1]) > 0:
+            found["operationality_force_1hz"] = float(abs(tone[0]) / abs(tone[1]) * amplitude)
+    return found
+
+
+def _largest(values):
+    """The largest of the pairs' figures; None where one is None."""
+    return None if None in values else max(values)
+
+
 def bilateral_figures(ir, trajectory: Trajectory) -> dict:
-    """The field's figures of a bilateral run at its steady state, the
-    scenario's last :data:`STEADY_FRACTION` (docs/bilateral.md): per pair,
-    the largest position error |α·x_m − x_s| (the position function's mode)
-    and force error |f_m + β·f_s| (the force function's mode's force, the
-    plant's truth and the RFOBs' estimate); and the largest over the pairs.
-    The truth is None on a plant that has none."""
+    """The field's figures of a bilateral run (docs/bilateral.md): at its
+    steady state, the scenario's last :data:`STEADY_FRACTION`, per pair the
+    largest position error |α·x_m − x_s| (the position function's mode) and
+    force error |f_m + β·f_s| (the force function's mode's force, the
+    plant's truth and the RFOBs' estimate); in the declaration's windows the
+    force tracking at 10 Hz and the operationality at 1 Hz (the plant's
+    truth); the communication delay; and the largest over the pairs. The
+    truth is None on a plant that has none."""
     t = trajectory.t
     start = (1.0 - STEADY_FRACTION) * ir.simulation.duration
     window = t >= start
@@ -152,12 +220,16 @@ def bilateral_figures(ir, trajectory: Trajectory) -> dict:
         pairs.append({"name": pair.name, "master": pair.master, "slave": pair.slave,
                       "position_error_steady": _worst(x[window, pair.position]),
                       "force_error_steady": None if np.isnan(truth).any() else _worst(truth),
-                      "force_error_steady_estimate": _worst(f[window, pair.force])})
-    forces = [p["force_error_steady"] for p in pairs]
+                      "force_error_steady_estimate": _worst(f[window, pair.force]),
+                      **_frequency_figures(pair, t, x, true_force)})
     return {"steady_from": float(start),
             "position_error_steady": max(p["position_error_steady"] for p in pairs),
-            "force_error_steady": None if None in forces else max(forces),
+            "force_error_steady": _largest([p["force_error_steady"] for p in pairs]),
             "force_error_steady_estimate": max(p["force_error_steady_estimate"] for p in pairs),
+            "force_tracking_error_10hz": _largest([p["force_tracking_error_10hz"] for p in pairs]),
+            "operationality_force_1hz": _largest([p["operationality_force_1hz"] for p in pairs]),
+            # the round trip between master and slave: none is modelled yet (docs/bilateral.md)
+            "delay_s": 0.0,
             "pairs": pairs}
 
 
@@ -313,6 +385,11 @@ def summary(figures: dict) -> str:
                      f"{pair['position_error_steady']:.3g}, force error "
                      f"{number(pair['force_error_steady'], '.3g')} N (estimate "
                      f"{pair['force_error_steady_estimate']:.3g} N)")
+        if pair["force_tracking_error_10hz"] is not None or pair["operationality_force_1hz"] is not None:
+            tracking = pair["force_tracking_error_10hz"]
+            lines.append(f"bilateral {pair['name']} {pair['master']}:{pair['slave']}: force tracking error at 10 Hz "
+                         f"{'-' if tracking is None else f'{100 * tracking:.3g} %'}, operationality force at 1 Hz "
+                         f"{number(pair['operationality_force_1hz'], '.3g')} N")
     for switch in figures["switches"]:
         lines.append(f"switch to {switch['to']} at {switch['t']:g} s: largest current jump "
                      f"{switch['current_jump']:.4g} A (elsewhere at most "

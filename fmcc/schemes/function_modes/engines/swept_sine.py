@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fmcc.schemes.function_modes.engines.measure import tone_amplitudes
 from fmcc.schemes.function_modes.kinds import KINDS
 
 #: the tones' frequencies (Hz) before they are spread over the inputs: of n
@@ -131,17 +132,10 @@ def run(spec_path: Path, sets: list[str]) -> tuple[list[str], np.ndarray]:
 
 
 def fitted(t: np.ndarray, y: np.ndarray, chosen: list[Tone], onset: float) -> np.ndarray:
-    """The complex amplitude (sine + j·cosine coefficient, over the tone's
-    acceleration) of every tone in y, by least squares with a quadratic
-    trend (what is left of the loop's settling)."""
-    phase = 2 * math.pi * np.outer(t - onset, [tone.hz for tone in chosen])
-    s = (t - t.mean()) / (t[-1] - t[0])
-    trend = np.stack([np.ones_like(s), s, s * s], axis=1)
-    basis = np.hstack([trend, np.sin(phase), np.cos(phase)])
-    c, *_ = np.linalg.lstsq(basis, y, rcond=None)
-    k, first = len(chosen), trend.shape[1]
-    return ((c[first:first + k] + 1j * c[first + k:])
-            / np.array([tone.acceleration for tone in chosen])[:, None])
+    """The complex amplitude of every tone in y over the tone's acceleration
+    (measure.py, ``tone_amplitudes``: least squares with a quadratic trend)."""
+    found = tone_amplitudes(t, y, [tone.hz for tone in chosen], onset)
+    return found / np.array([tone.acceleration for tone in chosen])[:, None]
 
 
 def agreement(analysed) -> list[Agreement]:

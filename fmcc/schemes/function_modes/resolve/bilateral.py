@@ -22,6 +22,7 @@ functions' paths are aliases of the declaration's nodes
 from __future__ import annotations
 
 from fmcc.errors import SpecError
+from fmcc.schemes.function_modes.constants import OPERATIONALITY_HZ, TRACKING_HZ
 from fmcc.schemes.function_modes.ir import BilateralIR
 from fmcc.spec.yamlload import LocatedDocument
 
@@ -75,11 +76,33 @@ def expand(spec, document: LocatedDocument, function_models):
                             document.scalar_styles, aliases))
 
 
+def _window(window, hz: float, duration: float | None, path: tuple) -> tuple[float, float] | None:
+    """A figure's window checked: at least one period of its tone, within the scenario."""
+    if window is None:
+        return None
+    if duration is None:
+        raise SpecError(path, "a figure's window needs a simulation section")
+    if window.stop > duration:
+        raise SpecError(path + ("stop",), f"the window ends at {window.stop:g} s, after the scenario "
+                                          f"(simulation.duration = {duration:g} s)")
+    if window.stop - window.start < 1.0 / hz:
+        raise SpecError(path + ("stop",), f"the window holds less than one period of its {hz:g} Hz tone "
+                                          f"({window.stop - window.start:g} s < {1.0 / hz:g} s)")
+    return (float(window.start), float(window.stop))
+
+
 def bilateral_ir(spec, function_index: dict[str, int]) -> tuple[BilateralIR, ...]:
-    """Each declared pair with the indices of its two written-out functions."""
+    """Each declared pair with the indices of its two written-out functions,
+    its scales and its figures' windows (checked)."""
+    duration = None if spec.simulation is None else spec.simulation.duration
     found = []
     for i, pair in enumerate(spec.bilateral):
+        path = ("bilateral", i, "figures")
+        tracking = _window(pair.figures.force_tracking, TRACKING_HZ, duration, path + ("force_tracking",))
+        free = _window(pair.figures.operationality, OPERATIONALITY_HZ, duration, path + ("operationality",))
         for master, slave in pair.pairs.items():
             found.append(BilateralIR(pair.name, master, slave, function_index[f"{pair.name}_position_{master}"],
-                                     function_index[f"{pair.name}_force_{master}"]))
+                                     function_index[f"{pair.name}_force_{master}"],
+                                     float(pair.position_scale), float(pair.force_scale), tracking,
+                                     None if free is None else free + (float(pair.figures.operationality.amplitude),)))
     return tuple(found)
