@@ -25,6 +25,9 @@ th, td { border: 1px solid #bbb; padding: 0.2em 0.5em; text-align: left; }
 td.n { text-align: right; font-family: monospace; }
 .bad { color: #b00; font-weight: bold; }
 img { max-width: 100%; }
+details { margin: 0.3em 0 0.8em; }
+summary { cursor: pointer; font-weight: bold; }
+table.summary td:first-child { font-weight: bold; white-space: nowrap; }
 """
 
 
@@ -51,6 +54,13 @@ class Raw(str):
 
 def verdict(ok: bool, good: str = "ok", bad: str = "FAILS") -> Raw:
     return Raw(e(good) if ok else f'<span class="bad">{e(bad)}</span>')
+
+
+def collapsed(title: str, content: str) -> str:
+    """``content`` folded under ``title``: a large table the reader opens at
+    will. The browser's find in page searches it closed, and opens it at a
+    match (Chromium's hidden=until-found for <details>)."""
+    return f"<details><summary>{e(title)}</summary>\n{content}\n</details>"
 
 
 def png(path: Path) -> str:
