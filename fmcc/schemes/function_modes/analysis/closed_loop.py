@@ -409,6 +409,20 @@ def loop_parts(linear: Linearisation, point: RestPoint, sample_time: float | Non
     return found[1]
 
 
+def central_differences(function, x0: np.ndarray) -> np.ndarray:
+    """∂function/∂x at x0, a column a coordinate, by central differences of
+    step 1e-6 (relative above 1): the controller's step is linear in what it
+    is differentiated in but for its kinematics, and this step keeps the
+    truncation far below the rounding."""
+    columns = []
+    for j in range(len(x0)):
+        h = 1e-6 * max(1.0, abs(x0[j]))
+        e = np.zeros(len(x0))
+        e[j] = h
+        columns.append((function(x0 + e) - function(x0 - e)) / (2 * h))
+    return np.array(columns).T
+
+
 def _loop_parts(linear: Linearisation, point: RestPoint, T: float) -> LoopParts:
     ir = linear.ir
     controller = linear.controller
@@ -438,15 +452,8 @@ def _loop_parts(linear: Linearisation, point: RestPoint, T: float) -> LoopParts:
         out = controller._step(trial, q, ref, -np.ones(slots, int))
         return np.concatenate([out.current, trial.z_v, trial.w_dis, trial.w_reac])
 
-    x0 = np.concatenate([s0, q0])
-    columns = []
-    for j in range(len(x0)):
-        h = 1e-6 * max(1.0, abs(x0[j]))
-        e = np.zeros(len(x0))
-        e[j] = h
-        columns.append((step((x0 + e)[:3 * M], (x0 + e)[3 * M:])
-                        - step((x0 - e)[:3 * M], (x0 - e)[3 * M:])) / (2 * h))
-    D = np.array(columns).T            # rows: current, filters; columns: filters, q
+    # rows: current, filters; columns: filters, q
+    D = central_differences(lambda x: step(x[:3 * M], x[3 * M:]), np.concatenate([s0, q0]))
     require_finite(what, "the controller's linearisation", D)
     return LoopParts(AP, AV, B, D[:M, :3 * M], D[:M, 3 * M:], D[M:, :3 * M], D[M:, 3 * M:], T, keep, what)
 

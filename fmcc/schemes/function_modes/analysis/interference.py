@@ -6,7 +6,7 @@ reference moves its own mode and no other. The per-mode analysis takes the
 promise for granted. Here it is measured on the whole closed loop linearised
 at the role's rest point (closed_loop.py): the plant's exact Jacobians, and the
 reference controller (the oracle of the generated C) differentiated by central
-differences, now also in the functions' references.
+differences, now also in an acceleration added to each function's command.
 
 **Inputs and outputs.** Input j is an acceleration added to function j's
 command u_j, the mode's acceleration reference (eq. 8): the signal the DOB is
@@ -37,7 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fmcc.schemes.function_modes.analysis.closed_loop import Linearisation, RestPoint, hold, loop_parts
+from fmcc.schemes.function_modes.analysis.closed_loop import (Linearisation, RestPoint, central_differences, hold,
+                                                              loop_parts, sampled_loop)
 from fmcc.schemes.function_modes.analysis.frequency import modal_frequency_response
 from fmcc.schemes.function_modes.reference.step import ReferenceController
 from fmcc.spec.numeric import require_finite
@@ -48,7 +49,8 @@ POINTS = 400
 
 @dataclass(frozen=True)
 class Interference:
-    """A role's reference-to-output responses at its rest point."""
+    """A role's responses from its inputs to its outputs at its rest point
+    (the module docstring)."""
     role: int
     #: the role's functions, in its priority order (G's rows and columns)
     functions: tuple[int, ...]
@@ -111,18 +113,6 @@ def injected_controller(linear: Linearisation, dob: bool) -> _Injected:
                      linear.tuning)
 
 
-def _central(function, x0: np.ndarray) -> np.ndarray:
-    """∂function/∂x at x0 by central differences, the steps closed_loop.py's
-    linearisation takes (the step is linear in these but for rounding)."""
-    columns = []
-    for j in range(len(x0)):
-        h = 1e-6 * max(1.0, abs(x0[j]))
-        e = np.zeros(len(x0))
-        e[j] = h
-        columns.append((function(x0 + e) - function(x0 - e)) / (2 * h))
-    return np.array(columns).T
-
-
 def interference(linear: Linearisation, point: RestPoint, dob: bool | None = None,
                  omega: np.ndarray | None = None) -> Interference:
     """The interference responses of a role at its rest point (see the
@@ -147,27 +137,22 @@ def interference(linear: Linearisation, point: RestPoint, dob: bool | None = Non
         out = controller._step(trial, q, point.ref, -np.ones(N, int))
         return np.concatenate([out.current, trial.z_v, trial.w_dis, trial.w_reac])
 
-    f = 3 * M
+    filters = 3 * M
     # the inputs' columns; the filters' and angles' are loop_parts' where
     # the DOB is the spec's (0.35 s a role on grasp18), else computed here
-    D_d = _central(lambda d: step(s0, q0, d), np.zeros(N))
-    if dob == bool(ir.observers.dob_enabled):
-        G_s, G_q, H_s, H_q = parts.G_s, parts.G_q, parts.H_s, parts.H_q
-    else:
-        D = _central(lambda x: step(x[:f], x[f:], np.zeros(N)), np.concatenate([s0, q0]))
-        G_s, G_q, H_s, H_q = D[:M, :f], D[:M, f:], D[M:, :f], D[M:, f:]
+    D_d = central_differences(lambda d: step(s0, q0, d), np.zeros(N))
     require_finite(parts.what, "the controller's linearisation in its inputs", D_d)
-    G_r, H_r = D_d[:M], D_d[M:]
+    if dob != bool(ir.observers.dob_enabled):
+        D = central_differences(lambda x: step(x[:filters], x[filters:], np.zeros(N)), np.concatenate([s0, q0]))
+        require_finite(parts.what, "the controller's linearisation", D)
+        parts = dataclasses.replace(parts, G_s=D[:M, :filters], G_q=D[:M, filters:],
+                                    H_s=D[M:, :filters], H_q=D[M:, filters:])
+    A = sampled_loop(parts)
+    Bd = hold(*parts.continuous(), T, parts.what)[1]
+    B = np.vstack([Bd @ D_d[:M], D_d[M:]])
     # the outputs: the modes' positions, fTa x_a(q), whose Jacobian is T_F (eq. 7)
-    Y_q = controller.kinematics(q0)[1][list(functions)]
-    A_c, B_c = parts.continuous()
-    n = A_c.shape[0]
-    Ad, Bd = hold(A_c, B_c, T, parts.what)
-    C = np.zeros((M, n))
-    C[:, :M] = np.eye(M)
-    A = np.block([[Ad + Bd @ G_q @ C, Bd @ G_s], [H_q @ C, H_s]])
-    B = np.vstack([Bd @ G_r, H_r])
-    Y = np.hstack([Y_q @ C, np.zeros((N, f))])
+    Y = np.zeros((N, A.shape[0]))
+    Y[:, :M] = controller.kinematics(q0)[1][list(functions)]
     omega = band(T) if omega is None else omega
     G = modal_frequency_response(A, B, Y, np.zeros((N, N)), T, omega)
-    return Interference(point.role, functions, dob, omega, G, tuple(ir.functions[f].unit for f in functions))
+    return Interference(point.role, functions, dob, omega, G, tuple(ir.functions[k].unit for k in functions))

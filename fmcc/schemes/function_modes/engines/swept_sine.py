@@ -4,15 +4,16 @@ docs/stability.md, "Modal interference").
 
 The scenario's last role is run as the spec has it, and then, from the end of
 the scenario (``onset``), each function of that role that takes a reference
-gets a multisine added to it: tones of integer frequencies in Hz, a different
-set per function, so that one run measures every column of G at its own
-tones. A reference enters the law's command u_j through a constant (its slope,
+gets a multisine added to it: tones of odd integer frequencies in Hz, a
+different set per function, so that one run measures every column of G at its
+own tones. A reference enters the law's command u_j through a constant (its slope,
 K_p or K_f), so the tone of amplitude ``a/slope`` in the reference is a tone of
 ``a`` in the mode's acceleration reference, the input of
 :mod:`fmcc.schemes.function_modes.analysis.interference`. After the loop has
-settled, one window of whole periods of every tone is fitted by least squares
-(a constant, and a sine and a cosine per tone) in each function's mode
-position: the complex amplitude over ``a`` is G_ij at that tone, measured.
+settled (8 time constants of its slowest decaying pole), one second, whole
+periods of every tone, is fitted by least squares (a quadratic trend, and a
+sine and a cosine per tone) in each function's mode position: the complex
+amplitude over ``a`` is G_ij at that tone, measured.
 
 The run is the generated C on fmcc's plant, as ``fmcc simulate`` runs it, with
 two changes the linearisation makes too: the plant's Coulomb friction is
@@ -35,10 +36,11 @@ from fmcc.schemes.function_modes.engines.measure import tone_amplitudes
 from fmcc.schemes.function_modes.kinds import KINDS
 
 #: the tones' frequencies (Hz) before they are spread over the inputs: of n
-#: inputs, input k gets the odd frequency 2n·round(f/2n) + 2k + 1 for each f,
-#: up to half the Nyquist frequency, and one at the top. No two inputs share a tone, and every
-#: tone is odd, so that no sum or difference of two tones (the products of a
-#: quadratic nonlinearity: the kinematics, the contact's geometry) is a tone
+#: inputs, input k gets the odd frequency 2n·round(f/2n) + 2k + 1 for each f
+#: up to half the Nyquist frequency, and one at that top. No two inputs share
+#: a tone, and every tone is odd, so that no sum or difference of two tones
+#: (the products of a quadratic nonlinearity: the kinematics, the contact's
+#: geometry) is a tone
 TONES_HZ = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000, 20000)
 #: the acceleration of the lowest tone (the mode's unit per s²); tone f has
 #: ACCELERATION·√f: high tones move the mode enough to be measured, the sum
