@@ -285,6 +285,11 @@ def urdf_chain(draw, k: int) -> Robot:
         trial = np.array([rows[i] for i in chosen + [c]])
         if len(chosen) < n and np.linalg.svd(trial, compute_uv=False)[-1] > 0.05:
             chosen.append(c)
+    if len(chosen) < n:
+        # the greedy pass can end short: rows well conditioned together that no
+        # further candidate keeps so (the slow tier drew a 2-joint chain with one
+        # coordinate); the joints themselves are always a full set
+        chosen = [len(TIP_COORDINATES) + i for i in range(n)]
     motor = {"inertia": _r(draw(st.floats(0.02, 0.5))), "torque_constant": 0.5}
     # every joint's current limit from its URDF effort, unless a continuous joint has none
     if draw(st.booleans()) or any(j[0] == "continuous" for j in joints):
