@@ -62,10 +62,7 @@ def _analysed(path: Path, overrides=()):
 
 def _worst(found, hz_below: float) -> float:
     """The largest off-diagonal ratio below ``hz_below``."""
-    R = found.ratios()
-    N = len(found.functions)
-    R[:, np.arange(N), np.arange(N)] = 0
-    return float(R[found.omega / (2 * math.pi) < hz_below].max())
+    return float(np.nanmax(found.off_diagonal()[found.omega / (2 * math.pi) < hz_below]))
 
 
 def test_uncoupled_modes_do_not_interfere(tmp_path):

@@ -120,6 +120,9 @@ class Analysed:
         scenario whose whole loop rests stably (analysis/interference.py),
         with the spec's DOB (``dob`` None) or with it on or off; for check
         and the report."""
+        # one entry for the spec's DOB, however it is asked for (check asks
+        # None, the report True and False)
+        dob = bool(self.ir.observers.dob_enabled) if dob is None else dob
         if dob not in self._interference:
             with numerics_refused(self.loaded, "the modal interference of the scenario's roles"):
                 self._interference[dob] = tuple(

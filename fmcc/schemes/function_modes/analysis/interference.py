@@ -71,6 +71,14 @@ class Interference:
             R = np.where(diagonal > 0, np.abs(self.G) / diagonal, 0.0)
         return R
 
+    def off_diagonal(self) -> np.ndarray:
+        """:meth:`ratios` with the diagonal NaN: the interference of each
+        mode on each other mode."""
+        R = self.ratios()
+        N = len(self.functions)
+        R[:, np.arange(N), np.arange(N)] = np.nan
+        return R
+
     def peak(self) -> tuple[float, float, int, int] | None:
         """(the largest off-diagonal ratio between modes of one unit, its
         frequency in Hz, i, j); None where no two modes share a unit. A
@@ -82,7 +90,7 @@ class Interference:
         same = np.array([[units[i] == units[j] and i != j for j in range(N)] for i in range(N)])
         if not same.any():
             return None
-        R = np.where(same[None], self.ratios(), -np.inf)
+        R = np.where(same[None], self.off_diagonal(), -np.inf)
         k, i, j = np.unravel_index(int(np.argmax(R)), R.shape)
         return float(R[k, i, j]), float(self.omega[k] / (2 * math.pi)), int(i), int(j)
 

@@ -239,12 +239,12 @@ def stability_text(report: dict) -> list[str]:
         lines.append("  whole closed loop per role of the scenario, linearised at its rest point:")
         for loop in sampling["closed_loop"]:
             where = f"t = {loop['rest_point']['time']:g} s"
-            lines.append(f"    {loop['role']:<18} {where:<16} {_loop_verdict(loop)}")
+            lines.append(f"    {loop['role']:<18} {where:<16} {loop_verdict(loop)}")
     if sampling["path_loops"]:
         lines.append("  whole closed loop where each role's scenario path goes farthest from its rest point:")
         for loop in sampling["path_loops"]:
             where = f"t = {loop['rest_point']['time']:g} s"
-            lines.append(f"    {loop['role']:<18} {where:<16} {_loop_verdict(loop)}")
+            lines.append(f"    {loop['role']:<18} {where:<16} {loop_verdict(loop)}")
     peaks = [role for role in report["roles"] if role.get("interference_peak") is not None]
     if peaks:
         lines.append("  modal interference of each role's whole loop at its rest point (the largest "
@@ -274,7 +274,7 @@ def stability_text(report: dict) -> list[str]:
     return lines
 
 
-def _loop_verdict(loop: dict) -> str:
+def loop_verdict(loop: dict) -> str:
     """A whole loop's verdict in the text (its RoleLoop.as_json)."""
     rest = loop["rest_point"]
     if not rest["solved"]:

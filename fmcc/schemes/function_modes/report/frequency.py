@@ -87,9 +87,7 @@ def _interference_figure(ir, on, off, path: str) -> None:
                              gridspec_kw={"width_ratios": [1, 1, 1.3]})
     worst = {}
     for ax, found, label in ((axes[0], on, "DOB on"), (axes[1], off, "DOB off")):
-        R = found.ratios()
-        off_diagonal = R.copy()
-        off_diagonal[:, np.arange(N), np.arange(N)] = np.nan
+        off_diagonal = found.off_diagonal()
         peaks = np.nanmax(off_diagonal, axis=0) if N > 1 else np.zeros((1, 1))
         with np.errstate(divide="ignore"):
             image = ax.imshow(np.log10(np.where(peaks > 0, peaks, np.nan)), cmap="viridis", vmin=-4, vmax=1)

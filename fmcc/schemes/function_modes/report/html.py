@@ -19,7 +19,7 @@ It is built from the same dictionaries ``fmcc check --json`` and
 from __future__ import annotations
 
 from fmcc.report import Raw, collapsed, e, png_of, table, verdict
-from fmcc.schemes.function_modes.report.check import _loop_verdict, robustness_text, singular_zeros
+from fmcc.schemes.function_modes.report.check import loop_verdict, robustness_text, singular_zeros
 from fmcc.schemes.function_modes.report.frequency import frequency_sections, interference_sections
 
 
@@ -131,7 +131,7 @@ def _stability_sections(check: dict) -> list[str]:
     if sampling["closed_loop"]:
         parts.append("<h3>The whole loop at each role's rest point</h3>")
         parts.append(table(["role", "rest at (s)", "verdict"],
-                           [[loop["role"], loop["rest_point"]["time"], _loop_verdict(loop)]
+                           [[loop["role"], loop["rest_point"]["time"], loop_verdict(loop)]
                             for loop in sampling["closed_loop"]]))
     if sampling["robustness"]:
         parts.append("<h3>Robustness of each role's whole loop (true/nominal ratios that keep it stable)</h3>")
@@ -143,7 +143,7 @@ def _stability_sections(check: dict) -> list[str]:
 ERRORS_SHOWN = 3
 
 
-def _summary(analysed, check: dict, figures: dict | None, drives: tuple[str, bool] | None) -> list[str]:
+def _summary(check: dict, figures: dict | None, drives: tuple[str, bool] | None) -> list[str]:
     """One row a verdict: rank, the modes' loops, the whole loops, robustness,
     interference, the fallbacks, the path, the scenario's checks, the limit
     drives, a bilateral pair's figures; each with its worst figure."""
@@ -164,7 +164,7 @@ def _summary(analysed, check: dict, figures: dict | None, drives: tuple[str, boo
     loops = check["stability"]["closed_loop"]
     if loops:
         unstable = [loop["role"] for loop in loops if not loop["ok"]]
-        rows.append(["whole loop at rest", "; ".join(f"{loop['role']}: {_loop_verdict(loop)}" for loop in loops),
+        rows.append(["whole loop at rest", "; ".join(f"{loop['role']}: {loop_verdict(loop)}" for loop in loops),
                      verdict(not unstable)])
     for r in check["stability"]["robustness"]:
         rows.append([f"robustness, {r['role']}", robustness_text(r), verdict(True, good="-")])
@@ -287,7 +287,7 @@ def sections(analysed, check: dict, plant: str = "fmcc") -> list[str]:
     analysis = (_spec_sections(analysed, check) + _stability_sections(check) + _structure_sections(check)
                 + frequency_sections(analysed) + interference_sections(analysed))
     if ir.simulation is None:
-        return (_summary(analysed, check, None, None) + analysis
+        return (_summary(check, None, None) + analysis
                 + ["<h2>Simulation</h2><p>The spec has no simulation section.</p>"])
     from fmcc.schemes.function_modes.engines.c import c_trajectory
     from fmcc.schemes.function_modes.engines.measure import measure, plot
@@ -297,6 +297,6 @@ def sections(analysed, check: dict, plant: str = "fmcc") -> list[str]:
     plots = [png_of(lambda path: plot(ir, trajectory, path)),
              png_of(lambda path: _current_plot(ir, trajectory, path))]
     drive_parts, drives = _drive_sections(analysed) if ir.limits else ([], None)
-    return (_summary(analysed, check, figures, drives) + plots + analysis
+    return (_summary(check, figures, drives) + plots + analysis
             + _simulation_sections(analysed, figures) + drive_parts
             + (_mujoco_sections(analysed, figures) if plant == "mujoco" else []))
