@@ -16,7 +16,7 @@ import sys
 
 from fmcc import jsonout
 
-from fmcc.errors import (BuildError, EngineError, OutputError, Refused, SpecError, SpecErrors,
+from fmcc.errors import (BuildError, EngineError, LogError, OutputError, Refused, SpecError, SpecErrors,
                          VerificationError)
 
 
@@ -45,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
                           "(FMCC_CACHE_DIR); reference: the NumPy reference; both: run both and "
                           "compare every figure and the trajectory (exit 1 when they disagree)")
     sim.add_argument("--csv")
+    sim.add_argument("--log", metavar="FILE",
+                     help="the run as a log (docs/logs.md): CSV, or HDF5 for a .h5 or .hdf5 name")
     sim.add_argument("--plot")
     sim.add_argument("--json", action="store_true")
     sim.add_argument("--plant", choices=("fmcc", "mujoco"), default="fmcc",
@@ -91,6 +93,15 @@ def _parser() -> argparse.ArgumentParser:
                         help="the plant each sample runs on: fmcc's own, or MuJoCo's model perturbed by the "
                              "draw (docs/verify.md)")
     verify.add_argument("--plot", metavar="FILE", help="with --replay: the sample's plots")
+    ident = spec_command("identify", "the motors' inertia and friction, and the links' mass and "
+                         "gravity, estimated from logs (docs/logs.md)")
+    ident.add_argument("logs", nargs="+", metavar="LOG")
+    ident.add_argument("--json", action="store_true")
+    ident.add_argument("--cutoff", metavar="HZ", default=None,
+                       help="the low-pass filter of positions and currents (default 20 Hz)")
+    ident.add_argument("--write", metavar="SPEC_OUT",
+                       help="a copy of the spec with the identified values in motors[] and "
+                            "observers.reaction_force, all else (comments too) kept")
     schema = sub.add_parser("schema", help="JSON Schema of the spec format")
     schema.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
     return parser
@@ -146,7 +157,7 @@ def _compile(args) -> int:
 def _simulate(args) -> int:
     from fmcc.outputs import check_outputs
     # every output checked before the run (fmcc.outputs: the one rule)
-    check_outputs([("--csv", args.csv, "csv"), ("--plot", args.plot, "plot"),
+    check_outputs([("--csv", args.csv, "csv"), ("--log", args.log, "log"), ("--plot", args.plot, "plot"),
                    ("--frames", args.frames, "frames")], [args.spec])
     args.reads = [args.spec]
     run = None
@@ -161,15 +172,15 @@ def _simulate(args) -> int:
     loaded = _load(args)
     scheme = loaded.scheme
     args.reads = [args.spec, *scheme.sources(loaded)]
-    check_outputs([("--csv", args.csv, "csv"), ("--plot", args.plot, "plot"),
+    check_outputs([("--csv", args.csv, "csv"), ("--log", args.log, "log"), ("--plot", args.plot, "plot"),
                    ("--frames", args.frames, "frames")], args.reads)
     if args.plant not in scheme.plants:
         from fmcc.schemes import all_schemes
         others = [s.name for s in all_schemes() if args.plant in s.plants]
         raise Refused(f"--plant {args.plant} does not apply to a {scheme.name} spec (its plants: "
                       f"{', '.join(scheme.plants)}; {args.plant} is for {', '.join(others)} specs)")
-    if args.plant != "fmcc" and (args.csv or args.plot):
-        raise Refused("--csv and --plot are for fmcc's own plant, not --plant " + args.plant)
+    if args.plant != "fmcc" and (args.csv or args.log or args.plot):
+        raise Refused("--csv, --log and --plot are for fmcc's own plant, not --plant " + args.plant)
     if args.plant != "fmcc" and args.engine != "c":
         raise Refused(f"--engine {args.engine} is for fmcc's own plant, not --plant {args.plant}")
     if args.plant == "fmcc" and (args.frames or args.drives):
@@ -191,6 +202,12 @@ def _print_run(args, runs) -> int:
         with writing("--csv", args.csv, "csv", args.reads) as temporary:
             np.savetxt(temporary, run.table, delimiter=",", header=",".join(run.columns),
                        comments="", fmt="%.17g")
+    if args.log:
+        from fmcc.logs import write_log
+        if not any(c.startswith("q_") for c in run.columns):
+            raise Refused("--log: this run has no motors' positions and currents to log")
+        with writing("--log", args.log, "log", args.reads) as temporary:
+            write_log(temporary, run.columns, run.table)
     if args.plot:
         with writing("--plot", args.plot, "plot", args.reads) as temporary:
             run.plot(str(temporary))
@@ -254,15 +271,15 @@ def _whole(option: str, text: str | None, low: int, high: int, high_text: str | 
     return int(text)
 
 
-def _seconds(option: str, text: str, high: float) -> float:
-    """``option``'s seconds: a finite number > 0, at most ``high``."""
+def _seconds(option: str, text: str, high: float, unit: str = "seconds") -> float:
+    """``option``'s seconds (or ``unit``): a finite number > 0, at most ``high``."""
     import math
     try:
         value = float(text)
     except ValueError:
         value = math.nan
     if not (math.isfinite(value) and 0 < value <= high):
-        raise Refused(f"{option} takes seconds, a finite number > 0 and at most {high:g}, not {text[:40]!r}")
+        raise Refused(f"{option} takes {unit}, a finite number > 0 and at most {high:g}, not {text[:40]!r}")
     return value
 
 
@@ -335,6 +352,28 @@ def _verify(args) -> int:
     return 0 if summary["passed"] == summary["samples"] == summary["requested"] else 1
 
 
+def _identify(args) -> int:
+    from fmcc.scheme import IDENTIFY, require
+    cutoff = None if args.cutoff is None else _seconds("--cutoff", args.cutoff, 1e6, "hertz")
+    from fmcc.outputs import check_outputs, writing
+    reads = [args.spec, *args.logs]
+    check_outputs([("--write", args.write, "spec")], reads)
+    loaded = _load(args)
+    scheme = loaded.scheme
+    require(scheme, IDENTIFY, "fmcc identify")
+    result = scheme.identify(loaded, args.logs, cutoff)
+    print(jsonout.dumps(result, indent=2) if args.json else scheme.identify_text(result))
+    if args.write:
+        from fmcc.schemes import load
+        text, notes = scheme.identified_spec(loaded, result)
+        with writing("--write", args.write, "spec", reads) as temporary:
+            temporary.write_text(text, encoding="utf-8")
+            load(temporary, [])    # the copy is a valid spec, or nothing is written
+        for note in notes:
+            print(f"--write: {note}", file=sys.stderr)
+    return 0
+
+
 def _schema(args) -> int:
     from fmcc.schemes import all_schemes
     from fmcc.spec.schema import json_schema
@@ -343,7 +382,7 @@ def _schema(args) -> int:
 
 
 COMMANDS = {"check": _check, "compile": _compile, "simulate": _simulate, "bench": _bench,
-            "report": _report, "verify": _verify, "schema": _schema}
+            "report": _report, "verify": _verify, "identify": _identify, "schema": _schema}
 
 
 def _one_line(message: str) -> str:
@@ -393,6 +432,12 @@ def _run(argv: list[str]) -> int:
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except LogError as exc:
+        # a log that cannot be read for its spec: located in the log
+        if args.debug:
+            raise
+        print(_one_line(str(exc)), file=sys.stderr)
+        return 2
     except (Refused, OutputError) as exc:
         # usage, not the spec: a command that does not apply, an unwritable output
         if args.debug:

@@ -154,6 +154,14 @@ class Refused(Exception):
     usage error, not a mistake in the spec."""
 
 
+class LogError(ValueError):
+    """A log that cannot be read for its spec (fmcc.logs): one line located
+    in the log, ``LOG:LINE:COL: message``, exit 2."""
+
+    def __init__(self, where: str, message: str):
+        super().__init__(f"{where}: {message}")
+
+
 class OutputError(ValueError):
     """The output cannot be written (usage error, exit 2)."""
 

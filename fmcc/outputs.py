@@ -1,5 +1,5 @@
 """The one rule for every file a run of fmcc writes (issue 27; docs/hardening.md,
-"One output rule"): ``simulate --csv/--plot/--frames``, ``verify
+"One output rule"): ``simulate --csv/--log/--plot/--frames``, ``verify
 --results/--report/--plot`` and ``report -o``.
 
 A target is refused, with one line naming the option (``--csv x.yaml: is the
@@ -44,6 +44,10 @@ SIGNATURES = {
     # simulate --csv: the header fmcc writes, whose first column is the time
     "csv": lambda head: head.startswith(b"t,") and re.fullmatch(
         rb"[ -~]+", head.split(b"\n", 1)[0] or b"") is not None,
+    # simulate --log: a CSV log (fmcc.logs, the same header rule) or an HDF5 one
+    "log": lambda head: head.startswith(b"\x89HDF\r\n\x1a\n") or SIGNATURES["csv"](head),
+    # identify --write: the spec copy, whose first line says who wrote it
+    "spec": lambda head: head.startswith(b"# fmcc identify --write:"),
     # --plot: the image formats matplotlib writes (PLOT_FORMATS)
     "plot": lambda head: head.startswith((b"\x89PNG\r\n\x1a\n", b"%PDF-", b"<?xml", b"%!PS",
                                           b"\xff\xd8\xff", b"II*\x00", b"MM\x00*", b"RIFF")),

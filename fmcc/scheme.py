@@ -49,6 +49,8 @@ class SimulationRun:
 #: what a scheme may offer beyond check, compile, simulate, bench and report
 #: (every scheme's): fmcc verify's campaigns (the :class:`Campaigns` methods)
 VERIFY = "verify"
+#: ``fmcc identify``: estimates from logs (the scheme's ``identify``)
+IDENTIFY = "identify"
 
 
 class Scheme(ABC):

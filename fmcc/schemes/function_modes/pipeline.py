@@ -243,6 +243,14 @@ def nonfinite_error(finding: NonFinite, ir) -> SpecError:
                      "choose configuration.nominal where it and its derivatives are defined")
 
 
+def resolve_loaded(loaded: LoadedSpec):
+    """The spec's SystemIR, without the analysis (fmcc identify); errors are located."""
+    try:
+        return resolve(loaded.spec, loaded.path.parent if loaded.path else None)
+    except (SpecError, SpecErrors) as error:
+        raise loaded.locate(error) from None
+
+
 def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
     """Resolve, derive and analyse one loaded spec; errors are located."""
     try:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from fmcc.scheme import VERIFY, Campaigns, Options, Refused, Scheme, SimulationRun
+from fmcc.scheme import IDENTIFY, VERIFY, Campaigns, Options, Refused, Scheme, SimulationRun
 from fmcc.schemes.function_modes.spec import Spec
 from fmcc.spec.load import load
 
@@ -14,7 +14,7 @@ from fmcc.spec.load import load
 class FunctionModes(Scheme, Campaigns):
     name = "function_modes"
     spec_model = Spec
-    capabilities = frozenset({VERIFY})
+    capabilities = frozenset({VERIFY, IDENTIFY})
 
     def expand(self, spec, document):
         from fmcc.schemes.function_modes.resolve.bilateral import expand
@@ -99,6 +99,29 @@ class FunctionModes(Scheme, Campaigns):
         from fmcc.schemes.function_modes.mujoco.loop import simulate_on_mujoco
         require_mujoco()
         return simulate_on_mujoco(loaded, lambda: self.analyse(loaded), frames, drives)
+
+    def identify(self, loaded, log_paths, cutoff_hz: float | None) -> dict:
+        """``fmcc identify --json``: the logs read for this spec, and the
+        estimates (identify.py); the spec is only resolved, not analysed."""
+        from fmcc.logs import read_log
+        from fmcc.schemes.function_modes.identify import DEFAULT_CUTOFF_HZ, identification_json, identify
+        from fmcc.schemes.function_modes.pipeline import resolve_loaded
+        ir = resolve_loaded(loaded)
+        logs = [read_log(path, list(ir.r_names), [r.name for r in ir.roles], ir.sample_time)
+                for path in log_paths]
+        return identification_json(identify(ir, logs, cutoff_hz or DEFAULT_CUTOFF_HZ))
+
+    def identified_spec(self, loaded, result: dict) -> tuple[str, list[str]]:
+        """``fmcc identify --write``: the spec's text with the identified
+        values set (identify.py, ``identified_edits``), and the notes."""
+        from fmcc.schemes.function_modes.identify import WRITE_HEADER, identified_edits
+        from fmcc.spec.yamledit import set_values
+        edits, notes = identified_edits(loaded.spec, result)
+        return WRITE_HEADER + set_values(loaded.path.read_text(encoding="utf-8"), edits), notes
+
+    def identify_text(self, result: dict) -> str:
+        from fmcc.schemes.function_modes.identify import identification_text
+        return identification_text(result)
 
     def verify(self, loaded, analyse, samples, seed, scheduler, workers, batch, results, resume,
                timeout, plant: str = "fmcc") -> dict:

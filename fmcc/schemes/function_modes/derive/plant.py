@@ -84,7 +84,8 @@ def _angular_jacobian(ir: SystemIR, vTr: np.ndarray, link, env: dict) -> ca.SX:
 
 
 def link_dynamics(ir: SystemIR, q: ca.SX, dq: ca.SX, env: dict,
-                  link_factor=1.0, nominal: bool = False) -> tuple[ca.SX, ca.SX, ca.SX]:
+                  link_factor=1.0, nominal: bool = False, rotors: bool = True,
+                  gravity: float | None = None) -> tuple[ca.SX, ca.SX, ca.SX]:
     """M(q), the velocity terms h(q, q̇) and the potential V(q) of the motors
     and links, by Newton–Euler projected on the motors (the same equations as
     Lagrange's, with one forward derivative per link instead of M's):
@@ -101,14 +102,17 @@ def link_dynamics(ir: SystemIR, q: ca.SX, dq: ca.SX, env: dict,
     motors' nominal inertias J_n, the links as the spec gives them (without
     the plant's ``link_mass_factor``) and the controller's gravity
     (``observers.gravity``): a computed-torque baseline's model
-    (reference/baselines.py)."""
+    (reference/baselines.py). ``rotors=False`` leaves diag(J) out and
+    ``gravity`` replaces the gravity constant: the links' own columns of an
+    identification's regressor (:func:`link_regressor`)."""
     sim = ir.simulation
     M = ir.M
-    rotors = [m.inertia for m in ir.motors] if nominal else list(sim.plant_inertia)
+    rotors_of = [m.inertia for m in ir.motors] if nominal else list(sim.plant_inertia)
     link_factor = link_factor * (1.0 if nominal else sim.link_mass_factor)
     # the controller's gravity (its identified load's) for the model
-    gravity = ir.observers.gravity if nominal else sim.gravity
-    mass = ca.diag(ca.DM(rotors))
+    if gravity is None:
+        gravity = ir.observers.gravity if nominal else sim.gravity
+    mass = ca.diag(ca.DM(rotors_of)) if rotors else ca.SX.zeros(M, M)
     bias, potential = ca.SX.zeros(M), ca.SX(0)
     vTr = np.array(ir.vTr.tolist(), dtype=float)
     for link in ir.links:
@@ -155,6 +159,20 @@ def model_terms(ir: SystemIR) -> ca.Function:
     env, _ = arm_coordinates(ir, q)
     mass, bias, potential = link_dynamics(ir, q, dq, env, nominal=True)
     return ca.Function("model_terms", [q, dq], [mass, bias, ca.gradient(potential, q)])
+
+
+def link_regressor(ir: SystemIR) -> ca.Function:
+    """``link_regressor(q, dq, ddq) → (inertial, gravity)``: the links'
+    torque on the motors, M_L(q) q̈ + h_L(q, q̇) of :func:`link_dynamics`
+    without the rotors, for the links' masses as the spec gives them; and
+    ∂V/∂q for a gravity of 1 m/s². The rigid-body model is linear in a
+    common factor λ on the links' masses and in γ = λ g, the two columns by
+    which ``fmcc identify`` estimates them (identify.py)."""
+    q, dq, ddq = ca.SX.sym("q", ir.M), ca.SX.sym("dq", ir.M), ca.SX.sym("ddq", ir.M)
+    env, _ = arm_coordinates(ir, q)
+    mass, bias, potential = link_dynamics(ir, q, dq, env, nominal=True, rotors=False, gravity=1.0)
+    return ca.Function("link_regressor", [q, dq, ddq],
+                       [ca.mtimes(mass, ddq) + bias, ca.gradient(potential, q)])
 
 
 def surface_distance(surface, point: ca.SX) -> tuple[ca.SX, ca.SX]:

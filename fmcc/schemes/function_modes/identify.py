@@ -1,0 +1,290 @@
+"""``fmcc identify``: the motors' inertia and friction, and the links' mass
+and gravity, estimated from logs (docs/logs.md, "Identification").
+
+The model is the plant's (derive/plant.py) with the unknowns it is linear in::
+
+    K_tn I = J q̈ + b q̇ + c sign(q̇) + λ (M_L(q) q̈ + h_L(q, q̇)) + γ ∂V₁/∂q
+
+per real motor: J its inertia (the rotor's, as the motor sees it), b and c
+its viscous and Coulomb friction; λ a factor on the links' masses as the
+spec gives them (M_L, h_L: the links' rigid-body terms) and γ = λ g their
+gravity (V₁: their potential at 1 m/s²), both only for a spec with links.
+The currents are taken as the torque K_tn I of the spec's nominal torque
+constant: without a force sensor, a torque constant off nominal scales every
+estimate alike and cannot be told from them.
+
+The method is least squares on a filtered inverse-dynamics regressor
+(Gautier and Khalil; Swevers, Verdonck and De Schutter, "Dynamic model
+identification for industrial robots", IEEE Control Systems 27(5), 2007):
+
+1. each log's positions are low-passed by a zero-phase Butterworth filter
+   (order 4, ``cutoff``), and differentiated twice by central differences;
+   its currents pass the same filter, so that both sides of the equation are
+   filtered alike (parallel filtering);
+2. both are decimated to 4× the cutoff, and the filter's edges dropped;
+3. a motor's rows slower than ``SLOW`` of its fastest speed are dropped: there
+   the friction is static, not ``c sign(q̇)``;
+4. the rows of every motor and log are solved together by least squares.
+
+Residuals that the filter correlates from one sample to the next make the
+ordinary covariance too small; the confidence intervals use Newey and West's
+heteroscedasticity- and autocorrelation-consistent covariance ("A simple,
+positive semi-definite, heteroskedasticity and autocorrelation consistent
+covariance matrix", Econometrica 55(3), 1987), with a sample's rows (one per
+motor) as one observation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fmcc.errors import Refused
+
+#: the positions' and currents' low-pass filter (Hz) unless told
+DEFAULT_CUTOFF_HZ = 20.0
+#: the first filter's cutoff, for the velocities, against the parallel filter's
+FAST = 5.0
+#: a motor's samples slower than this fraction of its fastest are not used
+SLOW = 0.05
+#: the two-sided normal quantile of the 95 % intervals
+Z95 = 1.959963984540054
+
+
+@dataclass(frozen=True)
+class Estimate:
+    value: float
+    ci: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Identification:
+    motors: list[dict]          # name, inertia, inertia_ci, viscous, ...
+    links: dict | None          # link_mass_factor and gravity, with intervals
+    residual: float             # RMS of the fit's residual torque (N·m or N)
+    residual_relative: float    # against the RMS of the filtered torque
+    samples: int                # rows of the regressor after decimation
+    cutoff_hz: float
+
+
+def _butterworth(cutoff_hz: float, sample_time: float):
+    from scipy.signal import butter
+    return butter(4, cutoff_hz * 2 * sample_time, output="sos")
+
+
+def _regressor(ir, regressor, q, dq, ddq) -> np.ndarray:
+    """The samples × M × unknowns regressor of the module's model."""
+    n, M = q.shape
+    X = np.zeros((n, M, 3 * M + (2 if regressor is not None else 0)))
+    idx = np.arange(M)
+    X[:, idx, idx] = ddq
+    X[:, idx, M + idx] = dq
+    X[:, idx, 2 * M + idx] = np.sign(dq)
+    if regressor is not None:
+        inertial, gravity = regressor.map(n)(q.T, dq.T, ddq.T)
+        X[:, :, 3 * M] = np.asarray(inertial).T
+        X[:, :, 3 * M + 1] = np.asarray(gravity).T
+    return X
+
+
+def _filtered(ir, regressor, log, cutoff_hz: float):
+    """One log's regressor, its torques K_tn I and speeds, filtered in
+    parallel and decimated, without the filters' edges."""
+    from scipy.signal import sosfiltfilt
+    T = ir.sample_time
+    nyquist = 0.5 / T
+    fast = min(FAST * cutoff_hz, 0.4 * nyquist)
+    if cutoff_hz > fast:
+        raise Refused(f"--cutoff {cutoff_hz:g} Hz: at most {fast:g} Hz for this sample time")
+    # q̇ and q̈ of positions low-passed well above the cutoff (a first
+    # filter that keeps the motion as it is) and the same filter on the
+    # currents keep the equation
+    first = _butterworth(fast, T)
+    q = sosfiltfilt(first, log.q, axis=0)
+    dq = np.gradient(q, T, axis=0)
+    ddq = np.gradient(dq, T, axis=0)
+    X = _regressor(ir, regressor, q, dq, ddq)
+    # q̇ and q̈ carry the first filter; the columns that are nonlinear in
+    # them (sign(q̇) switches sharply where the motor turns) get it too, as
+    # the torque the currents made does
+    M = ir.M
+    X[:, :, 2 * M:] = sosfiltfilt(first, X[:, :, 2 * M:], axis=0)
+    # the current of sample k is held until k + 1, so the acceleration at
+    # sample k (a central difference) is the mean of the currents of k − 1
+    # and k: the log's currents, half a sample later
+    held = np.vstack([log.current[:1], 0.5 * (log.current[1:] + log.current[:-1])])
+    torque = sosfiltfilt(first, held, axis=0) * np.array([m.torque_constant for m in ir.motors])
+    # the parallel filter: one low-pass on both sides, then decimation to
+    # 4x its cutoff
+    second = _butterworth(cutoff_hz, T)
+    step = max(1, int(nyquist / (2 * cutoff_hz)))
+    edge = int(np.ceil(1.0 / cutoff_hz / T))
+    keep = slice(edge, len(q) - edge, step)
+    X = sosfiltfilt(second, X, axis=0)[keep]
+    torque = sosfiltfilt(second, torque, axis=0)[keep]
+    # where a motor turns or rests its friction is static, not c·sign(q̇):
+    # its rows are left out wherever the parallel filter's window (a period
+    # of the cutoff each side) reaches a sample that slow
+    from scipy.ndimage import maximum_filter1d
+    slow = np.abs(dq) < SLOW * np.max(np.abs(dq), axis=0, keepdims=True)
+    near_slow = maximum_filter1d(slow.astype(np.uint8), size=2 * edge + 1, axis=0) > 0
+    return X, torque, ~near_slow[keep]
+
+
+def _newey_west(X: np.ndarray, residual: np.ndarray, groups: np.ndarray, lags: int) -> np.ndarray:
+    """(XᵀX)⁻¹ S (XᵀX)⁻¹ with S the Bartlett-weighted sum of the scores'
+    autocovariances; a score is the sum of x·e over one sample's rows
+    (``groups``: the sample of each row, in time order within a log)."""
+    scores = np.zeros((groups.max() + 1, X.shape[1]))
+    np.add.at(scores, groups, X * residual[:, None])
+    S = scores.T @ scores
+    for lag in range(1, lags + 1):
+        weight = 1.0 - lag / (lags + 1)
+        G = scores[lag:].T @ scores[:-lag]
+        S += weight * (G + G.T)
+    inverse = np.linalg.pinv(X.T @ X)
+    return inverse @ S @ inverse
+
+
+def identify(ir, logs, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> Identification:
+    """The estimates of the logs (fmcc.logs.Log, read for this spec)."""
+    M = ir.M
+    links = bool(ir.links)
+    regressor = None
+    if links:
+        from fmcc.schemes.function_modes.derive.plant import link_regressor
+        regressor = link_regressor(ir)
+    columns = 3 * M + (2 if links else 0)
+    rows, targets, groups, offset = [], [], [], 0
+    for log in logs:
+        X, torque, moving = _filtered(ir, regressor, log, cutoff_hz)
+        n = len(X)
+        if n < columns:
+            raise Refused(f"{log.path}: {len(log.t)} samples leave {n} after filtering at {cutoff_hz:g} Hz, "
+                          f"fewer than the {columns} unknowns: a longer log, or a higher --cutoff")
+        sample = np.broadcast_to(np.arange(n)[:, None] + offset, (n, M))
+        rows.append(X[moving])
+        targets.append(torque[moving])
+        groups.append(sample[moving])
+        offset += n
+    X, y, group = np.concatenate(rows), np.concatenate(targets), np.concatenate(groups)
+    present = np.abs(X).max(axis=0) > 0
+    for i in np.flatnonzero(~present[:M]):
+        raise Refused(f"motor '{ir.motors[i].name}' does not move in the logs: its inertia and friction "
+                      "cannot be identified (run fmcc excite's plan, docs/logs.md)")
+    theta = np.zeros(columns)
+    theta[present], *_ = np.linalg.lstsq(X[:, present], y, rcond=None)
+    residual = y - X @ theta
+    lags = max(8, int(np.ceil(4 * (offset / 100) ** (2 / 9))))
+    covariance = np.zeros((columns, columns))
+    covariance[np.ix_(present, present)] = _newey_west(X[:, present], residual, group, lags)
+    half = Z95 * np.sqrt(np.maximum(np.diag(covariance), 0))
+
+    def estimate(k: int) -> Estimate:
+        return Estimate(float(theta[k]), (float(theta[k] - half[k]), float(theta[k] + half[k])))
+    motors = []
+    for i, motor in enumerate(ir.motors):
+        entry = {"name": motor.name}
+        for key, k in (("inertia", i), ("viscous", M + i), ("coulomb", 2 * M + i)):
+            e = estimate(k)
+            entry[key], entry[f"{key}_ci"] = e.value, list(e.ci)
+        entry["nominal"] = {"inertia": motor.inertia, "viscous": motor.viscous, "coulomb": motor.coulomb}
+        motors.append(entry)
+    link_entry = None
+    if links:
+        factor, gravity = estimate(3 * M), estimate(3 * M + 1)
+        link_entry = {"link_mass_factor": factor.value, "link_mass_factor_ci": list(factor.ci),
+                      "gravity": gravity.value, "gravity_ci": list(gravity.ci)}
+    rms = float(np.sqrt(np.mean(residual ** 2)))
+    return Identification(motors, link_entry, rms, rms / float(np.sqrt(np.mean(y ** 2))), len(y), cutoff_hz)
+
+
+def identification_json(result: Identification) -> dict:
+    """``fmcc identify --json``."""
+    return {"motors": result.motors, "links": result.links, "residual": result.residual,
+            "residual_relative": result.residual_relative, "rows": result.samples,
+            "cutoff_hz": result.cutoff_hz}
+
+
+def identification_text(result: dict) -> str:
+    def ci(entry, key, unit):
+        lo, hi = entry[f"{key}_ci"]
+        return f"{key} {entry[key]:.5g} [{lo:.5g}, {hi:.5g}]{unit}"
+    lines = [f"identified from {result['rows']} rows (filtered at {result['cutoff_hz']:g} Hz); "
+             "95 % intervals in brackets"]
+    for m in result["motors"]:
+        lines.append(f"  {m['name']}: {ci(m, 'inertia', '')}, {ci(m, 'viscous', '')}, {ci(m, 'coulomb', '')}"
+                     f" (nominal {m['nominal']['inertia']:.5g}, {m['nominal']['viscous']:.5g}, "
+                     f"{m['nominal']['coulomb']:.5g})")
+    if result["links"]:
+        lines.append(f"  links: {ci(result['links'], 'link_mass_factor', '')}, "
+                     f"{ci(result['links'], 'gravity', ' m/s²')}")
+    lines.append(f"residual {result['residual']:.4g} (RMS torque), {100 * result['residual_relative']:.3g} % of "
+                 "the filtered torque's RMS")
+    return "\n".join(lines)
+
+
+# --- --write ------------------------------------------------------------------
+
+#: the first line of a spec that ``--write`` wrote (fmcc.outputs knows it by it)
+WRITE_HEADER = "# fmcc identify --write: motors and observers.reaction_force.gravity identified (docs/logs.md)\n"
+
+def motor_entries(spec, r_names) -> dict[str, tuple]:
+    """The spec path of the entry that gives each real motor its data: a
+    ``motors[i]`` of the spec or of an arm type (a twin drive's motors, a
+    URDF joint's motor named in the type), or a URDF block's ``motor``,
+    which every joint of that arm (and of every instance of its type)
+    shares."""
+    entries: dict[str, tuple] = {}
+    for i, motor in enumerate(spec.motors):
+        entries[motor.name] = ("motors", i)
+    types = {t.name: (k, t) for k, t in enumerate(spec.arm_types)}
+    plain_urdf = [i for i, arm in enumerate(spec.arms) if getattr(arm, "urdf", None) is not None]
+    for name in r_names:
+        if name in entries:
+            continue
+        for arm in spec.arms:
+            if getattr(arm, "type", None) in types and name.endswith("_" + arm.name):
+                k, arm_type = types[arm.type]
+                local = name[:-len(arm.name) - 1]
+                listed = [j for j, m in enumerate(arm_type.motors) if m.name == local]
+                if listed:
+                    entries[name] = ("arm_types", k, "motors", listed[0])
+                elif arm_type.urdf is not None:
+                    entries[name] = ("arm_types", k, "urdf", "motor")
+                break
+        else:
+            if len(plain_urdf) == 1:
+                entries[name] = ("arms", plain_urdf[0], "urdf", "motor")
+    return entries
+
+
+def identified_edits(spec, result: dict) -> tuple[dict, list[str]]:
+    """The values ``--write`` sets (spec path → number) and a note for each
+    entry that several motors share (it gets their mean) or an estimate
+    below zero (written as 0)."""
+    entries = motor_entries(spec, [m["name"] for m in result["motors"]])
+    shared: dict[tuple, list[dict]] = {}
+    for motor in result["motors"]:
+        if motor["name"] not in entries:
+            raise Refused(f"--write: cannot tell which entry of the spec gives motor '{motor['name']}' its data")
+        shared.setdefault(entries[motor["name"]], []).append(motor)
+    edits, notes = {}, []
+    for path, motors in shared.items():
+        for key, target in (("inertia", ("inertia",)), ("viscous", ("friction", "viscous")),
+                            ("coulomb", ("friction", "coulomb"))):
+            values = [m[key] for m in motors]
+            value = float(np.mean(values))
+            if value <= 0 and key == "inertia":
+                raise Refused(f"--write: the identified inertia of {', '.join(m['name'] for m in motors)} is "
+                              f"{value:.3g}, not positive: the logs do not excite it")
+            if value < 0:
+                notes.append(f"{'.'.join(map(str, path + target))}: {value:.3g} identified, written as 0")
+                value = 0.0
+            edits[path + target] = value
+        if len(motors) > 1:
+            notes.append(f"{'.'.join(map(str, path))}: shared by {len(motors)} motors, written with their mean")
+    if result["links"] is not None:
+        edits[("observers", "reaction_force", "gravity")] = max(result["links"]["gravity"], 0.0)
+    return edits, notes

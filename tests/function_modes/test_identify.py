@@ -1,0 +1,279 @@
+"""``fmcc identify`` and the logs it reads (docs/logs.md).
+
+Logs are simulated on a true plant whose parameters the test sets, then
+given the sensors' noise (on the positions, and on the currents as the
+amplifier measures them); the estimates must find the truth: the inertia
+within 2 %, the friction within 10 %, and the 95 % intervals covering it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmcc.cli import main
+from fmcc.logs import read_log, write_csv
+from fmcc.schemes import load
+from fmcc.schemes.function_modes.identify import identification_json, identify
+from fmcc.schemes.function_modes.pipeline import resolve_loaded
+from fmcc.spec.yamledit import set_values
+
+from conftest import ROOT
+
+PAIR = ROOT / "tests" / "function_modes" / "specs" / "excite_pair.yaml"
+TWO_ROBOT = ROOT / "specs" / "two_robot_1d.yaml"
+UR5 = ROOT / "specs" / "ur5_reach.yaml"
+LOCATED = re.compile(r"^\S+?(:\d+:\d+|: /\S*): \S")
+
+
+def run(*argv) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main([str(a) for a in argv])
+    return code, out.getvalue(), err.getvalue()
+
+
+def simulated_log(spec: Path, path: Path, sets=()) -> Path:
+    code, _, err = run("simulate", spec, *[a for s in sets for a in ("--set", s)], "--log", path)
+    assert code in (0, 1), err
+    return path
+
+
+def noisy(log: Path, out: Path, position: float, current: float, seed: int) -> Path:
+    """The log with the sensors' white noise added to q and I."""
+    names = log.read_text().split("\n", 1)[0].split(",")
+    table = np.loadtxt(log, delimiter=",", skiprows=1)
+    rng = np.random.default_rng(seed)
+    for i, name in enumerate(names):
+        if name.startswith("q_"):
+            table[:, i] += rng.normal(0, position, len(table))
+        elif name.startswith("I_"):
+            table[:, i] += rng.normal(0, current, len(table))
+    motors = [n[2:] for n in names if n.startswith("q_")]
+    q = table[:, [names.index("q_" + m) for m in motors]]
+    current_ = table[:, [names.index("I_" + m) for m in motors]]
+    write_csv(out, table[:, 0], table[:, 1].astype(int), q, current_, motors)
+    return out
+
+
+def identified(spec: Path, *logs, extra=()) -> dict:
+    code, out, err = run("identify", spec, *logs, "--json", *extra)
+    assert code == 0, err
+    return json.loads(out)
+
+
+def assert_found(results: list[dict], truth: dict[str, tuple[float, float, float]],
+                 coverage: float | None = 0.85) -> None:
+    """Every estimate within 2 % (inertia) and 10 % (friction) of the truth;
+    the 95 % intervals covering it at least ``coverage`` of the time over
+    the noise's draws (a 95 % interval misses one time in twenty)."""
+    covered = []
+    for result in results:
+        for motor in result["motors"]:
+            J, b, c = truth[motor["name"]]
+            assert abs(motor["inertia"] / J - 1) < 0.02, motor
+            assert abs(motor["viscous"] / b - 1) < 0.10, motor
+            assert abs(motor["coulomb"] / c - 1) < 0.10, motor
+            for key, value in (("inertia", J), ("viscous", b), ("coulomb", c)):
+                low, high = motor[f"{key}_ci"]
+                covered.append(low <= value <= high)
+    if coverage is not None:
+        assert np.mean(covered) >= coverage, f"{sum(covered)} of {len(covered)} intervals cover the truth"
+
+
+def draws(path: Path, spec: Path, count: int, position: float = 1e-5) -> list[dict]:
+    """The estimates of ``count`` draws of the sensors' noise on one log
+    (in-process: the command line's own path is tested below)."""
+    ir = resolve_loaded(load(spec, []))
+    log = read_log(path, list(ir.r_names), [r.name for r in ir.roles], ir.sample_time)
+    results = []
+    for seed in range(count):
+        rng = np.random.default_rng(seed)
+        results.append(identification_json(identify(ir, [dataclasses.replace(
+            log, q=log.q + rng.normal(0, position, log.q.shape),
+            current=log.current + rng.normal(0, 0.02, log.current.shape))])))
+    return results
+
+
+@pytest.fixture(scope="module")
+def pair_log(tmp_path_factory) -> Path:
+    return simulated_log(PAIR, tmp_path_factory.mktemp("logs") / "pair.csv")
+
+
+@pytest.mark.parametrize("position_noise", [1e-6, 1e-5])
+def test_the_pairs_inertia_and_friction_are_found_through_the_sensors_noise(pair_log, tmp_path, position_noise):
+    assert_found(draws(pair_log, PAIR, 20, position_noise), {"A": (0.6, 2.0, 0.5), "B": (0.4, 3.0, 0.8)})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("truth", [
+    {"A": (0.35, 1.0, 0.25), "B": (0.75, 6.0, 1.6)},     # inertia x0.7 and x1.5, friction x0.5 and x2
+    {"A": (0.5, 4.0, 1.0), "B": (0.6, 1.5, 0.4)},
+])
+def test_the_pairs_truth_is_found_across_the_range(tmp_path, truth):
+    sets = [f"simulation.plant.motors.{m}.{key}={value}" for m, values in truth.items()
+            for key, value in zip(("inertia", "viscous", "coulomb"), values)]
+    assert_found(draws(simulated_log(PAIR, tmp_path / "pair.csv", sets), PAIR, 20), truth)
+
+
+def test_hdf5_and_csv_logs_give_the_same_estimates(pair_log, tmp_path):
+    h5 = simulated_log(PAIR, tmp_path / "pair.h5")
+    assert h5.read_bytes()[:8] == b"\x89HDF\r\n\x1a\n"
+    csv_result, h5_result = identified(PAIR, pair_log), identified(PAIR, h5)
+    assert csv_result == h5_result
+
+
+def test_two_logs_are_identified_together(pair_log, tmp_path):
+    """Each log is filtered alone (no filter runs across the join), and the
+    rows add up."""
+    one = identified(PAIR, pair_log)
+    both = identified(PAIR, pair_log, noisy(pair_log, tmp_path / "second.csv", 1e-6, 0.0, seed=1))
+    assert both["rows"] == 2 * one["rows"]
+    assert_found([both], {"A": (0.6, 2.0, 0.5), "B": (0.4, 3.0, 0.8)}, coverage=None)
+
+
+def test_the_written_spec_makes_the_true_force_error_smaller(pair_log, tmp_path):
+    """two_robot_1d's motors are the pair's (same names, same true plant):
+    identified on the pair's free motion, its grasp on the true plant
+    errs less."""
+    written = tmp_path / "two_robot_identified.yaml"
+    code, _, err = run("identify", TWO_ROBOT, noisy(pair_log, tmp_path / "n.csv", 1e-5, 0.02, seed=7),
+                       "--write", written)
+    assert code == 0, err
+    text = written.read_text()
+    original = TWO_ROBOT.read_text()
+    # comments and every other line kept: only the motors' lines changed
+    changed = [(a, b) for a, b in zip(original.splitlines(), text.splitlines()[1:]) if a != b]
+    assert len(text.splitlines()) == len(original.splitlines()) + 1
+    assert [a.split(",")[0] for a, _ in changed] == ["  - {name: A", "  - {name: B"]
+
+    def worst(spec):
+        code, out, err = run("simulate", spec, "--json")
+        return json.loads(out)["checks"][0]["plant_worst_error"]
+    before, after = worst(TWO_ROBOT), worst(written)
+    assert after < 0.5 * before, (before, after)
+
+
+@pytest.mark.slow
+def test_a_urdf_arms_rotors_friction_link_masses_and_gravity_are_found(tmp_path):
+    """The UR5 (motor_defaults: inertia x1.1, viscous 0.5, coulomb 0.2)
+    with its links' masses x1.2 under 9.81 m/s², moved along multisines in
+    every tool coordinate. At 50 substeps: at the spec's 5 the plant's own
+    integrator (semi-implicit Euler) puts half a substep between velocity
+    and position, and against gravity torques a hundred times the friction
+    that reads as a Coulomb friction 10 % low (docs/logs.md)."""
+    import sys
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from identify import UR5_SETS as sets    # benchmarks/identify.py's case, the same excitation
+    log = noisy(simulated_log(UR5, tmp_path / "ur5.csv", sets), tmp_path / "n.csv", 1e-5, 0.02, seed=2)
+    result = identified(UR5, log, extra=("--cutoff", "10"))
+    links = result["links"]
+    assert abs(links["link_mass_factor"] / 1.2 - 1) < 0.02
+    assert links["link_mass_factor_ci"][0] <= 1.2 <= links["link_mass_factor_ci"][1]
+    assert abs(links["gravity"] / (1.2 * 9.81) - 1) < 0.01
+    assert_found([result], {m["name"]: (0.55, 0.5, 0.2) for m in result["motors"]}, coverage=None)
+
+
+# --- malformed logs ------------------------------------------------------------
+
+HEADER = "t,role,q_A,q_B,I_A,I_B"
+
+
+def rows(n=5, T=1e-4):
+    return [f"{k * T!r},0,0.0,0.0,1.0,1.0" for k in range(n)]
+
+
+MALFORMED = {
+    "no t column": ("role,q_A,q_B,I_A,I_B\n0,0,0,0,0\n", ":1:1:", "no column 't'"),
+    "a motor missing": ("t,q_A,I_A\n0,0,0\n", ":1:1:", "'q_B'"),
+    "an unknown motor": (HEADER + ",q_C\n", ":1:24:", "names no motor"),
+    "a repeated column": ("t,q_A,q_A,q_B,I_A,I_B\n", ":1:7:", "appears twice"),
+    "a truncated last row": ("\n".join([HEADER, *rows(), "0.0005,0,0.0"]) + "\n", ":7:", "truncated"),
+    "not a number": ("\n".join([HEADER, *rows(3), "0.0003,0,abc,0.0,1.0,1.0"]), ":5:10:", "not a number"),
+    "a NaN": ("\n".join([HEADER, *rows(3), "0.0003,0,0.0,0.0,nan,1.0"]), ":5:18:", "not finite"),
+    "time going back": ("\n".join([HEADER, *rows(3), "0.0001,0,0.0,0.0,1.0,1.0"]), ":5:1:", "does not increase"),
+    "another sample time": ("\n".join([HEADER, *rows(3, T=1e-3)]), ":3:1:", "sample time"),
+    "an unknown role": ("\n".join([HEADER, *rows(2), "0.0002,idle,0,0,1,1"]), ":4:8:", "not a role"),
+    "one sample": ("\n".join([HEADER, *rows(1)]), ":2:1:", "at least two"),
+    "not text": (b"t,q_A\n\xff\xfe\n", ":2:1:", "UTF-8"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MALFORMED))
+def test_a_malformed_log_is_one_located_line_and_nothing_is_written(tmp_path, case):
+    content, where, words = MALFORMED[case]
+    log = tmp_path / "bad.csv"
+    log.write_bytes(content if isinstance(content, bytes) else content.encode())
+    written = tmp_path / "out.yaml"
+    code, out, err = run("identify", PAIR, log, "--write", written)
+    assert code == 2 and out == ""
+    lines = err.splitlines()
+    assert len(lines) == 1 and "Traceback" not in err
+    assert lines[0].startswith(f"{log}{where}"), lines[0]
+    assert words in lines[0]
+    assert not written.exists()
+
+
+def test_a_malformed_hdf5_log_is_located_at_its_dataset(tmp_path, pair_log):
+    import h5py
+    log = read_log(pair_log, ["A", "B"], ["excite"], 1e-4)
+    path = tmp_path / "bad.h5"
+    q = log.q.copy()
+    q[17, 1] = np.nan
+    with h5py.File(path, "w") as f:
+        f.attrs["motors"] = ["A", "B"]
+        f["t"], f["q"], f["current"] = log.t, q, log.current
+    code, _, err = run("identify", PAIR, path)
+    assert code == 2 and err.strip() == f"{path}: /q[17, 1]: nan is not finite"
+
+
+def test_simulate_log_reads_back_as_itself(pair_log):
+    """17 digits: the log's values are the run's doubles (fmcc replay will
+    need them bit for bit)."""
+    log = read_log(pair_log, ["A", "B"], ["excite"], 1e-4)
+    table = np.loadtxt(pair_log, delimiter=",", skiprows=1)
+    assert np.array_equal(log.q, table[:, 2:4]) and np.array_equal(log.current, table[:, 4:6])
+    assert log.where(0) == f"{pair_log}:2"
+
+
+# --- keeping the spec's text ----------------------------------------------------
+
+BLOCK = """\
+# a comment
+motors:
+  - name: A            # the first
+    inertia: 0.5
+    torque_constant: 2.0
+  - {name: B, inertia: 0.5}
+observers:
+  reaction_force:
+    cutoff: 200.0      # rad/s
+  velocity: {cutoff: 1.0}
+"""
+
+
+def test_set_values_keeps_comments_and_style_and_adds_what_is_missing():
+    text = set_values(BLOCK, {("motors", 0, "inertia"): 0.61, ("motors", 0, "friction", "viscous"): 2.0,
+                              ("motors", 0, "friction", "coulomb"): 0.5, ("motors", 1, "inertia"): 0.4,
+                              ("observers", "reaction_force", "gravity"): 9.81})
+    assert text == """\
+# a comment
+motors:
+  - name: A            # the first
+    inertia: 0.61
+    torque_constant: 2.0
+    friction: {viscous: 2.0, coulomb: 0.5}
+  - {name: B, inertia: 0.4}
+observers:
+  reaction_force:
+    cutoff: 200.0      # rad/s
+    gravity: 9.81
+  velocity: {cutoff: 1.0}
+"""
