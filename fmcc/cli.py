@@ -102,6 +102,13 @@ def _parser() -> argparse.ArgumentParser:
     ident.add_argument("--write", metavar="SPEC_OUT",
                        help="a copy of the spec with the identified values in motors[] and "
                             "observers.reaction_force, all else (comments too) kept")
+    replay = spec_command("replay", "a log's positions through the generated step, sample by sample: "
+                          "currents, observers, limits, and where they differ from the log's (docs/logs.md)")
+    replay.add_argument("log", metavar="LOG")
+    replay.add_argument("--json", action="store_true")
+    replay.add_argument("--csv", metavar="OUT", help="the step's outputs per sample")
+    replay.add_argument("--tolerance", metavar="A", default="0",
+                        help="how far a replayed current may be from the log's (default 0: bit for bit)")
     schema = sub.add_parser("schema", help="JSON Schema of the spec format")
     schema.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
     return parser
@@ -374,6 +381,30 @@ def _identify(args) -> int:
     return 0
 
 
+def _replay(args) -> int:
+    import math
+    from fmcc.outputs import check_outputs, writing
+    from fmcc.scheme import REPLAY, require
+    try:
+        tolerance = float(args.tolerance)
+    except ValueError:
+        tolerance = math.nan
+    if not (math.isfinite(tolerance) and tolerance >= 0):
+        raise Refused(f"--tolerance takes amperes, a finite number >= 0, not {args.tolerance[:40]!r}")
+    reads = [args.spec, args.log]
+    check_outputs([("--csv", args.csv, "csv")], reads)
+    loaded = _load(args)
+    scheme = loaded.scheme
+    require(scheme, REPLAY, "fmcc replay")
+    result, text, (columns, table) = scheme.replay_log(loaded, args.log, tolerance)
+    if args.csv:
+        import numpy as np
+        with writing("--csv", args.csv, "csv", reads) as temporary:
+            np.savetxt(temporary, table, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
+    print(jsonout.dumps(result, indent=2) if args.json else text)
+    return 0 if result["mismatches"] == 0 else 1
+
+
 def _schema(args) -> int:
     from fmcc.schemes import all_schemes
     from fmcc.spec.schema import json_schema
@@ -382,7 +413,8 @@ def _schema(args) -> int:
 
 
 COMMANDS = {"check": _check, "compile": _compile, "simulate": _simulate, "bench": _bench,
-            "report": _report, "verify": _verify, "identify": _identify, "schema": _schema}
+            "report": _report, "verify": _verify, "identify": _identify, "replay": _replay,
+            "schema": _schema}
 
 
 def _one_line(message: str) -> str:

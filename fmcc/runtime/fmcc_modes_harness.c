@@ -24,6 +24,10 @@
  *                             writing t, status, q_r[M], current[M] to FILE
  *   ./harness --sample FILE|- ...  the scenario under one sample's
  *                             perturbations (fmcc verify, docs/verify.md)
+ *   ./harness --replay IN OUT  the controller alone on a log's samples
+ *                             (fmcc replay, docs/logs.md): IN holds rows of
+ *                             binary64 t, role, q_r[M]; OUT is a trajectory
+ *                             file of what the step gave at each
  *   ./harness --help, -h      the usage (exit 0); an unknown option, or a
  *                             known one with the wrong number of arguments,
  *                             prints it to stderr and exits 2, running nothing
@@ -1649,6 +1653,7 @@ static const char usage_text[] =
     "  --drives            only the limit drives: each limit into its bound in every role\n"
     "  --trajectory FILE   the scenario, writing its trajectory to FILE\n"
     "  --sample FILE|- ... the scenario under one sample's perturbations (fmcc verify)\n"
+    "  --replay IN OUT     the controller alone on a log's samples (fmcc replay)\n"
     "  --singular [FILE]   drive into the singular set of fTr (a build with the limits\n"
     "                      widened), writing t, status, q_r, current to FILE\n"
     "  --vectors           controller states and inputs on stdin, outputs and next states out\n"
@@ -1658,6 +1663,103 @@ static const char usage_text[] =
     "Checking modes print PASS/FAIL lines and close with \"N passed, N failed\"\n"
     "(exit 0, or 1 on a failure); a usage error exits 2.\n";
 
+/* fmcc replay (docs/logs.md): the controller alone, on a log's samples read
+ * from `in` (rows of binary64 in this machine's byte order: t, role,
+ * q_r[M]), each with the scenario's references at its t. As the closed loop
+ * runs it: the first sample's role initialises the step, a change of role
+ * is ctl_set_role at that sample. Each sample's outputs go to the trajectory
+ * file `out`: t, role, status, current[M], the DOB's tau_dis[M], the modes'
+ * forces f_F[F] (the RFOB's), the limits' activity limit_active[L] (+1
+ * upper, -1 lower, 0) and, per role slot, the limit that displaced its
+ * function (-1: none). Exit 0, or 2 when a file cannot be read or written
+ * or a role is out of range. */
+#define REPLAY_COLUMNS (3 + 2 * M + F + L + N)
+static int run_replay(const char *in_path, const char *out_path)
+{
+    static char names[REPLAY_COLUMNS][24];
+    const char *columns[REPLAY_COLUMNS];
+    static ctl_state state;
+    ctl_input input;
+    ctl_output out;
+    double row[2 + M], result[REPLAY_COLUMNS];
+    FILE *in, *trajectory;
+    long k = 0;
+    int c = 0, i, failed = 0;
+    strcpy(names[c++], "t");
+    strcpy(names[c++], "role");
+    strcpy(names[c++], "status");
+    for (i = 0; i < M; ++i) {
+        sprintf(names[c++], "current:%d", i);
+    }
+    for (i = 0; i < M; ++i) {
+        sprintf(names[c++], "tau_dis:%d", i);
+    }
+    for (i = 0; i < F; ++i) {
+        sprintf(names[c++], "f:%d", i);
+    }
+    for (i = 0; i < L; ++i) {
+        sprintf(names[c++], "active:%d", i);
+    }
+    for (i = 0; i < N; ++i) {
+        sprintf(names[c++], "displaced:%d", i);
+    }
+    for (i = 0; i < REPLAY_COLUMNS; ++i) {
+        columns[i] = names[i];
+    }
+    in = fopen(in_path, "rb");
+    if (!in) {
+        fprintf(stderr, "cannot read %s\n", in_path);
+        return 2;
+    }
+    trajectory = fmcc_trajectory_open(out_path, "function_modes", columns, REPLAY_COLUMNS);
+    if (!trajectory) {
+        fclose(in);
+        fprintf(stderr, "cannot write %s\n", out_path);
+        return 2;
+    }
+    ctl_default_input(&input);
+    while (fread(row, sizeof(double), 2 + M, in) == 2 + M) {
+        int role = (int)row[1];
+        if (role < 0 || role >= CTL_ROLES || row[1] != role) {
+            fprintf(stderr, "sample %ld: role %g out of range\n", k, row[1]);
+            failed = 1;
+            break;
+        }
+        if (k == 0) {
+            ctl_init(&state, role);
+        } else if (role != state.role) {
+            ctl_set_role(&state, role);
+        }
+        for (i = 0; i < M; ++i) {
+            input.q_r[i] = (real)row[2 + i];
+        }
+        harness_scenario((real)row[0], input.ref);
+        ctl_step(&state, &input, &out);
+        c = 0;
+        result[c++] = row[0];
+        result[c++] = state.role;
+        result[c++] = out.status;
+        c = put_reals(result, c, out.current, M);
+        c = put_reals(result, c, out.tau_dis, M);
+        c = put_reals(result, c, out.f_F, F);
+        for (i = 0; i < L; ++i) {
+            result[c++] = state.limit_active[i];
+        }
+        for (i = 0; i < N; ++i) {
+            result[c++] = out.displaced_by[i];
+        }
+        fmcc_trajectory_row(trajectory, result, c);
+        ++k;
+    }
+    failed |= ferror(in) != 0;
+    fclose(in);
+    if (fmcc_trajectory_close(trajectory) != 0 || failed) {
+        fprintf(stderr, failed ? "cannot read %s\n" : "cannot write %s\n", failed ? in_path : out_path);
+        return 2;
+    }
+    return 0;
+}
+
 /* Whether the command line is one the harness runs: an option it knows with
  * as many arguments as it takes (--sample counts its own). */
 static int usage_ok(int argc, char **argv)
@@ -1666,7 +1768,8 @@ static int usage_ok(int argc, char **argv)
         const char *name;
         int least, most;   /* arguments after the option */
     } options[] = {{"--scenario", 0, 0}, {"--drives", 0, 0}, {"--vectors", 0, 0}, {"--singular", 0, 1},
-                   {"--repeat", 1, 1}, {"--bench", 0, 1}, {"--trajectory", 1, 1}, {"--sample", 1, 1 << 20}};
+                   {"--repeat", 1, 1}, {"--bench", 0, 1}, {"--trajectory", 1, 1}, {"--sample", 1, 1 << 20},
+                   {"--replay", 2, 2}};
     size_t i;
     if (argc < 2) {
         return 1;
@@ -1701,6 +1804,9 @@ int main(int argc, char **argv)
     }
     if (argc >= 3 && strcmp(argv[1], "--sample") == 0) {
         return run_sample(argc, argv);
+    }
+    if (argc >= 4 && strcmp(argv[1], "--replay") == 0) {
+        return run_replay(argv[2], argv[3]);
     }
     if (argc >= 2 && strcmp(argv[1], "--vectors") == 0) {
         return run_vectors();

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from fmcc.scheme import IDENTIFY, VERIFY, Campaigns, Options, Refused, Scheme, SimulationRun
+from fmcc.scheme import IDENTIFY, REPLAY, VERIFY, Campaigns, Options, Refused, Scheme, SimulationRun
 from fmcc.schemes.function_modes.spec import Spec
 from fmcc.spec.load import load
 
@@ -14,7 +14,7 @@ from fmcc.spec.load import load
 class FunctionModes(Scheme, Campaigns):
     name = "function_modes"
     spec_model = Spec
-    capabilities = frozenset({VERIFY, IDENTIFY})
+    capabilities = frozenset({VERIFY, IDENTIFY, REPLAY})
 
     def expand(self, spec, document):
         from fmcc.schemes.function_modes.resolve.bilateral import expand
@@ -118,6 +118,25 @@ class FunctionModes(Scheme, Campaigns):
         from fmcc.spec.yamledit import set_values
         edits, notes = identified_edits(loaded.spec, result)
         return WRITE_HEADER + set_values(loaded.path.read_text(encoding="utf-8"), edits), notes
+
+    def replay_log(self, loaded, log_path, tolerance: float):
+        """``fmcc replay``: the log read for this spec and run through the
+        cached harness's step (engines/replay.py); the comparison (``--json``),
+        its text, and the per-sample table of ``--csv``."""
+        from fmcc.engine import cached_harness
+        from fmcc.logs import read_log
+        from fmcc.schemes.function_modes.engines.c import entry_of
+        from fmcc.schemes.function_modes.engines.replay import compared, replay_table, replay_text, run_replay
+        from fmcc.schemes.function_modes.pipeline import resolve_loaded
+        if loaded.spec.simulation is None:
+            raise Refused("fmcc replay takes the references from the spec's scenario: the spec has no "
+                          "simulation section")
+        ir = resolve_loaded(loaded)
+        log = read_log(log_path, list(ir.r_names), [r.name for r in ir.roles], ir.sample_time)
+        harness, _ = cached_harness(loaded.path, loaded.overrides, lambda: entry_of(self.analyse(loaded)))
+        replay = run_replay(harness, log)
+        result = compared(ir, log, replay, tolerance)
+        return result, replay_text(result, str(log_path)), replay_table(ir, replay)
 
     def identify_text(self, result: dict) -> str:
         from fmcc.schemes.function_modes.identify import identification_text
