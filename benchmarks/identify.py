@@ -8,8 +8,10 @@ Cases: the 1-D pair of tests/function_modes/specs/excite_pair.yaml (the
 motors and true plant of two_robot_1d) at three truths, from inertia x0.7
 to x1.5 and friction x0.5 to x2; and the UR5 of specs/ur5_reach.yaml with
 its links 20 % heavier under gravity, moved along multisines in every tool
-coordinate. Noise: 1e-6 and 1e-5 rad (or m) on the encoders, 0.02 A on the
-currents. It prints, per case and parameter, the truth, the worst relative
+coordinate; and grasp18 (rotors x1.3, links x1.1) on the plan of `fmcc
+excite` (60 s), since its own scenario grasps an object. Noise: 1e-6 and 1e-5 rad
+(or m) on the encoders, and 0.1 % of each motor's current limit on its
+current (0.025 A for the pair's, 5 mA for grasp18's 5 A motors). It prints, per case and parameter, the truth, the worst relative
 error over the draws and how often the interval covered the truth.
 """
 
@@ -28,8 +30,11 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 PAIR = ROOT / "tests" / "function_modes" / "specs" / "excite_pair.yaml"
 UR5 = ROOT / "specs" / "ur5_reach.yaml"
+GRASP18 = ROOT / "specs" / "grasp18.yaml"
 R = "simulation.references"
-UR5_SETS = ["simulation.duration=10", "simulation.substeps=50", "simulation.plant.link_mass_factor=1.2",
+#: the current sensors' noise: its standard deviation, a fraction of each motor's current limit
+CURRENT_NOISE = 1e-3
+UR5_SETS = ["simulation.duration=10", "simulation.plant.link_mass_factor=1.2",
             f"{R}.tool_x=0.4869 + 0.06*sin(2*pi*0.5*t) + 0.02*sin(2*pi*1.7*t)",
             f"{R}.tool_y=0.10915 + 0.06*sin(2*pi*0.6*t+1) + 0.02*sin(2*pi*2.1*t)",
             f"{R}.tool_z=0.43186 + 0.06*sin(2*pi*0.8*t+2) + 0.02*sin(2*pi*2.9*t)",
@@ -49,6 +54,7 @@ CASES = {
     "pair, x0.7 / x1.5, friction x0.5 / x2": pair_case({"A": (0.35, 1.0, 0.25), "B": (0.75, 6.0, 1.6)}),
     "pair, x1.0 / x1.2, friction x2 / x0.5": pair_case({"A": (0.5, 4.0, 1.0), "B": (0.6, 1.5, 0.4)}),
     "UR5, rotors x1.1, links x1.2": (UR5, UR5_SETS, None, 10.0),
+    "grasp18, fmcc excite's plan": (GRASP18, (), None, None),
 }
 
 
@@ -58,24 +64,30 @@ def run_case(spec, sets, truth, cutoff, draws: int, folder: Path) -> list[dict]:
     from fmcc.schemes import load
     from fmcc.schemes.function_modes.identify import DEFAULT_CUTOFF_HZ, identification_json, identify
     from fmcc.schemes.function_modes.pipeline import resolve_loaded
-    path = folder / "log.csv"
-    args = ["simulate", str(spec), *[a for s in sets for a in ("--set", s)], "--log", str(path)]
     import contextlib
     import io
+    path, simulated = folder / "log.csv", spec
+    if spec == GRASP18:   # its scenario grasps an object: the excitation plan instead
+        simulated = folder / "plan.yaml"
+        with contextlib.redirect_stdout(io.StringIO()):
+            assert main(["excite", str(spec), "-o", str(simulated), "--duration", "60"]) == 0
+    args = ["simulate", str(simulated), *[a for s in sets for a in ("--set", s)], "--log", str(path)]
     with contextlib.redirect_stdout(io.StringIO()):
         main(args)
     ir = resolve_loaded(load(spec, []))
-    if truth is None:   # the UR5: its motor_defaults and link factor
-        truth = {m: {"inertia": 0.55, "viscous": 0.5, "coulomb": 0.2} for m in ir.r_names}
-        truth["links"] = {"link_mass_factor": 1.2, "gravity": 1.2 * 9.81}
+    if truth is None:   # the UR5's and grasp18's motor_defaults and link factors
+        J, b, c, links = (0.55, 0.5, 0.2, 1.2) if spec == UR5 else (0.65, 0.002, 0.01, 1.1)
+        truth = {m: {"inertia": J, "viscous": b, "coulomb": c} for m in ir.r_names}
+        truth["links"] = {"link_mass_factor": links, "gravity": links * 9.81}
     log = read_log(path, list(ir.r_names), [r.name for r in ir.roles], ir.sample_time)
+    current_noise = CURRENT_NOISE * np.array([m.current_limit for m in ir.motors])
     rows = []
     for noise in (1e-6, 1e-5):
         found = {}
         for seed in range(draws):
             rng = np.random.default_rng(seed)
             noisy = dataclasses.replace(log, q=log.q + rng.normal(0, noise, log.q.shape),
-                                        current=log.current + rng.normal(0, 0.02, log.current.shape))
+                                        current=log.current + rng.normal(0, 1, log.current.shape) * current_noise)
             result = identification_json(identify(ir, [noisy], cutoff or DEFAULT_CUTOFF_HZ))
             entries = {m["name"]: m for m in result["motors"]}
             if result["links"]:
@@ -97,10 +109,13 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--draws", type=int, default=20)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--case", default="", help="only the cases whose name holds this")
     args = parser.parse_args()
     results = {}
     with tempfile.TemporaryDirectory() as folder:
         for name, (spec, sets, truth, cutoff) in CASES.items():
+            if args.case not in name:
+                continue
             results[name] = run_case(spec, sets, truth, cutoff, args.draws, Path(folder))
     if args.json:
         print(json.dumps(results, indent=2))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 from fmcc import jsonout
@@ -102,6 +103,15 @@ def _parser() -> argparse.ArgumentParser:
     ident.add_argument("--write", metavar="SPEC_OUT",
                        help="a copy of the spec with the identified values in motors[] and "
                             "observers.reaction_force, all else (comments too) kept")
+    excite = spec_command("excite", "an excitation plan for fmcc identify: a spec whose one role moves "
+                          "every arm coordinate along its own multisine (docs/logs.md)")
+    excite.add_argument("-o", "--output", required=True, metavar="PLAN.yaml")
+    excite.add_argument("--duration", default="20", metavar="S", help="seconds of excitation (default 20)")
+    excite.add_argument("--band", default="0.2:3", metavar="LOW:HIGH", help="the tones' band in Hz (default 0.2:3)")
+    excite.add_argument("--amplitude", default="0.05", metavar="A",
+                        help="each coordinate's peak excursion, in its unit (default 0.05)")
+    excite.add_argument("--bandwidth", default=None, metavar="HZ",
+                        help="the position loops' bandwidth (default: twice the band's top, at least 5 Hz)")
     replay = spec_command("replay", "a log's positions through the generated step, sample by sample: "
                           "currents, observers, limits, and where they differ from the log's (docs/logs.md)")
     replay.add_argument("log", metavar="LOG")
@@ -381,6 +391,33 @@ def _identify(args) -> int:
     return 0
 
 
+def _excite(args) -> int:
+    from fmcc.outputs import check_outputs, writing
+    from fmcc.scheme import EXCITE, require
+    duration = _seconds("--duration", args.duration, 3600.0)
+    amplitude = _seconds("--amplitude", args.amplitude, 1e3, "a size")
+    bandwidth = None if args.bandwidth is None else _seconds("--bandwidth", args.bandwidth, 1e4, "hertz")
+    low, _, high = args.band.partition(":")
+    try:
+        band = (float(low), float(high))
+    except ValueError:
+        band = (math.nan, math.nan)
+    if not (math.isfinite(band[0]) and math.isfinite(band[1]) and 0 < band[0] < band[1]):
+        raise Refused(f"--band takes LOW:HIGH in hertz, 0 < LOW < HIGH, not {args.band[:40]!r}")
+    check_outputs([("-o", args.output, "plan")], [args.spec])
+    loaded = _load(args)
+    scheme = loaded.scheme
+    require(scheme, EXCITE, "fmcc excite")
+    text = scheme.excitation_plan(loaded, duration, band, amplitude, bandwidth)
+    from fmcc.schemes import load
+    with writing("-o", args.output, "plan", [args.spec, *scheme.sources(loaded)]) as temporary:
+        temporary.write_text(text, encoding="utf-8")
+        load(temporary, [])    # the plan is a valid spec, or nothing is written
+    print(f"wrote {args.output}: the role 'excite' of {loaded.spec.name}'s arm coordinates "
+          f"({duration:g} s, {band[0]:g} to {band[1]:g} Hz)")
+    return 0
+
+
 def _replay(args) -> int:
     import math
     from fmcc.outputs import check_outputs, writing
@@ -413,7 +450,7 @@ def _schema(args) -> int:
 
 
 COMMANDS = {"check": _check, "compile": _compile, "simulate": _simulate, "bench": _bench,
-            "report": _report, "verify": _verify, "identify": _identify, "replay": _replay,
+            "report": _report, "verify": _verify, "identify": _identify, "excite": _excite, "replay": _replay,
             "schema": _schema}
 
 

@@ -48,6 +48,8 @@ SIGNATURES = {
     "log": lambda head: head.startswith(b"\x89HDF\r\n\x1a\n") or SIGNATURES["csv"](head),
     # identify --write: the spec copy, whose first line says who wrote it
     "spec": lambda head: head.startswith(b"# fmcc identify --write:"),
+    # excite -o: the plan, whose first line says who wrote it
+    "plan": lambda head: head.startswith(b"# fmcc excite:"),
     # --plot: the image formats matplotlib writes (PLOT_FORMATS)
     "plot": lambda head: head.startswith((b"\x89PNG\r\n\x1a\n", b"%PDF-", b"<?xml", b"%!PS",
                                           b"\xff\xd8\xff", b"II*\x00", b"MM\x00*", b"RIFF")),

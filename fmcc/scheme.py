@@ -51,6 +51,8 @@ class SimulationRun:
 VERIFY = "verify"
 #: ``fmcc identify``: estimates from logs (the scheme's ``identify``)
 IDENTIFY = "identify"
+#: ``fmcc excite``: an excitation plan (the scheme's ``excitation_plan``)
+EXCITE = "excite"
 #: ``fmcc replay``: a log through the generated step (the scheme's ``replay_log``)
 REPLAY = "replay"
 

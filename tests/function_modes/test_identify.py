@@ -8,9 +8,7 @@ within 2 %, the friction within 10 %, and the 95 % intervals covering it.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
 import json
 import re
 from pathlib import Path
@@ -18,14 +16,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmcc.cli import main
 from fmcc.logs import read_log, write_csv
 from fmcc.schemes import load
 from fmcc.schemes.function_modes.identify import identification_json, identify
 from fmcc.schemes.function_modes.pipeline import resolve_loaded
 from fmcc.spec.yamledit import set_values
 
-from conftest import ROOT
+from conftest import ROOT, run_in_process
 
 PAIR = ROOT / "tests" / "function_modes" / "specs" / "excite_pair.yaml"
 TWO_ROBOT = ROOT / "specs" / "two_robot_1d.yaml"
@@ -34,10 +31,8 @@ LOCATED = re.compile(r"^\S+?(:\d+:\d+|: /\S*): \S")
 
 
 def run(*argv) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main([str(a) for a in argv])
-    return code, out.getvalue(), err.getvalue()
+    done = run_in_process(*argv)
+    return done.returncode, done.stdout, done.stderr
 
 
 def simulated_log(spec: Path, path: Path, sets=()) -> Path:
@@ -165,10 +160,9 @@ def test_the_written_spec_makes_the_true_force_error_smaller(pair_log, tmp_path)
 def test_a_urdf_arms_rotors_friction_link_masses_and_gravity_are_found(tmp_path):
     """The UR5 (motor_defaults: inertia x1.1, viscous 0.5, coulomb 0.2)
     with its links' masses x1.2 under 9.81 m/s², moved along multisines in
-    every tool coordinate. At 50 substeps: at the spec's 5 the plant's own
-    integrator (semi-implicit Euler) puts half a substep between velocity
-    and position, and against gravity torques a hundred times the friction
-    that reads as a Coulomb friction 10 % low (docs/logs.md)."""
+    every tool coordinate. The plant's own integrator (semi-implicit Euler)
+    puts half a substep between velocity and position; the delay search
+    finds it (docs/logs.md)."""
     import sys
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from identify import UR5_SETS as sets    # benchmarks/identify.py's case, the same excitation
@@ -179,6 +173,9 @@ def test_a_urdf_arms_rotors_friction_link_masses_and_gravity_are_found(tmp_path)
     assert links["link_mass_factor_ci"][0] <= 1.2 <= links["link_mass_factor_ci"][1]
     assert abs(links["gravity"] / (1.2 * 9.81) - 1) < 0.01
     assert_found([result], {m["name"]: (0.55, 0.5, 0.2) for m in result["motors"]}, coverage=None)
+    # the delay found is the plant integrator's half substep (5 substeps of
+    # 1 ms: the position leads by 0.1 ms)
+    assert result["delay_s"] == pytest.approx(-1e-4, rel=0.1)
 
 
 # --- malformed logs ------------------------------------------------------------

@@ -5,27 +5,22 @@ sample edited is reported at that sample, at its line."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fmcc.cli import main
 
-from conftest import ROOT
+from conftest import ROOT, run_in_process
 
 TWO_ROBOT = ROOT / "specs" / "two_robot_1d.yaml"
 GRASP18 = ROOT / "specs" / "grasp18.yaml"
 
 
 def run(*argv) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main([str(a) for a in argv])
-    return code, out.getvalue(), err.getvalue()
+    done = run_in_process(*argv)
+    return done.returncode, done.stdout, done.stderr
 
 
 @pytest.fixture(scope="module")

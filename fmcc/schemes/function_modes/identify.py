@@ -48,6 +48,8 @@ DEFAULT_CUTOFF_HZ = 20.0
 FAST = 5.0
 #: a motor's samples slower than this fraction of its fastest are not used
 SLOW = 0.05
+#: how many samples either way the delay between currents and motion is sought
+DELAY_RANGE = 3.0
 #: the two-sided normal quantile of the 95 % intervals
 Z95 = 1.959963984540054
 
@@ -66,6 +68,7 @@ class Identification:
     residual_relative: float    # against the RMS of the filtered torque
     samples: int                # rows of the regressor after decimation
     cutoff_hz: float
+    delay: float                # s: the currents act this late on the motion
 
 
 def _butterworth(cutoff_hz: float, sample_time: float):
@@ -88,9 +91,28 @@ def _regressor(ir, regressor, q, dq, ddq) -> np.ndarray:
     return X
 
 
-def _filtered(ir, regressor, log, cutoff_hz: float):
-    """One log's regressor, its torques K_tn I and speeds, filtered in
-    parallel and decimated, without the filters' edges."""
+@dataclass(frozen=True)
+class _Prepared:
+    """One log's regressor, filtered in parallel and decimated, and what
+    its torques need to follow for a given delay."""
+    X: np.ndarray           # (kept samples, M, unknowns)
+    moving: np.ndarray      # (kept samples, M): rows that are used
+    torque: np.ndarray      # (n, M): K_tn I through the first filter, at full rate
+    t: np.ndarray           # (n,)
+    second: np.ndarray      # the parallel filter
+    keep: slice
+
+    def torques(self, delay: float) -> np.ndarray:
+        """The torques the motion saw, had the currents acted ``delay``
+        seconds late: K_tn I(t − delay), filtered and decimated as X."""
+        from scipy.signal import sosfiltfilt
+        shifted = self.torque if delay == 0 else np.column_stack(
+            [np.interp(self.t - delay, self.t, column) for column in self.torque.T])
+        return sosfiltfilt(self.second, shifted, axis=0)[self.keep]
+
+
+def _prepared(ir, regressor, log, cutoff_hz: float) -> _Prepared:
+    from scipy.ndimage import maximum_filter1d
     from scipy.signal import sosfiltfilt
     T = ir.sample_time
     nyquist = 0.5 / T
@@ -121,15 +143,12 @@ def _filtered(ir, regressor, log, cutoff_hz: float):
     step = max(1, int(nyquist / (2 * cutoff_hz)))
     edge = int(np.ceil(1.0 / cutoff_hz / T))
     keep = slice(edge, len(q) - edge, step)
-    X = sosfiltfilt(second, X, axis=0)[keep]
-    torque = sosfiltfilt(second, torque, axis=0)[keep]
     # where a motor turns or rests its friction is static, not c·sign(q̇):
     # its rows are left out wherever the parallel filter's window (a period
     # of the cutoff each side) reaches a sample that slow
-    from scipy.ndimage import maximum_filter1d
     slow = np.abs(dq) < SLOW * np.max(np.abs(dq), axis=0, keepdims=True)
     near_slow = maximum_filter1d(slow.astype(np.uint8), size=2 * edge + 1, axis=0) > 0
-    return X, torque, ~near_slow[keep]
+    return _Prepared(sosfiltfilt(second, X, axis=0)[keep], ~near_slow[keep], torque, log.t, second, keep)
 
 
 def _newey_west(X: np.ndarray, residual: np.ndarray, groups: np.ndarray, lags: int) -> np.ndarray:
@@ -156,26 +175,37 @@ def identify(ir, logs, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> Identification:
         from fmcc.schemes.function_modes.derive.plant import link_regressor
         regressor = link_regressor(ir)
     columns = 3 * M + (2 if links else 0)
-    rows, targets, groups, offset = [], [], [], 0
-    for log in logs:
-        X, torque, moving = _filtered(ir, regressor, log, cutoff_hz)
-        n = len(X)
+    prepared = [_prepared(ir, regressor, log, cutoff_hz) for log in logs]
+    rows, groups, offset = [], [], 0
+    for log, p in zip(logs, prepared):
+        n = len(p.X)
         if n < columns:
             raise Refused(f"{log.path}: {len(log.t)} samples leave {n} after filtering at {cutoff_hz:g} Hz, "
                           f"fewer than the {columns} unknowns: a longer log, or a higher --cutoff")
-        sample = np.broadcast_to(np.arange(n)[:, None] + offset, (n, M))
-        rows.append(X[moving])
-        targets.append(torque[moving])
-        groups.append(sample[moving])
+        rows.append(p.X[p.moving])
+        groups.append(np.broadcast_to(np.arange(n)[:, None] + offset, (n, M))[p.moving])
         offset += n
-    X, y, group = np.concatenate(rows), np.concatenate(targets), np.concatenate(groups)
+    X, group = np.concatenate(rows), np.concatenate(groups)
     present = np.abs(X).max(axis=0) > 0
     for i in np.flatnonzero(~present[:M]):
         raise Refused(f"motor '{ir.motors[i].name}' does not move in the logs: its inertia and friction "
                       "cannot be identified (run fmcc excite's plan, docs/logs.md)")
-    theta = np.zeros(columns)
-    theta[present], *_ = np.linalg.lstsq(X[:, present], y, rcond=None)
-    residual = y - X @ theta
+
+    def fit(delay: float):
+        y = np.concatenate([p.torques(delay)[p.moving] for p in prepared])
+        theta = np.zeros(columns)
+        theta[present], *_ = np.linalg.lstsq(X[:, present], y, rcond=None)
+        return theta, y, y - X @ theta
+    # the delay between the currents and the motion they make (the
+    # amplifier's, the sensors'; in fmcc's plant, half a substep of its
+    # integrator): the one that leaves the least residual, within DELAY_RANGE
+    # samples either way
+    from scipy.optimize import minimize_scalar
+    bound = DELAY_RANGE * ir.sample_time
+    found = minimize_scalar(lambda d: float(np.sum(fit(d)[2] ** 2)), bounds=(-bound, bound), method="bounded",
+                            options={"xatol": 1e-3 * ir.sample_time})
+    delay = float(found.x)
+    theta, y, residual = fit(delay)
     lags = max(8, int(np.ceil(4 * (offset / 100) ** (2 / 9))))
     covariance = np.zeros((columns, columns))
     covariance[np.ix_(present, present)] = _newey_west(X[:, present], residual, group, lags)
@@ -197,12 +227,13 @@ def identify(ir, logs, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> Identification:
         link_entry = {"link_mass_factor": factor.value, "link_mass_factor_ci": list(factor.ci),
                       "gravity": gravity.value, "gravity_ci": list(gravity.ci)}
     rms = float(np.sqrt(np.mean(residual ** 2)))
-    return Identification(motors, link_entry, rms, rms / float(np.sqrt(np.mean(y ** 2))), len(y), cutoff_hz)
+    return Identification(motors, link_entry, rms, rms / float(np.sqrt(np.mean(y ** 2))), len(y), cutoff_hz,
+                          delay)
 
 
 def identification_json(result: Identification) -> dict:
     """``fmcc identify --json``."""
-    return {"motors": result.motors, "links": result.links, "residual": result.residual,
+    return {"motors": result.motors, "links": result.links, "delay_s": result.delay, "residual": result.residual,
             "residual_relative": result.residual_relative, "rows": result.samples,
             "cutoff_hz": result.cutoff_hz}
 
@@ -220,6 +251,8 @@ def identification_text(result: dict) -> str:
     if result["links"]:
         lines.append(f"  links: {ci(result['links'], 'link_mass_factor', '')}, "
                      f"{ci(result['links'], 'gravity', ' m/s²')}")
+    lines.append(f"delay from the currents to the motion {1e6 * result['delay_s']:.3g} µs (the least residual's; "
+                 "below 0, the motion leads)")
     lines.append(f"residual {result['residual']:.4g} (RMS torque), {100 * result['residual_relative']:.3g} % of "
                  "the filtered torque's RMS")
     return "\n".join(lines)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from fmcc.scheme import IDENTIFY, REPLAY, VERIFY, Campaigns, Options, Refused, Scheme, SimulationRun
+from fmcc.scheme import EXCITE, IDENTIFY, REPLAY, VERIFY, Campaigns, Options, Refused, Scheme, SimulationRun
 from fmcc.schemes.function_modes.spec import Spec
 from fmcc.spec.load import load
 
@@ -14,7 +14,7 @@ from fmcc.spec.load import load
 class FunctionModes(Scheme, Campaigns):
     name = "function_modes"
     spec_model = Spec
-    capabilities = frozenset({VERIFY, IDENTIFY, REPLAY})
+    capabilities = frozenset({VERIFY, IDENTIFY, EXCITE, REPLAY})
 
     def expand(self, spec, document):
         from fmcc.schemes.function_modes.resolve.bilateral import expand
@@ -137,6 +137,13 @@ class FunctionModes(Scheme, Campaigns):
         replay = run_replay(harness, log)
         result = compared(ir, log, replay, tolerance)
         return result, replay_text(result, str(log_path)), replay_table(ir, replay)
+
+    def excitation_plan(self, loaded, duration: float, band: tuple[float, float], amplitude: float,
+                        bandwidth_hz: float | None) -> str:
+        """``fmcc excite``: the plan's YAML text (excite.py)."""
+        from fmcc.schemes.function_modes.excite import plan
+        from fmcc.schemes.function_modes.pipeline import resolve_loaded
+        return plan(loaded, resolve_loaded(loaded), duration, band, amplitude, bandwidth_hz)
 
     def identify_text(self, result: dict) -> str:
         from fmcc.schemes.function_modes.identify import identification_text
