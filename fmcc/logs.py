@@ -49,10 +49,11 @@ class Log:
     lines: np.ndarray | None = None
 
     def where(self, sample: int) -> str:
-        """``LOG:LINE`` of a CSV sample, ``LOG: sample K`` of an HDF5 one."""
+        """Where sample k is, for a located message: ``LOG:LINE:1`` of a CSV
+        log, ``LOG: /t[k]`` of an HDF5 one."""
         if self.lines is not None:
-            return f"{self.path}:{int(self.lines[sample])}"
-        return f"{self.path}: sample {sample + 1}"
+            return f"{self.path}:{int(self.lines[sample])}:1"
+        return f"{self.path}: /t[{sample}]"
 
 
 def read_log(path: str | Path, motors: list[str], roles: list[str], sample_time: float) -> Log:
@@ -110,7 +111,7 @@ def _csv_columns(path: str, header: str, line: int, motors: list[str]) -> dict[s
     columns: dict[str, int] = {}
     offsets = np.cumsum([0] + [len(n) + 1 for n in names])
     for i, name in enumerate(names):
-        name = name.strip()
+        name = name.strip().strip('"')    # a spreadsheet may quote the names
         if name in columns:
             raise LogError(f"{path}:{line}:{offsets[i] + 1}", f"column {name!r} appears twice")
         columns[name] = i
@@ -129,7 +130,8 @@ def _csv_columns(path: str, header: str, line: int, motors: list[str]) -> dict[s
 
 def _read_csv(path: str, motors: list[str], roles: list[str]):
     try:
-        text = Path(path).read_bytes().decode("utf-8")
+        # a spreadsheet's byte-order mark is not part of the first name
+        text = Path(path).read_bytes().decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError as exc:
         line = Path(path).read_bytes()[:exc.start].count(b"\n") + 1
         raise LogError(f"{path}:{line}:1", "not UTF-8 text (a CSV log, or .h5 for HDF5)") from None

@@ -199,6 +199,9 @@ MALFORMED = {
     "another sample time": ("\n".join([HEADER, *rows(3, T=1e-3)]), ":3:1:", "sample time"),
     "an unknown role": ("\n".join([HEADER, *rows(2), "0.0002,idle,0,0,1,1"]), ":4:8:", "not a role"),
     "one sample": ("\n".join([HEADER, *rows(1)]), ":2:1:", "at least two"),
+    "too short to filter": ("\n".join([HEADER, *rows(50)]), ":51:1:", "too few to identify from"),
+    "a byte-order mark and quoted names, too short": (
+        "\ufeff" + ",".join(f'"{n}"' for n in HEADER.split(",")) + "\n" + "\n".join(rows(3)), ":4:1:", "too few"),
     "not text": (b"t,q_A\n\xff\xfe\n", ":2:1:", "UTF-8"),
 }
 
@@ -237,7 +240,7 @@ def test_simulate_log_reads_back_as_itself(pair_log):
     log = read_log(pair_log, ["A", "B"], ["excite"], 1e-4)
     table = np.loadtxt(pair_log, delimiter=",", skiprows=1)
     assert np.array_equal(log.q, table[:, 2:4]) and np.array_equal(log.current, table[:, 4:6])
-    assert log.where(0) == f"{pair_log}:2"
+    assert log.where(0) == f"{pair_log}:2:1"
 
 
 # --- keeping the spec's text ----------------------------------------------------

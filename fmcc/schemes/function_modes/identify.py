@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fmcc.errors import Refused
+from fmcc.errors import LogError, Refused
 
 #: the positions' and currents' low-pass filter (Hz) unless told
 DEFAULT_CUTOFF_HZ = 20.0
@@ -119,6 +119,13 @@ def _prepared(ir, regressor, log, cutoff_hz: float) -> _Prepared:
     fast = min(FAST * cutoff_hz, 0.4 * nyquist)
     if cutoff_hz > fast:
         raise Refused(f"--cutoff {cutoff_hz:g} Hz: at most {fast:g} Hz for this sample time")
+    # the filters' edges (a period of the cutoff at each end) are dropped,
+    # and as much again must be left
+    shortest = int(np.ceil(4.0 / cutoff_hz / T))
+    if len(log.t) < shortest:
+        raise LogError(log.where(len(log.t) - 1), f"{len(log.t)} samples ({(len(log.t) - 1) * T:.4g} s) "
+                                                         f"are too few to identify from at --cutoff {cutoff_hz:g} Hz, "
+                                                         f"which takes at least {shortest} ({4.0 / cutoff_hz:g} s)")
     # q̇ and q̈ of positions low-passed well above the cutoff (a first
     # filter that keeps the motion as it is) and the same filter on the
     # currents keep the equation
