@@ -290,7 +290,6 @@ def _whole(option: str, text: str | None, low: int, high: int, high_text: str | 
 
 def _seconds(option: str, text: str, high: float, unit: str = "seconds") -> float:
     """``option``'s seconds (or ``unit``): a finite number > 0, at most ``high``."""
-    import math
     try:
         value = float(text)
     except ValueError:
@@ -370,9 +369,9 @@ def _verify(args) -> int:
 
 
 def _identify(args) -> int:
+    from fmcc.outputs import check_outputs, writing
     from fmcc.scheme import IDENTIFY, require
     cutoff = None if args.cutoff is None else _seconds("--cutoff", args.cutoff, 1e6, "hertz")
-    from fmcc.outputs import check_outputs, writing
     reads = [args.spec, *args.logs]
     check_outputs([("--write", args.write, "spec")], reads)
     loaded = _load(args)
@@ -385,10 +384,21 @@ def _identify(args) -> int:
         text, notes = scheme.identified_spec(loaded, result)
         with writing("--write", args.write, "spec", reads) as temporary:
             temporary.write_text(text, encoding="utf-8")
-            load(temporary, [])    # the copy is a valid spec, or nothing is written
+            _loads(load, temporary, "--write")    # the copy is a valid spec, or nothing is written
         for note in notes:
             print(f"--write: {note}", file=sys.stderr)
     return 0
+
+
+def _loads(load, path, option: str) -> None:
+    """A spec fmcc wrote loads, or the command fails writing nothing: fmcc's
+    mistake, not the user's, named as such (the file it would name is gone)."""
+    try:
+        load(path, [])
+    except (SpecError, SpecErrors) as error:
+        first = error.errors[0] if isinstance(error, SpecErrors) else error
+        raise EngineError(f"{option}: the spec fmcc made does not load ({first.message}); "
+                          "nothing is written") from None
 
 
 def _excite(args) -> int:
@@ -412,14 +422,13 @@ def _excite(args) -> int:
     from fmcc.schemes import load
     with writing("-o", args.output, "plan", [args.spec, *scheme.sources(loaded)]) as temporary:
         temporary.write_text(text, encoding="utf-8")
-        load(temporary, [])    # the plan is a valid spec, or nothing is written
+        _loads(load, temporary, "-o")    # the plan is a valid spec, or nothing is written
     print(f"wrote {args.output}: the role 'excite' of {loaded.spec.name}'s arm coordinates "
           f"({duration:g} s, {band[0]:g} to {band[1]:g} Hz)")
     return 0
 
 
 def _replay(args) -> int:
-    import math
     from fmcc.outputs import check_outputs, writing
     from fmcc.scheme import REPLAY, require
     try:
