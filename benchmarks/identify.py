@@ -62,7 +62,7 @@ def run_case(spec, sets, truth, cutoff, draws: int, folder: Path) -> list[dict]:
     from fmcc.cli import main
     from fmcc.logs import read_log
     from fmcc.schemes import load
-    from fmcc.schemes.function_modes.identify import DEFAULT_CUTOFF_HZ, identification_json, identify
+    from fmcc.schemes.function_modes.identify import DEFAULT_CUTOFF_HZ, identify
     from fmcc.schemes.function_modes.pipeline import resolve_loaded
     import contextlib
     import io
@@ -88,7 +88,7 @@ def run_case(spec, sets, truth, cutoff, draws: int, folder: Path) -> list[dict]:
             rng = np.random.default_rng(seed)
             noisy = dataclasses.replace(log, q=log.q + rng.normal(0, noise, log.q.shape),
                                         current=log.current + rng.normal(0, 1, log.current.shape) * current_noise)
-            result = identification_json(identify(ir, [noisy], cutoff or DEFAULT_CUTOFF_HZ))
+            result = identify(ir, [noisy], cutoff or DEFAULT_CUTOFF_HZ)
             entries = {m["name"]: m for m in result["motors"]}
             if result["links"]:
                 entries["links"] = result["links"]

@@ -18,7 +18,7 @@ import pytest
 
 from fmcc.logs import read_log, write_csv
 from fmcc.schemes import load
-from fmcc.schemes.function_modes.identify import identification_json, identify
+from fmcc.schemes.function_modes.identify import identify
 from fmcc.schemes.function_modes.pipeline import resolve_loaded
 from fmcc.spec.yamledit import set_values
 
@@ -91,9 +91,9 @@ def draws(path: Path, spec: Path, count: int, position: float = 1e-5) -> list[di
     results = []
     for seed in range(count):
         rng = np.random.default_rng(seed)
-        results.append(identification_json(identify(ir, [dataclasses.replace(
+        results.append(identify(ir, [dataclasses.replace(
             log, q=log.q + rng.normal(0, position, log.q.shape),
-            current=log.current + rng.normal(0, 0.02, log.current.shape))])))
+            current=log.current + rng.normal(0, 0.02, log.current.shape))]))
     return results
 
 

@@ -65,8 +65,9 @@ def _scale(ir, jacobian: np.ndarray, peaks: np.ndarray, speeds: np.ndarray) -> t
     limits, to first order about the nominal configuration; and the limit
     that sets it. Each coordinate's peak is taken as reached together, a
     bound the multisines never quite reach."""
-    to_motors = np.abs(np.linalg.inv(jacobian))
-    to_virtual = np.abs(np.array(ir.vTr.tolist(), dtype=float) @ np.linalg.inv(jacobian))
+    inverse = np.linalg.inv(jacobian)
+    to_motors = np.abs(inverse)
+    to_virtual = np.abs(np.array(ir.vTr.tolist(), dtype=float) @ inverse)
     scale, by = 1.0, None
     for limit in ir.limits:
         if limit.kind == "virtual_position":

@@ -54,29 +54,12 @@ DELAY_RANGE = 3.0
 Z95 = 1.959963984540054
 
 
-@dataclass(frozen=True)
-class Estimate:
-    value: float
-    ci: tuple[float, float]
-
-
-@dataclass(frozen=True)
-class Identification:
-    motors: list[dict]          # name, inertia, inertia_ci, viscous, ...
-    links: dict | None          # link_mass_factor and gravity, with intervals
-    residual: float             # RMS of the fit's residual torque (N·m or N)
-    residual_relative: float    # against the RMS of the filtered torque
-    samples: int                # rows of the regressor after decimation
-    cutoff_hz: float
-    delay: float                # s: the currents act this late on the motion
-
-
 def _butterworth(cutoff_hz: float, sample_time: float):
     from scipy.signal import butter
     return butter(4, cutoff_hz * 2 * sample_time, output="sos")
 
 
-def _regressor(ir, regressor, q, dq, ddq) -> np.ndarray:
+def _regressor(regressor, q, dq, ddq) -> np.ndarray:
     """The samples × M × unknowns regressor of the module's model."""
     n, M = q.shape
     X = np.zeros((n, M, 3 * M + (2 if regressor is not None else 0)))
@@ -133,7 +116,7 @@ def _prepared(ir, regressor, log, cutoff_hz: float) -> _Prepared:
     q = sosfiltfilt(first, log.q, axis=0)
     dq = np.gradient(q, T, axis=0)
     ddq = np.gradient(dq, T, axis=0)
-    X = _regressor(ir, regressor, q, dq, ddq)
+    X = _regressor(regressor, q, dq, ddq)
     # q̇ and q̈ carry the first filter; the columns that are nonlinear in
     # them (sign(q̇) switches sharply where the motor turns) get it too, as
     # the torque the currents made does
@@ -173,8 +156,9 @@ def _newey_west(X: np.ndarray, residual: np.ndarray, groups: np.ndarray, lags: i
     return inverse @ S @ inverse
 
 
-def identify(ir, logs, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> Identification:
-    """The estimates of the logs (fmcc.logs.Log, read for this spec)."""
+def identify(ir, logs, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
+    """The estimates of the logs (fmcc.logs.Log, read for this spec), as
+    ``fmcc identify --json`` gives them (docs/logs.md)."""
     M = ir.M
     links = bool(ir.links)
     regressor = None
@@ -218,31 +202,20 @@ def identify(ir, logs, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> Identification:
     covariance[np.ix_(present, present)] = _newey_west(X[:, present], residual, group, lags)
     half = Z95 * np.sqrt(np.maximum(np.diag(covariance), 0))
 
-    def estimate(k: int) -> Estimate:
-        return Estimate(float(theta[k]), (float(theta[k] - half[k]), float(theta[k] + half[k])))
+    def estimated(key: str, k: int) -> dict:
+        """An estimate and its 95 % interval, as ``KEY`` and ``KEY_ci``."""
+        return {key: float(theta[k]), f"{key}_ci": [float(theta[k] - half[k]), float(theta[k] + half[k])]}
     motors = []
     for i, motor in enumerate(ir.motors):
         entry = {"name": motor.name}
         for key, k in (("inertia", i), ("viscous", M + i), ("coulomb", 2 * M + i)):
-            e = estimate(k)
-            entry[key], entry[f"{key}_ci"] = e.value, list(e.ci)
+            entry.update(estimated(key, k))
         entry["nominal"] = {"inertia": motor.inertia, "viscous": motor.viscous, "coulomb": motor.coulomb}
         motors.append(entry)
-    link_entry = None
-    if links:
-        factor, gravity = estimate(3 * M), estimate(3 * M + 1)
-        link_entry = {"link_mass_factor": factor.value, "link_mass_factor_ci": list(factor.ci),
-                      "gravity": gravity.value, "gravity_ci": list(gravity.ci)}
+    link_entry = {**estimated("link_mass_factor", 3 * M), **estimated("gravity", 3 * M + 1)} if links else None
     rms = float(np.sqrt(np.mean(residual ** 2)))
-    return Identification(motors, link_entry, rms, rms / float(np.sqrt(np.mean(y ** 2))), len(y), cutoff_hz,
-                          delay)
-
-
-def identification_json(result: Identification) -> dict:
-    """``fmcc identify --json``."""
-    return {"motors": result.motors, "links": result.links, "delay_s": result.delay, "residual": result.residual,
-            "residual_relative": result.residual_relative, "rows": result.samples,
-            "cutoff_hz": result.cutoff_hz}
+    return {"motors": motors, "links": link_entry, "delay_s": delay, "residual": rms,
+            "residual_relative": rms / float(np.sqrt(np.mean(y ** 2))), "rows": int(len(y)), "cutoff_hz": cutoff_hz}
 
 
 def identification_text(result: dict) -> str:

@@ -103,13 +103,10 @@ class FunctionModes(Scheme, Campaigns):
     def identify(self, loaded, log_paths, cutoff_hz: float | None) -> dict:
         """``fmcc identify --json``: the logs read for this spec, and the
         estimates (identify.py); the spec is only resolved, not analysed."""
-        from fmcc.logs import read_log
-        from fmcc.schemes.function_modes.identify import DEFAULT_CUTOFF_HZ, identification_json, identify
+        from fmcc.schemes.function_modes.identify import DEFAULT_CUTOFF_HZ, identify
         from fmcc.schemes.function_modes.pipeline import resolve_loaded
         ir = resolve_loaded(loaded)
-        logs = [read_log(path, list(ir.r_names), [r.name for r in ir.roles], ir.sample_time)
-                for path in log_paths]
-        return identification_json(identify(ir, logs, cutoff_hz or DEFAULT_CUTOFF_HZ))
+        return identify(ir, [_log_for(ir, path) for path in log_paths], cutoff_hz or DEFAULT_CUTOFF_HZ)
 
     def identified_spec(self, loaded, result: dict) -> tuple[str, list[str]]:
         """``fmcc identify --write``: the spec's text with the identified
@@ -124,7 +121,6 @@ class FunctionModes(Scheme, Campaigns):
         cached harness's step (engines/replay.py); the comparison (``--json``),
         its text, and the per-sample table of ``--csv``."""
         from fmcc.engine import cached_harness
-        from fmcc.logs import read_log
         from fmcc.schemes.function_modes.engines.c import entry_of
         from fmcc.schemes.function_modes.engines.replay import compared, replay_table, replay_text, run_replay
         from fmcc.schemes.function_modes.pipeline import resolve_loaded
@@ -132,7 +128,7 @@ class FunctionModes(Scheme, Campaigns):
             raise Refused("fmcc replay takes the references from the spec's scenario: the spec has no "
                           "simulation section")
         ir = resolve_loaded(loaded)
-        log = read_log(log_path, list(ir.r_names), [r.name for r in ir.roles], ir.sample_time)
+        log = _log_for(ir, log_path)
         harness, _ = cached_harness(loaded.path, loaded.overrides, lambda: entry_of(self.analyse(loaded)))
         replay = run_replay(harness, log)
         result = compared(ir, log, replay, tolerance)
@@ -205,3 +201,10 @@ def analyse(path: str | Path, overrides=(), depth: int = 2):
     """Load, resolve, derive and analyse one spec file of this scheme: its
     own entry point, which needs neither the registry nor the command line."""
     return SCHEME.analyse(load(path, overrides, lambda document: SCHEME), Options(depth=depth))
+
+
+def _log_for(ir, path):
+    """The log at ``path``, read and checked for this spec's motors, roles
+    and sample time (fmcc.logs)."""
+    from fmcc.logs import read_log
+    return read_log(path, list(ir.r_names), [r.name for r in ir.roles], ir.sample_time)

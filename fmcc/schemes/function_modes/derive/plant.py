@@ -84,7 +84,7 @@ def _angular_jacobian(ir: SystemIR, vTr: np.ndarray, link, env: dict) -> ca.SX:
 
 
 def link_dynamics(ir: SystemIR, q: ca.SX, dq: ca.SX, env: dict,
-                  link_factor=1.0, nominal: bool = False, rotors: bool = True,
+                  link_factor=1.0, nominal: bool = False,
                   gravity: float | None = None) -> tuple[ca.SX, ca.SX, ca.SX]:
     """M(q), the velocity terms h(q, q̇) and the potential V(q) of the motors
     and links, by Newton–Euler projected on the motors (the same equations as
@@ -102,17 +102,16 @@ def link_dynamics(ir: SystemIR, q: ca.SX, dq: ca.SX, env: dict,
     motors' nominal inertias J_n, the links as the spec gives them (without
     the plant's ``link_mass_factor``) and the controller's gravity
     (``observers.gravity``): a computed-torque baseline's model
-    (reference/baselines.py). ``rotors=False`` leaves diag(J) out and
-    ``gravity`` replaces the gravity constant: the links' own columns of an
-    identification's regressor (:func:`link_regressor`)."""
+    (reference/baselines.py). ``gravity`` replaces the gravity constant
+    (:func:`link_regressor`'s 1 m/s²)."""
     sim = ir.simulation
     M = ir.M
-    rotors_of = [m.inertia for m in ir.motors] if nominal else list(sim.plant_inertia)
+    rotors = [m.inertia for m in ir.motors] if nominal else list(sim.plant_inertia)
     link_factor = link_factor * (1.0 if nominal else sim.link_mass_factor)
     # the controller's gravity (its identified load's) for the model
     if gravity is None:
         gravity = ir.observers.gravity if nominal else sim.gravity
-    mass = ca.diag(ca.DM(rotors_of)) if rotors else ca.SX.zeros(M, M)
+    mass = ca.diag(ca.DM(rotors))
     bias, potential = ca.SX.zeros(M), ca.SX(0)
     vTr = np.array(ir.vTr.tolist(), dtype=float)
     for link in ir.links:
@@ -170,9 +169,10 @@ def link_regressor(ir: SystemIR) -> ca.Function:
     which ``fmcc identify`` estimates them (identify.py)."""
     q, dq, ddq = ca.SX.sym("q", ir.M), ca.SX.sym("dq", ir.M), ca.SX.sym("ddq", ir.M)
     env, _ = arm_coordinates(ir, q)
-    mass, bias, potential = link_dynamics(ir, q, dq, env, nominal=True, rotors=False, gravity=1.0)
+    mass, bias, potential = link_dynamics(ir, q, dq, env, nominal=True, gravity=1.0)
+    links = mass - ca.diag(ca.DM([m.inertia for m in ir.motors]))    # the nominal rotors taken out
     return ca.Function("link_regressor", [q, dq, ddq],
-                       [ca.mtimes(mass, ddq) + bias, ca.gradient(potential, q)])
+                       [ca.mtimes(links, ddq) + bias, ca.gradient(potential, q)])
 
 
 def surface_distance(surface, point: ca.SX) -> tuple[ca.SX, ca.SX]:

@@ -13,6 +13,18 @@ from fmcc.schemes.function_modes.plan.steps import latched_only_switch, plan_ste
 from fmcc.trajectory import Trajectory
 
 
+def displaced_functions(ir, role_of: np.ndarray, displaced_by: np.ndarray, limit: int) -> set[str]:
+    """The functions limit ``limit`` displaced anywhere in a run: the
+    function in each role slot it held, in the role of that sample
+    (``displaced_by``: samples × role slots, a limit's index or -1)."""
+    displaced = set()
+    for k in np.flatnonzero(np.any(displaced_by == limit, axis=1)):
+        role = ir.roles[role_of[k]]
+        for slot in np.flatnonzero(displaced_by[k] == limit):
+            displaced.add(ir.functions[role.functions[slot]].name)
+    return displaced
+
+
 def measure(ir, trajectory: Trajectory) -> dict:
     """Limit excursions, fallbacks seen, tracking errors and per-role figures
     of a trajectory of the spec ``ir`` (from either engine)."""
@@ -29,11 +41,7 @@ def measure(ir, trajectory: Trajectory) -> dict:
             values = np.gradient(motor_angles(ir, trajectory)[:, limit.target_index], t)
         beyond = np.maximum(values - limit.upper, limit.lower - values)
         active = np.any(displaced_by == limit.index, axis=1)
-        displaced = set()
-        for k in np.flatnonzero(active):
-            role = ir.roles[role_of[k]]
-            for slot in np.flatnonzero(displaced_by[k] == limit.index):
-                displaced.add(ir.functions[role.functions[slot]].name)
+        displaced = displaced_functions(ir, role_of, displaced_by, limit.index)
         # where the worst excursion was: its time, role and the function the
         # limit displaced there (None: none; the harness's "limit NAME held")
         worst = int(np.argmax(beyond))

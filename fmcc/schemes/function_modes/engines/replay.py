@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from fmcc.errors import EngineError
+from fmcc.schemes.function_modes.engines.measure import displaced_functions
 from fmcc.trajectory import read_trajectory
 
 
@@ -73,11 +74,7 @@ def compared(ir, log, replay: Replay, tolerance: float) -> dict:
     limits = []
     for limit in ir.limits:
         active = replay.active[:, limit.index] != 0
-        displaced = set()
-        for k in np.flatnonzero((replay.displaced_by == limit.index).any(axis=1)):
-            role = ir.roles[replay.role[k]]
-            for slot in np.flatnonzero(replay.displaced_by[k] == limit.index):
-                displaced.add(ir.functions[role.functions[slot]].name)
+        displaced = displaced_functions(ir, replay.role, replay.displaced_by, limit.index)
         limits.append({"name": limit.name, "active_samples": int(active.sum()),
                        "first_active_t": float(log.t[np.argmax(active)]) if active.any() else None,
                        "displaced": sorted(displaced)})
