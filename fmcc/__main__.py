@@ -2,25 +2,56 @@
 fmcc``: :func:`fmcc.cli.main`, with Ctrl-C at any moment one line and exit
 130. fmcc.cli catches it inside its ``main``; this catches it while fmcc.cli
 and what it imports load (NumPy, SciPy, CasADi: the first second of every
-command), which no handler in fmcc.cli can."""
+command), which no handler in fmcc.cli can.
 
+A Ctrl-C is remembered when it is pressed, not only when its
+KeyboardInterrupt reaches a handler, because on the way it can be lost:
+
+- in the import system's module-lock weakref callback, which cannot raise:
+  CPython prints ``Exception ignored … KeyboardInterrupt`` and goes on;
+- in a pybind11 module's initialisation (mujoco._specs, SciPy's), which
+  turns it into ``ImportError: initialization failed``, a traceback, or,
+  under a library's ``try: import … except ImportError:``, nothing at all
+  (the command then ran to its end).
+
+After a press, every later import raises KeyboardInterrupt again (the
+finder below), so a lost one comes back at the next import; any exception
+after a press is the interrupt's; and a command that returns after one
+still ends with the one line and 130."""
+
+import signal
 import sys
 
-#: a Ctrl-C that CPython could not raise: it landed in a callback that
-#: cannot raise (the import system's module-lock weakref callback, while a
-#: module loads), and CPython would print ``Exception ignored … KeyboardInterrupt``
-#: and go on as if no key were pressed
-_SWALLOWED: list[bool] = []
+#: True once Ctrl-C was pressed
+_PRESSED: list[bool] = []
 
 
-def _keep_swallowed_interrupts(unraisable) -> None:
+def _on_sigint(signum, frame) -> None:
+    _PRESSED.append(True)
+    raise KeyboardInterrupt
+
+
+class _InterruptAtImport:
+    """A meta-path finder that finds nothing, and raises KeyboardInterrupt
+    once Ctrl-C was pressed: an interrupt a library lost comes back at the
+    next import."""
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if _PRESSED:
+            raise KeyboardInterrupt
+        return None
+
+
+def _keep_quiet_on_lost_interrupts(unraisable) -> None:
     if isinstance(unraisable.exc_value, KeyboardInterrupt):
-        _SWALLOWED.append(True)
-        return
+        return        # remembered in _PRESSED by the handler that raised it
     sys.__unraisablehook__(unraisable)
 
 
-sys.unraisablehook = _keep_swallowed_interrupts
+signal.signal(signal.SIGINT, _on_sigint)
+sys.meta_path.insert(0, _InterruptAtImport)
+sys.unraisablehook = _keep_quiet_on_lost_interrupts
 
 
 def main() -> int:
@@ -28,17 +59,15 @@ def main() -> int:
     debug = "--debug" in sys.argv[1:]
     try:
         from fmcc.cli import main as run
-        if _SWALLOWED:
-            raise KeyboardInterrupt   # pressed while fmcc.cli loaded
         code = run()
         _quiet_exit(debug)
-        if _SWALLOWED:
-            raise KeyboardInterrupt   # pressed while the command imported a library
-    except KeyboardInterrupt:
-        if debug:
+        if _PRESSED and code != fmcc.INTERRUPTED:
+            raise KeyboardInterrupt   # pressed, and lost on the way
+    except BaseException as exc:
+        if debug or not (isinstance(exc, KeyboardInterrupt) or _PRESSED):
             raise
-        code = fmcc.interrupted(sys.argv[1:])
         _quiet_exit(debug)
+        code = fmcc.interrupted(sys.argv[1:])
     return code
 
 
@@ -47,10 +76,12 @@ def _quiet_exit(debug: bool) -> None:
     shuts down (joining threads, atexit handlers) would print ``Exception
     ignored … KeyboardInterrupt``, and a library's warnings at exit (an
     unclosed resource) come after fmcc's last line; neither may change
-    what the command said."""
-    import signal
+    what the command said. Nor may an import at exit raise the interrupt
+    again."""
     import warnings
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if _InterruptAtImport in sys.meta_path:
+        sys.meta_path.remove(_InterruptAtImport)
     if not debug:
         warnings.simplefilter("ignore")
 

@@ -231,6 +231,49 @@ def test_ctrl_c_under_python_m_fmcc_is_the_same(tmp_path):
         assert done.stderr == "fmcc check: interrupted\n", done
 
 
+#: a command that presses Ctrl-C (SIGINT to itself) inside code that loses
+#: the interrupt, as libraries were seen to under load; then {after}
+LOSING_COMMAND = """
+import os, signal, sys
+import fmcc.__main__ as entry
+import fmcc.cli
+
+def lost(args):
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(10_000_000):       # the handler runs within a few bytecodes
+            pass
+    except KeyboardInterrupt:
+        pass
+    {after}
+    return 0
+
+fmcc.cli.COMMANDS["check"] = lost
+sys.argv = ["fmcc", "check", "spec.yaml"]
+sys.exit(entry.main())
+"""
+
+
+@pytest.mark.parametrize("after", [
+    # a pybind11 module's init turns it into ImportError, and a library's
+    # `try: import … except ImportError` drops it; the command imports on
+    "import xml.dom.minidom",
+    # the same, and the command runs to its end without another import
+    "print('verdict')",
+    # CasADi's DM.__array__: "SystemError: … returned a result with an
+    # exception set", raised where the interrupt landed
+    "raise SystemError('returned a result with an exception set')",
+])
+def test_an_interrupt_a_library_loses_is_still_one_line_and_130(after):
+    """Before: the command ran to its end (exit 0 or 1, its verdicts), or a
+    SystemError or "ImportError: initialization failed" traceback; seen in
+    4 of 60 interrupts of check and simulate under load."""
+    script = LOSING_COMMAND.format(after=after)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert done.returncode in (130, -signal.SIGINT), done
+    assert done.stderr == "fmcc check: interrupted\n", done.stderr
+
+
 def test_ctrl_c_inside_main_is_130_in_process(monkeypatch):
     """``fmcc.cli.main`` itself (the tests' and an embedding program's way
     in): an interrupt in any command is its line and 130."""
