@@ -1721,9 +1721,11 @@ static int run_replay(const char *in_path, const char *out_path)
     while (fread(row, sizeof(double), 2 + M, in) == 2 + M) {
         int role = (int)row[1];
         if (role < 0 || role >= CTL_ROLES || row[1] != role) {
+            /* said once: the file itself was read, so no "cannot read" after it */
             fprintf(stderr, "sample %ld: role %g out of range\n", k, row[1]);
-            failed = 1;
-            break;
+            fclose(in);
+            (void)fmcc_trajectory_close(trajectory);
+            return 2;
         }
         if (k == 0) {
             ctl_init(&state, role);
@@ -1751,7 +1753,7 @@ static int run_replay(const char *in_path, const char *out_path)
         fmcc_trajectory_row(trajectory, result, c);
         ++k;
     }
-    failed |= ferror(in) != 0;
+    failed = ferror(in) != 0;
     fclose(in);
     if (fmcc_trajectory_close(trajectory) != 0 || failed) {
         fprintf(stderr, failed ? "cannot read %s\n" : "cannot write %s\n", failed ? in_path : out_path);
