@@ -150,3 +150,27 @@ def test_a_figures_window_outside_the_scenario_is_refused(tmp_path, old, new, pa
 def test_a_spec_without_a_declaration_has_no_bilateral_figures():
     done = run_in_process("simulate", ROOT / "specs" / "two_robot_1d.yaml", "--json")
     assert "bilateral" not in json.loads(done.stdout)
+
+
+HAND = "      - {name: hand, mode: x_m, rest: 0.0, stiffness: 300.0, damping: 20.0, one_sided: false}\n"
+WALL = "      - {name: wall, mode: -x_s, rest: -0.01, stiffness: 2000.0, damping: 5.0}\n"
+
+
+@pytest.mark.parametrize("K_f, hand, code, words", [
+    # a pure force loop (no K_v) leaves the common mode free: unstable there
+    (5.0, "", 1, "is unstable in free space (|z| = 1)"),
+    (5.0, HAND.replace("one_sided: false", "one_sided: true"), 1, "is unstable in free space (|z| = 1)"),
+    # an operator's hand on the master (a two-sided spring) holds it there
+    (3.5, HAND, 0, ""),
+    # the hand's 300 N/m on x_m is 75 on the common mode x_m + x_s (rows (1, -1), (1, 1))
+    (20.0, HAND, 1, "in free space (held by the two-sided springs' stiffness 75 on the mode)"),
+])
+def test_a_two_sided_spring_holds_a_force_mode_in_free_space(tmp_path, K_f, hand, code, words):
+    """An operator's hand (issue 31) is part of free space: the per-mode
+    analysis of a force loop without velocity feedback was refused as
+    unstable in free space whatever held the mode."""
+    spec = _variant(tmp_path, "{gains: {bandwidth_hz: 5.0, damping: 0.7}}", f"{{gains: {{K_f: {K_f}}}}}")
+    spec.write_text(spec.read_text().replace(WALL, WALL + hand))
+    done = run_in_process("check", spec)
+    assert done.returncode == code, done.stderr
+    assert words in done.stderr, done.stderr

@@ -350,12 +350,15 @@ class ModeReport:
     force_gain: float = 1.0
     #: the contact's damping on the mode, with ``stiffness`` (N s/m or N m s/rad)
     contact_damping: float = 0.0
+    #: what holds the mode in free space, no contact touching: the plant's
+    #: two-sided springs (an operator's hand) projected on it, (k, b)
+    held: tuple[float, float] = (0.0, 0.0)
 
     def situations_with(self, ir, gains: dict | None = None, sample_time: float | None = None):
         """The mode's situations (:func:`situations_of`) with other gains or
         another sample time."""
         return situations_of(ir, self.kind, self.gains if gains is None else gains, self.inertia,
-                             self.stiffness, sample_time, self.force_gain, self.contact_damping)
+                             self.stiffness, sample_time, self.force_gain, self.contact_damping, self.held)
 
     @property
     def ok(self) -> bool:
@@ -401,13 +404,16 @@ def _loop(ir, T, kind, law, inertia, stiffness, force_gain=1.0, contact_damping=
 
 
 def situations_of(ir, kind, gains, inertia, stiffness, sample_time=None,
-                  force_gain: float = 1.0, contact_damping: float = 0.0) -> dict[str, Stability]:
-    """Free space always; in contact too where the law feeds force back
-    (k_f ≠ 0) and a contact stiffness is known (with its ``contact_damping``).
-    ``force_gain``: c of the module docstring."""
+                  force_gain: float = 1.0, contact_damping: float = 0.0,
+                  held: tuple[float, float] = (0.0, 0.0)) -> dict[str, Stability]:
+    """Free space always, held by the two-sided springs' ``held`` (k, b)
+    (an operator's hand on a master: a force loop without velocity feedback
+    leaves the mode free, and the hand holds it); in contact too where the
+    law feeds force back (k_f ≠ 0) and a contact stiffness is known (with
+    its ``contact_damping``). ``force_gain``: c of the module docstring."""
     T = ir.sample_time if sample_time is None else sample_time
     law = _law(kind, gains)
-    result = {"free": analyse_loop(_loop(ir, T, kind, law, inertia, 0.0, force_gain))}
+    result = {"free": analyse_loop(_loop(ir, T, kind, law, inertia, held[0], force_gain, held[1]))}
     if law[2] and stiffness:
         result["contact"] = analyse_loop(_loop(ir, T, kind, law, inertia, stiffness, force_gain, contact_damping))
     return result
@@ -434,9 +440,9 @@ def mode_responses(ir, report: ModeReport, points: int = 600) -> list[ModeRespon
     omega = _grid(T, points)
     found = []
     for situation in report.situations:
-        stiffness = (report.stiffness or 0.0) if situation == "contact" else 0.0
-        loop = _loop(ir, T, report.kind, law, report.inertia, stiffness, report.force_gain,
-                     report.contact_damping)
+        stiffness, damping = ((report.stiffness or 0.0, report.contact_damping) if situation == "contact"
+                              else report.held)
+        loop = _loop(ir, T, report.kind, law, report.inertia, stiffness, report.force_gain, damping)
         L = -siso_response(*loop.open_loop(), T, omega)
         S = 1.0 / (1.0 - siso_response(*loop.input_loop(), T, omega))
         found.append(ModeResponse(situation, omega, L, S))
@@ -504,8 +510,9 @@ def role_mode_reports(ir, tuning, role, rows: np.ndarray, environment, memo: dic
     try:
         inertias = mode_inertias(rows, J)
         contacts = mode_contacts(ir, rows, environment)
+        holds = mode_holds(ir, rows, environment)
     except np.linalg.LinAlgError:    # a singular role fails eq. 9 before this
-        inertias, contacts = None, [(None, 0.0)] * len(rows)
+        inertias, contacts, holds = None, [(None, 0.0)] * len(rows), [(0.0, 0.0)] * len(rows)
     fed_back = force_gains(ir, role)
     reports = []
     for slot, f in enumerate(role.functions):
@@ -513,17 +520,21 @@ def role_mode_reports(ir, tuning, role, rows: np.ndarray, environment, memo: dic
         gains = tuning.of(f)
         row = rows[slot]
         m = float(inertias[slot]) if inertias is not None else 1.0 / float(row @ (row / J))
-        k, b = contacts[slot] if _law(function.kind, gains)[2] else (None, 0.0)
+        # contact and hand are the environment a force loop feeds back; a
+        # position loop's DOB takes them for a disturbance (as before)
+        fed = bool(_law(function.kind, gains)[2])
+        k, b = contacts[slot] if fed else (None, 0.0)
+        held = holds[slot] if fed else (0.0, 0.0)
         c = float(fed_back[slot])
-        key = (f, *(None if v is None else float(f"{v:.6g}") for v in (m, k, b)))
+        key = (f, *(None if v is None else float(f"{v:.6g}") for v in (m, k, b, *held)))
         if memo is not None and key in memo:
             found = memo[key]
         else:
-            found = situations_of(ir, function.kind, gains, m, k, force_gain=c, contact_damping=b)
+            found = situations_of(ir, function.kind, gains, m, k, force_gain=c, contact_damping=b, held=held)
             if memo is not None:
                 memo[key] = found
         reports.append(ModeReport(role.name, function.name, function.kind, function.path + ("gains",),
-                                  gains, m, k, found, failing(found, ir), c, b))
+                                  gains, m, k, found, failing(found, ir), c, b, held))
     return reports
 
 
@@ -610,6 +621,20 @@ def mode_contacts(ir, rows: np.ndarray, environment) -> list[tuple[float | None,
     return found
 
 
+def mode_holds(ir, rows: np.ndarray, environment) -> list[tuple[float, float]]:
+    """(k, b) of the plant's two-sided springs (an operator's hand) projected
+    on each of a role's modes: what holds the mode in free space. (0, 0)
+    without a plant, under ``numerics.contact_stiffness``, or where the
+    projection is rounding (:data:`STIFFNESS_ROUNDING` of the largest)."""
+    if environment is None or ir.contact_stiffness is not None:
+        return [(0.0, 0.0)] * len(rows)
+    stiffnesses = mode_diagonal(rows, environment.held_stiffness)
+    dampings = mode_diagonal(rows, environment.held_damping)
+    scale = float(np.max(np.abs(mode_diagonal(rows, environment.stiffness)))) if len(rows) else 0.0
+    return [(float(k), max(float(b), 0.0)) if k > STIFFNESS_ROUNDING * scale else (0.0, 0.0)
+            for k, b in zip(stiffnesses, dampings)]
+
+
 #: a mode's projected stiffness at most this fraction of the largest any
 #: mode of the role sees is rounding, not a contact: a mode the environment
 #: does not touch gets 1e-13..1e-30 of a 1e3 N/m wall from the projection's
@@ -663,8 +688,9 @@ def largest_sample_time(ir, report: ModeReport) -> float | None:
 
 
 def _shortfall(ir, situation: str, s: Stability, report: ModeReport) -> str:
-    where = "in free space" if situation == "free" else \
-        f"in contact (stiffness {report.stiffness:.4g} on the mode)"
+    where = ("in free space" if situation == "free" and not report.held[0] else
+             f"in free space (held by the two-sided springs' stiffness {report.held[0]:.4g} on the mode)"
+             if situation == "free" else f"in contact (stiffness {report.stiffness:.4g} on the mode)")
     if not s.stable:
         return f"is unstable {where} (|z| = {abs(s.poles[0]):.6g})"
     if s.gain_margin_db is not None and s.gain_margin_db < ir.min_gain_margin_db:
@@ -740,18 +766,18 @@ def stability_boundary(ir, reports: tuple[ModeReport, ...], margins: bool = Fals
     spec's until one does, then bisection; None when none does up to
     ``limit`` seconds, or the spec's already does. The sweep test
     (tests/function_modes/test_stability_sweep.py) simulates either side."""
-    loops = {(r.kind, tuple(sorted(r.gains.items())), r.inertia, r.stiffness, r.force_gain, r.contact_damping)
-             for r in reports}
+    loops = {(r.kind, tuple(sorted(r.gains.items())), r.inertia, r.stiffness, r.force_gain, r.contact_damping,
+              r.held) for r in reports}
 
     def holds(T: float) -> bool:
-        for kind, gains, m, k, c, b in loops:
+        for kind, gains, m, k, c, b, held in loops:
             if margins:
-                if not meets(situations_of(ir, kind, dict(gains), m, k, T, c, b), ir):
+                if not meets(situations_of(ir, kind, dict(gains), m, k, T, c, b, held), ir):
                     return False
                 continue
             law = _law(kind, dict(gains))
-            situations = (0.0, k) if law[2] and k else (0.0,)
-            if not all(is_stable(_loop(ir, T, kind, law, m, s, c, b)) for s in situations):
+            situations = (held, (k, b)) if law[2] and k else (held,)
+            if not all(is_stable(_loop(ir, T, kind, law, m, s, c, d)) for s, d in situations):
                 return False
         return True
     return first_failing(holds, ir.sample_time, limit, 40 if not margins else 20)

@@ -440,9 +440,12 @@ def plant_truth(ir: SystemIR) -> ca.Function | None:
 @dataclass(frozen=True)
 class Environment:
     """The plant's environment in motor space at one configuration:
-    δτ_env = −K δq − D δq̇."""
+    δτ_env = −K δq − D δq̇, and the part of it that holds with no contact
+    touching: the two-sided springs (an operator's hand, a tether)."""
     stiffness: np.ndarray     # K
     damping: np.ndarray       # D
+    held_stiffness: np.ndarray    # K of the two-sided springs only
+    held_damping: np.ndarray      # D of the two-sided springs only
 
 
 def environment(ir: SystemIR, q_r) -> Environment | None:
@@ -467,23 +470,26 @@ def environment_function(ir: SystemIR):
     q = ca.SX.sym("q", M)
     env, x_a = arm_coordinates(ir, q)
     K, D = ca.SX.zeros(M, M), ca.SX.zeros(M, M)
+    K_held, D_held = ca.SX.zeros(M, M), ca.SX.zeros(M, M)
 
-    def add(element, row):
-        nonlocal K, D
+    def add(element, row, held=False):
+        nonlocal K, D, K_held, D_held
         outer = ca.mtimes(row.T, row)
         K += element.stiffness * outer
         D += element.damping * outer
+        if held:
+            K_held += element.stiffness * outer
+            D_held += element.damping * outer
     for spring in sim.springs:
-        add(spring, ca.jacobian(ca.dot(ca.DM([float(v) for v in spring.mode]), x_a), q))
+        add(spring, ca.jacobian(ca.dot(ca.DM([float(v) for v in spring.mode]), x_a), q), not spring.one_sided)
     for contact in sim.contacts:
         add(contact, ca.jacobian(_vector(contact.point, env), q))
     for surface, _, nodes in surface_pairs(sim):   # along the normal only
         point = _vector(nodes, env)
         _, normal = surface_distance(surface, point)
         add(surface, ca.mtimes(normal.T, ca.jacobian(point, q)))
-    both = ca.Function("environment", [q], [K, D])
+    every = ca.Function("environment", [q], [K, D, K_held, D_held])
 
     def at(q_r) -> Environment:
-        K_value, D_value = both(np.asarray(q_r, dtype=float))
-        return Environment(np.array(K_value, dtype=float), np.array(D_value, dtype=float))
+        return Environment(*(np.array(value, dtype=float) for value in every(np.asarray(q_r, dtype=float))))
     return at
