@@ -10,6 +10,9 @@
  *   ./harness --scenario      the scenario and its checks only
  *   ./harness --trajectory FILE  the scenario, writing its trajectory for
  *                             fmcc simulate (docs/trajectory-format.md)
+ *   ./harness --log FILE      the scenario, writing it as a CSV log
+ *                             (docs/logs.md): what a robot records, the
+ *                             measured positions and the commanded currents
  *   ./harness --vectors       read controller states and inputs on stdin, write
  *                             outputs and next states (back-to-back tests)
  *   ./harness --bench [N]     time N controller steps on recorded states
@@ -1148,6 +1151,39 @@ static void report_force_check(tally *t, int i, real estimate, real plant, const
     report(t, passed, check_name[i], detail);
 }
 
+/* --log FILE: the scenario's log, a row per sample (write_log_row) */
+static FILE *log_file = NULL;
+
+/* The log's header, t, role, q_NAME..., I_NAME...: the motors' names are
+ * the trajectory's current:NAME columns (docs/trajectory-format.md). */
+static void write_log_header(FILE *log)
+{
+    const char *prefix[2] = {"q_", "I_"};
+    int i, p;
+    fputs("t,role", log);
+    for (p = 0; p < 2; ++p) {
+        for (i = 0; i < M; ++i) {
+            fprintf(log, ",%s%s", prefix[p], trajectory_columns[3 + PLANT + i] + strlen("current:"));
+        }
+    }
+    fputc('\n', log);
+}
+
+/* One sample, every value at 17 significant digits as fmcc simulate --log
+ * writes it (each double reads back as itself): the same bytes. */
+static void write_log_row(FILE *log, double time, int role, const real *q_r, const real *current)
+{
+    int i;
+    fprintf(log, "%.17g,%d", time, role);
+    for (i = 0; i < M; ++i) {
+        fprintf(log, ",%.17g", (double)q_r[i]);
+    }
+    for (i = 0; i < M; ++i) {
+        fprintf(log, ",%.17g", (double)current[i]);
+    }
+    fputc('\n', log);
+}
+
 static void run_closed_loop(FILE *trajectory, tally *t)
 {
     static ctl_state state;
@@ -1263,6 +1299,9 @@ static void run_closed_loop(FILE *trajectory, tally *t)
                     watch_contacts(&lost[i], i, touching, time);
                 }
             }
+        }
+        if (log_file) {
+            write_log_row(log_file, time, state.role, input.q_r, out.current);
         }
         if (trajectory) {
             double row[COLUMNS];
@@ -1652,6 +1691,7 @@ static const char usage_text[] =
     "  --scenario          the scenario and its checks only\n"
     "  --drives            only the limit drives: each limit into its bound in every role\n"
     "  --trajectory FILE   the scenario, writing its trajectory to FILE\n"
+    "  --log FILE          the scenario, writing its log (measured q_r, currents) to FILE\n"
     "  --sample FILE|- ... the scenario under one sample's perturbations (fmcc verify)\n"
     "  --replay IN OUT     the controller alone on a log's samples (fmcc replay)\n"
     "  --singular [FILE]   drive into the singular set of fTr (a build with the limits\n"
@@ -1770,7 +1810,7 @@ static int usage_ok(int argc, char **argv)
         const char *name;
         int least, most;   /* arguments after the option */
     } options[] = {{"--scenario", 0, 0}, {"--drives", 0, 0}, {"--vectors", 0, 0}, {"--singular", 0, 1},
-                   {"--repeat", 1, 1}, {"--bench", 0, 1}, {"--trajectory", 1, 1}, {"--sample", 1, 1 << 20},
+                   {"--repeat", 1, 1}, {"--bench", 0, 1}, {"--trajectory", 1, 1}, {"--log", 1, 1}, {"--sample", 1, 1 << 20},
                    {"--replay", 2, 2}};
     size_t i;
     if (argc < 2) {
@@ -1850,6 +1890,21 @@ int main(int argc, char **argv)
             fprintf(stderr, "cannot write %s\n", argv[2]);
             return 2;
         }
+        return summary(&t);
+    }
+    if (argc >= 3 && strcmp(argv[1], "--log") == 0) {
+        log_file = fopen(argv[2], "w");
+        if (!log_file) {
+            fprintf(stderr, "cannot write %s\n", argv[2]);
+            return 2;
+        }
+        write_log_header(log_file);
+        run_closed_loop(NULL, &t);
+        if (ferror(log_file) | fclose(log_file)) {
+            fprintf(stderr, "cannot write %s\n", argv[2]);
+            return 2;
+        }
+        log_file = NULL;
         return summary(&t);
     }
     run_closed_loop(NULL, &t);

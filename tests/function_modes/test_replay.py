@@ -52,6 +52,23 @@ def test_a_harness_log_replays_bit_for_bit(logs, suffix):
     assert limit["name"] == "B_position" and limit["active_samples"] > 0 and limit["displaced"] == ["move"]
 
 
+def test_the_harness_writes_the_same_log_itself(built, logs, tmp_path):
+    """``./harness --log FILE``: the log a robot's controller would record
+    (measured positions, commanded currents) written by the generated
+    harness, byte for byte the one ``fmcc simulate --log`` converts from
+    its trajectory."""
+    import subprocess
+    _, directory = built("two_robot_1d")
+    log = tmp_path / "harness.csv"
+    done = subprocess.run([str(directory / "harness"), "--log", str(log)], capture_output=True, text=True,
+                          cwd=directory, timeout=120)
+    assert done.returncode == 0 and done.stdout.rstrip().endswith(" passed, 0 failed"), done.stdout + done.stderr
+    assert log.read_bytes() == logs["csv"].read_bytes()
+    unwritable = subprocess.run([str(directory / "harness"), "--log", str(tmp_path / "no" / "such.csv")],
+                                capture_output=True, text=True, cwd=directory, timeout=120)
+    assert (unwritable.returncode, unwritable.stderr) == (2, f"cannot write {tmp_path / 'no' / 'such.csv'}\n")
+
+
 @pytest.mark.parametrize("column, change", [("I_A", 1e-9), ("q_B", 1e-7)])
 def test_one_edited_sample_is_reported_at_its_line(logs, tmp_path, column, change):
     """A current edited: that sample alone differs. A position edited: the
