@@ -183,11 +183,14 @@ def _simulate(args) -> int:
         # is made of the file's bytes, where it is, the overrides and what
         # fmcc and the compiler are; the bytes are read once, for the loader too)
         from fmcc.engine import run_cached
-        run = run_cached(args.spec, args.set)
+        from fmcc.schemes import scheme_named
+        run = run_cached(args.spec, args.set,
+                         before_run=lambda plan: _require_log(args, scheme_named(plan.scheme)))
     if run is not None:
         return _print_run(args, [run])
     loaded = _load(args)
     scheme = loaded.scheme
+    _require_log(args, scheme)
     args.reads = [args.spec, *scheme.sources(loaded)]
     check_outputs([("--csv", args.csv, "csv"), ("--log", args.log, "log"), ("--plot", args.plot, "plot"),
                    ("--frames", args.frames, "frames")], args.reads)
@@ -205,6 +208,14 @@ def _simulate(args) -> int:
     engines = ("c", "reference") if args.engine == "both" else (args.engine,)
     return _print_run(args, [scheme.simulate(loaded, plant=args.plant, engine=engine, frames=args.frames,
                                              drives=args.drives) for engine in engines])
+
+
+def _require_log(args, scheme) -> None:
+    """``--log`` where the scheme's runs have no log (virtual arms): refused
+    before the run, not after it."""
+    if args.log:
+        from fmcc.scheme import LOG, require
+        require(scheme, LOG, "fmcc simulate --log")
 
 
 def _print_run(args, runs) -> int:

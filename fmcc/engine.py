@@ -550,15 +550,19 @@ def recorded_run(spec_path: str | Path, overrides,
 
 
 def run_cached(spec_path: str | Path, overrides=(),
-               compile_entry: Callable[[], tuple[dict[str, str], FigurePlan]] | None = None):
+               compile_entry: Callable[[], tuple[dict[str, str], FigurePlan]] | None = None,
+               before_run: Callable[[FigurePlan], None] | None = None):
     """The :class:`~fmcc.scheme.SimulationRun` of the spec's generated C:
     None on a miss when ``compile_entry`` is None (the caller then loads the
-    spec and calls again with it)."""
+    spec and calls again with it). On a hit, ``before_run(plan)`` may refuse
+    the run (its scheme lacks what the command asks) before it starts."""
     if compile_entry is None:
         found = cached_entry(spec_path, overrides)
         if found is None:
             return None
         harness, plan = found
+        if before_run is not None:
+            before_run(plan)
         recorded, _ = run_trajectory(harness, plan.samples, plan.description)
     else:
         plan, recorded = recorded_run(spec_path, overrides, compile_entry)

@@ -55,6 +55,8 @@ IDENTIFY = "identify"
 EXCITE = "excite"
 #: ``fmcc replay``: a log through the generated step (the scheme's ``replay_log``)
 REPLAY = "replay"
+#: ``fmcc simulate --log``: the run as a log of its motors' positions and currents
+LOG = "log"
 
 
 class Scheme(ABC):

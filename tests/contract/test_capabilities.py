@@ -32,3 +32,18 @@ def test_a_capability_a_scheme_lacks_is_refused_before_it_starts(tmp_path):
         "fmcc verify: error: fmcc verify is not offered by the virtual_arms scheme (its optional "
         "capabilities: none)"]
     assert not results.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_a_log_of_a_virtual_arm_run_is_refused_before_the_run_even_when_cached(tmp_path, monkeypatch):
+    """Before: a cached run (no spec loaded) ran the harness, then refused."""
+    import fmcc.engine
+    from conftest import run_in_process
+    spec, log = ROOT / "specs" / "planar3_fig3a.yaml", tmp_path / "run.csv"
+    assert run_in_process("simulate", spec).returncode == 0       # the entry in the cache
+    ran = []
+    original = fmcc.engine.run_trajectory
+    monkeypatch.setattr(fmcc.engine, "run_trajectory", lambda *a, **k: ran.append(a) or original(*a, **k))
+    done = run_in_process("simulate", spec, "--log", log)
+    assert (done.returncode, done.stderr) == (2, "fmcc simulate: error: fmcc simulate --log is not offered by "
+                                                 "the virtual_arms scheme (its optional capabilities: none)\n")
+    assert not ran and not log.exists()

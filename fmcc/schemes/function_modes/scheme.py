@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from fmcc.scheme import EXCITE, IDENTIFY, REPLAY, VERIFY, Campaigns, Options, Refused, Scheme, SimulationRun
+from fmcc.scheme import EXCITE, IDENTIFY, LOG, REPLAY, VERIFY, Campaigns, Options, Refused, Scheme, SimulationRun
 from fmcc.schemes.function_modes.spec import Spec
 from fmcc.spec.load import load
 
@@ -14,7 +14,7 @@ from fmcc.spec.load import load
 class FunctionModes(Scheme, Campaigns):
     name = "function_modes"
     spec_model = Spec
-    capabilities = frozenset({VERIFY, IDENTIFY, EXCITE, REPLAY})
+    capabilities = frozenset({VERIFY, IDENTIFY, EXCITE, REPLAY, LOG})
 
     def expand(self, spec, document):
         from fmcc.schemes.function_modes.resolve.bilateral import expand
