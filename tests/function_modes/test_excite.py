@@ -69,12 +69,18 @@ def test_a_bad_option_is_one_line_and_writes_nothing(tmp_path, argv, words):
 
 @pytest.mark.slow
 def test_grasp18s_plan_keeps_off_its_limits_and_identifies_its_rotors_and_links(tmp_path):
-    """Its eighteen coordinates scaled together to 40 % of the room its
-    joints' limits leave; the rotors (x1.3), the links (x1.1) and their
+    """Its coordinates scaled each as far as 40 % of the room its joints'
+    limits leave needs; the rotors (x1.3), the links (x1.1) and their
     gravity found, and the plant integrator's half substep as the delay."""
     plan, log = tmp_path / "plan.yaml", tmp_path / "plan.csv"
     assert run("excite", GRASP18, "-o", plan)[0] == 0
-    assert "every peak scaled by" in plan.read_text()
+    # d and z, which the shoulders' limits bound, scaled to 40 % of their
+    # room; the others keep the peak asked (0.05): one common factor cut them too
+    notes = [line for line in plan.read_text().splitlines() if line.startswith("#   ")]
+    assert len(notes) == 18
+    for note in notes:
+        bounded = note.lstrip("# ").startswith(("d_", "z_"))
+        assert ("for limit shoulder_q2_" in note) == bounded and ("peak 0.05," in note) != bounded, note
     code, out, _ = run("simulate", plan, "--log", log, "--json")
     figures = json.loads(out)
     assert code == 0 and not any(limit["engaged"] for limit in figures["limits"])

@@ -11,9 +11,10 @@ value at the nominal configuration: its own tones (the band's harmonics of
 estimates are not confounded), each of equal velocity amplitude, scaled so
 that the coordinate's excursion peaks at ``amplitude``, faded in over the
 first second. A coordinate that one of the spec's ``arm_position`` limits
-bounds keeps to 40 % of its room to the nearer bound. The spec's limits stay
-in the plan: should a motion go further, they take over as they would in
-any role.
+bounds keeps to 40 % of its room to the nearer bound, and each coordinate's
+multisine is scaled down as far as its joints' and motors' limits need
+(:func:`_scales`, per coordinate). The spec's limits stay in the plan:
+should a motion go further, they take over as they would in any role.
 
 Compiled (``fmcc compile PLAN``), its harness runs the excitation on fmcc's
 plant; on the robot the generated controller runs the role ``excite`` with
@@ -59,28 +60,55 @@ def _room(value: float, lower: float, upper: float, what: str) -> float:
     return room
 
 
-def _scale(ir, jacobian: np.ndarray, peaks: np.ndarray, speeds: np.ndarray) -> tuple[float, str | None]:
-    """The factor on every multisine that keeps the joints' (virtual_position)
-    excursions and the motors' (motor_velocity) speeds within ROOM of their
-    limits, to first order about the nominal configuration; and the limit
-    that sets it. Each coordinate's peak is taken as reached together, a
-    bound the multisines never quite reach."""
+def _constraints(ir, jacobian: np.ndarray, peaks: np.ndarray, speeds: np.ndarray):
+    """(a, b, name) per joint (virtual_position) and motor speed
+    (motor_velocity) limit, to first order about the nominal configuration:
+    with each coordinate i's multisine scaled by s_i, the limit's excursion
+    reaches at most a·s and is to stay within b, ROOM of its room. Each
+    coordinate's peak is taken as reached together, a bound the multisines
+    never quite reach."""
     inverse = np.linalg.inv(jacobian)
     to_motors = np.abs(inverse)
     to_virtual = np.abs(np.array(ir.vTr.tolist(), dtype=float) @ inverse)
-    scale, by = 1.0, None
+    found = []
     for limit in ir.limits:
         if limit.kind == "virtual_position":
             room = _room(ir.nominal_q_v[limit.target_index], limit.lower, limit.upper, f"'{limit.target}'")
-            reach = to_virtual[limit.target_index] @ peaks
+            a = to_virtual[limit.target_index] * peaks
         elif limit.kind == "motor_velocity":
             room = _room(0.0, limit.lower, limit.upper, f"the speed of '{limit.target}'")
-            reach = to_motors[limit.target_index] @ speeds
+            a = to_motors[limit.target_index] * speeds
         else:
             continue
-        if reach > 0 and ROOM * room / reach < scale:
-            scale, by = ROOM * room / reach, limit.name
-    return scale, by
+        a = np.where(a > 1e-12 * max(float(np.max(a)), 0.0), a, 0.0)   # rounding of the inverse is no reach
+        found.append((a, ROOM * room, limit.name))
+    return found
+
+
+def _scales(ir, jacobian: np.ndarray, peaks: np.ndarray, speeds: np.ndarray) -> tuple[np.ndarray, list]:
+    """Each coordinate's factor on its multisine, at most 1, and the limit
+    that sets it (None: its own peak): progressive filling, the max-min fair
+    choice (Bertsekas and Gallager, Data Networks, 1992, 6.5.2). Every
+    coordinate's factor rises together until a limit is reached; the
+    coordinates that limit bounds stop there, the others rise on. A
+    coordinate no tight limit bounds keeps its whole peak, where one common
+    factor would have cut it with the tightest limit's coordinates."""
+    constraints = _constraints(ir, jacobian, peaks, speeds)
+    scales, free, by = np.zeros(len(peaks)), np.ones(len(peaks), dtype=bool), [None] * len(peaks)
+    while free.any():
+        level, binding = 1.0, None
+        for a, b, name in constraints:
+            share = float(np.sum(a[free]))
+            if share > 0 and (b - float(a[~free] @ scales[~free])) / share < level:
+                level, binding = (b - float(a[~free] @ scales[~free])) / share, (a, name)
+        scales[free] = max(level, 0.0)
+        if binding is None:
+            break
+        a, name = binding
+        for i in np.flatnonzero(free & (a > 0)):
+            by[i] = name
+        free &= ~(a > 0)
+    return scales, by
 
 
 def tones(count: int, duration: float, band: tuple[float, float]) -> list[list[float]]:
@@ -130,7 +158,7 @@ def plan(loaded, ir, duration: float, band: tuple[float, float], amplitude: floa
     sines = [multisine(f, p, duration) for f, p in zip(frequencies, peaks)]
     speeds = np.array([sum(2 * np.pi * f * a for f, a in zip(fs, amplitudes))
                        for fs, (amplitudes, _) in zip(frequencies, sines)])
-    scale, by = _scale(ir, jacobian, peaks, speeds)
+    scales, by = _scales(ir, jacobian, peaks, speeds)
     loop_hz = bandwidth_hz or max(2.0 * band[1], 5.0)
     functions, references, notes = [], {}, []
     for i, name in enumerate(ir.a_names):
@@ -138,11 +166,14 @@ def plan(loaded, ir, duration: float, band: tuple[float, float], amplitude: floa
         function = f"excite_{name}"
         functions.append({"name": function, "kind": "position", "mode": name,
                           "gains": {"bandwidth_hz": loop_hz, "damping": 1.0}, "reference": float(x0[i])})
-        references[function] = _expression(float(x0[i]), frequencies[i], [scale * a for a in amplitudes], phases)
-        notes.append(f"#   {name}: about {x0[i]:.6g}, peak {scale * peaks[i]:.4g}, tones "
+        references[function] = _expression(float(x0[i]), frequencies[i], [scales[i] * a for a in amplitudes],
+                                           phases)
+        bound = "" if by[i] is None else f" (x{scales[i]:.3g}, for limit {by[i]})"
+        notes.append(f"#   {name}: about {x0[i]:.6g}, peak {scales[i] * peaks[i]:.4g}{bound}, tones "
                      + ", ".join(f"{f:g}" for f in frequencies[i]) + " Hz")
-    if by is not None:
-        notes.append(f"# (every peak scaled by {scale:.3g} to keep within {ROOM:.0%} of the room limit {by} leaves)")
+    if any(b is not None for b in by):
+        notes.append(f"# (a peak scaled for a limit keeps it within {ROOM:.0%} of the room it leaves, "
+                     "each coordinate's as far as the others allow)")
     data["name"] = f"{ir.name}_excite"
     data["description"] = f"An excitation plan for identifying {ir.name}'s motors (fmcc excite)."
     data["functions"] = functions
