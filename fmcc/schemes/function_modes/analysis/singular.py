@@ -82,6 +82,14 @@ def singular_set(ir: SystemIR) -> list[SingularBlock]:
     return _sympy_singular_set(ir) if large is None else large
 
 
+def _simplified_by_factor(expression: sp.Basic) -> sp.Basic:
+    """``expression`` cancelled and factored, each factor's base simplified
+    on its own (sin² + cos² → 1 there): the whole determinant's simplify
+    took 1.3 s of grasp18's check, its factors' 0.3 s, to the same result."""
+    factors = sp.Mul.make_args(sp.factor(sp.cancel(expression)))
+    return sp.Mul(*(sp.simplify(base) ** exponent for base, exponent in (f.as_base_exp() for f in factors)))
+
+
 def _sympy_singular_set(ir: SystemIR) -> list[SingularBlock]:
     symbols = [sp.Symbol(n) for n in ir.v_names]
     env = dict(zip(ir.v_names, symbols))
@@ -109,7 +117,7 @@ def _sympy_singular_set(ir: SystemIR) -> list[SingularBlock]:
             # on the way (dotprodsimp), 3.6 s of grasp18's check against 0.8 s
             with dotprodsimp(False):
                 expanded = key.applyfunc(sp.cancel).det(method="laplace")
-            determinant = sp.factor(sp.simplify(expanded))
+            determinant = sp.factor(_simplified_by_factor(expanded))
             numerator, _ = sp.fraction(sp.together(determinant))
             factors = tuple(f for f in sp.Mul.make_args(sp.factor(numerator)) if f.free_symbols)
             cache[key] = (determinant, factors)

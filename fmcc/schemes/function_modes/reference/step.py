@@ -22,6 +22,9 @@ from fmcc.schemes.function_modes.ir import SystemIR
 from fmcc.dual import value_and_jacobian
 from fmcc.schemes.function_modes.constants import REJECTED_CAP, STATUS_BITS
 
+#: how many configurations the controller keeps the kinematics and gravity of
+MEMO_SIZE = 8
+
 @dataclass
 class State:
     """Mirror of the C state struct (see ``STATE_FIELDS``)."""
@@ -123,6 +126,7 @@ class ReferenceController:
 
     def __init__(self, ir: SystemIR, tuning):
         self.ir = ir
+        self._memo: dict = {}
         self.tuning = tuning
         self.filters = filters(ir)
         self.J_n = np.array([m.inertia for m in ir.motors])
@@ -145,8 +149,27 @@ class ReferenceController:
         state.role = role
         state.latch_pending = 1
 
+    def _at(self, name: str, q_r: np.ndarray, compute):
+        """``compute(q_r)``, kept for the last few ``q_r`` (read-only arrays):
+        the closed loop's linearisation (analysis/closed_loop.py) steps the
+        controller from states that differ in a velocity or an observer
+        state only, at one q_r, and the kinematics were most of each step."""
+        key = (name, q_r.tobytes())
+        found = self._memo.get(key)
+        if found is None:
+            found = compute(q_r)
+            for value in (found if isinstance(found, tuple) else (found,)):
+                value.flags.writeable = False
+            if len(self._memo) >= MEMO_SIZE:
+                self._memo.clear()
+            self._memo[key] = found
+        return found
+
     def kinematics(self, q_r: np.ndarray):
         """x_F, T_F (eq. 7), x_L, T_L (eqs. 12–14) and aTr at ``q_r``."""
+        return self._at("kinematics", np.asarray(q_r, dtype=float), self._kinematics)
+
+    def _kinematics(self, q_r: np.ndarray):
         ir = self.ir
         q_v = self.vTr @ q_r
         x_a, aTv = value_and_jacobian(ir.fk, ir.v_names, q_v)
@@ -175,6 +198,10 @@ class ReferenceController:
         ir = self.ir
         if ir.observers.gravity <= 0 or not ir.links:
             return np.zeros(ir.M)
+        return self._at("gravity", np.asarray(q_r, dtype=float), self._gravity_torque)
+
+    def _gravity_torque(self, q_r: np.ndarray) -> np.ndarray:
+        ir = self.ir
         z, dz = value_and_jacobian([link.position[2] for link in ir.links], ir.v_names,
                                    self.vTr @ q_r)
         masses = np.array([link.mass for link in ir.links])
