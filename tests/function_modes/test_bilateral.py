@@ -94,6 +94,9 @@ def test_bilateral_1d_tracks_position_and_force_against_the_wall():
     # the frequency-domain figures, in the declaration's windows (their own tests below)
     assert bilateral["force_tracking_error_10hz"] == pair["force_tracking_error_10hz"] > 0
     assert bilateral["operationality_force_1hz"] == pair["operationality_force_1hz"] > 0
+    # the wall felt through the pair at 10 Hz: 2 kN/m and 5 N s/m, |2000 + 5j·2π·10|
+    assert pair["impedance_environment_10hz"] == pytest.approx(abs(2000 + 5j * 2 * 3.141592653589793 * 10), rel=0.02)
+    assert bilateral["reproducibility_error_10hz"] == pair["reproducibility_error_10hz"] > 0
     assert bilateral["delay_s"] == 0.0
 
 
@@ -132,8 +135,34 @@ def test_the_frequency_figures_are_the_tones_ratios():
     assert found["operationality_force_1hz"] == pytest.approx(2.5, rel=1e-6)
     # no tone in the operator's force: no figure
     quiet = np.stack([0 * f_m + 0.3, 0 * f_m + 0.3], axis=1)
-    assert _frequency_figures(pair, t, x, quiet) == {"force_tracking_error_10hz": None,
-                                                     "operationality_force_1hz": None}
+    assert set(_frequency_figures(pair, t, x, quiet).values()) == {None}
+
+
+def test_reproducibility_is_the_felt_impedance_against_the_environments():
+    """On a made-up run in contact: both sides move together, the wall is
+    2 kN/m and 5 N s/m, the operator feels 80 % of it and 10° early: the
+    error is |0.8 e^{j10°} − 1|; with α = 2 and β = 0.25 the ideal felt
+    impedance is αβ = 0.5 times the environment's."""
+    import numpy as np
+    from fmcc.schemes.function_modes.engines.measure import _frequency_figures
+    from fmcc.schemes.function_modes.ir import BilateralIR
+    t = np.arange(0, 1.0, 1e-4)
+    w, lead = 2 * np.pi * 10, np.radians(10)
+    for alpha, beta in ((1.0, 1.0), (2.0, 0.25)):
+        pair = BilateralIR("p", "x_m", "x_s", 0, 1, alpha, beta, (0.0, 1.0), None)
+        x_m = 1e-3 * np.sin(w * t)
+        x_s = alpha * x_m
+        f_s = -(2000 * x_s + 5 * alpha * 1e-3 * w * np.cos(w * t))
+        environment = abs(2000 + 5j * w)
+        f_m = 0.8 * alpha * beta * environment * 1e-3 * np.sin(w * t + np.angle(2000 + 5j * w) + lead)
+        x = np.stack([alpha * x_m - x_s, x_m + beta * x_s], axis=1)
+        # the modes' true forces f_p, f_f: f_m = (β f_p + f_f)/d, f_s = (α f_f − f_p)/d, d = αβ + 1
+        to_sides = np.array([[beta, 1.0], [-1.0, alpha]]) / (alpha * beta + 1)
+        true_force = np.linalg.solve(to_sides, np.stack([f_m, f_s])).T
+        found = _frequency_figures(pair, t, x, true_force)
+        assert found["impedance_environment_10hz"] == pytest.approx(environment, rel=1e-6)
+        assert found["impedance_felt_10hz"] == pytest.approx(0.8 * alpha * beta * environment, rel=1e-6)
+        assert found["reproducibility_error_10hz"] == pytest.approx(abs(0.8 * np.exp(1j * lead) - 1), rel=1e-6)
 
 
 @pytest.mark.parametrize("old, new, path, word", [

@@ -187,15 +187,27 @@ def _frequency_figures(pair, t, x, true_force) -> dict:
     and its operationality force at 1 Hz, |F(f_m)| / |F(x_m)| times the
     window's amplitude: the force the operator needs to move the master by
     that much in free motion. None without the window, the truth or the tone."""
-    found = {"force_tracking_error_10hz": None, "operationality_force_1hz": None}
+    found = {"force_tracking_error_10hz": None, "operationality_force_1hz": None,
+             "reproducibility_error_10hz": None, "impedance_felt_10hz": None,
+             "impedance_environment_10hz": None}
     if not true_force.shape[1]:
         return found
     x_m, f_m, f_s = _pair_signals(pair, x, true_force)
     if pair.force_tracking is not None:
         start, stop = pair.force_tracking
-        tone = _tone(t, (t >= start) & (t < stop), [f_m, f_m + pair.force_scale * f_s], TRACKING_HZ)
+        a, b = pair.position_scale, pair.force_scale
+        x_s = a * x_m - x[:, pair.position]
+        tone = _tone(t, (t >= start) & (t < stop), [f_m, f_m + b * f_s, x_m, f_s, x_s], TRACKING_HZ)
         if tone is not None:
             found["force_tracking_error_10hz"] = float(abs(tone[1]) / abs(tone[0]))
+            # reproducibility: the impedance the operator feels, f_m / x_m,
+            # against the environment's, -f_s / x_s, which an ideal pair
+            # (x_s = α x_m, f_m = -β f_s) makes α β times the latter
+            if abs(tone[2]) > 0 and abs(tone[4]) > 0:
+                felt, environment = tone[0] / tone[2], -tone[3] / tone[4]
+                found["impedance_felt_10hz"] = float(abs(felt))
+                found["impedance_environment_10hz"] = float(abs(environment))
+                found["reproducibility_error_10hz"] = float(abs(felt / (a * b * environment) - 1))
     if pair.operationality is not None:
         start, stop, amplitude = pair.operationality
         tone = _tone(t, (t >= start) & (t < stop), [f_m, x_m], OPERATIONALITY_HZ)
@@ -236,6 +248,7 @@ def bilateral_figures(ir, trajectory: Trajectory) -> dict:
             "force_error_steady_estimate": max(p["force_error_steady_estimate"] for p in pairs),
             "force_tracking_error_10hz": _largest([p["force_tracking_error_10hz"] for p in pairs]),
             "operationality_force_1hz": _largest([p["operationality_force_1hz"] for p in pairs]),
+            "reproducibility_error_10hz": _largest([p["reproducibility_error_10hz"] for p in pairs]),
             # the round trip between master and slave: none is modelled yet (docs/bilateral.md)
             "delay_s": 0.0,
             "pairs": pairs}
@@ -398,6 +411,11 @@ def summary(figures: dict) -> str:
             lines.append(f"bilateral {pair['name']} {pair['master']}:{pair['slave']}: force tracking error at 10 Hz "
                          f"{'-' if tracking is None else f'{100 * tracking:.3g} %'}, operationality force at 1 Hz "
                          f"{number(pair['operationality_force_1hz'], '.3g')} N")
+        if pair["reproducibility_error_10hz"] is not None:
+            lines.append(f"bilateral {pair['name']} {pair['master']}:{pair['slave']}: impedance felt at 10 Hz "
+                         f"{pair['impedance_felt_10hz']:.4g}, the environment's "
+                         f"{pair['impedance_environment_10hz']:.4g} (reproducibility error "
+                         f"{100 * pair['reproducibility_error_10hz']:.3g} %)")
     for switch in figures["switches"]:
         lines.append(f"switch to {switch['to']} at {switch['t']:g} s: largest current jump "
                      f"{switch['current_jump']:.4g} A (elsewhere at most "

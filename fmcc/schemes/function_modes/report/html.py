@@ -102,6 +102,10 @@ def _count(n: int, one: str, many: str) -> str:
     return f"{n} {one if n == 1 else many}"
 
 
+def _percent(value) -> str:
+    return "-" if value is None else f"{100 * value:.3g} %"
+
+
 def _number(value, digits: str = ".3g") -> str:
     return "-" if value is None else format(value, digits)
 
@@ -199,7 +203,8 @@ def _summary(check: dict, figures: dict | None, drives: tuple[str, bool] | None)
             rows.append(["bilateral figures", f"at rest |x_m − x_s| {bilateral['position_error_steady']:.3g}, "
                          f"|f_m + f_s| {_number(bilateral['force_error_steady'])} N; force tracking at 10 Hz "
                          f"{'-' if tracking is None else f'{100 * tracking:.3g} %'}; operationality at 1 Hz "
-                         f"{_number(bilateral['operationality_force_1hz'])} N", verdict(True, good="-")])
+                         f"{_number(bilateral['operationality_force_1hz'])} N; reproducibility error at 10 Hz "
+                         f"{_percent(bilateral['reproducibility_error_10hz'])}", verdict(True, good="-")])
     if drives is not None:
         rows.append(["limit drives (make test)", drives[0], verdict(drives[1])])
     return ["<h2>Summary</h2>", table(["", "what the check and the run found", "verdict"], rows)
