@@ -203,3 +203,58 @@ def test_a_two_sided_spring_holds_a_force_mode_in_free_space(tmp_path, K_f, hand
     done = run_in_process("check", spec)
     assert done.returncode == code, done.stderr
     assert words in done.stderr, done.stderr
+
+
+def _with_operator(tmp_path, operator: str, name: str = "op"):
+    """bilateral_1d with its external force replaced by ``operator`` (YAML
+    lines of an ``operators:`` entry)."""
+    text = SPEC.read_text()
+    start, end = text.index("    external_forces:"), text.index("  checks:")
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(text[:start] + "    operators:\n" + operator + text[end:])
+    return path
+
+
+def _hand_written(tmp_path, force: str, name: str = "hand"):
+    """bilateral_1d with the hand as a two-sided spring and ``force`` on x_m."""
+    text = SPEC.read_text()
+    start, end = text.index("    external_forces:"), text.index("  checks:")
+    path = tmp_path / f"{name}.yaml"
+    path.write_text((text[:start] + f"    external_forces:\n      - {{coordinate: x_m, force: '{force}'}}\n"
+                     + text[end:]).replace(WALL, WALL + HAND))
+    return path
+
+
+@pytest.mark.parametrize("drive, force", [
+    ("force: '5*min(t/0.3, 1)'", "5*min(t/0.3, 1)"),
+    # a position intent x_h(t) drives the hand's spring: stiffness × x_h(t)
+    ("intent: '0.01*min(t/0.3, 1)'", "300.0*(0.01*min(t/0.3, 1))"),
+])
+def test_an_operator_is_its_hands_spring_and_force(tmp_path, drive, force):
+    """``simulation.plant.operators``: the hand's impedance (a two-sided
+    spring on its coordinate) driven by a force profile or a position
+    intent; the same run, byte for byte, as the parts written by hand."""
+    operator = f"      - {{name: hand, coordinate: x_m, stiffness: 300.0, damping: 20.0, {drive}}}\n"
+    declared = run_in_process("simulate", _with_operator(tmp_path, operator), "--json")
+    written = run_in_process("simulate", _hand_written(tmp_path, force), "--json")
+    assert declared.returncode == written.returncode == 0, declared.stderr + written.stderr
+    assert declared.stdout == written.stdout
+    # at rest on the wall, the hand holds the master where its force balances the wall's
+    assert json.loads(declared.stdout)["bilateral"]["position_error_steady"] < 1e-5
+
+
+@pytest.mark.parametrize("operator, path, words", [
+    ("      - {name: hand, coordinate: x_m, stiffness: 300.0}\n", "simulation.plant.operators[0]",
+     "either a position intent or a force profile"),
+    ("      - {name: hand, coordinate: x_m, stiffness: 300.0, intent: '0', force: '1'}\n",
+     "simulation.plant.operators[0]", "either a position intent or a force profile"),
+    ("      - {name: hand, coordinate: x_q, stiffness: 300.0, force: '1'}\n",
+     "simulation.plant.operators[0].coordinate", "unknown arm coordinate 'x_q'"),
+    ("      - {name: wall, coordinate: x_m, stiffness: 300.0, force: '1'}\n",
+     "simulation.plant.operators[0].name", "duplicate spring or operator name 'wall'"),
+    ("      - {name: hand, coordinate: x_m, stiffness: 300.0, intent: 'x_m*t'}\n",
+     "simulation.plant.operators[0].intent", "unknown name 'x_m'"),
+])
+def test_an_operators_mistake_is_located(tmp_path, operator, path, words):
+    found = one_located_line(run_in_process("check", _with_operator(tmp_path, operator)))
+    assert found["path"] == path and words in found["msg"], found.string

@@ -515,6 +515,30 @@ class ExternalForce(Strict):
     force: Expression
 
 
+class Operator(Strict):
+    """An operator's hand on an arm coordinate (a bilateral master's;
+    docs/bilateral.md, "An operator's hand"): the hand's impedance, a
+    stiffness and a damping to the ground, driven by a position ``intent``
+    x_h(t), f = stiffness·(x_h(t) − x) − damping·ẋ, or by a ``force`` profile
+    F(t) of the muscles, f = F(t) − stiffness·x − damping·ẋ. It is a
+    two-sided spring and an external force of the plant (so free space
+    keeps it: docs/stability.md, "Situations"); the hand's mass belongs to
+    the master's true inertia (``plant.motors``)."""
+    name: Name
+    coordinate: Name
+    stiffness: Positive
+    damping: NonNegative = 0.0
+    intent: Expression | None = None
+    force: Expression | None = None
+
+    @model_validator(mode="after")
+    def _one_drive(self):
+        if (self.intent is None) == (self.force is None):
+            raise ValueError("an operator has either a position intent or a force profile: give one of "
+                             "intent and force")
+        return self
+
+
 class PlantMotorDefaults(Strict):
     """The true motor for motors not listed in ``motors``: nominal inertia
     times ``inertia_factor``, and friction."""
@@ -622,6 +646,7 @@ class Plant(Strict):
     gravity: NonNegative = 0.0
     springs: list[Spring] = []
     external_forces: list[ExternalForce] = []
+    operators: list[Operator] = []
     free_bodies: list[FreeBody] = []
     contacts: list[Contact] = []
     surfaces: list[Surface] = []

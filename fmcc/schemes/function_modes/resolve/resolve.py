@@ -298,6 +298,26 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
             continue
         forces.append((a_names.index(force.coordinate),
                        found.attempt(parse, force.force, {"t"}, path + ("force",), ir_parts["inline"])))
+    # each operator's hand: a two-sided spring on its coordinate and the
+    # force of its intent (stiffness × x_h(t)) or its profile
+    taken = {s.name for s in sim.plant.springs}
+    for i, operator in enumerate(sim.plant.operators):
+        path = ("simulation", "plant", "operators", i)
+        if operator.name in taken:   # its spring is named after it
+            found.errors.append(SpecError(path + ("name",), f"duplicate spring or operator name '{operator.name}'"))
+        taken.add(operator.name)
+        if operator.coordinate not in a_names:
+            found.errors.append(SpecError(path + ("coordinate",), f"unknown arm coordinate "
+                                          f"'{operator.coordinate}'" + did_you_mean(operator.coordinate, a_names)))
+            continue
+        k = a_names.index(operator.coordinate)
+        springs.append(SpringIR(operator.name, tuple(Fraction(int(j == k)) for j in range(len(a_names))), 0.0,
+                                operator.stiffness, operator.damping, False))
+        drive = "intent" if operator.intent is not None else "force"
+        node = found.attempt(parse, getattr(operator, drive), {"t"}, path + (drive,), ir_parts["inline"])
+        if node is not None:
+            forces.append((k, expr.Binary("*", expr.constant(operator.stiffness), node) if drive == "intent"
+                           else node))
     function_index = {f.name: f.index for f in functions}
     references: list = [None] * len(functions)
     for name, text in sim.references.items():
