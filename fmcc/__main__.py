@@ -21,6 +21,8 @@ still ends with the one line and 130."""
 
 import signal
 import sys
+import threading
+import warnings
 
 #: True once Ctrl-C was pressed
 _PRESSED: list[bool] = []
@@ -38,7 +40,9 @@ class _InterruptAtImport:
 
     @staticmethod
     def find_spec(name, path=None, target=None):
-        if _PRESSED:
+        # the main thread's: a worker thread importing after the press would
+        # die with a traceback of its own (the main thread ends the command)
+        if _PRESSED and threading.current_thread() is threading.main_thread():
             raise KeyboardInterrupt
         return None
 
@@ -49,7 +53,10 @@ def _keep_quiet_on_lost_interrupts(unraisable) -> None:
     sys.__unraisablehook__(unraisable)
 
 
-signal.signal(signal.SIGINT, _on_sigint)
+# only where Ctrl-C is Python's own: a command its parent started with
+# SIGINT ignored (``fmcc … &`` from a script, a runner) keeps ignoring it
+if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+    signal.signal(signal.SIGINT, _on_sigint)
 sys.meta_path.insert(0, _InterruptAtImport)
 sys.unraisablehook = _keep_quiet_on_lost_interrupts
 
@@ -65,10 +72,16 @@ def main() -> int:
             raise KeyboardInterrupt   # pressed, and lost on the way
     except BaseException as exc:
         if debug or not (isinstance(exc, KeyboardInterrupt) or _PRESSED):
+            _stop_raising_at_import()     # the traceback's own imports
             raise
         _quiet_exit(debug)
         code = fmcc.interrupted(sys.argv[1:])
     return code
+
+
+def _stop_raising_at_import() -> None:
+    if _InterruptAtImport in sys.meta_path:
+        sys.meta_path.remove(_InterruptAtImport)
 
 
 def _quiet_exit(debug: bool) -> None:
@@ -78,10 +91,8 @@ def _quiet_exit(debug: bool) -> None:
     unclosed resource) come after fmcc's last line; neither may change
     what the command said. Nor may an import at exit raise the interrupt
     again."""
-    import warnings
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if _InterruptAtImport in sys.meta_path:
-        sys.meta_path.remove(_InterruptAtImport)
+    _stop_raising_at_import()
     if not debug:
         warnings.simplefilter("ignore")
 

@@ -1759,14 +1759,17 @@ static int run_replay(const char *in_path, const char *out_path)
     }
     ctl_default_input(&input);
     while (fread(row, sizeof(double), 2 + M, in) == 2 + M) {
-        int role = (int)row[1];
-        if (role < 0 || role >= CTL_ROLES || row[1] != role) {
+        int role;
+        /* the range on the double first: converting a NaN or a huge value
+         * to int is undefined */
+        if (!(row[1] >= 0 && row[1] < CTL_ROLES) || row[1] != (int)row[1]) {
             /* said once: the file itself was read, so no "cannot read" after it */
             fprintf(stderr, "sample %ld: role %g out of range\n", k, row[1]);
             fclose(in);
             (void)fmcc_trajectory_close(trajectory);
             return 2;
         }
+        role = (int)row[1];
         if (k == 0) {
             ctl_init(&state, role);
         } else if (role != state.role) {
@@ -1893,6 +1896,7 @@ int main(int argc, char **argv)
         return summary(&t);
     }
     if (argc >= 3 && strcmp(argv[1], "--log") == 0) {
+        int failed;
         log_file = fopen(argv[2], "w");
         if (!log_file) {
             fprintf(stderr, "cannot write %s\n", argv[2]);
@@ -1900,7 +1904,9 @@ int main(int argc, char **argv)
         }
         write_log_header(log_file);
         run_closed_loop(NULL, &t);
-        if (ferror(log_file) | fclose(log_file)) {
+        failed = ferror(log_file) != 0;
+        failed |= fclose(log_file) != 0;
+        if (failed) {
             fprintf(stderr, "cannot write %s\n", argv[2]);
             return 2;
         }

@@ -258,3 +258,21 @@ def test_an_operator_is_its_hands_spring_and_force(tmp_path, drive, force):
 def test_an_operators_mistake_is_located(tmp_path, operator, path, words):
     found = one_located_line(run_in_process("check", _with_operator(tmp_path, operator)))
     assert found["path"] == path and words in found["msg"], found.string
+
+
+def test_no_reproducibility_where_the_slave_is_not_loaded_at_the_tone():
+    """The slave moves with the master but touches nothing: its force has no
+    10 Hz tone, and the environment's impedance (0) would make the figure
+    infinite; it is None (the review's case)."""
+    import numpy as np
+    from fmcc.schemes.function_modes.engines.measure import _frequency_figures
+    from fmcc.schemes.function_modes.ir import BilateralIR
+    pair = BilateralIR("p", "x_m", "x_s", 0, 1, 1.0, 1.0, (0.0, 1.0), None)
+    t = np.arange(0, 1.0, 1e-4)
+    x_m = 1e-3 * np.sin(2 * np.pi * 10 * t)
+    f_m, f_s = 0.5 * np.sin(2 * np.pi * 10 * t), 0.2 + 0 * t
+    x = np.stack([0 * x_m, 2 * x_m], axis=1)
+    # the modes' rows (1, −1) and (1, 1): f_m = (f_p + f_f)/2, f_s = (f_f − f_p)/2
+    found = _frequency_figures(pair, t, x, np.stack([f_m - f_s, f_m + f_s], axis=1))
+    assert found["force_tracking_error_10hz"] == pytest.approx(1.0, rel=1e-6)
+    assert found["reproducibility_error_10hz"] is None and found["impedance_felt_10hz"] is None

@@ -182,6 +182,17 @@ def test_check_reports_the_singular_set(report):
         assert set(block["factors"]) == {f"sin(q2_{arm} - q3_{arm})", f"cos(q2_{arm}) + cos(q3_{arm})"}
 
 
+def test_a_determinant_is_simplified_across_its_factors():
+    """Each factor simplified alone would keep (1 − sin x)(1 + sin x)/cos² x,
+    two singular factors of what is 1 (the review of the factor-by-factor
+    simplification); the product is simplified as a whole after."""
+    import sympy as sp
+    from fmcc.schemes.function_modes.analysis.singular import _simplified_by_factor
+    x, y = sp.symbols("x y")
+    assert _simplified_by_factor((1 - sp.sin(x)) * (1 + sp.sin(x)) / sp.cos(x) ** 2) == 1
+    assert _simplified_by_factor(sp.sin(x) ** 2 * sp.cos(y) + sp.cos(x) ** 2 * sp.cos(y)) == sp.cos(y)
+
+
 #: with the limits widened out of the way
 LIMITS_OFF = ("limits.0.lower=-10", "limits.0.upper=10", "limits.1.lower=-10", "limits.1.upper=10",
               "limits.2.lower=-10", "limits.2.upper=10", "limits.3.lower=-1000", "limits.3.upper=1000")

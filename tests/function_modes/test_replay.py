@@ -69,6 +69,21 @@ def test_the_harness_writes_the_same_log_itself(built, logs, tmp_path):
     assert (unwritable.returncode, unwritable.stderr) == (2, f"cannot write {tmp_path / 'no' / 'such.csv'}\n")
 
 
+@pytest.mark.parametrize("role", [float("nan"), 1e300, 0.5, -1.0])
+def test_the_harness_refuses_a_role_out_of_range_once(built, tmp_path, role):
+    """The C side of --replay on a row fmcc's reader would refuse (a role
+    out of range, NaN, not whole): one line, exit 2. Before: a second,
+    wrong "cannot read" line, and a NaN converted to int (undefined)."""
+    import subprocess
+    _, directory = built("two_robot_1d")
+    given, out = tmp_path / "in.bin", tmp_path / "out"
+    np.array([[0.0, 0.0, 0.0, 0.12], [1e-4, role, 0.0, 0.12]]).tofile(given)
+    done = subprocess.run([str(directory / "harness"), "--replay", str(given), str(out)], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert done.stderr.startswith("sample 1: role ") and done.stderr.endswith(" out of range\n")
+
+
 @pytest.mark.parametrize("column, change", [("I_A", 1e-9), ("q_B", 1e-7)])
 def test_one_edited_sample_is_reported_at_its_line(logs, tmp_path, column, change):
     """A current edited: that sample alone differs. A position edited: the

@@ -257,7 +257,7 @@ sys.exit(entry.main())
 @pytest.mark.parametrize("after", [
     # a pybind11 module's init turns it into ImportError, and a library's
     # `try: import … except ImportError` drops it; the command imports on
-    "import xml.dom.minidom",
+    "import xml.dom.minidom; print('ran on')",
     # the same, and the command runs to its end without another import
     "print('verdict')",
     # CasADi's DM.__array__: "SystemError: … returned a result with an
@@ -272,6 +272,21 @@ def test_an_interrupt_a_library_loses_is_still_one_line_and_130(after):
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert done.returncode in (130, -signal.SIGINT), done
     assert done.stderr == "fmcc check: interrupted\n", done.stderr
+    assert "ran on" not in done.stdout      # the next import raised it again
+
+
+def test_ctrl_c_ignored_by_the_parent_stays_ignored():
+    """A command started with SIGINT ignored (``fmcc … &`` from a script)
+    is not stopped by it: fmcc/__main__.py takes SIGINT only where it is
+    Python's default."""
+    script = ("import os, signal, sys, time\n"
+              "import fmcc.__main__\n"
+              "os.kill(os.getpid(), signal.SIGINT)\n"
+              "time.sleep(0.2)\n"
+              "print('still running')\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=120,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    assert (done.returncode, done.stdout) == (0, "still running\n"), done
 
 
 def test_ctrl_c_inside_main_is_130_in_process(monkeypatch):

@@ -83,11 +83,14 @@ def singular_set(ir: SystemIR) -> list[SingularBlock]:
 
 
 def _simplified_by_factor(expression: sp.Basic) -> sp.Basic:
-    """``expression`` cancelled and factored, each factor's base simplified
-    on its own (sin² + cos² → 1 there): the whole determinant's simplify
-    took 1.3 s of grasp18's check, its factors' 0.3 s, to the same result."""
+    """``expression`` simplified: cancelled and factored, each factor's base
+    simplified on its own (sin² + cos² → 1 there), then the short product
+    simplified as a whole, for identities across factors
+    ((1 − sin x)(1 + sin x)/cos² x is 1, not two singular factors). The
+    whole determinant's simplify at once took 1.3 s of grasp18's check."""
     factors = sp.Mul.make_args(sp.factor(sp.cancel(expression)))
-    return sp.Mul(*(sp.simplify(base) ** exponent for base, exponent in (f.as_base_exp() for f in factors)))
+    return sp.simplify(sp.Mul(*(sp.simplify(base) ** exponent
+                                for base, exponent in (f.as_base_exp() for f in factors))))
 
 
 def _sympy_singular_set(ir: SystemIR) -> list[SingularBlock]:

@@ -197,13 +197,16 @@ def _frequency_figures(pair, t, x, true_force) -> dict:
         start, stop = pair.force_tracking
         a, b = pair.position_scale, pair.force_scale
         x_s = a * x_m - x[:, pair.position]
-        tone = _tone(t, (t >= start) & (t < stop), [f_m, f_m + b * f_s, x_m, f_s, x_s], TRACKING_HZ)
+        window = (t >= start) & (t < stop)
+        tone = _tone(t, window, [f_m, f_m + b * f_s, x_m, f_s, x_s], TRACKING_HZ)
         if tone is not None:
             found["force_tracking_error_10hz"] = float(abs(tone[1]) / abs(tone[0]))
             # reproducibility: the impedance the operator feels, f_m / x_m,
             # against the environment's, -f_s / x_s, which an ideal pair
-            # (x_s = α x_m, f_m = -β f_s) makes α β times the latter
-            if abs(tone[2]) > 0 and abs(tone[4]) > 0:
+            # (x_s = α x_m, f_m = -β f_s) makes α β times the latter; only
+            # where both sides move and the slave is loaded at the tone
+            if all(abs(tone[k]) > TONE_PRESENT * float(np.max(np.abs(s[window])))
+                   for k, s in ((2, x_m), (3, f_s), (4, x_s))):
                 felt, environment = tone[0] / tone[2], -tone[3] / tone[4]
                 found["impedance_felt_10hz"] = float(abs(felt))
                 found["impedance_environment_10hz"] = float(abs(environment))
