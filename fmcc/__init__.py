@@ -11,6 +11,11 @@ __version__ = "0.1.0"
 #: reports a process the signal ended)
 INTERRUPTED = 130
 
+#: True once Ctrl-C was pressed, set by the command's SIGINT handler
+#: (fmcc/__main__.py): fmcc.cli takes an error raised after a press for the
+#: interrupt (a library may have turned it into one), not for the spec's
+PRESSED: list[bool] = []
+
 
 def interrupted(argv: list[str]) -> int:
     """Print the one line of a command that Ctrl-C stopped, ``fmcc CMD:

@@ -19,18 +19,28 @@ finder below), so a lost one comes back at the next import; any exception
 after a press is the interrupt's; and a command that returns after one
 still ends with the one line and 130."""
 
-import signal
+# _signal, the C module, is loaded with the interpreter: the handler goes in
+# before this module imports anything (signal.py and threading take a few
+# milliseconds each, and a press there would be CPython's traceback)
+import _signal
 import sys
-import threading
-import warnings
 
-#: True once Ctrl-C was pressed
-_PRESSED: list[bool] = []
+from fmcc import PRESSED as _PRESSED   # the package, already loaded: no import runs
+#: True once main's handlers are in place: a press before (while this module
+#: loads) is only remembered, and main ends the command at its first line
+_ARMED: list[bool] = []
 
 
 def _on_sigint(signum, frame) -> None:
     _PRESSED.append(True)
-    raise KeyboardInterrupt
+    if _ARMED:
+        raise KeyboardInterrupt
+
+
+# only where Ctrl-C is Python's own: a command its parent started with
+# SIGINT ignored (``fmcc … &`` from a script, a runner) keeps ignoring it
+if _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
+    _signal.signal(_signal.SIGINT, _on_sigint)
 
 
 class _InterruptAtImport:
@@ -41,8 +51,11 @@ class _InterruptAtImport:
     @staticmethod
     def find_spec(name, path=None, target=None):
         # the main thread's: a worker thread importing after the press would
-        # die with a traceback of its own (the main thread ends the command)
-        if _PRESSED and threading.current_thread() is threading.main_thread():
+        # die with a traceback of its own (the main thread ends the command);
+        # no threading imported, no other thread (and no import here: it
+        # would come back to this finder)
+        threading = sys.modules.get("threading")
+        if _PRESSED and (threading is None or threading.current_thread() is threading.main_thread()):
             raise KeyboardInterrupt
         return None
 
@@ -53,10 +66,6 @@ def _keep_quiet_on_lost_interrupts(unraisable) -> None:
     sys.__unraisablehook__(unraisable)
 
 
-# only where Ctrl-C is Python's own: a command its parent started with
-# SIGINT ignored (``fmcc … &`` from a script, a runner) keeps ignoring it
-if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-    signal.signal(signal.SIGINT, _on_sigint)
 sys.meta_path.insert(0, _InterruptAtImport)
 sys.unraisablehook = _keep_quiet_on_lost_interrupts
 
@@ -65,6 +74,9 @@ def main() -> int:
     import fmcc
     debug = "--debug" in sys.argv[1:]
     try:
+        _ARMED.append(True)
+        if _PRESSED:
+            raise KeyboardInterrupt   # pressed while this module loaded
         from fmcc.cli import main as run
         code = run()
         _quiet_exit(debug)
@@ -91,8 +103,9 @@ def _quiet_exit(debug: bool) -> None:
     unclosed resource) come after fmcc's last line; neither may change
     what the command said. Nor may an import at exit raise the interrupt
     again."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _signal.signal(_signal.SIGINT, _signal.SIG_IGN)
     _stop_raising_at_import()
+    import warnings     # after the finder went: an import may not raise the interrupt again
     if not debug:
         warnings.simplefilter("ignore")
 

@@ -15,6 +15,7 @@ import json
 import math
 import sys
 
+import fmcc
 from fmcc import jsonout
 
 from fmcc.errors import (BuildError, EngineError, LogError, OutputError, Refused, SpecError, SpecErrors,
@@ -514,7 +515,15 @@ def _run(argv: list[str]) -> int:
     from fmcc.spec.yamlload import forget_spec_bytes
     forget_spec_bytes()
     try:
-        return COMMANDS[args.command](args)
+        try:
+            return COMMANDS[args.command](args)
+        except Exception:
+            # after Ctrl-C an error is the interrupt's: a library turned it
+            # into one (pydantic-core's pattern check: "string should match
+            # pattern '<unprintable str object>'"), not the spec's
+            if fmcc.PRESSED:
+                raise KeyboardInterrupt from None
+            raise
     except BrokenPipeError:
         # the reader went away (``fmcc check … | head``): stop quietly, and
         # keep Python from reporting the pipe again when it flushes at exit

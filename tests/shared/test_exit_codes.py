@@ -199,8 +199,11 @@ def before_fmcc_runs(stderr: str) -> bool:
     """Whether a KeyboardInterrupt traceback is from before fmcc's first line."""
     if "<frozen runpy>" in stderr and "fmcc/__main__.py" not in stderr:
         return True         # python -m fmcc: runpy finding the package
+    # the console script's import of fmcc.__main__, or CPython's import
+    # system loading that file (its frozen frames only: no line of fmcc ran)
     return "<frozen site>" in stderr or bool(re.search(
-        r'in <module>\n\s+from fmcc.__main__ import main\n(\s+\^+\n)?KeyboardInterrupt\n$', stderr))
+        r'in <module>\n\s+from fmcc.__main__ import main\n(\s+\^+\n)?'
+        r'(\s+File "<frozen importlib[._a-z]*>", line \d+, in \w+\n)*KeyboardInterrupt\n$', stderr))
 
 
 @pytest.mark.parametrize("delay", SIGINT_DELAYS)
@@ -415,3 +418,20 @@ def test_a_far_inertial_origin_is_refused_at_check_at_the_urdf_element(tmp_path,
 
 def test_a_near_inertial_origin_is_read(tmp_path):
     assert run_in_process("check", one_link(tmp_path, "0.1")).returncode == 0
+
+
+def test_an_error_raised_after_ctrl_c_is_the_interrupt(monkeypatch):
+    """pydantic-core's pattern check turned an interrupt landing in it into
+    "string should match pattern '<unprintable str object>'", and the
+    command printed those located lines before its "interrupted": after a
+    press, an error is the interrupt's (seen once in 24 runs under load)."""
+    import fmcc
+    import fmcc.cli
+    from fmcc.errors import SpecError
+
+    def lost(args):
+        monkeypatch.setattr(fmcc, "PRESSED", [True])
+        raise SpecError(("motors", 0, "name"), "string should match pattern '<unprintable str object>'")
+    monkeypatch.setitem(fmcc.cli.COMMANDS, "check", lost)
+    done = run_in_process("check", TWO_ROBOT)
+    assert (done.returncode, done.stderr) == (130, "fmcc check: interrupted\n")
