@@ -99,8 +99,10 @@ def _scales(ir, jacobian: np.ndarray, peaks: np.ndarray, speeds: np.ndarray) -> 
         level, binding = 1.0, None
         for a, b, name in constraints:
             share = float(np.sum(a[free]))
-            if share > 0 and (b - float(a[~free] @ scales[~free])) / share < level:
-                level, binding = (b - float(a[~free] @ scales[~free])) / share, (a, name)
+            if share > 0:
+                reached = (b - float(a[~free] @ scales[~free])) / share   # the level it lets the free ones reach
+                if reached < level:
+                    level, binding = reached, (a, name)
         scales[free] = max(level, 0.0)
         if binding is None:
             break

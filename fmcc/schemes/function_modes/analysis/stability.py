@@ -688,9 +688,12 @@ def largest_sample_time(ir, report: ModeReport) -> float | None:
 
 
 def _shortfall(ir, situation: str, s: Stability, report: ModeReport) -> str:
-    where = ("in free space" if situation == "free" and not report.held[0] else
-             f"in free space (held by the two-sided springs' stiffness {report.held[0]:.4g} on the mode)"
-             if situation == "free" else f"in contact (stiffness {report.stiffness:.4g} on the mode)")
+    if situation == "contact":
+        where = f"in contact (stiffness {report.stiffness:.4g} on the mode)"
+    elif report.held[0]:
+        where = f"in free space (held by the two-sided springs' stiffness {report.held[0]:.4g} on the mode)"
+    else:
+        where = "in free space"
     if not s.stable:
         return f"is unstable {where} (|z| = {abs(s.poles[0]):.6g})"
     if s.gain_margin_db is not None and s.gain_margin_db < ir.min_gain_margin_db:

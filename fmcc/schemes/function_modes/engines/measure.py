@@ -161,14 +161,14 @@ TONE_PRESENT = 1e-3
 
 
 def _pair_signals(pair, x: np.ndarray, true_force: np.ndarray):
-    """(x_m, f_m, f_s): the master's coordinate and the two true forces, from
-    the pair's modes α·x_m − x_s and x_m + β·x_s (their rows are independent:
-    the determinant is αβ + 1)."""
+    """(x_m, x_s, f_m, f_s): the two coordinates and the two true forces,
+    from the pair's modes α·x_m − x_s and x_m + β·x_s (their rows are
+    independent: the determinant is αβ + 1)."""
     a, b = pair.position_scale, pair.force_scale
     d = a * b + 1.0
     x_m = (b * x[:, pair.position] + x[:, pair.force]) / d
     f_p, f_f = true_force[:, pair.position], true_force[:, pair.force]
-    return x_m, (b * f_p + f_f) / d, (a * f_f - f_p) / d
+    return x_m, a * x_m - x[:, pair.position], (b * f_p + f_f) / d, (a * f_f - f_p) / d
 
 
 def _tone(t, window, series, hz: float):
@@ -192,11 +192,10 @@ def _frequency_figures(pair, t, x, true_force) -> dict:
              "impedance_environment_10hz": None}
     if not true_force.shape[1]:
         return found
-    x_m, f_m, f_s = _pair_signals(pair, x, true_force)
+    x_m, x_s, f_m, f_s = _pair_signals(pair, x, true_force)
     if pair.force_tracking is not None:
         start, stop = pair.force_tracking
         a, b = pair.position_scale, pair.force_scale
-        x_s = a * x_m - x[:, pair.position]
         window = (t >= start) & (t < stop)
         tone = _tone(t, window, [f_m, f_m + b * f_s, x_m, f_s, x_s], TRACKING_HZ)
         if tone is not None:
