@@ -69,6 +69,15 @@ def _keep_quiet_on_lost_interrupts(unraisable) -> None:
 sys.meta_path.insert(0, _InterruptAtImport)
 sys.unraisablehook = _keep_quiet_on_lost_interrupts
 
+# OpenBLAS single-threaded, unless the user chose (read when NumPy loads, so
+# here, before it does; os came with the interpreter). fmcc's matrices are at
+# most a few hundred rows: OpenBLAS's threads spin against the one that
+# works, grasp18's check took 10.3 s with them and 7.9 s without (user time
+# 15.5 s → 7.7 s), and a threaded sum's rounding would depend on the
+# machine's core count (benchmarks/scale.py does the same)
+import os
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 
 def main() -> int:
     import fmcc

@@ -25,7 +25,11 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import pytest
+# as the command does (fmcc/__main__.py), before NumPy loads: single-threaded
+# BLAS, faster on fmcc's small matrices and the same bits on any core count
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import pytest  # noqa: E402
 
 from fmcc.build import build
 from fmcc.codegen.write import write_directory

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmcc.errors import Collector, SpecError, SpecErrors, VerificationError
+from fmcc.parallel import Pending
 from fmcc.schemes.function_modes.plan.drives import (Drive, approach_speeds, drive_starts, plan_drives,
                                                          plan_singular_drive)
 from fmcc.schemes.function_modes.analysis.rank import (NonFinite, RankReport, WorkspaceReport,
@@ -43,7 +44,7 @@ from fmcc.schemes.function_modes.plan.steps import StepPlan, latched_only_switch
 from fmcc.schemes.function_modes.analysis.path import (PathSample, PathSigma, path_sigma,
                                                        scenario_path, thinned)
 from fmcc.schemes.function_modes.analysis.table import (FallbackEntry, PathAgreement, RuntimeAnswers,
-                                                        fallback_table, path_agreement)
+                                                        fallback_table, path_agreement, rows_function)
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
 from fmcc.schemes.function_modes.derive.plant import environment_function
 from fmcc.schemes.function_modes.resolve.resolve import resolve
@@ -63,7 +64,10 @@ class Analysed:
     #: evaluated once for every consumer
     nominal: dict[str, np.ndarray]
     ranks: tuple[RankReport, ...]
-    fallbacks: tuple[FallbackEntry, ...]
+    #: the fallback table and the run-time procedure's agreement with it
+    #: along the path (:attr:`fallbacks`, :attr:`path_agreement`), computed
+    #: beside the rest of the analysis (fmcc.parallel)
+    table: Pending[tuple[tuple[FallbackEntry, ...], PathAgreement]]
     workspace: tuple[WorkspaceReport, ...]
     #: every mode's discrete-time loop at the sample time (analysis/stability.py)
     stability: tuple[ModeReport, ...]
@@ -71,13 +75,20 @@ class Analysed:
     #: along it, and the run-time procedure against the table there
     path: tuple[PathSample, ...] = ()
     path_sigma: tuple[PathSigma, ...] = ()
-    path_agreement: PathAgreement = PathAgreement(0, (), ())
     #: every role's modes at their least favourable sample of the path
     path_modes: tuple[PathModes, ...] = ()
 
     @property
     def ir(self):
         return self.derived.ir
+
+    @property
+    def fallbacks(self) -> tuple[FallbackEntry, ...]:
+        return self.table.result()[0]
+
+    @property
+    def path_agreement(self) -> PathAgreement:
+        return self.table.result()[1]
 
     @functools.cached_property
     def closed_loops(self) -> tuple[RoleLoop, ...]:
@@ -277,13 +288,18 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
     runtime = RuntimeAnswers(derived)
     sets = sum(comb(len(ir.limits), k) for k in range(1, min(depth, len(ir.limits)) + 1))
     for_fallbacks = thinned(path, {role.index: sets for role in ir.roles})
-    fallbacks = tuple(fallback_table(derived, depth, path=for_fallbacks, runtime=runtime))
+
+    def table():
+        fallbacks = tuple(fallback_table(derived, depth, path=for_fallbacks, runtime=runtime))
+        return fallbacks, path_agreement(derived, fallbacks, for_fallbacks, runtime)
+    # a second of grasp18's check, beside what follows (its own RuntimeAnswers'
+    # rows: the table's are in the child, and rows are cheap to evaluate again)
+    pending = Pending(table)
+    rows_at = rows_function(derived)
     with numerics_refused(loaded, "the per-mode stability analysis along the scenario's path"):
-        path_modes = path_mode_reports(ir, tuning, path, lambda q_v: runtime.rows_at(q_v)[0],
-                                       environment_at)
-    return Analysed(loaded, derived, tuning, nominal, ranks, fallbacks, tuple(workspace_rank(derived)),
-                    stability, path, tuple(path_sigma(derived, path, lambda q_v: runtime.rows_at(q_v)[0])),
-                    path_agreement(derived, fallbacks, for_fallbacks, runtime), path_modes)
+        path_modes = path_mode_reports(ir, tuning, path, lambda q_v: rows_at(q_v)[0], environment_at)
+    return Analysed(loaded, derived, tuning, nominal, ranks, pending, tuple(workspace_rank(derived)),
+                    stability, path, tuple(path_sigma(derived, path, lambda q_v: rows_at(q_v)[0])), path_modes)
 
 
 def plan_harness(analysed: Analysed) -> HarnessPlan | None:
@@ -315,13 +331,12 @@ def require_fallbacks(analysed: Analysed) -> None:
             f"{', '.join(where)}" for (failed, exceptions), where in roles.items()))
 
 
-def require_stability(analysed: Analysed) -> None:
-    """Exit-1 failure when a mode's loop is unstable or short of the margins
-    at the sample time (docs/stability.md): a controller that would not work
-    is not generated."""
+def stability_failure(analysed: Analysed) -> VerificationError | None:
+    """The exit-1 failure of a spec whose mode's loop is unstable or short of
+    the margins at the sample time (docs/stability.md), None where there is
+    none: a controller that would not work is not generated."""
     lines = located_stability_errors(analysed)
-    if lines:
-        raise VerificationError("\n".join(lines))
+    return VerificationError("\n".join(lines)) if lines else None
 
 
 def generate_files(analysed) -> dict[str, str]:

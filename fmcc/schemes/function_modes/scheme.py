@@ -26,12 +26,15 @@ class FunctionModes(Scheme, Campaigns):
         return analyse_loaded(loaded, depth=options.depth)
 
     def check_report(self, analysed) -> dict:
+        from fmcc.parallel import Pending
         from fmcc.schemes.function_modes.report.check import check_report
         from fmcc.schemes.function_modes.analysis.singular import singular_set
+        # SymPy's second, beside the report's stability and robustness
+        singular = Pending(lambda: [{"coordinates": list(b.coordinates), "motors": list(b.motors),
+                                     "determinant": b.determinant, "factors": list(b.factors)}
+                                    for b in singular_set(analysed.ir)])
         report = check_report(analysed)
-        report["singular_set"] = [{"coordinates": list(b.coordinates), "motors": list(b.motors),
-                                   "determinant": b.determinant, "factors": list(b.factors)}
-                                  for b in singular_set(analysed.ir)]
+        report["singular_set"] = singular.result()
         return report
 
     def check_text(self, report: dict) -> str:
@@ -67,10 +70,13 @@ class FunctionModes(Scheme, Campaigns):
     def generate(self, analysed, verify: bool = True) -> dict[str, str]:
         from fmcc.schemes.function_modes.emit.generate import generate
         from fmcc.schemes.function_modes.pipeline import (plan_harness, require_fallbacks,
-                                                          require_stability)
+                                                          stability_failure)
+        # the whole loops judged first, while the fallback table is computed
+        # beside them (fmcc.parallel); a table's failure is still said first
+        unstable = stability_failure(analysed) if verify else None
         require_fallbacks(analysed)
-        if verify:
-            require_stability(analysed)
+        if unstable is not None:
+            raise unstable
         return generate(analysed, plan_harness(analysed))
 
     plants = ("fmcc", "mujoco")

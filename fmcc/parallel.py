@@ -1,0 +1,157 @@
+"""Work done beside the caller, in a forked child process (issue 30).
+
+A check spends most of its time in analyses that do not need each other:
+grasp18's fallback table (2 s) against its stability and robustness (3 s),
+its singular set (1 s) against both. :class:`Pending` starts one in a child
+made by ``fork``, which has everything the caller computed so far, while the
+caller goes on with the others; :meth:`Pending.result` then reads the
+child's value through a pipe (pickled: the process is fmcc's own).
+
+The value is the same either way. Where forking is not safe, or the child
+fails in any way (an error in the work, a value pickle cannot hold, a killed
+process), the caller computes it itself: the same function on the same
+inputs, so the same bits (BLAS is single-threaded, fmcc/__main__.py), and
+an error in it is raised by the caller, located as ever. Forking is not
+safe beside other threads (a lock one held at the fork is never released in
+the child: pytest-xdist's workers, Dask's), off Linux (macOS forbids fork in
+a process that loaded its frameworks), or with ``FMCC_JOBS=1``; then the
+work is done serially, in :meth:`Pending.result`.
+
+The child says nothing: its stdout and stderr go to /dev/null, it ignores
+Ctrl-C (the caller prints the one line and exits 130), it dies with the
+caller (``PR_SET_PDEATHSIG``) and, where the caller stops waiting for it,
+is killed. It writes no file.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import sys
+import threading
+from typing import Callable, Generic, TypeVar
+
+T = TypeVar("T")
+
+#: what the caller reads from a child that did not finish its work
+_FAILED = object()
+
+
+def forking_allowed() -> bool:
+    """Whether :class:`Pending` may start a child here (module docstring)."""
+    return (sys.platform.startswith("linux") and hasattr(os, "fork")
+            and os.environ.get("FMCC_JOBS") != "1" and threading.active_count() == 1)
+
+
+class Pending(Generic[T]):
+    """``compute()``, started in a child process now where that is allowed,
+    its value given by :meth:`result` (computed there, serially, otherwise)."""
+
+    def __init__(self, compute: Callable[[], T]):
+        self._compute: Callable[[], T] | None = compute
+        self._value: T | None = None
+        self._done = False
+        self._child: tuple[int, int] | None = None
+        if forking_allowed():
+            self._child = _start(compute)
+
+    def __del__(self):
+        # a value never asked for: its child is not left to run on, nor as a zombie
+        if getattr(self, "_child", None) is not None:
+            _kill(self._child[0])
+            os.close(self._child[1])
+
+    def result(self) -> T:
+        """The value of ``compute()``, once (later calls give the same object)."""
+        if not self._done:
+            value = _FAILED
+            if self._child is not None:
+                child, self._child = self._child, None
+                value = _collect(*child)
+            if value is _FAILED:
+                value = self._compute()
+            self._value, self._done, self._compute = value, True, None
+        return self._value
+
+
+def _start(compute) -> tuple[int, int] | None:
+    """(the child's pid, the pipe's reading end), or None where the fork
+    failed (too many processes: the work is then the caller's)."""
+    import ctypes   # noqa: F401 — loaded here, so that the child imports nothing (_die_with_parent)
+    # SIGINT blocked across the fork: a press in the child before it ignores
+    # Ctrl-C would raise there, in a copy of the caller's stack, which
+    # would print the caller's "interrupted" line a second time
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        read, write = os.pipe()
+        try:
+            pid = os.fork()
+        except OSError:
+            os.close(read)
+            os.close(write)
+            return None
+        if pid == 0:
+            _child(compute, read, write, blocked)    # never returns
+        os.close(write)
+        return pid, read
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
+def _child(compute, read: int, write: int, mask) -> None:
+    code = 1
+    try:
+        os.close(read)
+        parent = os.getppid()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        _die_with_parent()
+        if os.getppid() != parent:
+            return      # the caller ended before the request reached the kernel
+        quiet = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(quiet, 1)
+        os.dup2(quiet, 2)
+        data = pickle.dumps(compute(), protocol=pickle.HIGHEST_PROTOCOL)
+        with os.fdopen(write, "wb") as pipe:
+            pipe.write(data)
+        code = 0
+    except BaseException:   # noqa: BLE001 — any failure is the caller's to redo
+        pass
+    finally:
+        os._exit(code)    # no atexit handler, no flush of the caller's buffers
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to kill this process when its parent ends."""
+    import ctypes
+    PR_SET_PDEATHSIG = 1
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+
+
+def _collect(pid: int, read: int):
+    """The child's value, or _FAILED; the child reaped either way (killed
+    first where the caller stops waiting: Ctrl-C)."""
+    reaped = False
+    try:
+        with os.fdopen(read, "rb") as pipe:
+            data = pipe.read()
+        _, status = os.waitpid(pid, 0)
+        reaped = True
+        if os.waitstatus_to_exitcode(status) != 0:
+            return _FAILED
+        return pickle.loads(data)
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+        return _FAILED
+    finally:
+        if not reaped:
+            _kill(pid)
+
+
+def _kill(pid: int) -> None:
+    try:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+    except (OSError, ChildProcessError):
+        pass
