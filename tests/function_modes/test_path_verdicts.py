@@ -100,3 +100,26 @@ def test_a_swivel_angle_is_the_redundancy_of_a_seven_joint_arm():
                               ("--set", f"limits[{k}].lower={-w}", "--set", f"limits[{k}].upper={w}")))
     assert joint3.returncode == 1
     assert "over the limited joints' box" in joint3.stderr, joint3.stderr
+
+
+def test_the_table_made_in_parts_by_role_is_the_whole_table(analysed_spec):
+    """The analysis makes the table in two halves of the roles, each beside
+    the rest (fmcc.parallel): the entries and the agreement along the path
+    are those of the table made whole, in the same order. ur5_pair_carry:
+    two roles, a path, and changes of answer along it (10)."""
+    from fmcc.schemes.function_modes.analysis.table import (RuntimeAnswers, fallback_table, merged_agreement,
+                                                            path_agreement)
+    from fmcc.schemes.function_modes.pipeline import table_path
+    analysed = analysed_spec("ur5_pair_carry")
+    assert len(analysed.table) == 2 == len(analysed.ir.roles)
+    path = table_path(analysed.ir, analysed.path, 2)
+    runtime = RuntimeAnswers(analysed.derived)
+    whole = tuple(fallback_table(analysed.derived, 2, path=path, runtime=runtime))
+    assert analysed.fallbacks == whole
+    assert {e.role for e in whole} == {r.name for r in analysed.ir.roles}
+    assert analysed.path_agreement == path_agreement(analysed.derived, whole, path, runtime)
+    assert analysed.path_agreement.checked > 0 and analysed.path_agreement.changes
+    # each role's changes come back in the parts' order
+    parts = [path_agreement(analysed.derived, tuple(e for e in whole if e.role == role.name), path, runtime)
+             for role in analysed.ir.roles]
+    assert merged_agreement(parts) == path_agreement(analysed.derived, whole, path, runtime)

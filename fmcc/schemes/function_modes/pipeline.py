@@ -44,7 +44,8 @@ from fmcc.schemes.function_modes.plan.steps import StepPlan, latched_only_switch
 from fmcc.schemes.function_modes.analysis.path import (PathSample, PathSigma, path_sigma,
                                                        scenario_path, thinned)
 from fmcc.schemes.function_modes.analysis.table import (FallbackEntry, PathAgreement, RuntimeAnswers,
-                                                        fallback_table, path_agreement, rows_function)
+                                                        fallback_table, merged_agreement, path_agreement,
+                                                        rows_function)
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
 from fmcc.schemes.function_modes.derive.plant import environment_function
 from fmcc.schemes.function_modes.resolve.resolve import resolve
@@ -65,9 +66,9 @@ class Analysed:
     nominal: dict[str, np.ndarray]
     ranks: tuple[RankReport, ...]
     #: the fallback table and the run-time procedure's agreement with it
-    #: along the path (:attr:`fallbacks`, :attr:`path_agreement`), computed
-    #: beside the rest of the analysis (fmcc.parallel)
-    table: Pending[tuple[tuple[FallbackEntry, ...], PathAgreement]]
+    #: along the path (:attr:`fallbacks`, :attr:`path_agreement`), in parts
+    #: by role, computed beside the rest of the analysis (fmcc.parallel)
+    table: tuple[Pending[tuple[tuple[FallbackEntry, ...], PathAgreement]], ...]
     workspace: tuple[WorkspaceReport, ...]
     #: every mode's discrete-time loop at the sample time (analysis/stability.py)
     stability: tuple[ModeReport, ...]
@@ -82,13 +83,13 @@ class Analysed:
     def ir(self):
         return self.derived.ir
 
-    @property
+    @functools.cached_property
     def fallbacks(self) -> tuple[FallbackEntry, ...]:
-        return self.table.result()[0]
+        return tuple(entry for part in self.table for entry in part.result()[0])
 
-    @property
+    @functools.cached_property
     def path_agreement(self) -> PathAgreement:
-        return self.table.result()[1]
+        return merged_agreement([part.result()[1] for part in self.table])
 
     @functools.cached_property
     def closed_loops(self) -> tuple[RoleLoop, ...]:
@@ -262,6 +263,14 @@ def resolve_loaded(loaded: LoadedSpec):
         raise loaded.locate(error) from None
 
 
+def table_path(ir, path, depth: int) -> tuple[PathSample, ...]:
+    """The path samples the fallback table looks for alternatives at, and
+    the run-time procedure is compared with it at: the path thinned to a
+    budget of entry × sample checks per role (analysis/path.py)."""
+    sets = sum(comb(len(ir.limits), k) for k in range(1, min(depth, len(ir.limits)) + 1))
+    return tuple(thinned(path, {role.index: sets for role in ir.roles}))
+
+
 def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
     """Resolve, derive and analyse one loaded spec; errors are located."""
     try:
@@ -286,15 +295,16 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
         stability = mode_reports(ir, tuning, ranks, nominal, plant_environment)
     path = () if ir.simulation is None else scenario_path(ir, derived.scenario, Linearisation(ir, tuning))
     runtime = RuntimeAnswers(derived)
-    sets = sum(comb(len(ir.limits), k) for k in range(1, min(depth, len(ir.limits)) + 1))
-    for_fallbacks = thinned(path, {role.index: sets for role in ir.roles})
+    for_fallbacks = table_path(ir, path, depth)
 
-    def table():
-        fallbacks = tuple(fallback_table(derived, depth, path=for_fallbacks, runtime=runtime))
+    def table(roles):
+        fallbacks = tuple(fallback_table(derived, depth, path=for_fallbacks, runtime=runtime, roles=roles))
         return fallbacks, path_agreement(derived, fallbacks, for_fallbacks, runtime)
-    # a second of grasp18's check, beside what follows (its own RuntimeAnswers'
-    # rows: the table's are in the child, and rows are cheap to evaluate again)
-    pending = Pending(table)
+    # 2 s of grasp18's check and compile, its roles in two halves, each beside
+    # what follows (which evaluates rows of its own: the table's are in the
+    # children, and rows are cheap to evaluate again)
+    half = (len(ir.roles) + 1) // 2
+    pending = tuple(Pending(functools.partial(table, part)) for part in (ir.roles[:half], ir.roles[half:]) if part)
     rows_at = rows_function(derived)
     with numerics_refused(loaded, "the per-mode stability analysis along the scenario's path"):
         path_modes = path_mode_reports(ir, tuning, path, lambda q_v: rows_at(q_v)[0], environment_at)

@@ -169,7 +169,7 @@ class RuntimeAnswers:
 
 def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSPACE_SAMPLES,
                    set_samples: int = SET_SAMPLES, decompose: bool = True, path=(),
-                   runtime: RuntimeAnswers | None = None) -> list[FallbackEntry]:
+                   runtime: RuntimeAnswers | None = None, roles=None) -> list[FallbackEntry]:
     """Fallbacks for every role and every combination of up to ``depth``
     limits, at the nominal configuration, and where the limits are reached
     across the workspace and along the role's scenario ``path`` (solved
@@ -179,7 +179,9 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
     run-time one (``runtime``) gives an answer not listed yet, so that what
     the run time does there is listed when the table agrees. With ``decompose``, a set of limits in different
     independent blocks (:mod:`fmcc.schemes.function_modes.analysis.independent`) is
-    derived from its per-block subsets instead of run."""
+    derived from its per-block subsets instead of run. ``roles`` (default
+    all) are the roles of the spec to tabulate, in its order: each role's
+    entries depend on that role alone."""
     ir = derived.ir
     runtime = runtime or RuntimeAnswers(derived)
     # the run-time test itself, every candidate at once, remembered with the
@@ -192,7 +194,7 @@ def fallback_table(derived: DerivedSystem, depth: int = 2, samples: int = WORKSP
     blocks = row_blocks(derived) if decompose and len(ir.limits) > 1 else None
     entries = []
     limit_rows_exact: dict = {}
-    for role in progress(ir.roles, "fallback table"):
+    for role in progress(ir.roles if roles is None else roles, "fallback table"):
         functions = list(role.functions)
         on_path = [s.q_v for s in path if s.role == role.index and s.solved]
         of_limit = None if blocks is None else \
@@ -283,6 +285,14 @@ class PathAgreement:
     changes: tuple[tuple[tuple[str, ...], PathAnswer], ...]
     #: the solved path samples the entries were checked at
     samples: int = 0
+
+
+def merged_agreement(parts) -> PathAgreement:
+    """The agreement of a table made in parts by role (:func:`fallback_table`'s
+    ``roles``), each part checked against the same path alone: the whole
+    table's, as :func:`path_agreement` gives it."""
+    return PathAgreement(sum(p.checked for p in parts), tuple(m for p in parts for m in p.mismatches),
+                         tuple(c for p in parts for c in p.changes), parts[0].samples if parts else 0)
 
 
 def claimed(entry: FallbackEntry) -> set[tuple[str, ...]]:
