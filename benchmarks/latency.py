@@ -1,7 +1,10 @@
 """How long a user waits (issue 30): per spec, the wall time of ``fmcc
 check`` cold (a fresh cache: the whole analysis) and warm (the report from
-the cache), of ``fmcc compile`` into a new directory, and of Python's start
-with fmcc's command-line imports alone (``fmcc --help``). With
+the cache), of ``fmcc compile`` into a new directory (cold: its files are
+not in the cache) against ``make`` building the harness from its output
+(gcc's time on it, in the same run), and of Python's start with fmcc's
+command-line imports alone (``fmcc --help``). ``FMCC_JOBS=1`` in the
+environment measures the analysis serially (fmcc/parallel.py). With
 ``--simulate``, also ``fmcc simulate`` warm (its harness built by a first
 run) on fmcc's plant and on MuJoCo, and their ratio in the same run.
 
@@ -36,8 +39,15 @@ def _wall(args: list[str], env: dict) -> float:
     return time.perf_counter() - start
 
 
+def _make(directory: Path) -> float:
+    start = time.perf_counter()
+    subprocess.run(["make", "-s", "-C", str(directory), "harness"], check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
 def measure(spec: Path, repeat: int, simulate: bool) -> dict:
-    cold, warm, compiled, on_fmcc, on_mujoco = [], [], [], [], []
+    cold, warm, compiled, built, on_fmcc, on_mujoco = [], [], [], [], [], []
     for _ in range(repeat):
         with tempfile.TemporaryDirectory() as scratch:
             cache = Path(scratch) / "cache"
@@ -46,12 +56,15 @@ def measure(spec: Path, repeat: int, simulate: bool) -> dict:
             cold.append(_wall(["check", str(spec)], env))
             warm.append(_wall(["check", str(spec)], env))
             compiled.append(_wall(["compile", str(spec), "-o", str(Path(scratch) / "out")], env))
+            built.append(_make(Path(scratch) / "out"))
             if simulate:
                 for plant, times in (("fmcc", on_fmcc), ("mujoco", on_mujoco)):
                     _wall(["simulate", str(spec), "--plant", plant], env)   # builds the entry
                     times.append(_wall(["simulate", str(spec), "--plant", plant], env))
     row = {"spec": spec.stem, "check_cold_s": statistics.median(cold),
-           "check_warm_s": statistics.median(warm), "compile_s": statistics.median(compiled)}
+           "check_warm_s": statistics.median(warm), "compile_s": statistics.median(compiled),
+           "make_s": statistics.median(built),
+           "compile_to_make": statistics.median(c / b for c, b in zip(compiled, built))}
     if simulate:
         row.update(simulate_fmcc_s=statistics.median(on_fmcc), simulate_mujoco_s=statistics.median(on_mujoco),
                    mujoco_to_fmcc=statistics.median(m / f for m, f in zip(on_mujoco, on_fmcc)))
@@ -72,11 +85,11 @@ def main() -> int:
         print(json.dumps({"start_s": start, "specs": rows}, indent=2))
         return 0
     print(f"python -m fmcc --help: {start:.2f} s (Python's start and the command line's imports)")
-    print(f"{'spec':<20} {'check cold':>11} {'check warm':>11} {'compile':>9}"
+    print(f"{'spec':<20} {'check cold':>11} {'check warm':>11} {'compile':>9} {'make':>8} {'ratio':>6}"
           + (f" {'sim fmcc':>9} {'sim mujoco':>11} {'ratio':>6}" if args.simulate else ""))
     for row in rows:
         print(f"{row['spec']:<20} {row['check_cold_s']:>9.2f} s {row['check_warm_s']:>9.2f} s "
-              f"{row['compile_s']:>7.2f} s"
+              f"{row['compile_s']:>7.2f} s {row['make_s']:>6.2f} s {row['compile_to_make']:>5.2f}×"
               + (f" {row['simulate_fmcc_s']:>7.2f} s {row['simulate_mujoco_s']:>9.2f} s {row['mujoco_to_fmcc']:>5.1f}×"
                  if args.simulate else ""))
     return 0

@@ -161,3 +161,29 @@ def test_a_value_never_asked_for_leaves_no_child(tmp_path):
             print("reaped")
     """)
     assert done.stdout.strip() == "reaped", done.stderr
+
+
+@pytest.mark.slow   # two cold checks of a URDF pair
+def test_the_command_forks_and_says_what_it_says_serially(tmp_path):
+    """``fmcc check`` as a user runs it may fork (no thread of its own
+    beside the main one once the analysis is loaded), and its report is the
+    same with FMCC_JOBS=1: ur5_pair_carry, whose table is made in two parts
+    by role and whose singular set is computed beside them."""
+    loaded = _run("""
+        import fmcc.cli, fmcc.schemes.function_modes.pipeline, fmcc.schemes.function_modes.report.check
+        from fmcc.schemes import load
+        load("specs/ur5_pair_carry.yaml", [])
+        print(forking_allowed())
+    """)
+    assert loaded.stdout.strip() == "True", loaded.stderr
+    reports = []
+    for jobs in ("1", ""):
+        cache = tmp_path / f"cache{jobs}"
+        cache.mkdir(mode=0o700)
+        done = subprocess.run([sys.executable, "-m", "fmcc", "check", "specs/ur5_pair_carry.yaml", "--json"],
+                              capture_output=True, text=True, cwd=ROOT, timeout=300,
+                              env={**os.environ, "FMCC_JOBS": jobs, "FMCC_CACHE_DIR": str(cache)})
+        assert done.returncode in (0, 1), done.stderr
+        reports.append((done.returncode, done.stdout, done.stderr))
+    assert reports[0] == reports[1]
+    assert json.loads(reports[0][1])["singular_set"]
