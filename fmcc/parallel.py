@@ -58,9 +58,14 @@ class Pending(Generic[T]):
 
     def __del__(self):
         # a value never asked for: its child is not left to run on, nor as a zombie
-        if getattr(self, "_child", None) is not None:
-            _kill(self._child[0])
-            os.close(self._child[1])
+        child = getattr(self, "_child", None)
+        if child is not None:
+            self._child = None
+            _kill(child[0])
+            try:
+                os.close(child[1])
+            except OSError:
+                pass
 
     def result(self) -> T:
         """The value of ``compute()``, once (later calls give the same object)."""
@@ -85,6 +90,7 @@ def _start(compute) -> tuple[int, int] | None:
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         read, write = os.pipe()
+        parent = os.getpid()
         try:
             pid = os.fork()
         except OSError:
@@ -92,23 +98,22 @@ def _start(compute) -> tuple[int, int] | None:
             os.close(write)
             return None
         if pid == 0:
-            _child(compute, read, write, blocked)    # never returns
+            _child(compute, read, write, blocked, parent)    # never returns
         os.close(write)
         return pid, read
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
-def _child(compute, read: int, write: int, mask) -> None:
+def _child(compute, read: int, write: int, mask, parent: int) -> None:
     code = 1
     try:
         os.close(read)
-        parent = os.getppid()
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         _die_with_parent()
         if os.getppid() != parent:
-            return      # the caller ended before the request reached the kernel
+            return      # the caller ended before the request reached the kernel (or before it)
         quiet = os.open(os.devnull, os.O_WRONLY)
         os.dup2(quiet, 1)
         os.dup2(quiet, 2)
@@ -142,7 +147,7 @@ def _collect(pid: int, read: int):
         if os.waitstatus_to_exitcode(status) != 0:
             return _FAILED
         return pickle.loads(data)
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+    except Exception:   # noqa: BLE001 — a pipe or a value that failed: the caller redoes the work
         return _FAILED
     finally:
         if not reaped:
