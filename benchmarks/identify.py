@@ -34,7 +34,7 @@ GRASP18 = ROOT / "specs" / "grasp18.yaml"
 R = "simulation.references"
 #: the current sensors' noise: its standard deviation, a fraction of each motor's current limit
 CURRENT_NOISE = 1e-3
-UR5_SETS = ["simulation.duration=10", "simulation.plant.link_mass_factor=1.2",
+UR5_SETS = ["simulation.duration=20", "simulation.plant.link_mass_factor=1.2",
             f"{R}.tool_x=0.4869 + 0.06*sin(2*pi*0.5*t) + 0.02*sin(2*pi*1.7*t)",
             f"{R}.tool_y=0.10915 + 0.06*sin(2*pi*0.6*t+1) + 0.02*sin(2*pi*2.1*t)",
             f"{R}.tool_z=0.43186 + 0.06*sin(2*pi*0.8*t+2) + 0.02*sin(2*pi*2.9*t)",
@@ -53,7 +53,7 @@ CASES = {
     "pair, as two_robot_1d (x1.2 and x0.8)": pair_case({"A": (0.6, 2.0, 0.5), "B": (0.4, 3.0, 0.8)}),
     "pair, x0.7 / x1.5, friction x0.5 / x2": pair_case({"A": (0.35, 1.0, 0.25), "B": (0.75, 6.0, 1.6)}),
     "pair, x1.0 / x1.2, friction x2 / x0.5": pair_case({"A": (0.5, 4.0, 1.0), "B": (0.6, 1.5, 0.4)}),
-    "UR5, rotors x1.1, links x1.2": (UR5, UR5_SETS, None, 10.0),
+    "UR5, rotors x1.1, links x1.2, 20 s": (UR5, UR5_SETS, None, 10.0),
     "grasp18, fmcc excite's plan": (GRASP18, (), None, None),
 }
 
