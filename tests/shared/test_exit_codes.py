@@ -178,8 +178,12 @@ def interrupted_run(argv: list[str], delay: float, env: dict) -> subprocess.Comp
     while CPython itself starts (``site`` and the .pth files, ~40 ms, most
     of it an editable install's finder) or finds the package for the
     console script's ``from fmcc.__main__ import main``, before any line of
-    fmcc runs, is CPython's traceback: that case is sent again a little
-    later (docs/hardening.md, "Exit codes at the edges")."""
+    fmcc runs, is CPython's traceback; one that lands before CPython has put
+    its own handler in (the interpreter's first milliseconds, longer on a
+    loaded machine: CI's run of 2026-12-25 met one at 0.05 s) ends the
+    process by the signal with nothing written. Those cases are sent again
+    a little later (docs/hardening.md, "Exit codes at the edges"); one that
+    keeps happening is asserted on."""
     for attempt in range(5):
         # SIGINT as a terminal's: a runner started in the background ignores
         # it, the child would inherit that, and Python would then not turn it
@@ -190,7 +194,8 @@ def interrupted_run(argv: list[str], delay: float, env: dict) -> subprocess.Comp
         time.sleep(delay + 0.02 * attempt)
         process.send_signal(signal.SIGINT)
         out, err = process.communicate(timeout=300)
-        if not before_fmcc_runs(err):
+        silent_death = process.returncode == -signal.SIGINT and not out and not err
+        if not (before_fmcc_runs(err) or silent_death):
             break
     return subprocess.CompletedProcess(argv, process.returncode, out, err)
 
