@@ -5,7 +5,8 @@ grasp18's fallback table (2 s) against its stability and robustness (3 s),
 its singular set (1 s) against both. :class:`Pending` starts one in a child
 made by ``fork``, which has everything the caller computed so far, while the
 caller goes on with the others; :meth:`Pending.result` then reads the
-child's value through a pipe (pickled: the process is fmcc's own).
+child's value from an unnamed temporary file it wrote (pickled: the process
+is fmcc's own).
 
 The value is the same either way. Where forking is not safe, or the child
 fails in any way (an error in the work, a value pickle cannot hold, a killed
@@ -13,7 +14,8 @@ process), the caller computes it itself: the same function on the same
 inputs, so the same bits (BLAS is single-threaded, fmcc/__main__.py), and
 an error in it is raised by the caller, located as ever. Forking is not
 safe beside other threads (a lock one held at the fork is never released in
-the child: pytest-xdist's workers, Dask's), off Linux (macOS forbids fork in
+the child: pytest-xdist's workers, Dask's; counted by the kernel, since
+execnet's and OpenBLAS's are not in ``threading``'s list), off Linux (macOS forbids fork in
 a process that loaded its frameworks), or with ``FMCC_JOBS=1``; then the
 work is done serially, in :meth:`Pending.result`.
 
@@ -29,7 +31,6 @@ import os
 import pickle
 import signal
 import sys
-import threading
 from typing import Callable, Generic, TypeVar
 
 T = TypeVar("T")
@@ -41,7 +42,18 @@ _FAILED = object()
 def forking_allowed() -> bool:
     """Whether :class:`Pending` may start a child here (module docstring)."""
     return (sys.platform.startswith("linux") and hasattr(os, "fork")
-            and os.environ.get("FMCC_JOBS") != "1" and threading.active_count() == 1)
+            and os.environ.get("FMCC_JOBS") != "1" and _threads() == 1)
+
+
+def _threads() -> int:
+    """The process's threads, as the kernel counts them: Python's, those
+    started through ``_thread`` that ``threading`` does not list (pytest-xdist's
+    execnet), and C libraries' (OpenBLAS's, where more than one is asked
+    for); 0 where that cannot be read."""
+    try:
+        return len(os.listdir("/proc/self/task"))
+    except OSError:
+        return 0
 
 
 class Pending(Generic[T]):
@@ -52,7 +64,7 @@ class Pending(Generic[T]):
         self._compute: Callable[[], T] | None = compute
         self._value: T | None = None
         self._done = False
-        self._child: tuple[int, int] | None = None
+        self._child = None      # (pid, the file it writes its value to)
         if forking_allowed():
             self._child = _start(compute)
 
@@ -62,10 +74,7 @@ class Pending(Generic[T]):
         if child is not None:
             self._child = None
             _kill(child[0])
-            try:
-                os.close(child[1])
-            except OSError:
-                pass
+            child[1].close()
 
     def result(self) -> T:
         """The value of ``compute()``, once (later calls give the same object)."""
@@ -80,35 +89,35 @@ class Pending(Generic[T]):
         return self._value
 
 
-def _start(compute) -> tuple[int, int] | None:
-    """(the child's pid, the pipe's reading end), or None where the fork
-    failed (too many processes: the work is then the caller's)."""
+def _start(compute):
+    """(the child's pid, the file its value is written to), or None where
+    the fork failed (too many processes: the work is then the caller's)."""
     import ctypes   # noqa: F401 — loaded here, so that the child imports nothing (_die_with_parent)
+    import tempfile
+    # a file, not a pipe: a child whose value is never asked for ends, where
+    # one writing into a full pipe would wait on it for the caller's life
+    spool = tempfile.TemporaryFile()
     # SIGINT blocked across the fork: a press in the child before it ignores
     # Ctrl-C would raise there, in a copy of the caller's stack, which
     # would print the caller's "interrupted" line a second time
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
-        read, write = os.pipe()
         parent = os.getpid()
         try:
             pid = os.fork()
         except OSError:
-            os.close(read)
-            os.close(write)
+            spool.close()
             return None
         if pid == 0:
-            _child(compute, read, write, blocked, parent)    # never returns
-        os.close(write)
-        return pid, read
+            _child(compute, spool.fileno(), blocked, parent)    # never returns
+        return pid, spool
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
-def _child(compute, read: int, write: int, mask, parent: int) -> None:
+def _child(compute, spool: int, mask, parent: int) -> None:
     code = 1
     try:
-        os.close(read)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         _die_with_parent()
@@ -117,9 +126,9 @@ def _child(compute, read: int, write: int, mask, parent: int) -> None:
         quiet = os.open(os.devnull, os.O_WRONLY)
         os.dup2(quiet, 1)
         os.dup2(quiet, 2)
-        data = pickle.dumps(compute(), protocol=pickle.HIGHEST_PROTOCOL)
-        with os.fdopen(write, "wb") as pipe:
-            pipe.write(data)
+        data = memoryview(pickle.dumps(compute(), protocol=pickle.HIGHEST_PROTOCOL))
+        while data:
+            data = data[os.write(spool, data):]
         code = 0
     except BaseException:   # noqa: BLE001 — any failure is the caller's to redo
         pass
@@ -135,23 +144,23 @@ def _die_with_parent() -> None:
     libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
 
 
-def _collect(pid: int, read: int):
+def _collect(pid: int, spool):
     """The child's value, or _FAILED; the child reaped either way (killed
-    first where the caller stops waiting: Ctrl-C)."""
+    first where the caller stops waiting: Ctrl-C), and its file closed."""
     reaped = False
     try:
-        with os.fdopen(read, "rb") as pipe:
-            data = pipe.read()
         _, status = os.waitpid(pid, 0)
         reaped = True
         if os.waitstatus_to_exitcode(status) != 0:
             return _FAILED
-        return pickle.loads(data)
-    except Exception:   # noqa: BLE001 — a pipe or a value that failed: the caller redoes the work
+        spool.seek(0)
+        return pickle.load(spool)
+    except Exception:   # noqa: BLE001 — a file or a value that failed: the caller redoes the work
         return _FAILED
     finally:
         if not reaped:
             _kill(pid)
+        spool.close()
 
 
 def _kill(pid: int) -> None:

@@ -86,6 +86,25 @@ def test_fmcc_jobs_1_and_other_threads_keep_the_work_serial():
                     "threading.Thread(target=time.sleep, args=(2,), daemon=True).start()\n"
                     + textwrap.dedent(body))
     assert threaded.stdout.split() == ["False", "True"], threaded.stderr
+    # a thread threading does not list (execnet's, in pytest-xdist's workers)
+    unlisted = _run("import _thread, threading, time\n"
+                    "_thread.start_new_thread(time.sleep, (2,))\n"
+                    "assert threading.active_count() == 1\n"
+                    + textwrap.dedent(body))
+    assert unlisted.stdout.split() == ["False", "True"], unlisted.stderr
+    # OpenBLAS's own threads, where the user asks for more than one
+    blas = _run("import numpy\n" + textwrap.dedent(body), {"OPENBLAS_NUM_THREADS": "2"})
+    assert blas.stdout.split() == ["False", "True"], blas.stderr
+
+
+def test_the_suites_workers_do_not_fork():
+    """pytest-xdist's worker (this test, where it runs under -n): its
+    analyses are serial, and no child is left behind by a value the
+    suite's cached analyses never ask for."""
+    from fmcc.parallel import forking_allowed
+    if os.environ.get("PYTEST_XDIST_WORKER") is None:
+        pytest.skip("not in a pytest-xdist worker")
+    assert not forking_allowed()
 
 
 def _alive(pid: int) -> bool:
@@ -187,3 +206,21 @@ def test_the_command_forks_and_says_what_it_says_serially(tmp_path):
         reports.append((done.returncode, done.stdout, done.stderr))
     assert reports[0] == reports[1]
     assert json.loads(reports[0][1])["singular_set"]
+
+
+def test_a_large_value_never_asked_for_does_not_keep_its_child_waiting():
+    """The child writes its value to a file, not a pipe, so it ends with a
+    value larger than a pipe holds while the caller never reads it."""
+    done = _run("""
+        import time
+        pending = Pending(lambda: bytes(8 << 20))
+        pid = pending._child[0]
+        for _ in range(200):
+            with open(f"/proc/{pid}/stat") as stat:
+                state = stat.read().split(") ")[1][0]
+            if state == "Z":
+                break
+            time.sleep(0.05)
+        print(state, len(pending.result()))
+    """)
+    assert done.stdout.split() == ["Z", str(8 << 20)], done.stderr
