@@ -22,7 +22,7 @@ work is done serially, in :meth:`Pending.result`.
 The child says nothing: its stdout and stderr go to /dev/null, it ignores
 Ctrl-C (the caller prints the one line and exits 130), it dies with the
 caller (``PR_SET_PDEATHSIG``) and, where the caller stops waiting for it,
-is killed. It writes no file.
+is killed. It writes no file but its value's, which has no name.
 """
 
 from __future__ import annotations
@@ -91,12 +91,16 @@ class Pending(Generic[T]):
 
 def _start(compute):
     """(the child's pid, the file its value is written to), or None where
-    the fork failed (too many processes: the work is then the caller's)."""
+    the fork or the file failed (too many processes, no temporary
+    directory: the work is then the caller's)."""
     import ctypes   # noqa: F401 — loaded here, so that the child imports nothing (_die_with_parent)
     import tempfile
     # a file, not a pipe: a child whose value is never asked for ends, where
     # one writing into a full pipe would wait on it for the caller's life
-    spool = tempfile.TemporaryFile()
+    try:
+        spool = tempfile.TemporaryFile()
+    except OSError:
+        return None     # no temporary directory to write to: the caller's work
     # SIGINT blocked across the fork: a press in the child before it ignores
     # Ctrl-C would raise there, in a copy of the caller's stack, which
     # would print the caller's "interrupted" line a second time

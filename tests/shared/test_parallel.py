@@ -224,3 +224,15 @@ def test_a_large_value_never_asked_for_does_not_keep_its_child_waiting():
         print(state, len(pending.result()))
     """)
     assert done.stdout.split() == ["Z", str(8 << 20)], done.stderr
+
+
+def test_no_temporary_file_keeps_the_work_the_callers():
+    done = _run("""
+        import tempfile
+        def refused():
+            raise OSError(28, "No space left on device")
+        tempfile.TemporaryFile = refused
+        pending = Pending(lambda: os.getpid())
+        print(pending._child is None, pending.result() == os.getpid())
+    """)
+    assert done.stdout.split() == ["True", "True"], done.stderr
