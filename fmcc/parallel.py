@@ -37,6 +37,8 @@ T = TypeVar("T")
 
 #: what the caller reads from a child that did not finish its work
 _FAILED = object()
+#: prctl's option: the signal a process gets when its parent ends (linux/prctl.h)
+PR_SET_PDEATHSIG = 1
 
 
 def forking_allowed() -> bool:
@@ -93,8 +95,10 @@ def _start(compute):
     """(the child's pid, the file its value is written to), or None where
     the fork or the file failed (too many processes, no temporary
     directory: the work is then the caller's)."""
-    import ctypes   # noqa: F401 — loaded here, so that the child imports nothing (_die_with_parent)
+    import ctypes
     import tempfile
+    # prctl found here, so that the child imports and loads nothing
+    prctl = ctypes.CDLL(None, use_errno=True).prctl
     # a file, not a pipe: a child whose value is never asked for ends, where
     # one writing into a full pipe would wait on it for the caller's life
     try:
@@ -113,18 +117,18 @@ def _start(compute):
             spool.close()
             return None
         if pid == 0:
-            _child(compute, spool.fileno(), blocked, parent)    # never returns
+            _child(compute, spool.fileno(), blocked, parent, prctl)    # never returns
         return pid, spool
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
-def _child(compute, spool: int, mask, parent: int) -> None:
+def _child(compute, spool: int, mask, parent: int, prctl) -> None:
     code = 1
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-        _die_with_parent()
+        prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)    # killed when the caller ends
         if os.getppid() != parent:
             return      # the caller ended before the request reached the kernel (or before it)
         quiet = os.open(os.devnull, os.O_WRONLY)
@@ -138,14 +142,6 @@ def _child(compute, spool: int, mask, parent: int) -> None:
         pass
     finally:
         os._exit(code)    # no atexit handler, no flush of the caller's buffers
-
-
-def _die_with_parent() -> None:
-    """Ask Linux to kill this process when its parent ends."""
-    import ctypes
-    PR_SET_PDEATHSIG = 1
-    libc = ctypes.CDLL(None, use_errno=True)
-    libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
 
 
 def _collect(pid: int, spool):

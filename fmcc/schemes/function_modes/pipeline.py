@@ -44,8 +44,7 @@ from fmcc.schemes.function_modes.plan.steps import StepPlan, latched_only_switch
 from fmcc.schemes.function_modes.analysis.path import (PathSample, PathSigma, path_sigma,
                                                        scenario_path, thinned)
 from fmcc.schemes.function_modes.analysis.table import (FallbackEntry, PathAgreement, RuntimeAnswers,
-                                                        fallback_table, merged_agreement, path_agreement,
-                                                        rows_function)
+                                                        fallback_table, merged_agreement, path_agreement)
 from fmcc.schemes.function_modes.derive import DerivedSystem, derive
 from fmcc.schemes.function_modes.derive.plant import environment_function
 from fmcc.schemes.function_modes.resolve.resolve import resolve
@@ -301,15 +300,15 @@ def analyse_loaded(loaded: LoadedSpec, depth: int = 2) -> Analysed:
         fallbacks = tuple(fallback_table(derived, depth, path=for_fallbacks, runtime=runtime, roles=roles))
         return fallbacks, path_agreement(derived, fallbacks, for_fallbacks, runtime)
     # 2 s of grasp18's check and compile, its roles in two halves, each beside
-    # what follows (which evaluates rows of its own: the table's are in the
-    # children, and rows are cheap to evaluate again)
+    # what follows (a child has its own copy of the runtime's rows; done
+    # serially, the table finds the rows the path's modes evaluated)
     half = (len(ir.roles) + 1) // 2
     pending = tuple(Pending(functools.partial(table, part)) for part in (ir.roles[:half], ir.roles[half:]) if part)
-    rows_at = rows_function(derived)
     with numerics_refused(loaded, "the per-mode stability analysis along the scenario's path"):
-        path_modes = path_mode_reports(ir, tuning, path, lambda q_v: rows_at(q_v)[0], environment_at)
+        path_modes = path_mode_reports(ir, tuning, path, lambda q_v: runtime.rows_at(q_v)[0], environment_at)
     return Analysed(loaded, derived, tuning, nominal, ranks, pending, tuple(workspace_rank(derived)),
-                    stability, path, tuple(path_sigma(derived, path, lambda q_v: rows_at(q_v)[0])), path_modes)
+                    stability, path, tuple(path_sigma(derived, path, lambda q_v: runtime.rows_at(q_v)[0])),
+                    path_modes)
 
 
 def plan_harness(analysed: Analysed) -> HarnessPlan | None:
