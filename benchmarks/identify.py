@@ -9,9 +9,13 @@ motors and true plant of two_robot_1d) at three truths, from inertia x0.7
 to x1.5 and friction x0.5 to x2; and the UR5 of specs/ur5_reach.yaml with
 its links 20 % heavier under gravity, moved along multisines in every tool
 coordinate; and grasp18 (rotors x1.3, links x1.1) on the plan of `fmcc
-excite` (60 s), since its own scenario grasps an object. Noise: 1e-6 and 1e-5 rad
+excite` (60 s), since its own scenario grasps an object. With force sensors:
+the pair pushing load cells against springs with its torque constants x1.15
+and x0.85 (tests/function_modes/specs/excite_pair_sensor.yaml), and
+two_robot_1d's own grasp. Noise: 1e-6 and 1e-5 rad
 (or m) on the encoders, and 0.1 % of each motor's current limit on its
-current (0.025 A for the pair's, 5 mA for grasp18's 5 A motors). It prints, per case and parameter, the truth, the worst relative
+current (0.025 A for the pair's, 5 mA for grasp18's 5 A motors), and on its
+force sensor 0.1 % of the force that limit makes (0.05 N for the pair's). It prints, per case and parameter, the truth, the worst relative
 error over the draws and how often the interval covered the truth.
 """
 
@@ -29,6 +33,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 PAIR = ROOT / "tests" / "function_modes" / "specs" / "excite_pair.yaml"
+SENSOR_PAIR = ROOT / "tests" / "function_modes" / "specs" / "excite_pair_sensor.yaml"
+TWO_ROBOT = ROOT / "specs" / "two_robot_1d.yaml"
 UR5 = ROOT / "specs" / "ur5_reach.yaml"
 GRASP18 = ROOT / "specs" / "grasp18.yaml"
 R = "simulation.references"
@@ -55,6 +61,12 @@ CASES = {
     "pair, x1.0 / x1.2, friction x2 / x0.5": pair_case({"A": (0.5, 4.0, 1.0), "B": (0.6, 1.5, 0.4)}),
     "UR5, rotors x1.1, links x1.2, 20 s": (UR5, UR5_SETS, None, 10.0),
     "grasp18, fmcc excite's plan": (GRASP18, (), None, None),
+    "pair with force sensors, K_t x1.15 / x0.85": (SENSOR_PAIR, (), {
+        "A": {"inertia": 0.6, "viscous": 2.0, "coulomb": 0.5, "torque_constant": 2.3},
+        "B": {"inertia": 0.4, "viscous": 3.0, "coulomb": 0.8, "torque_constant": 1.7}}, None),
+    "two_robot_1d's grasp with force sensors": (TWO_ROBOT, (), {
+        "A": {"inertia": 0.6, "viscous": 2.0, "coulomb": 0.5, "torque_constant": 2.0},
+        "B": {"inertia": 0.4, "viscous": 3.0, "coulomb": 0.8, "torque_constant": 2.0}}, None),
 }
 
 
@@ -81,13 +93,16 @@ def run_case(spec, sets, truth, cutoff, draws: int, folder: Path) -> list[dict]:
         truth["links"] = {"link_mass_factor": links, "gravity": links * 9.81}
     log = read_log(path, list(ir.r_names), [r.name for r in ir.roles], ir.sample_time)
     current_noise = CURRENT_NOISE * np.array([m.current_limit for m in ir.motors])
+    force_noise = current_noise * np.array([m.torque_constant for m in ir.motors])
     rows = []
     for noise in (1e-6, 1e-5):
         found = {}
         for seed in range(draws):
             rng = np.random.default_rng(seed)
             noisy = dataclasses.replace(log, q=log.q + rng.normal(0, noise, log.q.shape),
-                                        current=log.current + rng.normal(0, 1, log.current.shape) * current_noise)
+                                        current=log.current + rng.normal(0, 1, log.current.shape) * current_noise,
+                                        force=None if log.force is None else
+                                        log.force + rng.normal(0, 1, log.force.shape) * force_noise)
             result = identify(ir, [noisy], cutoff or DEFAULT_CUTOFF_HZ)
             entries = {m["name"]: m for m in result["motors"]}
             if result["links"]:

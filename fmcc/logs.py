@@ -2,16 +2,21 @@
 --log`` writes (docs/logs.md).
 
 A log is one record per control sample: the time, the role running, and per
-real motor its encoder position ``q`` and its commanded current ``I``. Two
+real motor its encoder position ``q``, its commanded current ``I`` and, for a
+motor with a force or torque sensor in its drive, what the sensor reads
+``F`` (the environment's force on the motor's coordinate, N or N·m). Two
 encodings hold the same record:
 
 * **CSV** with a header line: ``t``, optionally ``role``, then ``q_NAME`` and
-  ``I_NAME`` for every real motor of the spec (any order). Other columns are
-  allowed and ignored, so the table of ``fmcc simulate --csv`` is a log too.
-  Lines that begin with ``#`` before the header are comments.
+  ``I_NAME`` for every real motor of the spec and ``F_NAME`` for those that
+  have a sensor (any order). Other columns are allowed and ignored, so the
+  table of ``fmcc simulate --csv`` is a log too. Lines that begin with ``#``
+  before the header are comments.
 * **HDF5** (``.h5``, ``.hdf5``; read with h5py): datasets ``t`` (n),
   ``q`` and ``current`` (n × M) and optionally ``role`` (n), and the root's
-  attribute ``motors``, the names of the columns of ``q`` and ``current``.
+  attribute ``motors``, the names of the columns of ``q`` and ``current``;
+  optionally ``force`` (n × K) with the attribute ``force_motors``, the
+  names of its K columns.
 
 Reading checks the log against the spec it is for, and every mistake is a
 :class:`LogError` located in the file (``LOG:LINE:COL`` for CSV, the dataset
@@ -47,6 +52,16 @@ class Log:
     role: np.ndarray       # (n,) the role's index in the spec
     #: where sample k is in the file, for messages: CSV line numbers (1-based)
     lines: np.ndarray | None = None
+    #: (n, M) the force sensors' readings (N or N·m), NaN in the columns of
+    #: motors without one; None when no motor has one
+    force: np.ndarray | None = None
+
+    @property
+    def sensed(self) -> np.ndarray:
+        """(M,) whether each motor has a force sensor in the log."""
+        if self.force is None:
+            return np.zeros(self.q.shape[1], dtype=bool)
+        return ~np.isnan(self.force[0])
 
     def where(self, sample: int) -> str:
         """Where sample k is, for a located message: ``LOG:LINE:1`` of a CSV
@@ -61,11 +76,11 @@ def read_log(path: str | Path, motors: list[str], roles: list[str], sample_time:
     sample time."""
     path = str(path)
     if path.lower().endswith(HDF5_SUFFIXES):
-        t, q, current, role, lines = _read_hdf5(path, motors, roles)
+        t, q, current, role, lines, force = _read_hdf5(path, motors, roles)
         locate = lambda k: f"{path}: /t[{k}]"
         end = f"{path}: /t"
     else:
-        t, q, current, role, lines, locate = _read_csv(path, motors, roles)
+        t, q, current, role, lines, locate, force = _read_csv(path, motors, roles)
         end = f"{path}:{int(lines[-1]) if len(lines) else 1}:1"
     if len(t) < 2:
         raise LogError(end, f"{len(t)} sample{'s' if len(t) != 1 else ''}: a log needs at least two")
@@ -80,7 +95,7 @@ def read_log(path: str | Path, motors: list[str], roles: list[str], sample_time:
         k = int(bad[0]) + 1
         raise LogError(locate(k), f"a step of {steps[k - 1]:.6g} s from the sample before; the spec's "
                                   f"sample time is {sample_time:.6g} s (within {SAMPLE_TIME_TOLERANCE:.0%})")
-    return Log(path, t, q, current, role, lines)
+    return Log(path, t, q, current, role, lines, force)
 
 
 def _role_indices(values, roles: list[str], locate) -> np.ndarray:
@@ -116,11 +131,12 @@ def _csv_columns(path: str, header: str, line: int, motors: list[str]) -> dict[s
             raise LogError(f"{path}:{line}:{offsets[i] + 1}", f"column {name!r} appears twice")
         columns[name] = i
     motor_columns = [p + m for m in motors for p in ("q_", "I_")]
+    known = motor_columns + ["F_" + m for m in motors]
     for name, i in columns.items():
-        if name.startswith(("q_", "I_")) and name not in motor_columns:
+        if name.startswith(("q_", "I_", "F_")) and name not in known:
             raise LogError(f"{path}:{line}:{offsets[i] + 1}",
                            f"column {name!r} names no motor of the spec ({', '.join(motors)})"
-                           + did_you_mean(name, motor_columns))
+                           + did_you_mean(name, known))
     for name in ["t", *motor_columns]:
         if name not in columns:
             raise LogError(f"{path}:{line}:1", f"the header has no column {name!r} (a log has t, "
@@ -187,22 +203,32 @@ def _read_csv(path: str, motors: list[str], roles: list[str]):
     t = numbers("t")
     q = np.column_stack([numbers("q_" + m) for m in motors]) if rows else np.zeros((0, len(motors)))
     current = np.column_stack([numbers("I_" + m) for m in motors]) if rows else np.zeros((0, len(motors)))
+    force = None
+    if any("F_" + m in columns for m in motors):
+        force = np.full((len(rows), len(motors)), np.nan)
+        for i, m in enumerate(motors):
+            if "F_" + m in columns:
+                force[:, i] = numbers("F_" + m)
     if "role" in columns:
         role = _role_indices([v.strip() for v in table[:, columns["role"]]], roles,
                              lambda k: field_at(k, columns["role"]))
     else:
         role = np.zeros(len(rows), dtype=int)
     t_column = columns["t"]
-    return t, q, current, role, lines, (lambda k: field_at(k, t_column))
+    return t, q, current, role, lines, (lambda k: field_at(k, t_column)), force
 
 
-def write_csv(path, t, role, q, current, motors: list[str]) -> None:
+def write_csv(path, t, role, q, current, motors: list[str], force=None) -> None:
     """A CSV log, every value at 17 significant digits (it reads back as
-    itself)."""
-    header = ",".join(["t", "role"] + [f"q_{m}" for m in motors] + [f"I_{m}" for m in motors])
-    table = np.column_stack([t, role, q, current])
-    formats = ["%.17g", "%d"] + ["%.17g"] * (2 * len(motors))
-    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt=formats)
+    itself); ``force`` (n × M), every motor's sensor, or None for none."""
+    names = [f"q_{m}" for m in motors] + [f"I_{m}" for m in motors]
+    blocks = [t, role, q, current]
+    if force is not None:
+        names += [f"F_{m}" for m in motors]
+        blocks.append(force)
+    table = np.column_stack(blocks)
+    formats = ["%.17g", "%d"] + ["%.17g"] * len(names)
+    np.savetxt(path, table, delimiter=",", header=",".join(["t", "role"] + names), comments="", fmt=formats)
 
 
 # --- HDF5 -------------------------------------------------------------------
@@ -226,17 +252,21 @@ def _read_hdf5(path: str, motors: list[str], roles: list[str]):
             if name not in names:
                 raise LogError(f"{path}: /.motors", f"motor {name!r} is missing")
         order = [names.index(m) for m in motors]
+        sensors = _hdf5_names(file, "force_motors", motors, path) if "force" in file else []
         data = {}
-        for key, dims in (("t", 1), ("q", 2), ("current", 2)):
+        for key, dims, width in (("t", 1, 0), ("q", 2, len(names)), ("current", 2, len(names)),
+                                 ("force", 2, len(sensors))):
+            if key == "force" and key not in file:
+                continue
             if key not in file or not isinstance(file[key], h5py.Dataset):
                 raise LogError(f"{path}: /{key}", "missing (a log has datasets t, q and current)")
             values = np.asarray(file[key][()], dtype=float)
-            if values.ndim != dims or (dims == 2 and values.shape[1] != len(names)):
-                wanted = "(n,)" if dims == 1 else f"(n, {len(names)})"
+            if values.ndim != dims or (dims == 2 and values.shape[1] != width):
+                wanted = "(n,)" if dims == 1 else f"(n, {width})"
                 raise LogError(f"{path}: /{key}", f"shape {values.shape}, not {wanted}")
             data[key] = values
         n = len(data["t"])
-        for key in ("q", "current"):
+        for key in [k for k in ("q", "current", "force") if k in data]:
             if len(data[key]) != n:
                 raise LogError(f"{path}: /{key}", f"{len(data[key])} samples, /t has {n} (the log is truncated)")
         for key, values in data.items():
@@ -251,10 +281,29 @@ def _read_hdf5(path: str, motors: list[str], roles: list[str]):
             role = _role_indices(raw, roles, lambda k: f"{path}: /role[{k}]")
         else:
             role = np.zeros(n, dtype=int)
-    return data["t"], data["q"][:, order], data["current"][:, order], role, None
+    force = None
+    if "force" in data:
+        force = np.full((n, len(motors)), np.nan)
+        for k, name in enumerate(sensors):
+            force[:, motors.index(name)] = data["force"][:, k]
+    return data["t"], data["q"][:, order], data["current"][:, order], role, None, force
 
 
-def write_hdf5(path, t, role, q, current, motors: list[str]) -> None:
+def _hdf5_names(file, attribute: str, motors: list[str], path: str) -> list[str]:
+    """The motors an attribute names, each a motor of the spec, once."""
+    names = file.attrs.get(attribute)
+    if names is None:
+        raise LogError(f"{path}: /", f"no attribute {attribute!r} (the names of force's columns)")
+    names = [n.decode() if isinstance(n, bytes) else str(n) for n in np.atleast_1d(names)]
+    for i, name in enumerate(names):
+        if name not in motors or name in names[:i]:
+            raise LogError(f"{path}: /.{attribute}[{i}]", f"{name!r} is " + (
+                "named twice" if name in motors else
+                f"no motor of the spec ({', '.join(motors)})" + did_you_mean(name, motors)))
+    return names
+
+
+def write_hdf5(path, t, role, q, current, motors: list[str], force=None) -> None:
     """An HDF5 log: the same record as the CSV, in binary64."""
     import h5py
     with h5py.File(path, "w") as file:
@@ -265,15 +314,25 @@ def write_hdf5(path, t, role, q, current, motors: list[str]) -> None:
         file.create_dataset("role", data=np.asarray(role, dtype=np.int32))
         file.create_dataset("q", data=np.asarray(q, dtype=float))
         file.create_dataset("current", data=np.asarray(current, dtype=float))
+        if force is not None:
+            file.attrs["force_motors"] = np.array(motors, dtype=h5py.string_dtype())
+            file.create_dataset("force", data=np.asarray(force, dtype=float))
 
 
 def write_log(path, columns: list[str], table: np.ndarray) -> None:
     """The log of a run's table (``fmcc simulate``'s): its time, role and
-    every ``q_``/``I_`` column, as CSV or (by the suffix) HDF5."""
+    every ``q_``/``I_`` column, and the ``F_`` columns where the run has
+    the plant's truth (an ideal sensor in every drive), as CSV or (by the
+    suffix) HDF5."""
     motors = [c[2:] for c in columns if c.startswith("q_")]
     index = {c: i for i, c in enumerate(columns)}
     t, role = table[:, index["t"]], np.rint(table[:, index["role"]]).astype(int)
     q = table[:, [index["q_" + m] for m in motors]]
     current = table[:, [index["I_" + m] for m in motors]]
+    force = None
+    if all("F_" + m in index for m in motors):
+        force = table[:, [index["F_" + m] for m in motors]]
+        if not np.isfinite(force).all():   # a plant that gives no truth
+            force = None
     writer = write_hdf5 if str(path).lower().endswith(HDF5_SUFFIXES) else write_csv
-    writer(path, t, role, q, current, motors)
+    writer(path, t, role, q, current, motors, force)

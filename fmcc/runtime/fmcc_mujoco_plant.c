@@ -98,6 +98,9 @@ static double timestep;
 static fmcc_mj_plan *p;
 static double last_q[FMCC_MJ_MAX_PLANT], last_dq[FMCC_MJ_MAX_PLANT];
 static int has_last;
+/* whether the plan has a Hunt-Crossley tissue, which the substeps push
+ * between mj_step1 and mj_step2 (set at open) */
+static int has_tissue;
 
 int fmcc_mj_plan_size(void)
 {
@@ -107,6 +110,7 @@ int fmcc_mj_plan_size(void)
 /* 0, or -1 where the plant is larger than this build keeps */
 int fmcc_mj_plant_open(mjModel *model, mjData *data, fmcc_mj_plan *plan)
 {
+    int s;
     if (plan->plant_size > FMCC_MJ_MAX_PLANT) {
         return -1;
     }
@@ -115,6 +119,10 @@ int fmcc_mj_plant_open(mjModel *model, mjData *data, fmcc_mj_plan *plan)
     p = plan;
     has_last = 0;
     timestep = model->opt.timestep;
+    has_tissue = 0;
+    for (s = 0; s < plan->springs; ++s) {
+        has_tissue |= plan->spring_tissue[s] != 0;
+    }
     return 0;
 }
 
@@ -146,17 +154,6 @@ static void add_tissues(mjtNum *qfrc)
             }
         }
     }
-}
-
-static int has_tissue(void)
-{
-    int s;
-    for (s = 0; s < p->springs; ++s) {
-        if (p->spring_tissue[s]) {
-            return 1;
-        }
-    }
-    return 0;
 }
 
 static double norm3(const double v[3])
@@ -361,7 +358,6 @@ void fmcc_mj_plant_step(const double *q, const double *dq, const double *current
                         const double *motor_force, const double *body_force, double *q_next, double *dq_next)
 {
     int i, b;
-    int tissue = has_tissue();
     if (!is_last(q, dq)) {
         fmcc_mj_reset(q, dq);
     }
@@ -376,7 +372,7 @@ void fmcc_mj_plant_step(const double *q, const double *dq, const double *current
         for (k = 0; k < p->motors; ++k) {
             d->qfrc_applied[p->motor_dof[k]] = motor_force[k];
         }
-        if (!tissue) {
+        if (!has_tissue) {
             mj_step(m, d);
             continue;
         }

@@ -32,6 +32,8 @@ const char *const trajectory_columns[COLUMNS] = {
     "f_true:teleop_force_x_m",
     "contact:wall",
     "touching:wall",
+    "tau_env:M",
+    "tau_env:S",
 };
 const double switch_time[SWITCHES] = { 0.0 };
 const int switch_role[SWITCHES] = { 0 };

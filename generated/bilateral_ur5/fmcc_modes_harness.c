@@ -1062,7 +1062,7 @@ static int environment_truth(const real *q, const real *dq, real t, real *tau_en
 }
 
 static void plant_truth(const real *q, const real *dq, real t, real *f_true, real *contact_force,
-                        real *touching)
+                        real *touching, real *motor_env)
 {
     static real x_F[F], T_F[F * M], x_L[L_ALLOC], T_L[L_ALLOC * M], aTr[M * M], tau_grav[M];
     real tau_env[M];
@@ -1075,7 +1075,15 @@ static void plant_truth(const real *q, const real *dq, real t, real *f_true, rea
             contact_force[i] = (real)NAN;
             touching[i] = (real)NAN;
         }
+        for (i = 0; i < M; ++i) {
+            motor_env[i] = (real)NAN;
+        }
         return;
+    }
+    /* what a force or torque sensor in each motor's drive reads (the log's
+     * F_NAME, docs/logs.md), before the solve below overwrites it */
+    for (i = 0; i < M; ++i) {
+        motor_env[i] = tau_env[i];
     }
     /* aTr column-major (CasADi) is aTr^T row-major: the solve's matrix */
     harness_kinematics(q, x_F, T_F, x_L, T_L, aTr, tau_grav);
@@ -1154,14 +1162,16 @@ static void report_force_check(tally *t, int i, real estimate, real plant, const
 /* --log FILE: the scenario's log, a row per sample (write_log_row) */
 static FILE *log_file = NULL;
 
-/* The log's header, t, role, q_NAME..., I_NAME...: the motors' names are
- * the trajectory's current:NAME columns (docs/trajectory-format.md). */
+/* The log's header, t, role, q_NAME..., I_NAME... and, where the plant
+ * tells its truth, F_NAME... (an ideal force sensor in every drive): the
+ * motors' names are the trajectory's current:NAME columns
+ * (docs/trajectory-format.md). */
 static void write_log_header(FILE *log)
 {
-    const char *prefix[2] = {"q_", "I_"};
+    const char *prefix[3] = {"q_", "I_", "F_"};
     int i, p;
     fputs("t,role", log);
-    for (p = 0; p < 2; ++p) {
+    for (p = 0; p < (plant_has_truth() ? 3 : 2); ++p) {
         for (i = 0; i < M; ++i) {
             fprintf(log, ",%s%s", prefix[p], trajectory_columns[3 + PLANT + i] + strlen("current:"));
         }
@@ -1171,7 +1181,8 @@ static void write_log_header(FILE *log)
 
 /* One sample, every value at 17 significant digits as fmcc simulate --log
  * writes it (each double reads back as itself): the same bytes. */
-static void write_log_row(FILE *log, double time, int role, const real *q_r, const real *current)
+static void write_log_row(FILE *log, double time, int role, const real *q_r, const real *current,
+                          const real *force)
 {
     int i;
     fprintf(log, "%.17g,%d", time, role);
@@ -1180,6 +1191,9 @@ static void write_log_row(FILE *log, double time, int role, const real *q_r, con
     }
     for (i = 0; i < M; ++i) {
         fprintf(log, ",%.17g", (double)current[i]);
+    }
+    for (i = 0; plant_has_truth() && i < M; ++i) {
+        fprintf(log, ",%.17g", (double)force[i]);
     }
     fputc('\n', log);
 }
@@ -1327,7 +1341,7 @@ static void run_closed_loop(FILE *trajectory, tally *t)
     real worst[FMCC_ALLOC(CHECKS)], plant_worst[FMCC_ALLOC(CHECKS)];
     static contact_watch lost[FMCC_ALLOC(CHECKS)];
     static const contact_watch no_loss = {{0}, -1, 0, 0, 0};
-    real f_true[F], contact_force[FMCC_ALLOC(CONTACTS)], touching[FMCC_ALLOC(CONTACTS)];
+    real f_true[F], contact_force[FMCC_ALLOC(CONTACTS)], touching[FMCC_ALLOC(CONTACTS)], motor_env[M];
     clear_watch(&watch);
     for (i = 0; i < CHECKS; ++i) {
         worst[i] = 0;
@@ -1371,7 +1385,7 @@ static void run_closed_loop(FILE *trajectory, tally *t)
         }
         harness_scenario(time, input.ref);
         loop_step(&state, &input, &out);
-        plant_truth(q, dq, time, f_true, contact_force, touching);
+        plant_truth(q, dq, time, f_true, contact_force, touching, motor_env);
         if (!all_finite(&out) || (out.status & (CTL_SINGULAR | CTL_NONFINITE_INPUT))) {
             ++bad_steps;
         }
@@ -1425,7 +1439,7 @@ static void run_closed_loop(FILE *trajectory, tally *t)
             }
         }
         if (log_file) {
-            write_log_row(log_file, time, state.role, input.q_r, out.current);
+            write_log_row(log_file, time, state.role, input.q_r, out.current, motor_env);
         }
         if (trajectory) {
             double row[COLUMNS];
@@ -1446,6 +1460,7 @@ static void run_closed_loop(FILE *trajectory, tally *t)
             c = put_reals(row, c, f_true, F);
             c = put_reals(row, c, contact_force, CONTACTS);
             c = put_reals(row, c, touching, CONTACTS);
+            c = put_reals(row, c, motor_env, M);
             fmcc_trajectory_row(trajectory, row, c);
         }
         if (perturb.on) {

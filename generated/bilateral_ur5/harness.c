@@ -116,6 +116,18 @@ const char *const trajectory_columns[COLUMNS] = {
     "f_true:tele_force_yaw_M",
     "contact:table/tip_S",
     "touching:table/tip_S",
+    "tau_env:shoulder_pan_joint_M",
+    "tau_env:shoulder_lift_joint_M",
+    "tau_env:elbow_joint_M",
+    "tau_env:wrist_1_joint_M",
+    "tau_env:wrist_2_joint_M",
+    "tau_env:wrist_3_joint_M",
+    "tau_env:shoulder_pan_joint_S",
+    "tau_env:shoulder_lift_joint_S",
+    "tau_env:elbow_joint_S",
+    "tau_env:wrist_1_joint_S",
+    "tau_env:wrist_2_joint_S",
+    "tau_env:wrist_3_joint_S",
 };
 const double switch_time[SWITCHES] = { 0.0 };
 const int switch_role[SWITCHES] = { 0 };

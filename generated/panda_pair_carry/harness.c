@@ -162,6 +162,20 @@ const char *const trajectory_columns[COLUMNS] = {
     "contact:hand_B/box",
     "touching:hand_A/box",
     "touching:hand_B/box",
+    "tau_env:panda_joint1_A",
+    "tau_env:panda_joint2_A",
+    "tau_env:panda_joint3_A",
+    "tau_env:panda_joint4_A",
+    "tau_env:panda_joint5_A",
+    "tau_env:panda_joint6_A",
+    "tau_env:panda_joint7_A",
+    "tau_env:panda_joint1_B",
+    "tau_env:panda_joint2_B",
+    "tau_env:panda_joint3_B",
+    "tau_env:panda_joint4_B",
+    "tau_env:panda_joint5_B",
+    "tau_env:panda_joint6_B",
+    "tau_env:panda_joint7_B",
 };
 const double switch_time[SWITCHES] = { 0.0, 1.0, 3.2 };
 const int switch_role[SWITCHES] = { 0, 1, 2 };

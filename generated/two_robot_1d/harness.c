@@ -33,6 +33,8 @@ const char *const trajectory_columns[COLUMNS] = {
     "f_true:move",
     "contact:load",
     "touching:load",
+    "tau_env:A",
+    "tau_env:B",
 };
 const double switch_time[SWITCHES] = { 0.0 };
 const int switch_role[SWITCHES] = { 0 };

@@ -140,6 +140,18 @@ const char *const trajectory_columns[COLUMNS] = {
     "contact:tool_B/bar",
     "touching:tool_A/bar",
     "touching:tool_B/bar",
+    "tau_env:shoulder_pan_joint_A",
+    "tau_env:shoulder_lift_joint_A",
+    "tau_env:elbow_joint_A",
+    "tau_env:wrist_1_joint_A",
+    "tau_env:wrist_2_joint_A",
+    "tau_env:wrist_3_joint_A",
+    "tau_env:shoulder_pan_joint_B",
+    "tau_env:shoulder_lift_joint_B",
+    "tau_env:elbow_joint_B",
+    "tau_env:wrist_1_joint_B",
+    "tau_env:wrist_2_joint_B",
+    "tau_env:wrist_3_joint_B",
 };
 const double switch_time[SWITCHES] = { 0.0, 1.0 };
 const int switch_role[SWITCHES] = { 0, 1 };

@@ -42,7 +42,7 @@ typedef fmcc_ur5_pair_carry_output ctl_output;
  * function positions, forces and references, limit values, displacements;
  * then the plant's truth: its coordinates' rates, each function's true
  * force, each contact's force and whether it touches */
-#define COLUMNS (3 + PLANT + M + 3 * F + L + N + PLANT + F + 2 * CONTACTS)
+#define COLUMNS (3 + PLANT + M + 3 * F + L + N + PLANT + F + 2 * CONTACTS + M)
 /* the controller's pivot tolerance, for the true forces' solve */
 #define PIVOT_TOLERANCE 1e-09
 

@@ -66,6 +66,12 @@ const char *const trajectory_columns[COLUMNS] = {
     "f_true:tool_yaw",
     "contact:table/tip_A",
     "touching:table/tip_A",
+    "tau_env:shoulder_pan_joint_A",
+    "tau_env:shoulder_lift_joint_A",
+    "tau_env:elbow_joint_A",
+    "tau_env:wrist_1_joint_A",
+    "tau_env:wrist_2_joint_A",
+    "tau_env:wrist_3_joint_A",
 };
 const double switch_time[SWITCHES] = { 0.0 };
 const int switch_role[SWITCHES] = { 0 };

@@ -25,6 +25,8 @@ from fmcc.spec.yamledit import set_values
 from conftest import ROOT, run_in_process
 
 PAIR = ROOT / "tests" / "function_modes" / "specs" / "excite_pair.yaml"
+#: the pair pushing load cells against springs, its torque constants off nominal
+SENSOR_PAIR = ROOT / "tests" / "function_modes" / "specs" / "excite_pair_sensor.yaml"
 TWO_ROBOT = ROOT / "specs" / "two_robot_1d.yaml"
 UR5 = ROOT / "specs" / "ur5_reach.yaml"
 LOCATED = re.compile(r"^\S+?(:\d+:\d+|: /\S*): \S")
@@ -41,8 +43,10 @@ def simulated_log(spec: Path, path: Path, sets=()) -> Path:
     return path
 
 
-def noisy(log: Path, out: Path, position: float, current: float, seed: int) -> Path:
-    """The log with the sensors' white noise added to q and I."""
+def noisy(log: Path, out: Path, position: float, current: float, seed: int, force: float = 0.0,
+          sensors: bool = True) -> Path:
+    """The log with the sensors' white noise added to q, I and F (without
+    its force sensors' columns unless ``sensors``)."""
     names = log.read_text().split("\n", 1)[0].split(",")
     table = np.loadtxt(log, delimiter=",", skiprows=1)
     rng = np.random.default_rng(seed)
@@ -51,10 +55,14 @@ def noisy(log: Path, out: Path, position: float, current: float, seed: int) -> P
             table[:, i] += rng.normal(0, position, len(table))
         elif name.startswith("I_"):
             table[:, i] += rng.normal(0, current, len(table))
+        elif name.startswith("F_"):
+            table[:, i] += rng.normal(0, force, len(table))
     motors = [n[2:] for n in names if n.startswith("q_")]
     q = table[:, [names.index("q_" + m) for m in motors]]
     current_ = table[:, [names.index("I_" + m) for m in motors]]
-    write_csv(out, table[:, 0], table[:, 1].astype(int), q, current_, motors)
+    force_ = (table[:, [names.index("F_" + m) for m in motors]]
+              if sensors and all("F_" + m in names for m in motors) else None)
+    write_csv(out, table[:, 0], table[:, 1].astype(int), q, current_, motors, force_)
     return out
 
 
@@ -83,9 +91,10 @@ def assert_found(results: list[dict], truth: dict[str, tuple[float, float, float
         assert np.mean(covered) >= coverage, f"{sum(covered)} of {len(covered)} intervals cover the truth"
 
 
-def draws(path: Path, spec: Path, count: int, position: float = 1e-5) -> list[dict]:
+def draws(path: Path, spec: Path, count: int, position: float = 1e-5, force: float = 0.05) -> list[dict]:
     """The estimates of ``count`` draws of the sensors' noise on one log
-    (in-process: the command line's own path is tested below)."""
+    (in-process: the command line's own path is tested below); ``force``
+    the force sensors' noise (N), where the log has them."""
     ir = resolve_loaded(load(spec, []))
     log = read_log(path, list(ir.r_names), [r.name for r in ir.roles], ir.sample_time)
     results = []
@@ -93,7 +102,8 @@ def draws(path: Path, spec: Path, count: int, position: float = 1e-5) -> list[di
         rng = np.random.default_rng(seed)
         results.append(identify(ir, [dataclasses.replace(
             log, q=log.q + rng.normal(0, position, log.q.shape),
-            current=log.current + rng.normal(0, 0.02, log.current.shape))]))
+            current=log.current + rng.normal(0, 0.02, log.current.shape),
+            force=None if log.force is None else log.force + rng.normal(0, force, log.force.shape))]))
     return results
 
 
@@ -178,6 +188,105 @@ def test_a_urdf_arms_rotors_friction_link_masses_and_gravity_are_found(tmp_path)
     assert result["delay_s"] == pytest.approx(-1e-4, rel=0.1)
 
 
+# --- force sensors and the torque constant --------------------------------------
+
+def test_a_force_sensor_tells_the_torque_constant(tmp_path):
+    """The true torque constants are 2.3 and 1.7 N/A against a nominal 2:
+    without the sensors every estimate would be off by that factor. With
+    them (0.05 N of noise on each) the torque constants are found within
+    1 %, and the inertia and friction within their goals."""
+    log = simulated_log(SENSOR_PAIR, tmp_path / "sensor.csv")
+    results = draws(log, SENSOR_PAIR, 10)
+    truth = {"A": 2.3, "B": 1.7}
+    covered = []
+    for result in results:
+        assert result["warnings"] == []
+        for motor in result["motors"]:
+            assert abs(motor["torque_constant"] / truth[motor["name"]] - 1) < 0.01, motor
+            low, high = motor["torque_constant_ci"]
+            covered.append(low <= truth[motor["name"]] <= high)
+            assert motor["force_sensor"] > 0.5
+    assert np.mean(covered) >= 0.85
+    assert_found(results, {"A": (0.6, 2.0, 0.5), "B": (0.4, 3.0, 0.8)}, coverage=0.75)
+    # without its sensors the same log is read with the nominal torque
+    # constant: the springs' force is unexplained, and the fit says so
+    code, out, err = run("identify", SENSOR_PAIR, noisy(log, tmp_path / "blind.csv", 1e-5, 0.02, seed=1,
+                                                        sensors=False), "--json")
+    blind = json.loads(out)
+    assert code == 0 and all(m["torque_constant"] is None and m["force_sensor"] is None for m in blind["motors"])
+    assert any("unexplained" in w for w in blind["warnings"]), blind["warnings"]
+    assert "warning: " in run("identify", SENSOR_PAIR, tmp_path / "blind.csv")[1]
+
+
+def test_a_grasp_log_with_force_sensors_is_identified(tmp_path):
+    """two_robot_1d's grasp, logged with the plant's truth as its force
+    sensors: the load's force is measured, so the grasp identifies the true
+    plant it is not free motion; the torque constant is the nominal one."""
+    log = simulated_log(TWO_ROBOT, tmp_path / "grasp.csv")
+    assert "F_A" in log.read_text().split("\n", 1)[0]
+    result = identified(TWO_ROBOT, noisy(log, tmp_path / "n.csv", 1e-6, 0.02, seed=3, force=0.05))
+    assert result["warnings"] == []
+    for motor, (J, b, c) in zip(result["motors"], [(0.6, 2.0, 0.5), (0.4, 3.0, 0.8)]):
+        assert abs(motor["torque_constant"] / 2.0 - 1) < 0.01, motor
+        assert abs(motor["inertia"] / J - 1) < 0.02 and abs(motor["viscous"] / b - 1) < 0.10, motor
+        assert abs(motor["coulomb"] / c - 1) < 0.10, motor
+
+
+def test_a_sensor_that_reads_nothing_keeps_the_nominal_torque_constant(pair_log, tmp_path):
+    """The pair moves in free space: its sensors read 0, which cannot tell
+    the torque constant, and the estimates are those without them."""
+    with_sensors = identified(PAIR, pair_log)
+    without = identified(PAIR, noisy(pair_log, tmp_path / "blind.csv", 0.0, 0.0, seed=0, sensors=False))
+    for a, b in zip(with_sensors["motors"], without["motors"]):
+        assert a["force_sensor"] == 0.0 and b["force_sensor"] is None
+        assert a["torque_constant"] is None
+        assert a["inertia"] == pytest.approx(b["inertia"], rel=1e-9)
+    text = run("identify", PAIR, pair_log)[1]
+    assert "torque constant nominal: its force sensor reads 0 % of its torque" in text
+
+
+def test_the_true_plants_torque_constant_is_the_specs():
+    """Listed motors give their own (nominal unless told); the others the
+    nominal times motor_defaults' factor."""
+    ir = resolve_loaded(load(UR5, ["simulation.plant.motor_defaults.torque_constant_factor=1.1",
+                                   "simulation.plant.motors.shoulder_pan_joint_A.inertia=0.5",
+                                   "simulation.plant.motors.shoulder_pan_joint_A.torque_constant=4.0"]))
+    assert [m.torque_constant for m in ir.motors] == [5.0] * 6
+    assert ir.simulation.plant_torque_constant == (4.0,) + (5.5,) * 5
+    listed = resolve_loaded(load(UR5, ["simulation.plant.motors.shoulder_pan_joint_A.inertia=0.5"]))
+    assert listed.simulation.plant_torque_constant[0] == 5.0
+
+
+def test_the_written_spec_has_the_torque_constant(tmp_path):
+    log = simulated_log(SENSOR_PAIR, tmp_path / "sensor.csv")
+    written = tmp_path / "identified.yaml"
+    code, _, err = run("identify", SENSOR_PAIR, log, "--write", written)
+    assert code == 0, err
+    spec = load(written, []).spec
+    assert [round(m.torque_constant, 3) for m in spec.motors] == [2.3, 1.7]
+    assert [round(m.inertia, 3) for m in spec.motors] == [0.6, 0.4]
+
+
+def test_force_columns_read_back_from_csv_and_hdf5(tmp_path):
+    log = simulated_log(SENSOR_PAIR, tmp_path / "sensor.csv")
+    h5 = simulated_log(SENSOR_PAIR, tmp_path / "sensor.h5")
+    a = read_log(log, ["A", "B"], ["excite"], 1e-4)
+    b = read_log(h5, ["A", "B"], ["excite"], 1e-4)
+    assert a.force is not None and np.array_equal(a.force, b.force)
+    assert np.abs(a.force).max() > 1.0
+    # a log with one motor's sensor: the other's column is NaN, not a reading
+    text = log.read_text().splitlines()
+    names = text[0].split(",")
+    drop = names.index("F_B")
+    one = tmp_path / "one.csv"
+    one.write_text("\n".join(",".join(f for i, f in enumerate(line.split(",")) if i != drop) for line in text))
+    partial = read_log(one, ["A", "B"], ["excite"], 1e-4)
+    assert list(partial.sensed) == [True, False] and np.isnan(partial.force[:, 1]).all()
+    result = identified(SENSOR_PAIR, one)
+    assert result["motors"][0]["torque_constant"] == pytest.approx(2.3, rel=0.01)
+    assert result["motors"][1]["torque_constant"] is None
+
+
 # --- malformed logs ------------------------------------------------------------
 
 HEADER = "t,role,q_A,q_B,I_A,I_B"
@@ -191,6 +300,9 @@ MALFORMED = {
     "no t column": ("role,q_A,q_B,I_A,I_B\n0,0,0,0,0\n", ":1:1:", "no column 't'"),
     "a motor missing": ("t,q_A,I_A\n0,0,0\n", ":1:1:", "'q_B'"),
     "an unknown motor": (HEADER + ",q_C\n", ":1:24:", "names no motor"),
+    "a force sensor of an unknown motor": (HEADER + ",F_C\n", ":1:24:", "names no motor"),
+    "a force that is not finite": ("\n".join([HEADER + ",F_A", *[r + ",0" for r in rows(3)], "0.0003,0,0,0,1,1,inf"]),
+                                   ":5:18:", "F_A = 'inf' is not finite"),
     "a repeated column": ("t,q_A,q_A,q_B,I_A,I_B\n", ":1:7:", "appears twice"),
     "a truncated last row": ("\n".join([HEADER, *rows(), "0.0005,0,0.0"]) + "\n", ":7:", "truncated"),
     "not a number": ("\n".join([HEADER, *rows(3), "0.0003,0,abc,0.0,1.0,1.0"]), ":5:10:", "not a number"),
@@ -232,6 +344,16 @@ def test_a_malformed_hdf5_log_is_located_at_its_dataset(tmp_path, pair_log):
         f["t"], f["q"], f["current"] = log.t, q, log.current
     code, _, err = run("identify", PAIR, path)
     assert code == 2 and err.strip() == f"{path}: /q[17, 1]: nan is not finite"
+    # the force sensors' dataset: its names and its shape
+    for names, force, message in ((["A", "C"], np.zeros((len(log.t), 2)), "/.force_motors[1]: 'C' is no motor"),
+                                  (["A", "A"], np.zeros((len(log.t), 2)), "/.force_motors[1]: 'A' is named twice"),
+                                  (["B"], np.zeros((len(log.t), 2)), f"/force: shape ({len(log.t)}, 2), not"),
+                                  (["B"], np.zeros((7, 1)), f"/force: 7 samples, /t has {len(log.t)}")):
+        with h5py.File(path, "w") as f:
+            f.attrs["motors"], f.attrs["force_motors"] = ["A", "B"], names
+            f["t"], f["q"], f["current"], f["force"] = log.t, log.q, log.current, force
+        code, _, err = run("identify", PAIR, path)
+        assert code == 2 and err.startswith(f"{path}: {message}"), err
 
 
 def test_simulate_log_reads_back_as_itself(pair_log):

@@ -134,6 +134,18 @@ def test_a_two_sided_springs_tendon_has_the_specs_stiffness_and_damping(analysed
     assert not model.tendon_limited[tendon.id]
 
 
+def test_the_actuators_gear_is_the_true_torque_constant(analysed_spec):
+    """The controller divides its torque by the nominal K_tn; the plant
+    turns the current into torque by the true one (issue 32's identify finds
+    it): MuJoCo's motor has it as its gear."""
+    import dataclasses
+    ir = analysed_spec("two_robot_1d").ir
+    assert ir.simulation.plant_torque_constant == tuple(m.torque_constant for m in ir.motors)
+    off = dataclasses.replace(ir, simulation=dataclasses.replace(ir.simulation, plant_torque_constant=(2.3, 1.7)))
+    model = mujoco.MjModel.from_xml_string(mjcf(off))
+    assert [model.actuator(m.name).gear[0] for m in ir.motors] == [2.3, 1.7]
+
+
 def test_a_point_fixed_in_no_body_is_an_error(analysed_spec):
     ir = analysed_spec("two_robot_1d").ir
     bodies = chain_bodies(ir)

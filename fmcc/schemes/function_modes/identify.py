@@ -11,7 +11,15 @@ spec gives them (M_L, h_L: the links' rigid-body terms) and γ = λ g their
 gravity (V₁: their potential at 1 m/s²), both only for a spec with links.
 The currents are taken as the torque K_tn I of the spec's nominal torque
 constant: without a force sensor, a torque constant off nominal scales every
-estimate alike and cannot be told from them.
+estimate alike and cannot be told from them. A motor whose force sensor
+(the log's ``F_NAME``) reads enough of its torque has its torque constant
+estimated too, K_t = K_tn (1 + κ), with the sensor's reading F on the
+left::
+
+    K_tn I + F = J q̈ + b q̇ + c sign(q̇) + ... − κ K_tn I
+
+and the logs without its sensor taken as free space (F = 0), as for every
+motor without one.
 
 The method is least squares on a filtered inverse-dynamics regressor
 (Gautier and Khalil; Swevers, Verdonck and De Schutter, "Dynamic model
@@ -52,6 +60,9 @@ SLOW = 0.05
 DELAY_RANGE = 3.0
 #: the two-sided normal quantile of the 95 % intervals
 Z95 = 1.959963984540054
+#: a force sensor that reads less than this fraction of its motor's torque
+#: (RMS over the rows used) does not make its torque constant observable
+SENSED = 0.02
 
 
 def _butterworth(cutoff_hz: float, sample_time: float):
@@ -84,6 +95,10 @@ class _Prepared:
     t: np.ndarray           # (n,)
     second: np.ndarray      # the parallel filter
     keep: slice
+    #: (kept samples, M) the force sensors' readings filtered as X, 0 for a
+    #: motor without one in this log; and which motors have one
+    force: np.ndarray
+    sensed: np.ndarray
 
     def torques(self, delay: float) -> np.ndarray:
         """The torques the motion saw, had the currents acted ``delay``
@@ -138,7 +153,13 @@ def _prepared(ir, regressor, log, cutoff_hz: float) -> _Prepared:
     # of the cutoff each side) reaches a sample that slow
     slow = np.abs(dq) < SLOW * np.max(np.abs(dq), axis=0, keepdims=True)
     near_slow = maximum_filter1d(slow.astype(np.uint8), size=2 * edge + 1, axis=0) > 0
-    return _Prepared(sosfiltfilt(second, X, axis=0)[keep], ~near_slow[keep], torque, log.t, second, keep)
+    # the sensors' readings are the environment's force at the sample's
+    # instant, as q is: both filters, no half-sample shift
+    sensed = log.sensed
+    force = np.zeros_like(q) if log.force is None else np.where(sensed, log.force, 0.0)
+    force = sosfiltfilt(second, sosfiltfilt(first, force, axis=0), axis=0)[keep]
+    return _Prepared(sosfiltfilt(second, X, axis=0)[keep], ~near_slow[keep], torque, log.t, second, keep,
+                     force, sensed)
 
 
 def _newey_west(X: np.ndarray, residual: np.ndarray, groups: np.ndarray, lags: int) -> np.ndarray:
@@ -181,12 +202,27 @@ def identify(ir, logs, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
     for i in np.flatnonzero(~present[:M]):
         raise Refused(f"motor '{ir.motors[i].name}' does not move in the logs: its inertia and friction "
                       "cannot be identified (run fmcc excite's plan, docs/logs.md)")
+    sensed, reading = _sensor_readings(prepared, M)
+    free = np.flatnonzero(sensed & (reading >= SENSED))   # the motors whose K_t is estimated
+    present = np.concatenate([present, np.ones(len(free), dtype=bool)])
+
+    def design(delay: float):
+        """The left side K_tn I + F, and the regressor with a column −K_tn I
+        for each motor whose torque constant is estimated."""
+        ys, columns_kt = [], []
+        for p in prepared:
+            torque = p.torques(delay)
+            ys.append((torque + p.force)[p.moving])
+            K = np.zeros(torque.shape + (len(free),))
+            K[:, free, np.arange(len(free))] = -torque[:, free]
+            columns_kt.append(K[p.moving])
+        return np.concatenate(ys), np.concatenate([X, np.concatenate(columns_kt)], axis=1)
 
     def fit(delay: float):
-        y = np.concatenate([p.torques(delay)[p.moving] for p in prepared])
-        theta = np.zeros(columns)
-        theta[present], *_ = np.linalg.lstsq(X[:, present], y, rcond=None)
-        return theta, y, y - X @ theta
+        y, Xd = design(delay)
+        theta = np.zeros(Xd.shape[1])
+        theta[present], *_ = np.linalg.lstsq(Xd[:, present], y, rcond=None)
+        return theta, y, y - Xd @ theta, Xd
     # the delay between the currents and the motion they make (the
     # amplifier's, the sensors'; in fmcc's plant, half a substep of its
     # integrator): the one that leaves the least residual, within DELAY_RANGE
@@ -196,10 +232,10 @@ def identify(ir, logs, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
     found = minimize_scalar(lambda d: float(np.sum(fit(d)[2] ** 2)), bounds=(-bound, bound), method="bounded",
                             options={"xatol": 1e-3 * ir.sample_time})
     delay = float(found.x)
-    theta, y, residual = fit(delay)
+    theta, y, residual, Xd = fit(delay)
     lags = max(8, int(np.ceil(4 * (offset / 100) ** (2 / 9))))
-    covariance = np.zeros((columns, columns))
-    covariance[np.ix_(present, present)] = _newey_west(X[:, present], residual, group, lags)
+    covariance = np.zeros((len(theta), len(theta)))
+    covariance[np.ix_(present, present)] = _newey_west(Xd[:, present], residual, group, lags)
     half = Z95 * np.sqrt(np.maximum(np.diag(covariance), 0))
 
     def estimated(key: str, k: int) -> dict:
@@ -210,12 +246,55 @@ def identify(ir, logs, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
         entry = {"name": motor.name}
         for key, k in (("inertia", i), ("viscous", M + i), ("coulomb", 2 * M + i)):
             entry.update(estimated(key, k))
-        entry["nominal"] = {"inertia": motor.inertia, "viscous": motor.viscous, "coulomb": motor.coulomb}
+        # K_t = K_tn (1 + κ), and its interval with κ's
+        entry["torque_constant"], entry["torque_constant_ci"] = None, None
+        if i in free:
+            k = columns + list(free).index(i)
+            entry["torque_constant"] = motor.torque_constant * (1 + float(theta[k]))
+            entry["torque_constant_ci"] = [motor.torque_constant * (1 + float(theta[k] + s * half[k]))
+                                           for s in (-1, 1)]
+        entry["force_sensor"] = None if not sensed[i] else float(reading[i])
+        entry["nominal"] = {"inertia": motor.inertia, "viscous": motor.viscous, "coulomb": motor.coulomb,
+                            "torque_constant": motor.torque_constant}
         motors.append(entry)
     link_entry = {**estimated("link_mass_factor", 3 * M), **estimated("gravity", 3 * M + 1)} if links else None
     rms = float(np.sqrt(np.mean(residual ** 2)))
+    relative = rms / float(np.sqrt(np.mean(y ** 2)))
     return {"motors": motors, "links": link_entry, "delay_s": delay, "residual": rms,
-            "residual_relative": rms / float(np.sqrt(np.mean(y ** 2))), "rows": int(len(y)), "cutoff_hz": cutoff_hz}
+            "residual_relative": relative, "rows": int(len(y)), "cutoff_hz": cutoff_hz,
+            "warnings": _doubts(delay, bound, relative, sensed)}
+
+
+def _sensor_readings(prepared, M: int) -> tuple[np.ndarray, np.ndarray]:
+    """Which motors have a force sensor in some log, and what each reads:
+    the RMS of its filtered reading over the RMS of its motor's filtered
+    torque K_tn I, over the rows used (0 without a sensor)."""
+    sensed = np.zeros(M, dtype=bool)
+    force, torque = np.zeros(M), np.zeros(M)
+    for p in prepared:
+        sensed |= p.sensed
+        used = p.moving
+        force += np.sum(np.where(used, p.force, 0.0) ** 2, axis=0)
+        torque += np.sum(np.where(used, p.torques(0.0), 0.0) ** 2, axis=0)
+    return sensed, np.sqrt(force / np.maximum(torque, np.finfo(float).tiny))
+
+
+#: a fit that leaves more of the torque than this unexplained is doubted
+DOUBTFUL_RESIDUAL = 0.05
+
+
+def _doubts(delay: float, bound: float, relative: float, sensed: np.ndarray) -> list[str]:
+    """What makes the estimates doubtful, in words for the user: a delay
+    the search found at its bound, a residual that explains too little."""
+    doubts = []
+    if abs(delay) > 0.99 * bound:
+        doubts.append(f"the delay from the currents to the motion is at the search's bound ({DELAY_RANGE:g} "
+                      "samples): the model does not fit these logs")
+    if relative > DOUBTFUL_RESIDUAL:
+        doubts.append(f"the fit leaves {100 * relative:.3g} % of the torque unexplained"
+                      + (": a log with contact forces needs a force sensor in every drive (F_NAME)"
+                         if not sensed.all() else ""))
+    return doubts
 
 
 def identification_text(result: dict) -> str:
@@ -228,6 +307,12 @@ def identification_text(result: dict) -> str:
         lines.append(f"  {m['name']}: {ci(m, 'inertia', '')}, {ci(m, 'viscous', '')}, {ci(m, 'coulomb', '')}"
                      f" (nominal {m['nominal']['inertia']:.5g}, {m['nominal']['viscous']:.5g}, "
                      f"{m['nominal']['coulomb']:.5g})")
+        if m["torque_constant"] is not None:
+            lines.append(f"    {ci(m, 'torque_constant', '')} (nominal {m['nominal']['torque_constant']:.5g}), "
+                         f"its force sensor reading {100 * m['force_sensor']:.3g} % of its torque")
+        elif m["force_sensor"] is not None:
+            lines.append(f"    torque constant nominal: its force sensor reads {100 * m['force_sensor']:.3g} % of "
+                         f"its torque, below the {100 * SENSED:g} % that tells it")
     if result["links"]:
         lines.append(f"  links: {ci(result['links'], 'link_mass_factor', '')}, "
                      f"{ci(result['links'], 'gravity', ' m/s²')}")
@@ -235,6 +320,7 @@ def identification_text(result: dict) -> str:
                  "below 0, the motion leads)")
     lines.append(f"residual {result['residual']:.4g} (RMS torque), {100 * result['residual_relative']:.3g} % of "
                  "the filtered torque's RMS")
+    lines += [f"warning: {w}" for w in result["warnings"]]
     return "\n".join(lines)
 
 
@@ -296,6 +382,13 @@ def identified_edits(spec, result: dict) -> tuple[dict, list[str]]:
                 notes.append(f"{'.'.join(map(str, path + target))}: {value:.3g} identified, written as 0")
                 value = 0.0
             edits[path + target] = value
+        # a torque constant where every motor of the entry had it estimated
+        constants = [m["torque_constant"] for m in motors]
+        if all(k is not None for k in constants):
+            edits[path + ("torque_constant",)] = float(np.mean(constants))
+        elif any(k is not None for k in constants):
+            notes.append(f"{'.'.join(map(str, path))}.torque_constant: estimated for some of the motors that "
+                         "share it, not all; kept")
         if len(motors) > 1:
             notes.append(f"{'.'.join(map(str, path))}: shared by {len(motors)} motors, written with their mean")
     if result["links"] is not None:

@@ -256,6 +256,9 @@ class SimulationIR:
     body_forces: tuple[tuple[int, tuple[Node, Node, Node]], ...] = ()   # (body, f(t))
     interference: tuple[tuple[int, float], ...] = ()   # (role, largest ratio accepted)
     surfaces: tuple[SurfaceIR, ...] = ()
+    #: the true torque constant K_t of each motor (the nominal K_tn unless
+    #: the plant says otherwise): the plant's torque is K_t I
+    plant_torque_constant: tuple[float, ...] = ()
 
     @property
     def plant_size(self) -> int:

@@ -501,10 +501,13 @@ class Configuration(Strict):
 # --- simulation scenario (harness and `fmcc simulate`) -------------------------
 
 class PlantMotor(Strict):
-    """The true motor: inertia off nominal, viscous and Coulomb friction."""
+    """The true motor: inertia off nominal, viscous and Coulomb friction,
+    and its torque constant (the nominal K_tn unless given): the torque
+    is K_t I."""
     inertia: Positive
     viscous: NonNegative = 0.0
     coulomb: NonNegative = 0.0
+    torque_constant: Positive | None = None
 
 
 class Spring(Strict):
@@ -559,10 +562,12 @@ class Operator(Strict):
 
 class PlantMotorDefaults(Strict):
     """The true motor for motors not listed in ``motors``: nominal inertia
-    times ``inertia_factor``, and friction."""
+    times ``inertia_factor``, nominal torque constant times
+    ``torque_constant_factor``, and friction."""
     inertia_factor: Positive = 1.0
     viscous: NonNegative = 0.0
     coulomb: NonNegative = 0.0
+    torque_constant_factor: Positive = 1.0
 
 
 class Shape(Strict):

@@ -130,6 +130,7 @@ class RoleLoop:
             if not math.isfinite(v):
                 return None
             return 0.0 if abs(v) < 1e-12 else float(f"{float(v):.6g}")
+        jitter = self._jitter_figure()
         return {"role": ir.roles[self.role].name, "ok": self.ok,
                 "stable": self.stable if self.point.usable else None,
                 "spectral_radius": short(self.radius), "growth_rate": short(self.rate),
@@ -143,9 +144,8 @@ class RoleLoop:
                 "largest_link_round_trip": None if self.largest_link_samples is None
                 else short(2 * self.largest_link_samples * self.sample_time),
                 # a jittered link's sufficient test: < 1 proves every sequence of delays stable
-                "link_jitter_gain": self._jitter_figure(),
-                "link_jitter_proven": None if not self.jitter_tested
-                else self._jitter_figure() is not None and self._jitter_figure() < 1,
+                "link_jitter_gain": jitter,
+                "link_jitter_proven": None if not self.jitter_tested else jitter is not None and jitter < 1,
                 "rest_point": {"time": short(self.point.time), "solved": self.point.solved,
                                "beyond_limits": list(self.point.beyond),
                                "q_r": [short(v) for v in self.point.P[:ir.M]],

@@ -133,13 +133,13 @@ class _Scaling:
 
     def __init__(self, sides: list[np.ndarray], width: int):
         self.width = width
+        self.sides = [s for s in sides if len(s)]
         # each parameter's entry of D (flat), and whether it is a log-diagonal
         positions, diagonal = [], []
-        for ix in (s for s in sides if len(s)):
+        for ix in self.sides:
             for r, c in zip(*np.tril_indices(len(ix))):
                 positions.append(ix[r] * width + ix[c])
                 diagonal.append(r == c)
-        self.sides = [s for s in sides if len(s)]
         self.positions, self.diagonal = np.array(positions), np.array(diagonal)
 
     def matrix(self, p: np.ndarray) -> np.ndarray:

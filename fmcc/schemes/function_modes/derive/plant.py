@@ -356,7 +356,7 @@ def plant_dynamics(ir: SystemIR, coulomb: bool = True, touching: bool = False,
     if theta is not None:   # the rotors' inertia, per motor
         mass += ca.diag(ca.vertcat(*[J * (f - 1) for J, f in zip(sim.plant_inertia, inertia_f)]))
     gravity = ca.gradient(potential, q) if ir.links else ca.SX.zeros(M)
-    K_t = ca.DM([m.torque_constant for m in ir.motors])
+    K_t = ca.DM(list(sim.plant_torque_constant))
     b = ca.vertcat(*[v * f for v, f in zip(sim.plant_viscous, viscous_f)])
     c = ca.vertcat(*[v * f for v, f in zip(sim.plant_coulomb, coulomb_f)])
     rhs = K_t * current + Q[:M] - b * dq

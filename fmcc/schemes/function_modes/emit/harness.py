@@ -204,7 +204,8 @@ def _columns(ir, plant_size: int) -> Values:
              + [f"{group}:{f.name}" for group in ("x", "f", "ref") for f in ir.functions]
              + [f"limit:{l.name}" for l in ir.limits] + [f"slot:{i}" for i in range(ir.M)]
              + [f"plant_rate:{i}" for i in range(plant_size)] + [f"f_true:{f.name}" for f in ir.functions]
-             + [f"contact:{n}" for n in contacts] + [f"touching:{n}" for n in contacts])
+             + [f"contact:{n}" for n in contacts] + [f"touching:{n}" for n in contacts]
+             + [f"tau_env:{n}" for n in ir.r_names])
     return tuple(f'"{name}"' for name in names)
 
 

@@ -20,10 +20,11 @@ from fmcc.trajectory import Trajectory, TrajectoryFileError
 #: the groups of a function-mode run, in the order of the harness's file
 #: (emit/harness.py, _columns; docs/trajectory-format.md)
 GROUPS = ("t", "role", "status", "plant", "current", "x", "f", "ref", "limit", "slot",
-          "plant_rate", "f_true", "contact", "touching")
+          "plant_rate", "f_true", "contact", "touching", "tau_env")
 #: the plant's truth (issue 28): its coordinates' rates, each function's
-#: true force, each contact's force and whether it touches
-TRUTH_GROUPS = ("plant_rate", "f_true", "contact", "touching")
+#: true force, each contact's force and whether it touches, and the
+#: environment's torque on each motor (what a force sensor in its drive reads)
+TRUTH_GROUPS = ("plant_rate", "f_true", "contact", "touching", "tau_env")
 #: the groups that hold whole numbers (a role's index, the status word, per
 #: role slot a limit's index or −1), which the file stores as doubles
 INTEGER_GROUPS = ("role", "status", "slot")
@@ -45,7 +46,8 @@ def trajectory_of(ir, recorded: Trajectory) -> Trajectory:
             or widths["role"] != 1 or widths["status"] != 1
             or widths["plant_rate"] not in (0, ir.simulation.plant_size)
             or (widths["f_true"] and widths["f_true"] != len(ir.functions))
-            or widths["contact"] != widths["touching"]):
+            or widths["contact"] != widths["touching"]
+            or widths["tau_env"] not in (0, ir.M)):
         raise TrajectoryFileError("the trajectory's columns do not match the spec")
     for name in INTEGER_GROUPS:
         groups[name] = np.rint(groups[name]).astype(int)

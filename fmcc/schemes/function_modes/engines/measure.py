@@ -314,8 +314,9 @@ def csv_table(ir, trajectory: Trajectory) -> tuple[list[str], np.ndarray]:
     """The flat table of ``fmcc simulate --csv``: the motors' angles (not
     the free bodies), currents, functions' positions, forces and references
     and the limits' values, each named as in every release so far; then the
-    plant's truth (issue 28): each function's true force and each contact's
-    force and touching flag."""
+    plant's truth (issue 28): each function's true force, each contact's
+    force and touching flag, and the environment's force on each motor as a
+    sensor in its drive reads it (``F_NAME``, the log's column: docs/logs.md)."""
     functions = [f.name for f in ir.functions]
     contacts = contact_names(ir)
     names = {
@@ -327,6 +328,8 @@ def csv_table(ir, trajectory: Trajectory) -> tuple[list[str], np.ndarray]:
         names.update({"f_true": [f"f_true_{n}" for n in functions],
                       "contact": [f"contact_{n}" for n in contacts],
                       "touching": [f"touching_{n}" for n in contacts]})
+    if trajectory.group("tau_env").shape[1]:
+        names["tau_env"] = [f"F_{n}" for n in ir.r_names]
     return trajectory.table(names)
 
 

@@ -498,8 +498,9 @@ def model_spec(ir: SystemIR, comment: str = ""):
                       solreffriction=[number(FRICTION_TIME_STEPS * step), 1.0], solimp=_solimp(CONTACT_IMPEDANCE))
     _surface_pairs(spec, ir, step)
     for r, motor in enumerate(ir.motors):
+        # the true torque constant: the controller divides by its nominal one
         actuator = spec.add_actuator(name=motor.name, target=joints_of[r][0], trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                                     gear=[number(motor.torque_constant), 0.0, 0.0, 0.0, 0.0, 0.0])
+                                     gear=[number(sim.plant_torque_constant[r]), 0.0, 0.0, 0.0, 0.0, 0.0])
         actuator.set_to_motor()
     return spec
 

@@ -38,14 +38,15 @@ class Plant:
         true force, the environment's true torque mapped as the controller
         maps its estimate (f_a from aTrᵀ f_a = τ_env, f_F = fTa f_a; no force
         where aTr is singular, as FORCE_SINGULAR), and each contact's force
-        and whether it touches."""
+        and whether it touches; and τ_env itself, the environment's torque
+        on each motor."""
         tau_env, force, touching = (np.array(v, dtype=float).ravel()
                                     for v in self.plant_truth(P, dP, t, self.theta))
         M = controller.ir.M
         aTr = controller.kinematics(P[:M])[4]
         f_a = lu_solve(aTr.T, tau_env, controller.ir.pivot_tolerance)
         f_true = controller.fTa @ (np.zeros(M) if f_a is None else f_a)
-        return f_true, force, touching
+        return f_true, force, touching, tau_env
 
 
 def simulate(derived: DerivedSystem, tuning, overrides: dict | None = None,
@@ -71,7 +72,7 @@ def simulate(derived: DerivedSystem, tuning, overrides: dict | None = None,
         state, step, set_role = link.state, link.step, link.set_role
     C = len(contact_names(ir))
     rec = {k: [] for k in ("t", "q", "I", "x", "f", "ref", "xl", "status", "role", "disp",
-                           "dq", "f_true", "contact", "touching")}
+                           "dq", "f_true", "contact", "touching", "tau_env")}
     schedule = list(sim.role_schedule[1:])
     bar = progress_bar(steps, f"{ir.name} (NumPy reference)") if progress else None
     for k in range(steps):
@@ -85,11 +86,11 @@ def simulate(derived: DerivedSystem, tuning, overrides: dict | None = None,
         out = step(q, ref)
         disp = -np.ones(N, int)
         disp[:len(out.displaced_by)] = out.displaced_by
-        f_true, contact, touching = plant.truth(controller, P, dP, t)
+        f_true, contact, touching, tau_env = plant.truth(controller, P, dP, t)
         for key, value in (("t", t), ("q", P.copy()), ("I", out.current), ("x", out.x_F),
                            ("f", out.f_F), ("ref", ref), ("xl", out.x_L), ("status", out.status),
                            ("role", state.role), ("disp", disp), ("dq", dP.copy()), ("f_true", f_true),
-                           ("contact", contact), ("touching", touching)):
+                           ("contact", contact), ("touching", touching), ("tau_env", tau_env)):
             rec[key].append(value)
         P, dP = plant.advance(P, dP, out.current, t)
     if bar is not None:
@@ -101,4 +102,4 @@ def simulate(derived: DerivedSystem, tuning, overrides: dict | None = None,
         "plant": arr("q", sim.plant_size), "current": arr("I", M), "x": arr("x", F), "f": arr("f", F),
         "ref": arr("ref", F), "limit": arr("xl", L), "slot": arr("disp", N, int),
         "plant_rate": arr("dq", sim.plant_size), "f_true": arr("f_true", F),
-        "contact": arr("contact", C), "touching": arr("touching", C)})
+        "contact": arr("contact", C), "touching": arr("touching", C), "tau_env": arr("tau_env", M)})

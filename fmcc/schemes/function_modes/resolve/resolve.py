@@ -384,7 +384,10 @@ def _simulation_ir(spec: Spec, ir_parts: dict) -> SimulationIR | None:
         tuple(p.coulomb if p else defaults.coulomb for p in plant),
         sim.plant.coulomb_smoothing, tuple(springs), tuple(forces), tuple(references),
         tuple(schedule), tuple(checks), tuple(engaged), sim.plant.gravity,
-        sim.plant.link_mass_factor, bodies, contacts, body_forces, tuple(interference), surfaces)
+        sim.plant.link_mass_factor, bodies, contacts, body_forces, tuple(interference), surfaces,
+        tuple(p.torque_constant if p and p.torque_constant is not None
+              else m.torque_constant * (1.0 if p else defaults.torque_constant_factor)
+              for p, m in zip(plant, motors)))
 
 
 def _bodies_ir(spec: Spec, parts: dict):
