@@ -76,6 +76,37 @@ def png_of(draw) -> str:
         return png(path)
 
 
+def bode_figure(path: str, title: str, xlabel: str, ylabels: tuple[str, str, str], curves, guides,
+                legend: bool) -> None:
+    """A three-panel frequency-response figure in a PNG at ``path``: the
+    loop's (or tracking response's) magnitude in dB and phase in degrees,
+    and the sensitivity's magnitude in dB. ``curves``: (Hz, response,
+    sensitivity, matplotlib style) each; ``guides``: a horizontal line per
+    panel, (y, colour) or None."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    for hz, response, sensitivity, style in curves:
+        axes[0].semilogx(hz, 20 * np.log10(np.abs(response)), **style)
+        axes[1].semilogx(hz, np.degrees(np.unwrap(np.angle(response))), **style)
+        axes[2].semilogx(hz, 20 * np.log10(np.abs(sensitivity)), **style)
+    for ax, guide, label in zip(axes, guides, ylabels):
+        if guide is not None:
+            ax.axhline(guide[0], color=guide[1], lw=0.5)
+        ax.set_ylabel(label)
+    axes[2].set_xlabel(xlabel)
+    axes[0].set_title(title)
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both")
+    if legend:
+        axes[0].legend(fontsize=7, ncol=3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90, metadata={"Software": None})
+    plt.close(fig)
+
+
 def page(name: str, spec_file: str, sections: list[str]) -> str:
     """The whole document."""
     body = [f"<h1>fmcc report: {e(name)}</h1>", f"<p>fmcc {e(__version__)}; spec {e(spec_file)}</p>"]

@@ -22,36 +22,18 @@ import math
 
 import numpy as np
 
-from fmcc.report import e, png_of, table
+from fmcc.report import bode_figure, e, png_of, table
 
 
 def _bode(ir, role: str, responses, path: str) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
-    for k, (name, response) in enumerate(responses):
-        style = dict(lw=0.9, color=f"C{k % 10}", ls="--" if response.situation == "contact" else "-",
-                     label=f"{name} ({response.situation})")
-        hz = response.omega / (2 * math.pi)
-        axes[0].semilogx(hz, 20 * np.log10(np.abs(response.L)), **style)
-        axes[1].semilogx(hz, np.degrees(np.unwrap(np.angle(response.L))), **style)
-        axes[2].semilogx(hz, 20 * np.log10(np.abs(response.S)), **style)
-    axes[0].axhline(0.0, color="black", lw=0.5)
-    axes[1].axhline(-180.0, color="black", lw=0.5)
-    axes[2].axhline(20 * math.log10(ir.max_sensitivity), color="red", lw=0.5)
-    axes[0].set_ylabel("|L| (dB)")
-    axes[1].set_ylabel("∠L (deg)")
-    axes[2].set_ylabel("|S| (dB)")
-    axes[2].set_xlabel("frequency (Hz), up to Nyquist")
-    axes[0].set_title(f"{ir.name}, role {role}: L and S of each mode (dashed: in contact; red: the Ms bound)")
-    for ax in axes:
-        ax.grid(alpha=0.3, which="both")
-    if len(responses) <= 12:
-        axes[0].legend(fontsize=7, ncol=3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90, metadata={"Software": None})
-    plt.close(fig)
+    curves = [(response.omega / (2 * math.pi), response.L, response.S,
+               dict(lw=0.9, color=f"C{k % 10}", ls="--" if response.situation == "contact" else "-",
+                    label=f"{name} ({response.situation})"))
+              for k, (name, response) in enumerate(responses)]
+    bode_figure(path, f"{ir.name}, role {role}: L and S of each mode (dashed: in contact; red: the Ms bound)",
+                "frequency (Hz), up to Nyquist", ("|L| (dB)", "∠L (deg)", "|S| (dB)"), curves,
+                ((0.0, "black"), (-180.0, "black"), (20 * math.log10(ir.max_sensitivity), "red")),
+                legend=len(responses) <= 12)
 
 
 def frequency_sections(analysed) -> list[str]:

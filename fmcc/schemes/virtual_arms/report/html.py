@@ -1,7 +1,8 @@
 """The virtual-arm scheme's sections of ``fmcc report`` (:mod:`fmcc.report`):
 the arm and its virtual arms, the case of Section 3.3 at the initial and the
-desired configuration, and the simulation's figures with the stick-figure
-and potential plots (Figs. 3–5)."""
+desired configuration, the simulation's figures with the stick-figure
+and potential plots (Figs. 3–5), and the closed loop's frequency responses
+at the run's rest point (report/frequency.py)."""
 
 from __future__ import annotations
 
@@ -41,4 +42,6 @@ def sections(analysed, check: dict) -> list[str]:
         ["tolerance", float(result["H_tolerance"])],
         ["H non-increasing (eq. 20)", verdict(result["H_nonincreasing"], "yes", "no")]]))
     parts.append(png_of(lambda path: plot(system, trajectory, path)))
+    from fmcc.schemes.virtual_arms.report.frequency import frequency_sections
+    parts += frequency_sections(analysed, trajectory)
     return parts
