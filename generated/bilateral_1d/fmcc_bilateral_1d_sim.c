@@ -85,13 +85,13 @@ int fmcc_bilateral_1d_sim__casadi_real_size(void) { return (int) sizeof(casadi_r
 
 static const casadi_int casadi_s0[3] = {2, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
-static const casadi_int casadi_s2[3] = {11, 1, 1};
+static const casadi_int casadi_s2[3] = {13, 1, 1};
 static const casadi_int casadi_s3[3] = {0, 1, 1};
 
-static const casadi_real casadi_zeros[11] = 
+static const casadi_real casadi_zeros[13] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[2],i1[2],i2[2],i3,i4[11],i5)->(o0[2],o1[2]) */
+/* plant_substep:(i0[2],i1[2],i2[2],i3,i4[13],i5)->(o0[2],o1[2]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -103,9 +103,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a02=arg[5]? arg[5][0] : 0;
   a01=(a01*a02);
   a02=arg[1]? arg[1][0] : 0;
-  a03=arg[2]? arg[2][0] : 0;
+  a03=arg[4]? arg[4][6] : 0;
   a03=(FMCC_C(2.)*a03);
-  a04=arg[4]? arg[4][10] : 0;
+  a04=arg[2]? arg[2][0] : 0;
+  a03=(a03*a04);
+  a04=arg[4]? arg[4][12] : 0;
   a05=FMCC_C(5.0000000000000000e-01);
   a06=FMCC_C(6.2831853071795862e+00);
   a07=arg[3]? arg[3][0] : 0;
@@ -168,16 +170,18 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a00;
   a00=arg[0]? arg[0][1] : 0;
   a03=arg[1]? arg[1][1] : 0;
-  a05=arg[2]? arg[2][1] : 0;
+  a05=arg[4]? arg[4][7] : 0;
   a05=(FMCC_C(2.)*a05);
+  a06=arg[2]? arg[2][1] : 0;
+  a05=(a05*a06);
   a06=-FMCC_C(1.0000000000000000e-02);
   a06=(a06+a00);
   a12=(a10<a06);
   a07=FMCC_C(2000.);
-  a13=arg[4]? arg[4][8] : 0;
+  a13=arg[4]? arg[4][10] : 0;
   a07=(a07*a13);
   a07=(a07*a06);
-  a06=arg[4]? arg[4][9] : 0;
+  a06=arg[4]? arg[4][11] : 0;
   a09=(a09*a06);
   a09=(a09*a03);
   a07=(a07+a09);
@@ -213,7 +217,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_bilateral_1d_plant_step:(P[2],dP[2],current[2],t,theta[11],h_scale)->(P_next[2],dP_next[2]) */
+/* fmcc_bilateral_1d_plant_step:(P[2],dP[2],current[2],t,theta[13],h_scale)->(P_next[2],dP_next[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+14, *w1=w+16, *w2=w+18, w3, w5, *w6=w+20, *w7=w+22, w8;
@@ -687,13 +691,13 @@ int fmcc_bilateral_1d_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int* sz
   return 0;
 }
 
-/* fmcc_bilateral_1d_plant_truth:(P[2],dP[2],t,theta[11])->(tau_env[2],contact_force,touching) */
+/* fmcc_bilateral_1d_plant_truth:(P[2],dP[2],t,theta[13])->(tau_env[2],contact_force,touching) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
   (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
-  a0=arg[3]? arg[3][10] : 0;
+  a0=arg[3]? arg[3][12] : 0;
   a1=FMCC_C(5.0000000000000000e-01);
   a2=FMCC_C(6.2831853071795862e+00);
   a3=arg[2]? arg[2][0] : 0;
@@ -737,10 +741,10 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a0=(a0+a1);
   a1=(a6<a0);
   a4=FMCC_C(2000.);
-  a2=arg[3]? arg[3][8] : 0;
+  a2=arg[3]? arg[3][10] : 0;
   a4=(a4*a2);
   a4=(a4*a0);
-  a0=arg[3]? arg[3][9] : 0;
+  a0=arg[3]? arg[3][11] : 0;
   a5=(a5*a0);
   a0=arg[1]? arg[1][1] : 0;
   a5=(a5*a0);

@@ -88,13 +88,13 @@ int fmcc_bilateral_ur5_sim__casadi_real_size(void) { return (int) sizeof(casadi_
 
 static const casadi_int casadi_s0[3] = {12, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
-static const casadi_int casadi_s2[3] = {41, 1, 1};
+static const casadi_int casadi_s2[3] = {53, 1, 1};
 static const casadi_int casadi_s3[3] = {0, 1, 1};
 
-static const casadi_real casadi_zeros[41] = 
+static const casadi_real casadi_zeros[53] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[12],i1[12],i2[12],i3,i4[41],i5)->(o0[12],o1[12]) */
+/* plant_substep:(i0[12],i1[12],i2[12],i3,i4[53],i5)->(o0[12],o1[12]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -131,7 +131,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=arg[1]? arg[1][0] : 0;
   a003=FMCC_C(5.5000000000000004e-01);
   a004=FMCC_C(6.6600000000000001e-03);
-  a005=arg[4]? arg[4][36] : 0;
+  a005=arg[4]? arg[4][48] : 0;
   a004=(a004*a005);
   a004=(a003+a004);
   a006=FMCC_C(8.3930000000000007e+00);
@@ -671,8 +671,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a090=fmcc_sqrt(a090);
   a019=(a019/a090);
   a185=FMCC_C(5.);
-  a186=arg[2]? arg[2][0] : 0;
+  a186=arg[4]? arg[4][36] : 0;
   a186=(a185*a186);
+  a187=arg[2]? arg[2][0] : 0;
+  a186=(a186*a187);
   a187=FMCC_C(5.0000000000000000e-01);
   a188=arg[4]? arg[4][12] : 0;
   a188=(a187*a188);
@@ -1536,8 +1538,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a186=(a186-a206);
   a206=(a019*a186);
   a098=(a098/a090);
-  a124=arg[2]? arg[2][1] : 0;
+  a124=arg[4]? arg[4][37] : 0;
   a124=(a185*a124);
+  a092=arg[2]? arg[2][1] : 0;
+  a124=(a124*a092);
   a092=FMCC_C(8.2299999999999998e-02);
   a237=(a037*a029);
   a024=(a024+a014);
@@ -1564,7 +1568,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a229=(a229+a078);
   a237=(a237+a229);
   a211=(a211-a237);
-  a043=arg[4]? arg[4][40] : 0;
+  a043=arg[4]? arg[4][52] : 0;
   a138=FMCC_C(6.2831853071795862e+00);
   a158=arg[3]? arg[3][0] : 0;
   a138=(a138*a158);
@@ -1816,8 +1820,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a232=(a098*a124);
   a206=(a206+a232);
   a161=(a161/a090);
-  a232=arg[2]? arg[2][2] : 0;
+  a232=arg[4]? arg[4][38] : 0;
   a232=(a185*a232);
+  a009=arg[2]? arg[2][2] : 0;
+  a232=(a232*a009);
   a009=(a056*a058);
   a005=(a060*a018);
   a009=(a009-a005);
@@ -1901,8 +1907,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a202=(a161*a232);
   a206=(a206+a202);
   a137=(a137/a090);
-  a202=arg[2]? arg[2][3] : 0;
+  a202=arg[4]? arg[4][39] : 0;
   a202=(a185*a202);
+  a034=arg[2]? arg[2][3] : 0;
+  a202=(a202*a034);
   a077=(a077*a066);
   a077=(a092*a077);
   a061=(a061+a057);
@@ -1939,8 +1947,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a056=(a137*a202);
   a206=(a206+a056);
   a168=(a168/a090);
-  a056=arg[2]? arg[2][4] : 0;
+  a056=arg[4]? arg[4][40] : 0;
   a056=(a185*a056);
+  a060=arg[2]? arg[2][4] : 0;
+  a056=(a056*a060);
   a074=(a092*a074);
   a074=(a074*a043);
   a056=(a056+a074);
@@ -1969,8 +1979,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a268=(a168*a056);
   a206=(a206+a268);
   a180=(a180/a090);
-  a268=arg[2]? arg[2][5] : 0;
+  a268=arg[4]? arg[4][41] : 0;
   a268=(a185*a268);
+  a220=arg[2]? arg[2][5] : 0;
+  a268=(a268*a220);
   a220=arg[4]? arg[4][17] : 0;
   a220=(a187*a220);
   a220=(a220*a257);
@@ -3392,8 +3404,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a111=(a111+a138);
   a111=fmcc_sqrt(a111);
   a004=(a004/a111);
-  a138=arg[2]? arg[2][6] : 0;
+  a138=arg[4]? arg[4][42] : 0;
   a138=(a185*a138);
+  a156=arg[2]? arg[2][6] : 0;
+  a138=(a138*a156);
   a156=(a117*a148);
   a254=(a134*a146);
   a156=(a156-a254);
@@ -3415,11 +3429,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a254=(a254-a145);
   a145=(a254<a261);
   a158=-FMCC_C(5000.);
-  a128=arg[4]? arg[4][38] : 0;
+  a128=arg[4]? arg[4][50] : 0;
   a158=(a158*a128);
   a158=(a158*a254);
   a254=FMCC_C(50.);
-  a128=arg[4]? arg[4][39] : 0;
+  a128=arg[4]? arg[4][51] : 0;
   a254=(a254*a128);
   a128=(a202*a102);
   a206=(a206+a038);
@@ -4414,8 +4428,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a138=(a138-a103);
   a103=(a004*a138);
   a171=(a171/a111);
-  a240=arg[2]? arg[2][7] : 0;
+  a240=arg[4]? arg[4][43] : 0;
   a240=(a185*a240);
+  a176=arg[2]? arg[2][7] : 0;
+  a240=(a240*a176);
   a242=(a242*a158);
   a242=(a145?a242:0);
   a254=(a254*a154);
@@ -4614,8 +4630,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a044=(a171*a240);
   a103=(a103+a044);
   a009=(a009/a111);
-  a044=arg[2]? arg[2][8] : 0;
+  a044=arg[4]? arg[4][44] : 0;
   a044=(a185*a044);
+  a079=arg[2]? arg[2][8] : 0;
+  a044=(a044*a079);
   a000=(a000*a158);
   a000=(a145?a000:0);
   a073=(a073*a154);
@@ -4692,8 +4710,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a195=(a009*a044);
   a103=(a103+a195);
   a060=(a060/a111);
-  a195=arg[2]? arg[2][9] : 0;
+  a195=arg[4]? arg[4][45] : 0;
   a195=(a185*a195);
+  a104=arg[2]? arg[2][9] : 0;
+  a195=(a195*a104);
   a143=(a143*a158);
   a143=(a145?a143:0);
   a245=(a245*a154);
@@ -4730,8 +4750,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a117=(a060*a195);
   a103=(a103+a117);
   a207=(a207/a111);
-  a117=arg[2]? arg[2][10] : 0;
+  a117=arg[4]? arg[4][46] : 0;
   a117=(a185*a117);
+  a134=arg[2]? arg[2][10] : 0;
+  a117=(a117*a134);
   a149=(a149*a154);
   a092=(a092*a267);
   a149=(a149+a092);
@@ -4764,6 +4786,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a298=(a207*a117);
   a103=(a103+a298);
   a194=(a194/a111);
+  a298=arg[4]? arg[4][47] : 0;
+  a185=(a185*a298);
   a298=arg[2]? arg[2][11] : 0;
   a185=(a185*a298);
   a298=arg[4]? arg[4][23] : 0;
@@ -5700,7 +5724,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_bilateral_ur5_plant_step:(P[12],dP[12],current[12],t,theta[41],h_scale)->(P_next[12],dP_next[12]) */
+/* fmcc_bilateral_ur5_plant_step:(P[12],dP[12],current[12],t,theta[53],h_scale)->(P_next[12],dP_next[12]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+300, *w1=w+312, w3, w5, *w6=w+324, *w7=w+336, w8;
@@ -6204,7 +6228,7 @@ int fmcc_bilateral_ur5_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int* s
   return 0;
 }
 
-/* fmcc_bilateral_ur5_plant_truth:(P[12],dP[12],t,theta[41])->(tau_env[12],contact_force,touching) */
+/* fmcc_bilateral_ur5_plant_truth:(P[12],dP[12],t,theta[53])->(tau_env[12],contact_force,touching) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -6259,7 +6283,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=(a15+a13);
   a17=(a17+a15);
   a16=(a16-a17);
-  a17=arg[3]? arg[3][40] : 0;
+  a17=arg[3]? arg[3][52] : 0;
   a15=FMCC_C(6.2831853071795862e+00);
   a13=arg[2]? arg[2][0] : 0;
   a15=(a15*a13);
@@ -6439,11 +6463,11 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a34=(a34-a29);
   a29=(a34<a00);
   a35=-FMCC_C(5000.);
-  a36=arg[3]? arg[3][38] : 0;
+  a36=arg[3]? arg[3][50] : 0;
   a35=(a35*a36);
   a35=(a35*a34);
   a34=FMCC_C(50.);
-  a36=arg[3]? arg[3][39] : 0;
+  a36=arg[3]? arg[3][51] : 0;
   a34=(a34*a36);
   a36=(a09*a26);
   a07=(a07+a03);

@@ -91,14 +91,14 @@ int fmcc_grasp18_sim__casadi_real_size(void) { return (int) sizeof(casadi_real);
 static const casadi_int casadi_s0[3] = {24, 1, 1};
 static const casadi_int casadi_s1[3] = {18, 1, 1};
 static const casadi_int casadi_s2[3] = {1, 1, 1};
-static const casadi_int casadi_s3[3] = {59, 1, 1};
+static const casadi_int casadi_s3[3] = {77, 1, 1};
 static const casadi_int casadi_s4[3] = {21, 1, 1};
 static const casadi_int casadi_s5[3] = {3, 1, 1};
 
-static const casadi_real casadi_zeros[59] = 
+static const casadi_real casadi_zeros[77] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[24],i1[24],i2[18],i3,i4[59],i5)->(o0[24],o1[24]) */
+/* plant_substep:(i0[24],i1[24],i2[18],i3,i4[77],i5)->(o0[24],o1[24]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -121,7 +121,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=arg[1]? arg[1][0] : 0;
   a003=FMCC_C(6.5000000000000002e-01);
   a004=FMCC_C(3.3000000000000002e-01);
-  a005=arg[4]? arg[4][54] : 0;
+  a005=arg[4]? arg[4][72] : 0;
   a006=(a004*a005);
   a007=FMCC_C(1.0000000000000001e-01);
   a008=arg[0]? arg[0][2] : 0;
@@ -208,8 +208,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a034=fmcc_sqrt(a034);
   a032=(a032/a034);
   a036=FMCC_C(5.);
-  a048=arg[2]? arg[2][0] : 0;
+  a048=arg[4]? arg[4][54] : 0;
   a048=(a036*a048);
+  a049=arg[2]? arg[2][0] : 0;
+  a048=(a048*a049);
   a049=(a021*a026);
   a050=(a022+a049);
   a051=(a050*a014);
@@ -226,7 +228,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a056=fmcc_sqrt(a056);
   a056=(FMCC_C(2.)*a056);
   a054=(a054/a056);
-  a057=arg[4]? arg[4][58] : 0;
+  a057=arg[4]? arg[4][76] : 0;
   a058=FMCC_C(1.5000000000000000e+00);
   a059=FMCC_C(6.2831853071795862e+00);
   a060=arg[3]? arg[3][0] : 0;
@@ -308,10 +310,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a052=(a052+a083);
   a052=(a061<a052);
   a083=FMCC_C(300.);
-  a085=arg[4]? arg[4][56] : 0;
+  a085=arg[4]? arg[4][74] : 0;
   a083=(a083*a085);
   a076=(a083*a076);
-  a085=arg[4]? arg[4][57] : 0;
+  a085=arg[4]? arg[4][75] : 0;
   a085=(a036*a085);
   a086=(a050*a002);
   a087=arg[1]? arg[1][1] : 0;
@@ -475,8 +477,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a048=(a048-a102);
   a102=(a032*a048);
   a015=(a017/a034);
-  a109=arg[2]? arg[2][1] : 0;
+  a109=arg[4]? arg[4][55] : 0;
   a109=(a036*a109);
+  a101=arg[2]? arg[2][1] : 0;
+  a109=(a109*a101);
   a051=(a051-a050);
   a051=(a052?a051:0);
   a051=(a051-a054);
@@ -500,8 +504,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a030=(a015*a109);
   a102=(a102-a030);
   a030=(a039/a034);
-  a044=arg[2]? arg[2][2] : 0;
+  a044=arg[4]? arg[4][56] : 0;
   a044=(a036*a044);
+  a107=arg[2]? arg[2][2] : 0;
+  a044=(a044*a107);
   a107=(a053*a041);
   a106=(a055*a043);
   a051=(a107-a106);
@@ -607,8 +613,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a011=(a030*a044);
   a102=(a102+a011);
   a011=(a038/a034);
-  a051=arg[2]? arg[2][3] : 0;
+  a051=arg[4]? arg[4][57] : 0;
   a051=(a036*a051);
+  a054=arg[2]? arg[2][3] : 0;
+  a051=(a051*a054);
   a106=(a106-a107);
   a106=(a106/a056);
   a106=(a106*a058);
@@ -632,8 +640,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a025=(a011*a051);
   a102=(a102+a025);
   a025=(a047/a034);
-  a105=arg[2]? arg[2][4] : 0;
+  a105=arg[4]? arg[4][58] : 0;
   a105=(a036*a105);
+  a106=arg[2]? arg[2][4] : 0;
+  a105=(a105*a106);
   a053=(a053*a090);
   a055=(a055*a084);
   a106=(a053-a055);
@@ -673,8 +683,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a005=(a025*a105);
   a102=(a102+a005);
   a005=(a046/a034);
-  a028=arg[2]? arg[2][5] : 0;
+  a028=arg[4]? arg[4][59] : 0;
   a028=(a036*a028);
+  a106=arg[2]? arg[2][5] : 0;
+  a028=(a028*a106);
   a055=(a055-a053);
   a055=(a055/a056);
   a055=(a055*a058);
@@ -1406,8 +1418,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a038=(a038+a017);
   a038=fmcc_sqrt(a038);
   a051=(a051/a038);
-  a017=arg[2]? arg[2][6] : 0;
+  a017=arg[4]? arg[4][60] : 0;
   a017=(a036*a017);
+  a043=arg[2]? arg[2][6] : 0;
+  a017=(a017*a043);
   a043=-FMCC_C(2.0000000000000000e-02);
   a068=(a043*a068);
   a114=FMCC_C(3.4641016151377546e-02);
@@ -1609,8 +1623,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a017=(a017-a055);
   a055=(a051*a017);
   a019=(a102/a038);
-  a084=arg[2]? arg[2][7] : 0;
+  a084=arg[4]? arg[4][61] : 0;
   a084=(a036*a084);
+  a030=arg[2]? arg[2][7] : 0;
+  a084=(a084*a030);
   a012=(a012-a027);
   a012=(a117?a012:0);
   a084=(a084+a012);
@@ -1633,8 +1649,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a105=(a019*a084);
   a055=(a055-a105);
   a105=(a110/a038);
-  a016=arg[2]? arg[2][8] : 0;
+  a016=arg[4]? arg[4][62] : 0;
   a016=(a036*a016);
+  a103=arg[2]? arg[2][8] : 0;
+  a016=(a016*a103);
   a103=(a115*a025);
   a054=(a113*a035);
   a103=(a103+a054);
@@ -1698,8 +1716,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a018=(a105*a016);
   a055=(a055+a018);
   a018=(a109/a038);
-  a015=arg[2]? arg[2][9] : 0;
+  a015=arg[4]? arg[4][63] : 0;
   a015=(a036*a015);
+  a009=arg[2]? arg[2][9] : 0;
+  a015=(a015*a009);
   a103=(-a103);
   a103=(a117?a103:0);
   a015=(a015+a103);
@@ -1718,8 +1738,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a058=(a018*a015);
   a055=(a055+a058);
   a058=(a031/a038);
-  a106=arg[2]? arg[2][10] : 0;
+  a106=arg[4]? arg[4][64] : 0;
   a106=(a036*a106);
+  a103=arg[2]? arg[2][10] : 0;
+  a106=(a106*a103);
   a026=(a026*a025);
   a099=(a099*a035);
   a026=(a026+a099);
@@ -1749,8 +1771,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a014=(a058*a106);
   a055=(a055+a014);
   a014=(a037/a038);
-  a028=arg[2]? arg[2][11] : 0;
+  a028=arg[4]? arg[4][65] : 0;
   a028=(a036*a028);
+  a042=arg[2]? arg[2][11] : 0;
+  a028=(a028*a042);
   a026=(-a026);
   a026=(a117?a026:0);
   a028=(a028+a026);
@@ -2477,8 +2501,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a109=(a109+a102);
   a109=fmcc_sqrt(a109);
   a015=(a015/a109);
-  a102=arg[2]? arg[2][12] : 0;
+  a102=arg[4]? arg[4][66] : 0;
   a102=(a036*a102);
+  a113=arg[2]? arg[2][12] : 0;
+  a102=(a102*a113);
   a113=-FMCC_C(3.4641016151377546e-02);
   a116=(a113*a116);
   a068=(a068+a116);
@@ -2666,8 +2692,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a102=(a102-a051);
   a051=(a015*a102);
   a059=(a055/a109);
-  a007=arg[2]? arg[2][13] : 0;
+  a007=arg[4]? arg[4][67] : 0;
   a007=(a036*a007);
+  a009=arg[2]? arg[2][13] : 0;
+  a007=(a007*a009);
   a128=(a128-a058);
   a128=(a125?a128:0);
   a007=(a007+a128);
@@ -2690,8 +2718,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a106=(a059*a007);
   a051=(a051-a106);
   a106=(a122/a109);
-  a000=arg[2]? arg[2][14] : 0;
+  a000=arg[4]? arg[4][68] : 0;
   a000=(a036*a000);
+  a120=arg[2]? arg[2][14] : 0;
+  a000=(a000*a120);
   a120=(a126*a116);
   a105=(a124*a071);
   a120=(a120+a105);
@@ -2755,8 +2785,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a034=(a106*a000);
   a051=(a051+a034);
   a034=(a084/a109);
-  a010=arg[2]? arg[2][15] : 0;
+  a010=arg[4]? arg[4][69] : 0;
   a010=(a036*a010);
+  a042=arg[2]? arg[2][15] : 0;
+  a010=(a010*a042);
   a120=(-a120);
   a120=(a125?a120:0);
   a010=(a010+a120);
@@ -2775,8 +2807,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a108=(a034*a010);
   a051=(a051+a108);
   a108=(a039/a109);
-  a018=arg[2]? arg[2][16] : 0;
+  a018=arg[4]? arg[4][70] : 0;
   a018=(a036*a018);
+  a120=arg[2]? arg[2][16] : 0;
+  a018=(a018*a120);
   a044=(a044*a116);
   a005=(a005*a071);
   a044=(a044+a005);
@@ -2806,6 +2840,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a104=(a108*a018);
   a051=(a051+a104);
   a104=(a048/a109);
+  a054=arg[4]? arg[4][71] : 0;
+  a036=(a036*a054);
   a054=arg[2]? arg[2][17] : 0;
   a036=(a036*a054);
   a044=(-a044);
@@ -3467,7 +3503,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a115=(a125?a116:0);
   a005=(a005+a115);
   a101=(a101-a005);
-  a005=arg[4]? arg[4][55] : 0;
+  a005=arg[4]? arg[4][73] : 0;
   a004=(a004*a005);
   a101=(a101/a004);
   a101=(a001*a101);
@@ -3612,7 +3648,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_grasp18_plant_step:(P[24],dP[24],current[18],t,theta[59],h_scale)->(P_next[24],dP_next[24]) */
+/* fmcc_grasp18_plant_step:(P[24],dP[24],current[18],t,theta[77],h_scale)->(P_next[24],dP_next[24]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+131, *w1=w+155, w3, w5, *w6=w+179, *w7=w+203, w8;
@@ -4138,7 +4174,7 @@ int fmcc_grasp18_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int* sz_res,
   return 0;
 }
 
-/* fmcc_grasp18_plant_truth:(P[24],dP[24],t,theta[59])->(tau_env[18],contact_force[3],touching[3]) */
+/* fmcc_grasp18_plant_truth:(P[24],dP[24],t,theta[77])->(tau_env[18],contact_force[3],touching[3]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -4180,7 +4216,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a13=fmcc_sqrt(a13);
   a13=(FMCC_C(2.)*a13);
   a11=(a11/a13);
-  a14=arg[3]? arg[3][58] : 0;
+  a14=arg[3]? arg[3][76] : 0;
   a15=FMCC_C(1.5000000000000000e+00);
   a16=FMCC_C(6.2831853071795862e+00);
   a17=arg[2]? arg[2][0] : 0;
@@ -4267,11 +4303,11 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a00=(a00+a42);
   a00=(a19<a00);
   a42=FMCC_C(300.);
-  a43=arg[3]? arg[3][56] : 0;
+  a43=arg[3]? arg[3][74] : 0;
   a42=(a42*a43);
   a34=(a42*a34);
   a43=FMCC_C(5.);
-  a44=arg[3]? arg[3][57] : 0;
+  a44=arg[3]? arg[3][75] : 0;
   a43=(a43*a44);
   a44=arg[1]? arg[1][0] : 0;
   a45=(a06*a44);

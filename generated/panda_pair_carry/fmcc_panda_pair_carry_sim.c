@@ -92,15 +92,15 @@ int fmcc_panda_pair_carry_sim__casadi_real_size(void) { return (int) sizeof(casa
 static const casadi_int casadi_s0[3] = {20, 1, 1};
 static const casadi_int casadi_s1[3] = {14, 1, 1};
 static const casadi_int casadi_s2[3] = {1, 1, 1};
-static const casadi_int casadi_s3[3] = {47, 1, 1};
+static const casadi_int casadi_s3[3] = {61, 1, 1};
 static const casadi_int casadi_s4[3] = {16, 1, 1};
 static const casadi_int casadi_s5[3] = {3, 1, 1};
 static const casadi_int casadi_s6[3] = {2, 1, 1};
 
-static const casadi_real casadi_zeros[47] = 
+static const casadi_real casadi_zeros[61] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[20],i1[20],i2[14],i3,i4[47],i5)->(o0[20],o1[20]) */
+/* plant_substep:(i0[20],i1[20],i2[14],i3,i4[61],i5)->(o0[20],o1[20]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -175,7 +175,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=arg[1]? arg[1][0] : 0;
   a003=FMCC_C(5.9999999999999998e-01);
   a004=FMCC_C(4.9706840000000003e+00);
-  a005=arg[4]? arg[4][42] : 0;
+  a005=arg[4]? arg[4][56] : 0;
   a004=(a004*a005);
   a006=FMCC_C(3.8750000000000000e-03);
   a007=fmcc_cos(a000);
@@ -2590,8 +2590,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a250=fmcc_sqrt(a250);
   a016=(a016/a250);
   a622=FMCC_C(5.);
-  a626=arg[2]? arg[2][0] : 0;
+  a626=arg[4]? arg[4][42] : 0;
   a626=(a622*a626);
+  a627=arg[2]? arg[2][0] : 0;
+  a626=(a626*a627);
   a627=FMCC_C(0.);
   a628=arg[0]? arg[0][14] : 0;
   a629=FMCC_C(1.3000000000000000e-01);
@@ -2709,11 +2711,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a056=(a056+a149);
   a154=(a154+a056);
   a056=FMCC_C(2000.);
-  a149=arg[4]? arg[4][44] : 0;
+  a149=arg[4]? arg[4][58] : 0;
   a056=(a056*a149);
   a634=(a056*a634);
   a149=FMCC_C(20.);
-  a125=arg[4]? arg[4][45] : 0;
+  a125=arg[4]? arg[4][59] : 0;
   a149=(a149*a125);
   a125=(a154*a002);
   a277=(a008*a277);
@@ -6206,8 +6208,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a626=(a626-a017);
   a017=(a016*a626);
   a263=(a263/a250);
-  a541=arg[2]? arg[2][1] : 0;
+  a541=arg[4]? arg[4][43] : 0;
   a541=(a622*a541);
+  a212=arg[2]? arg[2][1] : 0;
+  a541=(a541*a212);
   a347=(a347*a634);
   a351=(a351*a645);
   a347=(a347+a351);
@@ -7419,8 +7423,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a222=(a263*a541);
   a017=(a017+a222);
   a279=(a279/a250);
-  a222=arg[2]? arg[2][2] : 0;
+  a222=arg[4]? arg[4][44] : 0;
   a222=(a622*a222);
+  a022=arg[2]? arg[2][2] : 0;
+  a222=(a222*a022);
   a439=(a439*a634);
   a443=(a443*a645);
   a439=(a439+a443);
@@ -7606,8 +7612,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a662=(a279*a222);
   a017=(a017+a662);
   a278=(a278/a250);
-  a662=arg[2]? arg[2][3] : 0;
+  a662=arg[4]? arg[4][45] : 0;
   a662=(a622*a662);
+  a048=arg[2]? arg[2][3] : 0;
+  a662=(a662*a048);
   a496=(a496*a634);
   a500=(a500*a645);
   a496=(a496+a500);
@@ -7764,8 +7772,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a691=(a278*a662);
   a017=(a017+a691);
   a303=(a303/a250);
-  a691=arg[2]? arg[2][4] : 0;
+  a691=arg[4]? arg[4][46] : 0;
   a691=(a622*a691);
+  a087=arg[2]? arg[2][4] : 0;
+  a691=(a691*a087);
   a492=(a492*a634);
   a487=(a487*a645);
   a492=(a492+a487);
@@ -7892,8 +7902,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a707=(a303*a691);
   a017=(a017+a707);
   a325=(a325/a250);
-  a707=arg[2]? arg[2][5] : 0;
+  a707=arg[4]? arg[4][47] : 0;
   a707=(a622*a707);
+  a118=arg[2]? arg[2][5] : 0;
+  a707=(a707*a118);
   a534=(a534*a634);
   a543=(a543*a645);
   a534=(a534+a543);
@@ -7992,8 +8004,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a715=(a325*a707);
   a017=(a017+a715);
   a604=(a604/a250);
-  a715=arg[2]? arg[2][6] : 0;
+  a715=arg[4]? arg[4][48] : 0;
   a715=(a622*a715);
+  a150=arg[2]? arg[2][6] : 0;
+  a715=(a715*a150);
   a150=arg[4]? arg[4][20] : 0;
   a150=(a640*a150);
   a150=(a150*a658);
@@ -13162,8 +13176,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a465=(a465+a437);
   a465=fmcc_sqrt(a465);
   a047=(a047/a465);
-  a437=arg[2]? arg[2][7] : 0;
+  a437=arg[4]? arg[4][49] : 0;
   a437=(a622*a437);
+  a137=arg[2]? arg[2][7] : 0;
+  a437=(a437*a137);
   a137=-FMCC_C(1.3000000000000000e-01);
   a641=(a137*a641);
   a660=(a628+a641);
@@ -16778,8 +16794,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a437=(a437-a004);
   a004=(a047*a437);
   a430=(a430/a465);
-  a422=arg[2]? arg[2][8] : 0;
+  a422=arg[4]? arg[4][50] : 0;
   a422=(a622*a422);
+  a547=arg[2]? arg[2][8] : 0;
+  a422=(a422*a547);
   a677=(a677*a660);
   a096=(a096*a664);
   a677=(a677+a096);
@@ -17891,8 +17909,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a225=(a430*a422);
   a004=(a004+a225);
   a194=(a194/a465);
-  a225=arg[2]? arg[2][9] : 0;
+  a225=arg[4]? arg[4][51] : 0;
   a225=(a622*a225);
+  a021=arg[2]? arg[2][9] : 0;
+  a225=(a225*a021);
   a701=(a701*a660);
   a703=(a703*a664);
   a701=(a701+a703);
@@ -18078,8 +18098,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a451=(a194*a225);
   a004=(a004+a451);
   a493=(a493/a465);
-  a451=arg[2]? arg[2][10] : 0;
+  a451=arg[4]? arg[4][52] : 0;
   a451=(a622*a451);
+  a715=arg[2]? arg[2][10] : 0;
+  a451=(a451*a715);
   a699=(a699*a660);
   a066=(a066*a664);
   a699=(a699+a066);
@@ -18236,8 +18258,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a068=(a493*a451);
   a004=(a004+a068);
   a475=(a475/a465);
-  a068=arg[2]? arg[2][11] : 0;
+  a068=arg[4]? arg[4][53] : 0;
   a068=(a622*a068);
+  a276=arg[2]? arg[2][11] : 0;
+  a068=(a068*a276);
   a663=(a663*a660);
   a240=(a240*a664);
   a663=(a663+a240);
@@ -18364,8 +18388,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a101=(a475*a068);
   a004=(a004+a101);
   a444=(a444/a465);
-  a101=arg[2]? arg[2][12] : 0;
+  a101=arg[4]? arg[4][54] : 0;
   a101=(a622*a101);
+  a249=arg[2]? arg[2][12] : 0;
+  a101=(a101*a249);
   a095=(a095*a660);
   a522=(a522*a664);
   a095=(a095+a522);
@@ -18464,8 +18490,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a742=(a444*a101);
   a004=(a004+a742);
   a550=(a550/a465);
-  a742=arg[2]? arg[2][13] : 0;
+  a742=arg[4]? arg[4][55] : 0;
   a742=(a622*a742);
+  a624=arg[2]? arg[2][13] : 0;
+  a742=(a742*a624);
   a624=arg[4]? arg[4][27] : 0;
   a640=(a640*a624);
   a640=(a640*a535);
@@ -21324,7 +21352,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a193=(a637?a634:0);
   a111=(a345?a660:0);
   a193=(a193+a111);
-  a111=arg[4]? arg[4][43] : 0;
+  a111=arg[4]? arg[4][57] : 0;
   a193=(a193/a111);
   a193=(a001*a193);
   a482=(a482-a193);
@@ -21340,7 +21368,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a628=(a001*a357);
   a644=(a644+a628);
   if (res[0]!=0) res[0][15]=a644;
-  a644=arg[4]? arg[4][46] : 0;
+  a644=arg[4]? arg[4][60] : 0;
   a628=FMCC_C(9.8100000000000005e+00);
   a193=arg[3]? arg[3][0] : 0;
   a162=FMCC_C(1.3000000000000000e+00);
@@ -21454,7 +21482,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_panda_pair_carry_plant_step:(P[20],dP[20],current[14],t,theta[47],h_scale)->(P_next[20],dP_next[20]) */
+/* fmcc_panda_pair_carry_plant_step:(P[20],dP[20],current[14],t,theta[61],h_scale)->(P_next[20],dP_next[20]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+745, *w1=w+765, w3, w5, *w6=w+785, *w7=w+805, w8;
@@ -21888,7 +21916,7 @@ int fmcc_panda_pair_carry_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int
   return 0;
 }
 
-/* fmcc_panda_pair_carry_plant_truth:(P[20],dP[20],t,theta[47])->(tau_env[14],contact_force[2],touching[2]) */
+/* fmcc_panda_pair_carry_plant_truth:(P[20],dP[20],t,theta[61])->(tau_env[14],contact_force[2],touching[2]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -22239,11 +22267,11 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a87=(a87+a24);
   a16=(a16+a87);
   a87=FMCC_C(2000.);
-  a24=arg[3]? arg[3][44] : 0;
+  a24=arg[3]? arg[3][58] : 0;
   a87=(a87*a24);
   a07=(a87*a07);
   a24=FMCC_C(20.);
-  a90=arg[3]? arg[3][45] : 0;
+  a90=arg[3]? arg[3][59] : 0;
   a24=(a24*a90);
   a90=arg[1]? arg[1][0] : 0;
   a82=(a16*a90);

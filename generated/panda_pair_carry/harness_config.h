@@ -69,7 +69,7 @@ typedef fmcc_panda_pair_carry_output ctl_output;
 
 /* fmcc verify's perturbations: the plant's uncertain factors, the longest
  * current delay in samples */
-#define THETA 47
+#define THETA 61
 #define DELAY_MAX 10
 
 /* a delayed bilateral link between the master's side and the slave's: the

@@ -92,15 +92,15 @@ int fmcc_ur5_pair_carry_sim__casadi_real_size(void) { return (int) sizeof(casadi
 static const casadi_int casadi_s0[3] = {18, 1, 1};
 static const casadi_int casadi_s1[3] = {12, 1, 1};
 static const casadi_int casadi_s2[3] = {1, 1, 1};
-static const casadi_int casadi_s3[3] = {41, 1, 1};
+static const casadi_int casadi_s3[3] = {53, 1, 1};
 static const casadi_int casadi_s4[3] = {13, 1, 1};
 static const casadi_int casadi_s5[3] = {3, 1, 1};
 static const casadi_int casadi_s6[3] = {2, 1, 1};
 
-static const casadi_real casadi_zeros[41] = 
+static const casadi_real casadi_zeros[53] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[18],i1[18],i2[12],i3,i4[41],i5)->(o0[18],o1[18]) */
+/* plant_substep:(i0[18],i1[18],i2[12],i3,i4[53],i5)->(o0[18],o1[18]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -139,7 +139,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=arg[1]? arg[1][0] : 0;
   a003=FMCC_C(5.5000000000000004e-01);
   a004=FMCC_C(6.6600000000000001e-03);
-  a005=arg[4]? arg[4][36] : 0;
+  a005=arg[4]? arg[4][48] : 0;
   a004=(a004*a005);
   a004=(a003+a004);
   a006=FMCC_C(8.3930000000000007e+00);
@@ -687,8 +687,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a101=fmcc_sqrt(a101);
   a024=(a024/a101);
   a201=FMCC_C(5.);
-  a202=arg[2]? arg[2][0] : 0;
+  a202=arg[4]? arg[4][36] : 0;
   a202=(a201*a202);
+  a203=arg[2]? arg[2][0] : 0;
+  a202=(a202*a203);
   a203=FMCC_C(0.);
   a204=arg[0]? arg[0][12] : 0;
   a205=FMCC_C(1.4999999999999999e-01);
@@ -795,11 +797,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a079=(a218*a079);
   a079=(a093-a079);
   a028=FMCC_C(2000.);
-  a047=arg[4]? arg[4][38] : 0;
+  a047=arg[4]? arg[4][50] : 0;
   a028=(a028*a047);
   a210=(a028*a210);
   a047=FMCC_C(20.);
-  a023=arg[4]? arg[4][39] : 0;
+  a023=arg[4]? arg[4][51] : 0;
   a047=(a047*a023);
   a023=(a079*a002);
   a222=(a065*a163);
@@ -1771,8 +1773,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a202=(a202-a248);
   a248=(a024*a202);
   a109=(a109/a101);
-  a141=arg[2]? arg[2][1] : 0;
+  a141=arg[4]? arg[4][37] : 0;
   a141=(a201*a141);
+  a103=arg[2]? arg[2][1] : 0;
+  a141=(a141*a103);
   a222=(a222*a210);
   a232=(a232*a082);
   a222=(a222+a232);
@@ -2071,8 +2075,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a256=(a109*a141);
   a248=(a248+a256);
   a177=(a177/a101);
-  a256=arg[2]? arg[2][2] : 0;
+  a256=arg[4]? arg[4][38] : 0;
   a256=(a201*a256);
+  a009=arg[2]? arg[2][2] : 0;
+  a256=(a256*a009);
   a224=(a224*a210);
   a233=(a233*a082);
   a224=(a224+a233);
@@ -2149,8 +2155,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a023=(a177*a256);
   a248=(a248+a023);
   a149=(a149/a101);
-  a023=arg[2]? arg[2][3] : 0;
+  a023=arg[4]? arg[4][39] : 0;
   a023=(a201*a023);
+  a039=arg[2]? arg[2][3] : 0;
+  a023=(a023*a039);
   a226=(a226*a210);
   a234=(a234*a082);
   a226=(a226+a234);
@@ -2187,8 +2195,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a065=(a149*a023);
   a248=(a248+a065);
   a184=(a184/a101);
-  a065=arg[2]? arg[2][4] : 0;
+  a065=arg[4]? arg[4][40] : 0;
   a065=(a201*a065);
+  a069=arg[2]? arg[2][4] : 0;
+  a065=(a065*a069);
   a085=(a085*a052);
   a156=(a156*a210);
   a160=(a160*a082);
@@ -2221,8 +2231,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a147=(a184*a065);
   a248=(a248+a147);
   a196=(a196/a101);
-  a147=arg[2]? arg[2][5] : 0;
+  a147=arg[4]? arg[4][41] : 0;
   a147=(a201*a147);
+  a290=arg[2]? arg[2][5] : 0;
+  a147=(a147*a290);
   a290=arg[4]? arg[4][17] : 0;
   a290=(a216*a290);
   a290=(a290*a284);
@@ -3656,8 +3668,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a171=(a171+a145);
   a171=fmcc_sqrt(a171);
   a004=(a004/a171);
-  a145=arg[2]? arg[2][6] : 0;
+  a145=arg[4]? arg[4][42] : 0;
   a145=(a201*a145);
+  a269=arg[2]? arg[2][6] : 0;
+  a145=(a145*a269);
   a269=-FMCC_C(1.4999999999999999e-01);
   a217=(a269*a217);
   a075=(a204+a217);
@@ -4673,8 +4687,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a145=(a145-a084);
   a084=(a004*a145);
   a077=(a077/a171);
-  a190=arg[2]? arg[2][7] : 0;
+  a190=arg[4]? arg[4][43] : 0;
   a190=(a201*a190);
+  a117=arg[2]? arg[2][7] : 0;
+  a190=(a190*a117);
   a025=(a025*a075);
   a299=(a299*a174);
   a025=(a025+a299);
@@ -4954,8 +4970,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a068=(a077*a190);
   a084=(a084+a068);
   a132=(a132/a171);
-  a068=arg[2]? arg[2][8] : 0;
+  a068=arg[4]? arg[4][44] : 0;
   a068=(a201*a068);
+  a090=arg[2]? arg[2][8] : 0;
+  a068=(a068*a090);
   a180=(a180*a075);
   a305=(a305*a174);
   a180=(a180+a305);
@@ -5032,8 +5050,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=(a132*a068);
   a084=(a084+a053);
   a285=(a285/a171);
-  a053=arg[2]? arg[2][9] : 0;
+  a053=arg[4]? arg[4][45] : 0;
   a053=(a201*a053);
+  a023=arg[2]? arg[2][9] : 0;
+  a053=(a053*a023);
   a080=(a080*a075);
   a125=(a125*a174);
   a080=(a080+a125);
@@ -5070,8 +5090,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a169=(a285*a053);
   a084=(a084+a169);
   a294=(a294/a171);
-  a169=arg[2]? arg[2][10] : 0;
+  a169=arg[4]? arg[4][46] : 0;
   a169=(a201*a169);
+  a164=arg[2]? arg[2][10] : 0;
+  a169=(a169*a164);
   a218=(a218*a028);
   a114=(a114*a075);
   a030=(a030*a174);
@@ -5104,6 +5126,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a315=(a294*a169);
   a084=(a084+a315);
   a014=(a014/a171);
+  a315=arg[4]? arg[4][47] : 0;
+  a201=(a201*a315);
   a315=arg[2]? arg[2][11] : 0;
   a201=(a201*a315);
   a315=arg[4]? arg[4][23] : 0;
@@ -6032,7 +6056,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a256=(a213?a210:0);
   a038=(a152?a075:0);
   a256=(a256+a038);
-  a038=arg[4]? arg[4][37] : 0;
+  a038=arg[4]? arg[4][49] : 0;
   a256=(a256/a038);
   a256=(a001*a256);
   a228=(a228-a256);
@@ -6048,7 +6072,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a204=(a001*a159);
   a219=(a219+a204);
   if (res[0]!=0) res[0][13]=a219;
-  a219=arg[4]? arg[4][40] : 0;
+  a219=arg[4]? arg[4][52] : 0;
   a204=FMCC_C(9.8100000000000005e+00);
   a256=arg[3]? arg[3][0] : 0;
   a161=FMCC_C(1.3000000000000000e+00);
@@ -6149,7 +6173,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_ur5_pair_carry_plant_step:(P[18],dP[18],current[12],t,theta[41],h_scale)->(P_next[18],dP_next[18]) */
+/* fmcc_ur5_pair_carry_plant_step:(P[18],dP[18],current[12],t,theta[53],h_scale)->(P_next[18],dP_next[18]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+317, *w1=w+335, w3, w5, *w6=w+353, *w7=w+371, w8;
@@ -6573,7 +6597,7 @@ int fmcc_ur5_pair_carry_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
-/* fmcc_ur5_pair_carry_plant_truth:(P[18],dP[18],t,theta[41])->(tau_env[12],contact_force[2],touching[2]) */
+/* fmcc_ur5_pair_carry_plant_truth:(P[18],dP[18],t,theta[53])->(tau_env[12],contact_force[2],touching[2]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -6828,11 +6852,11 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a63=(a15*a63);
   a72=(a72-a63);
   a63=FMCC_C(2000.);
-  a70=arg[3]? arg[3][38] : 0;
+  a70=arg[3]? arg[3][50] : 0;
   a63=(a63*a70);
   a07=(a63*a07);
   a70=FMCC_C(20.);
-  a69=arg[3]? arg[3][39] : 0;
+  a69=arg[3]? arg[3][51] : 0;
   a70=(a70*a69);
   a69=arg[1]? arg[1][0] : 0;
   a58=(a72*a69);

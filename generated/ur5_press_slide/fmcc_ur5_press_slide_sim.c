@@ -88,13 +88,13 @@ int fmcc_ur5_press_slide_sim__casadi_real_size(void) { return (int) sizeof(casad
 
 static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
-static const casadi_int casadi_s2[3] = {23, 1, 1};
+static const casadi_int casadi_s2[3] = {29, 1, 1};
 static const casadi_int casadi_s3[3] = {0, 1, 1};
 
-static const casadi_real casadi_zeros[23] = 
+static const casadi_real casadi_zeros[29] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[6],i1[6],i2[6],i3,i4[23],i5)->(o0[6],o1[6]) */
+/* plant_substep:(i0[6],i1[6],i2[6],i3,i4[29],i5)->(o0[6],o1[6]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -130,7 +130,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=arg[1]? arg[1][0] : 0;
   a003=FMCC_C(5.5000000000000004e-01);
   a004=FMCC_C(6.6600000000000001e-03);
-  a005=arg[4]? arg[4][18] : 0;
+  a005=arg[4]? arg[4][24] : 0;
   a004=(a004*a005);
   a004=(a003+a004);
   a006=FMCC_C(8.3930000000000007e+00);
@@ -670,8 +670,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a089=fmcc_sqrt(a089);
   a004=(a004/a089);
   a186=FMCC_C(5.);
-  a187=arg[2]? arg[2][0] : 0;
+  a187=arg[4]? arg[4][18] : 0;
   a187=(a186*a187);
+  a188=arg[2]? arg[2][0] : 0;
+  a187=(a187*a188);
   a188=FMCC_C(8.2299999999999998e-02);
   a189=(a055*a080);
   a190=(a059*a079);
@@ -696,11 +698,11 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a192=(a190<a191);
   a193=FMCC_C(2.9999999999999999e-01);
   a194=-FMCC_C(5000.);
-  a195=arg[4]? arg[4][20] : 0;
+  a195=arg[4]? arg[4][26] : 0;
   a194=(a194*a195);
   a194=(a194*a190);
   a190=FMCC_C(50.);
-  a195=arg[4]? arg[4][21] : 0;
+  a195=arg[4]? arg[4][27] : 0;
   a190=(a190*a195);
   a195=(a036*a028);
   a019=(a019+a014);
@@ -1698,8 +1700,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a187=(a187-a231);
   a231=(a004*a187);
   a097=(a097/a089);
-  a123=arg[2]? arg[2][1] : 0;
+  a123=arg[4]? arg[4][19] : 0;
   a123=(a186*a123);
+  a091=arg[2]? arg[2][1] : 0;
+  a123=(a123*a091);
   a198=(a198*a194);
   a198=(a192?a198:0);
   a190=(a190*a213);
@@ -1916,8 +1920,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a233=(a097*a123);
   a231=(a231+a233);
   a162=(a162/a089);
-  a233=arg[2]? arg[2][2] : 0;
+  a233=arg[4]? arg[4][20] : 0;
   a233=(a186*a233);
+  a009=arg[2]? arg[2][2] : 0;
+  a233=(a233*a009);
   a018=(a018*a194);
   a018=(a192?a018:0);
   a203=(a203*a213);
@@ -1994,8 +2000,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a227=(a162*a233);
   a231=(a231+a227);
   a136=(a136/a089);
-  a227=arg[2]? arg[2][3] : 0;
+  a227=arg[4]? arg[4][21] : 0;
   a227=(a186*a227);
+  a033=arg[2]? arg[2][3] : 0;
+  a227=(a227*a033);
   a208=(a208*a194);
   a208=(a192?a208:0);
   a211=(a211*a213);
@@ -2032,8 +2040,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a055=(a136*a227);
   a231=(a231+a055);
   a169=(a169/a089);
-  a055=arg[2]? arg[2][4] : 0;
+  a055=arg[4]? arg[4][22] : 0;
   a055=(a186*a055);
+  a059=arg[2]? arg[2][4] : 0;
+  a055=(a055*a059);
   a212=(a212*a213);
   a188=(a188*a193);
   a212=(a212+a188);
@@ -2066,6 +2076,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a284=(a169*a055);
   a231=(a231+a284);
   a181=(a181/a089);
+  a284=arg[4]? arg[4][23] : 0;
+  a186=(a186*a284);
   a284=arg[2]? arg[2][5] : 0;
   a186=(a186*a284);
   a284=arg[4]? arg[4][11] : 0;
@@ -2996,7 +3008,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_ur5_press_slide_plant_step:(P[6],dP[6],current[6],t,theta[23],h_scale)->(P_next[6],dP_next[6]) */
+/* fmcc_ur5_press_slide_plant_step:(P[6],dP[6],current[6],t,theta[29],h_scale)->(P_next[6],dP_next[6]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+286, *w1=w+292, *w2=w+298, w3, w5, *w6=w+304, *w7=w+310, w8;
@@ -3381,7 +3393,7 @@ int fmcc_ur5_press_slide_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int*
   return 0;
 }
 
-/* fmcc_ur5_press_slide_plant_truth:(P[6],dP[6],t,theta[23])->(tau_env[6],contact_force,touching) */
+/* fmcc_ur5_press_slide_plant_truth:(P[6],dP[6],t,theta[29])->(tau_env[6],contact_force,touching) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -3488,11 +3500,11 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a32=(a31<a26);
   a33=FMCC_C(2.9999999999999999e-01);
   a34=-FMCC_C(5000.);
-  a35=arg[3]? arg[3][20] : 0;
+  a35=arg[3]? arg[3][26] : 0;
   a34=(a34*a35);
   a34=(a34*a31);
   a31=FMCC_C(50.);
-  a35=arg[3]? arg[3][21] : 0;
+  a35=arg[3]? arg[3][27] : 0;
   a31=(a31*a35);
   a35=(a05*a23);
   a14=(a14+a06);

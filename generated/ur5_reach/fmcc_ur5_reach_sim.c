@@ -88,13 +88,13 @@ int fmcc_ur5_reach_sim__casadi_real_size(void) { return (int) sizeof(casadi_real
 
 static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
-static const casadi_int casadi_s2[3] = {23, 1, 1};
+static const casadi_int casadi_s2[3] = {29, 1, 1};
 static const casadi_int casadi_s3[3] = {0, 1, 1};
 
-static const casadi_real casadi_zeros[23] = 
+static const casadi_real casadi_zeros[29] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[6],i1[6],i2[6],i3,i4[23],i5)->(o0[6],o1[6]) */
+/* plant_substep:(i0[6],i1[6],i2[6],i3,i4[29],i5)->(o0[6],o1[6]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -128,7 +128,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=arg[1]? arg[1][0] : 0;
   a003=FMCC_C(5.5000000000000004e-01);
   a004=FMCC_C(6.6600000000000001e-03);
-  a005=arg[4]? arg[4][18] : 0;
+  a005=arg[4]? arg[4][24] : 0;
   a004=(a004*a005);
   a004=(a003+a004);
   a006=FMCC_C(8.3930000000000007e+00);
@@ -668,8 +668,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a089=fmcc_sqrt(a089);
   a004=(a004/a089);
   a184=FMCC_C(5.);
-  a185=arg[2]? arg[2][0] : 0;
+  a185=arg[4]? arg[4][18] : 0;
   a185=(a184*a185);
+  a186=arg[2]? arg[2][0] : 0;
+  a185=(a185*a186);
   a186=FMCC_C(5.0000000000000000e-01);
   a187=arg[4]? arg[4][6] : 0;
   a187=(a186*a187);
@@ -1533,8 +1535,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a185=(a185-a205);
   a205=(a004*a185);
   a097=(a097/a089);
-  a123=arg[2]? arg[2][1] : 0;
+  a123=arg[4]? arg[4][19] : 0;
   a123=(a184*a123);
+  a091=arg[2]? arg[2][1] : 0;
+  a123=(a123*a091);
   a091=arg[4]? arg[4][7] : 0;
   a091=(a186*a091);
   a091=(a091*a188);
@@ -1767,8 +1771,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a191=(a097*a123);
   a205=(a205+a191);
   a160=(a160/a089);
-  a191=arg[2]? arg[2][2] : 0;
+  a191=arg[4]? arg[4][20] : 0;
   a191=(a184*a191);
+  a009=arg[2]? arg[2][2] : 0;
+  a191=(a191*a009);
   a009=arg[4]? arg[4][8] : 0;
   a009=(a186*a009);
   a009=(a009*a212);
@@ -1844,8 +1850,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a201=(a160*a191);
   a205=(a205+a201);
   a136=(a136/a089);
-  a201=arg[2]? arg[2][3] : 0;
+  a201=arg[4]? arg[4][21] : 0;
   a201=(a184*a201);
+  a033=arg[2]? arg[2][3] : 0;
+  a201=(a201*a033);
   a033=arg[4]? arg[4][9] : 0;
   a033=(a186*a033);
   a033=(a033*a238);
@@ -1877,8 +1885,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a055=(a136*a201);
   a205=(a205+a055);
   a167=(a167/a089);
-  a055=arg[2]? arg[2][4] : 0;
+  a055=arg[4]? arg[4][22] : 0;
   a055=(a184*a055);
+  a059=arg[2]? arg[2][4] : 0;
+  a055=(a055*a059);
   a059=arg[4]? arg[4][10] : 0;
   a059=(a186*a059);
   a059=(a059*a236);
@@ -1904,6 +1914,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a262=(a167*a055);
   a205=(a205+a262);
   a179=(a179/a089);
+  a262=arg[4]? arg[4][23] : 0;
+  a184=(a184*a262);
   a262=arg[2]? arg[2][5] : 0;
   a184=(a184*a262);
   a262=arg[4]? arg[4][11] : 0;
@@ -2834,7 +2846,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_ur5_reach_plant_step:(P[6],dP[6],current[6],t,theta[23],h_scale)->(P_next[6],dP_next[6]) */
+/* fmcc_ur5_reach_plant_step:(P[6],dP[6],current[6],t,theta[29],h_scale)->(P_next[6],dP_next[6]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+264, *w1=w+270, *w2=w+276, w3, w5, *w6=w+282, *w7=w+288, w8;
@@ -3219,7 +3231,7 @@ int fmcc_ur5_reach_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-/* fmcc_ur5_reach_plant_truth:(P[6],dP[6],t,theta[23])->(tau_env[6],contact_force[0],touching[0]) */
+/* fmcc_ur5_reach_plant_truth:(P[6],dP[6],t,theta[29])->(tau_env[6],contact_force[0],touching[0]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg;
   (void)iw;

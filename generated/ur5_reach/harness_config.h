@@ -69,7 +69,7 @@ typedef fmcc_ur5_reach_output ctl_output;
 
 /* fmcc verify's perturbations: the plant's uncertain factors, the longest
  * current delay in samples */
-#define THETA 23
+#define THETA 29
 #define DELAY_MAX 10
 
 /* a delayed bilateral link between the master's side and the slave's: the

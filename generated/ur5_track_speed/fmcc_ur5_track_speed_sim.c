@@ -88,13 +88,13 @@ int fmcc_ur5_track_speed_sim__casadi_real_size(void) { return (int) sizeof(casad
 
 static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
-static const casadi_int casadi_s2[3] = {23, 1, 1};
+static const casadi_int casadi_s2[3] = {29, 1, 1};
 static const casadi_int casadi_s3[3] = {0, 1, 1};
 
-static const casadi_real casadi_zeros[23] = 
+static const casadi_real casadi_zeros[29] = 
   {FMCC_C(0.)};
 
-/* plant_substep:(i0[6],i1[6],i2[6],i3,i4[23],i5)->(o0[6],o1[6]) */
+/* plant_substep:(i0[6],i1[6],i2[6],i3,i4[29],i5)->(o0[6],o1[6]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
@@ -129,7 +129,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=arg[1]? arg[1][0] : 0;
   a003=FMCC_C(5.5000000000000004e-01);
   a004=FMCC_C(6.6600000000000001e-03);
-  a005=arg[4]? arg[4][18] : 0;
+  a005=arg[4]? arg[4][24] : 0;
   a004=(a004*a005);
   a004=(a003+a004);
   a006=FMCC_C(8.3930000000000007e+00);
@@ -676,8 +676,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a093=fmcc_sqrt(a093);
   a004=(a004/a093);
   a189=FMCC_C(5.);
-  a190=arg[2]? arg[2][0] : 0;
+  a190=arg[4]? arg[4][18] : 0;
   a190=(a189*a190);
+  a191=arg[2]? arg[2][0] : 0;
+  a190=(a190*a191);
   a191=FMCC_C(5.0000000000000000e-01);
   a192=arg[4]? arg[4][6] : 0;
   a192=(a191*a192);
@@ -1557,8 +1559,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a190=(a190-a206);
   a206=(a004*a190);
   a102=(a102/a093);
-  a128=arg[2]? arg[2][1] : 0;
+  a128=arg[4]? arg[4][19] : 0;
   a128=(a189*a128);
+  a095=arg[2]? arg[2][1] : 0;
+  a128=(a128*a095);
   a095=arg[4]? arg[4][7] : 0;
   a095=(a191*a095);
   a095=(a095*a193);
@@ -1810,8 +1814,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a218=(a102*a128);
   a206=(a206+a218);
   a165=(a165/a093);
-  a218=arg[2]? arg[2][2] : 0;
+  a218=arg[4]? arg[4][20] : 0;
   a218=(a189*a218);
+  a009=arg[2]? arg[2][2] : 0;
+  a218=(a218*a009);
   a009=arg[4]? arg[4][8] : 0;
   a009=(a191*a009);
   a009=(a009*a214);
@@ -1887,8 +1893,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a012=(a165*a218);
   a206=(a206+a012);
   a141=(a141/a093);
-  a012=arg[2]? arg[2][3] : 0;
+  a012=arg[4]? arg[4][21] : 0;
   a012=(a189*a012);
+  a037=arg[2]? arg[2][3] : 0;
+  a012=(a012*a037);
   a037=arg[4]? arg[4][9] : 0;
   a037=(a191*a037);
   a037=(a037*a239);
@@ -1920,8 +1928,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a059=(a141*a012);
   a206=(a206+a059);
   a172=(a172/a093);
-  a059=arg[2]? arg[2][4] : 0;
+  a059=arg[4]? arg[4][22] : 0;
   a059=(a189*a059);
+  a063=arg[2]? arg[2][4] : 0;
+  a059=(a059*a063);
   a063=arg[4]? arg[4][10] : 0;
   a063=(a191*a063);
   a063=(a063*a237);
@@ -1947,6 +1957,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a263=(a172*a059);
   a206=(a206+a263);
   a184=(a184/a093);
+  a263=arg[4]? arg[4][23] : 0;
+  a189=(a189*a263);
   a263=arg[2]? arg[2][5] : 0;
   a189=(a189*a263);
   a263=arg[4]? arg[4][11] : 0;
@@ -2883,7 +2895,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* fmcc_ur5_track_speed_plant_step:(P[6],dP[6],current[6],t,theta[23],h_scale)->(P_next[6],dP_next[6]) */
+/* fmcc_ur5_track_speed_plant_step:(P[6],dP[6],current[6],t,theta[29],h_scale)->(P_next[6],dP_next[6]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_real **res1=res+2, *w0=w+265, *w1=w+271, *w2=w+277, w3, w5, *w6=w+283, *w7=w+289, w8;
@@ -3262,7 +3274,7 @@ int fmcc_ur5_track_speed_plant_forces_work_bytes(casadi_int *sz_arg, casadi_int*
   return 0;
 }
 
-/* fmcc_ur5_track_speed_plant_truth:(P[6],dP[6],t,theta[23])->(tau_env[6],contact_force[0],touching[0]) */
+/* fmcc_ur5_track_speed_plant_truth:(P[6],dP[6],t,theta[29])->(tau_env[6],contact_force[0],touching[0]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg;
   (void)iw;

@@ -65,10 +65,14 @@ def test_a_samples_factors_land_on_mujocos_model():
     plan = _plan_of(model, bodies=["object"])
     M = plan["M"]
     inertia, viscous, coulomb = np.linspace(0.8, 1.2, M), np.linspace(0.5, 1.5, M), np.linspace(1.5, 0.5, M)
+    torque_constant = np.linspace(0.9, 1.1, M)
     link_f, body_f, stiffness_f, damping_f, force_f = 1.1, 2.0, 0.5, 3.0, 1.3
-    perturb_model(model, plan, [*inertia, *viscous, *coulomb, link_f, body_f, stiffness_f, damping_f, force_f])
+    perturb_model(model, plan, [*inertia, *viscous, *coulomb, *torque_constant,
+                                link_f, body_f, stiffness_f, damping_f, force_f])
     for r, name in enumerate(plan["motors"]):
         dof, body = model.joint(name).dofadr[0], model.joint(name).bodyid[0]
+        # actuator r drives motor r (mujoco/model.py): its gear is the torque constant
+        assert model.actuator_gear[r, 0] == pytest.approx(before.actuator_gear[r, 0] * torque_constant[r])
         assert model.dof_damping[dof] == pytest.approx(before.dof_damping[dof] * viscous[r])
         assert model.dof_frictionloss[dof] == pytest.approx(before.dof_frictionloss[dof] * coulomb[r])
         assert model.dof_armature[dof] == pytest.approx(before.dof_armature[dof] * inertia[r])
@@ -93,7 +97,7 @@ def test_a_one_sided_springs_stiffness_is_its_limits():
     model = mujoco.MjModel.from_xml_path(str(TWO_ROBOT_MODEL))
     before = mujoco.MjModel.from_xml_path(str(TWO_ROBOT_MODEL))
     plan = _plan_of(model, springs=[{"tendon": "spring_load", "one_sided": True, "tissue": False}])
-    perturb_model(model, plan, [1.0] * (3 * plan["M"]) + [1.0, 1.0, 2.0, 0.5, 1.0])
+    perturb_model(model, plan, [1.0] * (4 * plan["M"]) + [1.0, 1.0, 2.0, 0.5, 1.0])
     tendon = model.tendon("spring_load").id
     assert model.tendon_solref_lim[tendon, 0] == 2 * before.tendon_solref_lim[tendon, 0]
     assert model.tendon_solref_lim[tendon, 1] == 0.5 * before.tendon_solref_lim[tendon, 1]
@@ -103,7 +107,7 @@ def test_a_nominal_sample_leaves_the_model_as_compiled():
     model = mujoco.MjModel.from_xml_path(str(GRASP18))
     before = mujoco.MjModel.from_xml_path(str(GRASP18))
     plan = _plan_of(model, bodies=["object"])
-    perturb_model(model, plan, [1.0] * (3 * plan["M"] + 4) + [1.7])   # the operator's is the harness's
+    perturb_model(model, plan, [1.0] * (4 * plan["M"] + 4) + [1.7])   # the operator's is the harness's
     for field in ("dof_armature", "dof_damping", "body_mass", "body_inertia", "pair_solref", "dof_invweight0"):
         assert np.array_equal(getattr(model, field), getattr(before, field)), field
 

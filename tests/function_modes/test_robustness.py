@@ -53,6 +53,56 @@ def test_a_stronger_torque_constant_acts_as_a_lighter_rotor(interval):
     assert "rotor inertia x[" in text and "torque constant x[" in text and "delay margin" in text
 
 
+def test_the_torque_constant_interval_is_on_the_nominal_and_predicts_the_verdict(interval, tmp_path):
+    """The interval is of the plant's K_t over the controller's K_tn, whatever
+    torque constant the simulated plant has: with both plant motors at
+    1.2 K_tn the same interval comes out, the plant's ratio beside it; and
+    the whole-loop check passes just inside its upper edge and refuses the
+    spec just outside it (the spec without its uncertainty box, whose
+    inertia interval a K_t that strong narrows)."""
+    high = interval["torque_constant_ratio"][1]
+    result = _check("simulation.plant.motors.A.torque_constant=2.4", "simulation.plant.motors.B.torque_constant=2.4")
+    assert result.returncode == 0, result.stderr[-500:]
+    (carry,) = json.loads(result.stdout)["stability"]["robustness"]
+    assert carry["plant_torque_constant_ratio"] == [1.2, 1.2]
+    assert carry["torque_constant_ratio"][1] == pytest.approx(high, rel=0.01)
+    assert interval["plant_torque_constant_ratio"] == [1.0, 1.0]
+    text = SPEC.read_text()
+    bare = tmp_path / SPEC.name
+    bare.write_text(text[:text.index("\nuncertainty:")] + "\n")
+    for ratio, code in ((0.97 * high, 0), (1.03 * high, 1)):
+        result = run_in_process("check", bare, "--set", f"simulation.plant.motors.A.torque_constant={2.0 * ratio}",
+                                "--set", f"simulation.plant.motors.B.torque_constant={2.0 * ratio}")
+        assert result.returncode == code, (ratio, result.stderr[-500:])
+        if code:
+            assert "whole closed loop" in result.stderr
+    text = run_in_process("check", SPEC, "--set", "simulation.plant.motors.A.torque_constant=2.4").stdout
+    assert "(the simulated plant: x1 to 1.2), delay margin" in text
+    # at the nominal torque constant only the inertia's ratio is annotated
+    assert run_in_process("check", SPEC).stdout.count("(the simulated plant:") == 1
+
+
+def test_the_drawn_torque_constant_is_on_the_nominal_one():
+    """A draw's torque_constant factor f gives the plant f·K_tn: theta's
+    factor is f·K_tn / K_t (the plant's K_t here 2.5 and 1.6 of 2.0)."""
+    from fmcc.schemes import load
+    from fmcc.schemes.function_modes.pipeline import resolve_loaded
+    from fmcc.schemes.function_modes.verify.uncertainty import draw, torque_constant_scale
+    from fmcc.schemes.function_modes.spec import Uncertainty
+    ir = resolve_loaded(load(SPEC, ["simulation.plant.motors.A.torque_constant=2.5",
+                                    "simulation.plant.motors.B.torque_constant=1.6"]))
+    section = Uncertainty.model_validate({"torque_constant": {"uniform": [0.8, 1.2]}})
+    scale = torque_constant_scale(ir, section)
+    assert scale == pytest.approx([2.0 / 2.5, 2.0 / 1.6])
+    drawn = draw(section, 2, seed=7, index=3)
+    theta = [float(v) for v in drawn.harness_arguments(2, None, scale)[6:8]]
+    assert theta == pytest.approx([f * k for f, k in zip(drawn.values["torque_constant"], scale)])
+    assert all(0.8 <= f <= 1.2 for f in drawn.values["torque_constant"])
+    # without the entry theta's factors are 1: the plant stays the simulation's
+    assert torque_constant_scale(ir, None) == [1.0, 1.0]
+    assert draw(None, 2, seed=7, index=3).harness_arguments(2)[6:8] == ["1.0", "1.0"]
+
+
 def _one_motor_loop(k: float, c: float, T: float) -> LoopParts:
     """ẍ = I − c ẋ with I = −k x and no filters: s² + c s + k e^{−sτ}."""
     zero = np.zeros((3, 3))
@@ -123,17 +173,26 @@ def _with_uncertainty(tmp_path, spec, section: str):
     return path, (text + section).splitlines().index(section.splitlines()[1]) + 1
 
 
-def test_an_uncertainty_box_past_the_inertia_interval_is_refused_at_its_entry(tmp_path, interval):
-    """motor_inertia is a factor on J_n: a box reaching below the interval's
-    lower edge is one located line at the entry, and check exits 1."""
-    low = interval["inertia_ratio"][0]
-    section = f"uncertainty:\n  motor_inertia: {{uniform: [{0.9 * low:.3f}, 1.2]}}\n"
-    path, line = _with_uncertainty(tmp_path, SPEC, section)
+@pytest.mark.parametrize("key, ratio, edge, words", [
+    ("motor_inertia", "inertia_ratio", 0, "rotor inertia below {:.3g} J_n"),
+    ("torque_constant", "torque_constant_ratio", 1, "torque constant above {:.3g} K_tn"),
+])
+def test_an_uncertainty_box_past_its_interval_is_refused_at_its_entry(tmp_path, interval, key, ratio, edge, words):
+    """motor_inertia and torque_constant are factors on J_n and K_tn: a box
+    reaching past the interval's edge (the inertia's lower, the torque
+    constant's upper) is one located line at the entry, and check exits 1;
+    one just inside it passes."""
+    bound = interval[ratio][edge]
+
+    def box(factor: float) -> str:
+        ends = [f"{factor * bound:.3f}", "1.0"] if edge == 0 else ["1.0", f"{factor * bound:.3f}"]
+        return f"uncertainty:\n  {key}: {{uniform: [{ends[0]}, {ends[1]}]}}\n"
+    path, line = _with_uncertainty(tmp_path, SPEC, box(0.9 if edge == 0 else 1.1))
     result = run_in_process("check", path)
     assert result.returncode == 1
-    (error,) = [e for e in result.stderr.splitlines() if "uncertainty.motor_inertia" in e]
-    assert error.startswith(f"{path}:{line}:") and f"below {low:.3g} J_n" in error
-    inside = _with_uncertainty(tmp_path, SPEC, f"uncertainty:\n  motor_inertia: {{uniform: [{1.1 * low:.3f}, 1.2]}}\n")
+    (error,) = [e for e in result.stderr.splitlines() if f"uncertainty.{key}" in e]
+    assert error.startswith(f"{path}:{line}:") and words.format(bound) in error
+    inside = _with_uncertainty(tmp_path, SPEC, box(1.1 if edge == 0 else 0.9))
     assert run_in_process("check", inside[0]).returncode == 0
 
 

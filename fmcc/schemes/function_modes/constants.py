@@ -61,12 +61,12 @@ DELAY_MAX = 10
 
 def theta_size(M: int) -> int:
     """The length of ``plant_step``'s ``theta`` (fmcc verify, docs/verify.md):
-    factors on each motor's true inertia, viscous and Coulomb friction (M
-    each), then on the links' masses, the free bodies' masses, the contacts'
-    and springs' stiffness and their damping, and the scenario's forces
-    (last: the harness scales a host's plant's forces by it). All ones: the
-    simulation section's plant."""
-    return 3 * M + 5
+    factors on each motor's true inertia, viscous and Coulomb friction and
+    torque constant (M each), then on the links' masses, the free bodies'
+    masses, the contacts' and springs' stiffness and their damping, and the
+    scenario's forces (last: the harness scales a host's plant's forces by
+    it). All ones: the simulation section's plant."""
+    return 4 * M + 5
 
 #: the tones of a bilateral pair's frequency-domain figures (Hz): force
 #: tracking in contact, operationality in free motion (docs/bilateral.md,

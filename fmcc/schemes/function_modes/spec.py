@@ -758,9 +758,10 @@ class Distribution(Strict):
 class Uncertainty(Strict):
     """What ``fmcc verify`` draws for each sample of a campaign
     (docs/verify.md), each from its own distribution. Factors multiply the
-    simulation's true plant, except the motors' inertia, which is a factor
-    on the nominal (identified) inertia J_n, so that a campaign can sample
-    both sides of it (issue 29); the motors' are drawn per motor."""
+    simulation's true plant, except the motors' inertia and torque
+    constant, which are factors on the nominal (identified) J_n and K_tn, so
+    that a campaign can sample both sides of them (issue 29); the motors'
+    are drawn per motor."""
     motor_inertia: Distribution | None = None      # factor on J_n, per motor
     viscous: Distribution | None = None            # factor, per motor
     coulomb: Distribution | None = None            # factor, per motor
@@ -773,6 +774,7 @@ class Uncertainty(Strict):
     current_noise: Distribution | None = None      # std of the current amplifiers (A)
     delay: Distribution | None = None              # samples between the step and the current
     jitter: Distribution | None = None             # per-sample period error, fraction of the sample time
+    torque_constant: Distribution | None = None    # factor on K_tn, per motor
 
 
 class Spec(Strict):

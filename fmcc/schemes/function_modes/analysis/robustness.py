@@ -73,6 +73,8 @@ class Robustness:
     sample_time: float
     #: the margins at the motor currents (margins.py)
     inputs: InputMargins | None = None
+    #: the simulated plant's torque constant over nominal (min, max over motors)
+    plant_torque_constant: tuple[float, float] = (1.0, 1.0)
 
     def as_json(self, ir) -> dict:
         def short(v):
@@ -84,6 +86,7 @@ class Robustness:
                 "inertia_ratio": interval(self.inertia),
                 "plant_inertia_ratio": interval(self.plant_inertia),
                 "torque_constant_ratio": interval(self.torque_constant),
+                "plant_torque_constant_ratio": interval(self.plant_torque_constant),
                 "delay_margin_s": short(self.delay_margin),
                 "delay_margin_samples": short(None if self.delay_margin is None
                                               else self.delay_margin / self.sample_time),
@@ -205,8 +208,13 @@ def robustness(linear: Linearisation, point: RestPoint, jacobians: InertiaJacobi
         AP, AV, B = jacobians.at(point, ratio, parts.keep)
         return _stable(sampled_loop(parts, *parts.continuous(AP, AV, B)), T)
 
+    # the plant's input matrix is of its own torque constants K_t: every
+    # motor's at ``ratio`` × K_tn is B scaled by ratio K_tn / K_t per motor
+    to_nominal = np.array([m.torque_constant for m in linear.ir.motors]) / np.array(
+        linear.ir.simulation.plant_torque_constant)
+
     def with_torque_constant(ratio):
-        return _stable(sampled_loop(parts, *parts.continuous(B=ratio * parts.B)), T)
+        return _stable(sampled_loop(parts, *parts.continuous(B=parts.B * (ratio * to_nominal)[None, :])), T)
 
     def with_delay(samples):
         return _stable(sampled_loop(parts, delay=samples * T), T)
@@ -228,4 +236,5 @@ def robustness(linear: Linearisation, point: RestPoint, jacobians: InertiaJacobi
     ratios = jacobians.plant / jacobians.nominal
     return Robustness(point.role, _interval(with_inertia), (float(ratios.min()), float(ratios.max())),
                       _interval(with_torque_constant), delay, T,
-                      input_margins(parts, point.role, tuple(m.name for m in linear.ir.motors)))
+                      input_margins(parts, point.role, tuple(m.name for m in linear.ir.motors)),
+                      (float((1 / to_nominal).min()), float((1 / to_nominal).max())))

@@ -93,7 +93,8 @@ def located_uncertainty_errors(analysed) -> list[str]:
     motors' inertia (a factor on J_n, checked at the box's two uniform
     vertices, every motor at its lowest and at its highest, against the
     role's interval, then at its mixed vertices, each arm's motors together
-    at one end) and the delay (its largest, in samples, against the delay
+    at one end), the torque constant (a factor on K_tn, at the two uniform
+    vertices only) and the delay (its largest, in samples, against the delay
     margin)."""
     from fmcc.errors import SpecError
     section = getattr(analysed.loaded.spec, "uncertainty", None)
@@ -108,22 +109,26 @@ def located_uncertainty_errors(analysed) -> list[str]:
         if r.role in unstable_at_rest:
             continue
         role = ir.roles[r.role].name
-        if section.motor_inertia is not None:
-            low, high = section.motor_inertia.support()
-            interval = r.inertia
+        for key, interval, what, unit in (("motor_inertia", r.inertia, "rotor inertia", "J_n"),
+                                          ("torque_constant", r.torque_constant, "torque constant", "K_tn")):
+            distribution = getattr(section, key)
+            if distribution is None:
+                continue
+            low, high = distribution.support()
             if interval is None:
-                bad = "at every inertia of the box (it is unstable at J_n)"
+                bad = f"at every {what} of the box (it is unstable at {unit})"
             elif interval[0] is not None and low < interval[0]:
-                bad = f"for a rotor inertia below {interval[0]:.3g} J_n"
+                bad = f"for a {what} below {interval[0]:.3g} {unit}"
             elif interval[1] is not None and high > interval[1]:
-                bad = f"for a rotor inertia above {interval[1]:.3g} J_n"
+                bad = f"for a {what} above {interval[1]:.3g} {unit}"
             else:
                 bad = None
             if bad:
-                uniform_fails.add(r.role)
-                errors.append(SpecError(("uncertainty", "motor_inertia"), (
+                if key == "motor_inertia":
+                    uniform_fails.add(r.role)
+                errors.append(SpecError(("uncertainty", key), (
                     f"role '{role}': the whole closed loop is unstable {bad}, and this box reaches "
-                    f"[{low:g}, {high:g}] J_n: narrow it, or make the controller robust there "
+                    f"[{low:g}, {high:g}] {unit}: narrow it, or make the controller robust there "
                     f"(docs/stability.md, \"Robustness intervals\")")))
         if section.delay is not None and r.delay_margin is not None:
             largest = section.delay.support()[1]

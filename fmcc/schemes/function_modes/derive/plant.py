@@ -346,7 +346,8 @@ def plant_dynamics(ir: SystemIR, coulomb: bool = True, touching: bool = False,
     current, t = ca.SX.sym("current", M), ca.SX.sym("t")
     factor = [1.0] * theta_size(M) if theta is None else [theta[k] for k in range(theta_size(M))]
     inertia_f, viscous_f, coulomb_f = factor[:M], factor[M:2 * M], factor[2 * M:3 * M]
-    link_f, body_f, stiffness_f, damping_f, force_f = factor[3 * M:]
+    torque_f = factor[3 * M:4 * M]
+    link_f, body_f, stiffness_f, damping_f, force_f = factor[4 * M:]
     q, dq = P[:M], dP[:M]
     env, x_a = arm_coordinates(ir, q)
     Q, _, _ = _environment(ir, P, dP, t, env, x_a, stiffness_f, damping_f, force_f, touching, friction=coulomb)
@@ -356,7 +357,7 @@ def plant_dynamics(ir: SystemIR, coulomb: bool = True, touching: bool = False,
     if theta is not None:   # the rotors' inertia, per motor
         mass += ca.diag(ca.vertcat(*[J * (f - 1) for J, f in zip(sim.plant_inertia, inertia_f)]))
     gravity = ca.gradient(potential, q) if ir.links else ca.SX.zeros(M)
-    K_t = ca.DM(list(sim.plant_torque_constant))
+    K_t = ca.vertcat(*[k * f for k, f in zip(sim.plant_torque_constant, torque_f)])
     b = ca.vertcat(*[v * f for v, f in zip(sim.plant_viscous, viscous_f)])
     c = ca.vertcat(*[v * f for v, f in zip(sim.plant_coulomb, coulomb_f)])
     rhs = K_t * current + Q[:M] - b * dq
@@ -447,7 +448,7 @@ def plant_truth(ir: SystemIR) -> ca.Function | None:
     M, n = ir.M, sim.plant_size
     P, dP = ca.SX.sym("P", n), ca.SX.sym("dP", n)
     t, theta = ca.SX.sym("t"), ca.SX.sym("theta", theta_size(M))
-    stiffness_f, damping_f, force_f = theta[3 * M + 2], theta[3 * M + 3], theta[3 * M + 4]
+    stiffness_f, damping_f, force_f = theta[4 * M + 2], theta[4 * M + 3], theta[4 * M + 4]
     env, x_a = arm_coordinates(ir, P[:M])
     Q, forces, touches = _environment(ir, P, dP, t, env, x_a, stiffness_f, damping_f, force_f)
     contact_force = ca.vertcat(*forces) if forces else ca.SX(0, 1)

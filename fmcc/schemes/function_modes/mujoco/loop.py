@@ -221,7 +221,8 @@ def perturb_model(model, plan: dict, theta: list[float]) -> None:
     theta_size) on MuJoCo's model, as fmcc's plant takes them
     (docs/mujoco.md, "Campaigns on MuJoCo"): per motor its inertia (the
     joint's armature, or its rotor's inertia), viscous and Coulomb friction
-    (the joint's damping and frictionloss); the links' masses and
+    (the joint's damping and frictionloss) and torque constant (its
+    actuator's gear); the links' masses and
     inertias; the free bodies' (their contacts' solref kept in N/m and
     N·s/m, since MuJoCo's is per unit of the object's mass); and every
     contact's and spring's stiffness and damping. The operator factor,
@@ -230,11 +231,13 @@ def perturb_model(model, plan: dict, theta: list[float]) -> None:
     import mujoco
     M = plan["M"]
     inertia, viscous, coulomb = theta[:M], theta[M:2 * M], theta[2 * M:3 * M]
-    link_f, body_f, stiffness_f, damping_f = theta[3 * M:3 * M + 4]
-    if all(v == 1.0 for v in theta[:3 * M + 4]):
+    torque_constant = theta[3 * M:4 * M]
+    link_f, body_f, stiffness_f, damping_f = theta[4 * M:4 * M + 4]
+    if all(v == 1.0 for v in theta[:4 * M + 4]):
         return
     for r, name in enumerate(plan["motors"]):
         dof = model.joint(name).dofadr[0]
+        model.actuator_gear[r, 0] *= torque_constant[r]    # actuator r is motor r (model.py)
         model.dof_armature[dof] *= inertia[r]
         model.dof_damping[dof] *= viscous[r]
         model.dof_frictionloss[dof] *= coulomb[r]

@@ -318,8 +318,12 @@ def robustness_text(r: dict) -> str:
         delay = "unstable without delay"
     else:
         delay = f"delay margin {1e3 * r['delay_margin_s']:.3g} ms ({r['delay_margin_samples']:.3g} samples)"
+    torque = r["plant_torque_constant_ratio"]
+    torque_text = "" if torque == [1.0, 1.0] else (
+        f" (the simulated plant: x{torque[0]:.3g})" if torque[0] == torque[1]
+        else f" (the simulated plant: x{torque[0]:.3g} to {torque[1]:.3g})")
     return (f"{interval(r['inertia_ratio'], 'rotor inertia')} (the simulated plant: x{plant_text}), "
-            f"{interval(r['torque_constant_ratio'], 'torque constant')}, {delay}")
+            f"{interval(r['torque_constant_ratio'], 'torque constant')}{torque_text}, {delay}")
 
 
 def inputs_text(m: dict) -> str:

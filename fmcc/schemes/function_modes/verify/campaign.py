@@ -19,7 +19,7 @@ from pathlib import Path
 
 from fmcc import campaign, campaign_file
 from fmcc.errors import Refused, SpecError, SpecErrors
-from fmcc.schemes.function_modes.verify.uncertainty import draw, inertia_scale, validate
+from fmcc.schemes.function_modes.verify.uncertainty import draw, inertia_scale, torque_constant_scale, validate
 
 #: "PASS name: detail": a name may hold ": " (a step's check), a detail never
 #: does (fmcc/runtime/fmcc_modes_harness.c), so the detail is after the last one
@@ -129,11 +129,12 @@ def verify(loaded, analyse, samples: int, seed: int, scheduler: str | None, work
                 connection[1].close()
             raise
         M, section = ir.M, loaded.spec.uncertainty
-        scale = inertia_scale(ir, section)
+        scale, torque_scale = inertia_scale(ir, section), torque_constant_scale(ir, section)
 
         def job(index: int) -> campaign.Job:
             """Sample ``index``, drawn when its batch is submitted (fmcc.campaign.batches)."""
-            return campaign.Job(index, tuple(draw(section, M, seed, index).harness_arguments(M, scale)))
+            return campaign.Job(index, tuple(draw(section, M, seed, index).harness_arguments(M, scale,
+                                                                                              torque_scale)))
 
         progress = progress_bar(samples, f"{loaded.spec.name}: samples")
         ran = campaign.run(samples, job, program, parse_output, results, connection, batch, progress)
@@ -164,7 +165,7 @@ def replay(loaded, analyse, seed: int, index: int, on_mujoco=None):
         path = Path(scratch) / "trajectory"
         harness, ir = built_harness(loaded, analyse)
         drawn = draw(section, ir.M, seed, index)
-        arguments = drawn.harness_arguments(ir.M, inertia_scale(ir, section))
+        arguments = drawn.harness_arguments(ir.M, inertia_scale(ir, section), torque_constant_scale(ir, section))
         if on_mujoco is not None:
             done, measured, ir = on_mujoco.run_sample(loaded, analyse, arguments, path)
         else:

@@ -37,6 +37,7 @@ PARAMETERS = (
     ("jitter", False, "jitter", (0.0, 0.5)),
     # named since the noise's seed took slot 11 (NOISE_SEED_SLOT): after it
     ("contact_damping", False, "factor", (0.0, math.inf)),
+    ("torque_constant", True, "factor", (0.0, math.inf)),
 )
 #: the stream of a sample's noise seed: the slot after the first eleven
 #: parameters, kept where it was when more were named, so that a campaign's
@@ -102,14 +103,17 @@ class Draw:
     values: dict
     noise_seed: int
 
-    def harness_arguments(self, M: int, inertia_scale=None) -> list[str]:
+    def harness_arguments(self, M: int, inertia_scale=None, torque_scale=None) -> list[str]:
         """``--sample``'s numbers after FILE (fmcc_modes_harness.c, run_sample): theta, then
         position noise, current noise, delay, jitter and the noise's seed.
-        ``inertia_scale`` (:func:`inertia_scale`) turns the drawn inertia
-        factors, on the nominal inertia, into theta's, on the plant's."""
+        ``inertia_scale`` (:func:`inertia_scale`) and ``torque_scale``
+        (:func:`torque_constant_scale`) turn the drawn inertia and torque
+        constant factors, on the nominal values, into theta's, on the plant's."""
         scale = [1.0] * M if inertia_scale is None else list(inertia_scale)
         inertia = [f * k for f, k in zip(self.values["motor_inertia"], scale)]
-        theta = (inertia + self.values["viscous"] + self.values["coulomb"]
+        scale = [1.0] * M if torque_scale is None else list(torque_scale)
+        torque = [f * k for f, k in zip(self.values["torque_constant"], scale)]
+        theta = (inertia + self.values["viscous"] + self.values["coulomb"] + torque
                  + [self.values["link_mass"], self.values["object_mass"], self.values["contact_stiffness"],
                     self.values["contact_damping"], self.values["operator_force"]])
         rest = [self.values["position_noise"], self.values["current_noise"]]
@@ -142,4 +146,13 @@ def inertia_scale(ir, uncertainty: Uncertainty | None) -> list[float]:
     if uncertainty is None or uncertainty.motor_inertia is None:
         return [1.0] * ir.M
     return [m.inertia / plant for m, plant in zip(ir.motors, ir.simulation.plant_inertia)]
+
+
+def torque_constant_scale(ir, uncertainty: Uncertainty | None) -> list[float]:
+    """As :func:`inertia_scale`, for the torque constant: the section's
+    factors are on the nominal K_tn (the robustness interval's ratio),
+    theta's on the simulated plant's K_t, so the scale is K_tn / K_t."""
+    if uncertainty is None or uncertainty.torque_constant is None:
+        return [1.0] * ir.M
+    return [m.torque_constant / plant for m, plant in zip(ir.motors, ir.simulation.plant_torque_constant)]
 
