@@ -300,7 +300,7 @@ def _doubts(delay: float, bound: float, relative: float, sensed: np.ndarray) -> 
 def identification_text(result: dict) -> str:
     def ci(entry, key, unit):
         lo, hi = entry[f"{key}_ci"]
-        return f"{key} {entry[key]:.5g} [{lo:.5g}, {hi:.5g}]{unit}"
+        return f"{key.replace('_', ' ')} {entry[key]:.5g} [{lo:.5g}, {hi:.5g}]{unit}"
     lines = [f"identified from {result['rows']} rows (filtered at {result['cutoff_hz']:g} Hz); "
              "95 % intervals in brackets"]
     for m in result["motors"]:
@@ -309,10 +309,10 @@ def identification_text(result: dict) -> str:
                      f"{m['nominal']['coulomb']:.5g})")
         if m["torque_constant"] is not None:
             lines.append(f"    {ci(m, 'torque_constant', '')} (nominal {m['nominal']['torque_constant']:.5g}), "
-                         f"its force sensor reading {100 * m['force_sensor']:.3g} % of its torque")
+                         f"its force sensor reading {100 * m['force_sensor']:.3g} % of its torque's RMS")
         elif m["force_sensor"] is not None:
             lines.append(f"    torque constant nominal: its force sensor reads {100 * m['force_sensor']:.3g} % of "
-                         f"its torque, below the {100 * SENSED:g} % that tells it")
+                         f"its torque's RMS, below the {100 * SENSED:g} % that tells it")
     if result["links"]:
         lines.append(f"  links: {ci(result['links'], 'link_mass_factor', '')}, "
                      f"{ci(result['links'], 'gravity', ' m/s²')}")
