@@ -245,6 +245,15 @@ def test_a_sensor_that_reads_nothing_keeps_the_nominal_torque_constant(pair_log,
     assert "torque constant nominal: its force sensor reads 0 % of its torque" in text
 
 
+def test_an_inertia_the_logs_cannot_tell_from_zero_is_warned_of():
+    from fmcc.schemes.function_modes.identify import _doubts
+    motors = [{"name": "A", "inertia": -0.2, "inertia_ci": [-0.5, 0.1]},
+              {"name": "B", "inertia": 0.5, "inertia_ci": [0.49, 0.51]}]
+    (doubt,) = _doubts(0.0, 1.0, 0.001, np.array([True, True]), motors)
+    assert doubt.startswith("motor 'A': its inertia -0.2 [-0.5, 0.1] is not told from 0")
+    assert _doubts(0.0, 1.0, 0.001, np.array([True, True]), motors[1:]) == []
+
+
 def test_the_true_plants_torque_constant_is_the_specs():
     """Listed motors give their own (nominal unless told); the others the
     nominal times motor_defaults' factor."""

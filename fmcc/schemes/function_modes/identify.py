@@ -262,7 +262,7 @@ def identify(ir, logs, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
     relative = rms / float(np.sqrt(np.mean(y ** 2)))
     return {"motors": motors, "links": link_entry, "delay_s": delay, "residual": rms,
             "residual_relative": relative, "rows": int(len(y)), "cutoff_hz": cutoff_hz,
-            "warnings": _doubts(delay, bound, relative, sensed)}
+            "warnings": _doubts(delay, bound, relative, sensed, motors)}
 
 
 def _sensor_readings(prepared, M: int) -> tuple[np.ndarray, np.ndarray]:
@@ -283,10 +283,13 @@ def _sensor_readings(prepared, M: int) -> tuple[np.ndarray, np.ndarray]:
 DOUBTFUL_RESIDUAL = 0.05
 
 
-def _doubts(delay: float, bound: float, relative: float, sensed: np.ndarray) -> list[str]:
+def _doubts(delay: float, bound: float, relative: float, sensed: np.ndarray, motors: list[dict]) -> list[str]:
     """What makes the estimates doubtful, in words for the user: a delay
-    the search found at its bound, a residual that explains too little."""
-    doubts = []
+    the search found at its bound, a residual that explains too little, an
+    inertia the logs cannot tell from zero (a motor they do not excite)."""
+    doubts = [f"motor '{m['name']}': its inertia {m['inertia']:.3g} [{m['inertia_ci'][0]:.3g}, "
+              f"{m['inertia_ci'][1]:.3g}] is not told from 0 by these logs: they do not excite it "
+              "(fmcc excite's plan does)" for m in motors if m["inertia_ci"][0] <= 0]
     if abs(delay) > 0.99 * bound:
         doubts.append(f"the delay from the currents to the motion is at the search's bound ({DELAY_RANGE:g} "
                       "samples): the model does not fit these logs")
