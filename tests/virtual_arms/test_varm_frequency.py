@@ -124,3 +124,15 @@ def test_the_report_has_the_frequency_responses(tmp_path):
     for channel in ("joint3.x", "joint3.y", "hand.x", "hand.y"):
         assert f"<td>{channel}</td>" in section
     assert "Largest interference: end point" in section
+
+
+def test_a_run_that_blew_up_has_no_responses_and_says_so():
+    from fmcc.schemes.virtual_arms.report.frequency import frequency_sections
+    from fmcc.trajectory import Trajectory
+    analysed = fresh_analysis(FIG3B)
+    m = analysed.system.m
+    blown = Trajectory("virtual_arms", {"t": np.zeros((2, 1)), "theta": np.full((2, m), np.nan),
+                                        "dtheta": np.zeros((2, m)), "s": np.zeros((2, 1)), "H": np.zeros((2, 1)),
+                                        "desired": np.zeros((2, 2))})
+    parts = frequency_sections(analysed, blown)
+    assert parts[0] == "<h2>Frequency responses</h2>" and "not finite" in parts[1] and len(parts) == 2

@@ -60,7 +60,14 @@ def frequency_sections(analysed, trajectory) -> list[str]:
     C's run the report shows)."""
     from fmcc.schemes.virtual_arms.analysis.frequency import rest_response
     system = analysed.system
+    last = np.concatenate([trajectory.group("theta")[-1], trajectory.group("dtheta")[-1], trajectory.column("s")[-1:]])
+    if not np.isfinite(last).all():
+        return ["<h2>Frequency responses</h2>",
+                "<p>None: the run's last state is not finite, so there is no rest point to linearise at.</p>"]
     response = rest_response(analysed.derived, trajectory)
+    if not (np.isfinite(response.A).all() and np.isfinite(response.G).all()):
+        return ["<h2>Frequency responses</h2>",
+                "<p>None: the closed loop's linearisation at the run's last state is not finite.</p>"]
     number = lambda v: "-" if v is None else float(f"{v:.4g}")  # noqa: E731
     rest = ("at rest" if response.at_rest else
             f"<b>not at rest</b> (largest joint speed {response.speed:.3g} rad/s): a linearisation about a "
