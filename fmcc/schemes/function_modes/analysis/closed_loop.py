@@ -42,8 +42,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-import scipy.linalg
 
+from fmcc.schemes.function_modes.analysis.expm import expm
 from fmcc.schemes.function_modes.analysis.stability import bisect_largest, first_failing
 from fmcc.schemes.function_modes.derive.plant import arm_coordinates, plant_dynamics
 from fmcc.schemes.function_modes.kinds import KINDS
@@ -422,7 +422,7 @@ def hold(A_c: np.ndarray, B_c: np.ndarray, h: float, what: str) -> tuple[np.ndar
     block = np.zeros((n + k, n + k))
     block[:n, :n], block[:n, n:] = A_c, B_c
     with np.errstate(over="ignore", invalid="ignore"):    # checked at once
-        E = scipy.linalg.expm(block * h)
+        E = expm(block * h)
     require_finite(what, "the plant's zero-order hold", E)
     return E[:n, :n], E[:n, n:]
 

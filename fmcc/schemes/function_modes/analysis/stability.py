@@ -44,8 +44,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
+from fmcc.schemes.function_modes.analysis.expm import expm
 from fmcc.schemes.function_modes.analysis.frequency import damping_ratios, siso_response
 from fmcc.schemes.function_modes.kinds import KINDS
 
@@ -125,7 +125,7 @@ class ModeLoop:
         else:
             block = np.zeros((3, 3))
             block[0, 1], block[1, 0], block[1, 1], block[1, 2] = 1.0, -s, -beta, 1.0
-            E = scipy.linalg.expm(block * T)
+            E = expm(block * T)
             x_next = E[0, 0] * x + E[0, 1] * v + E[0, 2] * a
             v_next = E[1, 0] * x + E[1, 1] * v + E[1, 2] * a
         z_next = z + self.a_v * (x - z)
