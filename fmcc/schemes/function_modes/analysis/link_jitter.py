@@ -55,6 +55,13 @@ MOST_PARAMETERS = 60
 RESTARTS = 10
 #: a round's scalings stand when the whole grid's peak is within this of the chosen frequencies'
 AGREES = 1.01
+#: the largest |log| of a scaling's diagonal entry: D and D⁻¹ stay far from
+#: overflow and underflow. A signal the loop does not couple (a zero row of
+#: the grid's magnitudes) has a Perron entry at the floor, whose log-scaling
+#: of -690 made D⁻¹ overflow on the refined grid: a figure of 6.2 for a
+#: link whose scalings within bounds prove at 0.24, and from the last bits of
+#: the loop's matrix
+LOG_SCALE = 25.0
 
 
 def jitter_tested(linear: Linearisation, loops: tuple[RoleLoop, ...]) -> tuple[RoleLoop, ...]:
@@ -129,24 +136,30 @@ def _perron(P: np.ndarray) -> np.ndarray:
 class _Scaling:
     """The scalings D: per side, any invertible matrix on that side's signals
     (a side's message ages as one, so D commutes with the delay's error),
-    parametrised as lower-triangular with log-diagonals."""
+    parametrised as diag(e^d)(I + L) with L strictly lower-triangular: each
+    off-diagonal entry relative to its row's diagonal, so that a search
+    step means the same whatever the row's scale."""
 
     def __init__(self, sides: list[np.ndarray], width: int):
         self.width = width
         self.sides = [s for s in sides if len(s)]
-        # each parameter's entry of D (flat), and whether it is a log-diagonal
-        positions, diagonal = [], []
+        # each parameter's entry of D (flat), whether it is a log-diagonal,
+        # and the parameter of its row's diagonal
+        positions, diagonal, row_of = [], [], []
         for ix in self.sides:
-            for r, c in zip(*np.tril_indices(len(ix))):
+            first = len(positions)
+            rows, cols = np.tril_indices(len(ix))
+            diagonal_at = {r: first + k for k, (r, c) in enumerate(zip(rows, cols)) if r == c}
+            for r, c in zip(rows, cols):
                 positions.append(ix[r] * width + ix[c])
                 diagonal.append(r == c)
-        self.positions, self.diagonal = np.array(positions), np.array(diagonal)
+                row_of.append(diagonal_at[r])
+        self.positions, self.diagonal, self.row_of = np.array(positions), np.array(diagonal), np.array(row_of)
 
     def matrix(self, p: np.ndarray) -> np.ndarray:
         D = np.zeros(self.width * self.width)
-        values = np.array(p, dtype=float)
-        values[self.diagonal] = np.exp(values[self.diagonal])
-        D[self.positions] = values
+        scale = np.exp(np.clip(np.asarray(p, dtype=float), -LOG_SCALE, LOG_SCALE))
+        D[self.positions] = np.where(self.diagonal, 1.0, p) * scale[self.row_of]
         return D.reshape(self.width, self.width)
 
     def peak(self, p: np.ndarray, H: np.ndarray) -> float:
@@ -154,19 +167,29 @@ class _Scaling:
         return float(np.max(self.worst(p, H)))
 
     def chosen(self, H: np.ndarray) -> np.ndarray:
-        """The scalings: from the Perron scaling of the grid's largest
-        magnitudes (diagonal, exact for a nonnegative matrix), refined by
-        Nelder–Mead on the frequencies where the bound is largest, the
-        grid's worst added each round until the whole grid's peak is theirs;
-        the best of the rounds on the whole grid."""
+        """The scalings: the best on the whole grid of two searches, one from
+        the Perron scaling of the grid's largest magnitudes (diagonal, exact
+        for a nonnegative matrix), one from no scaling (D = I). Each refines
+        its start by Nelder–Mead on the frequencies where the bound is
+        largest, the grid's worst added each round until the whole grid's
+        peak is theirs. Any scaling's figure is a bound: two starts make the
+        least found less dependent on where one search stalls (from the
+        Perron start alone, bilateral_1d's 0.4 ms link with 0.2 ms of jitter
+        gave 0.24 or 6.2, depending on the loop matrix's last bits)."""
         P = np.max(np.abs(H), axis=0)
         P = P + 1e-12 * max(float(P.max()), 1e-300)     # irreducible: the Perron vectors positive
         right, left = (_perron(m) for m in (P, P.T))
-        log_d = 0.5 * np.log(left / right)
-        p = np.concatenate([np.diag(log_d[ix])[np.tril_indices(len(ix))] for ix in self.sides])
+        log_d = np.clip(0.5 * np.log(left / right), -LOG_SCALE, LOG_SCALE)
+        starts = [np.concatenate([np.diag(log_d[ix])[np.tril_indices(len(ix))] for ix in self.sides])]
+        if len(starts[0]) > MOST_PARAMETERS:
+            return starts[0]
+        starts.append(np.zeros_like(starts[0]))
+        found = [self._refined(p, H) for p in starts]
+        return min(found, key=lambda p: self.peak(p, H))
+
+    def _refined(self, p: np.ndarray, H: np.ndarray) -> np.ndarray:
+        """The best on the whole grid of the rounds of Nelder–Mead from ``p``."""
         best, best_peak = p, self.peak(p, H)
-        if len(p) > MOST_PARAMETERS:
-            return best
         active = list(np.argsort(self.worst(p, H))[-4:])
         for _ in range(ROUNDS):
             grid = H[sorted(set(active))]
