@@ -137,7 +137,10 @@ def check_extreme(field: str, value: str) -> None:
     ("simulation.plant.motors.A.inertia", "1e-300", "the plant's zero-order hold overflows"),
     # the per-mode model has the contact's damping since issue 29: it meets it first
     ("simulation.plant.springs[0].damping", "1e300", "the per-mode stability analysis"),
-    ("motors[1].torque_constant", "1e300", "overflows a double"),
+    # (a torque constant of 1e300 was here: its hold, h·B ≈ 1e296, is finite,
+    # and the analysis' own matrix exponential computes it since 2026-12-25,
+    # where SciPy's scaling by ‖A‖₁ overflowed)
+    ("motors[1].inertia", "1e-300", "overflows a double"),
     ("motors[1].inertia", "5e-324", "at least 2.23e-308 (the smallest normal double)"),
 ])
 def test_numbers_that_broke_the_analysis_are_refused_at_the_value(field, value, words):
