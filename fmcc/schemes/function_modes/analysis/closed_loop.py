@@ -441,17 +441,24 @@ def loop_parts(linear: Linearisation, point: RestPoint, sample_time: float | Non
     return found[1]
 
 
-def central_differences(function, x0: np.ndarray) -> np.ndarray:
+def central_differences(function, x0: np.ndarray, linear: int = 0) -> np.ndarray:
     """∂function/∂x at x0, a column a coordinate, by central differences of
     step 1e-6 (relative above 1): the controller's step is linear in what it
     is differentiated in but for its kinematics, and this step keeps the
-    truncation far below the rounding."""
+    truncation far below the rounding. The first ``linear`` coordinates,
+    in which ``function`` is linear (the controller's filter states), take
+    the forward difference from function(x0): exact as the central one,
+    and one evaluation a column instead of two (0.6 s of grasp18's compile)."""
     columns = []
+    at = function(x0) if linear else None
     for j in range(len(x0)):
         h = 1e-6 * max(1.0, abs(x0[j]))
         e = np.zeros(len(x0))
         e[j] = h
-        columns.append((function(x0 + e) - function(x0 - e)) / (2 * h))
+        if j < linear:
+            columns.append((function(x0 + e) - at) / h)
+        else:
+            columns.append((function(x0 + e) - function(x0 - e)) / (2 * h))
     return np.array(columns).T
 
 
@@ -485,7 +492,7 @@ def _loop_parts(linear: Linearisation, point: RestPoint, T: float) -> LoopParts:
         return np.concatenate([out.current, trial.z_v, trial.w_dis, trial.w_reac])
 
     # rows: current, filters; columns: filters, q
-    D = central_differences(lambda x: step(x[:3 * M], x[3 * M:]), np.concatenate([s0, q0]))
+    D = central_differences(lambda x: step(x[:3 * M], x[3 * M:]), np.concatenate([s0, q0]), linear=3 * M)
     require_finite(what, "the controller's linearisation", D)
     parts = LoopParts(AP, AV, B, D[:M, :3 * M], D[:M, 3 * M:], D[M:, :3 * M], D[M:, 3 * M:], T, keep, what)
     return link_parts(ir, parts)

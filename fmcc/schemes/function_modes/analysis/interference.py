@@ -148,10 +148,11 @@ def interference(linear: Linearisation, point: RestPoint, dob: bool | None = Non
     filters = 3 * M
     # the inputs' columns; the filters' and angles' are loop_parts' where
     # the DOB is the spec's (0.35 s a role on grasp18), else computed here
-    D_d = central_differences(lambda d: step(s0, q0, d), np.zeros(N))
+    D_d = central_differences(lambda d: step(s0, q0, d), np.zeros(N), linear=N)    # added to the commands
     require_finite(parts.what, "the controller's linearisation in its inputs", D_d)
     if dob != bool(ir.observers.dob_enabled):
-        D = central_differences(lambda x: step(x[:filters], x[filters:], np.zeros(N)), np.concatenate([s0, q0]))
+        D = central_differences(lambda x: step(x[:filters], x[filters:], np.zeros(N)), np.concatenate([s0, q0]),
+                                linear=filters)
         require_finite(parts.what, "the controller's linearisation", D)
         whole = parts if parts.unlinked is None else parts.unlinked
         parts = link_parts(ir, dataclasses.replace(whole, G_s=D[:M, :filters],
