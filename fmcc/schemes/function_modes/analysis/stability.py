@@ -191,7 +191,9 @@ def upper_gain_margin(loop: ModeLoop, limit: float = 1e3) -> float | None:
     if stable(limit):
         return None
     low, high = 1.0, limit
-    for _ in range(60):
+    # 36 halvings of log g over [1, 1e3]: within 1e-10 of the margin, which
+    # is given to 6 digits (60 were 40 % of the modes' analysis along a path)
+    for _ in range(36):
         middle = math.sqrt(low * high)
         low, high = (middle, high) if stable(middle) else (low, middle)
     return high
@@ -463,8 +465,11 @@ def achieved_bandwidth(ir, kind, gains, inertia, stiffness, force_gain, contact_
 def force_gains(ir, role) -> np.ndarray:
     """c = (fTa·fTaᵀ)ᵢᵢ of each of a role's functions: the force its law is
     fed back per unit of its mode's conjugate force (module docstring)."""
-    fTa = np.array(ir.fTa_all.tolist(), dtype=float).reshape(len(ir.functions), ir.M)
-    return np.array([float(fTa[f] @ fTa[f]) for f in role.functions])
+    # from the modes' fractions: the exact SymPy matrix (ir.fTa_all) took 2.4 ms
+    # to build, 0.4 s of grasp18's modes along its path
+    rows = np.array([[float(c) for c in ir.functions[f].mode] for f in role.functions],
+                    dtype=float).reshape(len(role.functions), ir.M)
+    return np.array([float(row @ row) for row in rows])
 
 
 def failing(situations: dict[str, Stability], ir) -> tuple[str, ...]:
