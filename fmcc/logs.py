@@ -240,19 +240,12 @@ def _read_hdf5(path: str, motors: list[str], roles: list[str]):
     except OSError as exc:
         raise LogError(path, f"not an HDF5 file fmcc can read ({str(exc)[:80]})") from None
     with file:
-        names = file.attrs.get("motors")
-        if names is None:
-            raise LogError(f"{path}: /", "no attribute 'motors' (the names of q's and current's columns)")
-        names = [n.decode() if isinstance(n, bytes) else str(n) for n in np.atleast_1d(names)]
-        for i, name in enumerate(names):
-            if name not in motors:
-                raise LogError(f"{path}: /.motors[{i}]", f"{name!r} is no motor of the spec "
-                                                         f"({', '.join(motors)})" + did_you_mean(name, motors))
+        names = _hdf5_names(file, "motors", "q's and current's", motors, path)
         for name in motors:
             if name not in names:
                 raise LogError(f"{path}: /.motors", f"motor {name!r} is missing")
         order = [names.index(m) for m in motors]
-        sensors = _hdf5_names(file, "force_motors", motors, path) if "force" in file else []
+        sensors = _hdf5_names(file, "force_motors", "force's", motors, path) if "force" in file else []
         data = {}
         for key, dims, width in (("t", 1, 0), ("q", 2, len(names)), ("current", 2, len(names)),
                                  ("force", 2, len(sensors))):
@@ -289,11 +282,12 @@ def _read_hdf5(path: str, motors: list[str], roles: list[str]):
     return data["t"], data["q"][:, order], data["current"][:, order], role, None, force
 
 
-def _hdf5_names(file, attribute: str, motors: list[str], path: str) -> list[str]:
-    """The motors an attribute names, each a motor of the spec, once."""
+def _hdf5_names(file, attribute: str, columns: str, motors: list[str], path: str) -> list[str]:
+    """The motors an attribute names (those of the ``columns`` datasets'
+    columns), each a motor of the spec, once."""
     names = file.attrs.get(attribute)
     if names is None:
-        raise LogError(f"{path}: /", f"no attribute {attribute!r} (the names of force's columns)")
+        raise LogError(f"{path}: /", f"no attribute {attribute!r} (the names of {columns} columns)")
     names = [n.decode() if isinstance(n, bytes) else str(n) for n in np.atleast_1d(names)]
     for i, name in enumerate(names):
         if name not in motors or name in names[:i]:
@@ -332,7 +326,10 @@ def write_log(path, columns: list[str], table: np.ndarray) -> None:
     force = None
     if all("F_" + m in index for m in motors):
         force = table[:, [index["F_" + m] for m in motors]]
-        if not np.isfinite(force).all():   # a plant that gives no truth
+        # a plant that gives no truth has NaN in every row; one whose run blew
+        # up has its truth until then, and keeps the columns as the harness's
+        # --log does (the same bytes)
+        if np.isnan(force).all():
             force = None
     writer = write_hdf5 if str(path).lower().endswith(HDF5_SUFFIXES) else write_csv
     writer(path, t, role, q, current, motors, force)

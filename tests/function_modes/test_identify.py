@@ -363,6 +363,15 @@ def test_a_malformed_hdf5_log_is_located_at_its_dataset(tmp_path, pair_log):
             f["t"], f["q"], f["current"], f["force"] = log.t, log.q, log.current, force
         code, _, err = run("identify", PAIR, path)
         assert code == 2 and err.startswith(f"{path}: {message}"), err
+    # and the motors' names of q and current, checked as the sensors' are
+    for names, message in ((["A", "C"], "/.motors[1]: 'C' is no motor"),
+                           (["A", "A"], "/.motors[1]: 'A' is named twice"),
+                           (["A"], "/.motors: motor 'B' is missing")):
+        with h5py.File(path, "w") as f:
+            f.attrs["motors"] = names
+            f["t"], f["q"], f["current"] = log.t, log.q[:, :len(names)], log.current[:, :len(names)]
+        code, _, err = run("identify", PAIR, path)
+        assert code == 2 and err.startswith(f"{path}: {message}"), err
 
 
 def test_simulate_log_reads_back_as_itself(pair_log):
@@ -408,3 +417,20 @@ observers:
     gravity: 9.81
   velocity: {cutoff: 1.0}
 """
+
+
+def test_a_logs_force_columns_are_the_plants_truth_where_it_has_one(tmp_path):
+    """write_log (simulate --log) drops the F_ columns of a plant without
+    truth (NaN in every row), and keeps those of a run that blew up (its
+    truth until then), as the harness's --log writes them."""
+    from fmcc.logs import write_log
+    columns = ["t", "role", "q_A", "I_A", "F_A"]
+    table = np.array([[0.0, 0, 0.0, 1.0, 2.0], [1e-4, 0, 1e-6, 1.0, 2.5], [2e-4, 0, np.nan, np.nan, np.nan]])
+    kept, dropped = tmp_path / "kept.csv", tmp_path / "dropped.csv"
+    write_log(kept, columns, table)
+    assert kept.read_text().splitlines()[0] == "t,role,q_A,I_A,F_A"
+    assert kept.read_text().splitlines()[3].endswith(",nan,nan,nan")
+    none = table.copy()
+    none[:, 4] = np.nan
+    write_log(dropped, columns, none)
+    assert dropped.read_text().splitlines()[0] == "t,role,q_A,I_A"

@@ -71,10 +71,6 @@ class VarmResponse:
     def at_rest(self) -> bool:
         return self.speed < REST_SPEED
 
-    @property
-    def poles(self) -> np.ndarray:
-        return np.linalg.eigvals(self.A)
-
     def tracking(self, k: int) -> np.ndarray:
         """T of channel k: its end point's response to its own goal."""
         return self.G[:, k, k]
