@@ -55,12 +55,9 @@ MOST_PARAMETERS = 60
 RESTARTS = 10
 #: a round's scalings stand when the whole grid's peak is within this of the chosen frequencies'
 AGREES = 1.01
-#: the largest |log| of a scaling's diagonal entry: D and D⁻¹ stay far from
-#: overflow and underflow. A signal the loop does not couple (a zero row of
-#: the grid's magnitudes) has a Perron entry at the floor, whose log-scaling
-#: of -690 made D⁻¹ overflow on the refined grid: a figure of 6.2 for a
-#: link whose scalings within bounds prove at 0.24, and from the last bits of
-#: the loop's matrix
+#: the largest |log| of a scaling's diagonal entry, so that D and D⁻¹ stay
+#: far from overflow and underflow (a Perron entry at its floor, 1e-300,
+#: would start a log-scale near -345)
 LOG_SCALE = 25.0
 
 
