@@ -155,8 +155,10 @@ class _Scaling:
 
     def matrix(self, p: np.ndarray) -> np.ndarray:
         D = np.zeros(self.width * self.width)
-        scale = np.exp(np.clip(np.asarray(p, dtype=float), -LOG_SCALE, LOG_SCALE))
-        D[self.positions] = np.where(self.diagonal, 1.0, p) * scale[self.row_of]
+        p = np.asarray(p, dtype=float)
+        # each entry times its row's scale: the diagonal's e^d, and L's off it
+        row_scale = np.exp(np.clip(p[self.row_of], -LOG_SCALE, LOG_SCALE))
+        D[self.positions] = np.where(self.diagonal, 1.0, p) * row_scale
         return D.reshape(self.width, self.width)
 
     def peak(self, p: np.ndarray, H: np.ndarray) -> float:
@@ -182,10 +184,11 @@ class _Scaling:
             return starts[0]
         starts.append(np.zeros_like(starts[0]))
         found = [self._refined(p, H) for p in starts]
-        return min(found, key=lambda p: self.peak(p, H))
+        return min(found, key=lambda pair: pair[1])[0]
 
-    def _refined(self, p: np.ndarray, H: np.ndarray) -> np.ndarray:
-        """The best on the whole grid of the rounds of Nelder–Mead from ``p``."""
+    def _refined(self, p: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, float]:
+        """The best on the whole grid of the rounds of Nelder–Mead from
+        ``p``, with its peak there."""
         best, best_peak = p, self.peak(p, H)
         active = list(np.argsort(self.worst(p, H))[-4:])
         for _ in range(ROUNDS):
@@ -197,7 +200,7 @@ class _Scaling:
             if worst.max() <= AGREES * self.peak(p, grid):
                 break
             active.append(int(np.argmax(worst)))
-        return best
+        return best, best_peak
 
     def _descended(self, p: np.ndarray, grid: np.ndarray) -> np.ndarray:
         """Nelder–Mead on the peak over ``grid``, restarted from where it
